@@ -1,0 +1,499 @@
+"""Kinematics of the seed report (§III forward, §IV inverse) as pure functions of plain arrays.
+
+Every function takes an :class:`armbt.model.ArmModel` and numbers; nothing here has state or does I/O.
+Each has a scalar form and a batched form over a leading axis of N poses.
+
+Forward kinematics
+    :func:`fk_poe` is §III literally: ``T(q) = prod_i exp([S_i] theta_i) M`` with Rodrigues' formula.
+    :func:`fk` / :func:`fk_batch` compute the same product in closed form for arms of the RX200's
+    shape (waist about z, three pitch axes parallel to x, a wrist roll about y): the pitch joints
+    compose into a planar chain, so ``R = Rz(t1) Rx(pitch) Ry(t5)`` and the position is a sum of
+    rotated offsets between the axes' points (taken from S itself, q_i = w_i x v_i). The tests check
+    it equals :func:`fk_poe` to 1e-12.
+
+Inverse kinematics
+    :func:`ik` follows §IV equation by equation and returns every candidate. Corrections against the
+    seed, where its own FK says otherwise (FK is the truth):
+
+    * theta1 = -atan(x/y) is ``atan2(-x, y)``: the quadrant matters once y < 0.
+    * gamma = atan(s/r) is ``atan2(s, r)``: the wrist may sit behind the shoulder (r < 0).
+    * theta5: with the gripper pointing down the finger axis lies at world yaw ``theta1 - theta5``
+      (from ``Rz(t1) Rx(-pi/2) Ry(t5)``), so a block of yaw thetaB needs
+      ``theta5 = theta1 - thetaB`` (the seed wrote ``theta1 + thetaB - pi/2 sign(theta1)``: its
+      image-frame yaw has the opposite sign and its pi/2 term is a cube-symmetry fold, which we do
+      explicitly: theta5 is folded by the block's symmetry to the smallest wrist turn).
+    * Beyond the seed: theta1 always faces the target in §IV, so targets the arm reaches "over the
+      top" (facing away, leaning back) were unreachable. Each psi also gets the flipped branch
+      ``theta1 + pi`` with in-plane pitch ``pi - psi``; its wrist centre is the front one mirrored
+      (r -> -r), so it reuses the same law-of-cosines solution.
+
+    psi is the gripper's pitch in the vertical plane through the target, measured from the outward
+    horizontal: -pi/2 points straight down, 0 points away from the base, |psi| > pi/2 leans back.
+    For a front-facing pose it equals the ZXY Euler psi of the gripper (see :func:`approach_pitch`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple, Sequence
+
+import numpy as np
+
+from .errors import Unreachable
+from .model import ArmModel
+
+PI = math.pi
+TWO_PI = 2.0 * math.pi
+HALF_PI = 0.5 * math.pi
+
+#: default preference list of wrist angles (seed §V-A: from vertical toward horizontal)
+DEFAULT_PSIS = (-HALF_PI, -PI / 3.0, -PI / 6.0, 0.0)
+
+#: a cube looks the same every quarter turn
+CUBE_SYMMETRY = HALF_PI
+
+
+# ---------------------------------------------------------------------------------------------
+# Rotations and Euler ZXY (seed §III: theta about z, then psi about x, then phi about y)
+# ---------------------------------------------------------------------------------------------
+def rot_x(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_y(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rotation_zxy(theta: float, psi: float, phi: float) -> np.ndarray:
+    """R = Rz(theta) Rx(psi) Ry(phi), the inverse of :func:`euler_zxy`."""
+    return rot_z(theta) @ rot_x(psi) @ rot_y(phi)
+
+
+def euler_zxy(R) -> tuple[float, float, float]:
+    """(theta, psi, phi) with R = Rz(theta) Rx(psi) Ry(phi), psi in [-pi/2, pi/2].
+
+    From R's third row (-cos psi sin phi, sin psi, cos psi cos phi) and second column
+    (-sin theta cos psi, cos theta cos psi, sin psi). At psi = +-pi/2 (gripper straight down or up)
+    only theta -+ phi is defined; we then report phi = 0 and put the whole turn in theta.
+    """
+    R = np.asarray(R)
+    c_psi = math.hypot(R[0, 1], R[1, 1])
+    psi = math.atan2(R[2, 1], c_psi)
+    if c_psi > 1e-9:
+        theta = math.atan2(-R[0, 1], R[1, 1])
+        phi = math.atan2(-R[2, 0], R[2, 2])
+    else:  # gimbal lock: R = Rz(theta +- phi) Rx(+-pi/2)
+        theta = math.atan2(R[1, 0], R[0, 0])
+        phi = 0.0
+    return theta, psi, phi
+
+
+def euler_zxy_batch(R) -> np.ndarray:
+    """(N, 3, 3) -> (N, 3) of (theta, psi, phi); same conventions as :func:`euler_zxy`."""
+    R = np.asarray(R)
+    c_psi = np.hypot(R[:, 0, 1], R[:, 1, 1])
+    psi = np.arctan2(R[:, 2, 1], c_psi)
+    locked = c_psi <= 1e-9
+    theta = np.where(locked, np.arctan2(R[:, 1, 0], R[:, 0, 0]), np.arctan2(-R[:, 0, 1], R[:, 1, 1]))
+    phi = np.where(locked, 0.0, np.arctan2(-R[:, 2, 0], R[:, 2, 2]))
+    return np.stack([theta, psi, phi], axis=1)
+
+
+def wrap_angle(a):
+    """Wrap to (-pi, pi]; works on floats and arrays."""
+    if isinstance(a, np.ndarray):
+        return PI - np.mod(PI - a, TWO_PI)
+    return PI - math.fmod(math.fmod(PI - a, TWO_PI) + TWO_PI, TWO_PI)
+
+
+def fold_angle(a: float, period: float) -> float:
+    """The angle congruent to ``a`` modulo ``period`` closest to zero, in (-period/2, period/2]."""
+    half = 0.5 * period
+    return half - math.fmod(math.fmod(half - a, period) + period, period)
+
+
+# ---------------------------------------------------------------------------------------------
+# Forward kinematics
+# ---------------------------------------------------------------------------------------------
+def _skew(w) -> np.ndarray:
+    """[w], the so(3) matrix of seed §III."""
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def exp_twist(S_i, theta: float) -> np.ndarray:
+    """exp([S_i] theta) for a revolute screw (|w| = 1), seed §III with Rodrigues' formula."""
+    w, v = np.asarray(S_i[:3], dtype=float), np.asarray(S_i[3:], dtype=float)
+    W = _skew(w)
+    W2 = W @ W
+    T = np.eye(4)
+    T[:3, :3] = np.eye(3) + math.sin(theta) * W + (1.0 - math.cos(theta)) * W2
+    T[:3, 3] = (np.eye(3) * theta + (1.0 - math.cos(theta)) * W + (theta - math.sin(theta)) * W2) @ v
+    return T
+
+
+def fk_poe(model: ArmModel, q) -> np.ndarray:
+    """Seed §III literally: T(q) = [prod_{i=1..n} exp([S_i] theta_i)] M. The reference for :func:`fk`."""
+    T = np.eye(4)
+    for i, theta in enumerate(np.asarray(q, dtype=float)):
+        T = T @ exp_twist(model.S[:, i], float(theta))
+    return T @ model.M
+
+
+class _Shape(NamedTuple):
+    """The RX200-shape constants of a model, read off its screw axes (cached per model)."""
+
+    signs: tuple[float, float, float]  # sign of w_x for the pitch joints 2, 3, 4
+    roll_sign: float  # sign of w_y for joint 5
+    points: tuple[tuple[float, float], ...]  # (y, z) of the pitch axes 2, 3, 4
+    roll_point: tuple[float, float]  # (x, z) of the roll axis
+    M: np.ndarray
+
+
+_SHAPES: dict[int, tuple[ArmModel, _Shape | None]] = {}
+
+
+def _shape(model: ArmModel) -> _Shape | None:
+    """Closed-form constants if the model has the RX200's axis layout, else None (use PoE)."""
+    cached = _SHAPES.get(id(model))
+    if cached is not None and cached[0] is model:
+        return cached[1]
+    S = model.S
+    w, v = S[:3], S[3:]
+    shape = None
+    ok = (np.allclose(w[:, 0], [0, 0, 1]) and np.allclose(v[:, 0], 0)
+          and all(np.allclose(np.abs(w[:, i]), [1, 0, 0]) for i in (1, 2, 3))
+          and np.allclose(np.abs(w[:, 4]), [0, 1, 0])
+          and np.allclose(model.M[:3, :3], np.eye(3)))
+    if ok:
+        pts = [np.cross(w[:, i], v[:, i]) for i in range(5)]  # closest point of each axis to the origin
+        shape = _Shape(
+            signs=tuple(float(np.sign(w[0, i])) for i in (1, 2, 3)),
+            roll_sign=float(np.sign(w[1, 4])),
+            points=tuple((float(pts[i][1]), float(pts[i][2])) for i in (1, 2, 3)),
+            roll_point=(float(pts[4][0]), float(pts[4][2])),
+            M=model.M.copy(),
+        )
+    _SHAPES[id(model)] = (model, shape)
+    return shape
+
+
+def fk(model: ArmModel, q) -> np.ndarray:
+    """Pose (4, 4) of the gripper point for joint angles q (5,), seed §III.
+
+    Closed form of the PoE product for RX200-shaped arms (falls back to :func:`fk_poe` otherwise):
+    joint 5 turns the home pose about its y-axis line, joints 4, 3, 2 each turn it about their x-axis
+    lines (a planar chain in y-z), joint 1 about z.
+    """
+    sh = _shape(model)
+    if sh is None:
+        return fk_poe(model, q)
+    t1, t2, t3, t4, t5 = (float(a) for a in q)
+    M = sh.M
+    # e^{[S5] t5} M: rotate the home point about the roll axis (x, z) = roll_point, by roll_sign*t5
+    a5 = sh.roll_sign * t5
+    c5, s5 = math.cos(a5), math.sin(a5)
+    px, pz = M[0, 3] - sh.roll_point[0], M[2, 3] - sh.roll_point[1]
+    x = c5 * px + s5 * pz + sh.roll_point[0]
+    z = -s5 * px + c5 * pz + sh.roll_point[1]
+    y = M[1, 3]
+    # e^{[S2]t2} e^{[S3]t3} e^{[S4]t4}: a planar chain about x through the axis points, applied 4, 3, 2
+    (y2, z2), (y3, z3), (y4, z4) = sh.points
+    a2, a3, a4 = sh.signs[0] * t2, sh.signs[1] * t3, sh.signs[2] * t4
+    for a, (yc, zc) in ((a4, (y4, z4)), (a3, (y3, z3)), (a2, (y2, z2))):
+        c, s = math.cos(a), math.sin(a)
+        dy, dz = y - yc, z - zc
+        y, z = c * dy - s * dz + yc, s * dy + c * dz + zc
+    pitch = a2 + a3 + a4
+    c1, s1 = math.cos(t1), math.sin(t1)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    # R = Rz(t1) Rx(pitch) Ry(a5)  (M's rotation is the identity for this shape)
+    r00, r01, r02 = c5, 0.0, s5
+    r10, r11, r12 = sp * s5, cp, -sp * c5
+    r20, r21, r22 = -cp * s5, sp, cp * c5
+    return np.array([
+        [c1 * r00 - s1 * r10, c1 * r01 - s1 * r11, c1 * r02 - s1 * r12, c1 * x - s1 * y],
+        [s1 * r00 + c1 * r10, s1 * r01 + c1 * r11, s1 * r02 + c1 * r12, s1 * x + c1 * y],
+        [r20, r21, r22, z],
+        [0.0, 0.0, 0.0, 1.0],
+    ])
+
+
+def fk_batch(model: ArmModel, q) -> np.ndarray:
+    """(N, 5) joint angles -> (N, 4, 4) poses; the batched form of :func:`fk`."""
+    q = np.asarray(q, dtype=float).reshape(-1, 5)
+    n = len(q)
+    sh = _shape(model)
+    if sh is None:
+        return np.stack([fk_poe(model, qi) for qi in q]) if n else np.zeros((0, 4, 4))
+    M = sh.M
+    a5 = sh.roll_sign * q[:, 4]
+    c5, s5 = np.cos(a5), np.sin(a5)
+    px, pz = M[0, 3] - sh.roll_point[0], M[2, 3] - sh.roll_point[1]
+    x = c5 * px + s5 * pz + sh.roll_point[0]
+    z = -s5 * px + c5 * pz + sh.roll_point[1]
+    y = np.full(n, M[1, 3])
+    (y2, z2), (y3, z3), (y4, z4) = sh.points
+    a2, a3, a4 = sh.signs[0] * q[:, 1], sh.signs[1] * q[:, 2], sh.signs[2] * q[:, 3]
+    for a, yc, zc in ((a4, y4, z4), (a3, y3, z3), (a2, y2, z2)):
+        c, s = np.cos(a), np.sin(a)
+        dy, dz = y - yc, z - zc
+        y, z = c * dy - s * dz + yc, s * dy + c * dz + zc
+    pitch = a2 + a3 + a4
+    c1, s1 = np.cos(q[:, 0]), np.sin(q[:, 0])
+    cp, sp = np.cos(pitch), np.sin(pitch)
+    T = np.zeros((n, 4, 4))
+    r10, r12 = sp * s5, -sp * c5
+    T[:, 0, 0] = c1 * c5 - s1 * r10
+    T[:, 0, 1] = -s1 * cp
+    T[:, 0, 2] = c1 * s5 - s1 * r12
+    T[:, 1, 0] = s1 * c5 + c1 * r10
+    T[:, 1, 1] = c1 * cp
+    T[:, 1, 2] = s1 * s5 + c1 * r12
+    T[:, 2, 0] = -cp * s5
+    T[:, 2, 1] = sp
+    T[:, 2, 2] = cp * c5
+    T[:, 0, 3] = c1 * x - s1 * y
+    T[:, 1, 3] = s1 * x + c1 * y
+    T[:, 2, 3] = z
+    T[:, 3, 3] = 1.0
+    return T
+
+
+def approach_pitch(T) -> float:
+    """The IK's psi of a gripper pose: pitch of the gripper axis (its y column) in the vertical plane
+    through the gripper point, from the outward horizontal. -pi/2 = pointing down."""
+    T = np.asarray(T)
+    x, y = T[0, 3], T[1, 3]
+    heading = math.atan2(-x, y)
+    d = T[:3, 1]
+    outward = -math.sin(heading) * d[0] + math.cos(heading) * d[1]
+    return math.atan2(d[2], outward)
+
+
+# ---------------------------------------------------------------------------------------------
+# Inverse kinematics (seed §IV)
+# ---------------------------------------------------------------------------------------------
+class IKSolutions(NamedTuple):
+    """Every candidate of :func:`ik` in preference order (K = 4 per psi).
+
+    For each psi of the preference list, in order: front/elbow-up, front/elbow-down (the seed's
+    2 candidates), then over-the-top/elbow-up, over-the-top/elbow-down. Batched results carry a
+    leading N axis on every field.
+    """
+
+    q: np.ndarray  # (K, 5) joint angles, each wrapped to (-pi, pi]
+    psi: np.ndarray  # (K,) the requested psi of each candidate
+    elbow_up: np.ndarray  # (K,) bool
+    flipped: np.ndarray  # (K,) bool: over-the-top branch (theta1 + pi)
+    reachable: np.ndarray  # (K,) bool: the seed's reachability flag (law of cosines solvable)
+    within_limits: np.ndarray  # (K,) bool: every joint inside the model's limits
+
+    @property
+    def valid(self) -> np.ndarray:
+        return self.reachable & self.within_limits
+
+
+def _as_psis(psis) -> tuple[float, ...]:
+    if psis is None:
+        return DEFAULT_PSIS
+    if isinstance(psis, (int, float)):
+        return (float(psis),)
+    return tuple(float(p) for p in psis)
+
+
+def _is_vertical(psi: float) -> bool:
+    return abs(wrap_angle(psi + HALF_PI)) < 1e-9
+
+
+def ik(model: ArmModel, position, psis: Sequence[float] | float | None = None, *,
+       block_yaw: float | None = None, roll: float | None = None, eta: float = 0.0,
+       yaw_symmetry: float = CUBE_SYMMETRY) -> IKSolutions:
+    """All IK candidates for gripper point ``position`` (x, y, z) and each wrist angle in ``psis``.
+
+    theta5: ``roll`` if given (the wrist roll theta5 would have with theta1 facing the target, i.e.
+    the ZXY phi of a front-facing pose); else, for a vertical psi with a ``block_yaw``,
+    theta1 - block_yaw folded by ``yaw_symmetry`` (seed §IV, corrected); else 0.
+    ``eta`` is the seed's gravity adjustment (0 = none).
+    """
+    x, y, z = (float(c) for c in position)
+    psis = _as_psis(psis)
+    l0, l3, l4 = model.l0, model.l3, model.l4
+    L = model.upper_arm_length
+    alpha = math.atan2(model.l2, model.l1)  # seed: alpha = atan(l2 / l1)
+    lo = model.joint_limits[:, 0]
+    hi = model.joint_limits[:, 1]
+    lo1, lo2, lo3, lo4, lo5 = (float(v) - 1e-9 for v in lo)
+    hi1, hi2, hi3, hi4, hi5 = (float(v) + 1e-9 for v in hi)
+
+    theta1 = math.atan2(-x, y)  # seed: theta1 = -atan(x / y)
+    r_ee = math.hypot(x, y)  # seed: r_ee = sqrt(x^2 + y^2)
+    s_ee = z - l0  # seed: s_ee = z - l0
+    theta1_flip = wrap_angle(theta1 + PI)
+    denom = 2.0 * L * l3
+    base = L * L + l3 * l3
+
+    qs: list[float] = []
+    reach_flags: list[bool] = []
+    limit_flags: list[bool] = []
+    for psi in psis:
+        cpsi, spsi = math.cos(psi), math.sin(psi)
+        # wrist centre (seed: r = r_ee - l4 cos(-psi), s = s_ee + l4 sin(-psi))
+        r = r_ee - l4 * cpsi
+        s = s_ee - l4 * spsi
+        if eta:  # gravity adjustment: pull the wrist back in proportion to r^2
+            r, s = r - eta * r * r * cpsi, s - eta * r * r * spsi
+        d2 = r * r + s * s
+        cos_b = (base - d2) / denom  # seed: beta = +-acos((l1^2+l2^2+l3^2-(r^2+s^2)) / (2 sqrt(l1^2+l2^2) l3))
+        reachable = abs(cos_b) <= 1.0 + 1e-12
+        cos_b = min(1.0, max(-1.0, cos_b))
+        b = math.acos(cos_b)
+        # rho = atan(l3 sin(pi - beta) / (sqrt(l1^2+l2^2) + l3 cos(pi - beta))); sign follows beta
+        rho = math.atan2(l3 * math.sin(b), L - l3 * cos_b)
+        if roll is not None:
+            t5_front = wrap_angle(roll)
+            t5_flip = wrap_angle(roll - PI)  # Rz(t1+pi) Rx(pi-psi) Ry(t5) = Rz(t1) Rx(psi) Ry(t5+pi)
+        elif block_yaw is not None and _is_vertical(psi):
+            t5_front = fold_angle(theta1 - block_yaw, yaw_symmetry)
+            t5_flip = fold_angle(theta1_flip - block_yaw, yaw_symmetry)
+        else:
+            t5_front = t5_flip = 0.0
+        # front branch (the seed's) and the over-the-top branch: mirrored wrist (-r, s), pitch pi - psi
+        for t1, gamma, p, t5 in ((theta1, math.atan2(s, r), psi, t5_front),
+                                 (theta1_flip, math.atan2(s, -r), PI - psi, t5_flip)):
+            for sign in (1.0, -1.0):  # elbow up (beta > 0), elbow down (beta < 0)
+                t3 = sign * b - alpha - HALF_PI  # seed: theta3 = beta - alpha - pi/2
+                t2 = HALF_PI - alpha - sign * rho - gamma  # seed: theta2 = pi/2 - alpha - rho - gamma
+                t4 = wrap_angle(t2 - t3 + p)  # seed: theta4 = theta2 - theta3 + psi
+                t2 = wrap_angle(t2)
+                t3 = wrap_angle(t3)  # elbow-down beta near -pi puts theta3 below -pi
+                qs += (t1, t2, t3, t4, t5)
+                reach_flags.append(reachable)
+                limit_flags.append(lo1 <= t1 <= hi1 and lo2 <= t2 <= hi2 and lo3 <= t3 <= hi3
+                                   and lo4 <= t4 <= hi4 and lo5 <= t5 <= hi5)
+    n = len(psis)
+    return IKSolutions(
+        q=np.array(qs).reshape(4 * n, 5),
+        psi=np.repeat(np.array(psis), 4),
+        elbow_up=np.tile(np.array([True, False, True, False]), n),
+        flipped=np.tile(np.array([False, False, True, True]), n),
+        reachable=np.array(reach_flags),
+        within_limits=np.array(limit_flags),
+    )
+
+
+def ik_batch(model: ArmModel, positions, psis: Sequence[float] | float | None = None, *,
+             block_yaw=None, eta: float = 0.0, yaw_symmetry: float = CUBE_SYMMETRY) -> IKSolutions:
+    """Batched :func:`ik`: (N, 3) targets (``block_yaw`` None, a scalar or (N,)) -> fields with a leading N.
+
+    Candidate order per target is the same as :func:`ik`: for each psi, front up/down, flipped up/down.
+    """
+    P = np.asarray(positions, dtype=float).reshape(-1, 3)
+    N = len(P)
+    psis_t = _as_psis(psis)
+    psi = np.array(psis_t)[None, :]  # (1, n)
+    L = model.upper_arm_length
+    alpha = math.atan2(model.l2, model.l1)
+    l3, l4 = model.l3, model.l4
+    theta1 = np.arctan2(-P[:, 0], P[:, 1])[:, None]
+    r_ee = np.hypot(P[:, 0], P[:, 1])[:, None]
+    s_ee = (P[:, 2] - model.l0)[:, None]
+    cpsi, spsi = np.cos(psi), np.sin(psi)
+    r = r_ee - l4 * cpsi  # (N, n)
+    s = s_ee - l4 * spsi
+    if eta:
+        r, s = r - eta * r * r * cpsi, s - eta * r * r * spsi
+    cos_b = (L * L + l3 * l3 - (r * r + s * s)) / (2.0 * L * l3)
+    reachable = np.abs(cos_b) <= 1.0 + 1e-12
+    cos_b = np.clip(cos_b, -1.0, 1.0)
+    b = np.arccos(cos_b)
+    rho = np.arctan2(l3 * np.sin(b), L - l3 * cos_b)
+    gamma_front = np.arctan2(s, r)
+    gamma_flip = np.arctan2(s, -r)
+    theta1_flip = wrap_angle(theta1 + PI)
+
+    q = np.empty((N, len(psis_t), 4, 5))
+    t3_up = b - alpha - HALF_PI
+    t3_down = -b - alpha - HALF_PI
+    base2 = HALF_PI - alpha
+    q[:, :, 0, 2] = t3_up
+    q[:, :, 1, 2] = t3_down
+    q[:, :, 2, 2] = t3_up
+    q[:, :, 3, 2] = t3_down
+    for k, (gamma, sign, p) in enumerate(((gamma_front, 1.0, psi), (gamma_front, -1.0, psi),
+                                          (gamma_flip, 1.0, PI - psi), (gamma_flip, -1.0, PI - psi))):
+        t2 = base2 - sign * rho - gamma
+        q[:, :, k, 3] = wrap_angle(t2 - q[:, :, k, 2] + p)
+        q[:, :, k, 1] = wrap_angle(t2)
+    q[:, :, :, 2] = wrap_angle(q[:, :, :, 2])
+    q[:, :, 0:2, 0] = theta1[:, :, None]
+    q[:, :, 2:4, 0] = theta1_flip[:, :, None]
+    q[..., 4] = 0.0
+    if block_yaw is not None:
+        yaw = np.broadcast_to(np.asarray(block_yaw, dtype=float), (N,))[:, None]
+        vertical = np.abs(wrap_angle(psi + HALF_PI)) < 1e-9  # (1, n)
+        half = 0.5 * yaw_symmetry
+        fold = lambda a: half - np.mod(half - a, yaw_symmetry)  # noqa: E731
+        t5_front = np.where(vertical, fold(theta1 - yaw), 0.0)
+        t5_flip = np.where(vertical, fold(theta1_flip - yaw), 0.0)
+        q[:, :, 0:2, 4] = t5_front[:, :, None]
+        q[:, :, 2:4, 4] = t5_flip[:, :, None]
+    q = q.reshape(N, -1, 5)
+    lo = model.joint_limits[:, 0] - 1e-9
+    hi = model.joint_limits[:, 1] + 1e-9
+    within = np.all((q >= lo) & (q <= hi), axis=-1)
+    K = q.shape[1]
+    return IKSolutions(
+        q=q,
+        psi=np.broadcast_to(np.repeat(np.array(psis_t), 4), (N, K)),
+        elbow_up=np.broadcast_to(np.tile([True, False, True, False], len(psis_t)), (N, K)),
+        flipped=np.broadcast_to(np.tile([False, False, True, True], len(psis_t)), (N, K)),
+        reachable=np.repeat(reachable, 4, axis=1),
+        within_limits=within,
+    )
+
+
+def choose(solutions: IKSolutions, position=None, *, allow_flipped: bool = True) -> np.ndarray:
+    """The first valid candidate in preference order, or :class:`Unreachable` saying why."""
+    valid = solutions.valid
+    if not allow_flipped:
+        valid = valid & ~solutions.flipped
+    hits = np.flatnonzero(valid)
+    if len(hits):
+        return solutions.q[hits[0]].copy()
+    where = "" if position is None else " ({:.0f}, {:.0f}, {:.0f}) mm".format(*(1000 * np.asarray(position)))
+    psis = ", ".join(f"{math.degrees(p):.0f}" for p in dict.fromkeys(solutions.psi.tolist()))
+    if not solutions.reachable.any():
+        raise Unreachable(f"target{where} is out of the arm's reach for every wrist angle psi in [{psis}] deg")
+    raise Unreachable(f"target{where} is reachable only outside the joint limits for psi in [{psis}] deg")
+
+
+def solve(model: ArmModel, position, psis=None, **kwargs) -> np.ndarray:
+    """``choose(ik(...))``: joint angles for the most preferred valid candidate."""
+    return choose(ik(model, position, psis, **kwargs), position)
+
+
+def pose_targets(T) -> tuple[np.ndarray, float, float]:
+    """(position, psi, roll) of a gripper pose, in the terms :func:`ik` takes.
+
+    ``roll`` is the wrist roll theta5 the pose has when theta1 faces the target:
+    Rz(heading)^T R = Rx(psi) Ry(roll), whose first row is (cos roll, 0, sin roll).
+    """
+    T = np.asarray(T)
+    p = T[:3, 3].copy()
+    psi = approach_pitch(T)
+    heading = math.atan2(-p[0], p[1])
+    Rf = rot_z(heading).T @ T[:3, :3]
+    return p, psi, math.atan2(Rf[0, 2], Rf[0, 0])
+
+
+def ik_pose(model: ArmModel, T, **kwargs) -> IKSolutions:
+    """All candidates reaching the full gripper pose T (position, pitch psi and wrist roll)."""
+    p, psi, roll = pose_targets(T)
+    return ik(model, p, [psi], roll=roll, **kwargs)
