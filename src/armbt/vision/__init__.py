@@ -1,0 +1,1 @@
+"""Vision: AprilTag board layout and tag images, camera calibration, block detection."""
