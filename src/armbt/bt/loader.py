@@ -1,0 +1,641 @@
+"""Load a tree file: parse (with line/col), resolve includes/params/``$refs``, validate everything, and
+build the py_trees tree.
+
+* :func:`load_tree` -> :class:`TreeSpec` or raises :class:`~armbt.bt.problems.TreeInvalid` listing
+  **every** problem as ``path:line:col: message``.
+* :func:`validate_file` -> list of problems (empty = valid).
+* :func:`build` turns a :class:`TreeSpec` into a py_trees behaviour bound to a
+  :class:`~armbt.bt.skill.RunContext` (backend, blackboard, clock).
+
+The language itself is documented in ``docs/trees.md``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import os
+import re
+import sys
+from dataclasses import dataclass, field
+from typing import Any
+
+import py_trees
+import yaml
+from py_trees.common import ParallelPolicy
+
+from . import nodes  # noqa: F401  (registers the built-in leaves)
+from .problems import Loc, Problem, TreeInvalid, did_you_mean
+from .skill import REGISTRY, ParamError, Param, Ref, Registry, RunContext, SkillInfo, get_field
+from .source import Val, from_plain, parse_yaml
+
+TOP_KEYS = ("tree", "doc", "imports", "params", "inputs", "root")
+COMPOSITES = {"sequence": "sequence", "selector": "selector", "fallback": "selector", "parallel": "parallel"}
+COMPOSITE_PARAMS = {
+    "sequence": [Param("memory", "bool", default=True, doc="resume at the running child (true) or restart from the first child every tick (false)")],
+    "selector": [Param("memory", "bool", default=True, doc="resume at the running child (true) or re-try higher-priority children every tick (false)")],
+    "parallel": [
+        Param("memory", "bool", default=True, doc="do not re-tick children that already succeeded (py_trees 'synchronise')"),
+        Param("policy", "choice", choices=("all", "one"), default="all", doc="succeed when all children succeed, or when one does"),
+    ],
+}
+_SECONDS = Param("seconds", "float", unit="s", range=(0.0, None), doc="backend-clock seconds")
+DECORATORS: dict[str, list[Param]] = {
+    "retry": [Param("attempts", "int", range=(1, None), doc="total attempts before FAILURE")],
+    "repeat": [Param("count", "int", range=(1, None), doc="successful runs needed")],
+    "repeat_until_failure": [],
+    "timeout": [_SECONDS],
+    "wait": [_SECONDS],
+    "delay": [_SECONDS],
+    "inverter": [],
+    "force_success": [],
+    "force_failure": [],
+    "once": [],
+}
+LOOPS = ("while", "until")
+KEYWORDS = tuple(COMPOSITES) + tuple(DECORATORS) + LOOPS + ("include",)
+_REF = re.compile(r"^\$([A-Za-z_][A-Za-z0-9_]*)((?:\.[A-Za-z0-9_-]+)*)$")
+_BAD = object()  # a value that already produced a problem
+
+
+@dataclass
+class NodeSpec:
+    """One validated node. ``kind`` is a composite/decorator/loop keyword, ``include``, or ``skill``."""
+
+    kind: str
+    name: str
+    loc: Loc
+    args: dict = field(default_factory=dict)
+    children: list = field(default_factory=list)
+    skill: SkillInfo | None = None
+
+    @property
+    def label(self) -> str:
+        return self.skill.name if self.skill else self.kind
+
+    def walk(self):
+        yield self
+        for child in self.children:
+            yield from child.walk()
+
+
+@dataclass
+class TreeSpec:
+    name: str
+    path: str
+    root: NodeSpec
+    params: dict
+    doc: str = ""
+    imports: list = field(default_factory=list)
+
+    def count(self) -> int:
+        return sum(1 for n in self.root.walk() if n.kind != "include")
+
+
+@dataclass
+class _Scope:
+    path: str
+    params: dict  # name -> (value, loc)
+    stack: tuple  # absolute paths of the files being loaded (include chain)
+
+
+class _Loader:
+    def __init__(self, registry: Registry):
+        self.registry = registry
+        self.problems: list[Problem] = []
+        self.written: set[str] = set()
+        self.imported: list[str] = []
+
+    def problem(self, loc: Loc, message: str) -> None:
+        self.problems.append(Problem(loc, message))
+
+    # ------------------------------------------------------------------ files
+    def load_file(self, path: str, overrides: dict, stack: tuple = (), from_loc: Loc | None = None) -> tuple:
+        real = os.path.realpath(path)
+        if real in stack:
+            chain = [os.path.basename(p) for p in stack[stack.index(real):]] + [os.path.basename(real)]
+            self.problem(from_loc, f"include cycle: {' -> '.join(chain)}")
+            return None, {}, None
+        try:
+            with open(path, encoding="utf-8") as handle:
+                text = handle.read()
+        except FileNotFoundError:
+            if from_loc is None:
+                self.problem(Loc(path), "file not found")
+            else:
+                self.problem(from_loc, f"include file '{path}' not found")
+            return None, {}, None
+        except (OSError, UnicodeDecodeError) as error:
+            self.problem(from_loc or Loc(path), f"cannot read '{path}': {error}")
+            return None, {}, None
+        top, problems = parse_yaml(text, path)
+        self.problems.extend(problems)
+        if top is None:
+            return None, {}, None
+        if top.kind != "map":
+            self.problem(top.loc, "a tree file is a mapping with at least 'root:'")
+            return None, {}, None
+        for key, loc in top.keys.items():
+            if key not in TOP_KEYS:
+                self.problem(loc, f"unknown top-level key '{key}'{did_you_mean(key, TOP_KEYS)} (allowed: {', '.join(TOP_KEYS)})")
+        for key in ("tree", "doc"):
+            if key in top.items and not isinstance(top.items[key].value, str):
+                self.problem(top.items[key].loc, f"'{key}' must be a string")
+        name_val = top.items.get("tree")
+        name = name_val.value if name_val is not None and isinstance(name_val.value, str) else os.path.splitext(os.path.basename(path))[0]
+        self.load_imports(top.items.get("imports"), path)
+        if "inputs" in top.items:
+            inputs = top.items["inputs"]
+            if inputs.kind != "seq" or any(not isinstance(i.value, str) for i in inputs.items):
+                self.problem(inputs.loc, "'inputs' must be a list of blackboard key names")
+            else:
+                self.written.update(i.value for i in inputs.items)
+        params = self.load_params(top.items.get("params"), overrides, path, from_loc)
+        scope = _Scope(path, params, stack + (real,))
+        if "root" not in top.items:
+            self.problem(top.loc, "missing 'root:' (the tree's top node)")
+            return None, params, name
+        root = self.node(top.items["root"], scope)
+        doc = top.items["doc"].value if "doc" in top.items else ""
+        return root, {k: v for k, (v, _) in params.items()}, (name, doc)
+
+    def load_imports(self, val: Val | None, path: str) -> None:
+        if val is None:
+            return
+        items = val.items if val.kind == "seq" else [val] if val.kind == "scalar" else None
+        if items is None:
+            self.problem(val.loc, "'imports' must be a list of module names or .py files")
+            return
+        for item in items:
+            if not isinstance(item.value, str) or item.kind != "scalar":
+                self.problem(item.loc, "'imports' entries must be module names or .py file paths")
+                continue
+            error = import_skills(item.value, os.path.dirname(os.path.abspath(path)))
+            if error:
+                self.problem(item.loc, error)
+            else:
+                self.imported.append(item.value)
+
+    def load_params(self, val: Val | None, overrides: dict, path: str, from_loc: Loc | None) -> dict:
+        declared: dict[str, tuple[Param, Val | None]] = {}
+        if val is not None:
+            if val.kind != "map":
+                self.problem(val.loc, "'params' must be a mapping of name: default")
+            else:
+                for pname, pval in val.items.items():
+                    if not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", pname):
+                        self.problem(val.keys[pname], f"param name '{pname}' is not a plain identifier")
+                        continue
+                    declared[pname] = self.param_decl(pname, pval)
+        values: dict[str, tuple[Any, Loc]] = {}
+        for oname, (ovalue, oloc) in overrides.items():
+            if oname not in declared:
+                where = "the tree" if from_loc is None else f"'{os.path.basename(path)}'"
+                self.problem(oloc, f"{where} has no param '{oname}'{did_you_mean(oname, declared)}")
+        for pname, (param, default_val) in declared.items():
+            if pname in overrides:
+                value, loc = overrides[pname]
+            elif not param.required:
+                value, loc = param.default, (default_val.loc if default_val is not None else Loc(path))
+            else:
+                loc = from_loc or Loc(path)
+                if from_loc is None:
+                    self.problem(val.keys[pname], f"param '{pname}' has no default and no value (give --param {pname}=...)")
+                else:
+                    self.problem(from_loc, f"'{os.path.basename(path)}' needs param '{pname}' (it has no default)")
+                continue
+            if param.type != "any":
+                try:
+                    value = param.coerce(value)
+                except ParamError as error:
+                    self.problem(loc, f"param '{pname}': {error}")
+                    continue
+            values[pname] = (value, loc)
+        return values
+
+    def param_decl(self, pname: str, pval: Val) -> tuple[Param, Val | None]:
+        long_keys = {"default", "type", "unit", "doc", "min", "max", "choices"}
+        if pval.kind == "map" and pval.items and set(pval.items) <= long_keys and ("default" in pval.items or "type" in pval.items):
+            spec = {k: v.plain() for k, v in pval.items.items()}
+            kwargs: dict[str, Any] = {"name": pname, "type": spec.get("type", "any"), "doc": spec.get("doc", "")}
+            if "unit" in spec:
+                kwargs["unit"] = spec["unit"]
+            if "min" in spec or "max" in spec:
+                kwargs["range"] = (spec.get("min"), spec.get("max"))
+            if "choices" in spec:
+                kwargs["choices"] = spec["choices"]
+            default_val = pval.items.get("default")
+            if default_val is not None:
+                kwargs["default"] = self.subst(default_val, None)
+            try:
+                return Param(**kwargs), default_val
+            except (ValueError, TypeError) as error:
+                self.problem(pval.loc, f"param '{pname}': {error}")
+                return Param(pname, "any", default=kwargs.get("default")), default_val
+        return Param(pname, "any", default=self.subst(pval, None)), pval
+
+    # ------------------------------------------------------------------ values
+    def subst(self, val: Val, scope: _Scope | None, check: bool = True) -> Any:
+        """A Val -> plain value with ``$param`` substituted and ``$key`` turned into :class:`Ref`."""
+        if val.kind == "map":
+            out = {k: self.subst(v, scope, check) for k, v in val.items.items()}
+            return _BAD if any(v is _BAD for v in out.values()) else out
+        if val.kind == "seq":
+            out = [self.subst(v, scope, check) for v in val.items]
+            return _BAD if any(v is _BAD for v in out) else out
+        value = val.value
+        if not isinstance(value, str) or not value.startswith("$"):
+            return value
+        if value.startswith("$$"):
+            return value[1:]
+        match = _REF.match(value)
+        if not match:
+            self.problem(val.loc, f"bad reference '{value}' (write $name or $name.field)")
+            return _BAD
+        name, rest = match.group(1), match.group(2)
+        fields = tuple(rest[1:].split(".")) if rest else ()
+        if scope is not None and name in scope.params:
+            result, _ = scope.params[name]
+            for f in fields:
+                if isinstance(result, Ref):
+                    result = Ref(result.key, result.fields + (f,))
+                    continue
+                try:
+                    result = get_field(result, f, value)
+                except Exception:
+                    self.problem(val.loc, f"'{value}': param '{name}' has no field '{f}'")
+                    return _BAD
+            if check:
+                self.check_refs(result, val.loc, f" (via param '{name}')")
+            return result
+        if scope is not None and check and name not in self.written:
+            candidates = list(self.written) + list(scope.params)
+            self.problem(val.loc, f"'{value}' is not a param and no node before it writes blackboard key '{name}'"
+                                  f"{did_you_mean(name, candidates)}")
+            return _BAD
+        return Ref(name, fields)
+
+    def check_refs(self, value: Any, loc: Loc, note: str = "") -> None:
+        if isinstance(value, Ref):
+            if value.key not in self.written:
+                self.problem(loc, f"'{value}'{note} reads blackboard key '{value.key}', which no node before it writes"
+                                  f"{did_you_mean(value.key, self.written)}")
+        elif isinstance(value, dict):
+            for v in value.values():
+                self.check_refs(v, loc, note)
+        elif isinstance(value, list):
+            for v in value:
+                self.check_refs(v, loc, note)
+
+    def args(self, what: str, schema: list[Param], body: Val | None, scope: _Scope, skip: tuple = (), runtime_refs: bool = False) -> dict:
+        """Validate a mapping of arguments against ``schema``; returns name -> SI value."""
+        given = body.items if body is not None and body.kind == "map" else {}
+        by_name = {p.name: p for p in schema}
+        out: dict[str, Any] = {}
+        for key, kval in given.items():
+            if key in skip:
+                continue
+            if key not in by_name:
+                if by_name:
+                    self.problem(body.keys[key], f"'{what}' has no parameter '{key}'{did_you_mean(key, by_name)}"
+                                                 f" (parameters: {', '.join(by_name)})")
+                else:
+                    self.problem(body.keys[key], f"'{what}' takes no parameters, got '{key}'")
+        for p in schema:
+            if p.name in given:
+                kval = given[p.name]
+                value = self.subst(kval, scope)
+                if value is _BAD:
+                    continue
+                if not runtime_refs and _has_ref(value):
+                    self.problem(kval.loc, f"'{what}' parameter '{p.name}' must be known when the tree is built "
+                                           "(blackboard references are not allowed here)")
+                    continue
+                try:
+                    out[p.name] = p.coerce(value)
+                except ParamError as error:
+                    self.problem(kval.loc, f"'{what}' parameter '{p.name}': {error}")
+            elif p.required:
+                loc = body.loc if body is not None else scope.path
+                self.problem(loc if isinstance(loc, Loc) else Loc(loc), f"'{what}' is missing required parameter '{p.name}'")
+            else:
+                out[p.name] = p.default
+        return out
+
+    # ------------------------------------------------------------------ nodes
+    def node(self, val: Val, scope: _Scope) -> NodeSpec | None:
+        if val.kind == "scalar" and isinstance(val.value, str):
+            kind, body, name, kloc = val.value, None, None, val.loc
+        elif val.kind == "map":
+            kinds = [k for k in val.items if k != "name"]
+            if not kinds:
+                self.problem(val.loc, "a node needs a kind (a skill, composite or decorator), e.g. {sequence: [...]}")
+                return None
+            if len(kinds) > 1:
+                self.problem(val.keys[kinds[1]], f"a node has exactly one kind, got {', '.join(repr(k) for k in kinds)}"
+                                                 " (put several nodes in a list under a composite)")
+                return None
+            kind = kinds[0]
+            body, kloc = val.items[kind], val.keys[kind]
+            name = None
+            if "name" in val.items:
+                nval = val.items["name"]
+                if isinstance(nval.value, str) and nval.kind == "scalar":
+                    name = nval.value
+                else:
+                    self.problem(nval.loc, "'name' must be a string")
+        else:
+            self.problem(val.loc, f"expected a node (e.g. 'home' or {{pickup: {{...}}}}), got {val.describe()}")
+            return None
+        if kind in COMPOSITES:
+            return self.composite(COMPOSITES[kind], kind, body, name, kloc, scope)
+        if kind in DECORATORS:
+            return self.decorator(kind, body, name, kloc, scope)
+        if kind in LOOPS:
+            return self.loop(kind, body, name, kloc, scope)
+        if kind == "include":
+            return self.include(body, name, kloc, scope)
+        info = self.registry.get(kind)
+        if info is None:
+            candidates = list(self.registry.names()) + list(KEYWORDS)
+            self.problem(kloc, f"unknown node kind or skill '{kind}'{did_you_mean(kind, candidates)}")
+            return None
+        return self.leaf(info, body, name, kloc, scope)
+
+    def leaf(self, info: SkillInfo, body: Val | None, name: str | None, loc: Loc, scope: _Scope) -> NodeSpec:
+        if body is not None and body.kind != "map" and not (body.kind == "scalar" and body.value is None):
+            self.problem(body.loc, f"parameters of '{info.name}' must be a mapping, got {body.describe()}")
+            body = None
+        args = self.args(info.name, list(info.params.values()), body, scope, runtime_refs=True)
+        for key in info.reads:
+            if key not in self.written:
+                self.problem(loc, f"'{info.name}' reads blackboard key '{key}', which no node before it writes")
+        for p in info.params.values():
+            if p.type == "key" and isinstance(args.get(p.name), str):
+                if p.writes:
+                    continue
+                if args[p.name] not in self.written:
+                    where = body.items[p.name].loc if body is not None and p.name in body.items else loc
+                    self.problem(where, f"'{info.name}' parameter '{p.name}' reads blackboard key '{args[p.name]}', "
+                                        f"which no node before it writes{did_you_mean(args[p.name], self.written)}")
+        for p in info.params.values():
+            if p.type == "key" and p.writes and isinstance(args.get(p.name), str):
+                self.written.add(args[p.name])
+        self.written.update(info.writes)
+        return NodeSpec("skill", name or info.name, loc, args, [], info)
+
+    def children_of(self, what: str, val: Val, scope: _Scope) -> list:
+        if val.kind != "seq":
+            self.problem(val.loc, f"the children of '{what}' must be a list, got {val.describe()}")
+            return []
+        out = [self.node(v, scope) for v in val.items]
+        return [c for c in out if c is not None]
+
+    def composite(self, kind: str, written_as: str, body: Val | None, name, loc: Loc, scope: _Scope) -> NodeSpec:
+        schema = COMPOSITE_PARAMS[kind]
+        children: list = []
+        had = False
+        if body is None or (body.kind == "scalar" and body.value is None):
+            args = self.args(written_as, schema, None, scope)
+        elif body.kind == "seq":
+            args = self.args(written_as, schema, None, scope)
+            had = bool(body.items)
+            children = self.children_of(written_as, body, scope)
+        elif body.kind == "map":
+            args = self.args(written_as, schema + [Param("children", "list")], body, scope, skip=("children",))
+            if "children" in body.items:
+                had = body.items["children"].kind != "seq" or bool(body.items["children"].items)
+                children = self.children_of(written_as, body.items["children"], scope)
+        else:
+            self.problem(body.loc, f"'{written_as}' takes a list of children (or {{memory: ..., children: [...]}}), got {body.describe()}")
+            return NodeSpec(kind, name or written_as, loc, {}, [])
+        if not had:
+            self.problem(loc, f"'{written_as}' has no children")
+        return NodeSpec(kind, name or written_as, loc, args, children)
+
+    def decorator(self, kind: str, body: Val | None, name, loc: Loc, scope: _Scope) -> NodeSpec | None:
+        schema = DECORATORS[kind]
+        is_none = body is None or (body.kind == "scalar" and body.value is None) or (body.kind == "map" and not body.items)
+        child_val: Val | None = None
+        args: dict = {}
+        if not is_none and body.kind == "map" and ("child" in body.items or "children" in body.items):
+            if "children" in body.items:
+                self.problem(body.keys["children"], f"'{kind}' takes exactly one child ('child:'), not 'children'")
+            args = self.args(kind, schema, body, scope, skip=("child", "children"))
+            child_val = body.items.get("child")
+        elif not is_none and body.kind == "seq":
+            n = len(body.items)
+            self.problem(body.loc, f"'{kind}' takes exactly one child, got a list of {n}"
+                                   + (" (wrap them in a sequence)" if n > 1 else ""))
+            args = self.args(kind, schema, None, scope) if not any(p.required for p in schema) else {}
+            return None
+        elif not schema and not is_none and (body.kind == "map" or isinstance(body.value, str)):
+            child_val = body  # shorthand: inverter: {pickup: {...}}
+        elif kind in ("wait", "delay") and not is_none and body.kind == "scalar":
+            args = self.args(kind, schema, Val("map", body.loc, items={"seconds": body}, keys={"seconds": body.loc}), scope)
+        else:
+            if not is_none and body.kind == "map":
+                args = self.args(kind, schema, body, scope)
+            elif schema and not is_none:
+                self.problem(body.loc, f"'{kind}' takes a mapping like {{{schema[0].name}: ..., child: ...}}, got {body.describe()}")
+                return None
+            if kind not in ("wait", "delay") or is_none:
+                self.problem(loc, f"'{kind}' needs exactly one child" + (" ('child: ...')" if schema else ""))
+                if is_none:
+                    return None
+        if child_val is None:
+            if kind in ("wait", "delay") and "seconds" in args:
+                return NodeSpec("wait", name or kind, loc, args, [])
+            return None
+        child = self.node(child_val, scope)
+        return NodeSpec(kind, name or kind, loc, args, [child] if child else [])
+
+    def loop(self, kind: str, body: Val | None, name, loc: Loc, scope: _Scope) -> NodeSpec | None:
+        if body is None or body.kind != "map":
+            self.problem(loc, f"'{kind}' takes {{condition: <node>, child: <node>}}")
+            return None
+        for key, kloc in body.keys.items():
+            if key not in ("condition", "child"):
+                self.problem(kloc, f"'{kind}' has no parameter '{key}'{did_you_mean(key, ('condition', 'child'))} (it takes condition and child)")
+        missing = [k for k in ("condition", "child") if k not in body.items]
+        if missing:
+            self.problem(loc, f"'{kind}' needs {' and '.join(repr(m) for m in missing)}")
+        cond = self.node(body.items["condition"], scope) if "condition" in body.items else None
+        child = self.node(body.items["child"], scope) if "child" in body.items else None
+        if cond is None or child is None:
+            return None
+        return NodeSpec(kind, name or kind, loc, {}, [cond, child])
+
+    def include(self, body: Val | None, name, loc: Loc, scope: _Scope) -> NodeSpec | None:
+        if body is not None and body.kind == "scalar" and isinstance(body.value, str):
+            file_val, params_val = body, None
+        elif body is not None and body.kind == "map":
+            for key, kloc in body.keys.items():
+                if key not in ("file", "params"):
+                    self.problem(kloc, f"'include' has no parameter '{key}'{did_you_mean(key, ('file', 'params'))}")
+            file_val, params_val = body.items.get("file"), body.items.get("params")
+            if file_val is None:
+                self.problem(loc, "'include' needs 'file'")
+                return None
+        else:
+            self.problem(loc, "'include' takes a file name or {file: ..., params: {...}}")
+            return None
+        if not isinstance(file_val.value, str) or file_val.kind != "scalar":
+            self.problem(file_val.loc, "'include' file must be a string")
+            return None
+        overrides: dict = {}
+        if params_val is not None:
+            if params_val.kind != "map":
+                self.problem(params_val.loc, "'include' params must be a mapping")
+            else:
+                for pname, pval in params_val.items.items():
+                    value = self.subst(pval, scope)
+                    if value is not _BAD:
+                        overrides[pname] = (value, params_val.keys[pname])
+        path = os.path.normpath(os.path.join(os.path.dirname(scope.path), file_val.value))
+        root, params, _ = self.load_file(path, overrides, scope.stack, from_loc=file_val.loc)
+        if root is None:
+            return None
+        return NodeSpec("include", name or f"include {file_val.value}", loc, {"file": file_val.value, "params": params}, [root])
+
+
+def _has_ref(value: Any) -> bool:
+    from .skill import contains_ref
+
+    return contains_ref(value)
+
+
+def import_skills(spec: str, base_dir: str | None = None) -> str | None:
+    """Import a skill module (``my_pkg.skills``) or file (``my_skills.py``, relative to ``base_dir``).
+
+    Returns an error message, or None on success. Importing registers the module's ``@skill`` classes.
+    """
+    try:
+        if spec.endswith(".py"):
+            path = spec if os.path.isabs(spec) or base_dir is None else os.path.join(base_dir, spec)
+            if not os.path.exists(path):
+                return f"skills file '{spec}' not found"
+            modname = "armbt_user_" + re.sub(r"\W", "_", os.path.splitext(os.path.abspath(path))[0])
+            if modname in sys.modules:
+                return None
+            module_spec = importlib.util.spec_from_file_location(modname, path)
+            module = importlib.util.module_from_spec(module_spec)
+            sys.modules[modname] = module
+            try:
+                module_spec.loader.exec_module(module)
+            except BaseException:
+                del sys.modules[modname]
+                raise
+            return None
+        added = base_dir is not None and base_dir not in sys.path
+        if added:
+            sys.path.insert(0, base_dir)
+        try:
+            importlib.import_module(spec)
+        finally:
+            if added:
+                sys.path.remove(base_dir)
+        return None
+    except ModuleNotFoundError as error:
+        return f"cannot import '{spec}': {error}"
+    except Exception as error:  # a broken user module: one line, not a traceback
+        return f"cannot import '{spec}': {type(error).__name__}: {error}"
+
+
+def parse_param_overrides(items: list[str] | None) -> dict:
+    """``["n=3", "d=250 mm"]`` -> ``{"n": 3, "d": "250 mm"}`` (values parsed as YAML scalars/lists)."""
+    from ..errors import UsageError
+
+    out: dict[str, Any] = {}
+    for item in items or []:
+        if "=" not in item:
+            raise UsageError(f"--param expects name=value, got {item!r}")
+        key, text = item.split("=", 1)
+        key = key.strip()
+        try:
+            out[key] = yaml.safe_load(text) if text.strip() else ""
+        except yaml.YAMLError:
+            out[key] = text
+    return out
+
+
+def _dedupe(problems: list[Problem]) -> list[Problem]:
+    seen, out = set(), []
+    for p in problems:
+        if p not in seen:
+            seen.add(p)
+            out.append(p)
+    return out
+
+
+def load_tree(path: str, params: dict | None = None, registry: Registry | None = None) -> TreeSpec:
+    """Load and validate ``path``; ``params`` overrides the tree's params (values as from ``--param``)."""
+    loader = _Loader(registry or REGISTRY)
+    cli = Loc("<command line>")
+    overrides = {k: (v, cli) for k, v in (params or {}).items()}
+    root, values, meta = loader.load_file(path, overrides)
+    problems = _dedupe(loader.problems)
+    if problems or root is None:
+        raise TreeInvalid(problems or [Problem(Loc(path), "no tree")])
+    name, doc = meta
+    return TreeSpec(name, path, root, values, doc, loader.imported)
+
+
+def validate_file(path: str, params: dict | None = None, registry: Registry | None = None) -> list[Problem]:
+    """Every problem in ``path`` (and its includes); an empty list means the tree is valid."""
+    try:
+        load_tree(path, params, registry)
+    except TreeInvalid as error:
+        return error.problems
+    return []
+
+
+# ---------------------------------------------------------------------------------------------- build
+
+
+def build(tree: TreeSpec | NodeSpec, context: RunContext) -> py_trees.behaviour.Behaviour:
+    """Build the py_trees behaviour for a validated tree, bound to ``context``."""
+    spec = tree.root if isinstance(tree, TreeSpec) else tree
+    return _build(spec, context)
+
+
+def _build(spec: NodeSpec, ctx: RunContext) -> py_trees.behaviour.Behaviour:
+    where = str(spec.loc)
+    kind, a = spec.kind, spec.args
+    kids = [_build(c, ctx) for c in spec.children]
+    if kind == "skill":
+        node = spec.skill.cls(name=spec.name, params=dict(a), context=ctx, where=where)
+    elif kind == "include":
+        return kids[0]
+    elif kind == "sequence":
+        node = py_trees.composites.Sequence(spec.name, memory=a["memory"], children=kids)
+    elif kind == "selector":
+        node = py_trees.composites.Selector(spec.name, memory=a["memory"], children=kids)
+    elif kind == "parallel":
+        policy = ParallelPolicy.SuccessOnAll(synchronise=a["memory"]) if a["policy"] == "all" \
+            else ParallelPolicy.SuccessOnOne()
+        node = py_trees.composites.Parallel(spec.name, policy=policy, children=kids)
+    elif kind == "retry":
+        node = py_trees.decorators.Retry(spec.name, kids[0], num_failures=a["attempts"])
+    elif kind == "repeat":
+        node = py_trees.decorators.Repeat(spec.name, kids[0], num_success=a["count"])
+    elif kind == "repeat_until_failure":
+        node = nodes.RepeatUntilFailure(spec.name, kids[0])
+    elif kind == "timeout":
+        node = nodes.Timeout(spec.name, kids[0], a["seconds"], ctx, where)
+    elif kind in ("wait", "delay"):
+        node = nodes.Delay(spec.name, kids[0], a["seconds"], ctx, where) if kids else nodes.Wait(spec.name, a["seconds"], ctx, where)
+    elif kind == "inverter":
+        node = py_trees.decorators.Inverter(spec.name, kids[0])
+    elif kind == "force_success":
+        node = py_trees.decorators.FailureIsSuccess(spec.name, kids[0])
+    elif kind == "force_failure":
+        node = py_trees.decorators.SuccessIsFailure(spec.name, kids[0])
+    elif kind == "once":
+        node = nodes.Once(spec.name, kids[0])
+    elif kind in LOOPS:
+        node = nodes.While(spec.name, kids[0], kids[1], until=(kind == "until"))
+    else:  # pragma: no cover
+        raise AssertionError(kind)
+    node.where = where
+    return node

@@ -1,0 +1,230 @@
+"""The runner: tick a built tree at a fixed rate on the backend clock, stop, halt, summarise.
+
+Use::
+
+    from armbt.bt.runner import run_tree, exit_code, format_summary
+    summary = run_tree("trees/event1.yaml", backend, params={"n": 3}, rate=20.0, timeout=120.0,
+                       hooks=[tracer])
+    print(format_summary(summary)); sys.exit(exit_code(summary))
+
+``run_tree`` loads and validates the tree first (raising :class:`~armbt.bt.problems.TreeInvalid`
+before the backend sees a single command), builds it bound to the backend, and runs a
+:class:`Runner`. Each loop iteration: tick the tree once, call the per-tick hooks, stop if the tree
+finished, else advance the backend clock by one period (the sim steps physics; hardware sleeps).
+
+It stops on tree SUCCESS/FAILURE, ``timeout`` (backend seconds; status FAILURE), SIGINT
+(INTERRUPTED) or a :class:`~armbt.errors.DriverFault` (FAULT). Unless the tree finished on its
+own it is halted -- ``root.stop(INVALID)`` so every RUNNING leaf's ``terminate``/``halt`` runs -- and
+the arm is told to ``halt()``.
+
+**Hooks** (``hooks=[...]``): a plain callable is called as ``hook(runner)`` after every tick; an
+object may define any of ``on_start(runner)``, ``on_tick(runner)``, ``on_end(runner, summary)``.
+``on_end`` may add keys to the summary dict (e.g. ``summary["score"] = ...``): that is how later
+code extends it. During a hook, ``runner.root``, ``runner.context`` (blackboard, failures),
+``runner.ticks``, ``runner.clock.now()`` and ``runner.status`` describe the present tick.
+
+**Summary** keys: ``status`` (SUCCESS | FAILURE | INTERRUPTED | FAULT), ``reason`` (one line),
+``ticks``, ``robot_seconds``, ``wall_seconds``, ``failures`` (list of ``{node, reason, where, tick,
+time}`` in the order they happened: every ``Skill.fail`` and every ``timeout`` decorator firing),
+``tree``, ``rate``.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import threading
+import time
+from typing import Any, Callable, Iterable
+
+import py_trees
+from py_trees.common import Status
+
+from ..errors import ArmbtError, DriverFault
+from .loader import build, load_tree
+from .skill import Blackboard, RunContext
+
+SUCCESS, FAILURE, INTERRUPTED, FAULT = "SUCCESS", "FAILURE", "INTERRUPTED", "FAULT"
+EXIT_CODES = {SUCCESS: 0, FAILURE: 1, FAULT: 1, INTERRUPTED: 130}
+
+
+class Runner:
+    """Ticks ``root`` at ``rate`` Hz of backend time. See the module docstring."""
+
+    def __init__(self, root: py_trees.behaviour.Behaviour, context: RunContext, *, rate: float = 20.0,
+                 timeout: float | None = None, hooks: Iterable[Any] = (), max_ticks: int | None = None,
+                 handle_sigint: bool = True, tree_name: str = ""):
+        if rate <= 0:
+            raise ArmbtError(f"--rate must be positive, got {rate}")
+        self.root = root
+        self.context = context
+        self.clock = context.clock
+        self.rate = float(rate)
+        self.period = 1.0 / self.rate
+        self.timeout = timeout
+        self.max_ticks = max_ticks
+        self.handle_sigint = handle_sigint
+        self.tree_name = tree_name
+        self.tick_hooks: list[Callable] = []
+        self.start_hooks: list[Callable] = []
+        self.end_hooks: list[Callable] = []
+        for hook in hooks:
+            self.add_hook(hook)
+        self.ticks = 0
+        self.status = Status.INVALID
+        self._interrupted = False
+
+    def add_hook(self, hook: Any) -> None:
+        """Add a per-tick callable, or an object with on_start/on_tick/on_end methods."""
+        if hasattr(hook, "on_tick") or hasattr(hook, "on_start") or hasattr(hook, "on_end"):
+            if hasattr(hook, "on_start"):
+                self.start_hooks.append(hook.on_start)
+            if hasattr(hook, "on_tick"):
+                self.tick_hooks.append(hook.on_tick)
+            if hasattr(hook, "on_end"):
+                self.end_hooks.append(hook.on_end)
+        elif callable(hook):
+            self.tick_hooks.append(hook)
+        else:
+            raise TypeError(f"not a hook: {hook!r}")
+
+    def interrupt(self) -> None:
+        """Ask the loop to stop before the next tick (what SIGINT does)."""
+        self._interrupted = True
+
+    def tick_once(self) -> Status:
+        self.context.tick = self.ticks
+        self.root.tick_once()
+        self.ticks += 1
+        self.status = self.root.status
+        for hook in self.tick_hooks:
+            hook(self)
+        return self.status
+
+    def run(self) -> dict:
+        previous = None
+        if self.handle_sigint and threading.current_thread() is threading.main_thread():
+            previous = signal.signal(signal.SIGINT, lambda *_: self.interrupt())
+        wall0 = time.perf_counter()
+        robot0 = self.clock.now()
+        status, reason = FAILURE, ""
+        try:
+            for hook in self.start_hooks:
+                hook(self)
+            while True:
+                if self._interrupted:
+                    status, reason = INTERRUPTED, "interrupted (SIGINT)"
+                    break
+                result = self.tick_once()
+                if result == Status.SUCCESS:
+                    status, reason = SUCCESS, "tree succeeded"
+                    break
+                if result == Status.FAILURE:
+                    status, reason = FAILURE, "tree failed"
+                    break
+                if self._interrupted:
+                    status, reason = INTERRUPTED, "interrupted (SIGINT)"
+                    break
+                if self.max_ticks is not None and self.ticks >= self.max_ticks:
+                    status, reason = FAILURE, f"stopped after {self.max_ticks} ticks"
+                    break
+                self.clock.advance(self.period)
+                if self.timeout is not None and self.clock.now() - robot0 >= self.timeout - 1e-9:
+                    status, reason = FAILURE, f"timeout: {self.timeout:g} s of robot time passed"
+                    self.context.failures.append({"node": "runner", "reason": reason, "where": "",
+                                                  "tick": self.ticks, "time": self.clock.now()})
+                    break
+        except KeyboardInterrupt:
+            status, reason = INTERRUPTED, "interrupted (KeyboardInterrupt)"
+        except DriverFault as error:
+            status, reason = FAULT, f"driver fault: {error}"
+            self.context.failures.append({"node": _tip_name(self.root), "reason": reason, "where": "",
+                                          "tick": self.ticks, "time": self.clock.now()})
+        except ArmbtError as error:
+            status, reason = FAILURE, str(error)
+            self.context.failures.append({"node": _tip_name(self.root), "reason": reason, "where": "",
+                                          "tick": self.ticks, "time": self.clock.now()})
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
+        if status not in (SUCCESS,) and self.root.status == Status.RUNNING or status in (INTERRUPTED, FAULT):
+            self.halt()
+        if status == FAILURE and not self.context.failures:
+            self.context.failures.append({"node": _tip_name(self.root), "reason": "returned FAILURE",
+                                          "where": getattr(self.root.tip(), "where", "") if self.root.tip() else "",
+                                          "tick": self.ticks, "time": self.clock.now()})
+        summary = {
+            "status": status,
+            "reason": reason,
+            "tree": self.tree_name,
+            "ticks": self.ticks,
+            "rate": self.rate,
+            "robot_seconds": round(self.clock.now() - robot0, 9),
+            "wall_seconds": round(time.perf_counter() - wall0, 6),
+            "failures": list(self.context.failures),
+        }
+        for hook in self.end_hooks:
+            hook(self, summary)
+        return summary
+
+    def halt(self) -> None:
+        """Stop the tree (every RUNNING leaf's terminate runs) and halt the arm."""
+        try:
+            self.root.stop(Status.INVALID)
+        finally:
+            backend = self.context.backend
+            arm = getattr(backend, "arm", None)
+            if arm is not None:
+                try:
+                    arm.halt()
+                except Exception:  # the arm may be what faulted; the tree is stopped either way
+                    pass
+
+
+def _tip_name(root: py_trees.behaviour.Behaviour) -> str:
+    tip = root.tip()
+    return tip.name if tip is not None else root.name
+
+
+def run_tree(tree_file: str, backend: Any, params: dict | None = None, rate: float = 20.0,
+             timeout: float | None = None, hooks: Iterable[Any] = (), registry=None,
+             blackboard: dict | None = None, max_ticks: int | None = None, handle_sigint: bool = True) -> dict:
+    """Load + validate ``tree_file`` (raises TreeInvalid before touching ``backend``), build, run."""
+    spec = load_tree(tree_file, params, registry)
+    context = RunContext(backend=backend, blackboard=Blackboard(blackboard or {}))
+    root = build(spec, context)
+    runner = Runner(root, context, rate=rate, timeout=timeout, hooks=hooks, max_ticks=max_ticks,
+                    handle_sigint=handle_sigint, tree_name=spec.name)
+    return runner.run()
+
+
+def exit_code(summary: dict) -> int:
+    """0 success, 130 interrupted, 1 otherwise."""
+    return EXIT_CODES.get(summary["status"], 1)
+
+
+def format_summary(summary: dict) -> str:
+    """The one-screen summary the CLI prints."""
+    lines = [
+        f"result:        {summary['status']} ({summary.get('reason', '')})",
+        f"ticks:         {summary['ticks']} at {summary.get('rate', 0):g} Hz",
+        f"robot seconds: {summary['robot_seconds']:.3f}",
+        f"wall seconds:  {summary['wall_seconds']:.3f}",
+    ]
+    known = {"status", "reason", "ticks", "rate", "robot_seconds", "wall_seconds", "failures", "tree"}
+    for key, value in summary.items():
+        if key not in known:
+            lines.append(f"{key + ':':<15}{value}")
+    failures = summary.get("failures") or []
+    if failures:
+        lines.append(f"failures:      {len(failures)}")
+        for f in failures[-10:]:
+            where = f" [{f['where']}]" if f.get("where") else ""
+            lines.append(f"  - {f['node']}{where}: {f['reason']}")
+    return "\n".join(lines)
+
+
+def write_json_summary(summary: dict, path: str) -> None:
+    with open(path, "w", encoding="utf-8") as handle:
+        json.dump(summary, handle, indent=2, default=str)
+        handle.write("\n")

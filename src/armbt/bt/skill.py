@@ -1,0 +1,487 @@
+"""Skills: the leaves of a tree, their parameter schema, and the registry that names them.
+
+Writing a skill::
+
+    from armbt.bt import Skill, Param, skill, Status
+
+    @skill("move_to")
+    class MoveTo(Skill):
+        '''Move the gripper to a point and wait until the arm stops.'''   # first line = the doc
+
+        params = [
+            Param("target", "vector", unit="m", length=3, doc="point in the board frame"),
+            Param("speed", "float", unit="m", default=0.1, range=(0.0, 0.5), doc="..."),
+            Param("into", "key", writes=True, default="reached", doc="blackboard key to write"),
+        ]
+        reads = ["calibration"]      # blackboard keys read directly (not through params)
+        writes = []                  # blackboard keys written directly
+
+        def initialise(self):        # called when the leaf starts (status was not RUNNING)
+            self.arm.execute(plan(self.params["target"]))
+
+        def update(self):            # called every tick
+            if self.arm.is_moving():
+                return Status.RUNNING
+            if not close_enough():
+                return self.fail("stopped 12 mm short")    # reason goes to the summary and the trace
+            self.blackboard[self.params["into"]] = True
+            return Status.SUCCESS
+
+        def halt(self):              # only when interrupted while RUNNING (Ctrl-C, timeout, pre-emption)
+            self.arm.halt()
+
+``self.params`` holds the validated, SI-converted parameter values (defaults filled in); a parameter
+given as ``$key`` (a blackboard reference) is read from the blackboard each time it is accessed.
+``self.backend``, ``self.arm``, ``self.camera``, ``self.clock`` and ``self.blackboard`` come from the
+run's :class:`RunContext`. The standard py_trees ``terminate(new_status)`` still works too.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, Iterable
+
+import py_trees
+from py_trees.common import Status
+
+from ..drivers.base import Clock, ManualClock
+from ..errors import ArmbtError
+from ..units import UNITS, UnitError, parse_quantity
+from .problems import did_you_mean
+from .source import repr_scalar
+
+REQUIRED = object()  #: a Param default meaning "the tree must give a value"
+
+TYPES = ("float", "int", "bool", "str", "choice", "vector", "list", "dict", "any", "key")
+_ARTICLE = {"angle": "an angle"}
+
+
+def _a(dimension: str) -> str:
+    return _ARTICLE.get(dimension, f"a {dimension}")
+
+
+class ParamError(ValueError):
+    """A parameter value is wrong; the message is the user-facing explanation."""
+
+
+@dataclass(frozen=True)
+class Ref:
+    """A ``$key`` / ``$key.field`` reference to the blackboard, resolved when the value is read."""
+
+    key: str
+    fields: tuple = ()
+
+    def __str__(self) -> str:
+        return "$" + ".".join((self.key,) + tuple(str(f) for f in self.fields))
+
+    def resolve(self, blackboard: dict) -> Any:
+        try:
+            value = blackboard[self.key]
+        except KeyError:
+            raise BlackboardMissing(f"blackboard key '{self.key}' is not set (read as {self})") from None
+        for name in self.fields:
+            value = get_field(value, name, str(self))
+        return value
+
+
+class BlackboardMissing(ArmbtError):
+    """A ``$ref`` was read before anything wrote its key (validation catches most of these)."""
+
+
+def get_field(value: Any, name: str, where: str) -> Any:
+    """``value.name`` for ``$x.name``: a mapping key, a list index, or an attribute."""
+    if isinstance(value, dict):
+        if name in value:
+            return value[name]
+    elif isinstance(value, (list, tuple)):
+        if name.lstrip("-").isdigit() and -len(value) <= int(name) < len(value):
+            return value[int(name)]
+    elif hasattr(value, name):
+        return getattr(value, name)
+    raise BlackboardMissing(f"{where}: no field '{name}' in {type(value).__name__} value")
+
+
+def contains_ref(value: Any) -> bool:
+    if isinstance(value, Ref):
+        return True
+    if isinstance(value, dict):
+        return any(contains_ref(v) for v in value.values())
+    if isinstance(value, (list, tuple)):
+        return any(contains_ref(v) for v in value)
+    return False
+
+
+def resolve_refs(value: Any, blackboard: dict) -> Any:
+    if isinstance(value, Ref):
+        return value.resolve(blackboard)
+    if isinstance(value, dict):
+        return {k: resolve_refs(v, blackboard) for k, v in value.items()}
+    if isinstance(value, list):
+        return [resolve_refs(v, blackboard) for v in value]
+    return value
+
+
+@dataclass
+class Param:
+    """One parameter of a skill (or of a built-in node).
+
+    ``type`` is one of :data:`TYPES`. ``unit`` is the SI unit of a ``float``/``vector`` (``m``,
+    ``rad``, ``s``, ``hz``, ``n``, ``kg``): the tree may write any unit of the same dimension
+    (``"250 mm"``, ``"90 deg"``) and a plain number means SI. ``range=(lo, hi)`` is inclusive (either
+    end may be None). ``choices`` lists allowed values (type ``choice``). ``length`` fixes a vector's
+    length. A ``key`` parameter names a blackboard key; ``writes=True`` marks it as one the skill
+    writes (so later ``$refs`` to it validate), otherwise the skill reads it.
+    """
+
+    name: str
+    type: str = "any"
+    unit: str | None = None
+    default: Any = REQUIRED
+    range: tuple | None = None
+    choices: tuple | None = None
+    doc: str = ""
+    length: int | None = None
+    writes: bool = False
+
+    def __post_init__(self) -> None:
+        if self.type not in TYPES:
+            raise ValueError(f"param {self.name!r}: unknown type {self.type!r} (one of {', '.join(TYPES)})")
+        if self.unit is not None:
+            key = self.unit.lower()
+            if key not in UNITS or UNITS[key][1] != 1.0:
+                raise ValueError(f"param {self.name!r}: unit must be an SI unit of armbt.units, got {self.unit!r}")
+        if self.choices is not None:
+            self.choices = tuple(self.choices)
+            if self.type == "any":
+                self.type = "choice"
+
+    @property
+    def required(self) -> bool:
+        return self.default is REQUIRED
+
+    @property
+    def dimension(self) -> str | None:
+        return UNITS[self.unit.lower()][0] if self.unit else None
+
+    def _number(self, value: Any) -> float:
+        if isinstance(value, bool) or value is None or isinstance(value, (list, dict)):
+            hint = f" like '{self._example()}'" if self.unit else ""
+            raise ParamError(f"expected a number{hint}, got {_show(value)}")
+        if isinstance(value, (int, float)):
+            return float(value)
+        if isinstance(value, str):
+            try:
+                return float(value)
+            except ValueError:
+                pass
+            try:
+                number, dimension = parse_quantity(value)
+            except UnitError as error:
+                raise ParamError(str(error)) from None
+            if self.dimension is None:
+                raise ParamError(f"expected a plain number (no unit), got {_show(value)}")
+            if dimension != self.dimension:
+                raise ParamError(f"{_show(value)} is {_a(dimension)}, expected {_a(self.dimension)} ({self.unit})")
+            return number
+        raise ParamError(f"expected a number, got {_show(value)}")
+
+    def _example(self) -> str:
+        return {"length": "250 mm", "angle": "90 deg", "time": "2 s"}.get(self.dimension or "", f"1 {self.unit}")
+
+    def _check_range(self, number: float, shown: Any) -> None:
+        if self.range is None:
+            return
+        lo, hi = self.range
+        if (lo is not None and number < lo) or (hi is not None and number > hi):
+            unit = f" {self.unit}" if self.unit else ""
+            lo_s = "-inf" if lo is None else _num(lo)
+            hi_s = "inf" if hi is None else _num(hi)
+            value = _num(number) + unit if not isinstance(shown, str) or not self.unit else f"{shown} = {_num(number)}{unit}"
+            raise ParamError(f"{value} is out of range [{lo_s}, {hi_s}]{unit}")
+
+    def coerce(self, value: Any) -> Any:
+        """Check ``value`` and convert it to SI; raises :class:`ParamError` with the reason.
+
+        Blackboard references (:class:`Ref`) are passed through unchecked: they are read at run time.
+        """
+        if isinstance(value, Ref):
+            return value
+        t = self.type
+        if t == "any" or t == "dict" and isinstance(value, dict):
+            return value
+        if t == "float":
+            number = self._number(value)
+            self._check_range(number, value)
+            return number
+        if t == "int":
+            if isinstance(value, bool) or not isinstance(value, int):
+                if isinstance(value, float) and value.is_integer():
+                    value = int(value)
+                else:
+                    raise ParamError(f"expected an integer, got {_show(value)}")
+            self._check_range(value, value)
+            return value
+        if t == "bool":
+            if not isinstance(value, bool):
+                raise ParamError(f"expected true or false, got {_show(value)}")
+            return value
+        if t == "str":
+            if not isinstance(value, str):
+                raise ParamError(f"expected a string, got {_show(value)}")
+            return value
+        if t == "choice":
+            if value not in self.choices:
+                options = ", ".join(str(c) for c in self.choices)
+                hint = did_you_mean(value, [str(c) for c in self.choices]) if isinstance(value, str) else ""
+                raise ParamError(f"{_show(value)} is not one of {options}{hint}")
+            return value
+        if t == "vector":
+            if not isinstance(value, (list, tuple)):
+                raise ParamError(f"expected a list of {self.length or ''}{' ' if self.length else ''}numbers, got {_show(value)}")
+            if self.length is not None and len(value) != self.length:
+                raise ParamError(f"expected a list of {self.length} numbers, got {len(value)}")
+            out = []
+            for item in value:
+                if isinstance(item, Ref):
+                    out.append(item)
+                    continue
+                number = self._number(item)
+                self._check_range(number, item)
+                out.append(number)
+            return out
+        if t == "list":
+            if not isinstance(value, (list, tuple)):
+                raise ParamError(f"expected a list, got {_show(value)}")
+            return list(value)
+        if t == "dict":
+            raise ParamError(f"expected a mapping, got {_show(value)}")
+        if t == "key":
+            if not isinstance(value, str) or not value or not value.replace("_", "a").replace(".", "a").isalnum():
+                raise ParamError(f"expected a blackboard key name, got {_show(value)}")
+            return value
+        raise AssertionError(t)  # pragma: no cover
+
+    def describe(self) -> str:
+        bits = [self.type]
+        if self.unit:
+            bits.append(self.unit)
+        if self.range:
+            bits.append(f"[{'' if self.range[0] is None else _num(self.range[0])}, "
+                        f"{'' if self.range[1] is None else _num(self.range[1])}]")
+        if self.choices:
+            bits.append("|".join(str(c) for c in self.choices))
+        if self.writes:
+            bits.append("written")
+        default = "required" if self.required else f"default {_show(self.default)}"
+        return f"{self.name} ({', '.join(bits)}; {default})"
+
+
+def _num(x: float) -> str:
+    return f"{x:g}"
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_show(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "a mapping"
+    return repr_scalar(value)
+
+
+# ------------------------------------------------------------------------------------------ runtime
+
+
+class Blackboard(dict):
+    """The run's shared memory: a plain dict, one per run (py_trees' blackboard is process-global,
+    so two runs in one process would share it; armbt keeps its own)."""
+
+
+@dataclass
+class RunContext:
+    """What a built tree is bound to: the backend, the blackboard, the clock, the failure log."""
+
+    backend: Any = None
+    blackboard: Blackboard = field(default_factory=Blackboard)
+    clock: Clock | None = None
+    failures: list = field(default_factory=list)
+    tick: int = 0
+
+    def __post_init__(self) -> None:
+        if self.clock is None:
+            self.clock = self.backend.clock if self.backend is not None else ManualClock()
+
+    def record_failure(self, node: py_trees.behaviour.Behaviour, reason: str) -> None:
+        self.failures.append({
+            "node": node.name,
+            "reason": reason,
+            "where": getattr(node, "where", ""),
+            "tick": self.tick,
+            "time": self.clock.now(),
+        })
+
+
+class Params(dict):
+    """A skill's parameter values. Values holding ``$refs`` are resolved on every access."""
+
+    __slots__ = ("_dynamic", "_blackboard")
+
+    def __init__(self, values: dict, blackboard: dict):
+        super().__init__(values)
+        self._blackboard = blackboard
+        self._dynamic = frozenset(k for k, v in values.items() if contains_ref(v))
+
+    def __getitem__(self, key: str) -> Any:
+        value = dict.__getitem__(self, key)
+        if key in self._dynamic:
+            return resolve_refs(value, self._blackboard)
+        return value
+
+    def get(self, key: str, default: Any = None) -> Any:
+        return self[key] if key in self else default
+
+    def raw(self, key: str) -> Any:
+        """The value as written (a :class:`Ref` stays a Ref)."""
+        return dict.__getitem__(self, key)
+
+
+class Skill(py_trees.behaviour.Behaviour):
+    """Base class of every leaf. Subclasses set ``params``, ``reads``, ``writes`` and override
+    ``initialise`` / ``update`` / ``halt`` (or ``terminate``). The class docstring's first line is
+    the skill's one-line doc in ``armbt schema`` and ``docs``."""
+
+    #: the skill's registered name (set by :func:`skill`)
+    skill_name: str = ""
+    #: parameter schema
+    params: Any = []
+    #: blackboard keys read / written directly (not through ``key`` parameters)
+    reads: Iterable[str] = ()
+    writes: Iterable[str] = ()
+
+    def __init__(self, name: str, params: dict | None = None, context: RunContext | None = None, where: str = ""):
+        super().__init__(name=name)
+        self.context = context if context is not None else RunContext()
+        self.params = Params(params or {}, self.context.blackboard)
+        self.where = where
+        self.failure_reason: str | None = None
+        self.configure()
+
+    # ---- hooks for subclasses
+    def configure(self) -> None:
+        """Called once after construction (params and context are set). Override instead of __init__."""
+
+    def halt(self) -> None:
+        """Called when the skill is stopped while RUNNING (halt, timeout, pre-emption). Stop motion here."""
+
+    # ---- helpers
+    @property
+    def backend(self):
+        return self.context.backend
+
+    @property
+    def arm(self):
+        return self.context.backend.arm if self.context.backend is not None else None
+
+    @property
+    def camera(self):
+        return self.context.backend.camera if self.context.backend is not None else None
+
+    @property
+    def clock(self) -> Clock:
+        return self.context.clock
+
+    @property
+    def blackboard(self) -> Blackboard:
+        return self.context.blackboard
+
+    def fail(self, reason: str) -> Status:
+        """Record why this skill failed (summary ``failures``, trace) and return ``Status.FAILURE``."""
+        self.failure_reason = reason
+        self.feedback_message = reason
+        self.context.record_failure(self, reason)
+        return Status.FAILURE
+
+    def stop(self, new_status: Status = Status.INVALID) -> None:
+        was_running = self.status == Status.RUNNING
+        if new_status != Status.FAILURE and self.status != Status.RUNNING:
+            self.failure_reason = None
+        super().stop(new_status)
+        if was_running and new_status == Status.INVALID:
+            self.halt()
+
+    def initialise(self) -> None:
+        self.failure_reason = None
+
+    def update(self) -> Status:  # pragma: no cover - subclasses override
+        return Status.SUCCESS
+
+
+# ------------------------------------------------------------------------------------------ registry
+
+
+@dataclass
+class SkillInfo:
+    name: str
+    cls: type
+    params: dict  # name -> Param
+    reads: tuple
+    writes: tuple
+    doc: str
+    module: str
+
+
+class Registry:
+    """Skill name -> :class:`SkillInfo`. :data:`REGISTRY` is the process-wide default."""
+
+    def __init__(self) -> None:
+        self._skills: dict[str, SkillInfo] = {}
+
+    def register(self, name: str, cls: type) -> type:
+        if not isinstance(cls, type) or not issubclass(cls, Skill):
+            raise TypeError(f"@skill({name!r}) must decorate a subclass of armbt.bt.Skill")
+        params = {}
+        for p in cls.params:
+            if not isinstance(p, Param):
+                raise TypeError(f"skill {name!r}: params must be Param objects")
+            if p.name in params or p.name == "name":
+                raise TypeError(f"skill {name!r}: parameter name {p.name!r} is duplicated or reserved")
+            if not p.required:
+                p.coerce(p.default)  # a bad default is a programming error
+            params[p.name] = p
+        old = self._skills.get(name)
+        if old is not None and (old.cls.__module__, old.cls.__qualname__) != (cls.__module__, cls.__qualname__):
+            raise ArmbtError(f"skill '{name}' is already registered by {old.module}.{old.cls.__qualname__}")
+        doc = (cls.__doc__ or "").strip().splitlines()
+        cls.skill_name = name
+        self._skills[name] = SkillInfo(name, cls, params, tuple(cls.reads), tuple(cls.writes),
+                                       doc[0].strip() if doc else "", cls.__module__)
+        return cls
+
+    def get(self, name: str) -> SkillInfo | None:
+        return self._skills.get(name)
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._skills
+
+    def names(self) -> list[str]:
+        return sorted(self._skills)
+
+    def items(self):
+        return sorted(self._skills.items())
+
+    def copy(self) -> "Registry":
+        other = Registry()
+        other._skills = dict(self._skills)
+        return other
+
+
+REGISTRY = Registry()
+
+
+def skill(name: str, registry: Registry | None = None) -> Callable[[type], type]:
+    """Class decorator: register a :class:`Skill` subclass under ``name``."""
+
+    def wrap(cls: type) -> type:
+        return (registry or REGISTRY).register(name, cls)
+
+    return wrap
