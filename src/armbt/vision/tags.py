@@ -49,10 +49,16 @@ def _family_layout(family: str) -> dict:
     if family in _LAYOUTS:
         return _LAYOUTS[family]
     import ctypes
+    from pathlib import Path
 
     from pupil_apriltags import bindings
 
-    lib = bindings.Detector(families=family).libc
+    libs = sorted(Path(bindings.__file__).parent.glob("lib*/libapriltag.so*")) + sorted(
+        Path(bindings.__file__).parent.glob("lib*/apriltag*.dll")
+    )
+    if not libs:
+        raise ValueError(f"tag family {family!r}: the AprilTag library of pupil_apriltags was not found")
+    lib = ctypes.CDLL(str(libs[0]))
     create = getattr(lib, family + "_create")
     create.restype = ctypes.POINTER(bindings._ApriltagFamily)
     fam = create().contents
