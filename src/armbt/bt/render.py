@@ -1,0 +1,75 @@
+"""Show a validated tree: unicode text (with parameters) or Graphviz dot."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .loader import NodeSpec, TreeSpec
+from .skill import Ref
+
+_SHAPES = {"sequence": "→", "selector": "?", "parallel": "⇉", "include": "⎘"}
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, Ref):
+        return str(value)
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, list):
+        return "[" + ", ".join(_fmt(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k}: {_fmt(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, str):
+        return value
+    if value is True or value is False:
+        return str(value).lower()
+    return repr(value)
+
+
+def _label(node: NodeSpec) -> str:
+    head = _SHAPES.get(node.kind, "◆" if node.kind == "skill" else "◇")
+    title = node.label if node.name == node.label else f"{node.name} ({node.label})"
+    args = {k: v for k, v in node.args.items() if k != "params"} if node.kind != "include" else {"file": node.args["file"]}
+    if node.kind == "include" and node.args.get("params"):
+        args["params"] = node.args["params"]
+    text = ", ".join(f"{k}={_fmt(v)}" for k, v in args.items())
+    return f"{head} {title}" + (f"  {text}" if text else "")
+
+
+def render_text(tree: TreeSpec) -> str:
+    lines = [f"{tree.name}  ({tree.path})"]
+    if tree.params:
+        lines.append("params: " + ", ".join(f"{k}={_fmt(v)}" for k, v in tree.params.items()))
+
+    def walk(node: NodeSpec, prefix: str, last: bool, top: bool) -> None:
+        branch = "" if top else ("└── " if last else "├── ")
+        lines.append(prefix + branch + _label(node))
+        child_prefix = prefix + ("" if top else ("    " if last else "│   "))
+        for i, child in enumerate(node.children):
+            walk(child, child_prefix, i == len(node.children) - 1, False)
+
+    walk(tree.root, "", True, True)
+    return "\n".join(lines)
+
+
+def render_dot(tree: TreeSpec) -> str:
+    out = [f'digraph "{tree.name}" {{', '  graph [fontname="sans"]; node [fontname="sans", fontsize=10];']
+    shapes = {"sequence": "box", "selector": "octagon", "parallel": "parallelogram", "skill": "ellipse",
+              "include": "folder"}
+    counter = [0]
+
+    def esc(s: str) -> str:
+        return s.replace("\\", "\\\\").replace('"', '\\"')
+
+    def walk(node: NodeSpec) -> str:
+        ident = f"n{counter[0]}"
+        counter[0] += 1
+        label = esc(_label(node)).replace("  ", "\\n", 1)
+        out.append(f'  {ident} [label="{label}", shape={shapes.get(node.kind, "diamond")}];')
+        for child in node.children:
+            out.append(f"  {ident} -> {walk(child)};")
+        return ident
+
+    walk(tree.root)
+    out.append("}")
+    return "\n".join(out) + "\n"

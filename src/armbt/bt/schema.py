@@ -1,0 +1,114 @@
+"""JSON Schema (draft-07) for tree files, generated from the registry and the language tables.
+
+Editors use it for completion and checking, e.g. VS Code YAML: ``# yaml-language-server: $schema=armbt.schema.json``.
+It checks shape and types; ``armbt validate`` additionally checks units, ranges, refs and includes.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .loader import COMPOSITE_PARAMS, COMPOSITES, DECORATORS, LOOPS
+from .skill import REGISTRY, Param, Registry
+
+_REF = {"type": "string", "pattern": r"^\$[A-Za-z_]"}
+_NODE = {"$ref": "#/definitions/node"}
+
+
+def _param_schema(p: Param) -> dict:
+    quantity = {"type": "string", "pattern": r"^\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*[A-Za-z°]+\s*$"}
+    number: dict[str, Any] = {"type": "number"}
+    base: dict
+    if p.type == "float":
+        base = {"anyOf": [number, quantity, _REF]} if p.unit else {"anyOf": [number, _REF]}
+    elif p.type == "int":
+        base = {"anyOf": [{"type": "integer"}, _REF]}
+    elif p.type == "bool":
+        base = {"anyOf": [{"type": "boolean"}, _REF]}
+    elif p.type in ("str", "key"):
+        base = {"type": "string"}
+    elif p.type == "choice":
+        base = {"anyOf": [{"enum": list(p.choices)}, _REF]}
+    elif p.type == "vector":
+        item = {"anyOf": [number, quantity, _REF]}
+        arr: dict[str, Any] = {"type": "array", "items": item}
+        if p.length:
+            arr["minItems"] = arr["maxItems"] = p.length
+        base = {"anyOf": [arr, _REF]}
+    elif p.type == "list":
+        base = {"anyOf": [{"type": "array"}, _REF]}
+    elif p.type == "dict":
+        base = {"anyOf": [{"type": "object"}, _REF]}
+    else:
+        base = {}
+    doc = p.doc + (f" [{p.unit}]" if p.unit else "")
+    if doc:
+        base = dict(base, description=doc)
+    return base
+
+
+def _args(params: list[Param], extra: dict | None = None) -> dict:
+    props = {p.name: _param_schema(p) for p in params}
+    props.update(extra or {})
+    schema: dict[str, Any] = {"type": "object", "properties": props, "additionalProperties": False}
+    required = [p.name for p in params if p.required] + [k for k in (extra or {}) if k in ("child", "condition")]
+    if required:
+        schema["required"] = required
+    return schema
+
+
+def _kind(key: str, value: dict, doc: str = "") -> dict:
+    props = {key: dict(value, description=doc) if doc else value, "name": {"type": "string"}}
+    return {"type": "object", "properties": props, "required": [key], "additionalProperties": False}
+
+
+def tree_schema(registry: Registry | None = None) -> dict:
+    registry = registry or REGISTRY
+    kinds: list[dict] = []
+    names: list[str] = []
+    for word, kind in COMPOSITES.items():
+        children = {"type": "array", "items": _NODE, "minItems": 1}
+        mapping = _args(COMPOSITE_PARAMS[kind], {"children": children})
+        mapping["required"] = ["children"]
+        kinds.append(_kind(word, {"anyOf": [children, mapping]}, f"{kind} composite"))
+        names.append(word)
+    for word, params in DECORATORS.items():
+        with_child = _args(params, {"child": _NODE})
+        if not params:
+            kinds.append(_kind(word, {"anyOf": [_NODE, with_child]}))
+        elif word in ("wait", "delay"):
+            kinds.append(_kind(word, {"anyOf": [with_child, _args(params), {"type": ["number", "string"]}]}))
+        else:
+            kinds.append(_kind(word, with_child))
+    for word in LOOPS:
+        kinds.append(_kind(word, _args([], {"condition": _NODE, "child": _NODE})))
+    kinds.append(_kind("include", {"anyOf": [{"type": "string"}, {
+        "type": "object", "properties": {"file": {"type": "string"}, "params": {"type": "object"}},
+        "required": ["file"], "additionalProperties": False}]}, "subtree from another file"))
+    leaf_names = []
+    for name, info in registry.items():
+        params = list(info.params.values())
+        value = _args(params)
+        if not any(p.required for p in params):
+            value = {"anyOf": [value, {"type": "null"}]}
+        kinds.append(_kind(name, value, info.doc))
+        if not any(p.required for p in params):
+            leaf_names.append(name)
+    kinds.append({"type": "string", "enum": leaf_names, "description": "a skill without parameters"})
+    return {
+        "$schema": "http://json-schema.org/draft-07/schema#",
+        "$id": "https://armbt.dev/schema/tree.json",
+        "title": "armbt tree file",
+        "type": "object",
+        "properties": {
+            "tree": {"type": "string", "description": "tree name"},
+            "doc": {"type": "string"},
+            "imports": {"type": "array", "items": {"type": "string"}, "description": "skill modules or .py files"},
+            "params": {"type": "object", "description": "name: default, or name: {default, type, unit, min, max, choices, doc}"},
+            "inputs": {"type": "array", "items": {"type": "string"}, "description": "blackboard keys set by the caller"},
+            "root": _NODE,
+        },
+        "required": ["root"],
+        "additionalProperties": False,
+        "definitions": {"node": {"anyOf": kinds}},
+    }

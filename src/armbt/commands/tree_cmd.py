@@ -1,0 +1,110 @@
+"""``armbt validate FILE...``, ``armbt show FILE [--format dot]``, ``armbt schema``.
+
+Also exports :func:`add_tree_arguments` (``--param``, ``--skills``) and :func:`add_run_arguments`
+(``--rate``, ``--timeout``, ``--json-summary``) for ``armbt run`` to reuse.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+
+from ..errors import ArmbtError, UsageError
+from ..bt.loader import import_skills, load_tree, parse_param_overrides, validate_file
+from ..bt.problems import TreeInvalid
+
+
+def add_tree_arguments(parser) -> None:
+    parser.add_argument("--param", "-p", action="append", metavar="NAME=VALUE", default=[],
+                        help="override a tree param (value parsed as YAML: 3, true, '250 mm', [0.25, 0, 0])")
+    parser.add_argument("--skills", action="append", metavar="MODULE_OR_FILE", default=[],
+                        help="import a module or .py file that registers custom skills (repeatable)")
+
+
+def add_run_arguments(parser) -> None:
+    parser.add_argument("--rate", type=float, default=20.0, help="tick rate in Hz of backend time (default 20)")
+    parser.add_argument("--timeout", type=float, default=None, help="stop after this many backend seconds")
+    parser.add_argument("--json-summary", metavar="FILE", help="write the run summary as JSON")
+
+
+def load_skill_modules(specs: list[str]) -> None:
+    for spec in specs or []:
+        error = import_skills(spec, os.getcwd())
+        if error:
+            raise UsageError(error)
+
+
+def _validate(args) -> int:
+    load_skill_modules(args.skills)
+    params = parse_param_overrides(args.param)
+    missing = [f for f in args.files if not os.path.exists(f)]
+    status = 0
+    for path in args.files:
+        if path in missing:
+            print(f"{path}: file not found", file=sys.stderr)
+            continue
+        problems = validate_file(path, params)
+        if problems:
+            status = 1
+            for problem in problems:
+                print(problem)
+            print(f"{path}: {len(problems)} problem{'s' if len(problems) != 1 else ''}", file=sys.stderr)
+        elif not args.quiet:
+            print(f"{path}: ok")
+    return 2 if missing else status
+
+
+def _show(args) -> int:
+    from ..bt.render import render_dot, render_text
+
+    load_skill_modules(args.skills)
+    if not os.path.exists(args.file):
+        raise UsageError(f"{args.file}: file not found")
+    try:
+        tree = load_tree(args.file, parse_param_overrides(args.param))
+    except TreeInvalid as error:
+        print(error.report())
+        return 1
+    text = render_dot(tree) if args.format == "dot" else render_text(tree) + "\n"
+    if args.output:
+        with open(args.output, "w", encoding="utf-8") as handle:
+            handle.write(text)
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+def _schema(args) -> int:
+    from ..bt.schema import tree_schema
+
+    load_skill_modules(args.skills)
+    text = json.dumps(tree_schema(), indent=2) + "\n"
+    if args.output:
+        with open(args.output, "w", encoding="utf-8") as handle:
+            handle.write(text)
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("validate", help="check tree files; report every problem as path:line:col",
+                              description="Validate tree files. Exit 0 valid, 1 invalid, 2 usage error.")
+    p.add_argument("files", nargs="+", metavar="FILE")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing for valid files")
+    add_tree_arguments(p)
+    p.set_defaults(func=_validate)
+
+    p = subparsers.add_parser("show", help="print a tree (unicode, with parameters) or Graphviz dot")
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("--format", choices=("text", "dot"), default="text")
+    p.add_argument("-o", "--output", metavar="OUT", help="write to OUT instead of stdout")
+    add_tree_arguments(p)
+    p.set_defaults(func=_show)
+
+    p = subparsers.add_parser("schema", help="print the JSON Schema of tree files (for editors)")
+    p.add_argument("-o", "--output", metavar="OUT")
+    p.add_argument("--skills", action="append", metavar="MODULE_OR_FILE", default=[],
+                   help="include custom skills from this module or .py file")
+    p.set_defaults(func=_schema)
