@@ -48,6 +48,8 @@ def main(argv: list[str] | None = None) -> int:
     except ArmbtError as error:
         print(f"armbt {args.command}: error: {error}", file=sys.stderr)
         return error.exit_code
+    except BrokenPipeError:  # output piped into `head` and the like: not an error of ours
+        return 0
     except KeyboardInterrupt:
         print(f"armbt {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -156,14 +156,11 @@ class _Shape(NamedTuple):
     M: np.ndarray
 
 
-_SHAPES: dict[int, tuple[ArmModel, _Shape | None]] = {}
-
-
 def _shape(model: ArmModel) -> _Shape | None:
     """Closed-form constants if the model has the RX200's axis layout, else None (use PoE)."""
-    cached = _SHAPES.get(id(model))
-    if cached is not None and cached[0] is model:
-        return cached[1]
+    cached = model.__dict__.get("_kinematic_shape", False)
+    if cached is not False:
+        return cached
     S = model.S
     w, v = S[:3], S[3:]
     shape = None
@@ -180,8 +177,12 @@ def _shape(model: ArmModel) -> _Shape | None:
             roll_point=(float(pts[4][0]), float(pts[4][2])),
             M=model.M.copy(),
         )
-    _SHAPES[id(model)] = (model, shape)
+    model.__dict__["_kinematic_shape"] = shape  # computed once: a model is not edited after use
     return shape
+
+
+def _joint_list(q) -> list:
+    return q.tolist() if isinstance(q, np.ndarray) else [float(a) for a in q]
 
 
 def fk(model: ArmModel, q) -> np.ndarray:
@@ -189,40 +190,47 @@ def fk(model: ArmModel, q) -> np.ndarray:
 
     Closed form of the PoE product for RX200-shaped arms (falls back to :func:`fk_poe` otherwise):
     joint 5 turns the home pose about its y-axis line, joints 4, 3, 2 each turn it about their x-axis
-    lines (a planar chain in y-z), joint 1 about z.
+    lines (a planar chain in y-z), joint 1 about z. Written out in floats: this is the hot path.
     """
     sh = _shape(model)
     if sh is None:
         return fk_poe(model, q)
-    t1, t2, t3, t4, t5 = (float(a) for a in q)
+    t1, t2, t3, t4, t5 = _joint_list(q)
     M = sh.M
-    # e^{[S5] t5} M: rotate the home point about the roll axis (x, z) = roll_point, by roll_sign*t5
+    (y2, z2), (y3, z3), (y4, z4) = sh.points
+    xr, zr = sh.roll_point
+    # e^{[S5] t5} M: rotate the home point about the roll axis (through x = xr, z = zr)
     a5 = sh.roll_sign * t5
     c5, s5 = math.cos(a5), math.sin(a5)
-    px, pz = M[0, 3] - sh.roll_point[0], M[2, 3] - sh.roll_point[1]
-    x = c5 * px + s5 * pz + sh.roll_point[0]
-    z = -s5 * px + c5 * pz + sh.roll_point[1]
+    px, pz = M[0, 3] - xr, M[2, 3] - zr
+    x = c5 * px + s5 * pz + xr
+    z = -s5 * px + c5 * pz + zr
     y = M[1, 3]
-    # e^{[S2]t2} e^{[S3]t3} e^{[S4]t4}: a planar chain about x through the axis points, applied 4, 3, 2
-    (y2, z2), (y3, z3), (y4, z4) = sh.points
-    a2, a3, a4 = sh.signs[0] * t2, sh.signs[1] * t3, sh.signs[2] * t4
-    for a, (yc, zc) in ((a4, (y4, z4)), (a3, (y3, z3)), (a2, (y2, z2))):
-        c, s = math.cos(a), math.sin(a)
-        dy, dz = y - yc, z - zc
-        y, z = c * dy - s * dz + yc, s * dy + c * dz + zc
-    pitch = a2 + a3 + a4
+    # e^{[S2]t2} e^{[S3]t3} e^{[S4]t4}: rotations about x through the axis points, applied 4, 3, 2
+    sg2, sg3, sg4 = sh.signs
+    a = sg4 * t4
+    c, s = math.cos(a), math.sin(a)
+    dy, dz = y - y4, z - z4
+    y, z = c * dy - s * dz + y4, s * dy + c * dz + z4
+    a = sg3 * t3
+    c, s = math.cos(a), math.sin(a)
+    dy, dz = y - y3, z - z3
+    y, z = c * dy - s * dz + y3, s * dy + c * dz + z3
+    a = sg2 * t2
+    c, s = math.cos(a), math.sin(a)
+    dy, dz = y - y2, z - z2
+    y, z = c * dy - s * dz + y2, s * dy + c * dz + z2
+    pitch = sg2 * t2 + sg3 * t3 + sg4 * t4
     c1, s1 = math.cos(t1), math.sin(t1)
     cp, sp = math.cos(pitch), math.sin(pitch)
     # R = Rz(t1) Rx(pitch) Ry(a5)  (M's rotation is the identity for this shape)
-    r00, r01, r02 = c5, 0.0, s5
-    r10, r11, r12 = sp * s5, cp, -sp * c5
-    r20, r21, r22 = -cp * s5, sp, cp * c5
-    return np.array([
-        [c1 * r00 - s1 * r10, c1 * r01 - s1 * r11, c1 * r02 - s1 * r12, c1 * x - s1 * y],
-        [s1 * r00 + c1 * r10, s1 * r01 + c1 * r11, s1 * r02 + c1 * r12, s1 * x + c1 * y],
-        [r20, r21, r22, z],
-        [0.0, 0.0, 0.0, 1.0],
-    ])
+    r10, r12 = sp * s5, -sp * c5
+    return np.array((
+        c1 * c5 - s1 * r10, -s1 * cp, c1 * s5 - s1 * r12, c1 * x - s1 * y,
+        s1 * c5 + c1 * r10, c1 * cp, s1 * s5 + c1 * r12, s1 * x + c1 * y,
+        -cp * s5, sp, cp * c5, z,
+        0.0, 0.0, 0.0, 1.0,
+    )).reshape(4, 4)
 
 
 def fk_batch(model: ArmModel, q) -> np.ndarray:
@@ -305,11 +313,26 @@ def _as_psis(psis) -> tuple[float, ...]:
         return DEFAULT_PSIS
     if isinstance(psis, (int, float)):
         return (float(psis),)
+    if isinstance(psis, tuple) and all(type(p) is float for p in psis):
+        return psis
     return tuple(float(p) for p in psis)
 
 
 def _is_vertical(psi: float) -> bool:
     return abs(wrap_angle(psi + HALF_PI)) < 1e-9
+
+
+def _ik_constants(model: ArmModel):
+    """(l0, l3, l4, sqrt(l1^2 + l2^2), alpha, flat limits with 1e-9 slack), computed once per model."""
+    consts = model.__dict__.get("_ik_constants")
+    if consts is None:
+        lo = (model.joint_limits[:, 0] - 1e-9).tolist()
+        hi = (model.joint_limits[:, 1] + 1e-9).tolist()
+        limits = tuple(v for pair in zip(lo, hi) for v in pair)
+        alpha = math.atan2(model.l2, model.l1)  # seed: alpha = atan(l2 / l1)
+        consts = (model.l0, model.l3, model.l4, model.upper_arm_length, alpha, limits)
+        model.__dict__["_ik_constants"] = consts  # computed once: a model is not edited after use
+    return consts
 
 
 def ik(model: ArmModel, position, psis: Sequence[float] | float | None = None, *,
@@ -322,22 +345,18 @@ def ik(model: ArmModel, position, psis: Sequence[float] | float | None = None, *
     theta1 - block_yaw folded by ``yaw_symmetry`` (seed §IV, corrected); else 0.
     ``eta`` is the seed's gravity adjustment (0 = none).
     """
-    x, y, z = (float(c) for c in position)
+    x, y, z = position.tolist() if isinstance(position, np.ndarray) else (float(c) for c in position)
     psis = _as_psis(psis)
-    l0, l3, l4 = model.l0, model.l3, model.l4
-    L = model.upper_arm_length
-    alpha = math.atan2(model.l2, model.l1)  # seed: alpha = atan(l2 / l1)
-    lo = model.joint_limits[:, 0]
-    hi = model.joint_limits[:, 1]
-    lo1, lo2, lo3, lo4, lo5 = (float(v) - 1e-9 for v in lo)
-    hi1, hi2, hi3, hi4, hi5 = (float(v) + 1e-9 for v in hi)
+    l0, l3, l4, L, alpha, limits = _ik_constants(model)
+    lo1, hi1, lo2, hi2, lo3, hi3, lo4, hi4, lo5, hi5 = limits
 
     theta1 = math.atan2(-x, y)  # seed: theta1 = -atan(x / y)
     r_ee = math.hypot(x, y)  # seed: r_ee = sqrt(x^2 + y^2)
     s_ee = z - l0  # seed: s_ee = z - l0
-    theta1_flip = wrap_angle(theta1 + PI)
+    theta1_flip = theta1 - PI if theta1 > 0.0 else theta1 + PI
     denom = 2.0 * L * l3
     base = L * L + l3 * l3
+    floor = math.floor
 
     qs: list[float] = []
     reach_flags: list[bool] = []
@@ -349,12 +368,11 @@ def ik(model: ArmModel, position, psis: Sequence[float] | float | None = None, *
         s = s_ee - l4 * spsi
         if eta:  # gravity adjustment: pull the wrist back in proportion to r^2
             r, s = r - eta * r * r * cpsi, s - eta * r * r * spsi
-        d2 = r * r + s * s
-        cos_b = (base - d2) / denom  # seed: beta = +-acos((l1^2+l2^2+l3^2-(r^2+s^2)) / (2 sqrt(l1^2+l2^2) l3))
-        reachable = abs(cos_b) <= 1.0 + 1e-12
-        cos_b = min(1.0, max(-1.0, cos_b))
+        cos_b = (base - r * r - s * s) / denom  # seed: beta = +-acos((l1^2+l2^2+l3^2-(r^2+s^2)) / (2 sqrt(l1^2+l2^2) l3))
+        reachable = -1.0 - 1e-12 <= cos_b <= 1.0 + 1e-12
+        cos_b = 1.0 if cos_b > 1.0 else (-1.0 if cos_b < -1.0 else cos_b)
         b = math.acos(cos_b)
-        # rho = atan(l3 sin(pi - beta) / (sqrt(l1^2+l2^2) + l3 cos(pi - beta))); sign follows beta
+        # rho = atan(l3 sin(pi - beta) / (sqrt(l1^2+l2^2) + l3 cos(pi - beta))); its sign follows beta
         rho = math.atan2(l3 * math.sin(b), L - l3 * cos_b)
         if roll is not None:
             t5_front = wrap_angle(roll)
@@ -364,98 +382,127 @@ def ik(model: ArmModel, position, psis: Sequence[float] | float | None = None, *
             t5_flip = fold_angle(theta1_flip - block_yaw, yaw_symmetry)
         else:
             t5_front = t5_flip = 0.0
-        # front branch (the seed's) and the over-the-top branch: mirrored wrist (-r, s), pitch pi - psi
+        # seed: theta3 = beta - alpha - pi/2, elbow up (beta > 0) and down (beta < 0), wrapped to (-pi, pi]
+        t3_up = b - alpha - HALF_PI
+        t3_down = -b - alpha - HALF_PI
+        if t3_down <= -PI:
+            t3_down += TWO_PI
+        # the front branch (the seed's) and the over-the-top one: mirrored wrist (-r, s), pitch pi - psi
         for t1, gamma, p, t5 in ((theta1, math.atan2(s, r), psi, t5_front),
                                  (theta1_flip, math.atan2(s, -r), PI - psi, t5_flip)):
-            for sign in (1.0, -1.0):  # elbow up (beta > 0), elbow down (beta < 0)
-                t3 = sign * b - alpha - HALF_PI  # seed: theta3 = beta - alpha - pi/2
-                t2 = HALF_PI - alpha - sign * rho - gamma  # seed: theta2 = pi/2 - alpha - rho - gamma
-                t4 = wrap_angle(t2 - t3 + p)  # seed: theta4 = theta2 - theta3 + psi
-                t2 = wrap_angle(t2)
-                t3 = wrap_angle(t3)  # elbow-down beta near -pi puts theta3 below -pi
+            for t3, sr in ((t3_up, rho), (t3_down, -rho)):
+                t2 = HALF_PI - alpha - sr - gamma  # seed: theta2 = pi/2 - alpha - rho - gamma
+                t4 = t2 - t3 + p  # seed: theta4 = theta2 - theta3 + psi
+                t2 += TWO_PI * floor((PI - t2) / TWO_PI)  # wrap to (-pi, pi]
+                t4 += TWO_PI * floor((PI - t4) / TWO_PI)
                 qs += (t1, t2, t3, t4, t5)
                 reach_flags.append(reachable)
                 limit_flags.append(lo1 <= t1 <= hi1 and lo2 <= t2 <= hi2 and lo3 <= t3 <= hi3
                                    and lo4 <= t4 <= hi4 and lo5 <= t5 <= hi5)
-    n = len(psis)
-    return IKSolutions(
-        q=np.array(qs).reshape(4 * n, 5),
-        psi=np.repeat(np.array(psis), 4),
-        elbow_up=np.tile(np.array([True, False, True, False]), n),
-        flipped=np.tile(np.array([False, False, True, True]), n),
-        reachable=np.array(reach_flags),
-        within_limits=np.array(limit_flags),
-    )
+    labels = _candidate_labels(psis)
+    return IKSolutions(np.array(qs).reshape(-1, 5), labels[0], labels[1], labels[2],
+                       np.array(reach_flags), np.array(limit_flags))
+
+
+_LABELS: dict[tuple[float, ...], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+
+def _candidate_labels(psis: tuple[float, ...]):
+    """(psi, elbow_up, flipped) of each candidate, shared read-only arrays cached per psi list."""
+    labels = _LABELS.get(psis)
+    if labels is None:
+        n = len(psis)
+        labels = (np.repeat(np.array(psis, dtype=float), 4),
+                  np.tile(np.array([True, False, True, False]), n),
+                  np.tile(np.array([False, False, True, True]), n))
+        for array in labels:
+            array.flags.writeable = False
+        if len(_LABELS) < 256:
+            _LABELS[psis] = labels
+    return labels
+
+
+def _wrap_inplace(a: np.ndarray) -> np.ndarray:
+    """Wrap to (-pi, pi] in place, for angles within (-3 pi, 3 pi]."""
+    a[a > PI] -= TWO_PI
+    a[a <= -PI] += TWO_PI
+    a[a > PI] -= TWO_PI
+    return a
 
 
 def ik_batch(model: ArmModel, positions, psis: Sequence[float] | float | None = None, *,
              block_yaw=None, eta: float = 0.0, yaw_symmetry: float = CUBE_SYMMETRY) -> IKSolutions:
-    """Batched :func:`ik`: (N, 3) targets (``block_yaw`` None, a scalar or (N,)) -> fields with a leading N.
+    """Batched :func:`ik`: (N, 3) targets (``block_yaw`` None, a scalar or (N,)) -> fields with a
+    leading N axis: ``q`` (N, K, 5), flags (N, K). Same candidate order as :func:`ik`.
 
-    Candidate order per target is the same as :func:`ik`: for each psi, front up/down, flipped up/down.
+    Works on a (joint, psi, branch, N) layout so that every array operation runs over contiguous
+    memory; ``q`` is returned as a transposed view of it.
     """
     P = np.asarray(positions, dtype=float).reshape(-1, 3)
     N = len(P)
     psis_t = _as_psis(psis)
-    psi = np.array(psis_t)[None, :]  # (1, n)
-    L = model.upper_arm_length
-    alpha = math.atan2(model.l2, model.l1)
-    l3, l4 = model.l3, model.l4
-    theta1 = np.arctan2(-P[:, 0], P[:, 1])[:, None]
-    r_ee = np.hypot(P[:, 0], P[:, 1])[:, None]
-    s_ee = (P[:, 2] - model.l0)[:, None]
-    cpsi, spsi = np.cos(psi), np.sin(psi)
-    r = r_ee - l4 * cpsi  # (N, n)
-    s = s_ee - l4 * spsi
+    n = len(psis_t)
+    l0, l3, l4, L, alpha, _ = _ik_constants(model)
+    x, y = P[:, 0], P[:, 1]
+    theta1 = np.arctan2(-x, y)  # (N,)
+    r_ee = np.hypot(x, y)
+    s_ee = P[:, 2] - l0
+    psi = np.array(psis_t)[:, None]  # (n, 1)
+    r = r_ee - l4 * np.cos(psi)  # (n, N) wrist centre
+    s = s_ee - l4 * np.sin(psi)
     if eta:
-        r, s = r - eta * r * r * cpsi, s - eta * r * r * spsi
-    cos_b = (L * L + l3 * l3 - (r * r + s * s)) / (2.0 * L * l3)
+        r2 = r * r
+        r, s = r - eta * r2 * np.cos(psi), s - eta * r2 * np.sin(psi)
+    cos_b = (L * L + l3 * l3 - r * r - s * s) * (1.0 / (2.0 * L * l3))
     reachable = np.abs(cos_b) <= 1.0 + 1e-12
-    cos_b = np.clip(cos_b, -1.0, 1.0)
+    np.clip(cos_b, -1.0, 1.0, out=cos_b)
     b = np.arccos(cos_b)
-    rho = np.arctan2(l3 * np.sin(b), L - l3 * cos_b)
-    gamma_front = np.arctan2(s, r)
-    gamma_flip = np.arctan2(s, -r)
-    theta1_flip = wrap_angle(theta1 + PI)
+    rho = np.arctan2(l3 * np.sqrt(1.0 - cos_b * cos_b), L - l3 * cos_b)
+    gamma = np.arctan2(s, r)  # the flipped branch's gamma is pi - gamma (mod 2 pi)
 
-    q = np.empty((N, len(psis_t), 4, 5))
-    t3_up = b - alpha - HALF_PI
-    t3_down = -b - alpha - HALF_PI
-    base2 = HALF_PI - alpha
-    q[:, :, 0, 2] = t3_up
-    q[:, :, 1, 2] = t3_down
-    q[:, :, 2, 2] = t3_up
-    q[:, :, 3, 2] = t3_down
-    for k, (gamma, sign, p) in enumerate(((gamma_front, 1.0, psi), (gamma_front, -1.0, psi),
-                                          (gamma_flip, 1.0, PI - psi), (gamma_flip, -1.0, PI - psi))):
-        t2 = base2 - sign * rho - gamma
-        q[:, :, k, 3] = wrap_angle(t2 - q[:, :, k, 2] + p)
-        q[:, :, k, 1] = wrap_angle(t2)
-    q[:, :, :, 2] = wrap_angle(q[:, :, :, 2])
-    q[:, :, 0:2, 0] = theta1[:, :, None]
-    q[:, :, 2:4, 0] = theta1_flip[:, :, None]
-    q[..., 4] = 0.0
+    out = np.empty((5, n, 4, N))
+    t1, t2, t3, t4, t5 = out
+    t1[:, 0:2] = theta1
+    flip = theta1 + PI
+    flip[flip > PI] -= TWO_PI
+    t1[:, 2:4] = flip
+    t3[:, 0] = b - (alpha + HALF_PI)
+    t3[:, 1] = -b - (alpha + HALF_PI)
+    _wrap_inplace(t3[:, 1])
+    t3[:, 2] = t3[:, 0]
+    t3[:, 3] = t3[:, 1]
+    c2 = HALF_PI - alpha
+    t2[:, 0] = c2 - rho - gamma
+    t2[:, 1] = c2 + rho - gamma
+    t2[:, 2] = (c2 - PI) - rho + gamma
+    t2[:, 3] = (c2 - PI) + rho + gamma
+    _wrap_inplace(t2)
+    np.subtract(t2, t3, out=t4)
+    t4[:, 0:2] += psi[:, :, None]
+    t4[:, 2:4] += (PI - psi)[:, :, None]
+    t4 += TWO_PI * np.floor((PI - t4) * (1.0 / TWO_PI))
+    t5[...] = 0.0
     if block_yaw is not None:
-        yaw = np.broadcast_to(np.asarray(block_yaw, dtype=float), (N,))[:, None]
-        vertical = np.abs(wrap_angle(psi + HALF_PI)) < 1e-9  # (1, n)
+        yaw = np.broadcast_to(np.asarray(block_yaw, dtype=float), (N,))
         half = 0.5 * yaw_symmetry
-        fold = lambda a: half - np.mod(half - a, yaw_symmetry)  # noqa: E731
-        t5_front = np.where(vertical, fold(theta1 - yaw), 0.0)
-        t5_flip = np.where(vertical, fold(theta1_flip - yaw), 0.0)
-        q[:, :, 0:2, 4] = t5_front[:, :, None]
-        q[:, :, 2:4, 4] = t5_flip[:, :, None]
-    q = q.reshape(N, -1, 5)
+        for j, p in enumerate(psis_t):
+            if _is_vertical(p):
+                t5[j, 0:2] = half - np.mod(half - (theta1 - yaw), yaw_symmetry)
+                t5[j, 2:4] = half - np.mod(half - (flip - yaw), yaw_symmetry)
     lo = model.joint_limits[:, 0] - 1e-9
     hi = model.joint_limits[:, 1] + 1e-9
-    within = np.all((q >= lo) & (q <= hi), axis=-1)
-    K = q.shape[1]
+    within = (t1 >= lo[0]) & (t1 <= hi[0])
+    for k in range(1, 5):
+        within &= (out[k] >= lo[k]) & (out[k] <= hi[k])
+    K = 4 * n
+    psi_lab, up_lab, flip_lab = _candidate_labels(psis_t)
     return IKSolutions(
-        q=q,
-        psi=np.broadcast_to(np.repeat(np.array(psis_t), 4), (N, K)),
-        elbow_up=np.broadcast_to(np.tile([True, False, True, False], len(psis_t)), (N, K)),
-        flipped=np.broadcast_to(np.tile([False, False, True, True], len(psis_t)), (N, K)),
-        reachable=np.repeat(reachable, 4, axis=1),
-        within_limits=within,
+        q=out.reshape(5, K, N).transpose(2, 1, 0),
+        psi=np.broadcast_to(psi_lab, (N, K)),
+        elbow_up=np.broadcast_to(up_lab, (N, K)),
+        flipped=np.broadcast_to(flip_lab, (N, K)),
+        reachable=np.repeat(reachable, 4, axis=0).T,
+        within_limits=within.reshape(K, N).T,
     )
 
 
