@@ -10,10 +10,12 @@ from __future__ import annotations
 import importlib
 
 from ..errors import ArmbtError
-from .base import Arm, Backend, Camera, Clock, Frame, Intrinsics, JointTrajectory, ManualClock
+from .base import Arm, Backend, Camera, Clock, Frame, Intrinsics, JointTrajectory, ManualClock, RealClock
 
 #: backend name -> "module:factory"; the factory takes keyword options and returns a Backend
-BACKENDS: dict[str, str] = {}
+BACKENDS: dict[str, str] = {
+    "rx200": "armbt.drivers.rx200:open_backend",
+}
 
 
 def open_backend(name: str, **options) -> Backend:
@@ -26,6 +28,6 @@ def open_backend(name: str, **options) -> Backend:
 
 
 __all__ = [
-    "Arm", "Backend", "Camera", "Clock", "Frame", "Intrinsics", "JointTrajectory", "ManualClock",
+    "Arm", "Backend", "Camera", "Clock", "Frame", "Intrinsics", "JointTrajectory", "ManualClock", "RealClock",
     "BACKENDS", "open_backend",
 ]

@@ -46,6 +46,42 @@ class ManualClock(Clock):
         self._now += dt
 
 
+class RealClock(Clock):
+    """Wall-clock time for hardware backends: ``advance(dt)`` sleeps until the next deadline.
+
+    Deadlines accumulate (``t0 + sum(dt)``), so a runner ticking at a fixed rate does not drift when
+    its own work takes part of each period. If the caller falls more than ``max_lag`` seconds behind
+    (a long blocking call), the schedule restarts from now instead of firing a burst of late ticks.
+    ``sleep`` is injectable for tests.
+    """
+
+    def __init__(self, max_lag: float = 0.5, sleep=None):
+        import time as _time
+
+        self._time = _time
+        self._sleep = sleep or _time.sleep
+        self._t0 = _time.monotonic()
+        self._deadline = 0.0
+        self.max_lag = max_lag
+        self.overruns = 0  # advances that found the deadline already past
+
+    def now(self) -> float:
+        return self._time.monotonic() - self._t0
+
+    def advance(self, dt: float) -> None:
+        if dt < 0:
+            raise ValueError("time cannot go backwards")
+        now = self.now()
+        if now - self._deadline > self.max_lag:
+            self._deadline = now
+        self._deadline += dt
+        wait = self._deadline - self.now()
+        if wait > 0:
+            self._sleep(wait)
+        else:
+            self.overruns += 1
+
+
 @dataclass
 class JointTrajectory:
     """Joint positions over time: ``positions[k]`` (5 joints, rad) at ``times[k]`` seconds after start.

@@ -1,0 +1,674 @@
+"""An emulated RX200 servo bus: seven Dynamixel X-series servos behind a pseudo-terminal.
+
+The real driver (:mod:`armbt.drivers.rx200`, on the official ``dynamixel_sdk``) opens the pty's slave
+path exactly as it would open ``/dev/ttyUSB0``; this module answers on the master side, speaking
+Protocol 2.0 byte for byte: header ``FF FF FD 00``, CRC-16 (poly 0x8005), byte stuffing, status
+packets with the alert bit (0x80) while a hardware error is latched.
+
+What is emulated
+    * Instructions PING, READ, WRITE, SYNC_READ, SYNC_WRITE, FAST_SYNC_READ, REBOOT (others get an
+      instruction error).
+    * The X-series control table (XL430-W250 = model 1060, XM430-W350 = 1020): EEPROM below address 64
+      is writable only with torque off (else access error), the RAM fields the driver uses: torque
+      enable 64, hardware error status 70, goal PWM 100, profile acceleration 108 / velocity 112 (drive
+      mode 10 bit 2 selects the time-based profile: the two are then milliseconds), goal position 116,
+      moving 122, moving status 123, present PWM 124, current 126, velocity 128, position 132.
+    * Motion: a goal write starts a trapezoidal profile from the present profile point (time-based or
+      velocity-based as the servo's drive mode says); the shaft follows the profile through a
+      first-order lag (``tau`` = 15 ms). Torque off: the shaft stays where it is (or where a test
+      moves it "by hand" with :meth:`Emulator.move_by_hand`).
+    * The gripper servo in PWM mode (operating mode 16): speed proportional to goal PWM, stopped by the
+      finger end stops or by an object (:meth:`Emulator.place_object`).
+    * The shadow servo: ID 3 sits on the shoulder shaft mirrored. It tracks ID 2 when set up as the
+      hardware expects (drive mode bit 0 = reverse, secondary ID 12 = 2, so it obeys ID 2's commands
+      silently); a torqued shadow whose goal disagrees with ID 2's for 0.3 s latches an overload.
+    * Secondary IDs in general (a servo obeys writes addressed to its secondary ID but never replies).
+
+Fault injection (thread-safe; call from a test while the driver runs)
+    :meth:`drop` (the next n instruction packets never arrive), :meth:`corrupt` (the next n replies
+    carry a bad CRC), :meth:`delay` (the next n replies are late), :meth:`hardware_error` (latch
+    Hardware Error Status bits on a servo: torque drops, replies carry the alert bit until a REBOOT),
+    :meth:`disconnect` (the port vanishes: both pty ends close, the link is removed).
+
+Use it in a thread (``with Emulator() as emu: ... emu.port``) or as a process (``armbt emulate``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import select
+import threading
+import time
+import tty
+from collections import Counter
+from dataclasses import dataclass, field
+
+# -- protocol constants ----------------------------------------------------------------------------
+HEADER = b"\xff\xff\xfd\x00"
+BROADCAST = 0xFE
+INST_PING, INST_READ, INST_WRITE, INST_REBOOT = 0x01, 0x02, 0x03, 0x08
+INST_STATUS, INST_SYNC_READ, INST_SYNC_WRITE, INST_FAST_SYNC_READ = 0x55, 0x82, 0x83, 0x8A
+INSTRUCTION_NAMES = {INST_PING: "ping", INST_READ: "read", INST_WRITE: "write", INST_REBOOT: "reboot",
+                     INST_SYNC_READ: "sync_read", INST_SYNC_WRITE: "sync_write",
+                     INST_FAST_SYNC_READ: "fast_sync_read"}
+ERR_RESULT_FAIL, ERR_INSTRUCTION, ERR_CRC, ERR_DATA_RANGE, ERR_DATA_LENGTH, ERR_ACCESS = 1, 2, 3, 4, 5, 7
+ALERT = 0x80
+
+# -- X-series control table (addresses shared by XL430-W250 and XM430-W350) -------------------------
+MODEL_NUMBER, FIRMWARE, ID_ADDR, BAUD, RETURN_DELAY = 0, 6, 7, 8, 9
+DRIVE_MODE, OPERATING_MODE, SECONDARY_ID, PROTOCOL = 10, 11, 12, 13
+MOVING_THRESHOLD, TEMPERATURE_LIMIT, PWM_LIMIT, VELOCITY_LIMIT = 24, 31, 36, 44
+MAX_POSITION_LIMIT, MIN_POSITION_LIMIT, SHUTDOWN = 48, 52, 63
+EEPROM_END = 64
+TORQUE_ENABLE, LED, STATUS_RETURN_LEVEL, HARDWARE_ERROR = 64, 65, 68, 70
+GOAL_PWM, GOAL_CURRENT, GOAL_VELOCITY = 100, 102, 104
+PROFILE_ACCEL, PROFILE_VELOCITY, GOAL_POSITION = 108, 112, 116
+REALTIME_TICK, MOVING, MOVING_STATUS = 120, 122, 123
+PRESENT_PWM, PRESENT_CURRENT, PRESENT_VELOCITY, PRESENT_POSITION = 124, 126, 128, 132
+PRESENT_VOLTAGE, PRESENT_TEMPERATURE = 144, 146
+TABLE_SIZE = 256
+
+MODEL_XL430_W250, MODEL_XM430_W350 = 1060, 1020
+MODEL_NAMES = {MODEL_XL430_W250: "XL430-W250", MODEL_XM430_W350: "XM430-W350"}
+MODE_POSITION, MODE_PWM = 3, 16
+DRIVE_REVERSE, DRIVE_TIME_BASED = 0x01, 0x04
+
+#: Hardware Error Status bits -> name (X-series e-manual)
+HARDWARE_ERROR_BITS = {0: "input voltage error", 2: "overheating", 3: "motor encoder error",
+                       4: "electrical shock", 5: "overload"}
+
+TICKS_PER_REV = 4096
+RPM_PER_VELOCITY_UNIT = 0.229
+REV_PER_MIN2_PER_ACCEL_UNIT = 214.577
+
+#: the RX200 of DOMAIN.md: id -> (name, model)
+RX200_SERVOS = {
+    1: ("waist", MODEL_XL430_W250),
+    2: ("shoulder", MODEL_XM430_W350),
+    3: ("shoulder_shadow", MODEL_XM430_W350),
+    4: ("elbow", MODEL_XM430_W350),
+    5: ("wrist_angle", MODEL_XL430_W250),
+    6: ("wrist_rotate", MODEL_XL430_W250),
+    7: ("gripper", MODEL_XL430_W250),
+}
+
+
+def crc16(data: bytes, crc: int = 0) -> int:
+    """Dynamixel Protocol 2.0 CRC-16 (CRC-16/BUYPASS: poly 0x8005, init 0, no reflection)."""
+    for byte in data:
+        crc ^= byte << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x8005) if crc & 0x8000 else (crc << 1)
+            crc &= 0xFFFF
+    return crc
+
+
+def stuff(body: bytes) -> bytes:
+    """Insert 0xFD after every FF FF FD inside a packet's instruction+parameters."""
+    out = bytearray()
+    for b in body:
+        out.append(b)
+        if len(out) >= 3 and out[-3:] == b"\xff\xff\xfd":
+            out.append(0xFD)
+    return bytes(out)
+
+
+def unstuff(body: bytes) -> bytes:
+    """Remove the stuffing byte after every FF FF FD."""
+    out = bytearray()
+    i = 0
+    while i < len(body):
+        out.append(body[i])
+        if len(out) >= 3 and out[-3:] == b"\xff\xff\xfd" and i + 1 < len(body) and body[i + 1] == 0xFD:
+            i += 1
+        i += 1
+    return bytes(out)
+
+
+def build_packet(dxl_id: int, body: bytes, *, stuffing: bool = True) -> bytes:
+    """A complete packet: header, id, length, ``body`` (instruction + params, stuffed), CRC."""
+    if stuffing:
+        body = stuff(body)
+    length = len(body) + 2
+    packet = HEADER + bytes([dxl_id, length & 0xFF, length >> 8]) + body
+    crc = crc16(packet)
+    return packet + bytes([crc & 0xFF, crc >> 8])
+
+
+def _signed(value: int, nbytes: int) -> int:
+    bits = 8 * nbytes
+    value &= (1 << bits) - 1
+    return value - (1 << bits) if value >= 1 << (bits - 1) else value
+
+
+# -- the motion model ---------------------------------------------------------------------------------
+@dataclass
+class Profile:
+    """A trapezoidal move from ``p0`` to ``p1`` (ticks) starting at ``t0`` (s)."""
+
+    p0: float
+    p1: float
+    t0: float
+    total: float  # s
+    accel: float  # s of acceleration (== of deceleration)
+
+    def at(self, t: float) -> float:
+        s = t - self.t0
+        d = self.p1 - self.p0
+        if s >= self.total or self.total <= 0.0:
+            return self.p1
+        if s <= 0.0:
+            return self.p0
+        ta = min(self.accel, 0.5 * self.total)
+        v = d / (self.total - ta)  # peak velocity
+        if ta <= 0.0:
+            return self.p0 + v * s
+        a = v / ta
+        if s < ta:
+            return self.p0 + 0.5 * a * s * s
+        if s < self.total - ta:
+            return self.p0 + 0.5 * a * ta * ta + v * (s - ta)
+        r = self.total - s
+        return self.p1 - 0.5 * a * r * r
+
+    def done(self, t: float) -> bool:
+        return t - self.t0 >= self.total
+
+
+@dataclass
+class Servo:
+    """One emulated X-series servo: a control table plus a shaft."""
+
+    dxl_id: int
+    model: int
+    name: str = ""
+    table: bytearray = field(default_factory=lambda: bytearray(TABLE_SIZE))
+    position: float = 2048.0  # shaft, ticks (the servo's own frame)
+    velocity: float = 0.0  # ticks/s
+    profile: Profile | None = None
+    strain: float = 0.0  # seconds the shadow has fought its master
+
+    def __post_init__(self) -> None:
+        self.factory_reset_ram(first=True)
+
+    # -- table access ---------------------------------------------------------------------------
+    def get(self, addr: int, n: int, signed: bool = False) -> int:
+        v = int.from_bytes(self.table[addr:addr + n], "little")
+        return _signed(v, n) if signed else v
+
+    def put(self, addr: int, n: int, value: int) -> None:
+        self.table[addr:addr + n] = (int(value) & ((1 << (8 * n)) - 1)).to_bytes(n, "little")
+
+    def factory_reset_ram(self, first: bool = False) -> None:
+        """Power-on state: EEPROM defaults on first start, RAM defaults always (what REBOOT does)."""
+        if first:
+            self.put(MODEL_NUMBER, 2, self.model)
+            self.put(FIRMWARE, 1, 46)
+            self.put(ID_ADDR, 1, self.dxl_id)
+            self.put(BAUD, 1, 3)  # 1 Mbps
+            self.put(RETURN_DELAY, 1, 0)
+            self.put(DRIVE_MODE, 1, 0)
+            self.put(OPERATING_MODE, 1, MODE_POSITION)
+            self.put(SECONDARY_ID, 1, 255)
+            self.put(PROTOCOL, 1, 2)
+            self.put(MOVING_THRESHOLD, 4, 10)
+            self.put(TEMPERATURE_LIMIT, 1, 72 if self.model == MODEL_XL430_W250 else 80)
+            self.put(PWM_LIMIT, 2, 885)
+            self.put(VELOCITY_LIMIT, 4, 265 if self.model == MODEL_XL430_W250 else 200)
+            self.put(MAX_POSITION_LIMIT, 4, 4095)
+            self.put(MIN_POSITION_LIMIT, 4, 0)
+            self.put(SHUTDOWN, 1, 52)  # overheating | electrical shock | overload
+        self.table[EEPROM_END:] = bytes(TABLE_SIZE - EEPROM_END)
+        self.put(STATUS_RETURN_LEVEL, 1, 2)
+        self.put(GOAL_POSITION, 4, int(round(self.position)))
+        self.put(PRESENT_VOLTAGE, 2, 120)
+        self.put(PRESENT_TEMPERATURE, 1, 31)
+        self.profile = None
+        self.velocity = 0.0
+        self.strain = 0.0
+
+    @property
+    def torque(self) -> bool:
+        return bool(self.table[TORQUE_ENABLE])
+
+    @property
+    def mode(self) -> int:
+        return self.table[OPERATING_MODE]
+
+    @property
+    def secondary_id(self) -> int:
+        return self.table[SECONDARY_ID]
+
+    def start_profile(self, now: float, goal: float) -> None:
+        """A new goal position: plan the move from the present profile point."""
+        start = self.profile.at(now) if self.profile else self.position
+        drive = self.table[DRIVE_MODE]
+        acc, vel = self.get(PROFILE_ACCEL, 4), self.get(PROFILE_VELOCITY, 4)
+        distance = abs(goal - start)
+        vlimit = max(1, self.get(VELOCITY_LIMIT, 4)) * RPM_PER_VELOCITY_UNIT / 60.0 * TICKS_PER_REV
+        if drive & DRIVE_TIME_BASED:
+            total = vel / 1000.0
+            ta = min(acc / 1000.0, 0.5 * total)
+            if total <= 0.0:  # 0 = as fast as the velocity limit allows
+                total, ta = distance / vlimit, 0.0
+        else:
+            vmax = vel * RPM_PER_VELOCITY_UNIT / 60.0 * TICKS_PER_REV if vel else vlimit
+            amax = acc * REV_PER_MIN2_PER_ACCEL_UNIT / 3600.0 * TICKS_PER_REV if acc else math.inf
+            ta = vmax / amax
+            if distance <= vmax * ta:  # triangular
+                ta = math.sqrt(distance / amax) if amax < math.inf else 0.0
+                total = 2.0 * ta
+            else:
+                total = distance / vmax + ta
+        self.profile = Profile(start, float(goal), now, total, ta)
+
+
+# -- the bus -------------------------------------------------------------------------------------------
+class Emulator:
+    """Seven RX200 servos answering Protocol 2.0 on a pty.
+
+    Args:
+        link: optional path for a symlink to the pty's slave device (like ``/dev/ttyUSB0``).
+        initial_ticks: {id: ticks} starting shaft positions (default 2048 = 0 rad everywhere).
+        tau: first-order lag of the shaft behind the profile, seconds.
+        gripper_stops: (closed, open) end stops of the gripper servo, ticks.
+        gripper_speed: gripper no-load speed at full PWM (885), ticks/s.
+        servos: {id: (name, model)} (default: the RX200 of DOMAIN.md).
+    """
+
+    def __init__(self, link: str | None = None, *, initial_ticks: dict[int, float] | None = None,
+                 tau: float = 0.015, gripper_id: int = 7, gripper_stops: tuple[int, int] = (1536, 2560),
+                 gripper_speed: float = 2000.0, shadow: tuple[int, int] | None = (3, 2),
+                 servos: dict[int, tuple[str, int]] | None = None):
+        self.tau = tau
+        self.gripper_id = gripper_id
+        self.gripper_stops = gripper_stops
+        self.gripper_speed = gripper_speed
+        self.shadow = shadow  # (shadow id, master id)
+        self.object_tick: float | None = None
+        self.servos: dict[int, Servo] = {}
+        for dxl_id, (name, model) in (servos or RX200_SERVOS).items():
+            s = Servo(dxl_id, model, name)
+            s.position = float((initial_ticks or {}).get(dxl_id, 2048.0))
+            s.factory_reset_ram()
+            self.servos[dxl_id] = s
+        if shadow and shadow[0] in self.servos and shadow[1] in self.servos:
+            self.servos[shadow[0]].position = TICKS_PER_REV - self.servos[shadow[1]].position
+        self.lock = threading.RLock()
+        self.stats: Counter = Counter()  # instruction name -> packets received (and 'crc_error', ...)
+        self.log: list[tuple[str, int]] = []  # (instruction, id) of every packet that arrived
+        self._drop = 0
+        self._corrupt = 0
+        self._delay: tuple[float, int] = (0.0, 0)
+        self._last = time.monotonic()
+        self.master, self.slave = os.openpty()
+        tty.setraw(self.slave)
+        self.port = os.ttyname(self.slave)
+        self.link = link
+        if link:
+            if os.path.lexists(link):
+                os.unlink(link)
+            os.symlink(self.port, link)
+        self._rx = bytearray()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.connected = True
+
+    # -- lifecycle ------------------------------------------------------------------------------
+    @property
+    def path(self) -> str:
+        """What a client opens: the link if one was made, else the pty slave."""
+        return self.link or self.port
+
+    def start(self) -> "Emulator":
+        self._thread = threading.Thread(target=self.serve_forever, name="dxl-emulator", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread:
+            self._thread.join(timeout=2.0)
+        self._close_fds()
+
+    def __enter__(self) -> "Emulator":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+    def _close_fds(self) -> None:
+        for fd in (self.master, self.slave):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        self.master = self.slave = -1
+        if self.link and os.path.islink(self.link):
+            try:
+                os.unlink(self.link)
+            except OSError:
+                pass
+
+    def serve_forever(self) -> None:
+        while not self._stop.is_set() and self.connected:
+            try:
+                ready, _, _ = select.select([self.master], [], [], 0.005)
+            except (OSError, ValueError):
+                break
+            if ready:
+                try:
+                    chunk = os.read(self.master, 4096)
+                except OSError:  # no client has the slave open: nothing to read
+                    time.sleep(0.001)
+                    chunk = b""
+                if chunk:
+                    self._rx.extend(chunk)
+                    self._process()
+            with self.lock:
+                self.step(time.monotonic())
+
+    # -- fault injection (thread-safe) ----------------------------------------------------------
+    def drop(self, n: int = 1) -> None:
+        """The next ``n`` instruction packets are lost on the wire (not executed, no reply)."""
+        with self.lock:
+            self._drop += n
+
+    def corrupt(self, n: int = 1) -> None:
+        """The next ``n`` replies arrive with a broken CRC."""
+        with self.lock:
+            self._corrupt += n
+
+    def delay(self, seconds: float, n: int = 1) -> None:
+        """The next ``n`` replies are sent ``seconds`` late."""
+        with self.lock:
+            self._delay = (seconds, n)
+
+    def hardware_error(self, dxl_id: int, bits: int = 1 << 5) -> None:
+        """Latch Hardware Error Status ``bits`` (default overload) on a servo: torque drops, alert set."""
+        with self.lock:
+            s = self.servos[dxl_id]
+            s.put(HARDWARE_ERROR, 1, s.table[HARDWARE_ERROR] | bits)
+            if bits & s.table[SHUTDOWN]:
+                s.put(TORQUE_ENABLE, 1, 0)
+                s.profile = None
+
+    def disconnect(self) -> None:
+        """The port vanishes (USB unplugged): both pty ends close and the link goes away."""
+        with self.lock:
+            self.connected = False
+            self._close_fds()
+
+    # -- test helpers ---------------------------------------------------------------------------
+    def move_by_hand(self, dxl_id: int, ticks: float) -> None:
+        """Put a limp servo's shaft at ``ticks`` (a teacher moving the arm)."""
+        with self.lock:
+            s = self.servos[dxl_id]
+            if s.torque:
+                raise RuntimeError(f"servo {dxl_id} is torqued: it will not move by hand")
+            s.position = float(ticks)
+            if self.shadow and dxl_id == self.shadow[1]:
+                self.servos[self.shadow[0]].position = TICKS_PER_REV - s.position
+
+    def place_object(self, width_ticks: float | None) -> None:
+        """Put an object between the fingers: closing stops at ``width_ticks`` (None: remove)."""
+        with self.lock:
+            self.object_tick = width_ticks
+
+    def present(self, dxl_id: int) -> int:
+        """Present position as the servo would report it (its own frame)."""
+        with self.lock:
+            self.step(time.monotonic())
+            return self._reported_position(self.servos[dxl_id])
+
+    def count(self, *names: str) -> int:
+        with self.lock:
+            return sum(self.stats[n] for n in names)
+
+    # -- physics --------------------------------------------------------------------------------
+    def _reported_position(self, s: Servo) -> int:
+        if self.shadow and s.dxl_id == self.shadow[0] and s.table[DRIVE_MODE] & DRIVE_REVERSE:
+            return int(round(TICKS_PER_REV - s.position))
+        return int(round(s.position))
+
+    def step(self, now: float) -> None:
+        dt = now - self._last
+        if dt <= 0.0:
+            return
+        self._last = now
+        shadow_id, master_id = self.shadow if self.shadow else (None, None)
+        for s in self.servos.values():
+            if s.dxl_id == shadow_id:
+                continue
+            before = s.position
+            if s.torque and s.mode == MODE_PWM:
+                self._step_pwm(s, dt)
+            elif s.torque and s.profile is not None:
+                # first-order lag toward the profile, sub-stepped so the lag is exact enough
+                n = max(1, int(math.ceil(dt / 0.002)))
+                h = dt / n
+                k = 1.0 - math.exp(-h / self.tau)
+                for i in range(n):
+                    target = s.profile.at(now - dt + (i + 1) * h)
+                    s.position += (target - s.position) * k
+            s.velocity = (s.position - before) / dt
+            self._refresh(s, now)
+        if shadow_id in self.servos:
+            sh, m = self.servos[shadow_id], self.servos[master_id]
+            sh.position = TICKS_PER_REV - m.position
+            sh.velocity = -m.velocity
+            if sh.torque and m.torque:
+                goal = sh.get(GOAL_POSITION, 4, signed=True)
+                physical_goal = goal if sh.table[DRIVE_MODE] & DRIVE_REVERSE else TICKS_PER_REV - goal
+                if abs(physical_goal - m.get(GOAL_POSITION, 4, signed=True)) > 20:
+                    sh.strain += dt
+                    if sh.strain > 0.3:
+                        self.hardware_error(shadow_id, 1 << 5)
+                else:
+                    sh.strain = 0.0
+            self._refresh(sh, now)
+
+    def _step_pwm(self, s: Servo, dt: float) -> None:
+        pwm = s.get(GOAL_PWM, 2, signed=True)
+        limit = s.get(PWM_LIMIT, 2)
+        pwm = max(-limit, min(limit, pwm))
+        lo, hi = self.gripper_stops if s.dxl_id == self.gripper_id else (0, TICKS_PER_REV - 1)
+        if s.dxl_id == self.gripper_id and self.object_tick is not None and s.position >= self.object_tick:
+            lo = max(lo, self.object_tick)
+        s.position = min(hi, max(lo, s.position + pwm / 885.0 * self.gripper_speed * dt))
+        stalled = (pwm < 0 and s.position <= lo) or (pwm > 0 and s.position >= hi)
+        s.put(PRESENT_PWM, 2, pwm)
+        s.put(PRESENT_CURRENT, 2, int(pwm * (1.2 if stalled else 0.3)))
+
+    def _refresh(self, s: Servo, now: float) -> None:
+        pos = self._reported_position(s)
+        vel_units = s.velocity / TICKS_PER_REV * 60.0 / RPM_PER_VELOCITY_UNIT
+        if self.shadow and s.dxl_id == self.shadow[0] and s.table[DRIVE_MODE] & DRIVE_REVERSE:
+            vel_units = -vel_units
+        s.put(PRESENT_POSITION, 4, pos)
+        s.put(PRESENT_VELOCITY, 4, int(round(vel_units)))
+        if s.mode != MODE_PWM:
+            s.put(PRESENT_CURRENT, 2, int(round(vel_units * 2)) if s.torque else 0)
+        profiling = s.profile is not None and not s.profile.done(now) and s.torque
+        in_position = abs(s.get(GOAL_POSITION, 4, signed=True) - pos) <= s.get(MOVING_THRESHOLD, 4)
+        moving = profiling or abs(s.velocity) > 20.0 or (s.torque and s.mode != MODE_PWM and not in_position)
+        s.put(MOVING, 1, int(moving))
+        s.put(MOVING_STATUS, 1, int(in_position) | (int(profiling) << 1))
+        s.put(REALTIME_TICK, 2, int(now * 1000) % 32768)
+
+    # -- packets --------------------------------------------------------------------------------
+    def _process(self) -> None:
+        buf = self._rx
+        while True:
+            start = buf.find(HEADER)
+            if start < 0:
+                del buf[:max(0, len(buf) - 3)]
+                return
+            if start:
+                del buf[:start]
+            if len(buf) < 7:
+                return
+            length = buf[5] | (buf[6] << 8)
+            if len(buf) < 7 + length:
+                return
+            packet = bytes(buf[:7 + length])
+            del buf[:7 + length]
+            with self.lock:
+                self.step(time.monotonic())
+                self._handle(packet)
+
+    def _handle(self, packet: bytes) -> None:
+        dxl_id, length = packet[4], packet[5] | (packet[6] << 8)
+        crc_ok = crc16(packet[:-2]) == (packet[-2] | (packet[-1] << 8))
+        body = unstuff(packet[7:-2])
+        inst, params = body[0], body[1:]
+        name = INSTRUCTION_NAMES.get(inst, f"0x{inst:02x}")
+        if self._drop > 0:
+            self._drop -= 1
+            self.stats["dropped"] += 1
+            return
+        self.stats[name] += 1
+        self.log.append((name, dxl_id))
+        if not crc_ok:
+            self.stats["crc_error"] += 1
+            if dxl_id in self.servos:
+                self._reply(self.servos[dxl_id], ERR_CRC)
+            return
+        now = time.monotonic()
+        if inst == INST_PING:
+            targets = self.servos.values() if dxl_id == BROADCAST else [self.servos.get(dxl_id)]
+            for s in targets:
+                if s is not None:
+                    self._reply(s, 0, s.get(MODEL_NUMBER, 2).to_bytes(2, "little") + bytes([s.table[FIRMWARE]]))
+        elif inst == INST_READ:
+            s = self.servos.get(dxl_id)
+            if s is not None and len(params) == 4:
+                addr, n = params[0] | params[1] << 8, params[2] | params[3] << 8
+                if addr + n > TABLE_SIZE:
+                    self._reply(s, ERR_ACCESS)
+                else:
+                    self._reply(s, 0, bytes(s.table[addr:addr + n]))
+        elif inst == INST_WRITE:
+            addr, data = params[0] | params[1] << 8, params[2:]
+            for s in self._addressed(dxl_id):
+                err = self._write(s, addr, data, now)
+                if s.dxl_id == dxl_id:
+                    self._reply(s, err)
+        elif inst == INST_SYNC_WRITE:
+            addr, n = params[0] | params[1] << 8, params[2] | params[3] << 8
+            rest = params[4:]
+            for k in range(0, len(rest) - n + 1, n + 1):
+                for s in self._addressed(rest[k]):
+                    self._write(s, addr, rest[k + 1:k + 1 + n], now)
+        elif inst in (INST_SYNC_READ, INST_FAST_SYNC_READ):
+            addr, n = params[0] | params[1] << 8, params[2] | params[3] << 8
+            ids = [i for i in params[4:] if i in self.servos]
+            if inst == INST_SYNC_READ:
+                for i in ids:
+                    s = self.servos[i]
+                    self._reply(s, 0, bytes(s.table[addr:addr + n]))
+            else:
+                self._fast_reply(ids, addr, n)
+        elif inst == INST_REBOOT:
+            s = self.servos.get(dxl_id)
+            if s is not None:
+                self._reply(s, 0)
+                s.factory_reset_ram()
+                self._refresh(s, now)
+        else:
+            s = self.servos.get(dxl_id)
+            if s is not None:
+                self._reply(s, ERR_INSTRUCTION)
+
+    def _addressed(self, dxl_id: int) -> list[Servo]:
+        """Servos that act on a write to ``dxl_id``: the one with that ID and any with it as secondary."""
+        return [s for s in self.servos.values()
+                if dxl_id == BROADCAST or s.dxl_id == dxl_id or s.secondary_id == dxl_id]
+
+    def _write(self, s: Servo, addr: int, data: bytes, now: float) -> int:
+        if addr + len(data) > TABLE_SIZE:
+            return ERR_ACCESS
+        if addr < EEPROM_END and s.torque:
+            return ERR_ACCESS
+        if addr <= TORQUE_ENABLE < addr + len(data) and data[TORQUE_ENABLE - addr] and s.table[HARDWARE_ERROR]:
+            return ERR_ACCESS  # a latched hardware error keeps torque off until a reboot
+        was_torqued = s.torque
+        s.table[addr:addr + len(data)] = data
+        if not was_torqued and s.torque and s.mode != MODE_PWM:
+            s.profile = None  # hold where it is, then move to the goal (if it differs)
+            s.start_profile(now, s.get(GOAL_POSITION, 4, signed=True) if not self._is_reversed_shadow(s)
+                            else TICKS_PER_REV - s.get(GOAL_POSITION, 4, signed=True))
+        elif addr <= GOAL_POSITION < addr + len(data) and s.torque and s.mode != MODE_PWM:
+            goal = s.get(GOAL_POSITION, 4, signed=True)
+            s.start_profile(now, TICKS_PER_REV - goal if self._is_reversed_shadow(s) else goal)
+        if not s.torque:
+            s.profile = None
+        return 0
+
+    def _is_reversed_shadow(self, s: Servo) -> bool:
+        return bool(self.shadow and s.dxl_id == self.shadow[0] and s.table[DRIVE_MODE] & DRIVE_REVERSE)
+
+    def _error_byte(self, s: Servo, err: int) -> int:
+        return err | (ALERT if s.table[HARDWARE_ERROR] else 0)
+
+    def _reply(self, s: Servo, err: int, params: bytes = b"") -> None:
+        if s.dxl_id not in self.servos or self.servos[s.dxl_id] is not s:
+            return
+        self._send(build_packet(s.dxl_id, bytes([INST_STATUS, self._error_byte(s, err)]) + params))
+
+    def _fast_reply(self, ids: list[int], addr: int, n: int) -> None:
+        """FAST_SYNC_READ: one packet from 0xFE holding [error, id, data, crc] per servo.
+
+        The last servo's CRC is the packet's own CRC; the SDK does not unstuff fast replies, so none
+        is applied."""
+        if not ids:
+            return
+        body = bytearray([INST_STATUS])
+        blocks = []
+        for i in ids:
+            s = self.servos[i]
+            blocks.append(bytes([self._error_byte(s, 0), i]) + bytes(s.table[addr:addr + n]))
+        length = 1 + sum(len(b) + 2 for b in blocks)
+        packet = bytearray(HEADER + bytes([BROADCAST, length & 0xFF, length >> 8]) + body)
+        for k, block in enumerate(blocks):
+            packet += block
+            crc = crc16(packet)
+            packet += bytes([crc & 0xFF, crc >> 8])
+        self._send(bytes(packet))
+
+    def _send(self, packet: bytes) -> None:
+        if self._corrupt > 0:
+            self._corrupt -= 1
+            self.stats["corrupted"] += 1
+            packet = packet[:-1] + bytes([packet[-1] ^ 0x5A])
+        delay, n = self._delay
+        if n > 0:
+            self._delay = (delay, n - 1)
+            self.stats["delayed"] += 1
+            threading.Timer(delay, self._write_fd, args=(packet,)).start()
+            return
+        self._write_fd(packet)
+
+    def _write_fd(self, packet: bytes) -> None:
+        if self.master < 0:
+            return
+        try:
+            os.write(self.master, packet)
+        except OSError:
+            pass
+
+
+def main_loop(link: str | None = None, quiet: bool = False) -> int:
+    """Run an emulator in the foreground until Ctrl-C (what ``armbt emulate`` does)."""
+    emu = Emulator(link)
+    if not quiet:
+        where = f"{emu.link} -> {emu.port}" if emu.link else emu.port
+        print(f"RX200 emulator: 7 servos on {where} (Ctrl-C to stop)", flush=True)
+    try:
+        emu.serve_forever()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        emu.stop()
+    return 0
