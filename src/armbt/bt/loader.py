@@ -203,6 +203,7 @@ class _Loader:
                     self.problem(val.keys[pname], f"param '{pname}' has no default and no value (give --param {pname}=...)")
                 else:
                     self.problem(from_loc, f"'{os.path.basename(path)}' needs param '{pname}' (it has no default)")
+                values[pname] = (_BAD, loc)  # suppress follow-on problems at its uses
                 continue
             if param.type != "any":
                 try:
@@ -256,6 +257,8 @@ class _Loader:
         fields = tuple(rest[1:].split(".")) if rest else ()
         if scope is not None and name in scope.params:
             result, _ = scope.params[name]
+            if result is _BAD:
+                return _BAD
             for f in fields:
                 if isinstance(result, Ref):
                     result = Ref(result.key, result.fields + (f,))
@@ -287,7 +290,8 @@ class _Loader:
             for v in value:
                 self.check_refs(v, loc, note)
 
-    def args(self, what: str, schema: list[Param], body: Val | None, scope: _Scope, skip: tuple = (), runtime_refs: bool = False) -> dict:
+    def args(self, what: str, schema: list[Param], body: Val | None, scope: _Scope, skip: tuple = (), runtime_refs: bool = False,
+             node_loc: Loc | None = None) -> dict:
         """Validate a mapping of arguments against ``schema``; returns name -> SI value."""
         given = body.items if body is not None and body.kind == "map" else {}
         by_name = {p.name: p for p in schema}
@@ -316,8 +320,8 @@ class _Loader:
                 except ParamError as error:
                     self.problem(kval.loc, f"'{what}' parameter '{p.name}': {error}")
             elif p.required:
-                loc = body.loc if body is not None else scope.path
-                self.problem(loc if isinstance(loc, Loc) else Loc(loc), f"'{what}' is missing required parameter '{p.name}'")
+                loc = body.loc if body is not None else node_loc or Loc(scope.path)
+                self.problem(loc, f"'{what}' is missing required parameter '{p.name}'")
             else:
                 out[p.name] = p.default
         return out
@@ -366,7 +370,7 @@ class _Loader:
         if body is not None and body.kind != "map" and not (body.kind == "scalar" and body.value is None):
             self.problem(body.loc, f"parameters of '{info.name}' must be a mapping, got {body.describe()}")
             body = None
-        args = self.args(info.name, list(info.params.values()), body, scope, runtime_refs=True)
+        args = self.args(info.name, list(info.params.values()), body, scope, runtime_refs=True, node_loc=loc)
         for key in info.reads:
             if key not in self.written:
                 self.problem(loc, f"'{info.name}' reads blackboard key '{key}', which no node before it writes")
@@ -402,7 +406,7 @@ class _Loader:
             had = bool(body.items)
             children = self.children_of(written_as, body, scope)
         elif body.kind == "map":
-            args = self.args(written_as, schema + [Param("children", "list")], body, scope, skip=("children",))
+            args = self.args(written_as, schema + [Param("children", "list", default=None)], body, scope, skip=("children",))
             if "children" in body.items:
                 had = body.items["children"].kind != "seq" or bool(body.items["children"].items)
                 children = self.children_of(written_as, body.items["children"], scope)

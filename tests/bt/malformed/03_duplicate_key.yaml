@@ -1,0 +1,6 @@
+tree: dup
+root:
+  sequence:
+    memory: true
+    memory: false
+    children: [success]

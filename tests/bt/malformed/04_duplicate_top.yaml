@@ -1,0 +1,2 @@
+root: success
+root: failure

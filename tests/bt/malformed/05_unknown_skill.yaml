@@ -1,0 +1,4 @@
+root:
+  sequence:
+    - toy_move: {target: [0, 0, 0]}
+    - toy_mvoe: {target: [0, 0, 0]}

@@ -1,0 +1,2 @@
+root:
+  retyr: {attempts: 3, child: success}

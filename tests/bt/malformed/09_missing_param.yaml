@@ -1,0 +1,3 @@
+root:
+  sequence:
+    - toy_move: {speed: 0.2}

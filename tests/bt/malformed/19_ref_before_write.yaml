@@ -1,0 +1,4 @@
+root:
+  sequence:
+    - toy_record: {value: $blocks}
+    - toy_detect: {into: blocks}

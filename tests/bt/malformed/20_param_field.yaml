@@ -1,0 +1,3 @@
+params: {origin: {x: 0.1, y: 0.2}}
+root:
+  toy_record: {value: $origin.z}

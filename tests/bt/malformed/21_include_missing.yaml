@@ -1,0 +1,3 @@
+root:
+  sequence:
+    - include: {file: does_not_exist.yaml}

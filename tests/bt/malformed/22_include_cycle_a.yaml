@@ -1,0 +1,4 @@
+root:
+  sequence:
+    - success
+    - include: {file: 22_include_cycle_b.yaml}

@@ -1,0 +1,2 @@
+root:
+  include: 22_include_cycle_a.yaml

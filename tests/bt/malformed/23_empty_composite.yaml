@@ -1,0 +1,4 @@
+root:
+  sequence:
+    - selector: []
+    - success

@@ -1,0 +1,2 @@
+root:
+  parallel: {policy: all}

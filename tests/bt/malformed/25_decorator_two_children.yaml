@@ -1,0 +1,4 @@
+root:
+  inverter:
+    - success
+    - failure

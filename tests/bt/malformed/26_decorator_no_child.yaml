@@ -1,0 +1,3 @@
+root:
+  sequence:
+    - retry: {attempts: 3}

@@ -1,0 +1,2 @@
+root:
+  timeout: {seconds: 2, children: [success]}

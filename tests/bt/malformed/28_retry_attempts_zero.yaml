@@ -1,0 +1,2 @@
+root:
+  retry: {attempts: 0, child: success}

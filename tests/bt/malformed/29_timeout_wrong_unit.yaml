@@ -1,0 +1,2 @@
+root:
+  timeout: {seconds: "5 mm", child: success}

@@ -1,0 +1,2 @@
+root:
+  include: {file: ../trees/move_sub.yaml}

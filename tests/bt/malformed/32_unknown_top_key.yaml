@@ -1,0 +1,3 @@
+tree: x
+parms: {a: 1}
+root: success

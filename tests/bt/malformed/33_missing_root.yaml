@@ -1,0 +1,2 @@
+tree: noroot
+params: {a: 1}

@@ -1,0 +1,3 @@
+root:
+  sequence:
+    - {toy_move: {target: [0, 0, 0]}, toy_detect: {}}

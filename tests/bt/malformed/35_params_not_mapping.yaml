@@ -1,0 +1,2 @@
+root:
+  toy_move: [0, 0, 0]

@@ -1,0 +1,2 @@
+imports: [no_such_skill_module_xyz]
+root: success

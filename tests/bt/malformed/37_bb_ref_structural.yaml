@@ -1,0 +1,3 @@
+inputs: [n]
+root:
+  retry: {attempts: $n, child: success}

@@ -1,0 +1,4 @@
+root:
+  while:
+    condition: {check: {key: go}}
+    child: {toy_record: {value: $go}}

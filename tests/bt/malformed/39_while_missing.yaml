@@ -1,0 +1,2 @@
+root:
+  until: {child: success}
