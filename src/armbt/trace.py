@@ -1,0 +1,963 @@
+"""Rerun tracing of a run: tree states, joints, gripper path, arm, blocks, camera.
+
+This is the only module of armbt (with :mod:`armbt.trace_read`, which reads recordings back) that
+imports ``rerun``; it imports it lazily, so ``import armbt.trace`` is cheap and a run without
+``--trace``/``--viewer`` never loads rerun at all.
+
+How a run uses it (the runner / ``armbt run``)::
+
+    tracer = open_tracer(args.trace, viewer=args.viewer)      # NULL_TRACER when both are off
+    tracer.start(root, model=backend.arm.model, urdf_path=urdf, backend=backend, tree_name="event1")
+    try:
+        while ...:
+            root.tick_once()
+            tracer.on_tick(tick, backend.clock.now(), root, backend)   # after the tick, before advance
+            backend.clock.advance(period)
+    finally:
+        tracer.close(result="SUCCESS", reason=None)           # flushes; safe to call twice / from a signal
+
+Skills and vision may add :meth:`Tracer.log_frame` (a captured camera frame with its extrinsics and
+detections), :meth:`Tracer.log_blocks` (ground truth or detections as boxes) and :meth:`Tracer.log_text`.
+
+Timelines: ``tick`` (sequence, the runner's tick number) and ``robot_time`` (duration, the backend
+clock's seconds -- never wall time).
+
+Entity layout (``trace_read`` and the default blueprint rely on it):
+
+=========================== =============================================================
+``tree/graph``              GraphNodes (coloured by status, laid out as a tree) + static GraphEdges
+``tree/nodes/<path>``       one StateChange lane per node (static StateConfiguration colours);
+                            ``<path>`` follows the tree (``root/child/grandchild``)
+``log/tree``                TextLog line per status transition (WARN with the reason on FAILURE)
+``log/run``                 TextLog: run start/end, user lines from :meth:`Tracer.log_text`
+``arm/joints``              Scalars, one column per joint (rad), one row per tick
+``arm/gripper``             Scalars, gripper opening (m), one row per tick
+``world/ee``                Points3D, the gripper point now
+``world/ee_path/<k>``       LineStrips3D pieces of the gripper-point path, coloured by running skill
+``robot``                   the URDF (one path segment), animated by ``transforms/<joint>``
+``world/arm``               fallback without a URDF: the FK skeleton through the joint axes
+``world/board``, ``world/tags``  the board and its AprilTags (static)
+``world/blocks/<source>``   Boxes3D of blocks (``truth`` from the sim, ``detected`` from vision)
+``world/camera``            Transform3D (extrinsics) + Pinhole; ``/rgb`` image, ``/depth``, ``/detections``
+``run/info``                static TextDocument: tree name, node list, start options
+``run/result``              TextDocument logged by :meth:`Tracer.close`
+=========================== =============================================================
+
+Cost: per tick the tracer walks the tree comparing statuses (logging only transitions: a state lane
+holds its value until the next change) and appends the arm sample to in-memory buffers; every
+``batch_ticks`` ticks the buffers go out as columns (``send_columns``) and, at most once per
+``flush_seconds`` of wall time, the recording is flushed to disk -- so a process killed hard loses
+at most that much, and an interrupted run that reaches ``close()`` loses nothing.
+"""
+
+from __future__ import annotations
+
+import atexit
+import json
+import math
+import re
+import threading
+import time
+import warnings
+import weakref
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+#: status names in lane order; py_trees.common.Status values are these strings
+STATUSES = ("INVALID", "RUNNING", "SUCCESS", "FAILURE")
+#: 0xRRGGBBAA per status (lanes and graph nodes)
+STATUS_COLORS = {
+    "INVALID": 0x8C8C8CFF,
+    "RUNNING": 0xF2B705FF,
+    "SUCCESS": 0x2EA043FF,
+    "FAILURE": 0xD73A49FF,
+}
+
+#: named block colours (ROYGBV + pink, DOMAIN.md) as 0xRRGGBBAA
+BLOCK_COLORS = {
+    "red": 0xD62728FF,
+    "orange": 0xFF7F0EFF,
+    "yellow": 0xF5D10BFF,
+    "green": 0x2CA02CFF,
+    "blue": 0x1F5FD6FF,
+    "violet": 0x8E44ADFF,
+    "purple": 0x8E44ADFF,
+    "pink": 0xF06EAAFF,
+    "black": 0x202020FF,
+    "white": 0xF0F0F0FF,
+}
+#: block edge by size class, metres (DOMAIN.md)
+BLOCK_SIZES = {"large": 0.038, "small": 0.025}
+
+#: colours the EE path cycles through, one per skill kind (stable within a recording)
+SKILL_PALETTE = (
+    0x1F77B4FF, 0xFF7F0EFF, 0x2CA02CFF, 0xD62728FF, 0x9467BDFF,
+    0x8C564BFF, 0xE377C2FF, 0x17BECFFF, 0xBCBD22FF, 0x7F7F7FFF,
+)
+IDLE_COLOR = 0xA0A0A0FF
+
+BOARD_X = (-0.50, 0.50)
+BOARD_Y = (-0.175, 0.475)
+BOARD_GRID = 0.05
+
+TIMELINE_TICK = "tick"
+TIMELINE_TIME = "robot_time"
+
+
+# ---------------------------------------------------------------------------------------------
+# the no-op path
+# ---------------------------------------------------------------------------------------------
+class NullTracer:
+    """Tracing off: every method does nothing and rerun is never imported.
+
+    The runner may call it unconditionally (a method call that returns at once) or test
+    ``tracer.enabled`` to skip work it would do only for the trace (e.g. rendering a frame).
+    """
+
+    enabled = False
+    path: Path | None = None
+
+    def start(self, *args, **kwargs) -> None:
+        pass
+
+    def on_tick(self, *args, **kwargs) -> None:
+        pass
+
+    def log_frame(self, *args, **kwargs) -> None:
+        pass
+
+    def log_blocks(self, *args, **kwargs) -> None:
+        pass
+
+    def log_detections(self, *args, **kwargs) -> None:
+        pass
+
+    def log_text(self, *args, **kwargs) -> None:
+        pass
+
+    def flush(self) -> None:
+        pass
+
+    def close(self, *args, **kwargs) -> None:
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        pass
+
+
+NULL_TRACER = NullTracer()
+
+
+def open_tracer(path: str | Path | None = None, viewer: bool = False, **options: Any) -> "Tracer | NullTracer":
+    """The tracer ``armbt run --trace FILE [--viewer]`` wants.
+
+    ``path`` None and ``viewer`` False -> :data:`NULL_TRACER` (nothing imported, nothing logged).
+    ``viewer`` True spawns the rerun viewer and streams to it live; with a ``path`` too, the same
+    data is also saved. ``options`` go to :class:`Tracer` (``batch_ticks``, ``flush_seconds``,
+    ``application_id``, ``recording_name``, ``images``, ``depth``).
+    """
+    if path is None and not viewer:
+        return NULL_TRACER
+    return Tracer(path=path, viewer=viewer, **options)
+
+
+# ---------------------------------------------------------------------------------------------
+# helpers (pure; no rerun)
+# ---------------------------------------------------------------------------------------------
+_SAFE = re.compile(r"[^A-Za-z0-9_\-]+")
+
+
+def _segment(name: str) -> str:
+    """One entity-path segment from a node name (readable, no escaping needed)."""
+    seg = _SAFE.sub("_", str(name)).strip("_")
+    return seg or "node"
+
+
+def _status_name(status: Any) -> str:
+    value = getattr(status, "value", status)
+    return str(value) if value is not None else "INVALID"
+
+
+def _get(obj: Any, *names: str, default: Any = None) -> Any:
+    """First present field among ``names`` of a dict or an object."""
+    for name in names:
+        if isinstance(obj, dict):
+            if name in obj and obj[name] is not None:
+                return obj[name]
+        else:
+            value = getattr(obj, name, None)
+            if value is not None:
+                return value
+    return default
+
+
+def color_u32(color: Any, default: int = 0xC0C0C0FF) -> int:
+    """A colour name, 0xRRGGBBAA int, (r, g, b[, a]) 0-255 ints or 0-1 floats -> 0xRRGGBBAA."""
+    if color is None:
+        return default
+    if isinstance(color, (int, np.integer)) and not isinstance(color, bool):
+        return int(color) & 0xFFFFFFFF
+    if isinstance(color, str):
+        return BLOCK_COLORS.get(color.strip().lower(), default)
+    try:
+        c = [float(v) for v in color]
+    except TypeError:
+        return default
+    if len(c) not in (3, 4):
+        return default
+    if all(v <= 1.0 for v in c):
+        c = [v * 255.0 for v in c]
+    if len(c) == 3:
+        c.append(255.0)
+    r, g, b, a = (int(round(min(max(v, 0.0), 255.0))) for v in c)
+    return (r << 24) | (g << 16) | (b << 8) | a
+
+
+def node_reason(node: Any) -> str:
+    """Why a node ended as it did: armbt skills set ``failure_reason``; else ``reason``; else py_trees' feedback."""
+    for attr in ("failure_reason", "reason", "feedback_message"):
+        value = getattr(node, attr, None)
+        if value:
+            return str(value)
+    return ""
+
+
+def node_kind(node: Any) -> str:
+    """Skill name of a leaf (``skill_name`` of armbt skills) or the class name."""
+    return getattr(node, "skill_name", "") or type(node).__name__
+
+
+@dataclass
+class _Node:
+    node: Any
+    path: str  # relative entity path under tree/nodes, e.g. "root/pick/retry"
+    parent: int  # index of the parent node, -1 for the root
+    depth: int
+    kind: str
+    where: str
+    is_leaf: bool
+
+
+def index_tree(root: Any) -> list[_Node]:
+    """Pre-order list of a py_trees tree with unique, readable relative paths."""
+    out: list[_Node] = []
+
+    def visit(node: Any, parent: int, parent_path: str, depth: int, used: set) -> None:
+        seg = _segment(node.name)
+        base, k = seg, 2
+        while seg in used:
+            seg = f"{base}_{k}"
+            k += 1
+        used.add(seg)
+        path = f"{parent_path}/{seg}" if parent_path else seg
+        children = list(getattr(node, "children", []) or [])
+        child = getattr(node, "decorated", None)
+        if not children and child is not None:
+            children = [child]
+        out.append(_Node(node, path, parent, depth, node_kind(node), str(getattr(node, "where", "") or ""),
+                         not children))
+        me = len(out) - 1
+        sibling_names: set = set()
+        for c in children:
+            visit(c, me, path, depth + 1, sibling_names)
+
+    visit(root, -1, "", 0, set())
+    return out
+
+
+def tree_layout(nodes: Sequence[_Node], dx: float = 120.0, dy: float = 90.0) -> np.ndarray:
+    """(N, 2) positions for a tidy top-down drawing: leaves evenly spaced, parents centred."""
+    children: list[list[int]] = [[] for _ in nodes]
+    for i, n in enumerate(nodes):
+        if n.parent >= 0:
+            children[n.parent].append(i)
+    pos = np.zeros((len(nodes), 2))
+    next_leaf = [0.0]
+
+    def place(i: int) -> float:
+        if not children[i]:
+            x = next_leaf[0]
+            next_leaf[0] += dx
+        else:
+            xs = [place(c) for c in children[i]]
+            x = 0.5 * (xs[0] + xs[-1])
+        pos[i] = (x, nodes[i].depth * dy)
+        return x
+
+    if nodes:
+        place(0)
+    return pos
+
+
+def arm_axis_points(model: Any) -> np.ndarray:
+    """Home-pose points of the FK skeleton: base, a point on each joint axis 2..5, gripper point.
+
+    A point on axis i is ``w x v`` (v = -w x q for unit w). The wrist-roll axis point is taken at
+    the wrist-pitch point's y so the skeleton follows the arm.
+    """
+    S = np.asarray(model.S, dtype=float)
+    pts = [np.zeros(3)]
+    for i in range(1, S.shape[1]):
+        w, v = S[:3, i], S[3:, i]
+        pts.append(np.cross(w, v))
+    if len(pts) >= 5:  # roll axis (along y): put its point level with the wrist-pitch point
+        roll = pts[4].copy()
+        roll[1] = pts[3][1] + 0.5 * (np.asarray(model.M)[1, 3] - pts[3][1])
+        pts[4] = roll
+    pts.append(np.asarray(model.M, dtype=float)[:3, 3])
+    return np.array(pts)
+
+
+def _rodrigues_batch(w: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """(N,) angles about unit axis w -> (N, 3, 3) rotations."""
+    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    s, c = np.sin(theta)[:, None, None], np.cos(theta)[:, None, None]
+    return np.eye(3)[None] + s * K[None] + (1.0 - c) * (K @ K)[None]
+
+
+def skeleton_batch(model: Any, Q: np.ndarray) -> np.ndarray:
+    """(N, 5) joint angles -> (N, 6, 3) skeleton points (PoE, vectorised over N).
+
+    Points: base, a point on each of axes 2..5, the gripper point. The point on axis k moves with
+    joints 1..k-1 (its own rotation leaves it fixed); the gripper point moves with all five, so
+    the last point equals ``kinematics.fk(model, q)[:3, 3]``.
+    """
+    Q = np.asarray(Q, dtype=float).reshape(-1, 5)
+    S = np.asarray(model.S, dtype=float)
+    home = arm_axis_points(model)  # (6, 3)
+    N = len(Q)
+    R = np.broadcast_to(np.eye(3), (N, 3, 3)).copy()
+    p = np.zeros((N, 3))
+    out = np.empty((N, len(home), 3))
+    out[:, 0] = home[0]
+    for j in range(5):
+        w, v = S[:3, j], S[3:, j]
+        q_axis = np.cross(w, v)
+        Rj = _rodrigues_batch(w, Q[:, j])
+        tj = q_axis[None] - Rj @ q_axis  # exp([S_j] t) = (Rj, (I - Rj) q_axis)
+        p = p + np.einsum("nij,nj->ni", R, tj)  # T <- T @ E_j
+        R = R @ Rj
+        out[:, j + 1] = p + np.einsum("nij,j->ni", R, home[j + 1])
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# the tracer
+# ---------------------------------------------------------------------------------------------
+_LIVE: "weakref.WeakSet[Tracer]" = weakref.WeakSet()
+
+
+def _close_all_at_exit() -> None:
+    for tracer in list(_LIVE):
+        try:
+            tracer.close()
+        except Exception:  # pragma: no cover - interpreter shutdown
+            pass
+
+
+atexit.register(_close_all_at_exit)
+
+
+class Tracer:
+    """Writes one run to a rerun recording (a ``.rrd`` file, a live viewer, or both).
+
+    Args:
+        path: ``.rrd`` file to write (parent directories are created), or None.
+        viewer: spawn the rerun viewer and stream to it.
+        batch_ticks: per-tick samples (joints, gripper, EE, arm pose) are sent every this many ticks.
+        flush_seconds: flush to disk at most this often (wall seconds): bounds what a hard kill loses.
+        images: log camera RGB (JPEG-compressed); depth: log depth images (uint16 mm).
+        jpeg_quality: 1-100.
+        recording: an existing ``rerun.RecordingStream`` to log into (tests; embedding) instead of
+            making one; sinks are then the caller's business.
+    """
+
+    enabled = True
+
+    def __init__(self, path: str | Path | None = None, viewer: bool = False, *, batch_ticks: int = 25,
+                 flush_seconds: float = 1.0, images: bool = True, depth: bool = True, jpeg_quality: int = 80,
+                 application_id: str = "armbt", recording_name: str | None = None, recording: Any = None,
+                 spawn_options: dict | None = None):
+        import rerun as rr
+        import rerun.blueprint  # noqa: F401  (imported here so the blueprint is ready)
+
+        self._rr = rr
+        self.path = Path(path) if path is not None else None
+        self.viewer = bool(viewer)
+        self.batch_ticks = max(1, int(batch_ticks))
+        self.flush_seconds = float(flush_seconds)
+        self.images = bool(images)
+        self.depth = bool(depth)
+        self.jpeg_quality = int(jpeg_quality)
+        self._lock = threading.RLock()
+        self._closed = False
+        self._started = False
+        self._nodes: list[_Node] = []
+        self._by_id: dict[int, int] = {}
+        self._last: list[str | None] = []
+        self._graph_pos: np.ndarray | None = None
+        self._model = None
+        self._urdf = None
+        self._urdf_joints: list[tuple[int, Any, float]] = []  # (model joint index or -1 gripper, joint, scale)
+        self._skill_colors: dict[str, int] = {}
+        self._clear_buffers()
+        self._path_piece = 0
+        self._path_tail: tuple[np.ndarray, int] | None = None  # last point and its colour (joins pieces)
+        self._last_flush = time.monotonic()
+        self._tick: int | None = None
+        self._time: float | None = None
+        self.ticks = 0
+
+        if recording is not None:
+            self.rec = recording
+        else:
+            self.rec = rr.RecordingStream(application_id)
+            if recording_name:
+                try:
+                    self.rec.send_recording_name(recording_name)
+                except Exception:  # pragma: no cover - older SDKs
+                    pass
+            blueprint = self.default_blueprint()
+            sinks = []
+            if self.viewer:
+                self.rec.spawn(connect=False, **(spawn_options or {}))
+                sinks.append(rr.GrpcSink())
+            if self.path is not None:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+                sinks.append(rr.FileSink(str(self.path)))
+            self.rec.set_sinks(*sinks, default_blueprint=blueprint)
+        _LIVE.add(self)
+
+    # ---- blueprint ---------------------------------------------------------------------------
+    @staticmethod
+    def default_blueprint():
+        """3-D view | tree graph / node states over the joints / camera / text log."""
+        import rerun.blueprint as rrb
+
+        return rrb.Blueprint(
+            rrb.Horizontal(
+                rrb.Vertical(
+                    rrb.Spatial3DView(name="world", origin="/",
+                                      contents=["/world/**", "/robot/**", "/transforms/**"]),
+                    rrb.Horizontal(
+                        rrb.Spatial2DView(name="camera", origin="/world/camera"),
+                        rrb.TextLogView(name="log", origin="/log"),
+                    ),
+                    row_shares=[3, 2],
+                ),
+                rrb.Vertical(
+                    rrb.GraphView(name="tree", origin="/tree/graph"),
+                    rrb.StateTimelineView(name="node states", origin="/tree/nodes"),
+                    rrb.TimeSeriesView(name="joints", origin="/arm"),
+                    row_shares=[2, 2, 2],
+                ),
+                column_shares=[3, 2],
+            ),
+            rrb.TimePanel(timeline=TIMELINE_TIME),
+            collapse_panels=False,
+        )
+
+    # ---- start -------------------------------------------------------------------------------
+    def start(self, root: Any = None, model: Any = None, urdf_path: str | Path | None = None, *,
+              backend: Any = None, tree_name: str = "", board: bool = True, info: dict | None = None,
+              tick: int = 0, robot_time: float | None = None) -> None:
+        """Log what does not change during the run.
+
+        ``root``: the py_trees root (node lanes, the graph). ``model``: the ArmModel (defaults to
+        ``backend.arm.model``). ``urdf_path``: the arm's URDF (the sim's generated one); without it
+        the arm is drawn as its FK skeleton. ``board``: draw the board and its tags.
+        """
+        rr = self._rr
+        with self._lock:
+            if self._closed:
+                return
+            self._started = True
+            if model is None and backend is not None:
+                model = getattr(getattr(backend, "arm", None), "model", None)
+            self._model = model
+            rec = self.rec
+            if robot_time is None:
+                clock = getattr(backend, "clock", None)
+                robot_time = float(clock.now()) if clock is not None else 0.0
+            self._tick, self._time = int(tick), float(robot_time)
+            self._set_time(self._tick, self._time)
+            if root is not None:
+                self._index(root)
+            if model is not None:
+                names = list(model.joint_names)
+                rec.log("arm/joints", rr.SeriesLines(names=names, widths=[1.5] * len(names)), static=True)
+                rec.log("arm/gripper", rr.SeriesLines(names=["gripper opening"]), static=True)
+                if urdf_path is not None and Path(urdf_path).exists():
+                    self._start_urdf(Path(urdf_path), model)
+            if board:
+                self._log_board()
+            meta = {
+                "tree": tree_name or (getattr(root, "name", "") if root is not None else ""),
+                "backend": getattr(backend, "name", None),
+                "model": getattr(model, "name", None),
+                "urdf": str(urdf_path) if urdf_path is not None else None,
+                "nodes": [{"path": n.path, "kind": n.kind, "where": n.where, "leaf": n.is_leaf} for n in self._nodes],
+                "info": info or {},
+            }
+            rec.log("run/info", rr.TextDocument(json.dumps(meta, indent=1, default=str), media_type="text/plain"),
+                    static=True)
+            rec.log("log/run", rr.TextLog(f"run started: tree {meta['tree']!r} on {meta['backend']}", level="INFO"),
+                    static=False)
+
+    def _index(self, root: Any) -> None:
+        rr = self._rr
+        self._nodes = index_tree(root)
+        self._by_id = {id(n.node): i for i, n in enumerate(self._nodes)}
+        self._last = [None] * len(self._nodes)
+        self._graph_pos = tree_layout(self._nodes)
+        cfg = rr.StateConfiguration(
+            values=list(STATUSES),
+            colors=np.array([STATUS_COLORS[s] for s in STATUSES], dtype=np.uint32),
+        )
+        for n in self._nodes:
+            self.rec.log(f"tree/nodes/{n.path}", cfg, static=True)
+        ids = [n.path for n in self._nodes]
+        edges = [(self._nodes[n.parent].path, n.path) for n in self._nodes if n.parent >= 0]
+        self.rec.log("tree/graph", rr.GraphEdges(edges, graph_type="directed"), static=True)
+        self.rec.log(
+            "tree/graph",
+            rr.GraphNodes(ids, positions=self._graph_pos, labels=[self._label(n) for n in self._nodes],
+                          colors=np.full(len(ids), STATUS_COLORS["INVALID"], dtype=np.uint32), show_labels=True),
+            static=True,
+        )
+
+    @staticmethod
+    def _label(n: _Node) -> str:
+        name = getattr(n.node, "name", n.path)
+        return name if n.kind in (name, type(n.node).__name__) else f"{name} [{n.kind}]"
+
+    def _start_urdf(self, urdf_path: Path, model: Any) -> None:
+        rr = self._rr
+        try:
+            # one path segment: UrdfTree with "/world/robot" made one escaped segment (DESIGN.md)
+            self.rec.log_file_from_path(urdf_path, entity_path_prefix="robot", static=True)
+            tree = rr.urdf.UrdfTree.from_file_path(str(urdf_path), "robot")
+        except Exception as error:  # a broken URDF must not stop the run: fall back to FK
+            self.rec.log("log/run", rr.TextLog(f"URDF {urdf_path} not traced ({error}); using FK", level="WARN"))
+            return
+        self._urdf = tree
+        joints = {j.name: j for j in tree.joints()}
+        movable = [j for j in tree.joints() if j.joint_type in ("revolute", "continuous")]
+        for i, name in enumerate(model.joint_names):
+            joint = joints.get(name)
+            if joint is None and i < len(movable):
+                joint = movable[i]
+            if joint is not None:
+                self._urdf_joints.append((i, joint, 1.0))
+        for j in tree.joints():  # finger slides: each moves half the opening
+            if j.joint_type == "prismatic" and j.mimic is None:
+                self._urdf_joints.append((-1, j, 0.5))
+
+    def _log_board(self) -> None:
+        rr = self._rr
+        try:
+            from .vision.tags import BOARD_TAGS, TAG_SIZE
+        except Exception:  # pragma: no cover - vision is part of the package
+            BOARD_TAGS, TAG_SIZE = {}, 0.025
+        (x0, x1), (y0, y1) = BOARD_X, BOARD_Y
+        self.rec.log("world/board", rr.Boxes3D(centers=[[0.5 * (x0 + x1), 0.5 * (y0 + y1), -0.002]],
+                                                half_sizes=[[0.5 * (x1 - x0), 0.5 * (y1 - y0), 0.002]],
+                                                colors=np.array([0x6B4F3AFF], dtype=np.uint32),
+                                                fill_mode="solid"), static=True)
+        lines = [[[x, y0, 0.0005], [x, y1, 0.0005]] for x in np.arange(x0, x1 + 1e-9, BOARD_GRID)]
+        lines += [[[x0, y, 0.0005], [x1, y, 0.0005]] for y in np.arange(y0, y1 + 1e-9, BOARD_GRID)]
+        self.rec.log("world/board/grid", rr.LineStrips3D(lines, radii=0.0005,
+                                                         colors=np.array([0x8A705AFF], dtype=np.uint32)),
+                     static=True)
+        if BOARD_TAGS:
+            ids = sorted(BOARD_TAGS)
+            self.rec.log("world/tags", rr.Boxes3D(
+                centers=[[BOARD_TAGS[i][0], BOARD_TAGS[i][1], 0.001] for i in ids],
+                half_sizes=[[TAG_SIZE / 2, TAG_SIZE / 2, 0.001]] * len(ids),
+                colors=np.array([0x111111FF] * len(ids), dtype=np.uint32),
+                labels=[f"tag {i}" for i in ids], fill_mode="solid"), static=True)
+
+    # ---- per tick ----------------------------------------------------------------------------
+    def _set_time(self, tick: int, robot_time: float) -> None:
+        self.rec.set_time(TIMELINE_TICK, sequence=int(tick))
+        self.rec.set_time(TIMELINE_TIME, duration=float(robot_time))
+
+    def on_tick(self, tick: int, robot_time: float, root: Any = None, backend: Any = None, *,
+                q: Any = None, gripper: float | None = None) -> None:
+        """Record tick ``tick`` at backend time ``robot_time``: node transitions, arm sample.
+
+        Call it after the tree's tick and before the clock advances. ``q`` / ``gripper`` may be
+        passed when the runner has just read them (saves a second bus read on the real arm);
+        otherwise they are read from ``backend.arm``.
+        """
+        with self._lock:
+            if self._closed:
+                return
+            self._tick, self._time = int(tick), float(robot_time)
+            self.ticks += 1
+            running_kind = ""
+            if root is not None:
+                if not self._nodes or root is not self._nodes[0].node:
+                    self._index(root)
+                running_kind = self._tree_transitions(tick, robot_time)
+            arm = getattr(backend, "arm", None) if backend is not None else None
+            if q is None and arm is not None:
+                q = arm.joint_positions()
+            if gripper is None and arm is not None:
+                try:
+                    gripper = float(arm.gripper_opening())
+                except Exception:
+                    gripper = float("nan")
+            if q is not None:
+                if self._model is None and arm is not None:
+                    self._model = getattr(arm, "model", None)
+                self._buf_tick.append(int(tick))
+                self._buf_time.append(float(robot_time))
+                self._buf_q.append(np.asarray(q, dtype=float).reshape(-1)[:5])
+                self._buf_grip.append(float("nan") if gripper is None else float(gripper))
+                self._buf_skill.append(running_kind)
+            if len(self._buf_tick) >= self.batch_ticks:
+                self._send_buffers()
+                now = time.monotonic()
+                if now - self._last_flush >= self.flush_seconds:
+                    self.rec.flush()
+                    self._last_flush = now
+
+    def _tree_transitions(self, tick: int, robot_time: float) -> str:
+        rr = self._rr
+        timed = False
+        changed = False
+        texts: list[tuple[str, str]] = []
+        running_kind = ""
+        nodes, last = self._nodes, self._last
+        for i, n in enumerate(nodes):
+            st = _status_name(n.node.status)
+            if n.is_leaf and st == "RUNNING" and not running_kind:
+                running_kind = n.kind
+            prev = last[i]
+            if st == prev:
+                continue
+            if not timed:
+                self._set_time(tick, robot_time)
+                timed = True
+            last[i] = st
+            changed = True
+            self.rec.log(f"tree/nodes/{n.path}", rr.StateChange(state=st))
+            if prev is None and st == "INVALID":
+                continue  # the initial state of nodes not yet ticked: no log line
+            line = f"{n.path}: {prev or 'INVALID'} -> {st}"
+            level = "DEBUG"
+            if st == "FAILURE":
+                reason = node_reason(n.node)
+                if reason:
+                    line += f": {reason}"
+                if n.where:
+                    line += f" ({n.where})"
+                level = "WARN" if n.is_leaf else "INFO"
+            elif st == "SUCCESS" or st == "RUNNING":
+                level = "INFO" if n.is_leaf else "DEBUG"
+            texts.append((line, level))
+        if changed:
+            self.rec.log("tree/graph", rr.GraphNodes(
+                [n.path for n in nodes],
+                colors=np.array([STATUS_COLORS.get(s or "INVALID", STATUS_COLORS["INVALID"]) for s in last],
+                                dtype=np.uint32)))
+        if texts:  # one row per line, all at this tick, in one call
+            k = len(texts)
+            self.rec.send_columns(
+                "log/tree",
+                indexes=[rr.TimeColumn(TIMELINE_TICK, sequence=np.full(k, int(tick), dtype=np.int64)),
+                         rr.TimeColumn(TIMELINE_TIME, duration=np.full(k, float(robot_time)))],
+                columns=rr.TextLog.columns(text=[t for t, _ in texts], level=[lv for _, lv in texts]))
+        return running_kind
+
+    def _clear_buffers(self) -> None:
+        self._buf_tick: list[int] = []
+        self._buf_time: list[float] = []
+        self._buf_q: list[np.ndarray] = []
+        self._buf_grip: list[float] = []
+        self._buf_skill: list[str] = []
+
+    def _skill_color(self, kind: str) -> int:
+        if not kind:
+            return IDLE_COLOR
+        color = self._skill_colors.get(kind)
+        if color is None:
+            color = SKILL_PALETTE[len(self._skill_colors) % len(SKILL_PALETTE)]
+            self._skill_colors[kind] = color
+        return color
+
+    def _send_buffers(self) -> None:
+        if not self._buf_tick:
+            return
+        rr = self._rr
+        ticks = np.asarray(self._buf_tick, dtype=np.int64)
+        times = np.asarray(self._buf_time, dtype=float)
+        Q = np.vstack(self._buf_q)
+        grip = np.asarray(self._buf_grip, dtype=float)
+        skills = self._buf_skill
+        self._clear_buffers()
+        idx = [rr.TimeColumn(TIMELINE_TICK, sequence=ticks), rr.TimeColumn(TIMELINE_TIME, duration=times)]
+        rec = self.rec
+        rec.send_columns("arm/joints", indexes=idx, columns=rr.Scalars.columns(scalars=Q))
+        rec.send_columns("arm/gripper", indexes=idx, columns=rr.Scalars.columns(scalars=grip))
+        model = self._model
+        if model is None or Q.shape[1] != 5:
+            return
+        skel = skeleton_batch(model, Q)  # (N, 7, 3)
+        ee = skel[:, -1, :]
+        rec.send_columns("world/ee", indexes=idx, columns=rr.Points3D.columns(positions=ee))
+        if self._urdf is not None:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                for i, joint, scale in self._urdf_joints:
+                    values = (Q[:, i] if i >= 0 else np.nan_to_num(grip) * scale).tolist()
+                    cols = joint.compute_transform_columns(values, clamp=False)
+                    rec.send_columns(f"transforms/{_segment(joint.name)}", indexes=idx, columns=cols)
+        else:
+            rec.send_columns("world/arm", indexes=idx, columns=rr.LineStrips3D.columns(
+                strips=list(skel)).partition(np.ones(len(ticks), dtype=np.int64)))
+        self._log_path(ticks, times, ee, skills)
+
+    def _log_path(self, ticks: np.ndarray, times: np.ndarray, ee: np.ndarray, skills: list[str]) -> None:
+        """EE path pieces: one strip per run of ticks under the same skill, each its own entity
+        (logged at its last tick, so scrubbing shows the path up to then)."""
+        rr = self._rr
+        start = 0
+        n = len(ticks)
+        for k in range(1, n + 1):
+            if k < n and skills[k] == skills[start]:
+                continue
+            pts = ee[start:k]
+            color = self._skill_color(skills[start])
+            if self._path_tail is not None:  # join to the previous piece so the path has no gaps
+                pts = np.vstack([self._path_tail[0][None], pts])
+            self._set_time(int(ticks[k - 1]), float(times[k - 1]))
+            self.rec.log(f"world/ee_path/{self._path_piece:05d}", rr.LineStrips3D(
+                [pts], colors=np.array([color], dtype=np.uint32), radii=0.002,
+                labels=[skills[start] or "idle"]))
+            self._path_piece += 1
+            self._path_tail = (ee[k - 1].copy(), color)
+            start = k
+        # restore the current tick's time for whoever logs next
+        if self._tick is not None and self._time is not None:
+            self._set_time(self._tick, self._time)
+
+    # ---- world -------------------------------------------------------------------------------
+    def _at(self, tick: int | None, robot_time: float | None) -> None:
+        if tick is not None or robot_time is not None:
+            self._set_time(self._tick if tick is None else tick, self._time if robot_time is None else robot_time)
+        elif self._tick is not None:
+            self._set_time(self._tick, self._time or 0.0)
+
+    def log_blocks(self, blocks: Iterable[Any], source: str = "truth", *, tick: int | None = None,
+                   robot_time: float | None = None, static: bool = False) -> None:
+        """Blocks as Boxes3D at ``world/blocks/<source>``.
+
+        Each block is a dict (or object) with ``position``/``xyz``/``center`` (m, block centre),
+        ``size`` (edge in m, ``"large"``/``"small"``, or 3 edges), ``yaw`` (rad about z),
+        ``color``/``colour`` (name, 0xRRGGBBAA or RGB) and optionally ``id``/``label``.
+        The sim logs its ground truth (``source="truth"``), the real arm the last detection.
+        """
+        rr = self._rr
+        centers, halves, quats, colors, labels = [], [], [], [], []
+        for b in blocks or []:
+            pos = _get(b, "position", "xyz", "center", "world_xyz", "pos")
+            if pos is None:
+                continue
+            size = _get(b, "size", "edge", "size_class", default="large")
+            if isinstance(size, str):
+                edges = np.full(3, BLOCK_SIZES.get(size.lower(), BLOCK_SIZES["large"]))
+            else:
+                edges = np.broadcast_to(np.asarray(size, dtype=float).reshape(-1), (3,)).astype(float)
+            yaw = float(_get(b, "yaw", default=0.0))
+            color = _get(b, "color", "colour")
+            centers.append(np.asarray(pos, dtype=float).reshape(3))
+            halves.append(edges / 2.0)
+            quats.append(rr.Quaternion(xyzw=[0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)]))
+            colors.append(color_u32(color))
+            label = _get(b, "label", "id", "name")
+            cname = color if isinstance(color, str) else ""
+            labels.append(str(label) if label is not None else (f"{cname} {size}" if isinstance(size, str) else cname))
+        with self._lock:
+            if self._closed:
+                return
+            if not static:
+                self._at(tick, robot_time)
+            if not centers:
+                self.rec.log(f"world/blocks/{_segment(source)}", rr.Clear(recursive=False), static=static)
+                return
+            self.rec.log(f"world/blocks/{_segment(source)}", rr.Boxes3D(
+                centers=centers, half_sizes=halves, quaternions=quats,
+                colors=np.array(colors, dtype=np.uint32), labels=labels, fill_mode="solid"), static=static)
+
+    def log_detections(self, detections: Iterable[Any], **kwargs: Any) -> None:
+        """Detected blocks (with world positions) as boxes at ``world/blocks/detected``."""
+        self.log_blocks(detections, source="detected", **kwargs)
+
+    def log_frame(self, frame: Any, extrinsics: Any = None, detections: Iterable[Any] | None = None, *,
+                  tick: int | None = None, robot_time: float | None = None) -> None:
+        """A captured camera frame: RGB (JPEG), depth, the Pinhole placed by ``extrinsics``, 2-D boxes.
+
+        ``frame`` is an :class:`armbt.drivers.base.Frame`. ``extrinsics`` is the camera's pose in the
+        world, a 4x4 ``world_from_camera`` (camera frame: x right, y down, z forward, as OpenCV);
+        an object with ``world_from_camera`` or ``camera_from_world`` attributes works too.
+        ``detections``: dicts/objects with ``bbox`` (x0, y0, x1, y1 pixels) and optional ``label``/``color``;
+        those with a world ``position`` are also logged as 3-D boxes (``world/blocks/detected``).
+        """
+        rr = self._rr
+        with self._lock:
+            if self._closed:
+                return
+            self._at(tick, robot_time)
+            rec = self.rec
+            intr = frame.intrinsics
+            T = _world_from_camera(extrinsics)
+            if T is not None:
+                rec.log("world/camera", rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3]))
+            rec.log("world/camera", rr.Pinhole(image_from_camera=intr.matrix, resolution=[intr.width, intr.height],
+                                               camera_xyz=rr.ViewCoordinates.RDF, image_plane_distance=0.1))
+            if self.images and frame.rgb is not None:
+                rec.log("world/camera/rgb", _encode_rgb(rr, frame.rgb, self.jpeg_quality))
+            if self.depth and frame.depth is not None:
+                mm = np.clip(np.nan_to_num(np.asarray(frame.depth, dtype=np.float32)) * 1000.0, 0, 65535)
+                rec.log("world/camera/depth", rr.DepthImage(mm.astype(np.uint16), meter=1000.0))
+            if detections is not None:
+                dets = list(detections)
+                boxes, labels, colors, with_world = [], [], [], []
+                for d in dets:
+                    bbox = _get(d, "bbox", "box", "rect")
+                    if bbox is not None:
+                        x0, y0, x1, y1 = (float(v) for v in bbox)
+                        boxes.append([x0, y0, x1 - x0, y1 - y0])
+                        color = _get(d, "color", "colour")
+                        labels.append(str(_get(d, "label", default=f"{color or ''} {_get(d, 'size', 'size_class', default='')}".strip())))
+                        colors.append(color_u32(color))
+                    if _get(d, "position", "xyz", "world_xyz", "center") is not None:
+                        with_world.append(d)
+                if boxes:
+                    rec.log("world/camera/detections", rr.Boxes2D(array=boxes, array_format=rr.Box2DFormat.XYWH,
+                                                                  labels=labels, colors=np.array(colors, dtype=np.uint32)))
+                else:
+                    rec.log("world/camera/detections", rr.Clear(recursive=False))
+                if with_world:
+                    self.log_blocks(with_world, source="detected", tick=tick, robot_time=robot_time)
+
+    def log_text(self, text: str, level: str = "INFO", *, entity: str = "log/run") -> None:
+        """A line in the run's text log at the current tick."""
+        with self._lock:
+            if self._closed:
+                return
+            self._at(None, None)
+            self.rec.log(entity, self._rr.TextLog(str(text), level=level))
+
+    # ---- end ---------------------------------------------------------------------------------
+    def flush(self) -> None:
+        """Send buffered samples and write everything so far to the sinks (blocking, bounded)."""
+        with self._lock:
+            if self._closed:
+                return
+            self._send_buffers()
+            self.rec.flush(timeout_sec=5.0)
+            self._last_flush = time.monotonic()
+
+    def close(self, result: str | None = None, reason: str | None = None) -> None:
+        """Finish the recording: buffered samples, the result line, flush, disconnect.
+
+        Idempotent and safe from ``finally`` blocks, ``atexit`` and signal handlers (the lock is
+        re-entrant, so a signal arriving inside another tracer call still closes cleanly).
+        """
+        with self._lock:
+            if self._closed:
+                return
+            self._closed_now()
+            rr = self._rr
+            try:
+                self._send_buffers()
+                if result is not None or reason is not None:
+                    self._at(None, None)
+                    text = f"run ended: {result or '?'}" + (f": {reason}" if reason else "")
+                    level = "INFO" if (result or "").upper() == "SUCCESS" else "ERROR"
+                    self.rec.log("log/run", rr.TextLog(text, level=level))
+                    self.rec.log("run/result", rr.TextDocument(json.dumps(
+                        {"result": result, "reason": reason, "ticks": self.ticks,
+                         "last_tick": self._tick, "robot_time": self._time}), media_type="text/plain"))
+            finally:
+                self.rec.flush(timeout_sec=5.0)
+                try:
+                    self.rec.disconnect()
+                except Exception:  # pragma: no cover
+                    pass
+                _LIVE.discard(self)
+
+    def _closed_now(self) -> None:
+        self._closed = True
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    def __enter__(self) -> "Tracer":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.close(result="INTERRUPTED" if issubclass(exc_type, KeyboardInterrupt) else "ERROR",
+                       reason=str(exc) or exc_type.__name__)
+
+
+def _world_from_camera(extrinsics: Any) -> np.ndarray | None:
+    if extrinsics is None:
+        return None
+    for attr in ("world_from_camera", "T_world_camera", "pose"):
+        value = getattr(extrinsics, attr, None)
+        if value is not None:
+            return np.asarray(value, dtype=float).reshape(4, 4)
+    inv = getattr(extrinsics, "camera_from_world", None)
+    if inv is not None:
+        return np.linalg.inv(np.asarray(inv, dtype=float).reshape(4, 4))
+    return np.asarray(extrinsics, dtype=float).reshape(4, 4)
+
+
+def _encode_rgb(rr: Any, rgb: np.ndarray, quality: int) -> Any:
+    rgb = np.ascontiguousarray(rgb[..., :3])
+    try:
+        import cv2
+
+        ok, buf = cv2.imencode(".jpg", rgb[..., ::-1], [int(cv2.IMWRITE_JPEG_QUALITY), quality])
+        if ok:
+            return rr.EncodedImage(contents=buf.tobytes(), media_type="image/jpeg")
+    except Exception:  # pragma: no cover - cv2 is a dependency; fall back to rerun's encoder
+        pass
+    return rr.Image(rgb).compress(jpeg_quality=quality)
+
+
+def install_signal_flush(tracer: "Tracer | NullTracer", signals: Sequence[int] | None = None) -> None:
+    """Make SIGTERM (and the given signals) close the tracer before the default action.
+
+    SIGINT is left to Python (it raises KeyboardInterrupt, and the runner's ``finally`` closes the
+    tracer). Call from the main thread.
+    """
+    import signal
+
+    if not getattr(tracer, "enabled", False):
+        return
+    for sig in signals or (signal.SIGTERM,):
+        previous = signal.getsignal(sig)
+
+        def handler(signum, frame, previous=previous):
+            tracer.close(result="INTERRUPTED", reason=f"signal {signum}")
+            if callable(previous):
+                previous(signum, frame)
+            else:
+                raise SystemExit(128 + signum)
+
+        signal.signal(sig, handler)
