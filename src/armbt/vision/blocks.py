@@ -1,0 +1,463 @@
+"""Block detection from one aligned RGB-D frame (seed: BlockDetector).
+
+Pipeline (vectorised; only the board region of interest is processed):
+
+1. **Board ROI.** The board rectangle is projected into the image with the extrinsics; everything
+   outside it is ignored. Per-pixel viewing rays for that crop are cached per camera.
+2. **Height mask** (at half resolution): world height ``z = depth * a(u, v) + t_z`` from the rays;
+   pixels higher than ``min_height`` and lower than ``max_height`` and saturated enough to be a block
+   colour are candidates. That drops the board, the tags (flat) and the grey/black arm.
+3. **Regions.** Connected components of the mask; each is revisited at full resolution, split by
+   colour class (``armbt/data/colours.yaml``), and cut to its **top face** (pixels within ``top_tol``
+   of the region's top height).
+4. **Measure** the top face on the plane ``z = z_top``: centre (mean of the face's ray-plane points),
+   edge length and yaw (minimum-area rectangle, then line fits to the four sides), rectangularity.
+5. **Classify**: a cube has a square top of 25 mm or 38 mm whose height is a sum of block sizes;
+   anything else coloured and raised is a distractor. Stack level = blocks below the top face.
+
+World frame: DOMAIN.md's board frame. Yaw is folded into (-pi/4, pi/4] (a cube's top looks the same
+every quarter turn).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from ..drivers.base import Intrinsics
+from ..errors import ArmbtError
+from .calibration import Extrinsics
+
+SIZES = {"large": 0.038, "small": 0.025}
+BOARD_X = (-0.50, 0.50)
+BOARD_Y = (-0.175, 0.475)
+BLOCK_COLOURS = ("red", "orange", "yellow", "green", "blue", "violet", "pink")
+
+
+@dataclass
+class Block:
+    """One detected cube (its visible top face)."""
+
+    colour: str
+    size: str  # 'large' | 'small'
+    position: np.ndarray  # (3,) world xyz of the top-face centre, metres
+    yaw: float  # radians, folded into (-pi/4, pi/4]
+    level: int  # blocks below this one (0 = on the board)
+    confidence: float  # 0..1
+    contour: np.ndarray  # (N, 2) int image pixels of the top face outline
+    edge: float = 0.0  # measured top-face edge, metres
+    hsv: tuple = ()  # median H, S, V of the top face (for tuning)
+
+    def to_json(self) -> dict:
+        """Same shape as one entry of ``armbt scene --json``'s block list."""
+        return {
+            "colour": self.colour,
+            "size": self.size,
+            "position": [round(float(v), 5) for v in self.position],
+            "yaw": round(float(self.yaw), 5),
+            "level": int(self.level),
+        }
+
+
+@dataclass
+class Distractor:
+    """A raised, coloured object that is not a cube (or not a cube we can trust)."""
+
+    position: np.ndarray  # (3,) world xyz of the highest face's centre
+    colour: str | None
+    reason: str
+    contour: np.ndarray
+    extent: tuple = ()  # (long side, short side) of the top face, metres
+
+    def to_json(self) -> dict:
+        return {
+            "colour": self.colour,
+            "position": [round(float(v), 5) for v in self.position],
+            "reason": self.reason,
+        }
+
+
+@dataclass
+class Detection:
+    blocks: list[Block] = field(default_factory=list)
+    distractors: list[Distractor] = field(default_factory=list)
+    regions: list[dict] = field(default_factory=list)  # per-region stats (HSV, height, size) for --tune
+
+
+# ---------------------------------------------------------------------------------------- colours
+
+
+@dataclass(frozen=True)
+class ColourTable:
+    names: tuple[str, ...]
+    lut: np.ndarray  # (180, 32, 32) uint8: class index + 1 for (H, S >> 3, V >> 3); 0 = none
+    min_saturation: int
+    min_value: int
+
+    def classify(self, hsv: np.ndarray) -> np.ndarray:
+        """(..., 3) uint8 HSV -> (...) uint8 class index + 1 (0 = no class)."""
+        h = hsv[..., 0].astype(np.intp)
+        s = hsv[..., 1] >> 3
+        v = hsv[..., 2] >> 3
+        return self.lut[h, s, v]
+
+
+def load_colours(path: str | Path | None = None) -> ColourTable:
+    """Read a colour table (default: the packaged ``armbt/data/colours.yaml``)."""
+    import yaml
+
+    try:
+        if path is None:
+            text = resources.files("armbt").joinpath("data/colours.yaml").read_text()
+        else:
+            text = Path(path).read_text()
+        data = yaml.safe_load(text)
+        names, lut = [], np.zeros((180, 32, 32), np.uint8)
+        smin = int(data.get("min_saturation", 80))
+        vmin = int(data.get("min_value", 40))
+        hs = np.arange(180)[:, None, None]
+        ss = (np.arange(32) * 8 + 4)[None, :, None]
+        vs = (np.arange(32) * 8 + 4)[None, None, :]
+        for k, (name, spec) in enumerate(data["colours"].items()):
+            names.append(str(name))
+            hue = np.zeros(180, bool)
+            for lo, hi in spec["hue"]:
+                hue[int(lo) : int(hi) + 1] = True
+            s_lo, s_hi = spec.get("saturation", [smin, 255])
+            v_lo, v_hi = spec.get("value", [vmin, 255])
+            m = hue[:, None, None] & (ss >= max(s_lo, smin)) & (ss <= s_hi) & (vs >= max(v_lo, vmin)) & (vs <= v_hi)
+            m = np.broadcast_to(m, lut.shape) & (lut == 0)
+            lut[m] = k + 1
+        del hs
+    except (OSError, KeyError, TypeError, ValueError, AttributeError, yaml.YAMLError) as error:
+        raise ArmbtError(f"colour table {path or 'colours.yaml'}: {error}") from None
+    return ColourTable(tuple(names), lut, smin, vmin)
+
+
+@lru_cache(maxsize=4)
+def _default_colours() -> ColourTable:
+    return load_colours(None)
+
+
+# ------------------------------------------------------------------------------------ geometry
+
+
+class _Geometry:
+    """Per camera: board ROI, board mask and per-pixel world ray directions for the crop."""
+
+    def __init__(self, intr: Intrinsics, ext: Extrinsics, margin: float = 0.0):
+        import cv2
+
+        corners = np.array(
+            [[BOARD_X[0], BOARD_Y[0], 0], [BOARD_X[1], BOARD_Y[0], 0], [BOARD_X[1], BOARD_Y[1], 0], [BOARD_X[0], BOARD_Y[1], 0]]
+        )
+        uv = ext.project(corners, intr)
+        x0 = int(np.clip(np.floor(uv[:, 0].min()), 0, intr.width))
+        x1 = int(np.clip(np.ceil(uv[:, 0].max()) + 1, 0, intr.width))
+        y0 = int(np.clip(np.floor(uv[:, 1].min()), 0, intr.height))
+        y1 = int(np.clip(np.ceil(uv[:, 1].max()) + 1, 0, intr.height))
+        if x1 - x0 < 8 or y1 - y0 < 8:
+            raise ArmbtError("the board is not in the camera's view (check the extrinsics)")
+        self.roi = (y0, y1, x0, x1)
+        u = np.arange(x0, x1, dtype=np.float64)
+        v = np.arange(y0, y1, dtype=np.float64)
+        uu, vv = np.meshgrid(u, v)
+        dc = np.stack([(uu - intr.cx) / intr.fx, (vv - intr.cy) / intr.fy, np.ones_like(uu)], -1)
+        dw = dc @ ext.rotation.T  # world direction per pixel for unit camera depth
+        self.dir = dw.astype(np.float32)  # (h, w, 3)
+        self.az = np.ascontiguousarray(self.dir[..., 2])
+        self.az2 = np.ascontiguousarray(self.az[::2, ::2])
+        self.t = ext.translation.astype(np.float64)
+        mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
+        cv2.fillConvexPoly(mask, np.round(uv - [x0, y0]).astype(np.int32), 1)
+        self.board = mask.astype(bool)
+        self.board2 = np.ascontiguousarray(self.board[::2, ::2])
+        self.pixel_size = float(abs(ext.translation[2])) / intr.fx  # metres per pixel on the board
+
+
+_GEOM_CACHE: dict = {}
+
+
+def _geometry(intr: Intrinsics, ext: Extrinsics) -> _Geometry:
+    key = (intr, ext.rotation.tobytes(), ext.translation.tobytes())
+    g = _GEOM_CACHE.get(key)
+    if g is None:
+        if len(_GEOM_CACHE) > 8:
+            _GEOM_CACHE.clear()
+        g = _GEOM_CACHE[key] = _Geometry(intr, ext)
+    return g
+
+
+def fold_yaw(yaw: float) -> float:
+    """Fold an angle into (-pi/4, pi/4]."""
+    q = math.pi / 2
+    y = (yaw + math.pi / 4) % q - math.pi / 4
+    if y <= -math.pi / 4 + 1e-12:
+        y += q
+    return y
+
+
+def level_from_height(below: float, top_size: float, tol: float = 0.007, max_level: int = 5):
+    """Blocks below a top face at ``below`` metres above the board (``z_top - top_size``), with the
+    fit error. Prefers a stack of the top block's own size when that fits within ``tol``."""
+    best = None
+    for n_large in range(max_level + 1):
+        for n_small in range(max_level + 1 - n_large):
+            err = abs(below - (n_large * SIZES["large"] + n_small * SIZES["small"]))
+            same = (n_small == 0) if top_size == SIZES["large"] else (n_large == 0)
+            key = (err > tol, not same, err)
+            if best is None or key < best[0]:
+                best = (key, n_large + n_small, err)
+    return best[1], best[2]
+
+
+# ----------------------------------------------------------------------------------- detection
+
+
+def _check_inputs(rgb, depth, intr: Intrinsics):
+    rgb = np.asarray(rgb)
+    if rgb.ndim != 3 or rgb.shape[2] < 3 or rgb.dtype != np.uint8:
+        raise ArmbtError(f"rgb must be an (H, W, 3) uint8 image, got {rgb.shape} {rgb.dtype}")
+    if depth is None:
+        raise ArmbtError("block detection needs a depth image")
+    depth = np.asarray(depth)
+    if depth.shape != rgb.shape[:2]:
+        raise ArmbtError(
+            f"depth image is {depth.shape[1]}x{depth.shape[0]} but the colour image is {rgb.shape[1]}x{rgb.shape[0]}"
+        )
+    if (rgb.shape[1], rgb.shape[0]) != (intr.width, intr.height):
+        raise ArmbtError(
+            f"image is {rgb.shape[1]}x{rgb.shape[0]} but the camera info says {intr.width}x{intr.height}"
+        )
+    if depth.dtype != np.float32:
+        depth = depth.astype(np.float32)
+    return rgb[..., :3], depth
+
+
+def detect(
+    rgb: np.ndarray,
+    depth: np.ndarray,
+    intrinsics: Intrinsics,
+    extrinsics: Extrinsics,
+    colours: ColourTable | None = None,
+    min_height: float = 0.012,
+    max_height: float = 0.20,
+    top_tol: float = 0.006,
+    size_tol: float = 0.0055,
+    min_fill: float = 0.85,
+) -> Detection:
+    """Blocks, distractors and per-region statistics. See :func:`detect_blocks`."""
+    import cv2
+
+    rgb, depth = _check_inputs(rgb, depth, intrinsics)
+    table = colours or _default_colours()
+    g = _geometry(intrinsics, extrinsics)
+    y0, y1, x0, x1 = g.roi
+    tz = float(g.t[2])
+
+    # --- stage 1: half-resolution candidate mask over the ROI
+    d2 = depth[y0:y1:2, x0:x1:2]
+    z2 = d2 * g.az2 + np.float32(tz)
+    rgb2 = np.ascontiguousarray(rgb[y0:y1:2, x0:x1:2])
+    hsv2 = cv2.cvtColor(rgb2, cv2.COLOR_RGB2HSV)
+    mask2 = (z2 > min_height) & (z2 < max_height) & (d2 > 0) & g.board2
+    mask2 &= (hsv2[..., 1] >= table.min_saturation) & (hsv2[..., 2] >= table.min_value)
+    mask2 = mask2.astype(np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask2, connectivity=8)
+
+    out = Detection()
+    px_small = (SIZES["small"] / g.pixel_size) ** 2 / 4.0  # small top face area in half-res pixels
+    H, W = y1 - y0, x1 - x0
+    for k in range(1, n):
+        bx, by, bw, bh, area = stats[k]
+        if area < 0.15 * px_small:
+            continue
+        # --- stage 2: the region at full resolution (bbox + 2 px)
+        ry0, ry1 = max(2 * by - 2, 0), min(2 * (by + bh) + 2, H)
+        rx0, rx1 = max(2 * bx - 2, 0), min(2 * (bx + bw) + 2, W)
+        sl = (slice(y0 + ry0, y0 + ry1), slice(x0 + rx0, x0 + rx1))
+        d = depth[sl]
+        z = d * g.az[ry0:ry1, rx0:rx1] + np.float32(tz)
+        hsv = cv2.cvtColor(np.ascontiguousarray(rgb[sl]), cv2.COLOR_RGB2HSV)
+        cls = table.classify(hsv)
+        region = cv2.resize(
+            (labels[by : by + bh, bx : bx + bw] == k).astype(np.uint8), (2 * bw, 2 * bh), interpolation=cv2.INTER_NEAREST
+        )
+        reg = np.zeros(z.shape, np.uint8)
+        oy, ox = 2 * by - ry0, 2 * bx - rx0
+        reg[max(oy, 0) : oy + 2 * bh, max(ox, 0) : ox + 2 * bw] = region[max(-oy, 0) :, max(-ox, 0) :][
+            : reg.shape[0] - max(oy, 0), : reg.shape[1] - max(ox, 0)
+        ]
+        reg = cv2.dilate(reg, np.ones((3, 3), np.uint8)).astype(bool)
+        reg &= (z > min_height) & (z < max_height) & (d > 0)
+        present = np.bincount(cls[reg], minlength=len(table.names) + 1)
+        for c in np.nonzero(present[1:] >= 0.15 * px_small * 4)[0]:
+            cm = (reg & (cls == c + 1)).astype(np.uint8)
+            nc, clab, cstats, _ = cv2.connectedComponentsWithStats(cm, connectivity=8)
+            for j in range(1, nc):
+                if cstats[j, 4] < 0.15 * px_small * 4:
+                    continue
+                comp = clab == j
+                _measure(
+                    out, comp, z, hsv, g, (ry0, rx0), table.names[c], reg, tz,
+                    top_tol=top_tol, size_tol=size_tol, min_fill=min_fill,
+                )
+    # what is left of a lower block in a stack (its visible sides) is not a distractor
+    kept = []
+    for dis in out.distractors:
+        under = any(
+            b.position[2] > dis.position[2] + 0.01
+            and np.hypot(*(b.position[:2] - dis.position[:2])) < SIZES[b.size] * 0.75 + 0.005
+            for b in out.blocks
+        )
+        if not under:
+            kept.append(dis)
+    out.distractors = kept
+    return out
+
+
+def _measure(out: Detection, comp, z, hsv, g: _Geometry, origin, colour, reg, tz, top_tol, size_tol, min_fill):
+    import cv2
+
+    zc = z[comp]
+    z_top = float(np.percentile(zc, 90))
+    top = comp & (np.abs(z - z_top) < top_tol)
+    if top.sum() < 12:
+        return
+    zt = z[top]
+    z_top = float(np.median(zt))
+    # tighten the cut to the face's own depth noise (keeps the upper band of side faces out)
+    sigma = 1.4826 * float(np.median(np.abs(zt - z_top)))
+    tol = float(np.clip(3.0 * sigma, 0.002, top_tol))
+    top = comp & (np.abs(z - z_top) < tol)
+    if top.sum() < 12:
+        return
+    ys, xs = np.nonzero(top)
+    ry0, rx0 = origin
+    dirs = g.dir[ry0 + ys, rx0 + xs].astype(np.float64)  # (m, 3)
+    s = (z_top - tz) / dirs[:, 2]
+    pts = g.t[:2] + s[:, None] * dirs[:, :2]  # world xy on the plane z = z_top
+    centre = pts.mean(axis=0)
+    (rcx, rcy), (rw, rh), rang = cv2.minAreaRect((pts * 1000.0).astype(np.float32))
+    pix = g.pixel_size * (g.t[2] - z_top) / g.t[2] * 1000.0  # mm per pixel at this height
+    rw, rh = rw + pix, rh + pix
+    fill = len(pts) * pix * pix / max(rw * rh, 1e-9)
+    edge = 0.5 * (rw + rh) / 1000.0
+    aspect = max(rw, rh) / max(min(rw, rh), 1e-9)
+    stats = {
+        "colour": colour,
+        "hsv_median": [int(v) for v in np.median(hsv[top], axis=0)],
+        "hsv_p10": [int(v) for v in np.percentile(hsv[top], 10, axis=0)],
+        "hsv_p90": [int(v) for v in np.percentile(hsv[top], 90, axis=0)],
+        "pixels": int(len(pts)),
+        "z_top": z_top,
+        "edge_mm": (rw, rh),
+        "fill": fill,
+    }
+    out.regions.append(stats)
+    contour = _contour(top, ry0 + g.roi[0], rx0 + g.roi[2])
+    position = np.array([centre[0], centre[1], z_top])
+    # occluded by something higher right next to it: a lower block partly under another
+    ring = cv2.dilate(comp.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool) & ~comp
+    if np.count_nonzero(ring & (z > z_top + 0.01) & (z < z_top + 0.2)) > max(10, 0.08 * np.count_nonzero(ring)):
+        stats["rejected"] = "occluded"
+        return
+
+    size_name = min(SIZES, key=lambda k: abs(SIZES[k] - edge))
+    size = SIZES[size_name]
+    problems = []
+    if colour not in BLOCK_COLOURS:
+        problems.append("colour")
+    if abs(max(rw, rh) / 1000.0 - size) > size_tol or abs(min(rw, rh) / 1000.0 - size) > size_tol:
+        problems.append(f"size {max(rw, rh):.0f}x{min(rw, rh):.0f} mm")
+    if fill < min_fill:
+        problems.append(f"fill {fill:.2f}")
+    level, herr = level_from_height(z_top - size, size)
+    if herr > 0.008:
+        problems.append(f"height {z_top * 1000:.0f} mm")
+    if problems:
+        stats["rejected"] = ", ".join(problems)
+        out.distractors.append(Distractor(position, colour, ", ".join(problems), contour, (max(rw, rh) / 1000, min(rw, rh) / 1000)))
+        return
+    yaw = _refine_yaw(pts, centre, math.radians(rang), top, ys, xs)
+    conf = float(
+        np.clip(1.0 - abs(edge - size) / size_tol * 0.3 - max(0.0, 0.97 - fill) * 2 - herr / 0.008 * 0.3, 0.05, 1.0)
+    )
+    stats["yaw_deg"] = math.degrees(yaw)
+    out.blocks.append(Block(colour, size_name, position, yaw, int(level), conf, contour, edge, tuple(stats["hsv_median"])))
+
+
+def _refine_yaw(pts: np.ndarray, centre: np.ndarray, yaw0: float, top, ys, xs) -> float:
+    """Yaw from line fits to the four sides of the top face (boundary points on the plane)."""
+    import cv2
+
+    yaw0 = fold_yaw(yaw0)
+    inner = cv2.erode(top.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    boundary = ~inner[ys, xs]
+    b = pts[boundary] - centre
+    if len(b) < 16:
+        return yaw0
+    yaw = yaw0
+    for _ in range(2):
+        c, s = math.cos(yaw), math.sin(yaw)
+        local = b @ np.array([[c, -s], [s, c]])  # rotate into the box frame
+        ax, ay = np.abs(local[:, 0]), np.abs(local[:, 1])
+        half = float(np.percentile(np.maximum(ax, ay), 90))
+        angles = []
+        weights = []
+        for side_mask, axis in (
+            ((ax > ay) & (local[:, 0] > 0), 0),
+            ((ax > ay) & (local[:, 0] < 0), 0),
+            ((ay >= ax) & (local[:, 1] > 0), 1),
+            ((ay >= ax) & (local[:, 1] < 0), 1),
+        ):
+            # keep the middle of the side (corners are rounded by pixelisation)
+            other = local[side_mask, 1 - axis]
+            keep = np.abs(other) < 0.6 * half
+            p = local[side_mask][keep]
+            if len(p) < 5:
+                continue
+            pm = p - p.mean(axis=0)
+            cov = pm.T @ pm
+            w, v = np.linalg.eigh(cov)
+            direction = v[:, 1]
+            ang = math.atan2(direction[1], direction[0])  # in box frame
+            ang = fold_yaw(ang)  # deviation from the axes
+            angles.append(ang)
+            weights.append(len(p))
+        if not angles:
+            break
+        yaw = fold_yaw(yaw + float(np.average(angles, weights=weights)))
+    return yaw
+
+
+def _contour(mask: np.ndarray, oy: int, ox: int) -> np.ndarray:
+    import cv2
+
+    cs, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    if not cs:
+        return np.zeros((0, 2), np.int32)
+    c = max(cs, key=cv2.contourArea).reshape(-1, 2)
+    return c + np.array([ox, oy], np.int32)
+
+
+def detect_blocks(
+    rgb: np.ndarray,
+    depth: np.ndarray,
+    intrinsics: Intrinsics,
+    extrinsics: Extrinsics,
+    colours: ColourTable | None = None,
+    **options,
+) -> list[Block]:
+    """The cubes on the board, top faces only (a stack is its top block with ``level`` = blocks
+    below). ``depth`` is float metres along the optical axis, aligned to ``rgb``; ``colours`` a
+    :class:`ColourTable` (default: the packaged YAML). ``options`` go to :func:`detect`
+    (``min_height``, ``max_height``, ``top_tol``, ``size_tol``, ``min_fill``). Distractors and
+    per-region statistics: call :func:`detect`.
+    """
+    return detect(rgb, depth, intrinsics, extrinsics, colours, **options).blocks
