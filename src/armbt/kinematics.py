@@ -95,6 +95,25 @@ def euler_zxy(R) -> tuple[float, float, float]:
     return theta, psi, phi
 
 
+def rotation_zxy_batch(angles) -> np.ndarray:
+    """(N, 3) of (theta, psi, phi) -> (N, 3, 3) rotations Rz(theta) Rx(psi) Ry(phi)."""
+    a = np.asarray(angles, dtype=float).reshape(-1, 3)
+    ct, st_ = np.cos(a[:, 0]), np.sin(a[:, 0])
+    cs, ss = np.cos(a[:, 1]), np.sin(a[:, 1])
+    cf, sf = np.cos(a[:, 2]), np.sin(a[:, 2])
+    R = np.empty((len(a), 3, 3))
+    R[:, 0, 0] = ct * cf - st_ * ss * sf
+    R[:, 0, 1] = -st_ * cs
+    R[:, 0, 2] = ct * sf + st_ * ss * cf
+    R[:, 1, 0] = st_ * cf + ct * ss * sf
+    R[:, 1, 1] = ct * cs
+    R[:, 1, 2] = st_ * sf - ct * ss * cf
+    R[:, 2, 0] = -cs * sf
+    R[:, 2, 1] = ss
+    R[:, 2, 2] = cs * cf
+    return R
+
+
 def euler_zxy_batch(R) -> np.ndarray:
     """(N, 3, 3) -> (N, 3) of (theta, psi, phi); same conventions as :func:`euler_zxy`."""
     R = np.asarray(R)
@@ -430,17 +449,39 @@ def _wrap_inplace(a: np.ndarray) -> np.ndarray:
     return a
 
 
+#: targets per pass of :func:`ik_batch`: small enough that the temporaries stay in cache
+IK_CHUNK = 8192
+
+
 def ik_batch(model: ArmModel, positions, psis: Sequence[float] | float | None = None, *,
              block_yaw=None, eta: float = 0.0, yaw_symmetry: float = CUBE_SYMMETRY) -> IKSolutions:
     """Batched :func:`ik`: (N, 3) targets (``block_yaw`` None, a scalar or (N,)) -> fields with a
     leading N axis: ``q`` (N, K, 5), flags (N, K). Same candidate order as :func:`ik`.
-
-    Works on a (joint, psi, branch, N) layout so that every array operation runs over contiguous
-    memory; ``q`` is returned as a transposed view of it.
     """
     P = np.asarray(positions, dtype=float).reshape(-1, 3)
     N = len(P)
     psis_t = _as_psis(psis)
+    if N <= IK_CHUNK:
+        return _ik_chunk(model, P, psis_t, block_yaw, eta, yaw_symmetry)
+    yaw = None if block_yaw is None else np.broadcast_to(np.asarray(block_yaw, dtype=float), (N,))
+    K = 4 * len(psis_t)
+    q = np.empty((N, K, 5))
+    reachable = np.empty((N, K), dtype=bool)
+    within = np.empty((N, K), dtype=bool)
+    for start in range(0, N, IK_CHUNK):
+        part = slice(start, start + IK_CHUNK)
+        sols = _ik_chunk(model, P[part], psis_t, None if yaw is None else yaw[part], eta, yaw_symmetry)
+        q[part], reachable[part], within[part] = sols.q, sols.reachable, sols.within_limits
+    psi_lab, up_lab, flip_lab = _candidate_labels(psis_t)
+    return IKSolutions(q, np.broadcast_to(psi_lab, (N, K)), np.broadcast_to(up_lab, (N, K)),
+                       np.broadcast_to(flip_lab, (N, K)), reachable, within)
+
+
+def _ik_chunk(model: ArmModel, P: np.ndarray, psis_t: tuple[float, ...], block_yaw, eta: float,
+              yaw_symmetry: float) -> IKSolutions:
+    """One pass of :func:`ik_batch`, on a (joint, psi, branch, N) layout so that every array
+    operation runs over contiguous memory; ``q`` is returned as a transposed view of it."""
+    N = len(P)
     n = len(psis_t)
     l0, l3, l4, L, alpha, _ = _ik_constants(model)
     x, y = P[:, 0], P[:, 1]

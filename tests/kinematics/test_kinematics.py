@@ -72,6 +72,7 @@ def test_euler_zxy_round_trip(theta, psi, phi):
     R = K.rotation_zxy(theta, psi, phi)
     assert np.allclose(K.rotation_zxy(*K.euler_zxy(R)), R, atol=1e-9)
     assert np.allclose(K.euler_zxy_batch(R[None])[0], K.euler_zxy(R))
+    assert np.allclose(K.rotation_zxy_batch([[theta, psi, phi]])[0], R)
 
 
 def _solves(T, sols, tol=1e-9):
@@ -185,6 +186,14 @@ def test_batched_ik_matches_scalar():
         s = K.ik(MODEL, P[i], block_yaw=yaw[i])
         assert np.abs(K.wrap_angle(B.q[i] - s.q)).max() < 1e-12
         assert (B.reachable[i] == s.reachable).all() and (B.within_limits[i] == s.within_limits).all()
+
+
+def test_batched_ik_in_several_chunks_matches_one_pass(monkeypatch):
+    P = K.fk_batch(MODEL, np.random.default_rng(9).uniform(LO, HI, size=(1000, 5)))[:, :3, 3]
+    whole = K.ik_batch(MODEL, P, block_yaw=0.2)
+    monkeypatch.setattr(K, "IK_CHUNK", 300)
+    chunked = K.ik_batch(MODEL, P, block_yaw=0.2)
+    assert np.array_equal(whole.q, chunked.q) and np.array_equal(whole.valid, chunked.valid)
 
 
 def test_gravity_adjustment_pulls_the_wrist_back():
