@@ -210,6 +210,7 @@ class _Loader:
                     value = param.coerce(value)
                 except ParamError as error:
                     self.problem(loc, f"param '{pname}': {error}")
+                    values[pname] = (_BAD, loc)
                     continue
             values[pname] = (value, loc)
         return values

@@ -1,6 +1,6 @@
 tree: move_sub
 params:
-  target: {type: vector, doc: where to go}
+  target: {type: vector, unit: m, doc: where to go}
   height: {default: "50 mm", type: float, unit: m, min: 0, max: 0.3}
 root:
   sequence:
