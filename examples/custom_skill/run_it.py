@@ -1,0 +1,10 @@
+"""Run the custom-skill tree on a minimal in-memory backend: python examples/custom_skill/run_it.py"""
+
+import os
+
+from armbt.bt import format_summary, run_tree
+from armbt.drivers.base import Backend, ManualClock
+
+backend = Backend(name="none", arm=None, clock=ManualClock())
+summary = run_tree(os.path.join(os.path.dirname(__file__), "countdown.yaml"), backend, params={"from": 3})
+print(format_summary(summary))
