@@ -18,7 +18,9 @@ from .errors import ArmbtError
 #: subcommand modules, in the order ``armbt --help`` lists them
 COMMAND_MODULES = [
     "armbt.commands.kinematics_cmd",
+    "armbt.commands.scene_cmd",
     "armbt.commands.tree_cmd",
+    "armbt.commands.vision_cmd",
 ]
 
 

@@ -13,7 +13,7 @@ Pipeline (vectorised; only the board region of interest is processed):
 4. **Measure** the top face on the plane ``z = z_top``: centre (mean of the face's ray-plane points),
    edge length and yaw (minimum-area rectangle, then line fits to the four sides), rectangularity.
 5. **Classify**: a cube has a square top of 25 mm or 38 mm whose height is a sum of block sizes;
-   anything else coloured and raised is a distractor. Stack level = blocks below the top face.
+   anything else coloured and raised is a distractor. Stack level (as in ``armbt scene --json``): 1 + the blocks below the top face.
 
 World frame: DOMAIN.md's board frame. Yaw is folded into (-pi/4, pi/4] (a cube's top looks the same
 every quarter turn).
@@ -47,7 +47,7 @@ class Block:
     size: str  # 'large' | 'small'
     position: np.ndarray  # (3,) world xyz of the top-face centre, metres
     yaw: float  # radians, folded into (-pi/4, pi/4]
-    level: int  # blocks below this one (0 = on the board)
+    level: int  # stack level as in the scene JSON: 1 = on the board, 2 = on one block, ...
     confidence: float  # 0..1
     contour: np.ndarray  # (N, 2) int image pixels of the top face outline
     edge: float = 0.0  # measured top-face edge, metres
@@ -304,7 +304,7 @@ def detect(
                     continue
                 comp = clab == j
                 _measure(
-                    out, comp, z, hsv, g, (ry0, rx0), table.names[c], reg, tz,
+                    out, comp, z, d, hsv, g, (ry0, rx0), table.names[c], reg, tz,
                     top_tol=top_tol, size_tol=size_tol, min_fill=min_fill,
                 )
     # what is left of a lower block in a stack (its visible sides) is not a distractor
@@ -321,7 +321,7 @@ def detect(
     return out
 
 
-def _measure(out: Detection, comp, z, hsv, g: _Geometry, origin, colour, reg, tz, top_tol, size_tol, min_fill):
+def _measure(out: Detection, comp, z, d, hsv, g: _Geometry, origin, colour, reg, tz, top_tol, size_tol, min_fill):
     import cv2
 
     zc = z[comp]
@@ -364,7 +364,7 @@ def _measure(out: Detection, comp, z, hsv, g: _Geometry, origin, colour, reg, tz
     position = np.array([centre[0], centre[1], z_top])
     # occluded by something higher right next to it: a lower block partly under another
     ring = cv2.dilate(comp.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool) & ~comp
-    if np.count_nonzero(ring & (z > z_top + 0.01) & (z < z_top + 0.2)) > max(10, 0.08 * np.count_nonzero(ring)):
+    if np.count_nonzero(ring & ((z > z_top + 0.01) | (d == 0))) > max(6, 0.05 * np.count_nonzero(ring)):
         stats["rejected"] = "occluded"
         return
 
@@ -389,7 +389,7 @@ def _measure(out: Detection, comp, z, hsv, g: _Geometry, origin, colour, reg, tz
         np.clip(1.0 - abs(edge - size) / size_tol * 0.3 - max(0.0, 0.97 - fill) * 2 - herr / 0.008 * 0.3, 0.05, 1.0)
     )
     stats["yaw_deg"] = math.degrees(yaw)
-    out.blocks.append(Block(colour, size_name, position, yaw, int(level), conf, contour, edge, tuple(stats["hsv_median"])))
+    out.blocks.append(Block(colour, size_name, position, yaw, int(level) + 1, conf, contour, edge, tuple(stats["hsv_median"])))
 
 
 def _refine_yaw(pts: np.ndarray, centre: np.ndarray, yaw0: float, top, ys, xs) -> float:
@@ -454,8 +454,8 @@ def detect_blocks(
     colours: ColourTable | None = None,
     **options,
 ) -> list[Block]:
-    """The cubes on the board, top faces only (a stack is its top block with ``level`` = blocks
-    below). ``depth`` is float metres along the optical axis, aligned to ``rgb``; ``colours`` a
+    """The cubes on the board, top faces only (a stack is its top block with ``level`` = 1 + blocks
+    below, the scene JSON's convention). ``depth`` is float metres along the optical axis, aligned to ``rgb``; ``colours`` a
     :class:`ColourTable` (default: the packaged YAML). ``options`` go to :func:`detect`
     (``min_height``, ``max_height``, ``top_tol``, ``size_tol``, ``min_fill``). Distractors and
     per-region statistics: call :func:`detect`.

@@ -1,0 +1,129 @@
+"""``armbt calibrate`` and ``armbt detect``: the vision pipeline on saved frames (sim or real camera)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ArmbtError
+
+
+def _read_rgb(path: str) -> np.ndarray:
+    import cv2
+
+    if not Path(path).is_file():
+        raise ArmbtError(f"cannot read image {path}: no such file")
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if img is None:
+        raise ArmbtError(f"cannot read image {path}: not an image file")
+    return np.ascontiguousarray(img[:, :, ::-1])
+
+
+def _read_depth(path: str, depth_scale: float) -> np.ndarray:
+    import cv2
+
+    from ..drivers.camera_info import png16_to_depth
+
+    if not Path(path).is_file():
+        raise ArmbtError(f"cannot read depth image {path}: no such file")
+    raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if raw is None:
+        raise ArmbtError(f"cannot read depth image {path}: not an image file")
+    if raw.ndim != 2 or raw.dtype != np.uint16:
+        raise ArmbtError(f"depth image {path} must be a single-channel 16-bit PNG, got {raw.dtype} x{raw.shape[2:] or 1}")
+    return png16_to_depth(raw, depth_scale)
+
+
+def _camera(path: str):
+    from ..drivers.camera_info import read_camera_info
+
+    return read_camera_info(path)
+
+
+def _calibrate(rgb, info):
+    from ..vision.calibration import calibrate
+
+    if (rgb.shape[1], rgb.shape[0]) != (info.intrinsics.width, info.intrinsics.height):
+        raise ArmbtError(
+            f"image is {rgb.shape[1]}x{rgb.shape[0]} but the camera info says {info.intrinsics.width}x{info.intrinsics.height}"
+        )
+    return calibrate(rgb, info.intrinsics)
+
+
+def cmd_calibrate(args) -> int:
+    info = _camera(args.camera_info)
+    rgb = _read_rgb(args.image)
+    ext = _calibrate(rgb, info)
+    c = ext.translation
+    print(f"family {ext.family}, tags {', '.join(map(str, ext.tags))}; reprojection error {ext.reprojection_error:.3f} px")
+    print(f"camera centre (world) x={c[0]:.4f} y={c[1]:.4f} z={c[2]:.4f} m")
+    if args.out:
+        ext.save(args.out)
+        print(f"wrote {args.out}")
+    return 0
+
+
+def cmd_detect(args) -> int:
+    from ..vision.blocks import detect, load_colours
+    from ..vision.calibration import Extrinsics
+
+    info = _camera(args.camera_info)
+    rgb = _read_rgb(args.image)
+    depth = _read_depth(args.depth, info.depth_scale)
+    ext = Extrinsics.load(args.extrinsics) if args.extrinsics else _calibrate(rgb, info)
+    colours = load_colours(args.colours) if args.colours else None
+    det = detect(rgb, depth, info.intrinsics, ext, colours)
+    if args.json:
+        print(json.dumps({"blocks": [b.to_json() for b in det.blocks],
+                          "distractors": [d.to_json() for d in det.distractors]}, indent=2))
+    else:
+        print(f"{'colour':8} {'size':6} {'x mm':>8} {'y mm':>8} {'z mm':>7} {'yaw deg':>8} {'level':>5} {'conf':>5}")
+        for b in det.blocks:
+            x, y, z = b.position * 1000
+            print(f"{b.colour:8} {b.size:6} {x:8.1f} {y:8.1f} {z:7.1f} {math.degrees(b.yaw):8.1f} {b.level:5d} {b.confidence:5.2f}")
+        for d in det.distractors:
+            x, y, z = d.position * 1000
+            print(f"distractor {d.colour or '?'} at {x:.0f}, {y:.0f}, {z:.0f} mm ({d.reason})")
+        if not det.blocks:
+            print("no blocks found")
+    if args.tune:
+        print("regions (OpenCV HSV: H 0-179, S/V 0-255):")
+        for r in det.regions:
+            print(f"  {r['colour']:8} px={r['pixels']:5d} z={r['z_top'] * 1000:5.1f} mm  H/S/V median {r['hsv_median']} "
+                  f"p10 {r['hsv_p10']} p90 {r['hsv_p90']}  {r.get('rejected', 'block')}")
+    if args.out:
+        import cv2
+
+        img = np.ascontiguousarray(rgb[:, :, ::-1])
+        for b in det.blocks:
+            cv2.drawContours(img, [b.contour.reshape(-1, 1, 2)], -1, (0, 255, 0), 2)
+            x, y = b.contour.min(axis=0)
+            label = f"{b.colour} {b.size[0].upper()} {b.position[0] * 1000:.0f},{b.position[1] * 1000:.0f} {math.degrees(b.yaw):.0f}d L{b.level}"
+            cv2.putText(img, label, (int(x), int(y) - 4), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
+        for d in det.distractors:
+            cv2.drawContours(img, [d.contour.reshape(-1, 1, 2)], -1, (0, 0, 255), 2)
+        if not cv2.imwrite(str(args.out), img):
+            raise ArmbtError(f"cannot write {args.out}")
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("calibrate", help="camera extrinsics from the board's AprilTags in one image")
+    p.add_argument("--image", required=True, help="RGB image (PNG/JPEG)")
+    p.add_argument("--camera-info", required=True, help="camera-info YAML (as `armbt scene --camera-info` writes)")
+    p.add_argument("--out", help="write the extrinsics YAML here")
+    p.set_defaults(func=cmd_calibrate)
+
+    p = sub.add_parser("detect", help="detect blocks in an RGB-D frame")
+    p.add_argument("--image", required=True, help="RGB image")
+    p.add_argument("--depth", required=True, help="16-bit depth PNG aligned to the image (depth_scale from camera info)")
+    p.add_argument("--camera-info", required=True, help="camera-info YAML")
+    p.add_argument("--extrinsics", help="extrinsics YAML from `armbt calibrate` (default: calibrate from this image)")
+    p.add_argument("--colours", help="colour table YAML (default: the packaged one)")
+    p.add_argument("--out", help="write an annotated image here")
+    p.add_argument("--json", action="store_true", help="print JSON in the `armbt scene --json` shape")
+    p.add_argument("--tune", action="store_true", help="print per-region HSV statistics for fitting colour thresholds")
+    p.set_defaults(func=cmd_detect)
