@@ -123,14 +123,90 @@ class NullTracer:
     def start(self, *args, **kwargs) -> None:
         pass
 
+    def tree_snapshot(self, *args, **kwargs) -> None:
+        pass
+
     def on_tick(self, *args, **kwargs) -> None:
         pass
 
     def log_frame(self, *args, **kwargs) -> None:
         pass
 
-    def log_blocks(self, *args, **kwargs) -> None:
-        pass
+    def log_blocks(self, blocks: Iterable[Any], source: str = "truth", *, tick: int | None = None,
+                   robot_time: float | None = None, static: bool = False) -> None:
+        """Blocks as Boxes3D at ``world/blocks/<source>``.
+
+        Each block is a dict or object (the sim's ``BlockState``, vision's ``Block``, or their
+        ``to_dict()``/``to_json()``) with: ``centre``/``center`` (m), or else ``position`` -- armbt's
+        convention, the **top-face centre** (the box is drawn half an edge below it); ``edge`` (m)
+        or ``size`` (``"large"``/``"small"``, an edge in m, or 3 edges); ``orientation`` (xyzw) or
+        ``yaw`` (rad about z); ``colour``/``color`` (name, 0xRRGGBBAA or RGB); optional ``label``.
+        The sim logs its ground truth (``source="truth"``), the real arm the last detection.
+        """
+        rr = self._rr
+        centers, halves, quats, colors, labels = [], [], [], [], []
+        for b in blocks or []:
+            size = _get(b, "size", "size_class", default="large")
+            edge = _get(b, "edge")
+            if edge is not None and float(edge) > 0:
+                edges = np.full(3, float(edge))
+            elif isinstance(size, str):
+                edges = np.full(3, BLOCK_SIZES.get(size.lower(), BLOCK_SIZES["large"]))
+            else:
+                edges = np.broadcast_to(np.asarray(size, dtype=float).reshape(-1), (3,)).astype(float)
+            centre = _get(b, "centre", "center")
+            if centre is None:
+                top = _get(b, "position", "xyz", "world_xyz", "pos")
+                if top is None:
+                    continue
+                centre = np.asarray(top, dtype=float).reshape(3) - [0.0, 0.0, edges[2] / 2.0]
+            orientation = _get(b, "orientation", "quaternion")
+            if orientation is not None:
+                quat = [float(v) for v in orientation]
+            else:
+                yaw = float(_get(b, "yaw", default=0.0))
+                quat = [0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)]
+            color = _get(b, "colour", "color")
+            centers.append(np.asarray(centre, dtype=float).reshape(3))
+            halves.append(edges / 2.0)
+            quats.append(rr.Quaternion(xyzw=quat))
+            colors.append(color_u32(color))
+            label = _get(b, "label", "name")
+            if label is None:
+                label = " ".join(str(v) for v in (color if isinstance(color, str) else "",
+                                                  size if isinstance(size, str) else "") if v)
+            labels.append(str(label))
+        with self._lock:
+            if self._closed:
+                return
+            if not static:
+                self._at(tick, robot_time)
+            entity = f"world/blocks/{_segment(source)}"
+            if not centers:
+                self.rec.log(entity, rr.Clear(recursive=False), static=static)
+                return
+            self.rec.log(entity, rr.Boxes3D(
+                centers=centers, half_sizes=halves, quaternions=quats,
+                colors=np.array(colors, dtype=np.uint32), labels=labels, fill_mode="solid"), static=static)
+
+    def _ground_truth(self, backend: Any) -> None:
+        """Every ``blocks_every`` ticks: the sim's blocks, logged when any moved more than 0.5 mm."""
+        world = getattr(backend, "world", None)
+        blocks_fn = getattr(world, "blocks", None)
+        if not callable(blocks_fn):
+            return
+        try:
+            blocks = blocks_fn()
+        except Exception:
+            return
+        key = np.array([np.r_[np.asarray(_get(b, "centre", "center", "position", default=np.zeros(3)), dtype=float),
+                              np.asarray(_get(b, "orientation", default=np.zeros(4)), dtype=float)]
+                        for b in blocks]) if blocks else np.zeros((0, 7))
+        last = self._truth_key
+        if last is not None and last.shape == key.shape and (not len(key) or np.max(np.abs(last - key)) < 5e-4):
+            return
+        self._truth_key = key
+        self.log_blocks(blocks, source="truth")
 
     def log_detections(self, *args, **kwargs) -> None:
         pass
@@ -372,6 +448,8 @@ class Tracer:
         viewer: spawn the rerun viewer and stream to it.
         batch_ticks: per-tick samples (joints, gripper, EE, arm pose) are sent every this many ticks.
         flush_seconds: flush to disk at most this often (wall seconds): bounds what a hard kill loses.
+        blocks_every: read the backend's ground-truth blocks (``backend.world.blocks()``, the sim) every
+            this many ticks and log them when they moved (0: never).
         images: log camera RGB (JPEG-compressed); depth: log depth images (uint16 mm).
         jpeg_quality: 1-100.
         recording: an existing ``rerun.RecordingStream`` to log into (tests; embedding) instead of
@@ -381,7 +459,7 @@ class Tracer:
     enabled = True
 
     def __init__(self, path: str | Path | None = None, viewer: bool = False, *, batch_ticks: int = 25,
-                 flush_seconds: float = 1.0, images: bool = True, depth: bool = True, jpeg_quality: int = 80,
+                 flush_seconds: float = 1.0, blocks_every: int = 5, images: bool = True, depth: bool = True, jpeg_quality: int = 80,
                  application_id: str = "armbt", recording_name: str | None = None, recording: Any = None,
                  spawn_options: dict | None = None):
         import rerun as rr
@@ -395,6 +473,8 @@ class Tracer:
         self.images = bool(images)
         self.depth = bool(depth)
         self.jpeg_quality = int(jpeg_quality)
+        self.blocks_every = int(blocks_every)
+        self._truth_key: np.ndarray | None = None
         self._lock = threading.RLock()
         self._closed = False
         self._started = False
@@ -414,6 +494,7 @@ class Tracer:
         self._time: float | None = None
         self.ticks = 0
 
+        self._own_recording = recording is None
         if recording is not None:
             self.rec = recording
         else:
@@ -436,15 +517,17 @@ class Tracer:
 
     # ---- blueprint ---------------------------------------------------------------------------
     @staticmethod
-    def default_blueprint():
+    def default_blueprint(robot_name: str | None = None):
         """3-D view | tree graph / node states over the joints / camera / text log."""
         import rerun.blueprint as rrb
 
+        contents = ["+ /world/**", "+ /robot/**", "+ /transforms/**"]
+        if robot_name:
+            contents.append(f"- /robot/{robot_name}/collision_geometries/**")
         return rrb.Blueprint(
             rrb.Horizontal(
                 rrb.Vertical(
-                    rrb.Spatial3DView(name="world", origin="/",
-                                      contents=["/world/**", "/robot/**", "/transforms/**"]),
+                    rrb.Spatial3DView(name="world", origin="/", contents=contents),
                     rrb.Horizontal(
                         rrb.Spatial2DView(name="camera", origin="/world/camera"),
                         rrb.TextLogView(name="log", origin="/log"),
@@ -470,8 +553,9 @@ class Tracer:
         """Log what does not change during the run.
 
         ``root``: the py_trees root (node lanes, the graph). ``model``: the ArmModel (defaults to
-        ``backend.arm.model``). ``urdf_path``: the arm's URDF (the sim's generated one); without it
-        the arm is drawn as its FK skeleton. ``board``: draw the board and its tags.
+        ``backend.arm.model``). ``urdf_path``: the arm's URDF file, or ``"auto"`` for the URDF the sim
+        generates from the model (``armbt.drivers.sim.urdf.arm_urdf``, pure Python: works for the
+        real arm too); None draws the arm as its FK skeleton. ``board``: draw the board and its tags.
         """
         rr = self._rr
         with self._lock:
@@ -493,7 +577,11 @@ class Tracer:
                 names = list(model.joint_names)
                 rec.log("arm/joints", rr.SeriesLines(names=names, widths=[1.5] * len(names)), static=True)
                 rec.log("arm/gripper", rr.SeriesLines(names=["gripper opening"]), static=True)
-                if urdf_path is not None and Path(urdf_path).exists():
+                if urdf_path == "auto":
+                    text = model_urdf(model)
+                    if text:
+                        self._start_urdf(None, model, urdf_text=text)
+                elif urdf_path is not None and Path(urdf_path).exists():
                     self._start_urdf(Path(urdf_path), model)
             if board:
                 self._log_board()
@@ -537,16 +625,34 @@ class Tracer:
         name = getattr(n.node, "name", n.path)
         return name if n.kind in (name, type(n.node).__name__) else f"{name} [{n.kind}]"
 
-    def _start_urdf(self, urdf_path: Path, model: Any) -> None:
+    def _start_urdf(self, urdf_path: Path | None, model: Any, urdf_text: str | None = None) -> None:
         rr = self._rr
+        tmp = None
         try:
-            # one path segment: UrdfTree with "/world/robot" made one escaped segment (DESIGN.md)
-            self.rec.log_file_from_path(urdf_path, entity_path_prefix="robot", static=True)
+            if urdf_path is None:  # text only (generated from the model): UrdfTree wants a file
+                import os
+                import tempfile
+
+                fd, tmp = tempfile.mkstemp(suffix=".urdf", prefix="armbt_trace_")
+                with os.fdopen(fd, "w") as handle:
+                    handle.write(urdf_text or "")
+                urdf_path = Path(tmp)
             tree = rr.urdf.UrdfTree.from_file_path(str(urdf_path), "robot")
+            # one path segment: UrdfTree with "/world/robot" made one escaped segment (DESIGN.md)
+            self.rec.log_file_from_contents(str(urdf_path), Path(urdf_path).read_bytes(),
+                                            entity_path_prefix="robot", static=True)
         except Exception as error:  # a broken URDF must not stop the run: fall back to FK
             self.rec.log("log/run", rr.TextLog(f"URDF {urdf_path} not traced ({error}); using FK", level="WARN"))
             return
+        finally:
+            if tmp is not None:
+                Path(tmp).unlink(missing_ok=True)
         self._urdf = tree
+        if self._own_recording:
+            try:
+                self.rec.send_blueprint(self.default_blueprint(tree.name), make_active=True, make_default=True)
+            except Exception:  # pragma: no cover - blueprint is cosmetic
+                pass
         joints = {j.name: j for j in tree.joints()}
         movable = [j for j in tree.joints() if j.joint_type in ("revolute", "continuous")]
         for i, name in enumerate(model.joint_names):
@@ -622,12 +728,23 @@ class Tracer:
                 self._buf_q.append(np.asarray(q, dtype=float).reshape(-1)[:5])
                 self._buf_grip.append(float("nan") if gripper is None else float(gripper))
                 self._buf_skill.append(running_kind)
+            if backend is not None and self.blocks_every and (self.ticks - 1) % self.blocks_every == 0:
+                self._ground_truth(backend)
             if len(self._buf_tick) >= self.batch_ticks:
                 self._send_buffers()
                 now = time.monotonic()
                 if now - self._last_flush >= self.flush_seconds:
                     self.rec.flush()
                     self._last_flush = now
+
+    def tree_snapshot(self, tick: int, robot_time: float, root: Any) -> None:
+        """Log node transitions only (no arm sample): e.g. after the runner halted the tree."""
+        with self._lock:
+            if self._closed or root is None:
+                return
+            if not self._nodes or root is not self._nodes[0].node:
+                self._index(root)
+            self._tree_transitions(int(tick), float(robot_time))
 
     def _tree_transitions(self, tick: int, robot_time: float) -> str:
         rr = self._rr
@@ -961,3 +1078,81 @@ def install_signal_flush(tracer: "Tracer | NullTracer", signals: Sequence[int] |
                 raise SystemExit(128 + signum)
 
         signal.signal(sig, handler)
+
+
+def model_urdf(model: Any) -> str | None:
+    """The URDF text the sim builds from ``model`` (None if that generator is unavailable)."""
+    try:
+        from .drivers.sim.urdf import arm_urdf
+    except Exception:
+        return None
+    try:
+        return arm_urdf(model)
+    except Exception:
+        return None
+
+
+# ---------------------------------------------------------------------------------------------
+# the runner's side
+# ---------------------------------------------------------------------------------------------
+class TraceHook:
+    """Connects a :class:`Tracer` to :class:`armbt.bt.Runner` (its ``on_start/on_tick/on_end`` hooks).
+
+    ``Runner(root, context, hooks=[TraceHook(tracer)])`` or ``run_tree(..., hooks=hooks_for(tracer))``.
+    The tick logged is ``runner.context.tick`` (the number of the tick just run) at
+    ``runner.clock.now()``; ``on_end`` records the statuses after the halt and closes the tracer
+    with the summary's status and reason (``close_at_end=False`` only flushes).
+    """
+
+    def __init__(self, tracer: "Tracer", *, urdf_path: str | Path | None = "auto", model: Any = None,
+                 info: dict | None = None, close_at_end: bool = True):
+        self.tracer = tracer
+        self.urdf_path = urdf_path
+        self.model = model
+        self.info = info
+        self.close_at_end = close_at_end
+
+    def on_start(self, runner: Any) -> None:
+        backend = runner.context.backend
+        model = self.model or getattr(getattr(backend, "arm", None), "model", None)
+        self.tracer.start(runner.root, model=model, urdf_path=self.urdf_path if model is not None else None,
+                          backend=backend, tree_name=getattr(runner, "tree_name", ""),
+                          info={"rate": getattr(runner, "rate", None), **(self.info or {})},
+                          tick=runner.ticks, robot_time=runner.clock.now())
+
+    def on_tick(self, runner: Any) -> None:
+        tick = getattr(runner.context, "tick", None)
+        if tick is None:
+            tick = runner.ticks - 1
+        self.tracer.on_tick(tick, runner.clock.now(), runner.root, runner.context.backend)
+
+    def on_end(self, runner: Any, summary: dict) -> None:
+        tick = max(0, runner.ticks - 1)
+        self.tracer.tree_snapshot(tick, runner.clock.now(), runner.root)
+        for failure in summary.get("failures") or []:
+            if failure.get("node") == "runner" or str(failure.get("reason", "")).startswith("driver fault"):
+                self.tracer.log_text(f"{failure.get('node')}: {failure.get('reason')}", level="ERROR")
+        if self.close_at_end:
+            self.tracer.close(result=summary.get("status"), reason=summary.get("reason"))
+        else:
+            self.tracer.flush()
+
+
+def hooks_for(tracer: "Tracer | NullTracer", **options: Any) -> list:
+    """``[TraceHook(tracer, **options)]``, or ``[]`` when tracing is off (no per-tick call at all)."""
+    if not getattr(tracer, "enabled", False):
+        return []
+    return [TraceHook(tracer, **options)]
+
+
+def add_trace_arguments(parser: Any) -> None:
+    """``--trace FILE`` and ``--viewer`` for ``armbt run`` (and any command that runs a tree)."""
+    parser.add_argument("--trace", metavar="FILE.rrd", default=None,
+                        help="write a rerun recording of the run (open it with `rerun FILE.rrd`)")
+    parser.add_argument("--viewer", action="store_true",
+                        help="spawn the rerun viewer and stream the run live (also saves with --trace)")
+
+
+def tracer_from_args(args: Any, **options: Any) -> "Tracer | NullTracer":
+    """:func:`open_tracer` from parsed ``--trace``/``--viewer`` arguments."""
+    return open_tracer(getattr(args, "trace", None), viewer=bool(getattr(args, "viewer", False)), **options)
