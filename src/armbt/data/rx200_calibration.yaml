@@ -1,0 +1,39 @@
+# RX200 servo calibration: how servo ticks map to the model's joint angles (seed sign convention).
+#
+#   q_model = sign * (ticks - 2048) * 2*pi/4096 + offset          (offset in degrees below)
+#
+# sign -1 for elbow and wrist_angle: the seed's screw axes for those joints are +x, the servos (as
+# today's Interbotix driver mounts/configures them) turn the other way. Offsets are 0 on a nominal
+# arm; measure yours at the home pose and put the residual here. Limits are in the seed convention,
+# degrees, and are checked before anything is sent (never clamped).
+arm: rx200
+baudrate: 1000000
+protocol: 2.0
+joints:
+  waist:        {id: 1, model: XL430-W250, sign: 1,  offset_deg: 0.0, limits_deg: [-180, 180]}
+  shoulder:     {id: 2, model: XM430-W350, sign: 1,  offset_deg: 0.0, limits_deg: [-108, 113],
+                 shadow: {id: 3, model: XM430-W350}}   # mirrored on the same shaft: reverse drive mode, secondary ID 2
+  elbow:        {id: 4, model: XM430-W350, sign: -1, offset_deg: 0.0, limits_deg: [-93, 108]}
+  wrist_angle:  {id: 5, model: XL430-W250, sign: -1, offset_deg: 0.0, limits_deg: [-123, 100]}
+  wrist_rotate: {id: 6, model: XL430-W250, sign: 1,  offset_deg: 0.0, limits_deg: [-180, 180]}
+gripper:
+  id: 7
+  model: XL430-W250
+  closed_ticks: 1536        # servo position with the fingers fully closed (opening = min_opening)
+  open_ticks: 2560          # fully open (opening = max_opening)
+  min_opening: 0.030        # m, DOMAIN.md: 30-74 mm
+  max_opening: 0.074
+  pwm: 350                  # grasp/release effort, goal PWM units (885 = 100 %)
+  open_sign: 1              # +PWM opens
+  holding_margin: 0.004     # closed and stopped more than this above min_opening = holding something
+  timeout: 2.0              # s: a gripper motion counts as finished after this even if still pushing
+safety:
+  velocity_limit: 3.14159   # rad/s per joint (Interbotix cap: 131 x 0.229 rpm)
+  velocity_tolerance: 1.02  # allowed ratio over the limit (sampling round-off)
+  board_z: 0.0              # the board plane, m
+  fingertip_margin: 0.010   # every gripper point must stay this far above the board
+  finger_length: 0.0        # fingertips beyond the gripper point along the gripper axis, m
+  start_tolerance: 0.10     # rad: a trajectory's first sample must be this close to the present pose
+bus:
+  retries: 3                # extra attempts for a transaction that timed out or came back corrupt
+  stream_rate: 100          # Hz, max goal updates while following a trajectory

@@ -1,0 +1,869 @@
+"""The real ReactorX-200 on Dynamixel Protocol 2.0 (official ``dynamixel_sdk``), no ROS.
+
+One U2D2 adapter, one bus at 1 Mbps, seven servos (DOMAIN.md). What this driver does:
+
+* **Start-up** (:class:`RX200Arm`): open the port, check the USB latency timer (warns with the fix if
+  above 1 ms), ping every ID and check its model number, refuse to start on a latched hardware error
+  (with the ``armbt arm reboot`` hint), and make the EEPROM match what the driver needs -- position
+  mode with a *time-based* profile (drive mode bit 2) on the joints, PWM mode on the gripper, and the
+  shadow shoulder servo (ID 3) in reverse drive mode with secondary ID 2 so it obeys every command
+  sent to ID 2 silently, as the hardware expects. Torque is *not* switched on here: it goes on with
+  the first motion (after the tree validated) or :meth:`RX200Arm.set_torque`.
+* **Mapping** servo ticks <-> model angles (seed sign convention) is calibration data:
+  ``armbt/data/rx200_calibration.yaml`` (IDs, models, sign -1 for elbow and wrist_angle, offsets,
+  limits, gripper ticks, safety margins).
+* **Motion**: :meth:`RX200Arm.execute` checks the whole trajectory first (:func:`check_trajectory`:
+  joint limits, velocity limits, every gripper point above the board by FK) and refuses with
+  :class:`UnsafeMotion` before anything is sent. A streamer thread then follows it: for each segment
+  one group sync write of profile acceleration / profile velocity (= segment time, ms) / goal
+  position (addresses 108..119), so the servos interpolate each segment themselves and all joints
+  arrive together. State comes from one sync read of addresses 122..135 (moving, PWM, current,
+  velocity, position) over all seven servos.
+* **Faults**: timeouts and corrupt replies are retried (``bus.retries``, default 3) and counted
+  (:attr:`RX200Arm.counters`); a status packet with the alert bit makes the driver read Hardware
+  Error Status (70) and raise a :class:`DriverFault` naming servo and error; the port vanishing raises
+  :class:`PortLost` at once (nothing busy-waits past the SDK's ~34 ms packet timeout). On any fault
+  the arm is made safe by policy: ``on_fault="hold"`` (default: healthy servos hold where they are)
+  or ``"torque-off"``.
+
+The emulated bus for tests and demos is :mod:`armbt.drivers.dynamixel_emulator` (``armbt emulate``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import threading
+import time
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..errors import ArmbtError, DriverFault
+from ..kinematics import fk_batch
+from ..model import ArmModel
+from .base import Arm, Backend, JointTrajectory, RealClock
+
+# control table (X-series)
+DRIVE_MODE, OPERATING_MODE, SECONDARY_ID = 10, 11, 12
+TORQUE_ENABLE, HARDWARE_ERROR = 64, 70
+GOAL_PWM, PROFILE_ACCEL, PROFILE_VELOCITY, GOAL_POSITION = 100, 108, 112, 116
+MOVING, PRESENT_CURRENT, PRESENT_VELOCITY, PRESENT_POSITION = 122, 126, 128, 132
+PRESENT_VOLTAGE, PRESENT_TEMPERATURE = 144, 146
+STATE_ADDR, STATE_LEN = 122, 14  # moving(1) moving_status(1) pwm(2) current(2) velocity(4) position(4)
+MODE_POSITION, MODE_PWM = 3, 16
+DRIVE_REVERSE, DRIVE_TIME_BASED = 0x01, 0x04
+
+MODELS = {"XL430-W250": 1060, "XM430-W350": 1020, "XM430-W210": 1030, "XL330-M288": 1200}
+MODEL_NAMES = {v: k for k, v in MODELS.items()}
+HARDWARE_ERRORS = {0: "input voltage error", 2: "overheating", 3: "motor encoder error",
+                   4: "electrical shock", 5: "overload"}
+PACKET_ERRORS = {1: "result fail", 2: "instruction error", 3: "CRC error", 4: "data range error",
+                 5: "data length error", 6: "data limit error", 7: "access error"}
+TICK = 2.0 * math.pi / 4096.0
+VELOCITY_UNIT = 0.229 * 2.0 * math.pi / 60.0  # rad/s per LSB
+MAX_PROFILE_MS = 32737
+
+
+class UnsafeMotion(ArmbtError):
+    """A commanded motion breaks a limit (joint, velocity, board): refused, nothing was sent."""
+
+
+class PortLost(DriverFault):
+    """The serial port went away (adapter unplugged, emulator stopped)."""
+
+
+class HardwareFault(DriverFault):
+    """A servo latched a hardware error (overload, overheating, voltage, encoder, electrical shock)."""
+
+    def __init__(self, message: str, dxl_id: int, status: int):
+        super().__init__(message)
+        self.dxl_id = dxl_id
+        self.status = status
+
+
+def describe_hardware_error(status: int) -> str:
+    names = [name for bit, name in HARDWARE_ERRORS.items() if status & (1 << bit)]
+    return ", ".join(names) or f"unknown (0x{status:02x})"
+
+
+# ------------------------------------------------------------------------------------------------
+# calibration data
+# ------------------------------------------------------------------------------------------------
+@dataclass
+class JointCal:
+    name: str
+    dxl_id: int
+    model: str
+    sign: float
+    offset: float  # rad
+    limits: tuple[float, float]  # rad, model convention
+    shadow_id: int | None = None
+    shadow_model: str | None = None
+
+
+@dataclass
+class Calibration:
+    joints: list[JointCal]
+    gripper: dict
+    safety: dict
+    bus: dict
+    baudrate: int = 1_000_000
+    source: str = "<builtin>"
+
+    @classmethod
+    def load(cls, path: str | Path | None = None) -> "Calibration":
+        """Read a calibration YAML (default: the shipped ``rx200_calibration.yaml``)."""
+        if path is None:
+            text = (Path(__file__).resolve().parent.parent / "data" / "rx200_calibration.yaml").read_text()
+            source = "rx200_calibration.yaml"
+        else:
+            try:
+                text = Path(path).read_text()
+            except OSError as error:
+                raise ArmbtError(f"cannot read calibration {path}: {error.strerror}") from None
+            source = str(path)
+        try:
+            data = yaml.safe_load(text)
+            joints = []
+            for name, j in data["joints"].items():
+                shadow = j.get("shadow") or {}
+                lo, hi = j["limits_deg"]
+                joints.append(JointCal(name, int(j["id"]), j["model"], float(j.get("sign", 1)),
+                                       math.radians(float(j.get("offset_deg", 0.0))),
+                                       (math.radians(lo), math.radians(hi)),
+                                       shadow.get("id"), shadow.get("model")))
+            if len(joints) != 5:
+                raise ValueError("an RX200 calibration lists exactly 5 joints")
+            return cls(joints, dict(data["gripper"]), dict(data.get("safety", {})), dict(data.get("bus", {})),
+                       int(data.get("baudrate", 1_000_000)), source)
+        except (KeyError, TypeError, ValueError, yaml.YAMLError) as error:
+            raise ArmbtError(f"{source}: malformed RX200 calibration ({error})") from None
+
+    @property
+    def joint_ids(self) -> list[int]:
+        return [j.dxl_id for j in self.joints]
+
+    @property
+    def gripper_id(self) -> int:
+        return int(self.gripper["id"])
+
+    @property
+    def all_ids(self) -> list[int]:
+        ids = []
+        for j in self.joints:
+            ids.append(j.dxl_id)
+            if j.shadow_id is not None:
+                ids.append(j.shadow_id)
+        return ids + [self.gripper_id]
+
+    def expected_models(self) -> dict[int, tuple[str, str]]:
+        out = {}
+        for j in self.joints:
+            out[j.dxl_id] = (j.name, j.model)
+            if j.shadow_id is not None:
+                out[j.shadow_id] = (f"{j.name}_shadow", j.shadow_model or j.model)
+        out[self.gripper_id] = ("gripper", self.gripper["model"])
+        return out
+
+    def servo_name(self, dxl_id: int) -> str:
+        return self.expected_models().get(dxl_id, (f"id{dxl_id}", ""))[0]
+
+    @property
+    def limits(self) -> np.ndarray:
+        return np.array([j.limits for j in self.joints])
+
+    @property
+    def signs(self) -> np.ndarray:
+        return np.array([j.sign for j in self.joints])
+
+    @property
+    def offsets(self) -> np.ndarray:
+        return np.array([j.offset for j in self.joints])
+
+    def to_ticks(self, q) -> np.ndarray:
+        """Model angles (5,) rad -> goal ticks (5,) int."""
+        q = np.asarray(q, dtype=float)
+        return np.rint(2048.0 + self.signs * (q - self.offsets) / TICK).astype(int)
+
+    def to_angles(self, ticks) -> np.ndarray:
+        return self.signs * (np.asarray(ticks, dtype=float) - 2048.0) * TICK + self.offsets
+
+    def gripper_opening(self, ticks: float) -> float:
+        g = self.gripper
+        w = (ticks - g["closed_ticks"]) / (g["open_ticks"] - g["closed_ticks"])
+        return float(g["min_opening"] + w * (g["max_opening"] - g["min_opening"]))
+
+
+# ------------------------------------------------------------------------------------------------
+# safety: checked before anything is sent
+# ------------------------------------------------------------------------------------------------
+def gripper_points(model: ArmModel, q, *, finger_length: float = 0.0, half_width: float | None = None) -> np.ndarray:
+    """(N, 6, 3): wrist pitch point, mid gripper, gripper point, fingertip centre, both finger tips."""
+    T = fk_batch(model, np.atleast_2d(q))
+    p = T[:, :3, 3]
+    approach = T[:, :3, 1]  # the gripper points along the tool y axis (M has identity rotation, +y)
+    lateral = T[:, :3, 0]  # fingers slide along the tool x axis
+    half = model.gripper_max / 2.0 if half_width is None else half_width
+    wrist = p - model.l4 * approach
+    tip = p + finger_length * approach
+    return np.stack([wrist, 0.5 * (wrist + p), p, tip, tip + half * lateral, tip - half * lateral], axis=1)
+
+
+def check_trajectory(model: ArmModel, cal: Calibration, trajectory: JointTrajectory) -> None:
+    """Raise :class:`UnsafeMotion` if any part of ``trajectory`` leaves the limits or the board's top."""
+    Q = np.asarray(trajectory.positions, dtype=float)
+    t = np.asarray(trajectory.times, dtype=float)
+    names = [j.name for j in cal.joints]
+    if Q.ndim != 2 or Q.shape[1] != 5:
+        raise UnsafeMotion(f"a trajectory has 5 joint columns, got shape {Q.shape}")
+    if not np.all(np.isfinite(Q)) or not np.all(np.isfinite(t)):
+        raise UnsafeMotion("trajectory contains NaN or infinite values")
+    lo, hi = cal.limits[:, 0], cal.limits[:, 1]
+    bad = (Q < lo - 1e-9) | (Q > hi + 1e-9)
+    if bad.any():
+        k, j = map(int, np.argwhere(bad)[0])
+        raise UnsafeMotion(
+            f"refused: sample {k} puts {names[j]} at {math.degrees(Q[k, j]):.1f} deg, outside its limits "
+            f"[{math.degrees(lo[j]):.0f}, {math.degrees(hi[j]):.0f}] deg (nothing was sent)")
+    vmax = float(cal.safety.get("velocity_limit", math.pi))
+    limit = np.minimum(model.velocity_limits, vmax) * float(cal.safety.get("velocity_tolerance", 1.02))
+    if len(t) > 1:
+        dq = np.abs(np.diff(Q, axis=0))
+        dt = np.diff(t)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            v = np.where(dt[:, None] > 0, dq / dt[:, None], np.where(dq > 1e-9, np.inf, 0.0))
+        over = v > limit
+        if over.any():
+            k, j = map(int, np.argwhere(over)[0])
+            raise UnsafeMotion(
+                f"refused: {names[j]} would turn at {v[k, j]:.2f} rad/s between t={t[k]:.3f} and "
+                f"{t[k + 1]:.3f} s, above its limit {limit[j] / float(cal.safety.get('velocity_tolerance', 1.02)):.2f} rad/s "
+                f"(nothing was sent)")
+    # densify so no segment jumps over a dip below the board
+    dense = [Q[:1]]
+    for a, b in zip(Q[:-1], Q[1:]):
+        n = max(1, int(math.ceil(float(np.max(np.abs(b - a))) / 0.02)))
+        w = np.linspace(0.0, 1.0, n + 1)[1:, None]
+        dense.append(a + w * (b - a))
+    D = np.concatenate(dense)
+    pts = gripper_points(model, D, finger_length=float(cal.safety.get("finger_length", 0.0)))
+    floor = float(cal.safety.get("board_z", 0.0)) + float(cal.safety.get("fingertip_margin", 0.005))
+    z = pts[:, :, 2]
+    if np.any(z < floor):
+        k = int(np.argmin(z.min(axis=1)))
+        which = ["wrist", "gripper body", "gripper point", "fingertip", "finger", "finger"][int(np.argmin(z[k]))]
+        raise UnsafeMotion(
+            f"refused: the {which} would reach z = {1000 * z[k].min():.1f} mm at q = "
+            f"{np.round(np.degrees(D[k]), 1).tolist()} deg, below the board plus margin "
+            f"({1000 * floor:.1f} mm) (nothing was sent)")
+
+
+def check_latency_timer(port: str, sysfs_root: str = "/sys/bus/usb-serial/devices") -> str | None:
+    """A warning (with the fix) if the FTDI latency timer behind ``port`` is above 1 ms, else None."""
+    device = os.path.basename(os.path.realpath(port))
+    path = Path(sysfs_root) / device / "latency_timer"
+    try:
+        value = int(path.read_text().strip())
+    except (OSError, ValueError):
+        return None  # not a USB serial adapter (a pty, a native UART): nothing to tune
+    if value <= 1:
+        return None
+    return (f"{port}: USB latency timer is {value} ms (want 1): every bus round trip waits for it. "
+            f"Fix now: echo 1 | sudo tee {path} ; for good: a udev rule "
+            f"ACTION==\"add\", SUBSYSTEM==\"usb-serial\", DRIVER==\"ftdi_sio\", ATTR{{latency_timer}}=\"1\"")
+
+
+# ------------------------------------------------------------------------------------------------
+# the bus: SDK calls with bounded retries, counters and clean faults
+# ------------------------------------------------------------------------------------------------
+class Bus:
+    """Protocol 2.0 transactions on one port with retries, counters and a lock (thread-safe)."""
+
+    def __init__(self, port: str, baudrate: int = 1_000_000, retries: int = 3, names=None):
+        import dynamixel_sdk as sdk
+
+        self.sdk = sdk
+        self.port_name = port
+        self.baudrate = baudrate
+        self.retries = int(retries)
+        self.names = names or (lambda i: f"id{i}")
+        self.counters: Counter = Counter()
+        self.lock = threading.RLock()
+        self.lost: PortLost | None = None
+        if not os.path.exists(port):
+            raise ArmbtError(f"serial port {port} does not exist (is the U2D2 plugged in? `armbt emulate` "
+                             f"gives an emulated one)")
+        self.port = sdk.PortHandler(port)
+        self.ph = sdk.PacketHandler(2.0)
+        try:
+            ok = self.port.openPort() and self.port.setBaudRate(baudrate)
+        except Exception as error:  # serial.SerialException, OSError
+            raise ArmbtError(f"cannot open serial port {port}: {error}") from None
+        if not ok:
+            raise ArmbtError(f"cannot open serial port {port} at {baudrate} baud")
+
+    def close(self) -> None:
+        with self.lock:
+            try:
+                if self.port.ser is not None:
+                    self.port.closePort()
+            except Exception:
+                pass
+
+    # -- the retry loop ---------------------------------------------------------------------------
+    def _lose(self, error: Exception) -> None:
+        self.lost = PortLost(f"serial port {self.port_name} vanished ({error}); the arm is no longer "
+                             f"controlled -- check the USB cable and power, then restart")
+        self.counters["port_lost"] += 1
+        self.close()
+        raise self.lost
+
+    def transact(self, what: str, op):
+        """Run ``op() -> (value, comm_result, status_error)`` with retries; returns (value, error)."""
+        sdk = self.sdk
+        with self.lock:
+            if self.lost:
+                raise self.lost
+            kind = "error"
+            for attempt in range(self.retries + 1):
+                self.port.is_using = False
+                try:
+                    value, result, error = op()
+                except Exception as exc:  # SerialException, OSError, or the SDK tripping on a dead port
+                    self._lose(exc)
+                if result == sdk.COMM_SUCCESS:
+                    self.counters["ok"] += 1
+                    return value, error
+                kind = {sdk.COMM_RX_TIMEOUT: "timeout", sdk.COMM_RX_CORRUPT: "corrupt"}.get(result, "comm_error")
+                self.counters[kind] += 1
+                if attempt < self.retries:
+                    self.counters["retries"] += 1
+                    time.sleep(0.002)  # let a late reply land, then throw it away
+                    try:
+                        self.port.clearPort()
+                    except Exception as exc:
+                        self._lose(exc)
+            self.counters["gave_up"] += 1
+            raise DriverFault(f"bus: {what}: no valid reply after {self.retries + 1} attempts (last: {kind}); "
+                              f"check the servo's power and cabling")
+
+    def _check_status(self, dxl_id: int, error: int, what: str) -> None:
+        if error & 0x7F:
+            raise DriverFault(f"servo {dxl_id} ({self.names(dxl_id)}): {what} refused: "
+                              f"{PACKET_ERRORS.get(error & 0x7F, hex(error))}")
+
+    # -- instructions -----------------------------------------------------------------------------
+    def ping(self, dxl_id: int) -> tuple[int | None, int]:
+        """(model number or None if no answer, status error byte). Retries like any transaction."""
+        try:
+            model, error = self.transact(f"ping {dxl_id}", lambda: self.ph.ping(self.port, dxl_id))
+        except PortLost:
+            raise
+        except DriverFault:
+            return None, 0
+        return model, error
+
+    def read(self, dxl_id: int, addr: int, n: int) -> tuple[bytes, int]:
+        data, error = self.transact(f"read {n} bytes at {addr} from servo {dxl_id}",
+                                    lambda: self.ph.readTxRx(self.port, dxl_id, addr, n))
+        self._check_status(dxl_id, error, f"read at {addr}")
+        return bytes(data), error
+
+    def write(self, dxl_id: int, addr: int, data: bytes) -> int:
+        def op():
+            result, error = self.ph.writeTxRx(self.port, dxl_id, addr, len(data), list(data))
+            return None, result, error
+        _, error = self.transact(f"write at {addr} to servo {dxl_id}", op)
+        self._check_status(dxl_id, error, f"write at {addr}")
+        return error
+
+    def sync_write(self, addr: int, n: int, data: dict[int, bytes]) -> None:
+        """Group sync write (no replies, so nothing to retry: a lost packet shows up in the next read)."""
+        sdk = self.sdk
+        with self.lock:
+            if self.lost:
+                raise self.lost
+            group = sdk.GroupSyncWrite(self.port, self.ph, addr, n)
+            for dxl_id, payload in data.items():
+                group.addParam(dxl_id, list(payload))
+            self.port.is_using = False
+            try:
+                result = group.txPacket()
+            except Exception as exc:
+                self._lose(exc)
+            if result != sdk.COMM_SUCCESS:
+                self.counters["tx_fail"] += 1
+                raise DriverFault(f"bus: sync write at {addr} failed ({self.ph.getTxRxResult(result)})")
+            self.counters["sync_write"] += 1
+
+    def sync_read(self, addr: int, n: int, ids: list[int], fast: bool = False) -> tuple[dict, dict]:
+        """Group sync read: ({id: bytes}, {id: status error byte}), retried as one transaction."""
+        sdk = self.sdk
+        ids = list(ids)
+
+        def op():
+            result = self.ph.syncReadTx(self.port, addr, n, ids, len(ids), fast)
+            if result != sdk.COMM_SUCCESS:
+                return None, result, 0
+            data, errors = {}, {}
+            if fast:
+                raw, result, _ = self.ph.fastSyncReadRx(self.port, sdk.BROADCAST_ID, (n + 4) * len(ids))
+                if result != sdk.COMM_SUCCESS:
+                    return None, result, 0
+                raw = bytes(raw)
+                for k in range(len(ids)):
+                    block = raw[k * (n + 4):(k + 1) * (n + 4)]
+                    if len(block) < n + 2 or block[1] not in ids:
+                        return None, sdk.COMM_RX_CORRUPT, 0
+                    errors[block[1]] = block[0]
+                    data[block[1]] = block[2:2 + n]
+            else:
+                for dxl_id in ids:
+                    payload, result, error = self.ph.readRx(self.port, dxl_id, n)
+                    if result != sdk.COMM_SUCCESS:
+                        return None, result, 0
+                    data[dxl_id], errors[dxl_id] = bytes(payload), error
+            return (data, errors), sdk.COMM_SUCCESS, 0
+
+        (data, errors), _ = self.transact(f"sync read of {n} bytes at {addr} from {ids}", op)
+        self.counters["sync_read"] += 1
+        return data, errors
+
+    def reboot(self, dxl_id: int) -> None:
+        def op():
+            result, error = self.ph.reboot(self.port, dxl_id)
+            return None, result, error
+        self.transact(f"reboot servo {dxl_id}", op)
+
+
+def _u32(value: int) -> bytes:
+    return (int(value) & 0xFFFFFFFF).to_bytes(4, "little")
+
+
+def _s(data: bytes, offset: int, n: int) -> int:
+    return int.from_bytes(data[offset:offset + n], "little", signed=True)
+
+
+# ------------------------------------------------------------------------------------------------
+# the arm
+# ------------------------------------------------------------------------------------------------
+@dataclass
+class ServoState:
+    """One sync read of every servo, decoded."""
+
+    time: float
+    ticks: dict[int, int]
+    velocity: dict[int, int]  # 0.229 rpm units, servo frame
+    current: dict[int, int]
+    moving: dict[int, bool]
+
+
+class RX200Arm(Arm):
+    """:class:`armbt.drivers.base.Arm` on a real (or emulated) RX200 bus.
+
+    Args:
+        port: serial device (``/dev/ttyUSB0``, or the path ``armbt emulate`` prints).
+        calibration: calibration YAML path (default: the shipped one).
+        model: the kinematic model used for the board check (default ``ArmModel.rx200()`` with the
+            calibration's joint limits).
+        on_fault: ``"hold"`` (healthy servos hold position) or ``"torque-off"`` (``--on-fault torque-off``).
+        retries: extra attempts per transaction on timeout/corrupt reply (default: calibration ``bus.retries``).
+        fast_read: use FAST_SYNC_READ for the state read.
+        configure: make the servos' EEPROM match the driver (modes, shadow) at start-up.
+        sysfs_root: where USB serial devices expose ``latency_timer`` (tests point it elsewhere).
+    """
+
+    def __init__(self, port: str, *, calibration: str | Path | Calibration | None = None,
+                 model: ArmModel | None = None, on_fault: str = "hold", retries: int | None = None,
+                 fast_read: bool = False, configure: bool = True,
+                 sysfs_root: str = "/sys/bus/usb-serial/devices", warn=None):
+        if on_fault not in ("hold", "torque-off"):
+            raise ArmbtError(f"on_fault must be 'hold' or 'torque-off', not {on_fault!r}")
+        self.cal = calibration if isinstance(calibration, Calibration) else Calibration.load(calibration)
+        self.model = model or ArmModel.rx200()
+        self.model.joint_limits = self.cal.limits.copy()
+        self.on_fault = on_fault
+        self.fast_read = fast_read
+        self.port_name = port
+        self._warn = warn or (lambda msg: print(f"armbt: warning: {msg}", file=sys.stderr))
+        self.warnings: list[str] = []
+        self.fault: DriverFault | None = None
+        self._stream_thread: threading.Thread | None = None
+        self._stream_stop = threading.Event()
+        self._stream_error: BaseException | None = None
+        self._motion_end = 0.0  # monotonic time the last trajectory ends
+        self._gripper_cmd: tuple[str, float] | None = None
+        self._last_state: ServoState | None = None
+        self._torque = False
+        self._closed = False
+        latency = check_latency_timer(port, sysfs_root)
+        if latency:
+            self._note(latency)
+        self.bus = Bus(port, self.cal.baudrate,
+                       int(self.cal.bus.get("retries", 3) if retries is None else retries),
+                       names=self.cal.servo_name)
+        try:
+            self.models = self._ping_all()
+            self._check_no_hardware_errors()
+            if configure:
+                self._configure()
+            self._torque = all(self.bus.read(i, TORQUE_ENABLE, 1)[0][0] for i in self.cal.joint_ids)
+        except BaseException:
+            self.bus.close()
+            raise
+
+    # -- start-up ---------------------------------------------------------------------------------
+    def _note(self, msg: str) -> None:
+        self.warnings.append(msg)
+        self._warn(msg)
+
+    def _ping_all(self) -> dict[int, int]:
+        found, missing, wrong = {}, [], []
+        for dxl_id, (name, model_name) in self.cal.expected_models().items():
+            model, _ = self.bus.ping(dxl_id)
+            if model is None:
+                missing.append(f"{dxl_id} ({name})")
+                continue
+            found[dxl_id] = model
+            if MODELS.get(model_name) != model:
+                wrong.append(f"servo {dxl_id} ({name}) is model {model} ({MODEL_NAMES.get(model, 'unknown')}), "
+                             f"the calibration expects {model_name} ({MODELS.get(model_name)})")
+        if missing:
+            raise ArmbtError(f"no answer on {self.port_name} from servo(s) {', '.join(missing)}: check the 12 V "
+                             f"supply, the daisy chain and the baud rate ({self.cal.baudrate})")
+        if wrong:
+            raise ArmbtError("; ".join(wrong))
+        return found
+
+    def _check_no_hardware_errors(self) -> None:
+        for dxl_id in self.cal.all_ids:
+            status = self.bus.read(dxl_id, HARDWARE_ERROR, 1)[0][0]
+            if status:
+                raise HardwareFault(self._hardware_message(dxl_id, status), dxl_id, status)
+
+    def _hardware_message(self, dxl_id: int, status: int) -> str:
+        return (f"servo {dxl_id} ({self.cal.servo_name(dxl_id)}): hardware error: {describe_hardware_error(status)} "
+                f"(status 0x{status:02x}); its torque is off -- remove the cause, then "
+                f"`armbt arm reboot {dxl_id} --port {self.port_name}`")
+
+    def _configure(self) -> None:
+        """Make EEPROM match: time-based position mode on joints, PWM gripper, reversed shadow."""
+        wanted: dict[int, dict[int, int]] = {}
+        for j in self.cal.joints:
+            wanted[j.dxl_id] = {OPERATING_MODE: MODE_POSITION, DRIVE_MODE: DRIVE_TIME_BASED}
+            if j.shadow_id is not None:
+                wanted[j.shadow_id] = {OPERATING_MODE: MODE_POSITION, DRIVE_MODE: DRIVE_TIME_BASED | DRIVE_REVERSE,
+                                       SECONDARY_ID: j.dxl_id}
+        wanted[self.cal.gripper_id] = {OPERATING_MODE: MODE_PWM, DRIVE_MODE: 0}
+        for dxl_id, fields in wanted.items():
+            present = {addr: self.bus.read(dxl_id, addr, 1)[0][0] for addr in fields}
+            if present == fields:
+                continue
+            if self.bus.read(dxl_id, TORQUE_ENABLE, 1)[0][0]:
+                self._note(f"servo {dxl_id} ({self.cal.servo_name(dxl_id)}): torque off to set its mode")
+                self.bus.write(dxl_id, TORQUE_ENABLE, b"\x00")
+            for addr, value in fields.items():
+                if present[addr] != value:
+                    self.bus.write(dxl_id, addr, bytes([value]))
+
+    # -- state --------------------------------------------------------------------------------------
+    def _raise_if_faulted(self) -> None:
+        if self._stream_error is not None and self.fault is None:
+            error, self._stream_error = self._stream_error, None
+            if isinstance(error, DriverFault):
+                self._fault(error)
+            raise error
+        if self.fault is not None:
+            raise self.fault
+
+    def _fault(self, fault: DriverFault) -> None:
+        """Record a fault and make the arm safe by policy; the caller raises it."""
+        if self.fault is None:
+            self.fault = fault
+        self._stop_stream()
+        if isinstance(fault, PortLost) or self.bus.lost:
+            return  # nothing can be sent any more
+        try:
+            if self.on_fault == "torque-off":
+                self.bus.sync_write(TORQUE_ENABLE, 1, {i: b"\x00" for i in self.cal.all_ids})
+                self._torque = False
+            else:
+                self._hold(skip_errors=True)
+        except DriverFault:
+            pass
+
+    def read_state(self) -> ServoState:
+        """One sync read of moving/current/velocity/position from all seven servos."""
+        ids = self.cal.all_ids
+        try:
+            data, errors = self.bus.sync_read(STATE_ADDR, STATE_LEN, ids, fast=self.fast_read)
+            for dxl_id in ids:
+                if errors.get(dxl_id, 0) & 0x80:
+                    status = self.bus.read(dxl_id, HARDWARE_ERROR, 1)[0][0]
+                    raise HardwareFault(self._hardware_message(dxl_id, status), dxl_id, status)
+        except DriverFault as fault:
+            self._fault(fault)
+            raise
+        state = ServoState(
+            time=time.monotonic(),
+            ticks={i: _s(d, 10, 4) for i, d in data.items()},
+            velocity={i: _s(d, 6, 4) for i, d in data.items()},
+            current={i: _s(d, 4, 2) for i, d in data.items()},
+            moving={i: bool(d[0]) for i, d in data.items()},
+        )
+        self._last_state = state
+        return state
+
+    def _state(self) -> ServoState:
+        self._raise_if_faulted()
+        return self.read_state()
+
+    def joint_positions(self) -> np.ndarray:
+        s = self._state()
+        return self.cal.to_angles([s.ticks[i] for i in self.cal.joint_ids])
+
+    def joint_velocities(self) -> np.ndarray:
+        s = self._state()
+        return self.cal.signs * np.array([s.velocity[i] for i in self.cal.joint_ids], dtype=float) * VELOCITY_UNIT
+
+    @property
+    def counters(self) -> Counter:
+        """Bus statistics: ok, timeout, corrupt, retries, gave_up, sync_read, sync_write, port_lost."""
+        return self.bus.counters
+
+    # -- torque ---------------------------------------------------------------------------------------
+    def _hold(self, skip_errors: bool = False, state: ServoState | None = None) -> None:
+        """Goal := present position for every joint (short profile), torque untouched."""
+        if state is None:
+            try:
+                data, _ = self.bus.sync_read(PRESENT_POSITION, 4, self.cal.joint_ids)
+                ticks = {i: _s(d, 0, 4) for i, d in data.items()}
+            except DriverFault:
+                if not skip_errors or self._last_state is None:
+                    raise
+                ticks = self._last_state.ticks
+        else:
+            ticks = state.ticks
+        payload = {i: _u32(0) + _u32(100) + _u32(ticks[i]) for i in self.cal.joint_ids}
+        self.bus.sync_write(PROFILE_ACCEL, 12, payload)
+
+    def set_torque(self, enabled: bool) -> None:
+        """Torque on (first goal := present, so nothing jumps) or off (limp, for teaching)."""
+        self._raise_if_faulted()
+        self._stop_stream()
+        if enabled:
+            self._hold()
+            self.bus.sync_write(TORQUE_ENABLE, 1, {i: b"\x01" for i in self.cal.all_ids})
+        else:
+            self.bus.sync_write(TORQUE_ENABLE, 1, {i: b"\x00" for i in self.cal.all_ids})
+        self._torque = enabled
+        self.read_state()  # surfaces any servo that refused (latched error)
+
+    def set_gripper_torque(self, enabled: bool) -> None:
+        self.bus.write(self.cal.gripper_id, TORQUE_ENABLE, b"\x01" if enabled else b"\x00")
+
+    # -- motion -----------------------------------------------------------------------------------------
+    def check(self, trajectory: JointTrajectory) -> None:
+        """The safety checks of :meth:`execute` alone (pure: touches no bus)."""
+        check_trajectory(self.model, self.cal, trajectory)
+
+    def execute(self, trajectory: JointTrajectory) -> None:
+        self._raise_if_faulted()
+        check_trajectory(self.model, self.cal, trajectory)  # before anything goes on the bus
+        present = self.joint_positions()
+        tol = float(self.cal.safety.get("start_tolerance", 0.10))
+        gap = np.abs(trajectory.positions[0] - present)
+        if np.max(gap) > tol:
+            j = int(np.argmax(gap))
+            raise UnsafeMotion(f"refused: the trajectory starts {math.degrees(gap[j]):.1f} deg away from the "
+                               f"present {self.cal.joints[j].name} angle (tolerance "
+                               f"{math.degrees(tol):.1f} deg); plan from the present pose (nothing was sent)")
+        self._stop_stream()
+        if not self._torque:
+            self.set_torque(True)
+        self._stream_stop = threading.Event()
+        self._stream_error = None
+        start = time.monotonic()
+        self._motion_end = start + trajectory.duration
+        self._stream_thread = threading.Thread(target=self._stream, args=(trajectory, start, self._stream_stop),
+                                               name="rx200-stream", daemon=True)
+        self._stream_thread.start()
+
+    def _segments(self, trajectory: JointTrajectory) -> list[int]:
+        """Sample indices to send: at most ``stream_rate`` per second, always the last."""
+        rate = float(self.cal.bus.get("stream_rate", 100))
+        picks, last = [0], 0.0
+        times = trajectory.times
+        for k in range(1, len(times)):
+            if times[k] - last >= 1.0 / rate - 1e-9 or k == len(times) - 1:
+                picks.append(k)
+                last = times[k]
+        return picks
+
+    def _stream(self, trajectory: JointTrajectory, start: float, stop: threading.Event) -> None:
+        try:
+            picks = self._segments(trajectory)
+            times, Q = trajectory.times, trajectory.positions
+            for a, b in zip(picks[:-1], picks[1:]):
+                wait = start + times[a] - time.monotonic()
+                if wait > 0 and stop.wait(wait):
+                    return
+                if stop.is_set():
+                    return
+                ms = max(1, int(round((times[b] - times[a]) * 1000.0)))
+                ticks = self.cal.to_ticks(Q[b])
+                payload = {}
+                for j, dxl_id in enumerate(self.cal.joint_ids):
+                    # profile accel 0 + profile velocity = segment time: a linear segment, all joints together
+                    payload[dxl_id] = _u32(0) + _u32(min(ms, MAX_PROFILE_MS)) + _u32(ticks[j])
+                with self.bus.lock:
+                    if stop.is_set():
+                        return
+                    self.bus.sync_write(PROFILE_ACCEL, 12, payload)
+        except BaseException as error:  # handed to the caller's thread at its next call
+            self._stream_error = error
+
+    def _stop_stream(self) -> None:
+        thread = self._stream_thread
+        if thread is not None:
+            self._stream_stop.set()
+            if thread is not threading.current_thread():
+                thread.join(timeout=1.0)
+            self._stream_thread = None
+
+    def is_moving(self) -> bool:
+        state = self._state()
+        now = time.monotonic()
+        streaming = self._stream_thread is not None and self._stream_thread.is_alive()
+        settling = now < self._motion_end + 1.0 and any(state.moving[i] for i in self.cal.joint_ids)
+        return streaming or now < self._motion_end or settling or self._gripper_moving(state, now)
+
+    def halt(self) -> None:
+        """Stop now and hold the present position (torque stays on; the gripper keeps its grip)."""
+        self._stop_stream()
+        self._motion_end = 0.0
+        if self.fault is not None or self.bus.lost:
+            return  # already made safe by the fault policy
+        try:
+            self._hold()
+        except DriverFault as fault:
+            self._fault(fault)
+
+    # -- gripper ------------------------------------------------------------------------------------------
+    def _gripper_pwm(self, direction: str) -> None:
+        self._raise_if_faulted()
+        g = self.cal.gripper
+        gid = self.cal.gripper_id
+        if not self.bus.read(gid, TORQUE_ENABLE, 1)[0][0]:
+            self.bus.write(gid, TORQUE_ENABLE, b"\x01")
+        sign = float(g.get("open_sign", 1)) * (1 if direction == "open" else -1)
+        value = int(sign * int(g.get("pwm", 350)))
+        self.bus.write(gid, GOAL_PWM, (value & 0xFFFF).to_bytes(2, "little"))
+        self._gripper_cmd = (direction, time.monotonic())
+
+    def open_gripper(self) -> None:
+        self._gripper_pwm("open")
+
+    def close_gripper(self) -> None:
+        self._gripper_pwm("close")
+
+    def _gripper_moving(self, state: ServoState, now: float) -> bool:
+        if self._gripper_cmd is None:
+            return False
+        _, since = self._gripper_cmd
+        age = now - since
+        if age < 0.15:
+            return True  # give it time to start
+        if age > float(self.cal.gripper.get("timeout", 2.0)):
+            return False
+        return abs(state.velocity[self.cal.gripper_id]) > 2  # > ~0.05 rad/s
+
+    def gripper_opening(self) -> float:
+        s = self._state()
+        return self.cal.gripper_opening(s.ticks[self.cal.gripper_id])
+
+    def is_holding(self) -> bool:
+        """Closed, stopped, and stopped well short of fully closed: something is between the fingers."""
+        if self._gripper_cmd is None or self._gripper_cmd[0] != "close":
+            return False
+        s = self._state()
+        if self._gripper_moving(s, time.monotonic()):
+            return False
+        opening = self.cal.gripper_opening(s.ticks[self.cal.gripper_id])
+        return opening > float(self.cal.gripper["min_opening"]) + float(self.cal.gripper.get("holding_margin", 0.004))
+
+    # -- maintenance ----------------------------------------------------------------------------------------
+    def reboot(self, dxl_id: int) -> None:
+        """Clear a latched hardware error (torque comes back off)."""
+        self._stop_stream()
+        self.bus.reboot(dxl_id)
+        if dxl_id in self.cal.joint_ids or dxl_id == self.cal.gripper_id:
+            self._torque = False
+        self.fault = None
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self._stop_stream()
+        self.bus.close()
+
+
+# ------------------------------------------------------------------------------------------------
+# without an Arm: inspection and reboot (work even when a servo has latched an error)
+# ------------------------------------------------------------------------------------------------
+def bus_info(port: str, calibration=None, retries: int = 1) -> list[dict]:
+    """One row per expected servo: id, name, expected/found model, firmware, mode, torque, error, ..."""
+    cal = calibration if isinstance(calibration, Calibration) else Calibration.load(calibration)
+    bus = Bus(port, cal.baudrate, retries, names=cal.servo_name)
+    rows = []
+    try:
+        for dxl_id, (name, model_name) in cal.expected_models().items():
+            model, error = bus.ping(dxl_id)
+            row = {"id": dxl_id, "name": name, "expected": model_name, "model": model,
+                   "model_name": MODEL_NAMES.get(model, "?") if model is not None else "no answer"}
+            if model is not None:
+                t = bus.read(dxl_id, 0, 147)[0]
+                row.update(firmware=t[6], operating_mode=t[OPERATING_MODE], drive_mode=t[DRIVE_MODE],
+                           secondary_id=t[SECONDARY_ID], torque=bool(t[TORQUE_ENABLE]),
+                           hardware_error=t[HARDWARE_ERROR], position=_s(t, PRESENT_POSITION, 4),
+                           voltage=int.from_bytes(t[PRESENT_VOLTAGE:PRESENT_VOLTAGE + 2], "little") / 10.0,
+                           temperature=t[PRESENT_TEMPERATURE])
+            rows.append(row)
+    finally:
+        bus.close()
+    return rows
+
+
+def reboot_servos(port: str, ids: list[int] | None = None, calibration=None) -> list[int]:
+    """Reboot the given servos (default: every servo reporting a hardware error). Returns those rebooted."""
+    cal = calibration if isinstance(calibration, Calibration) else Calibration.load(calibration)
+    bus = Bus(port, cal.baudrate, 2, names=cal.servo_name)
+    try:
+        if ids is None:
+            ids = [i for i in cal.all_ids if bus.ping(i)[0] is not None and bus.read(i, HARDWARE_ERROR, 1)[0][0]]
+        for dxl_id in ids:
+            bus.reboot(dxl_id)
+        time.sleep(0.05)
+        return list(ids)
+    finally:
+        bus.close()
+
+
+def open_backend(port: str | None = None, calibration=None, on_fault: str = "hold", camera=None,
+                 fast_read: bool = False, **_ignored) -> Backend:
+    """``open_backend("rx200", port=..., on_fault="hold"|"torque-off", camera=None)``.
+
+    No camera driver ships for the RealSense yet: pass any :class:`armbt.drivers.Camera` (recorded or
+    sim) as ``camera`` or run camera-free trees.
+    """
+    if not port:
+        raise ArmbtError("the rx200 backend needs --port (e.g. /dev/ttyUSB0, or the path `armbt emulate` prints)")
+    arm = RX200Arm(port, calibration=calibration, on_fault=on_fault, fast_read=fast_read)
+    return Backend(name="rx200", arm=arm, clock=RealClock(), camera=camera,
+                   options={"port": port, "on_fault": on_fault, "calibration": str(calibration or "builtin")})
