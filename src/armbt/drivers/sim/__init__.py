@@ -1,0 +1,75 @@
+"""The PyBullet twin: ``open_sim(scene="event1-l2", seed=3)`` -> a :class:`~armbt.drivers.base.Backend`.
+
+``backend.world`` is the :class:`SimWorld` (ground truth: ``world.blocks()``, ``world.ground_truth()``;
+arm-block contacts: ``world.contacts()``, ``world.contacts_except(target)``); ``backend.camera`` is a
+:class:`SimCamera`; ``backend.clock.advance(dt)`` steps physics. See docs/scenes.md for scenes.
+"""
+
+from __future__ import annotations
+
+from ...model import ArmModel
+from ..base import Backend, Clock
+from .camera import CameraConfig, SimCamera
+from .scenes import GENERATORS, Scene, generate, get_scene, load_scene
+from .world import BlockState, DistractorState, SimWorld
+
+
+class SimClock(Clock):
+    """Backend time = simulated time; ``advance(dt)`` steps physics by whole 1/240 s steps (no drift:
+    the target time accumulates in floating point, the steps taken are rounded to it)."""
+
+    def __init__(self, world: SimWorld):
+        self.world = world
+        self._target = world.time
+
+    def now(self) -> float:
+        return self.world.time
+
+    def advance(self, dt: float) -> None:
+        if dt < 0:
+            raise ValueError("time cannot go backwards")
+        self._target += dt
+        n = int(round(self._target / self.world.time_step)) - self.world.steps
+        if n > 0:
+            self.world.step(n)
+
+
+def open_sim(scene: str | Scene | None = "event1-l1", seed: int = 0, *, gui: bool = False, realtime: bool = False,
+             model: ArmModel | None = None, camera: bool | CameraConfig = True, width: int | None = None,
+             height: int | None = None, depth_noise: float = 0.0, rgb_noise: float = 0.0,
+             tag_family: str | None = None, weld_grasp: bool = False, **world_options) -> Backend:
+    """Build the sim backend.
+
+    ``scene``: a generator name (``event1-l1`` ... ``bonus``), a YAML file, a :class:`Scene`, or None (empty
+    board). ``camera``: False for no camera, or a :class:`CameraConfig`; ``width``/``height``/noise override
+    it. ``weld_grasp`` is a debug switch (off by default): a closed gripper glues the block it touches.
+    """
+    from .arm import SimArm
+
+    model = model or ArmModel.rx200()
+    sc = Scene(name="empty") if scene is None else get_scene(scene, seed, model)
+    kwargs = dict(world_options)
+    if tag_family:
+        kwargs["tag_family"] = tag_family
+    world = SimWorld(sc, model=model, gui=gui, realtime=realtime, weld_grasp=weld_grasp, **kwargs)
+    clock = SimClock(world)
+    arm = SimArm(world)
+    cam = None
+    if camera:
+        cfg = camera if isinstance(camera, CameraConfig) else CameraConfig(seed=seed)
+        if width:
+            cfg.width = int(width)
+        if height:
+            cfg.height = int(height)
+        if depth_noise:
+            cfg.depth_noise = float(depth_noise)
+        if rgb_noise:
+            cfg.rgb_noise = float(rgb_noise)
+        cam = SimCamera(world, cfg, clock)
+    options = dict(scene=sc.name, seed=seed, gui=gui, realtime=realtime, weld_grasp=weld_grasp,
+                   tag_family=world.tag_family)
+    return Backend(name="sim", arm=arm, clock=clock, camera=cam, world=world, options=options)
+
+
+__all__ = ["open_sim", "SimWorld", "SimClock", "SimCamera", "CameraConfig", "BlockState", "DistractorState",
+           "Scene", "generate", "get_scene", "load_scene", "GENERATORS"]

@@ -1,0 +1,174 @@
+"""The sim arm: follows a :class:`~armbt.drivers.base.JointTrajectory` by setting a new position target
+(and its velocity) every physics step -- pybullet's motors have no velocity cap of their own."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...errors import ArmbtError
+from ..base import Arm, JointTrajectory
+
+#: per-joint motor force limits (N m): well above the loads, so tracking is tight like the servos' PID
+JOINT_FORCES = (20.0, 30.0, 20.0, 10.0, 5.0)
+POSITION_GAIN = 0.5
+VELOCITY_GAIN = 1.0
+GRIPPER_SPEED = 0.06  # m/s per finger (a full stroke in ~0.4 s)
+GRIPPER_SETTLE = 0.08  # s of still fingers that end a gripper motion
+GRIPPER_TIMEOUT = 1.5
+LIMIT_TOL = 1e-6
+
+
+class SimArm(Arm):
+    def __init__(self, world):
+        self.world = world
+        self.model = world.model
+        self.p = world.p
+        self._traj: JointTrajectory | None = None
+        self._start = 0
+        self._hold = np.array(world.start_q, dtype=float)
+        self._torque = True
+        self._grip_cmd = "open"
+        self._grip_start = 0
+        self._grip_still = 0
+        self._grip_moving = False
+        self._weld = None
+        self.max_tracking_error = 0.0  # largest |q - target| seen while following (rad), for tests
+        self._send(self._hold, np.zeros(5))
+        world._pre_step.append(self._before_step)
+
+    # -- reading -----------------------------------------------------------------------------
+    def joint_positions(self) -> np.ndarray:
+        st = self.p.getJointStates(self.world.arm, self.world.joint_ids, physicsClientId=self.world.client)
+        return np.array([s[0] for s in st])
+
+    def joint_velocities(self) -> np.ndarray:
+        st = self.p.getJointStates(self.world.arm, self.world.joint_ids, physicsClientId=self.world.client)
+        return np.array([s[1] for s in st])
+
+    def gripper_opening(self) -> float:
+        st = self.p.getJointStates(self.world.arm, self.world.finger_ids, physicsClientId=self.world.client)
+        return float(st[0][0] + st[1][0])
+
+    def is_moving(self) -> bool:
+        return self._traj is not None or self._grip_moving
+
+    def is_holding(self) -> bool:
+        if self._grip_cmd != "close":
+            return False
+        if self._weld is not None:
+            return True
+        return self.gripper_opening() > self.model.gripper_min + 0.002
+
+    # -- motion --------------------------------------------------------------------------------
+    def execute(self, trajectory: JointTrajectory) -> None:
+        pos = np.asarray(trajectory.positions, dtype=float)
+        if pos.ndim != 2 or pos.shape[1] != 5:
+            raise ArmbtError("a joint trajectory has 5 joint angles per sample")
+        lo, hi = self.model.joint_limits[:, 0], self.model.joint_limits[:, 1]
+        bad = np.flatnonzero(np.any((pos < lo - LIMIT_TOL) | (pos > hi + LIMIT_TOL), axis=0))
+        if len(bad):
+            names = ", ".join(self.model.joint_names[i] for i in bad)
+            raise ArmbtError(f"trajectory leaves the joint limits of {names}; nothing was moved")
+        if not self._torque:
+            raise ArmbtError("torque is off: turn it on before moving")
+        self._traj = trajectory
+        self._start = self.world.steps
+
+    def halt(self) -> None:
+        self._traj = None
+        self._hold = self.joint_positions()
+        self._send(self._hold, np.zeros(5))
+
+    def set_torque(self, enabled: bool) -> None:
+        p, w = self.p, self.world
+        self._torque = bool(enabled)
+        self._traj = None
+        if enabled:
+            self._hold = self.joint_positions()
+            self._send(self._hold, np.zeros(5))
+        else:
+            p.setJointMotorControlArray(w.arm, w.joint_ids, p.VELOCITY_CONTROL, targetVelocities=[0.0] * 5,
+                                        forces=[0.05] * 5, physicsClientId=w.client)
+
+    def _send(self, q, qd) -> None:
+        p, w = self.p, self.world
+        p.setJointMotorControlArray(w.arm, w.joint_ids, p.POSITION_CONTROL, targetPositions=list(map(float, q)),
+                                    targetVelocities=list(map(float, qd)), forces=JOINT_FORCES,
+                                    positionGains=[POSITION_GAIN] * 5, velocityGains=[VELOCITY_GAIN] * 5,
+                                    physicsClientId=w.client)
+
+    def _before_step(self) -> None:
+        w = self.world
+        if self._traj is not None:
+            dt = w.time_step
+            t = (w.steps + 1 - self._start) * dt
+            q = self._traj.sample(t)
+            qd = (q - self._traj.sample(t - dt)) / dt
+            self._send(q, qd)
+            if t >= self._traj.duration:
+                self._hold = self._traj.final.copy()
+                self._traj = None
+        if self._grip_moving:
+            self._gripper_tick()
+
+    # -- gripper -------------------------------------------------------------------------------
+    def _command_fingers(self, opening: float) -> None:
+        p, w = self.p, self.world
+        for j in w.finger_ids:
+            p.setJointMotorControl2(w.arm, j, p.POSITION_CONTROL, targetPosition=opening / 2,
+                                    force=w.grip_force, maxVelocity=GRIPPER_SPEED, physicsClientId=w.client)
+        self._grip_start = w.steps
+        self._grip_still = 0
+        self._grip_moving = True
+
+    def open_gripper(self) -> None:
+        self._release_weld()
+        self._grip_cmd = "open"
+        self._command_fingers(self.model.gripper_max)
+
+    def close_gripper(self) -> None:
+        self._grip_cmd = "close"
+        self._command_fingers(self.model.gripper_min - 0.004)  # squeeze: stop on the object, not the limit
+
+    def set_gripper_opening(self, opening: float) -> None:
+        """Move the fingers to ``opening`` (m, within the stroke); an extension beyond the Arm interface."""
+        if not self.model.gripper_min - 1e-9 <= opening <= self.model.gripper_max + 1e-9:
+            raise ArmbtError(f"gripper opening {opening * 1000:.0f} mm outside "
+                             f"{self.model.gripper_min * 1000:.0f}-{self.model.gripper_max * 1000:.0f} mm")
+        self._release_weld()
+        self._grip_cmd = "position"
+        self._command_fingers(opening)
+
+    def _gripper_tick(self) -> None:
+        w = self.world
+        st = self.p.getJointStates(w.arm, w.finger_ids, physicsClientId=w.client)
+        speed = max(abs(st[0][1]), abs(st[1][1]))
+        self._grip_still = self._grip_still + 1 if speed < 2e-3 else 0
+        elapsed = (w.steps - self._grip_start) * w.time_step
+        if (elapsed > 0.05 and self._grip_still * w.time_step >= GRIPPER_SETTLE) or elapsed > GRIPPER_TIMEOUT:
+            self._grip_moving = False
+            if self._grip_cmd == "close" and w.weld_grasp:
+                self._make_weld()
+
+    def _make_weld(self) -> None:
+        """Debug only (``weld_grasp=True``): glue the block between the fingers to the gripper."""
+        w, p = self.world, self.p
+        held = w.blocks_between_fingers()
+        if not held or self._weld is not None:
+            return
+        body = w.blocks_meta[min(held)][0]
+        gs = p.getLinkState(w.arm, w.gripper_link, computeForwardKinematics=True, physicsClientId=w.client)
+        bp, bo = p.getBasePositionAndOrientation(body, physicsClientId=w.client)
+        inv_p, inv_o = p.invertTransform(gs[4], gs[5])
+        rel_p, rel_o = p.multiplyTransforms(inv_p, inv_o, bp, bo)
+        self._weld = p.createConstraint(w.arm, w.gripper_link, body, -1, p.JOINT_FIXED, [0, 0, 0], rel_p, [0, 0, 0],
+                                        rel_o, [0, 0, 0, 1], physicsClientId=w.client)
+        p.changeConstraint(self._weld, maxForce=50, physicsClientId=w.client)
+
+    def _release_weld(self) -> None:
+        if self._weld is not None:
+            self.p.removeConstraint(self._weld, physicsClientId=self.world.client)
+            self._weld = None
+
+    def close(self) -> None:
+        self.world.close()

@@ -1,0 +1,144 @@
+"""A URDF of the arm generated at run time from an :class:`~armbt.model.ArmModel`.
+
+Every link frame is parallel to the world frame at the home pose (all joints zero), so each joint's
+origin is the translation between consecutive axis points read off the model's screw axes and each
+joint's axis is the screw's angular part. The fixed link ``gripper_point`` sits at ``M``: its pose in
+PyBullet equals ``kinematics.fk(model, q)`` (tests/sim/test_fidelity.py checks 200 poses).
+
+Shapes are primitive boxes and cylinders with DOMAIN.md's dimensions and masses. The gripper has two
+prismatic fingers sliding along the gripper's x axis; each finger joint's value is the finger's
+distance from the centre line (so ``opening = 2 q`` spans ``model.gripper_min .. gripper_max``,
+30-74 mm for the RX200, like the real finger joints). The pads' inner faces sit ``PAD_INSET``
+inside the finger joint position, so the pad gap is ``opening - 2 * PAD_INSET`` (22-66 mm): the
+real fingers also close on 25 mm blocks although their joint range ends at 30 mm.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...model import ArmModel
+
+#: pad inner face, measured inward from the finger joint position (m)
+PAD_INSET = 0.004
+#: finger pad thickness (x), length along the approach axis (y), width (z)
+PAD_SIZE = (0.008, 0.036, 0.020)
+#: the fingertips reach this far beyond the gripper point along the approach axis (m)
+FINGERTIP_BEYOND = 0.008
+FINGER_MASS = 0.012
+
+LINKS = ("base_link", "shoulder_link", "upper_arm_link", "forearm_link", "wrist_link", "gripper_link")
+JOINTS = ("waist", "shoulder", "elbow", "wrist_angle", "wrist_rotate")
+FINGER_JOINTS = ("left_finger", "right_finger")
+
+
+def _axis_points(model: ArmModel) -> np.ndarray:
+    """(5, 3) a point on each joint's axis (q_i = w_i x v_i, the closest point to the origin)."""
+    w, v = model.S[:3], model.S[3:]
+    return np.array([np.cross(w[:, i], v[:, i]) for i in range(5)])
+
+
+def _box_inertia(m: float, sx: float, sy: float, sz: float) -> tuple[float, float, float]:
+    return (m * (sy * sy + sz * sz) / 12.0, m * (sx * sx + sz * sz) / 12.0, m * (sx * sx + sy * sy) / 12.0)
+
+
+def _f(*values: float) -> str:
+    return " ".join(f"{float(v):.9g}" for v in values)
+
+
+def _box(name_hint: str, size, xyz, rgba) -> tuple[str, str]:
+    geom = f'<geometry><box size="{_f(*size)}"/></geometry>'
+    origin = f'<origin xyz="{_f(*xyz)}" rpy="0 0 0"/>'
+    visual = f'<visual>{origin}{geom}<material name="{name_hint}"><color rgba="{_f(*rgba)}"/></material></visual>'
+    return visual, f"<collision>{origin}{geom}</collision>"
+
+
+def _link(name: str, mass: float, boxes, rgba, com=None, contact: str = "") -> str:
+    """A link made of boxes [(size, centre)]; inertia from the boxes' bounding box."""
+    parts = []
+    if boxes:
+        lo = np.min([np.asarray(c) - np.asarray(s) / 2 for s, c in boxes], axis=0)
+        hi = np.max([np.asarray(c) + np.asarray(s) / 2 for s, c in boxes], axis=0)
+        extent = hi - lo
+        centre = (hi + lo) / 2 if com is None else np.asarray(com)
+    else:
+        extent, centre = np.full(3, 0.01), np.zeros(3)
+    ixx, iyy, izz = _box_inertia(mass, *extent)
+    parts.append(f'<inertial><origin xyz="{_f(*centre)}" rpy="0 0 0"/><mass value="{mass:.9g}"/>'
+                 f'<inertia ixx="{ixx:.9g}" ixy="0" ixz="0" iyy="{iyy:.9g}" iyz="0" izz="{izz:.9g}"/></inertial>')
+    for k, (size, c) in enumerate(boxes):
+        vis, col = _box(f"{name}_{k}", size, c, rgba)
+        parts += [vis, col]
+    return f'<link name="{name}">{contact}{"".join(parts)}</link>'
+
+
+def arm_urdf(model: ArmModel) -> str:
+    """The URDF text of ``model`` (RX200 shape: waist z, three pitch axes along x, wrist roll along y)."""
+    pts = _axis_points(model)
+    w = model.S[:3].T  # (5, 3) joint axes
+    masses = {"base": 0.766, "shoulder": 0.258, "upper_arm": 0.298, "forearm": 0.259, "wrist": 0.085,
+              "gripper": 0.073}
+    masses.update(model.link_masses or {})
+    # joint origins in the world at home: waist on the base top, then the axis points
+    z_waist = min(0.06566, 0.63 * pts[1][2]) if pts[1][2] > 0 else 0.06566
+    origins = np.array([
+        [0.0, 0.0, z_waist],
+        [pts[1][0], pts[1][1], pts[1][2]],
+        pts[2], pts[3],
+        [pts[4][0], pts[3][1] + 0.065, pts[4][2]],  # wrist roll 65 mm past the wrist pitch axis
+    ])
+    # the roll axis runs along y through (x, z) of its point; keep y at the wrist offset
+    gp = model.M[:3, 3]
+    dark, grey, light = (0.15, 0.15, 0.17, 1), (0.35, 0.35, 0.38, 1), (0.6, 0.6, 0.62, 1)
+    shoulder_z = origins[1][2] - origins[0][2]
+    up = origins[2] - origins[1]  # shoulder -> elbow
+    fore = origins[3] - origins[2]  # elbow -> wrist
+    wrist = origins[4] - origins[3]
+    grip_len = gp[1] - origins[4][1]  # wrist roll -> gripper point along y
+    rail = max(grip_len - 0.027575 - 0.023, 0.01)
+    bar_y = rail + 0.023  # bar front face, relative to the roll joint
+    links = [
+        _link("base_link", masses["base"], [((0.249, 0.103, 0.066), (0, 0, 0.033))], dark),
+        _link("shoulder_link", masses["shoulder"],
+              [((0.06, 0.06, max(shoulder_z, 0.01)), (0, 0, shoulder_z / 2))], grey),
+        _link("upper_arm_link", masses["upper_arm"],
+              [((0.035, 0.035, abs(up[2])), (0, 0, up[2] / 2)),
+               ((0.035, abs(up[1]) + 0.035, 0.035), (0, up[1] / 2, up[2]))], light),
+        _link("forearm_link", masses["forearm"], [((0.03, abs(fore[1]), 0.03), (0, fore[1] / 2, 0))], grey),
+        _link("wrist_link", masses["wrist"], [((0.03, abs(wrist[1]), 0.03), (0, wrist[1] / 2, 0))], light),
+        _link("gripper_link", masses["gripper"],
+              [((0.03, rail, 0.03), (0, rail / 2, 0)), ((0.09, 0.023, 0.03), (0, rail + 0.0115, 0))], dark),
+    ]
+    joints = []
+    parents = LINKS
+    for i, name in enumerate(JOINTS):
+        rel = origins[i] - (origins[i - 1] if i else np.zeros(3))
+        lo, hi = model.joint_limits[i]
+        joints.append(
+            f'<joint name="{name}" type="revolute"><parent link="{parents[i]}"/><child link="{parents[i + 1]}"/>'
+            f'<origin xyz="{_f(*rel)}" rpy="0 0 0"/><axis xyz="{_f(*w[i])}"/>'
+            f'<limit lower="{lo:.9g}" upper="{hi:.9g}" effort="10" velocity="{model.velocity_limits[i]:.9g}"/>'
+            f'<dynamics damping="0.0" friction="0.0"/></joint>')
+    # fingers: prismatic along gripper x, frames at x = -+q on the bar front
+    pad_len = grip_len - 0.023 - rail + FINGERTIP_BEYOND
+    pad_len = max(pad_len, PAD_SIZE[1])
+    pad_cy = grip_len + FINGERTIP_BEYOND - pad_len / 2 - bar_y
+    contact = ('<contact><lateral_friction value="1.0"/><rolling_friction value="0.0"/>'
+               '<spinning_friction value="0.001"/></contact>')
+    for name, sign in (("left_finger", -1.0), ("right_finger", 1.0)):
+        cx = sign * (PAD_SIZE[0] / 2 - PAD_INSET)  # inner face at (|q| - PAD_INSET)
+        links.append(_link(f"{name}_link", FINGER_MASS,
+                           [((PAD_SIZE[0], pad_len, PAD_SIZE[2]), (cx, pad_cy, 0))], (0.1, 0.1, 0.1, 1),
+                           contact=contact))
+        joints.append(
+            f'<joint name="{name}" type="prismatic"><parent link="gripper_link"/><child link="{name}_link"/>'
+            f'<origin xyz="0 {bar_y:.9g} 0" rpy="0 0 0"/><axis xyz="{sign:.0f} 0 0"/>'
+            f'<limit lower="{model.gripper_min / 2:.9g}" upper="{model.gripper_max / 2:.9g}" effort="10" '
+            f'velocity="0.2"/></joint>')
+    # the fixed gripper point at M
+    links.append(_link("gripper_point", 0.001, [], dark))
+    joints.append(
+        f'<joint name="gripper_point_joint" type="fixed"><parent link="gripper_link"/><child link="gripper_point"/>'
+        f'<origin xyz="{_f(*(gp - origins[4]))}" rpy="0 0 0"/></joint>')
+    return (f'<?xml version="1.0"?>\n<robot name="{model.name}">\n' + "\n".join(links) + "\n"
+            + "\n".join(joints) + "\n</robot>\n")
