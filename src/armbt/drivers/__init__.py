@@ -14,6 +14,7 @@ from .base import Arm, Backend, Camera, Clock, Frame, Intrinsics, JointTrajector
 
 #: backend name -> "module:factory"; the factory takes keyword options and returns a Backend
 BACKENDS: dict[str, str] = {
+    "sim": "armbt.drivers.sim:open_sim",
     "rx200": "armbt.drivers.rx200:open_backend",
 }
 
