@@ -402,15 +402,11 @@ class Skill(py_trees.behaviour.Behaviour):
         return Status.FAILURE
 
     def stop(self, new_status: Status = Status.INVALID) -> None:
-        was_running = self.status == Status.RUNNING
-        if new_status != Status.FAILURE and self.status != Status.RUNNING:
-            self.failure_reason = None
-        super().stop(new_status)
-        if was_running and new_status == Status.INVALID:
+        if new_status is Status.INVALID and self.status is Status.RUNNING:
+            py_trees.behaviour.Behaviour.stop(self, new_status)
             self.halt()
-
-    def initialise(self) -> None:
-        self.failure_reason = None
+        else:
+            py_trees.behaviour.Behaviour.stop(self, new_status)
 
     def update(self) -> Status:  # pragma: no cover - subclasses override
         return Status.SUCCESS
