@@ -132,81 +132,8 @@ class NullTracer:
     def log_frame(self, *args, **kwargs) -> None:
         pass
 
-    def log_blocks(self, blocks: Iterable[Any], source: str = "truth", *, tick: int | None = None,
-                   robot_time: float | None = None, static: bool = False) -> None:
-        """Blocks as Boxes3D at ``world/blocks/<source>``.
-
-        Each block is a dict or object (the sim's ``BlockState``, vision's ``Block``, or their
-        ``to_dict()``/``to_json()``) with: ``centre``/``center`` (m), or else ``position`` -- armbt's
-        convention, the **top-face centre** (the box is drawn half an edge below it); ``edge`` (m)
-        or ``size`` (``"large"``/``"small"``, an edge in m, or 3 edges); ``orientation`` (xyzw) or
-        ``yaw`` (rad about z); ``colour``/``color`` (name, 0xRRGGBBAA or RGB); optional ``label``.
-        The sim logs its ground truth (``source="truth"``), the real arm the last detection.
-        """
-        rr = self._rr
-        centers, halves, quats, colors, labels = [], [], [], [], []
-        for b in blocks or []:
-            size = _get(b, "size", "size_class", default="large")
-            edge = _get(b, "edge")
-            if edge is not None and float(edge) > 0:
-                edges = np.full(3, float(edge))
-            elif isinstance(size, str):
-                edges = np.full(3, BLOCK_SIZES.get(size.lower(), BLOCK_SIZES["large"]))
-            else:
-                edges = np.broadcast_to(np.asarray(size, dtype=float).reshape(-1), (3,)).astype(float)
-            centre = _get(b, "centre", "center")
-            if centre is None:
-                top = _get(b, "position", "xyz", "world_xyz", "pos")
-                if top is None:
-                    continue
-                centre = np.asarray(top, dtype=float).reshape(3) - [0.0, 0.0, edges[2] / 2.0]
-            orientation = _get(b, "orientation", "quaternion")
-            if orientation is not None:
-                quat = [float(v) for v in orientation]
-            else:
-                yaw = float(_get(b, "yaw", default=0.0))
-                quat = [0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)]
-            color = _get(b, "colour", "color")
-            centers.append(np.asarray(centre, dtype=float).reshape(3))
-            halves.append(edges / 2.0)
-            quats.append(rr.Quaternion(xyzw=quat))
-            colors.append(color_u32(color))
-            label = _get(b, "label", "name")
-            if label is None:
-                label = " ".join(str(v) for v in (color if isinstance(color, str) else "",
-                                                  size if isinstance(size, str) else "") if v)
-            labels.append(str(label))
-        with self._lock:
-            if self._closed:
-                return
-            if not static:
-                self._at(tick, robot_time)
-            entity = f"world/blocks/{_segment(source)}"
-            if not centers:
-                self.rec.log(entity, rr.Clear(recursive=False), static=static)
-                return
-            self.rec.log(entity, rr.Boxes3D(
-                centers=centers, half_sizes=halves, quaternions=quats,
-                colors=np.array(colors, dtype=np.uint32), labels=labels, fill_mode="solid"), static=static)
-
-    def _ground_truth(self, backend: Any) -> None:
-        """Every ``blocks_every`` ticks: the sim's blocks, logged when any moved more than 0.5 mm."""
-        world = getattr(backend, "world", None)
-        blocks_fn = getattr(world, "blocks", None)
-        if not callable(blocks_fn):
-            return
-        try:
-            blocks = blocks_fn()
-        except Exception:
-            return
-        key = np.array([np.r_[np.asarray(_get(b, "centre", "center", "position", default=np.zeros(3)), dtype=float),
-                              np.asarray(_get(b, "orientation", default=np.zeros(4)), dtype=float)]
-                        for b in blocks]) if blocks else np.zeros((0, 7))
-        last = self._truth_key
-        if last is not None and last.shape == key.shape and (not len(key) or np.max(np.abs(last - key)) < 5e-4):
-            return
-        self._truth_key = key
-        self.log_blocks(blocks, source="truth")
+    def log_blocks(self, *args, **kwargs) -> None:
+        pass
 
     def log_detections(self, *args, **kwargs) -> None:
         pass
@@ -877,42 +804,77 @@ class Tracer:
                    robot_time: float | None = None, static: bool = False) -> None:
         """Blocks as Boxes3D at ``world/blocks/<source>``.
 
-        Each block is a dict (or object) with ``position``/``xyz``/``center`` (m, block centre),
-        ``size`` (edge in m, ``"large"``/``"small"``, or 3 edges), ``yaw`` (rad about z),
-        ``color``/``colour`` (name, 0xRRGGBBAA or RGB) and optionally ``id``/``label``.
+        Each block is a dict or object (the sim's ``BlockState``, vision's ``Block``, or their
+        ``to_dict()``/``to_json()``) with: ``centre``/``center`` (m), or else ``position`` -- armbt's
+        convention, the **top-face centre** (the box is drawn half an edge below it); ``edge`` (m)
+        or ``size`` (``"large"``/``"small"``, an edge in m, or 3 edges); ``orientation`` (xyzw) or
+        ``yaw`` (rad about z); ``colour``/``color`` (name, 0xRRGGBBAA or RGB); optional ``label``.
         The sim logs its ground truth (``source="truth"``), the real arm the last detection.
         """
         rr = self._rr
         centers, halves, quats, colors, labels = [], [], [], [], []
         for b in blocks or []:
-            pos = _get(b, "position", "xyz", "center", "world_xyz", "pos")
-            if pos is None:
-                continue
-            size = _get(b, "size", "edge", "size_class", default="large")
-            if isinstance(size, str):
+            size = _get(b, "size", "size_class", default="large")
+            edge = _get(b, "edge")
+            if edge is not None and float(edge) > 0:
+                edges = np.full(3, float(edge))
+            elif isinstance(size, str):
                 edges = np.full(3, BLOCK_SIZES.get(size.lower(), BLOCK_SIZES["large"]))
             else:
                 edges = np.broadcast_to(np.asarray(size, dtype=float).reshape(-1), (3,)).astype(float)
-            yaw = float(_get(b, "yaw", default=0.0))
-            color = _get(b, "color", "colour")
-            centers.append(np.asarray(pos, dtype=float).reshape(3))
+            centre = _get(b, "centre", "center")
+            if centre is None:
+                top = _get(b, "position", "xyz", "world_xyz", "pos")
+                if top is None:
+                    continue
+                centre = np.asarray(top, dtype=float).reshape(3) - [0.0, 0.0, edges[2] / 2.0]
+            orientation = _get(b, "orientation", "quaternion")
+            if orientation is not None:
+                quat = [float(v) for v in orientation]
+            else:
+                yaw = float(_get(b, "yaw", default=0.0))
+                quat = [0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)]
+            color = _get(b, "colour", "color")
+            centers.append(np.asarray(centre, dtype=float).reshape(3))
             halves.append(edges / 2.0)
-            quats.append(rr.Quaternion(xyzw=[0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)]))
+            quats.append(rr.Quaternion(xyzw=quat))
             colors.append(color_u32(color))
-            label = _get(b, "label", "id", "name")
-            cname = color if isinstance(color, str) else ""
-            labels.append(str(label) if label is not None else (f"{cname} {size}" if isinstance(size, str) else cname))
+            label = _get(b, "label", "name")
+            if label is None:
+                label = " ".join(str(v) for v in (color if isinstance(color, str) else "",
+                                                  size if isinstance(size, str) else "") if v)
+            labels.append(str(label))
         with self._lock:
             if self._closed:
                 return
             if not static:
                 self._at(tick, robot_time)
+            entity = f"world/blocks/{_segment(source)}"
             if not centers:
-                self.rec.log(f"world/blocks/{_segment(source)}", rr.Clear(recursive=False), static=static)
+                self.rec.log(entity, rr.Clear(recursive=False), static=static)
                 return
-            self.rec.log(f"world/blocks/{_segment(source)}", rr.Boxes3D(
+            self.rec.log(entity, rr.Boxes3D(
                 centers=centers, half_sizes=halves, quaternions=quats,
                 colors=np.array(colors, dtype=np.uint32), labels=labels, fill_mode="solid"), static=static)
+
+    def _ground_truth(self, backend: Any) -> None:
+        """Every ``blocks_every`` ticks: the sim's blocks, logged when any moved more than 0.5 mm."""
+        world = getattr(backend, "world", None)
+        blocks_fn = getattr(world, "blocks", None)
+        if not callable(blocks_fn):
+            return
+        try:
+            blocks = blocks_fn()
+        except Exception:
+            return
+        key = np.array([np.r_[np.asarray(_get(b, "centre", "center", "position", default=np.zeros(3)), dtype=float),
+                              np.asarray(_get(b, "orientation", default=np.zeros(4)), dtype=float)]
+                        for b in blocks]) if blocks else np.zeros((0, 7))
+        last = self._truth_key
+        if last is not None and last.shape == key.shape and (not len(key) or np.max(np.abs(last - key)) < 5e-4):
+            return
+        self._truth_key = key
+        self.log_blocks(blocks, source="truth")
 
     def log_detections(self, detections: Iterable[Any], **kwargs: Any) -> None:
         """Detected blocks (with world positions) as boxes at ``world/blocks/detected``."""
