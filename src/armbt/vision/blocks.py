@@ -204,13 +204,12 @@ def fold_yaw(yaw: float) -> float:
 
 def level_from_height(below: float, top_size: float, tol: float = 0.007, max_level: int = 5):
     """Blocks below a top face at ``below`` metres above the board (``z_top - top_size``), with the
-    fit error. Prefers a stack of the top block's own size when that fits within ``tol``."""
+    fit error: the combination of large and small cubes whose height fits best (fewest blocks on a tie)."""
     best = None
     for n_large in range(max_level + 1):
         for n_small in range(max_level + 1 - n_large):
             err = abs(below - (n_large * SIZES["large"] + n_small * SIZES["small"]))
-            same = (n_small == 0) if top_size == SIZES["large"] else (n_large == 0)
-            key = (err > tol, not same, err)
+            key = (err > tol, round(err / 0.0004), n_large + n_small)
             if best is None or key < best[0]:
                 best = (key, n_large + n_small, err)
     return best[1], best[2]
@@ -283,6 +282,7 @@ def detect(
         sl = (slice(y0 + ry0, y0 + ry1), slice(x0 + rx0, x0 + rx1))
         d = depth[sl]
         z = d * g.az[ry0:ry1, rx0:rx1] + np.float32(tz)
+        z = cv2.medianBlur(np.ascontiguousarray(z), 5)  # depth noise: keeps edges, removes speckle
         hsv = cv2.cvtColor(np.ascontiguousarray(rgb[sl]), cv2.COLOR_RGB2HSV)
         cls = table.classify(hsv)
         region = cv2.resize(

@@ -1,0 +1,159 @@
+"""Vision accuracy and speed against the sim's ground truth (issue 5).
+
+For every generated event scene (all levels, ``--seeds`` seeds each, >= 50 scenes by default) the
+PyBullet twin renders one 1280x720 RGB-D frame with the arm in its sleep pose; calibration runs on
+that frame (the true extrinsics are never used) and ``detect`` runs on it. Conditions:
+
+  clean     the render as it is
+  noisy     depth noise (sigma --depth-noise, default 1.5 mm), colour noise sigma 3
+  dark/bright   noisy, and colour scaled by 0.8 / 1.2
+
+Only blocks whose top face is visible are expected (a block with another on top is hidden).
+Prints one table row per condition and the detection time per frame.
+
+    python benchmarks/vision.py [--seeds 5] [--depth-noise 0.0015]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+
+import numpy as np
+
+from armbt.drivers.sim import scenes as sc
+from armbt.drivers.sim.camera import SimCamera
+from armbt.drivers.sim.world import SimWorld
+from armbt.vision.blocks import detect, fold_yaw
+from armbt.vision.calibration import calibrate
+
+SLEEP = [0.0, -1.80, -1.55, -0.8, 0.0]
+EVENTS = [n for n in ("event1-l1", "event1-l2", "event1-l3", "event2-l1", "event2-l2", "event2-l3", "event3-l1",
+                      "event3-l2", "event3-l3", "event4-l1", "event4-l2", "bonus")]
+
+
+def render_scene(name: str, seed: int):
+    world = SimWorld(sc.get_scene(name, seed))
+    try:
+        try:
+            world.set_joint_positions(SLEEP)
+        except Exception:  # noqa: BLE001 -- keep the home pose if sleep is refused
+            pass
+        cam = SimCamera(world)
+        rgb, depth = cam.render()
+        truth = world.ground_truth()
+        return rgb, depth, cam.intrinsics, cam.world_from_camera, truth
+    finally:
+        world.close()
+
+
+def visible_truth(truth: dict) -> list[dict]:
+    blocks = [b for b in truth["blocks"] if b["level"] > 0]
+    out = []
+    for b in blocks:
+        p = np.array(b["position"])
+        covered = any(
+            o is not b and o["level"] == b["level"] + 1 and np.hypot(*(np.array(o["position"][:2]) - p[:2])) < 0.03
+            for o in blocks
+        )
+        if not covered:
+            out.append(b)
+    return out
+
+
+def condition(rgb, depth, name, rng, depth_noise):
+    if name == "clean":
+        return rgb, depth
+    d = np.where(depth > 0, depth + rng.normal(0, depth_noise, depth.shape), 0).astype(np.float32)
+    gain = {"noisy": 1.0, "dark": 0.8, "bright": 1.2}[name]
+    c = np.clip(rgb.astype(np.float32) * gain + rng.normal(0, 3.0, rgb.shape), 0, 255).astype(np.uint8)
+    return c, d
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--depth-noise", type=float, default=0.0015)
+    ap.add_argument("--events", nargs="*", default=EVENTS)
+    args = ap.parse_args(argv)
+    conds = ["clean", "noisy", "dark", "bright"]
+    acc = {c: dict(pos=[], yaw=[], colour=0, size=0, level=0, matched=0, expected=0, extra=0, distractor_as_block=0,
+                   distractors=0, distractors_found=0, cal=[], cal_fail=0, times=[]) for c in conds}
+    rng = np.random.default_rng(0)
+    n_scenes = 0
+    t_render = time.perf_counter()
+    for ev in args.events:
+        for seed in range(args.seeds):
+            rgb0, depth0, intr, T, truth = render_scene(ev, seed)
+            n_scenes += 1
+            gt = visible_truth(truth)
+            for cname in conds:
+                a = acc[cname]
+                rgb, depth = condition(rgb0, depth0, cname, rng, args.depth_noise)
+                try:
+                    ext = calibrate(rgb, intr)
+                except Exception as error:  # noqa: BLE001
+                    a["cal_fail"] += 1
+                    print(f"{ev} seed {seed} {cname}: calibration failed: {error}", file=sys.stderr)
+                    continue
+                a["cal"].append(np.linalg.norm(ext.translation - T[:3, 3]) * 1000)
+                detect(rgb, depth, intr, ext)  # warm the per-camera cache (calibration is per session)
+                t0 = time.perf_counter()
+                det = detect(rgb, depth, intr, ext)
+                a["times"].append(time.perf_counter() - t0)
+                used = set()
+                a["expected"] += len(gt)
+                for g in gt:
+                    gp = np.array(g["position"])
+                    dists = [np.linalg.norm(b.position - gp) if i not in used else np.inf for i, b in enumerate(det.blocks)]
+                    if not dists or min(dists) > 0.02:
+                        print(f"{ev} seed {seed} {cname}: missed {g}", file=sys.stderr)
+                        continue
+                    i = int(np.argmin(dists))
+                    used.add(i)
+                    b = det.blocks[i]
+                    a["matched"] += 1
+                    a["pos"].append(dists[i] * 1000)
+                    a["yaw"].append(abs(math.degrees(fold_yaw(b.yaw - g["yaw"]))))
+                    a["colour"] += b.colour == g["colour"]
+                    a["size"] += b.size == g["size"]
+                    a["level"] += b.level == g["level"]
+                    if b.colour != g["colour"] or b.size != g["size"] or b.level != g["level"]:
+                        print(f"{ev} seed {seed} {cname}: {g} -> {b.to_json()}", file=sys.stderr)
+                for i, b in enumerate(det.blocks):
+                    if i in used:
+                        continue
+                    a["extra"] += 1
+                    near_d = any(np.hypot(*(np.array(d["position"][:2]) - b.position[:2])) < 0.04 for d in truth["distractors"])
+                    a["distractor_as_block"] += near_d
+                    print(f"{ev} seed {seed} {cname}: extra block {b.to_json()}", file=sys.stderr)
+                a["distractors"] += len(truth["distractors"])
+                a["distractors_found"] += sum(
+                    any(np.hypot(*(np.array(d["position"][:2]) - x.position[:2])) < 0.04 for x in det.distractors)
+                    for d in truth["distractors"]
+                )
+    wall = time.perf_counter() - t_render
+    print(f"\n{n_scenes} scenes ({len(args.events)} events x {args.seeds} seeds), 1280x720, depth noise "
+          f"{args.depth_noise * 1000:.1f} mm in noisy/dark/bright; wall {wall:.0f} s")
+    hdr = (f"{'condition':9} {'blocks':>10} {'pos med':>8} {'pos p95':>8} {'yaw med':>8} {'yaw p95':>8} {'colour':>7} "
+           f"{'size':>6} {'level':>6} {'extra':>5} {'dis→blk':>7} {'dis found':>9} {'cam mm':>7} {'ms med':>7} {'ms p95':>7}")
+    print(hdr)
+    print("-" * len(hdr))
+    for c in conds:
+        a = acc[c]
+        m = max(a["matched"], 1)
+        pos, yaw, tm = np.array(a["pos"] or [np.nan]), np.array(a["yaw"] or [np.nan]), np.array(a["times"] or [np.nan]) * 1000
+        print(f"{c:9} {a['matched']:>4}/{a['expected']:<5} {np.median(pos):8.2f} {np.percentile(pos, 95):8.2f} "
+              f"{np.median(yaw):8.2f} {np.percentile(yaw, 95):8.2f} {100 * a['colour'] / m:6.1f}% {100 * a['size'] / m:5.1f}% "
+              f"{100 * a['level'] / m:5.1f}% {a['extra']:5d} {a['distractor_as_block']:7d} "
+              f"{a['distractors_found']:>4}/{a['distractors']:<4} {np.median(a['cal'] or [np.nan]):7.2f} "
+              f"{np.median(tm):7.2f} {np.percentile(tm, 95):7.2f}")
+    print("targets: pos median <= 2 mm, p95 <= 5 mm; yaw median <= 2 deg; colour/size 100%; no distractor as block; "
+          "<= 20 ms per frame")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
