@@ -58,6 +58,8 @@ def _family_layout(family: str) -> dict:
     )
     if not libs:
         raise ValueError(f"tag family {family!r}: the AprilTag library of pupil_apriltags was not found")
+    # the very file pupil_apriltags loads (a second copy of the library would be a second heap user)
+    libs.sort(key=lambda q: (not q.name.endswith(".so.3"), q.name))
     lib = ctypes.CDLL(str(libs[0]))
     create = getattr(lib, family + "_create")
     create.restype = ctypes.POINTER(bindings._ApriltagFamily)
