@@ -1,0 +1,610 @@
+"""Which block next, and where it goes: pure functions of the block list (no I/O, no randomness).
+
+Blocks
+    A block is a :class:`Block` or a plain dict with the same keys::
+
+        {"colour": "red", "size": "large", "position": [x, y, z_top], "yaw": 0.0, "level": 0}
+
+    ``position`` is the centre of the block's **top face** in the world frame (metres), ``level`` 0 means
+    resting on the board (1 = on one block, ...). ``color`` is accepted for ``colour``; ``id`` is kept.
+    Anything with ``kind`` other than ``"block"`` (a distractor) is never selected, only avoided.
+
+Selection
+    :func:`select_block` filters (region / half_plane / colour / size / level / top) and orders
+    (distance / rainbow / size) the blocks and returns the first, or ``None``.
+
+Slots
+    :func:`plan_slot` answers "where does this block go" for a layout spec:
+
+    * ``{"by_size": {...}}`` -- small blocks left (-x), large right (+x), in the negative half-plane;
+    * ``{"stack_on_tags": {...}}`` -- stacks N high on the board tags;
+    * ``{"rainbow_lines": {...}}`` -- one straight line per size, ROYGBV, with a fixed pitch;
+    * ``{"rainbow_stacks": {...}}`` -- one stack per size, red at the bottom;
+    * ``{"free": {...}}`` -- the nearest free spot (unstacking), :func:`find_free_spot`.
+
+    Every slot choice is a function of its inputs only: candidates are generated on a fixed grid and
+    tried in a fixed order (distance, then x, then y), so the same blocks give the same slot.
+    A slot is returned only if a vertical place there (and its approach point) is within the arm's
+    joint limits; :class:`NoSlot` says why when none is.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from ..errors import ArmbtError
+
+COLOURS = ("red", "orange", "yellow", "green", "blue", "violet")
+RAINBOW = {c: i for i, c in enumerate(COLOURS)}
+SIZES = {"large": 0.038, "small": 0.025}
+
+#: the board (DOMAIN.md), metres
+BOARD_X = (-0.50, 0.50)
+BOARD_Y = (-0.175, 0.475)
+#: the arm's base footprint (x_min, x_max, y_min, y_max) and the margin slots keep from it
+BASE_BOX = (-0.1245, 0.1245, -0.0515, 0.0515)
+BASE_MARGIN = 0.02
+#: free gap kept between a new slot's footprint and any other footprint (room for the open fingers)
+SLOT_GAP = 0.020
+#: margin kept from the board tags (slots never cover a tag, so calibration keeps working)
+TAG_MARGIN = 0.010
+#: horizontal / vertical tolerance for "this block stands on that one"
+STACK_XY_TOL = 0.015
+STACK_Z_TOL = 0.008
+
+
+class NoSlot(ArmbtError):
+    """No slot of the requested layout is free and reachable."""
+
+
+# ---------------------------------------------------------------------------------------------
+# Blocks
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Block:
+    """One block: colour, size class, top-face centre (m), yaw (rad), stack level (0 = on the board)."""
+
+    colour: str
+    size: str
+    position: tuple[float, float, float]
+    yaw: float = 0.0
+    level: int = 0
+    id: Any = None
+    kind: str = "block"
+    #: footprint edge and height for non-cube objects (distractors); None = the cube of ``size``
+    footprint: float | None = None
+    height_override: float | None = None
+
+    @property
+    def edge(self) -> float:
+        if self.footprint is not None:
+            return float(self.footprint)
+        return SIZES.get(self.size, SIZES["large"])
+
+    @property
+    def height(self) -> float:
+        if self.height_override is not None:
+            return float(self.height_override)
+        return self.edge if self.kind == "block" else self.edge
+
+    @property
+    def xy(self) -> np.ndarray:
+        return np.array(self.position[:2], dtype=float)
+
+    @property
+    def top(self) -> float:
+        return float(self.position[2])
+
+    @property
+    def bottom(self) -> float:
+        return self.top - self.height
+
+    @property
+    def distance(self) -> float:
+        """Horizontal distance from the arm's base axis."""
+        return math.hypot(self.position[0], self.position[1])
+
+    @property
+    def rainbow(self) -> int:
+        return RAINBOW.get(self.colour, len(COLOURS))
+
+    def to_dict(self) -> dict:
+        d = {"colour": self.colour, "size": self.size, "position": [float(v) for v in self.position],
+             "yaw": float(self.yaw), "level": int(self.level)}
+        if self.id is not None:
+            d["id"] = self.id
+        if self.kind != "block":
+            d["kind"] = self.kind
+        return d
+
+
+def as_block(b) -> Block:
+    """A :class:`Block` from a Block, a dict (see the module doc) or anything with those attributes."""
+    if isinstance(b, Block):
+        return b
+    if isinstance(b, Mapping):
+        get = b.get
+    else:
+        get = lambda k, d=None: getattr(b, k, d)  # noqa: E731
+    colour = get("colour") or get("color") or "unknown"
+    size = get("size") or "large"
+    footprint = get("footprint")
+    if isinstance(size, (int, float)):  # an edge in metres
+        footprint = float(size) if footprint is None else footprint
+        size = "large" if float(size) > 0.5 * (SIZES["large"] + SIZES["small"]) else "small"
+    pos = get("position")
+    if pos is None:
+        pos = get("xyz")
+    if pos is None:
+        raise ArmbtError(f"block {dict(b) if isinstance(b, Mapping) else b!r} has no position")
+    pos = [float(v) for v in pos]
+    if len(pos) == 2:
+        pos.append(SIZES.get(size, SIZES["large"]))
+    return Block(colour=str(colour), size=str(size), position=tuple(pos[:3]), yaw=float(get("yaw", 0.0) or 0.0),
+                 level=int(get("level", 0) or 0), id=get("id"), kind=str(get("kind", "block") or "block"),
+                 footprint=None if footprint is None else float(footprint),
+                 height_override=None if get("height") is None else float(get("height")))
+
+
+def as_blocks(blocks: Iterable) -> list[Block]:
+    return [as_block(b) for b in (blocks or ())]
+
+
+def footprint_distance(a_xy, a_edge: float, a_yaw: float, b_xy, b_edge: float, b_yaw: float) -> float:
+    """A lower bound on the horizontal gap between two square footprints (0 if they may touch).
+
+    Uses the separating-axis test on both squares' axes (exact for two squares)."""
+    a_xy, b_xy = np.asarray(a_xy, float), np.asarray(b_xy, float)
+    d = b_xy - a_xy
+    gap = -math.inf
+    for yaw in (a_yaw, b_yaw):
+        for ang in (yaw, yaw + math.pi / 2):
+            axis = np.array([math.cos(ang), math.sin(ang)])
+            ra = _half_extent_on(axis, a_edge, a_yaw)
+            rb = _half_extent_on(axis, b_edge, b_yaw)
+            gap = max(gap, abs(float(d @ axis)) - ra - rb)
+    return max(gap, 0.0)
+
+
+def _half_extent_on(axis, edge: float, yaw: float) -> float:
+    c, s = math.cos(yaw), math.sin(yaw)
+    h = edge / 2
+    return h * (abs(axis[0] * c + axis[1] * s) + abs(-axis[0] * s + axis[1] * c))
+
+
+def stack_parents(blocks: Sequence) -> list[int | None]:
+    """For each block the index of the block it stands on (None: on the board or unsupported)."""
+    bl = as_blocks(blocks)
+    parents: list[int | None] = []
+    for i, b in enumerate(bl):
+        best = None
+        for j, o in enumerate(bl):
+            if j == i:
+                continue
+            if abs(o.top - b.bottom) <= STACK_Z_TOL and np.linalg.norm(o.xy - b.xy) <= max(
+                    STACK_XY_TOL, 0.5 * min(o.edge, b.edge)):
+                if best is None or np.linalg.norm(o.xy - b.xy) < np.linalg.norm(bl[best].xy - b.xy):
+                    best = j
+        parents.append(best)
+    return parents
+
+
+def is_top(blocks: Sequence, i: int) -> bool:
+    """Nothing stands on block i (its top is free to grasp)."""
+    bl = as_blocks(blocks)
+    b = bl[i]
+    for j, o in enumerate(bl):
+        if j != i and o.bottom >= b.top - STACK_Z_TOL and o.bottom <= b.top + STACK_Z_TOL \
+                and footprint_distance(o.xy, o.edge, o.yaw, b.xy, b.edge, b.yaw) <= 0.0 \
+                and np.linalg.norm(o.xy - b.xy) < 0.5 * (o.edge + b.edge):
+            return False
+    return True
+
+
+# ---------------------------------------------------------------------------------------------
+# Selection
+# ---------------------------------------------------------------------------------------------
+REGIONS = {
+    "positive_half": lambda x, y: y > 0.0,
+    "negative_half": lambda x, y: y < 0.0,
+    "left": lambda x, y: x < 0.0,
+    "right": lambda x, y: x > 0.0,
+    "tag_box": lambda x, y: -0.25 <= x <= 0.25 and -0.025 <= y <= 0.275,
+    "board": lambda x, y: BOARD_X[0] <= x <= BOARD_X[1] and BOARD_Y[0] <= y <= BOARD_Y[1],
+}
+HALF_PLANES = {"positive": "positive_half", "negative": "negative_half", "left": "left", "right": "right",
+               "y>0": "positive_half", "y<0": "negative_half", "x<0": "left", "x>0": "right"}
+
+
+def _in_region(region, x: float, y: float) -> bool:
+    if region is None:
+        return True
+    if isinstance(region, str):
+        key = HALF_PLANES.get(region, region)
+        if key not in REGIONS:
+            raise ArmbtError(f"unknown region {region!r} (known: {', '.join(sorted(REGIONS))} or "
+                             "{x: [min, max], y: [min, max]})")
+        return REGIONS[key](x, y)
+    if isinstance(region, Mapping):
+        xr = region.get("x", (-math.inf, math.inf))
+        yr = region.get("y", (-math.inf, math.inf))
+        return xr[0] <= x <= xr[1] and yr[0] <= y <= yr[1]
+    if isinstance(region, (list, tuple)) and len(region) == 4:
+        return region[0] <= x <= region[1] and region[2] <= y <= region[3]
+    raise ArmbtError(f"region {region!r}: a name, {{x: [min, max], y: [min, max]}} or [xmin, xmax, ymin, ymax]")
+
+
+def _as_set(v):
+    if v is None:
+        return None
+    if isinstance(v, (str, int)):
+        return {v}
+    return set(v)
+
+
+def matches(blocks: Sequence, i: int, where: Mapping | None) -> bool:
+    """Does block i of ``blocks`` satisfy the filter ``where`` (see :func:`select_block`)?"""
+    bl = as_blocks(blocks)
+    b = bl[i]
+    if b.kind != "block":
+        return False
+    where = dict(where or {})
+    x, y = b.position[0], b.position[1]
+    if not _in_region(where.get("region"), x, y):
+        return False
+    hp = where.get("half_plane")
+    if hp is not None and not _in_region(hp, x, y):
+        return False
+    colours = _as_set(where.get("colour", where.get("color")))
+    if colours is not None and b.colour not in colours:
+        return False
+    sizes = _as_set(where.get("size"))
+    if sizes is not None and b.size not in sizes:
+        return False
+    levels = _as_set(where.get("level"))
+    if levels is not None and b.level not in levels:
+        return False
+    top = where.get("top", True)
+    if top and not is_top(bl, i):
+        return False
+    ids = _as_set(where.get("not_id"))
+    if ids is not None and b.id in ids:
+        return False
+    return True
+
+
+def order_key(b: Block, order_by: str) -> tuple:
+    """Sort key: ``distance`` (nearest first), ``rainbow`` (ROYGBV, large before small, then nearest),
+    ``size`` (large first, then nearest); ``-`` in front reverses the primary criterion. Ties are
+    broken by level (top-most first), x, y, so the order is total and deterministic."""
+    reverse = order_by.startswith("-")
+    key = order_by.lstrip("-+")
+    tie = (-b.level, round(b.position[0], 6), round(b.position[1], 6))
+    sgn = -1 if reverse else 1
+    size_rank = 0 if b.size == "large" else 1
+    if key == "distance":
+        return (sgn * round(b.distance, 6),) + tie
+    if key == "rainbow":
+        return (sgn * b.rainbow, size_rank, round(b.distance, 6)) + tie
+    if key == "size":
+        return (sgn * size_rank, round(b.distance, 6)) + tie
+    if key == "height":  # highest top first (unstacking)
+        return (-sgn * round(b.top, 6), round(b.distance, 6)) + tie
+    raise ArmbtError(f"unknown order_by {order_by!r} (known: distance, rainbow, size, height)")
+
+
+def filter_blocks(blocks: Sequence, where: Mapping | None = None, order_by: str = "distance") -> list[Block]:
+    """Every block matching ``where``, in ``order_by`` order."""
+    bl = as_blocks(blocks)
+    hits = [b for i, b in enumerate(bl) if matches(bl, i, where)]
+    return sorted(hits, key=lambda b: order_key(b, order_by))
+
+
+def select_block(blocks: Sequence, where: Mapping | None = None, order_by: str = "distance") -> Block | None:
+    """The first block matching ``where`` in ``order_by`` order, or None.
+
+    ``where`` keys (all optional, all must hold):
+      ``region``: ``positive_half`` | ``negative_half`` | ``left`` | ``right`` | ``tag_box`` | ``board`` |
+      ``{x: [lo, hi], y: [lo, hi]}`` | ``[xmin, xmax, ymin, ymax]``;
+      ``half_plane``: ``positive`` (y > 0) | ``negative`` | ``left`` (x < 0) | ``right``;
+      ``colour``/``color``, ``size``, ``level``: a value or a list of values;
+      ``top``: only blocks with nothing on them (default True: a covered block cannot be picked);
+      ``not_id``: ids to skip.
+    """
+    hits = filter_blocks(blocks, where, order_by)
+    return hits[0] if hits else None
+
+
+# ---------------------------------------------------------------------------------------------
+# Slots
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Slot:
+    """Where a block goes: its top-face centre after the place, the support under it, its yaw."""
+
+    position: tuple[float, float, float]  # top-face centre of the placed block
+    support_height: float  # z of the surface it rests on (0 = board)
+    yaw: float = 0.0
+    level: int = 0
+    layout: str = ""
+    note: str = ""
+
+    @property
+    def xy(self) -> np.ndarray:
+        return np.array(self.position[:2], dtype=float)
+
+    def to_dict(self) -> dict:
+        return {"position": [float(v) for v in self.position], "support_height": float(self.support_height),
+                "yaw": float(self.yaw), "level": int(self.level), "layout": self.layout, "note": self.note}
+
+
+def _model(model):
+    if model is None:
+        from ..model import ArmModel
+
+        return ArmModel.rx200()
+    return model
+
+
+def vertical_place_ok(model, xy, support_height: float, edge: float, approach_offset: float = 0.10,
+                      grasp_depth_fraction: float = 0.5, release_gap: float = 0.004) -> bool:
+    """Is a vertical place of a block of ``edge`` at ``xy`` on ``support_height`` (and its approach
+    point ``approach_offset`` above) inside the joint limits? Same heights as :mod:`.recipes`."""
+    from ..kinematics import ik
+
+    model = _model(model)
+    z = support_height + release_gap + edge * (1.0 - grasp_depth_fraction)
+    for zz in (z, z + approach_offset):
+        if not ik(model, (xy[0], xy[1], zz), [-math.pi / 2]).valid.any():
+            return False
+    return True
+
+
+def _clear_of_base(xy, edge: float) -> bool:
+    x0, x1, y0, y1 = BASE_BOX
+    h = edge * math.sqrt(0.5)
+    dx = max(x0 - xy[0], 0.0, xy[0] - x1)
+    dy = max(y0 - xy[1], 0.0, xy[1] - y1)
+    return math.hypot(dx, dy) >= h + BASE_MARGIN
+
+
+def _clear_of_tags(xy, edge: float) -> bool:
+    from ..vision.tags import BOARD_TAGS, TAG_SIZE
+
+    for tx, ty in BOARD_TAGS.values():
+        if footprint_distance(xy, edge, 0.0, (tx, ty), TAG_SIZE, 0.0) < TAG_MARGIN:
+            return False
+    return True
+
+
+def _on_board(xy, edge: float) -> bool:
+    h = edge * math.sqrt(0.5) + 0.005
+    return BOARD_X[0] + h <= xy[0] <= BOARD_X[1] - h and BOARD_Y[0] + h <= xy[1] <= BOARD_Y[1] - h
+
+
+def spot_is_free(xy, edge: float, blocks: Sequence, *, yaw: float = 0.0, gap: float = SLOT_GAP,
+                 ignore: Iterable[int] = (), reserved: Iterable = ()) -> bool:
+    """No block (except indices in ``ignore``) and no reserved (xy, edge) comes within ``gap``."""
+    ign = set(ignore)
+    for i, o in enumerate(as_blocks(blocks)):
+        if i in ign:
+            continue
+        if footprint_distance(xy, edge, yaw, o.xy, o.edge, o.yaw) < gap:
+            return False
+    for r_xy, r_edge in reserved:
+        if footprint_distance(xy, edge, yaw, r_xy, r_edge, 0.0) < gap:
+            return False
+    return True
+
+
+def _grid(region, pitch: float, origin=(0.0, 0.0)) -> list[tuple[float, float]]:
+    """Grid points inside ``region`` ([xmin, xmax, ymin, ymax]) on a lattice through ``origin``."""
+    xmin, xmax, ymin, ymax = region
+    ox, oy = origin
+    i0, i1 = math.ceil((xmin - ox) / pitch - 1e-9), math.floor((xmax - ox) / pitch + 1e-9)
+    j0, j1 = math.ceil((ymin - oy) / pitch - 1e-9), math.floor((ymax - oy) / pitch + 1e-9)
+    return [(round(ox + i * pitch, 9), round(oy + j * pitch, 9)) for i in range(i0, i1 + 1) for j in range(j0, j1 + 1)]
+
+
+def _index_of(blocks: Sequence, block) -> int | None:
+    """Index of ``block`` in ``blocks`` (by id if both have one, else by position within 2 mm)."""
+    b = as_block(block)
+    bl = as_blocks(blocks)
+    for i, o in enumerate(bl):
+        if b.id is not None and o.id == b.id:
+            return i
+    for i, o in enumerate(bl):
+        if np.linalg.norm(np.asarray(o.position) - np.asarray(b.position)) < 0.002:
+            return i
+    return None
+
+
+def find_free_spot(block, blocks: Sequence, *, model=None, near=None, region=None, pitch: float = 0.025,
+                   gap: float = SLOT_GAP, reserved: Iterable = (), approach_offset: float = 0.10,
+                   yaw: float = 0.0, layout: str = "free") -> Slot:
+    """The free board spot nearest ``near`` (default: the block itself) for ``block``.
+
+    Candidates lie on a ``pitch`` grid over ``region`` ([xmin, xmax, ymin, ymax], default the whole
+    board); a candidate is free when it is on the board, clear of the base and the tags, at least ``gap``
+    from every block footprint (the moved block itself excluded) and every ``reserved`` (xy, edge), and a
+    vertical place there is reachable. Order: distance to ``near``, then x, then y.
+    """
+    model = _model(model)
+    b = as_block(block)
+    me = _index_of(blocks, b)
+    near = b.xy if near is None else np.asarray(near, float)[:2]
+    region = region or (BOARD_X[0], BOARD_X[1], BOARD_Y[0], BOARD_Y[1])
+    if isinstance(region, str) or isinstance(region, Mapping):
+        pts = [p for p in _grid((BOARD_X[0], BOARD_X[1], BOARD_Y[0], BOARD_Y[1]), pitch) if _in_region(region, *p)]
+    else:
+        pts = _grid(region, pitch)
+    pts.sort(key=lambda p: (round(math.hypot(p[0] - near[0], p[1] - near[1]), 9), p[0], p[1]))
+    reserved = list(reserved)
+    for p in pts:
+        if not (_on_board(p, b.edge) and _clear_of_base(p, b.edge) and _clear_of_tags(p, b.edge)):
+            continue
+        if not spot_is_free(p, b.edge, blocks, yaw=yaw, gap=gap, ignore=() if me is None else (me,),
+                            reserved=reserved):
+            continue
+        if not vertical_place_ok(model, p, 0.0, b.edge, approach_offset):
+            continue
+        return Slot(position=(p[0], p[1], b.edge), support_height=0.0, yaw=yaw, level=0, layout=layout,
+                    note=f"free spot nearest ({near[0]:.3f}, {near[1]:.3f})")
+    raise NoSlot(f"no free reachable spot for the {b.size} {b.colour} block in the region {region}")
+
+
+# -- stacks -------------------------------------------------------------------------------------
+def column_at(blocks: Sequence, xy, tol: float = 0.02) -> list[Block]:
+    """The blocks standing in a column over ``xy`` (within ``tol``), bottom first."""
+    col = [b for b in as_blocks(blocks) if b.kind == "block" and np.linalg.norm(b.xy - np.asarray(xy, float)) <= tol]
+    return sorted(col, key=lambda b: b.top)
+
+
+def _stack_slot(blocks, block: Block, xy, model, approach_offset, layout, note, yaw=0.0) -> Slot | None:
+    """The slot on top of the column at ``xy`` (or on the board there), if reachable."""
+    col = [c for c in column_at(blocks, xy) if not (block.id is not None and c.id == block.id)
+           and np.linalg.norm(np.asarray(c.position) - np.asarray(block.position)) > 0.002]
+    support = col[-1].top if col else 0.0
+    level = len(col)
+    if not vertical_place_ok(model, xy, support, block.edge, approach_offset):
+        return None
+    return Slot(position=(float(xy[0]), float(xy[1]), support + block.edge), support_height=support, yaw=yaw,
+                level=level, layout=layout, note=note)
+
+
+# -- the layouts --------------------------------------------------------------------------------
+DEFAULT_BY_SIZE = {
+    "small": {"origin": (-0.20, -0.10), "region": (-0.48, -0.02, -0.175, 0.0)},
+    "large": {"origin": (0.20, -0.10), "region": (0.02, 0.48, -0.175, 0.0)},
+    "pitch": 0.025,
+}
+DEFAULT_LINES = {
+    # red's centre, unit direction along the line, pitch between centres (6 blocks < 30 cm)
+    "large": {"origin": (0.14, -0.105), "direction": (1.0, 0.0), "pitch": 0.045},
+    "small": {"origin": (-0.14, -0.11), "direction": (-1.0, 0.0), "pitch": 0.040},
+}
+DEFAULT_STACKS = {"large": [(0.14, -0.11)], "small": [(-0.14, -0.11)]}
+
+
+def _layout_kind(layout) -> tuple[str, dict]:
+    if isinstance(layout, str):
+        return layout, {}
+    if isinstance(layout, Mapping) and len(layout) == 1:
+        (k, v), = layout.items()
+        return k, dict(v or {})
+    if isinstance(layout, Mapping) and "kind" in layout:
+        d = dict(layout)
+        return d.pop("kind"), d
+    raise ArmbtError(f"layout {layout!r}: one key naming the layout (by_size, stack_on_tags, rainbow_lines, "
+                     "rainbow_stacks, free) with its options")
+
+
+def plan_slot(block, layout, blocks: Sequence, *, model=None, approach_offset: float = 0.10) -> Slot:
+    """Where ``block`` goes under ``layout``, given every block now on the board (``blocks``, which may
+    include ``block`` itself). Raises :class:`NoSlot` with the reason when nothing fits.
+
+    Layouts (options all optional):
+      ``by_size: {large: {origin: [x, y], region: [xmin, xmax, ymin, ymax]}, small: {...}, pitch}`` --
+        also ``{large: [x, y], small: [x, y]}`` (origins only); the nearest free grid spot to the origin.
+      ``stack_on_tags: {tags: [1, 2, 3, 4], height: 3}`` -- the tag whose stack is started and not full
+        first (a large block never goes on a small one), else the nearest empty tag.
+      ``rainbow_lines: {large: {origin, direction, pitch}, small: {...}}`` -- slot i (ROYGBV index) at
+        origin + i * pitch * direction; large and small lines apart.
+      ``rainbow_stacks: {large: [[x, y], ...], small: [...]}`` -- on the first stack of its size whose top
+        colour comes before this one in ROYGBV (or an empty stack spot).
+      ``free: {near: [x, y], region: ...}`` -- :func:`find_free_spot`.
+    """
+    model = _model(model)
+    b = as_block(block)
+    kind, opts = _layout_kind(layout)
+    if b.size not in SIZES:
+        raise NoSlot(f"block of unknown size {b.size!r}")
+    if kind == "by_size":
+        spec = dict(DEFAULT_BY_SIZE[b.size])
+        mine = opts.get(b.size)
+        if isinstance(mine, Mapping):
+            spec.update(mine)
+        elif mine is not None:
+            spec["origin"] = tuple(mine[:2])
+        pitch = float(opts.get("pitch", DEFAULT_BY_SIZE["pitch"]))
+        side = "left (x < 0)" if b.size == "small" else "right (x > 0)"
+        try:
+            slot = find_free_spot(b, blocks, model=model, near=spec["origin"], region=tuple(spec["region"]),
+                                  pitch=pitch, approach_offset=approach_offset, layout="by_size")
+        except NoSlot:
+            raise NoSlot(f"no free reachable spot for the {b.size} {b.colour} block on the {side} side of the "
+                         "negative half-plane") from None
+        return replace(slot, note=f"{b.size} block to the {side}, negative half-plane")
+    if kind == "free":
+        near = opts.get("near")
+        return find_free_spot(b, blocks, model=model, near=near, region=opts.get("region"),
+                              pitch=float(opts.get("pitch", 0.025)), approach_offset=approach_offset,
+                              reserved=[(tuple(r[0]), float(r[1])) for r in opts.get("reserved", ())])
+    if kind == "stack_on_tags":
+        from ..vision.tags import BOARD_TAGS
+
+        tags = list(opts.get("tags", sorted(BOARD_TAGS)))
+        height = int(opts.get("height", 3))
+        tags.sort(key=lambda t: (round(math.hypot(*BOARD_TAGS[t]), 6), t))  # nearest tags first
+        started, empty = [], []
+        for t in tags:
+            xy = BOARD_TAGS[t]
+            col = [c for c in column_at(blocks, xy) if _index_of([c], b) is None]
+            if len(col) >= height:
+                continue
+            if col and col[-1].size == "small" and b.size == "large":
+                continue  # never a large block on a small one
+            (started if col else empty).append(t)
+        for t in started + empty:
+            slot = _stack_slot(blocks, b, BOARD_TAGS[t], model, approach_offset, "stack_on_tags",
+                               f"stack on tag {t}")
+            if slot is not None:
+                return slot
+        raise NoSlot(f"no tag stack (tags {tags}, {height} high) can take the {b.size} {b.colour} block")
+    if kind == "rainbow_lines":
+        spec = dict(DEFAULT_LINES[b.size])
+        spec.update(opts.get(b.size) or {})
+        if "pitch" in opts and "pitch" not in (opts.get(b.size) or {}):
+            spec["pitch"] = float(opts["pitch"])
+        d = np.asarray(spec["direction"], float)
+        d = d / np.linalg.norm(d)
+        if b.colour not in RAINBOW:
+            raise NoSlot(f"block colour {b.colour!r} has no place in a rainbow line")
+        xy = np.asarray(spec["origin"], float) + RAINBOW[b.colour] * float(spec["pitch"]) * d
+        me = _index_of(blocks, b)
+        yaw = math.atan2(d[1], d[0])
+        for i, o in enumerate(as_blocks(blocks)):
+            if i != me and footprint_distance(xy, b.edge, yaw, o.xy, o.edge, o.yaw) < 0.004:
+                raise NoSlot(f"rainbow-line slot ({xy[0]:.3f}, {xy[1]:.3f}) of the {b.size} {b.colour} block is "
+                             f"taken by a {o.size} {o.colour} block")
+        if not vertical_place_ok(model, xy, 0.0, b.edge, approach_offset):
+            raise NoSlot(f"rainbow-line slot ({xy[0]:.3f}, {xy[1]:.3f}) is out of reach for a vertical place")
+        return Slot(position=(float(xy[0]), float(xy[1]), b.edge), support_height=0.0, yaw=yaw, level=0,
+                    layout="rainbow_lines", note=f"{b.size} line, position {RAINBOW[b.colour] + 1} ({b.colour})")
+    if kind == "rainbow_stacks":
+        spots = opts.get(b.size, DEFAULT_STACKS[b.size])
+        if spots and isinstance(spots[0], (int, float)):
+            spots = [spots]
+        for k, xy in enumerate(spots):
+            col = [c for c in column_at(blocks, xy) if _index_of([c], b) is None]
+            if col and (col[-1].size != b.size or col[-1].rainbow >= b.rainbow):
+                continue
+            slot = _stack_slot(blocks, b, xy, model, approach_offset, "rainbow_stacks",
+                               f"{b.size} rainbow stack {k + 1}, level {len(col) + 1}")
+            if slot is not None:
+                return slot
+        raise NoSlot(f"no {b.size} rainbow stack can take the {b.colour} block (stacks at {spots})")
+    raise ArmbtError(f"unknown layout {kind!r} (known: by_size, stack_on_tags, rainbow_lines, rainbow_stacks, free)")
+
+
+def unstack_targets(blocks: Sequence, where: Mapping | None = None) -> list[Block]:
+    """Blocks that must come off a stack first: every top block with level > 0, highest first."""
+    bl = as_blocks(blocks)
+    parents = stack_parents(bl)
+    out = [b for i, b in enumerate(bl) if b.kind == "block" and parents[i] is not None and is_top(bl, i)
+           and matches(bl, i, {**(where or {}), "top": True})]
+    return sorted(out, key=lambda b: order_key(b, "height"))
