@@ -311,6 +311,7 @@ class Emulator:
                 os.unlink(link)
             os.symlink(self.port, link)
         self._rx = bytearray()
+        self._out: list[bytes] = []
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.connected = True
@@ -516,7 +517,9 @@ class Emulator:
             del buf[:7 + length]
             with self.lock:
                 self.step(time.monotonic())
+                self._out: list[bytes] = []
                 self._handle(packet)
+                self._flush()
 
     def _handle(self, packet: bytes) -> None:
         dxl_id, length = packet[4], packet[5] | (packet[6] << 8)
@@ -638,17 +641,26 @@ class Emulator:
         self._send(bytes(packet))
 
     def _send(self, packet: bytes) -> None:
+        self._out.append(packet)
+
+    def _flush(self) -> None:
+        """Send the replies to one instruction: a corrupt fault hits the first, a delay all of them
+        (on a real bus the later servos wait for the earlier ones)."""
+        out, self._out = self._out, []
+        if not out:
+            return
         if self._corrupt > 0:
             self._corrupt -= 1
             self.stats["corrupted"] += 1
-            packet = packet[:-1] + bytes([packet[-1] ^ 0x5A])
+            out[0] = out[0][:-1] + bytes([out[0][-1] ^ 0x5A])
+        data = b"".join(out)
         delay, n = self._delay
         if n > 0:
             self._delay = (delay, n - 1)
             self.stats["delayed"] += 1
-            threading.Timer(delay, self._write_fd, args=(packet,)).start()
+            threading.Timer(delay, self._write_fd, args=(data,)).start()
             return
-        self._write_fd(packet)
+        self._write_fd(data)
 
     def _write_fd(self, packet: bytes) -> None:
         if self.master < 0:

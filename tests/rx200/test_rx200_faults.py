@@ -1,0 +1,116 @@
+"""Every injected fault class: retried and counted, or a clear DriverFault with the arm made safe."""
+
+import time
+
+import numpy as np
+import pytest
+
+from armbt.drivers.base import JointTrajectory
+from armbt.drivers.rx200 import HardwareFault, PortLost, RX200Arm, bus_info, reboot_servos
+from armbt.errors import DriverFault
+
+
+def line(q0, q1, duration, n=51):
+    t = np.linspace(0.0, duration, n)
+    return JointTrajectory(t, q0 + (np.asarray(q1) - q0) * (t / duration)[:, None])
+
+
+def test_dropped_packet_is_retried_and_counted(arm, emu):
+    emu.drop(1)
+    np.testing.assert_allclose(arm.joint_positions(), 0.0)
+    assert arm.counters["timeout"] == 1 and arm.counters["retries"] == 1
+    assert emu.stats["dropped"] == 1
+
+
+def test_corrupt_reply_is_retried_and_counted(arm, emu):
+    emu.corrupt(2)
+    np.testing.assert_allclose(arm.joint_positions(), 0.0)
+    assert arm.counters["corrupt"] >= 1 and arm.counters["retries"] >= 1
+    assert arm.counters["gave_up"] == 0
+
+
+def test_short_delay_is_tolerated_long_delay_retried(arm, emu):
+    emu.delay(0.005, 1)
+    arm.joint_positions()
+    assert arm.counters["retries"] == 0
+    emu.delay(0.08, 1)  # beyond the SDK's packet timeout
+    np.testing.assert_allclose(arm.joint_positions(), 0.0)
+    assert arm.counters["retries"] >= 1
+
+
+def test_persistent_loss_is_a_bounded_fault(arm, emu):
+    emu.drop(100)
+    t = time.monotonic()
+    with pytest.raises(DriverFault, match="no valid reply after 4 attempts"):
+        arm.joint_positions()
+    assert time.monotonic() - t < 1.0
+    assert arm.counters["gave_up"] >= 1
+
+
+def test_hardware_error_names_servo_and_error_then_reboot_clears(arm, emu):
+    q0 = arm.joint_positions()
+    arm.execute(line(q0, q0 + np.array([0.6, 0, 0, 0, 0]), 1.5))
+    time.sleep(0.3)
+    emu.hardware_error(4, 1 << 5)
+    with pytest.raises(HardwareFault, match=r"servo 4 \(elbow\): hardware error: overload .*armbt arm reboot 4"):
+        while arm.is_moving():
+            time.sleep(0.01)
+    # policy "hold": the streamer stopped and the healthy servos hold where they were
+    p1 = emu.present(1)
+    time.sleep(0.4)
+    assert abs(emu.present(1) - p1) <= 1 and emu.servos[1].torque
+    assert not emu.servos[4].torque
+    with pytest.raises(HardwareFault):  # the fault stays until dealt with
+        arm.joint_positions()
+    arm.halt()  # safe to call after a fault
+    arm.reboot(4)
+    assert emu.servos[4].table[70] == 0
+    arm.joint_positions()
+
+
+def test_on_fault_torque_off(emu):
+    arm = RX200Arm(emu.port, on_fault="torque-off", warn=lambda m: None)
+    try:
+        arm.set_torque(True)
+        emu.hardware_error(6, 1 << 2)  # overheating
+        with pytest.raises(HardwareFault, match=r"servo 6 \(wrist_rotate\).*overheating"):
+            arm.joint_positions()
+        time.sleep(0.05)  # a sync write has no reply: give the emulator a moment
+        assert not any(s.torque for s in emu.servos.values())
+    finally:
+        arm.close()
+
+
+def test_startup_refuses_latched_error_and_reboot_command_clears(emu):
+    emu.hardware_error(2, 1 << 4)
+    with pytest.raises(HardwareFault, match=r"servo 2 \(shoulder\).*electrical shock"):
+        RX200Arm(emu.port, warn=lambda m: None)
+    rows = {r["id"]: r for r in bus_info(emu.port)}
+    assert rows[2]["hardware_error"] == 16 and rows[4]["model_name"] == "XM430-W350"
+    assert reboot_servos(emu.port) == [2]
+    RX200Arm(emu.port, warn=lambda m: None).close()
+
+
+def test_disconnect_mid_run_ends_cleanly_within_1s(arm, emu):
+    q0 = arm.joint_positions()
+    arm.execute(line(q0, q0 + np.array([1.0, 0, 0, 0, 0]), 3.0))
+    time.sleep(0.3)
+    emu.disconnect()
+    t = time.monotonic()
+    with pytest.raises(PortLost, match="vanished"):
+        while True:
+            arm.is_moving()
+            time.sleep(0.02)
+    assert time.monotonic() - t < 1.0
+    arm.halt()  # nothing to send to, but no hang and no raise
+    arm.close()
+
+
+def test_disconnect_while_idle(arm, emu):
+    emu.disconnect()
+    t = time.monotonic()
+    with pytest.raises(PortLost):
+        arm.joint_positions()
+    with pytest.raises(PortLost):
+        arm.open_gripper()
+    assert time.monotonic() - t < 1.0
