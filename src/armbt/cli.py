@@ -18,6 +18,7 @@ from .errors import ArmbtError
 #: subcommand modules, in the order ``armbt --help`` lists them
 COMMAND_MODULES = [
     "armbt.commands.kinematics_cmd",
+    "armbt.commands.capture_cmd",
     "armbt.commands.scene_cmd",
     "armbt.commands.trace_cmd",
     "armbt.commands.tree_cmd",
