@@ -350,7 +350,7 @@ def _model(model):
     return model
 
 
-def vertical_place_ok(model, xy, support_height: float, edge: float, approach_offset: float = 0.10,
+def vertical_place_ok(model, xy, support_height: float, edge: float, approach_offset: float = 0.03,
                       grasp_depth_fraction: float = 0.5, release_gap: float = 0.004) -> bool:
     """Is a vertical place of a block of ``edge`` at ``xy`` on ``support_height`` (and its approach
     point ``approach_offset`` above) inside the joint limits? Same heights as :mod:`.recipes`."""
@@ -424,7 +424,7 @@ def _index_of(blocks: Sequence, block) -> int | None:
 
 
 def find_free_spot(block, blocks: Sequence, *, model=None, near=None, region=None, pitch: float = 0.025,
-                   gap: float = SLOT_GAP, reserved: Iterable = (), approach_offset: float = 0.10,
+                   gap: float = SLOT_GAP, reserved: Iterable = (), approach_offset: float = 0.03,
                    yaw: float = 0.0, layout: str = "free") -> Slot:
     """The free board spot nearest ``near`` (default: the block itself) for ``block``.
 
@@ -484,8 +484,8 @@ DEFAULT_BY_SIZE = {
 }
 DEFAULT_LINES = {
     # red's centre, unit direction along the line, pitch between centres (6 blocks < 30 cm)
-    "large": {"origin": (0.14, -0.105), "direction": (1.0, 0.0), "pitch": 0.045},
-    "small": {"origin": (-0.14, -0.11), "direction": (-1.0, 0.0), "pitch": 0.040},
+    "large": {"origin": (0.09, -0.105), "direction": (1.0, 0.0), "pitch": 0.050},
+    "small": {"origin": (-0.09, -0.105), "direction": (-1.0, 0.0), "pitch": 0.042},
 }
 DEFAULT_STACKS = {"large": [(0.14, -0.11)], "small": [(-0.14, -0.11)]}
 
@@ -503,7 +503,7 @@ def _layout_kind(layout) -> tuple[str, dict]:
                      "rainbow_stacks, free) with its options")
 
 
-def plan_slot(block, layout, blocks: Sequence, *, model=None, approach_offset: float = 0.10) -> Slot:
+def plan_slot(block, layout, blocks: Sequence, *, model=None, approach_offset: float = 0.03) -> Slot:
     """Where ``block`` goes under ``layout``, given every block now on the board (``blocks``, which may
     include ``block`` itself). Raises :class:`NoSlot` with the reason when nothing fits.
 
