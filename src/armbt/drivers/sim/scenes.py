@@ -170,6 +170,10 @@ def scene_from_dict(data: dict, source: str = "<scene>") -> Scene:
         where = f"{source}: blocks[{i}]"
         if not isinstance(item, dict):
             raise ArmbtError(f"{where}: a block is a mapping (colour, size, x, y, yaw, on)")
+        if True in item:  # YAML 1.1 reads a bare `on:` key as the boolean true
+            item = dict(item)
+            item["on"] = item.pop(True)
+        item = {str(k): v for k, v in item.items()}
         bad = set(item) - {"colour", "color", "size", "x", "y", "yaw", "on"}
         if bad:
             raise ArmbtError(f"{where}: unknown key(s) {', '.join(sorted(bad))}")

@@ -1,0 +1,84 @@
+"""Friction grasps with IK-only targets: pick, lift, place, stack; velocity limits; determinism."""
+
+import numpy as np
+import pytest
+
+from armbt.drivers.sim.scenes import scene_from_dict
+
+from scripted import Runner
+
+pytestmark = pytest.mark.sim
+
+SCENE = {"blocks": [{"colour": "red", "size": "large", "x": 0.15, "y": 0.20, "yaw": 0.3},
+                    {"colour": "blue", "size": "small", "x": -0.15, "y": 0.22, "yaw": -0.2},
+                    {"colour": "green", "size": "large", "x": -0.05, "y": 0.32, "yaw": 0.1}]}
+
+
+def _pick_place_stack(sim, weld=False):
+    backend = sim(scene_from_dict(SCENE), camera=False, weld_grasp=weld)
+    world, r = backend.world, Runner(backend)
+    report = {}
+    for i, target in ((0, (0.0, 0.25)), (1, None)):
+        block = world.blocks()[i]
+        held = r.pick(block.position, block.edge, block.yaw)
+        lifted = world.blocks()[i].position[2] - block.position[2]
+        if target is None:  # stack on block 0
+            base = world.blocks()[0]
+            target, surface = tuple(base.position[:2]), base.position[2]
+        else:
+            surface = 0.0
+        r.place(target, surface, block.edge)
+        after = world.blocks()[i]
+        report[i] = dict(held=held, lifted=lifted, error=float(np.linalg.norm(after.position[:2] - target)),
+                         level=after.level, opening=backend.arm.gripper_opening())
+    return backend, r, report
+
+
+def test_pick_lift_place_and_stack_by_friction(sim):
+    backend, r, report = _pick_place_stack(sim)
+    assert not backend.world.weld_grasp
+    for i in (0, 1):
+        assert report[i]["held"], report
+        assert report[i]["lifted"] >= 0.095, report  # lifted 100 mm with the gripper
+        assert report[i]["error"] <= 0.005, report
+    assert report[0]["level"] == 1 and report[1]["level"] == 2  # the small block sits on the large one
+    # the commanded trajectories stay within the velocity limits; the measured joints (PD tracking) too,
+    # within 2 % of overshoot
+    vmax = backend.arm.model.velocity_limits
+    assert np.all(r.peak_cmd <= vmax * (1 + 1e-9)), r.peak_cmd
+    assert np.all(r.peak_meas <= vmax * 1.02), r.peak_meas
+    # the arm touched only the blocks it moved (and block 0 again, as the base of the stack)
+    assert backend.world.contacts_except(0, 1) == 0
+    assert 2 not in backend.world.contacts()
+
+
+def test_same_scripted_motion_gives_identical_final_poses(sim):
+    finals = []
+    for _ in range(2):
+        backend, _r, _rep = _pick_place_stack(sim)
+        finals.append(np.array([np.r_[b.centre, b.orientation] for b in backend.world.blocks()]))
+        backend.close()
+    assert np.array_equal(finals[0], finals[1])
+
+
+def test_closing_on_nothing_is_not_holding(sim):
+    backend = sim(None, camera=False)
+    r = Runner(backend)
+    r.gripper(True)
+    assert not backend.arm.is_holding()
+    assert backend.arm.gripper_opening() == pytest.approx(backend.arm.model.gripper_min, abs=1e-3)
+    r.gripper(False)
+    assert backend.arm.gripper_opening() == pytest.approx(backend.arm.model.gripper_max, abs=1e-3)
+
+
+def test_trajectory_outside_limits_is_refused(sim):
+    from armbt.drivers.base import JointTrajectory
+    from armbt.errors import ArmbtError
+
+    backend = sim(None, camera=False)
+    q = backend.arm.joint_positions()
+    bad = q.copy()
+    bad[2] = 3.0
+    with pytest.raises(ArmbtError, match="elbow"):
+        backend.arm.execute(JointTrajectory([0.0, 1.0], [q, bad]))
+    assert not backend.arm.is_moving()
