@@ -285,13 +285,17 @@ def _body_points(model, q, p: RecipeParams, held: Held | None) -> tuple[np.ndarr
             rad.append(p.finger_half_thickness)
             names.append("finger")
     if held is not None:
-        za = np.cross(xa, ya)
-        centre = gp + (0.5 * held.edge - held.grasp_depth) * ya
+        # the held block stays upright (fingers pinch it along their horizontal axis)
+        ez = np.array([0.0, 0.0, 1.0])
+        bx = np.array([xa[0], xa[1], 0.0])
+        bx = bx / (np.linalg.norm(bx) or 1.0)
+        by = np.cross(ez, bx)
+        centre = gp + (held.grasp_depth - 0.5 * held.edge) * ez
         h = 0.5 * held.edge
         for sx in (-1, 1):
             for sy in (-1, 1):
                 for sz in (-1, 1):
-                    pts.append(centre + h * (sx * xa + sy * ya + sz * za))
+                    pts.append(centre + h * (sx * bx + sy * by + sz * ez))
                     rad.append(0.0)
                     names.append("held block")
     return np.array(pts), np.array(rad), names

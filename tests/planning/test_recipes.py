@@ -1,0 +1,182 @@
+"""Seed and adaptive pickup/place plans: limits, FK at the intended points, clearance, fewer hops."""
+
+import math
+
+import numpy as np
+import pytest
+
+from armbt.errors import Unreachable
+from armbt.kinematics import fk
+from armbt.model import ArmModel
+from armbt.planning.recipes import (ADAPTIVE, SEED, arm_points, check_plan, grasp_point, plan_pickup, plan_place,
+                                    release_point, yaw_error, Held)
+
+M = ArmModel.rx200()
+
+
+def blk(colour, size, x, y, level=0, yaw=0.0):
+    edge = {"large": 0.038, "small": 0.025}[size]
+    return {"colour": colour, "size": size, "position": [x, y, edge * (level + 1)], "yaw": yaw, "level": level}
+
+
+BLOCKS = [blk("red", "large", 0.10, 0.25, yaw=0.3), blk("blue", "small", -0.20, 0.18, yaw=-0.5),
+          blk("green", "large", 0.28, 0.12), blk("yellow", "small", 0.0, 0.33, yaw=0.7)]
+
+
+def assert_plan_sane(plan):
+    for s in plan:
+        assert s.q.shape == (5,)
+        assert M.within_limits(s.q), (s.name, s.q)
+        if s.xyz is not None:
+            np.testing.assert_allclose(fk(M, s.q)[:3, 3], s.xyz, atol=1e-9, err_msg=s.name)
+
+
+def test_arm_points_end_at_fk():
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        q = rng.uniform(M.joint_limits[:, 0], M.joint_limits[:, 1])
+        a = arm_points(M, q)
+        np.testing.assert_allclose(a["gripper"], fk(M, q)[:3, 3], atol=1e-12)
+        # link lengths are preserved
+        assert np.linalg.norm(a["wrist"] - a["elbow"]) == pytest.approx(M.l3, abs=1e-9)
+        assert np.linalg.norm(a["elbow"] - a["shoulder"]) == pytest.approx(M.upper_arm_length, abs=1e-9)
+
+
+@pytest.mark.parametrize("strategy", ["seed", "adaptive"])
+@pytest.mark.parametrize("b", BLOCKS)
+def test_pickup_reaches_the_grasp_point_vertically(strategy, b):
+    plan = plan_pickup(M, b, strategy, obstacles=BLOCKS)
+    assert_plan_sane(plan)
+    grasp = next(s for s in plan if s.name == "grasp")
+    assert grasp.gripper == "close"
+    T = fk(M, grasp.q)
+    top = b["position"][2]
+    edge = {"large": 0.038, "small": 0.025}[b["size"]]
+    np.testing.assert_allclose(T[:3, 3], [b["position"][0], b["position"][1], top - 0.5 * edge], atol=1e-9)
+    assert T[2, 1] == pytest.approx(-1.0, abs=1e-9)  # gripper axis straight down
+    # fingers square to the block: finger axis yaw == block yaw mod 90 deg
+    assert yaw_error(math.atan2(T[1, 0], T[0, 0]), b["yaw"]) < 1e-9
+    # the gripper opens before it descends, the descent and lift are straight
+    names = plan.names
+    assert any(s.gripper == "open" for s in plan.steps[:names.index("descend")])
+    assert plan[names.index("descend")].cartesian and plan[names.index("lift")].cartesian
+    assert check_plan(M, plan, BLOCKS) == []
+
+
+def test_seed_pickup_follows_the_recipe():
+    plan = plan_pickup(M, BLOCKS[0], "seed", obstacles=BLOCKS)
+    assert plan.names == ["rotate", "hover", "approach", "descend", "grasp", "lift", "retreat", "over_base"]
+    # rotate turns the waist only, toward the block
+    np.testing.assert_allclose(plan[0].q[1:], plan.start_q[1:])
+    assert plan[0].q[0] == pytest.approx(math.atan2(-0.10, 0.25))
+    hover = fk(M, plan["hover" and 1].q)[:3, 3]
+    np.testing.assert_allclose(hover, [0.10, 0.25, SEED.hover_height], atol=1e-9)
+    app = fk(M, plan[2].q)[:3, 3]
+    np.testing.assert_allclose(app, grasp_point(BLOCKS[0]) + [0, 0, SEED.approach_offset], atol=1e-9)
+    # retreat is the hover point again, over_base is close to the base axis
+    np.testing.assert_allclose(fk(M, plan[6].q)[:3, 3], hover, atol=1e-9)
+    ob = fk(M, plan[7].q)[:3, 3]
+    assert math.hypot(ob[0], ob[1]) == pytest.approx(SEED.over_base_radius)
+
+
+def test_adaptive_is_shorter_on_a_clear_board():
+    start = np.zeros(5)
+    for b in BLOCKS:
+        seed = plan_pickup(M, b, "seed", obstacles=BLOCKS, start_q=start)
+        adap = plan_pickup(M, b, "adaptive", obstacles=BLOCKS, start_q=start)
+        assert len(adap) < len(seed)
+        assert adap.joint_path_length() < seed.joint_path_length()
+        assert adap.duration(M) < seed.duration(M)
+        assert "hover" not in adap.names and "over_base" not in adap.names
+        # a full pick-and-place cycle
+        sp = plan_place(M, (0.2, -0.1), 0.0, 0.0, "seed", held=seed.held, start_q=seed.end_q)
+        ap = plan_place(M, (0.2, -0.1), 0.0, 0.0, "adaptive", held=adap.held, start_q=adap.end_q)
+        assert len(ap) + len(adap) < len(sp) + len(seed)
+        assert ap.joint_path_length() + adap.joint_path_length() < sp.joint_path_length() + seed.joint_path_length()
+        assert_plan_sane(sp)
+        assert_plan_sane(ap)
+
+
+@pytest.mark.parametrize("strategy", ["seed", "adaptive"])
+def test_place_is_square_and_at_the_support(strategy):
+    pick = plan_pickup(M, BLOCKS[0], strategy)  # block yaw 0.3
+    for yaw in (0.0, 0.4):
+        plan = plan_place(M, (0.2, -0.1, 0.0), yaw, 0.038, strategy, held=pick.held, start_q=pick.end_q)
+        assert_plan_sane(plan)
+        rel = next(s for s in plan if s.name == "release")
+        assert rel.gripper == "open"
+        T = fk(M, rel.q)
+        # gripper point: block bottom 4 mm above the 38 mm support, block grasped at mid height
+        np.testing.assert_allclose(T[:3, 3], [0.2, -0.1, 0.038 + SEED.release_gap + 0.019], atol=1e-9)
+        assert T[2, 1] == pytest.approx(-1.0, abs=1e-9)
+        assert yaw_error(plan.placed_yaw, yaw) < 1e-9
+        # the block's yaw relative to the fingers carries over: world yaw of fingers + offset == wanted
+        finger = math.atan2(T[1, 0], T[0, 0])
+        assert yaw_error(finger + pick.held.yaw_offset, yaw) < 1e-9
+    assert np.allclose(release_point((0.2, -0.1), 0.0, Held.of("small")), [0.2, -0.1, 0.004 + 0.0125])
+
+
+def test_far_block_falls_back_to_a_tilted_grasp_with_the_seed_staging_point():
+    b = blk("red", "large", 0.0, 0.43)  # beyond vertical reach
+    plan = plan_pickup(M, b, "seed")
+    assert_plan_sane(plan)
+    assert -math.pi / 2 < plan.psi < 0
+    app = fk(M, plan[plan.names.index("approach")].q)[:3, 3]
+    g = grasp_point(b)
+    t1, psi = math.atan2(-g[0], g[1]), plan.psi
+    # seed: stage = block + 0.1 (cos(-psi) sin(t1), -cos(-psi) cos(t1), sin(-psi))
+    stage = g + plan.approach_offset * np.array([math.cos(-psi) * math.sin(t1), -math.cos(-psi) * math.cos(t1),
+                                                 math.sin(-psi)])
+    np.testing.assert_allclose(app, stage, atol=1e-9)
+
+
+def test_unreachable_block_raises_with_a_reason():
+    with pytest.raises(Unreachable) as err:
+        plan_pickup(M, blk("red", "large", 0.0, 0.70), "adaptive")
+    msg = str(err.value)
+    assert "pick up the large red block" in msg and "out of reach" in msg and "psi -90" in msg
+    with pytest.raises(Unreachable, match="place"):
+        plan_place(M, (0.45, 0.45), 0.0, 0.0, "seed", held="large")
+
+
+def test_adaptive_hops_over_a_tall_stack_in_the_way():
+    # a 4-high stack right between the home pose's gripper and a low target behind it
+    start = np.zeros(5)
+    target = blk("red", "small", 0.0, 0.16)
+    tower = [blk(c, "large", 0.0, 0.26, level=k) for k, c in enumerate(["orange", "yellow", "green", "blue"])]
+    seed = plan_pickup(M, target, "seed", obstacles=tower, start_q=start)
+    adap = plan_pickup(M, target, "adaptive", obstacles=tower, start_q=start)
+    assert check_plan(M, adap, tower) == []
+    assert check_plan(M, seed, tower) == []
+    # the direct route would sweep through the tower, so adaptive added a hop
+    assert any(n in adap.names for n in ("hover", "rise")), adap.notes
+    clear = plan_pickup(M, target, "adaptive", obstacles=[], start_q=start)
+    assert "hover" not in clear.names
+
+
+def test_a_neighbour_turns_the_fingers_or_blocks():
+    # neighbour 45 mm away along x: the fingers must open along y, not x
+    target = blk("red", "large", 0.0, 0.25)
+    nb = [blk("green", "large", 0.045, 0.25), blk("blue", "large", -0.045, 0.25)]
+    plan = plan_pickup(M, target, "adaptive", obstacles=nb)
+    T = fk(M, plan[plan.names.index("grasp")].q)
+    finger = np.array([T[0, 0], T[1, 0]])
+    assert abs(finger[0]) < 1e-6  # finger axis along y
+    # boxed in on all four sides at 45 mm: no finger orientation fits
+    box = nb + [blk("blue", "large", 0.0, 0.295), blk("violet", "large", 0.0, 0.205)]
+    with pytest.raises(Unreachable, match="hit"):
+        plan_pickup(M, target, "adaptive", obstacles=box)
+
+
+def test_plans_are_deterministic():
+    a = plan_pickup(M, BLOCKS[1], "adaptive", obstacles=BLOCKS)
+    b = plan_pickup(M, BLOCKS[1], "adaptive", obstacles=BLOCKS)
+    assert a.names == b.names and all(np.array_equal(x.q, y.q) for x, y in zip(a, b))
+
+
+def test_params_override():
+    plan = plan_pickup(M, BLOCKS[0], "seed", params={"hover_height": 0.25})
+    np.testing.assert_allclose(fk(M, plan[1].q)[2, 3], 0.25, atol=1e-9)
+    with pytest.raises(ValueError):
+        plan_pickup(M, BLOCKS[0], "fast")
+    assert ADAPTIVE.approach_offset < SEED.approach_offset
