@@ -23,6 +23,7 @@ COMMAND_MODULES = [
     "armbt.commands.trace_cmd",
     "armbt.commands.tree_cmd",
     "armbt.commands.vision_cmd",
+    "armbt.commands.rx200_cmd",
 ]
 
 

@@ -1,0 +1,165 @@
+"""The real arm from the command line: ``armbt emulate``, ``armbt arm info|reboot``, ``armbt teach``,
+``armbt repeat`` (and, registered from here, ``armbt fk-error``)."""
+
+from __future__ import annotations
+
+import sys
+
+from ..errors import ArmbtError, UsageError
+
+
+def _add_port(parser, required: bool = True) -> None:
+    parser.add_argument("--port", required=required, metavar="PORT",
+                        help="serial device of the U2D2 (e.g. /dev/ttyUSB0) or the path `armbt emulate` prints")
+    parser.add_argument("--calibration", metavar="FILE", help="servo calibration YAML (default: the shipped RX200 one)")
+
+
+def register(sub) -> None:
+    emulate = sub.add_parser(
+        "emulate", help="run an emulated RX200 servo bus on a pseudo-terminal",
+        description="Seven Dynamixel X-series servos (IDs 1-7, shadow shoulder, PWM gripper) answering Protocol 2.0 "
+                    "on a pty, for trying the rx200 backend without an arm. Prints the device path; Ctrl-C stops.")
+    emulate.add_argument("--link", metavar="PATH", help="also make PATH a symlink to the pty (e.g. /tmp/ttyRX200)")
+    emulate.set_defaults(func=_emulate)
+
+    arm = sub.add_parser("arm", help="inspect or reset the real arm's servos",
+                         description="Servo-level maintenance of an RX200 bus.")
+    arm_sub = arm.add_subparsers(dest="arm_command", metavar="ACTION")
+    info = arm_sub.add_parser("info", help="ping every servo and show model, mode, torque, errors, position")
+    _add_port(info)
+    info.set_defaults(func=_info)
+    reboot = arm_sub.add_parser("reboot", help="reboot servos to clear a latched hardware error",
+                                description="Reboot servo ID (default: every servo reporting a hardware error). "
+                                            "Its torque comes back off.")
+    reboot.add_argument("id", nargs="?", type=int, help="servo ID (1-7)")
+    _add_port(reboot)
+    reboot.set_defaults(func=_reboot)
+    arm.set_defaults(func=lambda args: (arm.print_help(), 2)[1])
+
+    teach = sub.add_parser(
+        "teach", help="record a teach-and-repeat sequence by moving the limp arm by hand",
+        description="Torque off; at each pose press Enter to record joint angles and gripper state; "
+                    "'g' + Enter toggles the gripper; 'q' + Enter saves. (Sim: build a recording from "
+                    "targets with --from-targets, no arm needed.)")
+    teach.add_argument("--out", required=True, metavar="FILE", help="recording to write (YAML)")
+    _add_port(teach, required=False)
+    teach.add_argument("--from-targets", metavar="FILE",
+                       help="YAML list of {xyz: [x, y, z] m | q: [...], gripper: open|closed}: solve IK instead of teaching")
+    teach.set_defaults(func=_teach)
+
+    repeat = sub.add_parser(
+        "repeat", help="play back a teach recording (move time = max|dq|/(pi/5), accel = move/4)",
+        description="Play a recording made by `armbt teach` on the real arm (--port) or the sim (--backend sim).")
+    repeat.add_argument("file", help="recording YAML")
+    repeat.add_argument("--cycles", type=int, default=1, help="passes over the recording (default 1)")
+    repeat.add_argument("--backend", default="rx200", choices=["rx200", "sim"], help="default rx200")
+    _add_port(repeat, required=False)
+    repeat.add_argument("--scene", default=None, help="sim only: scene name or YAML (default: empty board)")
+    repeat.add_argument("--on-fault", choices=["hold", "torque-off"], default="hold",
+                        help="rx200: what a driver fault does to the arm (default hold)")
+    repeat.set_defaults(func=_repeat)
+
+    from . import fk_error_cmd
+
+    fk_error_cmd.register(sub)
+
+
+def _emulate(args) -> int:
+    from ..drivers.dynamixel_emulator import main_loop
+
+    return main_loop(args.link)
+
+
+def _info(args) -> int:
+    from ..drivers.rx200 import bus_info, check_latency_timer
+
+    rows = bus_info(args.port, args.calibration)
+    print(f"{'id':>2} {'name':<16} {'model':<11} {'fw':>3} {'mode':>4} {'drive':>5} {'torque':>6} "
+          f"{'hw error':<20} {'ticks':>6} {'V':>5} {'C':>3}")
+    from ..drivers.rx200 import describe_hardware_error
+
+    bad = 0
+    for r in rows:
+        if r["model"] is None:
+            print(f"{r['id']:>2} {r['name']:<16} NO ANSWER (expected {r['expected']})")
+            bad += 1
+            continue
+        flag = "" if r["model_name"] == r["expected"] else f" (expected {r['expected']})"
+        err = describe_hardware_error(r["hardware_error"]) if r["hardware_error"] else "-"
+        bad += bool(flag) or bool(r["hardware_error"])
+        print(f"{r['id']:>2} {r['name']:<16} {r['model_name']:<11} {r['firmware']:>3} {r['operating_mode']:>4} "
+              f"{r['drive_mode']:>5} {'on' if r['torque'] else 'off':>6} {err:<20} {r['position']:>6} "
+              f"{r['voltage']:>5.1f} {r['temperature']:>3}{flag}")
+    warning = check_latency_timer(args.port)
+    if warning:
+        print(f"warning: {warning}")
+    return 1 if bad else 0
+
+
+def _reboot(args) -> int:
+    from ..drivers.rx200 import reboot_servos
+
+    done = reboot_servos(args.port, [args.id] if args.id is not None else None, args.calibration)
+    print(f"rebooted servo(s) {', '.join(map(str, done))}" if done else "no servo reports a hardware error")
+    return 0
+
+
+def _teach(args) -> int:
+    from ..teach import Recording, recording_from_targets, teach_session
+
+    if args.from_targets:
+        import yaml
+
+        from ..model import ArmModel
+
+        try:
+            targets = yaml.safe_load(open(args.from_targets).read())
+        except OSError as error:
+            raise ArmbtError(f"cannot read {args.from_targets}: {error.strerror}") from None
+        if isinstance(targets, dict):
+            targets = targets.get("targets", [])
+        rec = recording_from_targets(ArmModel.rx200(), targets)
+        rec.save(args.out)
+        print(f"wrote {len(rec.waypoints)} waypoints to {args.out}")
+        return 0
+    if not args.port:
+        raise UsageError("teach needs --port (hands on the real arm) or --from-targets FILE")
+    from ..drivers.rx200 import RX200Arm
+
+    arm = RX200Arm(args.port, calibration=args.calibration)
+    try:
+        def read_key() -> str:
+            line = sys.stdin.readline()
+            return "q" if line == "" else line  # EOF saves
+        teach_session(arm, read_key, args.out)
+    finally:
+        arm.close()
+    Recording.load(args.out)
+    return 0
+
+
+def _repeat(args) -> int:
+    from ..drivers import open_backend
+    from ..teach import Recording, play
+
+    if args.cycles < 1:
+        raise UsageError("--cycles must be at least 1")
+    rec = Recording.load(args.file)
+    if args.backend == "rx200":
+        backend = open_backend("rx200", port=args.port, calibration=args.calibration, on_fault=args.on_fault)
+    else:
+        # --- sim playback hook: the PyBullet twin's backend (armbt.drivers.sim) ---
+        backend = open_backend("sim", scene=args.scene, camera=False)
+    try:
+        def show(cycle, step):
+            what = f"move to #{step.index}" if step.kind == "move" else f"gripper {step.gripper}"
+            print(f"cycle {cycle + 1}/{args.cycles}: {what}", flush=True)
+        summary = play(backend, rec, args.cycles, on_step=show)
+    except KeyboardInterrupt:
+        print("armbt repeat: interrupted: arm halted and holding", file=sys.stderr)
+        return 130
+    finally:
+        backend.close()
+    print(f"done: {summary['cycles']} cycle(s), {summary['moves']} moves, {summary['gripper_actions']} gripper "
+          f"actions, {summary['seconds']:.1f} s")
+    return 0
