@@ -385,7 +385,7 @@ class Tracer:
 
     enabled = True
 
-    def __init__(self, path: str | Path | None = None, viewer: bool = False, *, batch_ticks: int = 25,
+    def __init__(self, path: str | Path | None = None, viewer: bool = False, *, batch_ticks: int = 50,
                  flush_seconds: float = 1.0, blocks_every: int = 5, images: bool = True, depth: bool = True, jpeg_quality: int = 80,
                  application_id: str = "armbt", recording_name: str | None = None, recording: Any = None,
                  spawn_options: dict | None = None):
@@ -415,7 +415,7 @@ class Tracer:
         self._skill_colors: dict[str, int] = {}
         self._clear_buffers()
         self._path_piece = 0
-        self._path_tail: tuple[np.ndarray, int] | None = None  # last point and its colour (joins pieces)
+        self._path_tail: np.ndarray | None = None  # last point of the path (joins pieces)
         self._last_flush = time.monotonic()
         self._tick: int | None = None
         self._time: float | None = None
@@ -580,6 +580,16 @@ class Tracer:
                 self.rec.send_blueprint(self.default_blueprint(tree.name), make_active=True, make_default=True)
             except Exception:  # pragma: no cover - blueprint is cosmetic
                 pass
+        self._joint_frames = {}
+        for j in tree.joints():
+            try:
+                zero = j._inner.compute_transform(0.0, clamp=False)
+                self._joint_frames[j.name] = (zero["parent_frame"], zero["child_frame"],
+                                              np.asarray(zero["quaternion_xyzw"], float),
+                                              np.asarray(zero["translation"], float))
+            except Exception:
+                self._joint_frames[j.name] = (j.parent_link, j.child_link, _rpy_quat(j.origin_rpy),
+                                              np.asarray(j.origin_xyz, float))
         joints = {j.name: j for j in tree.joints()}
         movable = [j for j in tree.joints() if j.joint_type in ("revolute", "continuous")]
         for i, name in enumerate(model.joint_names):
@@ -754,42 +764,63 @@ class Tracer:
         model = self._model
         if model is None or Q.shape[1] != 5:
             return
-        skel = skeleton_batch(model, Q)  # (N, 7, 3)
-        ee = skel[:, -1, :]
-        rec.send_columns("world/ee", indexes=idx, columns=rr.Points3D.columns(positions=ee))
         if self._urdf is not None:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                for i, joint, scale in self._urdf_joints:
-                    values = (Q[:, i] if i >= 0 else np.nan_to_num(grip) * scale).tolist()
-                    cols = joint.compute_transform_columns(values, clamp=False)
-                    rec.send_columns(f"transforms/{_segment(joint.name)}", indexes=idx, columns=cols)
+            from .kinematics import fk_batch
+
+            ee = fk_batch(model, Q)[:, :3, 3]
+        else:
+            skel = skeleton_batch(model, Q)  # (N, 6, 3)
+            ee = skel[:, -1, :]
+        rec.send_columns("world/ee", indexes=idx, columns=rr.Points3D.columns(positions=ee))
+        if self._urdf is not None and self._urdf_joints:
+            # all joints in one call: rows joint-major, the time columns tiled per joint
+            quats, trans, parents, childs = [], [], [], []
+            for i, joint, scale in self._urdf_joints:
+                values = Q[:, i] if i >= 0 else np.nan_to_num(grip) * scale
+                parent, child, q0, t0 = self._joint_frames[joint.name]
+                axis = np.asarray(joint.axis, dtype=float)
+                if joint.joint_type == "prismatic":
+                    quats.append(np.broadcast_to(q0, (len(values), 4)))
+                    trans.append(t0[None] + np.outer(values, _quat_rotate(q0, axis)))
+                else:
+                    half = 0.5 * values
+                    qa = np.column_stack([np.outer(np.sin(half), axis), np.cos(half)])
+                    quats.append(_quat_mul(q0, qa))
+                    trans.append(np.broadcast_to(t0, (len(values), 3)))
+                parents += [parent] * len(values)
+                childs += [child] * len(values)
+            k = len(self._urdf_joints)
+            rec.send_columns("transforms", indexes=[
+                rr.TimeColumn(TIMELINE_TICK, sequence=np.tile(ticks, k)),
+                rr.TimeColumn(TIMELINE_TIME, duration=np.tile(times, k))],
+                columns=rr.Transform3D.columns(translation=np.vstack(trans), quaternion=np.vstack(quats),
+                                               parent_frame=parents, child_frame=childs))
         else:
             rec.send_columns("world/arm", indexes=idx, columns=rr.LineStrips3D.columns(
                 strips=list(skel)).partition(np.ones(len(ticks), dtype=np.int64)))
         self._log_path(ticks, times, ee, skills)
 
     def _log_path(self, ticks: np.ndarray, times: np.ndarray, ee: np.ndarray, skills: list[str]) -> None:
-        """EE path pieces: one strip per run of ticks under the same skill, each its own entity
-        (logged at its last tick, so scrubbing shows the path up to then)."""
+        """One EE-path piece per batch (its own entity, logged at the batch's last tick, so scrubbing
+        shows the path up to then): a strip per run of ticks under the same skill, in its colour."""
         rr = self._rr
-        start = 0
-        n = len(ticks)
+        strips, colors, labels = [], [], []
+        start, n = 0, len(ticks)
         for k in range(1, n + 1):
             if k < n and skills[k] == skills[start]:
                 continue
             pts = ee[start:k]
-            color = self._skill_color(skills[start])
-            if self._path_tail is not None:  # join to the previous piece so the path has no gaps
-                pts = np.vstack([self._path_tail[0][None], pts])
-            self._set_time(int(ticks[k - 1]), float(times[k - 1]))
-            self.rec.log(f"world/ee_path/{self._path_piece:05d}", rr.LineStrips3D(
-                [pts], colors=np.array([color], dtype=np.uint32), radii=0.002,
-                labels=[skills[start] or "idle"]))
-            self._path_piece += 1
-            self._path_tail = (ee[k - 1].copy(), color)
+            if self._path_tail is not None:  # join to the previous strip so the path has no gaps
+                pts = np.vstack([self._path_tail[None], pts])
+            strips.append(pts)
+            colors.append(self._skill_color(skills[start]))
+            labels.append(skills[start] or "idle")
+            self._path_tail = ee[k - 1].copy()
             start = k
-        # restore the current tick's time for whoever logs next
+        self._set_time(int(ticks[-1]), float(times[-1]))
+        self.rec.log(f"world/ee_path/{self._path_piece:05d}", rr.LineStrips3D(
+            strips, colors=np.array(colors, dtype=np.uint32), radii=0.002, labels=labels))
+        self._path_piece += 1
         if self._tick is not None and self._time is not None:
             self._set_time(self._tick, self._time)
 
@@ -1118,3 +1149,27 @@ def add_trace_arguments(parser: Any) -> None:
 def tracer_from_args(args: Any, **options: Any) -> "Tracer | NullTracer":
     """:func:`open_tracer` from parsed ``--trace``/``--viewer`` arguments."""
     return open_tracer(getattr(args, "trace", None), viewer=bool(getattr(args, "viewer", False)), **options)
+
+
+def _rpy_quat(rpy) -> np.ndarray:
+    """URDF origin rpy (fixed axes x, y, z) -> quaternion xyzw."""
+    r, p, y = (0.5 * float(v) for v in rpy)
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return np.array([sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
+                     cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy])
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a (4,) xyzw times b (N, 4) xyzw -> (N, 4)."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
+    return np.column_stack([aw * bx + ax * bw + ay * bz - az * by,
+                            aw * by - ax * bz + ay * bw + az * bx,
+                            aw * bz + ax * by - ay * bx + az * bw,
+                            aw * bw - ax * bx - ay * by - az * bz])
+
+
+def _quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    x, y, z, w = q
+    u = np.array([x, y, z])
+    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)

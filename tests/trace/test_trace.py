@@ -56,8 +56,8 @@ def test_ee_path_ends_at_the_place_pose_and_is_coloured_by_skill(tmp_path, backe
     colors = set()
     for e in rec.entities():
         if e.startswith("/world/ee_path/"):
-            labels.update(r.value[0] for r in rec.rows(e, "LineStrips3D:labels"))
-            colors.update(r.value[0] for r in rec.rows(e, "LineStrips3D:colors"))
+            labels.update(v for r in rec.rows(e, "LineStrips3D:labels") for v in r.value)
+            colors.update(v for r in rec.rows(e, "LineStrips3D:colors") for v in r.value)
     assert {"home", "pickup", "place"} <= labels
     assert len(colors) >= 3
 
@@ -106,7 +106,9 @@ def test_urdf_arm_is_logged_and_animated(tmp_path, backend):
     tracer.close()
     rec = load(path)
     assert any(e.startswith("/robot/") and "visual_geometries" in e for e in rec.entities())
-    waist = [r for r in rec.rows("transforms/waist", "Transform3D:quaternion") if r.tick is not None]
+    rows = rec.rows("transforms", "Transform3D:quaternion")
+    frames = rec.rows("transforms", "Transform3D:child_frame")
+    waist = [r for r, f in zip(rows, frames) if r.tick is not None and f.value == ["shoulder_link"]]
     assert len(waist) == ticks
     # the waist turned to Q_PLACE[0] about +z: quaternion z/w = tan(angle/2)
     x, y, z, w = waist[-1].value[0]

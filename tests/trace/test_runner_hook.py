@@ -1,0 +1,60 @@
+"""The tracer wired into the real runner through its hooks (``hooks_for`` / ``TraceHook``)."""
+
+from __future__ import annotations
+
+import textwrap
+
+import numpy as np
+import pytest
+
+from armbt.bt import Param, Skill, Status, run_tree, skill
+from armbt.trace import hooks_for, open_tracer
+from armbt.trace_read import load, summarize
+
+
+@skill("trace_test_move")
+class TraceTestMove(Skill):
+    """Move the waist to an angle over a duration (test skill for the tracer)."""
+
+    params = [Param("waist", "float", unit="rad", default=0.5, doc="target waist angle"),
+              Param("seconds", "float", unit="s", default=0.2, doc="move duration")]
+
+    def initialise(self):
+        super().initialise()
+        target = np.zeros(5)
+        target[0] = self.params["waist"]
+        self.arm.move_to(target, self.params["seconds"])
+
+    def update(self):
+        return Status.RUNNING if self.arm.is_moving() else Status.SUCCESS
+
+
+def test_run_tree_with_trace_hook(tmp_path, backend):
+    tree = tmp_path / "t.yaml"
+    tree.write_text(textwrap.dedent("""
+        tree: traced
+        root:
+          sequence:
+            - trace_test_move: {waist: 0.7, seconds: 0.3}
+            - failure: {reason: "nothing left to place"}
+        """))
+    path = tmp_path / "run.rrd"
+    tracer = open_tracer(path)
+    summary = run_tree(str(tree), backend, rate=50.0, hooks=hooks_for(tracer), handle_sigint=False)
+    assert summary["status"] == "FAILURE"
+    assert tracer.closed  # on_end closed it
+    rec = load(path)
+    info = summarize(path)
+    assert info.tree == "traced" and info.ticks == summary["ticks"]
+    assert info.result == {**info.result, "result": "FAILURE", "reason": "tree failed"}
+    t, times, q = rec.scalars("arm/joints")
+    assert list(t) == list(range(summary["ticks"]))
+    assert q[-1, 0] == pytest.approx(0.7)
+    assert times[-1] == pytest.approx(summary["robot_seconds"])
+    move = [n for n in info.nodes if n.endswith("trace_test_move") or "move" in n]
+    assert move, info.nodes
+    states = [s for _, s in rec.states(move[0])]
+    assert "RUNNING" in states and states[states.index("RUNNING") + 1] == "SUCCESS"
+    assert any("nothing left to place" in line for _, line in info.failures)
+    # the URDF the sim generates from the model was logged and animated
+    assert any(r.tick is not None for r in rec.rows("transforms", "Transform3D:quaternion"))
