@@ -1,0 +1,156 @@
+"""Block selection and slot planning: filters, orders, every layout, determinism, reachability."""
+
+import math
+
+import numpy as np
+import pytest
+
+from armbt.model import ArmModel
+from armbt.planning.layout import (COLOURS, NoSlot, as_block, filter_blocks, find_free_spot, footprint_distance,
+                                   is_top, plan_slot, select_block, stack_parents, unstack_targets,
+                                   vertical_place_ok)
+from armbt.planning.recipes import plan_place
+from armbt.scoring import score
+from armbt.vision.tags import BOARD_TAGS
+
+M = ArmModel.rx200()
+E = {"large": 0.038, "small": 0.025}
+
+
+def blk(colour, size, x, y, level=0, yaw=0.0, below=0.0, id=None):
+    return {"colour": colour, "size": size, "position": [x, y, below + E[size]], "yaw": yaw, "level": level,
+            "id": id}
+
+
+SCENE = [blk("red", "large", 0.10, 0.25), blk("blue", "small", -0.05, 0.15), blk("green", "large", 0.0, 0.30),
+         blk("orange", "small", 0.0, 0.30, level=1, below=0.038), blk("violet", "large", 0.2, -0.12)]
+
+
+def test_select_filters_and_orders():
+    b = select_block(SCENE, {"region": "positive_half"}, "distance")
+    assert b.colour == "blue"
+    assert select_block(SCENE, {"half_plane": "negative"}).colour == "violet"
+    assert select_block(SCENE, {"size": "large", "region": "positive_half"}).colour == "red"
+    assert select_block(SCENE, {"colour": ["green", "orange"]}).colour == "orange"  # green is covered
+    assert select_block(SCENE, {"colour": "green", "top": False}).colour == "green"
+    assert select_block(SCENE, {"level": 1}).colour == "orange"
+    assert select_block(SCENE, {"colour": "pink"}) is None
+    assert [b.colour for b in filter_blocks(SCENE, {"top": False}, "rainbow")] == [
+        "red", "orange", "green", "blue", "violet"]
+    assert [b.size for b in filter_blocks(SCENE, {}, "size")][:2] == ["large", "large"]
+    assert select_block(SCENE, {"region": {"x": [0.05, 0.5], "y": [0, 1]}}).colour == "red"
+
+
+def test_stack_geometry():
+    parents = stack_parents(SCENE)
+    assert parents[3] == 2 and parents[2] is None
+    assert not is_top(SCENE, 2) and is_top(SCENE, 3)
+    assert [b.colour for b in unstack_targets(SCENE)] == ["orange"]
+
+
+def test_footprint_distance():
+    assert footprint_distance((0, 0), 0.038, 0, (0.05, 0), 0.038, 0) == pytest.approx(0.012)
+    assert footprint_distance((0, 0), 0.038, 0, (0.03, 0), 0.038, 0) == 0.0
+    # a 45-degree square reaches further along x
+    assert footprint_distance((0, 0), 0.038, math.pi / 4, (0.05, 0), 0.038, 0) == pytest.approx(
+        0.05 - 0.019 - 0.019 * math.sqrt(2))
+
+
+def _sort_all(blocks):
+    """Sort every positive-half block by size with plan_slot, as event 1 would."""
+    board = [dict(b) for b in blocks]
+    slots = []
+    for _ in range(len(board)):
+        b = select_block(board, {"region": "positive_half"}, "distance")
+        if b is None:
+            break
+        slot = plan_slot(b, {"by_size": {}}, board, model=M)
+        slots.append(slot)
+        for d in board:
+            if d["id"] == b.id:
+                d["position"] = list(slot.position)
+    return board, slots
+
+
+def test_by_size_slots_are_free_reachable_and_score_full():
+    blocks = [blk(c, s, x, y, id=i) for i, (c, s, x, y) in enumerate([
+        ("red", "large", 0.1, 0.2), ("green", "small", -0.1, 0.2), ("blue", "large", 0.0, 0.3),
+        ("yellow", "small", 0.2, 0.25), ("orange", "large", -0.2, 0.25), ("violet", "small", 0.05, 0.35),
+        ("red", "small", -0.25, 0.1), ("blue", "large", 0.25, 0.1), ("green", "large", -0.3, 0.3)])]
+    final, slots = _sort_all(blocks)
+    for b, s in zip(final, slots):
+        pass
+    for i, a in enumerate(final):
+        bb = as_block(a)
+        assert bb.position[1] + bb.edge / 2 < 0
+        assert (bb.position[0] < 0) == (bb.size == "small")
+        for j, o in enumerate(final[:i]):
+            oo = as_block(o)
+            assert footprint_distance(bb.xy, bb.edge, 0, oo.xy, oo.edge, 0) >= 0.02 - 1e-9
+        for t in BOARD_TAGS.values():
+            assert footprint_distance(bb.xy, bb.edge, 0, t, 0.025, 0) > 0
+        assert vertical_place_ok(M, bb.xy, 0.0, bb.edge)
+    result = score("event1", final, blocks)
+    assert result.success and result.score == 9 * 30
+    # determinism: same inputs, same slots
+    _, again = _sort_all(blocks)
+    assert again == slots
+
+
+def test_stack_on_tags_builds_three_high_and_scores_full():
+    blocks = [blk(c, s, x, y, id=i) for i, (c, s, x, y) in enumerate([
+        ("red", "large", 0.0, 0.1), ("green", "large", 0.1, 0.15), ("blue", "large", -0.1, 0.2),
+        ("red", "small", 0.05, 0.25), ("green", "small", -0.15, 0.1), ("blue", "small", 0.15, 0.2)])]
+    board = [dict(b) for b in blocks]
+    for b in filter_blocks(board, {}, "size"):  # large first: never large on small
+        slot = plan_slot(b, {"stack_on_tags": {"height": 3}}, board, model=M)
+        # a real place plan exists there
+        plan_place(M, slot, held=b.size, obstacles=board, strategy="adaptive")
+        for d in board:
+            if d["id"] == b.id:
+                d["position"] = list(slot.position)
+    result = score("event2", board, blocks)
+    assert result.success and result.score == 180, result.breakdown
+    tags_used = {min(BOARD_TAGS, key=lambda t: math.dist(BOARD_TAGS[t], d["position"][:2])) for d in board}
+    assert tags_used == {1, 2}  # the two nearest tags
+
+
+@pytest.mark.parametrize("layout, event", [("rainbow_lines", "event3"), ("rainbow_stacks", "event4")])
+def test_rainbow_layouts_score_full(layout, event):
+    blocks = []
+    for k, c in enumerate(COLOURS):
+        blocks.append(blk(c, "large", -0.25 + 0.09 * k, 0.22, id=f"L{c}"))
+        blocks.append(blk(c, "small", -0.25 + 0.09 * k, 0.33, id=f"S{c}"))
+    board = [dict(b) for b in blocks]
+    for b in filter_blocks(board, {}, "rainbow"):
+        slot = plan_slot(b, layout, board, model=M)
+        plan_place(M, slot, held=b.size, obstacles=[d for d in board if d["id"] != b.id], strategy="adaptive")
+        for d in board:
+            if d["id"] == b.id:
+                d["position"] = list(slot.position)
+    result = score(event, board, blocks)
+    assert result.success, [e for e in result.breakdown if e.points < e.max_points]
+
+
+def test_rainbow_stack_refuses_out_of_order():
+    board = [blk("green", "large", 0.14, -0.11)]
+    with pytest.raises(NoSlot, match="rainbow stack"):
+        plan_slot(blk("red", "large", 0.1, 0.3), "rainbow_stacks", board, model=M)
+    slot = plan_slot(blk("blue", "large", 0.1, 0.3), "rainbow_stacks", board, model=M)
+    assert slot.support_height == pytest.approx(0.038) and slot.level == 1
+
+
+def test_free_spot_is_near_and_clear():
+    stack = [blk("red", "large", 0.1, 0.25, id=0), blk("blue", "large", 0.1, 0.25, level=1, below=0.038, id=1)]
+    spot = find_free_spot(stack[1], stack, model=M)
+    assert spot.support_height == 0.0
+    assert footprint_distance(spot.xy, 0.038, 0, (0.1, 0.25), 0.038, 0) >= 0.02
+    assert math.dist(spot.xy, (0.1, 0.25)) <= 0.038 + 0.02 + 0.025 + 1e-9  # next grid step out
+    assert find_free_spot(stack[1], stack, model=M) == spot
+
+
+def test_no_slot_reasons():
+    with pytest.raises(NoSlot, match="out of reach"):
+        plan_slot(blk("red", "large", 0, 0.3), {"rainbow_lines": {"large": {"origin": [0.45, -0.1]}}}, [], model=M)
+    with pytest.raises(NoSlot, match="taken"):
+        plan_slot(blk("red", "large", 0, 0.3), "rainbow_lines", [blk("blue", "small", 0.09, -0.105)], model=M)
