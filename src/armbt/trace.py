@@ -722,13 +722,8 @@ class Tracer:
                 [n.path for n in nodes],
                 colors=np.array([STATUS_COLORS.get(s or "INVALID", STATUS_COLORS["INVALID"]) for s in last],
                                 dtype=np.uint32)))
-        if texts:  # one row per line, all at this tick, in one call
-            k = len(texts)
-            self.rec.send_columns(
-                "log/tree",
-                indexes=[rr.TimeColumn(TIMELINE_TICK, sequence=np.full(k, int(tick), dtype=np.int64)),
-                         rr.TimeColumn(TIMELINE_TIME, duration=np.full(k, float(robot_time)))],
-                columns=rr.TextLog.columns(text=[t for t, _ in texts], level=[lv for _, lv in texts]))
+        for text, level in texts:  # buffered: sent with the batch (one call), or at flush/close
+            self._buf_text.append((int(tick), float(robot_time), text, level))
         return running_kind
 
     def _clear_buffers(self) -> None:
@@ -737,6 +732,7 @@ class Tracer:
         self._buf_q: list[np.ndarray] = []
         self._buf_grip: list[float] = []
         self._buf_skill: list[str] = []
+        self._buf_text: list[tuple] = getattr(self, "_buf_text", [])
 
     def _skill_color(self, kind: str) -> int:
         if not kind:
@@ -747,7 +743,19 @@ class Tracer:
             self._skill_colors[kind] = color
         return color
 
+    def _send_text(self) -> None:
+        if not self._buf_text:
+            return
+        rr = self._rr
+        rows, self._buf_text = self._buf_text, []
+        self.rec.send_columns(
+            "log/tree",
+            indexes=[rr.TimeColumn(TIMELINE_TICK, sequence=np.array([r[0] for r in rows], dtype=np.int64)),
+                     rr.TimeColumn(TIMELINE_TIME, duration=np.array([r[1] for r in rows]))],
+            columns=rr.TextLog.columns(text=[r[2] for r in rows], level=[r[3] for r in rows]))
+
     def _send_buffers(self) -> None:
+        self._send_text()
         if not self._buf_tick:
             return
         rr = self._rr
