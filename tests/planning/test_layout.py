@@ -78,8 +78,6 @@ def test_by_size_slots_are_free_reachable_and_score_full():
         ("yellow", "small", 0.2, 0.25), ("orange", "large", -0.2, 0.25), ("violet", "small", 0.05, 0.35),
         ("red", "small", -0.25, 0.1), ("blue", "large", 0.25, 0.1), ("green", "large", -0.3, 0.3)])]
     final, slots = _sort_all(blocks)
-    for b, s in zip(final, slots):
-        pass
     for i, a in enumerate(final):
         bb = as_block(a)
         assert bb.position[1] + bb.edge / 2 < 0

@@ -69,7 +69,7 @@ def test_seed_pickup_follows_the_recipe():
     # rotate turns the waist only, toward the block
     np.testing.assert_allclose(plan[0].q[1:], plan.start_q[1:])
     assert plan[0].q[0] == pytest.approx(math.atan2(-0.10, 0.25))
-    hover = fk(M, plan["hover" and 1].q)[:3, 3]
+    hover = fk(M, plan[1].q)[:3, 3]
     np.testing.assert_allclose(hover, [0.10, 0.25, SEED.hover_height], atol=1e-9)
     app = fk(M, plan[2].q)[:3, 3]
     np.testing.assert_allclose(app, grasp_point(BLOCKS[0]) + [0, 0, SEED.approach_offset], atol=1e-9)
