@@ -236,6 +236,7 @@ class SimWorld:
                                   [1, 0, 0], [0, 0, 0], [0, 0, 0], physicsClientId=cid)
         p.changeConstraint(gear, gearRatio=-1, erp=0.0, maxForce=100, physicsClientId=cid)
         self.gear = gear
+        p.changeDynamics(self.arm, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING, physicsClientId=cid)
         for j in self.joint_ids + self.finger_ids:
             p.changeDynamics(self.arm, j, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
                              physicsClientId=cid)
@@ -270,8 +271,10 @@ class SimWorld:
         edge = sc.SIZES[spec.size]
         body = p.createMultiBody(sc.MASSES[spec.size], col, vis, basePosition=[x, y, z_bottom + edge / 2],
                                  baseOrientation=p.getQuaternionFromEuler([0, 0, spec.yaw]), physicsClientId=cid)
+        # resting blocks may sleep (bullet skips sleeping islands; contact wakes them): 2x faster, deterministic
         p.changeDynamics(body, -1, lateralFriction=FRICTION, spinningFriction=0.001, rollingFriction=0.0,
-                         frictionAnchor=0, physicsClientId=cid)
+                         frictionAnchor=0, activationState=p.ACTIVATION_STATE_ENABLE_SLEEPING,
+                         physicsClientId=cid)
         self._body_to_block[body] = len(self.blocks_meta)
         self.blocks_meta.append((body, spec.colour, spec.size, edge))
         return len(self.blocks_meta) - 1
@@ -311,7 +314,8 @@ class SimWorld:
             raise ArmbtError(f"unknown distractor kind {spec.kind!r}")
         body = p.createMultiBody(mass, col, vis, basePosition=[spec.x, spec.y, z],
                                  baseOrientation=p.getQuaternionFromEuler([0, 0, spec.yaw]), physicsClientId=cid)
-        p.changeDynamics(body, -1, lateralFriction=FRICTION, physicsClientId=cid)
+        p.changeDynamics(body, -1, lateralFriction=FRICTION, activationState=p.ACTIVATION_STATE_ENABLE_SLEEPING,
+                         physicsClientId=cid)
         self.distractors_meta.append((body, spec.kind, spec.colour, spec.height))
 
     def add_block(self, colour: str, size: str, x: float, y: float, yaw: float = 0.0) -> int:
