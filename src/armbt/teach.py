@@ -190,6 +190,7 @@ def play(backend: Backend, recording: Recording, cycles: int = 1, *, dt: float =
     arm = backend.arm
     t0 = backend.clock.now()
     moves = grips = 0
+    started = False
     try:
         grip = None
         for cycle in range(cycles):
@@ -205,19 +206,22 @@ def play(backend: Backend, recording: Recording, cycles: int = 1, *, dt: float =
                     traj = step.trajectory
                     # plan from where the arm really is (within the backend's start tolerance)
                     traj.positions[0] = arm.joint_positions()
+                    started = True
                     arm.execute(traj)
                     _wait(backend, dt, traj.duration + 5.0, f"move to waypoint {step.index}")
                     moves += 1
                 else:
+                    started = True
                     (arm.close_gripper if step.gripper == "closed" else arm.open_gripper)()
                     _wait(backend, dt, 5.0, f"gripper {step.gripper} at waypoint {step.index}")
                     grips += 1
                     grip = step.gripper
     except BaseException:
-        try:
-            arm.halt()
-        except Exception:
-            pass
+        if started:  # a refusal before the first command leaves nothing to stop
+            try:
+                arm.halt()
+            except Exception:
+                pass
         raise
     return {"cycles": cycles, "moves": moves, "gripper_actions": grips,
             "seconds": backend.clock.now() - t0}
