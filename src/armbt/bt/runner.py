@@ -214,7 +214,7 @@ def format_summary(summary: dict) -> str:
     known = {"status", "reason", "ticks", "rate", "robot_seconds", "wall_seconds", "failures", "tree"}
     for key, value in summary.items():
         if key not in known:
-            lines.append(f"{key + ':':<15}{value}")
+            lines.append(f"{key + ':':<15}{value}" if len(key) < 14 else f"{key}: {value}")
     failures = summary.get("failures") or []
     if failures:
         lines.append(f"failures:      {len(failures)}")

@@ -207,6 +207,8 @@ class Param:
         """
         if isinstance(value, Ref):
             return value
+        if value is None and self.default is None:  # an optional parameter left unset
+            return None
         t = self.type
         if t == "any" or t == "dict" and isinstance(value, dict):
             return value
@@ -306,6 +308,7 @@ class RunContext:
     clock: Clock | None = None
     failures: list = field(default_factory=list)
     tick: int = 0
+    tracer: Any = None  #: the run's tracer when tracing is on (skills log camera frames to it)
 
     def __post_init__(self) -> None:
         if self.clock is None:
@@ -427,10 +430,22 @@ class SkillInfo:
 
 
 class Registry:
-    """Skill name -> :class:`SkillInfo`. :data:`REGISTRY` is the process-wide default."""
+    """Skill name -> :class:`SkillInfo`. :data:`REGISTRY` is the process-wide default.
 
-    def __init__(self) -> None:
+    A registry made with ``builtins=True`` (the default one) imports :mod:`armbt.skills` the first time
+    it is asked for a skill, so the built-in leaves are there without an import cycle.
+    """
+
+    def __init__(self, builtins: bool = False) -> None:
         self._skills: dict[str, SkillInfo] = {}
+        self._want_builtins = builtins
+
+    @property
+    def _table(self) -> dict[str, SkillInfo]:
+        if self._want_builtins:
+            self._want_builtins = False
+            import armbt.skills  # noqa: F401  (registers the built-in skills into REGISTRY)
+        return self._skills
 
     def register(self, name: str, cls: type) -> type:
         if not isinstance(cls, type) or not issubclass(cls, Skill):
@@ -454,24 +469,24 @@ class Registry:
         return cls
 
     def get(self, name: str) -> SkillInfo | None:
-        return self._skills.get(name)
+        return self._table.get(name)
 
     def __contains__(self, name: str) -> bool:
-        return name in self._skills
+        return name in self._table
 
     def names(self) -> list[str]:
-        return sorted(self._skills)
+        return sorted(self._table)
 
     def items(self):
-        return sorted(self._skills.items())
+        return sorted(self._table.items())
 
     def copy(self) -> "Registry":
         other = Registry()
-        other._skills = dict(self._skills)
+        other._skills = dict(self._table)
         return other
 
 
-REGISTRY = Registry()
+REGISTRY = Registry(builtins=True)
 
 
 def skill(name: str, registry: Registry | None = None) -> Callable[[type], type]:

@@ -1,0 +1,73 @@
+"""``armbt run TREE``: validate a tree, then run it on the sim (default) or the real arm, scored and traced."""
+
+from __future__ import annotations
+
+import sys
+
+from ..bt import exit_code, format_summary, parse_param_overrides, write_json_summary
+from ..errors import UsageError
+from .tree_cmd import add_run_arguments, add_tree_arguments, load_skill_modules
+
+
+def register(sub) -> None:
+    run = sub.add_parser(
+        "run", help="run a tree on the sim (default) or the real arm",
+        description="Validate TREE completely, then run it: in the PyBullet twin (headless, faster than real "
+                    "time, deterministic for a scene + seed) or on an RX200 over its serial bus. Prints a "
+                    "summary with the event's score on the sim; exit 0 on success, 1 on failure, 130 on Ctrl-C.")
+    run.add_argument("tree", metavar="TREE", help="tree file (YAML)")
+    run.add_argument("--backend", choices=("sim", "rx200"), default="sim", help="where to run (default: sim)")
+    run.add_argument("--scene", metavar="NAME|FILE",
+                     help="sim scene: a generator (event1-l1 ... event4-l2, bonus) or a scene YAML "
+                          "(default: level 1 of the tree's event)")
+    run.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
+    run.add_argument("--strategy", choices=("seed", "adaptive"),
+                     help="planning strategy; sets the tree param 'strategy'")
+    run.add_argument("--gui", action="store_true", help="open the PyBullet window")
+    run.add_argument("--realtime", action="store_true", help="pace the sim to wall time")
+    run.add_argument("--port", help="serial port of the arm (rx200 backend)")
+    add_tree_arguments(run)
+    add_run_arguments(run)
+    from ..trace import add_trace_arguments
+
+    add_trace_arguments(run)
+    run.set_defaults(func=run_command)
+
+
+def tree_params(args) -> dict:
+    params = parse_param_overrides(args.param)
+    if getattr(args, "strategy", None):
+        params["strategy"] = args.strategy
+    return params
+
+
+def run_command(args) -> int:
+    from ..runs import run_trial
+    from ..trace import tracer_from_args
+
+    load_skill_modules(args.skills)
+    params = tree_params(args)
+    options = {}
+    if args.backend == "sim":
+        options.update(gui=args.gui, realtime=args.realtime)
+    else:
+        if not args.port:
+            raise UsageError("the rx200 backend needs --port (e.g. /dev/ttyUSB0)")
+        options.update(port=args.port)
+    from ..bt import load_tree
+
+    load_tree(args.tree, params)  # every problem of the tree is reported before a tracer or backend opens
+    tracer = tracer_from_args(args)
+    try:
+        summary = run_trial(args.tree, backend=args.backend, scene=args.scene, seed=args.seed, params=params,
+                            rate=args.rate, timeout=args.timeout, tracer=tracer, backend_options=options)
+    finally:
+        tracer.close()
+    print(format_summary({k: v for k, v in summary.items() if k != "score_breakdown"}))
+    for entry in summary.get("score_breakdown", [])[:10]:
+        print(f"  lost {entry['max_points'] - entry['points']} points: {entry['reason']}")
+    if args.json_summary:
+        write_json_summary(summary, args.json_summary)
+    if args.trace:
+        print(f"trace written to {args.trace} (open it with: rerun {args.trace})", file=sys.stderr)
+    return exit_code(summary) if summary.get("success", True) or summary["status"] != "SUCCESS" else 1

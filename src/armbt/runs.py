@@ -1,0 +1,115 @@
+"""One run of a tree on a backend, scored: what ``armbt run``, ``armbt eval`` and ``armbt sweep`` share.
+
+:func:`run_trial` validates the tree (before any backend exists), opens the backend, runs the tree with
+the runner, and -- on the sim -- scores the final ground-truth layout by the event's rules
+(:mod:`armbt.scoring`), adding ``score``, ``max_score``, ``success``, ``time_limit_s``, ``retries`` and
+``unintended_contacts`` (arm-block contact episodes with blocks the gripper never held) to the summary.
+The event is the scene name's prefix (``event1-l2`` -> ``event1``) or else the tree's name.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any, Iterable
+
+from .bt import load_tree, run_tree
+from .drivers import open_backend
+
+#: competition time limits in robot seconds (DOMAIN.md)
+TIME_LIMITS = {"event1": 180.0, "event2": 120.0, "event3": 600.0, "event4": 600.0, "bonus": None}
+
+
+def event_of(scene: str | None, tree_name: str | None) -> str | None:
+    for text in (scene, tree_name):
+        if text:
+            match = re.match(r"(event[1-4]|bonus)", str(text))
+            if match:
+                return match.group(1)
+    return None
+
+
+class ScoreHook:
+    """Runner hook: remembers the initial layout and which blocks were held, scores the end."""
+
+    def __init__(self, event: str | None):
+        self.event = event
+        self.initial = None
+        self.held: set[int] = set()
+
+    def on_start(self, runner) -> None:
+        world = runner.context.backend.world
+        if world is not None and hasattr(world, "ground_truth"):
+            self.initial = world.ground_truth()["blocks"]
+            world.reset_contacts()
+
+    def on_tick(self, runner) -> None:
+        world = runner.context.backend.world
+        if self.initial is not None and world.blocks_touching_arm():
+            self.held |= world.blocks_between_fingers()
+
+    def on_end(self, runner, summary: dict) -> None:
+        failures = summary.get("failures") or []
+        summary["retries"] = len(failures) if summary["status"] == "SUCCESS" else max(0, len(failures) - 1)
+        if self.event is not None:
+            summary["event"] = self.event
+            summary["time_limit_s"] = TIME_LIMITS.get(self.event)
+        world = runner.context.backend.world
+        if self.initial is None or self.event is None:
+            return
+        from .scoring import score
+
+        final = world.ground_truth()["blocks"]
+        result = score(self.event, final, self.initial)
+        summary["score"] = result.score
+        summary["max_score"] = result.max_score
+        limit = summary.get("time_limit_s")
+        in_time = limit is None or summary["robot_seconds"] <= limit
+        summary["success"] = bool(summary["status"] == "SUCCESS" and result.success and in_time)
+        summary["unintended_contacts"] = world.contacts_except(*self.held)
+        summary["score_breakdown"] = [e.to_dict() for e in result.breakdown if e.points < e.max_points]
+
+
+class ContextHook:
+    """Runner hook: hands the tracer to the skills (``context.tracer``) so they can log camera frames."""
+
+    def __init__(self, tracer):
+        self.tracer = tracer
+
+    def on_start(self, runner) -> None:
+        runner.context.tracer = self.tracer
+
+
+def run_trial(tree: str, *, backend: str = "sim", scene: str | None = None, seed: int = 0,
+              params: dict | None = None, rate: float = 20.0, timeout: float | None = None,
+              hooks: Iterable[Any] = (), tracer=None, backend_options: dict | None = None,
+              handle_sigint: bool = True) -> dict:
+    """Validate, open the backend, run, score, close. Raises TreeInvalid before opening anything."""
+    spec = load_tree(tree, params)  # validation first: a bad tree never reaches a backend
+    options = dict(backend_options or {})
+    if backend == "sim":
+        options.setdefault("scene", scene if scene is not None else _default_scene(spec.name))
+        options.setdefault("seed", seed)
+    opened = open_backend(backend, **options)
+    try:
+        event = event_of(options.get("scene") if backend == "sim" else None, spec.name)
+        all_hooks = [ScoreHook(event), *hooks]
+        if tracer is not None:
+            from .trace import hooks_for
+
+            all_hooks = [ContextHook(tracer), *all_hooks, *hooks_for(tracer)]
+        summary = run_tree(tree, opened, params=params, rate=rate, timeout=timeout, hooks=all_hooks,
+                           handle_sigint=handle_sigint)
+        summary["backend"] = backend
+        if backend == "sim":
+            summary["scene"] = options["scene"] if isinstance(options["scene"], str) else "custom"
+            summary["seed"] = seed
+        return summary
+    finally:
+        opened.close()
+
+
+def _default_scene(tree_name: str) -> str | None:
+    event = event_of(None, tree_name)
+    if event == "bonus":
+        return "bonus"
+    return f"{event}-l1" if event else None

@@ -1,0 +1,92 @@
+"""The base of every skill that moves the arm: plan in ``initialise``, RUNNING while moving, check at the end."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from py_trees.common import Status
+
+from ..bt import Param, Skill
+from ..errors import ArmbtError
+from .execute import PlanExecution
+
+#: named joint poses (seed sign convention). ``sleep`` is the vendor's sleep pose with the elbow and
+#: wrist signs flipped into the seed's convention; ``park`` keeps the arm out of the camera's view.
+NAMED_POSES = {
+    "home": (0.0, 0.0, 0.0, 0.0, 0.0),
+    "sleep": (0.0, -1.80, -1.55, -0.80, 0.0),
+    "park": (0.0, -1.80, -1.55, -0.80, 0.0),
+}
+
+STRATEGY = Param("strategy", "choice", choices=("seed", "adaptive"), default="seed",
+                 doc="planning strategy: the seed's fixed recipe, or adaptive (skip hops a clear path does not need)")
+SPEED = Param("speed", "float", default=1.0, range=(0.05, 1.0), doc="fraction of the joint velocity limits")
+
+
+@dataclass
+class Waypoint:
+    """A plan step that is just a joint target (the shape PlanExecution walks)."""
+
+    name: str
+    q: np.ndarray
+    gripper: str | None = None
+    cartesian: bool = False
+    settle: float = 0.0
+    xyz: np.ndarray | None = None
+    psi: float | None = None
+
+
+class MotionSkill(Skill):
+    """A skill that executes a list of steps.
+
+    ``initialise`` asks :meth:`plan` for the steps (an :class:`ArmbtError` there makes the skill fail
+    with that message on its first tick) and starts them; ``update`` is RUNNING while they run, then
+    returns :meth:`finish`'s verdict; ``halt`` stops the arm where it is.
+    """
+
+    def plan(self) -> list:  # pragma: no cover - subclasses override
+        raise NotImplementedError
+
+    def finish(self) -> Status:
+        return Status.SUCCESS
+
+    def initialise(self) -> None:
+        self.execution = None
+        self.plan_error = None
+        try:
+            steps = self.plan()
+            self.execution = PlanExecution(self.arm, self.clock, steps, speed=self._speed())
+            self.execution.start()
+        except ArmbtError as error:
+            self.plan_error = str(error)
+
+    def _speed(self) -> float:
+        return float(self.params["speed"]) if "speed" in self.params else 1.0
+
+    def update(self) -> Status:
+        if self.plan_error is not None:
+            return self.fail(self.plan_error)
+        try:
+            if self.execution.poll() is None:
+                self.feedback_message = self.execution.step_name
+                return Status.RUNNING
+        except ArmbtError as error:
+            return self.fail(f"{self.execution.step_name}: {error}")
+        return self.finish()
+
+    def halt(self) -> None:
+        if getattr(self, "execution", None) is not None:
+            self.execution.stop()
+
+
+def named_pose(name: str) -> np.ndarray:
+    try:
+        return np.array(NAMED_POSES[name], dtype=float)
+    except KeyError:
+        raise ArmbtError(f"unknown pose {name!r} (known: {', '.join(NAMED_POSES)})") from None
+
+
+def near(q_a, q_b, tol: float = math.radians(1.0)) -> bool:
+    return bool(np.abs(np.asarray(q_a) - np.asarray(q_b)).max() <= tol)

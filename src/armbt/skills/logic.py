@@ -1,0 +1,83 @@
+"""Deciding, not moving: which block next, where it goes, is there work left."""
+
+from __future__ import annotations
+
+from py_trees.common import Status
+
+from ..bt import Param, Ref, Skill, skill
+from ..errors import ArmbtError
+from ..planning import layout
+
+WHERE = Param("where", "dict", default=None,
+              doc="filter: region (positive_half | negative_half | tags_box | [x0, y0, x1, y1]), "
+                  "colour, size, level, top")
+FROM = Param("from", "any", default=Ref("blocks"), doc="the block list (default: $blocks, written by detect)")
+
+
+def _blocks(value) -> list:
+    if value is None:
+        return []
+    if not isinstance(value, (list, tuple)):
+        raise ArmbtError(f"expected a block list, got {type(value).__name__}")
+    return list(value)
+
+
+@skill("select_block")
+class SelectBlock(Skill):
+    """Pick the first block matching ``where`` in ``order_by`` order into the blackboard; FAILURE if none."""
+
+    params = [
+        FROM, WHERE,
+        Param("order_by", "choice", choices=("distance", "rainbow", "size"), default="distance",
+              doc="order: nearest first, ROYGBV, or large first"),
+        Param("into", "key", writes=True, default="target", doc="blackboard key for the chosen block"),
+    ]
+
+    def update(self) -> Status:
+        try:
+            chosen = layout.select_block(_blocks(self.params["from"]), self.params["where"], self.params["order_by"])
+        except ArmbtError as error:
+            return self.fail(str(error))
+        if chosen is None:
+            return self.fail("no block matches")
+        self.blackboard[self.params["into"]] = chosen.to_dict()
+        self.feedback_message = f"{chosen.colour} {chosen.size}"
+        return Status.SUCCESS
+
+
+@skill("plan_slot")
+class PlanSlot(Skill):
+    """Choose where a block goes under a layout (by_size, stack_on_tags, rainbow_lines, rainbow_stacks, free)."""
+
+    params = [
+        Param("for", "any", doc="the block to place (e.g. $target)"),
+        Param("layout", "dict", doc="layout spec, e.g. {by_size: {}} or {rainbow_lines: {pitch: 50 mm}}"),
+        Param("blocks", "any", default=Ref("blocks"), doc="every block now on the board"),
+        Param("into", "key", writes=True, default="slot", doc="blackboard key for the slot"),
+    ]
+
+    def update(self) -> Status:
+        try:
+            slot = layout.plan_slot(self.params["for"], self.params["layout"], _blocks(self.params["blocks"]),
+                                    model=self.arm.model if self.arm is not None else None)
+        except ArmbtError as error:
+            return self.fail(str(error))
+        self.blackboard[self.params["into"]] = slot
+        self.feedback_message = slot.note or slot.layout
+        return Status.SUCCESS
+
+
+@skill("blocks_remaining")
+class BlocksRemaining(Skill):
+    """SUCCESS while at least ``count`` blocks match ``where``, else FAILURE (a loop condition)."""
+
+    params = [FROM, WHERE, Param("count", "int", default=1, range=(0, None), doc="how many must match")]
+
+    def update(self) -> Status:
+        try:
+            found = layout.filter_blocks(_blocks(self.params["from"]), self.params["where"])
+        except ArmbtError as error:
+            return self.fail(str(error))
+        self.feedback_message = f"{len(found)} match"
+        # a condition answering "no" is not a failure of the run: no reason is recorded
+        return Status.SUCCESS if len(found) >= self.params["count"] else Status.FAILURE

@@ -1,0 +1,149 @@
+"""Moving blocks: ``pickup``, ``place`` and ``unstack`` (seed §V) as non-blocking tree leaves.
+
+Each plans with :mod:`armbt.planning.recipes` in ``initialise`` (strategy ``seed`` = the report's fixed
+recipe, ``adaptive`` = only the hops the scene needs), is RUNNING while the arm moves, and checks the
+outcome: a pickup that closed on nothing fails with "grasp missed" (after lifting clear, so a retry
+starts from a safe pose); an unreachable block fails with the planner's reason.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from py_trees.common import Status
+
+from ..bt import Param, skill
+from ..errors import ArmbtError
+from ..planning import layout, recipes
+from .base import SPEED, STRATEGY, MotionSkill
+
+HOLDING_KEY = "holding"
+BLOCKS = Param("blocks", "any", default=None, doc="the blocks on the board to avoid (default: $blocks)")
+
+
+def _obstacles(skill_, exclude=()) -> list:
+    """The blocks (and distractors) on the board as obstacles, minus those at the ``exclude`` points."""
+    blocks = skill_.params["blocks"]
+    if blocks is None:
+        blocks = skill_.blackboard.get("blocks", [])
+    out = []
+    for b in list(blocks) + [_distractor(d) for d in skill_.blackboard.get("distractors", [])]:
+        blk = layout.as_block(b)
+        if any(np.hypot(*(blk.xy - np.asarray(p[:2]))) < 0.01 and abs(blk.top - p[2]) < 0.01 for p in exclude):
+            continue
+        out.append(blk)
+    return out
+
+
+def _distractor(d: dict) -> dict:
+    # a distractor's top face height is its position z; treat its footprint as a 45 mm square
+    return {"colour": d.get("colour", "unknown"), "size": "large", "position": d["position"], "yaw": 0.0,
+            "level": 0, "kind": "distractor", "footprint": 0.045, "height_override": float(d["position"][2])}
+
+
+def _slot(value) -> layout.Slot:
+    if isinstance(value, layout.Slot):
+        return value
+    if isinstance(value, dict) and "position" in value:
+        keys = ("position", "support_height", "yaw", "level", "layout", "note")
+        slot = {k: value[k] for k in keys if k in value}
+        slot.setdefault("support_height", 0.0)
+        slot["position"] = tuple(float(v) for v in slot["position"])
+        return layout.Slot(**slot)
+    raise ArmbtError(f"place: 'at' must be a slot from plan_slot or {{position: [x, y, z]}}, got {value!r}")
+
+
+@skill("pickup")
+class Pickup(MotionSkill):
+    """Grasp a block and lift it (seed §V-A); FAILURE when unreachable or the grasp missed."""
+
+    params = [
+        Param("block", "any", doc="the block to pick (e.g. $target from select_block)"),
+        STRATEGY, BLOCKS, SPEED,
+        Param("into", "key", writes=True, default=HOLDING_KEY, doc="blackboard key for what is held"),
+    ]
+
+    def plan(self):
+        self.block = layout.as_block(self.params["block"])
+        obstacles = _obstacles(self, exclude=[self.block.position])
+        self.recipe = recipes.plan_pickup(self.arm.model, self.block, self.params["strategy"], obstacles,
+                                          start_q=self.arm.joint_positions())
+        return self.recipe.steps
+
+    def finish(self) -> Status:
+        if not self.arm.is_holding():
+            opening = 1000 * self.arm.gripper_opening()
+            return self.fail(f"grasp missed: the fingers closed to {opening:.0f} mm on the "
+                             f"{self.block.colour} {self.block.size} block")
+        self.blackboard[self.params["into"]] = {"block": self.block.to_dict(), "held": self.recipe.held}
+        return Status.SUCCESS
+
+
+@skill("place")
+class Place(MotionSkill):
+    """Put the held block down at a slot, square to the board, release, retreat (seed §V-B)."""
+
+    params = [
+        Param("at", "any", doc="where: a slot from plan_slot (e.g. $slot) or {position: [x, y, z_top]}"),
+        STRATEGY, BLOCKS, SPEED,
+        Param("holding", "key", default=HOLDING_KEY, doc="blackboard key of what the gripper holds"),
+    ]
+
+    def plan(self):
+        slot = _slot(self.params["at"])
+        held = self.blackboard.get(self.params["holding"])
+        exclude = [held["block"]["position"]] if held else []
+        obstacles = _obstacles(self, exclude=exclude)
+        self.recipe = recipes.plan_place(self.arm.model, slot, strategy=self.params["strategy"],
+                                         held=held["held"] if held else None, obstacles=obstacles,
+                                         start_q=self.arm.joint_positions())
+        return self.recipe.steps
+
+    def finish(self) -> Status:
+        self.blackboard.pop(self.params["holding"], None)
+        return Status.SUCCESS
+
+
+@skill("unstack")
+class Unstack(MotionSkill):
+    """Move the highest stacked block matching ``where`` to the nearest free spot; FAILURE if none is stacked.
+
+    Loop it (``repeat_until_failure`` over ``detect`` + ``unstack``) to take every stack apart.
+    """
+
+    params = [
+        BLOCKS, STRATEGY, SPEED,
+        Param("where", "dict", default=None, doc="only stacks matching this filter (see select_block)"),
+        Param("region", "any", default=None, doc="where the free spots may be (default: anywhere on the board)"),
+    ]
+
+    def plan(self):
+        blocks = self.params["blocks"]
+        if blocks is None:
+            blocks = self.blackboard.get("blocks", [])
+        targets = layout.unstack_targets(blocks, self.params["where"])
+        if not targets:
+            raise ArmbtError("nothing is stacked")
+        self.block = targets[0]
+        model = self.arm.model
+        obstacles = _obstacles(self, exclude=[self.block.position])
+        pick = recipes.plan_pickup(model, self.block, self.params["strategy"], obstacles,
+                                   start_q=self.arm.joint_positions())
+        spot = layout.find_free_spot(self.block, blocks, model=model, region=self.params["region"])
+        put = recipes.plan_place(model, spot, strategy=self.params["strategy"], held=pick.held,
+                                 obstacles=obstacles, start_q=pick.end_q)
+        self.grasp_index = len(pick.steps)
+        return list(pick.steps) + list(put.steps)
+
+    def update(self) -> Status:
+        # the grasp is checked once the pickup half has finished, before the place half runs
+        if getattr(self, "execution", None) is not None and self.execution.index == self.grasp_index \
+                and not getattr(self, "grasp_checked", False):
+            self.grasp_checked = True
+            if not self.arm.is_holding():
+                self.execution.stop()
+                return self.fail(f"grasp missed while unstacking the {self.block.colour} {self.block.size} block")
+        return super().update()
+
+    def initialise(self) -> None:
+        self.grasp_checked = False
+        super().initialise()

@@ -1,0 +1,84 @@
+"""Moving the arm to named poses or points, and the gripper."""
+
+from __future__ import annotations
+
+import numpy as np
+from py_trees.common import Status
+
+from .. import kinematics
+from ..bt import Param, Skill, skill
+from .base import NAMED_POSES, SPEED, MotionSkill, Waypoint, named_pose
+
+
+@skill("home")
+class Home(MotionSkill):
+    """Move to the home pose (all joints zero); RUNNING until there."""
+
+    params = [SPEED]
+
+    def plan(self):
+        return [Waypoint("home", named_pose("home"))]
+
+
+@skill("sleep")
+class Sleep(MotionSkill):
+    """Move to the sleep pose (folded over the base); RUNNING until there."""
+
+    params = [SPEED]
+
+    def plan(self):
+        return [Waypoint("sleep", named_pose("sleep"))]
+
+
+@skill("move_to")
+class MoveTo(MotionSkill):
+    """Move to a named pose, a joint configuration, or a gripper point (IK, psi preference list)."""
+
+    params = [
+        Param("pose", "choice", choices=tuple(NAMED_POSES), default=None, doc="a named pose"),
+        Param("joints", "vector", unit="rad", length=5, default=None, doc="a joint configuration"),
+        Param("position", "vector", unit="m", length=3, default=None, doc="a gripper point (x, y, z)"),
+        Param("psi", "float", unit="rad", default=None, doc="wrist angle from horizontal (default: -90..0 deg)"),
+        SPEED,
+    ]
+
+    def plan(self):
+        given = [k for k in ("pose", "joints", "position") if self.params[k] is not None]
+        if len(given) != 1:
+            from ..errors import ArmbtError
+            raise ArmbtError("move_to needs exactly one of pose, joints, position")
+        if self.params["pose"] is not None:
+            return [Waypoint(self.params["pose"], named_pose(self.params["pose"]))]
+        if self.params["joints"] is not None:
+            return [Waypoint("joints", np.asarray(self.params["joints"], dtype=float))]
+        psi = self.params["psi"]
+        target = np.asarray(self.params["position"], dtype=float)
+        q = kinematics.solve(self.arm.model, target, None if psi is None else [psi])
+        return [Waypoint("position", q)]
+
+
+class _Gripper(Skill):
+    action = "open"
+
+    def initialise(self) -> None:
+        self.started = self.clock.now()
+        (self.arm.open_gripper if self.action == "open" else self.arm.close_gripper)()
+
+    def update(self) -> Status:
+        if self.clock.now() - self.started < 0.25 or (self.arm.is_moving() and self.clock.now() - self.started < 2.0):
+            return Status.RUNNING
+        return Status.SUCCESS
+
+
+@skill("open_gripper")
+class OpenGripper(_Gripper):
+    """Open the gripper fully; RUNNING while the fingers move."""
+
+    action = "open"
+
+
+@skill("close_gripper")
+class CloseGripper(_Gripper):
+    """Close the gripper with the grasp effort; RUNNING while the fingers move."""
+
+    action = "close"

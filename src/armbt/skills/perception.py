@@ -1,0 +1,94 @@
+"""Looking at the board: ``calibrate`` (camera pose from the tags) and ``detect`` (the block list).
+
+Both first park the arm out of the camera's view (unless ``park: false``), then capture one frame
+from the backend's camera and run the real vision code on it -- in the sim too, on the rendered frame.
+A tracer on the run context receives the frame and the detections.
+"""
+
+from __future__ import annotations
+
+from py_trees.common import Status
+
+from ..bt import Param, skill
+from ..errors import ArmbtError
+from .base import MotionSkill, Waypoint, named_pose, near
+
+EXTRINSICS_KEY = "camera_extrinsics"
+
+
+class _Looking(MotionSkill):
+    """Park (a motion), then capture and interpret one frame in :meth:`look`."""
+
+    def plan(self):
+        if self.camera is None:
+            raise ArmbtError(f"{self.skill_name} needs a camera, and this backend has none")
+        if not self.params["park"] or near(self.arm.joint_positions(), named_pose("park")):
+            return []
+        return [Waypoint("park", named_pose("park"), settle=0.1)]
+
+    def finish(self) -> Status:
+        try:
+            frame = self.camera.capture()
+            return self.look(frame)
+        except ArmbtError as error:
+            return self.fail(str(error))
+
+    def look(self, frame) -> Status:  # pragma: no cover - subclasses override
+        raise NotImplementedError
+
+    def _trace(self, frame, extrinsics, detections=()) -> None:
+        tracer = getattr(self.context, "tracer", None)
+        if tracer is not None:
+            tracer.log_frame(frame, extrinsics=extrinsics, detections=list(detections))
+
+
+PARK = Param("park", "bool", default=True, doc="park the arm out of the camera's view first")
+
+
+@skill("calibrate")
+class Calibrate(_Looking):
+    """Solve the camera pose from the board's AprilTags; writes it to the blackboard."""
+
+    params = [PARK, Param("into", "key", writes=True, default=EXTRINSICS_KEY, doc="blackboard key for the pose")]
+
+    def look(self, frame) -> Status:
+        from ..vision.calibration import calibrate
+
+        extrinsics = calibrate(frame.rgb, frame.intrinsics)
+        self.blackboard[self.params["into"]] = extrinsics
+        self.feedback_message = f"{len(extrinsics.tags)} tags, {extrinsics.reprojection_error:.2f} px"
+        self._trace(frame, extrinsics)
+        return Status.SUCCESS
+
+
+@skill("detect")
+class Detect(_Looking):
+    """Capture a frame and detect the blocks; writes the block list (dicts) to the blackboard.
+
+    Uses the calibration in ``camera_extrinsics`` if a ``calibrate`` ran, else calibrates from the same
+    frame. Succeeds even when no block is seen (the list is empty).
+    """
+
+    params = [
+        PARK,
+        Param("into", "key", writes=True, default="blocks", doc="blackboard key for the block list"),
+        Param("distractors_into", "key", writes=True, default="distractors", doc="blackboard key for distractors"),
+    ]
+
+    def look(self, frame) -> Status:
+        from ..vision.blocks import detect
+        from ..vision.calibration import calibrate
+
+        extrinsics = self.blackboard.get(EXTRINSICS_KEY)
+        if extrinsics is None:
+            extrinsics = calibrate(frame.rgb, frame.intrinsics)
+            self.blackboard[EXTRINSICS_KEY] = extrinsics
+        if frame.depth is None:
+            raise ArmbtError("detect needs a depth image, and this camera gives colour only")
+        found = detect(frame.rgb, frame.depth, frame.intrinsics, extrinsics)
+        blocks = [dict(b.to_json(), confidence=round(float(b.confidence), 3)) for b in found.blocks]
+        self.blackboard[self.params["into"]] = blocks
+        self.blackboard[self.params["distractors_into"]] = [d.to_json() for d in found.distractors]
+        self.feedback_message = f"{len(blocks)} blocks"
+        self._trace(frame, extrinsics, found.blocks)
+        return Status.SUCCESS
