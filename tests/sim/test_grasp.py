@@ -82,3 +82,10 @@ def test_trajectory_outside_limits_is_refused(sim):
     with pytest.raises(ArmbtError, match="elbow"):
         backend.arm.execute(JointTrajectory([0.0, 1.0], [q, bad]))
     assert not backend.arm.is_moving()
+
+
+def test_weld_grasp_is_a_debug_switch_that_glues_and_releases(sim):
+    backend, r, report = _pick_place_stack(sim, weld=True)
+    assert backend.world.weld_grasp
+    assert report[0]["held"] and report[0]["error"] <= 0.005
+    assert backend.arm._weld is None  # released on open
