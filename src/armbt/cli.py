@@ -18,6 +18,7 @@ from .errors import ArmbtError
 #: subcommand modules, in the order ``armbt --help`` lists them
 COMMAND_MODULES = [
     "armbt.commands.run_cmd",
+    "armbt.commands.eval_cmd",
     "armbt.commands.kinematics_cmd",
     "armbt.commands.capture_cmd",
     "armbt.commands.scene_cmd",

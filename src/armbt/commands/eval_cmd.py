@@ -1,0 +1,53 @@
+"""``armbt eval TREE --scene NAME --trials N``: success rate and robot time over many random layouts."""
+
+from __future__ import annotations
+
+import json
+
+from ..bt import load_tree, parse_param_overrides
+from ..errors import UsageError
+
+
+def register(sub) -> None:
+    ev = sub.add_parser(
+        "eval", help="run a tree over many random scenes and report its success rate",
+        description="Run TREE on N randomised layouts of a scene generator (seeds S, S+1, ...) in parallel "
+                    "worker processes, with a progress bar, then print success rate (full score), score, "
+                    "robot seconds (mean, p95), wall seconds and failures by reason. Ctrl-C stops early "
+                    "and still reports what finished.")
+    ev.add_argument("tree", metavar="TREE")
+    ev.add_argument("--scene", required=True, metavar="NAME", help="scene generator, e.g. event1-l2")
+    ev.add_argument("--trials", type=int, default=20, help="number of seeds (default 20)")
+    ev.add_argument("--seed-start", type=int, default=0, help="first seed (default 0)")
+    ev.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
+    ev.add_argument("--strategy", choices=("seed", "adaptive"), help="sets the tree param 'strategy'")
+    ev.add_argument("--param", "-p", action="append", default=[], metavar="NAME=VALUE", help="tree param override")
+    ev.add_argument("--report", metavar="FILE.json", help="write the full report (every trial) as JSON")
+    ev.set_defaults(func=eval_command)
+
+
+def eval_command(args) -> int:
+    from ..evaluation import LocalExecutor, Progress, Trial, evaluate, format_table
+
+    if args.trials < 1:
+        raise UsageError("--trials must be at least 1")
+    params = parse_param_overrides(args.param)
+    if args.strategy:
+        params["strategy"] = args.strategy
+    load_tree(args.tree, params)  # a bad tree is reported once, before any worker starts
+    trials = [Trial(args.tree, args.scene, seed, params) for seed in range(args.seed_start, args.seed_start + args.trials)]
+    executor = LocalExecutor(args.workers)
+    progress = Progress(len(trials))
+    report, interrupted = evaluate(trials, executor, progress.update)
+    report.update(tree=args.tree, scene=args.scene, params=params, workers=executor.workers)
+    title = f"{args.tree} on {args.scene}, seeds {args.seed_start}..{args.seed_start + args.trials - 1}" + (
+        f", {params}" if params else "")
+    print(format_table(report, title))
+    if interrupted:
+        print(f"interrupted: {len(report['results'])} of {len(trials)} trials finished")
+    if args.report:
+        with open(args.report, "w", encoding="utf-8") as handle:
+            json.dump(report, handle, indent=2, default=str)
+    if interrupted:
+        return 130
+    return 0 if report["success_rate"] == 1.0 else 1
