@@ -56,6 +56,49 @@ def run(scene: str, seed: int, seconds: float, frame_every: float | None, size=(
                 render_ms=1000 * render / frames if frames else 0.0, moves=k)
 
 
+def run_pick_place(scene: str, seed: int, seconds: float, frame_every: float | None, size=(640, 360)) -> dict:
+    """Pick-and-place cycles (blocks awake, grasps by friction) for ``seconds`` of sim time."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "sim"))
+    from scripted import Runner
+
+    backend = open_sim(scene, seed=seed, camera=frame_every is not None, width=size[0], height=size[1])
+    clock, world = backend.clock, backend.world
+    stats = dict(frames=0, render=0.0, next=0.0)
+    step = clock.advance
+
+    def advance(dt):
+        step(dt)
+        if frame_every is not None and clock.now() >= stats["next"]:
+            r0 = time.perf_counter()
+            backend.camera.capture()
+            stats["render"] += time.perf_counter() - r0
+            stats["frames"] += 1
+            stats["next"] += frame_every
+
+    clock.advance = advance
+    r = Runner(backend)
+    spots = [(x, y) for y in (-0.08, -0.03) for x in (-0.28, -0.21, 0.21, 0.28)]
+    spots += [(x, 0.22) for x in (-0.2, -0.1, 0.0, 0.1, 0.2)]
+    picks, held, k = 0, 0, 0
+    t0 = time.perf_counter()
+    while clock.now() < seconds:
+        tops = [b for b in world.blocks() if b.level >= 1 and not any(
+            o.level == b.level + 1 and np.hypot(*(o.position[:2] - b.position[:2])) < 0.02 for o in world.blocks())]
+        block = tops[k % len(tops)]
+        held += r.pick(block.position, block.edge, block.yaw)
+        r.place(spots[k % len(spots)], 0.0, block.edge)
+        picks += 1
+        k += 1
+    wall = time.perf_counter() - t0
+    backend.close()
+    return dict(sim=clock.now(), wall=wall, rtf=clock.now() / wall, frames=stats["frames"],
+                render_ms=1000 * stats["render"] / stats["frames"] if stats["frames"] else 0.0,
+                picks=picks, held=held)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=60.0)
@@ -73,6 +116,12 @@ def main() -> None:
         extra = f", {r['frames']} frames at {r['render_ms']:.0f} ms" if r["frames"] else ""
         print(f"  {label:<20} RTF {r['rtf']:6.1f}x  ({r['wall']:.2f} s wall{extra}; "
               f"{r['rtf'] / base:.2f} of no-camera)")
+    print("pick-and-place cycles instead of free motion (blocks awake, friction grasps):")
+    for label, every, size in [("no camera", None, (640, 360)), ("640x360 every 2 s", 2.0, (640, 360))]:
+        r = run_pick_place(args.scene, args.seed, args.seconds, every, size)
+        extra = f", {r['frames']} frames at {r['render_ms']:.0f} ms" if r["frames"] else ""
+        print(f"  {label:<20} RTF {r['rtf']:6.1f}x  ({r['wall']:.2f} s wall{extra}; "
+              f"{r['held']}/{r['picks']} grasps held)")
 
 
 if __name__ == "__main__":
