@@ -218,3 +218,9 @@ class FakeVideoCapture:
 
 def pytest_configure(config):
     config.addinivalue_line("markers", "hardware: needs a real camera; skipped (with the reason) when none is present")
+
+
+@pytest.fixture(name="FakeVideoCapture")
+def fake_video_capture_class():
+    """The :class:`FakeVideoCapture` class (instances replace ``cv2.VideoCapture`` via ``capture_factory``)."""
+    return FakeVideoCapture
