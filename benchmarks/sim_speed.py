@@ -85,7 +85,7 @@ def run_pick_place(scene: str, seed: int, seconds: float, frame_every: float | N
     picks, held, k = 0, 0, 0
     t0 = time.perf_counter()
     while clock.now() < seconds:
-        tops = [b for b in world.blocks() if b.level >= 1 and not any(
+        tops = [b for b in world.blocks() if b.level is not None and not any(
             o.level == b.level + 1 and np.hypot(*(o.position[:2] - b.position[:2])) < 0.02 for o in world.blocks())]
         block = tops[k % len(tops)]
         held += r.pick(block.position, block.edge, block.yaw)

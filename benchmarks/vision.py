@@ -50,7 +50,7 @@ def render_scene(name: str, seed: int):
 
 
 def visible_truth(truth: dict) -> list[dict]:
-    blocks = [b for b in truth["blocks"] if b["level"] > 0]
+    blocks = [b for b in truth["blocks"] if b["level"] is not None]
     out = []
     for b in blocks:
         p = np.array(b["position"])

@@ -36,6 +36,6 @@ def test_swap_ten_cycles_in_sim(tmp_path):
             for block, (x, y) in zip(backend.world.blocks(), want):
                 err = np.hypot(block.centre[0] - x, block.centre[1] - y)
                 assert err < 0.010, f"cycle {cycle + 1}: {block.colour} block {1000 * err:.1f} mm off"
-                assert block.level == 1
+                assert block.level == 0
     finally:
         backend.close()

@@ -41,7 +41,7 @@ def test_pick_lift_place_and_stack_by_friction(sim):
         assert report[i]["held"], report
         assert report[i]["lifted"] >= 0.095, report  # lifted 100 mm with the gripper
         assert report[i]["error"] <= 0.005, report
-    assert report[0]["level"] == 1 and report[1]["level"] == 2  # the small block sits on the large one
+    assert report[0]["level"] == 0 and report[1]["level"] == 1  # the small block sits on the large one
     # the commanded trajectories stay within the velocity limits; the measured joints (PD tracking) too,
     # within 2 % of overshoot
     vmax = backend.arm.model.velocity_limits

@@ -84,7 +84,7 @@ def test_detects_blocks_with_calibrated_extrinsics(frame):
         top = g.get("z_bottom", 0.0) + g["size"]
         assert np.linalg.norm(b.position - [g["x"], g["y"], top]) < 0.003
         assert abs(math.degrees(fold_yaw(b.yaw - g["yaw"]))) < 2.0
-        assert b.level == (2 if "z_bottom" in g else 1)
+        assert b.level == (1 if "z_bottom" in g else 0)
         assert -math.pi / 4 < b.yaw <= math.pi / 4
         j = b.to_json()
         assert set(j) == {"colour", "size", "position", "yaw", "level"}

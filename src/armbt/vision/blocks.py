@@ -13,7 +13,7 @@ Pipeline (vectorised; only the board region of interest is processed):
 4. **Measure** the top face on the plane ``z = z_top``: centre (mean of the face's ray-plane points),
    edge length and yaw (minimum-area rectangle, then line fits to the four sides), rectangularity.
 5. **Classify**: a cube has a square top of 25 mm or 38 mm whose height is a sum of block sizes;
-   anything else coloured and raised is a distractor. Stack level (as in ``armbt scene --json``): 1 + the blocks below the top face.
+   anything else coloured and raised is a distractor. Stack level (as in ``armbt scene --json``): the number of blocks below the top face (0 = on the board).
 
 World frame: DOMAIN.md's board frame. Yaw is folded into (-pi/4, pi/4] (a cube's top looks the same
 every quarter turn).
@@ -47,7 +47,7 @@ class Block:
     size: str  # 'large' | 'small'
     position: np.ndarray  # (3,) world xyz of the top-face centre, metres
     yaw: float  # radians, folded into (-pi/4, pi/4]
-    level: int  # stack level as in the scene JSON: 1 = on the board, 2 = on one block, ...
+    level: int  # stack level as in the scene JSON: blocks below it (0 = on the board, 1 = on one block, ...)
     confidence: float  # 0..1
     contour: np.ndarray  # (N, 2) int image pixels of the top face outline
     edge: float = 0.0  # measured top-face edge, metres
@@ -389,7 +389,7 @@ def _measure(out: Detection, comp, z, d, hsv, g: _Geometry, origin, colour, reg,
         np.clip(1.0 - abs(edge - size) / size_tol * 0.3 - max(0.0, 0.97 - fill) * 2 - herr / 0.008 * 0.3, 0.05, 1.0)
     )
     stats["yaw_deg"] = math.degrees(yaw)
-    out.blocks.append(Block(colour, size_name, position, yaw, int(level) + 1, conf, contour, edge, tuple(stats["hsv_median"])))
+    out.blocks.append(Block(colour, size_name, position, yaw, int(level), conf, contour, edge, tuple(stats["hsv_median"])))
 
 
 def _refine_yaw(pts: np.ndarray, centre: np.ndarray, yaw0: float, top, ys, xs) -> float:
@@ -454,8 +454,8 @@ def detect_blocks(
     colours: ColourTable | None = None,
     **options,
 ) -> list[Block]:
-    """The cubes on the board, top faces only (a stack is its top block with ``level`` = 1 + blocks
-    below, the scene JSON's convention). ``depth`` is float metres along the optical axis, aligned to ``rgb``; ``colours`` a
+    """The cubes on the board, top faces only (a stack is its top block with ``level`` = the blocks
+    below it, the scene JSON's convention). ``depth`` is float metres along the optical axis, aligned to ``rgb``; ``colours`` a
     :class:`ColourTable` (default: the packaged YAML). ``options`` go to :func:`detect`
     (``min_height``, ``max_height``, ``top_tol``, ``size_tol``, ``min_fill``). Distractors and
     per-region statistics: call :func:`detect`.

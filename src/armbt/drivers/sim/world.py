@@ -67,7 +67,7 @@ class BlockState:
     edge: float
     position: np.ndarray  # top-face centre, world, m
     yaw: float  # rad, folded to (-pi/4, pi/4] (a cube repeats every quarter turn)
-    level: int  # 1 = on the board, 2 = on one block, ...; 0 = not resting (e.g. held in the gripper)
+    level: int | None  # blocks below it: 0 = on the board, 1 = on one block, ...; None = not resting (held, tipped)
     centre: np.ndarray
     orientation: np.ndarray  # quaternion xyzw
     upright: bool  # a face points up (within 10 deg)
@@ -76,7 +76,7 @@ class BlockState:
     def to_dict(self) -> dict:
         return {"colour": self.colour, "size": self.size,
                 "position": [round(float(v), 6) for v in self.position],
-                "yaw": round(float(self.yaw), 6), "level": int(self.level)}
+                "yaw": round(float(self.yaw), 6), "level": None if self.level is None else int(self.level)}
 
 
 @dataclass
@@ -368,25 +368,24 @@ class SimWorld:
             other = R[:, (up_axis + 1) % 3]
             yaw = _fold_quarter(math.atan2(other[1], other[0]))
             raw.append((i, colour, size, edge, top, yaw, centre, np.array(orn), upright, body))
-        # stack levels from support: bottom on the board -> 1; resting on a block's top -> that + 1
-        levels = [0] * len(raw)
+        # stack levels from support: bottom on the board -> 0; resting on a block's top -> that + 1
+        levels: list[int | None] = [None] * len(raw)
         order = sorted(range(len(raw)), key=lambda i: raw[i][4][2])
         for i in order:
             _, _, _, edge, top, _, centre, _, upright, _ = raw[i]
             bottom = top[2] - edge
             if not upright:
-                levels[i] = 0
                 continue
             if abs(bottom) < 0.004:
-                levels[i] = 1
+                levels[i] = 0
                 continue
-            best = 0
+            best = None
             for j in order:
-                if j == i or levels[j] == 0:
+                if j == i or levels[j] is None:
                     continue
                 tj = raw[j][4]
                 if abs(tj[2] - bottom) < 0.004 and math.hypot(*(tj[:2] - top[:2])) < (edge + raw[j][3]) / 2:
-                    best = max(best, levels[j] + 1)
+                    best = levels[j] + 1 if best is None else max(best, levels[j] + 1)
             levels[i] = best
         return [BlockState(index=i, colour=c, size=s, edge=e, position=t, yaw=y, level=levels[i], centre=ctr,
                            orientation=o, upright=u, body=b)
