@@ -87,6 +87,8 @@ def run_pick_place(scene: str, seed: int, seconds: float, frame_every: float | N
     while clock.now() < seconds:
         tops = [b for b in world.blocks() if b.level is not None and not any(
             o.level == b.level + 1 and np.hypot(*(o.position[:2] - b.position[:2])) < 0.02 for o in world.blocks())]
+        if not tops:  # every block tipped over or covered: nothing left to pick
+            break
         block = tops[k % len(tops)]
         held += r.pick(block.position, block.edge, block.yaw)
         r.place(spots[k % len(spots)], 0.0, block.edge)
