@@ -144,3 +144,45 @@ def test_sim_spec_without_backend_owns_its_twin():
     finally:
         cam.close()
     cam.close()
+
+
+def test_attach_camera_replaces_and_closes(tmp_path, monkeypatch):
+    import sys
+
+    from armbt.drivers.base import Frame
+    from armbt.drivers.cameras import attach_camera, record
+
+    k = Intrinsics(8, 6, 5.0, 5.0, 4.0, 3.0)
+    frame = Frame(rgb=np.zeros((6, 8, 3), np.uint8), depth=None, intrinsics=k, timestamp=0.0)
+
+    class One:
+        intrinsics = k
+        closed = False
+
+        def capture(self):
+            return frame
+
+        def close(self):
+            self.closed = True
+
+    record(One(), tmp_path)
+    old = One()
+    backend = Backend(name="rx200", arm=None, clock=ManualClock(1.0), camera=old)
+    cam = attach_camera(backend, f"recorded:{tmp_path}")
+    assert backend.camera is cam and old.closed and cam.capture().timestamp == 1.0
+    monkeypatch.setitem(sys.modules, "pyrealsense2", None)
+    with pytest.raises(ArmbtError, match="armbt\\[realsense\\]"):
+        attach_camera(Backend(name="rx200", arm=None, clock=ManualClock()))  # default for rx200: realsense
+
+
+@pytest.mark.sim
+def test_attach_camera_to_the_sim_keeps_its_own():
+    sim = pytest.importorskip("armbt.drivers.sim")
+    from armbt.drivers.cameras import attach_camera
+
+    backend = sim.open_sim("event1-l1", seed=0, width=320, height=180)
+    try:
+        own = backend.camera
+        assert attach_camera(backend) is own and backend.camera is own
+    finally:
+        backend.close()

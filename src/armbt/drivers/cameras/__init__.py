@@ -120,5 +120,19 @@ def open_camera(spec: str, backend=None, *, clock=None, config: str | Path | dic
     return _OwnedSimCamera(sim)
 
 
-__all__ = ["open_camera", "parse_spec", "default_camera_spec", "DEFAULT_CAMERA", "SPECS", "RecordedCamera",
+def attach_camera(backend, spec: str | None = None, **options) -> Camera:
+    """Give ``backend`` the camera named by ``spec`` (default: :func:`default_camera_spec` of the backend)
+    and return it. ``backend.camera`` is replaced (the old one closed unless it is the same object), so
+    ``backend.close()`` later closes the new camera too. ``options`` go to :func:`open_camera`.
+    """
+    spec = spec or default_camera_spec(backend.name)
+    camera = open_camera(spec, backend, **options)
+    old = backend.camera
+    if old is not None and old is not camera:
+        old.close()
+    backend.camera = camera
+    return camera
+
+
+__all__ = ["open_camera", "attach_camera", "parse_spec", "default_camera_spec", "DEFAULT_CAMERA", "SPECS", "RecordedCamera",
            "FrameWriter", "record", "read_index", "camera_info_of"]
