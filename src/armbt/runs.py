@@ -79,11 +79,36 @@ class ContextHook:
         runner.context.tracer = self.tracer
 
 
+class SavingCamera:
+    """Wraps a camera and writes every captured frame to a recording directory (``--save-frames``), in
+    the format ``--camera recorded:DIR`` replays."""
+
+    def __init__(self, camera, directory: str):
+        from .drivers.cameras import FrameWriter, camera_info_of
+
+        self.camera = camera
+        self.intrinsics = camera.intrinsics
+        self.writer = FrameWriter(directory, camera_info_of(camera), overwrite=True)
+
+    def capture(self):
+        frame = self.camera.capture()
+        self.writer.write(frame)
+        return frame
+
+    def close(self) -> None:
+        self.camera.close()
+
+
 def run_trial(tree: str, *, backend: str = "sim", scene: str | None = None, seed: int = 0,
               params: dict | None = None, rate: float = 20.0, timeout: float | None = None,
               hooks: Iterable[Any] = (), tracer=None, backend_options: dict | None = None,
-              handle_sigint: bool = True) -> dict:
-    """Validate, open the backend, run, score, close. Raises TreeInvalid before opening anything."""
+              camera: str | None = None, save_frames: str | None = None, handle_sigint: bool = True) -> dict:
+    """Validate, open the backend, run, score, close. Raises TreeInvalid before opening anything.
+
+    ``camera``: a camera spec (``recorded:DIR``, ``realsense``, ``uvc``, ``sim``; ``none`` for no camera)
+    replacing the backend's own; the rx200 backend gets ``realsense`` unless told otherwise.
+    ``save_frames``: also write every captured frame to that directory.
+    """
     spec = load_tree(tree, params)  # validation first: a bad tree never reaches a backend
     options = dict(backend_options or {})
     if backend == "sim":
@@ -91,6 +116,16 @@ def run_trial(tree: str, *, backend: str = "sim", scene: str | None = None, seed
         options.setdefault("seed", seed)
     opened = open_backend(backend, **options)
     try:
+        if camera == "none":
+            if opened.camera is not None:
+                opened.camera.close()
+            opened.camera = None
+        elif camera is not None or backend != "sim":
+            from .drivers.cameras import attach_camera
+
+            attach_camera(opened, camera)
+        if save_frames and opened.camera is not None:
+            opened.camera = SavingCamera(opened.camera, save_frames)
         event = event_of(options.get("scene") if backend == "sim" else None, spec.name)
         all_hooks = [ScoreHook(event), *hooks]
         if tracer is not None:

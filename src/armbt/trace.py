@@ -1035,7 +1035,7 @@ class Tracer:
 def _world_from_camera(extrinsics: Any) -> np.ndarray | None:
     if extrinsics is None:
         return None
-    for attr in ("world_from_camera", "T_world_camera", "pose"):
+    for attr in ("matrix", "world_from_camera", "T_world_camera", "pose"):  # vision.Extrinsics.matrix first
         value = getattr(extrinsics, attr, None)
         if value is not None:
             return np.asarray(value, dtype=float).reshape(4, 4)

@@ -36,9 +36,9 @@ def frame():
 
 @pytest.mark.parametrize("family", ["tag36h11", "tagStandard41h12"])
 def test_tag_images_decode(family):
-    import pupil_apriltags
+    from armbt.vision.calibration import _detector
 
-    det = pupil_apriltags.Detector(families=family)
+    det = _detector(family)
     for tag_id in (1, 2, 3, 4, 99):
         img, frac = tag_image(tag_id, family, 8)
         found = det.detect(np.pad(img, 30, constant_values=255))

@@ -25,7 +25,15 @@ def register(sub) -> None:
                      help="planning strategy; sets the tree param 'strategy'")
     run.add_argument("--gui", action="store_true", help="open the PyBullet window")
     run.add_argument("--realtime", action="store_true", help="pace the sim to wall time")
-    run.add_argument("--port", help="serial port of the arm (rx200 backend)")
+    run.add_argument("--port", help="serial port of the arm (rx200 backend; `armbt emulate` makes one)")
+    run.add_argument("--calibration", metavar="FILE", help="rx200 servo calibration YAML (default: the shipped one)")
+    run.add_argument("--on-fault", choices=("hold", "torque-off"), default="hold",
+                     help="rx200: after a fault or Ctrl-C hold position (default) or switch torque off")
+    run.add_argument("--camera", metavar="SPEC",
+                     help="camera: sim | realsense[:SERIAL] | uvc[:INDEX] | recorded:DIR | none "
+                          "(default: the twin's camera on sim, realsense on rx200)")
+    run.add_argument("--save-frames", metavar="DIR",
+                     help="write every captured frame to DIR (replay later with --camera recorded:DIR)")
     add_tree_arguments(run)
     add_run_arguments(run)
     from ..trace import add_trace_arguments
@@ -53,14 +61,15 @@ def run_command(args) -> int:
     else:
         if not args.port:
             raise UsageError("the rx200 backend needs --port (e.g. /dev/ttyUSB0)")
-        options.update(port=args.port)
+        options.update(port=args.port, on_fault=args.on_fault, calibration=args.calibration)
     from ..bt import load_tree
 
     load_tree(args.tree, params)  # every problem of the tree is reported before a tracer or backend opens
     tracer = tracer_from_args(args)
     try:
         summary = run_trial(args.tree, backend=args.backend, scene=args.scene, seed=args.seed, params=params,
-                            rate=args.rate, timeout=args.timeout, tracer=tracer, backend_options=options)
+                            rate=args.rate, timeout=args.timeout, tracer=tracer, backend_options=options,
+                            camera=args.camera, save_frames=args.save_frames)
     finally:
         tracer.close()
     print(format_summary({k: v for k, v in summary.items() if k != "score_breakdown"}))

@@ -20,6 +20,9 @@ def register(sub) -> None:
         description="Seven Dynamixel X-series servos (IDs 1-7, shadow shoulder, PWM gripper) answering Protocol 2.0 "
                     "on a pty, for trying the rx200 backend without an arm. Prints the device path; Ctrl-C stops.")
     emulate.add_argument("--link", metavar="PATH", help="also make PATH a symlink to the pty (e.g. /tmp/ttyRX200)")
+    emulate.add_argument("--object-width", metavar="MM", type=float,
+                         help="pretend an object this wide is always between the fingers (rehearsals: grasp "
+                              "checks pass although no block exists)")
     emulate.set_defaults(func=_emulate)
 
     arm = sub.add_parser("arm", help="inspect or reset the real arm's servos",
@@ -67,7 +70,12 @@ def register(sub) -> None:
 def _emulate(args) -> int:
     from ..drivers.dynamixel_emulator import main_loop
 
-    return main_loop(args.link)
+    ticks = None
+    if args.object_width is not None:
+        from ..drivers.rx200 import Calibration
+
+        ticks = Calibration.load(None).gripper_ticks_for(args.object_width / 1000.0)
+    return main_loop(args.link, object_ticks=ticks)
 
 
 def _info(args) -> int:

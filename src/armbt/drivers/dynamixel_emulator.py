@@ -671,9 +671,15 @@ class Emulator:
             pass
 
 
-def main_loop(link: str | None = None, quiet: bool = False) -> int:
-    """Run an emulator in the foreground until Ctrl-C (what ``armbt emulate`` does)."""
+def main_loop(link: str | None = None, quiet: bool = False, object_ticks: float | None = None) -> int:
+    """Run an emulator in the foreground until Ctrl-C (what ``armbt emulate`` does).
+
+    ``object_ticks``: an object always sits between the fingers (closing stops there), so grasp checks
+    pass in a rehearsal where no real block exists.
+    """
     emu = Emulator(link)
+    if object_ticks is not None:
+        emu.place_object(object_ticks)
     if not quiet:
         where = f"{emu.link} -> {emu.port}" if emu.link else emu.port
         print(f"RX200 emulator: 7 servos on {where} (Ctrl-C to stop)", flush=True)

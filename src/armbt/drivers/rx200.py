@@ -198,6 +198,12 @@ class Calibration:
         w = (ticks - g["closed_ticks"]) / (g["open_ticks"] - g["closed_ticks"])
         return float(g["min_opening"] + w * (g["max_opening"] - g["min_opening"]))
 
+    def gripper_ticks_for(self, opening: float) -> float:
+        """Inverse of :meth:`gripper_opening`: the servo position at a finger opening (m)."""
+        g = self.gripper
+        w = (opening - g["min_opening"]) / (g["max_opening"] - g["min_opening"])
+        return float(g["closed_ticks"] + w * (g["open_ticks"] - g["closed_ticks"]))
+
 
 # ------------------------------------------------------------------------------------------------
 # safety: checked before anything is sent

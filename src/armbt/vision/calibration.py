@@ -130,10 +130,27 @@ class TagDetection:
 _DETECTORS: dict = {}
 
 
+def _forget_detectors() -> None:
+    """At interpreter exit, let the OS reclaim the detectors instead of their ``__del__``.
+
+    pupil_apriltags' ``Detector.__del__`` calls ``apriltag_detector_destroy``, which segfaults when it
+    runs during interpreter shutdown after pybullet has been used in the same process (seen in the
+    test suite: every test passed, then the process died with SIGSEGV in ``__del__``). Clearing the
+    pointer makes ``__del__`` a no-op; the memory goes back with the process.
+    """
+    for detector in _DETECTORS.values():
+        detector.tag_detector_ptr = None
+    _DETECTORS.clear()
+
+
 def _detector(family: str):
     if family not in _DETECTORS:
+        import atexit
+
         import pupil_apriltags
 
+        if not _DETECTORS:
+            atexit.register(_forget_detectors)
         _DETECTORS[family] = pupil_apriltags.Detector(
             families=family, nthreads=2, quad_decimate=1.0, quad_sigma=0.0, refine_edges=True, decode_sharpening=0.25
         )
