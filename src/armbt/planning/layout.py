@@ -464,12 +464,20 @@ def column_at(blocks: Sequence, xy, tol: float = 0.02) -> list[Block]:
     return sorted(col, key=lambda b: b.top)
 
 
+def column_height(col: Sequence[Block]) -> int:
+    """How many blocks a column (bottom first, from :func:`column_at`) holds. A camera looking down
+    sees only the top face of a stack, so the top block's ``level`` (blocks below it) counts too."""
+    if not col:
+        return 0
+    return max(len(col), int(col[-1].level) + 1)
+
+
 def _stack_slot(blocks, block: Block, xy, model, approach_offset, layout, note, yaw=0.0) -> Slot | None:
     """The slot on top of the column at ``xy`` (or on the board there), if reachable."""
     col = [c for c in column_at(blocks, xy) if not (block.id is not None and c.id == block.id)
            and np.linalg.norm(np.asarray(c.position) - np.asarray(block.position)) > 0.002]
     support = col[-1].top if col else 0.0
-    level = len(col)
+    level = column_height(col)
     if not vertical_place_ok(model, xy, support, block.edge, approach_offset):
         return None
     return Slot(position=(float(xy[0]), float(xy[1]), support + block.edge), support_height=support, yaw=yaw,
@@ -554,7 +562,7 @@ def plan_slot(block, layout, blocks: Sequence, *, model=None, approach_offset: f
         for t in tags:
             xy = BOARD_TAGS[t]
             col = [c for c in column_at(blocks, xy) if _index_of([c], b) is None]
-            if len(col) >= height:
+            if column_height(col) >= height:
                 continue
             if col and col[-1].size == "small" and b.size == "large":
                 continue  # never a large block on a small one
@@ -594,7 +602,7 @@ def plan_slot(block, layout, blocks: Sequence, *, model=None, approach_offset: f
             if col and (col[-1].size != b.size or col[-1].rainbow >= b.rainbow):
                 continue
             slot = _stack_slot(blocks, b, xy, model, approach_offset, "rainbow_stacks",
-                               f"{b.size} rainbow stack {k + 1}, level {len(col) + 1}")
+                               f"{b.size} rainbow stack {k + 1}, level {column_height(col) + 1}")
             if slot is not None:
                 return slot
         raise NoSlot(f"no {b.size} rainbow stack can take the {b.colour} block (stacks at {spots})")
@@ -605,6 +613,8 @@ def unstack_targets(blocks: Sequence, where: Mapping | None = None) -> list[Bloc
     """Blocks that must come off a stack first: every top block with level > 0, highest first."""
     bl = as_blocks(blocks)
     parents = stack_parents(bl)
-    out = [b for i, b in enumerate(bl) if b.kind == "block" and parents[i] is not None and is_top(bl, i)
+    # a block with a detected block under it, or (top faces only, as a camera sees them) level > 0
+    out = [b for i, b in enumerate(bl) if b.kind == "block" and (parents[i] is not None or b.level > 0)
+           and is_top(bl, i)
            and matches(bl, i, {**(where or {}), "top": True})]
     return sorted(out, key=lambda b: order_key(b, "height"))

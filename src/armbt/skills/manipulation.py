@@ -18,6 +18,19 @@ from .base import SPEED, STRATEGY, MotionSkill
 
 HOLDING_KEY = "holding"
 BLOCKS = Param("blocks", "any", default=None, doc="the blocks on the board to avoid (default: $blocks)")
+HOVER = Param("hover_height", "float", unit="m", default=None, range=(0.05, 0.30),
+              doc="highest hop above the board (default: the strategy's, seed 300 mm); also caps the "
+                  "adaptive transit hops and the over-the-base point (event 2: stay below 30 cm)")
+
+
+def _recipe_params(skill_) -> dict | None:
+    """RecipeParams overrides from the skill's parameters (None: the strategy's defaults)."""
+    h = skill_.params["hover_height"]
+    if h is None:
+        return None
+    base = recipes.params_for(skill_.params["strategy"])
+    return {"hover_height": float(h), "over_base_height": min(base.over_base_height, float(h)),
+            "transit_heights": tuple(t for t in base.transit_heights if t <= float(h) + 1e-9) or (float(h),)}
 
 
 def _obstacles(skill_, exclude=()) -> list:
@@ -58,7 +71,7 @@ class Pickup(MotionSkill):
 
     params = [
         Param("block", "any", doc="the block to pick (e.g. $target from select_block)"),
-        STRATEGY, BLOCKS, SPEED,
+        STRATEGY, BLOCKS, SPEED, HOVER,
         Param("into", "key", writes=True, default=HOLDING_KEY, doc="blackboard key for what is held"),
     ]
 
@@ -66,7 +79,7 @@ class Pickup(MotionSkill):
         self.block = layout.as_block(self.params["block"])
         obstacles = _obstacles(self, exclude=[self.block.position])
         self.recipe = recipes.plan_pickup(self.arm.model, self.block, self.params["strategy"], obstacles,
-                                          start_q=self.arm.joint_positions())
+                                          start_q=self.arm.joint_positions(), params=_recipe_params(self))
         return self.recipe.steps
 
     def finish(self) -> Status:
@@ -84,7 +97,7 @@ class Place(MotionSkill):
 
     params = [
         Param("at", "any", doc="where: a slot from plan_slot (e.g. $slot) or {position: [x, y, z_top]}"),
-        STRATEGY, BLOCKS, SPEED,
+        STRATEGY, BLOCKS, SPEED, HOVER,
         Param("holding", "key", default=HOLDING_KEY, doc="blackboard key of what the gripper holds"),
     ]
 
@@ -95,7 +108,7 @@ class Place(MotionSkill):
         obstacles = _obstacles(self, exclude=exclude)
         self.recipe = recipes.plan_place(self.arm.model, slot, strategy=self.params["strategy"],
                                          held=held["held"] if held else None, obstacles=obstacles,
-                                         start_q=self.arm.joint_positions())
+                                         start_q=self.arm.joint_positions(), params=_recipe_params(self))
         return self.recipe.steps
 
     def finish(self) -> Status:
@@ -111,7 +124,7 @@ class Unstack(MotionSkill):
     """
 
     params = [
-        BLOCKS, STRATEGY, SPEED,
+        BLOCKS, STRATEGY, SPEED, HOVER,
         Param("where", "dict", default=None, doc="only stacks matching this filter (see select_block)"),
         Param("region", "any", default=None, doc="where the free spots may be (default: anywhere on the board)"),
     ]
@@ -127,10 +140,10 @@ class Unstack(MotionSkill):
         model = self.arm.model
         obstacles = _obstacles(self, exclude=[self.block.position])
         pick = recipes.plan_pickup(model, self.block, self.params["strategy"], obstacles,
-                                   start_q=self.arm.joint_positions())
+                                   start_q=self.arm.joint_positions(), params=_recipe_params(self))
         spot = layout.find_free_spot(self.block, blocks, model=model, region=self.params["region"])
         put = recipes.plan_place(model, spot, strategy=self.params["strategy"], held=pick.held,
-                                 obstacles=obstacles, start_q=pick.end_q)
+                                 obstacles=obstacles, start_q=pick.end_q, params=_recipe_params(self))
         self.grasp_index = len(pick.steps)
         return list(pick.steps) + list(put.steps)
 
