@@ -41,6 +41,7 @@ def run_one(trial: Trial) -> dict:
     start = time.perf_counter()
     summary = run_trial(trial.tree, scene=trial.scene, seed=trial.seed, params=dict(trial.params),
                         handle_sigint=False)
+    summary.pop("final_blocks", None)
     failures = summary.get("failures") or []
     return {
         "seed": trial.seed,

@@ -3,7 +3,8 @@
 :func:`run_trial` validates the tree (before any backend exists), opens the backend, runs the tree with
 the runner, and -- on the sim -- scores the final ground-truth layout by the event's rules
 (:mod:`armbt.scoring`), adding ``score``, ``max_score``, ``success``, ``time_limit_s``, ``retries`` and
-``unintended_contacts`` (arm-block contact episodes with blocks the gripper never held) to the summary.
+``unintended_contacts`` (arm-block contact episodes with blocks the gripper never held) and
+``final_blocks`` (the ground-truth layout at the end) to the summary.
 The event is the scene name's prefix (``event1-l2`` -> ``event1``) or else the tree's name.
 """
 
@@ -54,11 +55,14 @@ class ScoreHook:
             summary["event"] = self.event
             summary["time_limit_s"] = TIME_LIMITS.get(self.event)
         world = runner.context.backend.world
-        if self.initial is None or self.event is None:
+        if self.initial is None:
+            return
+        final = world.ground_truth()["blocks"]
+        summary["final_blocks"] = final
+        if self.event is None:
             return
         from .scoring import score
 
-        final = world.ground_truth()["blocks"]
         result = score(self.event, final, self.initial)
         summary["score"] = result.score
         summary["max_score"] = result.max_score

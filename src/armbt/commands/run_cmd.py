@@ -72,7 +72,7 @@ def run_command(args) -> int:
                             camera=args.camera, save_frames=args.save_frames)
     finally:
         tracer.close()
-    print(format_summary({k: v for k, v in summary.items() if k != "score_breakdown"}))
+    print(format_summary({k: v for k, v in summary.items() if k not in ("score_breakdown", "final_blocks")}))
     for entry in summary.get("score_breakdown", [])[:10]:
         print(f"  lost {entry['max_points'] - entry['points']} points: {entry['reason']}")
     if args.json_summary:

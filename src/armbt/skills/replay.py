@@ -1,0 +1,73 @@
+"""``replay``: play a teach-and-repeat recording (seed §II) as a tree leaf, non-blocking.
+
+The recording is the ``armbt teach`` format (:mod:`armbt.teach`); moves follow the course rule
+(move time = max|dq| / (pi/5), accel time = a quarter of it), exactly as ``armbt repeat`` plays them.
+"""
+
+from __future__ import annotations
+
+import os
+
+from py_trees.common import Status
+
+from ..bt import Param, Skill, skill
+from ..errors import ArmbtError
+from ..teach import Recording, plan_playback
+from .execute import GRIPPER_MAX_TIME, GRIPPER_MIN_TIME
+
+
+@skill("replay")
+class Replay(Skill):
+    """Play a recording once (relative paths are relative to the tree file); RUNNING while it plays."""
+
+    params = [Param("file", "str", doc="recording YAML written by armbt teach")]
+
+    def _path(self) -> str:
+        path = self.params["file"]
+        tree_file = (self.where or "").split(":")[0]
+        if not os.path.isabs(path) and tree_file:
+            path = os.path.join(os.path.dirname(tree_file), path)
+        return path
+
+    def initialise(self) -> None:
+        self.error = None
+        try:
+            recording = Recording.load(self._path())
+        except ArmbtError as error:
+            self.error = str(error)
+            return
+        self.steps = plan_playback(recording, self.arm.joint_positions(), getattr(self, "gripper", None))
+        self.index = -1
+        self._next()
+
+    def _next(self) -> None:
+        self.index += 1
+        self.started = self.clock.now()
+        if self.index >= len(self.steps):
+            return
+        step = self.steps[self.index]
+        if step.kind == "move":
+            step.trajectory.positions[0] = self.arm.joint_positions()  # from where the arm really is
+            self.arm.execute(step.trajectory)
+        else:
+            (self.arm.close_gripper if step.gripper == "closed" else self.arm.open_gripper)()
+            self.gripper = step.gripper
+
+    def update(self) -> Status:
+        if self.error:
+            return self.fail(self.error)
+        while self.index < len(self.steps):
+            step = self.steps[self.index]
+            elapsed = self.clock.now() - self.started
+            if step.kind == "move" and self.arm.is_moving():
+                return Status.RUNNING
+            if step.kind == "gripper" and (elapsed < GRIPPER_MIN_TIME
+                                           or (self.arm.is_moving() and elapsed < GRIPPER_MAX_TIME)):
+                return Status.RUNNING
+            self._next()
+            if self.index < len(self.steps):
+                return Status.RUNNING
+        return Status.SUCCESS
+
+    def halt(self) -> None:
+        self.arm.halt()
