@@ -19,12 +19,12 @@ from .errors import ArmbtError
 COMMAND_MODULES = [
     "armbt.commands.run_cmd",
     "armbt.commands.eval_cmd",
-    "armbt.commands.kinematics_cmd",
-    "armbt.commands.capture_cmd",
-    "armbt.commands.scene_cmd",
-    "armbt.commands.trace_cmd",
     "armbt.commands.tree_cmd",
+    "armbt.commands.scene_cmd",
     "armbt.commands.vision_cmd",
+    "armbt.commands.capture_cmd",
+    "armbt.commands.trace_cmd",
+    "armbt.commands.kinematics_cmd",
     "armbt.commands.rx200_cmd",
 ]
 
