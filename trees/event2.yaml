@@ -38,9 +38,9 @@ root:
       while:
         condition:
           sequence:
+            - detect: {}
             - move_to: {joints: $aside}
             - detect: {park: false, into: aside_blocks, distractors_into: aside_distractors}
-            - detect: {}
             - selector:
                 - blocks_remaining: {where: {region: $inputs_region}}
                 - blocks_remaining: {from: $aside_blocks, where: {region: $inputs_region}}

@@ -435,7 +435,7 @@ def find_free_spot(block, blocks: Sequence, *, model=None, near=None, region=Non
     """
     model = _model(model)
     b = as_block(block)
-    me = _index_of(blocks, b)
+    me = _index_of(blocks, b)  # a stacked block's own footprint stays taken: the column below remains
     near = b.xy if near is None else np.asarray(near, float)[:2]
     region = region or (BOARD_X[0], BOARD_X[1], BOARD_Y[0], BOARD_Y[1])
     if isinstance(region, str) or isinstance(region, Mapping):
@@ -447,7 +447,7 @@ def find_free_spot(block, blocks: Sequence, *, model=None, near=None, region=Non
     for p in pts:
         if not (_on_board(p, b.edge) and _clear_of_base(p, b.edge) and _clear_of_tags(p, b.edge)):
             continue
-        if not spot_is_free(p, b.edge, blocks, yaw=yaw, gap=gap, ignore=() if me is None else (me,),
+        if not spot_is_free(p, b.edge, blocks, yaw=yaw, gap=gap, ignore=() if me is None or b.level > 0 else (me,),
                             reserved=reserved):
             continue
         if not vertical_place_ok(model, p, 0.0, b.edge, approach_offset):
@@ -525,6 +525,8 @@ def plan_slot(block, layout, blocks: Sequence, *, model=None, approach_offset: f
       ``rainbow_stacks: {large: [[x, y], ...], small: [...]}`` -- on the first stack of its size whose top
         colour comes before this one in ROYGBV (or an empty stack spot).
       ``free: {near: [x, y], region: ...}`` -- :func:`find_free_spot`.
+      ``stack: {at: [[x, y], ...], height: N}`` -- on the first of these spots whose stack is under N
+        high (any colours; a large block never on a small one), if the place is reachable.
     """
     model = _model(model)
     b = as_block(block)
@@ -573,6 +575,21 @@ def plan_slot(block, layout, blocks: Sequence, *, model=None, approach_offset: f
             if slot is not None:
                 return slot
         raise NoSlot(f"no tag stack (tags {tags}, {height} high) can take the {b.size} {b.colour} block")
+    if kind == "stack":
+        spots = opts.get("at", DEFAULT_STACKS["large"])
+        if spots and isinstance(spots[0], (int, float)):
+            spots = [spots]
+        spots = [tuple(float(v) for v in xy[:2]) for xy in spots]
+        height = int(opts.get("height", 100))
+        for k, xy in enumerate(spots):
+            col = [c for c in column_at(blocks, xy) if _index_of([c], b) is None]
+            if column_height(col) >= height or (col and col[-1].size == "small" and b.size == "large"):
+                continue
+            slot = _stack_slot(blocks, b, xy, model, approach_offset, "stack",
+                               f"stack {k + 1}, level {column_height(col) + 1}")
+            if slot is not None:
+                return slot
+        raise NoSlot(f"no stack (at {spots}, {height} high) can take the {b.size} {b.colour} block")
     if kind == "rainbow_lines":
         spec = dict(DEFAULT_LINES[b.size])
         spec.update(opts.get(b.size) or {})
@@ -606,7 +623,8 @@ def plan_slot(block, layout, blocks: Sequence, *, model=None, approach_offset: f
             if slot is not None:
                 return slot
         raise NoSlot(f"no {b.size} rainbow stack can take the {b.colour} block (stacks at {spots})")
-    raise ArmbtError(f"unknown layout {kind!r} (known: by_size, stack_on_tags, rainbow_lines, rainbow_stacks, free)")
+    raise ArmbtError(f"unknown layout {kind!r} (known: by_size, stack_on_tags, rainbow_lines, rainbow_stacks, stack, "
+                     "free)")
 
 
 def unstack_targets(blocks: Sequence, where: Mapping | None = None) -> list[Block]:
