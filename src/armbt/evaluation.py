@@ -34,10 +34,33 @@ class Trial:
         return (self.tree, self.scene, self.seed, tuple(sorted((k, repr(v)) for k, v in self.params.items())))
 
 
+#: test-only fault injection, ``SEEDS:MODE:DIR``: for a trial whose seed is in the comma-separated SEEDS,
+#: ``run_one`` kills its own process (``os._exit``) -- MODE ``once``: only on the first attempt (a marker
+#: file per seed in DIR remembers it), ``always``: on every attempt. Unset: no effect.
+FAULT_ENV = "ARMBT_EVAL_FAULT"
+
+
+def _inject_fault(trial: Trial) -> None:
+    spec = os.environ.get(FAULT_ENV)
+    if not spec:
+        return
+    seeds, mode, directory = spec.split(":", 2)
+    if str(trial.seed) not in seeds.split(","):
+        return
+    marker = os.path.join(directory, f"fault-{trial.seed}")
+    if mode == "once":
+        try:
+            os.close(os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+        except FileExistsError:
+            return
+    os._exit(17)
+
+
 def run_one(trial: Trial) -> dict:
     """Run one trial in a fresh sim (no tracer, no SIGINT handler) and keep what the report needs."""
     from .runs import run_trial
 
+    _inject_fault(trial)
     start = time.perf_counter()
     summary = run_trial(trial.tree, scene=trial.scene, seed=trial.seed, params=dict(trial.params),
                         handle_sigint=False)
@@ -68,6 +91,17 @@ def _worker_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def error_result(trial: Trial, error: str, attempts: int | None = None) -> dict:
+    """The result of a trial that never produced one (its worker died, ...): an infrastructure error."""
+    result = {"seed": trial.seed, "scene": trial.scene, "params": dict(trial.params),
+              "status": "ERROR", "success": False, "infrastructure_error": error,
+              "robot_seconds": 0.0, "wall_seconds": 0.0, "failures": [], "score": None,
+              "max_score": None, "retries": 0}
+    if attempts is not None:
+        result["attempts"] = attempts
+    return result
+
+
 class LocalExecutor:
     """A pool of worker processes; ``run(trials)`` yields each result as soon as it is done."""
 
@@ -90,11 +124,7 @@ class LocalExecutor:
                 for future in done:
                     error = future.exception()
                     if error is not None:
-                        trial = futures[future]
-                        yield {"seed": trial.seed, "scene": trial.scene, "params": dict(trial.params),
-                               "status": "ERROR", "success": False, "infrastructure_error": repr(error),
-                               "robot_seconds": 0.0, "wall_seconds": 0.0, "failures": [], "score": None,
-                               "max_score": None, "retries": 0}
+                        yield error_result(futures[future], repr(error))
                     else:
                         yield future.result()
         finally:
@@ -156,6 +186,7 @@ def aggregate(results: list[dict]) -> dict:
     return {
         "trials": n,
         "infrastructure_errors": n - len(task),
+        "infrastructure_retries": sum(max(0, r.get("attempts", 1) - 1) for r in results),
         "success_rate": (sum(r["success"] for r in task) / len(task)) if task else 0.0,
         "score_mean": float(np.mean(scores)) if scores else None,
         "score_min": min(scores) if scores else None,
@@ -175,7 +206,9 @@ def aggregate(results: list[dict]) -> dict:
 def format_table(report: dict, title: str = "") -> str:
     lines = [title] if title else []
     lines += [
-        f"trials:               {report['trials']} ({report['infrastructure_errors']} infrastructure errors)",
+        f"trials:               {report['trials']} ({report['infrastructure_errors']} infrastructure errors"
+        + (f", {report['infrastructure_retries']} retried after a lost worker" if report.get("infrastructure_retries")
+           else "") + ")",
         f"success (full score): {100 * report['success_rate']:.1f} %",
         f"score mean / min:     {_fmt(report['score_mean'])} / {_fmt(report['score_min'])}"
         f" (max {_fmt(report['max_score_mean'])})",
@@ -193,6 +226,26 @@ def format_table(report: dict, title: str = "") -> str:
 
 def _fmt(v) -> str:
     return "-" if v is None else (f"{v:.1f}" if isinstance(v, float) else str(v))
+
+
+EXECUTORS = ("local", "ray")
+
+
+def make_executor(name: str = "local", workers: int | None = None, address: str | None = None):
+    """``local`` (:class:`LocalExecutor`) or ``ray`` (:class:`armbt.evaluation_ray.RayExecutor`)."""
+    if name == "local":
+        if address:
+            from .errors import UsageError
+
+            raise UsageError("--address needs --executor ray")
+        return LocalExecutor(workers)
+    if name == "ray":
+        from .evaluation_ray import RayExecutor
+
+        return RayExecutor(workers, address=address)
+    from .errors import UsageError
+
+    raise UsageError(f"unknown executor {name!r} (known: {', '.join(EXECUTORS)})")
 
 
 def evaluate(trials: list[Trial], executor, progress: Callable[[dict], None] | None = None) -> tuple[dict, bool]:
@@ -216,4 +269,4 @@ def evaluate(trials: list[Trial], executor, progress: Callable[[dict], None] | N
     return report, interrupted
 
 
-__all__ = ["Trial", "run_one", "LocalExecutor", "Progress", "aggregate", "format_table", "evaluate", "asdict"]
+__all__ = ["Trial", "run_one", "error_result", "LocalExecutor", "make_executor", "EXECUTORS", "Progress", "aggregate", "format_table", "evaluate", "asdict"]

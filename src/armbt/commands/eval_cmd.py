@@ -12,22 +12,34 @@ def register(sub) -> None:
     ev = sub.add_parser(
         "eval", help="run a tree over many random scenes and report its success rate",
         description="Run TREE on N randomised layouts of a scene generator (seeds S, S+1, ...) in parallel "
-                    "worker processes, with a progress bar, then print success rate (full score), score, "
+                    "worker processes (or as Ray tasks: --executor ray), with a progress bar, then print success rate (full score), score, "
                     "robot seconds (mean, p95), wall seconds and failures by reason. Ctrl-C stops early "
                     "and still reports what finished.")
     ev.add_argument("tree", metavar="TREE")
     ev.add_argument("--scene", required=True, metavar="NAME", help="scene generator, e.g. event1-l2")
     ev.add_argument("--trials", type=int, default=20, help="number of seeds (default 20)")
     ev.add_argument("--seed-start", type=int, default=0, help="first seed (default 0)")
-    ev.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
+    add_executor_arguments(ev)
     ev.add_argument("--strategy", choices=("seed", "adaptive"), help="sets the tree param 'strategy'")
     ev.add_argument("--param", "-p", action="append", default=[], metavar="NAME=VALUE", help="tree param override")
     ev.add_argument("--report", metavar="FILE.json", help="write the full report (every trial) as JSON")
     ev.set_defaults(func=eval_command)
 
 
+def add_executor_arguments(parser) -> None:
+    """``--workers``, ``--executor local|ray``, ``--address``: shared by ``eval`` and ``sweep``."""
+    parser.add_argument("--workers", type=int, default=None,
+                        help="worker processes (default: CPU count; with --executor ray and no --address, "
+                             "the CPUs of the local Ray)")
+    parser.add_argument("--executor", choices=("local", "ray"), default="local",
+                        help="local: a process pool on this machine (default); ray: one Ray task per trial "
+                             "(pip install 'armbt[ray]'), on a local Ray started on the fly or on --address")
+    parser.add_argument("--address", metavar="ADDR",
+                        help="Ray cluster to use (e.g. ray://head:10001 or auto); needs --executor ray")
+
+
 def eval_command(args) -> int:
-    from ..evaluation import LocalExecutor, Progress, Trial, evaluate, format_table
+    from ..evaluation import Progress, Trial, evaluate, format_table, make_executor
 
     if args.trials < 1:
         raise UsageError("--trials must be at least 1")
@@ -36,10 +48,11 @@ def eval_command(args) -> int:
         params["strategy"] = args.strategy
     load_tree(args.tree, params)  # a bad tree is reported once, before any worker starts
     trials = [Trial(args.tree, args.scene, seed, params) for seed in range(args.seed_start, args.seed_start + args.trials)]
-    executor = LocalExecutor(args.workers)
+    executor = make_executor(args.executor, args.workers, args.address)
     progress = Progress(len(trials))
     report, interrupted = evaluate(trials, executor, progress.update)
-    report.update(tree=args.tree, scene=args.scene, params=params, workers=executor.workers)
+    report.update(tree=args.tree, scene=args.scene, params=params, workers=executor.workers,
+                  executor=args.executor)
     title = f"{args.tree} on {args.scene}, seeds {args.seed_start}..{args.seed_start + args.trials - 1}" + (
         f", {params}" if params else "")
     print(format_table(report, title))
