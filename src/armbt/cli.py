@@ -19,6 +19,7 @@ from .errors import ArmbtError
 COMMAND_MODULES = [
     "armbt.commands.run_cmd",
     "armbt.commands.eval_cmd",
+    "armbt.commands.sweep_cmd",
     "armbt.commands.tree_cmd",
     "armbt.commands.scene_cmd",
     "armbt.commands.vision_cmd",
