@@ -3,12 +3,9 @@ doc: >
   Line 'em up (all levels): one straight line per size in the negative half-plane, ROYGBV, large
   (+x from 90 mm) and small (-x from -90 mm) apart. Stacked inputs (level 2) are first taken apart
   onto free spots of the positive half-plane; distractors (level 3) are obstacles for every plan.
-  A grasp that misses re-detects and tries again. Each round also looks with the arm turned aside
-  (the park pose hides a block right in front of the base); targets come from either view.
+  A grasp that misses re-detects and tries again.
 params:
   strategy: seed
-  # park turned a quarter left: a second look at the board (the park pose hides a block right in front of the base)
-  aside: {default: [1.5708, -1.80, -1.55, -0.80, 0.0], type: list, doc: joints of the second look}
 root:
   sequence:
     - calibrate: {}
@@ -32,11 +29,7 @@ root:
         condition:
           sequence:
             - detect: {}
-            - move_to: {joints: $aside}
-            - detect: {park: false, into: aside_blocks, distractors_into: aside_distractors}
-            - selector:
-                - blocks_remaining: {where: {region: positive_half}}
-                - blocks_remaining: {from: $aside_blocks, where: {region: positive_half}}
+            - blocks_remaining: {where: {region: positive_half}}
         child:
           sequence:
             - retry:
@@ -44,11 +37,7 @@ root:
                 child:
                   selector:
                     - sequence:
-                        - selector:   # from either view (the guard keeps a miss out of the failures)
-                            - sequence:
-                                - blocks_remaining: {where: {region: positive_half}}
-                                - select_block: {where: {region: positive_half}, order_by: distance, into: target}
-                            - select_block: {from: $aside_blocks, where: {region: positive_half}, order_by: distance, into: target}
+                        - select_block: {where: {region: positive_half}, order_by: distance, into: target}
                         - pickup: {block: $target, strategy: $strategy}
                     - sequence:   # missed: look again, then let retry try with the new block list
                         - {detect: {}, name: re-detect}

@@ -3,12 +3,9 @@ doc: >
   Stack 'em high (all levels): one rainbow stack per size in the negative half-plane, red at the
   bottom (large at (140, -110) mm, small at (-140, -110) mm), built in ROYGBV order. Stacked inputs
   (level 2) are first taken apart onto free spots of the positive half-plane. A grasp that misses
-  re-detects and tries again. Each round also looks with the arm turned aside (the park pose hides a
-  block right in front of the base); targets come from either view.
+  re-detects and tries again.
 params:
   strategy: seed
-  # park turned a quarter left: a second look at the board (the park pose hides a block right in front of the base)
-  aside: {default: [1.5708, -1.80, -1.55, -0.80, 0.0], type: list, doc: joints of the second look}
 root:
   sequence:
     - calibrate: {}
@@ -32,11 +29,7 @@ root:
         condition:
           sequence:
             - detect: {}
-            - move_to: {joints: $aside}
-            - detect: {park: false, into: aside_blocks, distractors_into: aside_distractors}
-            - selector:
-                - blocks_remaining: {where: {region: positive_half}}
-                - blocks_remaining: {from: $aside_blocks, where: {region: positive_half}}
+            - blocks_remaining: {where: {region: positive_half}}
         child:
           sequence:
             - retry:
@@ -44,11 +37,7 @@ root:
                 child:
                   selector:
                     - sequence:
-                        - selector:   # the aside view first: it sees the whole positive half-plane (rainbow order)
-                            - sequence:
-                                - blocks_remaining: {from: $aside_blocks, where: {region: positive_half}}
-                                - select_block: {from: $aside_blocks, where: {region: positive_half}, order_by: rainbow, into: target}
-                            - select_block: {where: {region: positive_half}, order_by: rainbow, into: target}
+                        - select_block: {where: {region: positive_half}, order_by: rainbow, into: target}
                         - pickup: {block: $target, strategy: $strategy}
                     - sequence:   # missed: look again, then let retry try with the new block list
                         - {detect: {}, name: re-detect}
