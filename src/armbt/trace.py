@@ -386,7 +386,7 @@ class Tracer:
     enabled = True
 
     def __init__(self, path: str | Path | None = None, viewer: bool = False, *, batch_ticks: int = 50,
-                 flush_seconds: float = 1.0, blocks_every: int = 5, images: bool = True, depth: bool = True, jpeg_quality: int = 80,
+                 flush_seconds: float = 1.0, blocks_every: int = 10, images: bool = True, depth: bool = True, jpeg_quality: int = 80,
                  application_id: str = "armbt", recording_name: str | None = None, recording: Any = None,
                  spawn_options: dict | None = None):
         import rerun as rr
