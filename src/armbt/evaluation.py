@@ -34,9 +34,9 @@ class Trial:
         return (self.tree, self.scene, self.seed, tuple(sorted((k, repr(v)) for k, v in self.params.items())))
 
 
-#: test-only fault injection, ``SEEDS:MODE:DIR``: for a trial whose seed is in the comma-separated SEEDS,
-#: ``run_one`` kills its own process (``os._exit``) -- MODE ``once``: only on the first attempt (a marker
-#: file per seed in DIR remembers it), ``always``: on every attempt. Unset: no effect.
+#: test-only fault injection, ``SEEDS:MODE[:DIR]`` (several joined by ``;``): for a trial whose seed is in
+#: the comma-separated SEEDS, ``run_one`` kills its own process (``os._exit``) -- MODE ``always``: on every
+#: attempt, ``once``: on the first attempt only (a marker file per seed in DIR remembers it). Unset: no effect.
 FAULT_ENV = "ARMBT_EVAL_FAULT"
 
 
@@ -44,16 +44,16 @@ def _inject_fault(trial: Trial) -> None:
     spec = os.environ.get(FAULT_ENV)
     if not spec:
         return
-    seeds, mode, directory = spec.split(":", 2)
-    if str(trial.seed) not in seeds.split(","):
-        return
-    marker = os.path.join(directory, f"fault-{trial.seed}")
-    if mode == "once":
-        try:
-            os.close(os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
-        except FileExistsError:
-            return
-    os._exit(17)
+    for entry in filter(None, spec.split(";")):
+        seeds, mode, *rest = entry.split(":", 2)
+        if str(trial.seed) not in seeds.split(","):
+            continue
+        if mode == "once":
+            try:
+                os.close(os.open(os.path.join(rest[0], f"fault-{trial.seed}"), os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+            except FileExistsError:
+                continue
+        os._exit(17)
 
 
 def run_one(trial: Trial) -> dict:
