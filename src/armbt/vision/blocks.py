@@ -52,16 +52,21 @@ class Block:
     contour: np.ndarray  # (N, 2) int image pixels of the top face outline
     edge: float = 0.0  # measured top-face edge, metres
     hsv: tuple = ()  # median H, S, V of the top face (for tuning)
+    uncertain: bool = False  # colour-only: not explained as one cube resting on the board (a stack?)
 
     def to_json(self) -> dict:
-        """Same shape as one entry of ``armbt scene --json``'s block list."""
-        return {
+        """Same shape as one entry of ``armbt scene --json``'s block list (plus ``"uncertain": true``
+        on a colour-only detection that could not be explained as a cube on the board)."""
+        d = {
             "colour": self.colour,
             "size": self.size,
             "position": [round(float(v), 5) for v in self.position],
             "yaw": round(float(self.yaw), 5),
             "level": int(self.level),
         }
+        if self.uncertain:
+            d["uncertain"] = True
+        return d
 
 
 @dataclass
@@ -222,16 +227,16 @@ def _check_inputs(rgb, depth, intr: Intrinsics):
     rgb = np.asarray(rgb)
     if rgb.ndim != 3 or rgb.shape[2] < 3 or rgb.dtype != np.uint8:
         raise ArmbtError(f"rgb must be an (H, W, 3) uint8 image, got {rgb.shape} {rgb.dtype}")
+    if (rgb.shape[1], rgb.shape[0]) != (intr.width, intr.height):
+        raise ArmbtError(
+            f"image is {rgb.shape[1]}x{rgb.shape[0]} but the camera info says {intr.width}x{intr.height}"
+        )
     if depth is None:
-        raise ArmbtError("block detection needs a depth image")
+        return rgb[..., :3], None
     depth = np.asarray(depth)
     if depth.shape != rgb.shape[:2]:
         raise ArmbtError(
             f"depth image is {depth.shape[1]}x{depth.shape[0]} but the colour image is {rgb.shape[1]}x{rgb.shape[0]}"
-        )
-    if (rgb.shape[1], rgb.shape[0]) != (intr.width, intr.height):
-        raise ArmbtError(
-            f"image is {rgb.shape[1]}x{rgb.shape[0]} but the camera info says {intr.width}x{intr.height}"
         )
     if depth.dtype != np.float32:
         depth = depth.astype(np.float32)
@@ -240,7 +245,7 @@ def _check_inputs(rgb, depth, intr: Intrinsics):
 
 def detect(
     rgb: np.ndarray,
-    depth: np.ndarray,
+    depth: np.ndarray | None,
     intrinsics: Intrinsics,
     extrinsics: Extrinsics,
     colours: ColourTable | None = None,
@@ -250,63 +255,39 @@ def detect(
     size_tol: float = 0.0055,
     min_fill: float = 0.85,
 ) -> Detection:
-    """Blocks, distractors and per-region statistics. See :func:`detect_blocks`."""
+    """Blocks, distractors and per-region statistics. See :func:`detect_blocks`. With ``depth=None``
+    the colour-only estimate of :func:`_detect_colour_only` (``min_height``/``max_height``/``top_tol``
+    are unused there)."""
     import cv2
 
     rgb, depth = _check_inputs(rgb, depth, intrinsics)
     table = colours or _default_colours()
     g = _geometry(intrinsics, extrinsics)
+    if depth is None:
+        return _detect_colour_only(rgb, g, table, size_tol=size_tol, min_fill=min_fill)
     y0, y1, x0, x1 = g.roi
     tz = float(g.t[2])
 
     # --- stage 1: half-resolution candidate mask over the ROI
     d2 = depth[y0:y1:2, x0:x1:2]
     z2 = d2 * g.az2 + np.float32(tz)
-    rgb2 = np.ascontiguousarray(rgb[y0:y1:2, x0:x1:2])
-    hsv2 = cv2.cvtColor(rgb2, cv2.COLOR_RGB2HSV)
-    mask2 = (z2 > min_height) & (z2 < max_height) & (d2 > 0) & g.board2
-    mask2 &= (hsv2[..., 1] >= table.min_saturation) & (hsv2[..., 2] >= table.min_value)
-    mask2 = mask2.astype(np.uint8)
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask2, connectivity=8)
+    mask2 = (z2 > min_height) & (z2 < max_height) & (d2 > 0)
+    mask2 &= _saturated_mask2(rgb, g, table)
 
     out = Detection()
-    px_small = (SIZES["small"] / g.pixel_size) ** 2 / 4.0  # small top face area in half-res pixels
-    H, W = y1 - y0, x1 - x0
-    for k in range(1, n):
-        bx, by, bw, bh, area = stats[k]
-        if area < 0.15 * px_small:
-            continue
-        # --- stage 2: the region at full resolution (bbox + 2 px)
-        ry0, ry1 = max(2 * by - 2, 0), min(2 * (by + bh) + 2, H)
-        rx0, rx1 = max(2 * bx - 2, 0), min(2 * (bx + bw) + 2, W)
+    min_px = 0.15 * _small_face_px(g)
+    for (ry0, ry1, rx0, rx1), hsv, cls, reg in _regions(rgb, g, table, mask2, min_px):
+        # --- stage 2: the region at full resolution, cut to the height band
         sl = (slice(y0 + ry0, y0 + ry1), slice(x0 + rx0, x0 + rx1))
         d = depth[sl]
         z = d * g.az[ry0:ry1, rx0:rx1] + np.float32(tz)
         z = cv2.medianBlur(np.ascontiguousarray(z), 5)  # depth noise: keeps edges, removes speckle
-        hsv = cv2.cvtColor(np.ascontiguousarray(rgb[sl]), cv2.COLOR_RGB2HSV)
-        cls = table.classify(hsv)
-        region = cv2.resize(
-            (labels[by : by + bh, bx : bx + bw] == k).astype(np.uint8), (2 * bw, 2 * bh), interpolation=cv2.INTER_NEAREST
-        )
-        reg = np.zeros(z.shape, np.uint8)
-        oy, ox = 2 * by - ry0, 2 * bx - rx0
-        reg[max(oy, 0) : oy + 2 * bh, max(ox, 0) : ox + 2 * bw] = region[max(-oy, 0) :, max(-ox, 0) :][
-            : reg.shape[0] - max(oy, 0), : reg.shape[1] - max(ox, 0)
-        ]
-        reg = cv2.dilate(reg, np.ones((3, 3), np.uint8)).astype(bool)
         reg &= (z > min_height) & (z < max_height) & (d > 0)
-        present = np.bincount(cls[reg], minlength=len(table.names) + 1)
-        for c in np.nonzero(present[1:] >= 0.15 * px_small * 4)[0]:
-            cm = (reg & (cls == c + 1)).astype(np.uint8)
-            nc, clab, cstats, _ = cv2.connectedComponentsWithStats(cm, connectivity=8)
-            for j in range(1, nc):
-                if cstats[j, 4] < 0.15 * px_small * 4:
-                    continue
-                comp = clab == j
-                _measure(
-                    out, comp, z, d, hsv, g, (ry0, rx0), table.names[c], reg, tz,
-                    top_tol=top_tol, size_tol=size_tol, min_fill=min_fill,
-                )
+        for colour, comp in _class_components(reg, cls, table, min_px):
+            _measure(
+                out, comp, z, d, hsv, g, (ry0, rx0), colour, reg, tz,
+                top_tol=top_tol, size_tol=size_tol, min_fill=min_fill,
+            )
     # what is left of a lower block in a stack (its visible sides) is not a distractor
     kept = []
     for dis in out.distractors:
@@ -319,6 +300,65 @@ def detect(
             kept.append(dis)
     out.distractors = kept
     return out
+
+
+def _small_face_px(g: _Geometry) -> float:
+    """A small cube's top face area in full-resolution pixels."""
+    return (SIZES["small"] / g.pixel_size) ** 2
+
+
+def _saturated_mask2(rgb: np.ndarray, g: _Geometry, table: ColourTable) -> np.ndarray:
+    """Half-resolution mask over the ROI: on the board and saturated/bright enough to be a colour class."""
+    import cv2
+
+    y0, y1, x0, x1 = g.roi
+    hsv2 = cv2.cvtColor(np.ascontiguousarray(rgb[y0:y1:2, x0:x1:2]), cv2.COLOR_RGB2HSV)
+    return g.board2 & (hsv2[..., 1] >= table.min_saturation) & (hsv2[..., 2] >= table.min_value)
+
+
+def _regions(rgb: np.ndarray, g: _Geometry, table: ColourTable, mask2: np.ndarray, min_px: float):
+    """Connected components of the half-resolution ``mask2``, each revisited at full resolution
+    (bbox + 2 px): yields ``((ry0, ry1, rx0, rx1) in ROI coordinates, hsv, colour class per pixel,
+    region mask)``; the region mask is the component upsampled, dilated by one pixel, saturated pixels only."""
+    import cv2
+
+    y0, y1, x0, x1 = g.roi
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask2.astype(np.uint8), connectivity=8)
+    H, W = y1 - y0, x1 - x0
+    for k in range(1, n):
+        bx, by, bw, bh, area = stats[k]
+        if 4 * area < min_px:
+            continue
+        ry0, ry1 = max(2 * by - 2, 0), min(2 * (by + bh) + 2, H)
+        rx0, rx1 = max(2 * bx - 2, 0), min(2 * (bx + bw) + 2, W)
+        sl = (slice(y0 + ry0, y0 + ry1), slice(x0 + rx0, x0 + rx1))
+        hsv = cv2.cvtColor(np.ascontiguousarray(rgb[sl]), cv2.COLOR_RGB2HSV)
+        cls = table.classify(hsv)
+        region = cv2.resize(
+            (labels[by : by + bh, bx : bx + bw] == k).astype(np.uint8), (2 * bw, 2 * bh), interpolation=cv2.INTER_NEAREST
+        )
+        reg = np.zeros(hsv.shape[:2], np.uint8)
+        oy, ox = 2 * by - ry0, 2 * bx - rx0
+        reg[max(oy, 0) : oy + 2 * bh, max(ox, 0) : ox + 2 * bw] = region[max(-oy, 0) :, max(-ox, 0) :][
+            : reg.shape[0] - max(oy, 0), : reg.shape[1] - max(ox, 0)
+        ]
+        reg = cv2.dilate(reg, np.ones((3, 3), np.uint8)).astype(bool)
+        reg &= (hsv[..., 1] >= table.min_saturation) & (hsv[..., 2] >= table.min_value)
+        yield (ry0, ry1, rx0, rx1), hsv, cls, reg
+
+
+def _class_components(reg: np.ndarray, cls: np.ndarray, table: ColourTable, min_px: float):
+    """Split a region by colour class: yields ``(colour name, component mask)`` for every connected
+    piece of one class with at least ``min_px`` pixels."""
+    import cv2
+
+    present = np.bincount(cls[reg], minlength=len(table.names) + 1)
+    for c in np.nonzero(present[1:] >= min_px)[0]:
+        cm = (reg & (cls == c + 1)).astype(np.uint8)
+        nc, clab, cstats, _ = cv2.connectedComponentsWithStats(cm, connectivity=8)
+        for j in range(1, nc):
+            if cstats[j, 4] >= min_px:
+                yield table.names[c], clab == j
 
 
 def _measure(out: Detection, comp, z, d, hsv, g: _Geometry, origin, colour, reg, tz, top_tol, size_tol, min_fill):
@@ -390,6 +430,171 @@ def _measure(out: Detection, comp, z, d, hsv, g: _Geometry, origin, colour, reg,
     )
     stats["yaw_deg"] = math.degrees(yaw)
     out.blocks.append(Block(colour, size_name, position, yaw, int(level), conf, contour, edge, tuple(stats["hsv_median"])))
+
+
+# ------------------------------------------------------------------------ colour only (no depth)
+
+#: assumed top-face heights for a cube on the board (level 0), one per size class
+_FLAT_HYPOTHESES = tuple((name, size, size) for name, size in SIZES.items())
+
+
+def _detect_colour_only(rgb: np.ndarray, g: _Geometry, table: ColourTable, size_tol: float, min_fill: float) -> Detection:
+    """Colour-only estimate: every block is assumed to rest on the board (level 0).
+
+    A colour region's pixels are rays. Intersected with the plane of an assumed top face
+    (z = 38 mm for a large cube, z = 25 mm for a small one), the region is the top face (true size) plus
+    the visible side faces, which in that plane lie between the top face and the bottom face's image, a
+    copy of the top face shrunk by k = (t_z - h) / t_z towards the camera's foot point. So along each of
+    the face's axes the edge *farther* from the foot point is the top face's own edge, and the extent E
+    of the region gives the top face's edge s = (E - (1 - k) F) / k (F: far edge's distance from the foot
+    point; s = E when the face straddles it). The size class is the hypothesis whose measured edge
+    matches its own assumed size; the centre is the far edges minus half that size.
+
+    A region that fits neither (too big: a stack of one colour, two touching cubes) becomes a block
+    flagged ``uncertain``; so does a cube touching a sliver of another colour (a lower block's sides:
+    it is probably on a stack). Shapes far from a square (aspect, fill) are distractors.
+    """
+    out = Detection()
+    min_px = 0.15 * _small_face_px(g)
+    for (ry0, ry1, rx0, rx1), hsv, cls, reg in _regions(rgb, g, table, _saturated_mask2(rgb, g, table), min_px):
+        found, fragments = [], 0
+        for colour, comp in _class_components(reg, cls, table, 12):
+            if comp.sum() < min_px:
+                fragments += int(comp.sum())
+                continue
+            item = _measure_flat(out, comp, hsv, g, (ry0, rx0), colour, size_tol, min_fill)
+            if item is None:
+                fragments += int(comp.sum())
+            else:
+                found.append(item)
+        blocks = [b for b in found if isinstance(b, Block)]
+        for b in blocks:
+            # other coloured pixels touching this cube that are not cubes themselves: a lower block's sides?
+            if fragments + sum(1 for d in found if isinstance(d, Distractor)) > 0:
+                b.uncertain = True
+                b.confidence = min(b.confidence, 0.3)
+        for item in found:
+            if isinstance(item, Block):
+                out.blocks.append(item)
+            elif not blocks or item.extent[0] > 1.5 * SIZES["large"]:
+                out.distractors.append(item)
+    return out
+
+
+def _measure_flat(out: Detection, comp, hsv, g: _Geometry, origin, colour, size_tol, min_fill):
+    """One colour component without depth: a :class:`Block`, a :class:`Distractor`, or None (too few pixels)."""
+    import cv2
+
+    ys, xs = np.nonzero(comp)
+    if len(ys) < 12:
+        return None
+    ry0, rx0 = origin
+    dirs = g.dir[ry0 + ys, rx0 + xs].astype(np.float64)
+    tz = float(g.t[2])
+    foot = g.t[:2]
+    fits = []
+    for name, size, h in _FLAT_HYPOTHESES:
+        pts = g.t[:2] + ((h - tz) / dirs[:, 2])[:, None] * dirs[:, :2]  # world xy on the plane z = h
+        pix = g.pixel_size * (tz - h) / tz  # metres per pixel at this height
+        (_, _), (_, _), ang = cv2.minAreaRect((pts * 1000.0).astype(np.float32))
+        yaw = _refine_yaw(pts, pts.mean(axis=0), math.radians(ang), comp, ys, xs)
+        fit = _fit_flat(pts, foot, yaw, size, h, tz, pix)
+        fit.update(name=name, size=size, h=h, pts=pts, pix=pix)
+        fits.append(fit)
+    best = min(fits, key=lambda f: f["err"])
+    name, size, h, pts, pix = best["name"], best["size"], best["h"], best["pts"], best["pix"]
+    edges = best["edges"]
+    aspect = max(edges) / max(min(edges), 1e-9)
+    extent = (max(best["extent"]), min(best["extent"]))
+    stats = {
+        "colour": colour,
+        "hsv_median": [int(v) for v in np.median(hsv[comp], axis=0)],
+        "hsv_p10": [int(v) for v in np.percentile(hsv[comp], 10, axis=0)],
+        "hsv_p90": [int(v) for v in np.percentile(hsv[comp], 90, axis=0)],
+        "pixels": int(len(pts)),
+        "z_top": h,
+        "z_assumed": True,
+        "edge_mm": tuple(1000.0 * e for e in edges),
+        "fill": best["fill"],
+        "fit_mm": {f["name"]: [round(1000.0 * e, 1) for e in f["edges"]] for f in fits},
+    }
+    out.regions.append(stats)
+    position = np.array([best["centre"][0], best["centre"][1], h])
+    # the top face: the region's pixels inside the fitted square (for drawing)
+    c, s_ = math.cos(best["yaw"]), math.sin(best["yaw"])
+    local = (pts - best["centre"]) @ np.array([[c, -s_], [s_, c]])
+    inside = np.all(np.abs(local) <= size / 2 + pix, axis=1)
+    top = np.zeros(comp.shape, bool)
+    top[ys[inside], xs[inside]] = True
+    contour = _contour(top if inside.sum() >= 12 else comp, ry0 + g.roi[0], rx0 + g.roi[2])
+    # a top face is evenly lit: darker pixels well inside it are side faces of something on top of it
+    core = np.all(np.abs(local) <= size / 2 - 2.5 * pix, axis=1)
+    v = hsv[ys, xs, 2].astype(np.float32)
+    v_top = float(np.median(v[inside])) if inside.any() else float(np.median(v))
+    shaded = float(np.mean(v[core] < 0.85 * v_top)) if core.sum() >= 12 else 0.0
+    stats["shaded"] = shaded
+    # a misfit touching something dark and grey (the arm; a tag's black is harmless to a good fit):
+    # partly hidden, cannot be measured
+    ring = cv2.dilate(comp.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool) & ~comp
+    dark = ring & (hsv[..., 2] < 60) & (hsv[..., 1] < 90)
+    misfit = best["err"] > size_tol or best["fill"] < min_fill
+    if misfit and np.count_nonzero(dark) > max(6, 0.05 * np.count_nonzero(ring)):
+        stats["rejected"] = "occluded"
+        return None
+
+    problems = []
+    if colour not in BLOCK_COLOURS:
+        problems.append("colour")
+    if aspect > 1.35:
+        problems.append(f"shape {1000 * max(edges):.0f}x{1000 * min(edges):.0f} mm")
+    if best["fill"] < 0.75:
+        problems.append(f"fill {best['fill']:.2f}")
+    if max(edges) < 0.6 * SIZES["small"] or min(edges) > 1.6 * SIZES["large"]:
+        problems.append(f"size {1000 * max(edges):.0f}x{1000 * min(edges):.0f} mm")
+    if problems:
+        stats["rejected"] = ", ".join(problems)
+        return Distractor(position, colour, ", ".join(problems), contour, extent)
+    uncertain = best["err"] > size_tol or best["fill"] < min_fill or shaded > 0.04
+    if uncertain:
+        stats["uncertain"] = (f"edges {1000 * edges[0]:.0f}x{1000 * edges[1]:.0f} mm at z = {1000 * h:.0f} mm, "
+                              f"fill {best['fill']:.2f}, shaded {shaded:.2f}")
+    conf = float(np.clip(0.9 - best["err"] / size_tol * 0.3 - max(0.0, 0.97 - best["fill"]) * 2, 0.05, 0.9))
+    if uncertain:
+        conf = min(conf, 0.3)
+    stats["yaw_deg"] = math.degrees(best["yaw"])
+    median_hsv = tuple(stats["hsv_median"])
+    return Block(colour, name, position, best["yaw"], 0, conf, contour, float(np.mean(edges)), median_hsv, uncertain)
+
+
+def _fit_flat(pts: np.ndarray, foot: np.ndarray, yaw: float, size: float, h: float, tz: float, pix: float) -> dict:
+    """Top face of an assumed size at height ``h`` from a region's plane points (see
+    :func:`_detect_colour_only`): centre, measured edges, fit error and fill."""
+    import cv2
+
+    k = (tz - h) / tz
+    c, s = math.cos(yaw), math.sin(yaw)
+    rot = np.array([[c, -s], [s, c]])  # columns: the face's axes in world xy
+    local = (pts - foot) @ rot  # coordinates along the face's axes, origin at the camera's foot point
+    lo = local.min(axis=0) - pix / 2
+    hi = local.max(axis=0) + pix / 2
+    extent = hi - lo
+    mid = 0.5 * (lo + hi)
+    centre_local, edges = np.zeros(2), np.zeros(2)
+    for a in range(2):
+        far = hi[a] if mid[a] >= 0 else -lo[a]  # the far edge's distance from the foot point
+        e = (extent[a] - (1 - k) * far) / k
+        if e > far:  # the face straddles the foot point: the whole extent is top face
+            e = extent[a]
+        edges[a] = e
+        centre_local[a] = far - size / 2 if mid[a] >= 0 else -(far - size / 2)
+    # the region's expected outline: hull of the top face and the bottom face's image
+    corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * size / 2 + centre_local
+    hull = cv2.convexHull(np.vstack([corners, k * corners]).astype(np.float32) * 1000.0)
+    area = float(cv2.contourArea(hull)) / 1e6
+    fill = len(pts) * pix * pix / max(area, 1e-12)
+    fill = min(fill, 1.0 / max(fill, 1e-9))  # too many pixels is as bad as too few
+    err = float(np.max(np.abs(edges - size)))
+    return dict(centre=foot + rot @ centre_local, edges=edges, err=err, fill=fill, yaw=yaw, extent=extent)
 
 
 def _refine_yaw(pts: np.ndarray, centre: np.ndarray, yaw0: float, top, ys, xs) -> float:
