@@ -10,12 +10,18 @@ down with image up = world +y (image right = world +x).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import os
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..base import Camera, Frame, Intrinsics
 from ..camera_info import CameraInfo
+
+
+LIGHT_DIRECTION = (0.4, -0.3, 1.0)
+RENDERERS = ("opencv", "tiny")
+DEFAULT_RENDERER = "opencv"
 
 
 @dataclass
@@ -31,7 +37,10 @@ class CameraConfig:
     depth_noise: float = 0.0  # metres, std dev of Gaussian noise on depth
     rgb_noise: float = 0.0  # std dev of Gaussian noise on 0-255 colour
     seed: int = 0
-    shadows: bool = False
+    shadows: bool = False  # tiny renderer only
+    #: "opencv" (numpy/OpenCV rasteriser, raster.py, ~100x faster) or "tiny" (PyBullet's TinyRenderer);
+    #: the default can be overridden with the ARMBT_SIM_RENDERER environment variable
+    renderer: str = field(default_factory=lambda: os.environ.get("ARMBT_SIM_RENDERER", DEFAULT_RENDERER))
 
     @property
     def fovy_deg(self) -> float:
@@ -68,6 +77,9 @@ class SimCamera(Camera):
         self.view = p.computeViewMatrix(c.eye, c.target, c.up)
         self.proj = p.computeProjectionMatrixFOV(fovy, W / H, c.near, c.far)
         self.world_from_camera = look_at(c.eye, c.target, c.up)
+        if c.renderer not in RENDERERS:
+            raise ValueError(f"sim camera renderer {c.renderer!r}: one of {', '.join(RENDERERS)}")
+        self._raster = None
 
     def set_resolution(self, width: int, height: int) -> None:
         """Render at another size from now on (same field of view: fx scales with height)."""
@@ -80,21 +92,33 @@ class SimCamera(Camera):
 
     def render(self) -> tuple[np.ndarray, np.ndarray]:
         """(rgb uint8 HxWx3, depth float32 HxW metres) of the world as it is now, noise included."""
+        c = self.config
+        if c.renderer == "opencv":
+            if self._raster is None:
+                from .raster import FastRenderer
+
+                self._raster = FastRenderer(self.world, self, light_direction=LIGHT_DIRECTION)
+            rgb, depth = self._raster.render()
+        else:
+            rgb, depth = self._render_tiny()
+        if c.depth_noise > 0:
+            depth = np.where(depth > 0, depth + self._rng.normal(0, c.depth_noise, depth.shape).astype(np.float32),
+                             0).astype(np.float32)
+        if c.rgb_noise > 0:
+            rgb = np.clip(rgb + self._rng.normal(0, c.rgb_noise, rgb.shape), 0, 255).astype(np.uint8)
+        return rgb, depth
+
+    def _render_tiny(self) -> tuple[np.ndarray, np.ndarray]:
         c, p = self.config, self.world.p
         W, H = self.intrinsics.width, self.intrinsics.height
         _, _, rgba, zbuf, _ = p.getCameraImage(
-            W, H, self.view, self.proj, shadow=int(c.shadows), lightDirection=[0.4, -0.3, 1.0],
+            W, H, self.view, self.proj, shadow=int(c.shadows), lightDirection=list(LIGHT_DIRECTION),
             renderer=p.ER_TINY_RENDERER, flags=p.ER_NO_SEGMENTATION_MASK, physicsClientId=self.world.client)
         rgb = np.asarray(rgba, dtype=np.uint8).reshape(H, W, 4)[:, :, :3].copy()
         d = np.asarray(zbuf, dtype=np.float32).reshape(H, W)
         near, far = c.near, c.far
         depth = (far * near / (far - (far - near) * d)).astype(np.float32)
         depth[d >= 1.0] = 0.0  # nothing within range
-        if c.depth_noise > 0:
-            depth = np.where(depth > 0, depth + self._rng.normal(0, c.depth_noise, depth.shape).astype(np.float32),
-                             0).astype(np.float32)
-        if c.rgb_noise > 0:
-            rgb = np.clip(rgb + self._rng.normal(0, c.rgb_noise, rgb.shape), 0, 255).astype(np.uint8)
         return rgb, depth
 
     def capture(self) -> Frame:
