@@ -72,10 +72,15 @@ def cmd_detect(args) -> int:
 
     info = _camera(args.camera_info)
     rgb = _read_rgb(args.image)
-    depth = _read_depth(args.depth, info.depth_scale)
+    depth = _read_depth(args.depth, info.depth_scale) if args.depth else None
     ext = Extrinsics.load(args.extrinsics) if args.extrinsics else _calibrate(rgb, info)
     colours = load_colours(args.colours) if args.colours else None
     det = detect(rgb, depth, info.intrinsics, ext, colours)
+    if depth is None:
+        import sys
+
+        print("note: no --depth: colour-only estimate (every block assumed on the board at its size class's "
+              "height; stacks cannot be measured, 'uncertain' marks blocks that do not fit)", file=sys.stderr)
     if args.json:
         print(json.dumps({"blocks": [b.to_json() for b in det.blocks],
                           "distractors": [d.to_json() for d in det.distractors]}, indent=2))
@@ -83,7 +88,8 @@ def cmd_detect(args) -> int:
         print(f"{'colour':8} {'size':6} {'x mm':>8} {'y mm':>8} {'z mm':>7} {'yaw deg':>8} {'level':>5} {'conf':>5}")
         for b in det.blocks:
             x, y, z = b.position * 1000
-            print(f"{b.colour:8} {b.size:6} {x:8.1f} {y:8.1f} {z:7.1f} {math.degrees(b.yaw):8.1f} {b.level:5d} {b.confidence:5.2f}")
+            print(f"{b.colour:8} {b.size:6} {x:8.1f} {y:8.1f} {z:7.1f} {math.degrees(b.yaw):8.1f} {b.level:5d} {b.confidence:5.2f}"
+                  + ("  uncertain" if b.uncertain else ""))
         for d in det.distractors:
             x, y, z = d.position * 1000
             print(f"distractor {d.colour or '?'} at {x:.0f}, {y:.0f}, {z:.0f} mm ({d.reason})")
@@ -92,7 +98,7 @@ def cmd_detect(args) -> int:
     if args.tune:
         print("regions (OpenCV HSV: H 0-179, S/V 0-255):")
         for r in det.regions:
-            print(f"  {r['colour']:8} px={r['pixels']:5d} z={r['z_top'] * 1000:5.1f} mm  H/S/V median {r['hsv_median']} "
+            print(f"  {r['colour']:8} px={r['pixels']:5d} z={r['z_top'] * 1000:5.1f} mm{'?' if r.get('z_assumed') else ''}  H/S/V median {r['hsv_median']} "
                   f"p10 {r['hsv_p10']} p90 {r['hsv_p90']}  {r.get('rejected', 'block')}")
     if args.out:
         import cv2
@@ -102,6 +108,7 @@ def cmd_detect(args) -> int:
             cv2.drawContours(img, [b.contour.reshape(-1, 1, 2)], -1, (0, 255, 0), 2)
             x, y = b.contour.min(axis=0)
             label = f"{b.colour} {b.size[0].upper()} {b.position[0] * 1000:.0f},{b.position[1] * 1000:.0f} {math.degrees(b.yaw):.0f}d L{b.level}"
+            label += "?" if b.uncertain else ""
             cv2.putText(img, label, (int(x), int(y) - 4), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
         for d in det.distractors:
             cv2.drawContours(img, [d.contour.reshape(-1, 1, 2)], -1, (0, 0, 255), 2)
@@ -117,9 +124,10 @@ def register(sub) -> None:
     p.add_argument("--out", help="write the extrinsics YAML here")
     p.set_defaults(func=cmd_calibrate)
 
-    p = sub.add_parser("detect", help="detect blocks in an RGB-D frame")
+    p = sub.add_parser("detect", help="detect blocks in an RGB-D frame (or a colour-only estimate without --depth)")
     p.add_argument("--image", required=True, help="RGB image")
-    p.add_argument("--depth", required=True, help="16-bit depth PNG aligned to the image (depth_scale from camera info)")
+    p.add_argument("--depth", help="16-bit depth PNG aligned to the image (depth_scale from camera info); without it "
+                                   "a colour-only estimate (blocks assumed on the board, stacks flagged uncertain)")
     p.add_argument("--camera-info", required=True, help="camera-info YAML")
     p.add_argument("--extrinsics", help="extrinsics YAML from `armbt calibrate` (default: calibrate from this image)")
     p.add_argument("--colours", help="colour table YAML (default: the packaged one)")

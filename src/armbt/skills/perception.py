@@ -83,9 +83,7 @@ class Detect(_Looking):
         if extrinsics is None:
             extrinsics = calibrate(frame.rgb, frame.intrinsics)
             self.blackboard[EXTRINSICS_KEY] = extrinsics
-        if frame.depth is None:
-            raise ArmbtError("detect needs a depth image, and this camera gives colour only")
-        found = detect(frame.rgb, frame.depth, frame.intrinsics, extrinsics)
+        found = detect(frame.rgb, frame.depth, frame.intrinsics, extrinsics)  # depth None: colour-only estimate
         blocks = [dict(b.to_json(), confidence=round(float(b.confidence), 3)) for b in found.blocks]
         self.blackboard[self.params["into"]] = blocks
         self.blackboard[self.params["distractors_into"]] = [d.to_json() for d in found.distractors]
