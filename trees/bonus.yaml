@@ -21,6 +21,7 @@ root:
                   selector:
                     - sequence:
                         - select_block: {where: {region: positive_half, size: large}, into: target}
+                        - home   # lift the parked elbow first: turning the waist in the park pose sweeps it through the outputs
                         - pickup: {block: $target, strategy: $strategy}
                     - sequence:   # missed: look again, then let retry try with the new block list
                         - {detect: {}, name: re-detect}

@@ -20,7 +20,8 @@ root:
             attempts: 3
             child:
               selector:
-                - unstack: {where: {region: positive_half}, region: positive_half, strategy: $strategy}
+                - unstack: {where: {region: positive_half}, region: positive_half, gap: "45 mm",
+                            strategy: $strategy}
                 - sequence:
                     - {detect: {}, name: re-detect}
                     - failure: {reason: unstack failed - re-detected}
@@ -38,6 +39,7 @@ root:
                   selector:
                     - sequence:
                         - select_block: {where: {region: positive_half}, order_by: rainbow, into: target}
+                        - home   # lift the parked elbow first: turning the waist in the park pose sweeps it through the outputs
                         - pickup: {block: $target, strategy: $strategy}
                     - sequence:   # missed: look again, then let retry try with the new block list
                         - {detect: {}, name: re-detect}

@@ -127,6 +127,8 @@ class Unstack(MotionSkill):
         BLOCKS, STRATEGY, SPEED, HOVER,
         Param("where", "dict", default=None, doc="only stacks matching this filter (see select_block)"),
         Param("region", "any", default=None, doc="where the free spots may be (default: anywhere on the board)"),
+        Param("gap", "float", unit="m", default=layout.SLOT_GAP, range=(0.0, 0.2),
+              doc="free gap kept around the new spot (more: room for the gripper bar when it is picked again)"),
     ]
 
     def plan(self):
@@ -141,7 +143,8 @@ class Unstack(MotionSkill):
         obstacles = _obstacles(self, exclude=[self.block.position])
         pick = recipes.plan_pickup(model, self.block, self.params["strategy"], obstacles,
                                    start_q=self.arm.joint_positions(), params=_recipe_params(self))
-        spot = layout.find_free_spot(self.block, blocks, model=model, region=self.params["region"])
+        spot = layout.find_free_spot(self.block, blocks, model=model, region=self.params["region"],
+                                     gap=float(self.params["gap"]))
         put = recipes.plan_place(model, spot, strategy=self.params["strategy"], held=pick.held,
                                  obstacles=obstacles, start_q=pick.end_q, params=_recipe_params(self))
         self.grasp_index = len(pick.steps)
