@@ -1,0 +1,165 @@
+"""Colour-only block detection (``detect(rgb, None, ...)``) on twin frames with the depth dropped:
+blocks assumed on the board at their size class's height; stacks flagged ``uncertain``."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from armbt.vision.blocks import Block, detect, detect_blocks, fold_yaw
+from armbt.vision.calibration import calibrate
+
+
+def _frame(scene: str, seed: int):
+    from armbt.drivers.sim import open_sim
+
+    backend = open_sim(scene, seed)
+    try:
+        frame = backend.camera.capture()
+        truth = backend.world.ground_truth()
+    finally:
+        backend.world.close()
+    return frame, truth
+
+
+def _visible(truth):
+    """Top faces the camera can see: blocks with nothing on them."""
+    blocks = truth["blocks"]
+    return [
+        b for b in blocks
+        if not any(o["level"] == b["level"] + 1 and np.hypot(o["position"][0] - b["position"][0],
+                                                             o["position"][1] - b["position"][1]) < 0.03 for o in blocks)
+    ]
+
+
+def _match(truth_blocks, found, radius=0.02):
+    pairs, used = [], set()
+    for g in truth_blocks:
+        p = np.array(g["position"][:2])
+        d = [np.hypot(*(b.position[:2] - p)) if i not in used else np.inf for i, b in enumerate(found)]
+        if d and min(d) < radius:
+            i = int(np.argmin(d))
+            used.add(i)
+            pairs.append((g, found[i], d[i]))
+        else:
+            pairs.append((g, None, None))
+    return pairs
+
+
+@pytest.fixture(scope="module")
+def flat_frames():
+    return [_frame(scene, seed) for scene in ("event1-l1", "event1-l2") for seed in range(3)]
+
+
+def test_unstacked_scenes_colour_only(flat_frames):
+    errors, yaw_errors = [], []
+    for frame, truth in flat_frames:
+        ext = calibrate(frame.rgb, frame.intrinsics)
+        det = detect(frame.rgb, None, frame.intrinsics, ext)
+        assert det.distractors == []
+        assert len(det.blocks) == len(truth["blocks"])
+        for g, b, d in _match(truth["blocks"], det.blocks):
+            assert b is not None, f"missed {g}"
+            assert (b.colour, b.size, b.level) == (g["colour"], g["size"], 0)
+            assert not b.uncertain, b
+            assert b.position[2] == pytest.approx(g["position"][2], abs=0.001)  # the assumed height is the true one
+            errors.append(d * 1000)
+            yaw_errors.append(abs(math.degrees(fold_yaw(b.yaw - g["yaw"]))))
+    assert np.median(errors) <= 5.0, errors
+    assert max(errors) <= 8.0, errors
+    assert np.median(yaw_errors) <= 3.0, yaw_errors
+
+
+def test_detect_blocks_and_json_shape(flat_frames):
+    frame, truth = flat_frames[0]
+    ext = calibrate(frame.rgb, frame.intrinsics)
+    blocks = detect_blocks(frame.rgb, None, frame.intrinsics, ext)
+    assert len(blocks) == len(truth["blocks"])
+    for b in blocks:
+        assert set(b.to_json()) == set(truth["blocks"][0])  # the `armbt scene --json` shape
+    b = Block("red", "large", np.zeros(3), 0.0, 0, 0.3, np.zeros((0, 2), np.int32), uncertain=True)
+    assert b.to_json()["uncertain"] is True
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_stacked_blocks_are_flagged_uncertain(seed):
+    frame, truth = _frame("event1-l3", seed)
+    tops = [b for b in _visible(truth) if b["level"] > 0]
+    assert tops, "event1-l3 has stacks"
+    ext = calibrate(frame.rgb, frame.intrinsics)
+    det = detect(frame.rgb, None, frame.intrinsics, ext)
+    assert all(b.level == 0 for b in det.blocks)
+    flagged = 0
+    for g, b, _ in _match(tops, det.blocks, radius=0.03):
+        if b is None:
+            continue  # e.g. hidden by the arm
+        flagged += b.uncertain
+    assert flagged >= 1
+    # cubes on the board with nothing on or under them stay certain and accurate
+    singles = [
+        g for g in _visible(truth)
+        if g["level"] == 0 and not any(o is not g and np.hypot(o["position"][0] - g["position"][0],
+                                                              o["position"][1] - g["position"][1]) < 0.06
+                                       for o in truth["blocks"])
+    ]
+    for g, b, d in _match(singles, det.blocks):
+        if b is not None:
+            assert (b.colour, b.size) == (g["colour"], g["size"]) and d < 0.005
+
+
+def test_most_stacks_flagged_over_seeds():
+    found = flagged = 0
+    for seed in range(4, 8):
+        frame, truth = _frame("event1-l3", seed)
+        ext = calibrate(frame.rgb, frame.intrinsics)
+        det = detect(frame.rgb, None, frame.intrinsics, ext)
+        for g, b, _ in _match([b for b in _visible(truth) if b["level"] > 0], det.blocks, radius=0.03):
+            if b is not None:
+                found += 1
+                flagged += b.uncertain
+    assert found and flagged / found >= 0.75, (flagged, found)
+
+
+def test_cli_detect_without_depth(tmp_path, capsys):
+    from armbt.cli import main
+
+    img, info = tmp_path / "rgb.png", tmp_path / "cam.yaml"
+    assert main(["scene", "event1-l2", "--seed", "1", "--image", str(img), "--camera-info", str(info)]) == 0
+    capsys.readouterr()
+    assert main(["detect", "--image", str(img), "--camera-info", str(info), "--json"]) == 0
+    out = capsys.readouterr()
+    assert "colour-only" in out.err
+    data = json.loads(out.out)
+    assert len(data["blocks"]) == 6 and all(b["level"] == 0 for b in data["blocks"])
+
+
+def test_detect_skill_without_depth(tmp_path):
+    from armbt.bt import run_tree
+    from armbt.drivers.base import Frame
+    from armbt.drivers.sim import open_sim
+
+    class ColourOnly:  # the twin's camera with the depth dropped, like a webcam
+        def __init__(self, camera):
+            self.camera, self.intrinsics = camera, camera.intrinsics
+
+        def capture(self):
+            f = self.camera.capture()
+            return Frame(rgb=f.rgb, depth=None, intrinsics=f.intrinsics, timestamp=f.timestamp)
+
+        def close(self):
+            pass
+
+    tree = tmp_path / "look.yaml"
+    tree.write_text("tree: look\nroot:\n  sequence:\n    - calibrate: {}\n    - detect: {}\n")
+    backend = open_sim("event1-l2", 2)
+    try:
+        truth = backend.world.ground_truth()
+        backend.camera = ColourOnly(backend.camera)
+        summary = run_tree(str(tree), backend, handle_sigint=False)
+    finally:
+        backend.world.close()
+    assert summary["status"] == "SUCCESS", summary  # before: "detect needs a depth image"
+    assert truth["blocks"]
