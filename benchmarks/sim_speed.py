@@ -1,10 +1,12 @@
 """Real-time factor of the sim: 60 s of arm motion with 9 blocks, with and without a camera frame every 2 s.
 
-    python benchmarks/sim_speed.py [--seconds 60] [--scene event1-l3] [--seed 0]
+    python benchmarks/sim_speed.py [--seconds 60] [--scene event1-l3] [--seed 0] [--renderers opencv tiny]
 
 The arm sweeps between poses 150-250 mm above the board (joint moves at full servo speed, 50 Hz ticks
 like the runner), so the blocks stay in the world's contact pairs without being hit. Prints the real-time
-factor (simulated seconds per wall second) for each camera setting, and the render time per frame.
+factor (simulated seconds per wall second) for each camera setting and renderer (``opencv``: the
+numpy/OpenCV rasteriser of ``armbt.drivers.sim.raster``; ``tiny``: PyBullet's TinyRenderer), and the
+render time per frame.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import time
 
 import numpy as np
 
-from armbt.drivers.sim import open_sim
+from armbt.drivers.sim import CameraConfig, open_sim
 from armbt.kinematics import solve
 from armbt.planning.trajectory import move
 
@@ -33,8 +35,13 @@ def poses(model, n, rng):
     return out
 
 
-def run(scene: str, seed: int, seconds: float, frame_every: float | None, size=(1280, 720)) -> dict:
-    backend = open_sim(scene, seed=seed, camera=frame_every is not None, width=size[0], height=size[1])
+def _camera(frame_every, renderer):
+    return False if frame_every is None else CameraConfig(renderer=renderer)
+
+
+def run(scene: str, seed: int, seconds: float, frame_every: float | None, size=(1280, 720),
+        renderer: str = "opencv") -> dict:
+    backend = open_sim(scene, seed=seed, camera=_camera(frame_every, renderer), width=size[0], height=size[1])
     arm, clock, model = backend.arm, backend.clock, backend.arm.model
     targets = poses(model, 64, np.random.default_rng(seed))
     k, next_frame, frames, render = 0, 0.0, 0, 0.0
@@ -56,7 +63,8 @@ def run(scene: str, seed: int, seconds: float, frame_every: float | None, size=(
                 render_ms=1000 * render / frames if frames else 0.0, moves=k)
 
 
-def run_pick_place(scene: str, seed: int, seconds: float, frame_every: float | None, size=(640, 360)) -> dict:
+def run_pick_place(scene: str, seed: int, seconds: float, frame_every: float | None, size=(640, 360),
+                   renderer: str = "opencv") -> dict:
     """Pick-and-place cycles (blocks awake, grasps by friction) for ``seconds`` of sim time."""
     import sys
     from pathlib import Path
@@ -64,7 +72,7 @@ def run_pick_place(scene: str, seed: int, seconds: float, frame_every: float | N
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "sim"))
     from scripted import Runner
 
-    backend = open_sim(scene, seed=seed, camera=frame_every is not None, width=size[0], height=size[1])
+    backend = open_sim(scene, seed=seed, camera=_camera(frame_every, renderer), width=size[0], height=size[1])
     clock, world = backend.clock, backend.world
     stats = dict(frames=0, render=0.0, next=0.0)
     step = clock.advance
@@ -106,23 +114,28 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--scene", default="event1-l3")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--renderers", nargs="+", default=["opencv", "tiny"], choices=["opencv", "tiny"])
     args = ap.parse_args()
-    cases = [("no camera", None, (1280, 720)), ("1280x720 every 2 s", 2.0, (1280, 720)),
-             ("640x360 every 2 s", 2.0, (640, 360)), ("320x180 every 2 s", 2.0, (320, 180))]
+    cases = [("no camera", None, (1280, 720), None)]
+    for size in ((1280, 720), (640, 360), (320, 180)):
+        for renderer in args.renderers:
+            cases.append((f"{size[0]}x{size[1]} every 2 s", 2.0, size, renderer))
     print(f"{args.seconds:.0f} s of motion, scene {args.scene} seed {args.seed} (9 blocks), 1/240 s steps, "
           f"150 solver iterations")
     base = None
-    for label, every, size in cases:
-        r = run(args.scene, args.seed, args.seconds, every, size)
+    for label, every, size, renderer in cases:
+        r = run(args.scene, args.seed, args.seconds, every, size, renderer or "opencv")
         base = base or r["rtf"]
-        extra = f", {r['frames']} frames at {r['render_ms']:.0f} ms" if r["frames"] else ""
-        print(f"  {label:<20} RTF {r['rtf']:6.1f}x  ({r['wall']:.2f} s wall{extra}; "
+        extra = f", {r['frames']} frames at {r['render_ms']:.1f} ms" if r["frames"] else ""
+        print(f"  {label:<20} {renderer or '':<7} RTF {r['rtf']:6.1f}x  ({r['wall']:.2f} s wall{extra}; "
               f"{r['rtf'] / base:.2f} of no-camera)")
     print("pick-and-place cycles instead of free motion (blocks awake, friction grasps):")
-    for label, every, size in [("no camera", None, (640, 360)), ("640x360 every 2 s", 2.0, (640, 360))]:
-        r = run_pick_place(args.scene, args.seed, args.seconds, every, size)
-        extra = f", {r['frames']} frames at {r['render_ms']:.0f} ms" if r["frames"] else ""
-        print(f"  {label:<20} RTF {r['rtf']:6.1f}x  ({r['wall']:.2f} s wall{extra}; "
+    pp = [("no camera", None, (1280, 720), None)]
+    pp += [("1280x720 every 2 s", 2.0, (1280, 720), renderer) for renderer in args.renderers]
+    for label, every, size, renderer in pp:
+        r = run_pick_place(args.scene, args.seed, args.seconds, every, size, renderer or "opencv")
+        extra = f", {r['frames']} frames at {r['render_ms']:.1f} ms" if r["frames"] else ""
+        print(f"  {label:<20} {renderer or '':<7} RTF {r['rtf']:6.1f}x  ({r['wall']:.2f} s wall{extra}; "
               f"{r['held']}/{r['picks']} grasps held)")
 
 

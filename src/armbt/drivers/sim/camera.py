@@ -70,6 +70,8 @@ class SimCamera(Camera):
 
     def _setup(self) -> None:
         c, p = self.config, self.world.p
+        if c.renderer not in RENDERERS:
+            raise ValueError(f"sim camera renderer {c.renderer!r}: one of {', '.join(RENDERERS)}")
         W, H = int(c.width), int(c.height)
         f = c.fy_at_720 * H / 720.0
         fovy = math.degrees(2.0 * math.atan((H / 2.0) / f))
@@ -77,8 +79,6 @@ class SimCamera(Camera):
         self.view = p.computeViewMatrix(c.eye, c.target, c.up)
         self.proj = p.computeProjectionMatrixFOV(fovy, W / H, c.near, c.far)
         self.world_from_camera = look_at(c.eye, c.target, c.up)
-        if c.renderer not in RENDERERS:
-            raise ValueError(f"sim camera renderer {c.renderer!r}: one of {', '.join(RENDERERS)}")
         self._raster = None
 
     def set_resolution(self, width: int, height: int) -> None:
