@@ -25,6 +25,7 @@ away 0.600, matched to the unit. No shadows (the sim camera's default has none e
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -99,6 +100,27 @@ def _hull_faces(vertices, tol: float = 1e-7) -> list[tuple[np.ndarray, np.ndarra
                 ang = np.arctan2((pts - fc) @ e2, (pts - fc) @ e1)
                 faces.append((pts[np.argsort(ang)], nrm))
     return faces
+
+
+_BACKGROUNDS: dict = {}
+
+
+@lru_cache(maxsize=4)
+def _board_texture_filtered(family: str, ppm_img: float):
+    """The board texture area-filtered to ~1.5 texels per image pixel (a camera pixel integrates its
+    footprint; TinyRenderer's nearest sampling aliases instead): (image, metres per texel x, y)."""
+    import cv2
+
+    from . import scenes as sc
+    from .world import BOARD_PPM, board_texture
+
+    tex = board_texture(family)
+    (x0, x1), (y0, y1) = sc.BOARD_X, sc.BOARD_Y
+    scale = min(1.0, 1.5 * ppm_img / BOARD_PPM)
+    th, tw = tex.shape[:2]
+    small = cv2.resize(tex, (max(1, int(round(tw * scale))), max(1, int(round(th * scale)))),
+                       interpolation=cv2.INTER_AREA)
+    return small, (x1 - x0) / small.shape[1], (y1 - y0) / small.shape[0]
 
 
 class _Part:
@@ -176,55 +198,64 @@ class FastRenderer:
         return self.K @ plane @ world_from_src
 
     def _background(self) -> None:
-        import cv2
-
+        """Floor and textured board (static bodies) as seen from this camera: cached per process, so
+        every new world with the same board and camera (benchmarks, evaluation runs) reuses it."""
         from . import scenes as sc
-        from .world import BOARD_PPM, BOARD_THICKNESS, board_texture
+        from .world import BOARD_THICKNESS
 
         world, p, cid = self.world, self.world.p, self.world.client
-        W, H = self.W, self.H
-        rgb = np.zeros((H, W, 3), dtype=np.float64)
-        depth = np.full((H, W), np.inf)
-        # the floor: a big box whose top is z = -BOARD_THICKNESS
         floor = p.getVisualShapeData(world.floor, physicsClientId=cid)[0]
-        fz = float(p.getBasePositionAndOrientation(world.floor, physicsClientId=cid)[0][2]
-                   + floor[5][2] + floor[3][2] / 2)
-        fh = np.floor(255.0 * np.float32(np.asarray(floor[7][:3], dtype=np.float32)))
-        zf = self._plane_depth(fz)
+        fpos = p.getBasePositionAndOrientation(world.floor, physicsClientId=cid)[0]
+        fz = float(fpos[2] + floor[5][2] + floor[3][2] / 2)  # the floor box's top face
         half = np.array(floor[3][:2]) / 2
-        fpos = np.array(p.getBasePositionAndOrientation(world.floor, physicsClientId=cid)[0][:2])
-        on_floor = np.isfinite(zf) & self._inside_rect(fz, fpos - half, fpos + half)
-        shade = self._shade(np.array([0.0, 0.0, 1.0]))[0]
-        rgb[on_floor] = fh
-        depth[on_floor] = zf[on_floor]
-        # the board's textured top at z = 0
-        (x0, x1), (y0, y1) = sc.BOARD_X, sc.BOARD_Y
+        flo, fhi = tuple(np.array(fpos[:2]) - half), tuple(np.array(fpos[:2]) + half)
+        fcol = tuple(float(c) for c in floor[7][:3])
         bz = float(p.getBasePositionAndOrientation(world.board, physicsClientId=cid)[0][2] + BOARD_THICKNESS / 2)
-        zb = self._plane_depth(bz)
-        on_board = np.isfinite(zb) & self._inside_rect(bz, (x0, y0), (x1, y1))
+        (x0, x1), (y0, y1) = sc.BOARD_X, sc.BOARD_Y
         # (pybullet does not report a texture set by changeVisualShape; SimWorld textures its board
         # unless built with textures=False, which nothing uses)
-        if getattr(world, "textures", True):
-            tex = board_texture(world.tag_family).astype(np.float32)
-            # area-filter to about one texel per image pixel at the board's distance (a camera pixel
-            # integrates its footprint; TinyRenderer's nearest sampling aliases instead)
-            ppm_img = self.fx / max(float(np.median(zb[on_board])) if on_board.any() else 1.0, 1e-6)
-            scale = min(1.0, 1.5 * ppm_img / BOARD_PPM)
-            th, tw = tex.shape[:2]
-            small = cv2.resize(tex, (max(1, int(round(tw * scale))), max(1, int(round(th * scale)))),
-                               interpolation=cv2.INTER_AREA)
-            sx, sy = (x1 - x0) / small.shape[1], (y1 - y0) / small.shape[0]
+        family = getattr(world, "tag_family", None) if getattr(world, "textures", True) else None
+        key = (family, self.W, self.H, self.fx, self.fy, self.cx, self.cy, self.world_from_camera.tobytes(),
+               fz, flo, fhi, fcol, bz, (x0, x1, y0, y1), tuple(self.light))
+        cached = _BACKGROUNDS.get(key)
+        if cached is None:
+            cached = self._draw_background(fz, flo, fhi, fcol, bz, (x0, x1, y0, y1), family)
+            if len(_BACKGROUNDS) >= 4:
+                _BACKGROUNDS.pop(next(iter(_BACKGROUNDS)))
+            _BACKGROUNDS[key] = cached
+        self.bg_rgb, self.bg_depth = cached
+
+    def _draw_background(self, fz, flo, fhi, fcol, bz, rect, family):
+        import cv2
+
+        W, H = self.W, self.H
+        shade = float(self._shade(np.array([0.0, 0.0, 1.0]))[0])
+        rgb = np.zeros((H, W, 3), dtype=np.uint8)
+        depth = np.full((H, W), np.inf, dtype=np.float32)
+        zf = self._plane_depth(fz)
+        on_floor = np.isfinite(zf) & self._inside_rect(fz, flo, fhi)
+        base = np.floor(255.0 * np.float32(np.asarray(fcol, dtype=np.float32)))
+        rgb[on_floor] = np.minimum(np.floor(base * shade), 255).astype(np.uint8)
+        depth[on_floor] = zf[on_floor]
+        x0, x1, y0, y1 = rect
+        zb = self._plane_depth(bz)
+        on_board = np.isfinite(zb) & self._inside_rect(bz, (x0, y0), (x1, y1))
+        if family:
+            ppm_img = self.fx / (float(np.median(zb[on_board])) if on_board.any() else 1.0)
+            small, sx, sy = _board_texture_filtered(family, ppm_img)
             # texel (c, r) centre: x = x0 + (c + 0.5) sx, y = y1 - (r + 0.5) sy
             world_from_src = np.array([[sx, 0, x0 + 0.5 * sx], [0, -sy, y1 - 0.5 * sy], [0, 0, 1.0]])
             Hm = self._homography(bz, world_from_src)
-            warped = cv2.warpPerspective(small, Hm, (W, H), flags=cv2.INTER_LINEAR,
-                                         borderMode=cv2.BORDER_REPLICATE)
-            rgb[on_board] = warped[on_board]
+            warped = cv2.warpPerspective(small, Hm, (W, H), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            # TinyRenderer's per-channel truncation of texel x shading
+            lut = np.minimum(np.floor(np.arange(256) * shade), 255).astype(np.uint8)
+            rgb[on_board] = cv2.LUT(warped, lut)[on_board]
         else:
-            rgb[on_board] = 255.0
+            rgb[on_board] = min(int(255 * shade), 255)
         depth[on_board] = zb[on_board]
-        self.bg_rgb = np.minimum(np.floor(rgb * shade), 255).astype(np.uint8)
-        self.bg_depth = depth.astype(np.float32)
+        rgb.setflags(write=False)
+        depth.setflags(write=False)
+        return rgb, depth
 
     def _inside_rect(self, z_world, lo, hi) -> np.ndarray:
         """Pixels whose ray meets the plane z = z_world inside the rectangle [lo, hi] (x, y)."""
