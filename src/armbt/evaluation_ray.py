@@ -113,7 +113,8 @@ class RayExecutor:
             while queue or pending:
                 while queue and len(pending) < limit:
                     submit(queue.pop(), 1)
-                done, _ = ray.wait(list(pending), num_returns=1)
+                # a timeout so a Ctrl-C reaches Python promptly even while nothing finishes
+                done, _ = ray.wait(list(pending), num_returns=1, timeout=0.5)
                 for ref in done:
                     trial, attempt = pending.pop(ref)
                     try:
