@@ -7,11 +7,14 @@ that frame (the true extrinsics are never used) and ``detect`` runs on it. Condi
   clean     the render as it is
   noisy     depth noise (sigma --depth-noise, default 1.5 mm), colour noise sigma 3
   dark/bright   noisy, and colour scaled by 0.8 / 1.2
+  no-depth      (with --no-depth) the clean colour image alone: the colour-only estimate (blocks assumed
+                on the board; matched and measured in x, y only, since a stacked block's height is unknown)
+  no-depth-noisy  (with --no-depth) colour noise sigma 3, no depth
 
 Only blocks whose top face is visible are expected (a block with another on top is hidden).
 Prints one table row per condition and the detection time per frame.
 
-    python benchmarks/vision.py [--seeds 5] [--depth-noise 0.0015]
+    python benchmarks/vision.py [--seeds 5] [--depth-noise 0.0015] [--no-depth]
 """
 
 from __future__ import annotations
@@ -66,6 +69,10 @@ def visible_truth(truth: dict) -> list[dict]:
 def condition(rgb, depth, name, rng, depth_noise):
     if name == "clean":
         return rgb, depth
+    if name == "no-depth":
+        return rgb, None
+    if name == "no-depth-noisy":
+        return np.clip(rgb.astype(np.float32) + rng.normal(0, 3.0, rgb.shape), 0, 255).astype(np.uint8), None
     d = np.where(depth > 0, depth + rng.normal(0, depth_noise, depth.shape), 0).astype(np.float32)
     gain = {"noisy": 1.0, "dark": 0.8, "bright": 1.2}[name]
     c = np.clip(rgb.astype(np.float32) * gain + rng.normal(0, 3.0, rgb.shape), 0, 255).astype(np.uint8)
@@ -77,10 +84,12 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--depth-noise", type=float, default=0.0015)
     ap.add_argument("--events", nargs="*", default=EVENTS)
+    ap.add_argument("--no-depth", action="store_true", help="add the colour-only conditions (no depth image)")
     args = ap.parse_args(argv)
-    conds = ["clean", "noisy", "dark", "bright"]
+    conds = ["clean", "noisy", "dark", "bright"] + (["no-depth", "no-depth-noisy"] if args.no_depth else [])
     acc = {c: dict(pos=[], yaw=[], colour=0, size=0, level=0, matched=0, expected=0, extra=0, distractor_as_block=0,
-                   distractors=0, distractors_found=0, cal=[], cal_fail=0, times=[]) for c in conds}
+                   distractors=0, distractors_found=0, cal=[], cal_fail=0, times=[], flat=0, flat_uncertain=0,
+                   stacked=0, stacked_uncertain=0, pos_flat=[]) for c in conds}
     rng = np.random.default_rng(0)
     n_scenes = 0
     t_render = time.perf_counter()
@@ -105,9 +114,11 @@ def main(argv=None) -> int:
                 a["times"].append(time.perf_counter() - t0)
                 used = set()
                 a["expected"] += len(gt)
+                flat = depth is None  # colour only: heights are assumed, compare x, y
                 for g in gt:
                     gp = np.array(g["position"])
-                    dists = [np.linalg.norm(b.position - gp) if i not in used else np.inf for i, b in enumerate(det.blocks)]
+                    dists = [(np.linalg.norm(b.position[:2] - gp[:2]) if flat else np.linalg.norm(b.position - gp))
+                             if i not in used else np.inf for i, b in enumerate(det.blocks)]
                     if not dists or min(dists) > 0.02:
                         print(f"{ev} seed {seed} {cname}: missed {g}", file=sys.stderr)
                         continue
@@ -120,6 +131,11 @@ def main(argv=None) -> int:
                     a["colour"] += b.colour == g["colour"]
                     a["size"] += b.size == g["size"]
                     a["level"] += b.level == g["level"]
+                    key = "stacked" if g["level"] > 0 else "flat"
+                    a[key] += 1
+                    if key == "flat":
+                        a["pos_flat"].append(dists[i] * 1000)
+                    a[key + "_uncertain"] += bool(getattr(b, "uncertain", False))
                     if b.colour != g["colour"] or b.size != g["size"] or b.level != g["level"]:
                         print(f"{ev} seed {seed} {cname}: {g} -> {b.to_json()}", file=sys.stderr)
                 for i, b in enumerate(det.blocks):
@@ -137,7 +153,7 @@ def main(argv=None) -> int:
     wall = time.perf_counter() - t_render
     print(f"\n{n_scenes} scenes ({len(args.events)} events x {args.seeds} seeds), 1280x720, depth noise "
           f"{args.depth_noise * 1000:.1f} mm in noisy/dark/bright; wall {wall:.0f} s")
-    hdr = (f"{'condition':9} {'blocks':>10} {'pos med':>8} {'pos p95':>8} {'yaw med':>8} {'yaw p95':>8} {'colour':>7} "
+    hdr = (f"{'condition':14} {'blocks':>10} {'pos med':>8} {'pos p95':>8} {'yaw med':>8} {'yaw p95':>8} {'colour':>7} "
            f"{'size':>6} {'level':>6} {'extra':>5} {'dis→blk':>7} {'dis found':>9} {'cam mm':>7} {'ms med':>7} {'ms p95':>7}")
     print(hdr)
     print("-" * len(hdr))
@@ -145,13 +161,21 @@ def main(argv=None) -> int:
         a = acc[c]
         m = max(a["matched"], 1)
         pos, yaw, tm = np.array(a["pos"] or [np.nan]), np.array(a["yaw"] or [np.nan]), np.array(a["times"] or [np.nan]) * 1000
-        print(f"{c:9} {a['matched']:>4}/{a['expected']:<5} {np.median(pos):8.2f} {np.percentile(pos, 95):8.2f} "
+        print(f"{c:14} {a['matched']:>4}/{a['expected']:<5} {np.median(pos):8.2f} {np.percentile(pos, 95):8.2f} "
               f"{np.median(yaw):8.2f} {np.percentile(yaw, 95):8.2f} {100 * a['colour'] / m:6.1f}% {100 * a['size'] / m:5.1f}% "
               f"{100 * a['level'] / m:5.1f}% {a['extra']:5d} {a['distractor_as_block']:7d} "
               f"{a['distractors_found']:>4}/{a['distractors']:<4} {np.median(a['cal'] or [np.nan]):7.2f} "
               f"{np.median(tm):7.2f} {np.percentile(tm, 95):7.2f}")
     print("targets: pos median <= 2 mm, p95 <= 5 mm; yaw median <= 2 deg; colour/size 100%; no distractor as block; "
           "<= 20 ms per frame")
+    if args.no_depth:
+        print("\ncolour only (no-depth*: x, y error; level always 0): blocks flagged uncertain")
+        for c in conds:
+            a = acc[c]
+            if c.startswith("no-depth"):
+                pf = np.array(a["pos_flat"] or [np.nan])
+                print(f"  {c:15} on the board {a['flat_uncertain']}/{a['flat']}   on a stack {a['stacked_uncertain']}/{a['stacked']}"
+                      f"   pos on the board: median {np.median(pf):.2f} mm, p95 {np.percentile(pf, 95):.2f} mm")
     return 0
 
 
