@@ -36,10 +36,21 @@ TINY = str(ROOT / "tests" / "eval" / "trees" / "tiny.yaml")
 EVENT1 = str(ROOT / "trees" / "event1.yaml")
 
 
-def timed_run(executor, trials) -> tuple[float, dict]:
-    start = time.perf_counter()
+def _cpu() -> float:
+    """CPU seconds of this process and its reaped descendants (pool workers; Ray's raylet, GCS, workers)."""
+    import resource
+
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def timed_run(executor, trials) -> tuple[float, float, dict]:
+    """(wall seconds, CPU seconds, report); the CPU time is the load-independent figure on a busy box."""
+    cpu, start = _cpu(), time.perf_counter()
     report, _ = evaluate(trials, executor)
-    return time.perf_counter() - start, report
+    wall = time.perf_counter() - start
+    time.sleep(1.0)  # let Ray's processes exit and be reaped so their CPU time is counted
+    return wall, _cpu() - cpu, report
 
 
 def _noop(x):
@@ -75,23 +86,27 @@ def compare(label: str, tree: str, scene: str, trials: int, workers: int, rounds
 
     batch = [Trial(tree, scene, seed) for seed in range(trials)]
     walls = {"local": [], "ray": []}
+    cpus = {"local": [], "ray": []}
     outcomes = {}
     init = []
     for r in range(rounds):
         order = ("local", "ray") if r % 2 == 0 else ("ray", "local")
         for name in order:
             executor = LocalExecutor(workers) if name == "local" else RayExecutor(workers)
-            wall, report = timed_run(executor, batch)
+            wall, cpu, report = timed_run(executor, batch)
             walls[name].append(wall)
+            cpus[name].append(cpu)
             if name == "ray":
                 init.append(executor.init_seconds)
             key = [(x["seed"], x["status"], x.get("score"), x["robot_seconds"]) for x in report["results"]]
             outcomes.setdefault(name, key)
             print(f"  {label} round {r + 1} {name:5s}: {wall:6.1f} s  ({60 * trials / wall:5.1f} trials/min, "
-                  f"{report['infrastructure_errors']} infrastructure errors)", flush=True)
+                  f"{cpu:6.1f} CPU s, {report['infrastructure_errors']} infrastructure errors, "
+                  f"load {os.getloadavg()[0]:.1f})", flush=True)
     best = {k: min(v) for k, v in walls.items()}
     median = {k: statistics.median(v) for k, v in walls.items()}
-    return {"label": label, "trials": trials, "best": best, "median": median, "ray_init": statistics.median(init),
+    cpu = {k: statistics.median(v) for k, v in cpus.items()}
+    return {"label": label, "trials": trials, "best": best, "median": median, "cpu": cpu, "ray_init": statistics.median(init),
             "identical": outcomes["local"] == outcomes["ray"]}
 
 
@@ -125,6 +140,10 @@ def main() -> int:
             print(f"{run['label'] + ' ' + which:10s} {n:6d}  {60 * n / local:10.1f}  {60 * n / on_ray:10.1f}  "
                   f"{100 * (on_ray / local - 1):9.1f}%  {1000 * (on_ray - local) / n:11.0f} ms  "
                   f"{run['ray_init']:7.1f}s  {'yes' if run['identical'] else 'NO'}")
+    for run in runs:
+        n, cpu = run["trials"], run["cpu"]
+        print(f"{run['label']:10s} CPU seconds per trial (median round): local {cpu['local'] / n:.2f}, "
+              f"ray {cpu['ray'] / n:.2f} ({100 * (cpu['ray'] / cpu['local'] - 1):+.1f} %, Ray's daemons included)")
     print(f"\nno-op task round trip: process pool {1e3 * pool_s:.2f} ms, ray {1e3 * ray_s:.2f} ms "
           f"(+{1e3 * (ray_s - pool_s):.2f} ms per trial in steady state)")
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")

@@ -13,9 +13,10 @@ yields one result dict per trial as soon as it is done (``ray.wait``), so the pr
   (:func:`armbt.evaluation.aggregate` keeps them apart). Every Ray result carries ``attempts`` (1 or 2).
 * Closing the generator (``evaluate`` does on Ctrl-C) cancels every outstanding task (``ray.cancel``).
 * Without an address a local Ray is started on the fly with ``num_cpus=workers`` and no dashboard, and
-  shut down afterwards; with one, the executor connects to that cluster and leaves it running. Tree and
-  scene paths are made absolute before they are shipped: on a multi-node cluster they must be on a file
-  system every node sees, with armbt installed on every node.
+  shut down afterwards; with one, the executor connects to that cluster and disconnects afterwards
+  (the cluster keeps running). If the caller already called ``ray.init``, that Ray is used and left
+  alone. Tree and scene paths are made absolute before they are shipped: on a multi-node cluster they
+  must be on a file system every node sees, with armbt installed on every node.
 
 Ray is imported only when a run starts: ``pip install 'armbt[ray]'``.
 """
@@ -76,13 +77,15 @@ class RayExecutor:
         ray = import_ray()
         start = time.perf_counter()
         if not ray.is_initialized():
-            options = dict(include_dashboard=False, log_to_driver=not self.quiet,
+            options = dict(log_to_driver=not self.quiet,
                            logging_level=logging.WARNING if self.quiet else logging.INFO)
-            if self.address:
+            if self.address:  # an existing cluster: its resources and dashboard are its own business
                 ray.init(address=self.address, **options)
+                self.started_ray = True  # shutdown() then only disconnects; the cluster keeps running
             else:
                 env = {k: os.environ[k] for k in FORWARDED_ENV if k in os.environ}
-                ray.init(num_cpus=self.workers, runtime_env={"env_vars": env} if env else None, **options)
+                ray.init(num_cpus=self.workers, include_dashboard=False,
+                         runtime_env={"env_vars": env} if env else None, **options)
                 self.started_ray = True
         self.workers = int(ray.cluster_resources().get("CPU", 0)) or self.workers
         self.init_seconds = time.perf_counter() - start
