@@ -207,7 +207,7 @@ def fold_yaw(yaw: float) -> float:
     return y
 
 
-def level_from_height(below: float, top_size: float, tol: float = 0.007, max_level: int = 5):
+def level_from_height(below: float, top_size: float, tol: float = 0.007, max_level: int = 8):
     """Blocks below a top face at ``below`` metres above the board (``z_top - top_size``), with the
     fit error: the combination of large and small cubes whose height fits best (fewest blocks on a tie)."""
     best = None
@@ -250,7 +250,7 @@ def detect(
     extrinsics: Extrinsics,
     colours: ColourTable | None = None,
     min_height: float = 0.012,
-    max_height: float = 0.20,
+    max_height: float = 0.30,  # a 6-high large stack's top is at 228 mm, the bonus tower's higher
     top_tol: float = 0.006,
     size_tol: float = 0.0055,
     min_fill: float = 0.85,
@@ -496,10 +496,12 @@ def _measure_flat(out: Detection, comp, hsv, g: _Geometry, origin, colour, size_
     for name, size, h in _FLAT_HYPOTHESES:
         pts = g.t[:2] + ((h - tz) / dirs[:, 2])[:, None] * dirs[:, :2]  # world xy on the plane z = h
         pix = g.pixel_size * (tz - h) / tz  # metres per pixel at this height
-        (_, _), (_, _), ang = cv2.minAreaRect((pts * 1000.0).astype(np.float32))
+        (_, _), (rw, rh), ang = cv2.minAreaRect((pts * 1000.0).astype(np.float32))
         yaw = _refine_yaw(pts, pts.mean(axis=0), math.radians(ang), comp, ys, xs)
         fit = _fit_flat(pts, foot, yaw, size, h, tz, pix)
-        fit.update(name=name, size=size, h=h, pts=pts, pix=pix)
+        # a cube's outline (top face + sides) nearly fills its bounding rectangle; a disc fills ~80 %
+        rect_fill = len(pts) * pix * pix / max((rw / 1000.0 + pix) * (rh / 1000.0 + pix), 1e-12)
+        fit.update(name=name, size=size, h=h, pts=pts, pix=pix, rect_fill=rect_fill)
         fits.append(fit)
     best = min(fits, key=lambda f: f["err"])
     name, size, h, pts, pix = best["name"], best["size"], best["h"], best["pts"], best["pix"]
@@ -516,6 +518,7 @@ def _measure_flat(out: Detection, comp, hsv, g: _Geometry, origin, colour, size_
         "z_assumed": True,
         "edge_mm": tuple(1000.0 * e for e in edges),
         "fill": best["fill"],
+        "rect_fill": best["rect_fill"],
         "fit_mm": {f["name"]: [round(1000.0 * e, 1) for e in f["edges"]] for f in fits},
     }
     out.regions.append(stats)
@@ -549,6 +552,8 @@ def _measure_flat(out: Detection, comp, hsv, g: _Geometry, origin, colour, size_
         problems.append(f"shape {1000 * max(edges):.0f}x{1000 * min(edges):.0f} mm")
     if best["fill"] < 0.75:
         problems.append(f"fill {best['fill']:.2f}")
+    elif best["rect_fill"] < 0.85:
+        problems.append(f"round (fills {best['rect_fill']:.2f} of its rectangle)")
     if max(edges) < 0.6 * SIZES["small"] or min(edges) > 1.6 * SIZES["large"]:
         problems.append(f"size {1000 * max(edges):.0f}x{1000 * min(edges):.0f} mm")
     if problems:
