@@ -4,17 +4,13 @@ doc: >
   large blocks first (a large block never goes on a small one). Stacked inputs (level 3) are first
   taken apart with unstack (onto free spots inside the box), so every large block is free before the
   first small one is stacked. The hops stay low (hover_height) so the gripper keeps below 30 cm; every
-  pose used is inside the tag box. A grasp that misses re-detects and tries again. Each round looks
-  twice: once with the arm turned aside (the usual park pose hides a block right in front of the
-  base) and once from the park pose (the aside pose hides tag 2); targets come from either view, slots
-  and obstacles from the park view.
+  pose used is inside the tag box. A grasp that misses re-detects and tries again. One look per round:
+  the park pose folds the arm back over the base line, out of the camera's view of the tag box.
 params:
   strategy: seed
   hover_height: {default: "200 mm", type: float, unit: m, min: 0.1, max: 0.3, doc: highest hop (rule - below 30 cm)}
   # the tag box shrunk by 12 mm: inputs start fully inside it, the tag stacks sit on its corners
   inputs_region: {default: [-0.238, 0.238, -0.013, 0.263], type: list, doc: where the blocks to stack are}
-  # park turned a quarter left: the gripper over the base's left end, inside the tag box
-  aside: {default: [1.5708, -1.80, -1.55, -0.80, 0.0], type: list, doc: joints of the second look}
 root:
   sequence:
     - calibrate: {}
@@ -39,11 +35,7 @@ root:
         condition:
           sequence:
             - detect: {}
-            - move_to: {joints: $aside}
-            - detect: {park: false, into: aside_blocks, distractors_into: aside_distractors}
-            - selector:
-                - blocks_remaining: {where: {region: $inputs_region}}
-                - blocks_remaining: {from: $aside_blocks, where: {region: $inputs_region}}
+            - blocks_remaining: {where: {region: $inputs_region}}
         child:
           sequence:
             - retry:
@@ -51,17 +43,7 @@ root:
                 child:
                   selector:
                     - sequence:
-                        - selector:   # large first, from either view (the guards keep misses out of the failures)
-                            - sequence:
-                                - blocks_remaining: {where: {region: $inputs_region, size: large}}
-                                - select_block: {where: {region: $inputs_region, size: large}, into: target}
-                            - sequence:
-                                - blocks_remaining: {from: $aside_blocks, where: {region: $inputs_region, size: large}}
-                                - select_block: {from: $aside_blocks, where: {region: $inputs_region, size: large}, into: target}
-                            - sequence:
-                                - blocks_remaining: {where: {region: $inputs_region}}
-                                - select_block: {where: {region: $inputs_region}, order_by: size, into: target}
-                            - select_block: {from: $aside_blocks, where: {region: $inputs_region}, order_by: size, into: target}
+                        - select_block: {where: {region: $inputs_region}, order_by: size, into: target}  # large first
                         - pickup: {block: $target, strategy: $strategy, hover_height: $hover_height}
                     - sequence:   # missed: look again, then let retry try with the new block list
                         - {detect: {}, name: re-detect}

@@ -701,3 +701,42 @@ def plan_place(model, target_xyz, yaw: float = 0.0, support_height: float | None
 def yaw_error(a: float, b: float) -> float:
     """|a - b| folded by the cube's quarter-turn symmetry."""
     return abs(fold_angle(a - b, CUBE_SYMMETRY))
+
+
+# ---------------------------------------------------------------------------------------------
+# Out of the camera's view
+# ---------------------------------------------------------------------------------------------
+#: the arm straight up (upper arm vertical, forearm raised): every link within ~50 mm of the waist
+#: axis, so turning the waist here sweeps nothing
+UPRIGHT = (0.0, 0.0, 1.5, 0.0, 0.0)
+
+
+def _joint_move_clear(model, q0, q1, boxes, p: RecipeParams) -> bool:
+    q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
+    for t in np.linspace(0.0, 1.0, 2 * p.path_samples):
+        P, r, names = _body_points(model, q0 + t * (q1 - q0), p, None)
+        if _collisions(P, r, names, boxes, p):
+            return False
+    return True
+
+
+def park_route(model, start_q, park_q, obstacles: Sequence = (), params: RecipeParams | None = None,
+               extra_height: float = 0.04) -> list[tuple[str, np.ndarray]]:
+    """Joint targets from ``start_q`` to the park pose that keep the arm clear of ``obstacles``.
+
+    A direct joint move if it is clear (every obstacle counted ``extra_height`` taller: a block just
+    placed on a known column is not in a stale block list), else ``upright`` (the arm straight up in
+    the current waist direction), ``turn`` (the waist to the park pose's, still upright), then park:
+    the folded park pose has its elbow low behind the base, and turning the waist on the way there
+    sweeps it (or the upper arm) through whatever stands around the base."""
+    p = params or SEED
+    q0 = np.asarray(start_q, float)
+    park_q = np.asarray(park_q, float)
+    boxes = [replace(b, top=b.top + extra_height) for b in _boxes(obstacles)]
+    if _joint_move_clear(model, q0, park_q, boxes, p):
+        return [("park", park_q)]
+    up = np.array(UPRIGHT, float)
+    up[0], up[4] = q0[0], q0[4]
+    turn = np.array(UPRIGHT, float)
+    turn[0], turn[4] = park_q[0], park_q[4]
+    return [("upright", up), ("turn", turn), ("park", park_q)]

@@ -11,6 +11,7 @@ from py_trees.common import Status
 
 from ..bt import Param, skill
 from ..errors import ArmbtError
+from ..planning import layout, recipes
 from .base import MotionSkill, Waypoint, named_pose, near
 
 EXTRINSICS_KEY = "camera_extrinsics"
@@ -24,7 +25,21 @@ class _Looking(MotionSkill):
             raise ArmbtError(f"{self.skill_name} needs a camera, and this backend has none")
         if not self.params["park"] or near(self.arm.joint_positions(), named_pose("park")):
             return []
-        return [Waypoint("park", named_pose("park"), settle=0.1)]
+        route = recipes.park_route(self.arm.model, self.arm.joint_positions(), named_pose("park"),
+                                   self._obstacles())
+        return [Waypoint(name, q, settle=0.1 if name == "park" else 0.0) for name, q in route]
+
+    def _obstacles(self) -> list:
+        """What the arm must not sweep on its way to park: the last block list, its distractors and
+        the slot a block was last placed on (not yet in the list)."""
+        from .manipulation import _distractor
+
+        out = [layout.as_block(b) for b in self.blackboard.get("blocks", None) or []]
+        out += [layout.as_block(_distractor(d)) for d in self.blackboard.get("distractors", None) or []]
+        slot = self.blackboard.get("slot", None)
+        if isinstance(slot, layout.Slot):
+            out.append(layout.as_block({"colour": "placed", "size": "large", "position": list(slot.position)}))
+        return out
 
     def finish(self) -> Status:
         try:
