@@ -37,20 +37,56 @@ EVENT1 = str(ROOT / "trees" / "event1.yaml")
 
 
 def _cpu() -> float:
-    """CPU seconds of this process and its reaped descendants (pool workers; Ray's raylet, GCS, workers)."""
+    """CPU seconds of this process, its reaped children and its live descendants (Ray's raylet, GCS and
+    workers are not reaped by us, so they are read from /proc while Ray is still up)."""
     import resource
 
     own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+    total = own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+    parents, times = {}, {}
+    tick = os.sysconf("SC_CLK_TCK")
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as handle:
+                    fields = handle.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            parents[int(entry)] = int(fields[1])
+            times[int(entry)] = sum(int(v) for v in fields[11:15]) / tick  # utime stime cutime cstime
+    me = os.getpid()
+    for pid in times:
+        ancestor = parents.get(pid)
+        while ancestor and ancestor != me:
+            ancestor = parents.get(ancestor)
+        if ancestor == me:
+            total += times[pid]
+    return total
 
 
-def timed_run(executor, trials) -> tuple[float, float, dict]:
-    """(wall seconds, CPU seconds, report); the CPU time is the load-independent figure on a busy box."""
+def timed_run(name: str, workers: int, trials) -> tuple[float, float, dict, float]:
+    """(wall s, CPU s, report, ray init s) of one run as ``armbt eval`` does it: the pool spawned, or a
+    local Ray started (``ray.init`` here, so its processes can be measured before ``ray.shutdown``)."""
+    from armbt.evaluation_ray import RayExecutor
+
     cpu, start = _cpu(), time.perf_counter()
-    report, _ = evaluate(trials, executor)
+    init = 0.0
+    if name == "local":
+        report, _ = evaluate(trials, LocalExecutor(workers))
+    else:
+        import ray
+
+        ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+        init = time.perf_counter() - start
+        try:
+            report, _ = evaluate(trials, RayExecutor(workers))
+        finally:
+            used = _cpu()
+            ray.shutdown()
     wall = time.perf_counter() - start
-    time.sleep(1.0)  # let Ray's processes exit and be reaped so their CPU time is counted
-    return wall, _cpu() - cpu, report
+    if name == "local":
+        used = _cpu()
+    return wall, used - cpu, report, init
 
 
 def _noop(x):
@@ -82,8 +118,6 @@ def task_overhead(workers: int, n: int = 400) -> tuple[float, float]:
 
 
 def compare(label: str, tree: str, scene: str, trials: int, workers: int, rounds: int) -> dict:
-    from armbt.evaluation_ray import RayExecutor
-
     batch = [Trial(tree, scene, seed) for seed in range(trials)]
     walls = {"local": [], "ray": []}
     cpus = {"local": [], "ray": []}
@@ -92,12 +126,11 @@ def compare(label: str, tree: str, scene: str, trials: int, workers: int, rounds
     for r in range(rounds):
         order = ("local", "ray") if r % 2 == 0 else ("ray", "local")
         for name in order:
-            executor = LocalExecutor(workers) if name == "local" else RayExecutor(workers)
-            wall, cpu, report = timed_run(executor, batch)
+            wall, cpu, report, init_s = timed_run(name, workers, batch)
             walls[name].append(wall)
             cpus[name].append(cpu)
             if name == "ray":
-                init.append(executor.init_seconds)
+                init.append(init_s)
             key = [(x["seed"], x["status"], x.get("score"), x["robot_seconds"]) for x in report["results"]]
             outcomes.setdefault(name, key)
             print(f"  {label} round {r + 1} {name:5s}: {wall:6.1f} s  ({60 * trials / wall:5.1f} trials/min, "
