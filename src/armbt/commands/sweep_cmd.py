@@ -169,7 +169,8 @@ def sweep_command(args) -> int:
     executor = make_executor(args.executor, args.workers, args.address)
     progress = Progress(len(trials))
     overall, interrupted = evaluate(trials, executor, progress.update)
-    results = overall.pop("results")
+    # finishing order varies; (seed, setting) order makes two reports of one sweep diff cleanly
+    results = sorted(overall.pop("results"), key=lambda r: (r["seed"], _params_key(r["params"])))
     rows = sweep_rows(results, setting_list, grid)
     report = {
         "tree": args.tree, "scene": args.scene, "grid": grid, "fixed_params": fixed,
