@@ -44,8 +44,8 @@ def run(scene: str, seed: int, seconds: float, frame_every: float | None, size=(
     backend = open_sim(scene, seed=seed, camera=_camera(frame_every, renderer), width=size[0], height=size[1])
     arm, clock, model = backend.arm, backend.clock, backend.arm.model
     targets = poses(model, 64, np.random.default_rng(seed))
-    k, next_frame, frames, render = 0, 0.0, 0, 0.0
-    t0 = time.perf_counter()
+    k, next_frame, times = 0, 0.0, []
+    t0, c0 = time.perf_counter(), time.process_time()
     while clock.now() < seconds:
         if not arm.is_moving():
             arm.execute(move(model, arm.joint_positions(), targets[k % len(targets)]))
@@ -53,14 +53,14 @@ def run(scene: str, seed: int, seconds: float, frame_every: float | None, size=(
         if frame_every is not None and clock.now() >= next_frame:
             r0 = time.perf_counter()
             backend.camera.capture()
-            render += time.perf_counter() - r0
-            frames += 1
+            times.append(time.perf_counter() - r0)
             next_frame += frame_every
         clock.advance(TICK)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     backend.close()
-    return dict(sim=clock.now(), wall=wall, rtf=clock.now() / wall, frames=frames,
-                render_ms=1000 * render / frames if frames else 0.0, moves=k)
+    return dict(sim=clock.now(), wall=wall, rtf=clock.now() / wall, rtf_cpu=clock.now() / cpu, frames=len(times),
+                render_ms=1000 * float(np.mean(times)) if times else 0.0,
+                render_med_ms=1000 * float(np.median(times)) if times else 0.0, moves=k)
 
 
 def run_pick_place(scene: str, seed: int, seconds: float, frame_every: float | None, size=(640, 360),
@@ -91,7 +91,7 @@ def run_pick_place(scene: str, seed: int, seconds: float, frame_every: float | N
     spots = [(x, y) for y in (-0.08, -0.03) for x in (-0.28, -0.21, 0.21, 0.28)]
     spots += [(x, 0.22) for x in (-0.2, -0.1, 0.0, 0.1, 0.2)]
     picks, held, k = 0, 0, 0
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     while clock.now() < seconds:
         tops = [b for b in world.blocks() if b.level is not None and not any(
             o.level == b.level + 1 and np.hypot(*(o.position[:2] - b.position[:2])) < 0.02 for o in world.blocks())]
@@ -102,9 +102,9 @@ def run_pick_place(scene: str, seed: int, seconds: float, frame_every: float | N
         r.place(spots[k % len(spots)], 0.0, block.edge)
         picks += 1
         k += 1
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     backend.close()
-    return dict(sim=clock.now(), wall=wall, rtf=clock.now() / wall, frames=stats["frames"],
+    return dict(sim=clock.now(), wall=wall, rtf=clock.now() / wall, rtf_cpu=clock.now() / cpu, frames=stats["frames"],
                 render_ms=1000 * stats["render"] / stats["frames"] if stats["frames"] else 0.0,
                 picks=picks, held=held)
 
@@ -120,23 +120,27 @@ def main() -> None:
     for size in ((1280, 720), (640, 360), (320, 180)):
         for renderer in args.renderers:
             cases.append((f"{size[0]}x{size[1]} every 2 s", 2.0, size, renderer))
+    if "opencv" in args.renderers:  # the rasteriser's once-per-process set-up (board texture filtering, imports)
+        for size in ((1280, 720), (640, 360), (320, 180)):
+            open_sim(None, camera=CameraConfig(renderer="opencv"), width=size[0], height=size[1]).camera.capture()
     print(f"{args.seconds:.0f} s of motion, scene {args.scene} seed {args.seed} (9 blocks), 1/240 s steps, "
-          f"150 solver iterations")
+          f"150 solver iterations; RTF = sim s per wall s (and per CPU s of this process: steadier on a busy machine)")
     base = None
     for label, every, size, renderer in cases:
         r = run(args.scene, args.seed, args.seconds, every, size, renderer or "opencv")
         base = base or r["rtf"]
-        extra = f", {r['frames']} frames at {r['render_ms']:.1f} ms" if r["frames"] else ""
-        print(f"  {label:<20} {renderer or '':<7} RTF {r['rtf']:6.1f}x  ({r['wall']:.2f} s wall{extra}; "
-              f"{r['rtf'] / base:.2f} of no-camera)")
+        extra = (f", {r['frames']} frames at {r['render_ms']:.1f} ms mean / {r['render_med_ms']:.1f} median"
+                 if r["frames"] else "")
+        print(f"  {label:<20} {renderer or '':<7} RTF {r['rtf']:6.1f}x wall {r['rtf_cpu']:6.1f}x cpu  "
+              f"({r['wall']:.2f} s wall{extra}; {r['rtf'] / base:.2f} of no-camera)")
     print("pick-and-place cycles instead of free motion (blocks awake, friction grasps):")
     pp = [("no camera", None, (1280, 720), None)]
     pp += [("1280x720 every 2 s", 2.0, (1280, 720), renderer) for renderer in args.renderers]
     for label, every, size, renderer in pp:
         r = run_pick_place(args.scene, args.seed, args.seconds, every, size, renderer or "opencv")
         extra = f", {r['frames']} frames at {r['render_ms']:.1f} ms" if r["frames"] else ""
-        print(f"  {label:<20} {renderer or '':<7} RTF {r['rtf']:6.1f}x  ({r['wall']:.2f} s wall{extra}; "
-              f"{r['held']}/{r['picks']} grasps held)")
+        print(f"  {label:<20} {renderer or '':<7} RTF {r['rtf']:6.1f}x wall {r['rtf_cpu']:6.1f}x cpu  "
+              f"({r['wall']:.2f} s wall{extra}; {r['held']}/{r['picks']} grasps held)")
 
 
 if __name__ == "__main__":
