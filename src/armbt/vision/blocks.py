@@ -155,12 +155,14 @@ def _default_colours() -> ColourTable:
 class _Geometry:
     """Per camera: board ROI, board mask and per-pixel world ray directions for the crop."""
 
-    def __init__(self, intr: Intrinsics, ext: Extrinsics, margin: float = 0.0):
+    def __init__(self, intr: Intrinsics, ext: Extrinsics, margin: float = 0.0, top: float = 0.0):
         import cv2
 
         corners = np.array(
             [[BOARD_X[0], BOARD_Y[0], 0], [BOARD_X[1], BOARD_Y[0], 0], [BOARD_X[1], BOARD_Y[1], 0], [BOARD_X[0], BOARD_Y[1], 0]]
         )
+        if top > 0:  # the volume above the board up to ``top``: a tall stack's top projects past the board's edge
+            corners = np.vstack([corners, corners + [0.0, 0.0, top]])
         uv = ext.project(corners, intr)
         x0 = int(np.clip(np.floor(uv[:, 0].min()), 0, intr.width))
         x1 = int(np.clip(np.ceil(uv[:, 0].max()) + 1, 0, intr.width))
@@ -179,7 +181,7 @@ class _Geometry:
         self.az2 = np.ascontiguousarray(self.az[::2, ::2])
         self.t = ext.translation.astype(np.float64)
         mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
-        cv2.fillConvexPoly(mask, np.round(uv - [x0, y0]).astype(np.int32), 1)
+        cv2.fillConvexPoly(mask, cv2.convexHull(np.round(uv - [x0, y0]).astype(np.int32)), 1)
         self.board = mask.astype(bool)
         self.board2 = np.ascontiguousarray(self.board[::2, ::2])
         self.pixel_size = float(abs(ext.translation[2])) / intr.fx  # metres per pixel on the board
@@ -188,13 +190,13 @@ class _Geometry:
 _GEOM_CACHE: dict = {}
 
 
-def _geometry(intr: Intrinsics, ext: Extrinsics) -> _Geometry:
-    key = (intr, ext.rotation.tobytes(), ext.translation.tobytes())
+def _geometry(intr: Intrinsics, ext: Extrinsics, top: float = 0.0) -> _Geometry:
+    key = (intr, ext.rotation.tobytes(), ext.translation.tobytes(), float(top))
     g = _GEOM_CACHE.get(key)
     if g is None:
         if len(_GEOM_CACHE) > 8:
             _GEOM_CACHE.clear()
-        g = _GEOM_CACHE[key] = _Geometry(intr, ext)
+        g = _GEOM_CACHE[key] = _Geometry(intr, ext, top=top)
     return g
 
 
@@ -262,9 +264,9 @@ def detect(
 
     rgb, depth = _check_inputs(rgb, depth, intrinsics)
     table = colours or _default_colours()
-    g = _geometry(intrinsics, extrinsics)
     if depth is None:
-        return _detect_colour_only(rgb, g, table, size_tol=size_tol, min_fill=min_fill)
+        return _detect_colour_only(rgb, _geometry(intrinsics, extrinsics), table, size_tol=size_tol, min_fill=min_fill)
+    g = _geometry(intrinsics, extrinsics, top=max_height)  # with depth: heights are measured, see the whole volume
     y0, y1, x0, x1 = g.roi
     tz = float(g.t[2])
 
