@@ -384,7 +384,11 @@ class FastRenderer:
         zbuf = self.bg_depth.copy()
         Rcw, tcw = self.camera_from_world[:3, :3], self.camera_from_world[:3, 3]
         fx, fy, cx, cy, W, H = self.fx, self.fy, self.cx, self.cy, self.W, self.H
-        poses = self._poses()
+        try:
+            poses = self._poses()
+        except Exception:  # noqa: BLE001 -- a body was removed (and another added): look again
+            self._scan()
+            poses = self._poses()
         faces = []  # (mean depth, uv, camera-frame normal, plane offset, colour)
         for part in self._parts:
             pos, R = poses[(part.body, part.link)]
