@@ -542,8 +542,12 @@ def plan_slot(block, layout, blocks: Sequence, *, model=None, approach_offset: f
             spec["origin"] = tuple(mine[:2])
         pitch = float(opts.get("pitch", DEFAULT_BY_SIZE["pitch"]))
         side = "left (x < 0)" if b.size == "small" else "right (x > 0)"
+        # the whole footprint in the negative half-plane, not just the centre: a block centred on the
+        # line was scored outside it and picked again
+        xmin, xmax, ymin, ymax = spec["region"]
+        region = (xmin, xmax, ymin, min(ymax, -(0.5 * b.edge + 0.01)))
         try:
-            slot = find_free_spot(b, blocks, model=model, near=spec["origin"], region=tuple(spec["region"]),
+            slot = find_free_spot(b, blocks, model=model, near=spec["origin"], region=region,
                                   pitch=pitch, approach_offset=approach_offset, layout="by_size")
         except NoSlot:
             raise NoSlot(f"no free reachable spot for the {b.size} {b.colour} block on the {side} side of the "
