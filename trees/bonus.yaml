@@ -1,10 +1,13 @@
 tree: bonus
 doc: >
-  To the sky: every large block handed in (in the positive half-plane) goes onto one stack at
-  (140, -110) mm -- the band where a tall large stack stays reachable with a vertical gripper. Runs
-  until no block is left to stack; a grasp that misses re-detects and tries again.
+  To the sky: large blocks are handed in one at a time (in the positive half-plane; the sim's bonus
+  scene hands the next one in once the last one is taken); each goes onto one stack at (140, -110) mm
+  -- the band where a tall large stack stays reachable with a vertical gripper (6 high, top 228 mm).
+  When no block is waiting, the tree waits `patience` and looks again; it ends when none has come.
+  A grasp that misses re-detects and tries again.
 params:
   strategy: seed
+  patience: {default: "5 s", type: float, unit: s, min: 0, max: 120, doc: how long to wait for the next block}
 root:
   sequence:
     - calibrate: {}
@@ -12,7 +15,12 @@ root:
         condition:
           sequence:
             - detect: {}
-            - blocks_remaining: {where: {region: positive_half, size: large}}
+            - selector:
+                - blocks_remaining: {where: {region: positive_half, size: large}}
+                - sequence:   # nothing handed in yet: wait, then look once more
+                    - wait: $patience
+                    - {detect: {}, name: look again}
+                    - blocks_remaining: {where: {region: positive_half, size: large}}
         child:
           sequence:
             - retry:
@@ -21,7 +29,7 @@ root:
                   selector:
                     - sequence:
                         - select_block: {where: {region: positive_half, size: large}, into: target}
-                        - home   # lift the parked elbow first: turning the waist in the park pose sweeps it through the outputs
+                        - home   # lift the parked elbow first: turning the waist in the park pose sweeps it through the stack
                         - pickup: {block: $target, strategy: $strategy}
                     - sequence:   # missed: look again, then let retry try with the new block list
                         - {detect: {}, name: re-detect}

@@ -41,6 +41,8 @@ class ScoreHook:
         world = runner.context.backend.world
         if world is not None and hasattr(world, "ground_truth"):
             self.initial = world.ground_truth()["blocks"]
+            if hasattr(world, "pending_handins"):  # bonus: blocks handed in later count for max_score
+                self.initial = self.initial + world.pending_handins()
             world.reset_contacts()
 
     def on_tick(self, runner) -> None:

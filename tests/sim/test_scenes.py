@@ -103,3 +103,13 @@ def test_bad_scene_files_say_why(tmp_path, text, message):
     path.write_text(text)
     with pytest.raises(ArmbtError, match=message):
         sc.load_scene(path)
+
+
+def test_bonus_hands_blocks_in_one_at_a_time():
+    from armbt.drivers.sim.scenes import BONUS_HANDIN, generate, scene_from_dict
+
+    scene = generate("bonus", 3)
+    assert len(scene.blocks) == 1 and len(scene.handin) == BONUS_HANDIN
+    assert all(b.size == "large" and -0.1 <= b.x <= 0.1 and 0.15 <= b.y <= 0.25 for b in scene.handin)
+    again = scene_from_dict(scene.to_dict())
+    assert [(b.colour, round(b.x, 5)) for b in again.handin] == [(b.colour, round(b.x, 5)) for b in scene.handin]

@@ -16,7 +16,7 @@ event3-l2   6 large + 6 small ROYGBV, stacks up to 4 high, positive half-plane
 event3-l3   as event3-l2 unstacked, plus 3 distractors (cylinder, arch, semicircle)
 event4-l1   6 large ROYGBV, positive half-plane
 event4-l2   6 large + 6 small ROYGBV, stacks up to 4 high, positive half-plane
-bonus       1 large block in front of the arm (the next ones are handed in with SimWorld.add_block)
+bonus       1 large block in front of the arm, then 5 more handed in one at a time (``handin``)
 =========== ================================================================================
 
 Every generated block is reachable by :func:`armbt.kinematics.ik` with the vertical grasp (psi = -90 deg)
@@ -58,6 +58,8 @@ BASE_BOX = (-0.1245, 0.1245, -0.0515, 0.0515)
 BASE_MARGIN = 0.03
 VERTICAL = -math.pi / 2
 HOVER = 0.10
+#: blocks the bonus scene hands in after the first one
+BONUS_HANDIN = 5
 
 
 @dataclass
@@ -99,6 +101,9 @@ class Scene:
     distractors: list[DistractorSpec] = field(default_factory=list)
     seed: int | None = None
     rules: dict = field(default_factory=dict)  # what the generator promised (for tests and docs)
+    #: blocks handed in one at a time during the run (bonus event): the sim puts the next one on the board
+    #: at its x, y once that spot and the arm are clear of it (see SimWorld.step); ``on`` is unused
+    handin: list[BlockSpec] = field(default_factory=list)
 
     # -- derived ---------------------------------------------------------------------------
     def resolved(self) -> list[tuple[float, float, float, int]]:
@@ -136,6 +141,9 @@ class Scene:
         if self.distractors:
             d["distractors"] = [{k: (round(v, 6) if isinstance(v, float) else v) for k, v in asdict(x).items()}
                                 for x in self.distractors]
+        if self.handin:
+            d["handin"] = [{"colour": b.colour, "size": b.size, "x": round(b.x, 6), "y": round(b.y, 6),
+                            "yaw": round(b.yaw, 6)} for b in self.handin]
         return d
 
     def save(self, path: str | Path) -> None:
@@ -162,7 +170,7 @@ def _angle(value, where: str) -> float:
 def scene_from_dict(data: dict, source: str = "<scene>") -> Scene:
     if not isinstance(data, dict):
         raise ArmbtError(f"{source}: a scene is a YAML mapping with 'blocks' (and optionally 'distractors')")
-    unknown = set(data) - {"scene", "name", "seed", "blocks", "distractors"}
+    unknown = set(data) - {"scene", "name", "seed", "blocks", "distractors", "handin"}
     if unknown:
         raise ArmbtError(f"{source}: unknown scene key(s) {', '.join(sorted(unknown))}")
     scene = Scene(name=str(data.get("scene", data.get("name", Path(source).stem))), seed=data.get("seed"))
@@ -201,6 +209,19 @@ def scene_from_dict(data: dict, source: str = "<scene>") -> Scene:
         scene.distractors.append(DistractorSpec(kind=item["kind"], x=_length(item.get("x", 0.0), where),
                                                 y=_length(item.get("y", 0.0), where),
                                                 yaw=_angle(item.get("yaw", 0.0), where), colour=colour))
+    for i, item in enumerate(data.get("handin") or []):
+        where = f"{source}: handin[{i}]"
+        if not isinstance(item, dict) or "x" not in item or "y" not in item:
+            raise ArmbtError(f"{where}: a handed-in block is a mapping with colour, size, x, y (yaw)")
+        bad = set(map(str, item)) - {"colour", "color", "size", "x", "y", "yaw"}
+        if bad:
+            raise ArmbtError(f"{where}: unknown key(s) {', '.join(sorted(bad))}")
+        colour = str(item.get("colour", item.get("color", "")))
+        size = str(item.get("size", "large"))
+        if colour not in RGB or size not in SIZES:
+            raise ArmbtError(f"{where}: colour {colour!r} / size {size!r} unknown")
+        scene.handin.append(BlockSpec(colour=colour, size=size, x=_length(item["x"], where),
+                                      y=_length(item["y"], where), yaw=_angle(item.get("yaw", 0.0), where)))
     scene.resolved()  # validates 'on' chains
     return scene
 
@@ -382,8 +403,14 @@ def _event(name: str, seed: int, model: ArmModel) -> Scene:
                      distractors=3)
     elif name == "bonus":
         rng = np.random.default_rng([seed, 99])
-        sc = _build(name, seed, model, _Region(x=(-0.10, 0.10), y=(0.15, 0.25)), [(str(rng.choice(COLOURS)), L)])
-        rules = dict(region="positive", count=1, sizes={L: 1}, max_level=1)
+        region = _Region(x=(-0.10, 0.10), y=(0.15, 0.25))
+        sc = _build(name, seed, model, region, [(str(rng.choice(COLOURS)), L)])
+        # the next ones are handed in one at a time, each somewhere in the same area: 6 in all, the
+        # tallest large stack a vertical place can still top (228 mm, see docs/events.md)
+        for _ in range(BONUS_HANDIN):
+            x, y, yaw = _Placer(rng, model, region).place(_footprint_radius(SIZES[L]), SIZES[L], SIZES[L])
+            sc.handin.append(BlockSpec(colour=str(rng.choice(COLOURS)), size=L, x=x, y=y, yaw=yaw))
+        rules = dict(region="positive", count=1, sizes={L: 1}, max_level=1, handin=BONUS_HANDIN)
     else:  # pragma: no cover - GENERATORS guards this
         raise ArmbtError(f"unknown scene generator {name!r}")
     sc.rules = rules

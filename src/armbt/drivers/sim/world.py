@@ -32,6 +32,11 @@ BOARD_PPM = 3200.0
 GRID = 0.05
 DEFAULT_TAG_FAMILY = "tagStandard41h12"
 SETTLE_TIME = 0.25
+#: hand-in (scene ``handin``): how often the spot is checked (steps), how long it must stay clear (s),
+#: and the free margin around the new block's footprint (m)
+HANDIN_CHECK_STEPS = 24
+HANDIN_DELAY = 1.0
+HANDIN_MARGIN = 0.02
 #: named start poses (model convention); "sleep" is the vendor's rest pose with the seed's signs
 POSES = {"home": (0.0, 0.0, 0.0, 0.0, 0.0), "sleep": (0.0, -1.80, -1.55, -0.80, 0.0)}
 
@@ -169,6 +174,8 @@ class SimWorld:
             self._spawn_block(spec, x, y, z)
         for spec in scene.distractors:
             self._spawn_distractor(spec)
+        self.handin_queue = list(getattr(scene, "handin", []) or [])
+        self._handin_clear_since: float | None = None
         if settle > 0:  # let stacks come to rest, then start the clock at zero
             n = int(round(settle / self.time_step))
             for _ in range(n):
@@ -324,6 +331,40 @@ class SimWorld:
             raise ArmbtError(f"no such block: {colour} {size}")
         return self._spawn_block(sc.BlockSpec(colour=colour, size=size, x=x, y=y, yaw=yaw), x, y, 0.0)
 
+    def _hand_in(self) -> None:
+        """Put the next queued block (scene ``handin``) on the board once its spot has been clear of
+        blocks and of every arm link for ``HANDIN_DELAY`` seconds: a person handing blocks in one at a time."""
+        spec = self.handin_queue[0]
+        if self._handin_spot_clear(spec):
+            if self._handin_clear_since is None:
+                self._handin_clear_since = self.time
+            if self.time - self._handin_clear_since >= HANDIN_DELAY:
+                self.handin_queue.pop(0)
+                self._handin_clear_since = None
+                self._spawn_block(spec, spec.x, spec.y, 0.0)
+        else:
+            self._handin_clear_since = None
+
+    def _handin_spot_clear(self, spec) -> bool:
+        p, cid = self.p, self.client
+        r = spec.edge * math.sqrt(0.5) + HANDIN_MARGIN
+        for body, _c, _s, _e in self.blocks_meta:
+            pos, _ = p.getBasePositionAndOrientation(body, physicsClientId=cid)
+            if math.hypot(pos[0] - spec.x, pos[1] - spec.y) < r + _e * math.sqrt(0.5) and pos[2] < 0.2:
+                return False
+        lo = (spec.x - r, spec.y - r, -0.01)
+        hi = (spec.x + r, spec.y + r, spec.edge + HANDIN_MARGIN)
+        for link in range(-1, p.getNumJoints(self.arm, physicsClientId=cid)):
+            a0, a1 = p.getAABB(self.arm, link, physicsClientId=cid)
+            if all(a0[k] < hi[k] and a1[k] > lo[k] for k in range(3)):
+                return False
+        return True
+
+    def pending_handins(self) -> list[dict]:
+        """The blocks still to be handed in, as ground-truth-shaped dicts (position: top-face centre)."""
+        return [{"colour": b.colour, "size": b.size, "position": [b.x, b.y, b.edge], "yaw": b.yaw, "level": 0,
+                 "pending": True} for b in self.handin_queue]
+
     # -- time ----------------------------------------------------------------------------------
     @property
     def time(self) -> float:
@@ -347,6 +388,8 @@ class SimWorld:
                 if k not in self._in_contact:
                     self.touches[k] = self.touches.get(k, 0) + 1
             self._in_contact = now
+            if self.handin_queue and self.steps % HANDIN_CHECK_STEPS == 0:
+                self._hand_in()
             if self.realtime:
                 lag = self._wall_start + self.steps * self.time_step - time.perf_counter()
                 if lag > 0:
