@@ -36,6 +36,7 @@ import yaml
 from ...errors import ArmbtError
 from ...kinematics import ik
 from ...model import ArmModel
+from ...vision.tags import BOARD_TAGS
 from ...units import UnitError, to_si
 
 COLOURS = ("red", "orange", "yellow", "green", "blue", "violet")
@@ -275,6 +276,15 @@ def _on_board(x: float, y: float, r: float) -> bool:
     return BOARD_X[0] + r <= x <= BOARD_X[1] - r and BOARD_Y[0] + r <= y <= BOARD_Y[1] - r
 
 
+#: half the printed tag's width (tagStandard41h12: 55 mm with its quiet border) plus a margin
+TAG_CLEARANCE = 0.0275 + 0.005
+
+
+def _clear_of_tags(x: float, y: float, r: float) -> bool:
+    """No footprint covers a board tag: calibration needs at least three of them in view."""
+    return all(math.hypot(x - tx, y - ty) >= r + TAG_CLEARANCE for tx, ty in BOARD_TAGS.values())
+
+
 @dataclass
 class _Region:
     x: tuple[float, float]
@@ -301,7 +311,7 @@ class _Placer:
             if reg.inside == 0.0 and y - radius < 0.0:
                 continue
             yaw = float(self.rng.uniform(-math.pi / 4, math.pi / 4))
-            if not (_on_board(x, y, radius) and _clear_of_base(x, y, radius)):
+            if not (_on_board(x, y, radius) and _clear_of_base(x, y, radius) and _clear_of_tags(x, y, radius)):
                 continue
             if any(math.hypot(x - px, y - py) < radius + pr + CLEARANCE for px, py, pr in self.piles):
                 continue
