@@ -19,7 +19,8 @@ root:
                 child:
                   selector:
                     - sequence:
-                        - select_block: {where: {region: positive_half}, order_by: distance, into: target}
+                        - select_block: {where: {region: positive_half}, order_by: distance, pickable: true,
+                                         strategy: $strategy, into: target}
                         - pickup: {block: $target, strategy: $strategy}
                     - force_failure:
                         detect: {}        # missed: look again before the next attempt

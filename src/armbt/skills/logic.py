@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from py_trees.common import Status
 
+import numpy as np
+
 from ..bt import Param, Ref, Skill, skill
 from ..errors import ArmbtError
 from ..planning import layout
@@ -12,6 +14,12 @@ WHERE = Param("where", "dict", default=None,
               doc="filter: region (positive_half | negative_half | tags_box | [x0, y0, x1, y1]), "
                   "colour, size, level, top")
 FROM = Param("from", "any", default=Ref("blocks"), doc="the block list (default: $blocks, written by detect)")
+
+
+def _distractor_obstacle(d: dict) -> dict:
+    from .manipulation import _distractor
+
+    return _distractor(d)
 
 
 def _blocks(value) -> list:
@@ -24,25 +32,58 @@ def _blocks(value) -> list:
 
 @skill("select_block")
 class SelectBlock(Skill):
-    """Pick the first block matching ``where`` in ``order_by`` order into the blackboard; FAILURE if none."""
+    """Pick the first block matching ``where`` in ``order_by`` order into the blackboard; FAILURE if none.
+
+    With ``pickable: true`` a block is chosen only if a pickup plan for it exists from where the arm is
+    (its neighbours leave room for the fingers and the wrist): a boxed-in block waits until the blocks
+    around it have gone, instead of failing the same way on every retry.
+    """
 
     params = [
         FROM, WHERE,
         Param("order_by", "choice", choices=("distance", "rainbow", "size"), default="distance",
               doc="order: nearest first, ROYGBV, or large first"),
+        Param("pickable", "bool", default=False, doc="skip blocks the pickup planner cannot reach now"),
+        Param("strategy", "choice", choices=("seed", "adaptive"), default="seed",
+              doc="planning strategy the pickable check plans with (the pickup's)"),
         Param("into", "key", writes=True, default="target", doc="blackboard key for the chosen block"),
     ]
 
     def update(self) -> Status:
+        blocks = _blocks(self.params["from"])
         try:
-            chosen = layout.select_block(_blocks(self.params["from"]), self.params["where"], self.params["order_by"])
+            candidates = layout.filter_blocks(blocks, self.params["where"], self.params["order_by"])
         except ArmbtError as error:
             return self.fail(str(error))
-        if chosen is None:
+        if not candidates:
             return self.fail("no block matches")
+        chosen, first_reason = candidates[0], None
+        if self.params["pickable"]:
+            chosen = None
+            for block in candidates:
+                reason = self._pickup_problem(block, blocks)
+                if reason is None:
+                    chosen = block
+                    break
+                first_reason = first_reason or reason
+            if chosen is None:
+                return self.fail(f"none of the {len(candidates)} matching blocks can be picked now: {first_reason}")
         self.blackboard[self.params["into"]] = chosen.to_dict()
         self.feedback_message = f"{chosen.colour} {chosen.size}"
         return Status.SUCCESS
+
+    def _pickup_problem(self, block, blocks) -> str | None:
+        from ..planning import recipes
+
+        others = [layout.as_block(b) for b in blocks]
+        others = [b for b in others if not (np.allclose(b.position, block.position, atol=0.005))]
+        others += [layout.as_block(_distractor_obstacle(d)) for d in self.blackboard.get("distractors", [])]
+        try:
+            recipes.plan_pickup(self.arm.model, block, self.params["strategy"], others,
+                                start_q=self.arm.joint_positions())
+        except ArmbtError as error:
+            return str(error)
+        return None
 
 
 @skill("plan_slot")
