@@ -164,18 +164,18 @@ def main() -> int:
     pool_s, ray_s = task_overhead(args.workers)
 
     print()
-    print(f"{'workload':10s} {'trials':>6s}  {'local /min':>10s}  {'ray /min':>10s}  {'ray slower':>10s}  "
+    print(f"{'workload':16s} {'trials':>6s}  {'local /min':>10s}  {'ray /min':>10s}  {'ray slower':>10s}  "
           f"{'overhead/trial':>14s}  {'ray init':>8s}  identical")
     for run in runs:
         n = run["trials"]
         for which in ("best", "median"):
             local, on_ray = run[which]["local"], run[which]["ray"]
-            print(f"{run['label'] + ' ' + which:10s} {n:6d}  {60 * n / local:10.1f}  {60 * n / on_ray:10.1f}  "
+            print(f"{run['label'] + ' ' + which:16s} {n:6d}  {60 * n / local:10.1f}  {60 * n / on_ray:10.1f}  "
                   f"{100 * (on_ray / local - 1):9.1f}%  {1000 * (on_ray - local) / n:11.0f} ms  "
                   f"{run['ray_init']:7.1f}s  {'yes' if run['identical'] else 'NO'}")
     for run in runs:
         n, cpu = run["trials"], run["cpu"]
-        print(f"{run['label']:10s} CPU seconds per trial (median round): local {cpu['local'] / n:.2f}, "
+        print(f"{run['label']:16s} CPU seconds per trial (median round): local {cpu['local'] / n:.2f}, "
               f"ray {cpu['ray'] / n:.2f} ({100 * (cpu['ray'] / cpu['local'] - 1):+.1f} %, Ray's daemons included)")
     print(f"\nno-op task round trip: process pool {1e3 * pool_s:.2f} ms, ray {1e3 * ray_s:.2f} ms "
           f"(+{1e3 * (ray_s - pool_s):.2f} ms per trial in steady state)")
