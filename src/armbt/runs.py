@@ -3,7 +3,8 @@
 :func:`run_trial` validates the tree (before any backend exists), opens the backend, runs the tree with
 the runner, and -- on the sim -- scores the final ground-truth layout by the event's rules
 (:mod:`armbt.scoring`), adding ``score``, ``max_score``, ``success``, ``time_limit_s``, ``retries`` and
-``unintended_contacts`` (arm-block contact episodes with blocks the gripper never held) and
+``unintended_contacts`` (arm-block contact episodes with a block not between the fingers, sampled
+every tick) and
 ``final_blocks`` (the ground-truth layout at the end) to the summary.
 The event is the scene name's prefix (``event1-l2`` -> ``event1``) or else the tree's name.
 """
@@ -12,6 +13,8 @@ from __future__ import annotations
 
 import re
 from typing import Any, Iterable
+
+import numpy as np
 
 from .bt import load_tree, run_tree
 from .drivers import open_backend
@@ -35,7 +38,8 @@ class ScoreHook:
     def __init__(self, event: str | None):
         self.event = event
         self.initial = None
-        self.held: set[int] = set()
+        self.touching: set[int] = set()  # blocks the arm touches now without holding them
+        self.unintended = 0
 
     def on_start(self, runner) -> None:
         world = runner.context.backend.world
@@ -46,9 +50,23 @@ class ScoreHook:
             world.reset_contacts()
 
     def on_tick(self, runner) -> None:
+        # a contact episode is unintended when the arm touches a block other than the one it is handling:
+        # the block between the fingers, or (one finger touching first, a slip) the block whose centre is
+        # within 30 mm of the gripper point. A placed block swept later counts.
+        if self.initial is None:
+            return
         world = runner.context.backend.world
-        if self.initial is not None and world.blocks_touching_arm():
-            self.held |= world.blocks_between_fingers()
+        touching = world.blocks_touching_arm()
+        if touching:
+            touching = touching - world.blocks_between_fingers()
+        if touching:
+            grip = world.gripper_pose()[:3, 3]
+            blocks = world.blocks()
+            handled = min(touching, key=lambda i: np.linalg.norm(blocks[i].centre - grip))
+            if np.linalg.norm(blocks[handled].centre - grip) < 0.03:
+                touching = touching - {handled}
+        self.unintended += len(touching - self.touching)
+        self.touching = touching
 
     def on_end(self, runner, summary: dict) -> None:
         failures = summary.get("failures") or []
@@ -71,7 +89,7 @@ class ScoreHook:
         limit = summary.get("time_limit_s")
         in_time = limit is None or summary["robot_seconds"] <= limit
         summary["success"] = bool(summary["status"] == "SUCCESS" and result.success and in_time)
-        summary["unintended_contacts"] = world.contacts_except(*self.held)
+        summary["unintended_contacts"] = self.unintended
         summary["score_breakdown"] = [e.to_dict() for e in result.breakdown if e.points < e.max_points]
 
 

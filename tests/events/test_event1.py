@@ -61,9 +61,10 @@ def test_an_unreachable_block_fails_with_the_reason(tmp_path):
     scene.write_text("scene: far\nblocks:\n  - {colour: red, size: large, x: 0.40, y: 0.44}\n")
     summary = run_trial(TREE, scene=str(scene), seed=0, handle_sigint=False)
     assert summary["status"] == "FAILURE"
-    pickups = [f for f in summary["failures"] if f["node"] == "pickup"]
-    assert len(pickups) == 3  # retry: 3 attempts
-    assert "reach" in pickups[-1]["reason"]
+    # select_block (pickable: true) asks the pickup planner first: every attempt says why
+    attempts = [f for f in summary["failures"] if f["node"] == "select_block"]
+    assert len(attempts) == 3  # retry: 3 attempts
+    assert "can be picked" in attempts[-1]["reason"] and "reach" in attempts[-1]["reason"]
     assert not summary["success"]
 
 

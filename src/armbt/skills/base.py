@@ -14,11 +14,12 @@ from .execute import PlanExecution
 
 #: named joint poses (seed sign convention). ``sleep`` is the vendor's sleep pose with the elbow and
 #: wrist signs flipped into the seed's convention; ``park`` keeps the arm out of the camera's view of the
-#: board: folded back over the base line, upper arm behind it, gripper high above the base.
+#: board: leaning back over the base line with the elbow 255 mm up and the gripper 600 mm up behind the
+#: board, so turning the waist from there sweeps nothing but the air above the blocks.
 NAMED_POSES = {
     "home": (0.0, 0.0, 0.0, 0.0, 0.0),
     "sleep": (0.0, -1.80, -1.55, -0.80, 0.0),
-    "park": (0.0, -1.88, -0.60, -1.00, 0.0),
+    "park": (0.0, -1.00, 0.30, 0.60, 0.0),
 }
 
 STRATEGY = Param("strategy", "choice", choices=("seed", "adaptive"), default="seed",
