@@ -720,8 +720,14 @@ def _joint_move_clear(model, q0, q1, boxes, p: RecipeParams) -> bool:
     return True
 
 
+#: the park route's check is stricter than the plans' (fatter links, wider side margin): the sim's arm
+#: links are boxes around the servos, and a 6-high stack knocked by an elbow passing 45 mm beside it
+#: and 50 mm above it was "clear" under the plans' margins
+PARK_CHECK = dict(link_radius=0.035, gripper_radius=0.025, side_margin=0.015)
+
+
 def park_route(model, start_q, park_q, obstacles: Sequence = (), params: RecipeParams | None = None,
-               extra_height: float = 0.04) -> list[tuple[str, np.ndarray]]:
+               extra_height: float = 0.06) -> list[tuple[str, np.ndarray]]:
     """Joint targets from ``start_q`` to the park pose that keep the arm clear of ``obstacles``.
 
     A direct joint move if it is clear (every obstacle counted ``extra_height`` taller: a block just
@@ -729,7 +735,7 @@ def park_route(model, start_q, park_q, obstacles: Sequence = (), params: RecipeP
     the current waist direction), ``turn`` (the waist to the park pose's, still upright), then park:
     the folded park pose has its elbow low behind the base, and turning the waist on the way there
     sweeps it (or the upper arm) through whatever stands around the base."""
-    p = params or SEED
+    p = replace(params or SEED, **PARK_CHECK)
     q0 = np.asarray(start_q, float)
     park_q = np.asarray(park_q, float)
     boxes = [replace(b, top=b.top + extra_height) for b in _boxes(obstacles)]
