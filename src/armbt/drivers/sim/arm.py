@@ -57,7 +57,10 @@ class SimArm(Arm):
             return False
         if self._weld is not None:
             return True
-        return self.gripper_opening() > self.model.gripper_min + 0.002
+        # the fingers stopped short of closing, or both pads touch a block: a 25 mm block squeezed
+        # between the pads reads only about 2 mm above fully closed, so the opening alone is marginal
+        return (self.gripper_opening() > self.model.gripper_min + 0.0015
+                or bool(self.world.blocks_between_fingers()))
 
     # -- motion --------------------------------------------------------------------------------
     def execute(self, trajectory: JointTrajectory) -> None:
