@@ -53,9 +53,32 @@ def _calibrate(rgb, info):
     return calibrate(rgb, info.intrinsics)
 
 
-def cmd_calibrate(args) -> int:
+def _frame(args, want_depth: bool):
+    """(rgb, depth or None, camera info) from ``--camera SPEC`` (one live capture) or saved files."""
+    from ..errors import UsageError
+
+    if args.camera:
+        if args.image or args.camera_info or getattr(args, "depth", None):
+            raise UsageError("give either --camera or --image/--depth/--camera-info, not both")
+        from ..drivers.cameras import camera_info_of, open_camera
+
+        camera = open_camera(args.camera)
+        try:
+            frame = camera.capture()
+            info = camera_info_of(camera, frame)
+        finally:
+            camera.close()
+        return frame.rgb, frame.depth if want_depth else None, info
+    if not (args.image and args.camera_info):
+        raise UsageError("give --image and --camera-info (saved frames), or --camera SPEC (a live camera)")
     info = _camera(args.camera_info)
     rgb = _read_rgb(args.image)
+    depth = _read_depth(args.depth, info.depth_scale) if want_depth and args.depth else None
+    return rgb, depth, info
+
+
+def cmd_calibrate(args) -> int:
+    rgb, _, info = _frame(args, want_depth=False)
     ext = _calibrate(rgb, info)
     c = ext.translation
     print(f"family {ext.family}, tags {', '.join(map(str, ext.tags))}; reprojection error {ext.reprojection_error:.3f} px")
@@ -70,9 +93,7 @@ def cmd_detect(args) -> int:
     from ..vision.blocks import detect, load_colours
     from ..vision.calibration import Extrinsics
 
-    info = _camera(args.camera_info)
-    rgb = _read_rgb(args.image)
-    depth = _read_depth(args.depth, info.depth_scale) if args.depth else None
+    rgb, depth, info = _frame(args, want_depth=True)
     ext = Extrinsics.load(args.extrinsics) if args.extrinsics else _calibrate(rgb, info)
     colours = load_colours(args.colours) if args.colours else None
     det = detect(rgb, depth, info.intrinsics, ext, colours)
@@ -118,17 +139,21 @@ def cmd_detect(args) -> int:
 
 
 def register(sub) -> None:
+    camera_help = ("capture one frame from this camera instead of reading files: realsense | uvc[:INDEX] | "
+                   "recorded:DIR | sim (the twin's default scene)")
     p = sub.add_parser("calibrate", help="camera extrinsics from the board's AprilTags in one image")
-    p.add_argument("--image", required=True, help="RGB image (PNG/JPEG)")
-    p.add_argument("--camera-info", required=True, help="camera-info YAML (as `armbt scene --camera-info` writes)")
+    p.add_argument("--image", help="RGB image (PNG/JPEG)")
+    p.add_argument("--camera-info", help="camera-info YAML (as `armbt scene --camera-info` writes)")
+    p.add_argument("--camera", metavar="SPEC", help=camera_help)
     p.add_argument("--out", help="write the extrinsics YAML here")
     p.set_defaults(func=cmd_calibrate)
 
     p = sub.add_parser("detect", help="detect blocks in an RGB-D frame (or a colour-only estimate without --depth)")
-    p.add_argument("--image", required=True, help="RGB image")
+    p.add_argument("--image", help="RGB image")
     p.add_argument("--depth", help="16-bit depth PNG aligned to the image (depth_scale from camera info); without it "
                                    "a colour-only estimate (blocks assumed on the board, stacks flagged uncertain)")
-    p.add_argument("--camera-info", required=True, help="camera-info YAML")
+    p.add_argument("--camera-info", help="camera-info YAML")
+    p.add_argument("--camera", metavar="SPEC", help=camera_help)
     p.add_argument("--extrinsics", help="extrinsics YAML from `armbt calibrate` (default: calibrate from this image)")
     p.add_argument("--colours", help="colour table YAML (default: the packaged one)")
     p.add_argument("--out", help="write an annotated image here")
