@@ -137,22 +137,22 @@ def synthetic(args):
 
 
 def sim(args):
-    from armbt.bt import run_tree
-    from armbt.drivers import open_backend
-    from armbt.trace import hooks_for
+    from armbt.runs import run_trial
 
+    # run_trial is what `armbt run --trace` does: the tracer also gets every camera frame and detection
     tmp = Path(tempfile.mkdtemp(prefix="armbt_trace_bench_"))
     rows = {"untraced": [], "traced": []}
     for r in range(args.repeat):
         for name in ("untraced", "traced"):
-            backend = open_backend("sim", seed=args.seed) if args.seed is not None else open_backend("sim")
+            tracer = open_tracer(tmp / f"sim{r}.rrd") if name == "traced" else None
+            t0 = time.perf_counter()
             try:
-                tracer = open_tracer(tmp / f"sim{r}.rrd") if name == "traced" else open_tracer(None)
-                t0 = time.perf_counter()
-                summary = run_tree(args.sim, backend, rate=args.rate, hooks=hooks_for(tracer), handle_sigint=False)
-                rows[name].append((time.perf_counter() - t0, summary["ticks"], summary["status"]))
+                summary = run_trial(args.sim, seed=args.seed or 0, rate=args.rate, tracer=tracer,
+                                    handle_sigint=False)
             finally:
-                backend.close()
+                if tracer is not None:
+                    tracer.close()
+            rows[name].append((time.perf_counter() - t0, summary["ticks"], summary["status"]))
     base = min(t for t, _, _ in rows["untraced"])
     print(f"sim: {args.sim}, best of {args.repeat}")
     for name, rs in rows.items():

@@ -182,9 +182,18 @@ def _segment(name: str) -> str:
     return seg or "node"
 
 
+_STATUS_NAMES: dict = {}
+
+
 def _status_name(status: Any) -> str:
-    value = getattr(status, "value", status)
-    return str(value) if value is not None else "INVALID"
+    # called for every node on every tick: py_trees' Status members are cached by identity
+    name = _STATUS_NAMES.get(status)
+    if name is None:
+        value = getattr(status, "value", status)
+        name = str(value) if value is not None else "INVALID"
+        if len(_STATUS_NAMES) < 16:
+            _STATUS_NAMES[status] = name
+    return name
 
 
 def _get(obj: Any, *names: str, default: Any = None) -> Any:
@@ -385,8 +394,8 @@ class Tracer:
 
     enabled = True
 
-    def __init__(self, path: str | Path | None = None, viewer: bool = False, *, batch_ticks: int = 50,
-                 flush_seconds: float = 1.0, blocks_every: int = 10, images: bool = True, depth: bool = True, jpeg_quality: int = 80,
+    def __init__(self, path: str | Path | None = None, viewer: bool = False, *, batch_ticks: int = 100,
+                 flush_seconds: float = 1.0, blocks_every: int = 20, images: bool = True, depth: bool = True, jpeg_quality: int = 80,
                  application_id: str = "armbt", recording_name: str | None = None, recording: Any = None,
                  spawn_options: dict | None = None):
         import rerun as rr

@@ -53,8 +53,16 @@ class _Looking(MotionSkill):
 
     def _trace(self, frame, extrinsics, detections=()) -> None:
         tracer = getattr(self.context, "tracer", None)
-        if tracer is not None:
-            tracer.log_frame(frame, extrinsics=extrinsics, detections=list(detections))
+        if tracer is None:
+            return
+        labelled = []
+        for b in detections:  # 2-D boxes around each top face, labelled like the seed's GUI
+            x0, y0 = b.contour.min(axis=0)
+            x1, y1 = b.contour.max(axis=0)
+            labelled.append({"bbox": (x0, y0, x1, y1), "colour": b.colour, "size": b.size,
+                             "position": b.position, "yaw": b.yaw, "level": b.level,
+                             "label": f"{b.colour} {b.size} L{b.level}"})
+        tracer.log_frame(frame, extrinsics=extrinsics, detections=labelled)
 
 
 PARK = Param("park", "bool", default=True, doc="park the arm out of the camera's view first")
