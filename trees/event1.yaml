@@ -24,6 +24,7 @@ root:
                         - pickup: {block: $target, strategy: $strategy}
                     - force_failure:
                         detect: {}        # missed: look again before the next attempt
-            - plan_slot: {for: $target, layout: {by_size: {}}, into: slot}
+            - plan_slot: {for: $target, layout: {by_size: {gap: 0.011}}, placeable: true, strategy: $strategy,
+                          into: slot}
             - place: {at: $slot, strategy: $strategy}
             - detect: {}

@@ -381,8 +381,10 @@ def _clear_of_tags(xy, edge: float) -> bool:
     return True
 
 
-def _on_board(xy, edge: float) -> bool:
-    h = edge * math.sqrt(0.5) + 0.005
+def _on_board(xy, edge: float, yaw: float | None = None) -> bool:
+    # yaw None: any orientation (the half diagonal); a slot's known yaw: its real half extent
+    half = edge * math.sqrt(0.5) if yaw is None else 0.5 * edge * (abs(math.cos(yaw)) + abs(math.sin(yaw)))
+    h = half + 0.005
     return BOARD_X[0] + h <= xy[0] <= BOARD_X[1] - h and BOARD_Y[0] + h <= xy[1] <= BOARD_Y[1] - h
 
 
@@ -445,7 +447,7 @@ def find_free_spot(block, blocks: Sequence, *, model=None, near=None, region=Non
     pts.sort(key=lambda p: (round(math.hypot(p[0] - near[0], p[1] - near[1]), 9), p[0], p[1]))
     reserved = list(reserved)
     for p in pts:
-        if not (_on_board(p, b.edge) and _clear_of_base(p, b.edge) and _clear_of_tags(p, b.edge)):
+        if not (_on_board(p, b.edge, yaw) and _clear_of_base(p, b.edge) and _clear_of_tags(p, b.edge)):
             continue
         if not spot_is_free(p, b.edge, blocks, yaw=yaw, gap=gap, ignore=() if me is None or b.level > 0 else (me,),
                             reserved=reserved):
@@ -511,13 +513,17 @@ def _layout_kind(layout) -> tuple[str, dict]:
                      "rainbow_stacks, free) with its options")
 
 
-def plan_slot(block, layout, blocks: Sequence, *, model=None, approach_offset: float = 0.03) -> Slot:
+def plan_slot(block, layout, blocks: Sequence, *, model=None, approach_offset: float = 0.03,
+              reserved: Iterable = ()) -> Slot:
     """Where ``block`` goes under ``layout``, given every block now on the board (``blocks``, which may
     include ``block`` itself). Raises :class:`NoSlot` with the reason when nothing fits.
 
     Layouts (options all optional):
-      ``by_size: {large: {origin: [x, y], region: [xmin, xmax, ymin, ymax]}, small: {...}, pitch}`` --
-        also ``{large: [x, y], small: [x, y]}`` (origins only); the nearest free grid spot to the origin.
+      ``by_size: {large: {origin: [x, y], region: [xmin, xmax, ymin, ymax]}, small: {...}, pitch, gap}`` --
+        also ``{large: [x, y], small: [x, y]}`` (origins only); the nearest free grid spot to the origin,
+        ``gap`` (default 20 mm) clear of every other footprint.
+
+    ``reserved``: (xy, edge) footprints to keep clear as if taken (e.g. spots a caller found unplaceable).
       ``stack_on_tags: {tags: [1, 2, 3, 4], height: 3}`` -- the tag whose stack is started and not full
         first (a large block never goes on a small one), else the nearest empty tag.
       ``rainbow_lines: {large: {origin, direction, pitch}, small: {...}}`` -- slot i (ROYGBV index) at
@@ -541,14 +547,15 @@ def plan_slot(block, layout, blocks: Sequence, *, model=None, approach_offset: f
         elif mine is not None:
             spec["origin"] = tuple(mine[:2])
         pitch = float(opts.get("pitch", DEFAULT_BY_SIZE["pitch"]))
+        gap = float(opts.get("gap", SLOT_GAP))
         side = "left (x < 0)" if b.size == "small" else "right (x > 0)"
         # the whole footprint in the negative half-plane, not just the centre: a block centred on the
         # line was scored outside it and picked again
         xmin, xmax, ymin, ymax = spec["region"]
         region = (xmin, xmax, ymin, min(ymax, -(0.5 * b.edge + 0.01)))
         try:
-            slot = find_free_spot(b, blocks, model=model, near=spec["origin"], region=region,
-                                  pitch=pitch, approach_offset=approach_offset, layout="by_size")
+            slot = find_free_spot(b, blocks, model=model, near=spec["origin"], region=region, gap=gap,
+                                  reserved=reserved, pitch=pitch, approach_offset=approach_offset, layout="by_size")
         except NoSlot:
             raise NoSlot(f"no free reachable spot for the {b.size} {b.colour} block on the {side} side of the "
                          "negative half-plane") from None

@@ -88,24 +88,61 @@ class SelectBlock(Skill):
 
 @skill("plan_slot")
 class PlanSlot(Skill):
-    """Choose where a block goes under a layout (by_size, stack_on_tags, rainbow_lines, rainbow_stacks, free)."""
+    """Choose where a block goes under a layout (by_size, stack_on_tags, rainbow_lines, rainbow_stacks, free, stack).
+
+    With ``placeable: true`` a slot is taken only if a place plan into it exists from where the arm is
+    (the fingers can open there without touching a neighbour); spots that fail are set aside and the
+    next one is tried, up to ``tries`` of them.
+    """
 
     params = [
         Param("for", "any", doc="the block to place (e.g. $target)"),
         Param("layout", "dict", doc="layout spec, e.g. {by_size: {}} or {rainbow_lines: {pitch: 50 mm}}"),
         Param("blocks", "any", default=Ref("blocks"), doc="every block now on the board"),
+        Param("placeable", "bool", default=False, doc="only slots a place plan exists for"),
+        Param("strategy", "choice", choices=("seed", "adaptive"), default="seed",
+              doc="planning strategy the placeable check plans with (the place's)"),
+        Param("tries", "int", default=12, range=(1, 100), doc="slots to try with placeable"),
+        Param("holding", "key", default="holding", doc="blackboard key of what the gripper holds"),
         Param("into", "key", writes=True, default="slot", doc="blackboard key for the slot"),
     ]
 
     def update(self) -> Status:
-        try:
-            slot = layout.plan_slot(self.params["for"], self.params["layout"], _blocks(self.params["blocks"]),
-                                    model=self.arm.model if self.arm is not None else None)
-        except ArmbtError as error:
-            return self.fail(str(error))
+        model = self.arm.model if self.arm is not None else None
+        blocks = _blocks(self.params["blocks"])
+        reserved: list = []
+        problem = None
+        for _ in range(self.params["tries"] if self.params["placeable"] else 1):
+            try:
+                slot = layout.plan_slot(self.params["for"], self.params["layout"], blocks, model=model,
+                                        reserved=reserved)
+            except ArmbtError as error:
+                return self.fail(str(error) if problem is None else f"{error} (last refused: {problem})")
+            if not self.params["placeable"]:
+                break
+            problem = self._place_problem(slot)
+            if problem is None:
+                break
+            reserved.append((slot.xy, 0.001))
+        else:
+            return self.fail(f"no placeable slot among {self.params['tries']} tried: {problem}")
         self.blackboard[self.params["into"]] = slot
         self.feedback_message = slot.note or slot.layout
         return Status.SUCCESS
+
+    def _place_problem(self, slot) -> str | None:
+        from ..planning import recipes
+        from .manipulation import _obstacles
+
+        held = self.blackboard.get(self.params["holding"])
+        exclude = [held["block"]["position"]] if held else []
+        try:
+            recipes.plan_place(self.arm.model, slot, strategy=self.params["strategy"],
+                               held=held["held"] if held else None, obstacles=_obstacles(self, exclude=exclude),
+                               start_q=self.arm.joint_positions())
+        except ArmbtError as error:
+            return str(error)
+        return None
 
 
 @skill("blocks_remaining")
