@@ -6,8 +6,10 @@ doc: >
   first small one is stacked. The hops stay low (hover_height) so the gripper keeps below 30 cm; every
   pose used is inside the tag box. A grasp that misses re-detects and tries again. One look per round:
   the park pose folds the arm back over the base line, out of the camera's view of the tag box.
+  The default strategy is adaptive: with the seed's fixed recipe level 3 takes 97-128 robot seconds
+  (p95 125 s over 50 seeds), over the event's 120 s.
 params:
-  strategy: seed
+  strategy: adaptive
   hover_height: {default: "200 mm", type: float, unit: m, min: 0.1, max: 0.3, doc: highest hop (rule - below 30 cm)}
   # the tag box shrunk by 12 mm: inputs start fully inside it, the tag stacks sit on its corners
   inputs_region: {default: [-0.238, 0.238, -0.013, 0.263], type: list, doc: where the blocks to stack are}

@@ -50,9 +50,9 @@ class ScoreHook:
             world.reset_contacts()
 
     def on_tick(self, runner) -> None:
-        # a contact episode is unintended when the arm touches a block other than the one it is handling:
-        # the block between the fingers, or (one finger touching first, a slip) the block whose centre is
-        # within 30 mm of the gripper point. A placed block swept later counts.
+        # a contact episode is unintended when the arm touches a block other than the ones it is handling:
+        # the block between the fingers, or (one finger touching first, a slip) a block in the column
+        # under the gripper point. A placed block swept later counts.
         if self.initial is None:
             return
         world = runner.context.backend.world
@@ -60,11 +60,12 @@ class ScoreHook:
         if touching:
             touching = touching - world.blocks_between_fingers()
         if touching:
+            # the handled column: the block at the gripper point and any it stands on (a place on a
+            # stack lets the fingertips brush the support)
             grip = world.gripper_pose()[:3, 3]
             blocks = world.blocks()
-            handled = min(touching, key=lambda i: np.linalg.norm(blocks[i].centre - grip))
-            if np.linalg.norm(blocks[handled].centre - grip) < 0.03:
-                touching = touching - {handled}
+            touching = {i for i in touching if not (np.linalg.norm(blocks[i].centre[:2] - grip[:2]) < 0.02
+                                                    and blocks[i].centre[2] < grip[2] + 0.03)}
         self.unintended += len(touching - self.touching)
         self.touching = touching
 

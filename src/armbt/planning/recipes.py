@@ -90,6 +90,7 @@ class RecipeParams:
     gripper_half_width: float = 0.045
     finger_beyond: float = 0.008
     finger_half_thickness: float = 0.004
+    finger_half_width: float = 0.010  # the pads' width across the finger axis (sim: 20 mm)
     finger_open_half: float = 0.037
     # duration estimate (not used for planning)
     gripper_time: float = 0.4
@@ -279,11 +280,13 @@ def _body_points(model, q, p: RecipeParams, held: Held | None) -> tuple[np.ndarr
         rad.append(0.012)
         names.append("gripper bar")
     half = p.finger_open_half if held is None else 0.5 * held.edge + p.finger_half_thickness
+    za = R[:, 2]
     for s in (-1.0, 1.0):
         for back in (-p.finger_beyond, 0.012):  # fingertip and a point up the pad
-            pts.append(gp - back * ya + s * half * xa)
-            rad.append(p.finger_half_thickness)
-            names.append("finger")
+            for across in (-p.finger_half_width, 0.0, p.finger_half_width):  # the pad is 20 mm wide
+                pts.append(gp - back * ya + s * half * xa + across * za)
+                rad.append(p.finger_half_thickness)
+                names.append("finger")
     if held is not None:
         # the held block stays upright (fingers pinch it along their horizontal axis)
         ez = np.array([0.0, 0.0, 1.0])
