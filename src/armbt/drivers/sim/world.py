@@ -46,19 +46,23 @@ def _import_pybullet():
 
     if "pybullet" in sys.modules:
         return sys.modules["pybullet"]
-    # pybullet's C code prints its build time on stdout at import: keep stdout clean (--json)
+    # pybullet's C code prints its build time at import (on stderr in 3.2.7): keep both streams clean
+    # (--json on stdout, one-line errors on stderr); an ImportError still reaches us as an exception
     sys.stdout.flush()
-    saved = os.dup(1)
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
     devnull = os.open(os.devnull, os.O_WRONLY)
     try:
         os.dup2(devnull, 1)
+        os.dup2(devnull, 2)
         import pybullet
     except ImportError:  # pragma: no cover
         raise ArmbtError("the sim backend needs pybullet (pip install pybullet)") from None
     finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in saved + [devnull]:
+            os.close(fd)
     return pybullet
 
 
