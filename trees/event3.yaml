@@ -38,7 +38,8 @@ root:
                 child:
                   selector:
                     - sequence:
-                        - select_block: {where: {region: positive_half}, order_by: distance, into: target}
+                        - select_block: {where: {region: positive_half}, order_by: distance, pickable: true,
+                                         strategy: $strategy, into: target}
                         - home   # lift the parked elbow first: turning the waist in the park pose sweeps it through the outputs
                         - pickup: {block: $target, strategy: $strategy}
                     - sequence:   # missed: look again, then let retry try with the new block list

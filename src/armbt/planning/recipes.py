@@ -90,7 +90,7 @@ class RecipeParams:
     gripper_half_width: float = 0.045
     finger_beyond: float = 0.008
     finger_half_thickness: float = 0.004
-    finger_half_width: float = 0.010  # the pads' width across the finger axis (sim: 20 mm)
+    finger_half_width: float = 0.005  # pad points at 0 and +-5 mm (radius 4 mm) cover 18 of the pads' 20 mm width
     finger_open_half: float = 0.037
     # duration estimate (not used for planning)
     gripper_time: float = 0.4
