@@ -24,3 +24,18 @@ class DriverFault(ArmbtError):
 
 class Unreachable(ArmbtError):
     """No inverse-kinematics candidate reaches a target within the joint limits."""
+
+
+def read_yaml(path, what: str):
+    """The YAML document at ``path``; a missing file or bad YAML is an :class:`ArmbtError` naming ``what``
+    ("camera info", "scene", ...) -- every data file armbt reads goes through here."""
+    from pathlib import Path
+
+    import yaml
+
+    try:
+        return yaml.safe_load(Path(path).read_text())
+    except OSError as error:
+        raise ArmbtError(f"cannot read {what} {path}: {error.strerror or error}") from None
+    except yaml.YAMLError as error:
+        raise ArmbtError(f"{what} {path} is not valid YAML: {str(error).splitlines()[0]}") from None

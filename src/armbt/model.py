@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .errors import ArmbtError
+from .errors import ArmbtError, read_yaml
 
 JOINT_NAMES = ("waist", "shoulder", "elbow", "wrist_angle", "wrist_rotate")
 
@@ -157,13 +157,7 @@ class ArmModel:
 
     @classmethod
     def load(cls, path: str | Path) -> "ArmModel":
-        path = Path(path)
-        try:
-            data = yaml.safe_load(path.read_text())
-        except OSError as error:
-            raise ArmbtError(f"cannot read arm model {path}: {error.strerror}") from None
-        except yaml.YAMLError as error:
-            raise ArmbtError(f"{path}: not valid YAML ({error})") from None
+        data = read_yaml(path, "arm model")
         if not isinstance(data, dict):
             raise ArmbtError(f"{path}: an arm model is a YAML mapping")
         return cls.from_dict(data, source=str(path))

@@ -33,7 +33,7 @@ import numpy as np
 import yaml
 
 from .drivers.base import Backend, JointTrajectory
-from .errors import ArmbtError
+from .errors import ArmbtError, read_yaml
 from .model import JOINT_NAMES
 
 FORMAT = "armbt-teach/1"
@@ -106,13 +106,7 @@ class Recording:
 
     @classmethod
     def load(cls, path: str | Path) -> "Recording":
-        try:
-            data = yaml.safe_load(Path(path).read_text())
-        except OSError as error:
-            raise ArmbtError(f"cannot read recording {path}: {error.strerror}") from None
-        except yaml.YAMLError as error:
-            raise ArmbtError(f"{path}: not valid YAML ({error})") from None
-        return cls.from_dict(data, str(path))
+        return cls.from_dict(read_yaml(path, "recording"), str(path))
 
 
 # ------------------------------------------------------------------------------------------------

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..errors import ArmbtError
+from ..errors import ArmbtError, read_yaml
 from .base import Intrinsics
 
 _KNOWN = ("width", "height", "fx", "fy", "cx", "cy", "distortion", "depth_scale", "depth_aligned", "source",
@@ -87,14 +87,7 @@ def write_camera_info(path: str | Path, info: CameraInfo) -> None:
 
 
 def read_camera_info(path: str | Path) -> CameraInfo:
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as error:
-        raise ArmbtError(f"cannot read camera info {path}: {error.strerror}") from None
-    except yaml.YAMLError as error:
-        raise ArmbtError(f"{path}: not valid YAML ({error})") from None
-    return CameraInfo.from_dict(data, str(path))
+    return CameraInfo.from_dict(read_yaml(path, "camera info"), str(path))
 
 
 def depth_to_png16(depth_m: np.ndarray, depth_scale: float = 0.001) -> np.ndarray:

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..drivers.base import Intrinsics
-from ..errors import ArmbtError
+from ..errors import ArmbtError, read_yaml
 from .tags import BOARD_TAGS, FAMILIES, TAG_SIZE
 
 #: pupil_apriltags reports corners ~0.4-0.5 px right/down of OpenCV's pixel-centre convention
@@ -105,14 +105,7 @@ class Extrinsics:
 
     @classmethod
     def load(cls, path: str | Path) -> "Extrinsics":
-        import yaml
-
-        try:
-            data = yaml.safe_load(Path(path).read_text())
-        except OSError as error:
-            raise ArmbtError(f"cannot read extrinsics {path}: {error.strerror or error}") from None
-        except yaml.YAMLError as error:
-            raise ArmbtError(f"extrinsics {path} is not valid YAML: {str(error).splitlines()[0]}") from None
+        data = read_yaml(path, "extrinsics")
         if not isinstance(data, dict):
             raise ArmbtError(f"extrinsics {path}: expected a mapping")
         return cls.from_dict(data)

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ...errors import ArmbtError
+from ...errors import ArmbtError, read_yaml
 from ...kinematics import ik
 from ...model import ArmModel
 from ...vision.tags import BOARD_TAGS
@@ -228,14 +228,7 @@ def scene_from_dict(data: dict, source: str = "<scene>") -> Scene:
 
 
 def load_scene(path: str | Path) -> Scene:
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as error:
-        raise ArmbtError(f"cannot read scene {path}: {error.strerror}") from None
-    except yaml.YAMLError as error:
-        raise ArmbtError(f"{path}: not valid YAML ({error})") from None
-    return scene_from_dict(data, str(path))
+    return scene_from_dict(read_yaml(path, "scene"), str(path))
 
 
 def get_scene(name_or_file: str | Scene, seed: int = 0, model: ArmModel | None = None) -> Scene:
