@@ -450,7 +450,7 @@ def _wrap_inplace(a: np.ndarray) -> np.ndarray:
 
 
 #: targets per pass of :func:`ik_batch`: small enough that the temporaries stay in cache
-IK_CHUNK = 8192
+IK_CHUNK = 16384
 
 
 def ik_batch(model: ArmModel, positions, psis: Sequence[float] | float | None = None, *,
@@ -465,16 +465,20 @@ def ik_batch(model: ArmModel, positions, psis: Sequence[float] | float | None = 
         return _ik_chunk(model, P, psis_t, block_yaw, eta, yaw_symmetry)
     yaw = None if block_yaw is None else np.broadcast_to(np.asarray(block_yaw, dtype=float), (N,))
     K = 4 * len(psis_t)
-    q = np.empty((N, K, 5))
-    reachable = np.empty((N, K), dtype=bool)
-    within = np.empty((N, K), dtype=bool)
+    # the chunks' (joint, candidate, target) layout is kept for the whole batch, so each chunk is
+    # copied as contiguous rows; the result is a transposed view, like a single pass
+    q = np.empty((5, K, N))
+    reachable = np.empty((K, N), dtype=bool)
+    within = np.empty((K, N), dtype=bool)
     for start in range(0, N, IK_CHUNK):
         part = slice(start, start + IK_CHUNK)
         sols = _ik_chunk(model, P[part], psis_t, None if yaw is None else yaw[part], eta, yaw_symmetry)
-        q[part], reachable[part], within[part] = sols.q, sols.reachable, sols.within_limits
+        q[:, :, part] = sols.q.transpose(2, 1, 0)
+        reachable[:, part] = sols.reachable.T
+        within[:, part] = sols.within_limits.T
     psi_lab, up_lab, flip_lab = _candidate_labels(psis_t)
-    return IKSolutions(q, np.broadcast_to(psi_lab, (N, K)), np.broadcast_to(up_lab, (N, K)),
-                       np.broadcast_to(flip_lab, (N, K)), reachable, within)
+    return IKSolutions(q.transpose(2, 1, 0), np.broadcast_to(psi_lab, (N, K)), np.broadcast_to(up_lab, (N, K)),
+                       np.broadcast_to(flip_lab, (N, K)), reachable.T, within.T)
 
 
 def _ik_chunk(model: ArmModel, P: np.ndarray, psis_t: tuple[float, ...], block_yaw, eta: float,
