@@ -67,12 +67,17 @@ def _show(args) -> int:
         print(error.report())
         return 1
     text = render_dot(tree) if args.format == "dot" else render_text(tree) + "\n"
-    if args.output:
-        with open(args.output, "w", encoding="utf-8") as handle:
+    _emit(text, args.output)
+    return 0
+
+
+def _emit(text: str, path: str | None) -> None:
+    """Write ``text`` to ``path`` (``--output``), or to stdout."""
+    if path:
+        with open(path, "w", encoding="utf-8") as handle:
             handle.write(text)
     else:
         sys.stdout.write(text)
-    return 0
 
 
 def _schema(args) -> int:
@@ -80,11 +85,7 @@ def _schema(args) -> int:
 
     load_skill_modules(args.skills)
     text = json.dumps(tree_schema(), indent=2) + "\n"
-    if args.output:
-        with open(args.output, "w", encoding="utf-8") as handle:
-            handle.write(text)
-    else:
-        sys.stdout.write(text)
+    _emit(text, args.output)
     return 0
 
 

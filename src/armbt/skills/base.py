@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from py_trees.common import Status
@@ -25,19 +24,6 @@ NAMED_POSES = {
 STRATEGY = Param("strategy", "choice", choices=("seed", "adaptive"), default="seed",
                  doc="planning strategy: the seed's fixed recipe, or adaptive (skip hops a clear path does not need)")
 SPEED = Param("speed", "float", default=1.0, range=(0.05, 1.0), doc="fraction of the joint velocity limits")
-
-
-@dataclass
-class Waypoint:
-    """A plan step that is just a joint target (the shape PlanExecution walks)."""
-
-    name: str
-    q: np.ndarray
-    gripper: str | None = None
-    cartesian: bool = False
-    settle: float = 0.0
-    xyz: np.ndarray | None = None
-    psi: float | None = None
 
 
 class MotionSkill(Skill):

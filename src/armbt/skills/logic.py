@@ -4,22 +4,15 @@ from __future__ import annotations
 
 from py_trees.common import Status
 
-import numpy as np
-
 from ..bt import Param, Ref, Skill, skill
 from ..errors import ArmbtError
 from ..planning import layout
+from .base import STRATEGY
 
 WHERE = Param("where", "dict", default=None,
               doc="filter: region (positive_half | negative_half | tags_box | [x0, y0, x1, y1]), "
                   "colour, size, level, top")
 FROM = Param("from", "any", default=Ref("blocks"), doc="the block list (default: $blocks, written by detect)")
-
-
-def _distractor_obstacle(d: dict) -> dict:
-    from .manipulation import _distractor
-
-    return _distractor(d)
 
 
 def _blocks(value) -> list:
@@ -44,8 +37,7 @@ class SelectBlock(Skill):
         Param("order_by", "choice", choices=("distance", "rainbow", "size"), default="distance",
               doc="order: nearest first, ROYGBV, or large first"),
         Param("pickable", "bool", default=False, doc="skip blocks the pickup planner cannot reach now"),
-        Param("strategy", "choice", choices=("seed", "adaptive"), default="seed",
-              doc="planning strategy the pickable check plans with (the pickup's)"),
+        STRATEGY,  # the pickup's: the pickable check plans with it
         Param("into", "key", writes=True, default="target", doc="blackboard key for the chosen block"),
     ]
 
@@ -74,10 +66,9 @@ class SelectBlock(Skill):
 
     def _pickup_problem(self, block, blocks) -> str | None:
         from ..planning import recipes
+        from .manipulation import obstacles
 
-        others = [layout.as_block(b) for b in blocks]
-        others = [b for b in others if not (np.allclose(b.position, block.position, atol=0.005))]
-        others += [layout.as_block(_distractor_obstacle(d)) for d in self.blackboard.get("distractors", [])]
+        others = obstacles(blocks, self.blackboard.get("distractors", []), exclude=[block.position])
         try:
             recipes.plan_pickup(self.arm.model, block, self.params["strategy"], others,
                                 start_q=self.arm.joint_positions())
@@ -100,8 +91,7 @@ class PlanSlot(Skill):
         Param("layout", "dict", doc="layout spec, e.g. {by_size: {}} or {rainbow_lines: {pitch: 50 mm}}"),
         Param("blocks", "any", default=Ref("blocks"), doc="every block now on the board"),
         Param("placeable", "bool", default=False, doc="only slots a place plan exists for"),
-        Param("strategy", "choice", choices=("seed", "adaptive"), default="seed",
-              doc="planning strategy the placeable check plans with (the place's)"),
+        STRATEGY,  # the place's: the placeable check plans with it
         Param("tries", "int", default=12, range=(1, 100), doc="slots to try with placeable"),
         Param("holding", "key", default="holding", doc="blackboard key of what the gripper holds"),
         Param("into", "key", writes=True, default="slot", doc="blackboard key for the slot"),

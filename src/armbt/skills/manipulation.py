@@ -33,18 +33,24 @@ def _recipe_params(skill_) -> dict | None:
             "transit_heights": tuple(t for t in base.transit_heights if t <= float(h) + 1e-9) or (float(h),)}
 
 
-def _obstacles(skill_, exclude=()) -> list:
-    """The blocks (and distractors) on the board as obstacles, minus those at the ``exclude`` points."""
-    blocks = skill_.params["blocks"]
-    if blocks is None:
-        blocks = skill_.blackboard.get("blocks", [])
+def obstacles(blocks, distractors=(), exclude=()) -> list:
+    """Blocks and distractors as planning obstacles, minus the blocks at the ``exclude`` points (top-face
+    centres within 10 mm): what every planning skill avoids."""
     out = []
-    for b in list(blocks) + [_distractor(d) for d in skill_.blackboard.get("distractors", [])]:
+    for b in list(blocks) + [_distractor(d) for d in distractors]:
         blk = layout.as_block(b)
         if any(np.hypot(*(blk.xy - np.asarray(p[:2]))) < 0.01 and abs(blk.top - p[2]) < 0.01 for p in exclude):
             continue
         out.append(blk)
     return out
+
+
+def _obstacles(skill_, exclude=()) -> list:
+    """:func:`obstacles` of a skill's ``blocks`` parameter (default: the blackboard's) and distractors."""
+    blocks = skill_.params["blocks"]
+    if blocks is None:
+        blocks = skill_.blackboard.get("blocks", [])
+    return obstacles(blocks, skill_.blackboard.get("distractors", []), exclude)
 
 
 def _distractor(d: dict) -> dict:

@@ -7,7 +7,8 @@ from py_trees.common import Status
 
 from .. import kinematics
 from ..bt import Param, Skill, skill
-from .base import NAMED_POSES, SPEED, MotionSkill, Waypoint, named_pose
+from ..planning.recipes import Step
+from .base import NAMED_POSES, SPEED, MotionSkill, named_pose
 
 
 @skill("home")
@@ -17,7 +18,7 @@ class Home(MotionSkill):
     params = [SPEED]
 
     def plan(self):
-        return [Waypoint("home", named_pose("home"))]
+        return [Step("home", named_pose("home"))]
 
 
 @skill("sleep")
@@ -27,7 +28,7 @@ class Sleep(MotionSkill):
     params = [SPEED]
 
     def plan(self):
-        return [Waypoint("sleep", named_pose("sleep"))]
+        return [Step("sleep", named_pose("sleep"))]
 
 
 @skill("move_to")
@@ -48,13 +49,13 @@ class MoveTo(MotionSkill):
             from ..errors import ArmbtError
             raise ArmbtError("move_to needs exactly one of pose, joints, position")
         if self.params["pose"] is not None:
-            return [Waypoint(self.params["pose"], named_pose(self.params["pose"]))]
+            return [Step(self.params["pose"], named_pose(self.params["pose"]))]
         if self.params["joints"] is not None:
-            return [Waypoint("joints", np.asarray(self.params["joints"], dtype=float))]
+            return [Step("joints", np.asarray(self.params["joints"], dtype=float))]
         psi = self.params["psi"]
         target = np.asarray(self.params["position"], dtype=float)
         q = kinematics.solve(self.arm.model, target, None if psi is None else [psi])
-        return [Waypoint("position", q)]
+        return [Step("position", q)]
 
 
 class _Gripper(Skill):

@@ -12,7 +12,8 @@ from py_trees.common import Status
 from ..bt import Param, skill
 from ..errors import ArmbtError
 from ..planning import layout, recipes
-from .base import MotionSkill, Waypoint, named_pose, near
+from ..planning.recipes import Step
+from .base import MotionSkill, named_pose, near
 
 EXTRINSICS_KEY = "camera_extrinsics"
 
@@ -27,7 +28,7 @@ class _Looking(MotionSkill):
             return []
         route = recipes.park_route(self.arm.model, self.arm.joint_positions(), named_pose("park"),
                                    self._obstacles())
-        return [Waypoint(name, q, settle=0.1 if name == "park" else 0.0) for name, q in route]
+        return [Step(name, q, settle=0.1 if name == "park" else 0.0) for name, q in route]
 
     def _obstacles(self) -> list:
         """What the arm must not sweep on its way to park: the last block list, its distractors and
