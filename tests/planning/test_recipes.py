@@ -180,3 +180,18 @@ def test_params_override():
     with pytest.raises(ValueError):
         plan_pickup(M, BLOCKS[0], "fast")
     assert ADAPTIVE.approach_offset < SEED.approach_offset
+
+
+@pytest.mark.parametrize("strategy", ["seed", "adaptive"])
+def test_a_far_block_is_still_grasped_vertically_when_only_a_short_approach_reaches(strategy):
+    # 394 mm out: straight above is reachable only 30 mm up. The block leaves with the gripper, so the
+    # retreat must not be checked against its old spot -- otherwise the plan falls back to psi -60, a
+    # grasp across the block's diagonal (it is 27 deg off the radial heading) that slips in transit
+    far = blk("violet", "small", 0.354, 0.174, yaw=-0.017)
+    plan = plan_pickup(M, far, strategy, obstacles=[far])
+    assert plan.psi == pytest.approx(-math.pi / 2)
+    assert plan.approach_offset == pytest.approx(0.03)
+    assert check_plan(M, plan, [far]) == []
+    # the block still counts on the way in: a plan whose approach sweeps through it is refused
+    on_top = blk("violet", "small", 0.354, 0.174, level=1)
+    assert check_plan(M, plan, [on_top]) != []

@@ -417,15 +417,22 @@ def _segment_samples(model, q0, step: Step, p: RecipeParams, prev_pose: _Pose | 
 
 def check_segments(model, start_q, steps: Sequence[Step], poses: Sequence[_Pose | None], obstacles,
                    target_xy, exclude_radius: float, held: Held, p: RecipeParams,
-                   held_before: bool = False) -> list[str]:
-    """Collision reasons of ``steps`` (empty = clear) under the clearance model of the module doc."""
+                   carried: Sequence = ()) -> list[str]:
+    """Collision reasons of ``steps`` (empty = clear) under the clearance model of the module doc.
+
+    ``carried``: obstacles that travel in the hand once a step is ``holding`` (a pickup's target: it
+    stands in the way on the way in, and is gone from its spot on the way out).
+    """
     all_boxes = _boxes(obstacles)
+    carried_keys = {(b.label, round(b.top, 4)) for b in _boxes(carried)}
     far = [b for b in all_boxes if math.hypot(b.cx - target_xy[0], b.cy - target_xy[1]) > exclude_radius]
     problems = []
     q0 = np.asarray(start_q, float)
     prev_pose = None
     for step, pose in zip(steps, poses):
         boxes = far if step.near_target else all_boxes
+        if step.holding and carried_keys:
+            boxes = [b for b in boxes if (b.label, round(b.top, 4)) not in carried_keys]
         h = held if step.holding else None
         for qs in _segment_samples(model, q0, step, p, prev_pose):
             P, r, names = _body_points(model, qs, p, h)
@@ -451,8 +458,13 @@ def check_plan(model, plan: Plan, obstacles, params: RecipeParams | None = None)
         sols = ik(model, s.xyz, [s.psi], roll=s.roll if s.roll is not None else 0.0)
         k = int(np.argmin(np.linalg.norm(sols.q - s.q, axis=1)))
         fixed.append(_Pose(s.q, s.xyz, s.psi, s.roll, (bool(sols.flipped[k]), bool(sols.elbow_up[k]))))
+    carried = []
+    if plan.kind == "pickup":  # the picked block: at the grasp point, its top one grasp depth above
+        top = plan.target[2] + plan.held.grasp_depth
+        carried = [o for o in as_blocks(obstacles) if np.linalg.norm(o.xy - plan.target_xy) < 0.002
+                   and abs(o.top - top) < 0.002]
     return check_segments(model, plan.start_q, plan.steps, fixed, obstacles, plan.target_xy, plan.exclude_radius,
-                          plan.held, p)
+                          plan.held, p, carried)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -535,7 +547,7 @@ def _offsets(p: RecipeParams) -> list[float]:
 
 
 def _plan_at(model, kind, strategy, p, start_q, target_xyz, psis, roll_for, obstacles, target_xy, excl,
-             held: Held, pre_near, post_steps_fn, what: str):
+             held: Held, pre_near, post_steps_fn, what: str, carried: Sequence = ()):
     """Shared search: psi -> roll -> approach offset -> route. Returns (Plan pieces) or raises."""
     reasons = []
     start_q = _start(model, start_q)
@@ -565,7 +577,8 @@ def _plan_at(model, kind, strategy, p, start_q, target_xyz, psis, roll_for, obst
                     steps = route + near_steps + post_steps
                     poses = route_poses + near_poses + post_poses
                     if p.check_clearance:
-                        problems = check_segments(model, start_q, steps, poses, obstacles, target_xy, excl, held, p)
+                        problems = check_segments(model, start_q, steps, poses, obstacles, target_xy, excl, held, p,
+                                                  carried)
                         if problems:
                             why = problems[0]
                             continue
@@ -631,10 +644,10 @@ def plan_pickup(model, block, strategy: str = "seed", obstacles: Sequence = (), 
             poses.append(base)
         return steps, poses
 
-    # the target counts as an obstacle on the way in (not at the target segments)
+    # the target counts as an obstacle on the way in (not at the target segments), not once it is held
     obstacles_in = others + [b]
     steps, tgt, a, notes = _plan_at(model, "grasp", strategy, p, start_q, target, p.pick_psis, roll_for, obstacles_in,
-                                    b.xy, excl, held_open, near, post, what)
+                                    b.xy, excl, held_open, near, post, what, carried=[b])
     # open the gripper on the way: on the first step
     steps[0].gripper = "open" if steps[0].gripper is None else steps[0].gripper
     finger_yaw = _finger_yaw(model, tgt.q)
