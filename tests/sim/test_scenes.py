@@ -113,3 +113,13 @@ def test_bonus_hands_blocks_in_one_at_a_time():
     assert all(b.size == "large" and -0.1 <= b.x <= 0.1 and 0.15 <= b.y <= 0.25 for b in scene.handin)
     again = scene_from_dict(scene.to_dict())
     assert [(b.colour, round(b.x, 5)) for b in again.handin] == [(b.colour, round(b.x, 5)) for b in scene.handin]
+
+
+@pytest.mark.sim
+def test_no_block_touches_the_arm_in_its_start_pose(sim):
+    # event1-l3 seed 11 once stood a stack against the sleeping gripper: a contact before the first move
+    for seed in range(12):
+        backend = sim("event1-l3", seed, camera=False)
+        backend.clock.advance(0.2)
+        assert not backend.world.blocks_touching_arm(), seed
+        backend.close()

@@ -21,7 +21,7 @@ bonus       1 large block in front of the arm, then 5 more handed in one at a ti
 
 Every generated block is reachable by :func:`armbt.kinematics.ik` with the vertical grasp (psi = -90 deg)
 at its centre and 100 mm above its top, no two footprints come closer than ``CLEARANCE`` (room for
-the open fingers), and nothing overlaps the arm's base. The same name and seed give the same scene.
+the open fingers), and nothing overlaps the arm's base or the gripper of the arm in its start pose. The same name and seed give the same scene.
 """
 
 from __future__ import annotations
@@ -57,6 +57,10 @@ BOARD_Y = (-0.175, 0.475)
 #: the arm's base footprint on the board (x_min, x_max, y_min, y_max), plus a margin when placing
 BASE_BOX = (-0.1245, 0.1245, -0.0515, 0.0515)
 BASE_MARGIN = 0.03
+#: where the arm folded in its start (sleep) pose reaches down in front of the base: the open gripper
+#: (fingers +-37 mm, bar +-45 mm) over y 90-130 mm. A block here is touched before the first move.
+SLEEP_GRIPPER_BOX = (-0.045, 0.045, 0.05, 0.135)
+SLEEP_MARGIN = 0.01
 VERTICAL = -math.pi / 2
 HOVER = 0.10
 #: blocks the bonus scene hands in after the first one
@@ -258,11 +262,15 @@ def _footprint_radius(edge: float) -> float:
     return edge * math.sqrt(0.5)
 
 
+def _box_distance(x: float, y: float, box) -> float:
+    x0, x1, y0, y1 = box
+    return math.hypot(max(x0 - x, 0.0, x - x1), max(y0 - y, 0.0, y - y1))
+
+
 def _clear_of_base(x: float, y: float, r: float) -> bool:
-    x0, x1, y0, y1 = BASE_BOX
-    dx = max(x0 - x, 0.0, x - x1)
-    dy = max(y0 - y, 0.0, y - y1)
-    return math.hypot(dx, dy) >= r + BASE_MARGIN
+    """A footprint of radius ``r`` at (x, y) clears the base and the gripper of the sleeping arm."""
+    return (_box_distance(x, y, BASE_BOX) >= r + BASE_MARGIN
+            and _box_distance(x, y, SLEEP_GRIPPER_BOX) >= r + SLEEP_MARGIN)
 
 
 def _on_board(x: float, y: float, r: float) -> bool:
