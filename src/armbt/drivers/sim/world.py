@@ -4,10 +4,9 @@ camera and clock in this package are views onto it.
 
 Physics follows the facts verified in DESIGN.md: step 1/240 s, 150 solver iterations, lateral
 friction 1.0 on pads and blocks, fingers coupled by a gear constraint (ratio -1, erp 0), grip force 10 N.
-While the gripper is closed the pads use ``frictionAnchor`` (the blocks never do): without it a squeezed
-25 mm block creeps and tilts between the pads while the arm moves (3 of 24 scripted small-block carries
-ended > 4 mm off the grip centre or wedged open, 0 of 24 with anchors) -- rubber pads do not let a block
-creep like that. Opening turns the anchors off again: an anchored pad drags the block it lets go of.
+The pads use ``frictionAnchor`` (the blocks do not): without it a squeezed 25 mm block creeps and tilts
+between the pads while the arm moves (3 of 24 scripted small-block carries ended > 4 mm off the grip
+centre or wedged open, 0 of 24 with anchors) -- rubber pads do not let a block creep like that.
 """
 
 from __future__ import annotations
@@ -245,7 +244,7 @@ class SimWorld:
         self.gripper_point_link = names["gripper_point"]
         for j in self.finger_ids:
             p.changeDynamics(self.arm, j, lateralFriction=FRICTION, spinningFriction=0.001, rollingFriction=0.0,
-                             frictionAnchor=0, physicsClientId=cid)
+                             frictionAnchor=1, physicsClientId=cid)
         gear = p.createConstraint(self.arm, self.finger_ids[0], self.arm, self.finger_ids[1], p.JOINT_GEAR,
                                   [1, 0, 0], [0, 0, 0], [0, 0, 0], physicsClientId=cid)
         p.changeConstraint(gear, gearRatio=-1, erp=0.0, maxForce=100, physicsClientId=cid)
@@ -265,11 +264,6 @@ class SimWorld:
         p.setJointMotorControlArray(self.arm, self.finger_ids, p.POSITION_CONTROL,
                                     targetPositions=[self.model.gripper_max / 2] * 2,
                                     forces=[self.grip_force] * 2, physicsClientId=cid)
-
-    def anchor_pads(self, on: bool) -> None:
-        """Anchor the pads' friction contacts (closed on a block) or not (opening): see the module doc."""
-        for j in self.finger_ids:
-            self.p.changeDynamics(self.arm, j, frictionAnchor=int(on), physicsClientId=self.client)
 
     def _block_shapes(self, size: str, colour: str):
         p, cid = self.p, self.client
