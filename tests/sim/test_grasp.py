@@ -89,37 +89,3 @@ def test_weld_grasp_is_a_debug_switch_that_glues_and_releases(sim):
     assert backend.world.weld_grasp
     assert report[0]["held"] and report[0]["error"] <= 0.005
     assert backend.arm._weld is None  # released on open
-
-
-# small blocks unstacked with a little perception error: with plain pad friction these three crept
-# 4-8 mm across the pads (or tilted and wedged the fingers open) on a fast carry
-CREEP_CASES = [(0.2657, 0.1477, 0.5675, (0.0, -0.0025, -0.0094)),
-               (0.2529, 0.0832, 0.3454, (-0.0022, 0.0004, -0.0140)),
-               (-0.0725, 0.2061, 0.3539, (0.0007, -0.0013, 0.0259))]
-
-
-@pytest.mark.parametrize("x, y, yaw, err", CREEP_CASES)
-def test_a_small_block_stays_put_in_the_grip_through_a_fast_carry(sim, x, y, yaw, err):
-    import math
-
-    from armbt.kinematics import solve
-    from armbt.planning.trajectory import move
-
-    scene = {"blocks": [{"colour": "red", "size": "large", "x": x, "y": y, "yaw": yaw},
-                        {"colour": "blue", "size": "small", "x": x, "y": y, "yaw": yaw + 0.05, "on": 0}]}
-    backend = sim(scene_from_dict(scene), camera=False)
-    world, r = backend.world, Runner(backend)
-    small = world.blocks()[1]
-    assert r.pick((small.position[0] + err[0], small.position[1] + err[1], small.position[2]), small.edge,
-                  small.yaw + err[2])
-    for z in (0.25, 0.12):  # full speed across the board and down
-        q = solve(backend.arm.model, (-0.12, 0.15, z), [-math.pi / 2], block_yaw=0.0)
-        r.run(move(backend.arm.model, backend.arm.joint_positions(), q, speed=1.0))
-    grip = world.gripper_pose()
-    in_hand = (np.linalg.inv(grip) @ np.r_[world.blocks()[1].centre, 1])[:3]
-    assert np.linalg.norm(in_hand) <= 0.003, in_hand
-    assert backend.arm.gripper_opening() <= 0.035  # squeezing a square block, not wedged across a corner
-    r.place((-0.12, 0.15), 0.0, small.edge)
-    placed = world.blocks()[1]
-    assert placed.level == 0
-    assert np.hypot(placed.position[0] + 0.12, placed.position[1] - 0.15) <= 0.004

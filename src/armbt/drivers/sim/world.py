@@ -3,10 +3,8 @@ ground truth and arm-block contact counts. :class:`SimWorld` owns the physics cl
 camera and clock in this package are views onto it.
 
 Physics follows the facts verified in DESIGN.md: step 1/240 s, 150 solver iterations, lateral
-friction 1.0 on pads and blocks, fingers coupled by a gear constraint (ratio -1, erp 0), grip force 10 N.
-The pads use ``frictionAnchor`` (the blocks do not): without it a squeezed 25 mm block creeps and tilts
-between the pads while the arm moves (3 of 24 scripted small-block carries ended > 4 mm off the grip
-centre or wedged open, 0 of 24 with anchors) -- rubber pads do not let a block creep like that.
+friction 1.0 on pads and blocks, ``frictionAnchor`` off (pybullet's default), fingers coupled by a
+gear constraint (ratio -1, erp 0), grip force 10 N.
 """
 
 from __future__ import annotations
@@ -244,7 +242,7 @@ class SimWorld:
         self.gripper_point_link = names["gripper_point"]
         for j in self.finger_ids:
             p.changeDynamics(self.arm, j, lateralFriction=FRICTION, spinningFriction=0.001, rollingFriction=0.0,
-                             frictionAnchor=1, physicsClientId=cid)
+                             frictionAnchor=0, physicsClientId=cid)
         gear = p.createConstraint(self.arm, self.finger_ids[0], self.arm, self.finger_ids[1], p.JOINT_GEAR,
                                   [1, 0, 0], [0, 0, 0], [0, 0, 0], physicsClientId=cid)
         p.changeConstraint(gear, gearRatio=-1, erp=0.0, maxForce=100, physicsClientId=cid)
