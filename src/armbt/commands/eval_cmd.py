@@ -15,19 +15,26 @@ def register(sub) -> None:
                     "worker processes (or as Ray tasks: --executor ray), with a progress bar, then print success rate (full score), score, "
                     "robot seconds (mean, p95), wall seconds and failures by reason. Ctrl-C stops early "
                     "and still reports what finished.")
-    ev.add_argument("tree", metavar="TREE")
-    ev.add_argument("--scene", required=True, metavar="NAME", help="scene generator, e.g. event1-l2")
-    ev.add_argument("--trials", type=int, default=20, help="number of seeds (default 20)")
-    ev.add_argument("--seed-start", type=int, default=0, help="first seed (default 0)")
-    add_executor_arguments(ev)
-    ev.add_argument("--strategy", choices=("seed", "adaptive"), help="sets the tree param 'strategy'")
-    ev.add_argument("--param", "-p", action="append", default=[], metavar="NAME=VALUE", help="tree param override")
+    add_trial_arguments(ev, trials=20, trials_help="number of seeds (default 20)",
+                        strategy_help="sets the tree param 'strategy'", param_help="tree param override")
     ev.add_argument("--report", metavar="FILE.json", help="write the full report (every trial) as JSON")
     ev.set_defaults(func=eval_command)
 
 
+def add_trial_arguments(parser, *, trials: int, trials_help: str, strategy_help: str, param_help: str) -> None:
+    """TREE, ``--scene``, ``--trials``, ``--seed-start``, the executor, ``--strategy``, ``--param``: what
+    ``eval`` and ``sweep`` both need to say which trials to run and where."""
+    parser.add_argument("tree", metavar="TREE", help="the tree file (YAML), e.g. trees/event1.yaml")
+    parser.add_argument("--scene", required=True, metavar="NAME", help="scene generator, e.g. event1-l2")
+    parser.add_argument("--trials", type=int, default=trials, help=trials_help)
+    parser.add_argument("--seed-start", type=int, default=0, help="first seed (default 0)")
+    add_executor_arguments(parser)
+    parser.add_argument("--strategy", choices=("seed", "adaptive"), help=strategy_help)
+    parser.add_argument("--param", "-p", action="append", default=[], metavar="NAME=VALUE", help=param_help)
+
+
 def add_executor_arguments(parser) -> None:
-    """``--workers``, ``--executor local|ray``, ``--address``: shared by ``eval`` and ``sweep``."""
+    """``--workers``, ``--executor local|ray``, ``--address``."""
     parser.add_argument("--workers", type=int, default=None,
                         help="worker processes (default: CPU count; with --executor ray and no --address, "
                              "the CPUs of the local Ray)")

@@ -17,7 +17,7 @@ import yaml
 
 from ..bt import load_tree, parse_param_overrides
 from ..errors import UsageError
-from .eval_cmd import add_executor_arguments
+from .eval_cmd import add_trial_arguments
 
 
 def register(sub) -> None:
@@ -28,17 +28,12 @@ def register(sub) -> None:
                     "setting sorted by success rate, then mean robot seconds. Trials run in worker "
                     "processes or as Ray tasks (--executor ray). Ctrl-C stops early and still reports "
                     "what finished.")
-    sw.add_argument("tree", metavar="TREE")
-    sw.add_argument("--scene", required=True, metavar="NAME", help="scene generator, e.g. event1-l2")
+    add_trial_arguments(sw, trials=10, trials_help="seeds per setting (default 10)",
+                        strategy_help="fixes the tree param 'strategy'",
+                        param_help="a fixed tree param override (not swept)")
     sw.add_argument("--grid", "-g", action="append", default=[], metavar="NAME=V1,V2,...",
                     help="a param and its values (YAML scalars, comma-separated; brackets group a list "
                          "value); repeat for more params")
-    sw.add_argument("--trials", type=int, default=10, help="seeds per setting (default 10)")
-    sw.add_argument("--seed-start", type=int, default=0, help="first seed (default 0)")
-    add_executor_arguments(sw)
-    sw.add_argument("--strategy", choices=("seed", "adaptive"), help="fixes the tree param 'strategy'")
-    sw.add_argument("--param", "-p", action="append", default=[], metavar="NAME=VALUE",
-                    help="a fixed tree param override (not swept)")
     sw.add_argument("--report", metavar="FILE.json", help="write the report (rows and every trial) as JSON")
     sw.set_defaults(func=sweep_command)
 
