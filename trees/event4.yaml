@@ -3,7 +3,7 @@ doc: >
   Stack 'em high (all levels): one rainbow stack per size in the negative half-plane, red at the
   bottom (large at (140, -110) mm, small at (-140, -110) mm), built in ROYGBV order. Stacked inputs
   (level 2) are first taken apart onto free spots of the positive half-plane. A grasp that misses
-  re-detects and tries again.
+  re-detects and tries again; a block knocked off a stack is picked up again (it is "misplaced").
 params:
   strategy: seed
 root:
@@ -26,11 +26,11 @@ root:
                     - {detect: {}, name: re-detect}
                     - failure: {reason: unstack failed - re-detected}
     - name: stack in rainbow order
-      while:
+      while:   # every block not yet on its stack: the inputs, and any knocked off a stack
         condition:
           sequence:
             - detect: {}
-            - blocks_remaining: {where: {region: positive_half}}
+            - blocks_remaining: {where: {misplaced: {rainbow_stacks: {}}}}
         child:
           sequence:
             - retry:
@@ -38,7 +38,7 @@ root:
                 child:
                   selector:
                     - sequence:
-                        - select_block: {where: {region: positive_half}, order_by: rainbow, into: target}
+                        - select_block: {where: {misplaced: {rainbow_stacks: {}}}, order_by: rainbow, into: target}
                         - home   # lift the parked elbow first: turning the waist in the park pose sweeps it through the outputs
                         - pickup: {block: $target, strategy: $strategy}
                     - sequence:   # missed: look again, then let retry try with the new block list

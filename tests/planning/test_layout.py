@@ -152,3 +152,31 @@ def test_no_slot_reasons():
         plan_slot(blk("red", "large", 0, 0.3), {"rainbow_lines": {"large": {"origin": [0.45, -0.1]}}}, [], model=M)
     with pytest.raises(NoSlot, match="taken"):
         plan_slot(blk("red", "large", 0, 0.3), "rainbow_lines", [blk("blue", "small", 0.09, -0.105)], model=M)
+
+
+def test_misplaced_selects_the_blocks_a_layout_has_not_put_in_place_yet():
+    # event 4: red and orange stacked on the small spot, a yellow knocked off it, green still an input
+    stack = [blk("red", "small", -0.14, -0.11), blk("orange", "small", -0.141, -0.109, level=1, below=0.025),
+             blk("yellow", "small", -0.10, -0.12), blk("green", "small", 0.2, 0.2),
+             blk("blue", "large", -0.14, -0.11, level=2, below=0.05)]  # a large block on the small stack
+    left = filter_blocks(stack, {"misplaced": {"rainbow_stacks": {}}}, "rainbow")
+    assert [b.colour for b in left] == ["yellow", "green", "blue"]
+    # event 1: right side, wrong side, on the line, still an input, stacked
+    sort = [blk("red", "large", 0.2, -0.1), blk("blue", "small", 0.2, -0.1 + 0.1, level=0),
+            blk("green", "small", 0.15, -0.12), blk("yellow", "small", -0.2, -0.12),
+            blk("violet", "large", 0.05, 0.004), blk("orange", "small", 0.1, 0.3, level=1, below=0.038)]
+    assert {b.colour for b in filter_blocks(sort, {"misplaced": {"by_size": {}}})} == {"blue", "green", "violet",
+                                                                                   "orange"}
+    # event 3: a line slot is within 20 mm of where plan_slot puts it
+    slot = plan_slot(blk("yellow", "large", 0.3, 0.2), {"rainbow_lines": {}}, [], model=M)
+    near = blk("yellow", "large", slot.position[0] + 0.012, slot.position[1])
+    far = blk("yellow", "large", slot.position[0] + 0.03, slot.position[1])
+    assert filter_blocks([near], {"misplaced": {"rainbow_lines": {}}}) == []
+    assert len(filter_blocks([far], {"misplaced": {"rainbow_lines": {}}})) == 1
+    with pytest.raises(Exception, match="does not say where"):
+        filter_blocks(stack, {"misplaced": {"free": {}}})
+
+
+def test_an_unknown_filter_key_is_an_error_not_ignored():
+    with pytest.raises(Exception, match="unknown filter key 'colur'"):
+        filter_blocks(SCENE, {"colur": "red"})

@@ -246,6 +246,9 @@ def _as_set(v):
     return set(v)
 
 
+WHERE_KEYS = {"region", "half_plane", "colour", "color", "size", "level", "top", "not_id", "misplaced"}
+
+
 def matches(blocks: Sequence, i: int, where: Mapping | None) -> bool:
     """Does block i of ``blocks`` satisfy the filter ``where`` (see :func:`select_block`)?"""
     bl = as_blocks(blocks)
@@ -253,6 +256,9 @@ def matches(blocks: Sequence, i: int, where: Mapping | None) -> bool:
     if b.kind != "block":
         return False
     where = dict(where or {})
+    unknown = sorted(set(where) - WHERE_KEYS)
+    if unknown:
+        raise ArmbtError(f"unknown filter key {unknown[0]!r} in where (known: {', '.join(sorted(WHERE_KEYS))})")
     x, y = b.position[0], b.position[1]
     if not _in_region(where.get("region"), x, y):
         return False
@@ -273,6 +279,8 @@ def matches(blocks: Sequence, i: int, where: Mapping | None) -> bool:
         return False
     ids = _as_set(where.get("not_id"))
     if ids is not None and b.id in ids:
+        return False
+    if where.get("misplaced") is not None and in_place(bl, i, where["misplaced"]):
         return False
     return True
 
@@ -313,7 +321,8 @@ def select_block(blocks: Sequence, where: Mapping | None = None, order_by: str =
       ``half_plane``: ``positive`` (y > 0) | ``negative`` | ``left`` (x < 0) | ``right``;
       ``colour``/``color``, ``size``, ``level``: a value or a list of values;
       ``top``: only blocks with nothing on them (default True: a covered block cannot be picked);
-      ``not_id``: ids to skip.
+      ``not_id``: ids to skip;
+      ``misplaced``: a layout (as for :func:`plan_slot`): only blocks not where it puts them (:func:`in_place`).
     """
     hits = filter_blocks(blocks, where, order_by)
     return hits[0] if hits else None
@@ -587,10 +596,7 @@ def plan_slot(block, layout, blocks: Sequence, *, model=None, approach_offset: f
                 return slot
         raise NoSlot(f"no tag stack (tags {tags}, {height} high) can take the {b.size} {b.colour} block")
     if kind == "stack":
-        spots = opts.get("at", DEFAULT_STACKS["large"])
-        if spots and isinstance(spots[0], (int, float)):
-            spots = [spots]
-        spots = [tuple(float(v) for v in xy[:2]) for xy in spots]
+        spots = _spots(opts.get("at", DEFAULT_STACKS["large"]))
         height = int(opts.get("height", 100))
         for k, xy in enumerate(spots):
             col = [c for c in column_at(blocks, xy) if _index_of([c], b) is None]
@@ -602,15 +608,10 @@ def plan_slot(block, layout, blocks: Sequence, *, model=None, approach_offset: f
                 return slot
         raise NoSlot(f"no stack (at {spots}, {height} high) can take the {b.size} {b.colour} block")
     if kind == "rainbow_lines":
-        spec = dict(DEFAULT_LINES[b.size])
-        spec.update(opts.get(b.size) or {})
-        if "pitch" in opts and "pitch" not in (opts.get(b.size) or {}):
-            spec["pitch"] = float(opts["pitch"])
-        d = np.asarray(spec["direction"], float)
-        d = d / np.linalg.norm(d)
         if b.colour not in RAINBOW:
             raise NoSlot(f"block colour {b.colour!r} has no place in a rainbow line")
-        xy = np.asarray(spec["origin"], float) + RAINBOW[b.colour] * float(spec["pitch"]) * d
+        xy = _line_slot_xy(b, opts)
+        d = np.asarray({**DEFAULT_LINES[b.size], **(opts.get(b.size) or {})}["direction"], float)
         me = _index_of(blocks, b)
         yaw = math.atan2(d[1], d[0])
         for i, o in enumerate(as_blocks(blocks)):
@@ -622,9 +623,7 @@ def plan_slot(block, layout, blocks: Sequence, *, model=None, approach_offset: f
         return Slot(position=(float(xy[0]), float(xy[1]), b.edge), support_height=0.0, yaw=yaw, level=0,
                     layout="rainbow_lines", note=f"{b.size} line, position {RAINBOW[b.colour] + 1} ({b.colour})")
     if kind == "rainbow_stacks":
-        spots = opts.get(b.size, DEFAULT_STACKS[b.size])
-        if spots and isinstance(spots[0], (int, float)):
-            spots = [spots]
+        spots = _spots(opts.get(b.size, DEFAULT_STACKS[b.size]))
         for k, xy in enumerate(spots):
             col = [c for c in column_at(blocks, xy) if _index_of([c], b) is None]
             if col and (col[-1].size != b.size or col[-1].rainbow >= b.rainbow):
@@ -636,6 +635,56 @@ def plan_slot(block, layout, blocks: Sequence, *, model=None, approach_offset: f
         raise NoSlot(f"no {b.size} rainbow stack can take the {b.colour} block (stacks at {spots})")
     raise ArmbtError(f"unknown layout {kind!r} (known: by_size, stack_on_tags, rainbow_lines, rainbow_stacks, stack, "
                      "free)")
+
+
+PLACED_TOLERANCE = 0.02  # a block this close to where its layout puts it counts as placed
+
+
+def _line_slot_xy(b: Block, opts: dict) -> np.ndarray:
+    spec = dict(DEFAULT_LINES[b.size])
+    spec.update(opts.get(b.size) or {})
+    if "pitch" in opts and "pitch" not in (opts.get(b.size) or {}):
+        spec["pitch"] = float(opts["pitch"])
+    d = np.asarray(spec["direction"], float)
+    return np.asarray(spec["origin"], float) + RAINBOW.get(b.colour, -99) * float(spec["pitch"]) * d / np.linalg.norm(d)
+
+
+def _spots(points) -> list[tuple[float, float]]:
+    if points and isinstance(points[0], (int, float)):
+        points = [points]
+    return [tuple(float(v) for v in xy[:2]) for xy in points]
+
+
+def in_place(blocks: Sequence, i: int, layout) -> bool:
+    """Is block ``i`` where ``layout`` (as for :func:`plan_slot`) puts blocks like it?
+
+    ``by_size``: resting on the board in the negative half-plane, small at x < 0, large at x > 0 (the
+    event 1 rule); ``rainbow_stacks`` / ``stack`` / ``stack_on_tags``: in a column on one of the layout's
+    spots (for its size); ``rainbow_lines``: at its colour's slot of its size's line. Within
+    ``PLACED_TOLERANCE``. A block knocked off its stack or out of its line is not in place, so a tree
+    that loops over the blocks not in place (``where: {misplaced: LAYOUT}``) picks it up again.
+    """
+    b = as_blocks(blocks)[i]
+    kind, opts = _layout_kind(layout)
+    if b.size not in SIZES:
+        return False
+    if kind == "by_size":
+        x, y = b.position[0], b.position[1]
+        return b.level == 0 and y < 0.0 and ((x < 0.0) if b.size == "small" else (x > 0.0))
+    if kind == "rainbow_lines":
+        return b.level == 0 and float(np.linalg.norm(b.xy - _line_slot_xy(b, opts))) <= PLACED_TOLERANCE
+    if kind == "rainbow_stacks":
+        spots = _spots(opts.get(b.size, DEFAULT_STACKS[b.size]))
+    elif kind == "stack":
+        spots = _spots(opts.get("at", DEFAULT_STACKS["large"]))
+    elif kind == "stack_on_tags":
+        from ..vision.tags import BOARD_TAGS
+
+        spots = [BOARD_TAGS[t] for t in opts.get("tags", sorted(BOARD_TAGS))]
+    else:
+        raise ArmbtError(f"misplaced: layout {kind!r} does not say where a block belongs (use by_size, "
+                         "rainbow_stacks, stack, stack_on_tags or rainbow_lines)")
+    return b.level is not None and any(float(np.hypot(*(b.xy - np.asarray(xy)))) <= PLACED_TOLERANCE for xy in spots)
 
 
 def unstack_targets(blocks: Sequence, where: Mapping | None = None) -> list[Block]:

@@ -11,7 +11,7 @@ from .base import STRATEGY
 
 WHERE = Param("where", "dict", default=None,
               doc="filter: region (positive_half | negative_half | tags_box | [x0, y0, x1, y1]), "
-                  "colour, size, level, top")
+                  "colour, size, level, top, misplaced (a layout: blocks not where it puts them)")
 FROM = Param("from", "any", default=Ref("blocks"), doc="the block list (default: $blocks, written by detect)")
 
 
