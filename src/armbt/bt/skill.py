@@ -143,6 +143,7 @@ class Param:
     doc: str = ""
     length: int | None = None
     writes: bool = False
+    check: Any = None  # value -> None, raises ParamError: structure the type cannot say (e.g. a filter's keys)
 
     def __post_init__(self) -> None:
         if self.type not in TYPES:
@@ -210,7 +211,11 @@ class Param:
         if value is None and self.default is None:  # an optional parameter left unset
             return None
         t = self.type
-        if t == "any" or t == "dict" and isinstance(value, dict):
+        if t == "any":
+            return value
+        if t == "dict" and isinstance(value, dict):
+            if self.check is not None:
+                self.check(value)
             return value
         if t == "float":
             number = self._number(value)

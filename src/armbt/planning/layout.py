@@ -31,7 +31,7 @@ Slots
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
@@ -249,6 +249,17 @@ def _as_set(v):
 WHERE_KEYS = {"region", "half_plane", "colour", "color", "size", "level", "top", "not_id", "misplaced"}
 
 
+def where_problem(where: Mapping) -> str | None:
+    """What is wrong with the keys of a ``where`` filter (None: nothing): a typo must not pass every block."""
+    unknown = [k for k in where if k not in WHERE_KEYS]
+    if not unknown:
+        return None
+    from ..bt.problems import did_you_mean
+
+    return (f"unknown filter key {unknown[0]!r} (known: {', '.join(sorted(WHERE_KEYS))})"
+            + did_you_mean(str(unknown[0]), sorted(WHERE_KEYS)))
+
+
 def matches(blocks: Sequence, i: int, where: Mapping | None) -> bool:
     """Does block i of ``blocks`` satisfy the filter ``where`` (see :func:`select_block`)?"""
     bl = as_blocks(blocks)
@@ -256,9 +267,9 @@ def matches(blocks: Sequence, i: int, where: Mapping | None) -> bool:
     if b.kind != "block":
         return False
     where = dict(where or {})
-    unknown = sorted(set(where) - WHERE_KEYS)
-    if unknown:
-        raise ArmbtError(f"unknown filter key {unknown[0]!r} in where (known: {', '.join(sorted(WHERE_KEYS))})")
+    problem = where_problem(where)
+    if problem:
+        raise ArmbtError(problem)
     x, y = b.position[0], b.position[1]
     if not _in_region(where.get("region"), x, y):
         return False

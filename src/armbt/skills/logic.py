@@ -5,11 +5,19 @@ from __future__ import annotations
 from py_trees.common import Status
 
 from ..bt import Param, Ref, Skill, skill
+from ..bt.skill import ParamError
 from ..errors import ArmbtError
 from ..planning import layout
 from .base import STRATEGY
 
-WHERE = Param("where", "dict", default=None,
+def check_where(where: dict) -> None:
+    """A ``where`` filter names only known keys: a typo is an error at load time, not a filter that passes all."""
+    problem = layout.where_problem(where)
+    if problem:
+        raise ParamError(problem)
+
+
+WHERE = Param("where", "dict", default=None, check=check_where,
               doc="filter: region (positive_half | negative_half | tags_box | [x0, y0, x1, y1]), "
                   "colour, size, level, top, misplaced (a layout: blocks not where it puts them)")
 FROM = Param("from", "any", default=Ref("blocks"), doc="the block list (default: $blocks, written by detect)")
