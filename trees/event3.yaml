@@ -3,7 +3,7 @@ doc: >
   Line 'em up (all levels): one straight line per size in the negative half-plane, ROYGBV, large
   (+x from 90 mm) and small (-x from -90 mm) apart. Stacked inputs (level 2) are first taken apart
   onto free spots of the positive half-plane; distractors (level 3) are obstacles for every plan.
-  A grasp that misses re-detects and tries again.
+  A grasp that misses re-detects and tries again; a block knocked out of its line is lined up again.
 params:
   strategy: seed
 root:
@@ -26,11 +26,11 @@ root:
                     - {detect: {}, name: re-detect}
                     - failure: {reason: unstack failed - re-detected}
     - name: line up
-      while:
+      while:   # every block not yet at its line slot: the inputs, and any knocked out of a line
         condition:
           sequence:
             - detect: {}
-            - blocks_remaining: {where: {region: positive_half}}
+            - blocks_remaining: {where: {misplaced: {rainbow_lines: {}}}}
         child:
           sequence:
             - retry:
@@ -38,7 +38,7 @@ root:
                 child:
                   selector:
                     - sequence:
-                        - select_block: {where: {region: positive_half}, order_by: distance, pickable: true,
+                        - select_block: {where: {misplaced: {rainbow_lines: {}}}, order_by: distance, pickable: true,
                                          strategy: $strategy, into: target}
                         - home   # lift the parked elbow first: turning the waist in the park pose sweeps it through the outputs
                         - pickup: {block: $target, strategy: $strategy}
