@@ -18,8 +18,10 @@ def check_where(where: dict) -> None:
 
 
 WHERE = Param("where", "dict", default=None, check=check_where,
-              doc="filter: region (positive_half | negative_half | tags_box | [x0, y0, x1, y1]), "
-                  "colour, size, level, top, misplaced (a layout: blocks not where it puts them)")
+              doc="filter, every key optional: region (positive_half | negative_half | left | right | tag_box | "
+                  "board | [xmin, xmax, ymin, ymax] | {x: [lo, hi], y: [lo, hi]}), colour, size, level (blocks "
+                  "below: 0 = on the board; a value or a list), top (default true), not_id, misplaced (a "
+                  "layout as for plan_slot: only blocks not where it puts them)")
 FROM = Param("from", "any", default=Ref("blocks"), doc="the block list (default: $blocks, written by detect)")
 
 
