@@ -79,6 +79,7 @@ def run_one(trial: Trial) -> dict:
         "time_limit_s": summary.get("time_limit_s"),
         "retries": summary.get("retries", 0),
         "unintended_contacts": summary.get("unintended_contacts"),
+        "drops": summary.get("drops"),
         "failures": [{"node": f["node"], "reason": f["reason"]} for f in failures],
         "reason": summary.get("reason", ""),
     }
@@ -198,6 +199,7 @@ def aggregate(results: list[dict]) -> dict:
         "within_time_limit": sum(1 for r in task if r.get("time_limit_s") is None
                                  or r["robot_seconds"] <= r["time_limit_s"]),
         "unintended_contacts": sum(r.get("unintended_contacts") or 0 for r in task),
+        "drops": sum(r.get("drops") or 0 for r in task),
         "failures_by_reason": dict(reasons.most_common()),
         "results": sorted(results, key=lambda r: r["seed"]),
     }
@@ -215,7 +217,8 @@ def format_table(report: dict, title: str = "") -> str:
         f"robot seconds:        mean {report['robot_seconds_mean']:.1f}, p95 {report['robot_seconds_p95']:.1f}",
         f"within time limit:    {report['within_time_limit']} of {report['trials']}",
         f"wall seconds / trial: {report['wall_seconds_mean']:.1f}",
-        f"unintended contacts:  {report['unintended_contacts']}",
+        f"unintended contacts:  {report['unintended_contacts']} (arm with a block it was not handling)",
+        f"blocks dropped:       {report.get('drops', 0)} (slipped from the fingers in transit)",
     ]
     if report["failures_by_reason"]:
         lines.append("failures by reason:")

@@ -3,9 +3,10 @@
 :func:`run_trial` validates the tree (before any backend exists), opens the backend, runs the tree with
 the runner, and -- on the sim -- scores the final ground-truth layout by the event's rules
 (:mod:`armbt.scoring`), adding ``score``, ``max_score``, ``success``, ``time_limit_s``, ``retries`` and
-``unintended_contacts`` (arm-block contact episodes with a block not between the fingers, sampled
-every tick) and
-``final_blocks`` (the ground-truth layout at the end) to the summary.
+``unintended_contacts`` (arm-block contact episodes with a block the arm is not handling, sampled every
+tick), ``drops`` (a held block left the fingers while they were not opening) and ``final_blocks`` (the
+ground-truth layout at the end) to the summary. A dropped block is the target, not a bystander: where it
+lands on the arm it counts as a drop, not as an unintended contact.
 The event is the scene name's prefix (``event1-l2`` -> ``event1``) or else the tree's name.
 """
 
@@ -40,6 +41,11 @@ class ScoreHook:
         self.initial = None
         self.touching: set[int] = set()  # blocks the arm touches now without holding them
         self.unintended = 0
+        self.held: set[int] = set()  # between the fingers at the last tick
+        self.opening = 0.0  # finger opening at the last tick
+        self.suspects: dict[int, float] = {}  # left the fingers without opening: block -> opening then
+        self.dropped: set[int] = set()  # dropped (see _watch_drops), not held again since
+        self.drops = 0
 
     def on_start(self, runner) -> None:
         world = runner.context.backend.world
@@ -56,18 +62,36 @@ class ScoreHook:
         if self.initial is None:
             return
         world = runner.context.backend.world
-        touching = world.blocks_touching_arm()
-        if touching:
-            touching = touching - world.blocks_between_fingers()
+        between = world.blocks_between_fingers()
+        opening = runner.context.backend.arm.gripper_opening()
+        grip = world.gripper_pose()[:3, 3]
+        blocks = world.blocks()
+        self._watch_drops(between, opening, grip, blocks)
+        touching = world.blocks_touching_arm() - between - self.dropped
         if touching:
             # the handled column: the block at the gripper point and any it stands on (a place on a
             # stack lets the fingertips brush the support)
-            grip = world.gripper_pose()[:3, 3]
-            blocks = world.blocks()
             touching = {i for i in touching if not (np.linalg.norm(blocks[i].centre[:2] - grip[:2]) < 0.02
                                                     and blocks[i].centre[2] < grip[2] + 0.03)}
         self.unintended += len(touching - self.touching)
         self.touching = touching
+
+    def _watch_drops(self, between: set, opening: float, grip, blocks) -> None:
+        # a block that leaves the fingers while they are not opening is a suspect (one pad may just have
+        # lost touch for a tick); it is a drop once it is 30 mm from the gripper point with the fingers
+        # still not opened, and it stays dropped until it is held again
+        for i in list(self.suspects):
+            if i in between or opening > self.suspects[i] + 0.002:
+                del self.suspects[i]
+            elif np.linalg.norm(blocks[i].centre - grip) > 0.03:
+                del self.suspects[i]
+                self.drops += 1
+                self.dropped.add(i)
+        for i in self.held - between:
+            if opening <= self.opening + 0.001:
+                self.suspects[i] = self.opening
+        self.dropped -= between
+        self.held, self.opening = between, opening
 
     def on_end(self, runner, summary: dict) -> None:
         failures = summary.get("failures") or []
@@ -91,6 +115,7 @@ class ScoreHook:
         in_time = limit is None or summary["robot_seconds"] <= limit
         summary["success"] = bool(summary["status"] == "SUCCESS" and result.success and in_time)
         summary["unintended_contacts"] = self.unintended
+        summary["drops"] = self.drops
         summary["score_breakdown"] = [e.to_dict() for e in result.breakdown if e.points < e.max_points]
 
 
