@@ -2,16 +2,17 @@ tree: event1
 doc: >
   Pick 'n sort (all levels): clear the positive half-plane, large blocks to the arm's right (+x) and
   small blocks to its left (-x), all in the negative half-plane. Stacked blocks (level 3) come off the
-  top of their stack first. A grasp that misses looks again and retries (3 attempts per block).
+  top of their stack first. A grasp that misses looks again and retries (3 attempts per block); a block
+  knocked out of its side is sorted again.
 params:
   strategy: seed
 root:
   sequence:
     - calibrate: {}
     - detect: {}
-    - while:
+    - while:   # every block not yet sorted: the inputs, and any knocked onto the wrong side
         condition:
-          blocks_remaining: {where: {region: positive_half}}
+          blocks_remaining: {where: {misplaced: {by_size: {}}}}
         child:
           sequence:
             - retry:
@@ -19,7 +20,7 @@ root:
                 child:
                   selector:
                     - sequence:
-                        - select_block: {where: {region: positive_half}, order_by: distance, pickable: true,
+                        - select_block: {where: {misplaced: {by_size: {}}}, order_by: distance, pickable: true,
                                          strategy: $strategy, into: target}
                         - pickup: {block: $target, strategy: $strategy}
                     - force_failure:
