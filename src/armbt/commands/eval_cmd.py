@@ -13,7 +13,8 @@ def register(sub) -> None:
         "eval", help="run a tree over many random scenes and report its success rate",
         description="Run TREE on N randomised layouts of a scene generator (seeds S, S+1, ...) in parallel "
                     "worker processes (or as Ray tasks: --executor ray), with a progress bar, then print success rate (full score), score, "
-                    "robot seconds (mean, p95), wall seconds and failures by reason. Ctrl-C stops early "
+                    "robot seconds (mean, p95), wall seconds, unintended arm-block contacts, blocks dropped in "
+                    "transit and failures by reason. Ctrl-C stops early "
                     "and still reports what finished.")
     add_trial_arguments(ev, trials=20, trials_help="number of seeds (default 20)",
                         strategy_help="sets the tree param 'strategy'", param_help="tree param override")
