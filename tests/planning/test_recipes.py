@@ -195,3 +195,17 @@ def test_a_far_block_is_still_grasped_vertically_when_only_a_short_approach_reac
     # the block still counts on the way in: a plan whose approach sweeps through it is refused
     on_top = blk("violet", "small", 0.354, 0.174, level=1)
     assert check_plan(M, plan, [on_top]) != []
+
+
+def test_a_block_grasped_at_a_pitch_is_set_down_at_that_pitch():
+    # 400 mm out the vertical grasp does not reach: psi -60. In a vertical gripper that block would hang
+    # 30 deg tilted and land off its slot (event2-l3 seed 11 lost a stack that way)
+    far = blk("red", "large", 0.0, 0.40)
+    pick = plan_pickup(M, far, "seed")
+    assert pick.psi == pytest.approx(-math.pi / 3) and pick.held.psi == pytest.approx(pick.psi)
+    for strategy in ("seed", "adaptive"):
+        put = plan_place(M, (0.15, -0.10), strategy=strategy, held=pick.held, start_q=pick.end_q)
+        assert put.psi == pytest.approx(pick.psi)
+    near = plan_pickup(M, blk("red", "large", 0.10, 0.25), "seed")
+    assert near.held.psi == pytest.approx(-math.pi / 2)
+    assert plan_place(M, (0.15, -0.10), held=near.held, start_q=near.end_q).psi == pytest.approx(-math.pi / 2)

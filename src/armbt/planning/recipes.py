@@ -143,6 +143,9 @@ class Held:
     grasp_depth: float  # gripper point below the block's top face
     yaw_offset: float  # block yaw minus finger-axis yaw, folded by the cube's symmetry
     colour: str = ""
+    # the gripper pitch of the grasp: a block grasped flat at psi -60 deg sits tilted 30 deg in a vertical
+    # gripper, so it goes down flat only at the same psi
+    psi: float = VERTICAL
 
     @classmethod
     def of(cls, held) -> "Held":
@@ -651,7 +654,7 @@ def plan_pickup(model, block, strategy: str = "seed", obstacles: Sequence = (), 
     # open the gripper on the way: on the first step
     steps[0].gripper = "open" if steps[0].gripper is None else steps[0].gripper
     finger_yaw = _finger_yaw(model, tgt.q)
-    held = Held(b.size, b.height, depth, fold_angle(b.yaw - finger_yaw, CUBE_SYMMETRY), b.colour)
+    held = Held(b.size, b.height, depth, fold_angle(b.yaw - finger_yaw, CUBE_SYMMETRY), b.colour, psi=tgt.psi)
     return _finish("pickup", strategy, steps, start_q if start_q is not None else np.zeros(5), tgt.psi, target,
                    held, b.xy, excl, notes, approach_offset=a)
 
@@ -706,7 +709,10 @@ def plan_place(model, target_xyz, yaw: float = 0.0, support_height: float | None
         base = _over_base(model, float(app.q[0]), p)
         return ([_mk("over_base", base, settle=p.settle_waypoint)], [base]) if base is not None else ([], [])
 
-    steps, tgt, a, notes = _plan_at(model, "release", strategy, p, start_q, target, p.place_psis, roll_for,
+    # the seed places vertically or horizontally; a block grasped at another pitch is tilted in the hand
+    # by the difference, so its own pitch comes first
+    psis = p.place_psis if _vertical(h.psi) else (h.psi,) + tuple(q for q in p.place_psis if abs(q - h.psi) > 1e-9)
+    steps, tgt, a, notes = _plan_at(model, "release", strategy, p, start_q, target, psis, roll_for,
                                     as_blocks(obstacles), xy, excl, h, near, post, what)
     finger_yaw = _finger_yaw(model, tgt.q)
     placed = fold_angle(finger_yaw + h.yaw_offset, CUBE_SYMMETRY)
