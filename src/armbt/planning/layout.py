@@ -621,8 +621,7 @@ def plan_slot(block, layout, blocks: Sequence, *, model=None, approach_offset: f
     if kind == "rainbow_lines":
         if b.colour not in RAINBOW:
             raise NoSlot(f"block colour {b.colour!r} has no place in a rainbow line")
-        xy = _line_slot_xy(b, opts)
-        d = np.asarray({**DEFAULT_LINES[b.size], **(opts.get(b.size) or {})}["direction"], float)
+        xy, d = _line_slot(b, opts)
         me = _index_of(blocks, b)
         yaw = math.atan2(d[1], d[0])
         for i, o in enumerate(as_blocks(blocks)):
@@ -651,13 +650,15 @@ def plan_slot(block, layout, blocks: Sequence, *, model=None, approach_offset: f
 PLACED_TOLERANCE = 0.02  # a block this close to where its layout puts it counts as placed
 
 
-def _line_slot_xy(b: Block, opts: dict) -> np.ndarray:
+def _line_slot(b: Block, opts: dict) -> tuple[np.ndarray, np.ndarray]:
+    """(centre, unit direction) of a rainbow-colour block's slot in its size's line."""
     spec = dict(DEFAULT_LINES[b.size])
     spec.update(opts.get(b.size) or {})
     if "pitch" in opts and "pitch" not in (opts.get(b.size) or {}):
         spec["pitch"] = float(opts["pitch"])
     d = np.asarray(spec["direction"], float)
-    return np.asarray(spec["origin"], float) + RAINBOW.get(b.colour, -99) * float(spec["pitch"]) * d / np.linalg.norm(d)
+    d = d / np.linalg.norm(d)
+    return np.asarray(spec["origin"], float) + RAINBOW[b.colour] * float(spec["pitch"]) * d, d
 
 
 def _spots(points) -> list[tuple[float, float]]:
@@ -682,8 +683,9 @@ def in_place(blocks: Sequence, i: int, layout) -> bool:
     if kind == "by_size":
         x, y = b.position[0], b.position[1]
         return b.level == 0 and y < 0.0 and ((x < 0.0) if b.size == "small" else (x > 0.0))
-    if kind == "rainbow_lines":
-        return b.level == 0 and float(np.linalg.norm(b.xy - _line_slot_xy(b, opts))) <= PLACED_TOLERANCE
+    if kind == "rainbow_lines":  # a colour outside ROYGBV has no slot: never in place
+        return (b.colour in RAINBOW and b.level == 0
+                and float(np.linalg.norm(b.xy - _line_slot(b, opts)[0])) <= PLACED_TOLERANCE)
     if kind == "rainbow_stacks":
         spots = _spots(opts.get(b.size, DEFAULT_STACKS[b.size]))
     elif kind == "stack":
