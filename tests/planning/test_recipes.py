@@ -209,3 +209,26 @@ def test_a_block_grasped_at_a_pitch_is_set_down_at_that_pitch():
     near = plan_pickup(M, blk("red", "large", 0.10, 0.25), "seed")
     assert near.held.psi == pytest.approx(-math.pi / 2)
     assert plan_place(M, (0.15, -0.10), held=near.held, start_q=near.end_q).psi == pytest.approx(-math.pi / 2)
+
+
+def test_first_placeable_sets_refused_slots_aside_and_says_why_it_gave_up():
+    from armbt.errors import ArmbtError
+    from armbt.planning.layout import Slot
+    from armbt.planning.recipes import first_placeable
+
+    offered = []
+
+    def choose(reserved):
+        x = 0.1 + 0.05 * len(reserved)  # the next spot along, past every one set aside
+        offered.append(x)
+        return Slot(position=(x, -0.1, 0.038), support_height=0.0)
+
+    def plan(slot):
+        if slot.position[0] < 0.19:
+            raise ArmbtError(f"finger would hit something at x = {slot.position[0]:.2f}")
+        return "plan"
+
+    slot, got = first_placeable(choose, plan, tries=5)
+    assert got == "plan" and slot.position[0] == pytest.approx(0.2) and len(offered) == 3
+    with pytest.raises(ArmbtError, match="among 2 tried: finger would hit something at x = 0.15"):
+        first_placeable(choose, plan, tries=2)

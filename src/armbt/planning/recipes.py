@@ -43,11 +43,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Iterable, Sequence
+from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
-from ..errors import Unreachable
+from ..errors import ArmbtError, Unreachable
 from ..kinematics import DEFAULT_PSIS, fk, fold_angle, ik, wrap_angle, CUBE_SYMMETRY
 from .layout import Block, Slot, as_block, as_blocks, SIZES
 
@@ -768,3 +768,27 @@ def park_route(model, start_q, park_q, obstacles: Sequence = (), params: RecipeP
     turn = np.array(UPRIGHT, float)
     turn[0], turn[4] = park_q[0], park_q[4]
     return [("upright", up), ("turn", turn), ("park", park_q)]
+
+
+def first_placeable(choose: Callable[[list], Slot], plan: Callable[[Slot], Plan], tries: int,
+                    reserved: Iterable = ()) -> tuple[Slot, Plan]:
+    """The first slot ``choose(reserved)`` offers that ``plan(slot)`` can place into, with that plan.
+
+    A slot whose plan fails is set aside (added to ``reserved`` as a point) and the next is asked for,
+    up to ``tries`` slots. Raises :class:`ArmbtError`: when no slot is left (``choose`` raised) or none
+    of ``tries`` could be planned, with the last refusal's reason.
+    """
+    reserved = list(reserved)
+    problem = None
+    for _ in range(tries):
+        try:
+            slot = choose(reserved)
+        except ArmbtError as error:
+            raise ArmbtError(str(error) if problem is None else f"{error} (last refused: {problem})") from None
+        try:
+            return slot, plan(slot)
+        except ArmbtError as error:
+            problem = error
+            reserved.append((slot.xy, 0.001))
+    raise ArmbtError(f"no slot a place plan exists for among {tries} tried: {problem}")
+

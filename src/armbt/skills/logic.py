@@ -108,41 +108,34 @@ class PlanSlot(Skill):
     ]
 
     def update(self) -> Status:
+        from ..planning import recipes
+
         model = self.arm.model if self.arm is not None else None
         blocks = _blocks(self.params["blocks"])
-        reserved: list = []
-        problem = None
-        for _ in range(self.params["tries"] if self.params["placeable"] else 1):
-            try:
-                slot = layout.plan_slot(self.params["for"], self.params["layout"], blocks, model=model,
-                                        reserved=reserved)
-            except ArmbtError as error:
-                return self.fail(str(error) if problem is None else f"{error} (last refused: {problem})")
-            if not self.params["placeable"]:
-                break
-            problem = self._place_problem(slot)
-            if problem is None:
-                break
-            reserved.append((slot.xy, 0.001))
-        else:
-            return self.fail(f"no placeable slot among {self.params['tries']} tried: {problem}")
+
+        def choose(reserved):
+            return layout.plan_slot(self.params["for"], self.params["layout"], blocks, model=model, reserved=reserved)
+
+        try:
+            if self.params["placeable"]:
+                slot, _plan = recipes.first_placeable(choose, self._plan_place, self.params["tries"])
+            else:
+                slot = choose([])
+        except ArmbtError as error:
+            return self.fail(str(error))
         self.blackboard[self.params["into"]] = slot
         self.feedback_message = slot.note or slot.layout
         return Status.SUCCESS
 
-    def _place_problem(self, slot) -> str | None:
+    def _plan_place(self, slot):
         from ..planning import recipes
         from .manipulation import _obstacles
 
         held = self.blackboard.get(self.params["holding"])
         exclude = [held["block"]["position"]] if held else []
-        try:
-            recipes.plan_place(self.arm.model, slot, strategy=self.params["strategy"],
-                               held=held["held"] if held else None, obstacles=_obstacles(self, exclude=exclude),
-                               start_q=self.arm.joint_positions())
-        except ArmbtError as error:
-            return str(error)
-        return None
+        return recipes.plan_place(self.arm.model, slot, strategy=self.params["strategy"],
+                                  held=held["held"] if held else None, obstacles=_obstacles(self, exclude=exclude),
+                                  start_q=self.arm.joint_positions())
 
 
 @skill("blocks_remaining")

@@ -154,20 +154,16 @@ class Unstack(MotionSkill):
         # stays, as wide as a large block for all we know -- keep the new spot and the place clear of it
         column = layout.Block(colour="unknown", size="large", position=(*self.block.position[:2], self.block.bottom),
                               yaw=self.block.yaw, level=max(0, self.block.level - 1))
-        reserved = [(column.xy, column.edge * 2 ** 0.5)]
-        for _ in range(12):  # the nearest free spot a place plan exists for
-            spot = layout.find_free_spot(self.block, blocks, model=model, region=self.params["region"],
-                                         gap=float(self.params["gap"]), reserved=reserved)
-            try:
-                put = recipes.plan_place(model, spot, strategy=self.params["strategy"], held=pick.held,
-                                         obstacles=obstacles + [column], start_q=pick.end_q,
-                                         params=_recipe_params(self))
-                break
-            except ArmbtError:
-                reserved.append((spot.xy, 0.001))
-        else:
-            raise ArmbtError(f"no free spot to unstack the {self.block.colour} {self.block.size} block onto "
-                             "that a place plan exists for (12 tried)")
+        try:  # the nearest free spot a place plan exists for
+            _spot, put = recipes.first_placeable(
+                lambda reserved: layout.find_free_spot(self.block, blocks, model=model, region=self.params["region"],
+                                                       gap=float(self.params["gap"]), reserved=reserved),
+                lambda spot: recipes.plan_place(model, spot, strategy=self.params["strategy"], held=pick.held,
+                                                obstacles=obstacles + [column], start_q=pick.end_q,
+                                                params=_recipe_params(self)),
+                tries=12, reserved=[(column.xy, column.edge * 2 ** 0.5)])
+        except ArmbtError as error:
+            raise ArmbtError(f"no spot to unstack the {self.block.colour} {self.block.size} block onto: {error}") from None
         self.grasp_index = len(pick.steps)
         return list(pick.steps) + list(put.steps)
 
