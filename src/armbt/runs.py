@@ -64,22 +64,26 @@ class ScoreHook:
         world = runner.context.backend.world
         between = world.blocks_between_fingers()
         opening = runner.context.backend.arm.gripper_opening()
-        grip = world.gripper_pose()[:3, 3]
-        blocks = world.blocks()
-        self._watch_drops(between, opening, grip, blocks)
+        self._watch_drops(between, opening, world)
         touching = world.blocks_touching_arm() - between - self.dropped
         if touching:
             # the handled column: the block at the gripper point and any it stands on (a place on a
             # stack lets the fingertips brush the support)
+            grip = world.gripper_pose()[:3, 3]
+            blocks = world.blocks()
             touching = {i for i in touching if not (np.linalg.norm(blocks[i].centre[:2] - grip[:2]) < 0.02
                                                     and blocks[i].centre[2] < grip[2] + 0.03)}
         self.unintended += len(touching - self.touching)
         self.touching = touching
 
-    def _watch_drops(self, between: set, opening: float, grip, blocks) -> None:
+    def _watch_drops(self, between: set, opening: float, world) -> None:
         # a block that leaves the fingers while they are not opening is a suspect (one pad may just have
         # lost touch for a tick); it is a drop once it is 30 mm from the gripper point with the fingers
-        # still not opened, and it stays dropped until it is held again
+        # still not opened, and it stays dropped until it is held again. Block states are read only
+        # while there is a suspect: this runs every tick.
+        if self.suspects:
+            grip = world.gripper_pose()[:3, 3]
+            blocks = world.blocks()
         for i in list(self.suspects):
             if i in between or opening > self.suspects[i] + 0.002:
                 del self.suspects[i]
