@@ -49,7 +49,7 @@ import numpy as np
 
 from ..errors import ArmbtError, Unreachable
 from ..kinematics import DEFAULT_PSIS, fk, fold_angle, ik, wrap_angle, CUBE_SYMMETRY
-from .layout import Block, Slot, as_block, as_blocks, SIZES
+from .layout import Slot, as_block, as_blocks, SIZES
 
 HALF_PI = 0.5 * math.pi
 VERTICAL = -HALF_PI

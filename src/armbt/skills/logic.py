@@ -129,12 +129,12 @@ class PlanSlot(Skill):
 
     def _plan_place(self, slot):
         from ..planning import recipes
-        from .manipulation import _obstacles
+        from .manipulation import skill_obstacles
 
         held = self.blackboard.get(self.params["holding"])
         exclude = [held["block"]["position"]] if held else []
         return recipes.plan_place(self.arm.model, slot, strategy=self.params["strategy"],
-                                  held=held["held"] if held else None, obstacles=_obstacles(self, exclude=exclude),
+                                  held=held["held"] if held else None, obstacles=skill_obstacles(self, exclude=exclude),
                                   start_q=self.arm.joint_positions())
 
 

@@ -46,7 +46,7 @@ def obstacles(blocks, distractors=(), exclude=()) -> list:
     return out
 
 
-def _obstacles(skill_, exclude=()) -> list:
+def skill_obstacles(skill_, exclude=()) -> list:
     """:func:`obstacles` of a skill's ``blocks`` parameter (default: the blackboard's) and distractors."""
     blocks = skill_.params["blocks"]
     if blocks is None:
@@ -84,7 +84,7 @@ class Pickup(MotionSkill):
 
     def plan(self):
         self.block = layout.as_block(self.params["block"])
-        obstacles = _obstacles(self, exclude=[self.block.position])
+        obstacles = skill_obstacles(self, exclude=[self.block.position])
         self.recipe = recipes.plan_pickup(self.arm.model, self.block, self.params["strategy"], obstacles,
                                           start_q=self.arm.joint_positions(), params=_recipe_params(self))
         return self.recipe.steps
@@ -112,7 +112,7 @@ class Place(MotionSkill):
         slot = _slot(self.params["at"])
         held = self.blackboard.get(self.params["holding"])
         exclude = [held["block"]["position"]] if held else []
-        obstacles = _obstacles(self, exclude=exclude)
+        obstacles = skill_obstacles(self, exclude=exclude)
         self.recipe = recipes.plan_place(self.arm.model, slot, strategy=self.params["strategy"],
                                          held=held["held"] if held else None, obstacles=obstacles,
                                          start_q=self.arm.joint_positions(), params=_recipe_params(self))
@@ -147,7 +147,7 @@ class Unstack(MotionSkill):
             raise ArmbtError("nothing is stacked")
         self.block = targets[0]
         model = self.arm.model
-        obstacles = _obstacles(self, exclude=[self.block.position])
+        obstacles = skill_obstacles(self, exclude=[self.block.position])
         pick = recipes.plan_pickup(model, self.block, self.params["strategy"], obstacles,
                                    start_q=self.arm.joint_positions(), params=_recipe_params(self))
         # the camera never sees the blocks under the top one: once it is lifted away, the column below
