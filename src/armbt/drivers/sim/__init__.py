@@ -37,23 +37,29 @@ class SimClock(Clock):
 def open_sim(scene: str | Scene | None = "event1-l1", seed: int = 0, *, gui: bool = False, realtime: bool = False,
              model: ArmModel | None = None, camera: bool | CameraConfig = True, width: int | None = None,
              height: int | None = None, depth_noise: float = 0.0, rgb_noise: float = 0.0,
-             tag_family: str | None = None, weld_grasp: bool = False, **world_options) -> Backend:
+             tag_family: str | None = None, weld_grasp: bool = False, realism=None, **world_options) -> Backend:
     """Build the sim backend.
 
     ``scene``: a generator name (``event1-l1`` ... ``bonus``), a YAML file, a :class:`Scene`, or None (empty
     board). ``camera``: False for no camera, or a :class:`CameraConfig`; ``width``/``height``/noise override
     it. ``weld_grasp`` is a debug switch (off by default): a closed gripper glues the block it touches.
+    ``realism``: a profile name (``ideal``, ``typical``, ``harsh``), a profile YAML file or a
+    :class:`RealismProfile`; its errors are drawn from ``seed`` and live below the Arm and Camera.
     """
     from .arm import SimArm
+    from .realism import get_profile
+
+    profile = get_profile(realism)
+    draw = profile.draw(seed, len(model.joint_names) if model else 5) if not profile.is_ideal else None
 
     model = model or ArmModel.rx200()
     sc = Scene(name="empty") if scene is None else get_scene(scene, seed, model)
     kwargs = dict(world_options)
     if tag_family:
         kwargs["tag_family"] = tag_family
-    world = SimWorld(sc, model=model, gui=gui, realtime=realtime, weld_grasp=weld_grasp, **kwargs)
+    world = SimWorld(sc, model=model, gui=gui, realtime=realtime, weld_grasp=weld_grasp, realism=draw, **kwargs)
     clock = SimClock(world)
-    arm = SimArm(world)
+    arm = SimArm(world, realism=draw)
     cam = None
     if camera:
         cfg = camera if isinstance(camera, CameraConfig) else CameraConfig(seed=seed)
@@ -65,9 +71,10 @@ def open_sim(scene: str | Scene | None = "event1-l1", seed: int = 0, *, gui: boo
             cfg.depth_noise = float(depth_noise)
         if rgb_noise:
             cfg.rgb_noise = float(rgb_noise)
+        cfg.realism = draw
         cam = SimCamera(world, cfg, clock)
     options = dict(scene=sc.name, seed=seed, gui=gui, realtime=realtime, weld_grasp=weld_grasp,
-                   tag_family=world.tag_family)
+                   tag_family=world.tag_family, realism=profile.name)
     return Backend(name="sim", arm=arm, clock=clock, camera=cam, world=world, options=options)
 
 

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ...errors import ArmbtError
@@ -18,14 +20,98 @@ GRIPPER_TIMEOUT = 1.5
 LIMIT_TOL = 1e-6
 
 
+def _ideal_joints(draw) -> bool:
+    j = draw.joints
+    return not (j.offset_deg or j.backlash_deg or j.sag_mm or j.tracking_lag_s)
+
+
+class JointErrorModel:
+    """How the twin's physical joints differ from what the encoders say (a realism draw's ``joints``).
+
+    The chain, per joint: the servo drives its *motor side* so that the encoder reads the commanded angle;
+    the encoder reads the motor angle plus a constant offset (a mis-assembled horn); the output follows the
+    motor through a gear play of ``backlash`` (a play operator: the output stays put until the motor has taken
+    up the play); the link then deflects under gravity by ``compliance x holding torque`` (link and gear
+    compliance behind the encoder, so the encoder does not see it); and the whole motion runs
+    ``tracking_lag_s`` late. Only the encoder side is ever reported.
+    """
+
+    def __init__(self, world, draw):
+        self.world, self.p = world, world.p
+        errors = draw.joints
+        self.offsets = np.asarray(draw.joint_offsets, dtype=float)
+        self.play = math.radians(errors.backlash_deg)
+        self.lag = float(errors.tracking_lag_s)
+        self._dofs = self._movable_joints()
+        self.compliance = 0.0
+        self.compliance = self._compliance_for(errors.sag_mm / 1000.0)
+        self._motor = None  # the motor side of each joint at the last command (encoder - offset)
+        self._output = None  # the output side of the play, per joint
+
+    def _movable_joints(self) -> list[int]:
+        p, w = self.p, self.world
+        return [j for j in range(p.getNumJoints(w.arm, physicsClientId=w.client))
+                if p.getJointInfo(w.arm, j, physicsClientId=w.client)[2] != p.JOINT_FIXED]
+
+    def holding_torque(self, q) -> np.ndarray:
+        """The torque each arm joint needs against gravity at ``q`` (fingers where they are), N m."""
+        p, w = self.p, self.world
+        states = p.getJointStates(w.arm, self._dofs, physicsClientId=w.client)
+        positions = [s[0] for s in states]
+        for k, j in enumerate(w.joint_ids):
+            positions[self._dofs.index(j)] = float(q[k])
+        zeros = [0.0] * len(self._dofs)
+        tau = p.calculateInverseDynamics(w.arm, positions, zeros, zeros, physicsClientId=w.client)
+        return np.array([tau[self._dofs.index(j)] for j in w.joint_ids])
+
+    def sag(self, q) -> np.ndarray:
+        """The gravity deflection of the links at ``q`` (rad per joint; the output droops by this)."""
+        if self.compliance == 0.0:
+            return np.zeros(len(q))
+        return -self.compliance * self.holding_torque(q)
+
+    def _compliance_for(self, droop: float) -> float:
+        """The one compliance (rad per N m, every joint) that droops the gripper point by ``droop`` at full
+        horizontal reach with an empty gripper: upper arm and forearm level, wrist straight."""
+        if droop <= 0.0:
+            return 0.0
+        from ...kinematics import fk
+
+        model = self.world.model
+        q = np.zeros(len(model.joint_names))
+        level = math.pi / 2 - math.atan2(model.l2, model.l1)  # tilts the upper arm's shoulder-elbow line level
+        q[1], q[2] = level, level
+        tau = self.holding_torque(q)
+        z = fk(model, q)[2, 3]
+        z_bent = fk(model, q - 1e-3 * tau)[2, 3]  # a small compliance: the droop is linear in it
+        return 1e-3 * droop / max(z - z_bent, 1e-9)
+
+    def command(self, q_cmd) -> np.ndarray:
+        """Where the output of each joint goes when the encoders are commanded ``q_cmd`` (moves the play)."""
+        self._motor = np.asarray(q_cmd, dtype=float) - self.offsets
+        if self._output is None:
+            self._output = self._motor.copy()
+        half = self.play / 2.0
+        self._output = np.clip(self._output, self._motor - half, self._motor + half)
+        return self._output + self.sag(self._output)
+
+    def reported(self, q_physical) -> np.ndarray:
+        """What the encoders read when the joints are physically at ``q_physical``."""
+        q_physical = np.asarray(q_physical, dtype=float)
+        gap = 0.0 if self._output is None else self._motor - self._output  # play the output has not taken up
+        return q_physical - self.sag(q_physical) + gap + self.offsets
+
+
 class SimArm(Arm):
-    def __init__(self, world):
+    def __init__(self, world, realism=None):
         self.world = world
         self.model = world.model
         self.p = world.p
+        #: this run's joint errors, or None (ideal: the joints go exactly where commanded)
+        self.errors = JointErrorModel(world, realism) if realism is not None and not _ideal_joints(realism) else None
         self._traj: JointTrajectory | None = None
         self._start = 0
-        self._hold = np.array(world.start_q, dtype=float)
+        self._hold = self.joint_positions()  # the start pose as the encoders read it
         self._torque = True
         self._grip_cmd = "open"
         self._grip_start = 0
@@ -39,7 +125,8 @@ class SimArm(Arm):
     # -- reading -----------------------------------------------------------------------------
     def joint_positions(self) -> np.ndarray:
         st = self.p.getJointStates(self.world.arm, self.world.joint_ids, physicsClientId=self.world.client)
-        return np.array([s[0] for s in st])
+        q = np.array([s[0] for s in st])
+        return q if self.errors is None else self.errors.reported(q)
 
     def joint_velocities(self) -> np.ndarray:
         st = self.p.getJointStates(self.world.arm, self.world.joint_ids, physicsClientId=self.world.client)
@@ -95,6 +182,8 @@ class SimArm(Arm):
 
     def _send(self, q, qd) -> None:
         p, w = self.p, self.world
+        if self.errors is not None:
+            q = self.errors.command(q)
         p.setJointMotorControlArray(w.arm, w.joint_ids, p.POSITION_CONTROL, targetPositions=list(map(float, q)),
                                     targetVelocities=list(map(float, qd)), forces=JOINT_FORCES,
                                     positionGains=[POSITION_GAIN] * 5, velocityGains=[VELOCITY_GAIN] * 5,
@@ -104,11 +193,13 @@ class SimArm(Arm):
         w = self.world
         if self._traj is not None:
             dt = w.time_step
+            # the servos follow late (realism): the command ends on time, the joints tracking_lag_s after
+            lag = self.errors.lag if self.errors is not None else 0.0
             t = (w.steps + 1 - self._start) * dt
-            q = self._traj.sample(t)
-            qd = (q - self._traj.sample(t - dt)) / dt
+            q = self._traj.sample(t - lag)
+            qd = (q - self._traj.sample(t - lag - dt)) / dt
             self._send(q, qd)
-            if t >= self._traj.duration:
+            if t >= self._traj.duration + lag:
                 self._hold = self._traj.final.copy()
                 self._traj = None
         if self._grip_moving:

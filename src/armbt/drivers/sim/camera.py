@@ -38,6 +38,8 @@ class CameraConfig:
     rgb_noise: float = 0.0  # std dev of Gaussian noise on 0-255 colour
     seed: int = 0
     shadows: bool = False  # tiny renderer only
+    #: this run's camera errors (a :class:`~armbt.drivers.sim.realism.RealismDraw`), None = ideal
+    realism: object = None
     #: "opencv" (numpy/OpenCV rasteriser, raster.py, ~100x faster) or "tiny" (PyBullet's TinyRenderer);
     #: the default can be overridden with the ARMBT_SIM_RENDERER environment variable
     renderer: str = field(default_factory=lambda: os.environ.get("ARMBT_SIM_RENDERER", DEFAULT_RENDERER))

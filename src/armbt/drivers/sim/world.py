@@ -141,8 +141,9 @@ class SimWorld:
                  realtime: bool = False, tag_family: str = DEFAULT_TAG_FAMILY, weld_grasp: bool = False,
                  time_step: float = TIME_STEP, solver_iterations: int = SOLVER_ITERATIONS,
                  grip_force: float = 10.0, settle: float = SETTLE_TIME, textures: bool = True,
-                 start_pose: str | tuple = "sleep"):
+                 start_pose: str | tuple = "sleep", realism=None):
         p = self.p = _import_pybullet()
+        self.realism = realism  # this run's RealismDraw (None = ideal): blocks' true sizes and friction
         self.model = model or ArmModel.rx200()
         self.scene = scene
         self.gui = gui
@@ -263,14 +264,14 @@ class SimWorld:
                                     targetPositions=[self.model.gripper_max / 2] * 2,
                                     forces=[self.grip_force] * 2, physicsClientId=cid)
 
-    def _block_shapes(self, size: str, colour: str):
+    def _block_shapes(self, edge: float, colour: str):
         p, cid = self.p, self.client
-        key = (size, colour)
+        key = (edge, colour)
         if key not in self._shape_cache:
-            h = sc.SIZES[size] / 2
-            col = self._shape_cache.get(size) or p.createCollisionShape(p.GEOM_BOX, halfExtents=[h, h, h],
+            h = edge / 2
+            col = self._shape_cache.get(edge) or p.createCollisionShape(p.GEOM_BOX, halfExtents=[h, h, h],
                                                                          physicsClientId=cid)
-            self._shape_cache[size] = col
+            self._shape_cache[edge] = col
             rgb = [c / 255 for c in sc.RGB[colour]]
             vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[h, h, h], rgbaColor=rgb + [1], physicsClientId=cid)
             self._shape_cache[key] = (col, vis)
@@ -278,12 +279,16 @@ class SimWorld:
 
     def _spawn_block(self, spec: "sc.BlockSpec", x: float, y: float, z_bottom: float) -> int:
         p, cid = self.p, self.client
-        col, vis = self._block_shapes(spec.size, spec.colour)
-        edge = sc.SIZES[spec.size]
+        edge, friction = sc.SIZES[spec.size], FRICTION
+        if self.realism is not None:  # this block's true size and friction (its own stream: see RealismDraw)
+            rng, errors = self.realism.block_rng(len(self.blocks_meta)), self.realism.blocks
+            edge += rng.uniform(-1.0, 1.0) * errors.size_mm / 1000.0
+            friction *= 1.0 + rng.uniform(-1.0, 1.0) * errors.friction
+        col, vis = self._block_shapes(edge, spec.colour)
         body = p.createMultiBody(sc.MASSES[spec.size], col, vis, basePosition=[x, y, z_bottom + edge / 2],
                                  baseOrientation=p.getQuaternionFromEuler([0, 0, spec.yaw]), physicsClientId=cid)
         # resting blocks may sleep (bullet skips sleeping islands; contact wakes them): 2x faster, deterministic
-        p.changeDynamics(body, -1, lateralFriction=FRICTION, spinningFriction=0.001, rollingFriction=0.0,
+        p.changeDynamics(body, -1, lateralFriction=friction, spinningFriction=0.001, rollingFriction=0.0,
                          frictionAnchor=0, activationState=p.ACTIVATION_STATE_ENABLE_SLEEPING,
                          physicsClientId=cid)
         self._body_to_block[body] = len(self.blocks_meta)
