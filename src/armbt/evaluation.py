@@ -29,9 +29,11 @@ class Trial:
     scene: str
     seed: int
     params: dict = field(default_factory=dict)
+    realism: str = "ideal"  # the twin's realism profile (a name or a profile file)
 
     def key(self) -> tuple:
-        return (self.tree, self.scene, self.seed, tuple(sorted((k, repr(v)) for k, v in self.params.items())))
+        return (self.tree, self.scene, self.seed, tuple(sorted((k, repr(v)) for k, v in self.params.items())),
+                self.realism)
 
 
 #: test-only fault injection, ``SEEDS:MODE[:DIR]`` (several joined by ``;``): for a trial whose seed is in
@@ -63,7 +65,7 @@ def run_one(trial: Trial) -> dict:
     _inject_fault(trial)
     start = time.perf_counter()
     summary = run_trial(trial.tree, scene=trial.scene, seed=trial.seed, params=dict(trial.params),
-                        handle_sigint=False)
+                        handle_sigint=False, backend_options={"realism": trial.realism})
     summary.pop("final_blocks", None)
     failures = summary.get("failures") or []
     return {

@@ -55,7 +55,10 @@ def _shippable(trial: Trial) -> Trial:
     scene = trial.scene
     if isinstance(scene, str) and os.path.exists(scene):
         scene = os.path.abspath(scene)
-    return replace(trial, tree=tree, scene=scene)
+    realism = trial.realism
+    if realism not in ("ideal", "typical", "harsh") and os.path.exists(realism):
+        realism = os.path.abspath(realism)
+    return replace(trial, tree=tree, scene=scene, realism=realism)
 
 
 class RayExecutor:

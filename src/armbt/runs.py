@@ -192,6 +192,7 @@ def run_trial(tree: str, *, backend: str = "sim", scene: str | None = None, seed
         if backend == "sim":
             summary["scene"] = options["scene"] if isinstance(options["scene"], str) else "custom"
             summary["seed"] = seed
+            summary["realism"] = opened.options.get("realism_profile", "ideal")
         return summary
     finally:
         opened.close()

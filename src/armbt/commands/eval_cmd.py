@@ -6,6 +6,7 @@ import json
 
 from ..bt import load_tree, parse_param_overrides
 from ..errors import UsageError
+from .tree_cmd import add_realism_argument, check_realism
 
 
 def register(sub) -> None:
@@ -31,6 +32,7 @@ def add_trial_arguments(parser, *, trials: int, trials_help: str, strategy_help:
     parser.add_argument("--seed-start", type=int, default=0, help="first seed (default 0)")
     add_executor_arguments(parser)
     parser.add_argument("--strategy", choices=("seed", "adaptive"), help=strategy_help)
+    add_realism_argument(parser)
     parser.add_argument("--param", "-p", action="append", default=[], metavar="NAME=VALUE", help=param_help)
 
 
@@ -55,14 +57,15 @@ def eval_command(args) -> int:
     if args.strategy:
         params["strategy"] = args.strategy
     load_tree(args.tree, params)  # a bad tree is reported once, before any worker starts
-    trials = [Trial(args.tree, args.scene, seed, params) for seed in range(args.seed_start, args.seed_start + args.trials)]
+    realism = check_realism(args.realism)
+    trials = [Trial(args.tree, args.scene, seed, params, realism) for seed in range(args.seed_start, args.seed_start + args.trials)]
     executor = make_executor(args.executor, args.workers, args.address)
     progress = Progress(len(trials))
     report, interrupted = evaluate(trials, executor, progress.update)
-    report.update(tree=args.tree, scene=args.scene, params=params, workers=executor.workers,
+    report.update(tree=args.tree, scene=args.scene, params=params, realism=realism, workers=executor.workers,
                   executor=args.executor)
     title = f"{args.tree} on {args.scene}, seeds {args.seed_start}..{args.seed_start + args.trials - 1}" + (
-        f", {params}" if params else "")
+        f", {params}" if params else "") + (f", realism {realism}" if realism != "ideal" else "")
     print(format_table(report, title))
     if interrupted:
         print(f"interrupted: {len(report['results'])} of {len(trials)} trials finished")

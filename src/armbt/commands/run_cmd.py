@@ -6,7 +6,7 @@ import sys
 
 from ..bt import exit_code, format_summary, parse_param_overrides, write_json_summary
 from ..errors import UsageError
-from .tree_cmd import add_run_arguments, add_tree_arguments, load_skill_modules
+from .tree_cmd import add_realism_argument, add_run_arguments, add_tree_arguments, check_realism, load_skill_modules
 
 
 def register(sub) -> None:
@@ -23,6 +23,7 @@ def register(sub) -> None:
     run.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
     run.add_argument("--strategy", choices=("seed", "adaptive"),
                      help="planning strategy; sets the tree param 'strategy'")
+    add_realism_argument(run)
     run.add_argument("--gui", action="store_true", help="open the PyBullet window")
     run.add_argument("--realtime", action="store_true", help="pace the sim to wall time")
     run.add_argument("--port", help="serial port of the arm (rx200 backend; `armbt emulate` makes one)")
@@ -57,8 +58,10 @@ def run_command(args) -> int:
     params = tree_params(args)
     options = {}
     if args.backend == "sim":
-        options.update(gui=args.gui, realtime=args.realtime)
+        options.update(gui=args.gui, realtime=args.realtime, realism=check_realism(args.realism))
     else:
+        if args.realism != "ideal":
+            raise UsageError("--realism changes the twin; a real arm brings its own errors (use --backend sim)")
         if not args.port:
             raise UsageError("the rx200 backend needs --port (e.g. /dev/ttyUSB0)")
         options.update(port=args.port, on_fault=args.on_fault, calibration=args.calibration)

@@ -31,6 +31,9 @@ def register(subparsers) -> None:
                    help="AprilTag family on the board (default tagStandard41h12, like the real board)")
     p.add_argument("--save-scene", metavar="FILE.yaml", help="write the (generated) scene as a scene file")
     p.add_argument("--gui", action="store_true", help="open a PyBullet window and keep it open until Ctrl-C")
+    from .tree_cmd import add_realism_argument
+
+    add_realism_argument(p)
     p.set_defaults(func=run)
 
 
@@ -41,7 +44,7 @@ def run(args) -> int:
     want_frame = bool(args.image or args.depth or args.camera_info)
     backend = open_sim(args.scene, seed=args.seed, gui=args.gui, camera=want_frame or args.gui,
                        width=args.width, height=args.height, depth_noise=args.depth_noise,
-                       rgb_noise=args.rgb_noise, tag_family=args.tag_family)
+                       rgb_noise=args.rgb_noise, tag_family=args.tag_family, realism=args.realism)
     try:
         world = backend.world
         truth = world.ground_truth()
@@ -51,7 +54,7 @@ def run(args) -> int:
             print(json.dumps(truth, indent=2))
         else:
             print(f"scene {world.scene.name} (seed {args.seed}): {len(truth['blocks'])} blocks, "
-                  f"{len(truth['distractors'])} distractors")
+                  f"{len(truth['distractors'])} distractors; realism {backend.options['realism_profile']}")
             print(f"  {'#':>2}  {'colour':<7} {'size':<6} {'x mm':>7} {'y mm':>7} {'z mm':>6} {'yaw deg':>7}  level")
             for i, b in enumerate(truth["blocks"]):
                 x, y, z = (1000 * v for v in b["position"])

@@ -28,6 +28,26 @@ def add_run_arguments(parser) -> None:
     parser.add_argument("--json-summary", metavar="FILE", help="write the run summary as JSON")
 
 
+REALISM_HELP = ("the twin's errors (sim only): ideal (none, the default), typical (a real RX200 and L515: encoder "
+                "offsets, backlash, gravity sag, tracking lag, intrinsics error, depth noise and holes, colour "
+                "gain, block size and friction spread), harsh (about twice typical), or a profile YAML file "
+                "(docs/realism.md). The errors are drawn from the seed: the same seed, the same errors.")
+
+
+def add_realism_argument(parser) -> None:
+    """``--realism ideal|typical|harsh|FILE.yaml`` (checked when the run starts: a bad file is one line)."""
+    parser.add_argument("--realism", default="ideal", metavar="PROFILE", help=REALISM_HELP)
+
+
+def check_realism(spec: str) -> str:
+    """The profile named by ``--realism``, loaded once here so a bad name or file is a usage error before
+    anything runs; returns ``spec`` unchanged (workers load it again)."""
+    from ..drivers.sim.realism import get_profile
+
+    get_profile(spec)
+    return spec
+
+
 def load_skill_modules(specs: list[str]) -> None:
     for spec in specs or []:
         error = import_skills(spec, os.getcwd())

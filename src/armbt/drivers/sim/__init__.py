@@ -74,7 +74,8 @@ def open_sim(scene: str | Scene | None = "event1-l1", seed: int = 0, *, gui: boo
         cfg.realism = draw
         cam = SimCamera(world, cfg, clock)
     options = dict(scene=sc.name, seed=seed, gui=gui, realtime=realtime, weld_grasp=weld_grasp,
-                   tag_family=world.tag_family, realism=profile.name)
+                   tag_family=world.tag_family, realism=profile.name,
+                   realism_profile=profile.describe())
     return Backend(name="sim", arm=arm, clock=clock, camera=cam, world=world, options=options)
 
 
