@@ -23,6 +23,7 @@ COMMAND_MODULES = [
     "armbt.commands.tree_cmd",
     "armbt.commands.scene_cmd",
     "armbt.commands.vision_cmd",
+    "armbt.commands.arm_calibrate_cmd",
     "armbt.commands.capture_cmd",
     "armbt.commands.trace_cmd",
     "armbt.commands.kinematics_cmd",

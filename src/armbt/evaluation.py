@@ -30,10 +30,11 @@ class Trial:
     seed: int
     params: dict = field(default_factory=dict)
     realism: str = "ideal"  # the twin's realism profile (a name or a profile file)
+    arm_calibration: str | None = None  # a calibrate-arm file, or "auto" (calibrate this trial's arm first)
 
     def key(self) -> tuple:
         return (self.tree, self.scene, self.seed, tuple(sorted((k, repr(v)) for k, v in self.params.items())),
-                self.realism)
+                self.realism, self.arm_calibration)
 
 
 #: test-only fault injection, ``SEEDS:MODE[:DIR]`` (several joined by ``;``): for a trial whose seed is in
@@ -65,7 +66,8 @@ def run_one(trial: Trial) -> dict:
     _inject_fault(trial)
     start = time.perf_counter()
     summary = run_trial(trial.tree, scene=trial.scene, seed=trial.seed, params=dict(trial.params),
-                        handle_sigint=False, backend_options={"realism": trial.realism})
+                        handle_sigint=False, backend_options={"realism": trial.realism},
+                        arm_calibration=trial.arm_calibration)
     summary.pop("final_blocks", None)
     failures = summary.get("failures") or []
     return {
@@ -74,6 +76,7 @@ def run_one(trial: Trial) -> dict:
         "params": dict(trial.params),
         "status": summary["status"],
         "success": bool(summary.get("success", summary["status"] == "SUCCESS")),
+        "goal_met": summary.get("goal_met"),
         "score": summary.get("score"),
         "max_score": summary.get("max_score"),
         "robot_seconds": summary["robot_seconds"],
@@ -191,6 +194,8 @@ def aggregate(results: list[dict]) -> dict:
         "infrastructure_errors": n - len(task),
         "infrastructure_retries": sum(max(0, r.get("attempts", 1) - 1) for r in results),
         "success_rate": (sum(r["success"] for r in task) / len(task)) if task else 0.0,
+        # the tree said SUCCESS but the scorer found its goal unmet: on a real arm nobody would know
+        "false_successes": sum(1 for r in task if r["status"] == "SUCCESS" and r.get("goal_met") is False),
         "score_mean": float(np.mean(scores)) if scores else None,
         "score_min": min(scores) if scores else None,
         "max_score_mean": float(np.mean([r["max_score"] for r in task if r.get("max_score") is not None]))
@@ -214,6 +219,7 @@ def format_table(report: dict, title: str = "") -> str:
         + (f", {report['infrastructure_retries']} retried after a lost worker" if report.get("infrastructure_retries")
            else "") + ")",
         f"success (full score): {100 * report['success_rate']:.1f} %",
+        f"false successes:      {report.get('false_successes', 0)} (tree SUCCESS with its goal unmet)",
         f"score mean / min:     {_fmt(report['score_mean'])} / {_fmt(report['score_min'])}"
         f" (max {_fmt(report['max_score_mean'])})",
         f"robot seconds:        mean {report['robot_seconds_mean']:.1f}, p95 {report['robot_seconds_p95']:.1f}",

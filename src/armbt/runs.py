@@ -117,6 +117,7 @@ class ScoreHook:
         summary["max_score"] = result.max_score
         limit = summary.get("time_limit_s")
         in_time = limit is None or summary["robot_seconds"] <= limit
+        summary["goal_met"] = bool(result.success)
         summary["success"] = bool(summary["status"] == "SUCCESS" and result.success and in_time)
         summary["unintended_contacts"] = self.unintended
         summary["drops"] = self.drops
@@ -156,12 +157,14 @@ class SavingCamera:
 def run_trial(tree: str, *, backend: str = "sim", scene: str | None = None, seed: int = 0,
               params: dict | None = None, rate: float = 20.0, timeout: float | None = None,
               hooks: Iterable[Any] = (), tracer=None, backend_options: dict | None = None,
-              camera: str | None = None, save_frames: str | None = None, handle_sigint: bool = True) -> dict:
+              camera: str | None = None, save_frames: str | None = None, handle_sigint: bool = True,
+              arm_calibration: str | None = None) -> dict:
     """Validate, open the backend, run, score, close. Raises TreeInvalid before opening anything.
 
     ``camera``: a camera spec (``recorded:DIR``, ``realsense``, ``uvc``, ``sim``; ``none`` for no camera)
     replacing the backend's own; the rx200 backend gets ``realsense`` unless told otherwise.
-    ``save_frames``: also write every captured frame to that directory.
+    ``save_frames``: also write every captured frame to that directory. ``arm_calibration``: a file from
+    ``armbt calibrate-arm`` (or ``auto`` on the sim) applied below the planner (:mod:`armbt.arm_calibration`).
     """
     spec = load_tree(tree, params)  # validation first: a bad tree never reaches a backend
     options = dict(backend_options or {})
@@ -170,6 +173,10 @@ def run_trial(tree: str, *, backend: str = "sim", scene: str | None = None, seed
         options.setdefault("seed", seed)
     opened = open_backend(backend, **options)
     try:
+        if arm_calibration:
+            from .arm_calibration import apply_arm_calibration
+
+            apply_arm_calibration(opened, arm_calibration, seed=seed, realism=options.get("realism"))
         if camera == "none":
             if opened.camera is not None:
                 opened.camera.close()

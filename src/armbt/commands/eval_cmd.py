@@ -6,7 +6,7 @@ import json
 
 from ..bt import load_tree, parse_param_overrides
 from ..errors import UsageError
-from .tree_cmd import add_realism_argument, check_realism
+from .tree_cmd import add_arm_calibration_argument, add_realism_argument, check_realism
 
 
 def register(sub) -> None:
@@ -33,6 +33,7 @@ def add_trial_arguments(parser, *, trials: int, trials_help: str, strategy_help:
     add_executor_arguments(parser)
     parser.add_argument("--strategy", choices=("seed", "adaptive"), help=strategy_help)
     add_realism_argument(parser)
+    add_arm_calibration_argument(parser)
     parser.add_argument("--param", "-p", action="append", default=[], metavar="NAME=VALUE", help=param_help)
 
 
@@ -58,7 +59,7 @@ def eval_command(args) -> int:
         params["strategy"] = args.strategy
     load_tree(args.tree, params)  # a bad tree is reported once, before any worker starts
     realism = check_realism(args.realism)
-    trials = [Trial(args.tree, args.scene, seed, params, realism) for seed in range(args.seed_start, args.seed_start + args.trials)]
+    trials = [Trial(args.tree, args.scene, seed, params, realism, args.arm_calibration) for seed in range(args.seed_start, args.seed_start + args.trials)]
     executor = make_executor(args.executor, args.workers, args.address)
     progress = Progress(len(trials))
     report, interrupted = evaluate(trials, executor, progress.update)

@@ -6,7 +6,7 @@ import sys
 
 from ..bt import exit_code, format_summary, parse_param_overrides, write_json_summary
 from ..errors import UsageError
-from .tree_cmd import add_realism_argument, add_run_arguments, add_tree_arguments, check_realism, load_skill_modules
+from .tree_cmd import add_arm_calibration_argument, add_realism_argument, add_run_arguments, add_tree_arguments, check_realism, load_skill_modules
 
 
 def register(sub) -> None:
@@ -24,6 +24,7 @@ def register(sub) -> None:
     run.add_argument("--strategy", choices=("seed", "adaptive"),
                      help="planning strategy; sets the tree param 'strategy'")
     add_realism_argument(run)
+    add_arm_calibration_argument(run)
     run.add_argument("--gui", action="store_true", help="open the PyBullet window")
     run.add_argument("--realtime", action="store_true", help="pace the sim to wall time")
     run.add_argument("--port", help="serial port of the arm (rx200 backend; `armbt emulate` makes one)")
@@ -72,7 +73,8 @@ def run_command(args) -> int:
     try:
         summary = run_trial(args.tree, backend=args.backend, scene=args.scene, seed=args.seed, params=params,
                             rate=args.rate, timeout=args.timeout, tracer=tracer, backend_options=options,
-                            camera=args.camera, save_frames=args.save_frames)
+                            camera=args.camera, save_frames=args.save_frames,
+                            arm_calibration=args.arm_calibration)
     finally:
         tracer.close()
     print(format_summary({k: v for k, v in summary.items() if k not in ("score_breakdown", "final_blocks")}))

@@ -161,7 +161,7 @@ def sweep_command(args) -> int:
         load_tree(args.tree, setting)
     seeds = range(args.seed_start, args.seed_start + args.trials)
     # seed-major order: the first results cover every setting, so an early Ctrl-C still compares them all
-    trials = [Trial(args.tree, args.scene, seed, setting, check_realism(args.realism)) for seed in seeds for setting in setting_list]
+    trials = [Trial(args.tree, args.scene, seed, setting, check_realism(args.realism), args.arm_calibration) for seed in seeds for setting in setting_list]
     executor = make_executor(args.executor, args.workers, args.address)
     progress = Progress(len(trials))
     overall, interrupted = evaluate(trials, executor, progress.update)

@@ -39,6 +39,12 @@ def add_realism_argument(parser) -> None:
     parser.add_argument("--realism", default="ideal", metavar="PROFILE", help=REALISM_HELP)
 
 
+def add_arm_calibration_argument(parser) -> None:
+    parser.add_argument("--arm-calibration", metavar="FILE|auto",
+                        help="apply an arm calibration from `armbt calibrate-arm` (joint offsets, gravity sag); "
+                             "auto (sim): run the procedure on this seed's twin first, as a team would once")
+
+
 def check_realism(spec: str) -> str:
     """The profile named by ``--realism``, loaded once here so a bad name or file is a usage error before
     anything runs; returns ``spec`` unchanged (workers load it again)."""

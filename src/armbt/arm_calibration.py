@@ -1,0 +1,371 @@
+"""Arm calibration: the joints' encoder offsets and the gravity sag, fitted from what a real arm can observe.
+
+The real arm is never where forward kinematics says (seed Fig. 3: about 10 mm at the board's edges) for two
+reasons this module models and removes:
+
+* **encoder offsets** -- each servo reads its true angle plus a constant (a horn one tooth off, a worn
+  mount): ``q_true = q_encoder - offset``;
+* **gravity sag** -- links and gears bend under the arm's weight, behind the encoders. The seed (§IV)
+  compensates it by raising the IK target by ``eta r^2`` (``r`` the horizontal reach); we use the same
+  model: the gripper point sits ``eta r^2`` below ``fk(q_true)``.
+
+**Observations** (:func:`measure`): a flat magenta marker on top of the gripper (:mod:`armbt.vision.marker`),
+seen by the calibrated overhead camera at a set of arm poses spread over the board, beside the encoder
+angles at each. **Fit** (:func:`fit`): Gauss-Newton over the offsets of the joints that move the gripper
+point (waist, shoulder, elbow, wrist angle), ``eta`` and the marker's unknown position on the gripper, so
+the user need not place it precisely. **Use**: :class:`CalibratedArm` wraps any backend's Arm so that
+everything above it -- planner, skills, trace -- sees corrected angles (``fk`` of what it reports is where
+the gripper really is) and commands are corrected on the way down. The same file works on the twin and the
+real arm (``armbt run --arm-calibration FILE``). Wrist rotate's offset only turns the fingers about their
+own axis (it cannot move the gripper point), so it is not fitted here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .drivers.base import Arm, JointTrajectory
+from .errors import ArmbtError
+from .kinematics import approach_pitch, fk, fk_batch
+
+#: the joints whose offsets the fit estimates (indices into the model's joints)
+FITTED_JOINTS = (0, 1, 2, 3)
+
+
+@dataclass
+class ArmCalibration:
+    """Fitted corrections: ``offsets`` (rad per joint, ``q_true = q_encoder - offset``) and ``eta``
+    (1/m: the gripper point sits ``eta r^2`` below ``fk(q_true)``)."""
+
+    offsets: np.ndarray
+    eta: float = 0.0
+    marker_offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    residual_rms: float = float("nan")  # m, of the fit
+    poses: int = 0
+
+    def to_dict(self) -> dict:
+        return {"joint_offsets_deg": [round(math.degrees(float(v)), 4) for v in self.offsets],
+                "gravity_eta": round(float(self.eta), 6),
+                "marker_offset_mm": [round(1000 * float(v), 2) for v in self.marker_offset],
+                "fit_rms_mm": round(1000 * float(self.residual_rms), 3), "poses": int(self.poses)}
+
+    def save(self, path: "str | Path") -> None:
+        import yaml
+
+        text = ("# armbt arm calibration (armbt calibrate-arm): q_true = q_encoder - offset; the gripper point\n"
+                "# sits gravity_eta * r^2 below fk(q_true), r the horizontal reach in metres\n")
+        Path(path).write_text(text + yaml.safe_dump(self.to_dict(), sort_keys=False), encoding="utf-8")
+
+    @classmethod
+    def load(cls, path: "str | Path", n_joints: int) -> "ArmCalibration":
+        from .errors import read_yaml
+
+        data = read_yaml(path, "arm calibration")
+        if not isinstance(data, dict) or "joint_offsets_deg" not in data:
+            raise ArmbtError(f"{path}: an arm calibration has joint_offsets_deg and gravity_eta "
+                             "(write one with armbt calibrate-arm)")
+        offsets = data["joint_offsets_deg"]
+        if not isinstance(offsets, list) or len(offsets) != n_joints or not all(
+                isinstance(v, (int, float)) and math.isfinite(v) and abs(v) < 20 for v in offsets):
+            raise ArmbtError(f"{path}: joint_offsets_deg must be {n_joints} numbers of at most 20 deg")
+        eta = data.get("gravity_eta", 0.0)
+        if not isinstance(eta, (int, float)) or not 0.0 <= eta < 1.0:
+            raise ArmbtError(f"{path}: gravity_eta must be a number in [0, 1) (1/m), got {eta!r}")
+        return cls(offsets=np.radians(np.asarray(offsets, dtype=float)), eta=float(eta))
+
+
+# ---------------------------------------------------------------------------------------------
+# The model of the error, and its inverse
+# ---------------------------------------------------------------------------------------------
+def predicted_marker(model, q_encoder, offsets, eta, marker_offset) -> np.ndarray:
+    """(N, 3) world marker positions predicted for encoder angles (N, n) under the error model."""
+    T = fk_batch(model, np.asarray(q_encoder, dtype=float) - offsets)
+    p = np.einsum("nij,j->ni", T[:, :3, :3], marker_offset) + T[:, :3, 3]
+    r2 = T[:, 0, 3] ** 2 + T[:, 1, 3] ** 2
+    p[:, 2] -= eta * r2
+    return p
+
+
+def sag_correction(model, q, eta: float) -> np.ndarray:
+    """Joint changes ``dq`` (shoulder, elbow, wrist angle) that lower the gripper point by ``eta r^2`` and
+    keep its reach and approach pitch: ``fk(q + dq)`` is where a sagging arm commanded ``q`` really is."""
+    q = np.asarray(q, dtype=float)
+    dq = np.zeros_like(q)
+    if eta == 0.0:
+        return dq
+    T = fk(model, q)
+    r = math.hypot(T[0, 3], T[1, 3])
+    want = np.array([0.0, -eta * r * r, 0.0])  # d(reach), d(z), d(pitch)
+
+    def plane(qq):
+        Tq = fk(model, qq)
+        return np.array([math.hypot(Tq[0, 3], Tq[1, 3]), Tq[2, 3], approach_pitch(Tq)])
+
+    base, h = plane(q), 1e-5
+    J = np.zeros((3, 3))
+    for k, j in enumerate((1, 2, 3)):
+        qq = q.copy()
+        qq[j] += h
+        J[:, k] = (plane(qq) - base) / h
+    dq[[1, 2, 3]] = np.linalg.lstsq(J, want, rcond=None)[0]
+    return dq
+
+
+class CalibratedArm(Arm):
+    """An :class:`Arm` seen through an :class:`ArmCalibration`: reports the angles whose ``fk`` is where the
+    gripper really is, and commands the encoder angles that put it where the planner asked.
+
+    Every other call (gripper, torque, halt, moving) goes to the wrapped arm unchanged, which keeps its own
+    safety checks on the corrected commands it receives."""
+
+    def __init__(self, arm: Arm, calibration: ArmCalibration):
+        self.inner = arm
+        self.model = arm.model
+        self.calibration = calibration
+
+    def _to_model(self, q_encoder) -> np.ndarray:
+        q = np.asarray(q_encoder, dtype=float) - self.calibration.offsets
+        return q + sag_correction(self.model, q, self.calibration.eta)
+
+    def _to_encoder(self, q_model) -> np.ndarray:
+        q = np.asarray(q_model, dtype=float)
+        return q - sag_correction(self.model, q, self.calibration.eta) + self.calibration.offsets
+
+    def joint_positions(self) -> np.ndarray:
+        return self._to_model(self.inner.joint_positions())
+
+    def joint_velocities(self) -> np.ndarray:
+        return self.inner.joint_velocities()
+
+    def execute(self, trajectory: JointTrajectory) -> None:
+        positions = np.array([self._to_encoder(q) for q in trajectory.positions])
+        corrected = JointTrajectory(trajectory.times, positions)
+        if getattr(trajectory, "gripper", None) is not None:
+            corrected.gripper = trajectory.gripper
+        self.inner.execute(corrected)
+
+    def is_moving(self) -> bool:
+        return self.inner.is_moving()
+
+    def halt(self) -> None:
+        self.inner.halt()
+
+    def set_torque(self, enabled: bool) -> None:
+        self.inner.set_torque(enabled)
+
+    def open_gripper(self) -> None:
+        self.inner.open_gripper()
+
+    def close_gripper(self) -> None:
+        self.inner.close_gripper()
+
+    def gripper_opening(self) -> float:
+        return self.inner.gripper_opening()
+
+    def is_holding(self) -> bool:
+        return self.inner.is_holding()
+
+    def close(self) -> None:
+        self.inner.close()
+
+    def __getattr__(self, name):  # backend extensions (set_gripper_opening, ...) pass through
+        return getattr(self.inner, name)
+
+
+# ---------------------------------------------------------------------------------------------
+# Fitting
+# ---------------------------------------------------------------------------------------------
+#: prior widths: the marker is stuck on roughly where the procedure says (within about 10 mm), offsets are a
+#: few degrees at most -- these keep the fit well posed where the poses alone leave a direction weak
+MARKER_PRIOR = 0.010
+OFFSET_PRIOR = math.radians(5.0)
+
+
+def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> ArmCalibration:
+    """Levenberg-Marquardt fit of the offsets (:data:`FITTED_JOINTS`), ``eta`` and the marker's position on
+    the gripper to marker observations ``observed`` (N, 3) at encoder angles ``q_encoder`` (N, n), with weak
+    priors (:data:`MARKER_PRIOR`, :data:`OFFSET_PRIOR`); observations more than 4 sigma off the first fit
+    (a mis-detection) are dropped and the fit repeated."""
+    q_encoder = np.asarray(q_encoder, dtype=float)
+    observed = np.asarray(observed, dtype=float)
+    n = q_encoder.shape[1]
+    if len(observed) < 8:
+        raise ArmbtError(f"arm calibration needs at least 8 marker observations, got {len(observed)}")
+    guess = np.asarray(marker_guess, dtype=float)
+    m = len(FITTED_JOINTS)
+
+    def unpack(x):
+        offsets = np.zeros(n)
+        offsets[list(FITTED_JOINTS)] = x[:m]
+        return offsets, x[m], x[m + 1:]
+
+    def solve(keep):
+        def residual(x):
+            offsets, eta, marker = unpack(x)
+            r = (predicted_marker(model, q_encoder[keep], offsets, eta, marker) - observed[keep]).ravel()
+            prior = np.concatenate([x[:m] / OFFSET_PRIOR, (marker - guess) / MARKER_PRIOR]) * 1e-3
+            return np.concatenate([r, prior])
+
+        x = np.concatenate([np.zeros(m), [0.0], guess])
+        r = residual(x)
+        damping = 1e-3
+        for _ in range(iterations):
+            J = np.empty((len(r), len(x)))
+            for k in range(len(x)):
+                step = np.zeros(len(x))
+                step[k] = 1e-7
+                J[:, k] = (residual(x + step) - r) / 1e-7
+            A, g = J.T @ J, J.T @ r
+            dx = np.linalg.solve(A + damping * np.diag(np.diag(A) + 1e-12), -g)
+            r_new = residual(x + dx)
+            if r_new @ r_new < r @ r:
+                x, r, damping = x + dx, r_new, damping / 3
+                if np.max(np.abs(dx)) < 1e-10:
+                    break
+            else:
+                damping *= 5
+        return x
+
+    keep = np.ones(len(observed), dtype=bool)
+    x = solve(keep)
+    offsets, eta, marker = unpack(x)
+    errors = np.linalg.norm(predicted_marker(model, q_encoder, offsets, eta, marker) - observed, axis=1)
+    sigma = max(float(np.sqrt(np.mean(errors[keep] ** 2))), 0.0005)
+    if np.any(errors > 4 * sigma) and (errors <= 4 * sigma).sum() >= 8:
+        keep = errors <= 4 * sigma
+        x = solve(keep)
+        offsets, eta, marker = unpack(x)
+        errors = np.linalg.norm(predicted_marker(model, q_encoder, offsets, eta, marker) - observed, axis=1)
+    rms = float(np.sqrt(np.mean(errors[keep] ** 2)))
+    return ArmCalibration(offsets=offsets, eta=float(eta), marker_offset=marker, residual_rms=rms,
+                          poses=int(keep.sum()))
+
+
+# ---------------------------------------------------------------------------------------------
+# The procedure: poses, motion, observations
+# ---------------------------------------------------------------------------------------------
+#: calibration poses: gripper point (x, y, z) m and approach pitch (deg), spread over the reachable board:
+#: from near the base to the far edge (the waist's offset shows as a sideways error growing with reach, the
+#: marker's position as a constant one), both sides, in front of and beside the base, at three heights with
+#: the gripper level or pitched up (so the marker on its top faces the camera)
+def calibration_targets() -> list[tuple[tuple[float, float, float], float]]:
+    out = []
+    for x, y in ((-0.35, 0.05), (-0.3, 0.25), (-0.15, 0.4), (0.0, 0.45), (0.15, 0.4), (0.3, 0.25), (0.35, 0.05),
+                 (-0.2, 0.15), (0.0, 0.25), (0.2, 0.15), (-0.3, -0.1), (0.3, -0.1), (0.0, 0.33)):
+        for z, pitch in ((0.05, 0.0), (0.12, 30.0), (0.09, 15.0)):
+            out.append(((x, y, z), pitch))
+    for x, y in ((-0.2, 0.0), (0.2, 0.0), (0.0, 0.19), (-0.14, 0.14), (0.14, 0.14)):  # near: the arm is high
+        for z in (0.15, 0.2):
+            out.append(((x, y, z), 0.0))
+    return out
+
+
+APPROACH = math.radians(2.0)
+
+
+def measure(backend, extrinsics, *, settle: float = 0.4, speed: float = 1.0, progress=None):
+    """Move through :func:`calibration_targets`, observe the marker at each; returns (q_encoder, observed)
+    (unreachable or unseen poses are skipped). ``backend.arm`` must be the raw (uncalibrated) arm."""
+    from .kinematics import solve
+    from .planning.trajectory import move
+    from .vision.marker import MarkerNotFound, locate_marker
+
+    arm, clock, camera = backend.arm, backend.clock, backend.camera
+    qs, seen = [], []
+    targets = calibration_targets()
+    for k, (position, pitch) in enumerate(targets):
+        try:
+            q = solve(arm.model, position, [math.radians(pitch)])
+        except ArmbtError:
+            continue
+        # every pose is approached from the same side (from 2 deg below on every joint): the gear play is
+        # then taken up the same way each time and reads as part of the offset instead of as noise
+        before = q - APPROACH
+        try:  # a pose at the edge of a joint's range may be refused once the arm's own offset is added
+            for goal in (before, q):
+                arm.execute(move(arm.model, arm.joint_positions(), goal, speed=speed))
+                while arm.is_moving():
+                    clock.advance(0.05)
+        except ArmbtError:
+            continue
+        clock.advance(settle)
+        frame = camera.capture()
+        try:
+            observation = locate_marker(frame.rgb, frame.depth, frame.intrinsics, extrinsics)
+        except MarkerNotFound:
+            continue
+        finally:
+            if progress:
+                progress(k + 1, len(targets))
+        qs.append(arm.joint_positions())
+        seen.append(observation.position)
+    return np.array(qs), np.array(seen)
+
+
+def calibrate_arm(backend, *, marker_guess=None, progress=None) -> tuple[ArmCalibration, dict]:
+    """The whole procedure on an open backend: calibrate the camera from the tags, observe the marker at
+    every calibration pose, fit. Returns the calibration and a report (poses, robot seconds, the marker
+    error before and after: the nominal model's and the fitted model's RMS against the observations)."""
+    from .vision.calibration import calibrate
+
+    if backend.camera is None:
+        raise ArmbtError("arm calibration needs the camera (it locates the gripper marker)")
+    start = backend.clock.now()
+    frame = backend.camera.capture()
+    extrinsics = calibrate(frame.rgb, frame.intrinsics)
+    guess = np.asarray(MARKER_GUESS if marker_guess is None else marker_guess, dtype=float)
+    q, observed = measure(backend, extrinsics, progress=progress)
+    if len(observed) < 8:
+        raise ArmbtError(f"the camera saw the gripper marker at only {len(observed)} of "
+                         f"{len(calibration_targets())} poses (is it attached, magenta, on top of the gripper?)")
+    calibration = fit(backend.arm.model, q, observed, guess)
+    n = q.shape[1]
+    nominal = predicted_marker(backend.arm.model, q, np.zeros(n), 0.0, guess) - observed
+    fitted = predicted_marker(backend.arm.model, q, calibration.offsets, calibration.eta,
+                              calibration.marker_offset) - observed
+    report = {"poses": len(observed), "robot_seconds": backend.clock.now() - start,
+              "error_before_mm": _stats(nominal), "error_after_mm": _stats(fitted)}
+    return calibration, report
+
+
+#: where the procedure asks the user to stick the marker, in the gripper point's frame (m): on top of the
+#: gripper body, 40 mm behind the point between the fingertips (the sim attaches it exactly there)
+MARKER_GUESS = (0.0, -0.040, 0.030)
+
+
+def _stats(errors) -> dict:
+    d = 1000 * np.linalg.norm(errors, axis=1)
+    return {"mean": round(float(d.mean()), 2), "p95": round(float(np.percentile(d, 95)), 2),
+            "max": round(float(d.max()), 2)}
+
+
+def apply_arm_calibration(backend, spec, *, seed: int = 0, realism=None) -> None:
+    """Wrap ``backend.arm`` in a :class:`CalibratedArm`: ``spec`` is a calibration file, or ``auto`` (sim
+    only: run the procedure first on a twin of the same arm, see :func:`calibrate_sim_arm`)."""
+    if not spec:
+        return
+    if spec == "auto":
+        if backend.name != "sim":
+            raise ArmbtError("--arm-calibration auto runs the procedure in the twin; on the real arm run "
+                             "armbt calibrate-arm once and pass its file")
+        calibration = calibrate_sim_arm(seed, realism)
+    else:
+        calibration = ArmCalibration.load(spec, len(backend.arm.model.joint_names))
+    backend.arm = CalibratedArm(backend.arm, calibration)
+
+
+def calibrate_sim_arm(seed: int, realism) -> ArmCalibration:
+    """The procedure in a fresh twin with the run's arm (same seed and profile: the same joint errors and
+    camera), for ``--arm-calibration auto``: what a team does once before its runs."""
+    from .drivers.sim import open_sim
+
+    backend = open_sim(None, seed, realism=realism)
+    try:
+        backend.world.attach_marker()
+        return calibrate_arm(backend)[0]
+    finally:
+        backend.close()

@@ -1,0 +1,75 @@
+"""``armbt calibrate-arm``: fit the arm's joint offsets and gravity sag from the camera, write them to a file
+that ``armbt run --arm-calibration FILE`` (and eval, sweep) apply on the twin or the real arm."""
+
+from __future__ import annotations
+
+import math
+import sys
+
+from ..errors import UsageError
+from .tree_cmd import add_realism_argument, check_realism
+
+STEPS = """\
+The procedure (the same on the twin and the real arm; README "From twin to real arm"):
+  1. print a 24 mm magenta square (RGB 230, 40, 200) and stick it flat on top of the gripper body,
+     about 40 mm behind the fingertips (armbt.arm_calibration.MARKER_GUESS; within 10 mm is enough);
+  2. clear the board of blocks, keep the four tags visible;
+  3. run this command: the arm visits 49 poses over the board (about 40 s), the camera locates the
+     marker at each, and the fit writes the offsets and the sag coefficient to --out;
+  4. remove the marker; pass --arm-calibration FILE to armbt run / eval / sweep."""
+
+
+def register(sub) -> None:
+    p = sub.add_parser("calibrate-arm", help="fit joint offsets and gravity sag from the camera (writes a file)",
+                       description="Estimate the arm's encoder offsets and the seed's gravity coefficient "
+                                   "eta from a magenta marker on the gripper seen by the calibrated camera at "
+                                   "a set of poses, and write them for --arm-calibration.",
+                       epilog=STEPS, formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
+    p.add_argument("--out", required=True, metavar="FILE.yaml", help="where to write the arm calibration")
+    p.add_argument("--backend", choices=("sim", "rx200"), default="sim", help="the twin (default) or the real arm")
+    p.add_argument("--port", help="rx200: the serial port")
+    p.add_argument("--calibration", metavar="FILE", help="rx200: servo calibration YAML (default: the shipped one)")
+    p.add_argument("--camera", metavar="SPEC", help="rx200: camera spec (default realsense)")
+    p.add_argument("--seed", type=int, default=0, help="sim: the seed (it draws the twin's arm errors)")
+    add_realism_argument(p)
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..arm_calibration import calibrate_arm
+    from ..drivers import open_backend
+
+    if args.backend == "sim":
+        backend = open_backend("sim", scene=None, seed=args.seed, realism=check_realism(args.realism))
+        backend.world.attach_marker()  # step 1 of the procedure, done for the user
+    else:
+        if not args.port:
+            raise UsageError("the rx200 backend needs --port")
+        from ..drivers.cameras import attach_camera
+
+        backend = open_backend("rx200", port=args.port, calibration=args.calibration)
+        attach_camera(backend, args.camera)
+        print(STEPS, file=sys.stderr)
+        input("Marker on the gripper, board clear? Press Enter to start (Ctrl-C to stop) ")
+    try:
+        def progress(k, n):
+            print(f"\r  pose {k}/{n}", end="", file=sys.stderr, flush=True)
+
+        calibration, report = calibrate_arm(backend, progress=progress)
+        print(file=sys.stderr)
+        calibration.save(args.out)
+        names = backend.arm.model.joint_names
+        print(f"{report['poses']} poses in {report['robot_seconds']:.1f} robot s; written to {args.out}")
+        for name, value in zip(names, calibration.offsets):
+            print(f"  {name:<13} offset {math.degrees(value):+.3f} deg")
+        print(f"  gravity eta   {calibration.eta:.4f} /m ({1000 * calibration.eta * 0.45 ** 2:.1f} mm at 450 mm reach)")
+        b, a = report["error_before_mm"], report["error_after_mm"]
+        print(f"marker error against the model: before mean {b['mean']:.1f} / p95 {b['p95']:.1f} mm, "
+              f"after mean {a['mean']:.1f} / p95 {a['p95']:.1f} mm")
+        errors = getattr(getattr(backend.arm, "errors", None), "offsets", None)
+        if errors is not None:  # the twin knows the truth: say how close the fit came
+            diff = [math.degrees(calibration.offsets[j] - errors[j]) for j in range(4)]
+            print("twin truth: fitted - true offset (deg): " + ", ".join(f"{names[j]} {d:+.3f}" for j, d in enumerate(diff)))
+    finally:
+        backend.close()
+    return 0
