@@ -36,3 +36,4 @@ root:
                         - failure: {reason: grasp failed - re-detected}
             - plan_slot: {for: $target, layout: {stack: {at: [[0.14, -0.11]]}}, into: slot}
             - place: {at: $slot, strategy: $strategy}
+    - goal_met: {layout: {stack: {at: [[0.14, -0.11]]}}}   # the goal as the camera sees it: never SUCCESS with it unmet

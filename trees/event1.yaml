@@ -29,3 +29,4 @@ root:
                           into: slot}
             - place: {at: $slot, strategy: $strategy}
             - detect: {}
+    - goal_met: {layout: {by_size: {}}}   # the goal as the camera sees it: never SUCCESS with it unmet

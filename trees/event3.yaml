@@ -47,3 +47,4 @@ root:
                         - failure: {reason: grasp failed - re-detected}
             - plan_slot: {for: $target, layout: {rainbow_lines: {}}, into: slot}
             - place: {at: $slot, strategy: $strategy}
+    - goal_met: {layout: {rainbow_lines: {}}}   # the goal as the camera sees it: never SUCCESS with it unmet

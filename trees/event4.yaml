@@ -46,3 +46,4 @@ root:
                         - failure: {reason: grasp failed - re-detected}
             - plan_slot: {for: $target, layout: {rainbow_stacks: {}}, into: slot}
             - place: {at: $slot, strategy: $strategy}
+    - goal_met: {layout: {rainbow_stacks: {}}}   # the goal as the camera sees it: never SUCCESS with it unmet

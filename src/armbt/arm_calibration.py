@@ -132,8 +132,13 @@ class CalibratedArm(Arm):
         return q + sag_correction(self.model, q, self.calibration.eta)
 
     def _to_encoder(self, q_model) -> np.ndarray:
-        q = np.asarray(q_model, dtype=float)
-        return q - sag_correction(self.model, q, self.calibration.eta) + self.calibration.offsets
+        # the inverse of _to_model, by fixed-point iteration (the sag correction changes slowly with q)
+        q_model = np.asarray(q_model, dtype=float)
+        offsets, eta = self.calibration.offsets, self.calibration.eta
+        q = q_model.copy()
+        for _ in range(4 if eta else 1):
+            q = q_model - sag_correction(self.model, q, eta)
+        return q + offsets
 
     def joint_positions(self) -> np.ndarray:
         return self._to_model(self.inner.joint_positions())

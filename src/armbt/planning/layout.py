@@ -697,7 +697,30 @@ def in_place(blocks: Sequence, i: int, layout) -> bool:
     else:
         raise ArmbtError(f"misplaced: layout {kind!r} does not say where a block belongs (use by_size, "
                          "rainbow_stacks, stack, stack_on_tags or rainbow_lines)")
-    return b.level is not None and any(float(np.hypot(*(b.xy - np.asarray(xy)))) <= PLACED_TOLERANCE for xy in spots)
+    # a stacked block is in place only if it stands, by the same rule the scorer builds stacks with
+    # (stack_parents), on a column whose bottom block rests on the board at a spot: a layer that slid off its
+    # support is misplaced even when it is still near the spot
+    # A camera sees only a stack's top: when the blocks under a raised block are not in the list, it must
+    # itself be within the scorer's stacking tolerance of the spot (the strictest any layer below allows)
+    bl = as_blocks(blocks)
+    root = column_root(bl, i)
+    if root is None and b.level and stack_parents(bl)[i] is None:
+        return any(float(np.hypot(*(b.xy - np.asarray(xy)))) <= STACK_XY_TOL for xy in spots)
+    if root is None:
+        return False
+    return any(float(np.hypot(*(bl[root].xy - np.asarray(xy)))) <= PLACED_TOLERANCE for xy in spots)
+
+
+def column_root(blocks: Sequence, i: int) -> int | None:
+    """The bottom block of the column block ``i`` stands in (``i`` itself on the board), or None when the
+    column is broken somewhere: a block neither on the board nor standing on another (:func:`stack_parents`)."""
+    bl = as_blocks(blocks)
+    parents = stack_parents(bl)
+    seen = set()
+    while parents[i] is not None and i not in seen:
+        seen.add(i)
+        i = parents[i]
+    return i if abs(bl[i].bottom) <= STACK_Z_TOL or (parents[i] is None and bl[i].level == 0) else None
 
 
 def unstack_targets(blocks: Sequence, where: Mapping | None = None) -> list[Block]:

@@ -152,3 +152,42 @@ class BlocksRemaining(Skill):
         self.feedback_message = f"{len(found)} match"
         # a condition answering "no" is not a failure of the run: no reason is recorded
         return Status.SUCCESS if len(found) >= self.params["count"] else Status.FAILURE
+
+
+@skill("goal_met")
+class GoalMet(Skill):
+    """The last word of an event tree: SUCCESS only if the goal layout holds *as the camera sees it*.
+
+    FAILURE, with the reason, when a block in ``from`` is not where ``layout`` puts it (the same
+    :func:`~armbt.planning.layout.in_place` rule the ``misplaced`` filter and the scorer's stacks use), when
+    fewer than ``min_blocks`` blocks are seen at all, or when the last detection reported foreground it could
+    not explain as blocks or distractors (a camera or calibration fault must not read as "all done").
+    """
+
+    params = [
+        FROM,
+        Param("layout", "dict", doc="the goal layout, as for plan_slot (e.g. {by_size: {}})"),
+        Param("min_blocks", "int", default=1, range=(0, None), doc="fewer blocks seen than this: not met"),
+        Param("unexplained", "any", default=Ref("unexplained_foreground"),
+              doc="foreground the last detect could not explain (default: $unexplained_foreground, written by detect)"),
+    ]
+
+    def update(self) -> Status:
+        blocks = _blocks(self.params["from"])
+        unexplained = self.params["unexplained"] or []
+        if unexplained:
+            return self.fail(f"goal not checked: the camera sees {len(unexplained)} foreground region(s) it cannot "
+                             "explain as blocks (check the camera calibration and lighting)")
+        cubes = [i for i, b in enumerate(layout.as_blocks(blocks)) if b.kind == "block"]
+        if len(cubes) < self.params["min_blocks"]:
+            return self.fail(f"goal not met: {len(cubes)} blocks seen, expected at least {self.params['min_blocks']}")
+        try:
+            wrong = [layout.as_blocks(blocks)[i] for i in cubes if not layout.in_place(blocks, i, self.params["layout"])]
+        except ArmbtError as error:
+            return self.fail(str(error))
+        if wrong:
+            names = ", ".join(f"{b.size} {b.colour} at ({1000 * b.position[0]:.0f}, {1000 * b.position[1]:.0f}) mm"
+                              for b in wrong[:3])
+            return self.fail(f"goal not met: {len(wrong)} of {len(cubes)} blocks not in place ({names})")
+        self.feedback_message = f"{len(cubes)} blocks in place"
+        return Status.SUCCESS

@@ -97,6 +97,8 @@ class Detect(_Looking):
         PARK,
         Param("into", "key", writes=True, default="blocks", doc="blackboard key for the block list"),
         Param("distractors_into", "key", writes=True, default="distractors", doc="blackboard key for distractors"),
+        Param("unexplained_into", "key", writes=True, default="unexplained_foreground",
+              doc="blackboard key for foreground the detector could not explain as blocks or distractors"),
     ]
 
     def look(self, frame) -> Status:
@@ -111,6 +113,7 @@ class Detect(_Looking):
         blocks = [dict(b.to_json(), confidence=round(float(b.confidence), 3)) for b in found.blocks]
         self.blackboard[self.params["into"]] = blocks
         self.blackboard[self.params["distractors_into"]] = [d.to_json() for d in found.distractors]
+        self.blackboard[self.params["unexplained_into"]] = list(getattr(found, "unexplained", None) or [])
         self.feedback_message = f"{len(blocks)} blocks"
         self._trace(frame, extrinsics, found.blocks)
         return Status.SUCCESS

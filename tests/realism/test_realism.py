@@ -1,0 +1,175 @@
+"""Realism profiles, the twin's joint errors, arm calibration, and the goal check that keeps a tree honest."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from armbt.arm_calibration import ArmCalibration, CalibratedArm, fit, predicted_marker, sag_correction
+from armbt.drivers.sim.realism import HARSH, TYPICAL, get_profile, load_profile
+from armbt.errors import ArmbtError
+from armbt.evaluation import aggregate
+from armbt.kinematics import fk
+from armbt.model import ArmModel
+from armbt.planning import layout
+
+
+# -- profiles ----------------------------------------------------------------------------------
+def test_profile_file_errors_name_file_line_and_the_key(tmp_path):
+    bad = tmp_path / "p.yaml"
+    bad.write_text("joints:\n  offset_deg: 1.0\n  sag: 8\n")
+    with pytest.raises(ArmbtError, match=r"p\.yaml:3:3: unknown 'joints' key 'sag' \(did you mean 'sag_mm'\?\)"):
+        load_profile(bad)
+    bad.write_text("camera:\n  depth_noise_mm: -3\n")
+    with pytest.raises(ArmbtError, match=r"p\.yaml:2:19: .*cannot be negative"):
+        load_profile(bad)
+    bad.write_text("lens:\n  fx: 1\n")
+    with pytest.raises(ArmbtError, match=r"p\.yaml:1:1: unknown realism section 'lens'"):
+        load_profile(bad)
+    with pytest.raises(ArmbtError, match="unknown realism profile 'typcal'"):
+        get_profile("typcal")
+
+
+def test_a_file_profile_keeps_what_it_sets_and_zero_elsewhere(tmp_path):
+    f = tmp_path / "p.yaml"
+    f.write_text("joints: {offset_deg: 1.5}\ncamera: {intrinsics_error: 0.01}\n")
+    prof = load_profile(f)
+    assert prof.joints.offset_deg == 1.5 and prof.joints.sag_mm == 0.0
+    assert prof.camera.intrinsics_error == 0.01 and not prof.is_ideal
+    assert get_profile("ideal").is_ideal
+
+
+def test_harsh_is_about_twice_typical():
+    for section in ("joints", "camera", "blocks"):
+        for key, value in TYPICAL.as_dict()[section].items():
+            assert HARSH.as_dict()[section][key] == pytest.approx(2 * value), (section, key)
+
+
+def test_draws_come_from_the_seed():
+    a, b, c = TYPICAL.draw(7, 5), TYPICAL.draw(7, 5), TYPICAL.draw(8, 5)
+    assert np.array_equal(a.joint_offsets, b.joint_offsets) and np.array_equal(a.focal_scale, b.focal_scale)
+    assert not np.array_equal(a.joint_offsets, c.joint_offsets)
+    assert np.all(np.abs(np.degrees(a.joint_offsets)) <= TYPICAL.joints.offset_deg)
+    assert np.all(np.abs(a.focal_scale - 1) <= TYPICAL.camera.intrinsics_error)
+
+
+# -- arm calibration (pure functions) --------------------------------------------------------
+MODEL = ArmModel.rx200()
+
+
+def _poses(n=30, seed=0):
+    rng = np.random.default_rng(seed)
+    lo, hi = MODEL.joint_limits[:, 0] * 0.5, MODEL.joint_limits[:, 1] * 0.5
+    return rng.uniform(lo, hi, size=(n, 5))
+
+
+def test_fit_recovers_offsets_eta_and_marker_from_noisy_observations():
+    offsets = np.radians([0.8, -0.6, 0.9, -1.1, 0.0])
+    marker = np.array([0.002, -0.038, 0.031])
+    q = _poses()
+    rng = np.random.default_rng(1)
+    seen = predicted_marker(MODEL, q, offsets, 0.03, marker) + rng.normal(0, 0.0002, (len(q), 3))
+    cal = fit(MODEL, q, seen, (0.0, -0.040, 0.030))
+    assert np.max(np.abs(np.degrees(cal.offsets[:4] - offsets[:4]))) < 0.1
+    assert cal.eta == pytest.approx(0.03, abs=0.003)
+    assert np.linalg.norm(cal.marker_offset - marker) < 0.0005
+    assert cal.residual_rms < 0.0004
+
+
+def test_fit_drops_a_mis_detection():
+    q = _poses()
+    seen = predicted_marker(MODEL, q, np.zeros(5), 0.0, np.array([0.0, -0.04, 0.03]))
+    seen[3] += [0.03, 0.0, 0.0]  # one observation 30 mm off: a reflection taken for the marker
+    cal = fit(MODEL, q, seen, (0.0, -0.040, 0.030))
+    assert cal.poses == len(q) - 1
+    assert np.max(np.abs(np.degrees(cal.offsets))) < 0.01
+
+
+def test_sag_correction_lowers_the_gripper_by_eta_r_squared_keeping_reach_and_pitch():
+    from armbt.kinematics import approach_pitch
+
+    q = np.array([0.3, 0.9, 0.7, -0.4, 0.0])
+    dq = sag_correction(MODEL, q, 0.05)
+    T0, T1 = fk(MODEL, q), fk(MODEL, q + dq)
+    r = math.hypot(T0[0, 3], T0[1, 3])
+    assert T1[2, 3] - T0[2, 3] == pytest.approx(-0.05 * r * r, abs=1e-4)
+    assert math.hypot(T1[0, 3], T1[1, 3]) == pytest.approx(r, abs=5e-4)  # first order: 0.3 mm at 13 mm
+    assert approach_pitch(T1) == pytest.approx(approach_pitch(T0), abs=1e-4)
+
+
+class _Recorder:
+    def __init__(self, model):
+        self.model, self.q, self.sent = model, np.zeros(5), None
+
+    def joint_positions(self):
+        return self.q
+
+    def execute(self, trajectory):
+        self.sent = trajectory
+
+
+def test_calibrated_arm_reports_and_commands_through_the_calibration():
+    from armbt.drivers.base import JointTrajectory
+
+    inner = _Recorder(MODEL)
+    cal = ArmCalibration(offsets=np.radians([1.0, -0.5, 0.5, 0.2, 0.0]), eta=0.02)
+    arm = CalibratedArm(inner, cal)
+    inner.q = np.array([0.2, 0.5, 0.6, -0.3, 0.1])
+    seen = arm.joint_positions()
+    arm.execute(JointTrajectory([0.0], [seen]))
+    assert np.allclose(inner.sent.positions[0], inner.q, atol=2e-5)  # commanding what it reports: no motion
+    true_q = inner.q - cal.offsets  # the error model: where the gripper really is
+    really = fk(MODEL, true_q)[:3, 3] - [0, 0, cal.eta * (fk(MODEL, true_q)[0, 3] ** 2 + fk(MODEL, true_q)[1, 3] ** 2)]
+    assert np.linalg.norm(fk(MODEL, seen)[:3, 3] - really) < 2e-4  # first-order sag model: 0.2 mm
+
+
+def test_calibration_file_round_trip_and_bad_file(tmp_path):
+    cal = ArmCalibration(offsets=np.radians([1.0, -0.5, 0.5, 0.2, 0.0]), eta=0.02)
+    path = tmp_path / "arm.yaml"
+    cal.save(path)
+    back = ArmCalibration.load(path, 5)
+    assert np.allclose(back.offsets, cal.offsets, atol=1e-6) and back.eta == pytest.approx(0.02)
+    path.write_text("joint_offsets_deg: [1, 2]\n")
+    with pytest.raises(ArmbtError, match="5 numbers"):
+        ArmCalibration.load(path, 5)
+
+
+# -- one definition of "in place" for trees and the scorer ------------------------------------
+def _block(x, y, z_top, edge=0.038, colour="red", level=0):
+    return {"colour": colour, "size": "large" if edge > 0.03 else "small", "position": [x, y, z_top],
+            "yaw": 0.0, "level": level}
+
+
+def test_a_layer_that_slid_off_its_support_is_misplaced_like_the_scorer_says():
+    from armbt.scoring import score
+
+    spot = layout.DEFAULT_STACKS["large"][0] if isinstance(layout.DEFAULT_STACKS["large"][0], (list, tuple)) \
+        else layout.DEFAULT_STACKS["large"]
+    x, y = float(spot[0]), float(spot[1])
+    blocks = [_block(x, y, 0.038), _block(x + 0.0192, y, 0.076, colour="orange", level=1)]
+    # 19.2 mm off: within the old 20 mm spot tolerance, beyond the scorer's stacking tolerance
+    assert layout.in_place(blocks, 0, {"rainbow_stacks": {}})
+    assert not layout.in_place(blocks, 1, {"rainbow_stacks": {}})
+    result = score("event4", blocks, blocks)
+    assert [e.points for e in result.breakdown][1] == 0
+    blocks[1]["position"][0] = x + 0.005
+    assert layout.in_place(blocks, 1, {"rainbow_stacks": {}})
+
+
+def test_a_stack_top_seen_alone_must_be_over_the_spot():
+    x, y = (float(v) for v in np.ravel(layout.DEFAULT_STACKS["large"])[:2])
+    near = [_block(x + 0.010, y, 0.114, colour="yellow", level=2)]  # the blocks below are hidden from the camera
+    far = [_block(x + 0.018, y, 0.114, colour="yellow", level=2)]
+    assert layout.in_place(near, 0, {"rainbow_stacks": {}})
+    assert not layout.in_place(far, 0, {"rainbow_stacks": {}})
+
+
+# -- no silent success -------------------------------------------------------------------------
+def test_eval_counts_false_successes():
+    base = {"robot_seconds": 1.0, "wall_seconds": 1.0, "failures": [], "score": 0, "max_score": 90, "seed": 0}
+    results = [dict(base, status="SUCCESS", success=False, goal_met=False),
+               dict(base, status="SUCCESS", success=True, goal_met=True, score=90),
+               dict(base, status="FAILURE", success=False, goal_met=False)]
+    assert aggregate(results)["false_successes"] == 1
