@@ -6,13 +6,15 @@ reasons this module models and removes:
 * **encoder offsets** -- each servo reads its true angle plus a constant (a horn one tooth off, a worn
   mount): ``q_true = q_encoder - offset``;
 * **gravity sag** -- links and gears bend under the arm's weight, behind the encoders. The seed (§IV)
-  compensates it by raising the IK target by ``eta r^2`` (``r`` the horizontal reach); we use the same
-  model: the gripper point sits ``eta r^2`` below ``fk(q_true)``.
+  compensates it by raising the IK target by ``eta r^2`` (``r`` the horizontal reach); that depends on the
+  reach alone, so a vertical grasp and a level one get the same correction. We model the cause instead:
+  each pitch joint droops by one compliance times the torque it holds against gravity
+  (:func:`holding_torques`, from the model's link masses), which is pose-dependent the way the sag is.
 
 **Observations** (:func:`measure`): a flat magenta marker on top of the gripper (:mod:`armbt.vision.marker`),
 seen by the calibrated overhead camera at a set of arm poses spread over the board, beside the encoder
 angles at each. **Fit** (:func:`fit`): Gauss-Newton over the offsets of the joints that move the gripper
-point (waist, shoulder, elbow, wrist angle), ``eta`` and the marker's unknown position on the gripper, so
+point (waist, shoulder, elbow, wrist angle), the compliance and the marker's unknown position on the gripper, so
 the user need not place it precisely. **Use**: :class:`CalibratedArm` wraps any backend's Arm so that
 everything above it -- planner, skills, trace -- sees corrected angles (``fk`` of what it reports is where
 the gripper really is) and commands are corrected on the way down. The same file works on the twin and the
@@ -38,26 +40,26 @@ FITTED_JOINTS = (0, 1, 2, 3)
 
 @dataclass
 class ArmCalibration:
-    """Fitted corrections: ``offsets`` (rad per joint, ``q_true = q_encoder - offset``) and ``eta``
-    (1/m: the gripper point sits ``eta r^2`` below ``fk(q_true)``)."""
+    """Fitted corrections: ``offsets`` (rad per joint, ``q_true = q_encoder - offset``) and ``compliance``
+    (rad per N m: each pitch joint droops by compliance x the torque it holds against gravity)."""
 
     offsets: np.ndarray
-    eta: float = 0.0
+    compliance: float = 0.0
     marker_offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
     residual_rms: float = float("nan")  # m, of the fit
     poses: int = 0
 
     def to_dict(self) -> dict:
         return {"joint_offsets_deg": [round(math.degrees(float(v)), 4) for v in self.offsets],
-                "gravity_eta": round(float(self.eta), 6),
+                "compliance_rad_per_nm": round(float(self.compliance), 6),
                 "marker_offset_mm": [round(1000 * float(v), 2) for v in self.marker_offset],
                 "fit_rms_mm": round(1000 * float(self.residual_rms), 3), "poses": int(self.poses)}
 
     def save(self, path: "str | Path") -> None:
         import yaml
 
-        text = ("# armbt arm calibration (armbt calibrate-arm): q_true = q_encoder - offset; the gripper point\n"
-                "# sits gravity_eta * r^2 below fk(q_true), r the horizontal reach in metres\n")
+        text = ("# armbt arm calibration (armbt calibrate-arm): q_true = q_encoder - offset, and each pitch joint\n"
+                "# droops by compliance x the torque it holds against gravity (link masses of the arm model)\n")
         Path(path).write_text(text + yaml.safe_dump(self.to_dict(), sort_keys=False), encoding="utf-8")
 
     @classmethod
@@ -66,53 +68,74 @@ class ArmCalibration:
 
         data = read_yaml(path, "arm calibration")
         if not isinstance(data, dict) or "joint_offsets_deg" not in data:
-            raise ArmbtError(f"{path}: an arm calibration has joint_offsets_deg and gravity_eta "
+            raise ArmbtError(f"{path}: an arm calibration has joint_offsets_deg and compliance_rad_per_nm "
                              "(write one with armbt calibrate-arm)")
         offsets = data["joint_offsets_deg"]
         if not isinstance(offsets, list) or len(offsets) != n_joints or not all(
                 isinstance(v, (int, float)) and math.isfinite(v) and abs(v) < 20 for v in offsets):
             raise ArmbtError(f"{path}: joint_offsets_deg must be {n_joints} numbers of at most 20 deg")
-        eta = data.get("gravity_eta", 0.0)
-        if not isinstance(eta, (int, float)) or not 0.0 <= eta < 1.0:
-            raise ArmbtError(f"{path}: gravity_eta must be a number in [0, 1) (1/m), got {eta!r}")
-        return cls(offsets=np.radians(np.asarray(offsets, dtype=float)), eta=float(eta))
+        compliance = data.get("compliance_rad_per_nm", 0.0)
+        if isinstance(compliance, bool) or not isinstance(compliance, (int, float)) or not 0.0 <= compliance < 0.5:
+            raise ArmbtError(f"{path}: compliance_rad_per_nm must be a number in [0, 0.5), got {compliance!r}")
+        return cls(offsets=np.radians(np.asarray(offsets, dtype=float)), compliance=float(compliance))
 
 
 # ---------------------------------------------------------------------------------------------
 # The model of the error, and its inverse
 # ---------------------------------------------------------------------------------------------
-def predicted_marker(model, q_encoder, offsets, eta, marker_offset) -> np.ndarray:
-    """(N, 3) world marker positions predicted for encoder angles (N, n) under the error model."""
-    T = fk_batch(model, np.asarray(q_encoder, dtype=float) - offsets)
-    p = np.einsum("nij,j->ni", T[:, :3, :3], marker_offset) + T[:, :3, 3]
-    r2 = T[:, 0, 3] ** 2 + T[:, 1, 3] ** 2
-    p[:, 2] -= eta * r2
-    return p
+GRAVITY = 9.81
+#: the pitch joints a gravity load bends (shoulder, elbow, wrist angle); waist and wrist rotate carry none
+PITCH_JOINTS = (1, 2, 3)
 
 
-def sag_correction(model, q, eta: float) -> np.ndarray:
-    """Joint changes ``dq`` (shoulder, elbow, wrist angle) that lower the gripper point by ``eta r^2`` and
-    keep its reach and approach pitch: ``fk(q + dq)`` is where a sagging arm commanded ``q`` really is."""
-    q = np.asarray(q, dtype=float)
-    dq = np.zeros_like(q)
-    if eta == 0.0:
-        return dq
-    T = fk(model, q)
-    r = math.hypot(T[0, 3], T[1, 3])
-    want = np.array([0.0, -eta * r * r, 0.0])  # d(reach), d(z), d(pitch)
+def holding_torques(model, q) -> np.ndarray:
+    """The torque (N m) each joint's servo holds against gravity at ``q``, from the model's link masses as
+    point masses halfway along each link (upper arm, forearm, wrist, gripper) -- a real arm's calibration
+    cannot know more, and the compliance fit absorbs the rest."""
+    from .planning.recipes import arm_points
 
-    def plane(qq):
-        Tq = fk(model, qq)
-        return np.array([math.hypot(Tq[0, 3], Tq[1, 3]), Tq[2, 3], approach_pitch(Tq)])
+    pts = arm_points(model, q)
+    masses = model.link_masses or {}
+    grip, approach = pts["gripper"], pts["R"][:, 1]
+    loads = [  # (mass, centre) from the shoulder out: joint j carries loads j-1 onwards
+        (masses.get("upper_arm", 0.0), 0.5 * (pts["shoulder"] + pts["elbow"])),
+        (masses.get("forearm", 0.0), 0.5 * (pts["elbow"] + pts["wrist"])),
+        (masses.get("wrist", 0.0), pts["wrist"] + 0.0325 * approach),
+        (masses.get("gripper", 0.0), grip - 0.05 * approach),
+    ]
+    axes = {1: pts["shoulder"], 2: pts["elbow"], 3: pts["wrist"]}
+    # the pitch axes are horizontal, perpendicular to the arm's plane: along the waist-turned x axis
+    c, s_ = math.cos(q[0]), math.sin(q[0])
+    tau = np.zeros(len(q))
+    for j, origin in axes.items():
+        axis = np.sign(model.S[0, j]) * np.array([c, s_, 0.0])
+        for k, (m, centre) in enumerate(loads):
+            if m == 0.0 or k < j - 1:  # load k is moved by joint j only if it is distal to it
+                continue
+            lever = centre - origin
+            tau[j] -= float(np.cross(lever, [0.0, 0.0, -m * GRAVITY]) @ axis)
+    return tau
 
-    base, h = plane(q), 1e-5
-    J = np.zeros((3, 3))
-    for k, j in enumerate((1, 2, 3)):
-        qq = q.copy()
-        qq[j] += h
-        J[:, k] = (plane(qq) - base) / h
-    dq[[1, 2, 3]] = np.linalg.lstsq(J, want, rcond=None)[0]
-    return dq
+
+def sag(model, q, compliance: float) -> np.ndarray:
+    """How far each joint's output droops below its motor at ``q`` (rad): ``-compliance x holding torque``."""
+    if compliance == 0.0:
+        return np.zeros(len(q))
+    return -compliance * holding_torques(model, np.asarray(q, dtype=float))
+
+
+def predicted_marker(model, q_encoder, offsets, compliance, marker_offset, torques=None) -> np.ndarray:
+    """(N, 3) world marker positions predicted for encoder angles (N, n) under the error model.
+
+    ``torques`` (N, n): the holding torques at each pose, if already known -- the fit evaluates them once at
+    the measured angles (an offset of a degree changes them by about 2 %, the sag by a hundredth of that)."""
+    q = np.asarray(q_encoder, dtype=float) - offsets
+    if compliance:
+        if torques is None:
+            torques = np.array([holding_torques(model, qi) for qi in q])
+        q = q - compliance * np.asarray(torques)
+    T = fk_batch(model, q)
+    return np.einsum("nij,j->ni", T[:, :3, :3], marker_offset) + T[:, :3, 3]
 
 
 class CalibratedArm(Arm):
@@ -129,16 +152,16 @@ class CalibratedArm(Arm):
 
     def _to_model(self, q_encoder) -> np.ndarray:
         q = np.asarray(q_encoder, dtype=float) - self.calibration.offsets
-        return q + sag_correction(self.model, q, self.calibration.eta)
+        return q + sag(self.model, q, self.calibration.compliance)
 
     def _to_encoder(self, q_model) -> np.ndarray:
-        # the inverse of _to_model, by fixed-point iteration (the sag correction changes slowly with q)
+        # the inverse of _to_model, by fixed-point iteration (the sag changes slowly with q)
         q_model = np.asarray(q_model, dtype=float)
-        offsets, eta = self.calibration.offsets, self.calibration.eta
+        compliance = self.calibration.compliance
         q = q_model.copy()
-        for _ in range(4 if eta else 1):
-            q = q_model - sag_correction(self.model, q, eta)
-        return q + offsets
+        for _ in range(3 if compliance else 0):
+            q = q_model - sag(self.model, q, compliance)
+        return q + self.calibration.offsets
 
     def joint_positions(self) -> np.ndarray:
         return self._to_model(self.inner.joint_positions())
@@ -191,7 +214,7 @@ OFFSET_PRIOR = math.radians(5.0)
 
 
 def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> ArmCalibration:
-    """Levenberg-Marquardt fit of the offsets (:data:`FITTED_JOINTS`), ``eta`` and the marker's position on
+    """Levenberg-Marquardt fit of the offsets (:data:`FITTED_JOINTS`), the compliance and the marker's position on
     the gripper to marker observations ``observed`` (N, 3) at encoder angles ``q_encoder`` (N, n), with weak
     priors (:data:`MARKER_PRIOR`, :data:`OFFSET_PRIOR`); observations more than 4 sigma off the first fit
     (a mis-detection) are dropped and the fit repeated."""
@@ -202,6 +225,7 @@ def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> Ar
         raise ArmbtError(f"arm calibration needs at least 8 marker observations, got {len(observed)}")
     guess = np.asarray(marker_guess, dtype=float)
     m = len(FITTED_JOINTS)
+    torques = np.array([holding_torques(model, qi) for qi in q_encoder])
 
     def unpack(x):
         offsets = np.zeros(n)
@@ -210,8 +234,8 @@ def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> Ar
 
     def solve(keep):
         def residual(x):
-            offsets, eta, marker = unpack(x)
-            r = (predicted_marker(model, q_encoder[keep], offsets, eta, marker) - observed[keep]).ravel()
+            offsets, compliance, marker = unpack(x)
+            r = (predicted_marker(model, q_encoder[keep], offsets, compliance, marker, torques[keep]) - observed[keep]).ravel()
             prior = np.concatenate([x[:m] / OFFSET_PRIOR, (marker - guess) / MARKER_PRIOR]) * 1e-3
             return np.concatenate([r, prior])
 
@@ -237,16 +261,16 @@ def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> Ar
 
     keep = np.ones(len(observed), dtype=bool)
     x = solve(keep)
-    offsets, eta, marker = unpack(x)
-    errors = np.linalg.norm(predicted_marker(model, q_encoder, offsets, eta, marker) - observed, axis=1)
+    offsets, compliance, marker = unpack(x)
+    errors = np.linalg.norm(predicted_marker(model, q_encoder, offsets, compliance, marker, torques) - observed, axis=1)
     sigma = max(float(np.sqrt(np.mean(errors[keep] ** 2))), 0.0005)
     if np.any(errors > 4 * sigma) and (errors <= 4 * sigma).sum() >= 8:
         keep = errors <= 4 * sigma
         x = solve(keep)
-        offsets, eta, marker = unpack(x)
-        errors = np.linalg.norm(predicted_marker(model, q_encoder, offsets, eta, marker) - observed, axis=1)
+        offsets, compliance, marker = unpack(x)
+        errors = np.linalg.norm(predicted_marker(model, q_encoder, offsets, compliance, marker, torques) - observed, axis=1)
     rms = float(np.sqrt(np.mean(errors[keep] ** 2)))
-    return ArmCalibration(offsets=offsets, eta=float(eta), marker_offset=marker, residual_rms=rms,
+    return ArmCalibration(offsets=offsets, compliance=float(compliance), marker_offset=marker, residual_rms=rms,
                           poses=int(keep.sum()))
 
 
@@ -287,9 +311,10 @@ def measure(backend, extrinsics, *, settle: float = 0.4, speed: float = 1.0, pro
             q = solve(arm.model, position, [math.radians(pitch)])
         except ArmbtError:
             continue
-        # every pose is approached from the same side (from 2 deg below on every joint): the gear play is
-        # then taken up the same way each time and reads as part of the offset instead of as noise
-        before = q - APPROACH
+        # poses are approached from alternate sides (2 deg below, then above, on every joint): the gear play
+        # is taken up one way at half of them and the other way at the rest, so it averages out of the
+        # offsets (approached from one side only, half the play would read as part of every offset)
+        before = q - APPROACH if k % 2 == 0 else q + APPROACH
         try:  # a pose at the edge of a joint's range may be refused once the arm's own offset is added
             for goal in (before, q):
                 arm.execute(move(arm.model, arm.joint_positions(), goal, speed=speed))
@@ -330,7 +355,7 @@ def calibrate_arm(backend, *, marker_guess=None, progress=None) -> tuple[ArmCali
     calibration = fit(backend.arm.model, q, observed, guess)
     n = q.shape[1]
     nominal = predicted_marker(backend.arm.model, q, np.zeros(n), 0.0, guess) - observed
-    fitted = predicted_marker(backend.arm.model, q, calibration.offsets, calibration.eta,
+    fitted = predicted_marker(backend.arm.model, q, calibration.offsets, calibration.compliance,
                               calibration.marker_offset) - observed
     report = {"poses": len(observed), "robot_seconds": backend.clock.now() - start,
               "error_before_mm": _stats(nominal), "error_after_mm": _stats(fitted)}

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from armbt.arm_calibration import ArmCalibration, CalibratedArm, fit, predicted_marker, sag_correction
+from armbt.arm_calibration import ArmCalibration, CalibratedArm, fit, holding_torques, predicted_marker
 from armbt.drivers.sim.realism import HARSH, TYPICAL, get_profile, load_profile
 from armbt.errors import ArmbtError
 from armbt.evaluation import aggregate
@@ -70,10 +70,10 @@ def test_fit_recovers_offsets_eta_and_marker_from_noisy_observations():
     marker = np.array([0.002, -0.038, 0.031])
     q = _poses()
     rng = np.random.default_rng(1)
-    seen = predicted_marker(MODEL, q, offsets, 0.03, marker) + rng.normal(0, 0.0002, (len(q), 3))
+    seen = predicted_marker(MODEL, q, offsets, 0.006, marker) + rng.normal(0, 0.0002, (len(q), 3))
     cal = fit(MODEL, q, seen, (0.0, -0.040, 0.030))
     assert np.max(np.abs(np.degrees(cal.offsets[:4] - offsets[:4]))) < 0.1
-    assert cal.eta == pytest.approx(0.03, abs=0.003)
+    assert cal.compliance == pytest.approx(0.006, rel=0.1)
     assert np.linalg.norm(cal.marker_offset - marker) < 0.0005
     assert cal.residual_rms < 0.0004
 
@@ -87,16 +87,22 @@ def test_fit_drops_a_mis_detection():
     assert np.max(np.abs(np.degrees(cal.offsets))) < 0.01
 
 
-def test_sag_correction_lowers_the_gripper_by_eta_r_squared_keeping_reach_and_pitch():
-    from armbt.kinematics import approach_pitch
+def test_holding_torques_match_the_twins_physics():
+    """The point-mass gravity model against PyBullet's inverse dynamics of the twin's URDF (its boxes carry
+    the same masses): within 20 % at every pitch joint over poses spread through the workspace."""
+    from armbt.drivers.sim import open_sim
+    from armbt.drivers.sim.arm import JointErrorModel
+    from armbt.drivers.sim.realism import TYPICAL
 
-    q = np.array([0.3, 0.9, 0.7, -0.4, 0.0])
-    dq = sag_correction(MODEL, q, 0.05)
-    T0, T1 = fk(MODEL, q), fk(MODEL, q + dq)
-    r = math.hypot(T0[0, 3], T0[1, 3])
-    assert T1[2, 3] - T0[2, 3] == pytest.approx(-0.05 * r * r, abs=1e-4)
-    assert math.hypot(T1[0, 3], T1[1, 3]) == pytest.approx(r, abs=5e-4)  # first order: 0.3 mm at 13 mm
-    assert approach_pitch(T1) == pytest.approx(approach_pitch(T0), abs=1e-4)
+    backend = open_sim(None, 0, camera=False)
+    try:
+        physics = JointErrorModel(backend.world, TYPICAL.draw(0, 5))
+        for q in _poses(8, seed=3):
+            ours, theirs = holding_torques(MODEL, q), physics.holding_torque(q)
+            for j in (1, 2, 3):
+                assert ours[j] == pytest.approx(theirs[j], rel=0.2, abs=0.03), (q, j)  # 0.03: 6 % of full reach
+    finally:
+        backend.close()
 
 
 class _Recorder:
@@ -114,23 +120,22 @@ def test_calibrated_arm_reports_and_commands_through_the_calibration():
     from armbt.drivers.base import JointTrajectory
 
     inner = _Recorder(MODEL)
-    cal = ArmCalibration(offsets=np.radians([1.0, -0.5, 0.5, 0.2, 0.0]), eta=0.02)
+    cal = ArmCalibration(offsets=np.radians([1.0, -0.5, 0.5, 0.2, 0.0]), compliance=0.006)
     arm = CalibratedArm(inner, cal)
     inner.q = np.array([0.2, 0.5, 0.6, -0.3, 0.1])
     seen = arm.joint_positions()
     arm.execute(JointTrajectory([0.0], [seen]))
     assert np.allclose(inner.sent.positions[0], inner.q, atol=2e-5)  # commanding what it reports: no motion
-    true_q = inner.q - cal.offsets  # the error model: where the gripper really is
-    really = fk(MODEL, true_q)[:3, 3] - [0, 0, cal.eta * (fk(MODEL, true_q)[0, 3] ** 2 + fk(MODEL, true_q)[1, 3] ** 2)]
-    assert np.linalg.norm(fk(MODEL, seen)[:3, 3] - really) < 2e-4  # first-order sag model: 0.2 mm
+    really = predicted_marker(MODEL, inner.q[None], cal.offsets, cal.compliance, np.zeros(3))[0]
+    assert np.linalg.norm(fk(MODEL, seen)[:3, 3] - really) < 1e-4  # where the error model puts the gripper
 
 
 def test_calibration_file_round_trip_and_bad_file(tmp_path):
-    cal = ArmCalibration(offsets=np.radians([1.0, -0.5, 0.5, 0.2, 0.0]), eta=0.02)
+    cal = ArmCalibration(offsets=np.radians([1.0, -0.5, 0.5, 0.2, 0.0]), compliance=0.006)
     path = tmp_path / "arm.yaml"
     cal.save(path)
     back = ArmCalibration.load(path, 5)
-    assert np.allclose(back.offsets, cal.offsets, atol=1e-6) and back.eta == pytest.approx(0.02)
+    assert np.allclose(back.offsets, cal.offsets, atol=1e-6) and back.compliance == pytest.approx(0.006)
     path.write_text("joint_offsets_deg: [1, 2]\n")
     with pytest.raises(ArmbtError, match="5 numbers"):
         ArmCalibration.load(path, 5)

@@ -15,14 +15,14 @@ The procedure (the same on the twin and the real arm; README "From twin to real 
      about 40 mm behind the fingertips (armbt.arm_calibration.MARKER_GUESS; within 10 mm is enough);
   2. clear the board of blocks, keep the four tags visible;
   3. run this command: the arm visits 49 poses over the board (about 40 s), the camera locates the
-     marker at each, and the fit writes the offsets and the sag coefficient to --out;
+     marker at each, and the fit writes the offsets and the compliance to --out;
   4. remove the marker; pass --arm-calibration FILE to armbt run / eval / sweep."""
 
 
 def register(sub) -> None:
     p = sub.add_parser("calibrate-arm", help="fit joint offsets and gravity sag from the camera (writes a file)",
                        description="Estimate the arm's encoder offsets and the seed's gravity coefficient "
-                                   "eta from a magenta marker on the gripper seen by the calibrated camera at "
+                                   "sag (a compliance per N m of gravity load) from a magenta marker on the gripper seen by the calibrated camera at "
                                    "a set of poses, and write them for --arm-calibration.",
                        epilog=STEPS, formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
     p.add_argument("--out", required=True, metavar="FILE.yaml", help="where to write the arm calibration")
@@ -62,7 +62,7 @@ def run(args) -> int:
         print(f"{report['poses']} poses in {report['robot_seconds']:.1f} robot s; written to {args.out}")
         for name, value in zip(names, calibration.offsets):
             print(f"  {name:<13} offset {math.degrees(value):+.3f} deg")
-        print(f"  gravity eta   {calibration.eta:.4f} /m ({1000 * calibration.eta * 0.45 ** 2:.1f} mm at 450 mm reach)")
+        print(f"  compliance    {calibration.compliance:.5f} rad/N m (gravity sag)")
         b, a = report["error_before_mm"], report["error_after_mm"]
         print(f"marker error against the model: before mean {b['mean']:.1f} / p95 {b['p95']:.1f} mm, "
               f"after mean {a['mean']:.1f} / p95 {a['p95']:.1f} mm")
