@@ -178,29 +178,3 @@ def test_eval_counts_false_successes():
                dict(base, status="SUCCESS", success=True, goal_met=True, score=90),
                dict(base, status="FAILURE", success=False, goal_met=False)]
     assert aggregate(results)["false_successes"] == 1
-
-
-# -- closing the loop on placements -------------------------------------------------------------
-def test_a_place_seen_off_its_slot_corrects_later_targets_near_it_only():
-    from armbt.skills import correction as c
-
-    bb = {}
-    c.remember_place(bb, (0.20, -0.10, 0.038), np.zeros(2), "red", "large")
-    # the next detection: the red block landed 6 mm right, 3 mm back of its slot
-    c.observe_places(bb, [{"colour": "red", "size": "large", "position": [0.206, -0.103, 0.038]},
-                          {"colour": "blue", "size": "large", "position": [0.20, -0.10, 0.038]}])
-    assert np.allclose(c.correction(bb, (0.21, -0.09)), [0.006, -0.003], atol=1e-9)
-    assert np.allclose(c.correction(bb, (-0.30, 0.30)), [0.0, 0.0])  # far from anything observed
-    # placed again near there with that correction applied, it now lands 1 mm right of the slot:
-    c.remember_place(bb, (0.22, -0.10, 0.038), np.array([0.006, -0.003]), "green", "large")
-    c.observe_places(bb, [{"colour": "green", "size": "large", "position": [0.221, -0.10, 0.038]}])
-    assert np.allclose(c.correction(bb, (0.21, -0.10)), [0.0065, -0.003], atol=5e-4)  # the error, not the remainder
-
-
-def test_a_block_far_from_where_it_was_put_is_not_taken_for_the_arms_error():
-    from armbt.skills import correction as c
-
-    bb = {}
-    c.remember_place(bb, (0.20, -0.10, 0.038), np.zeros(2), "red", "large")
-    c.observe_places(bb, [{"colour": "red", "size": "large", "position": [0.26, -0.10, 0.038]}])  # knocked away
-    assert not bb.get(c.ERRORS_KEY) and c.PENDING_KEY not in bb

@@ -8,15 +8,12 @@ starts from a safe pose); an unreachable block fails with the planner's reason.
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 from py_trees.common import Status
 
 from ..bt import Param, skill
 from ..errors import ArmbtError
 from ..planning import layout, recipes
-from . import correction
 from .base import SPEED, STRATEGY, MotionSkill
 from .logic import check_where
 
@@ -63,14 +60,6 @@ def _distractor(d: dict) -> dict:
             "level": 0, "kind": "distractor", "footprint": 0.045, "height_override": float(d["position"][2])}
 
 
-def _aimed(block, error):
-    """``block`` moved by ``-error`` in x, y: where to send the arm so that it arrives at the block."""
-    if not np.any(error):
-        return block
-    x, y, *rest = block.position
-    return dataclasses.replace(block, position=(x - float(error[0]), y - float(error[1]), *rest))
-
-
 def _slot(value) -> layout.Slot:
     if isinstance(value, layout.Slot):
         return value
@@ -96,8 +85,7 @@ class Pickup(MotionSkill):
     def plan(self):
         self.block = layout.as_block(self.params["block"])
         obstacles = skill_obstacles(self, exclude=[self.block.position])
-        aim = _aimed(self.block, correction.correction(self.blackboard, self.block.position))
-        self.recipe = recipes.plan_pickup(self.arm.model, aim, self.params["strategy"], obstacles,
+        self.recipe = recipes.plan_pickup(self.arm.model, self.block, self.params["strategy"], obstacles,
                                           start_q=self.arm.joint_positions(), params=_recipe_params(self))
         return self.recipe.steps
 
@@ -122,12 +110,6 @@ class Place(MotionSkill):
 
     def plan(self):
         slot = _slot(self.params["at"])
-        applied = correction.correction(self.blackboard, slot.position)
-        if held_info := self.blackboard.get(self.params["holding"]):
-            block = held_info["block"]
-            correction.remember_place(self.blackboard, slot.position, applied, block.get("colour"), block.get("size"))
-        slot = dataclasses.replace(slot, position=(slot.position[0] - applied[0], slot.position[1] - applied[1],
-                                                   *slot.position[2:]))
         held = self.blackboard.get(self.params["holding"])
         exclude = [held["block"]["position"]] if held else []
         obstacles = skill_obstacles(self, exclude=exclude)

@@ -13,7 +13,6 @@ from ..bt import Param, skill
 from ..errors import ArmbtError
 from ..planning import layout, recipes
 from ..planning.recipes import Step
-from . import correction
 from .base import MotionSkill, named_pose, near
 
 EXTRINSICS_KEY = "camera_extrinsics"
@@ -113,7 +112,6 @@ class Detect(_Looking):
         found = detect(frame.rgb, frame.depth, frame.intrinsics, extrinsics)  # depth None: colour-only estimate
         blocks = [dict(b.to_json(), confidence=round(float(b.confidence), 3)) for b in found.blocks]
         self.blackboard[self.params["into"]] = blocks
-        correction.observe_places(self.blackboard, blocks)
         self.blackboard[self.params["distractors_into"]] = [d.to_json() for d in found.distractors]
         self.blackboard[self.params["unexplained_into"]] = list(getattr(found, "unexplained", None) or [])
         self.feedback_message = f"{len(blocks)} blocks"
