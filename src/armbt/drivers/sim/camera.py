@@ -5,6 +5,12 @@ Rendered by PyBullet's TinyRenderer (works headless). Intrinsics are exact for t
 metric, ``z = far*near / (far - (far - near) d)``, aligned to colour by construction. Default
 1280x720 with ``fx = fy = 900`` (fovy 43.6 deg) from 1.0 m above the board centre, looking straight
 down with image up = world +y (image right = world +x).
+
+Camera errors of a realism profile (``CameraConfig.realism``, a
+:class:`~armbt.drivers.sim.realism.RealismDraw`) live below the :class:`Camera` interface: the frame
+is rendered with the *true* intrinsics (the reported ones scaled by ``focal_scale`` and shifted by
+``principal_shift``) while :attr:`SimCamera.intrinsics` and :meth:`SimCamera.info` keep reporting the
+nominal ones -- as a camera whose unit differs from its data sheet. See :class:`CameraErrorModel`.
 """
 
 from __future__ import annotations
@@ -62,12 +68,82 @@ def look_at(eye, target, up) -> np.ndarray:
     return T
 
 
+class CameraErrorModel:
+    """A realism draw's per-frame camera errors on a rendered (true) frame, in the order a sensor makes
+    them: depth holes near depth edges, depth noise growing with distance squared, colour gain.
+
+    * **holes**: of the pixels within 2 px of a depth jump > 10 mm (block sides, the board's edge, the
+      arm), a fraction ``depth_holes`` reads 0 (no return), found on the noise-free depth;
+    * **noise**: Gaussian, sigma = ``depth_noise_mm`` x (z / 0.6 m)^2 per pixel;
+    * **gain**: R, G, B multiplied by ``colour_gains`` (rounded, clipped to 0..255).
+
+    Every frame's draws come from ``(noise_seed, frame number)``: the same run seed gives the same
+    frames, and one frame's draws do not depend on how many pixels an earlier one had.
+    """
+
+    EDGE_JUMP = 0.010  # m: a depth step this large is an edge (a real ToF sensor's mixed pixels)
+    EDGE_REACH = 2  # px either side of the step
+    NOISE_REFERENCE = 0.6  # m: the distance at which depth_noise_mm is the sigma
+
+    def __init__(self, draw):
+        self.draw = draw
+        self.frames = 0
+
+    def apply(self, rgb: np.ndarray, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        errors = self.draw.camera
+        rng = np.random.default_rng([int(self.draw.noise_seed), self.frames])
+        self.frames += 1
+        valid = depth > 0
+        out = depth.astype(np.float32, copy=True)
+        if errors.depth_holes > 0:
+            near_edge = self.near_edges(depth)
+            out[near_edge & (rng.random(depth.shape) < errors.depth_holes)] = 0.0
+        if errors.depth_noise_mm > 0:
+            sigma = errors.depth_noise_mm / 1000.0 * (depth / self.NOISE_REFERENCE) ** 2
+            noisy = depth + rng.standard_normal(depth.shape, dtype=np.float32) * sigma
+            out = np.where(out > 0, np.maximum(noisy, 1e-4), 0.0).astype(np.float32)
+        out[~valid] = 0.0
+        gains = np.asarray(self.draw.colour_gains, dtype=np.float32)
+        if np.any(gains != 1.0):
+            rgb = np.clip(np.rint(rgb.astype(np.float32) * gains), 0, 255).astype(np.uint8)
+        return rgb, out
+
+    @classmethod
+    def near_edges(cls, depth: np.ndarray) -> np.ndarray:
+        """Pixels within :attr:`EDGE_REACH` px of a depth jump > :attr:`EDGE_JUMP` (or of no return)."""
+        import cv2
+
+        jump = np.zeros(depth.shape, bool)
+        dx = np.abs(np.diff(depth, axis=1)) > cls.EDGE_JUMP
+        dy = np.abs(np.diff(depth, axis=0)) > cls.EDGE_JUMP
+        jump[:, :-1] |= dx
+        jump[:, 1:] |= dx
+        jump[:-1, :] |= dy
+        jump[1:, :] |= dy
+        k = 2 * cls.EDGE_REACH - 1  # the step's two pixels, dilated by reach - 1 each side
+        return cv2.dilate(jump.astype(np.uint8), np.ones((k, k), np.uint8)).astype(bool)
+
+
+def true_intrinsics(reported: Intrinsics, draw) -> Intrinsics:
+    """The intrinsics a frame is really rendered with: ``reported`` scaled and shifted by ``draw``."""
+    if draw is None:
+        return reported
+    sx, sy = (float(v) for v in draw.focal_scale)
+    dx, dy = (float(v) for v in draw.principal_shift)
+    return Intrinsics(width=reported.width, height=reported.height, fx=reported.fx * sx, fy=reported.fy * sy,
+                      cx=reported.cx + dx, cy=reported.cy + dy)
+
+
 class SimCamera(Camera):
+    """The twin's overhead RGB-D camera. ``intrinsics`` are what it *reports* (nominal);
+    ``true_intrinsics`` what it renders with (different only under a realism profile)."""
+
     def __init__(self, world, config: CameraConfig | None = None, clock=None):
         self.world = world
         self.config = config or CameraConfig()
         self.clock = clock
         self._rng = np.random.default_rng(self.config.seed)
+        self._errors = CameraErrorModel(self.config.realism) if self.config.realism is not None else None
         self._setup()
 
     def _setup(self) -> None:
@@ -78,8 +154,11 @@ class SimCamera(Camera):
         f = c.fy_at_720 * H / 720.0
         fovy = math.degrees(2.0 * math.atan((H / 2.0) / f))
         self.intrinsics = Intrinsics(width=W, height=H, fx=f, fy=f, cx=W / 2.0, cy=H / 2.0 - 1.0)
+        self.true_intrinsics = true_intrinsics(self.intrinsics, c.realism)
         self.view = p.computeViewMatrix(c.eye, c.target, c.up)
         self.proj = p.computeProjectionMatrixFOV(fovy, W / H, c.near, c.far)
+        if c.realism is not None:
+            self.proj = _off_axis(self.proj, self.intrinsics, self.true_intrinsics)
         self.world_from_camera = look_at(c.eye, c.target, c.up)
         self._raster = None
 
@@ -103,6 +182,8 @@ class SimCamera(Camera):
             rgb, depth = self._raster.render()
         else:
             rgb, depth = self._render_tiny()
+        if self._errors is not None:
+            rgb, depth = self._errors.apply(rgb, depth)
         if c.depth_noise > 0:
             depth = np.where(depth > 0, depth + self._rng.normal(0, c.depth_noise, depth.shape).astype(np.float32),
                              0).astype(np.float32)
@@ -129,9 +210,21 @@ class SimCamera(Camera):
         return Frame(rgb=rgb, depth=depth, intrinsics=self.intrinsics, timestamp=stamp)
 
     def project(self, points) -> np.ndarray:
-        """World points (N, 3) -> pixel coordinates (N, 2) with the reported intrinsics (ground truth)."""
+        """World points (N, 3) -> pixel coordinates (N, 2) where the render puts them (ground truth:
+        the true intrinsics)."""
         P = np.atleast_2d(np.asarray(points, dtype=float))
         T = np.linalg.inv(self.world_from_camera)
         pc = P @ T[:3, :3].T + T[:3, 3]
-        k = self.intrinsics
+        k = self.true_intrinsics
         return np.stack([k.fx * pc[:, 0] / pc[:, 2] + k.cx, k.fy * pc[:, 1] / pc[:, 2] + k.cy], axis=1)
+
+
+def _off_axis(proj, reported: Intrinsics, true: Intrinsics) -> tuple:
+    """PyBullet's (column-major OpenGL) projection for the reported intrinsics, changed to render with
+    the true ones: focal terms scaled, principal point moved (an off-axis frustum)."""
+    m = list(proj)
+    m[0] *= true.fx / reported.fx
+    m[5] *= true.fy / reported.fy
+    m[8] -= 2.0 * (true.cx - reported.cx) / reported.width
+    m[9] += 2.0 * (true.cy - reported.cy) / reported.height
+    return tuple(m)

@@ -167,7 +167,7 @@ class FastRenderer:
 
     def _setup(self) -> None:
         cam = self.camera
-        k = cam.intrinsics
+        k = cam.true_intrinsics  # what the sensor really does (the reported intrinsics may differ)
         self.W, self.H = int(k.width), int(k.height)
         self.fx, self.fy, self.cx, self.cy = float(k.fx), float(k.fy), float(k.cx), float(k.cy)
         self.K = np.array([[self.fx, 0, self.cx], [0, self.fy, self.cy], [0, 0, 1.0]])
@@ -373,7 +373,7 @@ class FastRenderer:
     # -- per frame ------------------------------------------------------------------------------
     def render(self) -> tuple[np.ndarray, np.ndarray]:
         """(rgb uint8 HxWx3, depth float32 HxW metres, 0 where nothing is in range)."""
-        k = self.camera.intrinsics
+        k = self.camera.true_intrinsics
         key = (k.width, k.height, k.fx, k.cx, k.cy, tuple(self.camera.world_from_camera.ravel()))
         if key != self._key:
             self._setup()
