@@ -10,11 +10,18 @@ that frame (the true extrinsics are never used) and ``detect`` runs on it. Condi
   no-depth      (with --no-depth) the clean colour image alone: the colour-only estimate (blocks assumed
                 on the board; matched and measured in x, y only, since a stacked block's height is unknown)
   no-depth-noisy  (with --no-depth) colour noise sigma 3, no depth
+  typical/harsh (with --realism typical harsh, or a profile YAML) the scene rendered again with that
+                realism profile's camera errors, drawn from the scene seed: true intrinsics differing from
+                the reported ones, depth noise growing with distance squared, depth holes near depth
+                edges, colour gain (camera errors only: the arm stays asleep, blocks keep their size)
 
-Only blocks whose top face is visible are expected (a block with another on top is hidden).
-Prints one table row per condition and the detection time per frame.
+Calibration gets the depth image wherever the condition has one (it refines the focal lengths when the
+tags and the depth plane disagree). Only blocks whose top face is visible are expected (a block with
+another on top is hidden). Prints one table row per condition and the detection time per frame;
+"missed" counts expected blocks with no detection within 20 mm, "holes" those of them with a zero-depth
+pixel on their top face, "unexpl" the coloured foreground detect could not explain.
 
-    python benchmarks/vision.py [--seeds 5] [--depth-noise 0.0015] [--no-depth]
+    python benchmarks/vision.py [--seeds 5] [--depth-noise 0.0015] [--no-depth] [--realism typical harsh]
 """
 
 from __future__ import annotations
@@ -27,7 +34,8 @@ import time
 import numpy as np
 
 from armbt.drivers.sim import scenes as sc
-from armbt.drivers.sim.camera import SimCamera
+from armbt.drivers.sim.camera import CameraConfig, SimCamera
+from armbt.drivers.sim.realism import get_profile
 from armbt.drivers.sim.world import SimWorld
 from armbt.vision.blocks import detect, fold_yaw
 from armbt.vision.calibration import calibrate
@@ -37,17 +45,21 @@ EVENTS = [n for n in ("event1-l1", "event1-l2", "event1-l3", "event2-l1", "event
                       "event3-l2", "event3-l3", "event4-l1", "event4-l2", "bonus")]
 
 
-def render_scene(name: str, seed: int):
+def render_scene(name: str, seed: int, profiles=()):
+    """The ideal frame, then one per realism profile (its camera errors drawn from ``seed``): a dict
+    condition -> (rgb, depth, camera), and the ground truth."""
     world = SimWorld(sc.get_scene(name, seed))
     try:
         try:
             world.set_joint_positions(SLEEP)
         except Exception:  # noqa: BLE001 -- keep the home pose if sleep is refused
             pass
-        cam = SimCamera(world)
-        rgb, depth = cam.render()
-        truth = world.ground_truth()
-        return rgb, depth, cam.intrinsics, cam.world_from_camera, truth
+        frames = {}
+        for label, profile in [("clean", None)] + list(profiles):
+            draw = None if profile is None else profile.draw(seed, 5)
+            cam = SimCamera(world, CameraConfig(seed=seed, realism=draw))
+            frames[label] = (*cam.render(), cam)
+        return frames, world.ground_truth()
     finally:
         world.close()
 
@@ -64,6 +76,16 @@ def visible_truth(truth: dict) -> list[dict]:
         if not covered:
             out.append(b)
     return out
+
+
+def holes_on_top(depth, cam, g) -> bool:
+    """Whether a zero-depth pixel lies on the block's top face (its its edge, less half a millimetre)."""
+    edge = 0.038 if g["size"] == "large" else 0.025
+    p = np.array(g["position"])
+    corners = [p + [sx * (edge / 2 - 5e-4), sy * (edge / 2 - 5e-4), 0.0] for sx in (-1, 1) for sy in (-1, 1)]
+    uv = cam.project(corners)
+    (u0, v0), (u1, v1) = np.floor(uv.min(axis=0)).astype(int), np.ceil(uv.max(axis=0)).astype(int)
+    return bool(np.any(depth[max(v0, 0) : v1 + 1, max(u0, 0) : u1 + 1] == 0))
 
 
 def condition(rgb, depth, name, rng, depth_noise):
@@ -85,24 +107,34 @@ def main(argv=None) -> int:
     ap.add_argument("--depth-noise", type=float, default=0.0015)
     ap.add_argument("--events", nargs="*", default=EVENTS)
     ap.add_argument("--no-depth", action="store_true", help="add the colour-only conditions (no depth image)")
+    ap.add_argument("--realism", nargs="*", default=[], metavar="PROFILE",
+                    help="add a condition per realism profile (typical, harsh, or a YAML file): its camera errors")
     args = ap.parse_args(argv)
-    conds = ["clean", "noisy", "dark", "bright"] + (["no-depth", "no-depth-noisy"] if args.no_depth else [])
+    profiles = [(get_profile(name).name, get_profile(name)) for name in args.realism]
+    conds = (["clean", "noisy", "dark", "bright"] + (["no-depth", "no-depth-noisy"] if args.no_depth else [])
+             + [label for label, _ in profiles])
     acc = {c: dict(pos=[], yaw=[], colour=0, size=0, level=0, matched=0, expected=0, extra=0, distractor_as_block=0,
                    distractors=0, distractors_found=0, cal=[], cal_fail=0, times=[], flat=0, flat_uncertain=0,
-                   stacked=0, stacked_uncertain=0, pos_flat=[]) for c in conds}
+                   stacked=0, stacked_uncertain=0, pos_flat=[], missed=0, missed_holes=0, unexplained=0)
+           for c in conds}
     rng = np.random.default_rng(0)
     n_scenes = 0
     t_render = time.perf_counter()
     for ev in args.events:
         for seed in range(args.seeds):
-            rgb0, depth0, intr, T, truth = render_scene(ev, seed)
+            frames, truth = render_scene(ev, seed, profiles)
+            rgb0, depth0, cam0 = frames["clean"]
             n_scenes += 1
             gt = visible_truth(truth)
             for cname in conds:
                 a = acc[cname]
-                rgb, depth = condition(rgb0, depth0, cname, rng, args.depth_noise)
+                if cname in frames and cname != "clean":
+                    rgb, depth, cam = frames[cname]
+                else:
+                    (rgb, depth), cam = condition(rgb0, depth0, cname, rng, args.depth_noise), cam0
+                intr, T = cam.intrinsics, cam.world_from_camera  # the reported intrinsics, never the true ones
                 try:
-                    ext = calibrate(rgb, intr)
+                    ext = calibrate(rgb, intr, depth=depth)
                 except Exception as error:  # noqa: BLE001
                     a["cal_fail"] += 1
                     print(f"{ev} seed {seed} {cname}: calibration failed: {error}", file=sys.stderr)
@@ -120,6 +152,8 @@ def main(argv=None) -> int:
                     dists = [(np.linalg.norm(b.position[:2] - gp[:2]) if flat else np.linalg.norm(b.position - gp))
                              if i not in used else np.inf for i, b in enumerate(det.blocks)]
                     if not dists or min(dists) > 0.02:
+                        a["missed"] += 1
+                        a["missed_holes"] += depth is not None and holes_on_top(depth, cam, g)
                         print(f"{ev} seed {seed} {cname}: missed {g}", file=sys.stderr)
                         continue
                     i = int(np.argmin(dists))
@@ -145,6 +179,9 @@ def main(argv=None) -> int:
                     near_d = any(np.hypot(*(np.array(d["position"][:2]) - b.position[:2])) < 0.04 for d in truth["distractors"])
                     a["distractor_as_block"] += near_d
                     print(f"{ev} seed {seed} {cname}: extra block {b.to_json()}", file=sys.stderr)
+                a["unexplained"] += len(det.unexplained)
+                for u in det.unexplained:
+                    print(f"{ev} seed {seed} {cname}: unexplained {u.to_json()}", file=sys.stderr)
                 a["distractors"] += len(truth["distractors"])
                 a["distractors_found"] += sum(
                     any(np.hypot(*(np.array(d["position"][:2]) - x.position[:2])) < 0.04 for x in det.distractors)
@@ -154,7 +191,8 @@ def main(argv=None) -> int:
     print(f"\n{n_scenes} scenes ({len(args.events)} events x {args.seeds} seeds), 1280x720, depth noise "
           f"{args.depth_noise * 1000:.1f} mm in noisy/dark/bright; wall {wall:.0f} s")
     hdr = (f"{'condition':14} {'blocks':>10} {'pos med':>8} {'pos p95':>8} {'yaw med':>8} {'yaw p95':>8} {'colour':>7} "
-           f"{'size':>6} {'level':>6} {'extra':>5} {'dis→blk':>7} {'dis found':>9} {'cam mm':>7} {'ms med':>7} {'ms p95':>7}")
+           f"{'size':>6} {'level':>6} {'extra':>5} {'dis→blk':>7} {'dis found':>9} {'cam mm':>7} {'ms med':>7} {'ms p95':>7} "
+           f"{'missed':>6} {'holes':>5} {'unexpl':>6} {'cal fail':>8}")
     print(hdr)
     print("-" * len(hdr))
     for c in conds:
@@ -165,7 +203,8 @@ def main(argv=None) -> int:
               f"{np.median(yaw):8.2f} {np.percentile(yaw, 95):8.2f} {100 * a['colour'] / m:6.1f}% {100 * a['size'] / m:5.1f}% "
               f"{100 * a['level'] / m:5.1f}% {a['extra']:5d} {a['distractor_as_block']:7d} "
               f"{a['distractors_found']:>4}/{a['distractors']:<4} {np.median(a['cal'] or [np.nan]):7.2f} "
-              f"{np.median(tm):7.2f} {np.percentile(tm, 95):7.2f}")
+              f"{np.median(tm):7.2f} {np.percentile(tm, 95):7.2f} {a['missed']:6d} {a['missed_holes']:5d} "
+              f"{a['unexplained']:6d} {a['cal_fail']:8d}")
     print("targets: pos median <= 2 mm, p95 <= 5 mm; yaw median <= 2 deg; colour/size 100%; no distractor as block; "
           "<= 20 ms per frame")
     if args.no_depth:

@@ -4,9 +4,13 @@ Pipeline (vectorised; only the board region of interest is processed):
 
 1. **Board ROI.** The board rectangle is projected into the image with the extrinsics; everything
    outside it is ignored. Per-pixel viewing rays for that crop are cached per camera.
-2. **Height mask** (at half resolution): world height ``z = depth * a(u, v) + t_z`` from the rays;
-   pixels higher than ``min_height`` and lower than ``max_height`` and saturated enough to be a block
-   colour are candidates. That drops the board, the tags (flat) and the grey/black arm.
+2. **Height mask** (at half resolution): the height above the board of every pixel from its depth and
+   the **board plane fitted in that depth** (:mod:`armbt.vision.plane`: ``z = depth * a(u, v) + h``,
+   which an intrinsics error does not move; the tag pose is the fallback when the depth shows no
+   board); pixels higher than ``min_height`` and lower than ``max_height`` and saturated enough to be
+   a block colour are candidates. That drops the board, the tags (flat) and the grey/black arm.
+   Depth 0 (no return: sensor holes along depth edges) is *unknown*: such a pixel takes the height of
+   its nearest measured neighbour and never counts as something higher next to a block.
 3. **Regions.** Connected components of the mask; each is revisited at full resolution, split by
    colour class (``armbt/data/colours.yaml``), and cut to its **top face** (pixels within ``top_tol``
    of the region's top height).
@@ -14,6 +18,9 @@ Pipeline (vectorised; only the board region of interest is processed):
    edge length and yaw (minimum-area rectangle, then line fits to the four sides), rectangularity.
 5. **Classify**: a cube has a square top of 25 mm or 38 mm whose height is a sum of block sizes;
    anything else coloured and raised is a distractor. Stack level (as in ``armbt scene --json``): the number of blocks below the top face (0 = on the board).
+6. **Account** for every coloured, raised region: what is neither a block, nor a distractor, nor the
+   side of a stack under a detected block is :attr:`Detection.unexplained` (with the reason it was
+   not measured), so "no blocks" never silently hides a board that has something on it.
 
 World frame: DOMAIN.md's board frame. Yaw is folded into (-pi/4, pi/4] (a cube's top looks the same
 every quarter turn).
@@ -37,6 +44,9 @@ SIZES = {"large": 0.038, "small": 0.025}
 BOARD_X = (-0.50, 0.50)
 BOARD_Y = (-0.175, 0.475)
 BLOCK_COLOURS = ("red", "orange", "yellow", "green", "blue", "violet", "pink")
+#: share of its rectangle's corners (a quarter of each edge) a cube's top face covers at least: cube
+#: tops measure 0.84-1.0 clean, 0.68 at worst under the harsh realism profile; a 40 mm cylinder's disc 0.42-0.54
+MIN_CORNERS = 0.6
 
 
 @dataclass
@@ -88,10 +98,38 @@ class Distractor:
 
 
 @dataclass
+class Unexplained:
+    """Raised, coloured foreground that is neither a block nor a distractor (it could not be measured)."""
+
+    position: np.ndarray  # (3,) world xyz of its centre at its median height
+    colour: str | None  # its colour class (None: saturated but no class of the colour table)
+    reason: str  # why it was not measured, e.g. "occluded", "no top face", "colour unknown"
+    area: float  # m^2 on the board plane
+    contour: np.ndarray
+
+    def to_json(self) -> dict:
+        return {
+            "colour": self.colour,
+            "position": [round(float(v), 5) for v in self.position],
+            "reason": self.reason,
+            "area_mm2": round(float(self.area) * 1e6, 1),
+        }
+
+
+@dataclass
 class Detection:
     blocks: list[Block] = field(default_factory=list)
     distractors: list[Distractor] = field(default_factory=list)
     regions: list[dict] = field(default_factory=list)  # per-region stats (HSV, height, size) for --tune
+    #: coloured raised foreground that no block or distractor explains (see the module docstring, step 6)
+    unexplained: list[Unexplained] = field(default_factory=list)
+    #: how heights were measured ("depth plane" or "tag pose") and what disagreed, one line each
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def unexplained_area(self) -> float:
+        """Total area (m^2) of :attr:`unexplained`."""
+        return float(sum(u.area for u in self.unexplained))
 
 
 # ---------------------------------------------------------------------------------------- colours
@@ -180,10 +218,17 @@ class _Geometry:
         self.az = np.ascontiguousarray(self.dir[..., 2])
         self.az2 = np.ascontiguousarray(self.az[::2, ::2])
         self.t = ext.translation.astype(np.float64)
+        self.rotation = ext.rotation.astype(np.float64)
         mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
         cv2.fillConvexPoly(mask, cv2.convexHull(np.round(uv - [x0, y0]).astype(np.int32)), 1)
         self.board = mask.astype(bool)
         self.board2 = np.ascontiguousarray(self.board[::2, ::2])
+        # the board's own surface, 20 mm in from its edges (the volume above it reaches past them), every
+        # 4th pixel: where the board plane is fitted in depth
+        inset = np.array([[1, 1, 0], [-1, 1, 0], [-1, -1, 0], [1, -1, 0]]) * 0.02
+        surface = np.zeros_like(mask)
+        cv2.fillConvexPoly(surface, np.round(ext.project(corners[:4] + inset, intr) - [x0, y0]).astype(np.int32), 1)
+        self.surface4 = np.ascontiguousarray(surface[::4, ::4].astype(bool))
         self.pixel_size = float(abs(ext.translation[2])) / intr.fx  # metres per pixel on the board
 
 
@@ -253,7 +298,7 @@ def detect(
     colours: ColourTable | None = None,
     min_height: float = 0.012,
     max_height: float = 0.30,  # a 6-high large stack's top is at 228 mm, the bonus tower's higher
-    top_tol: float = 0.006,
+    top_tol: float = 0.010,
     size_tol: float = 0.0055,
     min_fill: float = 0.85,
 ) -> Detection:
@@ -262,46 +307,181 @@ def detect(
     are unused there)."""
     import cv2
 
+    intrinsics = _calibrated(intrinsics, extrinsics)
     rgb, depth = _check_inputs(rgb, depth, intrinsics)
     table = colours or _default_colours()
     if depth is None:
         return _detect_colour_only(rgb, _geometry(intrinsics, extrinsics), table, size_tol=size_tol, min_fill=min_fill)
     g = _geometry(intrinsics, extrinsics, top=max_height)  # with depth: heights are measured, see the whole volume
     y0, y1, x0, x1 = g.roi
-    tz = float(g.t[2])
+    out = Detection()
+    sat2 = _saturated_mask2(rgb, g, table)
+    heights = _Heights.measure(depth, intrinsics, g, sat2, out.notes)
 
     # --- stage 1: half-resolution candidate mask over the ROI
     d2 = depth[y0:y1:2, x0:x1:2]
-    z2 = d2 * g.az2 + np.float32(tz)
-    mask2 = (z2 > min_height) & (z2 < max_height) & (d2 > 0)
-    mask2 &= _saturated_mask2(rgb, g, table)
+    z2 = _smooth(heights.z(d2, y0, y1, x0, x1, 2), heights.median_passes - 1)
+    mask2 = (z2 > min_height) & (z2 < max_height) & (d2 > 0) & sat2
 
-    out = Detection()
     min_px = 0.15 * _small_face_px(g)
+    rejected = []  # (colour, component mask, z, origin, reason): measured but neither block nor distractor
     for (ry0, ry1, rx0, rx1), hsv, cls, reg in _regions(rgb, g, table, mask2, min_px):
         # --- stage 2: the region at full resolution, cut to the height band
         sl = (slice(y0 + ry0, y0 + ry1), slice(x0 + rx0, x0 + rx1))
         d = depth[sl]
-        z = d * g.az[ry0:ry1, rx0:rx1] + np.float32(tz)
-        z = cv2.medianBlur(np.ascontiguousarray(z), 5)  # depth noise: keeps edges, removes speckle
-        reg &= (z > min_height) & (z < max_height) & (d > 0)
+        known = d > 0
+        z_raw = heights.z(d, y0 + ry0, y0 + ry1, x0 + rx0, x0 + rx1, 1)
+        z = _smooth(_fill_unknown(z_raw, known), heights.median_passes)
+        reg &= (z > min_height) & (z < max_height)
+        measured = False
         for colour, comp in _class_components(reg, cls, table, min_px):
-            _measure(
-                out, comp, z, d, hsv, g, (ry0, rx0), colour, reg, tz,
+            measured = True
+            # the component's own heights, smoothed without the board's: its corners stay square
+            z_comp = _smooth(_fill_unknown(z_raw, known & comp), heights.median_passes)
+            reason = _measure(
+                out, comp, z_comp, z, known, hsv, g, heights, (ry0, rx0), colour,
                 top_tol=top_tol, size_tol=size_tol, min_fill=min_fill,
             )
-    # what is left of a lower block in a stack (its visible sides) is not a distractor
-    kept = []
-    for dis in out.distractors:
-        under = any(
-            b.position[2] > dis.position[2] + 0.01
-            and np.hypot(*(b.position[:2] - dis.position[:2])) < SIZES[b.size] * 0.75 + 0.005
-            for b in out.blocks
-        )
-        if not under:
-            kept.append(dis)
-    out.distractors = kept
+            if reason:
+                rejected.append((colour, comp, z, (ry0, rx0), reason))
+        if not measured and reg.sum() >= min_px:
+            rejected.append((None, reg, z, (ry0, rx0), "colour unknown"))
+    # what is left of a lower block in a stack (its visible sides) is not a distractor, nor unexplained
+    out.distractors = [dis for dis in out.distractors if not _under_a_block(dis.position, out.blocks)]
+    for colour, comp, z, origin, reason in rejected:
+        item = _unexplained(comp, z, g, heights, origin, colour, reason)
+        if not _under_a_block(item.position, out.blocks) and not _near_a_distractor(item.position, out.distractors):
+            out.unexplained.append(item)
     return out
+
+
+def _calibrated(intrinsics: Intrinsics, extrinsics: Extrinsics) -> Intrinsics:
+    """The intrinsics calibration refined (``extrinsics.intrinsics``) where it did, else ``intrinsics``."""
+    refined = getattr(extrinsics, "intrinsics", None)
+    if refined is not None and (refined.width, refined.height) == (intrinsics.width, intrinsics.height):
+        return refined
+    return intrinsics
+
+
+def _under_a_block(position: np.ndarray, blocks: list[Block]) -> bool:
+    """A block's top is above ``position`` and close enough for it to be a lower block's sides."""
+    return any(
+        b.position[2] > position[2] + 0.01
+        and np.hypot(*(b.position[:2] - position[:2])) < SIZES[b.size] * 0.75 + 0.005
+        for b in blocks
+    )
+
+
+def _near_a_distractor(position: np.ndarray, distractors: list[Distractor]) -> bool:
+    return any(np.hypot(*(d.position[:2] - position[:2])) < 0.03 for d in distractors)
+
+
+def _whole_face(top: np.ndarray, comp: np.ndarray) -> np.ndarray:
+    """The top-face cut of a noisy height map made whole: gaps of a pixel or two closed (inside the
+    colour component), then one-pixel spurs opened away (the upper band of a side face)."""
+    import cv2
+
+    k = np.ones((3, 3), np.uint8)
+    closed = cv2.morphologyEx(top.astype(np.uint8), cv2.MORPH_CLOSE, k).astype(bool) & comp
+    return cv2.morphologyEx(closed.astype(np.uint8), cv2.MORPH_OPEN, k).astype(bool)
+
+
+def _smooth(z: np.ndarray, passes: int) -> np.ndarray:
+    """``passes`` 5x5 median filters: depth noise goes, edges stay (a step is a median filter's fixed
+    point); each pass takes per-pixel noise down by roughly a third to a half."""
+    import cv2
+
+    z = np.ascontiguousarray(z, dtype=np.float32)
+    for _ in range(passes):
+        z = cv2.medianBlur(z, 5)
+    return z
+
+
+def _fill_unknown(z: np.ndarray, known: np.ndarray) -> np.ndarray:
+    """``z`` with every unknown pixel (``~known``) set to its nearest known pixel's value."""
+    import cv2
+
+    if known.all() or not known.any():
+        return z
+    _, labels = cv2.distanceTransformWithLabels((~known).astype(np.uint8), cv2.DIST_L2, 3,
+                                                labelType=cv2.DIST_LABEL_PIXEL)
+    value = np.zeros(int(labels.max()) + 1, np.float32)
+    value[labels[known]] = z[known]
+    return value[labels]
+
+
+class _Heights:
+    """Height above the board from depth for one frame: from the board plane fitted in the depth image
+    where it can be fitted, else from the tag pose; and the map from those heights to the tag pose's
+    frame, in which pixels are intersected with planes for their x, y."""
+
+    #: per-pixel depth noise (m, measured on the board) each further median pass of the height map allows
+    NOISE_PER_PASS = 0.006
+
+    def __init__(self, g: _Geometry, plane=None, intrinsics: Intrinsics | None = None):
+        self.g, self.plane, self.intrinsics = g, plane, intrinsics
+        tz = float(g.t[2])
+        #: 5x5 median passes of the full-resolution heights: one (speckle) for a quiet sensor, more as its
+        #: noise grows (a face must come out whole at the top-face cut, a few mm)
+        noise = plane.sigma if plane is not None else 0.0
+        self.median_passes = int(np.clip(math.ceil(noise / self.NOISE_PER_PASS), 1, 4))
+        if plane is None:
+            self.h, self.to_tag = tz, 1.0
+        else:
+            _, self.h = plane.in_camera(intrinsics)
+            # the tag pose's frame is the depth's scaled by tz / h about the camera (a focal-length error
+            # scales the PnP distance); a height measured in depth is that much lower or higher there
+            self.to_tag = tz / self.h
+
+    @classmethod
+    def measure(cls, depth, intrinsics, g: _Geometry, sat2, notes: list) -> "_Heights":
+        from .plane import fit_board_plane
+
+        y0, y1, x0, x1 = g.roi
+        candidates = g.surface4 & ~sat2[::2, ::2]  # board pixels that are not a block colour
+        plane = fit_board_plane(depth[y0:y1:4, x0:x1:4], candidates, origin=(y0, x0), step=4)
+        if plane is None:
+            notes.append("heights from the tag pose: the depth shows no board plane")
+            return cls(g)
+        heights = cls(g, plane, intrinsics)
+        n_depth, _ = plane.in_camera(intrinsics)
+        n_tag = -g.rotation[2]  # the board's normal in the camera frame by the tag pose
+        tilt = math.degrees(math.acos(float(np.clip(n_depth @ n_tag, -1.0, 1.0))))
+        gap = heights.h - float(g.t[2])
+        if abs(gap) > 0.003 or tilt > 0.5:
+            notes.append(f"heights from the depth plane: the tag pose puts the board {1000 * abs(gap):.1f} mm "
+                         f"{'nearer' if gap > 0 else 'farther'} and tilted {tilt:.2f} deg (intrinsics off? "
+                         f"calibrate with depth)")
+        return heights
+
+    def z(self, d: np.ndarray, r0: int, r1: int, c0: int, c1: int, step: int) -> np.ndarray:
+        """Heights (float32) of ``d``, the depth crop rows ``r0:r1:step`` x cols ``c0:c1:step``."""
+        if self.plane is None:
+            g = self.g
+            y0, _, x0, _ = g.roi
+            a = g.az[r0 - y0 : r1 - y0 : step, c0 - x0 : c1 - x0 : step]
+            return d * a + np.float32(self.h)
+        scale, h = self.plane.height_scale(self.intrinsics, np.arange(r0, r1, step), np.arange(c0, c1, step))
+        return d * scale + np.float32(h)
+
+    def xy(self, rows: np.ndarray, cols: np.ndarray, height: float) -> np.ndarray:
+        """World x, y (N, 2) of ROI pixels ``(rows, cols)`` on the plane ``height`` above the board
+        (one height, or one per pixel)."""
+        g = self.g
+        dirs = g.dir[rows, cols].astype(np.float64)
+        s = (height * self.to_tag - g.t[2]) / dirs[:, 2]
+        return g.t[:2] + s[:, None] * dirs[:, :2]
+
+
+def _unexplained(comp, z, g: _Geometry, heights: _Heights, origin, colour, reason) -> Unexplained:
+    ys, xs = np.nonzero(comp)
+    ry0, rx0 = origin
+    height = float(np.median(z[comp]))
+    pts = heights.xy(ry0 + ys, rx0 + xs, height)
+    pix = g.pixel_size * (g.t[2] - height * heights.to_tag) / g.t[2]
+    centre = pts.mean(axis=0)
+    return Unexplained(np.array([centre[0], centre[1], height]), colour, reason, len(ys) * pix * pix,
+                       _contour(comp, ry0 + g.roi[0], rx0 + g.roi[2]))
 
 
 def _small_face_px(g: _Geometry) -> float:
@@ -363,34 +543,36 @@ def _class_components(reg: np.ndarray, cls: np.ndarray, table: ColourTable, min_
                 yield table.names[c], clab == j
 
 
-def _measure(out: Detection, comp, z, d, hsv, g: _Geometry, origin, colour, reg, tz, top_tol, size_tol, min_fill):
+def _measure(out: Detection, comp, z, z_around, known, hsv, g: _Geometry, heights: _Heights, origin, colour, top_tol,
+             size_tol, min_fill) -> str:
+    """Measure one colour component's top face into ``out`` (a block or a distractor); returns "" then,
+    else the reason it could not be measured. ``z``: the component's heights (smoothed from its own
+    pixels), ``z_around``: the region's, ``known``: where the depth was measured."""
     import cv2
 
     zc = z[comp]
     z_top = float(np.percentile(zc, 90))
     top = comp & (np.abs(z - z_top) < top_tol)
     if top.sum() < 12:
-        return
+        return "no top face"
     zt = z[top]
     z_top = float(np.median(zt))
     # tighten the cut to the face's own depth noise (keeps the upper band of side faces out)
     sigma = 1.4826 * float(np.median(np.abs(zt - z_top)))
     tol = float(np.clip(3.0 * sigma, 0.002, top_tol))
-    top = comp & (np.abs(z - z_top) < tol)
+    top = _whole_face(comp & (np.abs(z - z_top) < tol), comp)
     if top.sum() < 12:
-        return
+        return "no top face"
     ys, xs = np.nonzero(top)
     ry0, rx0 = origin
-    dirs = g.dir[ry0 + ys, rx0 + xs].astype(np.float64)  # (m, 3)
-    s = (z_top - tz) / dirs[:, 2]
-    pts = g.t[:2] + s[:, None] * dirs[:, :2]  # world xy on the plane z = z_top
+    pts = heights.xy(ry0 + ys, rx0 + xs, z_top)  # world xy on the plane z = z_top
     centre = pts.mean(axis=0)
     (rcx, rcy), (rw, rh), rang = cv2.minAreaRect((pts * 1000.0).astype(np.float32))
-    pix = g.pixel_size * (g.t[2] - z_top) / g.t[2] * 1000.0  # mm per pixel at this height
-    rw, rh = rw + pix, rh + pix
-    fill = len(pts) * pix * pix / max(rw * rh, 1e-9)
+    pix = g.pixel_size * (g.t[2] - z_top * heights.to_tag) / g.t[2] * 1000.0  # mm per pixel at this height
+    yaw = _refine_yaw(pts, centre, math.radians(rang), top, ys, xs)
+    centre, (rw, rh), fill, corners = _rectangle(pts, centre, yaw, top, ys, xs, pix / 1000.0)
+    rw, rh = rw * 1000.0, rh * 1000.0
     edge = 0.5 * (rw + rh) / 1000.0
-    aspect = max(rw, rh) / max(min(rw, rh), 1e-9)
     stats = {
         "colour": colour,
         "hsv_median": [int(v) for v in np.median(hsv[top], axis=0)],
@@ -400,15 +582,17 @@ def _measure(out: Detection, comp, z, d, hsv, g: _Geometry, origin, colour, reg,
         "z_top": z_top,
         "edge_mm": (rw, rh),
         "fill": fill,
+        "corners": corners,
     }
     out.regions.append(stats)
     contour = _contour(top, ry0 + g.roi[0], rx0 + g.roi[2])
     position = np.array([centre[0], centre[1], z_top])
-    # occluded by something higher right next to it: a lower block partly under another
-    ring = cv2.dilate(comp.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool) & ~comp
-    if np.count_nonzero(ring & ((z > z_top + 0.01) | (d == 0))) > max(6, 0.05 * np.count_nonzero(ring)):
+    # occluded by something higher right next to it: a lower block partly under another (measured
+    # depth only: a pixel without a return is unknown, not higher)
+    ring = cv2.dilate(comp.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool) & ~comp & known
+    if np.count_nonzero(ring & (z_around > z_top + 0.01)) > max(6, 0.05 * np.count_nonzero(ring)):
         stats["rejected"] = "occluded"
-        return
+        return "occluded"
 
     size_name = min(SIZES, key=lambda k: abs(SIZES[k] - edge))
     size = SIZES[size_name]
@@ -419,19 +603,21 @@ def _measure(out: Detection, comp, z, d, hsv, g: _Geometry, origin, colour, reg,
         problems.append(f"size {max(rw, rh):.0f}x{min(rw, rh):.0f} mm")
     if fill < min_fill:
         problems.append(f"fill {fill:.2f}")
+    elif corners < MIN_CORNERS:
+        problems.append(f"round (corners {corners:.2f} covered)")
     level, herr = level_from_height(z_top - size, size)
     if herr > 0.008:
         problems.append(f"height {z_top * 1000:.0f} mm")
     if problems:
         stats["rejected"] = ", ".join(problems)
         out.distractors.append(Distractor(position, colour, ", ".join(problems), contour, (max(rw, rh) / 1000, min(rw, rh) / 1000)))
-        return
-    yaw = _refine_yaw(pts, centre, math.radians(rang), top, ys, xs)
+        return ""
     conf = float(
         np.clip(1.0 - abs(edge - size) / size_tol * 0.3 - max(0.0, 0.97 - fill) * 2 - herr / 0.008 * 0.3, 0.05, 1.0)
     )
     stats["yaw_deg"] = math.degrees(yaw)
     out.blocks.append(Block(colour, size_name, position, yaw, int(level), conf, contour, edge, tuple(stats["hsv_median"])))
+    return ""
 
 
 # ------------------------------------------------------------------------ colour only (no depth)
@@ -602,6 +788,43 @@ def _fit_flat(pts: np.ndarray, foot: np.ndarray, yaw: float, size: float, h: flo
     fill = min(fill, 1.0 / max(fill, 1e-9))  # too many pixels is as bad as too few
     err = float(np.max(np.abs(edges - size)))
     return dict(centre=foot + rot @ centre_local, edges=edges, err=err, fill=fill, yaw=yaw, extent=extent)
+
+
+def _rectangle(pts: np.ndarray, centre: np.ndarray, yaw: float, top, ys, xs, pix: float):
+    """The top face's rectangle from its outline: each side where the median boundary pixel along it
+    lies (plus half a pixel: boundary pixel centres sit inside the edge), so a noisy outline's spurs
+    and bites do not move it, as they move the extremes a minimum-area rectangle takes. Returns
+    (centre (2,), (edge along yaw, edge across), fill: the share of the rectangle the face covers)."""
+    import cv2
+
+    c, s = math.cos(yaw), math.sin(yaw)
+    rot = np.array([[c, -s], [s, c]])  # columns: the face's axes in world xy
+    local = (pts - centre) @ rot
+    inner = cv2.erode(top.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    b = local[~inner[ys, xs]]
+    ax, ay = np.abs(b[:, 0]), np.abs(b[:, 1])
+    lo, hi = local.min(axis=0) - pix / 2, local.max(axis=0) + pix / 2  # fallback: the extremes
+    for axis, along in ((0, ax > ay), (1, ay >= ax)):
+        other = np.abs(b[:, 1 - axis])
+        half = max(float(np.percentile(other, 90)) if len(other) else 0.0, pix)
+        middle = along & (other < 0.6 * half)  # the middle of each side (pixelised corners are round)
+        for sign in (1, -1):
+            side = b[middle & (sign * b[:, axis] > 0), axis]
+            if len(side) >= 3:
+                value = float(np.median(side)) + sign * pix / 2
+                if sign > 0:
+                    hi[axis] = value
+                else:
+                    lo[axis] = value
+    size = np.maximum(hi - lo, pix)
+    mid = 0.5 * (lo + hi)
+    inside = np.all((local >= lo) & (local <= hi), axis=1)
+    fill = float(np.count_nonzero(inside)) * pix * pix / float(size[0] * size[1])
+    # the rectangle's corners (a quarter of each edge): a square face covers them, a disc does not
+    rel = np.abs(local - mid)
+    corner = np.all((rel >= 0.25 * size) & (rel <= 0.5 * size), axis=1)
+    corners = float(np.count_nonzero(corner)) * pix * pix / float(4 * 0.25 * size[0] * 0.25 * size[1])
+    return centre + rot @ mid, (float(size[0]), float(size[1])), fill, corners
 
 
 def _refine_yaw(pts: np.ndarray, centre: np.ndarray, yaw0: float, top, ys, xs) -> float:

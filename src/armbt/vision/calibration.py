@@ -4,8 +4,20 @@
 ``pupil_apriltags``, corrects the detector's corner convention, and solves the camera pose by PnP
 against the tags' known 3-D corners (IPPE for the planar start, Levenberg-Marquardt to finish). It
 returns :class:`Extrinsics` -- the world <- camera transform plus the RMS reprojection error and the
-tags used -- or raises :class:`CalibrationError` naming the tags it saw when fewer than 3 board tags
-are visible.
+tags used -- or raises :class:`CalibrationError` with the reason: fewer than 3 board tags visible (it
+names the tags it saw), tags that do not fit one camera (reprojection error), or a board the depth
+image puts elsewhere than the tags do.
+
+**Depth check.** Given the aligned depth image, the board plane is fitted in depth
+(:mod:`armbt.vision.plane`) and compared with the tag pose at every tag corner. A focal length 1 %
+off moves the PnP camera 10 mm along its axis while fitting the tags just as well; the depth plane
+does not move. When the two disagree by more than :data:`DEPTH_AGREEMENT` the focal lengths are
+refined -- fx, fy and the pose together, fitting the tag corners' pixels and their depths -- and the
+refined :class:`~armbt.drivers.base.Intrinsics` are returned in ``Extrinsics.intrinsics`` (detection
+uses them). The principal point is left as reported: seen square-on, a board cannot tell a shifted
+principal point from a camera moved sideways (neither changes a depth), and what is left of it is
+small -- a point ``h`` above the board lands ``h * shift / f`` off (0.2 mm for a 38 mm block and 4 px). A real RealSense reports its own factory intrinsics (``drivers/cameras/realsense.py``),
+which usually agree; a camera-info file with nominal values is what this catches.
 
 Frames: world is the board frame of DOMAIN.md (+x right, +y forward, +z up, metres); camera is
 OpenCV's (x right, y down, z along the optical axis).
@@ -26,6 +38,14 @@ from .tags import BOARD_TAGS, FAMILIES, TAG_SIZE
 #: (measured on synthetic and rendered tags); subtracting this removes a ~1 mm camera-centre bias.
 CORNER_OFFSET_PX = 0.5
 MIN_TAGS = 3
+#: tag pose and depth plane agree when no tag corner's depth differs by more than this (m)
+DEPTH_AGREEMENT = 0.003
+#: after refining the intrinsics they must agree to this (m), else the calibration fails
+DEPTH_TOLERANCE = 0.005
+#: RMS reprojection error of the tag corners (px) beyond which the tags do not fit one camera
+MAX_REPROJECTION_PX = 2.0
+#: the largest relative focal-length change a refinement may make
+MAX_FOCAL_CHANGE = 0.08
 
 
 class CalibrationError(ArmbtError):
@@ -44,6 +64,12 @@ class Extrinsics:
     tags: tuple[int, ...] = ()
     family: str = ""
     per_tag_error: dict = field(default_factory=dict)  # tag id -> RMS px
+    #: the intrinsics the pose was solved with when calibration refined them (None: the camera's own)
+    intrinsics: Intrinsics | None = None
+    #: largest |tag-pose depth - depth-plane depth| over the tag corners, metres (NaN: no depth given)
+    depth_mismatch: float = float("nan")
+    #: what calibration did beyond PnP, one line (e.g. "refined fx x1.0101, fy x1.0099: ...")
+    note: str = ""
 
     @property
     def matrix(self) -> np.ndarray:
@@ -73,7 +99,7 @@ class Extrinsics:
         return uv * [intrinsics.fx, intrinsics.fy] + [intrinsics.cx, intrinsics.cy]
 
     def to_dict(self) -> dict:
-        return {
+        d = {
             "frame": "world <- camera (p_world = rotation @ p_camera + translation), metres",
             "rotation": [[float(v) for v in row] for row in self.rotation],
             "translation": [float(v) for v in self.translation],
@@ -81,6 +107,15 @@ class Extrinsics:
             "tags": [int(t) for t in self.tags],
             "family": self.family,
         }
+        if not np.isnan(self.depth_mismatch):
+            d["depth_mismatch_m"] = float(self.depth_mismatch)
+        if self.intrinsics is not None:
+            k = self.intrinsics
+            d["intrinsics"] = {"width": int(k.width), "height": int(k.height), "fx": float(k.fx), "fy": float(k.fy),
+                               "cx": float(k.cx), "cy": float(k.cy)}
+        if self.note:
+            d["note"] = self.note
+        return d
 
     @classmethod
     def from_dict(cls, data: dict) -> "Extrinsics":
@@ -90,12 +125,24 @@ class Extrinsics:
         except (KeyError, TypeError, ValueError) as error:
             raise ArmbtError(f"extrinsics: needs 'rotation' (3x3) and 'translation' (3): {error}") from None
         err = data.get("reprojection_error_px")
+        intrinsics = None
+        if data.get("intrinsics") is not None:
+            try:
+                k = data["intrinsics"]
+                intrinsics = Intrinsics(int(k["width"]), int(k["height"]), float(k["fx"]), float(k["fy"]),
+                                        float(k["cx"]), float(k["cy"]))
+            except (KeyError, TypeError, ValueError) as error:
+                raise ArmbtError(f"extrinsics: 'intrinsics' needs width, height, fx, fy, cx, cy: {error}") from None
+        mismatch = data.get("depth_mismatch_m")
         return cls(
             rotation,
             translation,
             float("nan") if err is None else float(err),
             tuple(int(t) for t in data.get("tags", ())),
             str(data.get("family", "")),
+            intrinsics=intrinsics,
+            depth_mismatch=float("nan") if mismatch is None else float(mismatch),
+            note=str(data.get("note", "")),
         )
 
     def save(self, path: str | Path) -> None:
@@ -277,12 +324,17 @@ def calibrate(
     families: tuple[str, ...] = FAMILIES,
     min_tags: int = MIN_TAGS,
     refine: bool = True,
+    depth: np.ndarray | None = None,
+    max_reprojection_px: float = MAX_REPROJECTION_PX,
 ) -> Extrinsics:
     """Solve the camera pose from the board tags in one image.
 
     ``tags`` maps tag id -> (x, y) centre in the world (default: :data:`armbt.vision.tags.BOARD_TAGS`).
     The family with the most board tags wins. Each tag's corner order (its rotation on the board) is
-    found from the data, so textures may be laid in any of the four orientations.
+    found from the data, so textures may be laid in any of the four orientations. ``depth`` (float
+    metres, aligned to ``rgb``; 0 = no return) turns on the depth check of the module docstring: the
+    intrinsics are refined when tags and depth disagree, and the calibration fails if they still do.
+    A reprojection error above ``max_reprojection_px`` (RMS) fails it too.
     """
     import cv2
 
@@ -335,9 +387,126 @@ def calibrate(
     per_tag = {i: float(np.sqrt(np.mean(err[4 * k : 4 * k + 4]))) for k, i in enumerate(ids)}
     rms = float(np.sqrt(np.mean(err)))
 
+    refined, mismatch, note = None, float("nan"), ""
+    if depth is not None:
+        check = _DepthCheck(depth, intrinsics, obj, img_pts, ids)
+        mismatch = check.mismatch(rvec, tvec, K)
+        if mismatch > DEPTH_AGREEMENT:
+            before = mismatch
+            refined, rvec, tvec = check.refine(rvec, tvec)
+            K = refined.matrix
+            residual = cv2.projectPoints(obj, rvec, tvec, K, None)[0].reshape(-1, 2) - img_pts
+            err = np.sum(residual**2, axis=1)
+            per_tag = {i: float(np.sqrt(np.mean(err[4 * k : 4 * k + 4]))) for k, i in enumerate(ids)}
+            rms = float(np.sqrt(np.mean(err)))
+            mismatch = check.mismatch(rvec, tvec, K)
+            note = (f"tags and depth disagreed by {1000 * before:.1f} mm: refined fx x{refined.fx / intrinsics.fx:.4f}, "
+                    f"fy x{refined.fy / intrinsics.fy:.4f} (now {1000 * mismatch:.1f} mm)")
+            _check_refinement(intrinsics, refined, before, mismatch)
+    if rms > max_reprojection_px:
+        worst = max(per_tag, key=per_tag.get)
+        raise CalibrationError(
+            f"the tags do not fit one camera: reprojection error {rms:.2f} px RMS (at most {max_reprojection_px:g}), "
+            f"tag {worst} {per_tag[worst]:.2f} px: a tag moved, the image is distorted, or the intrinsics are wrong")
+
     R_cw, _ = cv2.Rodrigues(rvec)  # camera <- world
     rotation = R_cw.T
     translation = (-R_cw.T @ tvec).reshape(3)
     if translation[2] <= 0:
         raise CalibrationError("calibration put the camera below the board: check the tag layout")
-    return Extrinsics(rotation, translation, rms, tuple(ids), family, per_tag)
+    return Extrinsics(rotation, translation, rms, tuple(ids), family, per_tag, intrinsics=refined,
+                      depth_mismatch=mismatch, note=note)
+
+
+def _check_refinement(reported: Intrinsics, refined: Intrinsics, before: float, after: float) -> None:
+    """Fail when the refined intrinsics are implausible or still leave tags and depth apart."""
+    change = max(abs(refined.fx / reported.fx - 1.0), abs(refined.fy / reported.fy - 1.0))
+    if after > DEPTH_TOLERANCE or change > MAX_FOCAL_CHANGE:
+        raise CalibrationError(
+            f"the board by depth and by the tags disagree by {1000 * before:.1f} mm at the tag corners, and "
+            f"{1000 * after:.1f} mm after refining the focal length by {100 * change:.1f} % (at most "
+            f"{100 * MAX_FOCAL_CHANGE:g} %): is the depth aligned to colour, its depth scale right, the board flat?")
+
+
+class _DepthCheck:
+    """The tag corners against the board plane fitted in depth (see the module docstring)."""
+
+    SIGMA_PX = 0.25  # corner noise, px
+    SIGMA_DEPTH = 0.0005  # plane depth at a corner, m (the fit averages thousands of pixels)
+    PRIOR_FOCAL = 0.05  # relative: keeps a badly conditioned view near the reported focal lengths
+
+    def __init__(self, depth: np.ndarray, intrinsics: Intrinsics, obj: np.ndarray, img: np.ndarray, ids):
+        from .plane import fit_board_plane
+
+        depth = np.asarray(depth, dtype=np.float32)
+        if depth.shape != (intrinsics.height, intrinsics.width):
+            raise CalibrationError(f"depth image is {depth.shape[1]}x{depth.shape[0]} but the camera info says "
+                                   f"{intrinsics.width}x{intrinsics.height}")
+        self.intrinsics, self.obj, self.img = intrinsics, obj, img
+        # the board: the tags' bounding quadrilateral grown by half, subsampled; the fit trims what is not board
+        step = 4
+        hull = img.reshape(-1, 4, 2).mean(axis=1)
+        centre = hull.mean(axis=0)
+        quad = centre + 1.5 * (hull - centre)
+        import cv2
+
+        mask = np.zeros(depth.shape, np.uint8)
+        cv2.fillConvexPoly(mask, cv2.convexHull(np.round(quad).astype(np.int32)), 1)
+        sub = (mask[::step, ::step] > 0)
+        self.plane = fit_board_plane(depth[::step, ::step], sub, step=step)
+        if self.plane is None:
+            known = int(np.count_nonzero(depth[::step, ::step][sub] > 0))
+            raise CalibrationError(f"the depth image shows no board plane around tags {', '.join(map(str, ids))} "
+                                   f"({known} of {int(sub.sum())} sampled pixels have depth)")
+        self.corner_depth = self.plane.depth_at(img[:, 0], img[:, 1])
+
+    def mismatch(self, rvec, tvec, K) -> float:
+        """Largest |tag-pose depth - plane depth| over the corners (m)."""
+        return float(np.max(np.abs(self._z(rvec, tvec) - self.corner_depth)))
+
+    def _z(self, rvec, tvec) -> np.ndarray:
+        import cv2
+
+        R, _ = cv2.Rodrigues(np.asarray(rvec, dtype=np.float64))
+        return (self.obj @ R.T + np.asarray(tvec, dtype=np.float64).reshape(3))[:, 2]
+
+    def _residuals(self, p: np.ndarray) -> np.ndarray:
+        import cv2
+
+        k = self.intrinsics
+        K = np.array([[p[6], 0.0, k.cx], [0.0, p[7], k.cy], [0.0, 0.0, 1.0]])
+        proj = cv2.projectPoints(self.obj, p[:3], p[3:6], K, None)[0].reshape(-1, 2)
+        return np.concatenate([
+            ((proj - self.img) / self.SIGMA_PX).ravel(),
+            (self._z(p[:3], p[3:6]) - self.corner_depth) / self.SIGMA_DEPTH,
+            [(p[6] / k.fx - 1.0) / self.PRIOR_FOCAL, (p[7] / k.fy - 1.0) / self.PRIOR_FOCAL],
+        ])
+
+    def refine(self, rvec, tvec, iterations: int = 30):
+        """Levenberg-Marquardt over the pose and fx, fy: (refined Intrinsics, rvec, tvec)."""
+        k = self.intrinsics
+        # start from the depth's distance: scale the focal lengths so the PnP distance matches it
+        ratio = float(np.median(self.corner_depth / self._z(rvec, tvec)))
+        p = np.concatenate([np.ravel(rvec), np.ravel(tvec) * ratio, [k.fx * ratio, k.fy * ratio]])
+        steps = np.array([1e-6] * 6 + [1e-3 * k.fx, 1e-3 * k.fy])
+        r = self._residuals(p)
+        cost, lam = float(r @ r), 1e-3
+        for _ in range(iterations):
+            J = np.empty((len(r), len(p)))
+            for j in range(len(p)):
+                dp = np.zeros_like(p)
+                dp[j] = steps[j]
+                J[:, j] = (self._residuals(p + dp) - self._residuals(p - dp)) / (2 * steps[j])
+            A, g = J.T @ J, J.T @ r
+            improved = False
+            for _ in range(10):
+                delta = np.linalg.solve(A + lam * np.diag(np.diag(A)), -g)
+                r_new = self._residuals(p + delta)
+                if float(r_new @ r_new) < cost:
+                    p, r, cost, lam, improved = p + delta, r_new, float(r_new @ r_new), lam * 0.3, True
+                    break
+                lam *= 10.0
+            if not improved or np.max(np.abs(delta) / steps) < 1e-3:
+                break
+        refined = Intrinsics(k.width, k.height, float(p[6]), float(p[7]), k.cx, k.cy)
+        return refined, p[:3].reshape(3, 1), p[3:6].reshape(3, 1)

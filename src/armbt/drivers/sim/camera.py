@@ -70,7 +70,7 @@ def look_at(eye, target, up) -> np.ndarray:
 
 class CameraErrorModel:
     """A realism draw's per-frame camera errors on a rendered (true) frame, in the order a sensor makes
-    them: depth holes near depth edges, depth noise growing with distance squared, colour gain.
+    them: depth noise growing with distance squared, holes near depth edges, colour gain.
 
     * **holes**: of the pixels within 2 px of a depth jump > 10 mm (block sides, the board's edge, the
       arm), a fraction ``depth_holes`` reads 0 (no return), found on the noise-free depth;
@@ -95,13 +95,11 @@ class CameraErrorModel:
         self.frames += 1
         valid = depth > 0
         out = depth.astype(np.float32, copy=True)
-        if errors.depth_holes > 0:
-            near_edge = self.near_edges(depth)
-            out[near_edge & (rng.random(depth.shape) < errors.depth_holes)] = 0.0
-        if errors.depth_noise_mm > 0:
+        if errors.depth_noise_mm > 0:  # (drawn first: the same noise with or without holes)
             sigma = errors.depth_noise_mm / 1000.0 * (depth / self.NOISE_REFERENCE) ** 2
-            noisy = depth + rng.standard_normal(depth.shape, dtype=np.float32) * sigma
-            out = np.where(out > 0, np.maximum(noisy, 1e-4), 0.0).astype(np.float32)
+            out = np.maximum(depth + rng.standard_normal(depth.shape, dtype=np.float32) * sigma, 1e-4)
+        if errors.depth_holes > 0:
+            out[self.near_edges(depth) & (rng.random(depth.shape) < errors.depth_holes)] = 0.0
         out[~valid] = 0.0
         gains = np.asarray(self.draw.colour_gains, dtype=np.float32)
         if np.any(gains != 1.0):
