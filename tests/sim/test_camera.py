@@ -77,3 +77,88 @@ def test_scene_command_json_and_files(tmp_path, capsys):
     assert depth.dtype == np.uint16 and depth.shape == (180, 320) and 900 < np.median(depth) < 1100
     assert read_camera_info(files[2]).intrinsics.width == 320
     assert main(["scene", "no-such-scene"]) == 1
+
+
+# --- realism: camera errors below the Camera interface ---------------------------------------------
+
+def _draw(focal=(1.0, 1.0), shift=(0.0, 0.0), gains=(1.0, 1.0, 1.0), noise_mm=0.0, holes=0.0, seed=5):
+    """A realism draw with exactly these camera errors (a profile draws them at random)."""
+    from armbt.drivers.sim.realism import CameraErrors, RealismDraw, RealismProfile
+
+    profile = RealismProfile(name="test", camera=CameraErrors(depth_noise_mm=noise_mm, depth_holes=holes))
+    return RealismDraw(profile, np.zeros(5), np.array(focal), np.array(shift), np.array(gains), seed, 0)
+
+
+def _camera(backend, draw):
+    from armbt.drivers.sim.camera import CameraConfig, SimCamera
+
+    return SimCamera(backend.world, CameraConfig(realism=draw), backend.clock)
+
+
+def test_a_draw_without_errors_renders_as_ideal(sim):
+    backend = sim(scene_from_dict(SCENE))
+    rgb, depth = backend.camera.render()
+    rgb2, depth2 = _camera(backend, _draw()).render()
+    assert np.array_equal(rgb, rgb2) and np.array_equal(depth, depth2)
+
+
+@pytest.mark.parametrize("renderer", ["opencv", "tiny"])
+def test_renders_with_the_true_intrinsics_and_reports_the_nominal_ones(sim, renderer):
+    from armbt.drivers.sim.camera import CameraConfig, SimCamera
+
+    backend = sim(scene_from_dict(SCENE))
+    nominal = backend.camera.intrinsics
+    cam = SimCamera(backend.world, CameraConfig(realism=_draw((1.02, 0.99), (6.0, -4.0)), renderer=renderer))
+    assert cam.intrinsics == nominal and cam.info().intrinsics == nominal and cam.capture().intrinsics == nominal
+    k = cam.true_intrinsics
+    assert (k.fx, k.fy, k.cx, k.cy) == pytest.approx((nominal.fx * 1.02, nominal.fy * 0.99, nominal.cx + 6, nominal.cy - 4))
+    rgb, _ = cam.render()
+    T = np.linalg.inv(cam.world_from_camera)
+    for block in backend.world.blocks():
+        if block.colour == "green":  # covered by the yellow one
+            continue
+        pc = T[:3, :3] @ block.position + T[:3, 3]
+        true_uv = np.array([k.fx * pc[0] / pc[2] + k.cx, k.fy * pc[1] / pc[2] + k.cy])
+        said_uv = np.array([nominal.fx * pc[0] / pc[2] + nominal.cx, nominal.fy * pc[1] / pc[2] + nominal.cy])
+        assert np.linalg.norm(true_uv - said_uv) > 5  # the error is visible at this block ...
+        r = int(0.008 * k.fx)  # ... and its top face's colour is where the true intrinsics put it
+        u, v = np.round(true_uv).astype(int)
+        patch = rgb[v - r : v + r + 1, u - r : u + r + 1].reshape(-1, 3).astype(int)
+        assert np.all(np.argmax(patch, axis=1) == np.argmax(RGB[block.colour])), block.colour
+
+
+def test_depth_holes_only_near_depth_edges(sim):
+    from armbt.drivers.sim.camera import CameraErrorModel
+
+    backend = sim(scene_from_dict(SCENE))
+    _, clean = backend.camera.render()
+    _, depth = _camera(backend, _draw(holes=0.3)).render()
+    near = CameraErrorModel.near_edges(clean)
+    holes = (depth == 0) & (clean > 0)
+    assert holes.any() and not (holes & ~near).any()
+    assert np.mean(holes[near]) == pytest.approx(0.3, abs=0.03)
+    assert np.array_equal(depth[~holes], clean[~holes])  # no noise asked for: the rest is untouched
+
+
+def test_depth_noise_grows_with_distance_squared_and_repeats_per_seed(sim):
+    backend = sim(scene_from_dict(SCENE))
+    _, clean = backend.camera.render()
+    cam = _camera(backend, _draw(noise_mm=2.0))
+    _, first = cam.render()
+    _, second = cam.render()
+    _, again = _camera(backend, _draw(noise_mm=2.0)).render()
+    board = np.abs(clean - 1.0) < 1e-4  # the board top, 1.0 m from the camera
+    sigma = float(np.std((first - clean)[board]))
+    assert sigma == pytest.approx(0.002 * (1.0 / 0.6) ** 2, rel=0.05)
+    assert np.array_equal(first, again)  # same seed, same frame number: same noise
+    assert not np.array_equal(first, second)  # a new frame, new noise
+
+
+def test_colour_gain_per_channel(sim):
+    backend = sim(scene_from_dict(SCENE))
+    rgb, _ = backend.camera.render()
+    gained, _ = _camera(backend, _draw(gains=(1.1, 0.9, 1.0))).render()
+    board = np.all(rgb == rgb[100, 640], axis=2)  # the plain board (y = 0.44 m), far from tags and blocks
+    assert board.sum() > 1000
+    before, after = rgb[board][0].astype(float), gained[board][0].astype(float)
+    assert after == pytest.approx(np.minimum(np.round(before * [1.1, 0.9, 1.0]), 255), abs=1)

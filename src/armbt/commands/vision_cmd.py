@@ -43,14 +43,16 @@ def _camera(path: str):
     return read_camera_info(path)
 
 
-def _calibrate(rgb, info):
+def _calibrate(rgb, info, depth=None):
+    """Extrinsics from the tags; with ``depth`` also checked against (and the focal lengths refined
+    from) the board plane in depth."""
     from ..vision.calibration import calibrate
 
     if (rgb.shape[1], rgb.shape[0]) != (info.intrinsics.width, info.intrinsics.height):
         raise ArmbtError(
             f"image is {rgb.shape[1]}x{rgb.shape[0]} but the camera info says {info.intrinsics.width}x{info.intrinsics.height}"
         )
-    return calibrate(rgb, info.intrinsics)
+    return calibrate(rgb, info.intrinsics, depth=depth)
 
 
 def _frame(args, want_depth: bool):
@@ -78,11 +80,15 @@ def _frame(args, want_depth: bool):
 
 
 def cmd_calibrate(args) -> int:
-    rgb, _, info = _frame(args, want_depth=False)
-    ext = _calibrate(rgb, info)
+    rgb, depth, info = _frame(args, want_depth=True)
+    ext = _calibrate(rgb, info, depth)
     c = ext.translation
     print(f"family {ext.family}, tags {', '.join(map(str, ext.tags))}; reprojection error {ext.reprojection_error:.3f} px")
     print(f"camera centre (world) x={c[0]:.4f} y={c[1]:.4f} z={c[2]:.4f} m")
+    if depth is None:
+        print("no depth: the focal length was not checked against the board plane (give --depth)")
+    else:
+        print(ext.note or f"tags and depth agree ({1000 * ext.depth_mismatch:.1f} mm at the tag corners)")
     if args.out:
         ext.save(args.out)
         print(f"wrote {args.out}")
@@ -94,7 +100,7 @@ def cmd_detect(args) -> int:
     from ..vision.calibration import Extrinsics
 
     rgb, depth, info = _frame(args, want_depth=True)
-    ext = Extrinsics.load(args.extrinsics) if args.extrinsics else _calibrate(rgb, info)
+    ext = Extrinsics.load(args.extrinsics) if args.extrinsics else _calibrate(rgb, info, depth)
     colours = load_colours(args.colours) if args.colours else None
     det = detect(rgb, depth, info.intrinsics, ext, colours)
     if depth is None:
@@ -104,7 +110,8 @@ def cmd_detect(args) -> int:
               "height; stacks cannot be measured, 'uncertain' marks blocks that do not fit)", file=sys.stderr)
     if args.json:
         print(json.dumps({"blocks": [b.to_json() for b in det.blocks],
-                          "distractors": [d.to_json() for d in det.distractors]}, indent=2))
+                          "distractors": [d.to_json() for d in det.distractors],
+                          "unexplained": [u.to_json() for u in det.unexplained]}, indent=2))
     else:
         print(f"{'colour':8} {'size':6} {'x mm':>8} {'y mm':>8} {'z mm':>7} {'yaw deg':>8} {'level':>5} {'conf':>5}")
         for b in det.blocks:
@@ -114,8 +121,15 @@ def cmd_detect(args) -> int:
         for d in det.distractors:
             x, y, z = d.position * 1000
             print(f"distractor {d.colour or '?'} at {x:.0f}, {y:.0f}, {z:.0f} mm ({d.reason})")
+        for u in det.unexplained:
+            x, y, z = u.position * 1000
+            print(f"unexplained {u.colour or '?'} foreground at {x:.0f}, {y:.0f}, {z:.0f} mm, {u.area * 1e6:.0f} mm2 "
+                  f"({u.reason})")
+        for note in det.notes:
+            print(f"note: {note}")
         if not det.blocks:
-            print("no blocks found")
+            print("no blocks found" + (" -- but the board shows foreground vision could not explain"
+                                       if det.unexplained else ""))
     if args.tune:
         print("regions (OpenCV HSV: H 0-179, S/V 0-255):")
         for r in det.regions:
@@ -143,6 +157,8 @@ def register(sub) -> None:
                    "recorded:DIR | sim (the twin's default scene)")
     p = sub.add_parser("calibrate", help="camera extrinsics from the board's AprilTags in one image")
     p.add_argument("--image", help="RGB image (PNG/JPEG)")
+    p.add_argument("--depth", help="16-bit depth PNG aligned to the image: check the tag pose against the board "
+                                   "plane in depth, refine the focal lengths when they disagree, fail if they still do")
     p.add_argument("--camera-info", help="camera-info YAML (as `armbt scene --camera-info` writes)")
     p.add_argument("--camera", metavar="SPEC", help=camera_help)
     p.add_argument("--out", help="write the extrinsics YAML here")

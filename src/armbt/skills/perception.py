@@ -31,12 +31,13 @@ class _Looking(MotionSkill):
         return [Step(name, q, settle=0.1 if name == "park" else 0.0) for name, q in route]
 
     def _obstacles(self) -> list:
-        """What the arm must not sweep on its way to park: the last block list, its distractors and
-        the slot a block was last placed on (not yet in the list)."""
+        """What the arm must not sweep on its way to park: the last block list, its distractors, the
+        foreground vision could not explain and the slot a block was last placed on (not yet in the list)."""
         from .manipulation import _distractor
 
         out = [layout.as_block(b) for b in self.blackboard.get("blocks", None) or []]
-        out += [layout.as_block(_distractor(d)) for d in self.blackboard.get("distractors", None) or []]
+        for key in ("distractors", "unexplained"):  # something stands there, whatever it is
+            out += [layout.as_block(_distractor(d)) for d in self.blackboard.get(key, None) or []]
         slot = self.blackboard.get("slot", None)
         if isinstance(slot, layout.Slot):
             out.append(layout.as_block({"colour": "placed", "size": "large", "position": list(slot.position)}))
@@ -78,9 +79,10 @@ class Calibrate(_Looking):
     def look(self, frame) -> Status:
         from ..vision.calibration import calibrate
 
-        extrinsics = calibrate(frame.rgb, frame.intrinsics)
+        extrinsics = calibrate(frame.rgb, frame.intrinsics, depth=frame.depth)
         self.blackboard[self.params["into"]] = extrinsics
-        self.feedback_message = f"{len(extrinsics.tags)} tags, {extrinsics.reprojection_error:.2f} px"
+        self.feedback_message = (f"{len(extrinsics.tags)} tags, {extrinsics.reprojection_error:.2f} px"
+                                 + (f"; {extrinsics.note}" if extrinsics.note else ""))
         self._trace(frame, extrinsics)
         return Status.SUCCESS
 
@@ -90,13 +92,17 @@ class Detect(_Looking):
     """Capture a frame and detect the blocks; writes the block list (dicts) to the blackboard.
 
     Uses the calibration in ``camera_extrinsics`` if a ``calibrate`` ran, else calibrates from the same
-    frame. Succeeds even when no block is seen (the list is empty).
+    frame. Succeeds even when no block is seen (the list is empty); coloured foreground that is neither
+    a block nor a distractor goes to ``unexplained`` (dicts: colour, position, reason, area_mm2), so a
+    goal check can tell an empty board from one vision could not read.
     """
 
     params = [
         PARK,
         Param("into", "key", writes=True, default="blocks", doc="blackboard key for the block list"),
         Param("distractors_into", "key", writes=True, default="distractors", doc="blackboard key for distractors"),
+        Param("unexplained_into", "key", writes=True, default="unexplained",
+              doc="blackboard key for coloured foreground that is neither a block nor a distractor"),
     ]
 
     def look(self, frame) -> Status:
@@ -105,12 +111,17 @@ class Detect(_Looking):
 
         extrinsics = self.blackboard.get(EXTRINSICS_KEY)
         if extrinsics is None:
-            extrinsics = calibrate(frame.rgb, frame.intrinsics)
+            extrinsics = calibrate(frame.rgb, frame.intrinsics, depth=frame.depth)
             self.blackboard[EXTRINSICS_KEY] = extrinsics
         found = detect(frame.rgb, frame.depth, frame.intrinsics, extrinsics)  # depth None: colour-only estimate
         blocks = [dict(b.to_json(), confidence=round(float(b.confidence), 3)) for b in found.blocks]
         self.blackboard[self.params["into"]] = blocks
         self.blackboard[self.params["distractors_into"]] = [d.to_json() for d in found.distractors]
+        self.blackboard[self.params["unexplained_into"]] = [u.to_json() for u in found.unexplained]
         self.feedback_message = f"{len(blocks)} blocks"
+        if found.unexplained:
+            reasons = sorted({u.reason for u in found.unexplained})
+            self.feedback_message += (f"; {len(found.unexplained)} unexplained coloured regions "
+                                      f"({found.unexplained_area * 1e6:.0f} mm2: {', '.join(reasons)})")
         self._trace(frame, extrinsics, found.blocks)
         return Status.SUCCESS

@@ -11,7 +11,8 @@ image puts elsewhere than the tags do.
 **Depth check.** Given the aligned depth image, the board plane is fitted in depth
 (:mod:`armbt.vision.plane`) and compared with the tag pose at every tag corner. A focal length 1 %
 off moves the PnP camera 10 mm along its axis while fitting the tags just as well; the depth plane
-does not move. When the two disagree by more than :data:`DEPTH_AGREEMENT` the focal lengths are
+does not move. When the two disagree by more than :data:`DEPTH_AGREEMENT` (or the tags fit the
+reported intrinsics worse than :data:`FIT_REPROJECTION_PX`: fx and fy in the wrong ratio) the focal lengths are
 refined -- fx, fy and the pose together, fitting the tag corners' pixels and their depths -- and the
 refined :class:`~armbt.drivers.base.Intrinsics` are returned in ``Extrinsics.intrinsics`` (detection
 uses them). The principal point is left as reported: seen square-on, a board cannot tell a shifted
@@ -38,8 +39,11 @@ from .tags import BOARD_TAGS, FAMILIES, TAG_SIZE
 #: (measured on synthetic and rendered tags); subtracting this removes a ~1 mm camera-centre bias.
 CORNER_OFFSET_PX = 0.5
 MIN_TAGS = 3
-#: tag pose and depth plane agree when no tag corner's depth differs by more than this (m)
+#: tag pose and depth plane agree when no tag corner's depth differs by more than this (m) ...
 DEPTH_AGREEMENT = 0.003
+#: ... and the tags fit the reported intrinsics when their RMS reprojection error is below this (px);
+#: else the focal lengths are refined (fx and fy apart: an aspect error shows in the tags alone)
+FIT_REPROJECTION_PX = 0.5
 #: after refining the intrinsics they must agree to this (m), else the calibration fails
 DEPTH_TOLERANCE = 0.005
 #: RMS reprojection error of the tag corners (px) beyond which the tags do not fit one camera
@@ -391,23 +395,26 @@ def calibrate(
     if depth is not None:
         check = _DepthCheck(depth, intrinsics, obj, img_pts, ids)
         mismatch = check.mismatch(rvec, tvec, K)
-        if mismatch > DEPTH_AGREEMENT:
-            before = mismatch
-            refined, rvec, tvec = check.refine(rvec, tvec)
-            K = refined.matrix
-            residual = cv2.projectPoints(obj, rvec, tvec, K, None)[0].reshape(-1, 2) - img_pts
-            err = np.sum(residual**2, axis=1)
-            per_tag = {i: float(np.sqrt(np.mean(err[4 * k : 4 * k + 4]))) for k, i in enumerate(ids)}
-            rms = float(np.sqrt(np.mean(err)))
-            mismatch = check.mismatch(rvec, tvec, K)
-            note = (f"tags and depth disagreed by {1000 * before:.1f} mm: refined fx x{refined.fx / intrinsics.fx:.4f}, "
-                    f"fy x{refined.fy / intrinsics.fy:.4f} (now {1000 * mismatch:.1f} mm)")
-            _check_refinement(intrinsics, refined, before, mismatch)
+        if mismatch > DEPTH_AGREEMENT or rms > FIT_REPROJECTION_PX:
+            new, rvec2, tvec2 = check.refine(rvec, tvec)
+            K2 = new.matrix
+            residual = cv2.projectPoints(obj, rvec2, tvec2, K2, None)[0].reshape(-1, 2) - img_pts
+            err2 = np.sum(residual**2, axis=1)
+            rms2, mismatch2 = float(np.sqrt(np.mean(err2))), check.mismatch(rvec2, tvec2, K2)
+            # adopted only when it fixes what called for it (tags that are merely blurred stay as they are)
+            if (mismatch > DEPTH_AGREEMENT and mismatch2 < mismatch / 2) or (rms > FIT_REPROJECTION_PX and rms2 < 0.8 * rms):
+                note = (f"tags and depth disagreed by {1000 * mismatch:.1f} mm, reprojection {rms:.2f} px: refined "
+                        f"fx x{new.fx / intrinsics.fx:.4f}, fy x{new.fy / intrinsics.fy:.4f} (now {1000 * mismatch2:.1f} "
+                        f"mm, {rms2:.2f} px)")
+                _check_refinement(intrinsics, new, mismatch, mismatch2)
+                refined, rvec, tvec, K, rms, mismatch = new, rvec2, tvec2, K2, rms2, mismatch2
+                per_tag = {i: float(np.sqrt(np.mean(err2[4 * k : 4 * k + 4]))) for k, i in enumerate(ids)}
+        if mismatch > DEPTH_TOLERANCE:
+            _check_refinement(intrinsics, refined or intrinsics, mismatch, mismatch)
     if rms > max_reprojection_px:
-        worst = max(per_tag, key=per_tag.get)
         raise CalibrationError(
-            f"the tags do not fit one camera: reprojection error {rms:.2f} px RMS (at most {max_reprojection_px:g}), "
-            f"tag {worst} {per_tag[worst]:.2f} px: a tag moved, the image is distorted, or the intrinsics are wrong")
+            f"the tags do not fit one camera: reprojection error {rms:.2f} px RMS (at most {max_reprojection_px:g}); "
+            + _odd_tag_out(obj, img_pts, ids, K, max_reprojection_px))
 
     R_cw, _ = cv2.Rodrigues(rvec)  # camera <- world
     rotation = R_cw.T
@@ -416,6 +423,23 @@ def calibrate(
         raise CalibrationError("calibration put the camera below the board: check the tag layout")
     return Extrinsics(rotation, translation, rms, tuple(ids), family, per_tag, intrinsics=refined,
                       depth_mismatch=mismatch, note=note)
+
+
+def _odd_tag_out(obj: np.ndarray, img: np.ndarray, ids, K: np.ndarray, max_rms: float) -> str:
+    """Why the tags do not fit: the one tag without which the others fit (moved, or misplaced in the
+    layout), else the image or the intrinsics."""
+    without = {}
+    for k, tag in enumerate(ids if len(ids) > MIN_TAGS else ()):
+        keep = np.ones(len(img), bool)
+        keep[4 * k : 4 * k + 4] = False
+        sol = _solve(obj[keep], img[keep], K)
+        if sol is not None:
+            without[tag] = float(np.sqrt(np.mean(np.sum(sol[2] ** 2, axis=1))))
+    odd = min(without, key=without.get, default=None)
+    if odd is not None and without[odd] <= max_rms / 2:
+        return (f"tag {odd} does not fit the others ({without[odd]:.2f} px without it): it moved, or the tag layout "
+                f"puts it elsewhere")
+    return "the image is distorted, or the intrinsics are wrong"
 
 
 def _check_refinement(reported: Intrinsics, refined: Intrinsics, before: float, after: float) -> None:

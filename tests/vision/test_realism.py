@@ -1,0 +1,160 @@
+"""Vision under a real camera's errors (issue 14), camera only: the cases of the issue's table, each
+ending in correct detections or a calibration failure that names a true reason -- never an empty
+"all clear". Frames come from the twin's camera with exactly injected errors (a realism draw); the
+full accuracy table over every level is ``benchmarks/vision.py --realism typical harsh``."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from armbt.vision.blocks import detect
+from armbt.vision.calibration import CalibrationError, Extrinsics, calibrate
+
+sys.path.insert(0, str(Path(__file__).parent))
+import synth  # noqa: E402
+
+SEEDS = (100, 101)  # the issue measured seeds 100-109
+
+
+def _draw(focal=(1.0, 1.0), shift=(0.0, 0.0), noise_mm=0.0, holes=0.0, seed=7, profile=None):
+    """Exactly these camera errors (``profile``: a profile's camera errors drawn from ``seed`` instead)."""
+    from armbt.drivers.sim.realism import CameraErrors, RealismDraw, RealismProfile, get_profile
+
+    if profile is not None:
+        return get_profile(profile).draw(seed, 5)
+    prof = RealismProfile(name="test", camera=CameraErrors(depth_noise_mm=noise_mm, depth_holes=holes))
+    return RealismDraw(prof, np.zeros(5), np.array(focal), np.array(shift), np.ones(3), seed, 0)
+
+
+def _frame(scene, seed, draw):
+    """(rgb, depth, reported intrinsics, true camera centre, visible ground-truth blocks). Camera errors
+    only: the arm and the blocks are the ideal twin's."""
+    from armbt.drivers.sim import open_sim
+    from armbt.drivers.sim.camera import CameraConfig, SimCamera
+
+    backend = open_sim(scene, seed, camera=False)
+    try:
+        cam = SimCamera(backend.world, CameraConfig(seed=seed, realism=draw), backend.clock)
+        rgb, depth = cam.render()
+        truth = backend.world.ground_truth()["blocks"]
+    finally:
+        backend.close()
+    visible = [b for b in truth if not any(o["level"] == b["level"] + 1 and np.hypot(
+        *(np.array(o["position"][:2]) - b["position"][:2])) < 0.03 for o in truth)]
+    return rgb, depth, cam.intrinsics, cam.world_from_camera[:3, 3], visible
+
+
+def _assert_all_found(det, truth, tol=0.003):
+    """Every visible block detected with its colour, size and level, within ``tol`` (3-D)."""
+    assert det.unexplained == [] and len(det.blocks) == len(truth), (det.blocks, det.unexplained)
+    for g in truth:
+        b = min(det.blocks, key=lambda b: np.linalg.norm(b.position - g["position"]))
+        assert (b.colour, b.size, b.level) == (g["colour"], g["size"], g["level"]), (b.to_json(), g)
+        assert np.linalg.norm(b.position - g["position"]) < tol, (b.to_json(), g)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_focal_and_principal_point_error(seed):
+    """fx, fy x1.01 and cx, cy +4 px: the tags alone put the camera 10 mm low (every block read as a
+    distractor before); the depth plane catches it and calibration refines the focal lengths."""
+    rgb, depth, intr, eye, truth = _frame("event1-l2", seed, _draw((1.01, 1.01), (4.0, 4.0)))
+    stale = calibrate(rgb, intr)  # no depth: what the tags alone say
+    assert stale.translation[2] == pytest.approx(eye[2] - 0.0099, abs=0.0015)
+    ext = calibrate(rgb, intr, depth=depth)
+    assert ext.intrinsics.fx == pytest.approx(1.01 * intr.fx, rel=0.002)
+    assert ext.intrinsics.fy == pytest.approx(1.01 * intr.fy, rel=0.002)
+    assert ext.translation[2] == pytest.approx(eye[2], abs=0.001) and "refined" in ext.note
+    _assert_all_found(detect(rgb, depth, intr, ext), truth)
+    # with the stale pose the heights still come from the depth plane: right blocks, and a note why
+    det = detect(rgb, depth, intr, stale)
+    _assert_all_found(det, truth)
+    assert any("nearer" in note for note in det.notes), det.notes
+    # the refined intrinsics travel with the extrinsics file
+    again = Extrinsics.from_dict(ext.to_dict())
+    assert again.intrinsics == ext.intrinsics and again.depth_mismatch == pytest.approx(ext.depth_mismatch)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_depth_noise_and_holes_at_edges(seed):
+    """2 mm depth noise and zero depth at a fraction of the pixels along depth edges (0.27 % of the
+    image, as in the issue): every block was rejected as 'occluded' before."""
+    rgb, depth, intr, _, truth = _frame("event1-l2", seed, _draw(noise_mm=2.0, holes=0.11))
+    assert 0.0015 < np.mean(depth == 0) < 0.004
+    ext = calibrate(rgb, intr, depth=depth)
+    det = detect(rgb, depth, intr, ext)
+    assert not [r for r in det.regions if r.get("rejected") == "occluded"]
+    _assert_all_found(det, truth)
+
+
+@pytest.mark.parametrize("scene, seed", [("event1-l2", 100), ("event4-l2", 101)])
+def test_typical_camera(scene, seed):
+    """The typical profile's camera errors (intrinsics, principal point, noise, holes, colour gain)."""
+    rgb, depth, intr, _, truth = _frame(scene, seed, _draw(seed=seed, profile="typical"))
+    ext = calibrate(rgb, intr, depth=depth)
+    _assert_all_found(detect(rgb, depth, intr, ext), truth, tol=0.004)
+
+
+@pytest.fixture(scope="module")
+def synthetic():
+    intr, R, t = synth.default_camera()
+    blocks = [dict(colour="red", size=0.038, x=0.10, y=0.20, yaw=0.3),
+              dict(colour="blue", size=0.025, x=-0.15, y=0.10, yaw=-0.5)]
+    rgb, depth = synth.render(blocks, R, t, intr)
+    return rgb, depth, intr
+
+
+def test_foreground_vision_cannot_read_is_reported_not_dropped(synthetic, tmp_path):
+    """A colour the table does not know (a gain error, a new block) is not 'nothing on the board'."""
+    from armbt.vision.blocks import load_colours
+
+    rgb, depth, intr = synthetic
+    table = tmp_path / "colours.yaml"
+    table.write_text("colours:\n  blue: {hue: [[100, 130]]}\n")  # no red
+    ext = calibrate(rgb, intr, depth=depth)
+    det = detect(rgb, depth, intr, ext, load_colours(table))
+    assert [b.colour for b in det.blocks] == ["blue"]
+    assert len(det.unexplained) == 1
+    red = det.unexplained[0]
+    assert red.reason == "colour unknown" and red.colour is None
+    assert np.hypot(red.position[0] - 0.10, red.position[1] - 0.20) < 0.01  # where the red block is
+    assert red.to_json()["area_mm2"] > 0.8 * 38 * 38  # its top face at least
+    clean = detect(rgb, depth, intr, ext)
+    assert len(clean.blocks) == 2 and clean.unexplained == []
+
+
+def test_calibration_fails_with_the_reason(synthetic):
+    from armbt.vision.tags import BOARD_TAGS
+
+    rgb, depth, intr = synthetic
+    moved = dict(BOARD_TAGS)
+    moved[3] = (BOARD_TAGS[3][0] + 0.02, BOARD_TAGS[3][1])  # the layout says tag 3 is 20 mm elsewhere
+    with pytest.raises(CalibrationError, match=r"do not fit one camera: .* tag 3 does not fit the others"):
+        calibrate(rgb, intr, tags=moved)
+    with pytest.raises(CalibrationError, match="no board plane"):
+        calibrate(rgb, intr, depth=np.zeros_like(depth))  # a depth stream with no returns
+    with pytest.raises(CalibrationError, match=r"disagree by .* after refining the focal length by 2\d\.\d %"):
+        calibrate(rgb, intr, depth=depth * 1.25)  # depth scale wrong by 25 %: no camera is that far off
+
+
+def test_calibrate_cli_checks_against_depth(tmp_path, synthetic, capsys):
+    import cv2
+
+    from armbt.cli import main
+    from armbt.drivers.camera_info import CameraInfo, depth_to_png16, write_camera_info
+
+    rgb, depth, intr = synthetic
+    cam = tmp_path / "cam.yaml"
+    write_camera_info(cam, CameraInfo(intr))
+    cv2.imwrite(str(tmp_path / "rgb.png"), rgb[:, :, ::-1])
+    cv2.imwrite(str(tmp_path / "depth.png"), depth_to_png16(depth, 0.001))
+    cv2.imwrite(str(tmp_path / "far.png"), depth_to_png16(depth * 1.25, 0.001))
+    files = ["--image", str(tmp_path / "rgb.png"), "--camera-info", str(cam)]
+    assert main(["calibrate", *files, "--depth", str(tmp_path / "depth.png")]) == 0
+    assert "tags and depth agree" in capsys.readouterr().out
+    assert main(["calibrate", *files, "--depth", str(tmp_path / "far.png")]) == 1
+    err = capsys.readouterr().err
+    assert "disagree" in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
