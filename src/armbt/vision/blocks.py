@@ -224,11 +224,11 @@ class _Geometry:
         self.board = mask.astype(bool)
         self.board2 = np.ascontiguousarray(self.board[::2, ::2])
         # the board's own surface, 20 mm in from its edges (the volume above it reaches past them), every
-        # 4th pixel: where the board plane is fitted in depth
+        # 8th pixel: where the board plane is fitted in depth
         inset = np.array([[1, 1, 0], [-1, 1, 0], [-1, -1, 0], [1, -1, 0]]) * 0.02
         surface = np.zeros_like(mask)
         cv2.fillConvexPoly(surface, np.round(ext.project(corners[:4] + inset, intr) - [x0, y0]).astype(np.int32), 1)
-        self.surface4 = np.ascontiguousarray(surface[::4, ::4].astype(bool))
+        self.surface8 = np.ascontiguousarray(surface[::8, ::8].astype(bool))
         self.pixel_size = float(abs(ext.translation[2])) / intr.fx  # metres per pixel on the board
 
 
@@ -438,8 +438,8 @@ class _Heights:
         from .plane import fit_board_plane
 
         y0, y1, x0, x1 = g.roi
-        candidates = g.surface4 & ~sat2[::2, ::2]  # board pixels that are not a block colour
-        plane = fit_board_plane(depth[y0:y1:4, x0:x1:4], candidates, origin=(y0, x0), step=4)
+        candidates = g.surface8 & ~sat2[::4, ::4]  # board pixels that are not a block colour
+        plane = fit_board_plane(depth[y0:y1:8, x0:x1:8], candidates, origin=(y0, x0), step=8)
         if plane is None:
             notes.append("heights from the tag pose: the depth shows no board plane")
             return cls(g)
@@ -563,6 +563,10 @@ def _measure(out: Detection, comp, z, z_around, known, hsv, g: _Geometry, height
     top = _whole_face(comp & (np.abs(z - z_top) < tol), comp)
     if top.sum() < 12:
         return "no top face"
+    # the face's height from its interior: the band's edge pixels lean towards the side faces below
+    core = cv2.erode(top.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+    if core.sum() >= 12:
+        z_top = float(np.median(z[core]))
     ys, xs = np.nonzero(top)
     ry0, rx0 = origin
     pts = heights.xy(ry0 + ys, rx0 + xs, z_top)  # world xy on the plane z = z_top
