@@ -158,3 +158,38 @@ def test_calibrate_cli_checks_against_depth(tmp_path, synthetic, capsys):
     assert main(["calibrate", *files, "--depth", str(tmp_path / "far.png")]) == 1
     err = capsys.readouterr().err
     assert "disagree" in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+@pytest.mark.parametrize("park", [False, True])
+def test_detect_skill_reports_what_it_cannot_explain(tmp_path, park):
+    """The arm hovering over a block hides part of it: detect without parking cannot measure it and
+    says so on the blackboard (``unexplained``) instead of reporting one block fewer; parked, the
+    block is back."""
+    import math
+
+    from armbt.bt import RunContext, Runner, build, load_tree
+    from armbt.bt.skill import Blackboard
+    from armbt.drivers.sim import open_sim
+    from armbt.kinematics import solve
+
+    tree = tmp_path / "look.yaml"
+    tree.write_text(f"root:\n  sequence:\n    - calibrate: {{park: {str(park).lower()}}}\n"
+                    f"    - detect: {{park: {str(park).lower()}}}\n")
+    backend = open_sim("event1-l1", 0)
+    try:
+        block = backend.world.blocks()[0]
+        backend.world.set_joint_positions(solve(backend.arm.model, np.array(block.position) + [0.015, 0, 0.03],
+                                                psis=-math.pi / 2))
+        context = RunContext(backend=backend, blackboard=Blackboard())
+        summary = Runner(build(load_tree(str(tree)), context), context, handle_sigint=False).run()
+    finally:
+        backend.close()
+    assert summary["status"] == "SUCCESS"
+    board = context.blackboard
+    colours = sorted(b["colour"] for b in board["blocks"])
+    if park:
+        assert colours == ["blue", "green", "red"] and board["unexplained"] == []
+    else:
+        assert colours == ["green", "red"]
+        assert [(u["colour"], u["reason"]) for u in board["unexplained"]] == [("blue", "occluded")]
+        assert np.hypot(*(np.array(board["unexplained"][0]["position"][:2]) - block.position[:2])) < 0.02

@@ -12,12 +12,15 @@ Pipeline (vectorised; only the board region of interest is processed):
    Depth 0 (no return: sensor holes along depth edges) is *unknown*: such a pixel takes the height of
    its nearest measured neighbour and never counts as something higher next to a block.
 3. **Regions.** Connected components of the mask; each is revisited at full resolution, split by
-   colour class (``armbt/data/colours.yaml``), and cut to its **top face** (pixels within ``top_tol``
-   of the region's top height).
-4. **Measure** the top face on the plane ``z = z_top``: centre (mean of the face's ray-plane points),
-   edge length and yaw (minimum-area rectangle, then line fits to the four sides), rectangularity.
+   colour class (``armbt/data/colours.yaml``), and cut to its **top face**: pixels within three times
+   the face's own height noise of its height (2 mm to ``top_tol``), the heights median-filtered more
+   the noisier the sensor measures on the board, the cut's one-pixel gaps and spurs closed and opened.
+4. **Measure** the top face on the plane ``z = z_top``: yaw (minimum-area rectangle, then line fits to
+   the four sides), the rectangle through the median outline pixel of each side (noise-proof, where a
+   minimum-area rectangle follows every spur), its centre, the share of it the face fills and the
+   share of its corners it covers (a disc leaves them empty).
 5. **Classify**: a cube has a square top of 25 mm or 38 mm whose height is a sum of block sizes;
-   anything else coloured and raised is a distractor. Stack level (as in ``armbt scene --json``): the number of blocks below the top face (0 = on the board).
+   anything else coloured and raised (a wrong size or height, a poor fill, round) is a distractor. Stack level (as in ``armbt scene --json``): the number of blocks below the top face (0 = on the board).
 6. **Account** for every coloured, raised region: what is neither a block, nor a distractor, nor the
    side of a stack under a detected block is :attr:`Detection.unexplained` (with the reason it was
    not measured), so "no blocks" never silently hides a board that has something on it.
@@ -465,8 +468,7 @@ class _Heights:
         return d * scale + np.float32(h)
 
     def xy(self, rows: np.ndarray, cols: np.ndarray, height: float) -> np.ndarray:
-        """World x, y (N, 2) of ROI pixels ``(rows, cols)`` on the plane ``height`` above the board
-        (one height, or one per pixel)."""
+        """World x, y (N, 2) of ROI pixels ``(rows, cols)`` on the plane ``height`` above the board."""
         g = self.g
         dirs = g.dir[rows, cols].astype(np.float64)
         s = (height * self.to_tag - g.t[2]) / dirs[:, 2]
@@ -571,7 +573,7 @@ def _measure(out: Detection, comp, z, z_around, known, hsv, g: _Geometry, height
     ry0, rx0 = origin
     pts = heights.xy(ry0 + ys, rx0 + xs, z_top)  # world xy on the plane z = z_top
     centre = pts.mean(axis=0)
-    (rcx, rcy), (rw, rh), rang = cv2.minAreaRect((pts * 1000.0).astype(np.float32))
+    rang = cv2.minAreaRect((pts * 1000.0).astype(np.float32))[2]
     pix = g.pixel_size * (g.t[2] - z_top * heights.to_tag) / g.t[2] * 1000.0  # mm per pixel at this height
     yaw = _refine_yaw(pts, centre, math.radians(rang), top, ys, xs)
     centre, (rw, rh), fill, corners = _rectangle(pts, centre, yaw, top, ys, xs, pix / 1000.0)
