@@ -810,10 +810,10 @@ def _rectangle(pts: np.ndarray, centre: np.ndarray, yaw: float, top, ys, xs, pix
     b = local[~inner[ys, xs]]
     ax, ay = np.abs(b[:, 0]), np.abs(b[:, 1])
     lo, hi = local.min(axis=0) - pix / 2, local.max(axis=0) + pix / 2  # fallback: the extremes
+    extent = hi - lo
     for axis, along in ((0, ax > ay), (1, ay >= ax)):
         other = np.abs(b[:, 1 - axis])
-        half = max(float(np.percentile(other, 90)) if len(other) else 0.0, pix)
-        middle = along & (other < 0.6 * half)  # the middle of each side (pixelised corners are round)
+        middle = along & (other < 0.3 * extent[1 - axis])  # the middle of each side (pixelised corners are round)
         for sign in (1, -1):
             side = b[middle & (sign * b[:, axis] > 0), axis]
             if len(side) >= 3:
