@@ -305,12 +305,13 @@ def detect(
     size_tol: float = 0.0055,
     min_fill: float = 0.85,
 ) -> Detection:
-    """Blocks, distractors and per-region statistics. See :func:`detect_blocks`. With ``depth=None``
-    the colour-only estimate of :func:`_detect_colour_only` (``min_height``/``max_height``/``top_tol``
-    are unused there)."""
+    """Blocks, distractors, unexplained foreground and per-region statistics. See :func:`detect_blocks`.
+    The intrinsics calibration refined (``extrinsics.intrinsics``) replace ``intrinsics``. With
+    ``depth=None`` the colour-only estimate of :func:`_detect_colour_only` (``min_height``/``max_height``/
+    ``top_tol`` are unused there)."""
     import cv2
 
-    intrinsics = _calibrated(intrinsics, extrinsics)
+    intrinsics = extrinsics.camera_intrinsics(intrinsics)  # refined by calibration, if it did
     rgb, depth = _check_inputs(rgb, depth, intrinsics)
     table = colours or _default_colours()
     if depth is None:
@@ -356,14 +357,6 @@ def detect(
         if not _under_a_block(item.position, out.blocks) and not _near_a_distractor(item.position, out.distractors):
             out.unexplained.append(item)
     return out
-
-
-def _calibrated(intrinsics: Intrinsics, extrinsics: Extrinsics) -> Intrinsics:
-    """The intrinsics calibration refined (``extrinsics.intrinsics``) where it did, else ``intrinsics``."""
-    refined = getattr(extrinsics, "intrinsics", None)
-    if refined is not None and (refined.width, refined.height) == (intrinsics.width, intrinsics.height):
-        return refined
-    return intrinsics
 
 
 def _under_a_block(position: np.ndarray, blocks: list[Block]) -> bool:

@@ -88,6 +88,11 @@ class Extrinsics:
         m = np.asarray(m, dtype=float)
         return cls(m[:3, :3].copy(), m[:3, 3].copy(), **kw)
 
+    def camera_intrinsics(self, reported: Intrinsics) -> Intrinsics:
+        """The intrinsics to measure with: those calibration refined (same image size), else ``reported``."""
+        k = self.intrinsics
+        return k if k is not None and (k.width, k.height) == (reported.width, reported.height) else reported
+
     def world_to_camera(self, points: np.ndarray) -> np.ndarray:
         p = np.asarray(points, dtype=float)
         return (p - self.translation) @ self.rotation
