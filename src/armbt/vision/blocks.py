@@ -47,9 +47,16 @@ SIZES = {"large": 0.038, "small": 0.025}
 BOARD_X = (-0.50, 0.50)
 BOARD_Y = (-0.175, 0.475)
 BLOCK_COLOURS = ("red", "orange", "yellow", "green", "blue", "violet", "pink")
-#: share of its rectangle's corners (a quarter of each edge) a cube's top face covers at least: cube
-#: tops measure 0.84-1.0 clean, 0.68 at worst under the harsh realism profile; a 40 mm cylinder's disc 0.42-0.54
-MIN_CORNERS = 0.6
+#: a cube's top covers its rectangle's far corners beyond the inscribed circle grown by CORNER_RADIUS
+#: (see _far_corners) at least this much; a disc does not reach there. Measured on event3-l3 seeds
+#: 0-4: cubes 0.49-1.0 (the low end under the harsh profile), the 40 mm cylinder 0.0-0.03
+MIN_CORNERS = 0.3
+CORNER_RADIUS = 1.1
+#: the area of the unit square [0, 1]^2 outside the circle of radius CORNER_RADIUS about the origin
+#: (1 minus the quarter disc within the square: the strip u < a where it covers the full height, plus
+#: the integral of sqrt(R^2 - u^2) from a to 1)
+_CORNER_AREA = 1.0 - math.sqrt(CORNER_RADIUS**2 - 1) - CORNER_RADIUS**2 / 2 * (
+    math.asin(1 / CORNER_RADIUS) - math.asin(math.sqrt(CORNER_RADIUS**2 - 1) / CORNER_RADIUS))
 
 
 @dataclass
@@ -329,7 +336,9 @@ def detect(
 
     min_px = 0.15 * _small_face_px(g)
     rejected = []  # (colour, component mask, z, origin, reason): measured but neither block nor distractor
-    for (ry0, ry1, rx0, rx1), hsv, cls, reg in _regions(rgb, g, table, mask2, min_px):
+    # each half-resolution median pass rounds a region's corners by up to 4 full-resolution pixels
+    grow = 1 + 4 * (heights.median_passes - 1)
+    for (ry0, ry1, rx0, rx1), hsv, cls, reg in _regions(rgb, g, table, mask2, min_px, grow):
         # --- stage 2: the region at full resolution, cut to the height band
         sl = (slice(y0 + ry0, y0 + ry1), slice(x0 + rx0, x0 + rx1))
         d = depth[sl]
@@ -493,10 +502,11 @@ def _saturated_mask2(rgb: np.ndarray, g: _Geometry, table: ColourTable) -> np.nd
     return g.board2 & (hsv2[..., 1] >= table.min_saturation) & (hsv2[..., 2] >= table.min_value)
 
 
-def _regions(rgb: np.ndarray, g: _Geometry, table: ColourTable, mask2: np.ndarray, min_px: float):
+def _regions(rgb: np.ndarray, g: _Geometry, table: ColourTable, mask2: np.ndarray, min_px: float, grow: int = 1):
     """Connected components of the half-resolution ``mask2``, each revisited at full resolution
-    (bbox + 2 px): yields ``((ry0, ry1, rx0, rx1) in ROI coordinates, hsv, colour class per pixel,
-    region mask)``; the region mask is the component upsampled, dilated by one pixel, saturated pixels only."""
+    (bbox + ``grow`` + 1 px): yields ``((ry0, ry1, rx0, rx1) in ROI coordinates, hsv, colour class per
+    pixel, region mask)``; the region mask is the component upsampled, dilated by ``grow`` pixels,
+    saturated pixels only (a smoothed ``mask2`` has round corners: grow past them, the colour decides)."""
     import cv2
 
     y0, y1, x0, x1 = g.roi
@@ -506,8 +516,9 @@ def _regions(rgb: np.ndarray, g: _Geometry, table: ColourTable, mask2: np.ndarra
         bx, by, bw, bh, area = stats[k]
         if 4 * area < min_px:
             continue
-        ry0, ry1 = max(2 * by - 2, 0), min(2 * (by + bh) + 2, H)
-        rx0, rx1 = max(2 * bx - 2, 0), min(2 * (bx + bw) + 2, W)
+        m = grow + 1
+        ry0, ry1 = max(2 * by - m, 0), min(2 * (by + bh) + m, H)
+        rx0, rx1 = max(2 * bx - m, 0), min(2 * (bx + bw) + m, W)
         sl = (slice(y0 + ry0, y0 + ry1), slice(x0 + rx0, x0 + rx1))
         hsv = cv2.cvtColor(np.ascontiguousarray(rgb[sl]), cv2.COLOR_RGB2HSV)
         cls = table.classify(hsv)
@@ -519,7 +530,7 @@ def _regions(rgb: np.ndarray, g: _Geometry, table: ColourTable, mask2: np.ndarra
         reg[max(oy, 0) : oy + 2 * bh, max(ox, 0) : ox + 2 * bw] = region[max(-oy, 0) :, max(-ox, 0) :][
             : reg.shape[0] - max(oy, 0), : reg.shape[1] - max(ox, 0)
         ]
-        reg = cv2.dilate(reg, np.ones((3, 3), np.uint8)).astype(bool)
+        reg = cv2.dilate(reg, np.ones((2 * grow + 1, 2 * grow + 1), np.uint8)).astype(bool)
         reg &= (hsv[..., 1] >= table.min_saturation) & (hsv[..., 2] >= table.min_value)
         yield (ry0, ry1, rx0, rx1), hsv, cls, reg
 
@@ -569,7 +580,9 @@ def _measure(out: Detection, comp, z, z_around, known, hsv, g: _Geometry, height
     rang = cv2.minAreaRect((pts * 1000.0).astype(np.float32))[2]
     pix = g.pixel_size * (g.t[2] - z_top * heights.to_tag) / g.t[2] * 1000.0  # mm per pixel at this height
     yaw = _refine_yaw(pts, centre, math.radians(rang), top, ys, xs)
-    centre, (rw, rh), fill, corners = _rectangle(pts, centre, yaw, top, ys, xs, pix / 1000.0)
+    centre, (rw, rh), fill = _rectangle(pts, centre, yaw, top, ys, xs, pix / 1000.0)
+    cys, cxs = np.nonzero(comp)
+    corners = _far_corners(heights.xy(ry0 + cys, rx0 + cxs, z_top), centre, yaw, (rw, rh), g.t[:2], pix / 1000.0)
     rw, rh = rw * 1000.0, rh * 1000.0
     edge = 0.5 * (rw + rh) / 1000.0
     stats = {
@@ -819,11 +832,26 @@ def _rectangle(pts: np.ndarray, centre: np.ndarray, yaw: float, top, ys, xs, pix
     mid = 0.5 * (lo + hi)
     inside = np.all((local >= lo) & (local <= hi), axis=1)
     fill = float(np.count_nonzero(inside)) * pix * pix / float(size[0] * size[1])
-    # the rectangle's corners (a quarter of each edge): a square face covers them, a disc does not
-    rel = np.abs(local - mid)
-    corner = np.all((rel >= 0.25 * size) & (rel <= 0.5 * size), axis=1)
-    corners = float(np.count_nonzero(corner)) * pix * pix / float(4 * 0.25 * size[0] * 0.25 * size[1])
-    return centre + rot @ mid, (float(size[0]), float(size[1])), fill, corners
+    return centre + rot @ mid, (float(size[0]), float(size[1])), fill
+
+
+def _far_corners(pts: np.ndarray, centre: np.ndarray, yaw: float, size, foot: np.ndarray, pix: float) -> float:
+    """How much of its rectangle's far corners a face covers beyond the rectangle's inscribed circle
+    (grown by :data:`CORNER_RADIUS`): about 1 for a square, about 0 for a disc, whose outline never
+    leaves that circle. ``pts``: the colour component's points on the top face's plane -- the colour
+    outline is exact whatever the depth noise, and away from the camera's foot point ``foot`` it is
+    the top face's own (the visible side faces lie towards the foot point). Far corners: those facing
+    away from ``foot``; all four when the face is nearly under it."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    rot = np.array([[c, -s], [s, c]])
+    half = np.asarray(size, dtype=float) / 2
+    unit = ((pts - centre) @ rot) / half  # the rectangle is [-1, 1]^2
+    away = rot.T @ (centre - foot)
+    beyond = (np.abs(unit) <= 1.0).all(axis=1) & (np.sum(unit**2, axis=1) > CORNER_RADIUS**2)
+    quadrants = [(sx, sy) for sx in (-1, 1) for sy in (-1, 1)
+                 if np.linalg.norm(away) <= half.max() or np.array([sx, sy]) @ (away / half) >= 0]
+    covered = sum(int(np.count_nonzero(beyond & (sx * unit[:, 0] > 0) & (sy * unit[:, 1] > 0))) for sx, sy in quadrants)
+    return covered * pix * pix / (half[0] * half[1]) / (len(quadrants) * _CORNER_AREA)
 
 
 def _refine_yaw(pts: np.ndarray, centre: np.ndarray, yaw0: float, top, ys, xs) -> float:
