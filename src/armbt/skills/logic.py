@@ -168,16 +168,17 @@ class GoalMet(Skill):
         FROM,
         Param("layout", "dict", doc="the goal layout, as for plan_slot (e.g. {by_size: {}})"),
         Param("min_blocks", "int", default=1, range=(0, None), doc="fewer blocks seen than this: not met"),
-        Param("unexplained", "any", default=Ref("unexplained_foreground"),
-              doc="foreground the last detect could not explain (default: $unexplained_foreground, written by detect)"),
+        Param("unexplained", "any", default=Ref("unexplained"),
+              doc="foreground the last detect could not explain (default: $unexplained, written by detect)"),
     ]
 
     def update(self) -> Status:
         blocks = _blocks(self.params["from"])
         unexplained = self.params["unexplained"] or []
         if unexplained:
+            why = sorted({str(u.get("reason", "?")) if isinstance(u, dict) else "?" for u in unexplained})
             return self.fail(f"goal not checked: the camera sees {len(unexplained)} foreground region(s) it cannot "
-                             "explain as blocks (check the camera calibration and lighting)")
+                             f"explain as blocks ({', '.join(why)}; check the camera calibration and lighting)")
         cubes = [i for i, b in enumerate(layout.as_blocks(blocks)) if b.kind == "block"]
         if len(cubes) < self.params["min_blocks"]:
             return self.fail(f"goal not met: {len(cubes)} blocks seen, expected at least {self.params['min_blocks']}")
