@@ -12,20 +12,7 @@ from dataclasses import dataclass
 from typing import Iterable
 
 from ..errors import ArmbtError
-
-
-@dataclass(frozen=True)
-class Loc:
-    """A position in a source file; ``line``/``col`` are 1-based (0 = unknown)."""
-
-    path: str
-    line: int = 0
-    col: int = 0
-
-    def __str__(self) -> str:
-        if self.line:
-            return f"{self.path}:{self.line}:{self.col}"
-        return self.path
+from ..yamlio import Loc  # noqa: F401  (a position in any file armbt reads; defined with the YAML loader)
 
 
 @dataclass(frozen=True)
