@@ -27,15 +27,9 @@ class Unreachable(ArmbtError):
 
 
 def read_yaml(path, what: str):
-    """The YAML document at ``path``; a missing file or bad YAML is an :class:`ArmbtError` naming ``what``
-    ("camera info", "scene", ...) -- every data file armbt reads goes through here."""
-    from pathlib import Path
+    """The YAML document at ``path`` as plain data, read by the bounded loader
+    (:func:`armbt.yamlio.load_yaml`); a missing file, bad YAML or an exceeded limit is one line naming
+    ``path:line:col`` and ``what`` ("camera info", "scene", ...)."""
+    from .yamlio import load_yaml
 
-    import yaml
-
-    try:
-        return yaml.safe_load(Path(path).read_text())
-    except OSError as error:
-        raise ArmbtError(f"cannot read {what} {path}: {error.strerror or error}") from None
-    except yaml.YAMLError as error:
-        raise ArmbtError(f"{what} {path} is not valid YAML: {str(error).splitlines()[0]}") from None
+    return load_yaml(path, what=what)

@@ -21,13 +21,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import py_trees
-import yaml
 from py_trees.common import ParallelPolicy
 
 from . import nodes  # noqa: F401  (registers the built-in leaves)
 from .problems import Loc, Problem, TreeInvalid, did_you_mean
 from .skill import REGISTRY, ParamError, Param, Ref, Registry, RunContext, SkillInfo, get_field
 from .source import Val, from_plain, parse_yaml
+from ..yamlio import YamlError, load_yaml, read_text
 
 TOP_KEYS = ("tree", "doc", "imports", "params", "inputs", "root")
 COMPOSITES = {"sequence": "sequence", "selector": "selector", "fallback": "selector", "parallel": "parallel"}
@@ -116,17 +116,17 @@ class _Loader:
             chain = [os.path.basename(p) for p in stack[stack.index(real):]] + [os.path.basename(real)]
             self.problem(from_loc, f"include cycle: {' -> '.join(chain)}")
             return None, {}, None
-        try:
-            with open(path, encoding="utf-8") as handle:
-                text = handle.read()
-        except FileNotFoundError:
+        if not os.path.exists(path):
             if from_loc is None:
                 self.problem(Loc(path), "file not found")
             else:
                 self.problem(from_loc, f"include file '{path}' not found")
             return None, {}, None
-        except (OSError, UnicodeDecodeError) as error:
-            self.problem(from_loc or Loc(path), f"cannot read '{path}': {error}")
+        try:
+            text = read_text(path, what="tree file")  # bounded: a regular file of limited size, UTF-8
+        except YamlError as error:
+            at_include = from_loc is not None and not error.loc.line
+            self.problem(from_loc if at_include else error.loc, f"include '{path}': {error.reason}" if at_include else error.reason)
             return None, {}, None
         top, problems = parse_yaml(text, path)
         self.problems.extend(problems)
@@ -558,8 +558,8 @@ def parse_param_overrides(items: list[str] | None) -> dict:
         key, text = item.split("=", 1)
         key = key.strip()
         try:
-            out[key] = yaml.safe_load(text) if text.strip() else ""
-        except yaml.YAMLError:
+            out[key] = load_yaml(text, source=f"--param {key}") if text.strip() else ""
+        except YamlError:
             out[key] = text
     return out
 

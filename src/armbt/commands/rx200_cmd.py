@@ -116,14 +116,10 @@ def _teach(args) -> int:
     from ..teach import Recording, recording_from_targets, teach_session
 
     if args.from_targets:
-        import yaml
-
         from ..model import ArmModel
+        from ..yamlio import load_yaml
 
-        try:
-            targets = yaml.safe_load(open(args.from_targets).read())
-        except OSError as error:
-            raise ArmbtError(f"cannot read {args.from_targets}: {error.strerror}") from None
+        targets = load_yaml(args.from_targets, what="targets file")
         if isinstance(targets, dict):
             targets = targets.get("targets", [])
         rec = recording_from_targets(ArmModel.rx200(), targets)

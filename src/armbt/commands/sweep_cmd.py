@@ -13,10 +13,9 @@ import itertools
 import json
 import math
 
-import yaml
-
 from ..bt import load_tree, parse_param_overrides
 from ..errors import UsageError
+from ..yamlio import YamlError, load_yaml
 from .eval_cmd import add_trial_arguments
 from .tree_cmd import check_realism
 
@@ -77,8 +76,8 @@ def parse_grid(items: list[str]) -> dict[str, list]:
             if not raw:
                 raise UsageError(f"--grid {item!r}: an empty value")
             try:
-                values.append(yaml.safe_load(raw))
-            except yaml.YAMLError:
+                values.append(load_yaml(raw, source=f"--grid {name}"))
+            except YamlError:
                 values.append(raw)
         if len({repr(v) for v in values}) != len(values):
             raise UsageError(f"--grid {name}: a value is repeated")

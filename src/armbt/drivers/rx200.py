@@ -41,11 +41,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from ..errors import ArmbtError, DriverFault
 from ..kinematics import fk_batch
 from ..model import ArmModel
+from ..yamlio import load_yaml
 from .base import Arm, Backend, JointTrajectory, RealClock
 
 # control table (X-series)
@@ -119,16 +119,12 @@ class Calibration:
     def load(cls, path: str | Path | None = None) -> "Calibration":
         """Read a calibration YAML (default: the shipped ``rx200_calibration.yaml``)."""
         if path is None:
-            text = (Path(__file__).resolve().parent.parent / "data" / "rx200_calibration.yaml").read_text()
+            path = Path(__file__).resolve().parent.parent / "data" / "rx200_calibration.yaml"
             source = "rx200_calibration.yaml"
         else:
-            try:
-                text = Path(path).read_text()
-            except OSError as error:
-                raise ArmbtError(f"cannot read calibration {path}: {error.strerror}") from None
             source = str(path)
+        data = load_yaml(path, what="calibration")
         try:
-            data = yaml.safe_load(text)
             joints = []
             for name, j in data["joints"].items():
                 shadow = j.get("shadow") or {}
@@ -141,7 +137,7 @@ class Calibration:
                 raise ValueError("an RX200 calibration lists exactly 5 joints")
             return cls(joints, dict(data["gripper"]), dict(data.get("safety", {})), dict(data.get("bus", {})),
                        int(data.get("baudrate", 1_000_000)), source)
-        except (KeyError, TypeError, ValueError, yaml.YAMLError) as error:
+        except (KeyError, TypeError, ValueError, AttributeError) as error:
             raise ArmbtError(f"{source}: malformed RX200 calibration ({error})") from None
 
     @property

@@ -114,14 +114,13 @@ class ColourTable:
 
 def load_colours(path: str | Path | None = None) -> ColourTable:
     """Read a colour table (default: the packaged ``armbt/data/colours.yaml``)."""
-    import yaml
+    from ..yamlio import load_yaml
 
+    if path is None:
+        data = load_yaml(resources.files("armbt").joinpath("data/colours.yaml").read_text(), source="armbt/data/colours.yaml")
+    else:
+        data = load_yaml(path, what="colour table")
     try:
-        if path is None:
-            text = resources.files("armbt").joinpath("data/colours.yaml").read_text()
-        else:
-            text = Path(path).read_text()
-        data = yaml.safe_load(text)
         names, lut = [], np.zeros((180, 32, 32), np.uint8)
         smin = int(data.get("min_saturation", 80))
         vmin = int(data.get("min_value", 40))
@@ -139,7 +138,7 @@ def load_colours(path: str | Path | None = None) -> ColourTable:
             m = np.broadcast_to(m, lut.shape) & (lut == 0)
             lut[m] = k + 1
         del hs
-    except (OSError, KeyError, TypeError, ValueError, AttributeError, yaml.YAMLError) as error:
+    except (OSError, KeyError, TypeError, ValueError, AttributeError) as error:
         raise ArmbtError(f"colour table {path or 'colours.yaml'}: {error}") from None
     return ColourTable(tuple(names), lut, smin, vmin)
 

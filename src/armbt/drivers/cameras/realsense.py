@@ -24,9 +24,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from ...errors import ArmbtError, DriverFault
+from ...yamlio import load_yaml
 from ..base import Camera, Frame, Intrinsics
 from ..camera_info import CameraInfo
 
@@ -41,7 +41,7 @@ NO_DEVICE = ("no RealSense device found: is the camera plugged into a USB 3 port
 def default_config() -> dict:
     """The packaged stream settings (``armbt/data/realsense.yaml``) as a dict."""
     text = resources.files("armbt").joinpath("data/realsense.yaml").read_text()
-    return yaml.safe_load(text)
+    return load_yaml(text, source="armbt/data/realsense.yaml")
 
 
 def load_config(source: str | Path | dict | None = None) -> dict:
@@ -53,12 +53,7 @@ def load_config(source: str | Path | dict | None = None) -> dict:
         data, where = source, "<config>"
     else:
         where = str(source)
-        try:
-            data = yaml.safe_load(Path(source).read_text())
-        except OSError as error:
-            raise ArmbtError(f"cannot read RealSense config {where}: {error.strerror}") from None
-        except yaml.YAMLError as error:
-            raise ArmbtError(f"{where}: not valid YAML ({error})") from None
+        data = load_yaml(source, what="RealSense config")
     if not isinstance(data, dict):
         raise ArmbtError(f"{where}: a RealSense config is a YAML mapping (color, depth, settle_frames, ...)")
     unknown = set(data) - set(cfg)

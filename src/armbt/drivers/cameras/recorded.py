@@ -33,6 +33,7 @@ import numpy as np
 import yaml
 
 from ...errors import ArmbtError
+from ...yamlio import load_yaml
 from ..base import Camera, Frame, Intrinsics
 from ..camera_info import CameraInfo, depth_to_png16, png16_to_depth, read_camera_info, write_camera_info
 
@@ -150,10 +151,7 @@ def read_index(directory: str | Path) -> list[dict]:
     d = Path(directory)
     index = d / INDEX
     if index.exists():
-        try:
-            data = yaml.safe_load(index.read_text()) or {}
-        except yaml.YAMLError as error:
-            raise ArmbtError(f"{index}: not valid YAML ({error})") from None
+        data = load_yaml(index, what="recorded-camera index") or {}
         frames = data.get("frames") if isinstance(data, dict) else None
         if not isinstance(frames, list) or not all(isinstance(f, dict) and f.get("rgb") for f in frames):
             raise ArmbtError(f"{index}: expected 'frames:' as a list of {{rgb, depth, timestamp}}")
