@@ -31,6 +31,7 @@ class Trial:
     params: dict = field(default_factory=dict)
     realism: str = "ideal"  # the twin's realism profile (a name or a profile file)
     arm_calibration: str | None = None  # a calibrate-arm file, or "auto" (calibrate this trial's arm first)
+    allow_imports: bool = False  #: the user's consent to import the tree's modules (``--allow-imports``)
 
     def key(self) -> tuple:
         return (self.tree, self.scene, self.seed, tuple(sorted((k, repr(v)) for k, v in self.params.items())),
@@ -67,7 +68,7 @@ def run_one(trial: Trial) -> dict:
     start = time.perf_counter()
     summary = run_trial(trial.tree, scene=trial.scene, seed=trial.seed, params=dict(trial.params),
                         handle_sigint=False, backend_options={"realism": trial.realism},
-                        arm_calibration=trial.arm_calibration)
+                        arm_calibration=trial.arm_calibration, allow_imports=trial.allow_imports)
     summary.pop("final_blocks", None)
     failures = summary.get("failures") or []
     return {

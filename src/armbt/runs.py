@@ -158,7 +158,7 @@ def run_trial(tree: str, *, backend: str = "sim", scene: str | None = None, seed
               params: dict | None = None, rate: float = 20.0, timeout: float | None = None,
               hooks: Iterable[Any] = (), tracer=None, backend_options: dict | None = None,
               camera: str | None = None, save_frames: str | None = None, handle_sigint: bool = True,
-              arm_calibration: str | None = None) -> dict:
+              arm_calibration: str | None = None, allow_imports: bool = False, skills=()) -> dict:
     """Validate, open the backend, run, score, close. Raises TreeInvalid before opening anything.
 
     ``camera``: a camera spec (``recorded:DIR``, ``realsense``, ``uvc``, ``sim``; ``none`` for no camera)
@@ -166,7 +166,10 @@ def run_trial(tree: str, *, backend: str = "sim", scene: str | None = None, seed
     ``save_frames``: also write every captured frame to that directory. ``arm_calibration``: a file from
     ``armbt calibrate-arm`` (or ``auto`` on the sim) applied below the planner (:mod:`armbt.arm_calibration`).
     """
-    spec = load_tree(tree, params)  # validation first: a bad tree never reaches a backend
+    from .bt.trust import Trust
+
+    # validation first: a bad tree never reaches a backend
+    spec = load_tree(tree, params, trust=Trust.for_run(allow_imports, skills))
     options = dict(backend_options or {})
     if backend == "sim":
         options.setdefault("scene", scene if scene is not None else _default_scene(spec.name))
@@ -194,7 +197,7 @@ def run_trial(tree: str, *, backend: str = "sim", scene: str | None = None, seed
 
             all_hooks = [ContextHook(tracer), *all_hooks, *hooks_for(tracer)]
         summary = run_tree(tree, opened, params=params, rate=rate, timeout=timeout, hooks=all_hooks,
-                           handle_sigint=handle_sigint)
+                           handle_sigint=handle_sigint, allow_imports=allow_imports, skills=skills)
         summary["backend"] = backend
         if backend == "sim":
             summary["scene"] = options["scene"] if isinstance(options["scene"], str) else "custom"

@@ -12,11 +12,8 @@ The language itself is documented in ``docs/trees.md``.
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
 import os
 import re
-import sys
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,6 +24,7 @@ from . import nodes  # noqa: F401  (registers the built-in leaves)
 from .problems import Loc, Problem, TreeInvalid, did_you_mean
 from .skill import REGISTRY, ParamError, Param, Ref, Registry, RunContext, SkillInfo, get_field
 from .source import Val, from_plain, parse_yaml
+from .trust import SkillImports, FileRules, Trust, import_skills  # noqa: F401  (import_skills: public API)
 from ..yamlio import YamlError, load_yaml, read_text
 
 TOP_KEYS = ("tree", "doc", "imports", "params", "inputs", "root")
@@ -87,6 +85,7 @@ class TreeSpec:
     params: dict
     doc: str = ""
     imports: list = field(default_factory=list)
+    unchecked: list = field(default_factory=list)  #: Problems noting nodes not checked (skills of modules not imported)
 
     def count(self) -> int:
         return sum(1 for n in self.root.walk() if n.kind != "include")
@@ -100,8 +99,10 @@ class _Scope:
 
 
 class _Loader:
-    def __init__(self, registry: Registry):
-        self.registry = registry
+    def __init__(self, registry: Registry, trust: Trust, top_file: str):
+        self.files = FileRules(top_file, trust)
+        self.imports = SkillImports(trust, registry, self.files)
+        self.registry = self.imports.registry  # the registry plus skills declared by modules not imported
         self.problems: list[Problem] = []
         self.written: set[str] = set()
         self.imported: list[str] = []
@@ -170,7 +171,7 @@ class _Loader:
             if not isinstance(item.value, str) or item.kind != "scalar":
                 self.problem(item.loc, "'imports' entries must be module names or .py file paths")
                 continue
-            error = import_skills(item.value, os.path.dirname(os.path.abspath(path)))
+            error = self.imports.add(item.value, os.path.dirname(os.path.abspath(path)), written_in=path)
             if error:
                 self.problem(item.loc, error)
             else:
@@ -361,6 +362,8 @@ class _Loader:
         if kind == "include":
             return self.include(body, name, kloc, scope)
         info = self.registry.get(kind)
+        if info is None and self.imports.unchecked:
+            return NodeSpec("unchecked", name or kind, kloc, self.imports.note_unchecked(kind, kloc, body, self.written))
         if info is None:
             candidates = list(self.registry.names()) + list(KEYWORDS)
             self.problem(kloc, f"unknown node kind or skill '{kind}'{did_you_mean(kind, candidates)}")
@@ -497,7 +500,10 @@ class _Loader:
                     value = self.subst(pval, scope)
                     if value is not _BAD:
                         overrides[pname] = (value, params_val.keys[pname])
-        path = os.path.normpath(os.path.join(os.path.dirname(scope.path), file_val.value))
+        path, refusal = self.files.resolve(file_val.value, scope.path)
+        if refusal:
+            self.problem(file_val.loc, refusal)
+            return None
         root, params, _ = self.load_file(path, overrides, scope.stack, from_loc=file_val.loc)
         if root is None:
             return None
@@ -508,43 +514,6 @@ def _has_ref(value: Any) -> bool:
     from .skill import contains_ref
 
     return contains_ref(value)
-
-
-def import_skills(spec: str, base_dir: str | None = None) -> str | None:
-    """Import a skill module (``my_pkg.skills``) or file (``my_skills.py``, relative to ``base_dir``).
-
-    Returns an error message, or None on success. Importing registers the module's ``@skill`` classes.
-    """
-    try:
-        if spec.endswith(".py"):
-            path = spec if os.path.isabs(spec) or base_dir is None else os.path.join(base_dir, spec)
-            if not os.path.exists(path):
-                return f"skills file '{spec}' not found"
-            modname = "armbt_user_" + re.sub(r"\W", "_", os.path.splitext(os.path.abspath(path))[0])
-            if modname in sys.modules:
-                return None
-            module_spec = importlib.util.spec_from_file_location(modname, path)
-            module = importlib.util.module_from_spec(module_spec)
-            sys.modules[modname] = module
-            try:
-                module_spec.loader.exec_module(module)
-            except BaseException:
-                del sys.modules[modname]
-                raise
-            return None
-        added = base_dir is not None and base_dir not in sys.path
-        if added:
-            sys.path.insert(0, base_dir)
-        try:
-            importlib.import_module(spec)
-        finally:
-            if added:
-                sys.path.remove(base_dir)
-        return None
-    except ModuleNotFoundError as error:
-        return f"cannot import '{spec}': {error}"
-    except Exception as error:  # a broken user module: one line, not a traceback
-        return f"cannot import '{spec}': {type(error).__name__}: {error}"
 
 
 def parse_param_overrides(items: list[str] | None) -> dict:
@@ -573,23 +542,35 @@ def _dedupe(problems: list[Problem]) -> list[Problem]:
     return out
 
 
-def load_tree(path: str, params: dict | None = None, registry: Registry | None = None) -> TreeSpec:
-    """Load and validate ``path``; ``params`` overrides the tree's params (values as from ``--param``)."""
-    loader = _Loader(registry or REGISTRY)
+def load_tree(path: str, params: dict | None = None, registry: Registry | None = None, *,
+              trust: Trust | None = None) -> TreeSpec:
+    """Load and validate ``path``; ``params`` overrides the tree's params (values as from ``--param``).
+
+    ``trust`` says which of the tree's modules may be imported (run); the default imports none and checks
+    their skills from declaration files (see :mod:`armbt.bt.trust`).
+    """
+    trust = trust if trust is not None else Trust.from_config()
+    loader = _Loader(registry or REGISTRY, trust, path)
     cli = Loc("<command line>")
+    for spec in trust.skills:
+        error = loader.imports.add(spec, os.getcwd())
+        if error:
+            loader.problem(Loc("--skills"), error)
     overrides = {k: (v, cli) for k, v in (params or {}).items()}
     root, values, meta = loader.load_file(path, overrides)
     problems = _dedupe(loader.problems)
     if problems or root is None:
         raise TreeInvalid(problems or [Problem(Loc(path), "no tree")])
     name, doc = meta
-    return TreeSpec(name, path, root, values, doc, loader.imported)
+    return TreeSpec(name, path, root, values, doc, loader.imported, _dedupe(loader.imports.notes))
 
 
-def validate_file(path: str, params: dict | None = None, registry: Registry | None = None) -> list[Problem]:
-    """Every problem in ``path`` (and its includes); an empty list means the tree is valid."""
+def validate_file(path: str, params: dict | None = None, registry: Registry | None = None, *,
+                  trust: Trust | None = None) -> list[Problem]:
+    """Every problem in ``path`` (and its includes); an empty list means the tree is valid (as far as it
+    could be checked: see ``TreeSpec.unchecked``)."""
     try:
-        load_tree(path, params, registry)
+        load_tree(path, params, registry, trust=trust)
     except TreeInvalid as error:
         return error.problems
     return []

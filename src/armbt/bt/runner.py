@@ -42,6 +42,7 @@ from py_trees.common import Status
 
 from ..errors import ArmbtError, DriverFault
 from .loader import build, load_tree
+from .trust import Trust
 from .skill import Blackboard, RunContext
 
 SUCCESS, FAILURE, INTERRUPTED, FAULT = "SUCCESS", "FAILURE", "INTERRUPTED", "FAULT"
@@ -188,9 +189,15 @@ def _tip_name(root: py_trees.behaviour.Behaviour) -> str:
 
 def run_tree(tree_file: str, backend: Any, params: dict | None = None, rate: float = 20.0,
              timeout: float | None = None, hooks: Iterable[Any] = (), registry=None,
-             blackboard: dict | None = None, max_ticks: int | None = None, handle_sigint: bool = True) -> dict:
-    """Load + validate ``tree_file`` (raises TreeInvalid before touching ``backend``), build, run."""
-    spec = load_tree(tree_file, params, registry)
+             blackboard: dict | None = None, max_ticks: int | None = None, handle_sigint: bool = True,
+             allow_imports: bool = False, skills=()) -> dict:
+    """Load + validate ``tree_file`` (raises TreeInvalid before touching ``backend``), build, run.
+
+    ``allow_imports=True`` is the consent to import (run) the Python modules the tree names in ``imports:``;
+    without it only installed, trusted (config) or already imported modules are used (:mod:`armbt.bt.trust`).
+    ``skills``: more modules to import (consented), like ``armbt run --skills``.
+    """
+    spec = load_tree(tree_file, params, registry, trust=Trust.for_run(allow_imports, skills))
     context = RunContext(backend=backend, blackboard=Blackboard(blackboard or {}))
     root = build(spec, context)
     runner = Runner(root, context, rate=rate, timeout=timeout, hooks=hooks, max_ticks=max_ticks,

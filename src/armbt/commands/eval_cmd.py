@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 from ..bt import load_tree, parse_param_overrides
+from ..bt.trust import Trust
 from ..errors import UsageError
 from .tree_cmd import add_arm_calibration_argument, add_realism_argument, check_realism
 
@@ -35,6 +36,9 @@ def add_trial_arguments(parser, *, trials: int, trials_help: str, strategy_help:
     add_realism_argument(parser)
     add_arm_calibration_argument(parser)
     parser.add_argument("--param", "-p", action="append", default=[], metavar="NAME=VALUE", help=param_help)
+    from .tree_cmd import add_consent_argument
+
+    add_consent_argument(parser)
 
 
 def add_executor_arguments(parser) -> None:
@@ -57,9 +61,10 @@ def eval_command(args) -> int:
     params = parse_param_overrides(args.param)
     if args.strategy:
         params["strategy"] = args.strategy
-    load_tree(args.tree, params)  # a bad tree is reported once, before any worker starts
+    load_tree(args.tree, params, trust=Trust.for_run(args.allow_imports))  # reported once, before any worker starts
     realism = check_realism(args.realism)
-    trials = [Trial(args.tree, args.scene, seed, params, realism, args.arm_calibration) for seed in range(args.seed_start, args.seed_start + args.trials)]
+    trials = [Trial(args.tree, args.scene, seed, params, realism, args.arm_calibration, allow_imports=args.allow_imports)
+              for seed in range(args.seed_start, args.seed_start + args.trials)]
     executor = make_executor(args.executor, args.workers, args.address)
     progress = Progress(len(trials))
     report, interrupted = evaluate(trials, executor, progress.update)

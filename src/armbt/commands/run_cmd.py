@@ -6,7 +6,8 @@ import sys
 
 from ..bt import exit_code, format_summary, parse_param_overrides, write_json_summary
 from ..errors import UsageError
-from .tree_cmd import add_arm_calibration_argument, add_realism_argument, add_run_arguments, add_tree_arguments, check_realism, load_skill_modules
+from .tree_cmd import (add_arm_calibration_argument, add_consent_argument, add_realism_argument, add_run_arguments,
+                       add_tree_arguments, check_realism)
 
 
 def register(sub) -> None:
@@ -36,7 +37,8 @@ def register(sub) -> None:
                           "(default: the twin's camera on sim, realsense on rx200)")
     run.add_argument("--save-frames", metavar="DIR",
                      help="write every captured frame to DIR (replay later with --camera recorded:DIR)")
-    add_tree_arguments(run)
+    add_tree_arguments(run, runs=True)
+    add_consent_argument(run)
     add_run_arguments(run)
     from ..trace import add_trace_arguments
 
@@ -55,7 +57,6 @@ def run_command(args) -> int:
     from ..runs import run_trial
     from ..trace import tracer_from_args
 
-    load_skill_modules(args.skills)
     params = tree_params(args)
     options = {}
     if args.backend == "sim":
@@ -67,14 +68,17 @@ def run_command(args) -> int:
             raise UsageError("the rx200 backend needs --port (e.g. /dev/ttyUSB0)")
         options.update(port=args.port, on_fault=args.on_fault, calibration=args.calibration)
     from ..bt import load_tree
+    from ..bt.trust import Trust
 
-    load_tree(args.tree, params)  # every problem of the tree is reported before a tracer or backend opens
+    consent = dict(allow_imports=args.allow_imports, skills=tuple(args.skills))
+    # every problem of the tree is reported before a tracer or backend opens
+    load_tree(args.tree, params, trust=Trust.for_run(**consent))
     tracer = tracer_from_args(args)
     try:
         summary = run_trial(args.tree, backend=args.backend, scene=args.scene, seed=args.seed, params=params,
                             rate=args.rate, timeout=args.timeout, tracer=tracer, backend_options=options,
                             camera=args.camera, save_frames=args.save_frames,
-                            arm_calibration=args.arm_calibration)
+                            arm_calibration=args.arm_calibration, **consent)
     finally:
         tracer.close()
     print(format_summary({k: v for k, v in summary.items() if k not in ("score_breakdown", "final_blocks")}))

@@ -14,6 +14,7 @@ import json
 import math
 
 from ..bt import load_tree, parse_param_overrides
+from ..bt.trust import Trust
 from ..errors import UsageError
 from ..yamlio import YamlError, load_yaml
 from .eval_cmd import add_trial_arguments
@@ -157,10 +158,11 @@ def sweep_command(args) -> int:
         raise UsageError(f"{', '.join(clash)}: both fixed (--param) and swept (--grid)")
     setting_list = settings(grid, fixed)
     for setting in setting_list:  # every bad setting is reported once, before any worker starts
-        load_tree(args.tree, setting)
+        load_tree(args.tree, setting, trust=Trust.for_run(args.allow_imports))
     seeds = range(args.seed_start, args.seed_start + args.trials)
     # seed-major order: the first results cover every setting, so an early Ctrl-C still compares them all
-    trials = [Trial(args.tree, args.scene, seed, setting, check_realism(args.realism), args.arm_calibration) for seed in seeds for setting in setting_list]
+    trials = [Trial(args.tree, args.scene, seed, setting, check_realism(args.realism), args.arm_calibration,
+                    allow_imports=args.allow_imports) for seed in seeds for setting in setting_list]
     executor = make_executor(args.executor, args.workers, args.address)
     progress = Progress(len(trials))
     overall, interrupted = evaluate(trials, executor, progress.update)

@@ -1,7 +1,9 @@
 """``armbt validate FILE...``, ``armbt show FILE [--format dot]``, ``armbt schema``.
 
-Also exports :func:`add_tree_arguments` (``--param``, ``--skills``) and :func:`add_run_arguments`
-(``--rate``, ``--timeout``, ``--json-summary``) for ``armbt run`` to reuse.
+None of them runs a tree's Python: a skill module is checked from its declaration file, or its nodes are
+reported as not checked (:mod:`armbt.bt.trust`). Also exports :func:`add_tree_arguments` (``--param``,
+``--skills``), :func:`add_consent_argument` (``--allow-imports``) and :func:`add_run_arguments` (``--rate``,
+``--timeout``, ``--json-summary``) for ``armbt run``, ``eval`` and ``sweep`` to reuse.
 """
 
 from __future__ import annotations
@@ -10,16 +12,31 @@ import json
 import os
 import sys
 
-from ..errors import ArmbtError, UsageError
-from ..bt.loader import import_skills, load_tree, parse_param_overrides, validate_file
+from ..errors import UsageError
+from ..bt.loader import load_tree, parse_param_overrides
 from ..bt.problems import TreeInvalid
+from ..bt.trust import SkillImports, Trust
+from ..bt.skill import REGISTRY
+
+#: ``validate``'s exit code when the tree is valid as far as it could be checked, but some nodes could not be
+EXIT_UNCHECKED = 3
+_SKILLS_CHECK = ("a module or .py file of custom skills (repeatable); not imported: its skills are read from "
+                 "its declaration file (my_skills.py -> my_skills.skills.yaml, written by `armbt declare`)")
+_SKILLS_RUN = "import a module or .py file that registers custom skills (repeatable; naming it is the consent)"
 
 
-def add_tree_arguments(parser) -> None:
+def add_tree_arguments(parser, runs: bool = False) -> None:
     parser.add_argument("--param", "-p", action="append", metavar="NAME=VALUE", default=[],
                         help="override a tree param (value parsed as YAML: 3, true, '250 mm', [0.25, 0, 0])")
     parser.add_argument("--skills", action="append", metavar="MODULE_OR_FILE", default=[],
-                        help="import a module or .py file that registers custom skills (repeatable)")
+                        help=_SKILLS_RUN if runs else _SKILLS_CHECK)
+
+
+def add_consent_argument(parser) -> None:
+    parser.add_argument("--allow-imports", action="store_true",
+                        help="import (that is, run) the Python modules the tree names in 'imports:'; without "
+                             "it only installed skill packages and modules in a trusted: folder of the armbt "
+                             "config are imported, and a tree naming others is refused")
 
 
 def add_run_arguments(parser) -> None:
@@ -54,15 +71,8 @@ def check_realism(spec: str) -> str:
     return spec
 
 
-def load_skill_modules(specs: list[str]) -> None:
-    for spec in specs or []:
-        error = import_skills(spec, os.getcwd())
-        if error:
-            raise UsageError(error)
-
-
 def _validate(args) -> int:
-    load_skill_modules(args.skills)
+    trust = Trust.from_config(skills=args.skills)
     params = parse_param_overrides(args.param)
     missing = [f for f in args.files if not os.path.exists(f)]
     status = 0
@@ -70,12 +80,21 @@ def _validate(args) -> int:
         if path in missing:
             print(f"{path}: file not found", file=sys.stderr)
             continue
-        problems = validate_file(path, params)
-        if problems:
+        try:
+            unchecked = load_tree(path, params, trust=trust).unchecked
+        except TreeInvalid as error:
             status = 1
-            for problem in problems:
+            for problem in error.problems:
                 print(problem)
-            print(f"{path}: {len(problems)} problem{'s' if len(problems) != 1 else ''}", file=sys.stderr)
+            n = len(error.problems)
+            print(f"{path}: {n} problem{'s' if n != 1 else ''}", file=sys.stderr)
+            continue
+        if unchecked:
+            status = status or EXIT_UNCHECKED  # an invalid file (1) outranks it
+            for note in unchecked:
+                print(note)
+            n = len(unchecked)
+            print(f"{path}: valid as far as checked; {n} node{'s' if n != 1 else ''} not checked", file=sys.stderr)
         elif not args.quiet:
             print(f"{path}: ok")
     return 2 if missing else status
@@ -84,14 +103,15 @@ def _validate(args) -> int:
 def _show(args) -> int:
     from ..bt.render import render_dot, render_text
 
-    load_skill_modules(args.skills)
     if not os.path.exists(args.file):
         raise UsageError(f"{args.file}: file not found")
     try:
-        tree = load_tree(args.file, parse_param_overrides(args.param))
+        tree = load_tree(args.file, parse_param_overrides(args.param), trust=Trust.from_config(skills=args.skills))
     except TreeInvalid as error:
         print(error.report())
         return 1
+    for note in tree.unchecked:
+        print(note, file=sys.stderr)
     text = render_dot(tree) if args.format == "dot" else render_text(tree) + "\n"
     _emit(text, args.output)
     return 0
@@ -109,15 +129,26 @@ def _emit(text: str, path: str | None) -> None:
 def _schema(args) -> int:
     from ..bt.schema import tree_schema
 
-    load_skill_modules(args.skills)
-    text = json.dumps(tree_schema(), indent=2) + "\n"
+    imports = SkillImports(Trust.from_config(), REGISTRY)  # declarations only, and installed skill packages
+    for spec in args.skills:
+        error = imports.add(spec, os.getcwd())
+        if error:
+            raise UsageError(f"--skills {spec}: {error}")
+    if imports.unchecked:
+        spec, why = imports.unchecked[0]
+        raise UsageError(f"--skills {spec}: {why} (`armbt declare {spec}` writes it)")
+    text = json.dumps(tree_schema(imports.registry), indent=2) + "\n"
     _emit(text, args.output)
     return 0
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("validate", help="check tree files; report every problem as path:line:col",
-                              description="Validate tree files. Exit 0 valid, 1 invalid, 2 usage error.")
+                              description="Validate tree files without running any of their Python: skills of "
+                                          "modules the tree imports are checked from the modules' declaration "
+                                          "files, else their nodes are listed as not checked. Exit 0 valid, 1 "
+                                          "invalid, 2 usage error, 3 valid as far as checked but some nodes "
+                                          "could not be checked.")
     p.add_argument("files", nargs="+", metavar="FILE")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing for valid files")
     add_tree_arguments(p)
@@ -132,6 +163,5 @@ def register(subparsers) -> None:
 
     p = subparsers.add_parser("schema", help="print the JSON Schema of tree files (for editors)")
     p.add_argument("-o", "--output", metavar="OUT")
-    p.add_argument("--skills", action="append", metavar="MODULE_OR_FILE", default=[],
-                   help="include custom skills from this module or .py file")
+    p.add_argument("--skills", action="append", metavar="MODULE_OR_FILE", default=[], help=_SKILLS_CHECK)
     p.set_defaults(func=_schema)

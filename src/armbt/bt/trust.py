@@ -1,0 +1,293 @@
+"""What a tree file may make armbt do: which Python it may run, which files it may include.
+
+A tree from someone else is data until the user says otherwise:
+
+* **Imports** (``imports:`` in the tree, ``--skills`` on the command line) are Python, and importing runs
+  it. armbt imports a module only when the command will run the tree (``run``, ``eval``, ``sweep``) *and*
+  the user consented: ``--allow-imports``, the module lies in a ``trusted:`` folder of the user's config
+  (:mod:`armbt.config`), or the user named it with ``--skills``. Installed packages that register skills
+  through the ``armbt.skills`` entry-point group are trusted (installing them was the consent), and a
+  module already imported in this process runs nothing new. Everywhere else -- ``validate``, ``show``,
+  ``schema``, ``export`` -- a module's skills come from its declaration file
+  (:mod:`armbt.bt.declaration`); without one, the nodes that may use its skills are reported as not checked.
+* **Includes** resolve to real paths (symlinks followed) inside the top tree's folder or a folder on the
+  config's ``include_path`` (which is also searched for include files); anything else is refused before
+  it is opened. ``.py`` files in ``imports:`` follow the same rule (trusted folders count too).
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.machinery
+import importlib.util
+import os
+import re
+import sys
+from dataclasses import dataclass
+from typing import Any
+
+from ..config import config_path, inside, load_config
+from .declaration import declaration_path, read_declaration
+from .problems import Loc, Problem
+from .skill import Registry, SkillInfo
+
+ENTRY_POINT_GROUP = "armbt.skills"
+
+
+@dataclass(frozen=True)
+class Trust:
+    """The consent a tree load works under. The default (``Trust()``) imports nothing: checking only."""
+
+    execute: bool = False  #: the tree will run: its modules must really be imported (or the load fails)
+    allow_imports: bool = False  #: ``--allow-imports``: the user consents to every module the tree names
+    skills: tuple[str, ...] = ()  #: ``--skills`` specs (relative to the working folder): consented when executing
+    trusted: tuple[str, ...] = ()  #: folders whose Python may be imported when executing
+    include_path: tuple[str, ...] = ()  #: folders includes may come from besides the tree's own
+
+    @classmethod
+    def from_config(cls, *, execute: bool = False, allow_imports: bool = False, skills=()) -> "Trust":
+        """A trust with the user's configured trusted folders and include path."""
+        config = load_config()
+        return cls(execute, allow_imports, tuple(skills), config.trusted, config.include_path)
+
+    @classmethod
+    def for_run(cls, allow_imports: bool = False, skills=()) -> "Trust":
+        """The trust of a command that runs the tree (``run``, ``eval``, ``sweep``, :func:`run_tree`)."""
+        return cls.from_config(execute=True, allow_imports=allow_imports, skills=skills)
+
+
+# -------------------------------------------------------------------------------------------- includes
+
+
+class FileRules:
+    """Where a tree's includes (and ``.py`` imports) may come from: the top tree's folder and the include path."""
+
+    def __init__(self, top_file: str, trust: Trust):
+        self.top = os.path.dirname(os.path.realpath(top_file))
+        self.roots = (self.top,) + trust.include_path
+
+    def resolve(self, name: str, from_file: str) -> tuple[str | None, str | None]:
+        """``(path, None)`` for an allowed include ``name`` written in ``from_file``, else ``(None, why)``.
+
+        ``name`` is relative to ``from_file``'s folder; a relative name not found there is looked up on the
+        include path. A path outside every allowed folder is refused without being opened.
+        """
+        near = os.path.normpath(os.path.join(os.path.dirname(from_file), name))
+        if self.allowed(near) and os.path.exists(near):
+            return near, None
+        if not os.path.isabs(name):
+            for folder in self.roots[1:]:
+                candidate = os.path.normpath(os.path.join(folder, name))
+                if self.allowed(candidate) and os.path.exists(candidate):
+                    return candidate, None
+        if self.allowed(near):
+            return near, None  # inside, but missing: the loader says "not found"
+        return None, self.refusal(name, "include")
+
+    def allowed(self, path: str, extra: tuple[str, ...] = ()) -> bool:
+        real = os.path.realpath(path)
+        return any(inside(real, root) for root in self.roots + extra)
+
+    def refusal(self, name: str, what: str) -> str:
+        where = f"the tree's folder ({self.top})" + (" and the include path" if len(self.roots) > 1 else "")
+        return (f"{what} '{name}' is outside {where}: a tree may only {what} files under them "
+                f"(add a folder to include_path: in {config_path()})")
+
+
+# -------------------------------------------------------------------------------------------- imports
+
+
+@dataclass(frozen=True)
+class ModuleRef:
+    """A skill module found without importing it."""
+
+    spec: str  #: as written
+    name: str  #: its ``sys.modules`` name
+    origin: str | None  #: the .py file (None: a namespace package or a built-in)
+    is_file: bool  #: named by a .py path rather than a module name
+
+
+def user_module_name(path: str) -> str:
+    """The ``sys.modules`` name a skills ``.py`` file is imported under."""
+    return "armbt_user_" + re.sub(r"\W", "_", os.path.splitext(os.path.abspath(path))[0])
+
+
+def locate(spec: str, base_dir: str) -> ModuleRef | str:
+    """Find the module ``spec`` (a dotted name, searched in ``base_dir`` then ``sys.path``, or a ``.py``
+    path relative to ``base_dir``) *without importing anything*; a message when it is not there."""
+    if spec.endswith(".py"):
+        path = spec if os.path.isabs(spec) else os.path.join(base_dir, spec)
+        if not os.path.isfile(path):
+            return f"skills file '{spec}' not found"
+        return ModuleRef(spec, user_module_name(path), os.path.abspath(path), True)
+    if spec in sys.modules:
+        return ModuleRef(spec, spec, getattr(sys.modules[spec], "__file__", None), False)
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*", spec):
+        return f"cannot import '{spec}': not a module name or a .py file"
+    search: list[str] | None = [base_dir] + [p or os.getcwd() for p in sys.path]
+    found = None
+    parts = spec.split(".")
+    for i in range(len(parts)):
+        found = importlib.machinery.PathFinder.find_spec(".".join(parts[: i + 1]), search)
+        if found is None:
+            return f"cannot import '{spec}': No module named '{'.'.join(parts[: i + 1])}'"
+        search = list(found.submodule_search_locations or [])
+    origin = found.origin if found.has_location else None
+    return ModuleRef(spec, spec, origin, False)
+
+
+def import_skills(spec: str, base_dir: str | None = None) -> str | None:
+    """Import a skill module (``my_pkg.skills``) or file (``my_skills.py``, relative to ``base_dir``).
+
+    Returns an error message, or None on success. Importing registers the module's ``@skill`` classes.
+    """
+    try:
+        if spec.endswith(".py"):
+            path = spec if os.path.isabs(spec) or base_dir is None else os.path.join(base_dir, spec)
+            if not os.path.exists(path):
+                return f"skills file '{spec}' not found"
+            modname = user_module_name(path)
+            if modname in sys.modules:
+                return None
+            module_spec = importlib.util.spec_from_file_location(modname, path)
+            module = importlib.util.module_from_spec(module_spec)
+            sys.modules[modname] = module
+            try:
+                module_spec.loader.exec_module(module)
+            except BaseException:
+                del sys.modules[modname]
+                raise
+            return None
+        added = base_dir is not None and base_dir not in sys.path
+        if added:
+            sys.path.insert(0, base_dir)
+        try:
+            importlib.import_module(spec)
+        finally:
+            if added:
+                sys.path.remove(base_dir)
+        return None
+    except ModuleNotFoundError as error:
+        return f"cannot import '{spec}': {error}"
+    except Exception as error:  # a broken user module: one line, not a traceback
+        return f"cannot import '{spec}': {type(error).__name__}: {error}"
+
+
+_INSTALLED: dict[str, str] | None = None
+
+
+def installed_skill_modules() -> dict[str, str]:
+    """Module name -> distribution, for every installed package registering skills (entry point group
+    ``armbt.skills``, e.g. ``[project.entry-points."armbt.skills"] my_pkg = "my_pkg.skills"``)."""
+    global _INSTALLED
+    if _INSTALLED is None:
+        from importlib.metadata import entry_points
+
+        found = {}
+        for ep in entry_points(group=ENTRY_POINT_GROUP):
+            found[ep.module] = ep.dist.name if ep.dist is not None else ep.name
+        _INSTALLED = found
+    return _INSTALLED
+
+
+def forget_installed() -> None:
+    """Look the entry points up again next time (after installing a package in this process; tests)."""
+    global _INSTALLED
+    _INSTALLED = None
+
+
+class Declared:
+    """A registry view: the skills of ``base`` (live: modules imported later show up) plus declared ones."""
+
+    def __init__(self, base: Registry):
+        self.base = base
+        self.declared: dict[str, SkillInfo] = {}
+
+    def get(self, name: str) -> SkillInfo | None:
+        info = self.base.get(name)
+        return info if info is not None else self.declared.get(name)
+
+    def __contains__(self, name: str) -> bool:
+        return self.get(name) is not None
+
+    def names(self) -> list[str]:
+        return sorted(set(self.base.names()) | set(self.declared))
+
+    def items(self):
+        return sorted({**self.declared, **dict(self.base.items())}.items())
+
+
+class SkillImports:
+    """What one tree load does with the modules it names: import those it may, declare the others from
+    their declaration files, and remember the ones it could do neither for (their nodes are not checked)."""
+
+    def __init__(self, trust: Trust, registry: Registry, files: FileRules | None = None):
+        self.trust = trust
+        self.registry = Declared(registry)
+        self.files = files
+        self.unchecked: list[tuple[str, str]] = []  #: (module spec, why its skills are unknown)
+        self.notes: list[Problem] = []  #: "not checked" notes, one per node
+        self.imported: list[str] = []
+        self._consented = {os.path.abspath(s) if s.endswith(".py") else s for s in trust.skills}
+        for module in installed_skill_modules():  # installed on purpose: their skills are always there
+            if module not in sys.modules:
+                error = import_skills(module)
+                if error:
+                    self.unchecked.append((module, f"installed, but importing it failed: {error}"))
+
+    def add(self, spec: str, base_dir: str, written_in: str | None = None) -> str | None:
+        """Make the skills of module ``spec`` known; an error message, or None."""
+        ref = locate(spec, base_dir)
+        if isinstance(ref, str):
+            return ref
+        if ref.is_file and written_in is not None and self.files is not None and not self.files.allowed(ref.origin, self.trust.trusted):
+            return self.files.refusal(spec, "import")
+        if ref.name in sys.modules:
+            self.imported.append(spec)
+            return None  # already imported: importing again runs nothing
+        if self.consent(ref) and (self.trust.execute or ref.name in installed_skill_modules()):
+            error = import_skills(spec, base_dir)
+            if error is None:
+                self.imported.append(spec)
+            return error
+        declared = self.declare(ref)  # also when refusing below: the tree's other problems still show
+        if declared:
+            return declared
+        if self.trust.execute:
+            return (f"'{spec}' is Python, and importing it runs it: armbt runs a tree's modules only with "
+                    f"--allow-imports (or from a trusted: folder in {config_path()})")
+        return None
+
+    def consent(self, ref: ModuleRef) -> bool:
+        if ref.name in installed_skill_modules() or self.trust.allow_imports:
+            return True
+        if (ref.origin if ref.is_file else ref.spec) in self._consented:
+            return True
+        return ref.origin is not None and any(inside(os.path.realpath(ref.origin), f) for f in self.trust.trusted)
+
+    def declare(self, ref: ModuleRef) -> str | None:
+        """Register the declared skills of ``ref``: ``""`` when declared, an error, or None (no declaration)."""
+        path = declaration_path(ref.origin) if ref.origin else None
+        if path is None or not os.path.isfile(path):
+            why = (f"not imported, and no declaration {os.path.basename(path)} beside it" if path
+                   else "not imported, and not a file a declaration could sit beside")
+            self.unchecked.append((ref.spec, why))
+            return None
+        try:
+            infos = read_declaration(path, ref.name)
+        except Exception as error:  # noqa: BLE001 - an ArmbtError with file:line; anything else is one line too
+            return str(error)
+        for info in infos:
+            self.registry.declared.setdefault(info.name, info)
+        return ""
+
+    def note_unchecked(self, kind: str, loc: Loc, body: Any, written: set) -> dict:
+        """A node named ``kind`` that no known skill has, in a tree with unchecked modules: note it, and
+        take every plain string argument as a blackboard key it may write (so later reads still check)."""
+        whys = "; ".join(f"{spec}: {why}" for spec, why in self.unchecked)
+        self.notes.append(Problem(loc, f"not checked: no known skill '{kind}'; it may come from a module armbt "
+                                       f"did not import ({whys})"))
+        args = body.plain() if body is not None and body.kind == "map" else {}
+        if isinstance(args, dict):
+            written.update(v for v in args.values() if isinstance(v, str) and not v.startswith("$"))
+        return args
