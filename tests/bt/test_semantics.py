@@ -315,6 +315,7 @@ def test_schema_accepts_valid_trees_and_rejects_bad_ones():
     schema = tree_schema()
     files = glob.glob(os.path.join(HERE, "trees", "*.yaml")) + glob.glob(os.path.join(HERE, "..", "..", "examples", "*", "*.yaml"))
     files += glob.glob(os.path.join(HERE, "..", "..", "trees", "*.yaml"))
+    files = [f for f in files if not f.endswith(".skills.yaml")]  # skill declarations, not trees
     assert files
     for f in files:
         import armbt.bt.loader as L

@@ -22,7 +22,7 @@ SCENE = {"blocks": [{"colour": "red", "size": "large", "x": 0.20, "y": 0.30, "ya
                     {"colour": "yellow", "size": "small", "on": 2},
                     {"colour": "orange", "size": "large", "x": -0.35, "y": 0.35, "yaw": "40 deg"},
                     {"colour": "violet", "size": "small", "x": 0.38, "y": -0.05, "yaw": "10 deg"}],
-         "distractors": [{"kind": "cylinder", "x": 0.12, "y": 0.05, "colour": "pink"},
+         "distractors": [{"kind": "cylinder", "x": 0.17, "y": 0.05, "colour": "pink"},  # clear of the arm base
                          {"kind": "arch", "x": -0.12, "y": 0.36, "yaw": "30 deg", "colour": "yellow"},
                          {"kind": "semicircle", "x": 0.33, "y": 0.20, "colour": "orange"}]}
 ARM_POSE = [0.5, -0.4, 0.3, 0.9, 0.4]
