@@ -89,6 +89,8 @@ class Recording:
             raise ArmbtError(f"{source}: units must be rad or deg, not {units!r}")
         scale = math.pi / 180.0 if units == "deg" else 1.0
         waypoints = []
+        if not isinstance(data.get("waypoints") or [], list):
+            raise ArmbtError(f"{source}: waypoints is a list of {{q, gripper, dwell}}")
         for k, item in enumerate(data.get("waypoints") or []):
             try:
                 q = np.asarray(item["q"], dtype=float) * scale
@@ -101,8 +103,10 @@ class Recording:
                 raise ArmbtError(f"{source}: waypoint {k}: {error}") from None
         if not waypoints:
             raise ArmbtError(f"{source}: the recording has no waypoints")
-        return cls(waypoints, data.get("arm", "rx200"), tuple(data.get("joint_names", JOINT_NAMES)),
-                   data.get("notes", ""))
+        names = data.get("joint_names", JOINT_NAMES)
+        if not isinstance(names, (list, tuple)) or not all(isinstance(n, str) for n in names):
+            raise ArmbtError(f"{source}: joint_names is a list of names")
+        return cls(waypoints, data.get("arm", "rx200"), tuple(names), data.get("notes", ""))
 
     @classmethod
     def load(cls, path: str | Path) -> "Recording":

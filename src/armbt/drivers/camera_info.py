@@ -69,17 +69,20 @@ class CameraInfo:
                               fy=float(data["fy"]), cx=float(data["cx"]), cy=float(data["cy"]))
         except KeyError as missing:
             raise ArmbtError(f"{source}: camera info lacks {missing}") from None
+        except (TypeError, ValueError, OverflowError) as bad:
+            raise ArmbtError(f"{source}: malformed camera info ({bad})") from None
+        try:
+            pose = data.get("world_from_camera")
+            if pose is not None:
+                pose = np.asarray(pose, dtype=float)
+                if pose.shape != (4, 4):
+                    raise ArmbtError(f"{source}: world_from_camera must be 4x4")
+            return cls(intrinsics=intr, distortion=tuple(float(v) for v in data.get("distortion", (0,) * 5)),
+                       depth_scale=float(data.get("depth_scale", 0.001)),
+                       depth_aligned=bool(data.get("depth_aligned", True)), source=str(data.get("source", "")),
+                       world_from_camera=pose, extra={k: v for k, v in data.items() if k not in _KNOWN})
         except (TypeError, ValueError) as bad:
             raise ArmbtError(f"{source}: malformed camera info ({bad})") from None
-        pose = data.get("world_from_camera")
-        if pose is not None:
-            pose = np.asarray(pose, dtype=float)
-            if pose.shape != (4, 4):
-                raise ArmbtError(f"{source}: world_from_camera must be 4x4")
-        return cls(intrinsics=intr, distortion=tuple(float(v) for v in data.get("distortion", (0,) * 5)),
-                   depth_scale=float(data.get("depth_scale", 0.001)),
-                   depth_aligned=bool(data.get("depth_aligned", True)), source=str(data.get("source", "")),
-                   world_from_camera=pose, extra={k: v for k, v in data.items() if k not in _KNOWN})
 
 
 def write_camera_info(path: str | Path, info: CameraInfo) -> None:

@@ -138,7 +138,7 @@ def load_colours(path: str | Path | None = None) -> ColourTable:
             m = np.broadcast_to(m, lut.shape) & (lut == 0)
             lut[m] = k + 1
         del hs
-    except (OSError, KeyError, TypeError, ValueError, AttributeError) as error:
+    except (OSError, KeyError, TypeError, ValueError, AttributeError, OverflowError) as error:
         raise ArmbtError(f"colour table {path or 'colours.yaml'}: {error}") from None
     return ColourTable(tuple(names), lut, smin, vmin)
 

@@ -90,13 +90,16 @@ class Extrinsics:
         except (KeyError, TypeError, ValueError) as error:
             raise ArmbtError(f"extrinsics: needs 'rotation' (3x3) and 'translation' (3): {error}") from None
         err = data.get("reprojection_error_px")
-        return cls(
-            rotation,
-            translation,
-            float("nan") if err is None else float(err),
-            tuple(int(t) for t in data.get("tags", ())),
-            str(data.get("family", "")),
-        )
+        try:
+            return cls(
+                rotation,
+                translation,
+                float("nan") if err is None else float(err),
+                tuple(int(t) for t in data.get("tags", ())),
+                str(data.get("family", "")),
+            )
+        except (TypeError, ValueError) as error:
+            raise ArmbtError(f"extrinsics: malformed reprojection_error_px or tags ({error})") from None
 
     def save(self, path: str | Path) -> None:
         import yaml

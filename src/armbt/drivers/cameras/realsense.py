@@ -69,6 +69,8 @@ def load_config(source: str | Path | dict | None = None) -> dict:
     if cfg.get("align_to", "color") != "color":
         raise ArmbtError(f"{where}: align_to must be 'color' (armbt's depth is aligned to the colour image)")
     for stream in ("color", "depth"):
+        if not isinstance(cfg[stream], dict):
+            raise ArmbtError(f"{where}: {stream} is a mapping (width, height, fps, ...)")
         for k in ("width", "height", "fps"):
             if not isinstance(cfg[stream].get(k), int) or cfg[stream][k] <= 0:
                 raise ArmbtError(f"{where}: {stream}.{k} must be a positive integer")

@@ -1,0 +1,289 @@
+"""Random and mutated input files for every kind of file armbt reads, and the loader each kind goes through.
+
+Shared by ``tests/security/test_fuzz.py`` (hypothesis, short) and ``benchmarks/fuzz_inputs.py`` (minutes).
+An input passes when its loader returns or raises :class:`armbt.errors.ArmbtError` with a one-line message;
+anything else escaping is a traceback a user would see, and an input still running after ``HANG_S`` is a hang.
+"""
+
+from __future__ import annotations
+
+import glob
+import os
+import random
+import signal
+import string
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import yaml
+
+from armbt.errors import ArmbtError
+
+ROOT = Path(__file__).resolve().parents[2]
+HANG_S = 20.0  #: an input that takes longer than this is a hang (the slowest legitimate one takes < 3 s)
+
+
+# ------------------------------------------------------------------------------------------- loaders
+
+
+def _tree(path: Path):
+    from armbt.bt import TreeInvalid, validate_file
+
+    problems = validate_file(str(path))
+    for problem in problems:
+        assert "\n" not in str(problem), str(problem)
+    if problems:
+        raise TreeInvalid(problems)
+
+
+def _scene(path: Path):
+    from armbt.drivers.sim.scenes import load_scene
+
+    load_scene(path)
+
+
+def _teach(path: Path):
+    from armbt.teach import Recording
+
+    Recording.load(path)
+
+
+def _camera_info(path: Path):
+    from armbt.drivers.camera_info import read_camera_info
+
+    read_camera_info(path)
+
+
+def _recorded_index(path: Path):
+    from armbt.drivers.cameras.recorded import INDEX, read_index
+
+    target = path.parent / INDEX
+    os.replace(path, target)
+    read_index(path.parent)
+
+
+def _arm_model(path: Path):
+    from armbt.model import ArmModel
+
+    ArmModel.load(path)
+
+
+def _rx200_calibration(path: Path):
+    from armbt.drivers.rx200 import Calibration
+
+    Calibration.load(path)
+
+
+def _extrinsics(path: Path):
+    from armbt.vision.calibration import Extrinsics
+
+    Extrinsics.load(path)
+
+
+def _colours(path: Path):
+    from armbt.vision.blocks import load_colours
+
+    load_colours(path)
+
+
+def _realsense(path: Path):
+    from armbt.drivers.cameras.realsense import load_config
+
+    load_config(path)
+
+
+def _armbt_config(path: Path):
+    from armbt.config import load_config
+
+    load_config(str(path))
+
+
+def _declaration(path: Path):
+    from armbt.bt.declaration import read_declaration
+
+    read_declaration(str(path), "fuzzed")
+
+
+@dataclass
+class Kind:
+    name: str
+    load: Callable[[Path], object]
+    seeds: list[str]
+
+
+def _read(*patterns: str) -> list[str]:
+    return [Path(f).read_text() for p in patterns for f in sorted(glob.glob(str(ROOT / p)))]
+
+
+def _dump(data) -> str:
+    return yaml.safe_dump(data, sort_keys=False)
+
+
+def kinds() -> list[Kind]:
+    """Every file kind armbt reads, each with real files as seeds."""
+    from armbt.drivers.sim.scenes import generate
+    from armbt.model import ArmModel
+
+    trees = _read("trees/*.yaml", "tests/bt/trees/*.yaml", "examples/*/*.yaml")
+    trees = [t for t in trees if "skills:" not in t[:400]]
+    scenes = _read("trees/teach/swap_scene.yaml") + [_dump(generate(n, 3).to_dict()) for n in ("event1-l3", "event3-l3", "bonus")]
+    camera = {"width": 1280, "height": 720, "fx": 900.0, "fy": 900.0, "cx": 640.0, "cy": 359.0,
+              "distortion": [0.0] * 5, "depth_scale": 0.001, "depth_aligned": True, "source": "sim",
+              "world_from_camera": [[1, 0, 0, 0], [0, -1, 0, 0.2], [0, 0, -1, 1.0], [0, 0, 0, 1]]}
+    index = {"frames": [{"rgb": f"{i:06d}_rgb.png", "depth": f"{i:06d}_depth.png", "timestamp": i * 0.1} for i in range(4)]}
+    extrinsics = {"rotation": [[1, 0, 0], [0, -1, 0], [0, 0, -1]], "translation": [0, 0.2, 1.0],
+                  "reprojection_error_px": 0.3, "tags": [1, 2, 3, 4], "family": "tagStandard41h12"}
+    return [
+        Kind("tree", _tree, trees),
+        Kind("scene", _scene, scenes),
+        Kind("teach recording", _teach, _read("trees/teach/swap.yaml")),
+        Kind("camera info", _camera_info, [_dump(camera)]),
+        Kind("recorded index", _recorded_index, [_dump(index)]),
+        Kind("arm model", _arm_model, [_dump(ArmModel.rx200().to_dict())]),
+        Kind("rx200 calibration", _rx200_calibration, _read("src/armbt/data/rx200_calibration.yaml")),
+        Kind("extrinsics", _extrinsics, [_dump(extrinsics)]),
+        Kind("colour table", _colours, _read("src/armbt/data/colours.yaml")),
+        Kind("realsense config", _realsense, _read("src/armbt/data/realsense.yaml")),
+        Kind("armbt config", _armbt_config, ["trusted: [a, b]\ninclude_path: [trees]\n"]),
+        Kind("skill declaration", _declaration, _read("examples/custom_skill/*.skills.yaml")),
+    ]
+
+
+# ------------------------------------------------------------------------------------------- inputs
+
+#: fragments that stress a YAML reader: structure, aliases, tags, odd scalars, control and BOM characters
+TOKENS = [
+    "&a ", "*a", "&b [*a, *a, *a, *a, *a, *a, *a, *a]", "<<: *a\n", "<<: ", "!!python/object:os.system ",
+    "!!python/name:os.system ", "!!binary ", "!foo ", "!!set ", "!!omap ", "[", "]", "{", "}", ": ", ":", "- ",
+    "\n", "\n  ", "  ", "\t", "'", '"', "~", "null", "-.inf", ".nan", "1e999", "0x1F", "0o17", "1:2:3:4",
+    "9" * 40, "\x00", "\x07", "\ufeff", "%YAML 1.1\n", "---\n", "...\n", "? ", "|\n", ">-\n", "# c\n", ",",
+    "@", "`", "\u2028", "é", "on: ", "yes", "2001-12-14", "$ref", "$", "include: ", "imports: ", "root: ",
+    "250 mm", "-90 deg", "1e308 m", "-0", "[[[[[[[[", "{a: {b: {c: {d: ", "\\", "\r\n",
+]
+
+
+def alias_bomb(levels: int = 9, width: int = 10, key: str = "a") -> str:
+    """The classic "billion laughs": ``levels`` anchors, each a list of ``width`` aliases to the one before."""
+    lines = [f"l0: &l0 [{', '.join(['lol'] * width)}]"]
+    for i in range(1, levels):
+        lines.append(f"l{i}: &l{i} [{', '.join([f'*l{i - 1}'] * width)}]")
+    return "\n".join(lines) + f"\n{key}: *l{levels - 1}\n"
+
+
+def specials() -> list[str]:
+    """Hand-made hostile documents every kind gets too."""
+    return [
+        alias_bomb(), alias_bomb(5, 30), "root: " + "[" * 5000 + "]" * 5000 + "\n",
+        "a: " + "{b: " * 3000 + "1" + "}" * 3000 + "\n", "a: '" + "x" * (2 * 1024 * 1024) + "'\n",
+        "a: &a [*a]\n", "a: 1" + "1" * 5000 + "\n", "a: " + "1:" * 20000 + "1\n",
+        "- &x {<<: *x}\n", "!!python/object/apply:os.system ['true']\n", "", "---\n---\n", "\x00",
+        "a: !!binary " + "A" * 1000 + "\n", "? [1, 2]\n: 3\n", "a: 1\na: 2\n",
+    ]
+
+
+#: inputs that are not UTF-8 text at all
+BYTE_SPECIALS = [b"\xff\xfe a: 1\n", b"a: caf\xe9\n", b"\x80" * 64, b"root: success\n\xc3"]
+
+
+def mutate(rng: random.Random, text: str, rounds: int | None = None) -> str:
+    """``text`` after 1-6 random edits: tokens inserted, slices deleted or duplicated, lines swapped."""
+    for _ in range(rounds if rounds is not None else rng.randint(1, 6)):
+        n = len(text)
+        at = rng.randint(0, n)
+        op = rng.random()
+        if op < 0.45:
+            token = rng.choice(TOKENS) if rng.random() < 0.8 else "".join(rng.choice(string.printable) for _ in range(rng.randint(1, 8)))
+            text = text[:at] + token + text[at:]
+        elif op < 0.65 and n:
+            end = min(n, at + rng.randint(1, 40))
+            text = text[:at] + text[end:]
+        elif op < 0.8 and n:
+            end = min(n, at + rng.randint(1, 200))
+            text = text[:end] + text[at:end] * rng.randint(1, 8) + text[end:]
+        else:
+            lines = text.split("\n")
+            if len(lines) > 1:
+                i, j = rng.randrange(len(lines)), rng.randrange(len(lines))
+                lines[i], lines[j] = lines[j], lines[i]
+            text = "\n".join(lines)
+    return text
+
+
+def restructure(rng: random.Random, text: str) -> str:
+    """Parse ``text`` and change its *data*: a value replaced by one of another type, a key dropped or added
+    (valid YAML with the wrong content: what the loaders' own checks must catch)."""
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+    odd = [None, True, -1, 0, 3.5, float("nan"), float("inf"), 1e300, "", "x", "250 mm", "90 deg", [], {},
+           [1, 2], {"k": 1}, "$nope", [[0.0] * 3] * 3, -(10 ** 30)]
+
+    def walk(value, depth=0):
+        if isinstance(value, dict) and value and rng.random() < 0.7:
+            key = rng.choice(list(value))
+            r = rng.random()
+            if r < 0.2:
+                del value[key]
+            elif r < 0.3:
+                value[rng.choice(["extra", "on", "x", "q", "kind", "params"])] = rng.choice(odd)
+            elif r < 0.6 or depth > 6:
+                value[key] = rng.choice(odd)
+            else:
+                walk(value[key], depth + 1)
+        elif isinstance(value, list) and value and rng.random() < 0.7:
+            i = rng.randrange(len(value))
+            if rng.random() < 0.5 or depth > 6:
+                value[i] = rng.choice(odd)
+            else:
+                walk(value[i], depth + 1)
+        return value
+
+    for _ in range(rng.randint(1, 3)):
+        data = walk(data)
+    return yaml.safe_dump(data, sort_keys=False)
+
+
+def generate(rng: random.Random, kind: Kind) -> str | bytes:
+    """One input for ``kind``: mostly mutated or restructured seeds, sometimes a hostile special."""
+    r = rng.random()
+    if r < 0.05:
+        return rng.choice(specials() + BYTE_SPECIALS)
+    seed = rng.choice(kind.seeds)
+    if r < 0.35:
+        return restructure(rng, seed)
+    if r < 0.45:
+        return mutate(rng, rng.choice(specials())[:5000] + "\n" + seed)
+    return mutate(rng, seed)
+
+
+# ------------------------------------------------------------------------------------------- running
+
+
+class Hang(Exception):
+    """An input ran longer than :data:`HANG_S`."""
+
+
+def run_input(kind: Kind, text: str | bytes, folder: Path, hang_s: float = HANG_S) -> str:
+    """Load ``text`` as a file of ``kind`` in ``folder``: ``"accepted"`` or ``"refused"`` (an ArmbtError
+    with a one-line message). Anything else raises: an unexpected exception, or :class:`Hang`."""
+    path = folder / "input.yaml"
+    path.write_bytes(text.encode("utf-8", "surrogatepass") if isinstance(text, str) else text)
+
+    def alarm(signum, frame):
+        raise Hang(f"{kind.name}: still loading after {hang_s:g} s")
+
+    previous = signal.signal(signal.SIGALRM, alarm)
+    signal.setitimer(signal.ITIMER_REAL, hang_s)
+    try:
+        kind.load(path)
+        return "accepted"
+    except ArmbtError as error:
+        message = str(error)
+        if "\n" in message:
+            raise AssertionError(f"{kind.name}: a multi-line error message: {message[:300]!r}") from None
+        return "refused"
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
