@@ -173,6 +173,20 @@ def import_skills(spec: str, base_dir: str | None = None) -> str | None:
         return f"cannot import '{spec}': {type(error).__name__}: {error}"
 
 
+def already_imported(ref: ModuleRef) -> bool:
+    """``ref`` is in this process already: by its name, or its file under another name (``my_skills`` and
+    ``my_skills.py`` are one module)."""
+    if ref.name in sys.modules:
+        return True
+    if ref.origin is None:
+        return False
+    if user_module_name(ref.origin) in sys.modules:
+        return True
+    origin = os.path.realpath(ref.origin)
+    return any(isinstance(getattr(m, "__file__", None), str) and os.path.realpath(m.__file__) == origin
+               for m in list(sys.modules.values()))
+
+
 _INSTALLED: dict[str, str] | None = None
 
 
@@ -242,9 +256,9 @@ class SkillImports:
             return ref
         if ref.is_file and written_in is not None and self.files is not None and not self.files.allowed(ref.origin, self.trust.trusted):
             return self.files.refusal(spec, "import")
-        if ref.name in sys.modules:
+        if already_imported(ref):
             self.imported.append(spec)
-            return None  # already imported: importing again runs nothing
+            return None  # importing again would run nothing new (or register its skills twice)
         if self.consent(ref) and (self.trust.execute or ref.name in installed_skill_modules()):
             error = import_skills(spec, base_dir)
             if error is None:
