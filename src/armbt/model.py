@@ -152,7 +152,7 @@ class ArmModel:
             )
         except KeyError as missing:
             raise ArmbtError(f"{source}: arm model lacks the key {missing}") from None
-        except (TypeError, ValueError) as bad:
+        except (TypeError, ValueError, OverflowError) as bad:
             raise ArmbtError(f"{source}: malformed arm model ({bad})") from None
 
     @classmethod

@@ -137,7 +137,7 @@ class Calibration:
                 raise ValueError("an RX200 calibration lists exactly 5 joints")
             return cls(joints, dict(data["gripper"]), dict(data.get("safety", {})), dict(data.get("bus", {})),
                        int(data.get("baudrate", 1_000_000)), source)
-        except (KeyError, TypeError, ValueError, AttributeError) as error:
+        except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as error:
             raise ArmbtError(f"{source}: malformed RX200 calibration ({error})") from None
 
     @property
