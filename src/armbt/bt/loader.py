@@ -86,6 +86,7 @@ class TreeSpec:
     doc: str = ""
     imports: list = field(default_factory=list)
     unchecked: list = field(default_factory=list)  #: Problems noting nodes not checked (skills of modules not imported)
+    not_imported: list = field(default_factory=list)  #: modules the tree names that were not imported (run)
 
     def count(self) -> int:
         return sum(1 for n in self.root.walk() if n.kind != "include")
@@ -562,7 +563,8 @@ def load_tree(path: str, params: dict | None = None, registry: Registry | None =
     if problems or root is None:
         raise TreeInvalid(problems or [Problem(Loc(path), "no tree")])
     name, doc = meta
-    return TreeSpec(name, path, root, values, doc, loader.imported, _dedupe(loader.imports.notes))
+    return TreeSpec(name, path, root, values, doc, loader.imported, _dedupe(loader.imports.notes),
+                    loader.imports.not_imported)
 
 
 def validate_file(path: str, params: dict | None = None, registry: Registry | None = None, *,

@@ -140,7 +140,13 @@ def import_skills(spec: str, base_dir: str | None = None) -> str | None:
     """Import a skill module (``my_pkg.skills``) or file (``my_skills.py``, relative to ``base_dir``).
 
     Returns an error message, or None on success. Importing registers the module's ``@skill`` classes.
+    This runs the module's Python: callers decide whether they may (:class:`SkillImports`).
     """
+    ref = locate(spec, base_dir if base_dir is not None else os.getcwd())
+    if isinstance(ref, str):
+        return ref
+    if already_imported(ref):
+        return None
     try:
         if spec.endswith(".py"):
             path = spec if os.path.isabs(spec) or base_dir is None else os.path.join(base_dir, spec)
@@ -242,6 +248,7 @@ class SkillImports:
         self.unchecked: list[tuple[str, str]] = []  #: (module spec, why its skills are unknown)
         self.notes: list[Problem] = []  #: "not checked" notes, one per node
         self.imported: list[str] = []
+        self.not_imported: list[str] = []  #: modules named but not imported (declared, unchecked or refused)
         self._consented = {os.path.abspath(s) if s.endswith(".py") else s for s in trust.skills}
         for module in installed_skill_modules():  # installed on purpose: their skills are always there
             if module not in sys.modules:
@@ -264,6 +271,7 @@ class SkillImports:
             if error is None:
                 self.imported.append(spec)
             return error
+        self.not_imported.append(spec)
         declared = self.declare(ref)  # also when refusing below: the tree's other problems still show
         if declared:
             return declared

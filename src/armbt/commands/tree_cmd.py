@@ -81,7 +81,7 @@ def _validate(args) -> int:
             print(f"{path}: file not found", file=sys.stderr)
             continue
         try:
-            unchecked = load_tree(path, params, trust=trust).unchecked
+            tree = load_tree(path, params, trust=trust)
         except TreeInvalid as error:
             status = 1
             for problem in error.problems:
@@ -89,14 +89,16 @@ def _validate(args) -> int:
             n = len(error.problems)
             print(f"{path}: {n} problem{'s' if n != 1 else ''}", file=sys.stderr)
             continue
-        if unchecked:
+        # valid does not mean safe to run: say which Python a run would need consent for
+        later = f" (not imported: {', '.join(tree.not_imported)}; running it needs --allow-imports)" if tree.not_imported else ""
+        if tree.unchecked:
             status = status or EXIT_UNCHECKED  # an invalid file (1) outranks it
-            for note in unchecked:
+            for note in tree.unchecked:
                 print(note)
-            n = len(unchecked)
-            print(f"{path}: valid as far as checked; {n} node{'s' if n != 1 else ''} not checked", file=sys.stderr)
+            n = len(tree.unchecked)
+            print(f"{path}: valid as far as checked; {n} node{'s' if n != 1 else ''} not checked{later}", file=sys.stderr)
         elif not args.quiet:
-            print(f"{path}: ok")
+            print(f"{path}: ok{later}")
     return 2 if missing else status
 
 
