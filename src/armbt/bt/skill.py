@@ -149,7 +149,7 @@ class Param:
         if self.type not in TYPES:
             raise ValueError(f"param {self.name!r}: unknown type {self.type!r} (one of {', '.join(TYPES)})")
         if self.unit is not None:
-            key = self.unit.lower()
+            key = str(self.unit).lower()
             if key not in UNITS or UNITS[key][1] != 1.0:
                 raise ValueError(f"param {self.name!r}: unit must be an SI unit of armbt.units, got {self.unit!r}")
         if self.choices is not None:

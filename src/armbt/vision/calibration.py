@@ -98,7 +98,7 @@ class Extrinsics:
                 tuple(int(t) for t in data.get("tags", ())),
                 str(data.get("family", "")),
             )
-        except (TypeError, ValueError) as error:
+        except (TypeError, ValueError, OverflowError) as error:
             raise ArmbtError(f"extrinsics: malformed reprojection_error_px or tags ({error})") from None
 
     def save(self, path: str | Path) -> None:

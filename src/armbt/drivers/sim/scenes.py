@@ -322,16 +322,15 @@ def _check_footprint(shape, circle, at: str, base) -> None:
     if shape is not None:
         xs, ys = [p[0] for p in shape], [p[1] for p in shape]
         off = min(xs) < BOARD_X[0] or max(xs) > BOARD_X[1] or min(ys) < BOARD_Y[0] or max(ys) > BOARD_Y[1]
-        in_base = _overlap(shape, base)
         centre = (sum(xs) / 4, sum(ys) / 4)
     else:
         x, y, r = circle
         off = not (BOARD_X[0] + r <= x <= BOARD_X[1] - r and BOARD_Y[0] + r <= y <= BOARD_Y[1] - r)
-        in_base = _distance(x, y, base) < r - OVERLAP_TOL
         centre = (x, y)
     if off:
-        raise ArmbtError(f"{at}: at ({centre[0]:.3f}, {centre[1]:.3f}) m it is (partly) off the board "
+        raise ArmbtError(f"{at}: at ({centre[0]:.3g}, {centre[1]:.3g}) m it is (partly) off the board "
                          f"(x {BOARD_X[0]:g} to {BOARD_X[1]:g} m, y {BOARD_Y[0]:g} to {BOARD_Y[1]:g} m)")
+    in_base = _overlap(shape, base) if shape is not None else _distance(*circle[:2], base) < circle[2] - OVERLAP_TOL
     if in_base:
         raise ArmbtError(f"{at}: at ({centre[0]:.3f}, {centre[1]:.3f}) m it is inside the arm's base "
                          f"(x {BASE_BOX[0]:g} to {BASE_BOX[1]:g} m, y {BASE_BOX[2]:g} to {BASE_BOX[3]:g} m)")
