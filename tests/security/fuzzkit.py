@@ -99,6 +99,18 @@ def _armbt_config(path: Path):
     load_config(str(path))
 
 
+def _realism(path: Path):
+    from armbt.drivers.sim.realism import load_profile
+
+    load_profile(path)
+
+
+def _arm_calibration(path: Path):
+    from armbt.arm_calibration import ArmCalibration
+
+    ArmCalibration.load(path, 5)
+
+
 def _declaration(path: Path):
     from armbt.bt.declaration import read_declaration
 
@@ -147,6 +159,9 @@ def kinds() -> list[Kind]:
         Kind("realsense config", _realsense, _read("src/armbt/data/realsense.yaml")),
         Kind("armbt config", _armbt_config, ["trusted: [a, b]\ninclude_path: [trees]\n"]),
         Kind("skill declaration", _declaration, _read("examples/custom_skill/*.skills.yaml")),
+        Kind("realism profile", _realism, _read("examples/realism/*.yaml")),
+        Kind("arm calibration", _arm_calibration, [_dump({"joint_offsets_deg": [0.5, -1.2, 0.8, 0.0, 0.3],
+                                                          "compliance_rad_per_nm": 0.02, "fit_rms_mm": 0.4})]),
     ]
 
 

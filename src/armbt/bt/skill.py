@@ -152,6 +152,9 @@ class Param:
             key = str(self.unit).lower()
             if key not in UNITS or UNITS[key][1] != 1.0:
                 raise ValueError(f"param {self.name!r}: unit must be an SI unit of armbt.units, got {self.unit!r}")
+        if self.range is not None and (len(self.range) != 2 or any(
+                b is not None and (isinstance(b, bool) or not isinstance(b, (int, float))) for b in self.range)):
+            raise ValueError(f"param {self.name!r}: min and max must be plain numbers, got {list(self.range)}")
         if self.choices is not None:
             self.choices = tuple(self.choices)
             if self.type == "any":

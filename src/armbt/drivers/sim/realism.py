@@ -174,23 +174,19 @@ def load_profile(path: "str | Path") -> RealismProfile:
     implausibly large magnitude) is an :class:`ArmbtError` naming ``file:line:col``."""
     from difflib import get_close_matches
 
-    from ...bt.source import parse_yaml
+    from ...yamlio import load_located
 
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        raise ArmbtError(f"cannot read realism profile {path}: {getattr(error, 'strerror', None) or error}") from None
-    root, problems = parse_yaml(text, str(path))
-    if problems:
-        raise ArmbtError(str(problems[0]))
-    if root.kind != "map":
-        raise ArmbtError(f"{root.loc}: a realism profile is a mapping with sections {', '.join(SECTIONS)}")
+    root = load_located(path, what="realism profile")  # bounded, located; a bad file is one line
+    if root is None or root.kind != "map":
+        where = root.loc if root is not None else path
+        raise ArmbtError(f"{where}: a realism profile is a mapping with sections {', '.join(SECTIONS)}")
 
     def fail(loc, message):
         raise ArmbtError(f"{loc}: {message}")
 
     def unknown(loc, key, known, what):
+        key = str(key)
         close = get_close_matches(key, known, n=1)
         hint = f" (did you mean '{close[0]}'?)" if close else f" (known: {', '.join(known)})"
         fail(loc, f"unknown {what} '{key}'{hint}")
