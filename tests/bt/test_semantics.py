@@ -315,7 +315,8 @@ def test_schema_accepts_valid_trees_and_rejects_bad_ones():
     schema = tree_schema()
     files = glob.glob(os.path.join(HERE, "trees", "*.yaml")) + glob.glob(os.path.join(HERE, "..", "..", "examples", "*", "*.yaml"))
     files += glob.glob(os.path.join(HERE, "..", "..", "trees", "*.yaml"))
-    files = [f for f in files if not f.endswith(".skills.yaml")]  # skill declarations, not trees
+    # tree files only: examples/ also holds skill declarations and realism profiles
+    files = [f for f in files if "root" in (yaml.safe_load(open(f)) or {})]
     assert files
     for f in files:
         import armbt.bt.loader as L
