@@ -69,6 +69,14 @@ class Limits:
 LIMITS = Limits()
 
 
+class Budget:
+    """A node allowance shared by several documents -- a tree and the files it includes -- so that a file
+    included ten times by files included ten times cannot multiply its way past the node limit."""
+
+    def __init__(self, nodes: int = LIMITS.max_nodes, what: str = "the document"):
+        self.nodes, self.what, self.spent = nodes, what, 0
+
+
 class YamlError(ArmbtError):
     """A YAML file is unreadable, malformed or over a limit: ``loc`` says where, ``reason`` what."""
 
@@ -203,17 +211,21 @@ _MERGE_TAG = "tag:yaml.org,2002:merge"
 _NUMBER_TAGS = ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float")
 
 
-def compose(text: str, source: str, limits: Limits = LIMITS, *, str_keys: bool = False) -> tuple[Val | None, list]:
+def compose(text: str, source: str, limits: Limits = LIMITS, *, str_keys: bool = False,
+            budget: Budget | None = None) -> tuple[Val | None, list]:
     """Parse one YAML document into a :class:`Val` under ``limits``.
 
     Returns ``(value or None if empty, notes)``: ``notes`` are ``(Loc, reason)`` pairs for problems that
     leave the rest of the document readable (a duplicate key, a key that is not a scalar). Fatal problems
     raise :class:`YamlError`. ``str_keys`` turns every mapping key into a string (the tree language's
     names: ``on`` and ``yes`` stay ``'true'``); otherwise keys keep their YAML type, as ``safe_load`` gives.
+    ``budget``: charge the nodes to this shared allowance instead of one of ``limits.max_nodes``.
     """
+    budget = budget if budget is not None else Budget(limits.max_nodes)
+    spent = budget.spent
     if len(text) > limits.max_bytes:
         raise YamlError(Loc(source), _too_big(len(text.encode("utf-8", "replace")), limits))
-    composer = _Composer(source, limits, str_keys)
+    composer = _Composer(source, limits, str_keys, budget)
     try:
         try:
             return composer.run(yaml.parse(text, Loader=_FAST or yaml.SafeLoader)), composer.notes
@@ -222,7 +234,8 @@ def compose(text: str, source: str, limits: Limits = LIMITS, *, str_keys: bool =
                 raise
         # the pure-Python parser words syntax errors better (and as armbt always has); it is slower, so
         # it only re-reads files of ordinary size
-        composer = _Composer(source, limits, str_keys)
+        budget.spent = spent  # the failed fast pass charged nothing that counts
+        composer = _Composer(source, limits, str_keys, budget)
         return composer.run(yaml.parse(text, Loader=yaml.SafeLoader)), composer.notes
     except yaml.MarkedYAMLError as error:
         mark = error.problem_mark or error.context_mark
@@ -267,12 +280,12 @@ class _Composer:
     """Builds :class:`Val` trees from PyYAML events with an explicit stack (no recursion), counting as it
     goes. Aliases share their anchor's ``Val``; its expanded size and height are remembered per anchor."""
 
-    def __init__(self, source: str, limits: Limits, str_keys: bool):
+    def __init__(self, source: str, limits: Limits, str_keys: bool, budget: Budget):
         self.source, self.limits, self.str_keys = source, limits, str_keys
         self.anchors: dict[str, tuple[Val, int, int]] = {}  # name -> (value, expanded size, height)
         self.open_anchors: set[str] = set()
         self.stack: list[_Frame] = []
-        self.nodes = 0
+        self.budget = budget
         self.notes: list[tuple[Loc, str]] = []
         self.resolver = yaml.resolver.Resolver()
         self.constructor = yaml.constructor.SafeConstructor()
@@ -307,10 +320,11 @@ class _Composer:
 
     # -- limits
     def count(self, size: int, event, height: int, alias: bool = False) -> None:
-        self.nodes += size
-        if self.nodes > self.limits.max_nodes:
-            what = "aliases expand the document to" if alias else "the document has"
-            raise YamlError(self.loc(event), f"{what} more than {self.limits.max_nodes} nodes "
+        budget = self.budget
+        budget.spent += size
+        if budget.spent > budget.nodes:
+            what = f"aliases expand {budget.what} to" if alias else f"{budget.what} has"
+            raise YamlError(self.loc(event), f"{what} more than {budget.nodes} nodes "
                                              f"({'alias expansion' if alias else 'node count'} limit)")
         if len(self.stack) + height > self.limits.max_depth:
             how = " through an alias" if alias else ""

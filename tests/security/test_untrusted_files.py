@@ -178,7 +178,7 @@ def test_an_alias_bomb_is_refused_with_bounded_memory(tmp_path, capsys, hang_gua
         tracemalloc.stop()
     assert code == 1
     out = capsys.readouterr().out.strip()
-    assert out == f"{bomb}:6:15: aliases expand the document to more than 250000 nodes (alias expansion limit)"
+    assert out == f"{bomb}:6:15: aliases expand the tree to more than 250000 nodes (alias expansion limit)"
     assert peak < 200e6
 
 
@@ -291,3 +291,20 @@ def test_a_400_block_pile_is_refused_before_geometry(tmp_path):
     path = write(tmp_path, "pile.yaml", SCENE_HEAD + "  - {colour: red, x: 0.2, y: 0.2}\n" * 400)
     with pytest.raises(ArmbtError, match=r"pile.yaml:3:3: blocks: 400 blocks, more than the 40"):
         load_scene(path)
+
+
+def test_an_include_bomb_is_refused(tmp_path, capsys, hang_guard):
+    """Eight levels of files each including the next ten times (10^8 leaves): the include limit stops it,
+    once, and every included file's nodes count against one allowance for the whole tree."""
+    for level in range(8):
+        children = "".join(f"    - include: l{level + 1}.yaml\n" for _ in range(10))
+        write(tmp_path, f"l{level}.yaml", "root:\n  sequence:\n" + children)
+    write(tmp_path, "l8.yaml", "root: success\n")
+    assert main(["validate", str(tmp_path / "l0.yaml")]) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert len(out) == 1 and out[0].endswith("more than 1000 includes in one tree, counting repeats (include limit)")
+    # a wide file included often: the node allowance is shared, so 30 copies of 10 000 nodes are refused
+    write(tmp_path, "wide.yaml", "root: {sequence: [" + ", ".join(["success"] * 10_000) + "]}\n")
+    top = write(tmp_path, "top.yaml", "root:\n  sequence:\n" + "    - include: wide.yaml\n" * 30)
+    assert main(["validate", str(top)]) == 1
+    assert "the tree has more than 250000 nodes (node count limit)" in capsys.readouterr().out

@@ -25,7 +25,7 @@ from .problems import Loc, Problem, TreeInvalid, did_you_mean
 from .skill import REGISTRY, ParamError, Param, Ref, Registry, RunContext, SkillInfo, get_field
 from .source import Val, from_plain, parse_yaml
 from .trust import SkillImports, FileRules, Trust, import_skills  # noqa: F401  (import_skills: public API)
-from ..yamlio import YamlError, load_yaml, read_text
+from ..yamlio import Budget, YamlError, load_yaml, read_text
 
 TOP_KEYS = ("tree", "doc", "imports", "params", "inputs", "root")
 COMPOSITES = {"sequence": "sequence", "selector": "selector", "fallback": "selector", "parallel": "parallel"}
@@ -54,6 +54,7 @@ LOOPS = ("while", "until")
 KEYWORDS = tuple(COMPOSITES) + tuple(DECORATORS) + LOOPS + ("include",)
 _REF = re.compile(r"^\$([A-Za-z_][A-Za-z0-9_]*)((?:\.[A-Za-z0-9_-]+)*)$")
 _BAD = object()  # a value that already produced a problem
+MAX_INCLUDES = 1000  #: includes one tree load may resolve (each is a file read and parsed again)
 
 
 @dataclass
@@ -104,6 +105,9 @@ class _Loader:
         self.files = FileRules(top_file, trust)
         self.imports = SkillImports(trust, registry, self.files)
         self.registry = self.imports.registry  # the registry plus skills declared by modules not imported
+        # one node allowance for the tree and every file it includes, however often: no include bomb
+        self.budget = Budget(what="the tree")
+        self.includes = 0
         self.problems: list[Problem] = []
         self.written: set[str] = set()
         self.imported: list[str] = []
@@ -130,7 +134,7 @@ class _Loader:
             at_include = from_loc is not None and not error.loc.line
             self.problem(from_loc if at_include else error.loc, f"include '{path}': {error.reason}" if at_include else error.reason)
             return None, {}, None
-        top, problems = parse_yaml(text, path)
+        top, problems = parse_yaml(text, path, self.budget)
         self.problems.extend(problems)
         if top is None:
             return None, {}, None
@@ -502,6 +506,11 @@ class _Loader:
                     if value is not _BAD:
                         overrides[pname] = (value, params_val.keys[pname])
         path, refusal = self.files.resolve(file_val.value, scope.path)
+        self.includes += 1
+        if self.includes > MAX_INCLUDES:  # said once; the includes after it are dropped silently
+            if self.includes > MAX_INCLUDES + 1:
+                return None
+            refusal = f"more than {MAX_INCLUDES} includes in one tree, counting repeats (include limit)"
         if refusal:
             self.problem(file_val.loc, refusal)
             return None

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..yamlio import Loc, Val, YamlError, compose, repr_scalar
+from ..yamlio import Budget, Loc, Val, YamlError, compose, repr_scalar
 from .problems import Problem
 
 __all__ = ["Val", "from_plain", "parse_yaml", "repr_scalar"]
@@ -26,10 +26,11 @@ def from_plain(value: Any, loc: Loc) -> Val:
     return Val("scalar", loc, value=value)
 
 
-def parse_yaml(text: str, path: str) -> tuple[Val | None, list[Problem]]:
-    """Parse one YAML document. Returns ``(root value or None, problems)``."""
+def parse_yaml(text: str, path: str, budget: Budget | None = None) -> tuple[Val | None, list[Problem]]:
+    """Parse one YAML document. Returns ``(root value or None, problems)``. ``budget``: a node allowance
+    shared with other files (a tree and its includes)."""
     try:
-        value, notes = compose(text, path, str_keys=True)
+        value, notes = compose(text, path, str_keys=True, budget=budget)
     except YamlError as error:
         return None, [Problem(error.loc, error.reason)]
     if value is None:

@@ -179,18 +179,24 @@ def import_skills(spec: str, base_dir: str | None = None) -> str | None:
         return f"cannot import '{spec}': {type(error).__name__}: {error}"
 
 
-def already_imported(ref: ModuleRef) -> bool:
-    """``ref`` is in this process already: by its name, or its file under another name (``my_skills`` and
-    ``my_skills.py`` are one module)."""
+def imported_as(ref: ModuleRef) -> str | None:
+    """The ``sys.modules`` name ``ref`` is imported under in this process, if it is: its own name, or its
+    file's under another name (``my_skills`` and ``my_skills.py`` are one module)."""
     if ref.name in sys.modules:
-        return True
+        return ref.name
     if ref.origin is None:
-        return False
+        return None
     if user_module_name(ref.origin) in sys.modules:
-        return True
+        return user_module_name(ref.origin)
     origin = os.path.realpath(ref.origin)
-    return any(isinstance(getattr(m, "__file__", None), str) and os.path.realpath(m.__file__) == origin
-               for m in list(sys.modules.values()))
+    for name, module in list(sys.modules.items()):
+        if isinstance(getattr(module, "__file__", None), str) and os.path.realpath(module.__file__) == origin:
+            return name
+    return None
+
+
+def already_imported(ref: ModuleRef) -> bool:
+    return imported_as(ref) is not None
 
 
 _INSTALLED: dict[str, str] | None = None

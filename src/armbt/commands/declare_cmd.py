@@ -11,7 +11,7 @@ import sys
 
 from ..bt.declaration import declaration_path, declare, registered_by
 from ..bt.skill import REGISTRY
-from ..bt.trust import import_skills, locate
+from ..bt.trust import import_skills, imported_as, locate
 from ..errors import ArmbtError, UsageError
 
 
@@ -38,7 +38,7 @@ def declare_command(args) -> int:
     error = import_skills(args.module, os.getcwd())
     if error:
         raise ArmbtError(error)
-    infos = registered_by(REGISTRY, ref.name)
+    infos = registered_by(REGISTRY, imported_as(ref) or ref.name)
     if not infos:
         raise ArmbtError(f"'{args.module}' registers no skills (nothing decorated with @skill)")
     shown = os.path.splitext(os.path.basename(args.module))[0] if ref.is_file else ref.name
