@@ -308,3 +308,13 @@ def test_an_include_bomb_is_refused(tmp_path, capsys, hang_guard):
     top = write(tmp_path, "top.yaml", "root:\n  sequence:\n" + "    - include: wide.yaml\n" * 30)
     assert main(["validate", str(top)]) == 1
     assert "the tree has more than 250000 nodes (node count limit)" in capsys.readouterr().out
+
+
+def test_a_big_param_used_many_times_is_refused(tmp_path, capsys, hang_guard):
+    """A 20 000-item param substituted into 20 nodes multiplies like an alias: the same allowance stops it."""
+    big = "[" + ", ".join(["1"] * 20_000) + "]"
+    uses = "".join(f"    - set: {{key: k{i}, value: $big}}\n" for i in range(20))
+    tree = write(tmp_path, "t.yaml", f"params: {{big: {big}}}\nroot:\n  sequence:\n{uses}")
+    assert main(["validate", str(tree)]) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert out == [f"{tree}:15:30: params substituted here make the tree more than 250000 nodes (node count limit)"]

@@ -108,6 +108,7 @@ class _Loader:
         # one node allowance for the tree and every file it includes, however often: no include bomb
         self.budget = Budget(what="the tree")
         self.includes = 0
+        self.sizes: dict[int, int] = {}  # id(param value) -> its node count, for charge()
         self.problems: list[Problem] = []
         self.written: set[str] = set()
         self.imported: list[str] = []
@@ -264,7 +265,7 @@ class _Loader:
         fields = tuple(rest[1:].split(".")) if rest else ()
         if scope is not None and name in scope.params:
             result, _ = scope.params[name]
-            if result is _BAD:
+            if result is _BAD or not self.charge(result, val.loc):
                 return _BAD
             for f in fields:
                 if isinstance(result, Ref):
@@ -284,6 +285,21 @@ class _Loader:
                                   f"{did_you_mean(name, candidates)}")
             return _BAD
         return Ref(name, fields)
+
+    def charge(self, value: Any, loc: Loc) -> bool:
+        """Count a substituted param value against the tree's node allowance: a big param used in many places
+        multiplies like an alias. False (said once) when the allowance is spent."""
+        size = self.sizes.get(id(value))
+        if size is None:
+            size = self.sizes[id(value)] = _size(value)
+        over = self.budget.spent > self.budget.nodes
+        self.budget.spent += size
+        if self.budget.spent > self.budget.nodes:
+            if not over:
+                self.problem(loc, f"params substituted here make the tree more than {self.budget.nodes} nodes "
+                                  f"(node count limit)")
+            return False
+        return True
 
     def check_refs(self, value: Any, loc: Loc, note: str = "") -> None:
         if isinstance(value, Ref):
@@ -518,6 +534,15 @@ class _Loader:
         if root is None:
             return None
         return NodeSpec("include", name or f"include {file_val.value}", loc, {"file": file_val.value, "params": params}, [root])
+
+
+def _size(value: Any) -> int:
+    """Nodes in a plain value (1 per scalar, list and mapping)."""
+    if isinstance(value, dict):
+        return 1 + sum(_size(v) for v in value.values())
+    if isinstance(value, (list, tuple)):
+        return 1 + sum(_size(v) for v in value)
+    return 1
 
 
 def _has_ref(value: Any) -> bool:
