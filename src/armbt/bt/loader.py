@@ -108,7 +108,7 @@ class _Loader:
         # one node allowance for the tree and every file it includes, however often: no include bomb
         self.budget = Budget(what="the tree")
         self.includes = 0
-        self.sizes: dict[int, int] = {}  # id(param value) -> its node count, for charge()
+        self.sizes: dict[int, tuple] = {}  # id(param value) -> (the value, kept alive so the id stays its; size)
         self.problems: list[Problem] = []
         self.written: set[str] = set()
         self.imported: list[str] = []
@@ -289,9 +289,9 @@ class _Loader:
     def charge(self, value: Any, loc: Loc) -> bool:
         """Count a substituted param value against the tree's node allowance: a big param used in many places
         multiplies like an alias. False (said once) when the allowance is spent."""
-        size = self.sizes.get(id(value))
-        if size is None:
-            size = self.sizes[id(value)] = _size(value)
+        if id(value) not in self.sizes:
+            self.sizes[id(value)] = (value, _size(value))
+        size = self.sizes[id(value)][1]
         over = self.budget.spent > self.budget.nodes
         self.budget.spent += size
         if self.budget.spent > self.budget.nodes:
