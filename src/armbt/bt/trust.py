@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..config import config_path, inside, load_config
+from ..errors import ArmbtError
 from .declaration import declaration_path, read_declaration
 from .problems import Loc, Problem
 from .skill import Registry, SkillInfo
@@ -303,7 +304,7 @@ class SkillImports:
             return None
         try:
             infos = read_declaration(path, ref.name)
-        except Exception as error:  # noqa: BLE001 - an ArmbtError with file:line; anything else is one line too
+        except ArmbtError as error:  # one line with file:line:col
             return str(error)
         for info in infos:
             self.registry.declared.setdefault(info.name, info)
