@@ -203,7 +203,8 @@ def load_profile(path: "str | Path") -> RealismProfile:
             if key not in bounds:
                 unknown(value.keys[key], key, list(bounds), f"'{section}' key")
             number = item.value if item.kind == "scalar" else None
-            if isinstance(number, bool) or not isinstance(number, (int, float)) or not np.isfinite(number):
+            if isinstance(number, bool) or not isinstance(number, (int, float)) or (
+                    isinstance(number, float) and not np.isfinite(number)):  # a huge int is finite (and too large)
                 fail(item.loc, f"{section}.{key} must be a number, got {item.describe()}")
             if number < 0:
                 fail(item.loc, f"{section}.{key} is a magnitude (the error's size): it cannot be negative ({number})")
