@@ -143,16 +143,19 @@ class Extrinsics:
             except (KeyError, TypeError, ValueError) as error:
                 raise ArmbtError(f"extrinsics: 'intrinsics' needs width, height, fx, fy, cx, cy: {error}") from None
         mismatch = data.get("depth_mismatch_m")
-        return cls(
-            rotation,
-            translation,
-            float("nan") if err is None else float(err),
-            tuple(int(t) for t in data.get("tags", ())),
-            str(data.get("family", "")),
-            intrinsics=intrinsics,
-            depth_mismatch=float("nan") if mismatch is None else float(mismatch),
-            note=str(data.get("note", "")),
-        )
+        try:
+            return cls(
+                rotation,
+                translation,
+                float("nan") if err is None else float(err),
+                tuple(int(t) for t in data.get("tags", ())),
+                str(data.get("family", "")),
+                intrinsics=intrinsics,
+                depth_mismatch=float("nan") if mismatch is None else float(mismatch),
+                note=str(data.get("note", "")),
+            )
+        except (TypeError, ValueError, OverflowError) as error:
+            raise ArmbtError(f"extrinsics: malformed reprojection_error_px, depth_mismatch_m or tags ({error})") from None
 
     def save(self, path: str | Path) -> None:
         import yaml
