@@ -351,7 +351,7 @@ def detect(
             # the component's own heights, smoothed without the board's: its corners stay square
             z_comp = _smooth(_fill_unknown(z_raw, known & comp), heights.median_passes)
             reason = _measure(
-                out, comp, z_comp, z, known, hsv, g, heights, (ry0, rx0), colour,
+                out, comp, z_comp, z, z_raw, known, hsv, g, heights, (ry0, rx0), colour,
                 top_tol=top_tol, size_tol=size_tol, min_fill=min_fill,
             )
             if reason:
@@ -548,11 +548,11 @@ def _class_components(reg: np.ndarray, cls: np.ndarray, table: ColourTable, min_
                 yield table.names[c], clab == j
 
 
-def _measure(out: Detection, comp, z, z_around, known, hsv, g: _Geometry, heights: _Heights, origin, colour, top_tol,
-             size_tol, min_fill) -> str:
+def _measure(out: Detection, comp, z, z_around, z_raw, known, hsv, g: _Geometry, heights: _Heights, origin, colour,
+             top_tol, size_tol, min_fill) -> str:
     """Measure one colour component's top face into ``out`` (a block or a distractor); returns "" then,
     else the reason it could not be measured. ``z``: the component's heights (smoothed from its own
-    pixels), ``z_around``: the region's, ``known``: where the depth was measured."""
+    pixels), ``z_around``: the region's, ``z_raw``: as measured, ``known``: where the depth was measured."""
     import cv2
 
     zc = z[comp]
@@ -568,10 +568,14 @@ def _measure(out: Detection, comp, z, z_around, known, hsv, g: _Geometry, height
     top = _whole_face(comp & (np.abs(z - z_top) < tol), comp)
     if top.sum() < 12:
         return "no top face"
-    # the face's height from its interior: the band's edge pixels lean towards the side faces below
-    core = cv2.erode(top.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+    # the face's height from every measured pixel of its interior, unsmoothed: the band's edge pixels
+    # lean towards the side faces below, smoothing reaches them from a small face's middle, and a median
+    # of only the pixels the band let in would be truncated by it
+    outline, _ = cv2.findContours(top.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    solid = cv2.drawContours(np.zeros(top.shape, np.uint8), outline, -1, 1, thickness=-1)
+    core = cv2.erode(solid, np.ones((5, 5), np.uint8)).astype(bool) & comp & known
     if core.sum() >= 12:
-        z_top = float(np.median(z[core]))
+        z_top = float(np.median(z_raw[core]))
     ys, xs = np.nonzero(top)
     ry0, rx0 = origin
     pts = heights.xy(ry0 + ys, rx0 + xs, z_top)  # world xy on the plane z = z_top

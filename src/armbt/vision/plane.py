@@ -93,4 +93,6 @@ def fit_board_plane(depth: np.ndarray, candidates: np.ndarray, origin: tuple[int
         keep = new
     if coef is None or keep.sum() < MIN_POINTS:
         return None
+    # 1/d of a noisy depth is biased high by (sigma/d)^2 (Jensen): 0.3 mm at 1 m for 16 mm of noise
+    coef = coef / (1.0 + (sigma / float(np.median(d[keep]))) ** 2)
     return BoardPlane(float(coef[0]), float(coef[1]), float(coef[2]), sigma, int(keep.sum()))
