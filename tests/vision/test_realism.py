@@ -193,3 +193,23 @@ def test_detect_skill_reports_what_it_cannot_explain(tmp_path, park):
         assert colours == ["green", "red"]
         assert [(u["colour"], u["reason"]) for u in board["unexplained"]] == [("blue", "occluded")]
         assert np.hypot(*(np.array(board["unexplained"][0]["position"][:2]) - block.position[:2])) < 0.02
+
+
+def test_board_plane_heights_do_not_depend_on_the_intrinsics(synthetic):
+    """The plane is fitted in pixel coordinates: a block's height above it is the same whatever
+    intrinsics the camera reports, where the tag pose's would move by 10 mm per 1 % of fx."""
+    from dataclasses import replace
+
+    from armbt.vision.plane import fit_board_plane
+
+    rgb, depth, intr = synthetic
+    rng = np.random.default_rng(3)
+    noisy = (depth + rng.normal(0, 0.005, depth.shape)).astype(np.float32)
+    noisy[rng.random(depth.shape) < 0.01] = 0  # holes: unknown, not used
+    plane = fit_board_plane(noisy, np.ones(depth.shape, bool))
+    assert plane.sigma == pytest.approx(0.005, rel=0.1)
+    ext = calibrate(rgb, intr)
+    u, v = np.round(ext.project([[0.10, 0.20, 0.038]], intr)[0]).astype(int)  # the red block's top centre
+    for k in (intr, replace(intr, fx=intr.fx * 1.02, fy=intr.fy * 0.99, cx=intr.cx + 5, cy=intr.cy - 5)):
+        scale, h = plane.height_scale(k, np.array([v]), np.array([u]))
+        assert float(depth[v, u] * scale[0, 0] + h) == pytest.approx(0.038, abs=0.0005)
