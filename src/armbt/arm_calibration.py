@@ -325,7 +325,8 @@ def measure(backend, extrinsics, *, settle: float = 0.4, speed: float = 1.0, pro
         clock.advance(settle)
         frame = camera.capture()
         try:
-            observation = locate_marker(frame.rgb, frame.depth, frame.intrinsics, extrinsics)
+            observation = locate_marker(frame.rgb, frame.depth, extrinsics.camera_intrinsics(frame.intrinsics),
+                                        extrinsics)
         except MarkerNotFound:
             continue
         finally:
@@ -346,7 +347,7 @@ def calibrate_arm(backend, *, marker_guess=None, progress=None) -> tuple[ArmCali
         raise ArmbtError("arm calibration needs the camera (it locates the gripper marker)")
     start = backend.clock.now()
     frame = backend.camera.capture()
-    extrinsics = calibrate(frame.rgb, frame.intrinsics)
+    extrinsics = calibrate(frame.rgb, frame.intrinsics, depth=frame.depth)  # depth: refines the focal length
     guess = np.asarray(MARKER_GUESS if marker_guess is None else marker_guess, dtype=float)
     q, observed = measure(backend, extrinsics, progress=progress)
     if len(observed) < 8:
