@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from armbt.drivers.base import JointTrajectory
-from armbt.drivers.dynamixel_emulator import (DRIVE_MODE, GOAL_POSITION, MODEL_XL430_W250, RX200_SERVOS,
+from armbt.drivers.dynamixel_emulator import (DRIVE_MODE, GOAL_POSITION, MODEL_XL430_W250, MODEL_XM430_W350,
+                                              RX200_SERVOS,
                                               SECONDARY_ID, TORQUE_ENABLE, Emulator)
 from armbt.drivers.rx200 import RX200Arm, UnsafeMotion, check_latency_timer
 from armbt.errors import ArmbtError
@@ -31,11 +32,27 @@ def test_ping_and_models(arm, emu):
     np.testing.assert_allclose(arm.joint_positions(), 0.0, atol=1e-9)
 
 
-def test_wrong_model_is_named():
+def test_other_x_series_model_is_accepted_and_named():
+    # some course arms carry XM430s where the vendor ships XL430s (and the reverse): same control table
     servos = dict(RX200_SERVOS)
     servos[4] = ("elbow", MODEL_XL430_W250)
+    servos[5] = ("wrist_angle", MODEL_XM430_W350)
+    said = []
     with Emulator(servos=servos) as emu:
-        with pytest.raises(ArmbtError, match=r"servo 4 \(elbow\) is model 1060 \(XL430-W250\).*XM430-W350"):
+        arm = RX200Arm(emu.port, warn=said.append)
+        try:
+            assert arm.models[4] == MODEL_XL430_W250 and arm.models[5] == MODEL_XM430_W350
+            assert any("servo 4 (elbow) is an XL430-W250 (the calibration says XM430-W350)" in m for m in said)
+            assert any("servo 5 (wrist_angle) is an XM430-W350" in m for m in said)
+        finally:
+            arm.close()
+
+
+def test_wrong_model_is_named():
+    servos = dict(RX200_SERVOS)
+    servos[4] = ("elbow", 1200)  # an XL330: a 5 V servo on a 12 V bus
+    with Emulator(servos=servos) as emu:
+        with pytest.raises(ArmbtError, match=r"servo 4 \(elbow\) is model 1200 \(XL330-M288\), not a 12 V X-series"):
             RX200Arm(emu.port, warn=lambda m: None)
 
 

@@ -26,7 +26,9 @@ What is emulated
 
 Fault injection (thread-safe; call from a test while the driver runs)
     :meth:`drop` (the next n instruction packets never arrive), :meth:`corrupt` (the next n replies
-    carry a bad CRC), :meth:`delay` (the next n replies are late), :meth:`hardware_error` (latch
+    carry a bad CRC), :meth:`garble` (the next n instruction packets arrive with a bad CRC: the servo
+    answers with a CRC error), :meth:`delay` (the next n replies are late), :meth:`silence` (a servo
+    stops answering, as with a broken daisy-chain cable), :meth:`hardware_error` (latch
     Hardware Error Status bits on a servo: torque drops, replies carry the alert bit until a REBOOT),
     :meth:`disconnect` (the port vanishes: both pty ends close, the link is removed).
 
@@ -52,7 +54,7 @@ INST_STATUS, INST_SYNC_READ, INST_SYNC_WRITE, INST_FAST_SYNC_READ = 0x55, 0x82, 
 INSTRUCTION_NAMES = {INST_PING: "ping", INST_READ: "read", INST_WRITE: "write", INST_REBOOT: "reboot",
                      INST_SYNC_READ: "sync_read", INST_SYNC_WRITE: "sync_write",
                      INST_FAST_SYNC_READ: "fast_sync_read"}
-ERR_RESULT_FAIL, ERR_INSTRUCTION, ERR_CRC, ERR_DATA_RANGE, ERR_DATA_LENGTH, ERR_ACCESS = 1, 2, 3, 4, 5, 7
+ERR_RESULT_FAIL, ERR_INSTRUCTION, ERR_CRC, ERR_DATA_RANGE, ERR_DATA_LENGTH, ERR_DATA_LIMIT, ERR_ACCESS = 1, 2, 3, 4, 5, 6, 7
 ALERT = 0x80
 
 # -- X-series control table (addresses shared by XL430-W250 and XM430-W350) -------------------------
@@ -297,9 +299,11 @@ class Emulator:
             self.servos[shadow[0]].position = TICKS_PER_REV - self.servos[shadow[1]].position
         self.lock = threading.RLock()
         self.stats: Counter = Counter()  # instruction name -> packets received (and 'crc_error', ...)
-        self.log: list[tuple[str, int]] = []  # (instruction, id) of every packet that arrived
+        self.log: list[tuple[str, int, float]] = []  # (instruction, id, monotonic time) of every packet
         self._drop = 0
         self._corrupt = 0
+        self._garble = 0
+        self.silent: set[int] = set()
         self._delay: tuple[float, int] = (0.0, 0)
         self._last = time.monotonic()
         self.master, self.slave = os.openpty()
@@ -380,6 +384,17 @@ class Emulator:
         """The next ``n`` replies arrive with a broken CRC."""
         with self.lock:
             self._corrupt += n
+
+    def garble(self, n: int = 1) -> None:
+        """The next ``n`` instruction packets arrive with a broken CRC: not executed; the addressed servo
+        answers with a CRC error status (what a servo does with a packet hit by noise)."""
+        with self.lock:
+            self._garble += n
+
+    def silence(self, dxl_id: int, silent: bool = True) -> None:
+        """Servo ``dxl_id`` stops answering (and obeying) anything, or comes back (``silent=False``)."""
+        with self.lock:
+            (self.silent.add if silent else self.silent.discard)(dxl_id)
 
     def delay(self, seconds: float, n: int = 1) -> None:
         """The next ``n`` replies are sent ``seconds`` late."""
@@ -532,7 +547,11 @@ class Emulator:
             self.stats["dropped"] += 1
             return
         self.stats[name] += 1
-        self.log.append((name, dxl_id))
+        self.log.append((name, dxl_id, time.monotonic()))
+        if self._garble > 0:
+            self._garble -= 1
+            self.stats["garbled"] += 1
+            crc_ok = False
         if not crc_ok:
             self.stats["crc_error"] += 1
             if dxl_id in self.servos:
@@ -566,7 +585,7 @@ class Emulator:
                     self._write(s, addr, rest[k + 1:k + 1 + n], now)
         elif inst in (INST_SYNC_READ, INST_FAST_SYNC_READ):
             addr, n = params[0] | params[1] << 8, params[2] | params[3] << 8
-            ids = [i for i in params[4:] if i in self.servos]
+            ids = [i for i in params[4:] if i in self.servos and i not in self.silent]
             if inst == INST_SYNC_READ:
                 for i in ids:
                     s = self.servos[i]
@@ -575,7 +594,7 @@ class Emulator:
                 self._fast_reply(ids, addr, n)
         elif inst == INST_REBOOT:
             s = self.servos.get(dxl_id)
-            if s is not None:
+            if s is not None and dxl_id not in self.silent:
                 self._reply(s, 0)
                 s.factory_reset_ram()
                 self._refresh(s, now)
@@ -586,8 +605,8 @@ class Emulator:
 
     def _addressed(self, dxl_id: int) -> list[Servo]:
         """Servos that act on a write to ``dxl_id``: the one with that ID and any with it as secondary."""
-        return [s for s in self.servos.values()
-                if dxl_id == BROADCAST or s.dxl_id == dxl_id or s.secondary_id == dxl_id]
+        return [s for s in self.servos.values() if s.dxl_id not in self.silent
+                and (dxl_id == BROADCAST or s.dxl_id == dxl_id or s.secondary_id == dxl_id)]
 
     def _write(self, s: Servo, addr: int, data: bytes, now: float) -> int:
         if addr + len(data) > TABLE_SIZE:
@@ -596,6 +615,10 @@ class Emulator:
             return ERR_ACCESS
         if addr <= TORQUE_ENABLE < addr + len(data) and data[TORQUE_ENABLE - addr] and s.table[HARDWARE_ERROR]:
             return ERR_ACCESS  # a latched hardware error keeps torque off until a reboot
+        if addr <= GOAL_POSITION and GOAL_POSITION + 4 <= addr + len(data) and s.mode == MODE_POSITION:
+            goal = _signed(int.from_bytes(data[GOAL_POSITION - addr:GOAL_POSITION - addr + 4], "little"), 4)
+            if not s.get(MIN_POSITION_LIMIT, 4) <= goal <= s.get(MAX_POSITION_LIMIT, 4):
+                return ERR_DATA_LIMIT  # the EEPROM position limits bound every goal: not executed
         was_torqued = s.torque
         s.table[addr:addr + len(data)] = data
         if not was_torqued and s.torque and s.mode != MODE_PWM:
@@ -616,7 +639,7 @@ class Emulator:
         return err | (ALERT if s.table[HARDWARE_ERROR] else 0)
 
     def _reply(self, s: Servo, err: int, params: bytes = b"") -> None:
-        if s.dxl_id not in self.servos or self.servos[s.dxl_id] is not s:
+        if s.dxl_id not in self.servos or self.servos[s.dxl_id] is not s or s.dxl_id in self.silent:
             return
         self._send(build_packet(s.dxl_id, bytes([INST_STATUS, self._error_byte(s, err)]) + params))
 

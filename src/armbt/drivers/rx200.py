@@ -50,16 +50,23 @@ from .base import Arm, Backend, JointTrajectory, RealClock
 
 # control table (X-series)
 DRIVE_MODE, OPERATING_MODE, SECONDARY_ID = 10, 11, 12
+PWM_LIMIT, VELOCITY_LIMIT, MAX_POSITION_LIMIT, MIN_POSITION_LIMIT = 36, 44, 48, 52
+EEPROM_END = 64
 TORQUE_ENABLE, HARDWARE_ERROR = 64, 70
 GOAL_PWM, PROFILE_ACCEL, PROFILE_VELOCITY, GOAL_POSITION = 100, 108, 112, 116
-MOVING, PRESENT_CURRENT, PRESENT_VELOCITY, PRESENT_POSITION = 122, 126, 128, 132
+REALTIME_TICK, MOVING, PRESENT_CURRENT, PRESENT_VELOCITY, PRESENT_POSITION = 120, 122, 126, 128, 132
 PRESENT_VOLTAGE, PRESENT_TEMPERATURE = 144, 146
-STATE_ADDR, STATE_LEN = 122, 14  # moving(1) moving_status(1) pwm(2) current(2) velocity(4) position(4)
+# realtime tick(2) moving(1) moving_status(1) pwm(2) current(2) velocity(4) position(4): the tick dates the reply
+STATE_ADDR, STATE_LEN = 120, 16
 MODE_POSITION, MODE_PWM = 3, 16
 DRIVE_REVERSE, DRIVE_TIME_BASED = 0x01, 0x04
+ERR_STATUS_CRC = 3  # the servo received our instruction with a bad CRC: it did nothing, send it again
+TICK_WRAP = 32768  # Realtime Tick counts milliseconds modulo this
 
 MODELS = {"XL430-W250": 1060, "XM430-W350": 1020, "XM430-W210": 1030, "XL330-M288": 1200}
 MODEL_NAMES = {v: k for k, v in MODELS.items()}
+#: 12 V X-series models sharing every register armbt uses (DOMAIN.md): any of them may sit at any joint
+X_SERIES_12V = {MODELS["XL430-W250"], MODELS["XM430-W350"], MODELS["XM430-W210"]}
 HARDWARE_ERRORS = {0: "input voltage error", 2: "overheating", 3: "motor encoder error",
                    4: "electrical shock", 5: "overload"}
 PACKET_ERRORS = {1: "result fail", 2: "instruction error", 3: "CRC error", 4: "data range error",
@@ -75,6 +82,14 @@ class UnsafeMotion(ArmbtError):
 
 class PortLost(DriverFault):
     """The serial port went away (adapter unplugged, emulator stopped)."""
+
+
+class ServoSilent(DriverFault):
+    """One or more servos stopped answering while the rest of the bus works."""
+
+    def __init__(self, message: str, ids: list[int]):
+        super().__init__(message)
+        self.ids = ids
 
 
 class HardwareFault(DriverFault):
@@ -171,7 +186,15 @@ class Calibration:
 
     @property
     def limits(self) -> np.ndarray:
-        return np.array([j.limits for j in self.joints])
+        """(5, 2) joint limits, rad: the calibration's, narrowed to what a servo's 0..4095 ticks reach.
+
+        A commanded angle may lie up to one tick beyond the tick range (it rounds into it): with offset 0
+        that keeps +-180 deg, and +180 deg becomes tick 4095, never 4096."""
+        out = []
+        for j in self.joints:
+            ends = sorted(j.sign * (np.array([-1.0, 4096.0]) - 2048.0) * TICK + j.offset)
+            out.append((max(j.limits[0], ends[0]), min(j.limits[1], ends[1])))
+        return np.array(out)
 
     @property
     def signs(self) -> np.ndarray:
@@ -182,9 +205,25 @@ class Calibration:
         return np.array([j.offset for j in self.joints])
 
     def to_ticks(self, q) -> np.ndarray:
-        """Model angles (5,) rad -> goal ticks (5,) int."""
-        q = np.asarray(q, dtype=float)
-        return np.rint(2048.0 + self.signs * (q - self.offsets) / TICK).astype(int)
+        """Model angles (5,) rad -> goal ticks (5,) int in 0..4095 (a servo refuses any other goal).
+
+        Angles within :attr:`limits` are at most one tick outside the range; anything further is a bug
+        upstream of the safety check and raises rather than being clamped."""
+        raw = 2048.0 + self.signs * (np.asarray(q, dtype=float) - self.offsets) / TICK
+        if np.any(raw < -1.0 - 1e-6) or np.any(raw > 4096.0 + 1e-6):
+            raise UnsafeMotion(f"joint angles {np.round(np.degrees(q), 2).tolist()} deg are outside the servos' "
+                               f"0..4095 tick range (nothing was sent)")
+        return np.clip(np.rint(raw), 0, 4095).astype(int)
+
+    def position_limit_ticks(self, margin: float) -> list[tuple[int, int]]:
+        """(min, max) Min/Max Position Limit ticks per joint: its limits widened by ``margin`` rad, so
+        the servo itself refuses a goal the software check should never have let through."""
+        out = []
+        for j, (lo, hi) in zip(self.joints, self.limits):
+            ends = 2048.0 + j.sign * (np.array([lo - margin, hi + margin]) - j.offset) / TICK
+            a, b = sorted(np.clip(np.rint(ends), 0, 4095).astype(int))
+            out.append((int(a), int(b)))
+        return out
 
     def to_angles(self, ticks) -> np.ndarray:
         return self.signs * (np.asarray(ticks, dtype=float) - 2048.0) * TICK + self.offsets
@@ -297,6 +336,7 @@ class Bus:
         self.counters: Counter = Counter()
         self.lock = threading.RLock()
         self.lost: PortLost | None = None
+        self._ticks: dict[int, tuple[int, float]] = {}  # id -> (realtime tick, host time) of its last fresh reply
         if not os.path.exists(port):
             raise ArmbtError(f"serial port {port} does not exist (is the U2D2 plugged in? `armbt emulate` "
                              f"gives an emulated one)")
@@ -326,7 +366,11 @@ class Bus:
         raise self.lost
 
     def transact(self, what: str, op):
-        """Run ``op() -> (value, comm_result, status_error)`` with retries; returns (value, error)."""
+        """Run ``op() -> (value, comm_result, status_error)`` with retries; returns (value, error).
+
+        Before every attempt the input buffer is emptied: a reply that came too late for an earlier
+        transaction would otherwise be taken for this one's (and every later reply would be one behind).
+        A status reply saying the servo got our instruction with a bad CRC is retried like a lost reply."""
         sdk = self.sdk
         with self.lock:
             if self.lost:
@@ -335,24 +379,41 @@ class Bus:
             for attempt in range(self.retries + 1):
                 self.port.is_using = False
                 try:
+                    self.port.clearPort()
                     value, result, error = op()
                 except Exception as exc:  # SerialException, OSError, or the SDK tripping on a dead port
                     self._lose(exc)
-                if result == sdk.COMM_SUCCESS:
+                if result == sdk.COMM_SUCCESS and (error & 0x7F) != ERR_STATUS_CRC:
                     self.counters["ok"] += 1
                     return value, error
-                kind = {sdk.COMM_RX_TIMEOUT: "timeout", sdk.COMM_RX_CORRUPT: "corrupt"}.get(result, "comm_error")
+                if result == sdk.COMM_SUCCESS:
+                    kind = "status_crc"
+                else:
+                    kind = {sdk.COMM_RX_TIMEOUT: "timeout", sdk.COMM_RX_CORRUPT: "corrupt"}.get(result, "comm_error")
                 self.counters[kind] += 1
                 if attempt < self.retries:
                     self.counters["retries"] += 1
-                    time.sleep(0.002)  # let a late reply land, then throw it away
-                    try:
-                        self.port.clearPort()
-                    except Exception as exc:
-                        self._lose(exc)
             self.counters["gave_up"] += 1
             raise DriverFault(f"bus: {what}: no valid reply after {self.retries + 1} attempts (last: {kind}); "
                               f"check the servo's power and cabling")
+
+    def _fresh(self, dxl_id: int, tick: int) -> bool:
+        """Is a reply dated ``tick`` (Realtime Tick, ms) newer than the last one accepted from the servo?
+
+        A stale reply (an answer to an earlier, given-up request) is older than one already accepted."""
+        last = self._ticks.get(dxl_id)
+        now = time.monotonic()
+        if last is not None and now - last[1] < 0.45 * TICK_WRAP / 1000.0:
+            if (tick - last[0]) % TICK_WRAP > TICK_WRAP // 2:
+                return False
+        self._ticks[dxl_id] = (tick, now)
+        return True
+
+    def counters_line(self) -> str:
+        """The bus counters on one line (what ``armbt arm info`` and a run's summary show)."""
+        c = self.counters
+        keys = ("ok", "timeout", "corrupt", "status_crc", "stale", "retries", "gave_up", "sync_read", "sync_write")
+        return ", ".join(f"{k} {c[k]}" for k in keys)
 
     def _check_status(self, dxl_id: int, error: int, what: str) -> None:
         if error & 0x7F:
@@ -371,7 +432,7 @@ class Bus:
         return model, error
 
     def read(self, dxl_id: int, addr: int, n: int) -> tuple[bytes, int]:
-        data, error = self.transact(f"read {n} bytes at {addr} from servo {dxl_id}",
+        data, error = self.transact(f"read {n} bytes at {addr} from servo {dxl_id} ({self.names(dxl_id)})",
                                     lambda: self.ph.readTxRx(self.port, dxl_id, addr, n))
         self._check_status(dxl_id, error, f"read at {addr}")
         return bytes(data), error
@@ -380,7 +441,7 @@ class Bus:
         def op():
             result, error = self.ph.writeTxRx(self.port, dxl_id, addr, len(data), list(data))
             return None, result, error
-        _, error = self.transact(f"write at {addr} to servo {dxl_id}", op)
+        _, error = self.transact(f"write at {addr} to servo {dxl_id} ({self.names(dxl_id)})", op)
         self._check_status(dxl_id, error, f"write at {addr}")
         return error
 
@@ -404,9 +465,19 @@ class Bus:
             self.counters["sync_write"] += 1
 
     def sync_read(self, addr: int, n: int, ids: list[int], fast: bool = False) -> tuple[dict, dict]:
-        """Group sync read: ({id: bytes}, {id: status error byte}), retried as one transaction."""
+        """Group sync read: ({id: bytes}, {id: status error byte}), retried as one transaction.
+
+        If the block covers Realtime Tick, a reply older than the servo's last accepted one is stale:
+        skipped (counted ``stale``) and the fresh one awaited. A servo that stops answering is named."""
         sdk = self.sdk
         ids = list(ids)
+        tick_at = REALTIME_TICK - addr if addr <= REALTIME_TICK and REALTIME_TICK + 2 <= addr + n else None
+
+        def stale(dxl_id: int, payload: bytes) -> bool:
+            if tick_at is None or self._fresh(dxl_id, int.from_bytes(payload[tick_at:tick_at + 2], "little")):
+                return False
+            self.counters["stale"] += 1
+            return True
 
         def op():
             result = self.ph.syncReadTx(self.port, addr, n, ids, len(ids), fast)
@@ -424,23 +495,58 @@ class Bus:
                         return None, sdk.COMM_RX_CORRUPT, 0
                     errors[block[1]] = block[0]
                     data[block[1]] = block[2:2 + n]
+                if any(stale(i, data[i]) for i in list(data)):
+                    return None, sdk.COMM_RX_CORRUPT, 0  # a whole stale packet: ask again
             else:
                 for dxl_id in ids:
-                    payload, result, error = self.ph.readRx(self.port, dxl_id, n)
-                    if result != sdk.COMM_SUCCESS:
-                        return None, result, 0
+                    for _ in range(4):  # skip stale replies still queued for this servo
+                        payload, result, error = self.ph.readRx(self.port, dxl_id, n)
+                        if result != sdk.COMM_SUCCESS:
+                            return None, result, 0
+                        if error & 0x7F == ERR_STATUS_CRC or not stale(dxl_id, bytes(payload)):
+                            break
+                    else:
+                        return None, sdk.COMM_RX_CORRUPT, 0
                     data[dxl_id], errors[dxl_id] = bytes(payload), error
+                    if error & 0x7F == ERR_STATUS_CRC:
+                        return None, sdk.COMM_SUCCESS, error  # the request was garbled: send it again
             return (data, errors), sdk.COMM_SUCCESS, 0
 
-        (data, errors), _ = self.transact(f"sync read of {n} bytes at {addr} from {ids}", op)
+        try:
+            (data, errors), _ = self.transact(f"sync read of {n} bytes at {addr} from {ids}", op)
+        except PortLost:
+            raise
+        except DriverFault as fault:
+            silent = self.silent(ids)
+            if not silent:
+                raise
+            names = ", ".join(f"{i} ({self.names(i)})" for i in silent)
+            raise ServoSilent(f"servo(s) {names} do not answer ({fault}); the others do: check that servo's "
+                              f"cable and connectors in the daisy chain", silent) from None
         self.counters["sync_read"] += 1
         return data, errors
+
+    def silent(self, ids) -> list[int]:
+        """The servos among ``ids`` that do not answer a ping (one attempt each)."""
+        sdk, out = self.sdk, []
+        with self.lock:
+            for dxl_id in ids:
+                try:
+                    self.port.clearPort()
+                    self.port.is_using = False
+                    _, result, _ = self.ph.ping(self.port, dxl_id)
+                except Exception as exc:
+                    self._lose(exc)
+                if result != sdk.COMM_SUCCESS:
+                    out.append(dxl_id)
+        return out
 
     def reboot(self, dxl_id: int) -> None:
         def op():
             result, error = self.ph.reboot(self.port, dxl_id)
             return None, result, error
         self.transact(f"reboot servo {dxl_id}", op)
+        self._ticks.pop(dxl_id, None)  # its Realtime Tick restarts from 0
 
 
 def _u32(value: int) -> bytes:
@@ -449,6 +555,101 @@ def _u32(value: int) -> bytes:
 
 def _s(data: bytes, offset: int, n: int) -> int:
     return int.from_bytes(data[offset:offset + n], "little", signed=True)
+
+
+# ------------------------------------------------------------------------------------------------
+# EEPROM: what the driver needs in every servo, and the only two ways it gets written
+# ------------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Setting:
+    """One EEPROM register the driver needs at a value. ``mode``: the driver cannot run without it
+    (operating/drive mode, the shadow's secondary ID); else a backstop limit."""
+
+    label: str
+    addr: int
+    size: int
+    value: int
+    mode: bool
+
+
+def required_settings(cal: Calibration) -> dict[int, list[Setting]]:
+    """Per servo: time-based position mode on the joints (the shadow reversed, obeying ID 2), PWM mode on
+    the gripper with a PWM Limit, and Min/Max Position and Velocity Limits as the servos' own backstop."""
+    margin = math.radians(float(cal.safety.get("backstop_margin_deg", 2.0)))
+    velocity = int(math.ceil(float(cal.safety.get("velocity_limit", math.pi)) / VELOCITY_UNIT - 1e-6))
+    out: dict[int, list[Setting]] = {}
+    for j, (lo, hi) in zip(cal.joints, cal.position_limit_ticks(margin)):
+        limits = [Setting("min position limit", MIN_POSITION_LIMIT, 4, lo, False),
+                  Setting("max position limit", MAX_POSITION_LIMIT, 4, hi, False),
+                  Setting("velocity limit", VELOCITY_LIMIT, 4, velocity, False)]
+        out[j.dxl_id] = [Setting("operating mode", OPERATING_MODE, 1, MODE_POSITION, True),
+                         Setting("drive mode", DRIVE_MODE, 1, DRIVE_TIME_BASED, True), *limits]
+        if j.shadow_id is not None:  # it reports in its reversed frame, which equals the master's
+            out[j.shadow_id] = [Setting("operating mode", OPERATING_MODE, 1, MODE_POSITION, True),
+                                Setting("drive mode", DRIVE_MODE, 1, DRIVE_TIME_BASED | DRIVE_REVERSE, True),
+                                Setting("secondary id", SECONDARY_ID, 1, j.dxl_id, True), *limits]
+    g = cal.gripper
+    out[cal.gripper_id] = [Setting("operating mode", OPERATING_MODE, 1, MODE_PWM, True),
+                           Setting("drive mode", DRIVE_MODE, 1, 0, True),
+                           Setting("pwm limit", PWM_LIMIT, 2, int(g.get("pwm_limit", g.get("pwm", 350))), False)]
+    return out
+
+
+def eeprom_differences(bus: Bus, cal: Calibration) -> dict[int, tuple[bool, list[tuple[Setting, int]]]]:
+    """{id: (torque on, [(setting, present value), ...])} for every servo whose EEPROM differs."""
+    out = {}
+    for dxl_id, settings in required_settings(cal).items():
+        table = bus.read(dxl_id, 0, EEPROM_END + 1)[0]  # the EEPROM and Torque Enable in one read
+        diffs = [(st, int.from_bytes(table[st.addr:st.addr + st.size], "little")) for st in settings]
+        diffs = [(st, v) for st, v in diffs if v != st.value]
+        if diffs:
+            out[dxl_id] = (bool(table[TORQUE_ENABLE]), diffs)
+    return out
+
+
+def write_settings(bus: Bus, dxl_id: int, diffs: list[tuple[Setting, int]]) -> None:
+    for st, _ in diffs:
+        bus.write(dxl_id, st.addr, int(st.value).to_bytes(st.size, "little"))
+
+
+def describe_difference(diff: tuple[Setting, int]) -> str:
+    st, present = diff
+    return f"{st.label} {present} (armbt needs {st.value})"
+
+
+def configure_servos(port: str, calibration=None, *, sleep_pose, confirm, tolerance: float = 0.15,
+                     say=print) -> int:
+    """``armbt arm configure``: write the EEPROM the driver needs; returns the number of servos changed.
+
+    Servos with torque off are written at once. If any torqued servo needs a change, the arm must be at
+    ``sleep_pose`` (model angles, within ``tolerance`` rad: resting on itself, nothing falls) and
+    ``confirm(question) -> bool`` must say yes; then torque goes off on every servo and stays off.
+    """
+    cal = calibration if isinstance(calibration, Calibration) else Calibration.load(calibration)
+    bus = Bus(port, cal.baudrate, int(cal.bus.get("retries", 3)), names=cal.servo_name)
+    try:
+        diffs = eeprom_differences(bus, cal)
+        for dxl_id, (_, d) in diffs.items():
+            say(f"servo {dxl_id} ({cal.servo_name(dxl_id)}): {', '.join(describe_difference(x) for x in d)}")
+        if any(torque for torque, _ in diffs.values()):
+            data, _ = bus.sync_read(PRESENT_POSITION, 4, cal.joint_ids)
+            q = cal.to_angles([_s(data[i], 0, 4) for i in cal.joint_ids])
+            gap = np.abs(q - np.asarray(sleep_pose, dtype=float))
+            if np.max(gap) > tolerance:
+                j = int(np.argmax(gap))
+                raise ArmbtError(f"torque is on and the arm is not at its sleep pose ({cal.joints[j].name} is "
+                                 f"{math.degrees(gap[j]):.0f} deg away): configuring turns torque off, so move it "
+                                 f"to the sleep pose first (or support it and turn torque off)")
+            if not confirm("the arm will go limp (torque off on every servo) while its EEPROM is written; "
+                           "it rests at its sleep pose. Continue?"):
+                raise ArmbtError("not configured (not confirmed); nothing was changed")
+            bus.sync_write(TORQUE_ENABLE, 1, {i: b"\x00" for i in cal.all_ids})
+            time.sleep(0.05)  # a sync write has no reply: let the servos act before writing EEPROM
+        for dxl_id, (_, d) in diffs.items():
+            write_settings(bus, dxl_id, d)
+        return len(diffs)
+    finally:
+        bus.close()
 
 
 # ------------------------------------------------------------------------------------------------
@@ -500,6 +701,7 @@ class RX200Arm(Arm):
         self._stream_error: BaseException | None = None
         self._motion_end = 0.0  # monotonic time the last trajectory ends
         self._gripper_cmd: tuple[str, float] | None = None
+        self._gripper_pushing = False  # a non-zero goal PWM is applied
         self._last_state: ServoState | None = None
         self._torque = False
         self._closed = False
@@ -525,6 +727,7 @@ class RX200Arm(Arm):
         self._warn(msg)
 
     def _ping_all(self) -> dict[int, int]:
+        """Ping every servo: name the silent ones; accept any 12 V X-series model and say which it is."""
         found, missing, wrong = {}, [], []
         for dxl_id, (name, model_name) in self.cal.expected_models().items():
             model, _ = self.bus.ping(dxl_id)
@@ -532,9 +735,13 @@ class RX200Arm(Arm):
                 missing.append(f"{dxl_id} ({name})")
                 continue
             found[dxl_id] = model
-            if MODELS.get(model_name) != model:
-                wrong.append(f"servo {dxl_id} ({name}) is model {model} ({MODEL_NAMES.get(model, 'unknown')}), "
-                             f"the calibration expects {model_name} ({MODELS.get(model_name)})")
+            found_name = MODEL_NAMES.get(model, "unknown")
+            if model not in X_SERIES_12V:
+                wrong.append(f"servo {dxl_id} ({name}) is model {model} ({found_name}), not a 12 V X-series "
+                             f"servo armbt drives (XL430-W250, XM430-W350, XM430-W210)")
+            elif MODELS.get(model_name) != model:
+                self._note(f"servo {dxl_id} ({name}) is an {found_name} (the calibration says {model_name}): "
+                           f"same control table, accepted")
         if missing:
             raise ArmbtError(f"no answer on {self.port_name} from servo(s) {', '.join(missing)}: check the 12 V "
                              f"supply, the daisy chain and the baud rate ({self.cal.baudrate})")
@@ -554,24 +761,27 @@ class RX200Arm(Arm):
                 f"`armbt arm reboot {dxl_id} --port {self.port_name}`")
 
     def _configure(self) -> None:
-        """Make EEPROM match: time-based position mode on joints, PWM gripper, reversed shadow."""
-        wanted: dict[int, dict[int, int]] = {}
-        for j in self.cal.joints:
-            wanted[j.dxl_id] = {OPERATING_MODE: MODE_POSITION, DRIVE_MODE: DRIVE_TIME_BASED}
-            if j.shadow_id is not None:
-                wanted[j.shadow_id] = {OPERATING_MODE: MODE_POSITION, DRIVE_MODE: DRIVE_TIME_BASED | DRIVE_REVERSE,
-                                       SECONDARY_ID: j.dxl_id}
-        wanted[self.cal.gripper_id] = {OPERATING_MODE: MODE_PWM, DRIVE_MODE: 0}
-        for dxl_id, fields in wanted.items():
-            present = {addr: self.bus.read(dxl_id, addr, 1)[0][0] for addr in fields}
-            if present == fields:
+        """Make EEPROM match the driver, but only on servos whose torque is already off.
+
+        Turning torque off on a powered arm drops the shoulder and elbow (and a held block), so a servo
+        with torque on and a wrong mode stops the start-up with the fix (``armbt arm configure`` at the
+        sleep pose); a torqued servo whose only difference is a backstop limit is left as it is, with a
+        warning."""
+        refuse, later = [], []
+        for dxl_id, (torque, diffs) in eeprom_differences(self.bus, self.cal).items():
+            if not torque:
+                write_settings(self.bus, dxl_id, diffs)
                 continue
-            if self.bus.read(dxl_id, TORQUE_ENABLE, 1)[0][0]:
-                self._note(f"servo {dxl_id} ({self.cal.servo_name(dxl_id)}): torque off to set its mode")
-                self.bus.write(dxl_id, TORQUE_ENABLE, b"\x00")
-            for addr, value in fields.items():
-                if present[addr] != value:
-                    self.bus.write(dxl_id, addr, bytes([value]))
+            name = f"servo {dxl_id} ({self.cal.servo_name(dxl_id)})"
+            modes = [d for d in diffs if d[0].mode]
+            (refuse if modes else later).append(f"{name}: {', '.join(describe_difference(d) for d in diffs)}")
+        hint = (f"put the arm in its sleep pose and run `armbt arm configure --port {self.port_name}` "
+                f"(it turns torque off after asking)")
+        if refuse:
+            raise ArmbtError(f"servo modes differ from what armbt needs and torque is on, so armbt will not "
+                             f"change them (the arm would fall): {'; '.join(refuse)}; {hint}")
+        if later:
+            self._note(f"backstop limits not set (torque is on): {'; '.join(later)}; {hint}")
 
     # -- state --------------------------------------------------------------------------------------
     def _raise_if_faulted(self) -> None:
@@ -613,12 +823,13 @@ class RX200Arm(Arm):
             raise
         state = ServoState(
             time=time.monotonic(),
-            ticks={i: _s(d, 10, 4) for i, d in data.items()},
-            velocity={i: _s(d, 6, 4) for i, d in data.items()},
-            current={i: _s(d, 4, 2) for i, d in data.items()},
-            moving={i: bool(d[0]) for i, d in data.items()},
+            ticks={i: _s(d, 12, 4) for i, d in data.items()},
+            velocity={i: _s(d, 8, 4) for i, d in data.items()},
+            current={i: _s(d, 6, 2) for i, d in data.items()},
+            moving={i: bool(d[2]) for i, d in data.items()},
         )
         self._last_state = state
+        self._release_gripper_at_limit(state)
         return state
 
     def _state(self) -> ServoState:
@@ -635,8 +846,12 @@ class RX200Arm(Arm):
 
     @property
     def counters(self) -> Counter:
-        """Bus statistics: ok, timeout, corrupt, retries, gave_up, sync_read, sync_write, port_lost."""
+        """Bus statistics: ok, timeout, corrupt, status_crc, stale, retries, gave_up, sync_read, sync_write,
+        port_lost."""
         return self.bus.counters
+
+    def counters_line(self) -> str:
+        return self.bus.counters_line()
 
     # -- torque ---------------------------------------------------------------------------------------
     def _hold(self, skip_errors: bool = False, state: ServoState | None = None) -> None:
@@ -767,6 +982,24 @@ class RX200Arm(Arm):
         value = int(sign * int(g.get("pwm", 350)))
         self.bus.write(gid, GOAL_PWM, (value & 0xFFFF).to_bytes(2, "little"))
         self._gripper_cmd = (direction, time.monotonic())
+        self._gripper_pushing = True
+
+    def _release_gripper_at_limit(self, state: ServoState) -> None:
+        """Goal PWM 0 once the fingers reach the end of their stroke in the commanded direction (like the
+        vendor's driver): a gripper pushing its end stop heats up and latches an overload. Closed on an
+        object it keeps its (PWM-Limit-bounded) grip."""
+        if not self._gripper_pushing or self._gripper_cmd is None:
+            return
+        g = self.cal.gripper
+        opening = self.cal.gripper_opening(state.ticks[self.cal.gripper_id])
+        margin = float(g.get("limit_margin", 0.001))
+        if self._gripper_cmd[0] == "open":
+            at_limit = opening >= float(g["max_opening"]) - margin
+        else:
+            at_limit = opening <= float(g["min_opening"]) + margin
+        if at_limit:
+            self.bus.write(self.cal.gripper_id, GOAL_PWM, b"\x00\x00")
+            self._gripper_pushing = False
 
     def open_gripper(self) -> None:
         self._gripper_pwm("open")
@@ -809,10 +1042,16 @@ class RX200Arm(Arm):
         self.fault = None
 
     def close(self) -> None:
+        """Stop streaming, let go of the gripper's PWM (nothing keeps pushing once armbt is gone), close."""
         if self._closed:
             return
         self._closed = True
         self._stop_stream()
+        if not self.bus.lost:
+            try:
+                self.bus.write(self.cal.gripper_id, GOAL_PWM, b"\x00\x00")
+            except DriverFault:
+                pass
         self.bus.close()
 
 
