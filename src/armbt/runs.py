@@ -199,6 +199,8 @@ def run_trial(tree: str, *, backend: str = "sim", scene: str | None = None, seed
         summary = run_tree(tree, opened, params=params, rate=rate, timeout=timeout, hooks=all_hooks,
                            handle_sigint=handle_sigint, allow_imports=allow_imports, skills=skills)
         summary["backend"] = backend
+        if hasattr(opened.arm, "counters_line"):  # a real bus: how healthy it was (timeouts, retries, stale replies)
+            summary["bus"] = opened.arm.counters_line()
         if backend == "sim":
             summary["scene"] = options["scene"] if isinstance(options["scene"], str) else "custom"
             summary["seed"] = seed

@@ -22,4 +22,4 @@ def arm(emu):
 @pytest.fixture
 def packets():
     """packets(emu): every instruction packet the emulator has received so far."""
-    return lambda emu: sum(v for k, v in emu.stats.items() if k not in ("corrupted", "delayed"))
+    return lambda emu: sum(v for k, v in emu.stats.items() if k not in ("corrupted", "delayed", "late_sent", "garbled"))

@@ -85,7 +85,7 @@ def test_startup_refuses_latched_error_and_reboot_command_clears(emu):
     emu.hardware_error(2, 1 << 4)
     with pytest.raises(HardwareFault, match=r"servo 2 \(shoulder\).*electrical shock"):
         RX200Arm(emu.port, warn=lambda m: None)
-    rows = {r["id"]: r for r in bus_info(emu.port)}
+    rows = {r["id"]: r for r in bus_info(emu.port)[0]}
     assert rows[2]["hardware_error"] == 16 and rows[4]["model_name"] == "XM430-W350"
     assert reboot_servos(emu.port) == [2]
     RX200Arm(emu.port, warn=lambda m: None).close()

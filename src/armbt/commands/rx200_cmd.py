@@ -37,6 +37,16 @@ def register(sub) -> None:
     reboot.add_argument("id", nargs="?", type=int, help="servo ID (1-7)")
     _add_port(reboot)
     reboot.set_defaults(func=_reboot)
+    configure = arm_sub.add_parser(
+        "configure", help="write the EEPROM armbt needs (modes, shadow, limits); torque goes off after asking",
+        description="Set every servo's operating and drive mode, the shadow shoulder's reverse mode and secondary "
+                    "ID, the gripper's PWM Limit and the joints' Min/Max Position and Velocity Limits (the "
+                    "servos' own backstop). The driver itself writes these only on servos whose torque is off; "
+                    "on a powered arm this command does it: the arm must rest at its sleep pose, you confirm, "
+                    "torque goes off on every servo and stays off.")
+    _add_port(configure)
+    configure.add_argument("--yes", action="store_true", help="do not ask for confirmation")
+    configure.set_defaults(func=_configure)
     arm.set_defaults(func=lambda args: (arm.print_help(), 2)[1])
 
     teach = sub.add_parser(
@@ -81,7 +91,7 @@ def _emulate(args) -> int:
 def _info(args) -> int:
     from ..drivers.rx200 import bus_info, check_latency_timer
 
-    rows = bus_info(args.port, args.calibration)
+    rows, counters = bus_info(args.port, args.calibration)
     print(f"{'id':>2} {'name':<16} {'model':<11} {'fw':>3} {'mode':>4} {'drive':>5} {'torque':>6} "
           f"{'hw error':<20} {'ticks':>6} {'V':>5} {'C':>3}")
     from ..drivers.rx200 import describe_hardware_error
@@ -92,16 +102,32 @@ def _info(args) -> int:
             print(f"{r['id']:>2} {r['name']:<16} NO ANSWER (expected {r['expected']})")
             bad += 1
             continue
-        flag = "" if r["model_name"] == r["expected"] else f" (expected {r['expected']})"
+        flag = "" if r["model_name"] == r["expected"] else f" (calibration says {r['expected']})"
         err = describe_hardware_error(r["hardware_error"]) if r["hardware_error"] else "-"
-        bad += bool(flag) or bool(r["hardware_error"])
+        bad += not r["accepted"] or bool(r["hardware_error"])
         print(f"{r['id']:>2} {r['name']:<16} {r['model_name']:<11} {r['firmware']:>3} {r['operating_mode']:>4} "
               f"{r['drive_mode']:>5} {'on' if r['torque'] else 'off':>6} {err:<20} {r['position']:>6} "
               f"{r['voltage']:>5.1f} {r['temperature']:>3}{flag}")
+    print(f"bus: {counters}")
     warning = check_latency_timer(args.port)
     if warning:
         print(f"warning: {warning}")
     return 1 if bad else 0
+
+
+def _configure(args) -> int:
+    from ..drivers.rx200 import configure_servos
+    from ..skills.base import NAMED_POSES
+
+    def confirm(question: str) -> bool:
+        if args.yes:
+            return True
+        print(f"{question} [y/N] ", end="", flush=True)
+        return sys.stdin.readline().strip().lower() in ("y", "yes")
+
+    changed = configure_servos(args.port, args.calibration, sleep_pose=NAMED_POSES["sleep"], confirm=confirm)
+    print(f"configured {changed} servo(s)" if changed else "every servo is already configured")
+    return 0
 
 
 def _reboot(args) -> int:

@@ -681,9 +681,14 @@ class Emulator:
         if n > 0:
             self._delay = (delay, n - 1)
             self.stats["delayed"] += 1
-            threading.Timer(delay, self._write_fd, args=(data,)).start()
+            threading.Timer(delay, self._write_late, args=(data,)).start()
             return
         self._write_fd(data)
+
+    def _write_late(self, packet: bytes) -> None:
+        self._write_fd(packet)
+        with self.lock:
+            self.stats["late_sent"] += 1  # tests wait on this, not on wall time
 
     def _write_fd(self, packet: bytes) -> None:
         if self.master < 0:

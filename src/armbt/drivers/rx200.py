@@ -368,9 +368,9 @@ class Bus:
     def transact(self, what: str, op):
         """Run ``op() -> (value, comm_result, status_error)`` with retries; returns (value, error).
 
-        Before every attempt the input buffer is emptied: a reply that came too late for an earlier
-        transaction would otherwise be taken for this one's (and every later reply would be one behind).
-        A status reply saying the servo got our instruction with a bad CRC is retried like a lost reply."""
+        A status reply saying the servo got our instruction with a bad CRC is retried like a lost reply.
+        (The SDK empties the input buffer before every send; a late reply landing after the send is
+        caught by :meth:`sync_read`'s Realtime Tick check.)"""
         sdk = self.sdk
         with self.lock:
             if self.lost:
@@ -379,7 +379,6 @@ class Bus:
             for attempt in range(self.retries + 1):
                 self.port.is_using = False
                 try:
-                    self.port.clearPort()
                     value, result, error = op()
                 except Exception as exc:  # SerialException, OSError, or the SDK tripping on a dead port
                     self._lose(exc)
@@ -576,7 +575,7 @@ def required_settings(cal: Calibration) -> dict[int, list[Setting]]:
     """Per servo: time-based position mode on the joints (the shadow reversed, obeying ID 2), PWM mode on
     the gripper with a PWM Limit, and Min/Max Position and Velocity Limits as the servos' own backstop."""
     margin = math.radians(float(cal.safety.get("backstop_margin_deg", 2.0)))
-    velocity = int(math.ceil(float(cal.safety.get("velocity_limit", math.pi)) / VELOCITY_UNIT - 1e-6))
+    velocity = int(round(float(cal.safety.get("velocity_limit", math.pi)) / VELOCITY_UNIT))  # 131, as the vendor
     out: dict[int, list[Setting]] = {}
     for j, (lo, hi) in zip(cal.joints, cal.position_limit_ticks(margin)):
         limits = [Setting("min position limit", MIN_POSITION_LIMIT, 4, lo, False),
@@ -1058,8 +1057,9 @@ class RX200Arm(Arm):
 # ------------------------------------------------------------------------------------------------
 # without an Arm: inspection and reboot (work even when a servo has latched an error)
 # ------------------------------------------------------------------------------------------------
-def bus_info(port: str, calibration=None, retries: int = 1) -> list[dict]:
-    """One row per expected servo: id, name, expected/found model, firmware, mode, torque, error, ..."""
+def bus_info(port: str, calibration=None, retries: int = 1) -> tuple[list[dict], str]:
+    """One row per expected servo (id, name, expected/found model, accepted, firmware, mode, torque, error,
+    ...) and the bus counters of the inspection (timeouts and retries say how healthy the bus is)."""
     cal = calibration if isinstance(calibration, Calibration) else Calibration.load(calibration)
     bus = Bus(port, cal.baudrate, retries, names=cal.servo_name)
     rows = []
@@ -1067,7 +1067,8 @@ def bus_info(port: str, calibration=None, retries: int = 1) -> list[dict]:
         for dxl_id, (name, model_name) in cal.expected_models().items():
             model, error = bus.ping(dxl_id)
             row = {"id": dxl_id, "name": name, "expected": model_name, "model": model,
-                   "model_name": MODEL_NAMES.get(model, "?") if model is not None else "no answer"}
+                   "model_name": MODEL_NAMES.get(model, "?") if model is not None else "no answer",
+                   "accepted": model in X_SERIES_12V}
             if model is not None:
                 t = bus.read(dxl_id, 0, 147)[0]
                 row.update(firmware=t[6], operating_mode=t[OPERATING_MODE], drive_mode=t[DRIVE_MODE],
@@ -1076,9 +1077,10 @@ def bus_info(port: str, calibration=None, retries: int = 1) -> list[dict]:
                            voltage=int.from_bytes(t[PRESENT_VOLTAGE:PRESENT_VOLTAGE + 2], "little") / 10.0,
                            temperature=t[PRESENT_TEMPERATURE])
             rows.append(row)
+        counters = bus.counters_line()
     finally:
         bus.close()
-    return rows
+    return rows, counters
 
 
 def reboot_servos(port: str, ids: list[int] | None = None, calibration=None) -> list[int]:
