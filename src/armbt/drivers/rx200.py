@@ -304,6 +304,18 @@ def check_trajectory(model: ArmModel, cal: Calibration, trajectory: JointTraject
             f"({1000 * floor:.1f} mm) (nothing was sent)")
 
 
+def stop_ramp(trajectory: JointTrajectory, tau: float, accel_limits, dt: float = 0.005) -> JointTrajectory:
+    """The rest of ``trajectory`` from ``tau`` on, slowed to a stop at the acceleration limits.
+
+    Time is warped (s' falls linearly from 1 to 0 over the stop time), so the arm stays on the path it
+    was following and stops no later than the path's end."""
+    v = (trajectory.sample(tau + dt) - trajectory.sample(tau)) / dt
+    stop = max(2 * dt, float(np.max(np.abs(v) / np.asarray(accel_limits, dtype=float))))
+    t = np.append(np.arange(0.0, stop, dt), stop)
+    warped = tau + t - t * t / (2.0 * stop)
+    return JointTrajectory(t, np.array([trajectory.sample(w) for w in warped]))
+
+
 def check_latency_timer(port: str, sysfs_root: str = "/sys/bus/usb-serial/devices") -> str | None:
     """A warning (with the fix) if the FTDI latency timer behind ``port`` is above 1 ms, else None."""
     device = os.path.basename(os.path.realpath(port))
@@ -526,19 +538,23 @@ class Bus:
         return data, errors
 
     def silent(self, ids) -> list[int]:
-        """The servos among ``ids`` that do not answer a ping (one attempt each)."""
-        sdk, out = self.sdk, []
+        """The servos among ``ids`` that answer no ping while others do (empty if none answers: then the
+        bus itself, not a servo, is the problem). A servo must miss two pings to count as silent, so a
+        busy moment is not taken for a dead servo."""
+        ids = list(ids)
+        missing = [i for i in ids if not self._answers(i)]
+        if len(missing) == len(ids):
+            return []
+        return [i for i in missing if not self._answers(i)]
+
+    def _answers(self, dxl_id: int) -> bool:
         with self.lock:
-            for dxl_id in ids:
-                try:
-                    self.port.clearPort()
-                    self.port.is_using = False
-                    _, result, _ = self.ph.ping(self.port, dxl_id)
-                except Exception as exc:
-                    self._lose(exc)
-                if result != sdk.COMM_SUCCESS:
-                    out.append(dxl_id)
-        return out
+            self.port.is_using = False
+            try:
+                _, result, _ = self.ph.ping(self.port, dxl_id)
+            except Exception as exc:
+                self._lose(exc)
+            return result == self.sdk.COMM_SUCCESS
 
     def reboot(self, dxl_id: int) -> None:
         def op():
@@ -698,6 +714,7 @@ class RX200Arm(Arm):
         self._stream_thread: threading.Thread | None = None
         self._stream_stop = threading.Event()
         self._stream_error: BaseException | None = None
+        self._streaming: tuple[JointTrajectory, float, bool] | None = None  # (trajectory, start, is a stop ramp)
         self._motion_end = 0.0  # monotonic time the last trajectory ends
         self._gripper_cmd: tuple[str, float] | None = None
         self._gripper_pushing = False  # a non-zero goal PWM is applied
@@ -902,51 +919,62 @@ class RX200Arm(Arm):
         self._stop_stream()
         if not self._torque:
             self.set_torque(True)
+        self._start_stream(trajectory)
+
+    def _start_stream(self, trajectory: JointTrajectory, ramp: bool = False) -> None:
         self._stream_stop = threading.Event()
         self._stream_error = None
         start = time.monotonic()
         self._motion_end = start + trajectory.duration
+        self._streaming = (trajectory, start, ramp)
         self._stream_thread = threading.Thread(target=self._stream, args=(trajectory, start, self._stream_stop),
                                                name="rx200-stream", daemon=True)
         self._stream_thread.start()
 
-    def _segments(self, trajectory: JointTrajectory) -> list[int]:
-        """Sample indices to send: at most ``stream_rate`` per second, always the last."""
-        rate = float(self.cal.bus.get("stream_rate", 100))
-        picks, last = [0], 0.0
-        times = trajectory.times
-        for k in range(1, len(times)):
-            if times[k] - last >= 1.0 / rate - 1e-9 or k == len(times) - 1:
-                picks.append(k)
-                last = times[k]
-        return picks
-
     def _stream(self, trajectory: JointTrajectory, start: float, stop: threading.Event) -> None:
+        """Follow ``trajectory`` with look-ahead goals, one sync write every ``1 / stream_rate`` s.
+
+        Each goal extends the chord to the sample one period ahead over ``lookahead`` s (time-based
+        profile, acceleration 0): the servo moves along the trajectory at its speed and arrives at the next
+        sample on time, and if the next write is late (a slow read holds the bus) it keeps going the same
+        way for up to ``lookahead`` instead of stopping. The horizon never reaches past the trajectory's
+        end (so a goal overshoots the path by at most accel x period x lookahead / 2, about 3 mrad), and
+        the last write is the final sample with the time left.
+        """
         try:
-            picks = self._segments(trajectory)
-            times, Q = trajectory.times, trajectory.positions
-            for a, b in zip(picks[:-1], picks[1:]):
-                wait = start + times[a] - time.monotonic()
+            period = 1.0 / float(self.cal.bus.get("stream_rate", 100))
+            horizon = float(self.cal.bus.get("lookahead", 0.05))
+            end, due = trajectory.duration, start
+            while True:
+                wait = due - time.monotonic()
                 if wait > 0 and stop.wait(wait):
                     return
-                if stop.is_set():
-                    return
-                ms = max(1, int(round((times[b] - times[a]) * 1000.0)))
-                ticks = self.cal.to_ticks(Q[b])
-                payload = {}
-                for j, dxl_id in enumerate(self.cal.joint_ids):
-                    # profile accel 0 + profile velocity = segment time: a linear segment, all joints together
-                    payload[dxl_id] = _u32(0) + _u32(min(ms, MAX_PROFILE_MS)) + _u32(ticks[j])
                 with self.bus.lock:
                     if stop.is_set():
                         return
-                    self.bus.sync_write(PROFILE_ACCEL, 12, payload)
+                    tau = time.monotonic() - start  # computed with the bus in hand: a late write aims right
+                    left = end - tau
+                    if left <= period:
+                        goal, seconds = trajectory.final, left
+                    else:
+                        h = min(horizon, left)
+                        here = trajectory.sample(tau)
+                        goal, seconds = here + (h / period) * (trajectory.sample(tau + period) - here), h
+                    ticks = self.cal.to_ticks(goal)
+                    ms = _u32(min(max(1, int(round(seconds * 1000.0))), MAX_PROFILE_MS))
+                    self.bus.sync_write(PROFILE_ACCEL, 12, {i: _u32(0) + ms + _u32(ticks[j])
+                                                            for j, i in enumerate(self.cal.joint_ids)})
+                if left <= period:
+                    return
+                due = max(due + period, time.monotonic() - period)  # late: carry on, never a burst
         except BaseException as error:  # handed to the caller's thread at its next call
             self._stream_error = error
 
     def _stop_stream(self) -> None:
         thread = self._stream_thread
         if thread is not None:
+            if self._streaming[2] and thread is not threading.current_thread():
+                thread.join(timeout=1.0)  # a stop ramp runs to its end: cutting it short is the jolt it avoids
             self._stream_stop.set()
             if thread is not threading.current_thread():
                 thread.join(timeout=1.0)
@@ -960,13 +988,22 @@ class RX200Arm(Arm):
         return streaming or now < self._motion_end or settling or self._gripper_moving(state, now)
 
     def halt(self) -> None:
-        """Stop now and hold the present position (torque stays on; the gripper keeps its grip)."""
+        """Stop now and hold (torque stays on; the gripper keeps its grip).
+
+        A moving arm decelerates along its own path at the acceleration limits (no jolt, never off the
+        checked path); a still one holds its present position."""
+        streaming = self._streaming if self._stream_thread is not None and self._stream_thread.is_alive() else None
         self._stop_stream()
         self._motion_end = 0.0
         if self.fault is not None or self.bus.lost:
             return  # already made safe by the fault policy
         try:
-            self._hold()
+            if streaming is not None and not streaming[2]:
+                trajectory, start, _ = streaming
+                self._start_stream(stop_ramp(trajectory, time.monotonic() - start, self.model.accel_limits),
+                                   ramp=True)
+            else:
+                self._hold()
         except DriverFault as fault:
             self._fault(fault)
 
