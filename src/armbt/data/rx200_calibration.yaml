@@ -36,4 +36,5 @@ safety:
   start_tolerance: 0.10     # rad: a trajectory's first sample must be this close to the present pose
 bus:
   retries: 3                # extra attempts for a transaction that timed out or came back corrupt
-  stream_rate: 100          # Hz, max goal updates while following a trajectory
+  stream_rate: 100          # Hz, goal updates while following a trajectory
+  lookahead: 0.1            # s a goal reaches ahead: a write may be this late before a servo stops

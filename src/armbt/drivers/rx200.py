@@ -349,6 +349,7 @@ class Bus:
         self.lock = threading.RLock()
         self.lost: PortLost | None = None
         self._ticks: dict[int, tuple[int, float]] = {}  # id -> (realtime tick, host time) of its last fresh reply
+        self.before_transaction = None  # called with the lock held before every attempt (goal streaming)
         if not os.path.exists(port):
             raise ArmbtError(f"serial port {port} does not exist (is the U2D2 plugged in? `armbt emulate` "
                              f"gives an emulated one)")
@@ -390,6 +391,8 @@ class Bus:
             kind = "error"
             for attempt in range(self.retries + 1):
                 self.port.is_using = False
+                if self.before_transaction is not None:
+                    self.before_transaction()
                 try:
                     value, result, error = op()
                 except Exception as exc:  # SerialException, OSError, or the SDK tripping on a dead port
@@ -670,6 +673,64 @@ def configure_servos(port: str, calibration=None, *, sleep_pose, confirm, tolera
 # ------------------------------------------------------------------------------------------------
 # the arm
 # ------------------------------------------------------------------------------------------------
+class GoalStream:
+    """Follows one trajectory with look-ahead goal writes, from its own thread and, through the bus's
+    ``before_transaction`` hook, ahead of any transaction when a goal is due soon.
+
+    Each goal extends the chord to the sample one period ahead over ``lookahead`` s (time-based profile,
+    acceleration 0): the servo moves along the trajectory at its speed and reaches the next sample on
+    time, and if the next write is late it keeps going the same way for up to ``lookahead`` instead of
+    stopping. The horizon never reaches past the trajectory's end (so a goal overshoots the path by at most
+    accel x period x lookahead / 2, about 3 mrad at the RX200's limits), and the last write is the final
+    sample with the time left. ``tau`` is taken with the bus in hand, so a write that waited aims right.
+    """
+
+    def __init__(self, arm: "RX200Arm", trajectory: JointTrajectory, ramp: bool = False):
+        self.arm, self.trajectory, self.ramp = arm, trajectory, ramp  # ramp: a halt's stop ramp
+        self.period = 1.0 / float(arm.cal.bus.get("stream_rate", 100))
+        self.horizon = float(arm.cal.bus.get("lookahead", 0.1))
+        self.stop = threading.Event()
+        self.finished = False
+        self.start = self.due = time.monotonic()
+        self.thread = threading.Thread(target=self._run, name="rx200-stream", daemon=True)
+
+    def _run(self) -> None:
+        bus = self.arm.bus
+        try:
+            while not self.finished:
+                wait = self.due - time.monotonic()
+                if wait > 0 and self.stop.wait(wait):
+                    return
+                with bus.lock:
+                    if self.stop.is_set():
+                        return
+                    self.send_if_due()
+        except BaseException as error:  # handed to the caller's thread at its next call
+            self.arm._stream_error = error
+            self.finished = True
+
+    def send_if_due(self, within: float = 0.0) -> None:
+        """Write the next goal if it is due within ``within`` s (the caller holds the bus lock)."""
+        now = time.monotonic()
+        if self.finished or self.stop.is_set() or now + within < self.due:
+            return
+        q, tau = self.trajectory, now - self.start
+        left = q.duration - tau
+        if left <= self.period:
+            goal, seconds = q.final, left
+            self.finished = True
+        else:
+            h = min(self.horizon, left)
+            here = q.sample(tau)
+            goal, seconds = here + (h / self.period) * (q.sample(tau + self.period) - here), h
+        cal = self.arm.cal
+        ticks = cal.to_ticks(goal)
+        ms = _u32(min(max(1, int(round(seconds * 1000.0))), MAX_PROFILE_MS))
+        self.arm.bus.sync_write(PROFILE_ACCEL, 12, {i: _u32(0) + ms + _u32(ticks[j])
+                                                    for j, i in enumerate(cal.joint_ids)})
+        self.due = now + self.period
+
+
 @dataclass
 class ServoState:
     """One sync read of every servo, decoded."""
@@ -696,6 +757,8 @@ class RX200Arm(Arm):
         sysfs_root: where USB serial devices expose ``latency_timer`` (tests point it elsewhere).
     """
 
+    stream_class = GoalStream  # benchmarks/bus_stream.py swaps in the previous streamer as its baseline
+
     def __init__(self, port: str, *, calibration: str | Path | Calibration | None = None,
                  model: ArmModel | None = None, on_fault: str = "hold", retries: int | None = None,
                  fast_read: bool = False, configure: bool = True,
@@ -711,10 +774,8 @@ class RX200Arm(Arm):
         self._warn = warn or (lambda msg: print(f"armbt: warning: {msg}", file=sys.stderr))
         self.warnings: list[str] = []
         self.fault: DriverFault | None = None
-        self._stream_thread: threading.Thread | None = None
-        self._stream_stop = threading.Event()
-        self._stream_error: BaseException | None = None
-        self._streaming: tuple[JointTrajectory, float, bool] | None = None  # (trajectory, start, is a stop ramp)
+        self._stream: GoalStream | None = None
+        self._stream_error: BaseException | None = None  # raised in the caller's thread at its next call
         self._motion_end = 0.0  # monotonic time the last trajectory ends
         self._gripper_cmd: tuple[str, float] | None = None
         self._gripper_pushing = False  # a non-zero goal PWM is applied
@@ -727,6 +788,7 @@ class RX200Arm(Arm):
         self.bus = Bus(port, self.cal.baudrate,
                        int(self.cal.bus.get("retries", 3) if retries is None else retries),
                        names=self.cal.servo_name)
+        self.bus.before_transaction = self._goal_due
         try:
             self.models = self._ping_all()
             self._check_no_hardware_errors()
@@ -922,68 +984,33 @@ class RX200Arm(Arm):
         self._start_stream(trajectory)
 
     def _start_stream(self, trajectory: JointTrajectory, ramp: bool = False) -> None:
-        self._stream_stop = threading.Event()
         self._stream_error = None
-        start = time.monotonic()
-        self._motion_end = start + trajectory.duration
-        self._streaming = (trajectory, start, ramp)
-        self._stream_thread = threading.Thread(target=self._stream, args=(trajectory, start, self._stream_stop),
-                                               name="rx200-stream", daemon=True)
-        self._stream_thread.start()
+        self._stream = self.stream_class(self, trajectory, ramp)
+        self._motion_end = self._stream.start + trajectory.duration
+        self._stream.thread.start()
 
-    def _stream(self, trajectory: JointTrajectory, start: float, stop: threading.Event) -> None:
-        """Follow ``trajectory`` with look-ahead goals, one sync write every ``1 / stream_rate`` s.
-
-        Each goal extends the chord to the sample one period ahead over ``lookahead`` s (time-based
-        profile, acceleration 0): the servo moves along the trajectory at its speed and arrives at the next
-        sample on time, and if the next write is late (a slow read holds the bus) it keeps going the same
-        way for up to ``lookahead`` instead of stopping. The horizon never reaches past the trajectory's
-        end (so a goal overshoots the path by at most accel x period x lookahead / 2, about 3 mrad), and
-        the last write is the final sample with the time left.
-        """
-        try:
-            period = 1.0 / float(self.cal.bus.get("stream_rate", 100))
-            horizon = float(self.cal.bus.get("lookahead", 0.05))
-            end, due = trajectory.duration, start
-            while True:
-                wait = due - time.monotonic()
-                if wait > 0 and stop.wait(wait):
-                    return
-                with self.bus.lock:
-                    if stop.is_set():
-                        return
-                    tau = time.monotonic() - start  # computed with the bus in hand: a late write aims right
-                    left = end - tau
-                    if left <= period:
-                        goal, seconds = trajectory.final, left
-                    else:
-                        h = min(horizon, left)
-                        here = trajectory.sample(tau)
-                        goal, seconds = here + (h / period) * (trajectory.sample(tau + period) - here), h
-                    ticks = self.cal.to_ticks(goal)
-                    ms = _u32(min(max(1, int(round(seconds * 1000.0))), MAX_PROFILE_MS))
-                    self.bus.sync_write(PROFILE_ACCEL, 12, {i: _u32(0) + ms + _u32(ticks[j])
-                                                            for j, i in enumerate(self.cal.joint_ids)})
-                if left <= period:
-                    return
-                due = max(due + period, time.monotonic() - period)  # late: carry on, never a burst
-        except BaseException as error:  # handed to the caller's thread at its next call
-            self._stream_error = error
+    def _goal_due(self) -> None:
+        """Bus hook, run with the bus lock held before every transaction: a goal due within half the
+        look-ahead goes out first, so back-to-back reads (slow at 16 ms latency) never starve the stream."""
+        stream = self._stream
+        if stream is not None:
+            stream.send_if_due(within=stream.horizon / 2)
 
     def _stop_stream(self) -> None:
-        thread = self._stream_thread
-        if thread is not None:
-            if self._streaming[2] and thread is not threading.current_thread():
-                thread.join(timeout=1.0)  # a stop ramp runs to its end: cutting it short is the jolt it avoids
-            self._stream_stop.set()
-            if thread is not threading.current_thread():
-                thread.join(timeout=1.0)
-            self._stream_thread = None
+        stream = self._stream
+        if stream is not None:
+            mine = stream.thread is threading.current_thread()
+            if stream.ramp and not mine:
+                stream.thread.join(timeout=1.0)  # a stop ramp runs to its end: cutting it short is the jolt it avoids
+            stream.stop.set()
+            if not mine:
+                stream.thread.join(timeout=1.0)
+            self._stream = None
 
     def is_moving(self) -> bool:
         state = self._state()
         now = time.monotonic()
-        streaming = self._stream_thread is not None and self._stream_thread.is_alive()
+        streaming = self._stream is not None and self._stream.thread.is_alive()
         settling = now < self._motion_end + 1.0 and any(state.moving[i] for i in self.cal.joint_ids)
         return streaming or now < self._motion_end or settling or self._gripper_moving(state, now)
 
@@ -992,16 +1019,15 @@ class RX200Arm(Arm):
 
         A moving arm decelerates along its own path at the acceleration limits (no jolt, never off the
         checked path); a still one holds its present position."""
-        streaming = self._streaming if self._stream_thread is not None and self._stream_thread.is_alive() else None
+        stream = self._stream if self._stream is not None and self._stream.thread.is_alive() else None
         self._stop_stream()
         self._motion_end = 0.0
         if self.fault is not None or self.bus.lost:
             return  # already made safe by the fault policy
         try:
-            if streaming is not None and not streaming[2]:
-                trajectory, start, _ = streaming
-                self._start_stream(stop_ramp(trajectory, time.monotonic() - start, self.model.accel_limits),
-                                   ramp=True)
+            if stream is not None and not stream.ramp:
+                self._start_stream(stop_ramp(stream.trajectory, time.monotonic() - stream.start,
+                                             self.model.accel_limits), ramp=True)
             else:
                 self._hold()
         except DriverFault as fault:
