@@ -12,8 +12,9 @@ from armbt.drivers.base import JointTrajectory
 from armbt.drivers.dynamixel_emulator import (DRIVE_MODE, GOAL_POSITION, GOAL_PWM, MAX_POSITION_LIMIT,
                                               MIN_POSITION_LIMIT, OPERATING_MODE, PWM_LIMIT, TORQUE_ENABLE,
                                               VELOCITY_LIMIT, Emulator)
-from armbt.drivers.rx200 import (Bus, Calibration, RX200Arm, ServoSilent, UnsafeMotion, check_trajectory,
+from armbt.drivers.rx200 import (Bus, Calibration, RX200Arm, ServoSilent, UnsafeMotion,
                                  configure_servos)
+from armbt.drivers.safety import SafetyLimits, check_motion
 from armbt.errors import ArmbtError
 from armbt.model import ArmModel
 from armbt.skills.base import NAMED_POSES
@@ -181,7 +182,9 @@ def test_an_offset_narrows_the_limits_to_the_tick_range():
     assert math.degrees(cal.limits[0, 1]) == pytest.approx(175.0, abs=1e-9)
     assert math.degrees(cal.limits[0, 0]) == -180.0
     with pytest.raises(UnsafeMotion, match="waist at 178.0 deg, outside its limits"):
-        check_trajectory(ArmModel.rx200(), cal, line(np.zeros(5), np.radians([178, 0, 0, 0, 0]), 4.0))
+        model = ArmModel.rx200()
+        model.joint_limits = cal.limits
+        check_motion(model, SafetyLimits(), line(np.zeros(5), np.radians([178, 0, 0, 0, 0]), 4.0))
 
 
 def test_eeprom_position_and_velocity_limits_are_the_servos_backstop(arm, emu):

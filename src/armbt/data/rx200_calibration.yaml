@@ -27,13 +27,10 @@ gripper:
   open_sign: 1              # +PWM opens
   holding_margin: 0.004     # closed and stopped more than this above min_opening = holding something
   timeout: 2.0              # s: a gripper motion counts as finished after this even if still pushing
+# Motion safety: the defaults of armbt.drivers.safety.SafetyLimits (the twin's check too); a key of it
+# here (velocity_limit, fingertip_margin, finger_length, start_tolerance, ...) overrides it on this arm only.
 safety:
-  velocity_limit: 3.14159   # rad/s per joint (Interbotix cap: 131 x 0.229 rpm)
-  velocity_tolerance: 1.02  # allowed ratio over the limit (sampling round-off)
-  board_z: 0.0              # the board plane, m
-  fingertip_margin: 0.010   # every gripper point must stay this far above the board
-  finger_length: 0.0        # fingertips beyond the gripper point along the gripper axis, m
-  start_tolerance: 0.10     # rad: a trajectory's first sample must be this close to the present pose
+  backstop_margin_deg: 2.0  # EEPROM Min/Max Position Limits sit this far outside the joint limits
 bus:
   retries: 3                # extra attempts for a transaction that timed out or came back corrupt
   stream_rate: 100          # Hz, goal updates while following a trajectory

@@ -3,26 +3,31 @@
 One U2D2 adapter, one bus at 1 Mbps, seven servos (DOMAIN.md). What this driver does:
 
 * **Start-up** (:class:`RX200Arm`): open the port, check the USB latency timer (warns with the fix if
-  above 1 ms), ping every ID and check its model number, refuse to start on a latched hardware error
-  (with the ``armbt arm reboot`` hint), and make the EEPROM match what the driver needs -- position
-  mode with a *time-based* profile (drive mode bit 2) on the joints, PWM mode on the gripper, and the
-  shadow shoulder servo (ID 3) in reverse drive mode with secondary ID 2 so it obeys every command
-  sent to ID 2 silently, as the hardware expects. Torque is *not* switched on here: it goes on with
-  the first motion (after the tree validated) or :meth:`RX200Arm.set_torque`.
+  above 1 ms), ping every ID (a silent one is named; any 12 V X-series model is accepted at any joint
+  and named if it differs from the calibration), refuse to start on a latched hardware error (with the
+  ``armbt arm reboot`` hint), and make the EEPROM match what the driver needs (:func:`required_settings`:
+  time-based position mode on the joints, the shadow shoulder ID 3 reversed with secondary ID 2, PWM
+  mode and a PWM Limit on the gripper, Min/Max Position and Velocity Limits as the servos' own
+  backstop) -- **only on servos whose torque is off**. It never turns torque off: a torqued servo in
+  the wrong mode stops the start-up with the fix, ``armbt arm configure`` (:func:`configure_servos`:
+  at the sleep pose, after confirmation). Torque goes on with the first motion or :meth:`set_torque`.
 * **Mapping** servo ticks <-> model angles (seed sign convention) is calibration data:
   ``armbt/data/rx200_calibration.yaml`` (IDs, models, sign -1 for elbow and wrist_angle, offsets,
-  limits, gripper ticks, safety margins).
-* **Motion**: :meth:`RX200Arm.execute` checks the whole trajectory first (:func:`check_trajectory`:
-  joint limits, velocity limits, every gripper point above the board by FK) and refuses with
-  :class:`UnsafeMotion` before anything is sent. A streamer thread then follows it: for each segment
-  one group sync write of profile acceleration / profile velocity (= segment time, ms) / goal
-  position (addresses 108..119), so the servos interpolate each segment themselves and all joints
-  arrive together. State comes from one sync read of addresses 122..135 (moving, PWM, current,
-  velocity, position) over all seven servos.
-* **Faults**: timeouts and corrupt replies are retried (``bus.retries``, default 3) and counted
-  (:attr:`RX200Arm.counters`); a status packet with the alert bit makes the driver read Hardware
-  Error Status (70) and raise a :class:`DriverFault` naming servo and error; the port vanishing raises
-  :class:`PortLost` at once (nothing busy-waits past the SDK's ~34 ms packet timeout). On any fault
+  limits, gripper ticks, safety overrides). Goals are always ticks 0..4095 (+180 deg is 4095).
+* **Motion**: :meth:`RX200Arm.execute` runs :mod:`armbt.drivers.safety` first (the same check as the
+  twin: limits, speed, board, NaN, then the start tolerance) and refuses with :class:`UnsafeMotion`
+  before anything is sent. :class:`GoalStream` then follows the trajectory with look-ahead goals (one
+  sync write of profile acceleration / time / goal position, addresses 108..119, every 10 ms, each
+  aiming 100 ms ahead), so a late write never stops the servos; :meth:`halt` decelerates along the
+  path. State is one sync read of addresses 120..135 (Realtime Tick, moving, PWM, current, velocity,
+  position); the tick dates each reply, so a late answer to an earlier request is skipped as stale.
+* **Gripper**: PWM mode with a bounded effort; the PWM goes to 0 at the finger limits (and on
+  :meth:`close`), so it never pushes an end stop; closed on an object it keeps its grip.
+* **Faults**: timeouts, corrupt replies and CRC-error status replies are retried (``bus.retries``,
+  default 3) and counted (:attr:`RX200Arm.counters`, shown by ``armbt arm info`` and a run's summary);
+  a status packet with the alert bit makes the driver read Hardware Error Status (70) and raise a
+  :class:`HardwareFault` naming servo and error; a servo that stops answering raises
+  :class:`ServoSilent` naming it; the port vanishing raises :class:`PortLost` at once. On any fault
   the arm is made safe by policy: ``on_fault="hold"`` (default: healthy servos hold where they are)
   or ``"torque-off"``.
 
@@ -43,10 +48,10 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ArmbtError, DriverFault
-from ..kinematics import fk_batch
 from ..model import ArmModel
 from ..yamlio import load_yaml
 from .base import Arm, Backend, JointTrajectory, RealClock
+from .safety import SafetyLimits, UnsafeMotion, check_motion, check_start
 
 # control table (X-series)
 DRIVE_MODE, OPERATING_MODE, SECONDARY_ID = 10, 11, 12
@@ -74,10 +79,6 @@ PACKET_ERRORS = {1: "result fail", 2: "instruction error", 3: "CRC error", 4: "d
 TICK = 2.0 * math.pi / 4096.0
 VELOCITY_UNIT = 0.229 * 2.0 * math.pi / 60.0  # rad/s per LSB
 MAX_PROFILE_MS = 32737
-
-
-class UnsafeMotion(ArmbtError):
-    """A commanded motion breaks a limit (joint, velocity, board): refused, nothing was sent."""
 
 
 class PortLost(DriverFault):
@@ -238,70 +239,6 @@ class Calibration:
         g = self.gripper
         w = (opening - g["min_opening"]) / (g["max_opening"] - g["min_opening"])
         return float(g["closed_ticks"] + w * (g["open_ticks"] - g["closed_ticks"]))
-
-
-# ------------------------------------------------------------------------------------------------
-# safety: checked before anything is sent
-# ------------------------------------------------------------------------------------------------
-def gripper_points(model: ArmModel, q, *, finger_length: float = 0.0, half_width: float | None = None) -> np.ndarray:
-    """(N, 6, 3): wrist pitch point, mid gripper, gripper point, fingertip centre, both finger tips."""
-    T = fk_batch(model, np.atleast_2d(q))
-    p = T[:, :3, 3]
-    approach = T[:, :3, 1]  # the gripper points along the tool y axis (M has identity rotation, +y)
-    lateral = T[:, :3, 0]  # fingers slide along the tool x axis
-    half = model.gripper_max / 2.0 if half_width is None else half_width
-    wrist = p - model.l4 * approach
-    tip = p + finger_length * approach
-    return np.stack([wrist, 0.5 * (wrist + p), p, tip, tip + half * lateral, tip - half * lateral], axis=1)
-
-
-def check_trajectory(model: ArmModel, cal: Calibration, trajectory: JointTrajectory) -> None:
-    """Raise :class:`UnsafeMotion` if any part of ``trajectory`` leaves the limits or the board's top."""
-    Q = np.asarray(trajectory.positions, dtype=float)
-    t = np.asarray(trajectory.times, dtype=float)
-    names = [j.name for j in cal.joints]
-    if Q.ndim != 2 or Q.shape[1] != 5:
-        raise UnsafeMotion(f"a trajectory has 5 joint columns, got shape {Q.shape}")
-    if not np.all(np.isfinite(Q)) or not np.all(np.isfinite(t)):
-        raise UnsafeMotion("trajectory contains NaN or infinite values")
-    lo, hi = cal.limits[:, 0], cal.limits[:, 1]
-    bad = (Q < lo - 1e-9) | (Q > hi + 1e-9)
-    if bad.any():
-        k, j = map(int, np.argwhere(bad)[0])
-        raise UnsafeMotion(
-            f"refused: sample {k} puts {names[j]} at {math.degrees(Q[k, j]):.1f} deg, outside its limits "
-            f"[{math.degrees(lo[j]):.0f}, {math.degrees(hi[j]):.0f}] deg (nothing was sent)")
-    vmax = float(cal.safety.get("velocity_limit", math.pi))
-    limit = np.minimum(model.velocity_limits, vmax) * float(cal.safety.get("velocity_tolerance", 1.02))
-    if len(t) > 1:
-        dq = np.abs(np.diff(Q, axis=0))
-        dt = np.diff(t)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            v = np.where(dt[:, None] > 0, dq / dt[:, None], np.where(dq > 1e-9, np.inf, 0.0))
-        over = v > limit
-        if over.any():
-            k, j = map(int, np.argwhere(over)[0])
-            raise UnsafeMotion(
-                f"refused: {names[j]} would turn at {v[k, j]:.2f} rad/s between t={t[k]:.3f} and "
-                f"{t[k + 1]:.3f} s, above its limit {limit[j] / float(cal.safety.get('velocity_tolerance', 1.02)):.2f} rad/s "
-                f"(nothing was sent)")
-    # densify so no segment jumps over a dip below the board
-    dense = [Q[:1]]
-    for a, b in zip(Q[:-1], Q[1:]):
-        n = max(1, int(math.ceil(float(np.max(np.abs(b - a))) / 0.02)))
-        w = np.linspace(0.0, 1.0, n + 1)[1:, None]
-        dense.append(a + w * (b - a))
-    D = np.concatenate(dense)
-    pts = gripper_points(model, D, finger_length=float(cal.safety.get("finger_length", 0.0)))
-    floor = float(cal.safety.get("board_z", 0.0)) + float(cal.safety.get("fingertip_margin", 0.005))
-    z = pts[:, :, 2]
-    if np.any(z < floor):
-        k = int(np.argmin(z.min(axis=1)))
-        which = ["wrist", "gripper body", "gripper point", "fingertip", "finger", "finger"][int(np.argmin(z[k]))]
-        raise UnsafeMotion(
-            f"refused: the {which} would reach z = {1000 * z[k].min():.1f} mm at q = "
-            f"{np.round(np.degrees(D[k]), 1).tolist()} deg, below the board plus margin "
-            f"({1000 * floor:.1f} mm) (nothing was sent)")
 
 
 def stop_ramp(trajectory: JointTrajectory, tau: float, accel_limits, dt: float = 0.005) -> JointTrajectory:
@@ -768,6 +705,7 @@ class RX200Arm(Arm):
         self.cal = calibration if isinstance(calibration, Calibration) else Calibration.load(calibration)
         self.model = model or ArmModel.rx200()
         self.model.joint_limits = self.cal.limits.copy()
+        self.safety = SafetyLimits.from_dict(self.cal.safety)
         self.on_fault = on_fault
         self.fast_read = fast_read
         self.port_name = port
@@ -965,19 +903,12 @@ class RX200Arm(Arm):
     # -- motion -----------------------------------------------------------------------------------------
     def check(self, trajectory: JointTrajectory) -> None:
         """The safety checks of :meth:`execute` alone (pure: touches no bus)."""
-        check_trajectory(self.model, self.cal, trajectory)
+        check_motion(self.model, self.safety, trajectory)
 
     def execute(self, trajectory: JointTrajectory) -> None:
         self._raise_if_faulted()
-        check_trajectory(self.model, self.cal, trajectory)  # before anything goes on the bus
-        present = self.joint_positions()
-        tol = float(self.cal.safety.get("start_tolerance", 0.10))
-        gap = np.abs(trajectory.positions[0] - present)
-        if np.max(gap) > tol:
-            j = int(np.argmax(gap))
-            raise UnsafeMotion(f"refused: the trajectory starts {math.degrees(gap[j]):.1f} deg away from the "
-                               f"present {self.cal.joints[j].name} angle (tolerance "
-                               f"{math.degrees(tol):.1f} deg); plan from the present pose (nothing was sent)")
+        check_motion(self.model, self.safety, trajectory)  # before anything goes on the bus
+        check_start(self.model, self.safety, trajectory, self.joint_positions())
         self._stop_stream()
         if not self._torque:
             self.set_torque(True)

@@ -9,6 +9,7 @@ import numpy as np
 
 from ...errors import ArmbtError
 from ..base import Arm, JointTrajectory
+from ..safety import SafetyLimits, check_motion, check_start
 
 #: per-joint motor force limits (N m): well above the loads, so tracking is tight like the servos' PID
 JOINT_FORCES = (20.0, 30.0, 20.0, 10.0, 5.0)
@@ -17,7 +18,7 @@ VELOCITY_GAIN = 1.0
 GRIPPER_SPEED = 0.06  # m/s per finger (a full stroke in ~0.4 s)
 GRIPPER_SETTLE = 0.08  # s of still fingers that end a gripper motion
 GRIPPER_TIMEOUT = 1.5
-LIMIT_TOL = 1e-6
+SAFETY = SafetyLimits()  # the RX200's own (its shipped calibration overrides none of them)
 
 
 def _ideal_joints(draw) -> bool:
@@ -151,14 +152,9 @@ class SimArm(Arm):
 
     # -- motion --------------------------------------------------------------------------------
     def execute(self, trajectory: JointTrajectory) -> None:
-        pos = np.asarray(trajectory.positions, dtype=float)
-        if pos.ndim != 2 or pos.shape[1] != 5:
-            raise ArmbtError("a joint trajectory has 5 joint angles per sample")
-        lo, hi = self.model.joint_limits[:, 0], self.model.joint_limits[:, 1]
-        bad = np.flatnonzero(np.any((pos < lo - LIMIT_TOL) | (pos > hi + LIMIT_TOL), axis=0))
-        if len(bad):
-            names = ", ".join(self.model.joint_names[i] for i in bad)
-            raise ArmbtError(f"trajectory leaves the joint limits of {names}; nothing was moved")
+        # the real arm's check, to the letter: a tree refused there is refused here
+        check_motion(self.model, SAFETY, trajectory)
+        check_start(self.model, SAFETY, trajectory, self.joint_positions())
         if not self._torque:
             raise ArmbtError("torque is off: turn it on before moving")
         self._traj = trajectory

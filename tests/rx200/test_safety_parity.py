@@ -1,0 +1,60 @@
+"""One safety check for the twin and the arm: the same motion or tree is refused by both, in the same words."""
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pybullet")
+
+from armbt.drivers import open_backend  # noqa: E402
+from armbt.drivers.base import JointTrajectory  # noqa: E402
+from armbt.drivers.safety import UnsafeMotion  # noqa: E402
+from armbt.runs import run_trial  # noqa: E402
+
+
+def line(q0, q1, duration, n=51):
+    t = np.linspace(0.0, duration, n)
+    q0 = np.asarray(q0, dtype=float)
+    return JointTrajectory(t, q0 + (np.asarray(q1) - q0) * (t / duration)[:, None])
+
+
+ZERO = np.zeros(5)
+UNSAFE = {
+    "below the board": line(ZERO, [0.0, 1.2, -0.3, -1.3, 0.0], 4.0),
+    "too fast": line(ZERO, [0, 0, 0, 0, 1.5], 0.2),
+    "joint limit": line(ZERO, np.radians([0, 0, 120, 0, 0]), 5.0),
+    "not a number": JointTrajectory([0.0, 1.0], [ZERO, np.full(5, np.nan)]),
+    "far from the present pose": line([0.5, 0, 0, 0, 0], [0.6, 0, 0, 0, 0], 1.0),
+}
+
+
+@pytest.fixture
+def twin():
+    backend = open_backend("sim", scene=None, camera=False, start_pose="home")
+    yield backend
+    backend.close()
+
+
+@pytest.mark.parametrize("case", list(UNSAFE))
+def test_the_twin_refuses_what_the_arm_refuses(arm, emu, twin, case):
+    with pytest.raises(UnsafeMotion) as on_arm:
+        arm.execute(UNSAFE[case])
+    with pytest.raises(UnsafeMotion) as in_twin:
+        twin.arm.execute(UNSAFE[case])
+    assert str(in_twin.value) == str(on_arm.value)
+    assert not any(s.torque for s in emu.servos.values())  # the arm never even turned torque on
+
+
+def test_a_tree_refused_on_the_arm_is_refused_identically_in_the_twin(tmp_path, emu):
+    tree = tmp_path / "dip.yaml"
+    tree.write_text("tree: dip\nroot:\n  sequence:\n"
+                    "    - home: {}\n"
+                    "    - move_to: {joints: [0.0, 1.2, -0.3, -1.3, 0.0]}\n")  # the gripper through the board
+    on_arm = run_trial(str(tree), backend="rx200", camera="none", backend_options={"port": emu.port},
+                       handle_sigint=False)
+    in_twin = run_trial(str(tree), backend="sim", camera="none", handle_sigint=False)
+    assert on_arm["status"] == in_twin["status"] == "FAILURE"
+    reasons = [[f["reason"] for f in s["failures"]] for s in (on_arm, in_twin)]
+    assert reasons[0] == reasons[1] and "below the board" in reasons[0][-1]
+    assert math.isclose(abs(emu.present(2) - 2048), 0, abs_tol=3)  # the arm never left home
