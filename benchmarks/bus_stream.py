@@ -29,7 +29,8 @@ import numpy as np
 
 from armbt.drivers.base import JointTrajectory
 from armbt.drivers.dynamixel_emulator import Emulator
-from armbt.drivers.rx200 import MAX_PROFILE_MS, PROFILE_ACCEL, RX200Arm, _u32
+from armbt.drivers.control_table import PROFILE_ACCELERATION
+from armbt.drivers.rx200 import MAX_PROFILE_MS, RX200Arm, _u32
 from armbt.kinematics import solve
 from armbt.model import ArmModel
 from armbt.planning.trajectory import concatenate, line, move
@@ -71,7 +72,7 @@ class LegacyStream:
             with arm.bus.lock:
                 if stop.is_set():
                     return
-                arm.bus.sync_write(PROFILE_ACCEL, 12, payload)
+                arm.bus.sync_write(PROFILE_ACCELERATION, 12, payload)
 
 
 class BeforeArm(RX200Arm):

@@ -46,6 +46,16 @@ import tty
 from collections import Counter
 from dataclasses import dataclass, field
 
+from .control_table import (ALERT, BAUD_RATE, DRIVE_MODE, DRIVE_REVERSE, DRIVE_TIME_BASED, EEPROM_END,  # noqa: F401
+                            ERR_ACCESS, ERR_CRC, ERR_DATA_LENGTH, ERR_DATA_LIMIT, ERR_DATA_RANGE, ERR_INSTRUCTION,
+                            FIRMWARE_VERSION, GOAL_POSITION, GOAL_PWM, HARDWARE_ERROR_BITS, HARDWARE_ERROR_STATUS, ID,
+                            MAX_POSITION_LIMIT, MIN_POSITION_LIMIT, MODE_POSITION, MODE_PWM, MODEL_NAMES, MODEL_NUMBER,
+                            MODELS, MOVING, MOVING_STATUS, MOVING_THRESHOLD, OPERATING_MODE, PRESENT_CURRENT,
+                            PRESENT_INPUT_VOLTAGE, PRESENT_POSITION, PRESENT_PWM, PRESENT_TEMPERATURE,
+                            PRESENT_VELOCITY, PROFILE_ACCELERATION, PROFILE_VELOCITY, PROTOCOL_TYPE, PWM_LIMIT,
+                            REALTIME_TICK, REGISTERS, RETURN_DELAY_TIME, SECONDARY_ID, SHUTDOWN, STATUS_RETURN_LEVEL,
+                            TABLE_SIZE, TEMPERATURE_LIMIT, TORQUE_ENABLE, VELOCITY_LIMIT)
+
 # -- protocol constants ----------------------------------------------------------------------------
 HEADER = b"\xff\xff\xfd\x00"
 BROADCAST = 0xFE
@@ -54,31 +64,9 @@ INST_STATUS, INST_SYNC_READ, INST_SYNC_WRITE, INST_FAST_SYNC_READ = 0x55, 0x82, 
 INSTRUCTION_NAMES = {INST_PING: "ping", INST_READ: "read", INST_WRITE: "write", INST_REBOOT: "reboot",
                      INST_SYNC_READ: "sync_read", INST_SYNC_WRITE: "sync_write",
                      INST_FAST_SYNC_READ: "fast_sync_read"}
-ERR_RESULT_FAIL, ERR_INSTRUCTION, ERR_CRC, ERR_DATA_RANGE, ERR_DATA_LENGTH, ERR_DATA_LIMIT, ERR_ACCESS = 1, 2, 3, 4, 5, 6, 7
-ALERT = 0x80
 
-# -- X-series control table (addresses shared by XL430-W250 and XM430-W350) -------------------------
-MODEL_NUMBER, FIRMWARE, ID_ADDR, BAUD, RETURN_DELAY = 0, 6, 7, 8, 9
-DRIVE_MODE, OPERATING_MODE, SECONDARY_ID, PROTOCOL = 10, 11, 12, 13
-MOVING_THRESHOLD, TEMPERATURE_LIMIT, PWM_LIMIT, VELOCITY_LIMIT = 24, 31, 36, 44
-MAX_POSITION_LIMIT, MIN_POSITION_LIMIT, SHUTDOWN = 48, 52, 63
-EEPROM_END = 64
-TORQUE_ENABLE, LED, STATUS_RETURN_LEVEL, HARDWARE_ERROR = 64, 65, 68, 70
-GOAL_PWM, GOAL_CURRENT, GOAL_VELOCITY = 100, 102, 104
-PROFILE_ACCEL, PROFILE_VELOCITY, GOAL_POSITION = 108, 112, 116
-REALTIME_TICK, MOVING, MOVING_STATUS = 120, 122, 123
-PRESENT_PWM, PRESENT_CURRENT, PRESENT_VELOCITY, PRESENT_POSITION = 124, 126, 128, 132
-PRESENT_VOLTAGE, PRESENT_TEMPERATURE = 144, 146
-TABLE_SIZE = 256
-
-MODEL_XL430_W250, MODEL_XM430_W350 = 1060, 1020
-MODEL_NAMES = {MODEL_XL430_W250: "XL430-W250", MODEL_XM430_W350: "XM430-W350"}
-MODE_POSITION, MODE_PWM = 3, 16
-DRIVE_REVERSE, DRIVE_TIME_BASED = 0x01, 0x04
-
-#: Hardware Error Status bits -> name (X-series e-manual)
-HARDWARE_ERROR_BITS = {0: "input voltage error", 2: "overheating", 3: "motor encoder error",
-                       4: "electrical shock", 5: "overload"}
+# -- the X-series control table: armbt.drivers.control_table, shared with the driver ----------------
+MODEL_XL430_W250, MODEL_XM430_W350 = MODELS["XL430-W250"], MODELS["XM430-W350"]
 
 TICKS_PER_REV = 4096
 RPM_PER_VELOCITY_UNIT = 0.229
@@ -206,14 +194,14 @@ class Servo:
         """Power-on state: EEPROM defaults on first start, RAM defaults always (what REBOOT does)."""
         if first:
             self.put(MODEL_NUMBER, 2, self.model)
-            self.put(FIRMWARE, 1, 46)
-            self.put(ID_ADDR, 1, self.dxl_id)
-            self.put(BAUD, 1, 3)  # 1 Mbps
-            self.put(RETURN_DELAY, 1, 0)
+            self.put(FIRMWARE_VERSION, 1, 46)
+            self.put(ID, 1, self.dxl_id)
+            self.put(BAUD_RATE, 1, 3)  # 1 Mbps
+            self.put(RETURN_DELAY_TIME, 1, 0)
             self.put(DRIVE_MODE, 1, 0)
             self.put(OPERATING_MODE, 1, MODE_POSITION)
             self.put(SECONDARY_ID, 1, 255)
-            self.put(PROTOCOL, 1, 2)
+            self.put(PROTOCOL_TYPE, 1, 2)
             self.put(MOVING_THRESHOLD, 4, 10)
             self.put(TEMPERATURE_LIMIT, 1, 72 if self.model == MODEL_XL430_W250 else 80)
             self.put(PWM_LIMIT, 2, 885)
@@ -224,7 +212,7 @@ class Servo:
         self.table[EEPROM_END:] = bytes(TABLE_SIZE - EEPROM_END)
         self.put(STATUS_RETURN_LEVEL, 1, 2)
         self.put(GOAL_POSITION, 4, int(round(self.position)))
-        self.put(PRESENT_VOLTAGE, 2, 120)
+        self.put(PRESENT_INPUT_VOLTAGE, 2, 120)
         self.put(PRESENT_TEMPERATURE, 1, 31)
         self.profile = None
         self.velocity = 0.0
@@ -246,7 +234,7 @@ class Servo:
         """A new goal position: plan the move from the present profile point."""
         start = self.profile.at(now) if self.profile else self.position
         drive = self.table[DRIVE_MODE]
-        acc, vel = self.get(PROFILE_ACCEL, 4), self.get(PROFILE_VELOCITY, 4)
+        acc, vel = self.get(PROFILE_ACCELERATION, 4), self.get(PROFILE_VELOCITY, 4)
         distance = abs(goal - start)
         vlimit = max(1, self.get(VELOCITY_LIMIT, 4)) * RPM_PER_VELOCITY_UNIT / 60.0 * TICKS_PER_REV
         if drive & DRIVE_TIME_BASED:
@@ -405,7 +393,7 @@ class Emulator:
         """Latch Hardware Error Status ``bits`` (default overload) on a servo: torque drops, alert set."""
         with self.lock:
             s = self.servos[dxl_id]
-            s.put(HARDWARE_ERROR, 1, s.table[HARDWARE_ERROR] | bits)
+            s.put(HARDWARE_ERROR_STATUS, 1, s.table[HARDWARE_ERROR_STATUS] | bits)
             if bits & s.table[SHUTDOWN]:
                 s.put(TORQUE_ENABLE, 1, 0)
                 s.profile = None
@@ -562,7 +550,7 @@ class Emulator:
             targets = self.servos.values() if dxl_id == BROADCAST else [self.servos.get(dxl_id)]
             for s in targets:
                 if s is not None:
-                    self._reply(s, 0, s.get(MODEL_NUMBER, 2).to_bytes(2, "little") + bytes([s.table[FIRMWARE]]))
+                    self._reply(s, 0, s.get(MODEL_NUMBER, 2).to_bytes(2, "little") + bytes([s.table[FIRMWARE_VERSION]]))
         elif inst == INST_READ:
             s = self.servos.get(dxl_id)
             if s is not None and len(params) == 4:
@@ -613,7 +601,7 @@ class Emulator:
             return ERR_ACCESS
         if addr < EEPROM_END and s.torque:
             return ERR_ACCESS
-        if addr <= TORQUE_ENABLE < addr + len(data) and data[TORQUE_ENABLE - addr] and s.table[HARDWARE_ERROR]:
+        if addr <= TORQUE_ENABLE < addr + len(data) and data[TORQUE_ENABLE - addr] and s.table[HARDWARE_ERROR_STATUS]:
             return ERR_ACCESS  # a latched hardware error keeps torque off until a reboot
         if addr <= GOAL_POSITION and GOAL_POSITION + 4 <= addr + len(data) and s.mode == MODE_POSITION:
             goal = _signed(int.from_bytes(data[GOAL_POSITION - addr:GOAL_POSITION - addr + 4], "little"), 4)
@@ -636,7 +624,7 @@ class Emulator:
         return bool(self.shadow and s.dxl_id == self.shadow[0] and s.table[DRIVE_MODE] & DRIVE_REVERSE)
 
     def _error_byte(self, s: Servo, err: int) -> int:
-        return err | (ALERT if s.table[HARDWARE_ERROR] else 0)
+        return err | (ALERT if s.table[HARDWARE_ERROR_STATUS] else 0)
 
     def _reply(self, s: Servo, err: int, params: bytes = b"") -> None:
         if s.dxl_id not in self.servos or self.servos[s.dxl_id] is not s or s.dxl_id in self.silent:

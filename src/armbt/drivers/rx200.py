@@ -53,29 +53,18 @@ from ..yamlio import load_yaml
 from .base import Arm, Backend, JointTrajectory, RealClock
 from .safety import SafetyLimits, UnsafeMotion, check_motion, check_start
 
-# control table (X-series)
-DRIVE_MODE, OPERATING_MODE, SECONDARY_ID = 10, 11, 12
-PWM_LIMIT, VELOCITY_LIMIT, MAX_POSITION_LIMIT, MIN_POSITION_LIMIT = 36, 44, 48, 52
-EEPROM_END = 64
-TORQUE_ENABLE, HARDWARE_ERROR = 64, 70
-GOAL_PWM, PROFILE_ACCEL, PROFILE_VELOCITY, GOAL_POSITION = 100, 108, 112, 116
-REALTIME_TICK, MOVING, PRESENT_CURRENT, PRESENT_VELOCITY, PRESENT_POSITION = 120, 122, 126, 128, 132
-PRESENT_VOLTAGE, PRESENT_TEMPERATURE = 144, 146
-# realtime tick(2) moving(1) moving_status(1) pwm(2) current(2) velocity(4) position(4): the tick dates the reply
-STATE_ADDR, STATE_LEN = 120, 16
-MODE_POSITION, MODE_PWM = 3, 16
-DRIVE_REVERSE, DRIVE_TIME_BASED = 0x01, 0x04
-ERR_STATUS_CRC = 3  # the servo received our instruction with a bad CRC: it did nothing, send it again
-TICK_WRAP = 32768  # Realtime Tick counts milliseconds modulo this
+from .control_table import (DRIVE_MODE, DRIVE_REVERSE, DRIVE_TIME_BASED, EEPROM_END, ERR_CRC, GOAL_PWM,
+                            HARDWARE_ERROR_BITS, HARDWARE_ERROR_STATUS, MAX_POSITION_LIMIT, MIN_POSITION_LIMIT,
+                            MODE_POSITION, MODE_PWM, MODEL_NAMES, MODELS, OPERATING_MODE, PACKET_ERRORS,
+                            PRESENT_INPUT_VOLTAGE, PRESENT_POSITION, PRESENT_TEMPERATURE, PROFILE_ACCELERATION,
+                            PWM_LIMIT, REALTIME_TICK, SECONDARY_ID, TORQUE_ENABLE, VELOCITY_LIMIT)
 
-MODELS = {"XL430-W250": 1060, "XM430-W350": 1020, "XM430-W210": 1030, "XL330-M288": 1200}
-MODEL_NAMES = {v: k for k, v in MODELS.items()}
+# Realtime Tick(2) Moving(1) Moving Status(1) Present PWM(2) / Current(2) / Velocity(4) / Position(4):
+# one sync read of the state, dated by the tick
+STATE_ADDR, STATE_LEN = REALTIME_TICK, 16
+TICK_WRAP = 32768  # Realtime Tick counts milliseconds modulo this
 #: 12 V X-series models sharing every register armbt uses (DOMAIN.md): any of them may sit at any joint
 X_SERIES_12V = {MODELS["XL430-W250"], MODELS["XM430-W350"], MODELS["XM430-W210"]}
-HARDWARE_ERRORS = {0: "input voltage error", 2: "overheating", 3: "motor encoder error",
-                   4: "electrical shock", 5: "overload"}
-PACKET_ERRORS = {1: "result fail", 2: "instruction error", 3: "CRC error", 4: "data range error",
-                 5: "data length error", 6: "data limit error", 7: "access error"}
 TICK = 2.0 * math.pi / 4096.0
 VELOCITY_UNIT = 0.229 * 2.0 * math.pi / 60.0  # rad/s per LSB
 MAX_PROFILE_MS = 32737
@@ -103,7 +92,7 @@ class HardwareFault(DriverFault):
 
 
 def describe_hardware_error(status: int) -> str:
-    names = [name for bit, name in HARDWARE_ERRORS.items() if status & (1 << bit)]
+    names = [name for bit, name in HARDWARE_ERROR_BITS.items() if status & (1 << bit)]
     return ", ".join(names) or f"unknown (0x{status:02x})"
 
 
@@ -334,7 +323,7 @@ class Bus:
                     value, result, error = op()
                 except Exception as exc:  # SerialException, OSError, or the SDK tripping on a dead port
                     self._lose(exc)
-                if result == sdk.COMM_SUCCESS and (error & 0x7F) != ERR_STATUS_CRC:
+                if result == sdk.COMM_SUCCESS and (error & 0x7F) != ERR_CRC:
                     self.counters["ok"] += 1
                     return value, error
                 if result == sdk.COMM_SUCCESS:
@@ -454,12 +443,12 @@ class Bus:
                         payload, result, error = self.ph.readRx(self.port, dxl_id, n)
                         if result != sdk.COMM_SUCCESS:
                             return None, result, 0
-                        if error & 0x7F == ERR_STATUS_CRC or not stale(dxl_id, bytes(payload)):
+                        if error & 0x7F == ERR_CRC or not stale(dxl_id, bytes(payload)):
                             break
                     else:
                         return None, sdk.COMM_RX_CORRUPT, 0
                     data[dxl_id], errors[dxl_id] = bytes(payload), error
-                    if error & 0x7F == ERR_STATUS_CRC:
+                    if error & 0x7F == ERR_CRC:
                         return None, sdk.COMM_SUCCESS, error  # the request was garbled: send it again
             return (data, errors), sdk.COMM_SUCCESS, 0
 
@@ -663,7 +652,7 @@ class GoalStream:
         cal = self.arm.cal
         ticks = cal.to_ticks(goal)
         ms = _u32(min(max(1, int(round(seconds * 1000.0))), MAX_PROFILE_MS))
-        self.arm.bus.sync_write(PROFILE_ACCEL, 12, {i: _u32(0) + ms + _u32(ticks[j])
+        self.arm.bus.sync_write(PROFILE_ACCELERATION, 12, {i: _u32(0) + ms + _u32(ticks[j])
                                                     for j, i in enumerate(cal.joint_ids)})
         self.due = now + self.period
 
@@ -767,7 +756,7 @@ class RX200Arm(Arm):
 
     def _check_no_hardware_errors(self) -> None:
         for dxl_id in self.cal.all_ids:
-            status = self.bus.read(dxl_id, HARDWARE_ERROR, 1)[0][0]
+            status = self.bus.read(dxl_id, HARDWARE_ERROR_STATUS, 1)[0][0]
             if status:
                 raise HardwareFault(self._hardware_message(dxl_id, status), dxl_id, status)
 
@@ -832,7 +821,7 @@ class RX200Arm(Arm):
             data, errors = self.bus.sync_read(STATE_ADDR, STATE_LEN, ids, fast=self.fast_read)
             for dxl_id in ids:
                 if errors.get(dxl_id, 0) & 0x80:
-                    status = self.bus.read(dxl_id, HARDWARE_ERROR, 1)[0][0]
+                    status = self.bus.read(dxl_id, HARDWARE_ERROR_STATUS, 1)[0][0]
                     raise HardwareFault(self._hardware_message(dxl_id, status), dxl_id, status)
         except DriverFault as fault:
             self._fault(fault)
@@ -883,7 +872,7 @@ class RX200Arm(Arm):
         else:
             ticks = state.ticks
         payload = {i: _u32(0) + _u32(100) + _u32(ticks[i]) for i in self.cal.joint_ids}
-        self.bus.sync_write(PROFILE_ACCEL, 12, payload)
+        self.bus.sync_write(PROFILE_ACCELERATION, 12, payload)
 
     def set_torque(self, enabled: bool) -> None:
         """Torque on (first goal := present, so nothing jumps) or off (limp, for teaching)."""
@@ -1067,8 +1056,8 @@ def bus_info(port: str, calibration=None, retries: int = 1) -> tuple[list[dict],
                 t = bus.read(dxl_id, 0, 147)[0]
                 row.update(firmware=t[6], operating_mode=t[OPERATING_MODE], drive_mode=t[DRIVE_MODE],
                            secondary_id=t[SECONDARY_ID], torque=bool(t[TORQUE_ENABLE]),
-                           hardware_error=t[HARDWARE_ERROR], position=_s(t, PRESENT_POSITION, 4),
-                           voltage=int.from_bytes(t[PRESENT_VOLTAGE:PRESENT_VOLTAGE + 2], "little") / 10.0,
+                           hardware_error=t[HARDWARE_ERROR_STATUS], position=_s(t, PRESENT_POSITION, 4),
+                           voltage=int.from_bytes(t[PRESENT_INPUT_VOLTAGE:PRESENT_INPUT_VOLTAGE + 2], "little") / 10.0,
                            temperature=t[PRESENT_TEMPERATURE])
             rows.append(row)
         counters = bus.counters_line()
@@ -1083,7 +1072,7 @@ def reboot_servos(port: str, ids: list[int] | None = None, calibration=None) -> 
     bus = Bus(port, cal.baudrate, 2, names=cal.servo_name)
     try:
         if ids is None:
-            ids = [i for i in cal.all_ids if bus.ping(i)[0] is not None and bus.read(i, HARDWARE_ERROR, 1)[0][0]]
+            ids = [i for i in cal.all_ids if bus.ping(i)[0] is not None and bus.read(i, HARDWARE_ERROR_STATUS, 1)[0][0]]
         for dxl_id in ids:
             bus.reboot(dxl_id)
         time.sleep(0.05)
