@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import sys
 
+from ..drivers.dynamixel_emulator import FAULT_HELP
 from ..errors import ArmbtError, UsageError
 
 
@@ -23,6 +24,10 @@ def register(sub) -> None:
     emulate.add_argument("--object-width", metavar="MM", type=float,
                          help="pretend an object this wide is always between the fingers (rehearsals: grasp "
                               "checks pass although no block exists)")
+    emulate.add_argument("--fault", action="append", default=[], metavar="SPEC",
+                         help="inject a fault (repeatable): " + FAULT_HELP + "; e.g. --fault drop=0.01 "
+                              "--fault corrupt=0.005 --fault delay=16ms --fault overload=4@10s --fault disconnect@30s")
+    emulate.add_argument("--seed", type=int, default=0, help="seed of the random faults (default 0)")
     emulate.set_defaults(func=_emulate)
 
     arm = sub.add_parser("arm", help="inspect or reset the real arm's servos",
@@ -78,14 +83,18 @@ def register(sub) -> None:
 
 
 def _emulate(args) -> int:
-    from ..drivers.dynamixel_emulator import main_loop
+    from ..drivers.dynamixel_emulator import main_loop, parse_faults
 
+    try:
+        faults = parse_faults(args.fault) if args.fault else None
+    except ValueError as error:
+        raise UsageError(str(error)) from None
     ticks = None
     if args.object_width is not None:
         from ..drivers.rx200 import Calibration
 
         ticks = Calibration.load(None).gripper_ticks_for(args.object_width / 1000.0)
-    return main_loop(args.link, object_ticks=ticks)
+    return main_loop(args.link, object_ticks=ticks, faults=faults, seed=args.seed)
 
 
 def _info(args) -> int:

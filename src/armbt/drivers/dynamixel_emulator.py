@@ -24,7 +24,9 @@ What is emulated
       silently); a torqued shadow whose goal disagrees with ID 2's for 0.3 s latches an overload.
     * Secondary IDs in general (a servo obeys writes addressed to its secondary ID but never replies).
 
-Fault injection (thread-safe; call from a test while the driver runs)
+Fault injection (thread-safe; call from a test while the driver runs, or :meth:`Emulator.apply` a
+:class:`FaultPlan` -- ``armbt emulate --fault``: random drops and corrupt replies, a reply latency,
+timed overloads, silent servos and a disconnect)
     :meth:`drop` (the next n instruction packets never arrive), :meth:`corrupt` (the next n replies
     carry a bad CRC), :meth:`garble` (the next n instruction packets arrive with a bad CRC: the servo
     answers with a CRC error), :meth:`delay` (the next n replies are late), :meth:`silence` (a servo
@@ -37,8 +39,12 @@ Use it in a thread (``with Emulator() as emu: ... emu.port``) or as a process (`
 
 from __future__ import annotations
 
+import heapq
+import itertools
 import math
 import os
+import random
+import re
 import select
 import threading
 import time
@@ -130,6 +136,71 @@ def _signed(value: int, nbytes: int) -> int:
     bits = 8 * nbytes
     value &= (1 << bits) - 1
     return value - (1 << bits) if value >= 1 << (bits - 1) else value
+
+
+# -- faults from the command line ---------------------------------------------------------------------
+@dataclass(frozen=True)
+class FaultEvent:
+    """A fault at ``at`` seconds after the emulator started: overload/silence a servo, or disconnect."""
+
+    kind: str
+    at: float
+    dxl_id: int | None = None
+
+
+@dataclass(frozen=True)
+class FaultPlan:
+    """What ``armbt emulate --fault`` asks for: rates, a reply latency and timed events."""
+
+    drop: float = 0.0  # probability an instruction packet is lost
+    corrupt: float = 0.0  # probability a reply arrives with a bad CRC
+    latency: float = 0.0  # s every reply is late (an FTDI latency timer is 16 ms by default)
+    events: tuple[FaultEvent, ...] = ()
+
+
+FAULT_HELP = ("drop=P (each instruction packet lost with probability P), corrupt=P (each reply with a bad CRC), "
+              "delay=16ms (every reply late; s or ms), overload=ID@T (servo ID latches an overload T s after "
+              "start), silence=ID@T (servo ID stops answering), disconnect@T (the port vanishes)")
+
+
+def _seconds(text: str, what: str) -> float:
+    m = re.fullmatch(r"\s*([0-9]*\.?[0-9]+)\s*(ms|s)?\s*", text)
+    if not m:
+        raise ValueError(f"--fault {what!r}: {text!r} is not a time (e.g. 16ms, 0.5s, 10)")
+    return float(m.group(1)) / (1000.0 if m.group(2) == "ms" else 1.0)
+
+
+def parse_faults(specs) -> FaultPlan:
+    """``["drop=0.01", "delay=16ms", "overload=4@10s", "disconnect@30s"]`` -> :class:`FaultPlan`.
+
+    Raises ValueError with one line naming the bad spec."""
+    rates, latency, events = {"drop": 0.0, "corrupt": 0.0}, 0.0, []
+    for spec in specs:
+        key, _, value = spec.partition("=")
+        key = key.strip()
+        try:
+            if key.startswith("disconnect@") and not value:
+                events.append(FaultEvent("disconnect", _seconds(key.split("@", 1)[1], spec)))
+            elif key in rates:
+                p = float(value)
+                if not 0.0 <= p <= 1.0:
+                    raise ValueError
+                rates[key] = p
+            elif key == "delay":
+                latency = _seconds(value, spec)
+            elif key in ("overload", "silence"):
+                sid, _, at = value.partition("@")
+                if not sid.strip().isdigit():
+                    raise ValueError(f"--fault {spec!r}: {key} wants a servo ID, e.g. {key}=4@10s")
+                events.append(FaultEvent(key, _seconds(at or "0", spec), int(sid)))
+            else:
+                raise KeyError(key)
+        except KeyError:
+            raise ValueError(f"--fault {spec!r}: unknown fault (one of: {FAULT_HELP})") from None
+        except ValueError as error:
+            raise ValueError(str(error) if str(error) else f"--fault {spec!r}: {key} wants a probability in [0, 1]") \
+                from None
+    return FaultPlan(rates["drop"], rates["corrupt"], latency, tuple(events))
 
 
 # -- the motion model ---------------------------------------------------------------------------------
@@ -292,6 +363,12 @@ class Emulator:
         self._corrupt = 0
         self._garble = 0
         self.silent: set[int] = set()
+        self.plan = FaultPlan()
+        self._rng = random.Random(0)
+        self._schedule: list = []
+        self.on_event = None  # called with each timed fault as it fires (the CLI prints it)
+        self._late: list = []  # heap of (due, seq, bytes): replies sent late, in order
+        self._seq = itertools.count()
         self._delay: tuple[float, int] = (0.0, 0)
         self._last = time.monotonic()
         self.master, self.slave = os.openpty()
@@ -346,8 +423,11 @@ class Emulator:
 
     def serve_forever(self) -> None:
         while not self._stop.is_set() and self.connected:
+            self._send_due()
+            self._run_schedule()
+            wait = 0.005 if not self._late else min(0.005, max(0.0, self._late[0][0] - time.monotonic()))
             try:
-                ready, _, _ = select.select([self.master], [], [], 0.005)
+                ready, _, _ = select.select([self.master], [], [], wait)
             except (OSError, ValueError):
                 break
             if ready:
@@ -363,6 +443,29 @@ class Emulator:
                 self.step(time.monotonic())
 
     # -- fault injection (thread-safe) ----------------------------------------------------------
+    def apply(self, plan: "FaultPlan", seed: int = 0) -> None:
+        """Run a :class:`FaultPlan` from now on (what ``armbt emulate --fault`` does): random drops and
+        corrupt replies at its rates (seeded), every reply late by its latency, its timed events."""
+        with self.lock:
+            self.plan = plan
+            self._rng = random.Random(seed)
+            t0 = time.monotonic()
+            self._schedule = sorted((t0 + e.at, k, e) for k, e in enumerate(plan.events))
+
+    def _run_schedule(self) -> None:
+        now = time.monotonic()
+        while self._schedule and self._schedule[0][0] <= now:
+            _, _, event = self._schedule.pop(0)
+            self.stats[f"fault_{event.kind}"] += 1
+            if self.on_event:
+                self.on_event(event)
+            if event.kind == "overload":
+                self.hardware_error(event.dxl_id, 1 << 5)
+            elif event.kind == "silence":
+                self.silence(event.dxl_id)
+            elif event.kind == "disconnect":
+                self.disconnect()
+
     def drop(self, n: int = 1) -> None:
         """The next ``n`` instruction packets are lost on the wire (not executed, no reply)."""
         with self.lock:
@@ -530,8 +633,8 @@ class Emulator:
         body = unstuff(packet[7:-2])
         inst, params = body[0], body[1:]
         name = INSTRUCTION_NAMES.get(inst, f"0x{inst:02x}")
-        if self._drop > 0:
-            self._drop -= 1
+        if self._drop > 0 or (self.plan.drop and self._rng.random() < self.plan.drop):
+            self._drop = max(0, self._drop - 1)
             self.stats["dropped"] += 1
             return
         self.stats[name] += 1
@@ -660,8 +763,8 @@ class Emulator:
         out, self._out = self._out, []
         if not out:
             return
-        if self._corrupt > 0:
-            self._corrupt -= 1
+        if self._corrupt > 0 or (self.plan.corrupt and self._rng.random() < self.plan.corrupt):
+            self._corrupt = max(0, self._corrupt - 1)
             self.stats["corrupted"] += 1
             out[0] = out[0][:-1] + bytes([out[0][-1] ^ 0x5A])
         data = b"".join(out)
@@ -669,14 +772,21 @@ class Emulator:
         if n > 0:
             self._delay = (delay, n - 1)
             self.stats["delayed"] += 1
-            threading.Timer(delay, self._write_late, args=(data,)).start()
+        else:
+            delay = 0.0
+        delay += self.plan.latency
+        if delay > 0.0:  # sent by the serve loop, in order
+            heapq.heappush(self._late, (time.monotonic() + delay, next(self._seq), data))
             return
         self._write_fd(data)
 
-    def _write_late(self, packet: bytes) -> None:
-        self._write_fd(packet)
-        with self.lock:
-            self.stats["late_sent"] += 1  # tests wait on this, not on wall time
+    def _send_due(self) -> None:
+        now = time.monotonic()
+        while self._late and self._late[0][0] <= now:
+            _, _, data = heapq.heappop(self._late)
+            self._write_fd(data)
+            with self.lock:
+                self.stats["late_sent"] += 1  # tests wait on this, not on wall time
 
     def _write_fd(self, packet: bytes) -> None:
         if self.master < 0:
@@ -687,22 +797,37 @@ class Emulator:
             pass
 
 
-def main_loop(link: str | None = None, quiet: bool = False, object_ticks: float | None = None) -> int:
-    """Run an emulator in the foreground until Ctrl-C (what ``armbt emulate`` does).
+def main_loop(link: str | None = None, quiet: bool = False, object_ticks: float | None = None,
+              faults: FaultPlan | None = None, seed: int = 0) -> int:
+    """Run an emulator in the foreground until Ctrl-C or SIGTERM (what ``armbt emulate`` does).
 
     ``object_ticks``: an object always sits between the fingers (closing stops there), so grasp checks
-    pass in a rehearsal where no real block exists.
+    pass in a rehearsal where no real block exists. ``faults``: a :class:`FaultPlan` (seeded by ``seed``);
+    each timed fault is printed as it fires.
     """
+    import signal
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, stop)
     emu = Emulator(link)
     if object_ticks is not None:
         emu.place_object(object_ticks)
-    if not quiet:
-        where = f"{emu.link} -> {emu.port}" if emu.link else emu.port
-        print(f"RX200 emulator: 7 servos on {where} (Ctrl-C to stop)", flush=True)
+    say = (lambda msg: None) if quiet else (lambda msg: print(msg, flush=True))
+    if faults is not None:
+        def fired(event: FaultEvent) -> None:
+            who = f" on servo {event.dxl_id} ({emu.servos[event.dxl_id].name})" if event.dxl_id in emu.servos else ""
+            say(f"fault: {event.kind}{who} at {event.at:g} s")
+        emu.on_event = fired
+        emu.apply(faults, seed)
+    where = f"{emu.link} -> {emu.port}" if emu.link else emu.port
+    say(f"RX200 emulator: 7 servos on {where} (Ctrl-C to stop)")
     try:
         emu.serve_forever()
     except KeyboardInterrupt:
         pass
     finally:
         emu.stop()
+        say(f"RX200 emulator stopped ({', '.join(f'{k} {v}' for k, v in sorted(emu.stats.items()))})")
     return 0
