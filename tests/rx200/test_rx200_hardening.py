@@ -50,13 +50,16 @@ def at_sleep_pose():
 
 
 # -- 1: no torque cut on a powered arm ------------------------------------------------------------------
-def test_startup_never_turns_torque_off_on_a_powered_arm(emu):
-    powered(emu, drive_mode=0)  # velocity-based profile: armbt needs time-based
-    with pytest.raises(ArmbtError, match=r"torque is on.*servo 1 \(waist\): drive mode 0 \(armbt needs 4\)"
-                                         r".*armbt arm configure --port"):
-        RX200Arm(emu.port, warn=lambda m: None)
-    assert all(s.torque for s in emu.servos.values())  # nothing fell
-    assert all(s.table[DRIVE_MODE] == 0 for s in emu.servos.values())  # and nothing was changed
+def test_startup_never_turns_torque_off_on_a_powered_arm():
+    with Emulator(gravity={2: 1000.0, 4: 3000.0, 5: 3000.0}) as emu:  # limp, the arm would fall
+        powered(emu, drive_mode=0)  # velocity-based profile: armbt needs time-based
+        with pytest.raises(ArmbtError, match=r"torque is on.*servo 1 \(waist\): drive mode 0 \(armbt needs 4\)"
+                                             r".*armbt arm configure --port"):
+            RX200Arm(emu.port, warn=lambda m: None)
+        assert all(s.torque for s in emu.servos.values())
+        assert all(s.table[DRIVE_MODE] == 0 for s in emu.servos.values())  # nothing was changed
+        time.sleep(0.2)  # a limp shoulder would fall 300 ticks in this time
+        assert [emu.present(i) for i in (2, 4, 5)] == [2048, 2048, 2048]  # nothing fell
 
 
 def test_a_limp_arm_is_configured_at_startup_a_torqued_one_only_warned_about_backstops(emu):

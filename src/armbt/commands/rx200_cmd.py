@@ -19,7 +19,10 @@ def register(sub) -> None:
     emulate = sub.add_parser(
         "emulate", help="run an emulated RX200 servo bus on a pseudo-terminal",
         description="Seven Dynamixel X-series servos (IDs 1-7, shadow shoulder, PWM gripper) answering Protocol 2.0 "
-                    "on a pty, for trying the rx200 backend without an arm. Prints the device path; Ctrl-C stops.")
+                    "on a pty, for trying the rx200 backend without an arm: the servos' control table (read-only "
+                    "and range errors, EEPROM locked while torqued, Status Return Level), sync/bulk read and "
+                    "write, reboot, and gravity (a limp shoulder, elbow and wrist fall to the sleep pose). "
+                    "Prints the device path; Ctrl-C or SIGTERM stops.")
     emulate.add_argument("--link", metavar="PATH", help="also make PATH a symlink to the pty (e.g. /tmp/ttyRX200)")
     emulate.add_argument("--object-width", metavar="MM", type=float,
                          help="pretend an object this wide is always between the fingers (rehearsals: grasp "
@@ -89,12 +92,15 @@ def _emulate(args) -> int:
         faults = parse_faults(args.fault) if args.fault else None
     except ValueError as error:
         raise UsageError(str(error)) from None
-    ticks = None
-    if args.object_width is not None:
-        from ..drivers.rx200 import Calibration
+    from ..drivers.rx200 import Calibration
+    from ..skills.base import NAMED_POSES
 
-        ticks = Calibration.load(None).gripper_ticks_for(args.object_width / 1000.0)
-    return main_loop(args.link, object_ticks=ticks, faults=faults, seed=args.seed)
+    cal = Calibration.load(None)
+    ticks = None if args.object_width is None else cal.gripper_ticks_for(args.object_width / 1000.0)
+    # limp, the arm falls onto its cradle: shoulder, elbow and wrist go to the sleep pose
+    rest = dict(zip(cal.joint_ids, cal.to_ticks(NAMED_POSES["sleep"])))
+    gravity = {i: float(rest[i]) for i in cal.joint_ids[1:4]}
+    return main_loop(args.link, object_ticks=ticks, faults=faults, seed=args.seed, gravity=gravity)
 
 
 def _info(args) -> int:

@@ -6,17 +6,18 @@ Protocol 2.0 byte for byte: header ``FF FF FD 00``, CRC-16 (poly 0x8005), byte s
 packets with the alert bit (0x80) while a hardware error is latched.
 
 What is emulated
-    * Instructions PING, READ, WRITE, SYNC_READ, SYNC_WRITE, FAST_SYNC_READ, REBOOT (others get an
-      instruction error).
-    * The X-series control table (XL430-W250 = model 1060, XM430-W350 = 1020): EEPROM below address 64
-      is writable only with torque off (else access error), the RAM fields the driver uses: torque
-      enable 64, hardware error status 70, goal PWM 100, profile acceleration 108 / velocity 112 (drive
-      mode 10 bit 2 selects the time-based profile: the two are then milliseconds), goal position 116,
-      moving 122, moving status 123, present PWM 124, current 126, velocity 128, position 132.
+    * Instructions PING, READ, WRITE, SYNC_READ, SYNC_WRITE, FAST_SYNC_READ, BULK_READ, BULK_WRITE,
+      REBOOT (others get an instruction error); Status Return Level (0: pings only, 1: and reads).
+    * Framing as a servo: a length field below 3 or above 1024 is no packet; a packet still incomplete
+      20 ms after its header is abandoned; either way the next header is found again (resync).
+    * The X-series control table of :mod:`armbt.drivers.control_table` (XL430-W250 = model 1060,
+      XM430-W350 = 1020): a read-only register answers an access error, a value out of its range a data
+      range error, EEPROM (below 64) is writable only with torque off, a goal outside Min/Max Position
+      Limit a data limit error; drive mode bit 2 makes profile acceleration / velocity milliseconds.
     * Motion: a goal write starts a trapezoidal profile from the present profile point (time-based or
       velocity-based as the servo's drive mode says); the shaft follows the profile through a
       first-order lag (``tau`` = 15 ms). Torque off: the shaft stays where it is (or where a test
-      moves it "by hand" with :meth:`Emulator.move_by_hand`).
+      moves it "by hand" with :meth:`Emulator.move_by_hand`), or with ``gravity`` falls to its rest.
     * The gripper servo in PWM mode (operating mode 16): speed proportional to goal PWM, stopped by the
       finger end stops or by an object (:meth:`Emulator.place_object`).
     * The shadow servo: ID 3 sits on the shoulder shaft mirrored. It tracks ID 2 when set up as the
@@ -67,13 +68,18 @@ HEADER = b"\xff\xff\xfd\x00"
 BROADCAST = 0xFE
 INST_PING, INST_READ, INST_WRITE, INST_REBOOT = 0x01, 0x02, 0x03, 0x08
 INST_STATUS, INST_SYNC_READ, INST_SYNC_WRITE, INST_FAST_SYNC_READ = 0x55, 0x82, 0x83, 0x8A
+INST_BULK_READ, INST_BULK_WRITE = 0x92, 0x93
 INSTRUCTION_NAMES = {INST_PING: "ping", INST_READ: "read", INST_WRITE: "write", INST_REBOOT: "reboot",
                      INST_SYNC_READ: "sync_read", INST_SYNC_WRITE: "sync_write",
-                     INST_FAST_SYNC_READ: "fast_sync_read"}
+                     INST_FAST_SYNC_READ: "fast_sync_read", INST_BULK_READ: "bulk_read",
+                     INST_BULK_WRITE: "bulk_write"}
+READS = {INST_READ, INST_SYNC_READ, INST_FAST_SYNC_READ, INST_BULK_READ}  # answered at Status Return Level 1
 
 # -- the X-series control table: armbt.drivers.control_table, shared with the driver ----------------
 MODEL_XL430_W250, MODEL_XM430_W350 = MODELS["XL430-W250"], MODELS["XM430-W350"]
 
+MAX_PACKET_LENGTH = 1024  # longer length fields are no packet (beyond an X-series receive buffer)
+PARTIAL_TIMEOUT = 0.02  # s an incomplete packet waits for its remaining bytes
 TICKS_PER_REV = 4096
 RPM_PER_VELOCITY_UNIT = 0.229
 REV_PER_MIN2_PER_ACCEL_UNIT = 214.577
@@ -130,6 +136,24 @@ def build_packet(dxl_id: int, body: bytes, *, stuffing: bool = True) -> bytes:
     packet = HEADER + bytes([dxl_id, length & 0xFF, length >> 8]) + body
     crc = crc16(packet)
     return packet + bytes([crc & 0xFF, crc >> 8])
+
+
+def _check_write(addr: int, data: bytes) -> int:
+    """The error a servo answers to writing ``data`` at ``addr``: access error for a read-only register,
+    data range error for a value outside a register's range (0: fine)."""
+    for reg in REGISTERS.values():
+        end = reg.addr + reg.size
+        if reg.addr >= addr + len(data) or end <= addr:
+            continue
+        if not reg.writable:
+            return ERR_ACCESS
+        if reg.addr < addr or end > addr + len(data):
+            return ERR_DATA_LENGTH  # a write that cuts a register in two
+        raw = int.from_bytes(data[reg.addr - addr:end - addr], "little")
+        value = _signed(raw, reg.size) if reg.lo is not None and reg.lo < 0 else raw
+        if reg.lo is not None and not reg.lo <= value <= reg.hi:
+            return ERR_DATA_RANGE
+    return 0
 
 
 def _signed(value: int, nbytes: int) -> int:
@@ -336,13 +360,19 @@ class Emulator:
         gripper_stops: (closed, open) end stops of the gripper servo, ticks.
         gripper_speed: gripper no-load speed at full PWM (885), ticks/s.
         servos: {id: (name, model)} (default: the RX200 of DOMAIN.md).
+        gravity: {id: rest ticks}: a limp servo of these falls toward its rest position at up to
+            ``fall_speed`` ticks/s, as an unpowered arm collapses onto its cradle (``armbt emulate``: the
+            shoulder, elbow and wrist fall to the sleep pose). None: limp servos stay where they are.
     """
 
     def __init__(self, link: str | None = None, *, initial_ticks: dict[int, float] | None = None,
                  tau: float = 0.015, gripper_id: int = 7, gripper_stops: tuple[int, int] = (1536, 2560),
                  gripper_speed: float = 2000.0, shadow: tuple[int, int] | None = (3, 2),
-                 servos: dict[int, tuple[str, int]] | None = None):
+                 servos: dict[int, tuple[str, int]] | None = None, gravity: dict[int, float] | None = None,
+                 fall_speed: float = 1500.0):
         self.tau = tau
+        self.gravity = dict(gravity or {})
+        self.fall_speed = fall_speed
         self.gripper_id = gripper_id
         self.gripper_stops = gripper_stops
         self.gripper_speed = gripper_speed
@@ -368,6 +398,8 @@ class Emulator:
         self._schedule: list = []
         self.on_event = None  # called with each timed fault as it fires (the CLI prints it)
         self._late: list = []  # heap of (due, seq, bytes): replies sent late, in order
+        self._partial_since: float | None = None  # when the incomplete packet at the buffer's head began
+        self._inst = 0  # the instruction being handled (Status Return Level decides whether it is answered)
         self._seq = itertools.count()
         self._delay: tuple[float, int] = (0.0, 0)
         self._last = time.monotonic()
@@ -430,15 +462,15 @@ class Emulator:
                 ready, _, _ = select.select([self.master], [], [], wait)
             except (OSError, ValueError):
                 break
+            chunk = b""
             if ready:
                 try:
                     chunk = os.read(self.master, 4096)
                 except OSError:  # no client has the slave open: nothing to read
                     time.sleep(0.001)
-                    chunk = b""
-                if chunk:
-                    self._rx.extend(chunk)
-                    self._process()
+                self._rx.extend(chunk)
+            if chunk or self._partial_since is not None:  # an incomplete packet times out without new bytes
+                self._process()
             with self.lock:
                 self.step(time.monotonic())
 
@@ -551,6 +583,9 @@ class Emulator:
             before = s.position
             if s.torque and s.mode == MODE_PWM:
                 self._step_pwm(s, dt)
+            elif not s.torque and s.dxl_id in self.gravity:
+                d = self.gravity[s.dxl_id] - s.position
+                s.position += math.copysign(min(abs(d), self.fall_speed * dt), d)
             elif s.torque and s.profile is not None:
                 # first-order lag toward the profile, sub-stepped so the lag is exact enough
                 n = max(1, int(math.ceil(dt / 0.002)))
@@ -606,6 +641,11 @@ class Emulator:
 
     # -- packets --------------------------------------------------------------------------------
     def _process(self) -> None:
+        """Cut complete packets out of the received bytes and handle them.
+
+        Like a servo: a length below 3 (instruction + CRC) or above its receive buffer is no packet (skip
+        the header, look for the next); a packet still incomplete ``PARTIAL_TIMEOUT`` after its header
+        arrived (plus its wire time) is abandoned, so a lost byte or a bogus length costs one packet."""
         buf = self._rx
         while True:
             start = buf.find(HEADER)
@@ -614,11 +654,25 @@ class Emulator:
                 return
             if start:
                 del buf[:start]
+                self._partial_since = None
             if len(buf) < 7:
                 return
             length = buf[5] | (buf[6] << 8)
+            if not 3 <= length <= MAX_PACKET_LENGTH:
+                self.stats["bad_length"] += 1
+                del buf[:1]
+                continue
             if len(buf) < 7 + length:
+                now = time.monotonic()
+                if self._partial_since is None:
+                    self._partial_since = now
+                elif now - self._partial_since > PARTIAL_TIMEOUT + length * 10e-6:
+                    self.stats["partial_timeout"] += 1
+                    del buf[:1]
+                    self._partial_since = None
+                    continue
                 return
+            self._partial_since = None
             packet = bytes(buf[:7 + length])
             del buf[:7 + length]
             with self.lock:
@@ -632,6 +686,7 @@ class Emulator:
         crc_ok = crc16(packet[:-2]) == (packet[-2] | (packet[-1] << 8))
         body = unstuff(packet[7:-2])
         inst, params = body[0], body[1:]
+        self._inst = inst
         name = INSTRUCTION_NAMES.get(inst, f"0x{inst:02x}")
         if self._drop > 0 or (self.plan.drop and self._rng.random() < self.plan.drop):
             self._drop = max(0, self._drop - 1)
@@ -683,6 +738,19 @@ class Emulator:
                     self._reply(s, 0, bytes(s.table[addr:addr + n]))
             else:
                 self._fast_reply(ids, addr, n)
+        elif inst == INST_BULK_READ:  # [id, addr, len] per servo, each its own block
+            for k in range(0, len(params) - 4, 5):
+                s = self.servos.get(params[k])
+                addr, n = params[k + 1] | params[k + 2] << 8, params[k + 3] | params[k + 4] << 8
+                if s is not None and s.dxl_id not in self.silent and addr + n <= TABLE_SIZE:
+                    self._reply(s, 0, bytes(s.table[addr:addr + n]))
+        elif inst == INST_BULK_WRITE:  # [id, addr, len, data] per servo
+            k = 0
+            while k + 5 <= len(params):
+                addr, n = params[k + 1] | params[k + 2] << 8, params[k + 3] | params[k + 4] << 8
+                for s in self._addressed(params[k]):
+                    self._write(s, addr, params[k + 5:k + 5 + n], now)
+                k += 5 + n
         elif inst == INST_REBOOT:
             s = self.servos.get(dxl_id)
             if s is not None and dxl_id not in self.silent:
@@ -704,6 +772,9 @@ class Emulator:
             return ERR_ACCESS
         if addr < EEPROM_END and s.torque:
             return ERR_ACCESS
+        err = _check_write(addr, data)
+        if err:
+            return err
         if addr <= TORQUE_ENABLE < addr + len(data) and data[TORQUE_ENABLE - addr] and s.table[HARDWARE_ERROR_STATUS]:
             return ERR_ACCESS  # a latched hardware error keeps torque off until a reboot
         if addr <= GOAL_POSITION and GOAL_POSITION + 4 <= addr + len(data) and s.mode == MODE_POSITION:
@@ -731,6 +802,9 @@ class Emulator:
 
     def _reply(self, s: Servo, err: int, params: bytes = b"") -> None:
         if s.dxl_id not in self.servos or self.servos[s.dxl_id] is not s or s.dxl_id in self.silent:
+            return
+        level = s.table[STATUS_RETURN_LEVEL]  # 0: answer pings only, 1: pings and reads, 2: everything
+        if self._inst != INST_PING and (level == 0 or (level == 1 and self._inst not in READS)):
             return
         self._send(build_packet(s.dxl_id, bytes([INST_STATUS, self._error_byte(s, err)]) + params))
 
@@ -798,7 +872,7 @@ class Emulator:
 
 
 def main_loop(link: str | None = None, quiet: bool = False, object_ticks: float | None = None,
-              faults: FaultPlan | None = None, seed: int = 0) -> int:
+              faults: FaultPlan | None = None, seed: int = 0, gravity: dict[int, float] | None = None) -> int:
     """Run an emulator in the foreground until Ctrl-C or SIGTERM (what ``armbt emulate`` does).
 
     ``object_ticks``: an object always sits between the fingers (closing stops there), so grasp checks
@@ -811,7 +885,7 @@ def main_loop(link: str | None = None, quiet: bool = False, object_ticks: float 
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, stop)
-    emu = Emulator(link)
+    emu = Emulator(link, gravity=gravity)
     if object_ticks is not None:
         emu.place_object(object_ticks)
     say = (lambda msg: None) if quiet else (lambda msg: print(msg, flush=True))
