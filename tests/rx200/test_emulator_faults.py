@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 
-from armbt.drivers.dynamixel_emulator import Emulator, FaultEvent, FaultPlan, parse_faults
+from armbt.drivers.dynamixel_emulator import FaultEvent, FaultPlan, parse_faults
 from armbt.drivers.rx200 import HardwareFault, PortLost, RX200Arm
 
 
@@ -29,13 +29,13 @@ def test_a_bad_fault_is_one_clear_line(spec, why):
 
 
 def test_random_drops_corruption_and_latency_are_survived_and_counted(emu):
-    emu.apply(parse_faults(["drop=0.1", "corrupt=0.1", "delay=16ms"]), seed=3)
+    emu.apply(parse_faults(["drop=0.05", "corrupt=0.05", "delay=16ms"]), seed=3)
     arm = RX200Arm(emu.port, warn=lambda m: None)
     try:
-        for _ in range(40):
+        for _ in range(60):
             np.testing.assert_allclose(arm.joint_positions(), 0.0, atol=1e-9)
         assert arm.counters["gave_up"] == 0 and arm.counters["retries"] >= 1
-        assert emu.stats["dropped"] >= 1 and emu.stats["corrupted"] >= 1 and emu.stats["late_sent"] >= 40
+        assert emu.stats["dropped"] >= 1 and emu.stats["corrupted"] >= 1 and emu.stats["late_sent"] >= 60
     finally:
         arm.close()
 

@@ -6,24 +6,12 @@ import time
 import numpy as np
 import pytest
 
-from armbt.drivers.base import JointTrajectory
 from armbt.drivers.dynamixel_emulator import (DRIVE_MODE, GOAL_POSITION, MODEL_XL430_W250, MODEL_XM430_W350,
                                               RX200_SERVOS,
                                               SECONDARY_ID, TORQUE_ENABLE, Emulator)
 from armbt.drivers.rx200 import RX200Arm, UnsafeMotion, check_latency_timer
 from armbt.errors import ArmbtError
-
-
-def line(q0, q1, duration, n=51):
-    t = np.linspace(0.0, duration, n)
-    return JointTrajectory(t, q0 + (np.asarray(q1) - q0) * (t / duration)[:, None])
-
-
-def wait_still(arm, timeout=5.0):
-    end = time.monotonic() + timeout
-    while arm.is_moving():
-        assert time.monotonic() < end, "motion did not finish"
-        time.sleep(0.01)
+from rx200_helpers import line, wait_still
 
 
 def test_ping_and_models(arm, emu):

@@ -5,14 +5,9 @@ import time
 import numpy as np
 import pytest
 
-from armbt.drivers.base import JointTrajectory
 from armbt.drivers.rx200 import HardwareFault, PortLost, RX200Arm, bus_info, reboot_servos
 from armbt.errors import DriverFault
-
-
-def line(q0, q1, duration, n=51):
-    t = np.linspace(0.0, duration, n)
-    return JointTrajectory(t, q0 + (np.asarray(q1) - q0) * (t / duration)[:, None])
+from rx200_helpers import line
 
 
 def test_dropped_packet_is_retried_and_counted(arm, emu):

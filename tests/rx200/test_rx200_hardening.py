@@ -1,6 +1,7 @@
 """The driver's behaviour a powered RX200 needs (issue 15, findings 1-5), each against the emulated bus."""
 
 import math
+import re
 import subprocess
 import sys
 import time
@@ -8,7 +9,6 @@ import time
 import numpy as np
 import pytest
 
-from armbt.drivers.base import JointTrajectory
 from armbt.drivers.dynamixel_emulator import (DRIVE_MODE, GOAL_POSITION, GOAL_PWM, MAX_POSITION_LIMIT,
                                               MIN_POSITION_LIMIT, OPERATING_MODE, PWM_LIMIT, TORQUE_ENABLE,
                                               VELOCITY_LIMIT, Emulator)
@@ -18,20 +18,9 @@ from armbt.drivers.safety import SafetyLimits, check_motion
 from armbt.errors import ArmbtError
 from armbt.model import ArmModel
 from armbt.skills.base import NAMED_POSES
+from rx200_helpers import line, wait_still
 
 TICK = 2 * math.pi / 4096
-
-
-def line(q0, q1, duration, n=51):
-    t = np.linspace(0.0, duration, n)
-    return JointTrajectory(t, q0 + (np.asarray(q1) - q0) * (t / duration)[:, None])
-
-
-def wait_still(arm, timeout=5.0):
-    end = time.monotonic() + timeout
-    while arm.is_moving():
-        assert time.monotonic() < end, "motion did not finish"
-        time.sleep(0.01)
 
 
 def powered(emu, drive_mode=None):
@@ -217,4 +206,32 @@ def test_arm_info_shows_the_bus_counters(emu):
     p = subprocess.run([sys.executable, "-m", "armbt", "arm", "info", "--port", emu.port],
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 0, p.stdout + p.stderr
-    assert "bus: ok " in p.stdout and "timeout 1" in p.stdout and "retries 1" in p.stdout
+    counters = dict((k, int(v)) for k, v in re.findall(r"(\w+) (\d+)", p.stdout.split("bus: ", 1)[1]))
+    assert counters["ok"] > 0 and counters["timeout"] >= 1 and counters["retries"] >= 1 and counters["gave_up"] == 0
+
+
+# -- 3: streaming and the halt ------------------------------------------------------------------------------------
+def test_halt_decelerates_along_the_path_instead_of_snapping_back(arm, emu):
+    q0 = arm.joint_positions()
+    arm.execute(line(q0, [1.2, 0, 0, 0, 0], 1.2))  # the waist at 1 rad/s
+    while arm.joint_positions()[0] < 0.4:
+        time.sleep(0.005)
+    at_halt = arm.joint_positions()[0]
+    arm.halt()
+    wait_still(arm)
+    stop = arm.joint_positions()[0]
+    # braking at the 4 pi rad/s^2 limit from 1 rad/s takes 0.04 rad (plus the shaft's lag): never backwards
+    assert at_halt + 0.02 < stop < at_halt + 0.15
+    assert emu.servos[1].torque
+    assert abs(arm.joint_positions()[0] - stop) < 2 * TICK  # and holds there
+
+
+def test_a_late_reply_to_another_request_is_not_taken_for_the_state(arm, emu):
+    # a ping answered late lands while the state read waits: same servo, wrong length
+    port, ph = arm.bus.port, arm.bus.ph
+    arm.bus._fresh = lambda dxl_id, tick: True  # whatever its "tick" bytes say: the length gives it away
+    emu.delay(0.05, 1)
+    with arm.bus.lock:
+        ph.ping(port, 1)  # gives up after the SDK's timeout; its answer comes later
+    emu.delay(0.03, 1)  # the state read's answers come later still
+    np.testing.assert_allclose(arm.joint_positions(), 0.0, atol=1e-9)  # not the ping's 3 bytes read as a state

@@ -11,12 +11,7 @@ from armbt.drivers import open_backend  # noqa: E402
 from armbt.drivers.base import JointTrajectory  # noqa: E402
 from armbt.drivers.safety import UnsafeMotion  # noqa: E402
 from armbt.runs import run_trial  # noqa: E402
-
-
-def line(q0, q1, duration, n=51):
-    t = np.linspace(0.0, duration, n)
-    q0 = np.asarray(q0, dtype=float)
-    return JointTrajectory(t, q0 + (np.asarray(q1) - q0) * (t / duration)[:, None])
+from rx200_helpers import line  # noqa: E402
 
 
 ZERO = np.zeros(5)

@@ -372,8 +372,13 @@ class Bus:
         return model, error
 
     def read(self, dxl_id: int, addr: int, n: int) -> tuple[bytes, int]:
-        data, error = self.transact(f"read {n} bytes at {addr} from servo {dxl_id} ({self.names(dxl_id)})",
-                                    lambda: self.ph.readTxRx(self.port, dxl_id, addr, n))
+        def op():
+            data, result, error = self.ph.readTxRx(self.port, dxl_id, addr, n)
+            if result == self.sdk.COMM_SUCCESS and len(data) != n and not error & 0x7F:
+                self.counters["stale"] += 1  # a late answer to another request: ask again
+                return data, self.sdk.COMM_RX_CORRUPT, 0
+            return data, result, error
+        data, error = self.transact(f"read {n} bytes at {addr} from servo {dxl_id} ({self.names(dxl_id)})", op)
         self._check_status(dxl_id, error, f"read at {addr}")
         return bytes(data), error
 
@@ -414,7 +419,9 @@ class Bus:
         tick_at = REALTIME_TICK - addr if addr <= REALTIME_TICK and REALTIME_TICK + 2 <= addr + n else None
 
         def stale(dxl_id: int, payload: bytes) -> bool:
-            if tick_at is None or self._fresh(dxl_id, int.from_bytes(payload[tick_at:tick_at + 2], "little")):
+            """A reply of the wrong length answers another request; an older tick, an earlier one."""
+            if len(payload) == n and (tick_at is None or
+                                      self._fresh(dxl_id, int.from_bytes(payload[tick_at:tick_at + 2], "little"))):
                 return False
             self.counters["stale"] += 1
             return True
