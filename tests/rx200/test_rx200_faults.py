@@ -5,14 +5,9 @@ import time
 import numpy as np
 import pytest
 
-from armbt.drivers.base import JointTrajectory
 from armbt.drivers.rx200 import HardwareFault, PortLost, RX200Arm, bus_info, reboot_servos
 from armbt.errors import DriverFault
-
-
-def line(q0, q1, duration, n=51):
-    t = np.linspace(0.0, duration, n)
-    return JointTrajectory(t, q0 + (np.asarray(q1) - q0) * (t / duration)[:, None])
+from rx200_helpers import line
 
 
 def test_dropped_packet_is_retried_and_counted(arm, emu):
@@ -85,7 +80,7 @@ def test_startup_refuses_latched_error_and_reboot_command_clears(emu):
     emu.hardware_error(2, 1 << 4)
     with pytest.raises(HardwareFault, match=r"servo 2 \(shoulder\).*electrical shock"):
         RX200Arm(emu.port, warn=lambda m: None)
-    rows = {r["id"]: r for r in bus_info(emu.port)}
+    rows = {r["id"]: r for r in bus_info(emu.port)[0]}
     assert rows[2]["hardware_error"] == 16 and rows[4]["model_name"] == "XM430-W350"
     assert reboot_servos(emu.port) == [2]
     RX200Arm(emu.port, warn=lambda m: None).close()

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import sys
 
+from ..drivers.dynamixel_emulator import FAULT_HELP
 from ..errors import ArmbtError, UsageError
 
 
@@ -18,11 +19,18 @@ def register(sub) -> None:
     emulate = sub.add_parser(
         "emulate", help="run an emulated RX200 servo bus on a pseudo-terminal",
         description="Seven Dynamixel X-series servos (IDs 1-7, shadow shoulder, PWM gripper) answering Protocol 2.0 "
-                    "on a pty, for trying the rx200 backend without an arm. Prints the device path; Ctrl-C stops.")
+                    "on a pty, for trying the rx200 backend without an arm: the servos' control table (read-only "
+                    "and range errors, EEPROM locked while torqued, Status Return Level), sync/bulk read and "
+                    "write, reboot, and gravity (a limp shoulder, elbow and wrist fall to the sleep pose). "
+                    "Prints the device path; Ctrl-C or SIGTERM stops.")
     emulate.add_argument("--link", metavar="PATH", help="also make PATH a symlink to the pty (e.g. /tmp/ttyRX200)")
     emulate.add_argument("--object-width", metavar="MM", type=float,
                          help="pretend an object this wide is always between the fingers (rehearsals: grasp "
                               "checks pass although no block exists)")
+    emulate.add_argument("--fault", action="append", default=[], metavar="SPEC",
+                         help="inject a fault (repeatable): " + FAULT_HELP + "; e.g. --fault drop=0.01 "
+                              "--fault corrupt=0.005 --fault delay=16ms --fault overload=4@10s --fault disconnect@30s")
+    emulate.add_argument("--seed", type=int, default=0, help="seed of the random faults (default 0)")
     emulate.set_defaults(func=_emulate)
 
     arm = sub.add_parser("arm", help="inspect or reset the real arm's servos",
@@ -37,6 +45,16 @@ def register(sub) -> None:
     reboot.add_argument("id", nargs="?", type=int, help="servo ID (1-7)")
     _add_port(reboot)
     reboot.set_defaults(func=_reboot)
+    configure = arm_sub.add_parser(
+        "configure", help="write the EEPROM armbt needs (modes, shadow, limits); torque goes off after asking",
+        description="Set every servo's operating and drive mode, the shadow shoulder's reverse mode and secondary "
+                    "ID, the gripper's PWM Limit and the joints' Min/Max Position and Velocity Limits (the "
+                    "servos' own backstop). The driver itself writes these only on servos whose torque is off; "
+                    "on a powered arm this command does it: the arm must rest at its sleep pose, you confirm, "
+                    "torque goes off on every servo and stays off.")
+    _add_port(configure)
+    configure.add_argument("--yes", action="store_true", help="do not ask for confirmation")
+    configure.set_defaults(func=_configure)
     arm.set_defaults(func=lambda args: (arm.print_help(), 2)[1])
 
     teach = sub.add_parser(
@@ -68,20 +86,27 @@ def register(sub) -> None:
 
 
 def _emulate(args) -> int:
-    from ..drivers.dynamixel_emulator import main_loop
+    from ..drivers.dynamixel_emulator import main_loop, parse_faults
 
-    ticks = None
-    if args.object_width is not None:
-        from ..drivers.rx200 import Calibration
+    try:
+        faults = parse_faults(args.fault) if args.fault else None
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    from ..drivers.rx200 import Calibration
+    from ..skills.base import NAMED_POSES
 
-        ticks = Calibration.load(None).gripper_ticks_for(args.object_width / 1000.0)
-    return main_loop(args.link, object_ticks=ticks)
+    cal = Calibration.load(None)
+    ticks = None if args.object_width is None else cal.gripper_ticks_for(args.object_width / 1000.0)
+    # limp, the arm falls onto its cradle: shoulder, elbow and wrist go to the sleep pose
+    rest = dict(zip(cal.joint_ids, cal.to_ticks(NAMED_POSES["sleep"])))
+    gravity = {i: float(rest[i]) for i in cal.joint_ids[1:4]}
+    return main_loop(args.link, object_ticks=ticks, faults=faults, seed=args.seed, gravity=gravity)
 
 
 def _info(args) -> int:
     from ..drivers.rx200 import bus_info, check_latency_timer
 
-    rows = bus_info(args.port, args.calibration)
+    rows, counters = bus_info(args.port, args.calibration)
     print(f"{'id':>2} {'name':<16} {'model':<11} {'fw':>3} {'mode':>4} {'drive':>5} {'torque':>6} "
           f"{'hw error':<20} {'ticks':>6} {'V':>5} {'C':>3}")
     from ..drivers.rx200 import describe_hardware_error
@@ -92,16 +117,32 @@ def _info(args) -> int:
             print(f"{r['id']:>2} {r['name']:<16} NO ANSWER (expected {r['expected']})")
             bad += 1
             continue
-        flag = "" if r["model_name"] == r["expected"] else f" (expected {r['expected']})"
+        flag = "" if r["model_name"] == r["expected"] else f" (calibration says {r['expected']})"
         err = describe_hardware_error(r["hardware_error"]) if r["hardware_error"] else "-"
-        bad += bool(flag) or bool(r["hardware_error"])
+        bad += not r["accepted"] or bool(r["hardware_error"])
         print(f"{r['id']:>2} {r['name']:<16} {r['model_name']:<11} {r['firmware']:>3} {r['operating_mode']:>4} "
               f"{r['drive_mode']:>5} {'on' if r['torque'] else 'off':>6} {err:<20} {r['position']:>6} "
               f"{r['voltage']:>5.1f} {r['temperature']:>3}{flag}")
+    print(f"bus: {counters}")
     warning = check_latency_timer(args.port)
     if warning:
         print(f"warning: {warning}")
     return 1 if bad else 0
+
+
+def _configure(args) -> int:
+    from ..drivers.rx200 import configure_servos
+    from ..skills.base import NAMED_POSES
+
+    def confirm(question: str) -> bool:
+        if args.yes:
+            return True
+        print(f"{question} [y/N] ", end="", flush=True)
+        return sys.stdin.readline().strip().lower() in ("y", "yes")
+
+    changed = configure_servos(args.port, args.calibration, sleep_pose=NAMED_POSES["sleep"], confirm=confirm)
+    print(f"configured {changed} servo(s)" if changed else "every servo is already configured")
+    return 0
 
 
 def _reboot(args) -> int:

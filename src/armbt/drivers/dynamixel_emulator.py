@@ -6,17 +6,18 @@ Protocol 2.0 byte for byte: header ``FF FF FD 00``, CRC-16 (poly 0x8005), byte s
 packets with the alert bit (0x80) while a hardware error is latched.
 
 What is emulated
-    * Instructions PING, READ, WRITE, SYNC_READ, SYNC_WRITE, FAST_SYNC_READ, REBOOT (others get an
-      instruction error).
-    * The X-series control table (XL430-W250 = model 1060, XM430-W350 = 1020): EEPROM below address 64
-      is writable only with torque off (else access error), the RAM fields the driver uses: torque
-      enable 64, hardware error status 70, goal PWM 100, profile acceleration 108 / velocity 112 (drive
-      mode 10 bit 2 selects the time-based profile: the two are then milliseconds), goal position 116,
-      moving 122, moving status 123, present PWM 124, current 126, velocity 128, position 132.
+    * Instructions PING, READ, WRITE, SYNC_READ, SYNC_WRITE, FAST_SYNC_READ, BULK_READ, BULK_WRITE,
+      REBOOT (others get an instruction error); Status Return Level (0: pings only, 1: and reads).
+    * Framing as a servo: a length field below 3 or above 1024 is no packet; a packet still incomplete
+      20 ms after its header is abandoned; either way the next header is found again (resync).
+    * The X-series control table of :mod:`armbt.drivers.control_table` (XL430-W250 = model 1060,
+      XM430-W350 = 1020): a read-only register answers an access error, a value out of its range a data
+      range error, EEPROM (below 64) is writable only with torque off, a goal outside Min/Max Position
+      Limit a data limit error; drive mode bit 2 makes profile acceleration / velocity milliseconds.
     * Motion: a goal write starts a trapezoidal profile from the present profile point (time-based or
       velocity-based as the servo's drive mode says); the shaft follows the profile through a
       first-order lag (``tau`` = 15 ms). Torque off: the shaft stays where it is (or where a test
-      moves it "by hand" with :meth:`Emulator.move_by_hand`).
+      moves it "by hand" with :meth:`Emulator.move_by_hand`), or with ``gravity`` falls to its rest.
     * The gripper servo in PWM mode (operating mode 16): speed proportional to goal PWM, stopped by the
       finger end stops or by an object (:meth:`Emulator.place_object`).
     * The shadow servo: ID 3 sits on the shoulder shaft mirrored. It tracks ID 2 when set up as the
@@ -24,9 +25,13 @@ What is emulated
       silently); a torqued shadow whose goal disagrees with ID 2's for 0.3 s latches an overload.
     * Secondary IDs in general (a servo obeys writes addressed to its secondary ID but never replies).
 
-Fault injection (thread-safe; call from a test while the driver runs)
+Fault injection (thread-safe; call from a test while the driver runs, or :meth:`Emulator.apply` a
+:class:`FaultPlan` -- ``armbt emulate --fault``: random drops and corrupt replies, a reply latency,
+timed overloads, silent servos and a disconnect)
     :meth:`drop` (the next n instruction packets never arrive), :meth:`corrupt` (the next n replies
-    carry a bad CRC), :meth:`delay` (the next n replies are late), :meth:`hardware_error` (latch
+    carry a bad CRC), :meth:`garble` (the next n instruction packets arrive with a bad CRC: the servo
+    answers with a CRC error), :meth:`delay` (the next n replies are late), :meth:`silence` (a servo
+    stops answering, as with a broken daisy-chain cable), :meth:`hardware_error` (latch
     Hardware Error Status bits on a servo: torque drops, replies carry the alert bit until a REBOOT),
     :meth:`disconnect` (the port vanishes: both pty ends close, the link is removed).
 
@@ -35,8 +40,12 @@ Use it in a thread (``with Emulator() as emu: ... emu.port``) or as a process (`
 
 from __future__ import annotations
 
+import heapq
+import itertools
 import math
 import os
+import random
+import re
 import select
 import threading
 import time
@@ -44,40 +53,33 @@ import tty
 from collections import Counter
 from dataclasses import dataclass, field
 
+from .control_table import (ALERT, BAUD_RATE, DRIVE_MODE, DRIVE_REVERSE, DRIVE_TIME_BASED, EEPROM_END,  # noqa: F401
+                            ERR_ACCESS, ERR_CRC, ERR_DATA_LENGTH, ERR_DATA_LIMIT, ERR_DATA_RANGE, ERR_INSTRUCTION,
+                            FIRMWARE_VERSION, GOAL_POSITION, GOAL_PWM, HARDWARE_ERROR_STATUS, ID,
+                            MAX_POSITION_LIMIT, MIN_POSITION_LIMIT, MODE_POSITION, MODE_PWM, MODEL_NUMBER,
+                            MODELS, MOVING, MOVING_STATUS, MOVING_THRESHOLD, OPERATING_MODE, PRESENT_CURRENT,
+                            PRESENT_INPUT_VOLTAGE, PRESENT_POSITION, PRESENT_PWM, PRESENT_TEMPERATURE,
+                            PRESENT_VELOCITY, PROFILE_ACCELERATION, PROFILE_VELOCITY, PROTOCOL_TYPE, PWM_LIMIT,
+                            REALTIME_TICK, REGISTERS, RETURN_DELAY_TIME, SECONDARY_ID, SHUTDOWN, STATUS_RETURN_LEVEL,
+                            TABLE_SIZE, TEMPERATURE_LIMIT, TORQUE_ENABLE, VELOCITY_LIMIT)
+
 # -- protocol constants ----------------------------------------------------------------------------
 HEADER = b"\xff\xff\xfd\x00"
 BROADCAST = 0xFE
 INST_PING, INST_READ, INST_WRITE, INST_REBOOT = 0x01, 0x02, 0x03, 0x08
 INST_STATUS, INST_SYNC_READ, INST_SYNC_WRITE, INST_FAST_SYNC_READ = 0x55, 0x82, 0x83, 0x8A
+INST_BULK_READ, INST_BULK_WRITE = 0x92, 0x93
 INSTRUCTION_NAMES = {INST_PING: "ping", INST_READ: "read", INST_WRITE: "write", INST_REBOOT: "reboot",
                      INST_SYNC_READ: "sync_read", INST_SYNC_WRITE: "sync_write",
-                     INST_FAST_SYNC_READ: "fast_sync_read"}
-ERR_RESULT_FAIL, ERR_INSTRUCTION, ERR_CRC, ERR_DATA_RANGE, ERR_DATA_LENGTH, ERR_ACCESS = 1, 2, 3, 4, 5, 7
-ALERT = 0x80
+                     INST_FAST_SYNC_READ: "fast_sync_read", INST_BULK_READ: "bulk_read",
+                     INST_BULK_WRITE: "bulk_write"}
+READS = {INST_READ, INST_SYNC_READ, INST_FAST_SYNC_READ, INST_BULK_READ}  # answered at Status Return Level 1
 
-# -- X-series control table (addresses shared by XL430-W250 and XM430-W350) -------------------------
-MODEL_NUMBER, FIRMWARE, ID_ADDR, BAUD, RETURN_DELAY = 0, 6, 7, 8, 9
-DRIVE_MODE, OPERATING_MODE, SECONDARY_ID, PROTOCOL = 10, 11, 12, 13
-MOVING_THRESHOLD, TEMPERATURE_LIMIT, PWM_LIMIT, VELOCITY_LIMIT = 24, 31, 36, 44
-MAX_POSITION_LIMIT, MIN_POSITION_LIMIT, SHUTDOWN = 48, 52, 63
-EEPROM_END = 64
-TORQUE_ENABLE, LED, STATUS_RETURN_LEVEL, HARDWARE_ERROR = 64, 65, 68, 70
-GOAL_PWM, GOAL_CURRENT, GOAL_VELOCITY = 100, 102, 104
-PROFILE_ACCEL, PROFILE_VELOCITY, GOAL_POSITION = 108, 112, 116
-REALTIME_TICK, MOVING, MOVING_STATUS = 120, 122, 123
-PRESENT_PWM, PRESENT_CURRENT, PRESENT_VELOCITY, PRESENT_POSITION = 124, 126, 128, 132
-PRESENT_VOLTAGE, PRESENT_TEMPERATURE = 144, 146
-TABLE_SIZE = 256
+# -- the X-series control table: armbt.drivers.control_table, shared with the driver ----------------
+MODEL_XL430_W250, MODEL_XM430_W350 = MODELS["XL430-W250"], MODELS["XM430-W350"]
 
-MODEL_XL430_W250, MODEL_XM430_W350 = 1060, 1020
-MODEL_NAMES = {MODEL_XL430_W250: "XL430-W250", MODEL_XM430_W350: "XM430-W350"}
-MODE_POSITION, MODE_PWM = 3, 16
-DRIVE_REVERSE, DRIVE_TIME_BASED = 0x01, 0x04
-
-#: Hardware Error Status bits -> name (X-series e-manual)
-HARDWARE_ERROR_BITS = {0: "input voltage error", 2: "overheating", 3: "motor encoder error",
-                       4: "electrical shock", 5: "overload"}
-
+MAX_PACKET_LENGTH = 1024  # longer length fields are no packet (beyond an X-series receive buffer)
+PARTIAL_TIMEOUT = 0.02  # s an incomplete packet waits for its remaining bytes
 TICKS_PER_REV = 4096
 RPM_PER_VELOCITY_UNIT = 0.229
 REV_PER_MIN2_PER_ACCEL_UNIT = 214.577
@@ -136,10 +138,93 @@ def build_packet(dxl_id: int, body: bytes, *, stuffing: bool = True) -> bytes:
     return packet + bytes([crc & 0xFF, crc >> 8])
 
 
+def _check_write(addr: int, data: bytes) -> int:
+    """The error a servo answers to writing ``data`` at ``addr``: access error for a read-only register,
+    data range error for a value outside a register's range (0: fine)."""
+    for reg in REGISTERS.values():
+        end = reg.addr + reg.size
+        if reg.addr >= addr + len(data) or end <= addr:
+            continue
+        if not reg.writable:
+            return ERR_ACCESS
+        if reg.addr < addr or end > addr + len(data):
+            return ERR_DATA_LENGTH  # a write that cuts a register in two
+        raw = int.from_bytes(data[reg.addr - addr:end - addr], "little")
+        value = _signed(raw, reg.size) if reg.lo is not None and reg.lo < 0 else raw
+        if reg.lo is not None and not reg.lo <= value <= reg.hi:
+            return ERR_DATA_RANGE
+    return 0
+
+
 def _signed(value: int, nbytes: int) -> int:
     bits = 8 * nbytes
     value &= (1 << bits) - 1
     return value - (1 << bits) if value >= 1 << (bits - 1) else value
+
+
+# -- faults from the command line ---------------------------------------------------------------------
+@dataclass(frozen=True)
+class FaultEvent:
+    """A fault at ``at`` seconds after the emulator started: overload/silence a servo, or disconnect."""
+
+    kind: str
+    at: float
+    dxl_id: int | None = None
+
+
+@dataclass(frozen=True)
+class FaultPlan:
+    """What ``armbt emulate --fault`` asks for: rates, a reply latency and timed events."""
+
+    drop: float = 0.0  # probability an instruction packet is lost
+    corrupt: float = 0.0  # probability a reply arrives with a bad CRC
+    latency: float = 0.0  # s every reply is late (an FTDI latency timer is 16 ms by default)
+    events: tuple[FaultEvent, ...] = ()
+
+
+FAULT_HELP = ("drop=P (each instruction packet lost with probability P), corrupt=P (each reply with a bad CRC), "
+              "delay=16ms (every reply late; s or ms), overload=ID@T (servo ID latches an overload T s after "
+              "start), silence=ID@T (servo ID stops answering), disconnect@T (the port vanishes)")
+
+
+def _seconds(text: str, what: str) -> float:
+    m = re.fullmatch(r"\s*([0-9]*\.?[0-9]+)\s*(ms|s)?\s*", text)
+    if not m:
+        raise ValueError(f"--fault {what!r}: {text!r} is not a time (e.g. 16ms, 0.5s, 10)")
+    return float(m.group(1)) / (1000.0 if m.group(2) == "ms" else 1.0)
+
+
+def parse_faults(specs) -> FaultPlan:
+    """``["drop=0.01", "delay=16ms", "overload=4@10s", "disconnect@30s"]`` -> :class:`FaultPlan`.
+
+    Raises ValueError with one line naming the bad spec."""
+    rates, latency, events = {"drop": 0.0, "corrupt": 0.0}, 0.0, []
+    for spec in specs:
+        key, _, value = spec.partition("=")
+        key = key.strip()
+        try:
+            if key.startswith("disconnect@") and not value:
+                events.append(FaultEvent("disconnect", _seconds(key.split("@", 1)[1], spec)))
+            elif key in rates:
+                p = float(value)
+                if not 0.0 <= p <= 1.0:
+                    raise ValueError
+                rates[key] = p
+            elif key == "delay":
+                latency = _seconds(value, spec)
+            elif key in ("overload", "silence"):
+                sid, _, at = value.partition("@")
+                if not sid.strip().isdigit():
+                    raise ValueError(f"--fault {spec!r}: {key} wants a servo ID, e.g. {key}=4@10s")
+                events.append(FaultEvent(key, _seconds(at or "0", spec), int(sid)))
+            else:
+                raise KeyError(key)
+        except KeyError:
+            raise ValueError(f"--fault {spec!r}: unknown fault (one of: {FAULT_HELP})") from None
+        except ValueError as error:
+            raise ValueError(str(error) if str(error) else f"--fault {spec!r}: {key} wants a probability in [0, 1]") \
+                from None
+    return FaultPlan(rates["drop"], rates["corrupt"], latency, tuple(events))
 
 
 # -- the motion model ---------------------------------------------------------------------------------
@@ -204,14 +289,14 @@ class Servo:
         """Power-on state: EEPROM defaults on first start, RAM defaults always (what REBOOT does)."""
         if first:
             self.put(MODEL_NUMBER, 2, self.model)
-            self.put(FIRMWARE, 1, 46)
-            self.put(ID_ADDR, 1, self.dxl_id)
-            self.put(BAUD, 1, 3)  # 1 Mbps
-            self.put(RETURN_DELAY, 1, 0)
+            self.put(FIRMWARE_VERSION, 1, 46)
+            self.put(ID, 1, self.dxl_id)
+            self.put(BAUD_RATE, 1, 3)  # 1 Mbps
+            self.put(RETURN_DELAY_TIME, 1, 0)
             self.put(DRIVE_MODE, 1, 0)
             self.put(OPERATING_MODE, 1, MODE_POSITION)
             self.put(SECONDARY_ID, 1, 255)
-            self.put(PROTOCOL, 1, 2)
+            self.put(PROTOCOL_TYPE, 1, 2)
             self.put(MOVING_THRESHOLD, 4, 10)
             self.put(TEMPERATURE_LIMIT, 1, 72 if self.model == MODEL_XL430_W250 else 80)
             self.put(PWM_LIMIT, 2, 885)
@@ -222,7 +307,7 @@ class Servo:
         self.table[EEPROM_END:] = bytes(TABLE_SIZE - EEPROM_END)
         self.put(STATUS_RETURN_LEVEL, 1, 2)
         self.put(GOAL_POSITION, 4, int(round(self.position)))
-        self.put(PRESENT_VOLTAGE, 2, 120)
+        self.put(PRESENT_INPUT_VOLTAGE, 2, 120)
         self.put(PRESENT_TEMPERATURE, 1, 31)
         self.profile = None
         self.velocity = 0.0
@@ -244,7 +329,7 @@ class Servo:
         """A new goal position: plan the move from the present profile point."""
         start = self.profile.at(now) if self.profile else self.position
         drive = self.table[DRIVE_MODE]
-        acc, vel = self.get(PROFILE_ACCEL, 4), self.get(PROFILE_VELOCITY, 4)
+        acc, vel = self.get(PROFILE_ACCELERATION, 4), self.get(PROFILE_VELOCITY, 4)
         distance = abs(goal - start)
         vlimit = max(1, self.get(VELOCITY_LIMIT, 4)) * RPM_PER_VELOCITY_UNIT / 60.0 * TICKS_PER_REV
         if drive & DRIVE_TIME_BASED:
@@ -275,13 +360,19 @@ class Emulator:
         gripper_stops: (closed, open) end stops of the gripper servo, ticks.
         gripper_speed: gripper no-load speed at full PWM (885), ticks/s.
         servos: {id: (name, model)} (default: the RX200 of DOMAIN.md).
+        gravity: {id: rest ticks}: a limp servo of these falls toward its rest position at up to
+            ``fall_speed`` ticks/s, as an unpowered arm collapses onto its cradle (``armbt emulate``: the
+            shoulder, elbow and wrist fall to the sleep pose). None: limp servos stay where they are.
     """
 
     def __init__(self, link: str | None = None, *, initial_ticks: dict[int, float] | None = None,
                  tau: float = 0.015, gripper_id: int = 7, gripper_stops: tuple[int, int] = (1536, 2560),
                  gripper_speed: float = 2000.0, shadow: tuple[int, int] | None = (3, 2),
-                 servos: dict[int, tuple[str, int]] | None = None):
+                 servos: dict[int, tuple[str, int]] | None = None, gravity: dict[int, float] | None = None,
+                 fall_speed: float = 1500.0):
         self.tau = tau
+        self.gravity = dict(gravity or {})
+        self.fall_speed = fall_speed
         self.gripper_id = gripper_id
         self.gripper_stops = gripper_stops
         self.gripper_speed = gripper_speed
@@ -297,9 +388,19 @@ class Emulator:
             self.servos[shadow[0]].position = TICKS_PER_REV - self.servos[shadow[1]].position
         self.lock = threading.RLock()
         self.stats: Counter = Counter()  # instruction name -> packets received (and 'crc_error', ...)
-        self.log: list[tuple[str, int]] = []  # (instruction, id) of every packet that arrived
+        self.log: list[tuple[str, int, float]] = []  # (instruction, id, monotonic time) of every packet
         self._drop = 0
         self._corrupt = 0
+        self._garble = 0
+        self.silent: set[int] = set()
+        self.plan = FaultPlan()
+        self._rng = random.Random(0)
+        self._schedule: list = []
+        self.on_event = None  # called with each timed fault as it fires (the CLI prints it)
+        self._late: list = []  # heap of (due, seq, bytes): replies sent late, in order
+        self._partial_since: float | None = None  # when the incomplete packet at the buffer's head began
+        self._inst = 0  # the instruction being handled (Status Return Level decides whether it is answered)
+        self._seq = itertools.count()
         self._delay: tuple[float, int] = (0.0, 0)
         self._last = time.monotonic()
         self.master, self.slave = os.openpty()
@@ -354,23 +455,49 @@ class Emulator:
 
     def serve_forever(self) -> None:
         while not self._stop.is_set() and self.connected:
+            self._send_due()
+            self._run_schedule()
+            wait = 0.005 if not self._late else min(0.005, max(0.0, self._late[0][0] - time.monotonic()))
             try:
-                ready, _, _ = select.select([self.master], [], [], 0.005)
+                ready, _, _ = select.select([self.master], [], [], wait)
             except (OSError, ValueError):
                 break
+            chunk = b""
             if ready:
                 try:
                     chunk = os.read(self.master, 4096)
                 except OSError:  # no client has the slave open: nothing to read
                     time.sleep(0.001)
-                    chunk = b""
-                if chunk:
-                    self._rx.extend(chunk)
-                    self._process()
+                self._rx.extend(chunk)
+            if chunk or self._partial_since is not None:  # an incomplete packet times out without new bytes
+                self._process()
             with self.lock:
                 self.step(time.monotonic())
 
     # -- fault injection (thread-safe) ----------------------------------------------------------
+    def apply(self, plan: "FaultPlan", seed: int = 0) -> None:
+        """Run a :class:`FaultPlan` from now on (what ``armbt emulate --fault`` does): random drops and
+        corrupt replies at its rates (seeded), every reply late by its latency, its timed events."""
+        with self.lock:
+            self.plan = plan
+            self._rng = random.Random(seed)
+            t0 = time.monotonic()
+            self._schedule = sorted((t0 + e.at, k, e) for k, e in enumerate(plan.events))
+
+    def _run_schedule(self) -> None:
+        now = time.monotonic()
+        while self._schedule and self._schedule[0][0] <= now:
+            _, _, event = self._schedule.pop(0)
+            self.stats[f"fault_{event.kind}"] += 1
+            if self.on_event:
+                self.on_event(event)
+            if event.kind == "overload":
+                self.hardware_error(event.dxl_id, 1 << 5)
+            elif event.kind == "silence":
+                self.silence(event.dxl_id)
+            elif event.kind == "disconnect":
+                self.disconnect()
+
     def drop(self, n: int = 1) -> None:
         """The next ``n`` instruction packets are lost on the wire (not executed, no reply)."""
         with self.lock:
@@ -381,6 +508,17 @@ class Emulator:
         with self.lock:
             self._corrupt += n
 
+    def garble(self, n: int = 1) -> None:
+        """The next ``n`` instruction packets arrive with a broken CRC: not executed; the addressed servo
+        answers with a CRC error status (what a servo does with a packet hit by noise)."""
+        with self.lock:
+            self._garble += n
+
+    def silence(self, dxl_id: int, silent: bool = True) -> None:
+        """Servo ``dxl_id`` stops answering (and obeying) anything, or comes back (``silent=False``)."""
+        with self.lock:
+            (self.silent.add if silent else self.silent.discard)(dxl_id)
+
     def delay(self, seconds: float, n: int = 1) -> None:
         """The next ``n`` replies are sent ``seconds`` late."""
         with self.lock:
@@ -390,7 +528,7 @@ class Emulator:
         """Latch Hardware Error Status ``bits`` (default overload) on a servo: torque drops, alert set."""
         with self.lock:
             s = self.servos[dxl_id]
-            s.put(HARDWARE_ERROR, 1, s.table[HARDWARE_ERROR] | bits)
+            s.put(HARDWARE_ERROR_STATUS, 1, s.table[HARDWARE_ERROR_STATUS] | bits)
             if bits & s.table[SHUTDOWN]:
                 s.put(TORQUE_ENABLE, 1, 0)
                 s.profile = None
@@ -445,6 +583,9 @@ class Emulator:
             before = s.position
             if s.torque and s.mode == MODE_PWM:
                 self._step_pwm(s, dt)
+            elif not s.torque and s.dxl_id in self.gravity:
+                d = self.gravity[s.dxl_id] - s.position
+                s.position += math.copysign(min(abs(d), self.fall_speed * dt), d)
             elif s.torque and s.profile is not None:
                 # first-order lag toward the profile, sub-stepped so the lag is exact enough
                 n = max(1, int(math.ceil(dt / 0.002)))
@@ -500,6 +641,11 @@ class Emulator:
 
     # -- packets --------------------------------------------------------------------------------
     def _process(self) -> None:
+        """Cut complete packets out of the received bytes and handle them.
+
+        Like a servo: a length below 3 (instruction + CRC) or above its receive buffer is no packet (skip
+        the header, look for the next); a packet still incomplete ``PARTIAL_TIMEOUT`` after its header
+        arrived (plus its wire time) is abandoned, so a lost byte or a bogus length costs one packet."""
         buf = self._rx
         while True:
             start = buf.find(HEADER)
@@ -508,11 +654,25 @@ class Emulator:
                 return
             if start:
                 del buf[:start]
+                self._partial_since = None
             if len(buf) < 7:
                 return
             length = buf[5] | (buf[6] << 8)
+            if not 3 <= length <= MAX_PACKET_LENGTH:
+                self.stats["bad_length"] += 1
+                del buf[:1]
+                continue
             if len(buf) < 7 + length:
+                now = time.monotonic()
+                if self._partial_since is None:
+                    self._partial_since = now
+                elif now - self._partial_since > PARTIAL_TIMEOUT + length * 10e-6:
+                    self.stats["partial_timeout"] += 1
+                    del buf[:1]
+                    self._partial_since = None
+                    continue
                 return
+            self._partial_since = None
             packet = bytes(buf[:7 + length])
             del buf[:7 + length]
             with self.lock:
@@ -526,13 +686,18 @@ class Emulator:
         crc_ok = crc16(packet[:-2]) == (packet[-2] | (packet[-1] << 8))
         body = unstuff(packet[7:-2])
         inst, params = body[0], body[1:]
+        self._inst = inst
         name = INSTRUCTION_NAMES.get(inst, f"0x{inst:02x}")
-        if self._drop > 0:
-            self._drop -= 1
+        if self._drop > 0 or (self.plan.drop and self._rng.random() < self.plan.drop):
+            self._drop = max(0, self._drop - 1)
             self.stats["dropped"] += 1
             return
         self.stats[name] += 1
-        self.log.append((name, dxl_id))
+        self.log.append((name, dxl_id, time.monotonic()))
+        if self._garble > 0:
+            self._garble -= 1
+            self.stats["garbled"] += 1
+            crc_ok = False
         if not crc_ok:
             self.stats["crc_error"] += 1
             if dxl_id in self.servos:
@@ -543,7 +708,7 @@ class Emulator:
             targets = self.servos.values() if dxl_id == BROADCAST else [self.servos.get(dxl_id)]
             for s in targets:
                 if s is not None:
-                    self._reply(s, 0, s.get(MODEL_NUMBER, 2).to_bytes(2, "little") + bytes([s.table[FIRMWARE]]))
+                    self._reply(s, 0, s.get(MODEL_NUMBER, 2).to_bytes(2, "little") + bytes([s.table[FIRMWARE_VERSION]]))
         elif inst == INST_READ:
             s = self.servos.get(dxl_id)
             if s is not None and len(params) == 4:
@@ -566,16 +731,29 @@ class Emulator:
                     self._write(s, addr, rest[k + 1:k + 1 + n], now)
         elif inst in (INST_SYNC_READ, INST_FAST_SYNC_READ):
             addr, n = params[0] | params[1] << 8, params[2] | params[3] << 8
-            ids = [i for i in params[4:] if i in self.servos]
+            ids = [i for i in params[4:] if i in self.servos and i not in self.silent]
             if inst == INST_SYNC_READ:
                 for i in ids:
                     s = self.servos[i]
                     self._reply(s, 0, bytes(s.table[addr:addr + n]))
             else:
                 self._fast_reply(ids, addr, n)
+        elif inst == INST_BULK_READ:  # [id, addr, len] per servo, each its own block
+            for k in range(0, len(params) - 4, 5):
+                s = self.servos.get(params[k])
+                addr, n = params[k + 1] | params[k + 2] << 8, params[k + 3] | params[k + 4] << 8
+                if s is not None and s.dxl_id not in self.silent and addr + n <= TABLE_SIZE:
+                    self._reply(s, 0, bytes(s.table[addr:addr + n]))
+        elif inst == INST_BULK_WRITE:  # [id, addr, len, data] per servo
+            k = 0
+            while k + 5 <= len(params):
+                addr, n = params[k + 1] | params[k + 2] << 8, params[k + 3] | params[k + 4] << 8
+                for s in self._addressed(params[k]):
+                    self._write(s, addr, params[k + 5:k + 5 + n], now)
+                k += 5 + n
         elif inst == INST_REBOOT:
             s = self.servos.get(dxl_id)
-            if s is not None:
+            if s is not None and dxl_id not in self.silent:
                 self._reply(s, 0)
                 s.factory_reset_ram()
                 self._refresh(s, now)
@@ -586,16 +764,23 @@ class Emulator:
 
     def _addressed(self, dxl_id: int) -> list[Servo]:
         """Servos that act on a write to ``dxl_id``: the one with that ID and any with it as secondary."""
-        return [s for s in self.servos.values()
-                if dxl_id == BROADCAST or s.dxl_id == dxl_id or s.secondary_id == dxl_id]
+        return [s for s in self.servos.values() if s.dxl_id not in self.silent
+                and (dxl_id == BROADCAST or s.dxl_id == dxl_id or s.secondary_id == dxl_id)]
 
     def _write(self, s: Servo, addr: int, data: bytes, now: float) -> int:
         if addr + len(data) > TABLE_SIZE:
             return ERR_ACCESS
         if addr < EEPROM_END and s.torque:
             return ERR_ACCESS
-        if addr <= TORQUE_ENABLE < addr + len(data) and data[TORQUE_ENABLE - addr] and s.table[HARDWARE_ERROR]:
+        err = _check_write(addr, data)
+        if err:
+            return err
+        if addr <= TORQUE_ENABLE < addr + len(data) and data[TORQUE_ENABLE - addr] and s.table[HARDWARE_ERROR_STATUS]:
             return ERR_ACCESS  # a latched hardware error keeps torque off until a reboot
+        if addr <= GOAL_POSITION and GOAL_POSITION + 4 <= addr + len(data) and s.mode == MODE_POSITION:
+            goal = _signed(int.from_bytes(data[GOAL_POSITION - addr:GOAL_POSITION - addr + 4], "little"), 4)
+            if not s.get(MIN_POSITION_LIMIT, 4) <= goal <= s.get(MAX_POSITION_LIMIT, 4):
+                return ERR_DATA_LIMIT  # the EEPROM position limits bound every goal: not executed
         was_torqued = s.torque
         s.table[addr:addr + len(data)] = data
         if not was_torqued and s.torque and s.mode != MODE_PWM:
@@ -613,10 +798,13 @@ class Emulator:
         return bool(self.shadow and s.dxl_id == self.shadow[0] and s.table[DRIVE_MODE] & DRIVE_REVERSE)
 
     def _error_byte(self, s: Servo, err: int) -> int:
-        return err | (ALERT if s.table[HARDWARE_ERROR] else 0)
+        return err | (ALERT if s.table[HARDWARE_ERROR_STATUS] else 0)
 
     def _reply(self, s: Servo, err: int, params: bytes = b"") -> None:
-        if s.dxl_id not in self.servos or self.servos[s.dxl_id] is not s:
+        if s.dxl_id not in self.servos or self.servos[s.dxl_id] is not s or s.dxl_id in self.silent:
+            return
+        level = s.table[STATUS_RETURN_LEVEL]  # 0: answer pings only, 1: pings and reads, 2: everything
+        if self._inst != INST_PING and (level == 0 or (level == 1 and self._inst not in READS)):
             return
         self._send(build_packet(s.dxl_id, bytes([INST_STATUS, self._error_byte(s, err)]) + params))
 
@@ -649,8 +837,8 @@ class Emulator:
         out, self._out = self._out, []
         if not out:
             return
-        if self._corrupt > 0:
-            self._corrupt -= 1
+        if self._corrupt > 0 or (self.plan.corrupt and self._rng.random() < self.plan.corrupt):
+            self._corrupt = max(0, self._corrupt - 1)
             self.stats["corrupted"] += 1
             out[0] = out[0][:-1] + bytes([out[0][-1] ^ 0x5A])
         data = b"".join(out)
@@ -658,9 +846,21 @@ class Emulator:
         if n > 0:
             self._delay = (delay, n - 1)
             self.stats["delayed"] += 1
-            threading.Timer(delay, self._write_fd, args=(data,)).start()
+        else:
+            delay = 0.0
+        delay += self.plan.latency
+        if delay > 0.0:  # sent by the serve loop, in order
+            heapq.heappush(self._late, (time.monotonic() + delay, next(self._seq), data))
             return
         self._write_fd(data)
+
+    def _send_due(self) -> None:
+        now = time.monotonic()
+        while self._late and self._late[0][0] <= now:
+            _, _, data = heapq.heappop(self._late)
+            self._write_fd(data)
+            with self.lock:
+                self.stats["late_sent"] += 1  # tests wait on this, not on wall time
 
     def _write_fd(self, packet: bytes) -> None:
         if self.master < 0:
@@ -671,22 +871,37 @@ class Emulator:
             pass
 
 
-def main_loop(link: str | None = None, quiet: bool = False, object_ticks: float | None = None) -> int:
-    """Run an emulator in the foreground until Ctrl-C (what ``armbt emulate`` does).
+def main_loop(link: str | None = None, quiet: bool = False, object_ticks: float | None = None,
+              faults: FaultPlan | None = None, seed: int = 0, gravity: dict[int, float] | None = None) -> int:
+    """Run an emulator in the foreground until Ctrl-C or SIGTERM (what ``armbt emulate`` does).
 
     ``object_ticks``: an object always sits between the fingers (closing stops there), so grasp checks
-    pass in a rehearsal where no real block exists.
+    pass in a rehearsal where no real block exists. ``faults``: a :class:`FaultPlan` (seeded by ``seed``);
+    each timed fault is printed as it fires.
     """
-    emu = Emulator(link)
+    import signal
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, stop)
+    emu = Emulator(link, gravity=gravity)
     if object_ticks is not None:
         emu.place_object(object_ticks)
-    if not quiet:
-        where = f"{emu.link} -> {emu.port}" if emu.link else emu.port
-        print(f"RX200 emulator: 7 servos on {where} (Ctrl-C to stop)", flush=True)
+    say = (lambda msg: None) if quiet else (lambda msg: print(msg, flush=True))
+    if faults is not None:
+        def fired(event: FaultEvent) -> None:
+            who = f" on servo {event.dxl_id} ({emu.servos[event.dxl_id].name})" if event.dxl_id in emu.servos else ""
+            say(f"fault: {event.kind}{who} at {event.at:g} s")
+        emu.on_event = fired
+        emu.apply(faults, seed)
+    where = f"{emu.link} -> {emu.port}" if emu.link else emu.port
+    say(f"RX200 emulator: 7 servos on {where} (Ctrl-C to stop)")
     try:
         emu.serve_forever()
     except KeyboardInterrupt:
         pass
     finally:
         emu.stop()
+        say(f"RX200 emulator stopped ({', '.join(f'{k} {v}' for k, v in sorted(emu.stats.items()))})")
     return 0
