@@ -25,23 +25,33 @@ clock's seconds -- never wall time).
 Entity layout (``trace_read`` and the default blueprint rely on it):
 
 =========================== =============================================================
-``tree/graph``              GraphNodes (coloured by status, laid out as a tree) + static GraphEdges
-``tree/nodes/<path>``       one StateChange lane per node (static StateConfiguration colours);
-                            ``<path>`` follows the tree (``root/child/grandchild``)
-``log/tree``                TextLog line per status transition (WARN with the reason on FAILURE)
+``tree/graph``              GraphNodes laid out as a tree: ids, positions, labels and GraphEdges
+                            static; the status colours on the timeline (a static colour would
+                            shadow every later one)
+``tree/nodes/<i>_<label>``  one StateChange lane per node, numbered in tree order (static
+                            StateConfiguration colours); ``run/info`` maps node paths to lanes
+``log/tree``                TextLog line per status transition (WARN with the reason on a leaf's
+                            FAILURE, except a loop condition's: the loop ending is INFO)
 ``log/run``                 TextLog: run start/end, user lines from :meth:`Tracer.log_text`
 ``arm/joints``              Scalars, one column per joint (rad), one row per tick
-``arm/gripper``             Scalars, gripper opening (m), one row per tick
+``arm/gripper``             Scalars, gripper opening (m), one row per tick (a plot of its own)
 ``world/ee``                Points3D, the gripper point now
-``world/ee_path/<k>``       LineStrips3D pieces of the gripper-point path, coloured by running skill
-``robot``                   the URDF (one path segment), animated by ``transforms/<joint>``
+``world/ee_path/<skill>/<k>``  LineStrips3D pieces of the gripper-point path, coloured by the running
+                            skill; the first piece of each skill is labelled (the legend)
+``robot/<name>``            the URDF's visual geometry (one path segment), animated by ``transforms``
+                            (parent/child frames per joint); ``world/robot_mount`` joins its root
+                            link's frame to ``/world``'s
 ``world/arm``               fallback without a URDF: the FK skeleton through the joint axes
 ``world/board``, ``world/tags``  the board and its AprilTags (static)
 ``world/blocks/<source>``   Boxes3D of blocks (``truth`` from the sim, ``detected`` from vision)
-``world/camera``            Transform3D (extrinsics) + Pinhole; ``/rgb`` image, ``/depth``, ``/detections``
+``world/camera``            Transform3D (extrinsics) + Pinhole; ``/rgb`` image, ``/detections``
+``camera/depth``            depth images, only with ``depth=True`` (their own view, never over the colour)
 ``run/info``                static TextDocument: tree name, node list, start options
 ``run/result``              TextDocument logged by :meth:`Tracer.close`
 =========================== =============================================================
+
+The recording carries one blueprint (:meth:`Tracer.default_blueprint`): the same layout in a saved
+file and in the live viewer.
 
 Cost: per tick the tracer walks the tree comparing statuses (logging only transitions: a state lane
 holds its value until the next change) and appends the arm sample to in-memory buffers; every
@@ -66,14 +76,15 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
-#: status names in lane order; py_trees.common.Status values are these strings
-STATUSES = ("INVALID", "RUNNING", "SUCCESS", "FAILURE")
+#: status names in lane order; py_trees.common.Status values are the first four
+STATUSES = ("INVALID", "RUNNING", "SUCCESS", "FAILURE", "ERROR")
 #: 0xRRGGBBAA per status (lanes and graph nodes)
 STATUS_COLORS = {
     "INVALID": 0x8C8C8CFF,
     "RUNNING": 0xF2B705FF,
     "SUCCESS": 0x2EA043FF,
     "FAILURE": 0xD73A49FF,
+    "ERROR": 0x8250DFFF,  # RUNNING when a fault or Ctrl-C halted the run (not a py_trees status)
 }
 
 #: named block colours (ROYGBV + pink, DOMAIN.md) as 0xRRGGBBAA
@@ -105,6 +116,20 @@ BOARD_GRID = 0.05
 
 TIMELINE_TICK = "tick"
 TIMELINE_TIME = "robot_time"
+
+#: the transform frame of the ``/world`` entity; the URDF's root link is attached to it
+WORLD_FRAME = "tf#/world"
+#: where the 3-D view's eye starts: behind and to the right of the arm, looking at the board
+EYE_POSITION = (0.60, -0.75, 0.75)
+EYE_TARGET = (0.0, 0.10, 0.25)
+#: how far below the camera its frustum's image plane is drawn (m): long enough to reach into a
+#: view framed on the board (the camera hangs about 1 m above it)
+FRUSTUM_DEPTH = 0.35
+#: depth images (``depth=True``) go here, outside ``/world/camera``: under the pinhole they would
+#: be drawn over the colour image and as a point cloud in the 3-D view
+DEPTH_ENTITY = "/camera/depth"
+#: one clearly different colour per joint (waist, shoulder, elbow, wrist angle, wrist rotate, ...)
+JOINT_COLORS = (0x1F77B4FF, 0xFF7F0EFF, 0x2CA02CFF, 0xD62728FF, 0x9467BDFF, 0x8C564BFF, 0xE377C2FF)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -248,19 +273,26 @@ def node_kind(node: Any) -> str:
 @dataclass
 class _Node:
     node: Any
-    path: str  # relative entity path under tree/nodes, e.g. "root/pick/retry"
+    path: str  # the node's place in the tree, e.g. "root/pick/retry" (unique; graph node id)
     parent: int  # index of the parent node, -1 for the root
     depth: int
     kind: str
     where: str
     is_leaf: bool
+    label: str = ""  # what a person reads: the name, made unique with the tree file's line
+    lane: str = ""  # entity path of the node's state lane, e.g. "tree/nodes/07 pickup"
+    loop_condition: bool = False  # the condition of a while/until: its FAILURE is the loop's normal end
 
 
 def index_tree(root: Any) -> list[_Node]:
-    """Pre-order list of a py_trees tree with unique, readable relative paths."""
+    """Pre-order list of a py_trees tree with unique paths, labels and state-lane entity paths."""
     out: list[_Node] = []
+    try:
+        from .bt.nodes import While
+    except Exception:  # pragma: no cover - bt is part of the package
+        While = ()
 
-    def visit(node: Any, parent: int, parent_path: str, depth: int, used: set) -> None:
+    def visit(node: Any, parent: int, parent_path: str, depth: int, used: set, condition: bool) -> None:
         seg = _segment(node.name)
         base, k = seg, 2
         while seg in used:
@@ -273,18 +305,52 @@ def index_tree(root: Any) -> list[_Node]:
         if not children and child is not None:
             children = [child]
         out.append(_Node(node, path, parent, depth, node_kind(node), str(getattr(node, "where", "") or ""),
-                         not children))
+                         not children, loop_condition=condition))
         me = len(out) - 1
         sibling_names: set = set()
-        for c in children:
-            visit(c, me, path, depth + 1, sibling_names)
+        loop = bool(While) and isinstance(node, While)
+        for i, c in enumerate(children):
+            visit(c, me, path, depth + 1, sibling_names, loop and i == 0)
 
-    visit(root, -1, "", 0, set())
+    visit(root, -1, "", 0, set(), False)
+    _name_nodes(out)
     return out
 
 
-def tree_layout(nodes: Sequence[_Node], dx: float = 120.0, dy: float = 90.0) -> np.ndarray:
-    """(N, 2) positions for a tidy top-down drawing: leaves evenly spaced, parents centred."""
+def _base_label(n: _Node) -> str:
+    name = str(getattr(n.node, "name", "") or n.path.rsplit("/", 1)[-1])
+    return name if n.kind in (name, type(n.node).__name__) else f"{name} [{n.kind}]"
+
+
+def _name_nodes(nodes: list[_Node]) -> None:
+    """Labels and lanes. A name used once is its own label; a repeated one ("detect" x3) gets the
+    line of the tree file it comes from ("detect L26"), else its index. Lanes are flat entities
+    numbered in tree order, so the state view lists them top-down like the file and each lane's
+    title fits ("/tree/nodes/07_pickup" rather than the node's nested path)."""
+    bases = [_base_label(n) for n in nodes]
+    counts: dict[str, int] = {}
+    for b in bases:
+        counts[b] = counts.get(b, 0) + 1
+    labels = []
+    for i, (n, b) in enumerate(zip(nodes, bases)):
+        line = n.where.rsplit(":", 2)[-2] if n.where.count(":") >= 2 else ""
+        labels.append(b if counts[b] == 1 else f"{b} L{line}" if line.isdigit() else f"{b} #{i}")
+    seen: dict[str, int] = {}
+    for i, label in enumerate(labels):  # two nodes on one line (rare): keep labels unique anyway
+        if labels.count(label) > 1:
+            seen[label] = seen.get(label, 0) + 1
+            labels[i] = f"{label} #{seen[label]}"
+    width = len(str(max(len(nodes) - 1, 9)))
+    for i, (n, label) in enumerate(zip(nodes, labels)):
+        n.label = label
+        n.lane = f"tree/nodes/{i:0{width}d}_{_segment(label)}"  # plain characters: the lane title is the path
+
+
+def tree_layout(nodes: Sequence[_Node], dx: float = 115.0, dy: float = 34.0) -> np.ndarray:
+    """(N, 2) positions for a tidy left-to-right drawing: depth along x, leaves evenly spaced down
+    the view in tree order (as the file reads), each parent level with the middle of its children.
+    Left to right because trees are wider than deep and the graph view is wider than tall: the
+    drawing fills it at a larger scale, so the labels stay readable."""
     children: list[list[int]] = [[] for _ in nodes]
     for i, n in enumerate(nodes):
         if n.parent >= 0:
@@ -294,13 +360,13 @@ def tree_layout(nodes: Sequence[_Node], dx: float = 120.0, dy: float = 90.0) -> 
 
     def place(i: int) -> float:
         if not children[i]:
-            x = next_leaf[0]
-            next_leaf[0] += dx
+            y = next_leaf[0]
+            next_leaf[0] += dy
         else:
-            xs = [place(c) for c in children[i]]
-            x = 0.5 * (xs[0] + xs[-1])
-        pos[i] = (x, nodes[i].depth * dy)
-        return x
+            ys = [place(c) for c in children[i]]
+            y = 0.5 * (ys[0] + ys[-1])
+        pos[i] = (nodes[i].depth * dx, y)
+        return y
 
     if nodes:
         place(0)
@@ -386,7 +452,8 @@ class Tracer:
         flush_seconds: flush to disk at most this often (wall seconds): bounds what a hard kill loses.
         blocks_every: read the backend's ground-truth blocks (``backend.world.blocks()``, the sim) every
             this many ticks and log them when they moved (0: never).
-        images: log camera RGB (JPEG-compressed); depth: log depth images (uint16 mm).
+        images: log camera RGB (JPEG-compressed); depth: also log depth images (uint16 mm, at
+            :data:`DEPTH_ENTITY`, in a view of their own; off by default: they triple the file).
         jpeg_quality: 1-100.
         recording: an existing ``rerun.RecordingStream`` to log into (tests; embedding) instead of
             making one; sinks are then the caller's business.
@@ -395,7 +462,7 @@ class Tracer:
     enabled = True
 
     def __init__(self, path: str | Path | None = None, viewer: bool = False, *, batch_ticks: int = 100,
-                 flush_seconds: float = 1.0, blocks_every: int = 20, images: bool = True, depth: bool = True, jpeg_quality: int = 80,
+                 flush_seconds: float = 1.0, blocks_every: int = 20, images: bool = True, depth: bool = False, jpeg_quality: int = 80,
                  application_id: str = "armbt", recording_name: str | None = None, recording: Any = None,
                  spawn_options: dict | None = None):
         import rerun as rr
@@ -440,7 +507,6 @@ class Tracer:
                     self.rec.send_recording_name(recording_name)
                 except Exception:  # pragma: no cover - older SDKs
                     pass
-            blueprint = self.default_blueprint()
             sinks = []
             if self.viewer:
                 self.rec.spawn(connect=False, **(spawn_options or {}))
@@ -448,38 +514,66 @@ class Tracer:
             if self.path is not None:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
                 sinks.append(rr.FileSink(str(self.path)))
-            self.rec.set_sinks(*sinks, default_blueprint=blueprint)
+            self.rec.set_sinks(*sinks)
+            # exactly one blueprint, active: it wins over a layout the viewer remembers for "armbt"
+            self.rec.send_blueprint(self.default_blueprint(depth=self.depth), make_active=True, make_default=True)
         _LIVE.add(self)
 
     # ---- blueprint ---------------------------------------------------------------------------
     @staticmethod
-    def default_blueprint(robot_name: str | None = None):
-        """3-D view | tree graph / node states over the joints / camera / text log."""
+    def default_blueprint(depth: bool = False):
+        """The layout a recording opens with (sent once, by :meth:`start`).
+
+        Left: the 3-D world (board, tags, blocks, arm, gripper path, camera frustum) seen from behind
+        the arm, over the camera image with its detections and the text log. Right: the tree graph
+        in status colours, the node-state lanes, the joints and (own scale) the gripper opening.
+        With ``depth``, the depth image gets a view of its own (it is never drawn over the colour).
+        """
+        import rerun as rr
         import rerun.blueprint as rrb
 
-        contents = ["+ /world/**", "+ /robot/**", "+ /transforms/**"]
-        if robot_name:
-            contents.append(f"- /robot/{robot_name}/collision_geometries/**")
+        world = rrb.Spatial3DView(
+            # the camera's image and boxes are the camera view's: drawn here they would only be a
+            # thumbnail on the frustum (and a 2-D visualiser without its pinhole before calibration)
+            name="world", origin="/world", contents=["+ /world/**", "+ /robot/**", "+ /transforms/**",
+                                                     "- /world/camera/rgb", "- /world/camera/detections"],
+            # the URDF's links and the world's entities meet in the world frame (see start())
+            spatial_information=rrb.SpatialInformation(target_frame=WORLD_FRAME),
+            eye_controls=rrb.EyeControls3D(position=EYE_POSITION, look_target=EYE_TARGET, eye_up=[0.0, 0.0, 1.0]),
+            # the URDF's boxes carry no fill mode: draw them solid, not as a see-through wireframe
+            defaults=[rr.Boxes3D.from_fields(fill_mode="solid")],
+            line_grid=False,
+        )
+        camera = rrb.Spatial2DView(name="camera", origin="/world/camera",
+                                   contents=["+ $origin/rgb", "+ $origin/detections"])
+        images = [camera, rrb.Spatial2DView(name="depth", origin=DEPTH_ENTITY)] if depth else [camera]
+        log = rrb.TextLogView(
+            name="log", origin="/log",
+            columns=rrb.TextLogColumns(
+                timeline_columns=[rrb.encodings.TimelineColumn(TIMELINE_TIME)],
+                text_log_columns=[rrb.encodings.TextLogColumn(kind, visible=kind != "EntityPath")
+                                  for kind in ("LogLevel", "Body", "EntityPath")]),
+            rows=rrb.TextLogRows(filter_by_log_level=["INFO", "WARN", "ERROR"]),
+        )
         return rrb.Blueprint(
             rrb.Horizontal(
-                rrb.Vertical(
-                    rrb.Spatial3DView(name="world", origin="/", contents=contents),
-                    rrb.Horizontal(
-                        rrb.Spatial2DView(name="camera", origin="/world/camera"),
-                        rrb.TextLogView(name="log", origin="/log"),
-                    ),
-                    row_shares=[3, 2],
-                ),
+                rrb.Vertical(world, rrb.Horizontal(*images, log, column_shares=[2] * len(images) + [3]),
+                             row_shares=[3, 2]),
                 rrb.Vertical(
                     rrb.GraphView(name="tree", origin="/tree/graph"),
                     rrb.StateTimelineView(name="node states", origin="/tree/nodes"),
-                    rrb.TimeSeriesView(name="joints", origin="/arm"),
-                    row_shares=[2, 2, 2],
+                    rrb.Horizontal(
+                        rrb.TimeSeriesView(name="joints (rad)", origin="/arm/joints"),
+                        rrb.TimeSeriesView(name="gripper opening (m)", origin="/arm/gripper",
+                                           plot_legend=rrb.PlotLegend(visible=False)),
+                        column_shares=[3, 2]),
+                    row_shares=[4, 4, 2],
                 ),
-                column_shares=[3, 2],
+                column_shares=[1, 1],
             ),
-            rrb.TimePanel(timeline=TIMELINE_TIME),
-            collapse_panels=False,
+            rrb.TimePanel(timeline=TIMELINE_TIME, state="collapsed"),
+            rrb.BlueprintPanel(state="collapsed"),
+            rrb.SelectionPanel(state="collapsed"),
         )
 
     # ---- start -------------------------------------------------------------------------------
@@ -511,8 +605,11 @@ class Tracer:
                 self._index(root)
             if model is not None:
                 names = list(model.joint_names)
-                rec.log("arm/joints", rr.SeriesLines(names=names, widths=[1.5] * len(names)), static=True)
-                rec.log("arm/gripper", rr.SeriesLines(names=["gripper opening"]), static=True)
+                colors = [JOINT_COLORS[i % len(JOINT_COLORS)] for i in range(len(names))]
+                rec.log("arm/joints", rr.SeriesLines(names=names, widths=[1.5] * len(names),
+                                                     colors=np.array(colors, dtype=np.uint32)), static=True)
+                rec.log("arm/gripper", rr.SeriesLines(names=["gripper opening"], widths=[1.5],
+                                                      colors=np.array([0x444444FF], dtype=np.uint32)), static=True)
                 if urdf_path == "auto":
                     text = model_urdf(model)
                     if text:
@@ -526,7 +623,8 @@ class Tracer:
                 "backend": getattr(backend, "name", None),
                 "model": getattr(model, "name", None),
                 "urdf": str(urdf_path) if urdf_path is not None else None,
-                "nodes": [{"path": n.path, "kind": n.kind, "where": n.where, "leaf": n.is_leaf} for n in self._nodes],
+                "nodes": [{"path": n.path, "label": n.label, "lane": "/" + n.lane, "kind": n.kind, "where": n.where,
+                           "leaf": n.is_leaf} for n in self._nodes],
                 "info": info or {},
             }
             rec.log("run/info", rr.TextDocument(json.dumps(meta, indent=1, default=str), media_type="text/plain"),
@@ -545,21 +643,16 @@ class Tracer:
             colors=np.array([STATUS_COLORS[s] for s in STATUSES], dtype=np.uint32),
         )
         for n in self._nodes:
-            self.rec.log(f"tree/nodes/{n.path}", cfg, static=True)
+            self.rec.log(n.lane, cfg, static=True)
         ids = [n.path for n in self._nodes]
         edges = [(self._nodes[n.parent].path, n.path) for n in self._nodes if n.parent >= 0]
         self.rec.log("tree/graph", rr.GraphEdges(edges, graph_type="directed"), static=True)
-        self.rec.log(
-            "tree/graph",
-            rr.GraphNodes(ids, positions=self._graph_pos, labels=[self._label(n) for n in self._nodes],
-                          colors=np.full(len(ids), STATUS_COLORS["INVALID"], dtype=np.uint32), show_labels=True),
-            static=True,
-        )
-
-    @staticmethod
-    def _label(n: _Node) -> str:
-        name = getattr(n.node, "name", n.path)
-        return name if n.kind in (name, type(n.node).__name__) else f"{name} [{n.kind}]"
+        # Only what never changes is static. The colours are logged on the timeline (the first
+        # transitions, at the start tick, colour every node): a static colour column would shadow
+        # every later one, and the graph would stay grey.
+        self.rec.log("tree/graph", rr.GraphNodes(ids, positions=self._graph_pos,
+                                                 labels=[n.label for n in self._nodes], show_labels=True),
+                     static=True)
 
     def _start_urdf(self, urdf_path: Path | None, model: Any, urdf_text: str | None = None) -> None:
         rr = self._rr
@@ -573,10 +666,18 @@ class Tracer:
                 with os.fdopen(fd, "w") as handle:
                     handle.write(urdf_text or "")
                 urdf_path = Path(tmp)
-            tree = rr.urdf.UrdfTree.from_file_path(str(urdf_path), "robot")
-            # one path segment: UrdfTree with "/world/robot" made one escaped segment (DESIGN.md)
-            self.rec.log_file_from_contents(str(urdf_path), Path(urdf_path).read_bytes(),
-                                            entity_path_prefix="robot", static=True)
+            tree = rr.urdf.UrdfTree.from_file_path(str(urdf_path), "robot",
+                                                   static_transform_entity_path="robot/joints_static")
+            # one path segment: UrdfTree with "/world/robot" made one escaped segment (DESIGN.md).
+            # The visual geometry and the joints' rest transforms only: the collision boxes repeat
+            # the visual ones, and drawn together they made a see-through double arm.
+            self.rec.send_chunks([c for c in tree.stream().to_chunks()
+                                  if "/collision_geometries" not in str(c.entity_path)])
+            # Join the arm's frames to the world's: the URDF's links live in frames of their own
+            # ("base_link", ...), the board, blocks and camera in the implicit frames of their
+            # entity paths ("tf#/world/..."); without this the 3-D view can show only one of them.
+            self.rec.log("world/robot_mount", rr.Transform3D(parent_frame=WORLD_FRAME,
+                                                             child_frame=tree.root_link().name), static=True)
         except Exception as error:  # a broken URDF must not stop the run: fall back to FK
             self.rec.log("log/run", rr.TextLog(f"URDF {urdf_path} not traced ({error}); using FK", level="WARN"))
             return
@@ -584,11 +685,6 @@ class Tracer:
             if tmp is not None:
                 Path(tmp).unlink(missing_ok=True)
         self._urdf = tree
-        if self._own_recording:
-            try:
-                self.rec.send_blueprint(self.default_blueprint(tree.name), make_active=True, make_default=True)
-            except Exception:  # pragma: no cover - blueprint is cosmetic
-                pass
         self._joint_frames = {}
         for j in tree.joints():
             try:
@@ -683,16 +779,20 @@ class Tracer:
                     self.rec.flush()
                     self._last_flush = now
 
-    def tree_snapshot(self, tick: int, robot_time: float, root: Any) -> None:
-        """Log node transitions only (no arm sample): e.g. after the runner halted the tree."""
+    def tree_snapshot(self, tick: int, robot_time: float, root: Any, *, halted: str | None = None) -> None:
+        """Log node transitions only (no arm sample): e.g. after the runner halted the tree.
+
+        ``halted``: why the run was cut short (a fault, Ctrl-C). Nodes that were RUNNING then and
+        were reset by the halt are shown as ERROR with that reason, not as a quiet return to INVALID.
+        """
         with self._lock:
             if self._closed or root is None:
                 return
             if not self._nodes or root is not self._nodes[0].node:
                 self._index(root)
-            self._tree_transitions(int(tick), float(robot_time))
+            self._tree_transitions(int(tick), float(robot_time), halted=halted)
 
-    def _tree_transitions(self, tick: int, robot_time: float) -> str:
+    def _tree_transitions(self, tick: int, robot_time: float, halted: str | None = None) -> str:
         rr = self._rr
         timed = False
         changed = False
@@ -704,6 +804,8 @@ class Tracer:
             if n.is_leaf and st == "RUNNING" and not running_kind:
                 running_kind = n.kind
             prev = last[i]
+            if halted is not None and prev == "RUNNING" and st == "INVALID":
+                st = "ERROR"
             if st == prev:
                 continue
             if not timed:
@@ -711,29 +813,36 @@ class Tracer:
                 timed = True
             last[i] = st
             changed = True
-            self.rec.log(f"tree/nodes/{n.path}", rr.StateChange(state=st))
+            self.rec.log(n.lane, rr.StateChange(state=st))
             if prev is None and st == "INVALID":
                 continue  # the initial state of nodes not yet ticked: no log line
-            line = f"{n.path}: {prev or 'INVALID'} -> {st}"
-            level = "DEBUG"
-            if st == "FAILURE":
-                reason = node_reason(n.node)
-                if reason:
-                    line += f": {reason}"
-                if n.where:
-                    line += f" ({n.where})"
-                level = "WARN" if n.is_leaf else "INFO"
-            elif st == "SUCCESS" or st == "RUNNING":
-                level = "INFO" if n.is_leaf else "DEBUG"
-            texts.append((line, level))
+            texts.append(self._transition_line(n, prev or "INVALID", st, halted))
         if changed:
-            self.rec.log("tree/graph", rr.GraphNodes(
-                [n.path for n in nodes],
-                colors=np.array([STATUS_COLORS.get(s or "INVALID", STATUS_COLORS["INVALID"]) for s in last],
-                                dtype=np.uint32)))
+            self.rec.log("tree/graph", rr.GraphNodes.from_fields(colors=np.array(
+                [STATUS_COLORS.get(s or "INVALID", STATUS_COLORS["INVALID"]) for s in last], dtype=np.uint32)))
         for text, level in texts:  # buffered: sent with the batch (one call), or at flush/close
             self._buf_text.append((int(tick), float(robot_time), text, level))
         return running_kind
+
+    @staticmethod
+    def _transition_line(n: _Node, prev: str, st: str, halted: str | None) -> tuple[str, str]:
+        """The log line and level of one transition. A leaf's FAILURE is a WARN with its reason and
+        place in the tree file, except a loop condition's: that is the loop ending as it should."""
+        line = f"{n.label}: {prev} -> {st}"
+        if st == "ERROR":
+            return f"{line}: halted ({halted})" if halted else line, "WARN" if n.is_leaf else "INFO"
+        if st == "FAILURE":
+            if n.loop_condition:
+                return f"{line}: loop ends", "INFO"
+            reason = node_reason(n.node)
+            if reason:
+                line += f": {reason}"
+            if n.where:
+                line += f" ({n.where})"
+            return line, "WARN" if n.is_leaf else "INFO"
+        if st in ("SUCCESS", "RUNNING"):
+            return line, "INFO" if n.is_leaf else "DEBUG"
+        return line, "DEBUG"
 
     def _clear_buffers(self) -> None:
         self._buf_tick: list[int] = []
@@ -743,13 +852,12 @@ class Tracer:
         self._buf_skill: list[str] = []
         self._buf_text: list[tuple] = getattr(self, "_buf_text", [])
 
-    def _skill_color(self, kind: str) -> int:
-        if not kind:
-            return IDLE_COLOR
-        color = self._skill_colors.get(kind)
+    def _skill_color(self, kind: str, key: str) -> int:
+        """The path colour of a skill kind (``""``: no skill running), fixed at its first use."""
+        color = self._skill_colors.get(key)
         if color is None:
-            color = SKILL_PALETTE[len(self._skill_colors) % len(SKILL_PALETTE)]
-            self._skill_colors[kind] = color
+            color = SKILL_PALETTE[len(self._skill_colors) % len(SKILL_PALETTE)] if kind else IDLE_COLOR
+            self._skill_colors[key] = color
         return color
 
     def _send_text(self) -> None:
@@ -818,10 +926,11 @@ class Tracer:
         self._log_path(ticks, times, ee, skills)
 
     def _log_path(self, ticks: np.ndarray, times: np.ndarray, ee: np.ndarray, skills: list[str]) -> None:
-        """One EE-path piece per batch (its own entity, logged at the batch's last tick, so scrubbing
-        shows the path up to then): a strip per run of ticks under the same skill, in its colour."""
+        """The batch's gripper-point path: a strip per run of ticks under one skill, in that skill's
+        colour, each its own entity ``world/ee_path/<skill>/<k>`` logged at the strip's last tick (so
+        scrubbing shows the path up to then; ``k`` counts strips in path order). Only the first strip
+        of each skill carries a label: one legend entry per skill, not one per piece."""
         rr = self._rr
-        strips, colors, labels = [], [], []
         start, n = 0, len(ticks)
         for k in range(1, n + 1):
             if k < n and skills[k] == skills[start]:
@@ -829,15 +938,16 @@ class Tracer:
             pts = ee[start:k]
             if self._path_tail is not None:  # join to the previous strip so the path has no gaps
                 pts = np.vstack([self._path_tail[None], pts])
-            strips.append(pts)
-            colors.append(self._skill_color(skills[start]))
-            labels.append(skills[start] or "idle")
             self._path_tail = ee[k - 1].copy()
+            kind = skills[start] or "idle"
+            first = kind not in self._skill_colors
+            color = self._skill_color(skills[start], kind)
+            self._set_time(int(ticks[k - 1]), float(times[k - 1]))
+            self.rec.log(f"world/ee_path/{_segment(kind)}/{self._path_piece:05d}", rr.LineStrips3D(
+                [pts], colors=np.array([color], dtype=np.uint32), radii=0.002,
+                labels=[kind] if first else None, show_labels=first))
+            self._path_piece += 1
             start = k
-        self._set_time(int(ticks[-1]), float(times[-1]))
-        self.rec.log(f"world/ee_path/{self._path_piece:05d}", rr.LineStrips3D(
-            strips, colors=np.array(colors, dtype=np.uint32), radii=0.002, labels=labels))
-        self._path_piece += 1
         if self._tick is not None and self._time is not None:
             self._set_time(self._tick, self._time)
 
@@ -901,9 +1011,11 @@ class Tracer:
             if not centers:
                 self.rec.log(entity, rr.Clear(recursive=False), static=static)
                 return
+            truth = source == "truth"  # the blocks themselves: solid; what vision saw: outlines, labelled
             self.rec.log(entity, rr.Boxes3D(
-                centers=centers, half_sizes=halves, quaternions=quats,
-                colors=np.array(colors, dtype=np.uint32), labels=labels, fill_mode="solid"), static=static)
+                centers=centers, half_sizes=halves, quaternions=quats, colors=np.array(colors, dtype=np.uint32),
+                labels=labels, show_labels=not truth, fill_mode="solid" if truth else "majorwireframe",
+                radii=None if truth else 0.001), static=static)
 
     def _ground_truth(self, backend: Any) -> None:
         """Every ``blocks_every`` ticks: the sim's blocks, logged when any moved more than 0.5 mm."""
@@ -949,12 +1061,12 @@ class Tracer:
             if T is not None:
                 rec.log("world/camera", rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3]))
             rec.log("world/camera", rr.Pinhole(image_from_camera=intr.matrix, resolution=[intr.width, intr.height],
-                                               camera_xyz=rr.ViewCoordinates.RDF, image_plane_distance=0.1))
+                                               camera_xyz=rr.ViewCoordinates.RDF, image_plane_distance=FRUSTUM_DEPTH))
             if self.images and frame.rgb is not None:
                 rec.log("world/camera/rgb", _encode_rgb(rr, frame.rgb, self.jpeg_quality))
             if self.depth and frame.depth is not None:
                 mm = np.clip(np.nan_to_num(np.asarray(frame.depth, dtype=np.float32)) * 1000.0, 0, 65535)
-                rec.log("world/camera/depth", rr.DepthImage(mm.astype(np.uint16), meter=1000.0))
+                rec.log(DEPTH_ENTITY, rr.DepthImage(mm.astype(np.uint16), meter=1000.0))
             if detections is not None:
                 dets = list(detections)
                 boxes, labels, colors, with_world = [], [], [], []
@@ -1138,7 +1250,10 @@ class TraceHook:
 
     def on_end(self, runner: Any, summary: dict) -> None:
         tick = max(0, runner.ticks - 1)
-        self.tracer.tree_snapshot(tick, runner.clock.now(), runner.root)
+        # a tree that finished keeps its statuses; one the runner halted (timeout, fault, Ctrl-C) was reset
+        finished = _status_name(getattr(runner.root, "status", None)) in ("SUCCESS", "FAILURE")
+        halted = None if finished else (summary.get("reason") or str(summary.get("status")))
+        self.tracer.tree_snapshot(tick, runner.clock.now(), runner.root, halted=halted)
         for failure in summary.get("failures") or []:
             if failure.get("node") == "runner" or str(failure.get("reason", "")).startswith("driver fault"):
                 self.tracer.log_text(f"{failure.get('node')}: {failure.get('reason')}", level="ERROR")

@@ -32,12 +32,42 @@ class Row:
     order: int  # arrival order (ties on the same tick keep logging order)
 
 
+@dataclass
+class View:
+    """One view of a blueprint stored in a recording: its class (``3D``, ``2D``, ``TextLog``, ...),
+    name, origin and content expressions (``+ /world/**``, ``- /x``, ``$origin/rgb``)."""
+
+    kind: str
+    name: str
+    origin: str
+    contents: list[str]
+
+    def shows(self, entity: str) -> bool:
+        """Whether ``entity`` is in the view's contents (rerun's rules: an exclusion beats any inclusion)."""
+        entity = "/" + entity.strip("/")
+        included = excluded = False
+        for rule in self.contents or ["$origin/**"]:
+            rule = rule.strip()
+            sign, expr = (rule[0], rule[1:].strip()) if rule[:1] in "+-" else ("+", rule)
+            expr = expr.replace("$origin", self.origin.rstrip("/") or "")
+            if expr.endswith("/**"):
+                root = "/" + expr[:-3].strip("/")
+                hit = root == "/" or entity == root or entity.startswith(root + "/")
+            else:
+                hit = entity == "/" + expr.strip("/")
+            if hit:
+                excluded |= sign == "-"
+                included |= sign == "+"
+        return included and not excluded
+
+
 class Recording:
-    """All rows of one recording, grouped by (entity path, component column)."""
+    """All rows of one recording, grouped by (entity path, component column), and its blueprints."""
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
         self._cols: dict[tuple[str, str], list[Row]] = {}
+        self.blueprints: list[list[View]] = []  # one list of views per blueprint store in the file
         self._load()
 
     def _load(self) -> None:
@@ -48,7 +78,9 @@ class Recording:
 
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # "no footer" on a file written up to a crash
-                chunks = RrdReader(str(self.path)).stream().to_chunks()
+                reader = RrdReader(str(self.path))
+                chunks = reader.stream().to_chunks()
+                self.blueprints = [_views(reader.stream(store=store).to_chunks()) for store in reader.blueprints()]
         except ArmbtError:
             raise
         except Exception as error:
@@ -117,9 +149,16 @@ class Recording:
         return sorted(e[len(TREE_NODES):] for e, c in self._cols if e.startswith(TREE_NODES)
                       and c == "StateChange:state")
 
+    def lane(self, node: str) -> str:
+        """The entity of a node's state lane (``run/info`` names it; older files used the node path)."""
+        for n in self.info().get("nodes", []):
+            if n.get("path") == node and n.get("lane"):
+                return n["lane"]
+        return TREE_NODES + node
+
     def states(self, node: str) -> list[tuple[int, str]]:
         """(tick, status) transitions of a node's lane, in order."""
-        return [(r.tick, _scalar(r.value)) for r in self.rows(TREE_NODES + node, "StateChange:state")
+        return [(r.tick, _scalar(r.value)) for r in self.rows(self.lane(node), "StateChange:state")
                 if r.tick is not None]
 
     def final_statuses(self) -> dict[str, str]:
@@ -163,11 +202,12 @@ class Recording:
         pieces = []
         for e, c in self._cols:
             if e.startswith("/world/ee_path/") and c == "LineStrips3D:strips":
+                k = e.rsplit("/", 1)[-1]  # world/ee_path/<skill>/<k>: k counts pieces in path order
                 for r in self._cols[(e, c)]:
                     if r.tick is not None:
-                        for strip in r.value:  # one strip per skill run; each starts at the last point
-                            pieces.append((r.tick, e, np.asarray(strip, dtype=float).reshape(-1, 3)))
-        pieces.sort(key=lambda p: (p[0], p[1]))  # stable: strips of one piece keep their order
+                        for strip in r.value:  # each piece starts at the last point of the one before
+                            pieces.append((r.tick, k, np.asarray(strip, dtype=float).reshape(-1, 3)))
+        pieces.sort(key=lambda p: (p[0], p[1]))
         if not pieces:
             return np.zeros((0, 3))
         pts = [pieces[0][2]] + [p[2][1:] if len(p[2]) > 1 else p[2] for p in pieces[1:]]
@@ -194,6 +234,25 @@ class Recording:
     def time_range(self) -> tuple[float | None, float | None]:
         times = [r.time for rows in self._cols.values() for r in rows if r.time is not None]
         return (min(times), max(times)) if times else (None, None)
+
+
+def _views(chunks) -> list[View]:
+    """The views of one blueprint store (``/view/<id>`` rows and their ``ViewContents``)."""
+    fields: dict[str, dict[str, Any]] = {}
+    for chunk in chunks:
+        path = str(chunk.entity_path)
+        if not path.startswith("/view/"):
+            continue
+        batch = chunk.to_record_batch()
+        view_id = path.split("/")[2]
+        for name in batch.schema.names:
+            if name.startswith(("ViewBlueprint:", "ViewContents:")):
+                values = [v for v in batch.column(name).to_pylist() if v is not None]
+                if values:
+                    fields.setdefault(view_id, {})[name.split(":", 1)[1]] = values[-1]
+    return [View(kind=_scalar(f.get("class_identifier")) or "", name=_scalar(f.get("display_name")) or "",
+                 origin=_scalar(f.get("space_origin")) or "/", contents=list(f.get("query") or []))
+            for f in fields.values()]
 
 
 def _listify(value: Any) -> list:

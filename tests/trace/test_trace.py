@@ -66,7 +66,7 @@ def test_failure_reason_in_text_log_and_info(tmp_path, backend):
     path, _, _ = run_traced(tmp_path, backend, fail_place="block slipped: opening 74 mm after close")
     rec = load(path)
     lines = [line for _, level, line in rec.text_log() if level == "WARN"]
-    assert any("event/place" in line and "block slipped: opening 74 mm" in line for line in lines)
+    assert any(line.startswith("place: RUNNING -> FAILURE: block slipped: opening 74 mm") for line in lines)
     info = summarize(path)
     assert info.final["event/place"] == "FAILURE"
     assert info.failures and "block slipped" in info.failures[0][1]
@@ -141,7 +141,7 @@ def test_blocks_camera_and_detections(tmp_path, backend):
     np.testing.assert_allclose(centers[0], [0.1, 0.2, 0.019], atol=1e-6)  # position is the top face
     assert rec.rows("world/blocks/truth", "Boxes3D:colors")[-1].value == [0xD62728FF, 0x1F5FD6FF]
     assert rec.rows("world/camera/rgb", "EncodedImage:media_type")[-1].value == ["image/jpeg"]
-    assert rec.rows("world/camera/depth", "DepthImage:buffer")
+    assert not any("DepthImage:buffer" in rec.columns(e) for e in rec.entities())  # depth is off by default
     assert rec.rows("world/camera", "Pinhole:image_from_camera")
     np.testing.assert_allclose(rec.rows("world/camera", "Transform3D:translation")[-1].value[0], [0.0, 0.15, 1.0])
     assert rec.rows("world/camera/detections", "Boxes2D:labels")[-1].value == ["red large"]

@@ -1,8 +1,13 @@
-"""``armbt trace info run.rrd``: what a recording holds, without a viewer."""
+"""``armbt trace info run.rrd`` (what a recording holds, without a viewer) and ``armbt trace screenshot``
+(the recording rendered by the real rerun web viewer in a headless browser)."""
 
 from __future__ import annotations
 
 import json
+import re
+import sys
+
+from ..errors import UsageError
 
 
 def _info(args) -> int:
@@ -22,6 +27,41 @@ def _info(args) -> int:
     return 0
 
 
+def _screenshot(args) -> int:
+    from ..trace_screenshot import take
+
+    size = re.fullmatch(r"(\d+)x(\d+)", args.size)
+    if not size:
+        raise UsageError(f"--size {args.size!r}: expected WIDTHxHEIGHT, e.g. 1600x1000")
+    shots, logs = take(args.file, args.out, args.time or [], args.view or [], width=int(size.group(1)),
+                       height=int(size.group(2)), timeout=args.timeout)
+    problems = 0
+    for shot in shots:
+        for view, reports in sorted(shot.reports.items()):
+            for r in reports:
+                problems += 1
+                print(f"  {shot.path.name}: view {view!r}: {r.severity}: {r.summary}"
+                      + (f" ({r.details})" if r.details else ""))
+    for line in logs:
+        print(f"  viewer log: {line.level} {line.target}: {line.message}")
+    print(f"{len(shots)} screenshots in {args.out}; {problems} view reports; {len(logs)} viewer log warnings/errors")
+    return 1 if problems else 0
+
+
+SCREENSHOT_HELP = """Render a recording in the real rerun web viewer (the rerun-sdk's own `rerun --serve-web`, so the
+version that wrote the file) inside a headless Chromium driven over the DevTools protocol, and write one
+PNG per --time and --view to DIR. The viewer paints each image itself after its time cursor moved; its
+own reports are printed: every warning or error a view shows behind its "!" (zero expected; the exit
+code is 1 if there is any), and the warnings and errors of the viewer's log.
+
+Needs: Chromium (Debian: `apt-get install -y chromium`; any Chromium binary via ARMBT_CHROMIUM) with
+software GL, which is what headless Chromium uses without a GPU; the viewer runs with WebGL
+(`renderer=webgl`: WebGPU crashes under SwiftShader). Nothing else: no network, no extra Python
+package. Software rendering is slow: allow a minute or two per recording, plus a few seconds per image.
+
+Files are named RUN_TIME[_VIEW].png, e.g. event1_t12.50s.png, event1_end_world.png."""
+
+
 def register(sub) -> None:
     trace = sub.add_parser("trace", help="inspect rerun recordings written by `armbt run --trace`",
                            description="Inspect a recording written by `armbt run --trace FILE.rrd`.")
@@ -33,9 +73,28 @@ def register(sub) -> None:
     info.add_argument("--json", action="store_true", help="print JSON instead of text")
     info.set_defaults(func=_info)
 
+    shot = tsub.add_parser("screenshot", help="render a recording in the rerun web viewer (headless Chromium) to PNGs",
+                           description=SCREENSHOT_HELP, formatter_class=_raw())
+    shot.add_argument("file", metavar="RUN.rrd", help="the recording")
+    shot.add_argument("--out", metavar="DIR", required=True, help="directory for the PNGs (created)")
+    shot.add_argument("--time", metavar="T", nargs="+", action="extend",
+                      help="robot-time seconds (12.5), `start` or `end` (default: end); several allowed")
+    shot.add_argument("--view", metavar="NAME", action="append",
+                      help="capture only this view, by its name in the layout (world, camera, log, tree, "
+                           "node states, ...); repeatable; default: the whole viewer")
+    shot.add_argument("--size", default="1600x1000", metavar="WxH", help="browser window size (default 1600x1000)")
+    shot.add_argument("--timeout", type=float, default=300.0, metavar="S",
+                      help="seconds to wait for the viewer to start and load the recording (default 300)")
+    shot.set_defaults(func=_screenshot)
+
     def _usage(args) -> int:
         trace.print_help()
         return 2
 
     trace.set_defaults(func=_usage)
-    info.set_defaults(func=_info)
+
+
+def _raw():
+    import argparse
+
+    return argparse.RawDescriptionHelpFormatter
