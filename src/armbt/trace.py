@@ -36,8 +36,8 @@ Entity layout (``trace_read`` and the default blueprint rely on it):
 ``arm/joints``              Scalars, one column per joint (rad), one row per tick
 ``arm/gripper``             Scalars, gripper opening (m), one row per tick (a plot of its own)
 ``world/ee``                Points3D, the gripper point now
-``world/ee_path/<skill>/<k>``  LineStrips3D pieces of the gripper-point path, coloured by the running
-                            skill; the first piece of each skill is labelled (the legend)
+``world/ee_path/<k>``       LineStrips3D pieces of the gripper-point path, coloured by running skill
+``world/ee_path/legend/<skill>``  one labelled point per skill, on its first strip (the legend)
 ``robot/<name>``            the URDF's visual geometry (one path segment), animated by ``transforms``
                             (parent/child frames per joint); ``world/robot_mount`` joins its root
                             link's frame to ``/world``'s
@@ -926,11 +926,14 @@ class Tracer:
         self._log_path(ticks, times, ee, skills)
 
     def _log_path(self, ticks: np.ndarray, times: np.ndarray, ee: np.ndarray, skills: list[str]) -> None:
-        """The batch's gripper-point path: a strip per run of ticks under one skill, in that skill's
-        colour, each its own entity ``world/ee_path/<skill>/<k>`` logged at the strip's last tick (so
-        scrubbing shows the path up to then; ``k`` counts strips in path order). Only the first strip
-        of each skill carries a label: one legend entry per skill, not one per piece."""
+        """One EE-path piece per batch (its own entity, logged at the batch's last tick, so scrubbing
+        shows the path up to then): a strip per run of ticks under the same skill, in its colour.
+        The strips carry no labels (a label per piece buried the view in "pickup"); instead the
+        first strip of each skill gets a labelled point at its middle, ``world/ee_path/legend/<skill>``:
+        one legend entry per skill."""
         rr = self._rr
+        strips, colors = [], []
+        legend: list[tuple[str, np.ndarray, int]] = []
         start, n = 0, len(ticks)
         for k in range(1, n + 1):
             if k < n and skills[k] == skills[start]:
@@ -938,16 +941,20 @@ class Tracer:
             pts = ee[start:k]
             if self._path_tail is not None:  # join to the previous strip so the path has no gaps
                 pts = np.vstack([self._path_tail[None], pts])
-            self._path_tail = ee[k - 1].copy()
             kind = skills[start] or "idle"
-            first = kind not in self._skill_colors
-            color = self._skill_color(skills[start], kind)
-            self._set_time(int(ticks[k - 1]), float(times[k - 1]))
-            self.rec.log(f"world/ee_path/{_segment(kind)}/{self._path_piece:05d}", rr.LineStrips3D(
-                [pts], colors=np.array([color], dtype=np.uint32), radii=0.002,
-                labels=[kind] if first else None, show_labels=first))
-            self._path_piece += 1
+            if kind not in self._skill_colors:
+                legend.append((kind, pts[len(pts) // 2], self._skill_color(skills[start], kind)))
+            strips.append(pts)
+            colors.append(self._skill_color(skills[start], kind))
+            self._path_tail = ee[k - 1].copy()
             start = k
+        self._set_time(int(ticks[-1]), float(times[-1]))
+        self.rec.log(f"world/ee_path/{self._path_piece:05d}", rr.LineStrips3D(
+            strips, colors=np.array(colors, dtype=np.uint32), radii=0.002))
+        for kind, point, color in legend:
+            self.rec.log(f"world/ee_path/legend/{_segment(kind)}", rr.Points3D(
+                [point], colors=np.array([color], dtype=np.uint32), radii=0.004, labels=[kind], show_labels=True))
+        self._path_piece += 1
         if self._tick is not None and self._time is not None:
             self._set_time(self._tick, self._time)
 

@@ -202,12 +202,11 @@ class Recording:
         pieces = []
         for e, c in self._cols:
             if e.startswith("/world/ee_path/") and c == "LineStrips3D:strips":
-                k = e.rsplit("/", 1)[-1]  # world/ee_path/<skill>/<k>: k counts pieces in path order
                 for r in self._cols[(e, c)]:
                     if r.tick is not None:
-                        for strip in r.value:  # each piece starts at the last point of the one before
-                            pieces.append((r.tick, k, np.asarray(strip, dtype=float).reshape(-1, 3)))
-        pieces.sort(key=lambda p: (p[0], p[1]))
+                        for strip in r.value:  # one strip per skill run; each starts at the last point
+                            pieces.append((r.tick, e, np.asarray(strip, dtype=float).reshape(-1, 3)))
+        pieces.sort(key=lambda p: (p[0], p[1]))  # stable: strips of one piece keep their order
         if not pieces:
             return np.zeros((0, 3))
         pts = [pieces[0][2]] + [p[2][1:] if len(p[2]) > 1 else p[2] for p in pieces[1:]]

@@ -388,6 +388,32 @@ class LogLine:
     message: str
 
 
+def request(op: int, body: bytes = b"") -> bytes:
+    """An encoded ViewerControlRequest: operation ``op`` with its encoded request message."""
+    return _field(op, body)
+
+
+def set_time_request(timeline: str, value: int) -> bytes:
+    """SetTimeCursorRequest: the cursor at ``value`` (nanoseconds on a duration timeline), paused."""
+    return request(OP_SET_TIME, _field(2, _field(1, timeline.encode())) + _field(3, _field(1, int(value)))
+                   + _field(5, PLAY_STATE_PAUSED))
+
+
+def screenshot_request(view_id: str | None = None) -> bytes:
+    """SaveScreenshotRequest of the whole viewer or one view (the web viewer answers with the PNG)."""
+    return request(OP_SAVE_SCREENSHOT, _field(1, view_id.encode()) if view_id else b"")
+
+
+def parse_views(state: dict[int, list]) -> list[ViewState]:
+    """The views of a decoded GetViewerStateResponse (ViewerView, with its ViewerReports)."""
+    out = []
+    for raw in state.get(5, []):
+        v = _message(raw)
+        reports = [Report(_text(rf, 1), _text(rf, 2), _text(rf, 3)) for rf in map(_message, v.get(6, []))]
+        out.append(ViewState(_text(v, 1), _text(v, 2), _text(v, 3), _text(v, 4), bool(v.get(5, [0])[-1]), reports))
+    return out
+
+
 class ViewerControl:
     """The web viewer's control API, called in the page through DevTools."""
 
@@ -402,8 +428,10 @@ class ViewerControl:
         return self.tools.evaluate("window._handle && window._handle.has_panicked() ? "
                                    "(window._handle.panic_message() || 'panic') : null")
 
-    def call(self, op: int, request: bytes = b"") -> dict[int, list]:
-        data = base64.b64encode(_field(op, request)).decode()
+    def send(self, encoded: bytes) -> dict[int, list]:
+        """Send an encoded request; the decoded response message of the same operation."""
+        op = _read_varint(encoded, 0)[0] >> 3
+        data = base64.b64encode(encoded).decode()
         reply = self.tools.evaluate(
             "(async () => { const req = Uint8Array.from(atob('%s'), c => c.charCodeAt(0));"
             " let res; try { res = await window._handle.viewer_control(req); }"
@@ -415,19 +443,12 @@ class ViewerControl:
             raise ViewerError(f"the viewer answered operation {op} with {sorted(response)}")
         return _message(response[op][-1])
 
+    def call(self, op: int, body: bytes = b"") -> dict[int, list]:
+        return self.send(request(op, body))
+
     def views(self) -> list[ViewState]:
-        """Every view of the active blueprint with what it reports (ViewerView / ViewerReport)."""
-        state = self.call(OP_GET_STATE)
-        out = []
-        for raw in state.get(5, []):
-            v = _message(raw)
-            reports = []
-            for r in v.get(6, []):
-                rf = _message(r)
-                reports.append(Report(_text(rf, 1), _text(rf, 2), _text(rf, 3)))
-            out.append(ViewState(_text(v, 1), _text(v, 2), _text(v, 3), _text(v, 4), bool(v.get(5, [0])[-1]),
-                                 reports))
-        return out
+        """Every view of the active blueprint with what it reports."""
+        return parse_views(self.call(OP_GET_STATE))
 
     def timeline_end(self, timeline: str) -> int | None:
         """The last time the viewer holds on ``timeline`` (ViewerRecording.timelines[].time_range)."""
@@ -443,14 +464,11 @@ class ViewerControl:
         return [_text(_message(r), 1) for r in self.call(OP_GET_STATE).get(3, [])]
 
     def set_time(self, timeline: str, value: int) -> None:
-        """Put the cursor at ``value`` (nanoseconds on a duration timeline) and pause."""
-        self.call(OP_SET_TIME, _field(2, _field(1, timeline.encode())) + _field(3, _field(1, int(value)))
-                  + _field(5, PLAY_STATE_PAUSED))
+        self.send(set_time_request(timeline, value))
 
     def screenshot(self, view_id: str | None = None) -> bytes:
         """A PNG of the whole viewer or of one view, painted by the viewer after the call."""
-        reply = self.call(OP_SAVE_SCREENSHOT, _field(1, view_id.encode()) if view_id else b"")
-        png = reply.get(1, [b""])[-1]
+        png = self.send(screenshot_request(view_id)).get(1, [b""])[-1]
         if not png.startswith(b"\x89PNG"):
             raise ViewerError("the viewer returned no PNG")
         return png
@@ -565,8 +583,9 @@ def take(rrd: str | Path, out: str | Path, times: list[str], views: list[str], *
     from .trace import TIMELINE_TIME
     from .trace_read import load
 
+    find_chromium()  # a missing browser or recording is one clear line before anything starts
     rrd = Path(rrd)
-    rec = load(rrd)  # a missing or unreadable file is one clear line before any browser starts
+    rec = load(rrd)
     start, end = rec.time_range()
     if start is None:
         raise ArmbtError(f"{rrd}: the recording has no {TIMELINE_TIME} timeline")

@@ -58,3 +58,25 @@ def test_run_tree_with_trace_hook(tmp_path, backend):
     assert any("nothing left to place" in line for _, line in info.failures)
     # the URDF the sim generates from the model was logged and animated
     assert any(r.tick is not None for r in rec.rows("transforms", "Transform3D:quaternion"))
+
+
+def test_a_halted_run_marks_what_was_running_as_error(tmp_path, backend):
+    tree = tmp_path / "slow.yaml"
+    tree.write_text("tree: slow\nroot:\n  sequence:\n    - trace_test_move: {waist: 0.7, seconds: 5.0}\n")
+    path = tmp_path / "slow.rrd"
+    tracer = open_tracer(path)
+    summary = run_tree(str(tree), backend, rate=50.0, timeout=0.5, hooks=hooks_for(tracer), handle_sigint=False)
+    assert summary["status"] == "FAILURE" and "timeout" in summary["reason"]
+    rec = load(path)
+    move = next(n for n in rec.node_paths() if n.endswith("trace_test_move"))
+    assert [s for _, s in rec.states(move)][-2:] == ["RUNNING", "ERROR"]  # not a quiet return to INVALID
+    assert any(level == "WARN" and "halted (timeout" in line for _, level, line in rec.text_log())
+
+
+def test_a_finished_run_keeps_its_statuses(tmp_path, backend):
+    tree = tmp_path / "quick.yaml"
+    tree.write_text("tree: quick\nroot:\n  sequence:\n    - trace_test_move: {waist: 0.2, seconds: 0.1}\n")
+    path = tmp_path / "quick.rrd"
+    tracer = open_tracer(path)
+    assert run_tree(str(tree), backend, rate=50.0, hooks=hooks_for(tracer), handle_sigint=False)["status"] == "SUCCESS"
+    assert "ERROR" not in {s for n in load(path).node_paths() for _, s in load(path).states(n)}

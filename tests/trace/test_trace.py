@@ -55,8 +55,9 @@ def test_ee_path_ends_at_the_place_pose_and_is_coloured_by_skill(tmp_path, backe
     labels = set()
     colors = set()
     for e in rec.entities():
-        if e.startswith("/world/ee_path/"):
-            labels.update(v for r in rec.rows(e, "LineStrips3D:labels") for v in r.value)
+        if e.startswith("/world/ee_path/legend/"):
+            labels.update(v for r in rec.rows(e, "Points3D:labels") for v in r.value)
+        elif e.startswith("/world/ee_path/"):
             colors.update(v for r in rec.rows(e, "LineStrips3D:colors") for v in r.value)
     assert {"home", "pickup", "place"} <= labels
     assert len(colors) >= 3
