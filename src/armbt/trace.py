@@ -281,7 +281,7 @@ class _Node:
     is_leaf: bool
     label: str = ""  # what a person reads: the name, made unique with the tree file's line
     lane: str = ""  # entity path of the node's state lane, e.g. "tree/nodes/07 pickup"
-    loop_condition: bool = False  # the condition of a while/until: its FAILURE is the loop's normal end
+    loop_condition: str = ""  # "while"/"until" for a loop's condition node, "in" for a node below one
 
 
 def index_tree(root: Any) -> list[_Node]:
@@ -292,7 +292,7 @@ def index_tree(root: Any) -> list[_Node]:
     except Exception:  # pragma: no cover - bt is part of the package
         While = ()
 
-    def visit(node: Any, parent: int, parent_path: str, depth: int, used: set, condition: bool) -> None:
+    def visit(node: Any, parent: int, parent_path: str, depth: int, used: set, condition: str) -> None:
         seg = _segment(node.name)
         base, k = seg, 2
         while seg in used:
@@ -308,11 +308,11 @@ def index_tree(root: Any) -> list[_Node]:
                          not children, loop_condition=condition))
         me = len(out) - 1
         sibling_names: set = set()
-        loop = bool(While) and isinstance(node, While)
+        loop = ("until" if getattr(node, "until", False) else "while") if While and isinstance(node, While) else ""
         for i, c in enumerate(children):
-            visit(c, me, path, depth + 1, sibling_names, loop and i == 0)
+            visit(c, me, path, depth + 1, sibling_names, loop if loop and i == 0 else "in" if condition else "")
 
-    visit(root, -1, "", 0, set(), False)
+    visit(root, -1, "", 0, set(), "")
     _name_nodes(out)
     return out
 
@@ -555,16 +555,19 @@ class Tracer:
                                   for kind in ("LogLevel", "Body", "EntityPath")]),
             rows=rrb.TextLogRows(filter_by_log_level=["INFO", "WARN", "ERROR"]),
         )
+        # the whole run on the time axes, however long: a live stream otherwise leaves them on its last minute
+        whole = rrb.archetypes.TimeAxis(view_range=rrb.TimeRange(start=rrb.TimeRangeBoundary.infinite(),
+                                                                 end=rrb.TimeRangeBoundary.infinite()))
         return rrb.Blueprint(
             rrb.Horizontal(
                 rrb.Vertical(world, rrb.Horizontal(*images, log, column_shares=[2] * len(images) + [3]),
                              row_shares=[3, 2]),
                 rrb.Vertical(
                     rrb.GraphView(name="tree", origin="/tree/graph"),
-                    rrb.StateTimelineView(name="node states", origin="/tree/nodes"),
+                    rrb.StateTimelineView(name="node states", origin="/tree/nodes", time_view=whole),
                     rrb.Horizontal(
-                        rrb.TimeSeriesView(name="joints (rad)", origin="/arm/joints"),
-                        rrb.TimeSeriesView(name="gripper opening (m)", origin="/arm/gripper",
+                        rrb.TimeSeriesView(name="joints (rad)", origin="/arm/joints", axis_x=whole),
+                        rrb.TimeSeriesView(name="gripper opening (m)", origin="/arm/gripper", axis_x=whole,
                                            plot_legend=rrb.PlotLegend(visible=False)),
                         column_shares=[3, 2]),
                     row_shares=[4, 4, 2],
@@ -827,18 +830,20 @@ class Tracer:
     @staticmethod
     def _transition_line(n: _Node, prev: str, st: str, halted: str | None) -> tuple[str, str]:
         """The log line and level of one transition. A leaf's FAILURE is a WARN with its reason and
-        place in the tree file, except a loop condition's: that is the loop ending as it should."""
+        place in the tree file, except within a loop's condition: there a FAILURE answers the loop's
+        question (for ``while`` the loop ends as it should, for ``until`` it goes on)."""
         line = f"{n.label}: {prev} -> {st}"
         if st == "ERROR":
             return f"{line}: halted ({halted})" if halted else line, "WARN" if n.is_leaf else "INFO"
         if st == "FAILURE":
-            if n.loop_condition:
-                return f"{line}: loop ends", "INFO"
             reason = node_reason(n.node)
             if reason:
                 line += f": {reason}"
             if n.where:
                 line += f" ({n.where})"
+            if n.loop_condition:
+                ending = {"while": "the loop ends", "until": "the loop goes on"}.get(n.loop_condition)
+                return f"{line}: {ending}" if ending else line, "INFO"
             return line, "WARN" if n.is_leaf else "INFO"
         if st in ("SUCCESS", "RUNNING"):
             return line, "INFO" if n.is_leaf else "DEBUG"

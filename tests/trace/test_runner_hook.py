@@ -79,4 +79,40 @@ def test_a_finished_run_keeps_its_statuses(tmp_path, backend):
     path = tmp_path / "quick.rrd"
     tracer = open_tracer(path)
     assert run_tree(str(tree), backend, rate=50.0, hooks=hooks_for(tracer), handle_sigint=False)["status"] == "SUCCESS"
-    assert "ERROR" not in {s for n in load(path).node_paths() for _, s in load(path).states(n)}
+    rec = load(path)
+    assert "ERROR" not in {s for n in rec.node_paths() for _, s in rec.states(n)}
+
+
+LOOPS = textwrap.dedent("""
+    tree: loops
+    root:
+      sequence:
+        - set: {key: more, value: true}
+        - while:
+            condition:
+              check: {key: more}
+            child:
+              set: {key: more, value: false}
+        - until:
+            condition:
+              sequence:
+                - check: {key: more}
+            child:
+              set: {key: more, value: true}
+    """)
+
+
+def test_a_loop_condition_failing_is_not_a_warning(tmp_path, backend):
+    tree = tmp_path / "loops.yaml"
+    tree.write_text(LOOPS)
+    path = tmp_path / "loops.rrd"
+    tracer = open_tracer(path)
+    assert run_tree(str(tree), backend, rate=50.0, hooks=hooks_for(tracer), handle_sigint=False)["status"] == "SUCCESS"
+    lines = load(path).text_log("log/tree")
+    failures = [(level, line) for _, level, line in lines if "-> FAILURE" in line]
+    assert all(level == "INFO" for level, _ in failures)  # the work never failed
+    by_node = {line.split(":")[0]: line for _, line in failures}
+    assert by_node["check L8"].endswith(": the loop ends")  # the while's condition
+    assert by_node["sequence L13"].endswith(": the loop goes on")  # the until's
+    assert by_node["check L14"].endswith("yaml:14:15)")  # inside the until's condition: a step of its answer
+    assert len(failures) == 3
