@@ -453,7 +453,8 @@ class Tracer:
         blocks_every: read the backend's ground-truth blocks (``backend.world.blocks()``, the sim) every
             this many ticks and log them when they moved (0: never).
         images: log camera RGB (JPEG-compressed); depth: also log depth images (uint16 mm, at
-            :data:`DEPTH_ENTITY`, in a view of their own; off by default: they triple the file).
+            :data:`DEPTH_ENTITY`, in a view of their own). Off by default: in an event-4 run they were
+            42 of the 50 MB the viewer holds in memory (on disk they compress to about 9 % of the file).
         jpeg_quality: 1-100.
         recording: an existing ``rerun.RecordingStream`` to log into (tests; embedding) instead of
             making one; sinks are then the caller's business.

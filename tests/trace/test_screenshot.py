@@ -128,3 +128,18 @@ def test_help_says_what_it_needs(capsys):
         main(["trace", "screenshot", "--help"])
     out = capsys.readouterr().out
     assert "apt-get install -y chromium" in out and "renderer=webgl" in out and "--time" in out
+
+
+def test_pngs_are_recompressed_without_loss():
+    import cv2
+    import numpy as np
+
+    from armbt.trace_screenshot import smaller_png
+
+    image = np.zeros((120, 200, 3), np.uint8)
+    image[20:60, 30:150] = (40, 200, 90)
+    image[70:110, ::7] = (250, 250, 250)
+    ok, loose = cv2.imencode(".png", image, [cv2.IMWRITE_PNG_COMPRESSION, 0])
+    tight = smaller_png(loose.tobytes())
+    assert len(tight) < len(loose)
+    assert np.array_equal(cv2.imdecode(np.frombuffer(tight, np.uint8), cv2.IMREAD_UNCHANGED), image)

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import re
-import sys
 
 from ..errors import UsageError
 
@@ -42,8 +41,12 @@ def _screenshot(args) -> int:
                 problems += 1
                 print(f"  {shot.path.name}: view {view!r}: {r.severity}: {r.summary}"
                       + (f" ({r.details})" if r.details else ""))
-    for line in logs:
-        print(f"  viewer log: {line.level} {line.target}: {line.message}")
+    counts: dict[str, int] = {}
+    for line in logs:  # the web backend repeats some ("Unhandled egui viewport command: Focus"): once each
+        text = f"{line.level} {line.target}: {line.message}"
+        counts[text] = counts.get(text, 0) + 1
+    for text, n in counts.items():
+        print(f"  viewer log: {text}" + (f" (x{n})" if n > 1 else ""))
     print(f"{len(shots)} screenshots in {args.out}; {problems} view reports; {len(logs)} viewer log warnings/errors")
     return 1 if problems else 0
 
