@@ -932,14 +932,15 @@ class Tracer:
         self._log_path(ticks, times, ee, skills)
 
     def _log_path(self, ticks: np.ndarray, times: np.ndarray, ee: np.ndarray, skills: list[str]) -> None:
-        """One EE-path piece per batch (its own entity, logged at the batch's last tick, so scrubbing
-        shows the path up to then): a strip per run of ticks under the same skill, in its colour.
-        The strips carry no labels (a label per piece buried the view in "pickup"); instead the
+        """One EE-path piece per batch, its own entity ``world/ee_path/<k>``: a strip per run of ticks
+        under the same skill, in its colour. The piece is logged again at the end of each strip, with
+        the strips so far, so scrubbing shows the path up to the last skill change, not only up to the
+        last batch. The strips carry no labels (a label per piece buried the view in "pickup"); the
         first strip of each skill gets a labelled point at its middle, ``world/ee_path/legend/<skill>``:
         one legend entry per skill."""
         rr = self._rr
+        entity = f"world/ee_path/{self._path_piece:05d}"
         strips, colors = [], []
-        legend: list[tuple[str, np.ndarray, int]] = []
         start, n = 0, len(ticks)
         for k in range(1, n + 1):
             if k < n and skills[k] == skills[start]:
@@ -948,18 +949,17 @@ class Tracer:
             if self._path_tail is not None:  # join to the previous strip so the path has no gaps
                 pts = np.vstack([self._path_tail[None], pts])
             kind = skills[start] or "idle"
-            if kind not in self._skill_colors:
-                legend.append((kind, pts[len(pts) // 2], self._skill_color(skills[start], kind)))
+            new_kind = kind not in self._skill_colors
             strips.append(pts)
             colors.append(self._skill_color(skills[start], kind))
             self._path_tail = ee[k - 1].copy()
+            self._set_time(int(ticks[k - 1]), float(times[k - 1]))
+            self.rec.log(entity, rr.LineStrips3D(strips, colors=np.array(colors, dtype=np.uint32), radii=0.002))
+            if new_kind:
+                self.rec.log(f"world/ee_path/legend/{_segment(kind)}", rr.Points3D(
+                    [pts[len(pts) // 2]], colors=np.array([colors[-1]], dtype=np.uint32), radii=0.004,
+                    labels=[kind], show_labels=True))
             start = k
-        self._set_time(int(ticks[-1]), float(times[-1]))
-        self.rec.log(f"world/ee_path/{self._path_piece:05d}", rr.LineStrips3D(
-            strips, colors=np.array(colors, dtype=np.uint32), radii=0.002))
-        for kind, point, color in legend:
-            self.rec.log(f"world/ee_path/legend/{_segment(kind)}", rr.Points3D(
-                [point], colors=np.array([color], dtype=np.uint32), radii=0.004, labels=[kind], show_labels=True))
         self._path_piece += 1
         if self._tick is not None and self._time is not None:
             self._set_time(self._tick, self._time)

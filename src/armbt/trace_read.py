@@ -202,10 +202,10 @@ class Recording:
         pieces = []
         for e, c in self._cols:
             if e.startswith("/world/ee_path/") and c == "LineStrips3D:strips":
-                for r in self._cols[(e, c)]:
-                    if r.tick is not None:
-                        for strip in r.value:  # one strip per skill run; each starts at the last point
-                            pieces.append((r.tick, e, np.asarray(strip, dtype=float).reshape(-1, 3)))
+                rows = [r for r in self._cols[(e, c)] if r.tick is not None]
+                if rows:  # a piece is logged again as it grows: its last row holds all its strips
+                    for strip in rows[-1].value:  # one strip per skill run; each starts at the last point
+                        pieces.append((rows[-1].tick, e, np.asarray(strip, dtype=float).reshape(-1, 3)))
         pieces.sort(key=lambda p: (p[0], p[1]))  # stable: strips of one piece keep their order
         if not pieces:
             return np.zeros((0, 3))

@@ -148,8 +148,16 @@ def test_the_path_has_one_legend_entry_per_skill(recording):
     legend = [v for e in rec.entities() if e.startswith("/world/ee_path/legend/")
               for r in rec.rows(e, "Points3D:labels") for v in r.value]
     assert len(legend) == len(set(legend)) and {"detect", "pickup", "place"} <= set(legend)
-    n_strips = sum(len(r.value) for e in strips for r in rec.rows(e, "LineStrips3D:strips"))
+    n_strips = sum(len(rec.rows(e, "LineStrips3D:strips")[-1].value) for e in strips)
     assert n_strips > len(legend)  # "detect" ran twice (the first and the last leaf): one entry
+
+
+def test_the_path_grows_at_each_skill_change_not_only_per_batch(recording):
+    rec = recording()  # the whole run fits in one batch of 100 ticks
+    rows = rec.rows("world/ee_path/00000", "LineStrips3D:strips")
+    first_done = next(t for t, s in rec.states("sequence/detect") if s == "SUCCESS")
+    assert rows[0].tick == first_done - 1 and len(rows[0].value) == 1  # the first leaf's strip, at its end
+    assert [len(r.value) for r in rows] == list(range(1, len(rows) + 1)) and len(rows) >= 4
 
 
 def test_view_contents_rules():
