@@ -68,7 +68,6 @@ import math
 import re
 import threading
 import time
-import warnings
 import weakref
 from dataclasses import dataclass
 from pathlib import Path
@@ -280,7 +279,7 @@ class _Node:
     where: str
     is_leaf: bool
     label: str = ""  # what a person reads: the name, made unique with the tree file's line
-    lane: str = ""  # entity path of the node's state lane, e.g. "tree/nodes/07 pickup"
+    lane: str = ""  # entity path of the node's state lane, e.g. "tree/nodes/07_pickup"
     loop_condition: str = ""  # "while"/"until" for a loop's condition node, "in" for a node below one
 
 
@@ -523,7 +522,7 @@ class Tracer:
     # ---- blueprint ---------------------------------------------------------------------------
     @staticmethod
     def default_blueprint(depth: bool = False):
-        """The layout a recording opens with (sent once, by :meth:`start`).
+        """The layout a recording opens with (sent once, when the tracer opens its sinks).
 
         Left: the 3-D world (board, tags, blocks, arm, gripper path, camera frustum) seen from behind
         the arm, over the camera image with its detections and the text log. Right: the tree graph
@@ -538,7 +537,7 @@ class Tracer:
             # thumbnail on the frustum (and a 2-D visualiser without its pinhole before calibration)
             name="world", origin="/world", contents=["+ /world/**", "+ /robot/**", "+ /transforms/**",
                                                      "- /world/camera/rgb", "- /world/camera/detections"],
-            # the URDF's links and the world's entities meet in the world frame (see start())
+            # the URDF's links and the world's entities meet in the world frame (see _start_urdf)
             spatial_information=rrb.SpatialInformation(target_frame=WORLD_FRAME),
             eye_controls=rrb.EyeControls3D(position=EYE_POSITION, look_target=EYE_TARGET, eye_up=[0.0, 0.0, 1.0]),
             # the URDF's boxes carry no fill mode: draw them solid, not as a see-through wireframe
