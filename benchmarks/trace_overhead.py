@@ -145,19 +145,24 @@ def sim(args):
     for r in range(args.repeat):
         for name in ("untraced", "traced"):
             tracer = open_tracer(tmp / f"sim{r}.rrd") if name == "traced" else None
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             try:
                 summary = run_trial(args.sim, seed=args.seed or 0, rate=args.rate, tracer=tracer,
                                     handle_sigint=False)
             finally:
                 if tracer is not None:
                     tracer.close()
-            rows[name].append((time.perf_counter() - t0, summary["ticks"], summary["status"]))
-    base = min(t for t, _, _ in rows["untraced"])
+            rows[name].append((time.perf_counter() - t0, time.process_time() - c0, summary["ticks"],
+                               summary["status"]))
+    # CPU seconds of this process (rerun's writer threads included) are far steadier than wall time
+    # on a shared machine: other processes' load moves the wall clock, not this process's CPU time
+    base = min(r[0] for r in rows["untraced"])
+    cpu_base = min(r[1] for r in rows["untraced"])
     print(f"sim: {args.sim}, best of {args.repeat}")
     for name, rs in rows.items():
-        t, ticks, status = min(rs)
-        print(f"  {name:9s} {t:8.3f} s  {ticks} ticks  {status}  x{t / base:5.3f}")
+        t, cpu = min(r[0] for r in rs), min(r[1] for r in rs)
+        print(f"  {name:9s} wall {t:8.3f} s x{t / base:5.3f}   cpu {cpu:8.3f} s x{cpu / cpu_base:5.3f}   "
+              f"{rs[0][2]} ticks  {rs[0][3]}")
 
 
 def main():
