@@ -58,3 +58,61 @@ def test_run_tree_with_trace_hook(tmp_path, backend):
     assert any("nothing left to place" in line for _, line in info.failures)
     # the URDF the sim generates from the model was logged and animated
     assert any(r.tick is not None for r in rec.rows("transforms", "Transform3D:quaternion"))
+
+
+def test_a_halted_run_marks_what_was_running_as_error(tmp_path, backend):
+    tree = tmp_path / "slow.yaml"
+    tree.write_text("tree: slow\nroot:\n  sequence:\n    - trace_test_move: {waist: 0.7, seconds: 5.0}\n")
+    path = tmp_path / "slow.rrd"
+    tracer = open_tracer(path)
+    summary = run_tree(str(tree), backend, rate=50.0, timeout=0.5, hooks=hooks_for(tracer), handle_sigint=False)
+    assert summary["status"] == "FAILURE" and "timeout" in summary["reason"]
+    rec = load(path)
+    move = next(n for n in rec.node_paths() if n.endswith("trace_test_move"))
+    assert [s for _, s in rec.states(move)][-2:] == ["RUNNING", "ERROR"]  # not a quiet return to INVALID
+    assert any(level == "WARN" and "halted (timeout" in line for _, level, line in rec.text_log())
+
+
+def test_a_finished_run_keeps_its_statuses(tmp_path, backend):
+    tree = tmp_path / "quick.yaml"
+    tree.write_text("tree: quick\nroot:\n  sequence:\n    - trace_test_move: {waist: 0.2, seconds: 0.1}\n")
+    path = tmp_path / "quick.rrd"
+    tracer = open_tracer(path)
+    assert run_tree(str(tree), backend, rate=50.0, hooks=hooks_for(tracer), handle_sigint=False)["status"] == "SUCCESS"
+    rec = load(path)
+    assert "ERROR" not in {s for n in rec.node_paths() for _, s in rec.states(n)}
+
+
+LOOPS = textwrap.dedent("""
+    tree: loops
+    root:
+      sequence:
+        - set: {key: more, value: true}
+        - while:
+            condition:
+              check: {key: more}
+            child:
+              set: {key: more, value: false}
+        - until:
+            condition:
+              sequence:
+                - check: {key: more}
+            child:
+              set: {key: more, value: true}
+    """)
+
+
+def test_a_loop_condition_failing_is_not_a_warning(tmp_path, backend):
+    tree = tmp_path / "loops.yaml"
+    tree.write_text(LOOPS)
+    path = tmp_path / "loops.rrd"
+    tracer = open_tracer(path)
+    assert run_tree(str(tree), backend, rate=50.0, hooks=hooks_for(tracer), handle_sigint=False)["status"] == "SUCCESS"
+    lines = load(path).text_log("log/tree")
+    failures = [(level, line) for _, level, line in lines if "-> FAILURE" in line]
+    assert all(level == "INFO" for level, _ in failures)  # the work never failed
+    by_node = {line.split(":")[0]: line for _, line in failures}
+    assert by_node["check L8"].endswith(": the loop ends")  # the while's condition
+    assert by_node["sequence L13"].endswith(": the loop goes on")  # the until's
+    assert by_node["check L14"].endswith("yaml:14:15)")  # inside the until's condition: a step of its answer
+    assert len(failures) == 3
