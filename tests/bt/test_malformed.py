@@ -51,7 +51,7 @@ EXPECTED = {
     "37_bb_ref_structural.yaml": [(3, 21, "'retry' parameter 'attempts' must be known when the tree is built (blackboard references are not allowed here)")],
     "38_key_param_read.yaml": [(4, 33, "'$go' is not a param and no node before it writes blackboard key 'go'")],
     "39_while_missing.yaml": [(2, 3, "'until' needs 'condition'")],
-    "41_unknown_filter_key.yaml": [(4, 29, "'select_block' parameter 'where': unknown filter key 'colur' (known: color, colour, half_plane, level, misplaced, not_id, region, size, top) (did you mean 'colour'?)")],
+    "41_unknown_filter_key.yaml": [(4, 53, "'select_block' parameter 'where': unknown filter key 'colur' (known: color, colour, half_plane, level, misplaced, not_id, region, size, top) (did you mean 'colour'?)")],
     "40_many_problems.yaml": [
         (3, 7, "unknown node kind or skill 'toy_mvoe' (did you mean 'toy_move'?)"),
         (4, 44, "'toy_move' parameter 'speed': -1 m is out of range [0, 0.5] m"),

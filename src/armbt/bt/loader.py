@@ -341,7 +341,7 @@ class _Loader:
                 try:
                     out[p.name] = p.coerce(value)
                 except ParamError as error:
-                    self.problem(kval.loc, f"'{what}' parameter '{p.name}': {error}")
+                    self.problem(_inner_loc(kval, error), f"'{what}' parameter '{p.name}': {error}")
             elif p.required:
                 loc = body.loc if body is not None else node_loc or Loc(scope.path)
                 self.problem(loc, f"'{what}' is missing required parameter '{p.name}'")
@@ -543,6 +543,21 @@ def _size(value: Any) -> int:
     if isinstance(value, (list, tuple)):
         return 1 + sum(_size(v) for v in value)
     return 1
+
+
+def _inner_loc(val: Val, error: ParamError) -> Loc:
+    """Where inside ``val`` a nested value's error is: follow ``error.path`` (keys, list indices) as
+    far as the written YAML goes (a ``$param`` stops it: the error is reported at the reference)."""
+    for i, step in enumerate(error.path):
+        if val.kind == "map" and str(step) in val.items:
+            if error.key and i == len(error.path) - 1:
+                return val.keys[str(step)]
+            val = val.items[str(step)]
+        elif val.kind == "seq" and isinstance(step, int) and 0 <= step < len(val.items):
+            val = val.items[step]
+        else:
+            break
+    return val.loc
 
 
 def _has_ref(value: Any) -> bool:

@@ -62,7 +62,21 @@ def _a(dimension: str) -> str:
 
 
 class ParamError(ValueError):
-    """A parameter value is wrong; the message is the user-facing explanation."""
+    """A parameter value is wrong; the message is the user-facing explanation.
+
+    ``path`` locates the culprit inside a nested value (mapping keys and list indices, outermost
+    first), so the loader can report it at that inner value's line:col; ``key=True`` means the
+    mapping key at the end of ``path`` is wrong (point at the key, not its value).
+    """
+
+    def __init__(self, message: str, path: tuple = (), key: bool = False):
+        super().__init__(message)
+        self.path = tuple(path)
+        self.key = key
+
+    def inside(self, *outer) -> "ParamError":
+        """The same error one level further out: ``outer`` is prepended to the path."""
+        return ParamError(str(self), tuple(outer) + self.path, self.key)
 
 
 @dataclass(frozen=True)
@@ -143,7 +157,9 @@ class Param:
     doc: str = ""
     length: int | None = None
     writes: bool = False
-    check: Any = None  # value -> None, raises ParamError: structure the type cannot say (e.g. a filter's keys)
+    #: ``f(value)`` for structure the type cannot say (a filter's keys, a layout's options): raises
+    #: ParamError, returns None (value kept) or the normalised value (units converted to SI)
+    check: Any = None
 
     def __post_init__(self) -> None:
         if self.type not in TYPES:
@@ -173,22 +189,28 @@ class Param:
             hint = f" like '{self._example()}'" if self.unit else ""
             raise ParamError(f"expected a number{hint}, got {_show(value)}")
         if isinstance(value, (int, float)):
-            return float(value)
-        if isinstance(value, str):
+            number = float(value)
+        elif isinstance(value, str):
             try:
-                return float(value)
+                number = float(value)
             except ValueError:
-                pass
-            try:
-                number, dimension = parse_quantity(value)
-            except UnitError as error:
-                raise ParamError(str(error)) from None
-            if self.dimension is None:
-                raise ParamError(f"expected a plain number (no unit), got {_show(value)}")
-            if dimension != self.dimension:
-                raise ParamError(f"{_show(value)} is {_a(dimension)}, expected {_a(self.dimension)} ({self.unit})")
-            return number
-        raise ParamError(f"expected a number, got {_show(value)}")
+                number = self._quantity(value)
+        else:
+            raise ParamError(f"expected a number, got {_show(value)}")
+        if not math.isfinite(number):  # .nan / .inf pass every range comparison: refuse them here
+            raise ParamError(f"{_show(value)} is not a finite number")
+        return number
+
+    def _quantity(self, value: str) -> float:
+        try:
+            number, dimension = parse_quantity(value)
+        except UnitError as error:
+            raise ParamError(str(error)) from None
+        if self.dimension is None:
+            raise ParamError(f"expected a plain number (no unit), got {_show(value)}")
+        if dimension != self.dimension:
+            raise ParamError(f"{_show(value)} is {_a(dimension)}, expected {_a(self.dimension)} ({self.unit})")
+        return number
 
     def _example(self) -> str:
         return {"length": "250 mm", "angle": "90 deg", "time": "2 s"}.get(self.dimension or "", f"1 {self.unit}")
@@ -202,7 +224,14 @@ class Param:
             lo_s = "-inf" if lo is None else _num(lo)
             hi_s = "inf" if hi is None else _num(hi)
             value = _num(number) + unit if not isinstance(shown, str) or not self.unit else f"{shown} = {_num(number)}{unit}"
-            raise ParamError(f"{value} is out of range [{lo_s}, {hi_s}]{unit}")
+            hint = ""
+            if self.unit == "rad" and not isinstance(shown, str) and self._in_range(math.radians(number)):
+                hint = f" (a plain number is in radians: for degrees write '{_num(number)} deg')"
+            raise ParamError(f"{value} is out of range [{lo_s}, {hi_s}]{unit}{hint}")
+
+    def _in_range(self, number: float) -> bool:
+        lo, hi = self.range
+        return (lo is None or number >= lo) and (hi is None or number <= hi)
 
     def coerce(self, value: Any) -> Any:
         """Check ``value`` and convert it to SI; raises :class:`ParamError` with the reason.
@@ -214,12 +243,11 @@ class Param:
         if value is None and self.default is None:  # an optional parameter left unset
             return None
         t = self.type
-        if t == "any":
-            return value
-        if t == "dict" and isinstance(value, dict):
-            if self.check is not None:
-                self.check(value)
-            return value
+        if t == "any" or (t == "dict" and isinstance(value, dict)):
+            if self.check is None:
+                return value
+            checked = self.check(value)
+            return value if checked is None else checked
         if t == "float":
             number = self._number(value)
             self._check_range(number, value)

@@ -5,16 +5,10 @@ from __future__ import annotations
 from py_trees.common import Status
 
 from ..bt import Param, Ref, Skill, skill
-from ..bt.skill import ParamError
 from ..errors import ArmbtError
 from ..planning import layout
 from .base import STRATEGY
-
-def check_where(where: dict) -> None:
-    """A ``where`` filter names only known keys: a typo is an error at load time, not a filter that passes all."""
-    problem = layout.where_problem(where)
-    if problem:
-        raise ParamError(problem)
+from .vocabulary import check_layout, check_where
 
 
 WHERE = Param("where", "dict", default=None, check=check_where,
@@ -98,7 +92,7 @@ class PlanSlot(Skill):
 
     params = [
         Param("for", "any", doc="the block to place (e.g. $target)"),
-        Param("layout", "dict", doc="layout spec, e.g. {by_size: {}} or {rainbow_lines: {pitch: 50 mm}}"),
+        Param("layout", "any", check=check_layout, doc="layout spec, e.g. {by_size: {}} or {rainbow_lines: {pitch: 50 mm}}"),
         Param("blocks", "any", default=Ref("blocks"), doc="every block now on the board"),
         Param("placeable", "bool", default=False, doc="only slots a place plan exists for"),
         STRATEGY,  # the place's: the placeable check plans with it

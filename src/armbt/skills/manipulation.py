@@ -15,7 +15,7 @@ from ..bt import Param, skill
 from ..errors import ArmbtError
 from ..planning import layout, recipes
 from .base import SPEED, STRATEGY, MotionSkill
-from .logic import check_where
+from .vocabulary import check_region, check_where
 
 HOLDING_KEY = "holding"
 BLOCKS = Param("blocks", "any", default=None, doc="the blocks on the board to avoid (default: $blocks)")
@@ -133,7 +133,7 @@ class Unstack(MotionSkill):
     params = [
         BLOCKS, STRATEGY, SPEED, HOVER,
         Param("where", "dict", default=None, check=check_where, doc="only stacks matching this filter (see select_block)"),
-        Param("region", "any", default=None, doc="where the free spots may be (default: anywhere on the board)"),
+        Param("region", "any", default=None, check=check_region, doc="where the free spots may be (default: anywhere on the board)"),
         Param("gap", "float", unit="m", default=layout.SLOT_GAP, range=(0.0, 0.2),
               doc="free gap kept around the new spot (more: room for the gripper bar when it is picked again)"),
     ]

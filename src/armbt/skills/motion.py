@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from py_trees.common import Status
 
@@ -37,9 +39,11 @@ class MoveTo(MotionSkill):
 
     params = [
         Param("pose", "choice", choices=tuple(NAMED_POSES), default=None, doc="a named pose"),
-        Param("joints", "vector", unit="rad", length=5, default=None, doc="a joint configuration"),
+        Param("joints", "vector", unit="rad", length=5, default=None, range=(-math.pi, math.pi),
+              doc="a joint configuration"),
         Param("position", "vector", unit="m", length=3, default=None, doc="a gripper point (x, y, z)"),
-        Param("psi", "float", unit="rad", default=None, doc="wrist angle from horizontal (default: -90..0 deg)"),
+        Param("psi", "float", unit="rad", default=None, range=(-math.pi, math.pi),
+              doc="wrist angle from horizontal (default: the preference list -90..0 deg)"),
         SPEED,
     ]
 
