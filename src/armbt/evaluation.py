@@ -179,7 +179,9 @@ def _reason_class(reason: str) -> str:
 def aggregate(results: list[dict]) -> dict:
     """The report: per-trial results plus the summary statistics."""
     n = len(results)
-    task = [r for r in results if r["status"] != "ERROR"]
+    # a tree's own ERROR (a misconfigured node, the watchdog) is a task result; only a trial that never
+    # produced a result is an infrastructure error
+    task = [r for r in results if "infrastructure_error" not in r]
     robot = np.array([r["robot_seconds"] for r in task]) if task else np.zeros(0)
     wall = np.array([r["wall_seconds"] for r in task]) if task else np.zeros(0)
     scores = [r["score"] for r in task if r.get("score") is not None]

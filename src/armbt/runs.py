@@ -18,6 +18,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from .bt import load_tree, run_tree
+from .bt.watchdog import STALL_SECONDS
 from .drivers import open_backend
 
 #: competition time limits in robot seconds (DOMAIN.md)
@@ -154,12 +155,26 @@ class SavingCamera:
         self.camera.close()
 
 
+#: the robot-time cap of a run whose event has no time limit (robot seconds)
+DEFAULT_CAP = 1200.0
+
+
+def time_cap(event: str | None) -> float:
+    """Every run's robot-time cap unless ``--timeout`` gives one: twice the event's time limit."""
+    limit = TIME_LIMITS.get(event) if event else None
+    return 2.0 * limit if limit else DEFAULT_CAP
+
+
 def run_trial(tree: str, *, backend: str = "sim", scene: str | None = None, seed: int = 0,
               params: dict | None = None, rate: float = 20.0, timeout: float | None = None,
               hooks: Iterable[Any] = (), tracer=None, backend_options: dict | None = None,
               camera: str | None = None, save_frames: str | None = None, handle_sigint: bool = True,
-              arm_calibration: str | None = None, allow_imports: bool = False, skills=()) -> dict:
+              arm_calibration: str | None = None, allow_imports: bool = False, skills=(),
+              stall: float | None = STALL_SECONDS) -> dict:
     """Validate, open the backend, run, score, close. Raises TreeInvalid before opening anything.
+
+    ``timeout``: the robot-time cap (default :func:`time_cap` of the event); ``stall``: the watchdog's
+    no-change time (None: off). Reaching either ends the run with ERROR.
 
     ``camera``: a camera spec (``recorded:DIR``, ``realsense``, ``uvc``, ``sim``; ``none`` for no camera)
     replacing the backend's own; the rx200 backend gets ``realsense`` unless told otherwise.
@@ -196,8 +211,10 @@ def run_trial(tree: str, *, backend: str = "sim", scene: str | None = None, seed
             from .trace import hooks_for
 
             all_hooks = [ContextHook(tracer), *all_hooks, *hooks_for(tracer)]
-        summary = run_tree(tree, opened, params=params, rate=rate, timeout=timeout, hooks=all_hooks,
-                           handle_sigint=handle_sigint, allow_imports=allow_imports, skills=skills)
+        cap = time_cap(event) if timeout is None else timeout
+        summary = run_tree(tree, opened, params=params, rate=rate, timeout=cap, hooks=all_hooks,
+                           handle_sigint=handle_sigint, allow_imports=allow_imports, skills=skills, stall=stall)
+        summary["robot_time_cap_s"] = cap
         summary["backend"] = backend
         if hasattr(opened.arm, "counters_line"):  # a real bus: how healthy it was (timeouts, retries, stale replies)
             summary["bus"] = opened.arm.counters_line()

@@ -138,7 +138,7 @@ def test_wait_and_delay(tmp_path):
 
 def test_runner_timeout_interrupt_fault(tmp_path):
     s, backend = run(tmp_path, "root: {toy_move: {target: [0, 0, 0], duration: 100}}\n", timeout=2.0)
-    assert s["status"] == "FAILURE" and s["ticks"] == 40 and ("halt", "toy_move", None) in LOG
+    assert s["status"] == "ERROR" and "robot-time cap of 2 s" in s["reason"] and s["ticks"] == 40 and ("halt", "toy_move", None) in LOG
     assert "halt" in backend.arm.commands
 
     from armbt.bt import Skill, skill

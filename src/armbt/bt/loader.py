@@ -22,7 +22,7 @@ from py_trees.common import ParallelPolicy
 
 from . import nodes  # noqa: F401  (registers the built-in leaves)
 from .problems import Loc, Problem, TreeInvalid, did_you_mean
-from .skill import REGISTRY, ParamError, Param, Ref, Registry, RunContext, SkillInfo, get_field
+from .skill import REGISTRY, ParamError, Param, Ref, Registry, RunContext, SkillInfo, _show, get_field
 from .source import Val, from_plain, parse_yaml
 from .trust import SkillImports, FileRules, Trust, import_skills  # noqa: F401  (import_skills: public API)
 from ..yamlio import Budget, YamlError, load_yaml, read_text
@@ -88,9 +88,27 @@ class TreeSpec:
     imports: list = field(default_factory=list)
     unchecked: list = field(default_factory=list)  #: Problems noting nodes not checked (skills of modules not imported)
     not_imported: list = field(default_factory=list)  #: modules the tree names that were not imported (run)
+    inputs: dict = field(default_factory=dict)  #: checked input values the run's blackboard starts with
 
     def count(self) -> int:
         return sum(1 for n in self.root.walk() if n.kind != "include")
+
+
+_NO_VALUE = object()
+
+
+@dataclass(frozen=True)
+class Writer:
+    """What a tree knows about who writes a blackboard key: the node, where, and what the key holds
+    (a :attr:`Param.holds` kind, or the literal value a ``set`` or an input gives it)."""
+
+    node: str
+    loc: Loc
+    holds: str | None = None
+    value: Any = _NO_VALUE
+
+    def __str__(self) -> str:
+        return f"written by '{self.node}' at {self.loc}"
 
 
 @dataclass
@@ -110,14 +128,16 @@ class _Loader:
         self.includes = 0
         self.sizes: dict[int, tuple] = {}  # id(param value) -> (the value, kept alive so the id stays its; size)
         self.problems: list[Problem] = []
-        self.written: set[str] = set()
+        self.written: dict[str, Writer] = {}  # blackboard key -> its latest writer in document order
         self.imported: list[str] = []
+        self.inputs: dict[str, Any] = {}  # the top file's inputs, checked values given for them
 
     def problem(self, loc: Loc, message: str) -> None:
         self.problems.append(Problem(loc, message))
 
     # ------------------------------------------------------------------ files
-    def load_file(self, path: str, overrides: dict, stack: tuple = (), from_loc: Loc | None = None) -> tuple:
+    def load_file(self, path: str, overrides: dict, stack: tuple = (), from_loc: Loc | None = None,
+                  given_inputs: dict | None = None) -> tuple:
         real = os.path.realpath(path)
         if real in stack:
             chain = [os.path.basename(p) for p in stack[stack.index(real):]] + [os.path.basename(real)]
@@ -151,12 +171,7 @@ class _Loader:
         name_val = top.items.get("tree")
         name = name_val.value if name_val is not None and isinstance(name_val.value, str) else os.path.splitext(os.path.basename(path))[0]
         self.load_imports(top.items.get("imports"), path)
-        if "inputs" in top.items:
-            inputs = top.items["inputs"]
-            if inputs.kind != "seq" or any(not isinstance(i.value, str) for i in inputs.items):
-                self.problem(inputs.loc, "'inputs' must be a list of blackboard key names")
-            else:
-                self.written.update(i.value for i in inputs.items)
+        self.load_inputs(top.items.get("inputs"), given_inputs if from_loc is None else None, path)
         params = self.load_params(top.items.get("params"), overrides, path, from_loc)
         scope = _Scope(path, params, stack + (real,))
         if "root" not in top.items:
@@ -165,6 +180,42 @@ class _Loader:
         root = self.node(top.items["root"], scope)
         doc = top.items["doc"].value if "doc" in top.items else ""
         return root, {k: v for k, (v, _) in params.items()}, (name, doc)
+
+    def load_inputs(self, val: Val | None, given: dict | None, path: str) -> None:
+        """``inputs: [key, ...]`` or ``inputs: {key: {type: float, unit: rad, default: ...}}`` (the long form
+        of ``params``): blackboard keys the caller provides (``armbt run --input key=value``). ``given``
+        (None: not running, only validating) are checked against the declarations; a declared input
+        without a default must be given."""
+        declared: dict[str, tuple[Param, Loc]] = {}
+        if val is not None:
+            if val.kind == "seq" and all(i.kind == "scalar" and isinstance(i.value, str) for i in val.items):
+                declared = {i.value: (Param(i.value, "any"), i.loc) for i in val.items}
+            elif val.kind == "map":
+                for key, item in val.items.items():
+                    param, _ = self.param_decl(key, item) if item.kind == "map" else (Param(key, "any"), None)
+                    declared[key] = (param, val.keys[key])
+            else:
+                self.problem(val.loc, "'inputs' must be a list of blackboard key names or a mapping of "
+                                      "name: {type: ..., unit: ..., default: ...}")
+        cli = Loc("<command line>")
+        for key, value in (given or {}).items():
+            if key not in declared:
+                self.problem(cli, f"--input {key}: the tree has no input '{key}'{did_you_mean(key, declared)}"
+                                  f" (inputs: {', '.join(declared) or 'none'})")
+        for key, (param, loc) in declared.items():
+            value = _NO_VALUE
+            if given is not None and key in given:
+                try:
+                    value = param.coerce(given[key])
+                except ParamError as error:
+                    self.problem(cli, f"--input {key}: {error}")
+                    continue
+                self.inputs[key] = value
+            elif not param.required:
+                value = self.inputs[key] = param.default
+            elif given is not None:
+                self.problem(loc, f"input '{key}' has no value (give --input {key}=...)")
+            self.written[key] = Writer("inputs", loc, value=value)
 
     def load_imports(self, val: Val | None, path: str) -> None:
         if val is None:
@@ -284,7 +335,8 @@ class _Loader:
             self.problem(val.loc, f"'{value}' is not a param and no node before it writes blackboard key '{name}'"
                                   f"{did_you_mean(name, candidates)}")
             return _BAD
-        return Ref(name, fields)
+        writer = self.written.get(name)
+        return Ref(name, fields, source=str(writer) if writer else "")
 
     def charge(self, value: Any, loc: Loc) -> bool:
         """Count a substituted param value against the tree's node allowance: a big param used in many places
@@ -408,10 +460,42 @@ class _Loader:
                     self.problem(where, f"'{info.name}' parameter '{p.name}' reads blackboard key '{args[p.name]}', "
                                         f"which no node before it writes{did_you_mean(args[p.name], self.written)}")
         for p in info.params.values():
+            if p.required or p.name in (body.items if body is not None and body.kind == "map" else {}):
+                continue
+            for ref in _refs(p.default):  # a default like $blocks is a read too
+                if not ref.optional and ref.key not in self.written:
+                    self.problem(loc, f"'{info.name}' parameter '{p.name}' defaults to '{ref}', but no node before "
+                                      f"it writes blackboard key '{ref.key}' (write it first, or give '{p.name}')")
+        self.check_ref_types(info, args, body, loc)
+        label = name or info.name
+        for p in info.params.values():
             if p.type == "key" and p.writes and isinstance(args.get(p.name), str):
-                self.written.add(args[p.name])
-        self.written.update(info.writes)
-        return NodeSpec("skill", name or info.name, loc, args, [], info)
+                literal = args.get("value", _NO_VALUE) if info.cls is nodes.SetKey else _NO_VALUE
+                self.written[args[p.name]] = Writer(label, loc, p.holds, literal)
+        for key in info.writes:
+            self.written[key] = Writer(label, loc)
+        return NodeSpec("skill", label, loc, args, [], info)
+
+    def check_ref_types(self, info: SkillInfo, args: dict, body: Val | None, loc: Loc) -> None:
+        """A ``$key`` argument against what its writer puts there: the literal a ``set`` or an input
+        gives it (coerced with this parameter: type, unit, range), or the kind of value a skill
+        declares (``holds``). A mismatch names both nodes."""
+        for pname, ref in args.items():
+            p = info.params.get(pname)
+            writer = self.written.get(ref.key) if isinstance(ref, Ref) and not ref.fields else None
+            if p is None or writer is None:
+                continue
+            given = body.items if body is not None and body.kind == "map" else {}
+            where = given[pname].loc if pname in given else loc
+            if writer.value is not _NO_VALUE and not _has_ref(writer.value) and (p.type != "any" or p.check):
+                try:
+                    p.coerce(writer.value)
+                except ParamError as error:
+                    self.problem(where, f"'{info.name}' parameter '{pname}': {ref} is {_show(writer.value)}, "
+                                        f"{writer}: {error}")
+            elif p.holds and writer.holds and p.holds != writer.holds:
+                self.problem(where, f"'{info.name}' parameter '{pname}' takes {_a(p.holds)}, but {ref} holds "
+                                    f"{_a(writer.holds)} ({writer})")
 
     def children_of(self, what: str, val: Val, scope: _Scope) -> list:
         if val.kind != "seq":
@@ -560,6 +644,22 @@ def _inner_loc(val: Val, error: ParamError) -> Loc:
     return val.loc
 
 
+def _refs(value: Any):
+    """Every :class:`Ref` in a (nested) value."""
+    if isinstance(value, Ref):
+        yield value
+    elif isinstance(value, dict):
+        for v in value.values():
+            yield from _refs(v)
+    elif isinstance(value, (list, tuple)):
+        for v in value:
+            yield from _refs(v)
+
+
+def _a(kind: str) -> str:
+    return f"an {kind}" if kind[0] in "aeiou" else f"a {kind}"
+
+
 def _has_ref(value: Any) -> bool:
     from .skill import contains_ref
 
@@ -592,10 +692,12 @@ def _dedupe(problems: list[Problem]) -> list[Problem]:
     return out
 
 
-def load_tree(path: str, params: dict | None = None, registry: Registry | None = None, *,
-              trust: Trust | None = None) -> TreeSpec:
+def load_tree(path: str, params: dict | None = None, registry: Registry | None = None,
+              inputs: dict | None = None, *, trust: Trust | None = None) -> TreeSpec:
     """Load and validate ``path``; ``params`` overrides the tree's params (values as from ``--param``).
 
+    ``inputs`` (for a run): values for the tree's ``inputs:``, checked against their declarations; every
+    declared input without a default must be among them. None (validation only) checks none of that.
     ``trust`` says which of the tree's modules may be imported (run); the default imports none and checks
     their skills from declaration files (see :mod:`armbt.bt.trust`).
     """
@@ -607,13 +709,13 @@ def load_tree(path: str, params: dict | None = None, registry: Registry | None =
         if error:
             loader.problem(Loc("--skills"), error)
     overrides = {k: (v, cli) for k, v in (params or {}).items()}
-    root, values, meta = loader.load_file(path, overrides)
+    root, values, meta = loader.load_file(path, overrides, given_inputs=inputs)
     problems = _dedupe(loader.problems)
     if problems or root is None:
         raise TreeInvalid(problems or [Problem(Loc(path), "no tree")])
     name, doc = meta
     return TreeSpec(name, path, root, values, doc, loader.imported, _dedupe(loader.imports.notes),
-                    loader.imports.not_imported)
+                    loader.imports.not_imported, inputs=loader.inputs)
 
 
 def validate_file(path: str, params: dict | None = None, registry: Registry | None = None, *,

@@ -12,8 +12,11 @@ before the backend sees a single command), builds it bound to the backend, and r
 :class:`Runner`. Each loop iteration: tick the tree once, call the per-tick hooks, stop if the tree
 finished, else advance the backend clock by one period (the sim steps physics; hardware sleeps).
 
-It stops on tree SUCCESS/FAILURE, ``timeout`` (backend seconds; status FAILURE), SIGINT
-(INTERRUPTED) or a :class:`~armbt.errors.DriverFault` (FAULT). Unless the tree finished on its
+It stops on tree SUCCESS/FAILURE, SIGINT (INTERRUPTED), a :class:`~armbt.errors.DriverFault`
+(FAULT), or with status ERROR: a node raised (a :class:`~armbt.bt.skill.NodeError` -- a misconfigured
+node -- or any other exception, an internal fault; no composite sees it as an ordinary failure), the
+``timeout`` (the robot-time cap, backend seconds) passed, or a hook called :meth:`Runner.abort` (the
+:class:`~armbt.bt.watchdog.Watchdog` that ``run_tree`` adds). Unless the tree finished on its
 own it is halted -- ``root.stop(INVALID)`` so every RUNNING leaf's ``terminate``/``halt`` runs -- and
 the arm is told to ``halt()``.
 
@@ -23,7 +26,7 @@ object may define any of ``on_start(runner)``, ``on_tick(runner)``, ``on_end(run
 code extends it. During a hook, ``runner.root``, ``runner.context`` (blackboard, failures),
 ``runner.ticks``, ``runner.clock.now()`` and ``runner.status`` describe the present tick.
 
-**Summary** keys: ``status`` (SUCCESS | FAILURE | INTERRUPTED | FAULT), ``reason`` (one line),
+**Summary** keys: ``status`` (SUCCESS | FAILURE | ERROR | INTERRUPTED | FAULT), ``reason`` (one line),
 ``ticks``, ``robot_seconds``, ``wall_seconds``, ``failures`` (list of ``{node, reason, where, tick,
 time}`` in the order they happened: every ``Skill.fail`` and every ``timeout`` decorator firing),
 ``tree``, ``rate``.
@@ -32,9 +35,11 @@ time}`` in the order they happened: every ``Skill.fail`` and every ``timeout`` d
 from __future__ import annotations
 
 import json
+import os
 import signal
 import threading
 import time
+import traceback
 from typing import Any, Callable, Iterable
 
 import py_trees
@@ -43,10 +48,11 @@ from py_trees.common import Status
 from ..errors import ArmbtError, DriverFault
 from .loader import build, load_tree
 from .trust import Trust
-from .skill import Blackboard, RunContext
+from .skill import Blackboard, NodeError, RunContext
+from .watchdog import STALL_SECONDS, Watchdog
 
-SUCCESS, FAILURE, INTERRUPTED, FAULT = "SUCCESS", "FAILURE", "INTERRUPTED", "FAULT"
-EXIT_CODES = {SUCCESS: 0, FAILURE: 1, FAULT: 1, INTERRUPTED: 130}
+SUCCESS, FAILURE, ERROR, INTERRUPTED, FAULT = "SUCCESS", "FAILURE", "ERROR", "INTERRUPTED", "FAULT"
+EXIT_CODES = {SUCCESS: 0, FAILURE: 1, FAULT: 1, ERROR: 3, INTERRUPTED: 130}
 
 
 class Runner:
@@ -74,6 +80,7 @@ class Runner:
         self.ticks = 0
         self.status = Status.INVALID
         self._interrupted = False
+        self._abort: str | None = None
 
     def add_hook(self, hook: Any) -> None:
         """Add a per-tick callable, or an object with on_start/on_tick/on_end methods."""
@@ -92,6 +99,10 @@ class Runner:
     def interrupt(self) -> None:
         """Ask the loop to stop before the next tick (what SIGINT does)."""
         self._interrupted = True
+
+    def abort(self, reason: str) -> None:
+        """Stop the run after this tick with status ERROR and ``reason`` (what the watchdog does)."""
+        self._abort = self._abort or reason
 
     def tick_once(self) -> Status:
         self.context.tick = self.ticks
@@ -117,6 +128,10 @@ class Runner:
                     status, reason = INTERRUPTED, "interrupted (SIGINT)"
                     break
                 result = self.tick_once()
+                if self._abort is not None:
+                    status, reason = ERROR, self._abort
+                    self._log_failure("runner", reason, "")
+                    break
                 if result == Status.SUCCESS:
                     status, reason = SUCCESS, "tree succeeded"
                     break
@@ -131,24 +146,24 @@ class Runner:
                     break
                 self.clock.advance(self.period)
                 if self.timeout is not None and self.clock.now() - robot0 >= self.timeout - 1e-9:
-                    status, reason = FAILURE, f"timeout: {self.timeout:g} s of robot time passed"
-                    self.context.failures.append({"node": "runner", "reason": reason, "where": "",
-                                                  "tick": self.ticks, "time": self.clock.now()})
+                    status, reason = ERROR, f"watchdog: the robot-time cap of {self.timeout:g} s was reached"
+                    self._log_failure("runner", reason, "")
                     break
         except KeyboardInterrupt:
             status, reason = INTERRUPTED, "interrupted (KeyboardInterrupt)"
         except DriverFault as error:
             status, reason = FAULT, f"driver fault: {error}"
-            self.context.failures.append({"node": _tip_name(self.root), "reason": reason, "where": "",
-                                          "tick": self.ticks, "time": self.clock.now()})
-        except ArmbtError as error:
-            status, reason = FAILURE, str(error)
-            self.context.failures.append({"node": _tip_name(self.root), "reason": reason, "where": "",
-                                          "tick": self.ticks, "time": self.clock.now()})
+            self._log_failure(_tip_name(self.root), reason, "")
+        except Exception as error:  # a NodeError, or anything else a node raised: never an ordinary FAILURE
+            status = ERROR
+            node = _culprit(error) or self.root.tip() or self.root
+            where = getattr(node, "where", "")
+            reason = f"{node.name}{f' [{where}]' if where else ''}: {_describe(error)}"
+            self._log_failure(node.name, _describe(error), where)
         finally:
             if previous is not None:
                 signal.signal(signal.SIGINT, previous)
-        if status not in (SUCCESS,) and self.root.status == Status.RUNNING or status in (INTERRUPTED, FAULT):
+        if status not in (SUCCESS,) and self.root.status == Status.RUNNING or status in (INTERRUPTED, FAULT, ERROR):
             self.halt()
         if status == FAILURE and not self.context.failures:
             self.context.failures.append({"node": _tip_name(self.root), "reason": "returned FAILURE",
@@ -168,6 +183,10 @@ class Runner:
             hook(self, summary)
         return summary
 
+    def _log_failure(self, node: str, reason: str, where: str) -> None:
+        self.context.failures.append({"node": node, "reason": reason, "where": where,
+                                      "tick": self.ticks, "time": self.clock.now()})
+
     def halt(self) -> None:
         """Stop the tree (every RUNNING leaf's terminate runs) and halt the arm."""
         try:
@@ -182,6 +201,26 @@ class Runner:
                     pass
 
 
+def _culprit(error: BaseException) -> py_trees.behaviour.Behaviour | None:
+    """The innermost tree node on the way the exception came (the leaf whose update raised)."""
+    node, tb = None, error.__traceback__
+    while tb is not None:
+        candidate = tb.tb_frame.f_locals.get("self")
+        if isinstance(candidate, py_trees.behaviour.Behaviour):
+            node = candidate
+        tb = tb.tb_next
+    return node
+
+
+def _describe(error: BaseException) -> str:
+    """One line: a NodeError's or ArmbtError's message; for anything else (a bug) its type and where it was raised."""
+    if isinstance(error, (NodeError, ArmbtError)):
+        return str(error)
+    frames = traceback.extract_tb(error.__traceback__)
+    origin = f" (raised at {os.path.basename(frames[-1].filename)}:{frames[-1].lineno})" if frames else ""
+    return f"internal error: {type(error).__name__}: {error}{origin}"
+
+
 def _tip_name(root: py_trees.behaviour.Behaviour) -> str:
     tip = root.tip()
     return tip.name if tip is not None else root.name
@@ -190,23 +229,25 @@ def _tip_name(root: py_trees.behaviour.Behaviour) -> str:
 def run_tree(tree_file: str, backend: Any, params: dict | None = None, rate: float = 20.0,
              timeout: float | None = None, hooks: Iterable[Any] = (), registry=None,
              blackboard: dict | None = None, max_ticks: int | None = None, handle_sigint: bool = True,
-             allow_imports: bool = False, skills=()) -> dict:
+             allow_imports: bool = False, skills=(), stall: float | None = STALL_SECONDS) -> dict:
     """Load + validate ``tree_file`` (raises TreeInvalid before touching ``backend``), build, run.
 
     ``allow_imports=True`` is the consent to import (run) the Python modules the tree names in ``imports:``;
     without it only installed, trusted (config) or already imported modules are used (:mod:`armbt.bt.trust`).
-    ``skills``: more modules to import (consented), like ``armbt run --skills``.
+    ``skills``: more modules to import (consented), like ``armbt run --skills``. A
+    :class:`~armbt.bt.watchdog.Watchdog` watches the run (``stall``: its no-change time, None = off).
     """
     spec = load_tree(tree_file, params, registry, trust=Trust.for_run(allow_imports, skills))
     context = RunContext(backend=backend, blackboard=Blackboard(blackboard or {}))
     root = build(spec, context)
+    hooks = [Watchdog(stall), *hooks]
     runner = Runner(root, context, rate=rate, timeout=timeout, hooks=hooks, max_ticks=max_ticks,
                     handle_sigint=handle_sigint, tree_name=spec.name)
     return runner.run()
 
 
 def exit_code(summary: dict) -> int:
-    """0 success, 130 interrupted, 1 otherwise."""
+    """0 success, 3 error (a misconfigured node, an internal fault, the watchdog), 130 interrupted, 1 otherwise."""
     return EXIT_CODES.get(summary["status"], 1)
 
 

@@ -81,10 +81,16 @@ class ParamError(ValueError):
 
 @dataclass(frozen=True)
 class Ref:
-    """A ``$key`` / ``$key.field`` reference to the blackboard, resolved when the value is read."""
+    """A ``$key`` / ``$key.field`` reference to the blackboard, resolved when the value is read.
+
+    ``optional``: an unset key reads as None (a skill default like "the last block list, if any").
+    ``source``: who writes the key, as the loader knows it (for messages that name both ends).
+    """
 
     key: str
     fields: tuple = ()
+    optional: bool = False
+    source: str = field(default="", compare=False)
 
     def __str__(self) -> str:
         return "$" + ".".join((self.key,) + tuple(str(f) for f in self.fields))
@@ -93,13 +99,24 @@ class Ref:
         try:
             value = blackboard[self.key]
         except KeyError:
+            if self.optional:
+                return None
             raise BlackboardMissing(f"blackboard key '{self.key}' is not set (read as {self})") from None
         for name in self.fields:
             value = get_field(value, name, str(self))
         return value
 
 
-class BlackboardMissing(ArmbtError):
+class NodeError(Exception):
+    """A misconfigured node or an internal fault: the run stops with status ERROR and this reason.
+
+    Deliberately *not* an :class:`~armbt.errors.ArmbtError`: skills turn ArmbtErrors of the world
+    (unreachable, no slot) into FAILURE, which a selector, retry or while absorbs; a NodeError must pass
+    through every such handler and every composite up to the runner. Raise it with :meth:`Skill.error`.
+    """
+
+
+class BlackboardMissing(NodeError):
     """A ``$ref`` was read before anything wrote its key (validation catches most of these)."""
 
 
@@ -124,6 +141,16 @@ def contains_ref(value: Any) -> bool:
     if isinstance(value, (list, tuple)):
         return any(contains_ref(v) for v in value)
     return False
+
+
+def _refs_in(value: Any) -> list:
+    if isinstance(value, Ref):
+        return [value]
+    if isinstance(value, dict):
+        return [r for v in value.values() for r in _refs_in(v)]
+    if isinstance(value, (list, tuple)):
+        return [r for v in value for r in _refs_in(v)]
+    return []
 
 
 def resolve_refs(value: Any, blackboard: dict) -> Any:
@@ -157,6 +184,10 @@ class Param:
     doc: str = ""
     length: int | None = None
     writes: bool = False
+    #: the kind of value it carries -- for a ``key`` param, the kind the key holds -- when the type
+    #: cannot say it: ``block``, ``blocks``, ``slot``, ``held``, ``extrinsics``. A ``$ref`` whose writer
+    #: declares another kind is a load-time error naming both nodes.
+    holds: str | None = None
     #: ``f(value)`` for structure the type cannot say (a filter's keys, a layout's options): raises
     #: ParamError, returns None (value kept) or the normalised value (units converted to SI)
     check: Any = None
@@ -332,7 +363,33 @@ def _show(value: Any) -> str:
 
 class Blackboard(dict):
     """The run's shared memory: a plain dict, one per run (py_trees' blackboard is process-global,
-    so two runs in one process would share it; armbt keeps its own)."""
+    so two runs in one process would share it; armbt keeps its own).
+
+    ``version`` counts the writes that changed a value (the watchdog's sign of progress; rewriting
+    an equal value is no change)."""
+
+    version = 0
+
+    def __setitem__(self, key: str, value: Any) -> None:
+        if not (key in self and _same(dict.__getitem__(self, key), value)):
+            self.version += 1
+        dict.__setitem__(self, key, value)
+
+    def __delitem__(self, key: str) -> None:
+        self.version += 1
+        dict.__delitem__(self, key)
+
+    def pop(self, key: str, *default: Any) -> Any:
+        if key in self:
+            self.version += 1
+        return dict.pop(self, key, *default)
+
+
+def _same(a: Any, b: Any) -> bool:
+    try:
+        return bool(a is b or a == b)
+    except Exception:  # numpy arrays and the like: compare by identity only
+        return False
 
 
 @dataclass
@@ -343,12 +400,19 @@ class RunContext:
     blackboard: Blackboard = field(default_factory=Blackboard)
     clock: Clock | None = None
     failures: list = field(default_factory=list)
+    moves: list = field(default_factory=list)  #: blocks moved: {block, from, to, where} (see note_move)
     tick: int = 0
     tracer: Any = None  #: the run's tracer when tracing is on (skills log camera frames to it)
 
     def __post_init__(self) -> None:
         if self.clock is None:
             self.clock = self.backend.clock if self.backend is not None else ManualClock()
+
+    def note_move(self, node: py_trees.behaviour.Behaviour, block: str, start, end) -> None:
+        """A skill put a block (``"red large"``) down at ``end`` that it picked up at ``start`` (x, y[, z]):
+        the watchdog's record of what the run really changed."""
+        self.moves.append({"block": block, "from": tuple(start), "to": tuple(end),
+                           "where": getattr(node, "where", ""), "time": self.clock.now()})
 
     def record_failure(self, node: py_trees.behaviour.Behaviour, reason: str) -> None:
         self.failures.append({
@@ -361,19 +425,30 @@ class RunContext:
 
 
 class Params(dict):
-    """A skill's parameter values. Values holding ``$refs`` are resolved on every access."""
+    """A skill's parameter values. Values holding ``$refs`` are resolved on every access and checked
+    against the parameter's schema (type, unit -> SI, range): a mismatch raises :class:`NodeError`
+    naming the reference and its writer, so the run ends with ERROR instead of a traceback."""
 
-    __slots__ = ("_dynamic", "_blackboard")
+    __slots__ = ("_dynamic", "_blackboard", "_schema")
 
-    def __init__(self, values: dict, blackboard: dict):
+    def __init__(self, values: dict, blackboard: dict, schema: Iterable = ()):
         super().__init__(values)
         self._blackboard = blackboard
         self._dynamic = frozenset(k for k, v in values.items() if contains_ref(v))
+        self._schema = {p.name: p for p in schema}
 
     def __getitem__(self, key: str) -> Any:
         value = dict.__getitem__(self, key)
         if key in self._dynamic:
-            return resolve_refs(value, self._blackboard)
+            resolved = resolve_refs(value, self._blackboard)
+            param = self._schema.get(key)
+            if param is None or (param.type == "any" and param.check is None):
+                return resolved
+            try:
+                return param.coerce(resolved)
+            except ParamError as error:
+                refs = ", ".join(f"{r}" + (f" ({r.source})" if r.source else "") for r in _refs_in(value))
+                raise NodeError(f"parameter '{key}' read {refs} = {_show(resolved)}: {error}") from None
         return value
 
     def get(self, key: str, default: Any = None) -> Any:
@@ -400,7 +475,7 @@ class Skill(py_trees.behaviour.Behaviour):
     def __init__(self, name: str, params: dict | None = None, context: RunContext | None = None, where: str = ""):
         super().__init__(name=name)
         self.context = context if context is not None else RunContext()
-        self.params = Params(params or {}, self.context.blackboard)
+        self.params = Params(params or {}, self.context.blackboard, type(self).params)
         self.where = where
         self.failure_reason: str | None = None
         self.configure()
@@ -432,6 +507,11 @@ class Skill(py_trees.behaviour.Behaviour):
     @property
     def blackboard(self) -> Blackboard:
         return self.context.blackboard
+
+    def error(self, reason: str) -> NodeError:
+        """Stop the whole run with status ERROR (a misconfiguration, not a failure to try again):
+        ``raise self.error("...")``."""
+        return NodeError(reason)
 
     def fail(self, reason: str) -> Status:
         """Record why this skill failed (summary ``failures``, trace) and return ``Status.FAILURE``."""

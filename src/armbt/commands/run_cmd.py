@@ -15,7 +15,8 @@ def register(sub) -> None:
         "run", help="run a tree on the sim (default) or the real arm",
         description="Validate TREE completely, then run it: in the PyBullet twin (headless, faster than real "
                     "time, deterministic for a scene + seed) or on an RX200 over its serial bus. Prints a "
-                    "summary with the event's score on the sim; exit 0 on success, 1 on failure, 130 on Ctrl-C.")
+                    "summary with the event's score on the sim; exit 0 on success, 1 on failure, 3 on ERROR (a misconfigured "
+                    "node, an internal fault, or the watchdog: robot-time cap or no progress), 130 on Ctrl-C.")
     run.add_argument("tree", metavar="TREE", help="tree file (YAML)")
     run.add_argument("--backend", choices=("sim", "rx200"), default="sim", help="where to run (default: sim)")
     run.add_argument("--scene", metavar="NAME|FILE",
@@ -78,7 +79,7 @@ def run_command(args) -> int:
         summary = run_trial(args.tree, backend=args.backend, scene=args.scene, seed=args.seed, params=params,
                             rate=args.rate, timeout=args.timeout, tracer=tracer, backend_options=options,
                             camera=args.camera, save_frames=args.save_frames,
-                            arm_calibration=args.arm_calibration, **consent)
+                            arm_calibration=args.arm_calibration, stall=args.stall or None, **consent)
     finally:
         tracer.close()
     print(format_summary({k: v for k, v in summary.items() if k not in ("score_breakdown", "final_blocks")}))

@@ -41,7 +41,12 @@ def add_consent_argument(parser) -> None:
 
 def add_run_arguments(parser) -> None:
     parser.add_argument("--rate", type=float, default=20.0, help="tick rate in Hz of backend time (default 20)")
-    parser.add_argument("--timeout", type=float, default=None, help="stop after this many backend seconds")
+    parser.add_argument("--timeout", type=float, default=None, metavar="SECONDS",
+                        help="robot-time cap (backend seconds; default: twice the event's time limit, "
+                             "1200 s for a tree without one); reaching it ends the run with ERROR")
+    parser.add_argument("--stall", type=float, default=60.0, metavar="SECONDS",
+                        help="watchdog: end the run with ERROR when no joint moved and no blackboard value "
+                             "changed for this long (robot seconds; default 60, 0 = off)")
     parser.add_argument("--json-summary", metavar="FILE", help="write the run summary as JSON")
 
 

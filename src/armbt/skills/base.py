@@ -7,7 +7,7 @@ import math
 import numpy as np
 from py_trees.common import Status
 
-from ..bt import Param, Skill
+from ..bt import Param, Ref, Skill
 from ..errors import ArmbtError
 from .execute import PlanExecution
 
@@ -23,6 +23,8 @@ NAMED_POSES = {
 
 STRATEGY = Param("strategy", "choice", choices=("seed", "adaptive"), default="seed",
                  doc="planning strategy: the seed's fixed recipe, or adaptive (skip hops a clear path does not need)")
+DISTRACTORS = Param("distractors", "any", default=Ref("distractors", optional=True), holds="distractors",
+                    doc="the distractor objects to avoid (default: $distractors if set)")
 SPEED = Param("speed", "float", default=1.0, range=(0.05, 1.0), doc="fraction of the joint velocity limits")
 
 

@@ -5,9 +5,10 @@ from __future__ import annotations
 from py_trees.common import Status
 
 from ..bt import Param, Ref, Skill, skill
+from ..bt.skill import NodeError
 from ..errors import ArmbtError
 from ..planning import layout
-from .base import STRATEGY
+from .base import DISTRACTORS, STRATEGY
 from .vocabulary import check_layout, check_where
 
 
@@ -16,14 +17,14 @@ WHERE = Param("where", "dict", default=None, check=check_where,
                   "board | [xmin, xmax, ymin, ymax] | {x: [lo, hi], y: [lo, hi]}), colour, size, level (blocks "
                   "below: 0 = on the board; a value or a list), top (default true), not_id, misplaced (a "
                   "layout as for plan_slot: only blocks not where it puts them)")
-FROM = Param("from", "any", default=Ref("blocks"), doc="the block list (default: $blocks, written by detect)")
+FROM = Param("from", "any", default=Ref("blocks"), holds="blocks", doc="the block list (default: $blocks, written by detect)")
 
 
 def _blocks(value) -> list:
     if value is None:
         return []
     if not isinstance(value, (list, tuple)):
-        raise ArmbtError(f"expected a block list, got {type(value).__name__}")
+        raise NodeError(f"expected a block list, got {type(value).__name__}")
     return list(value)
 
 
@@ -42,15 +43,14 @@ class SelectBlock(Skill):
               doc="order: nearest first, ROYGBV, or large first"),
         Param("pickable", "bool", default=False, doc="skip blocks the pickup planner cannot reach now"),
         STRATEGY,  # the pickup's: the pickable check plans with it
-        Param("into", "key", writes=True, default="target", doc="blackboard key for the chosen block"),
+        DISTRACTORS,  # the pickable check avoids them
+        Param("into", "key", writes=True, default="target", holds="block", doc="blackboard key for the chosen block"),
     ]
 
     def update(self) -> Status:
         blocks = _blocks(self.params["from"])
-        try:
-            candidates = layout.filter_blocks(blocks, self.params["where"], self.params["order_by"])
-        except ArmbtError as error:
-            return self.fail(str(error))
+        # no try: a filter the planner refuses is a misconfiguration (ERROR), not "no block matches"
+        candidates = layout.filter_blocks(blocks, self.params["where"], self.params["order_by"])
         if not candidates:
             return self.fail("no block matches")
         chosen, first_reason = candidates[0], None
@@ -72,7 +72,7 @@ class SelectBlock(Skill):
         from ..planning import recipes
         from .manipulation import obstacles
 
-        others = obstacles(blocks, self.blackboard.get("distractors", []), exclude=[block.position])
+        others = obstacles(blocks, self.params["distractors"] or [], exclude=[block.position])
         try:
             recipes.plan_pickup(self.arm.model, block, self.params["strategy"], others,
                                 start_q=self.arm.joint_positions())
@@ -91,14 +91,15 @@ class PlanSlot(Skill):
     """
 
     params = [
-        Param("for", "any", doc="the block to place (e.g. $target)"),
+        Param("for", "any", holds="block", doc="the block to place (e.g. $target)"),
         Param("layout", "any", check=check_layout, doc="layout spec, e.g. {by_size: {}} or {rainbow_lines: {pitch: 50 mm}}"),
-        Param("blocks", "any", default=Ref("blocks"), doc="every block now on the board"),
+        Param("blocks", "any", default=Ref("blocks"), holds="blocks", doc="every block now on the board"),
+        DISTRACTORS,  # the placeable check avoids them
         Param("placeable", "bool", default=False, doc="only slots a place plan exists for"),
         STRATEGY,  # the place's: the placeable check plans with it
         Param("tries", "int", default=12, range=(1, 100), doc="slots to try with placeable"),
-        Param("holding", "key", default="holding", doc="blackboard key of what the gripper holds"),
-        Param("into", "key", writes=True, default="slot", doc="blackboard key for the slot"),
+        Param("holding", "key", default="holding", holds="held", doc="blackboard key of what the gripper holds"),
+        Param("into", "key", writes=True, default="slot", holds="slot", doc="blackboard key for the slot"),
     ]
 
     def update(self) -> Status:
@@ -139,10 +140,7 @@ class BlocksRemaining(Skill):
     params = [FROM, WHERE, Param("count", "int", default=1, range=(0, None), doc="how many must match")]
 
     def update(self) -> Status:
-        try:
-            found = layout.filter_blocks(_blocks(self.params["from"]), self.params["where"])
-        except ArmbtError as error:
-            return self.fail(str(error))
+        found = layout.filter_blocks(_blocks(self.params["from"]), self.params["where"])  # a bad filter: ERROR
         self.feedback_message = f"{len(found)} match"
         # a condition answering "no" is not a failure of the run: no reason is recorded
         return Status.SUCCESS if len(found) >= self.params["count"] else Status.FAILURE

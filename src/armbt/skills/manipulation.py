@@ -11,14 +11,16 @@ from __future__ import annotations
 import numpy as np
 from py_trees.common import Status
 
-from ..bt import Param, skill
+from ..bt import Param, Ref, skill
+from ..bt.skill import NodeError
 from ..errors import ArmbtError
 from ..planning import layout, recipes
-from .base import SPEED, STRATEGY, MotionSkill
+from .base import DISTRACTORS, SPEED, STRATEGY, MotionSkill
 from .vocabulary import check_region, check_where
 
 HOLDING_KEY = "holding"
-BLOCKS = Param("blocks", "any", default=None, doc="the blocks on the board to avoid (default: $blocks)")
+BLOCKS = Param("blocks", "any", default=Ref("blocks", optional=True), holds="blocks",
+               doc="the blocks on the board to avoid (default: $blocks if set)")
 HOVER = Param("hover_height", "float", unit="m", default=None, range=(0.05, 0.30),
               doc="highest hop above the board (default: the strategy's, seed 300 mm); also caps the "
                   "adaptive transit hops and the over-the-base point (event 2: stay below 30 cm)")
@@ -47,11 +49,8 @@ def obstacles(blocks, distractors=(), exclude=()) -> list:
 
 
 def skill_obstacles(skill_, exclude=()) -> list:
-    """:func:`obstacles` of a skill's ``blocks`` parameter (default: the blackboard's) and distractors."""
-    blocks = skill_.params["blocks"]
-    if blocks is None:
-        blocks = skill_.blackboard.get("blocks", [])
-    return obstacles(blocks, skill_.blackboard.get("distractors", []), exclude)
+    """:func:`obstacles` of a skill's ``blocks`` and ``distractors`` parameters."""
+    return obstacles(skill_.params["blocks"] or [], skill_.params["distractors"] or [], exclude)
 
 
 def _distractor(d: dict) -> dict:
@@ -69,7 +68,7 @@ def _slot(value) -> layout.Slot:
         slot.setdefault("support_height", 0.0)
         slot["position"] = tuple(float(v) for v in slot["position"])
         return layout.Slot(**slot)
-    raise ArmbtError(f"place: 'at' must be a slot from plan_slot or {{position: [x, y, z]}}, got {value!r}")
+    raise NodeError(f"place: 'at' must be a slot from plan_slot or {{position: [x, y, z]}}, got {value!r}")
 
 
 @skill("pickup")
@@ -77,9 +76,9 @@ class Pickup(MotionSkill):
     """Grasp a block and lift it (seed §V-A); FAILURE when unreachable or the grasp missed."""
 
     params = [
-        Param("block", "any", doc="the block to pick (e.g. $target from select_block)"),
-        STRATEGY, BLOCKS, SPEED, HOVER,
-        Param("into", "key", writes=True, default=HOLDING_KEY, doc="blackboard key for what is held"),
+        Param("block", "any", holds="block", doc="the block to pick (e.g. $target from select_block)"),
+        STRATEGY, BLOCKS, DISTRACTORS, SPEED, HOVER,
+        Param("into", "key", writes=True, default=HOLDING_KEY, holds="held", doc="blackboard key for what is held"),
     ]
 
     def plan(self):
@@ -103,13 +102,13 @@ class Place(MotionSkill):
     """Put the held block down at a slot, square to the board, release, retreat (seed §V-B)."""
 
     params = [
-        Param("at", "any", doc="where: a slot from plan_slot (e.g. $slot) or {position: [x, y, z_top]}"),
-        STRATEGY, BLOCKS, SPEED, HOVER,
-        Param("holding", "key", default=HOLDING_KEY, doc="blackboard key of what the gripper holds"),
+        Param("at", "any", holds="slot", doc="where: a slot from plan_slot (e.g. $slot) or {position: [x, y, z_top]}"),
+        STRATEGY, BLOCKS, DISTRACTORS, SPEED, HOVER,
+        Param("holding", "key", default=HOLDING_KEY, holds="held", doc="blackboard key of what the gripper holds"),
     ]
 
     def plan(self):
-        slot = _slot(self.params["at"])
+        self.slot = slot = _slot(self.params["at"])
         held = self.blackboard.get(self.params["holding"])
         exclude = [held["block"]["position"]] if held else []
         obstacles = skill_obstacles(self, exclude=exclude)
@@ -119,7 +118,10 @@ class Place(MotionSkill):
         return self.recipe.steps
 
     def finish(self) -> Status:
-        self.blackboard.pop(self.params["holding"], None)
+        held = self.blackboard.pop(self.params["holding"], None)
+        if held:  # for the watchdog: a block put back where it was picked up is no progress
+            block = held["block"]
+            self.context.note_move(self, f"{block['colour']} {block['size']}", block["position"], self.slot.position)
         return Status.SUCCESS
 
 
@@ -131,7 +133,7 @@ class Unstack(MotionSkill):
     """
 
     params = [
-        BLOCKS, STRATEGY, SPEED, HOVER,
+        BLOCKS, DISTRACTORS, STRATEGY, SPEED, HOVER,
         Param("where", "dict", default=None, check=check_where, doc="only stacks matching this filter (see select_block)"),
         Param("region", "any", default=None, check=check_region, doc="where the free spots may be (default: anywhere on the board)"),
         Param("gap", "float", unit="m", default=layout.SLOT_GAP, range=(0.0, 0.2),
@@ -139,9 +141,7 @@ class Unstack(MotionSkill):
     ]
 
     def plan(self):
-        blocks = self.params["blocks"]
-        if blocks is None:
-            blocks = self.blackboard.get("blocks", [])
+        blocks = self.params["blocks"] or []
         targets = layout.unstack_targets(blocks, self.params["where"])
         if not targets:
             raise ArmbtError("nothing is stacked")

@@ -50,8 +50,7 @@ class MoveTo(MotionSkill):
     def plan(self):
         given = [k for k in ("pose", "joints", "position") if self.params[k] is not None]
         if len(given) != 1:
-            from ..errors import ArmbtError
-            raise ArmbtError("move_to needs exactly one of pose, joints, position")
+            raise self.error(f"move_to needs exactly one of pose, joints, position (got {len(given)})")
         if self.params["pose"] is not None:
             return [Step(self.params["pose"], named_pose(self.params["pose"]))]
         if self.params["joints"] is not None:

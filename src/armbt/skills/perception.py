@@ -9,11 +9,12 @@ from __future__ import annotations
 
 from py_trees.common import Status
 
-from ..bt import Param, skill
+from ..bt import Param, Ref, skill
 from ..errors import ArmbtError
 from ..planning import layout, recipes
 from ..planning.recipes import Step
-from .base import MotionSkill, named_pose, near
+from .base import DISTRACTORS, MotionSkill, named_pose, near
+from .manipulation import BLOCKS
 
 EXTRINSICS_KEY = "camera_extrinsics"
 
@@ -23,7 +24,7 @@ class _Looking(MotionSkill):
 
     def plan(self):
         if self.camera is None:
-            raise ArmbtError(f"{self.skill_name} needs a camera, and this backend has none")
+            raise self.error(f"{self.skill_name} needs a camera, and this backend has none")
         if not self.params["park"] or near(self.arm.joint_positions(), named_pose("park")):
             return []
         route = recipes.park_route(self.arm.model, self.arm.joint_positions(), named_pose("park"),
@@ -31,14 +32,15 @@ class _Looking(MotionSkill):
         return [Step(name, q, settle=0.1 if name == "park" else 0.0) for name, q in route]
 
     def _obstacles(self) -> list:
-        """What the arm must not sweep on its way to park: the last block list, its distractors, the
-        foreground vision could not explain and the slot a block was last placed on (not yet in the list)."""
+        """What the arm must not sweep on its way to park: its ``blocks``, ``distractors``, ``unexplained``
+        and ``slot`` parameters (by default the last block list, its distractors, the foreground vision could
+        not explain, and the slot a block was last placed on, which is not in the list yet)."""
         from .manipulation import _distractor
 
-        out = [layout.as_block(b) for b in self.blackboard.get("blocks", None) or []]
+        out = [layout.as_block(b) for b in self.params["blocks"] or []]
         for key in ("distractors", "unexplained"):  # something stands there, whatever it is
-            out += [layout.as_block(_distractor(d)) for d in self.blackboard.get(key, None) or []]
-        slot = self.blackboard.get("slot", None)
+            out += [layout.as_block(_distractor(d)) for d in self.params[key] or []]
+        slot = self.params["slot"]
         if isinstance(slot, layout.Slot):
             out.append(layout.as_block({"colour": "placed", "size": "large", "position": list(slot.position)}))
         return out
@@ -68,13 +70,20 @@ class _Looking(MotionSkill):
 
 
 PARK = Param("park", "bool", default=True, doc="park the arm out of the camera's view first")
+#: what the park route avoids (declared, so a tree that keeps its slot under another key can say so)
+AVOID = [BLOCKS, DISTRACTORS,
+         Param("unexplained", "any", default=Ref("unexplained", optional=True), holds="unexplained",
+               doc="foreground the last detect could not explain (default: $unexplained if set)"),
+         Param("slot", "any", default=Ref("slot", optional=True), holds="slot",
+               doc="a slot just placed on, not yet in the block list (default: $slot if set)")]
 
 
 @skill("calibrate")
 class Calibrate(_Looking):
     """Solve the camera pose from the board's AprilTags; writes it to the blackboard."""
 
-    params = [PARK, Param("into", "key", writes=True, default=EXTRINSICS_KEY, doc="blackboard key for the pose")]
+    params = [PARK, *AVOID,
+              Param("into", "key", writes=True, default=EXTRINSICS_KEY, holds="extrinsics", doc="blackboard key for the pose")]
 
     def look(self, frame) -> Status:
         from ..vision.calibration import calibrate
@@ -98,18 +107,22 @@ class Detect(_Looking):
     """
 
     params = [
-        PARK,
-        Param("into", "key", writes=True, default="blocks", doc="blackboard key for the block list"),
-        Param("distractors_into", "key", writes=True, default="distractors", doc="blackboard key for distractors"),
-        Param("unexplained_into", "key", writes=True, default="unexplained",
+        PARK, *AVOID,
+        Param("calibration", "any", default=Ref(EXTRINSICS_KEY, optional=True), holds="extrinsics",
+              doc="the camera pose from calibrate (default: $camera_extrinsics if set, else calibrate from this frame)"),
+        Param("into", "key", writes=True, default="blocks", holds="blocks", doc="blackboard key for the block list"),
+        Param("distractors_into", "key", writes=True, default="distractors", holds="distractors",
+              doc="blackboard key for distractors"),
+        Param("unexplained_into", "key", writes=True, default="unexplained", holds="unexplained",
               doc="blackboard key for coloured foreground that is neither a block nor a distractor"),
     ]
+    writes = (EXTRINSICS_KEY,)  # when it had to calibrate from its own frame
 
     def look(self, frame) -> Status:
         from ..vision.blocks import detect
         from ..vision.calibration import calibrate
 
-        extrinsics = self.blackboard.get(EXTRINSICS_KEY)
+        extrinsics = self.params["calibration"]
         if extrinsics is None:
             extrinsics = calibrate(frame.rgb, frame.intrinsics, depth=frame.depth)
             self.blackboard[EXTRINSICS_KEY] = extrinsics
