@@ -170,7 +170,7 @@ def run_trial(tree: str, *, backend: str = "sim", scene: str | None = None, seed
               hooks: Iterable[Any] = (), tracer=None, backend_options: dict | None = None,
               camera: str | None = None, save_frames: str | None = None, handle_sigint: bool = True,
               arm_calibration: str | None = None, allow_imports: bool = False, skills=(),
-              stall: float | None = STALL_SECONDS) -> dict:
+              stall: float | None = STALL_SECONDS, inputs: dict | None = None) -> dict:
     """Validate, open the backend, run, score, close. Raises TreeInvalid before opening anything.
 
     ``timeout``: the robot-time cap (default :func:`time_cap` of the event); ``stall``: the watchdog's
@@ -184,7 +184,7 @@ def run_trial(tree: str, *, backend: str = "sim", scene: str | None = None, seed
     from .bt.trust import Trust
 
     # validation first: a bad tree never reaches a backend
-    spec = load_tree(tree, params, trust=Trust.for_run(allow_imports, skills))
+    spec = load_tree(tree, params, inputs=dict(inputs or {}), trust=Trust.for_run(allow_imports, skills))
     options = dict(backend_options or {})
     if backend == "sim":
         options.setdefault("scene", scene if scene is not None else _default_scene(spec.name))
@@ -213,7 +213,8 @@ def run_trial(tree: str, *, backend: str = "sim", scene: str | None = None, seed
             all_hooks = [ContextHook(tracer), *all_hooks, *hooks_for(tracer)]
         cap = time_cap(event) if timeout is None else timeout
         summary = run_tree(tree, opened, params=params, rate=rate, timeout=cap, hooks=all_hooks,
-                           handle_sigint=handle_sigint, allow_imports=allow_imports, skills=skills, stall=stall)
+                           handle_sigint=handle_sigint, allow_imports=allow_imports, skills=skills, stall=stall,
+                           inputs=inputs)
         summary["robot_time_cap_s"] = cap
         summary["backend"] = backend
         if hasattr(opened.arm, "counters_line"):  # a real bus: how healthy it was (timeouts, retries, stale replies)

@@ -110,3 +110,43 @@ class ToyCounter(Skill):
         self.blackboard[k] = self.blackboard.get(k, 0) + 1
         LOG.append(("count", self.name, self.blackboard[k]))
         return Status.SUCCESS if self.blackboard[k] <= self.params["limit"] else Status.FAILURE
+
+
+@skill("toy_turn")
+class ToyTurn(Skill):
+    """Record an angle (a typed parameter for the $ref checks)."""
+
+    params = [Param("angle", "float", unit="rad", range=(-3.2, 3.2), doc="an angle")]
+
+    def update(self):
+        LOG.append(("turn", self.name, self.params["angle"]))
+        return Status.SUCCESS
+
+
+@skill("toy_emit")
+class ToyEmit(Skill):
+    """Write `value` to key `into` at run time (the loader cannot see what: not a `set`)."""
+
+    params = [Param("into", "key", writes=True, default="x"), Param("value", "any", doc="what to write")]
+
+    def update(self):
+        self.blackboard[self.params["into"]] = self.params["value"]
+        return Status.SUCCESS
+
+
+@skill("toy_raise")
+class ToyRaise(Skill):
+    """A bug: update raises ValueError."""
+
+    def update(self):
+        LOG.append(("raise", self.name, None))
+        raise ValueError("could not convert string to float: 'oops'")
+
+
+@skill("toy_put_back")
+class ToyPutBack(Skill):
+    """Pretend to pick a block up and put it back where it was (what a misconfigured layout did)."""
+
+    def update(self):
+        self.context.note_move(self, "red large", (0.1, 0.2, 0.038), (0.105, 0.2, 0.038))
+        return Status.SUCCESS

@@ -556,6 +556,11 @@ class _Loader:
                 self.problem(loc, f"'{kind}' needs exactly one child" + (" ('child: ...')" if schema else ""))
                 if is_none:
                     return None
+        if child_val is not None and child_val.kind == "seq":
+            n = len(child_val.items)
+            self.problem(child_val.loc, f"'{kind}' takes exactly one child, got a list of {n}"
+                                        + (" (wrap them in a sequence)" if n > 1 else ""))
+            return None
         if child_val is None:
             if kind in ("wait", "delay") and "seconds" in args:
                 return NodeSpec("wait", name or kind, loc, args, [])
@@ -666,14 +671,14 @@ def _has_ref(value: Any) -> bool:
     return contains_ref(value)
 
 
-def parse_param_overrides(items: list[str] | None) -> dict:
+def parse_param_overrides(items: list[str] | None, option: str = "--param") -> dict:
     """``["n=3", "d=250 mm"]`` -> ``{"n": 3, "d": "250 mm"}`` (values parsed as YAML scalars/lists)."""
     from ..errors import UsageError
 
     out: dict[str, Any] = {}
     for item in items or []:
         if "=" not in item:
-            raise UsageError(f"--param expects name=value, got {item!r}")
+            raise UsageError(f"{option} expects name=value, got {item!r}")
         key, text = item.split("=", 1)
         key = key.strip()
         try:

@@ -229,16 +229,18 @@ def _tip_name(root: py_trees.behaviour.Behaviour) -> str:
 def run_tree(tree_file: str, backend: Any, params: dict | None = None, rate: float = 20.0,
              timeout: float | None = None, hooks: Iterable[Any] = (), registry=None,
              blackboard: dict | None = None, max_ticks: int | None = None, handle_sigint: bool = True,
-             allow_imports: bool = False, skills=(), stall: float | None = STALL_SECONDS) -> dict:
+             allow_imports: bool = False, skills=(), stall: float | None = STALL_SECONDS,
+             inputs: dict | None = None) -> dict:
     """Load + validate ``tree_file`` (raises TreeInvalid before touching ``backend``), build, run.
 
     ``allow_imports=True`` is the consent to import (run) the Python modules the tree names in ``imports:``;
     without it only installed, trusted (config) or already imported modules are used (:mod:`armbt.bt.trust`).
-    ``skills``: more modules to import (consented), like ``armbt run --skills``. A
-    :class:`~armbt.bt.watchdog.Watchdog` watches the run (``stall``: its no-change time, None = off).
+    ``skills``: more modules to import (consented), like ``armbt run --skills``. ``inputs``: values for the
+    tree's ``inputs:`` (checked; the blackboard starts with them). A :class:`~armbt.bt.watchdog.Watchdog`
+    watches the run (``stall``: its no-change time, None = off).
     """
-    spec = load_tree(tree_file, params, registry, trust=Trust.for_run(allow_imports, skills))
-    context = RunContext(backend=backend, blackboard=Blackboard(blackboard or {}))
+    spec = load_tree(tree_file, params, registry, dict(inputs or {}), trust=Trust.for_run(allow_imports, skills))
+    context = RunContext(backend=backend, blackboard=Blackboard({**(blackboard or {}), **spec.inputs}))
     root = build(spec, context)
     hooks = [Watchdog(stall), *hooks]
     runner = Runner(root, context, rate=rate, timeout=timeout, hooks=hooks, max_ticks=max_ticks,

@@ -40,6 +40,8 @@ def register(sub) -> None:
                      help="write every captured frame to DIR (replay later with --camera recorded:DIR)")
     add_tree_arguments(run, runs=True)
     add_consent_argument(run)
+    run.add_argument("--input", "-i", action="append", metavar="NAME=VALUE", default=[],
+                     help="give a value to one of the tree's inputs: (parsed as YAML, checked against its declaration)")
     add_run_arguments(run)
     from ..trace import add_trace_arguments
 
@@ -72,14 +74,16 @@ def run_command(args) -> int:
     from ..bt.trust import Trust
 
     consent = dict(allow_imports=args.allow_imports, skills=tuple(args.skills))
+    inputs = parse_param_overrides(args.input, "--input")
     # every problem of the tree is reported before a tracer or backend opens
-    load_tree(args.tree, params, trust=Trust.for_run(**consent))
+    load_tree(args.tree, params, inputs=inputs, trust=Trust.for_run(**consent))
     tracer = tracer_from_args(args)
     try:
         summary = run_trial(args.tree, backend=args.backend, scene=args.scene, seed=args.seed, params=params,
                             rate=args.rate, timeout=args.timeout, tracer=tracer, backend_options=options,
                             camera=args.camera, save_frames=args.save_frames,
-                            arm_calibration=args.arm_calibration, stall=args.stall or None, **consent)
+                            arm_calibration=args.arm_calibration, stall=args.stall or None, inputs=inputs,
+                            **consent)
     finally:
         tracer.close()
     print(format_summary({k: v for k, v in summary.items() if k not in ("score_breakdown", "final_blocks")}))
