@@ -52,6 +52,35 @@ EXPECTED = {
     "38_key_param_read.yaml": [(4, 33, "'$go' is not a param and no node before it writes blackboard key 'go'")],
     "39_while_missing.yaml": [(2, 3, "'until' needs 'condition'")],
     "41_unknown_filter_key.yaml": [(4, 53, "'select_block' parameter 'where': unknown filter key 'colur' (known: color, colour, half_plane, level, misplaced, not_id, region, size, top) (did you mean 'colour'?)")],
+    # issue 16: nested values, ranges, typed $refs, inputs, the author's text (tabs, encodings, brackets)
+    "42_layout_option_typo.yaml": [(8, 50, "'plan_slot' parameter 'layout': unknown stack option 'position' (known: at, height) (did you mean 'at'?)")],
+    "43_layout_name_typo.yaml": [(6, 42, "'plan_slot' parameter 'layout': unknown layout 'stak' (known: by_size, free, rainbow_lines, rainbow_stacks, stack, stack_on_tags) (did you mean 'stack'?)")],
+    "44_filter_colour.yaml": [(4, 44, "'select_block' parameter 'where': unknown colour 'bleu' (known: blue, green, orange, pink, red, violet, yellow) (did you mean 'blue'?)")],
+    "45_filter_region_in_condition.yaml": [(5, 56, "'blocks_remaining' parameter 'where': unknown region 'postive_half' (known: board, left, negative_half, positive_half, right, tag_box, or [xmin, xmax, ymin, ymax] or {x: [lo, hi], y: [lo, hi]}) (did you mean 'positive_half'?)")],
+    "46_psi_plain_number.yaml": [(2, 46, "'move_to' parameter 'psi': 90 rad is out of range [-3.14159, 3.14159] rad (a plain number is in radians: for degrees write '90 deg')")],
+    "47_speed_nan.yaml": [(2, 17, "'home' parameter 'speed': nan is not a finite number")],
+    "48_retry_child_list.yaml": [(2, 31, "'retry' takes exactly one child, got a list of 2 (wrap them in a sequence)")],
+    "49_layout_option_unit.yaml": [(6, 54, "'plan_slot' parameter 'layout': '2 s' is a time, expected a length (m)")],
+    "50_layout_string_form.yaml": [(6, 41, "'plan_slot' parameter 'layout': unknown layout 'by_sise' (known: by_size, free, rainbow_lines, rainbow_stacks, stack, stack_on_tags) (did you mean 'by_size'?)")],
+    "51_layout_nested_option.yaml": [(7, 31, "'blocks_remaining' parameter 'where': unknown by_size size option 'orign' (known: origin, region) (did you mean 'origin'?)")],
+    "52_layout_unknown_tag.yaml": [(6, 68, "'plan_slot' parameter 'layout': 5 is not a board tag (tags: 1, 2, 3, 4)")],
+    "53_filter_size.yaml": [(4, 36, "'select_block' parameter 'where': unknown size 'medium' (known: large, small)")],
+    "54_filter_level.yaml": [(4, 41, "'select_block' parameter 'where': -1 is out of range [0, 20]")],
+    "55_unstack_region.yaml": [(4, 25, "'unstack' parameter 'region': unknown region 'tag_bx' (known: board, left, negative_half, positive_half, right, tag_box, or [xmin, xmax, ymin, ymax] or {x: [lo, hi], y: [lo, hi]}) (did you mean 'tag_box'?)")],
+    "56_non_ascii_skill.yaml": [(3, 7, "unknown node kind or skill 'dеtect' (contains the non-ASCII letter 'е' (U+0435); did you mean 'detect'?)")],
+    "57_non_ascii_colour.yaml": [(4, 38, "'select_block' parameter 'where': unknown colour 'rеd' (known: blue, green, orange, pink, red, violet, yellow) (contains the non-ASCII letter 'е' (U+0435); did you mean 'red'?)")],
+    "58_tab_indent.yaml": [(3, 1, 'YAML syntax error: a tab character: YAML indents with spaces only (replace the tab with spaces)')],
+    "59_cp1252.yaml": [(1, 10, 'not UTF-8: byte 0xe9 cannot be decoded (save the file as UTF-8; this one looks like cp1252 / Latin-1)')],
+    "60_unclosed_bracket.yaml": [(2, 13, "YAML syntax error: this '[' is never closed (the file ended first)")],
+    "61_ref_unit_mismatch.yaml": [(4, 50, "'move_to' parameter 'psi': $p is '25 kg', written by 'set' at {M}/61_ref_unit_mismatch.yaml:3:7: '25 kg' is a mass, expected an angle (rad)")],
+    "62_ref_kind_mismatch.yaml": [(6, 19, "'place' parameter 'at' takes a slot, but $target holds a block (written by 'select_block' at {M}/62_ref_kind_mismatch.yaml:4:7)")],
+    "63_default_ref_unwritten.yaml": [(4, 7, "'select_block' parameter 'from' defaults to '$blocks', but no node before it writes blackboard key 'blocks' (write it first, or give 'from')")],
+    "64_inputs_bad.yaml": [(1, 9, "'inputs' must be a list of blackboard key names or a mapping of name: {type: ..., unit: ..., default: ...}")],
+    "65_joints_out_of_range.yaml": [(2, 21, "'move_to' parameter 'joints': 7 rad is out of range [-3.14159, 3.14159] rad (a plain number is in radians: for degrees write '7 deg')")],
+    "66_direction_zero.yaml": [(6, 77, "'plan_slot' parameter 'layout': a direction cannot be [0, 0]")],
+    "67_where_not_mapping.yaml": [(4, 33, "'blocks_remaining' parameter 'where': expected a mapping, got 'red'")],
+    "68_infinite.yaml": [(2, 43, "'toy_move' parameter 'duration': inf is not a finite number")],
+    "69_layout_two_names.yaml": [(6, 41, "'plan_slot' parameter 'layout': a layout is one key naming it (by_size, free, stack_on_tags, stack, rainbow_lines, rainbow_stacks) with its options, got a mapping")],
     "40_many_problems.yaml": [
         (3, 7, "unknown node kind or skill 'toy_mvoe' (did you mean 'toy_move'?)"),
         (4, 44, "'toy_move' parameter 'speed': -1 m is out of range [0, 0.5] m"),
@@ -62,7 +91,7 @@ EXPECTED = {
 
 
 def test_corpus_size():
-    assert len([f for f in os.listdir(M) if f.endswith(".yaml")]) >= 25
+    assert len([f for f in os.listdir(M) if f.endswith(".yaml")]) >= 70
     assert set(EXPECTED) <= set(os.listdir(M))
 
 

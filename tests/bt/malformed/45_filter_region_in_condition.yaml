@@ -1,0 +1,6 @@
+root:
+  sequence:
+    - detect: {}
+    - while:
+        condition: {blocks_remaining: {where: {region: postive_half}}}
+        child: detect

@@ -1,0 +1,2 @@
+root:
+  home: {speed: .nan}

@@ -1,0 +1,2 @@
+root:
+  retry: {attempts: 2, child: [home, sleep]}

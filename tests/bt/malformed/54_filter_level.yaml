@@ -1,0 +1,4 @@
+root:
+  sequence:
+    - detect: {}
+    - select_block: {where: {level: [0, -1]}}

@@ -1,0 +1,4 @@
+root:
+  sequence:
+    - detect: {}
+    - unstack: {region: tag_bx}

@@ -1,0 +1,2 @@
+tree: café
+root: home

@@ -1,0 +1,4 @@
+root:
+  sequence: [home,
+    sleep,
+    home

@@ -1,0 +1,4 @@
+root:
+  sequence:
+    - home
+    - select_block: {where: {colour: red}}

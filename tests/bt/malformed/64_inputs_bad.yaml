@@ -1,0 +1,2 @@
+inputs: 3
+root: home

@@ -1,0 +1,2 @@
+root:
+  move_to: {joints: [0, 0, 0, 0, 7]}

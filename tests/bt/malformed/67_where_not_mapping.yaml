@@ -1,0 +1,4 @@
+root:
+  sequence:
+    - detect: {}
+    - blocks_remaining: {where: red}

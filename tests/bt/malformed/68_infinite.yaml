@@ -1,0 +1,2 @@
+root:
+  toy_move: {target: [0, 0, 0], duration: .inf}
