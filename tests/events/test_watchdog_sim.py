@@ -1,0 +1,31 @@
+"""The watchdog in the twin: a tree that picks a block up and puts it back where it was, forever, stops
+with ERROR after the third put-back -- long before the robot-time cap."""
+
+import pytest
+
+pytest.importorskip("pybullet")
+
+from armbt.runs import run_trial  # noqa: E402
+
+PUT_BACK = """
+tree: put_back
+root:
+  sequence:
+    - calibrate: {}
+    - detect: {}
+    - select_block: {into: target}
+    - repeat_until_failure:
+        sequence:
+          - pickup: {block: $target}
+          - place: {at: {position: $target.position}}
+"""
+
+
+@pytest.mark.sim
+def test_a_tree_that_makes_no_progress_stops_with_error(tmp_path):
+    path = tmp_path / "put_back.yaml"
+    path.write_text(PUT_BACK)
+    summary = run_trial(str(path), scene="event1-l1", seed=0, handle_sigint=False)
+    assert summary["status"] == "ERROR", summary["reason"]
+    assert "put back there 3 times" in summary["reason"] and "put_back.yaml:11:" in summary["reason"]
+    assert summary["robot_seconds"] < 120 < summary["robot_time_cap_s"]
