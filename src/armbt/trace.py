@@ -717,12 +717,15 @@ class Tracer:
             line = f"{n.path}: {prev or 'INVALID'} -> {st}"
             level = "DEBUG"
             if st == "FAILURE":
-                reason = node_reason(n.node)
+                # a skill that did not call fail() this tick is a condition answering "no" (a loop ending
+                # normally), not a failure: no reason, INFO
+                failed = getattr(n.node, "failure_tick", tick) == tick
+                reason = node_reason(n.node) if failed else ""
                 if reason:
                     line += f": {reason}"
                 if n.where:
                     line += f" ({n.where})"
-                level = "WARN" if n.is_leaf else "INFO"
+                level = "WARN" if n.is_leaf and failed else "INFO"
             elif st == "SUCCESS" or st == "RUNNING":
                 level = "INFO" if n.is_leaf else "DEBUG"
             texts.append((line, level))

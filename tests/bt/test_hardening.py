@@ -175,3 +175,51 @@ def test_builtin_skills_read_no_blackboard_key_behind_their_parameters():
         source = inspect.getsource(info.cls)
         literal = re.findall(r"blackboard\.get\(\s*['\"A-Z_]|blackboard\[\s*['\"A-Z_][^\]]*\](?!\s*=)", source)
         assert not literal, f"{name} reads a fixed blackboard key: {literal}"
+
+
+# --- finding 7, the smaller items
+def test_show_has_doc_legend_loop_roles_and_an_ascii_form(tmp_path, capsys, monkeypatch):
+    import io
+    import sys
+
+    from armbt.cli import main
+
+    path = tree(tmp_path, """
+        doc: count to three
+        root:
+          while: {condition: {check: {key: go}}, child: {toy_counter: {limit: 3}}}
+        inputs: [go]
+        """)
+    assert main(["show", path]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[1] == "doc: count to three"
+    assert out[3].startswith("├── condition: ◆ check") and out[4].startswith("└── do: ◆ toy_counter")
+    assert out[-1].startswith("legend: → sequence  ? selector")
+    ascii_out = io.TextIOWrapper(io.BytesIO(), encoding="ascii")
+    monkeypatch.setattr(sys, "stdout", ascii_out)
+    assert main(["show", path]) == 0  # no UnicodeEncodeError
+    ascii_out.seek(0)
+    text = ascii_out.read()
+    assert "`-- do: * toy_counter" in text and "legend: -> sequence" in text
+
+
+def test_schema_carries_defaults():
+    from armbt.bt.schema import tree_schema
+
+    kinds = tree_schema()["definitions"]["node"]["anyOf"]
+    select = next(k for k in kinds if "select_block" in k.get("properties", {}))["properties"]["select_block"]
+    props = select["anyOf"][0]["properties"] if "anyOf" in select else select["properties"]
+    assert props["order_by"]["default"] == "distance" and props["from"]["default"] == "$blocks"
+    assert props["into"]["default"] == "target" and "default" not in props["where"]  # None: no default shown
+
+
+def test_summary_blames_the_node_that_failed_not_the_deepest(tmp_path):
+    s = run(tmp_path, """
+        root:
+          sequence:
+            - success
+            - {inverter: {toy_record: {value: 1}}, name: must not record}
+        """)
+    assert s["status"] == "FAILURE"
+    assert [(f["node"], f["reason"]) for f in s["failures"]] == [("must not record", "returned FAILURE")]
+    assert s["failures"][0]["where"].endswith("t.yaml:5:8")

@@ -58,3 +58,22 @@ def test_run_tree_with_trace_hook(tmp_path, backend):
     assert any("nothing left to place" in line for _, line in info.failures)
     # the URDF the sim generates from the model was logged and animated
     assert any(r.tick is not None for r in rec.rows("transforms", "Transform3D:quaternion"))
+
+
+def test_a_loop_ending_normally_is_not_a_failure_in_trace_info(tmp_path, backend):
+    tree = tmp_path / "loop.yaml"
+    tree.write_text(textwrap.dedent("""
+        tree: loop
+        root:
+          sequence:
+            - set: {key: blocks, value: []}
+            - while:
+                condition: {blocks_remaining: {}}
+                child: {trace_test_move: {seconds: 0.1}}
+            - failure: {reason: "the real one"}
+        """))
+    path = tmp_path / "run.rrd"
+    summary = run_tree(str(tree), backend, rate=50.0, hooks=hooks_for(open_tracer(path)), handle_sigint=False)
+    assert summary["status"] == "FAILURE"
+    failures = [line for _, line in summarize(path).failures]
+    assert len(failures) == 1 and "the real one" in failures[0], failures

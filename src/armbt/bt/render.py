@@ -7,7 +7,15 @@ from typing import Any
 from .loader import NodeSpec, TreeSpec
 from .skill import Ref
 
-_SHAPES = {"sequence": "→", "selector": "?", "parallel": "⇉", "include": "⎘"}
+_SHAPES = {"sequence": "→", "selector": "?", "parallel": "⇉", "include": "⎘", "skill": "◆", "other": "◇"}
+#: the same marks for a terminal that cannot print them (an ASCII-only locale)
+_ASCII_SHAPES = {"sequence": "->", "selector": "?", "parallel": "=>", "include": "@", "skill": "*", "other": "<>"}
+_BRANCHES = {"mid": "├── ", "last": "└── ", "bar": "│   "}
+_ASCII_BRANCHES = {"mid": "|-- ", "last": "`-- ", "bar": "|   "}
+_LEGEND = (("sequence", "sequence"), ("selector", "selector"), ("parallel", "parallel"), ("skill", "skill"),
+           ("other", "decorator/loop"), ("include", "include"))
+#: what each child of a loop is
+_ROLES = {"while": ("condition", "do"), "until": ("condition", "do")}
 
 
 def _fmt(value: Any) -> str:
@@ -26,8 +34,8 @@ def _fmt(value: Any) -> str:
     return repr(value)
 
 
-def _label(node: NodeSpec) -> str:
-    head = _SHAPES.get(node.kind, "◆" if node.kind == "skill" else "◇")
+def _label(node: NodeSpec, shapes: dict = _SHAPES) -> str:
+    head = shapes.get(node.kind, shapes["other"])
     title = node.label if node.name == node.label else f"{node.name} ({node.label})"
     args = {k: v for k, v in node.args.items() if k != "params"} if node.kind != "include" else {"file": node.args["file"]}
     if node.kind == "include" and node.args.get("params"):
@@ -36,20 +44,28 @@ def _label(node: NodeSpec) -> str:
     return f"{head} {title}" + (f"  {text}" if text else "")
 
 
-def render_text(tree: TreeSpec) -> str:
+def render_text(tree: TreeSpec, ascii: bool = False) -> str:
+    """The tree as indented text: its name and doc, params, one node per line, a legend at the end.
+    ``ascii``: only ASCII characters (for a terminal whose encoding has no box-drawing characters)."""
+    shapes, branches = (_ASCII_SHAPES, _ASCII_BRANCHES) if ascii else (_SHAPES, _BRANCHES)
     lines = [f"{tree.name}  ({tree.path})"]
+    if tree.doc:
+        lines.append("doc: " + " ".join(tree.doc.split()))
     if tree.params:
         lines.append("params: " + ", ".join(f"{k}={_fmt(v)}" for k, v in tree.params.items()))
 
-    def walk(node: NodeSpec, prefix: str, last: bool, top: bool) -> None:
-        branch = "" if top else ("└── " if last else "├── ")
-        lines.append(prefix + branch + _label(node))
-        child_prefix = prefix + ("" if top else ("    " if last else "│   "))
+    def walk(node: NodeSpec, prefix: str, last: bool, top: bool, role: str = "") -> None:
+        branch = "" if top else (branches["last"] if last else branches["mid"])
+        lines.append(prefix + branch + (f"{role}: " if role else "") + _label(node, shapes))
+        child_prefix = prefix + ("" if top else ("    " if last else branches["bar"]))
+        roles = _ROLES.get(node.kind, ())
         for i, child in enumerate(node.children):
-            walk(child, child_prefix, i == len(node.children) - 1, False)
+            walk(child, child_prefix, i == len(node.children) - 1, False, roles[i] if i < len(roles) else "")
 
     walk(tree.root, "", True, True)
-    return "\n".join(lines)
+    lines.append("legend: " + "  ".join(f"{shapes[k]} {text}" for k, text in _LEGEND))
+    text = "\n".join(lines)
+    return text.encode("ascii", "replace").decode("ascii") if ascii else text
 
 
 def render_dot(tree: TreeSpec) -> str:

@@ -166,9 +166,8 @@ class Runner:
         if status not in (SUCCESS,) and self.root.status == Status.RUNNING or status in (INTERRUPTED, FAULT, ERROR):
             self.halt()
         if status == FAILURE and not self.context.failures:
-            self.context.failures.append({"node": _tip_name(self.root), "reason": "returned FAILURE",
-                                          "where": getattr(self.root.tip(), "where", "") if self.root.tip() else "",
-                                          "tick": self.ticks, "time": self.clock.now()})
+            node = _failed_node(self.root)
+            self._log_failure(node.name, "returned FAILURE", getattr(node, "where", ""))
         summary = {
             "status": status,
             "reason": reason,
@@ -219,6 +218,18 @@ def _describe(error: BaseException) -> str:
     frames = traceback.extract_tb(error.__traceback__)
     origin = f" (raised at {os.path.basename(frames[-1].filename)}:{frames[-1].lineno})" if frames else ""
     return f"internal error: {type(error).__name__}: {error}{origin}"
+
+
+def _failed_node(node: py_trees.behaviour.Behaviour) -> py_trees.behaviour.Behaviour:
+    """The node whose own verdict made the tree fail: follow FAILURE down (the current child first)
+    and stop where no child failed -- an ``inverter`` over a success is blamed, not the success."""
+    while True:
+        children = getattr(node, "children", None) or ([node.decorated] if hasattr(node, "decorated") else [])
+        current = getattr(node, "current_child", None)
+        failed = [c for c in children if c.status == Status.FAILURE]
+        if not failed:
+            return node
+        node = current if current in failed else failed[-1]
 
 
 def _tip_name(root: py_trees.behaviour.Behaviour) -> str:

@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Any
 
 from .loader import COMPOSITE_PARAMS, COMPOSITES, DECORATORS, LOOPS
-from .skill import REGISTRY, Param, Registry
+from .skill import REGISTRY, Param, Ref, Registry
 
 _REF = {"type": "string", "pattern": r"^\$[A-Za-z_]"}
 _NODE = {"$ref": "#/definitions/node"}
@@ -44,7 +44,20 @@ def _param_schema(p: Param) -> dict:
     doc = p.doc + (f" [{p.unit}]" if p.unit else "")
     if doc:
         base = dict(base, description=doc)
+    if not p.required and p.default is not None:
+        base = dict(base, default=_json(p.default))
     return base
+
+
+def _json(value: Any) -> Any:
+    """A default as the tree would write it: a reference as ``$key``, tuples as lists."""
+    if isinstance(value, Ref):
+        return str(value)
+    if isinstance(value, (list, tuple)):
+        return [_json(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): _json(v) for k, v in value.items()}
+    return value
 
 
 def _args(params: list[Param], extra: dict | None = None) -> dict:
@@ -105,7 +118,9 @@ def tree_schema(registry: Registry | None = None) -> dict:
             "doc": {"type": "string"},
             "imports": {"type": "array", "items": {"type": "string"}, "description": "skill modules or .py files"},
             "params": {"type": "object", "description": "name: default, or name: {default, type, unit, min, max, choices, doc}"},
-            "inputs": {"type": "array", "items": {"type": "string"}, "description": "blackboard keys set by the caller"},
+            "inputs": {"anyOf": [{"type": "array", "items": {"type": "string"}}, {"type": "object"}],
+                       "description": "blackboard keys set by the caller (armbt run --input name=value): a list, "
+                                      "or name: {type, unit, min, max, default, doc}"},
             "root": _NODE,
         },
         "required": ["root"],

@@ -471,6 +471,8 @@ class Skill(py_trees.behaviour.Behaviour):
     #: blackboard keys read / written directly (not through ``key`` parameters)
     reads: Iterable[str] = ()
     writes: Iterable[str] = ()
+    #: the tick of the last :meth:`fail` (a FAILURE at another tick is a condition answering "no")
+    failure_tick: int | None = None
 
     def __init__(self, name: str, params: dict | None = None, context: RunContext | None = None, where: str = ""):
         super().__init__(name=name)
@@ -516,6 +518,7 @@ class Skill(py_trees.behaviour.Behaviour):
     def fail(self, reason: str) -> Status:
         """Record why this skill failed (summary ``failures``, trace) and return ``Status.FAILURE``."""
         self.failure_reason = reason
+        self.failure_tick = self.context.tick
         self.feedback_message = reason
         self.context.record_failure(self, reason)
         return Status.FAILURE

@@ -119,9 +119,20 @@ def _show(args) -> int:
         return 1
     for note in tree.unchecked:
         print(note, file=sys.stderr)
-    text = render_dot(tree) if args.format == "dot" else render_text(tree) + "\n"
+    text = render_dot(tree) if args.format == "dot" else render_text(tree, ascii=_ascii_only(args.output)) + "\n"
     _emit(text, args.output)
     return 0
+
+
+def _ascii_only(path: str | None) -> bool:
+    """Does stdout (not a file: those are UTF-8) lack the box-drawing and arrow characters?"""
+    if path:
+        return False
+    try:
+        "→└◆".encode(sys.stdout.encoding or "ascii")
+    except (UnicodeEncodeError, LookupError):
+        return True
+    return False
 
 
 def _emit(text: str, path: str | None) -> None:
