@@ -223,3 +223,23 @@ def test_summary_blames_the_node_that_failed_not_the_deepest(tmp_path):
     assert s["status"] == "FAILURE"
     assert [(f["node"], f["reason"]) for f in s["failures"]] == [("must not record", "returned FAILURE")]
     assert s["failures"][0]["where"].endswith("t.yaml:5:8")
+
+
+def test_ctrl_c_before_the_first_tick_prints_a_summary(tmp_path, capsys, monkeypatch):
+    import armbt.runs
+    from armbt.cli import main
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(armbt.runs, "run_trial", interrupted)
+    assert main(["run", tree(tmp_path, "root: success\n")]) == 130
+    out = capsys.readouterr().out
+    assert "result:        INTERRUPTED (interrupted (Ctrl-C) before the first tick)" in out and "ticks:         0" in out
+
+
+def test_eval_reports_an_unknown_scene_before_any_worker(tmp_path, capsys):
+    from armbt.cli import main
+
+    assert main(["eval", tree(tmp_path, "root: success\n"), "--scene", "event9-l1", "--trials", "2", "--workers", "2"]) == 1
+    assert "unknown scene 'event9-l1'" in capsys.readouterr().err

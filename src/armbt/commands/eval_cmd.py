@@ -62,6 +62,9 @@ def eval_command(args) -> int:
     if args.strategy:
         params["strategy"] = args.strategy
     load_tree(args.tree, params, trust=Trust.for_run(args.allow_imports))  # reported once, before any worker starts
+    from ..drivers.sim.scenes import get_scene
+
+    get_scene(args.scene, args.seed_start)  # and so is an unknown scene (in a worker it was an "infrastructure error")
     realism = check_realism(args.realism)
     trials = [Trial(args.tree, args.scene, seed, params, realism, args.arm_calibration, allow_imports=args.allow_imports)
               for seed in range(args.seed_start, args.seed_start + args.trials)]

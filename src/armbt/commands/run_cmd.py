@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import time
 
 from ..bt import exit_code, format_summary, parse_param_overrides, write_json_summary
 from ..errors import UsageError
@@ -77,6 +78,7 @@ def run_command(args) -> int:
     inputs = parse_param_overrides(args.input, "--input")
     # every problem of the tree is reported before a tracer or backend opens
     load_tree(args.tree, params, inputs=inputs, trust=Trust.for_run(**consent))
+    started = time.perf_counter()
     tracer = tracer_from_args(args)
     try:
         summary = run_trial(args.tree, backend=args.backend, scene=args.scene, seed=args.seed, params=params,
@@ -84,6 +86,10 @@ def run_command(args) -> int:
                             camera=args.camera, save_frames=args.save_frames,
                             arm_calibration=args.arm_calibration, stall=args.stall or None, inputs=inputs,
                             **consent)
+    except KeyboardInterrupt:  # Ctrl-C before the runner took over SIGINT (opening the sim, the port)
+        summary = {"status": "INTERRUPTED", "reason": "interrupted (Ctrl-C) before the first tick", "ticks": 0,
+                   "rate": args.rate, "robot_seconds": 0.0, "wall_seconds": round(time.perf_counter() - started, 6),
+                   "failures": []}
     finally:
         tracer.close()
     print(format_summary({k: v for k, v in summary.items() if k not in ("score_breakdown", "final_blocks")}))
