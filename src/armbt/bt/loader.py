@@ -12,6 +12,7 @@ The language itself is documented in ``docs/trees.md``.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from dataclasses import dataclass, field
@@ -35,12 +36,25 @@ COMPOSITE_PARAMS = {
     "parallel": [
         Param("memory", "bool", default=True, doc="do not re-tick children that already succeeded (py_trees 'synchronise')"),
         Param("policy", "choice", choices=("all", "one"), default="all", doc="succeed when all children succeed, or when one does"),
+        Param("success", "int", default=None, range=(1, None),
+              doc="succeed when this many children succeeded (N of M), fail when that can no longer happen"),
     ],
 }
+
+
+def _count_or_forever(name: str):
+    """An int >= 1, or ``forever`` (infinity)."""
+    count = Param(name, "int", range=(1, None))
+
+    def check(value):
+        return math.inf if value == "forever" else count.coerce(value)
+    return check
+
+
 _SECONDS = Param("seconds", "float", unit="s", range=(0.0, None), doc="backend-clock seconds")
 DECORATORS: dict[str, list[Param]] = {
-    "retry": [Param("attempts", "int", range=(1, None), doc="total attempts before FAILURE")],
-    "repeat": [Param("count", "int", range=(1, None), doc="successful runs needed")],
+    "retry": [Param("attempts", "any", check=_count_or_forever("attempts"), doc="total attempts before FAILURE (or forever)")],
+    "repeat": [Param("count", "any", check=_count_or_forever("count"), doc="successful runs needed (or forever)")],
     "repeat_until_failure": [],
     "timeout": [_SECONDS],
     "wait": [_SECONDS],
@@ -51,7 +65,8 @@ DECORATORS: dict[str, list[Param]] = {
     "once": [],
 }
 LOOPS = ("while", "until")
-KEYWORDS = tuple(COMPOSITES) + tuple(DECORATORS) + LOOPS + ("include",)
+BRANCHES = ("if", "switch")
+KEYWORDS = tuple(COMPOSITES) + tuple(DECORATORS) + LOOPS + BRANCHES + ("include",)
 _REF = re.compile(r"^\$([A-Za-z_][A-Za-z0-9_]*)((?:\.[A-Za-z0-9_-]+)*)$")
 _BAD = object()  # a value that already produced a problem
 MAX_INCLUDES = 1000  #: includes one tree load may resolve (each is a file read and parsed again)
@@ -432,6 +447,10 @@ class _Loader:
             return self.decorator(kind, body, name, kloc, scope)
         if kind in LOOPS:
             return self.loop(kind, body, name, kloc, scope)
+        if kind == "if":
+            return self.if_node(body, name, kloc, scope)
+        if kind == "switch":
+            return self.switch(body, name, kloc, scope)
         if kind == "include":
             return self.include(body, name, kloc, scope)
         info = self.registry.get(kind)
@@ -524,6 +543,12 @@ class _Loader:
             return NodeSpec(kind, name or written_as, loc, {}, [])
         if not had:
             self.problem(loc, f"'{written_as}' has no children")
+        if args.get("success") is not None:
+            if body.kind == "map" and "policy" in body.items:
+                self.problem(body.keys["policy"], f"'{written_as}' takes 'policy' or 'success', not both")
+            elif args["success"] > len(children) and children:
+                self.problem(body.items["success"].loc, f"'{written_as}' needs {args['success']} successes "
+                                                        f"but has {len(children)} children")
         return NodeSpec(kind, name or written_as, loc, args, children)
 
     def decorator(self, kind: str, body: Val | None, name, loc: Loc, scope: _Scope) -> NodeSpec | None:
@@ -583,6 +608,56 @@ class _Loader:
         if cond is None or child is None:
             return None
         return NodeSpec(kind, name or kind, loc, {}, [cond, child])
+
+    def _keys(self, kind: str, body: Val, allowed: tuple, required: tuple, loc: Loc) -> bool:
+        """Unknown keys (did-you-mean) and missing ones of a structural node's mapping; False if missing."""
+        for key, kloc in body.keys.items():
+            if key not in allowed:
+                self.problem(kloc, f"'{kind}' has no key '{key}'{did_you_mean(key, allowed)} (it takes {', '.join(allowed)})")
+        missing = [k for k in required if k not in body.items]
+        if missing:
+            self.problem(loc, f"'{kind}' needs {' and '.join(repr(m) for m in missing)}")
+        return not missing
+
+    def if_node(self, body: Val | None, name, loc: Loc, scope: _Scope) -> NodeSpec | None:
+        """``if: {condition: <node>, then: <node>, else: <node>}`` (else optional)."""
+        if body is None or body.kind != "map":
+            self.problem(loc, "'if' takes {condition: <node>, then: <node>, else: <node>} (else optional)")
+            return None
+        if not self._keys("if", body, ("condition", "then", "else"), ("condition", "then"), loc):
+            return None
+        parts = [self.node(body.items[k], scope) for k in ("condition", "then", "else") if k in body.items]
+        if any(p is None for p in parts):
+            return None
+        return NodeSpec("if", name or "if", loc, {}, parts)
+
+    def switch(self, body: Val | None, name, loc: Loc, scope: _Scope) -> NodeSpec | None:
+        """``switch: {key: <blackboard key>, cases: {label: <node>, ...}, default: <node>}`` (default optional)."""
+        if body is None or body.kind != "map":
+            self.problem(loc, "'switch' takes {key: <blackboard key>, cases: {label: <node>}, default: <node>}")
+            return None
+        if not self._keys("switch", body, ("key", "cases", "default"), ("key", "cases"), loc):
+            return None
+        key_val, cases = body.items["key"], body.items["cases"]
+        key = key_val.value
+        if key_val.kind != "scalar" or not isinstance(key, str) or not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", key):
+            self.problem(key_val.loc, f"'switch' key must be a blackboard key name, got {key_val.describe()}")
+            return None
+        if key not in self.written:
+            self.problem(key_val.loc, f"'switch' reads blackboard key '{key}', which no node before it writes"
+                                      f"{did_you_mean(key, self.written)}")
+        if cases.kind != "map" or not cases.items:
+            self.problem(cases.loc, "'switch' cases must be a mapping of label: <node>")
+            return None
+        labels, children = [], []
+        for label, val in list(cases.items.items()) + ([(None, body.items["default"])] if "default" in body.items else []):
+            child = self.node(val, scope)
+            if child is not None:
+                labels.append(label)
+                children.append(child)
+        if len(children) != len(cases.items) + ("default" in body.items):
+            return None
+        return NodeSpec("switch", name or "switch", loc, {"key": key, "labels": labels}, children)
 
     def include(self, body: Val | None, name, loc: Loc, scope: _Scope) -> NodeSpec | None:
         if body is not None and body.kind == "scalar" and isinstance(body.value, str):
@@ -755,6 +830,8 @@ def _build(spec: NodeSpec, ctx: RunContext) -> py_trees.behaviour.Behaviour:
         node = py_trees.composites.Sequence(spec.name, memory=a["memory"], children=kids)
     elif kind == "selector":
         node = py_trees.composites.Selector(spec.name, memory=a["memory"], children=kids)
+    elif kind == "parallel" and a.get("success") is not None:
+        node = nodes.ParallelAtLeast(spec.name, a["success"], kids)
     elif kind == "parallel":
         policy = ParallelPolicy.SuccessOnAll(synchronise=a["memory"]) if a["policy"] == "all" \
             else ParallelPolicy.SuccessOnOne()
@@ -779,6 +856,10 @@ def _build(spec: NodeSpec, ctx: RunContext) -> py_trees.behaviour.Behaviour:
         node = nodes.Once(spec.name, kids[0])
     elif kind in LOOPS:
         node = nodes.While(spec.name, kids[0], kids[1], until=(kind == "until"))
+    elif kind == "if":
+        node = nodes.IfThenElse(spec.name, kids)
+    elif kind == "switch":
+        node = nodes.Switch(spec.name, a["key"], a["labels"], kids, ctx, where)
     else:  # pragma: no cover
         raise AssertionError(kind)
     node.where = where

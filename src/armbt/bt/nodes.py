@@ -14,6 +14,7 @@ import py_trees
 from py_trees.common import Status
 
 from .skill import Param, RunContext, Skill, skill
+from .source import repr_scalar
 
 
 class Timeout(py_trees.decorators.Decorator):
@@ -163,6 +164,123 @@ class While(py_trees.composites.Composite):
         yield self
 
 
+class IfThenElse(py_trees.composites.Composite):
+    """``if: {condition, then, else}`` over [condition, then, else?] (BT.CPP ``IfThenElse``).
+
+    The condition runs to completion; on SUCCESS the ``then`` child runs and its result is the node's,
+    on FAILURE the ``else`` child (or FAILURE when there is none). The condition is not re-checked
+    while the branch runs.
+    """
+
+    def __init__(self, name: str, children: list):
+        super().__init__(name=name, children=children)
+        self.branch: py_trees.behaviour.Behaviour | None = None
+
+    def initialise(self) -> None:
+        self.branch = None
+
+    def tick(self) -> typing.Iterator[py_trees.behaviour.Behaviour]:
+        if self.status != Status.RUNNING:
+            self.initialise()
+        new_status = Status.RUNNING
+        if self.branch is None:
+            condition = self.current_child = self.children[0]
+            yield from condition.tick()
+            if condition.status == Status.SUCCESS:
+                self.branch = self.children[1]
+            elif condition.status == Status.FAILURE:
+                self.branch = self.children[2] if len(self.children) > 2 else None
+                if self.branch is None:
+                    new_status = Status.FAILURE
+        if self.branch is not None and new_status == Status.RUNNING:
+            self.current_child = self.branch
+            yield from self.branch.tick()
+            new_status = self.branch.status
+        if new_status != Status.RUNNING:
+            self.stop(new_status)
+        self.status = new_status
+        yield self
+
+
+class Switch(py_trees.composites.Composite):
+    """``switch: {key, cases: {label: node}, default: node}``: run the case whose label equals the
+    blackboard value of ``key`` (read when the switch starts; a non-string value matches its YAML
+    text, so ``3`` matches the label ``3``), else ``default``; FAILURE with a reason when neither."""
+
+    def __init__(self, name: str, key: str, labels: list, children: list, context: RunContext, where: str = ""):
+        super().__init__(name=name, children=children)
+        self.key, self.labels, self.context, self.where = key, list(labels), context, where
+        self.case: py_trees.behaviour.Behaviour | None = None
+
+    def initialise(self) -> None:
+        from .skill import BlackboardMissing
+
+        if self.key not in self.context.blackboard:
+            raise BlackboardMissing(f"switch: blackboard key '{self.key}' is not set")
+        value = self.context.blackboard[self.key]
+        text = value if isinstance(value, str) else repr_scalar(value).strip("'")
+        self.case = None
+        for label, child in zip(self.labels, self.children):
+            if label is None or label == text:  # None: the default, last
+                self.case = child
+                break
+        self.value = text
+
+    def tick(self) -> typing.Iterator[py_trees.behaviour.Behaviour]:
+        if self.status != Status.RUNNING:
+            self.initialise()
+        if self.case is None:
+            reason = f"no case for {self.key} = {self.value!r} (cases: {', '.join(l for l in self.labels if l is not None)})"
+            self.feedback_message = reason
+            self.context.record_failure(self, reason)
+            new_status = Status.FAILURE
+        else:
+            self.current_child = self.case
+            yield from self.case.tick()
+            new_status = self.case.status
+        if new_status != Status.RUNNING:
+            self.stop(new_status)
+        self.status = new_status
+        yield self
+
+
+class ParallelAtLeast(py_trees.composites.Composite):
+    """``parallel: {success: N, children: [...]}``: tick every unfinished child each tick; SUCCESS once N
+    have succeeded, FAILURE once so many failed that N cannot be reached; the rest are halted."""
+
+    def __init__(self, name: str, needed: int, children: list):
+        super().__init__(name=name, children=children)
+        self.needed = needed
+
+    def tick(self) -> typing.Iterator[py_trees.behaviour.Behaviour]:
+        if self.status != Status.RUNNING:
+            for child in self.children:
+                if child.status != Status.INVALID:
+                    child.stop(Status.INVALID)
+            self.initialise()
+        for child in self.children:
+            if child.status not in (Status.SUCCESS, Status.FAILURE) or self.status != Status.RUNNING:
+                yield from child.tick()
+        done = [c.status for c in self.children]
+        succeeded, failed = done.count(Status.SUCCESS), done.count(Status.FAILURE)
+        new_status = Status.RUNNING
+        if succeeded >= self.needed:
+            new_status = Status.SUCCESS
+        elif len(self.children) - failed < self.needed:
+            new_status = Status.FAILURE
+        if new_status != Status.RUNNING:
+            self.current_child = self.children[-1]
+            self.stop(new_status)
+        self.status = new_status
+        yield self
+
+    def stop(self, new_status: Status = Status.INVALID) -> None:
+        for child in self.children:  # halt the ones still running, whatever the outcome
+            if child.status == Status.RUNNING:
+                child.stop(Status.INVALID)
+        super().stop(new_status)
+
+
 # ------------------------------------------------------------------------------------------ builtin leaves
 
 
@@ -206,13 +324,34 @@ class SetKey(Skill):
         return Status.SUCCESS
 
 
+_COMPARE = {
+    "equals": lambda v, x: v == x,
+    "not": lambda v, x: v != x,
+    "<": lambda v, x: v < x,
+    "<=": lambda v, x: v <= x,
+    ">": lambda v, x: v > x,
+    ">=": lambda v, x: v >= x,
+    "in": lambda v, x: v in x,
+}
+
+
 @skill("check")
 class Check(Skill):
-    """Condition: SUCCESS if a blackboard key is set and truthy (or equals ``equals``), else FAILURE."""
+    """Condition: SUCCESS if a blackboard key is set and passes every comparison given (none: truthy).
+
+    ``check: {key: n, "<": 3}``, ``{key: mode, in: [a, b]}``, ``{key: done, not: true}``. Values may be
+    ``$refs`` or quantities with units (``{key: height, ">=": "50 mm"}`` compares with 0.05).
+    """
 
     params = [
         Param("key", "str", doc="blackboard key to test (may be unset: then FAILURE)"),
-        Param("equals", "any", default=None, doc="value to compare with (default: test truthiness)"),
+        Param("equals", "any", default=None, doc="SUCCESS if the value equals this"),
+        Param("not", "any", default=None, doc="SUCCESS if the value differs from this"),
+        Param("<", "any", default=None, doc="SUCCESS if the value is less than this"),
+        Param("<=", "any", default=None, doc="SUCCESS if the value is at most this"),
+        Param(">", "any", default=None, doc="SUCCESS if the value is greater than this"),
+        Param(">=", "any", default=None, doc="SUCCESS if the value is at least this"),
+        Param("in", "list", default=None, doc="SUCCESS if the value is one of these"),
     ]
 
     def update(self) -> Status:
@@ -220,6 +359,25 @@ class Check(Skill):
         if key not in self.blackboard:
             return Status.FAILURE
         value = self.blackboard[key]
-        expected = self.params["equals"]
-        ok = bool(value) if expected is None else value == expected
+        given = [(op, _si(self.params[op])) for op in _COMPARE if self.params[op] is not None]
+        if not given:
+            return Status.SUCCESS if value else Status.FAILURE
+        try:
+            ok = all(_COMPARE[op](value, other) for op, other in given)
+        except TypeError as error:  # '<' between a list and a number: the tree compares the wrong things
+            raise self.error(f"check: cannot compare {key} = {value!r} ({error})") from None
         return Status.SUCCESS if ok else Status.FAILURE
+
+
+def _si(value):
+    """A quantity string (``"50 mm"``) as its SI number; anything else as it is."""
+    from ..units import UnitError, parse_quantity
+
+    if isinstance(value, str):
+        try:
+            return parse_quantity(value)[0]
+        except UnitError:
+            return value
+    if isinstance(value, list):
+        return [_si(v) for v in value]
+    return value

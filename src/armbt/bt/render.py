@@ -15,14 +15,14 @@ _ASCII_BRANCHES = {"mid": "|-- ", "last": "`-- ", "bar": "|   "}
 _LEGEND = (("sequence", "sequence"), ("selector", "selector"), ("parallel", "parallel"), ("skill", "skill"),
            ("other", "decorator/loop"), ("include", "include"))
 #: what each child of a loop is
-_ROLES = {"while": ("condition", "do"), "until": ("condition", "do")}
+_ROLES = {"while": ("condition", "do"), "until": ("condition", "do"), "if": ("condition", "then", "else")}
 
 
 def _fmt(value: Any) -> str:
     if isinstance(value, Ref):
         return str(value)
     if isinstance(value, float):
-        return f"{value:g}"
+        return "forever" if value == float("inf") else f"{value:g}"
     if isinstance(value, list):
         return "[" + ", ".join(_fmt(v) for v in value) + "]"
     if isinstance(value, dict):
@@ -37,7 +37,8 @@ def _fmt(value: Any) -> str:
 def _label(node: NodeSpec, shapes: dict = _SHAPES) -> str:
     head = shapes.get(node.kind, shapes["other"])
     title = node.label if node.name == node.label else f"{node.name} ({node.label})"
-    args = {k: v for k, v in node.args.items() if k != "params"} if node.kind != "include" else {"file": node.args["file"]}
+    args = {k: v for k, v in node.args.items() if k not in ("params", "labels")} if node.kind != "include" \
+        else {"file": node.args["file"]}
     if node.kind == "include" and node.args.get("params"):
         args["params"] = node.args["params"]
     text = ", ".join(f"{k}={_fmt(v)}" for k, v in args.items())
@@ -59,6 +60,8 @@ def render_text(tree: TreeSpec, ascii: bool = False) -> str:
         lines.append(prefix + branch + (f"{role}: " if role else "") + _label(node, shapes))
         child_prefix = prefix + ("" if top else ("    " if last else branches["bar"]))
         roles = _ROLES.get(node.kind, ())
+        if node.kind == "switch":
+            roles = tuple("default" if label is None else f"case {label}" for label in node.args["labels"])
         for i, child in enumerate(node.children):
             walk(child, child_prefix, i == len(node.children) - 1, False, roles[i] if i < len(roles) else "")
 
