@@ -22,6 +22,7 @@ COMMAND_MODULES = [
     "armbt.commands.sweep_cmd",
     "armbt.commands.tree_cmd",
     "armbt.commands.declare_cmd",
+    "armbt.commands.interchange_cmd",
     "armbt.commands.scene_cmd",
     "armbt.commands.vision_cmd",
     "armbt.commands.arm_calibrate_cmd",

@@ -23,7 +23,7 @@ from py_trees.common import ParallelPolicy
 
 from . import nodes  # noqa: F401  (registers the built-in leaves)
 from .problems import Loc, Problem, TreeInvalid, did_you_mean
-from .skill import REGISTRY, ParamError, Param, Ref, Registry, RunContext, SkillInfo, _show, get_field
+from .skill import REGISTRY, ParamError, Param, ParamRef, Ref, Registry, RunContext, SkillInfo, _show, get_field
 from .source import Val, from_plain, parse_yaml
 from .trust import SkillImports, FileRules, Trust, import_skills  # noqa: F401  (import_skills: public API)
 from ..yamlio import Budget, YamlError, load_yaml, read_text
@@ -335,7 +335,7 @@ class _Loader:
                 return _BAD
             for f in fields:
                 if isinstance(result, Ref):
-                    result = Ref(result.key, result.fields + (f,))
+                    result = type(result)(result.key, result.fields + (f,))
                     continue
                 try:
                     result = get_field(result, f, value)
@@ -369,6 +369,8 @@ class _Loader:
         return True
 
     def check_refs(self, value: Any, loc: Loc, note: str = "") -> None:
+        if isinstance(value, ParamRef):
+            return
         if isinstance(value, Ref):
             if value.key not in self.written:
                 self.problem(loc, f"'{value}'{note} reads blackboard key '{value.key}', which no node before it writes"
@@ -396,12 +398,14 @@ class _Loader:
                 else:
                     self.problem(body.keys[key], f"'{what}' takes no parameters, got '{key}'")
         for p in schema:
+            if p.name in skip:  # structure (children) the caller reads itself
+                continue
             if p.name in given:
                 kval = given[p.name]
                 value = self.subst(kval, scope)
                 if value is _BAD:
                     continue
-                if not runtime_refs and _has_ref(value):
+                if not runtime_refs and any(not isinstance(r, ParamRef) for r in _refs(value)):
                     self.problem(kval.loc, f"'{what}' parameter '{p.name}' must be known when the tree is built "
                                            "(blackboard references are not allowed here)")
                     continue
@@ -546,7 +550,7 @@ class _Loader:
         if args.get("success") is not None:
             if body.kind == "map" and "policy" in body.items:
                 self.problem(body.keys["policy"], f"'{written_as}' takes 'policy' or 'success', not both")
-            elif args["success"] > len(children) and children:
+            elif isinstance(args["success"], int) and args["success"] > len(children) and children:
                 self.problem(body.items["success"].loc, f"'{written_as}' needs {args['success']} successes "
                                                         f"but has {len(children)} children")
         return NodeSpec(kind, name or written_as, loc, args, children)

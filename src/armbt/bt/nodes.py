@@ -343,6 +343,7 @@ class Check(Skill):
     ``$refs`` or quantities with units (``{key: height, ">=": "50 mm"}`` compares with 0.05).
     """
 
+    condition = True  # a BT.CPP Condition in the interchange
     params = [
         Param("key", "str", doc="blackboard key to test (may be unset: then FAILURE)"),
         Param("equals", "any", default=None, doc="SUCCESS if the value equals this"),

@@ -107,6 +107,11 @@ class Ref:
         return value
 
 
+class ParamRef(Ref):
+    """A tree param left as ``$name`` instead of its value: what ``armbt export`` loads a tree with, so
+    the exported tree still says where a param is used. Never read from a blackboard."""
+
+
 class NodeError(Exception):
     """A misconfigured node or an internal fault: the run stops with status ERROR and this reason.
 
@@ -471,6 +476,8 @@ class Skill(py_trees.behaviour.Behaviour):
     #: blackboard keys read / written directly (not through ``key`` parameters)
     reads: Iterable[str] = ()
     writes: Iterable[str] = ()
+    #: a condition (a question, no side effects): a BT.CPP ``Condition`` when exported
+    condition: bool = False
     #: the tick of the last :meth:`fail` (a FAILURE at another tick is a condition answering "no")
     failure_tick: int | None = None
 

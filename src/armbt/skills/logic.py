@@ -137,6 +137,7 @@ class PlanSlot(Skill):
 class BlocksRemaining(Skill):
     """SUCCESS while at least ``count`` blocks match ``where``, else FAILURE (a loop condition)."""
 
+    condition = True  # a BT.CPP Condition in the interchange
     params = [FROM, WHERE, Param("count", "int", default=1, range=(0, None), doc="how many must match")]
 
     def update(self) -> Status:

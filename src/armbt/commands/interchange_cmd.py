@@ -1,0 +1,63 @@
+"""``armbt export TREE --format btcpp`` and ``armbt import FILE.xml``: BehaviorTree.CPP v4 / Groot2 XML."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+from ..errors import UsageError
+from .tree_cmd import _emit, add_tree_arguments, load_skill_modules
+
+
+def _export(args) -> int:
+    from ..bt.interchange import export_file
+    from ..bt.loader import parse_param_overrides
+    from ..bt.problems import TreeInvalid
+
+    load_skill_modules(args.skills)
+    if not os.path.exists(args.tree):
+        raise UsageError(f"{args.tree}: file not found")
+    try:
+        text = export_file(args.tree, parse_param_overrides(args.param))
+    except TreeInvalid as error:
+        print(error.report(), file=sys.stderr)
+        return 1
+    _emit(text, args.output)
+    return 0
+
+
+def _import(args) -> int:
+    from ..bt.interchange import from_btcpp
+
+    load_skill_modules(args.skills)
+    if args.file == "-":
+        text = sys.stdin.read()
+    else:
+        try:
+            with open(args.file, encoding="utf-8") as handle:
+                text = handle.read()
+        except OSError as error:
+            raise UsageError(f"{args.file}: {error.strerror or error}") from None
+    _emit(from_btcpp(text), args.output)
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("export", help="write a tree as BehaviorTree.CPP v4 XML (Groot2 opens it)",
+                       description="Validate TREE and write it as BehaviorTree.CPP v4 XML: <root BTCPP_format=\"4\">, "
+                                   "the tree, and a TreeNodesModel with every skill's ports, so Groot2 can open and "
+                                   "edit it. `armbt import` reads it back. Params are substituted (values in SI).")
+    p.add_argument("tree", metavar="TREE")
+    p.add_argument("--format", choices=("btcpp",), default="btcpp", help="btcpp: BehaviorTree.CPP v4 XML (the default)")
+    p.add_argument("-o", "--output", metavar="OUT", help="write to OUT instead of stdout")
+    add_tree_arguments(p)
+    p.set_defaults(func=_export)
+
+    p = sub.add_parser("import", help="read BehaviorTree.CPP v4 XML (from armbt export or Groot2) as a tree file",
+                       description="Read BehaviorTree.CPP v4 XML (FILE, or - for stdin) and write the armbt tree "
+                                   "file (YAML). Nodes armbt has no form for are an error naming them.")
+    p.add_argument("file", metavar="FILE.xml")
+    p.add_argument("-o", "--output", metavar="OUT", help="write to OUT instead of stdout")
+    p.add_argument("--skills", action="append", metavar="MODULE_OR_FILE", default=[],
+                   help="import a module or .py file that registers custom skills (repeatable)")
+    p.set_defaults(func=_import)
