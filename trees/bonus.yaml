@@ -8,6 +8,7 @@ doc: >
 params:
   strategy: seed
   patience: {default: "5 s", type: float, unit: s, min: 0, max: 120, doc: how long to wait for the next block}
+goal: {event: bonus}   # scored by the competition's rules (armbt.scoring)
 root:
   sequence:
     - calibrate: {}

@@ -6,6 +6,7 @@ doc: >
   knocked out of its side is sorted again.
 params:
   strategy: seed
+goal: {event: event1}   # scored by the competition's rules (armbt.scoring)
 root:
   sequence:
     - calibrate: {}

@@ -6,6 +6,7 @@ doc: >
   A grasp that misses re-detects and tries again; a block knocked out of its line is lined up again.
 params:
   strategy: seed
+goal: {event: event3}   # scored by the competition's rules (armbt.scoring)
 root:
   sequence:
     - calibrate: {}

@@ -6,6 +6,7 @@ doc: >
   re-detects and tries again; a block knocked off a stack is picked up again (it is "misplaced").
 params:
   strategy: seed
+goal: {event: event4}   # scored by the competition's rules (armbt.scoring)
 root:
   sequence:
     - calibrate: {}

@@ -7,12 +7,14 @@ the runner, and -- on the sim -- scores the final ground-truth layout by the eve
 tick), ``drops`` (a held block left the fingers while they were not opening) and ``final_blocks`` (the
 ground-truth layout at the end) to the summary. A dropped block is the target, not a bystander: where it
 lands on the arm it counts as a drop, not as an unintended contact.
-The event is the scene name's prefix (``event1-l2`` -> ``event1``) or else the tree's name.
+What counts as success is the tree's ``goal:``: ``{event: event1}`` scores by the event's rules
+(:mod:`armbt.scoring`), ``{layout, where}`` by :func:`armbt.scoring.score_goal` (``goal`` in the
+summary); without a goal, success is the tree's status. Nothing is guessed from the tree's or the
+scene's name.
 """
 
 from __future__ import annotations
 
-import re
 from typing import Any, Iterable
 
 import numpy as np
@@ -25,20 +27,18 @@ from .drivers import open_backend
 TIME_LIMITS = {"event1": 180.0, "event2": 120.0, "event3": 600.0, "event4": 600.0, "bonus": None}
 
 
-def event_of(scene: str | None, tree_name: str | None) -> str | None:
-    for text in (scene, tree_name):
-        if text:
-            match = re.match(r"(event[1-4]|bonus)", str(text))
-            if match:
-                return match.group(1)
-    return None
+def event_of(spec) -> str | None:
+    """The event whose rules score a tree: its ``goal: {event: ...}``."""
+    return (spec.goal or {}).get("event")
 
 
 class ScoreHook:
-    """Runner hook: remembers the initial layout and which blocks were held, scores the end."""
+    """Runner hook: remembers the initial layout and which blocks were held, scores the end by the
+    event's rules or the tree's own goal (``goal: {layout, where}``)."""
 
-    def __init__(self, event: str | None):
+    def __init__(self, event: str | None, goal: dict | None = None):
         self.event = event
+        self.goal = goal if goal and "layout" in goal else None
         self.initial = None
         self.touching: set[int] = set()  # blocks the arm touches now without holding them
         self.unintended = 0
@@ -109,6 +109,15 @@ class ScoreHook:
             return
         final = world.ground_truth()["blocks"]
         summary["final_blocks"] = final
+        summary["unintended_contacts"] = self.unintended
+        summary["drops"] = self.drops
+        if self.goal is not None:
+            from .scoring import score_goal
+
+            result = score_goal(self.goal, final, self.initial)
+            summary["goal"] = f"{'met' if result.met else 'not met'}: {result.placed} of {result.named} blocks in place"
+            summary["goal_problems"] = result.problems
+            summary["success"] = bool(summary["status"] == "SUCCESS" and result.met)
         if self.event is None:
             return
         from .scoring import score
@@ -120,8 +129,6 @@ class ScoreHook:
         in_time = limit is None or summary["robot_seconds"] <= limit
         summary["goal_met"] = bool(result.success)
         summary["success"] = bool(summary["status"] == "SUCCESS" and result.success and in_time)
-        summary["unintended_contacts"] = self.unintended
-        summary["drops"] = self.drops
         summary["score_breakdown"] = [e.to_dict() for e in result.breakdown if e.points < e.max_points]
 
 
@@ -187,7 +194,7 @@ def run_trial(tree: str, *, backend: str = "sim", scene: str | None = None, seed
     spec = load_tree(tree, params, inputs=dict(inputs or {}), trust=Trust.for_run(allow_imports, skills))
     options = dict(backend_options or {})
     if backend == "sim":
-        options.setdefault("scene", scene if scene is not None else _default_scene(spec.name))
+        options.setdefault("scene", scene if scene is not None else _default_scene(event_of(spec)))
         options.setdefault("seed", seed)
     opened = open_backend(backend, **options)
     try:
@@ -205,8 +212,8 @@ def run_trial(tree: str, *, backend: str = "sim", scene: str | None = None, seed
             attach_camera(opened, camera)
         if save_frames and opened.camera is not None:
             opened.camera = SavingCamera(opened.camera, save_frames)
-        event = event_of(options.get("scene") if backend == "sim" else None, spec.name)
-        all_hooks = [ScoreHook(event), *hooks]
+        event = event_of(spec)
+        all_hooks = [ScoreHook(event, spec.goal), *hooks]
         if tracer is not None:
             from .trace import hooks_for
 
@@ -228,8 +235,7 @@ def run_trial(tree: str, *, backend: str = "sim", scene: str | None = None, seed
         opened.close()
 
 
-def _default_scene(tree_name: str) -> str | None:
-    event = event_of(None, tree_name)
+def _default_scene(event: str | None) -> str | None:
     if event == "bonus":
         return "bonus"
     return f"{event}-l1" if event else None

@@ -277,6 +277,43 @@ def _bonus(final: list[Block], initial: list[Block]) -> Score:
     return out
 
 
+@dataclass
+class GoalResult:
+    """How a final layout meets a tree's ``goal: {layout, where}``."""
+
+    met: bool
+    placed: int  #: blocks the goal names that ended in place
+    named: int  #: blocks the goal names
+    problems: list[str] = field(default_factory=list)
+
+
+def score_goal(goal: dict, final_blocks: Sequence, initial_blocks: Sequence) -> GoalResult:
+    """Score a tree's own goal: every block ``goal["where"]`` names (in the initial layout; default all)
+    must end where ``goal["layout"]`` puts it (:func:`armbt.planning.layout.in_place`), every other block
+    within 15 mm of where it started. Blocks are matched by index (the twin's bodies)."""
+    from .planning.layout import in_place, matches
+    from .skills.vocabulary import GOAL_KEEP_STILL
+
+    initial, final = as_blocks(initial_blocks), as_blocks(final_blocks)
+    where = {"top": False, **(goal.get("where") or {})}
+    named = [i for i in range(min(len(initial), len(final))) if matches(initial, i, where)]
+    problems = []
+    for i in range(min(len(initial), len(final))):
+        b = final[i]
+        at = f"{b.colour} {b.size} block at ({1000 * b.position[0]:.0f}, {1000 * b.position[1]:.0f}) mm"
+        if i in named:
+            if not in_place(final, i, goal["layout"]):
+                problems.append(f"the {at} is not where the goal's layout puts it")
+        else:
+            moved = float(np.hypot(*(b.xy - initial[i].xy)))
+            if moved > GOAL_KEEP_STILL:
+                problems.append(f"the {at} moved {1000 * moved:.0f} mm, and the goal does not name it")
+    placed = len(named) - sum(1 for p in problems if "not where" in p)
+    if not named:  # an empty board, or a filter nothing matches: nothing was achieved
+        problems.append("no block on the board is one the goal names")
+    return GoalResult(not problems, placed, len(named), problems)
+
+
 def score(event, final_blocks: Sequence, initial_blocks: Sequence | None = None) -> Score:
     """Score ``final_blocks`` for ``event`` (event1..event4, bonus; also 1..4 and the event names).
     ``initial_blocks`` sets ``max_score`` (default: the final layout's blocks); distractors (``kind``

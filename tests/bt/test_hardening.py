@@ -243,3 +243,46 @@ def test_eval_reports_an_unknown_scene_before_any_worker(tmp_path, capsys):
 
     assert main(["eval", tree(tmp_path, "root: success\n"), "--scene", "event9-l1", "--trials", "2", "--workers", "2"]) == 1
     assert "unknown scene 'event9-l1'" in capsys.readouterr().err
+
+
+# --- finding 6: goals for custom trees
+def _blocks(*spec):
+    return [{"colour": c, "size": "large", "position": [x, y, z], "yaw": 0.0, "level": lvl} for c, x, y, z, lvl in spec]
+
+
+def test_goal_scores_the_named_blocks_and_keeps_the_others_still():
+    from armbt.scoring import score_goal
+
+    goal = {"layout": {"stack": {"at": [0.15, -0.1]}}, "where": {"colour": ["red", "blue"]}}
+    initial = _blocks(("red", 0.1, 0.2, 0.038, 0), ("blue", -0.1, 0.2, 0.038, 0), ("green", 0.0, 0.3, 0.038, 0))
+    done = _blocks(("red", 0.15, -0.1, 0.038, 0), ("blue", 0.151, -0.1, 0.076, 1), ("green", 0.005, 0.3, 0.038, 0))
+    result = score_goal(goal, done, initial)
+    assert result.met and (result.placed, result.named) == (2, 2) and not result.problems
+    half = _blocks(("red", 0.15, -0.1, 0.038, 0), ("blue", -0.1, 0.2, 0.038, 0), ("green", 0.05, 0.3, 0.038, 0))
+    result = score_goal(goal, half, initial)
+    assert not result.met and (result.placed, result.named) == (1, 2)
+    assert result.problems == ["the blue large block at (-100, 200) mm is not where the goal's layout puts it",
+                               "the green large block at (50, 300) mm moved 50 mm, and the goal does not name it"]
+    assert score_goal(goal, [], []).problems == ["no block on the board is one the goal names"]
+
+
+def test_goal_is_validated_at_load(tmp_path):
+    path = tree(tmp_path, """
+        params: {spot: [0.15, -0.1]}
+        goal:
+          layout: {stack: {at: $spot}}
+          where: {colour: [red, bleu]}
+        root: success
+        """)
+    with pytest.raises(TreeInvalid) as error:
+        load_tree(path)
+    assert [(p.loc.line, p.loc.col, p.message) for p in error.value.problems] == [
+        (5, 25, "goal: unknown colour 'bleu' (known: blue, green, orange, pink, red, violet, yellow) (did you mean 'blue'?)")]
+    path = tree(tmp_path, 'params: {spot: ["150 mm", "-100 mm"]}\ngoal: {layout: {stack: {at: $spot}}}\nroot: success\n')
+    assert load_tree(path).goal == {"layout": {"stack": {"at": [0.15, -0.1]}}}  # the param, in SI
+    path = tree(tmp_path, "goal: {event: event5}\nroot: success\n")
+    with pytest.raises(TreeInvalid, match=r"goal: unknown event 'event5' .*\(did you mean 'event4'\?\)"):
+        load_tree(path)
+    path = tree(tmp_path, "goal: {layout: {free: {}}}\nroot: success\n")
+    with pytest.raises(TreeInvalid, match=r"a 'free' layout does not say where a block belongs"):
+        load_tree(path)

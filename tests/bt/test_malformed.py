@@ -42,7 +42,7 @@ EXPECTED = {
     "29_timeout_wrong_unit.yaml": [(2, 22, "'timeout' parameter 'seconds': '5 mm' is a length, expected a time (s)")],
     "30_include_unknown_param.yaml": [(2, 52, "'move_sub.yaml' has no param 'hieght' (did you mean 'height'?)")],
     "31_include_missing_param.yaml": [(2, 19, "'move_sub.yaml' needs param 'target' (it has no default)")],
-    "32_unknown_top_key.yaml": [(2, 1, "unknown top-level key 'parms' (did you mean 'params'?) (allowed: tree, doc, imports, params, inputs, root)")],
+    "32_unknown_top_key.yaml": [(2, 1, "unknown top-level key 'parms' (did you mean 'params'?) (allowed: tree, doc, imports, params, inputs, goal, root)")],
     "33_missing_root.yaml": [(1, 1, "missing 'root:' (the tree's top node)")],
     "34_two_kinds.yaml": [(3, 39, "a node has exactly one kind, got 'toy_move', 'toy_detect' (put several nodes in a list under a composite)")],
     "35_params_not_mapping.yaml": [(2, 13, "parameters of 'toy_move' must be a mapping, got a list of 3"),

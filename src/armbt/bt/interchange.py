@@ -22,8 +22,9 @@ a skill                                   an ``Action`` (``Condition`` for condi
 
 Parameter values are written as YAML text in SI units; a value equal to the parameter's default is left
 out; a blackboard reference ``$key`` is BT.CPP's ``{key}``, and a key parameter (``into: target``) is
-written ``{target}`` too. The tree's ``params`` (already substituted into the nodes) and ``doc`` ride on
-the ``<BehaviorTree>`` element as ``_armbt_params`` / ``_description``. An ``include`` is inlined.
+written ``{target}`` too. The tree's ``params`` stay ``{name}`` where they are used; their values, the
+``goal`` and the ``doc`` ride on the ``<BehaviorTree>`` element as ``_armbt_params``, ``_armbt_goal``
+and ``_description``. An ``include`` is inlined.
 """
 
 from __future__ import annotations
@@ -209,6 +210,8 @@ def to_btcpp(tree: TreeSpec, registry: Registry | None = None, params: dict | No
         attrs["_description"] = " ".join(tree.doc.split())
     if params:
         attrs["_armbt_params"] = _text(params)
+    if tree.goal:
+        attrs["_armbt_goal"] = _text(tree.goal)
     behaviour = ET.SubElement(root, "BehaviorTree", attrs)
     behaviour.append(_element(tree.root, params))
     root.append(_model(registry or REGISTRY))
@@ -341,5 +344,7 @@ def from_btcpp(text: str, registry: Registry | None = None) -> str:
         doc["doc"] = tree.get("_description")
     if tree.get("_armbt_params"):
         doc["params"] = yaml.safe_load(tree.get("_armbt_params"))
+    if tree.get("_armbt_goal"):
+        doc["goal"] = yaml.safe_load(tree.get("_armbt_goal"))
     doc["root"] = _node(tree[0], registry, tree.get("ID"))
     return yaml.safe_dump(doc, sort_keys=False, default_flow_style=False, width=110, allow_unicode=True)

@@ -28,7 +28,7 @@ from .source import Val, from_plain, parse_yaml
 from .trust import SkillImports, FileRules, Trust, import_skills  # noqa: F401  (import_skills: public API)
 from ..yamlio import Budget, YamlError, load_yaml, read_text
 
-TOP_KEYS = ("tree", "doc", "imports", "params", "inputs", "root")
+TOP_KEYS = ("tree", "doc", "imports", "params", "inputs", "goal", "root")
 COMPOSITES = {"sequence": "sequence", "selector": "selector", "fallback": "selector", "parallel": "parallel"}
 COMPOSITE_PARAMS = {
     "sequence": [Param("memory", "bool", default=True, doc="resume at the running child (true) or restart from the first child every tick (false)")],
@@ -104,6 +104,7 @@ class TreeSpec:
     unchecked: list = field(default_factory=list)  #: Problems noting nodes not checked (skills of modules not imported)
     not_imported: list = field(default_factory=list)  #: modules the tree names that were not imported (run)
     inputs: dict = field(default_factory=dict)  #: checked input values the run's blackboard starts with
+    goal: dict | None = None  #: ``{event: ...}`` or ``{layout: ..., where: ...}`` (see docs/trees.md)
 
     def count(self) -> int:
         return sum(1 for n in self.root.walk() if n.kind != "include")
@@ -146,6 +147,7 @@ class _Loader:
         self.written: dict[str, Writer] = {}  # blackboard key -> its latest writer in document order
         self.imported: list[str] = []
         self.inputs: dict[str, Any] = {}  # the top file's inputs, checked values given for them
+        self.goal: dict | None = None  # the top file's goal:
 
     def problem(self, loc: Loc, message: str) -> None:
         self.problems.append(Problem(loc, message))
@@ -189,6 +191,8 @@ class _Loader:
         self.load_inputs(top.items.get("inputs"), given_inputs if from_loc is None else None, path)
         params = self.load_params(top.items.get("params"), overrides, path, from_loc)
         scope = _Scope(path, params, stack + (real,))
+        if "goal" in top.items and from_loc is None:  # an included file's goal is not the run's
+            self.load_goal(top.items["goal"], scope)
         if "root" not in top.items:
             self.problem(top.loc, "missing 'root:' (the tree's top node)")
             return None, params, name
@@ -231,6 +235,22 @@ class _Loader:
             elif given is not None:
                 self.problem(loc, f"input '{key}' has no value (give --input {key}=...)")
             self.written[key] = Writer("inputs", loc, value=value)
+
+    def load_goal(self, val: Val, scope: _Scope) -> None:
+        """``goal:`` ($params substituted; the blackboard is not there when the goal is scored)."""
+        from ..skills.vocabulary import check_goal
+
+        value = self.subst(val, scope, check=False)
+        if value is _BAD:
+            return
+        refs = [r for r in _refs(value) if not isinstance(r, ParamRef)]
+        if refs:
+            self.problem(val.loc, f"goal: '{refs[0]}' is not a param (a goal cannot read the blackboard)")
+            return
+        try:
+            self.goal = check_goal(value)
+        except ParamError as error:
+            self.problem(_inner_loc(val, error), f"goal: {error}")
 
     def load_imports(self, val: Val | None, path: str) -> None:
         if val is None:
@@ -799,7 +819,7 @@ def load_tree(path: str, params: dict | None = None, registry: Registry | None =
         raise TreeInvalid(problems or [Problem(Loc(path), "no tree")])
     name, doc = meta
     return TreeSpec(name, path, root, values, doc, loader.imported, _dedupe(loader.imports.notes),
-                    loader.imports.not_imported, inputs=loader.inputs)
+                    loader.imports.not_imported, inputs=loader.inputs, goal=loader.goal)
 
 
 def validate_file(path: str, params: dict | None = None, registry: Registry | None = None, *,

@@ -54,6 +54,8 @@ def render_text(tree: TreeSpec, ascii: bool = False) -> str:
         lines.append("doc: " + " ".join(tree.doc.split()))
     if tree.params:
         lines.append("params: " + ", ".join(f"{k}={_fmt(v)}" for k, v in tree.params.items()))
+    if tree.goal:
+        lines.append("goal: " + _fmt(tree.goal)[1:-1])
 
     def walk(node: NodeSpec, prefix: str, last: bool, top: bool, role: str = "") -> None:
         branch = "" if top else (branches["last"] if last else branches["mid"])

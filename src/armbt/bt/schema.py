@@ -121,6 +121,8 @@ def tree_schema(registry: Registry | None = None) -> dict:
             "inputs": {"anyOf": [{"type": "array", "items": {"type": "string"}}, {"type": "object"}],
                        "description": "blackboard keys set by the caller (armbt run --input name=value): a list, "
                                       "or name: {type, unit, min, max, default, doc}"},
+            "goal": {"type": "object", "description": "what success is: {event: event1} (the competition's "
+                                                     "rules) or {layout: ..., where: ...}"},
             "root": _NODE,
         },
         "required": ["root"],

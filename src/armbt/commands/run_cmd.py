@@ -57,6 +57,17 @@ def tree_params(args) -> dict:
     return params
 
 
+def format_layout(blocks) -> str:
+    """The final layout, one block a line (the sim's ground truth)."""
+    if blocks is None:
+        return "final layout:  (not known on this backend)"
+    lines = [f"final layout:  {len(blocks)} block{'s' if len(blocks) != 1 else ''}"]
+    for b in sorted(blocks, key=lambda b: (b["position"][0], b["position"][1], b["position"][2])):
+        x, y, z = (1000 * v for v in b["position"])
+        lines.append(f"  {b['colour']:<7}{b['size']:<6} ({x:6.0f}, {y:6.0f}, {z:4.0f}) mm  level {b.get('level')}")
+    return "\n".join(lines)
+
+
 def run_command(args) -> int:
     from ..runs import run_trial
     from ..trace import tracer_from_args
@@ -92,9 +103,12 @@ def run_command(args) -> int:
                    "failures": []}
     finally:
         tracer.close()
-    print(format_summary({k: v for k, v in summary.items() if k not in ("score_breakdown", "final_blocks")}))
+    print(format_summary({k: v for k, v in summary.items() if k not in ("score_breakdown", "final_blocks", "goal_problems")}))
     for entry in summary.get("score_breakdown", [])[:10]:
         print(f"  lost {entry['max_points'] - entry['points']} points: {entry['reason']}")
+    for problem in summary.get("goal_problems", [])[:10]:
+        print(f"  goal: {problem}")
+    print(format_layout(summary.get("final_blocks")))
     if args.json_summary:
         write_json_summary(summary, args.json_summary)
     if args.trace:

@@ -207,6 +207,39 @@ WHERE: dict[str, Callable[[Any], Any]] = {
 assert set(WHERE) == layout.WHERE_KEYS  # one vocabulary: the filter the planner applies
 
 
+#: how far (m, in x/y) a block the goal does not name may end from where it started
+GOAL_KEEP_STILL = 0.015
+
+
+def check_goal(value: Any) -> dict:
+    """A tree's ``goal:``: ``{event: event1}`` (the competition's scoring), or ``{layout: LAYOUT, where:
+    FILTER}`` -- the blocks ``where`` names (default: all) must end where ``layout`` puts them, every
+    other block within :data:`GOAL_KEEP_STILL` of where it started."""
+    from ..scoring import EVENTS
+
+    if not isinstance(value, Mapping):
+        raise ParamError(f"a goal is {{event: ...}} or {{layout: ..., where: ...}}, got {_show(value)}")
+    if "event" in value:
+        extra = [k for k in value if k != "event"]
+        if extra:
+            raise ParamError("a goal with 'event' takes nothing else (the event's rules say what counts)", (extra[0],), key=True)
+        if value["event"] not in EVENTS:
+            raise ParamError(_unknown("event", value["event"], EVENTS), ("event",))
+        return dict(value)
+    out = _options("goal", value, {"layout": check_layout, "where": check_where}, noun="key")
+    if "layout" not in out:
+        raise ParamError("a goal needs 'layout' (where the blocks must end) or 'event'")
+    kind = out["layout"] if isinstance(out["layout"], str) else out["layout"].get("kind", next(iter(out["layout"])))
+    if kind not in GOAL_LAYOUTS:
+        raise ParamError(f"a '{kind}' layout does not say where a block belongs (a goal takes {', '.join(GOAL_LAYOUTS)})",
+                         ("layout",))
+    return out
+
+
+#: the layouts that say where a block belongs (:func:`armbt.planning.layout.in_place`)
+GOAL_LAYOUTS = ("by_size", "stack", "stack_on_tags", "rainbow_stacks", "rainbow_lines")
+
+
 def check_where(value: Any) -> Any:
     """A ``where`` filter: known keys, and for each a value it can match (colour, size, region names...)."""
     return _options("filter", value, WHERE, noun="key")
