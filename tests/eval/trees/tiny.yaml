@@ -6,6 +6,7 @@ doc: >
 params:
   strategy: seed
   speed: {default: 1.0, type: float, min: 0.05, max: 1.0, doc: fraction of the joint velocity limits}
+goal: {event: event1}   # scored by event 1's rules (nothing is guessed from the scene's name)
 root:
   sequence:
     - calibrate: {}
