@@ -322,6 +322,8 @@ def test_schema_accepts_valid_trees_and_rejects_bad_ones():
         import armbt.bt.loader as L
 
         doc = yaml.safe_load(open(f))
+        if "root" not in doc:  # not a tree (examples/realism holds realism profiles)
+            continue
         for mod in doc.get("imports", []):
             assert L.import_skills(mod, os.path.dirname(f)) is None
         schema = tree_schema()
