@@ -127,3 +127,25 @@ def test_retry_and_repeat_forever(tmp_path):
     path.write_text("root: {retry: {attempts: forevr, child: success}}\n")
     with pytest.raises(TreeInvalid, match=r"'retry' parameter 'attempts': expected an integer, got 'forevr'"):
         load_tree(str(path))
+
+
+def test_schema_knows_if_and_switch():
+    import yaml
+
+    from armbt.bt.schema import tree_schema
+    from test_semantics import _mini_validate
+
+    schema = tree_schema()
+    doc = yaml.safe_load(CONTROL_DOC)
+    assert _mini_validate(doc, schema, schema)
+    doc["root"]["sequence"][1]["if"]["than"] = "success"
+    assert not _mini_validate(doc, schema, schema)
+
+
+CONTROL_DOC = """
+root:
+  sequence:
+    - set: {key: mode, value: a}
+    - if: {condition: {check: {key: mode, equals: a}}, then: success}
+    - switch: {key: mode, cases: {a: success, b: failure}, default: running}
+"""

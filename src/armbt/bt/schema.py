@@ -95,6 +95,12 @@ def tree_schema(registry: Registry | None = None) -> dict:
             kinds.append(_kind(word, with_child))
     for word in LOOPS:
         kinds.append(_kind(word, _args([], {"condition": _NODE, "child": _NODE})))
+    branch = _args([], {"condition": _NODE, "then": _NODE, "else": _NODE})
+    branch["required"] = ["condition", "then"]
+    kinds.append(_kind("if", branch, "run 'then' if the condition succeeds, else 'else'"))
+    kinds.append(_kind("switch", {"type": "object", "properties": {
+        "key": {"type": "string"}, "cases": {"type": "object", "additionalProperties": _NODE}, "default": _NODE},
+        "required": ["key", "cases"], "additionalProperties": False}, "run the case named by a blackboard key's value"))
     kinds.append(_kind("include", {"anyOf": [{"type": "string"}, {
         "type": "object", "properties": {"file": {"type": "string"}, "params": {"type": "object"}},
         "required": ["file"], "additionalProperties": False}]}, "subtree from another file"))
