@@ -125,7 +125,7 @@ def test_retry_and_repeat_forever(tmp_path):
     assert s["status"] == "FAILURE" and s["ticks"] == 51
     path = tmp_path / "t.yaml"
     path.write_text("root: {retry: {attempts: forevr, child: success}}\n")
-    with pytest.raises(TreeInvalid, match=r"'retry' parameter 'attempts': expected an integer, got 'forevr'"):
+    with pytest.raises(TreeInvalid, match=r"'retry' parameter 'attempts': expected an integer or forever, got 'forevr' \(did you mean 'forever'\?\)"):
         load_tree(str(path))
 
 

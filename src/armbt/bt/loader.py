@@ -47,7 +47,11 @@ def _count_or_forever(name: str):
     count = Param(name, "int", range=(1, None))
 
     def check(value):
-        return math.inf if value == "forever" else count.coerce(value)
+        if value == "forever":
+            return math.inf
+        if isinstance(value, str):
+            raise ParamError(f"expected an integer or forever, got {_show(value)}{did_you_mean(value, ['forever'])}")
+        return count.coerce(value)
     return check
 
 

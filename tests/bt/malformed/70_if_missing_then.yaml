@@ -1,0 +1,5 @@
+root:
+  if:
+    condition: {check: {key: go}}
+    than: success
+inputs: [go]

@@ -1,0 +1,3 @@
+inputs: [mode]
+root:
+  switch: {key: mode, cases: [success, failure]}

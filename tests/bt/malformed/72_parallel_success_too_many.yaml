@@ -1,0 +1,2 @@
+root:
+  parallel: {success: 3, children: [success, running]}

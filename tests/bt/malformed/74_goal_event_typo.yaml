@@ -1,0 +1,2 @@
+goal: {event: evnet1}
+root: success

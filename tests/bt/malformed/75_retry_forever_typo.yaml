@@ -1,0 +1,2 @@
+root:
+  retry: {attempts: forver, child: success}

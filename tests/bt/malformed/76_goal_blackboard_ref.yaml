@@ -1,0 +1,3 @@
+goal:
+  layout: {stack: {at: $spot}}
+root: success
