@@ -46,7 +46,8 @@ def register(sub) -> None:
     p = sub.add_parser("export", help="write a tree as BehaviorTree.CPP v4 XML (Groot2 opens it)",
                        description="Validate TREE and write it as BehaviorTree.CPP v4 XML: <root BTCPP_format=\"4\">, "
                                    "the tree, and a TreeNodesModel with every skill's ports, so Groot2 can open and "
-                                   "edit it. `armbt import` reads it back. Params are substituted (values in SI).")
+                                   "edit it. `armbt import` reads it back. Values are in SI units; a tree param stays {name} where "
+                                   "it is used, its value and the goal ride on the <BehaviorTree> element.")
     p.add_argument("tree", metavar="TREE")
     p.add_argument("--format", choices=("btcpp",), default="btcpp", help="btcpp: BehaviorTree.CPP v4 XML (the default)")
     p.add_argument("-o", "--output", metavar="OUT", help="write to OUT instead of stdout")
