@@ -90,6 +90,7 @@ EXPECTED = {
     "74_goal_event_typo.yaml": [(1, 15, "goal: unknown event 'evnet1' (known: bonus, event1, event2, event3, event4) (did you mean 'event1'?)")],
     "75_retry_forever_typo.yaml": [(2, 21, "'retry' parameter 'attempts': expected an integer or forever, got 'forver' (did you mean 'forever'?)")],
     "76_goal_blackboard_ref.yaml": [(2, 3, "goal: '$spot' is not a param (a goal cannot read the blackboard)")],
+    "77_goal_met_free_layout.yaml": [(4, 26, "'goal_met' parameter 'layout': a 'free' layout does not say where a block belongs (a goal takes by_size, stack, stack_on_tags, rainbow_stacks, rainbow_lines)")],
     "40_many_problems.yaml": [
         (3, 7, "unknown node kind or skill 'toy_mvoe' (did you mean 'toy_move'?)"),
         (4, 44, "'toy_move' parameter 'speed': -1 m is out of range [0, 0.5] m"),
@@ -100,7 +101,7 @@ EXPECTED = {
 
 
 def test_corpus_size():
-    assert len([f for f in os.listdir(M) if f.endswith(".yaml")]) >= 77
+    assert len([f for f in os.listdir(M) if f.endswith(".yaml")]) >= 78
     assert set(EXPECTED) <= set(os.listdir(M))
 
 

@@ -9,7 +9,7 @@ from ..bt.skill import NodeError
 from ..errors import ArmbtError
 from ..planning import layout
 from .base import DISTRACTORS, STRATEGY
-from .vocabulary import check_layout, check_where
+from .vocabulary import check_goal_layout, check_layout, check_where
 
 
 WHERE = Param("where", "dict", default=None, check=check_where,
@@ -159,7 +159,7 @@ class GoalMet(Skill):
 
     params = [
         FROM,
-        Param("layout", "dict", doc="the goal layout, as for plan_slot (e.g. {by_size: {}})"),
+        Param("layout", "any", check=check_goal_layout, doc="the goal layout, as for plan_slot (e.g. {by_size: {}})"),
         Param("min_blocks", "int", default=1, range=(0, None), doc="fewer blocks seen than this: not met"),
         Param("unexplained", "any", default=Ref("unexplained"),
               doc="foreground the last detect could not explain (default: $unexplained, written by detect)"),
@@ -175,10 +175,8 @@ class GoalMet(Skill):
         cubes = [i for i, b in enumerate(layout.as_blocks(blocks)) if b.kind == "block"]
         if len(cubes) < self.params["min_blocks"]:
             return self.fail(f"goal not met: {len(cubes)} blocks seen, expected at least {self.params['min_blocks']}")
-        try:
-            wrong = [layout.as_blocks(blocks)[i] for i in cubes if not layout.in_place(blocks, i, self.params["layout"])]
-        except ArmbtError as error:
-            return self.fail(str(error))
+        # no try: the layout was checked at load; a fault here is an ERROR, not "goal not met"
+        wrong = [layout.as_blocks(blocks)[i] for i in cubes if not layout.in_place(blocks, i, self.params["layout"])]
         if wrong:
             names = ", ".join(f"{b.size} {b.colour} at ({1000 * b.position[0]:.0f}, {1000 * b.position[1]:.0f}) mm"
                               for b in wrong[:3])

@@ -226,14 +226,21 @@ def check_goal(value: Any) -> dict:
         if value["event"] not in EVENTS:
             raise ParamError(_unknown("event", value["event"], EVENTS), ("event",))
         return dict(value)
-    out = _options("goal", value, {"layout": check_layout, "where": check_where}, noun="key")
+    out = _options("goal", value, {"layout": check_goal_layout, "where": check_where}, noun="key")
     if "layout" not in out:
         raise ParamError("a goal needs 'layout' (where the blocks must end) or 'event'")
-    kind = out["layout"] if isinstance(out["layout"], str) else out["layout"].get("kind", next(iter(out["layout"])))
-    if kind not in GOAL_LAYOUTS:
-        raise ParamError(f"a '{kind}' layout does not say where a block belongs (a goal takes {', '.join(GOAL_LAYOUTS)})",
-                         ("layout",))
     return out
+
+
+def check_goal_layout(value: Any) -> Any:
+    """A layout that says where a block belongs (for goals and ``goal_met``), checked as :func:`check_layout`."""
+    value = check_layout(value)
+    if isinstance(value, Ref):
+        return value
+    kind = value if isinstance(value, str) else value.get("kind", next(iter(value)))
+    if kind not in GOAL_LAYOUTS:
+        raise ParamError(f"a '{kind}' layout does not say where a block belongs (a goal takes {', '.join(GOAL_LAYOUTS)})")
+    return value
 
 
 #: the layouts that say where a block belongs (:func:`armbt.planning.layout.in_place`)

@@ -1,0 +1,4 @@
+root:
+  sequence:
+    - detect: {}
+    - goal_met: {layout: {free: {}}}
