@@ -158,7 +158,7 @@ def test_park_route_avoids_the_slot_the_tree_names(tmp_path):
 
     context = RunContext(backend=fake_backend())
     context.blackboard["s2"] = Slot(position=(0.2, -0.1, 0.038), support_height=0.0)
-    detect = Detect("detect", params={"park": True, "blocks": None, "distractors": None, "slot": Ref("s2"),
+    detect = Detect("detect", params={"park": True, "blocks": None, "distractors": None, "unexplained": None, "slot": Ref("s2"),
                                       "calibration": None, "into": "blocks", "distractors_into": "d"},
                     context=context)
     (obstacle,) = detect._obstacles()
