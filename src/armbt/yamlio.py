@@ -169,6 +169,26 @@ def read_text(path: str | os.PathLike, *, what: str = "file", limits: Limits = L
         raise YamlError(Loc(name, line, col), f"not UTF-8 text (byte 0x{data[error.start]:02x}); save the file as UTF-8") from None
 
 
+_OPENERS = {"flow sequence": "[", "flow mapping": "{"}
+
+
+def _syntax_error(error: yaml.MarkedYAMLError, source: str) -> YamlError:
+    """PyYAML's error as one line, at the place the author must look: a tab is called a tab, and a
+    bracket never closed is reported where it opens (PyYAML gives up at the end of the file)."""
+    mark = error.problem_mark or error.context_mark
+    what = error.problem or error.context or "invalid YAML"
+    if error.context and error.problem:
+        what = f"{error.problem} ({error.context})"
+    if error.problem and "'\\t'" in error.problem:
+        what = "a tab character: YAML indents with spaces only (replace the tab with spaces)"
+    opener = next((o for k, o in _OPENERS.items() if k in (error.context or "")), None)
+    if opener and error.context_mark and "<stream end>" in (error.problem or ""):
+        mark = error.context_mark
+        what = f"this '{opener}' is never closed (the file ended first)"
+    loc = Loc(source, mark.line + 1, mark.column + 1) if mark else Loc(source)
+    return YamlError(loc, f"YAML syntax error: {what}")
+
+
 def _too_big(size: int, limits: Limits) -> str:
     return f"file is {size} bytes, more than the {limits.max_bytes} bytes armbt reads (file size limit)"
 
@@ -238,12 +258,7 @@ def compose(text: str, source: str, limits: Limits = LIMITS, *, str_keys: bool =
         composer = _Composer(source, limits, str_keys, budget)
         return composer.run(yaml.parse(text, Loader=yaml.SafeLoader)), composer.notes
     except yaml.MarkedYAMLError as error:
-        mark = error.problem_mark or error.context_mark
-        what = error.problem or error.context or "invalid YAML"
-        if error.context and error.problem:
-            what = f"{error.problem} ({error.context})"
-        loc = Loc(source, mark.line + 1, mark.column + 1) if mark else Loc(source)
-        raise YamlError(loc, f"YAML syntax error: {what}") from None
+        raise _syntax_error(error, source) from None
     except yaml.reader.ReaderError as error:
         line = text.count("\n", 0, error.position) + 1
         col = error.position - (text.rfind("\n", 0, error.position) + 1) + 1

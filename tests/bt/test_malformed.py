@@ -70,7 +70,7 @@ EXPECTED = {
     "56_non_ascii_skill.yaml": [(3, 7, "unknown node kind or skill 'dеtect' (contains the non-ASCII letter 'е' (U+0435); did you mean 'detect'?)")],
     "57_non_ascii_colour.yaml": [(4, 38, "'select_block' parameter 'where': unknown colour 'rеd' (known: blue, green, orange, pink, red, violet, yellow) (contains the non-ASCII letter 'е' (U+0435); did you mean 'red'?)")],
     "58_tab_indent.yaml": [(3, 1, 'YAML syntax error: a tab character: YAML indents with spaces only (replace the tab with spaces)')],
-    "59_cp1252.yaml": [(1, 10, 'not UTF-8: byte 0xe9 cannot be decoded (save the file as UTF-8; this one looks like cp1252 / Latin-1)')],
+    "59_cp1252.yaml": [(1, 10, 'not UTF-8 text (byte 0xe9); save the file as UTF-8')],
     "60_unclosed_bracket.yaml": [(2, 13, "YAML syntax error: this '[' is never closed (the file ended first)")],
     "61_ref_unit_mismatch.yaml": [(4, 50, "'move_to' parameter 'psi': $p is '25 kg', written by 'set' at {M}/61_ref_unit_mismatch.yaml:3:7: '25 kg' is a mass, expected an angle (rad)")],
     "62_ref_kind_mismatch.yaml": [(6, 19, "'place' parameter 'at' takes a slot, but $target holds a block (written by 'select_block' at {M}/62_ref_kind_mismatch.yaml:4:7)")],

@@ -192,12 +192,13 @@ def _model(registry: Registry) -> ET.Element:
     return model
 
 
-def export_file(path: str, params: dict | None = None, registry: Registry | None = None) -> str:
-    """Load (validate) ``path`` and export it; its params stay ``{name}`` where they are used."""
-    spec = load_tree(path, params, registry)
+def export_file(path: str, params: dict | None = None, registry: Registry | None = None, trust=None) -> str:
+    """Load (validate) ``path`` and export it; its params stay ``{name}`` where they are used. ``trust``:
+    as for :func:`~armbt.bt.loader.load_tree` (default: import none of the tree's modules)."""
+    spec = load_tree(path, params, registry, trust=trust)
     symbolic = {name: ParamRef(name) for name in spec.params if name not in (params or {})}
-    return to_btcpp(load_tree(path, {**(params or {}), **symbolic}, registry) if symbolic else spec, registry,
-                    spec.params)
+    return to_btcpp(load_tree(path, {**(params or {}), **symbolic}, registry, trust=trust) if symbolic else spec,
+                    registry, spec.params)
 
 
 def to_btcpp(tree: TreeSpec, registry: Registry | None = None, params: dict | None = None) -> str:

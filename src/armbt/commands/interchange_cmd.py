@@ -6,19 +6,19 @@ import os
 import sys
 
 from ..errors import UsageError
-from .tree_cmd import _emit, add_tree_arguments, load_skill_modules
+from .tree_cmd import _emit, add_tree_arguments
 
 
 def _export(args) -> int:
     from ..bt.interchange import export_file
     from ..bt.loader import parse_param_overrides
     from ..bt.problems import TreeInvalid
+    from ..bt.trust import Trust
 
-    load_skill_modules(args.skills)
     if not os.path.exists(args.tree):
         raise UsageError(f"{args.tree}: file not found")
-    try:
-        text = export_file(args.tree, parse_param_overrides(args.param))
+    try:  # like show: the tree's modules are not imported (their skills come from declaration files)
+        text = export_file(args.tree, parse_param_overrides(args.param), trust=Trust.from_config(skills=args.skills))
     except TreeInvalid as error:
         print(error.report(), file=sys.stderr)
         return 1
@@ -29,7 +29,6 @@ def _export(args) -> int:
 def _import(args) -> int:
     from ..bt.interchange import from_btcpp
 
-    load_skill_modules(args.skills)
     if args.file == "-":
         text = sys.stdin.read()
     else:
@@ -56,9 +55,8 @@ def register(sub) -> None:
 
     p = sub.add_parser("import", help="read BehaviorTree.CPP v4 XML (from armbt export or Groot2) as a tree file",
                        description="Read BehaviorTree.CPP v4 XML (FILE, or - for stdin) and write the armbt tree "
-                                   "file (YAML). Nodes armbt has no form for are an error naming them.")
+                                   "file (YAML). Nodes armbt has no form for (and skills not registered in this process) are an "
+                                   "error naming them.")
     p.add_argument("file", metavar="FILE.xml")
     p.add_argument("-o", "--output", metavar="OUT", help="write to OUT instead of stdout")
-    p.add_argument("--skills", action="append", metavar="MODULE_OR_FILE", default=[],
-                   help="import a module or .py file that registers custom skills (repeatable)")
     p.set_defaults(func=_import)
