@@ -483,7 +483,11 @@ class _Loader:
             return self.include(body, name, kloc, scope)
         info = self.registry.get(kind)
         if info is None and self.imports.unchecked:
-            return NodeSpec("unchecked", name or kind, kloc, self.imports.note_unchecked(kind, kloc, body, self.written))
+            keys: set = set()  # the plain strings it is given: keys it may write
+            args = self.imports.note_unchecked(kind, kloc, body, keys)
+            for key in keys:
+                self.written.setdefault(key, Writer(name or kind, kloc))
+            return NodeSpec("unchecked", name or kind, kloc, args)
         if info is None:
             candidates = list(self.registry.names()) + list(KEYWORDS)
             self.problem(kloc, f"unknown node kind or skill '{kind}'{did_you_mean(kind, candidates)}")
