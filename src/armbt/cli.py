@@ -22,6 +22,7 @@ COMMAND_MODULES = [
     "armbt.commands.sweep_cmd",
     "armbt.commands.tree_cmd",
     "armbt.commands.declare_cmd",
+    "armbt.commands.interchange_cmd",
     "armbt.commands.scene_cmd",
     "armbt.commands.vision_cmd",
     "armbt.commands.arm_calibrate_cmd",
@@ -48,7 +49,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    try:
+        parser = build_parser()
+    except KeyboardInterrupt:  # Ctrl-C while the command modules import: no traceback
+        print("armbt: interrupted", file=sys.stderr)
+        return 130
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()

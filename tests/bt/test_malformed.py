@@ -42,7 +42,7 @@ EXPECTED = {
     "29_timeout_wrong_unit.yaml": [(2, 22, "'timeout' parameter 'seconds': '5 mm' is a length, expected a time (s)")],
     "30_include_unknown_param.yaml": [(2, 52, "'move_sub.yaml' has no param 'hieght' (did you mean 'height'?)")],
     "31_include_missing_param.yaml": [(2, 19, "'move_sub.yaml' needs param 'target' (it has no default)")],
-    "32_unknown_top_key.yaml": [(2, 1, "unknown top-level key 'parms' (did you mean 'params'?) (allowed: tree, doc, imports, params, inputs, root)")],
+    "32_unknown_top_key.yaml": [(2, 1, "unknown top-level key 'parms' (did you mean 'params'?) (allowed: tree, doc, imports, params, inputs, goal, root)")],
     "33_missing_root.yaml": [(1, 1, "missing 'root:' (the tree's top node)")],
     "34_two_kinds.yaml": [(3, 39, "a node has exactly one kind, got 'toy_move', 'toy_detect' (put several nodes in a list under a composite)")],
     "35_params_not_mapping.yaml": [(2, 13, "parameters of 'toy_move' must be a mapping, got a list of 3"),
@@ -51,7 +51,46 @@ EXPECTED = {
     "37_bb_ref_structural.yaml": [(3, 21, "'retry' parameter 'attempts' must be known when the tree is built (blackboard references are not allowed here)")],
     "38_key_param_read.yaml": [(4, 33, "'$go' is not a param and no node before it writes blackboard key 'go'")],
     "39_while_missing.yaml": [(2, 3, "'until' needs 'condition'")],
-    "41_unknown_filter_key.yaml": [(4, 29, "'select_block' parameter 'where': unknown filter key 'colur' (known: color, colour, half_plane, level, misplaced, not_id, region, size, top) (did you mean 'colour'?)")],
+    "41_unknown_filter_key.yaml": [(4, 53, "'select_block' parameter 'where': unknown filter key 'colur' (known: color, colour, half_plane, level, misplaced, not_id, region, size, top) (did you mean 'colour'?)")],
+    # issue 16: nested values, ranges, typed $refs, inputs, the author's text (tabs, encodings, brackets)
+    "42_layout_option_typo.yaml": [(8, 50, "'plan_slot' parameter 'layout': unknown stack option 'position' (known: at, height) (did you mean 'at'?)")],
+    "43_layout_name_typo.yaml": [(6, 42, "'plan_slot' parameter 'layout': unknown layout 'stak' (known: by_size, free, rainbow_lines, rainbow_stacks, stack, stack_on_tags) (did you mean 'stack'?)")],
+    "44_filter_colour.yaml": [(4, 44, "'select_block' parameter 'where': unknown colour 'bleu' (known: blue, green, orange, pink, red, violet, yellow) (did you mean 'blue'?)")],
+    "45_filter_region_in_condition.yaml": [(5, 56, "'blocks_remaining' parameter 'where': unknown region 'postive_half' (known: board, left, negative_half, positive_half, right, tag_box, or [xmin, xmax, ymin, ymax] or {x: [lo, hi], y: [lo, hi]}) (did you mean 'positive_half'?)")],
+    "46_psi_plain_number.yaml": [(2, 46, "'move_to' parameter 'psi': 90 rad is out of range [-3.14159, 3.14159] rad (a plain number is in radians: for degrees write '90 deg')")],
+    "47_speed_nan.yaml": [(2, 17, "'home' parameter 'speed': nan is not a finite number")],
+    "48_retry_child_list.yaml": [(2, 31, "'retry' takes exactly one child, got a list of 2 (wrap them in a sequence)")],
+    "49_layout_option_unit.yaml": [(6, 54, "'plan_slot' parameter 'layout': '2 s' is a time, expected a length (m)")],
+    "50_layout_string_form.yaml": [(6, 41, "'plan_slot' parameter 'layout': unknown layout 'by_sise' (known: by_size, free, rainbow_lines, rainbow_stacks, stack, stack_on_tags) (did you mean 'by_size'?)")],
+    "51_layout_nested_option.yaml": [(7, 31, "'blocks_remaining' parameter 'where': unknown by_size size option 'orign' (known: origin, region) (did you mean 'origin'?)")],
+    "52_layout_unknown_tag.yaml": [(6, 68, "'plan_slot' parameter 'layout': 5 is not a board tag (tags: 1, 2, 3, 4)")],
+    "53_filter_size.yaml": [(4, 36, "'select_block' parameter 'where': unknown size 'medium' (known: large, small)")],
+    "54_filter_level.yaml": [(4, 41, "'select_block' parameter 'where': -1 is out of range [0, 20]")],
+    "55_unstack_region.yaml": [(4, 25, "'unstack' parameter 'region': unknown region 'tag_bx' (known: board, left, negative_half, positive_half, right, tag_box, or [xmin, xmax, ymin, ymax] or {x: [lo, hi], y: [lo, hi]}) (did you mean 'tag_box'?)")],
+    "56_non_ascii_skill.yaml": [(3, 7, "unknown node kind or skill 'dеtect' (contains the non-ASCII letter 'е' (U+0435); did you mean 'detect'?)")],
+    "57_non_ascii_colour.yaml": [(4, 38, "'select_block' parameter 'where': unknown colour 'rеd' (known: blue, green, orange, pink, red, violet, yellow) (contains the non-ASCII letter 'е' (U+0435); did you mean 'red'?)")],
+    "58_tab_indent.yaml": [(3, 1, 'YAML syntax error: a tab character: YAML indents with spaces only (replace the tab with spaces)')],
+    "59_cp1252.yaml": [(1, 10, 'not UTF-8 text (byte 0xe9); save the file as UTF-8')],
+    "60_unclosed_bracket.yaml": [(2, 13, "YAML syntax error: this '[' is never closed (the file ended first)")],
+    "61_ref_unit_mismatch.yaml": [(4, 50, "'move_to' parameter 'psi': $p is '25 kg', written by 'set' at {M}/61_ref_unit_mismatch.yaml:3:7: '25 kg' is a mass, expected an angle (rad)")],
+    "62_ref_kind_mismatch.yaml": [(6, 19, "'place' parameter 'at' takes a slot, but $target holds a block (written by 'select_block' at {M}/62_ref_kind_mismatch.yaml:4:7)")],
+    "63_default_ref_unwritten.yaml": [(4, 7, "'select_block' parameter 'from' defaults to '$blocks', but no node before it writes blackboard key 'blocks' (write it first, or give 'from')")],
+    "64_inputs_bad.yaml": [(1, 9, "'inputs' must be a list of blackboard key names or a mapping of name: {type: ..., unit: ..., default: ...}")],
+    "65_joints_out_of_range.yaml": [(2, 21, "'move_to' parameter 'joints': 7 rad is out of range [-3.14159, 3.14159] rad (a plain number is in radians: for degrees write '7 deg')")],
+    "66_direction_zero.yaml": [(6, 77, "'plan_slot' parameter 'layout': a direction cannot be [0, 0]")],
+    "67_where_not_mapping.yaml": [(4, 33, "'blocks_remaining' parameter 'where': expected a mapping, got 'red'")],
+    "68_infinite.yaml": [(2, 43, "'toy_move' parameter 'duration': inf is not a finite number")],
+    "69_layout_two_names.yaml": [(6, 41, "'plan_slot' parameter 'layout': a layout is one key naming it (by_size, free, stack_on_tags, stack, rainbow_lines, rainbow_stacks) with its options, got a mapping")],
+    # issue 16: if/switch/parallel N-of-M/forever and goals
+    "70_if_missing_then.yaml": [(4, 5, "'if' has no key 'than' (did you mean 'then'?) (it takes condition, then, else)"),
+        (2, 3, "'if' needs 'then'")],
+    "71_switch_cases_not_mapping.yaml": [(3, 30, "'switch' cases must be a mapping of label: <node>")],
+    "72_parallel_success_too_many.yaml": [(2, 23, "'parallel' needs 3 successes but has 2 children")],
+    "73_goal_unknown_key.yaml": [(3, 3, "goal: unknown goal key 'were' (known: layout, where) (did you mean 'where'?)")],
+    "74_goal_event_typo.yaml": [(1, 15, "goal: unknown event 'evnet1' (known: bonus, event1, event2, event3, event4) (did you mean 'event1'?)")],
+    "75_retry_forever_typo.yaml": [(2, 21, "'retry' parameter 'attempts': expected an integer or forever, got 'forver' (did you mean 'forever'?)")],
+    "76_goal_blackboard_ref.yaml": [(2, 3, "goal: '$spot' is not a param (a goal cannot read the blackboard)")],
+    "77_goal_met_free_layout.yaml": [(4, 26, "'goal_met' parameter 'layout': a 'free' layout does not say where a block belongs (a goal takes by_size, stack, stack_on_tags, rainbow_stacks, rainbow_lines)")],
     "40_many_problems.yaml": [
         (3, 7, "unknown node kind or skill 'toy_mvoe' (did you mean 'toy_move'?)"),
         (4, 44, "'toy_move' parameter 'speed': -1 m is out of range [0, 0.5] m"),
@@ -62,7 +101,7 @@ EXPECTED = {
 
 
 def test_corpus_size():
-    assert len([f for f in os.listdir(M) if f.endswith(".yaml")]) >= 25
+    assert len([f for f in os.listdir(M) if f.endswith(".yaml")]) >= 78
     assert set(EXPECTED) <= set(os.listdir(M))
 
 

@@ -66,11 +66,11 @@ def test_a_halted_run_marks_what_was_running_as_error(tmp_path, backend):
     path = tmp_path / "slow.rrd"
     tracer = open_tracer(path)
     summary = run_tree(str(tree), backend, rate=50.0, timeout=0.5, hooks=hooks_for(tracer), handle_sigint=False)
-    assert summary["status"] == "FAILURE" and "timeout" in summary["reason"]
+    assert summary["status"] == "ERROR" and "robot-time cap" in summary["reason"]  # stopped by the watchdog
     rec = load(path)
     move = next(n for n in rec.node_paths() if n.endswith("trace_test_move"))
     assert [s for _, s in rec.states(move)][-2:] == ["RUNNING", "ERROR"]  # not a quiet return to INVALID
-    assert any(level == "WARN" and "halted (timeout" in line for _, level, line in rec.text_log())
+    assert any(level == "WARN" and "halted (watchdog" in line for _, level, line in rec.text_log())
 
 
 def test_a_finished_run_keeps_its_statuses(tmp_path, backend):
@@ -116,3 +116,22 @@ def test_a_loop_condition_failing_is_not_a_warning(tmp_path, backend):
     assert by_node["sequence L13"].endswith(": the loop goes on")  # the until's
     assert by_node["check L14"].endswith("yaml:14:15)")  # inside the until's condition: a step of its answer
     assert len(failures) == 3
+
+
+def test_a_loop_ending_normally_is_not_a_failure_in_trace_info(tmp_path, backend):
+    tree = tmp_path / "loop.yaml"
+    tree.write_text(textwrap.dedent("""
+        tree: loop
+        root:
+          sequence:
+            - set: {key: blocks, value: []}
+            - while:
+                condition: {blocks_remaining: {}}
+                child: {trace_test_move: {seconds: 0.1}}
+            - failure: {reason: "the real one"}
+        """))
+    path = tmp_path / "run.rrd"
+    summary = run_tree(str(tree), backend, rate=50.0, hooks=hooks_for(open_tracer(path)), handle_sigint=False)
+    assert summary["status"] == "FAILURE"
+    failures = [line for _, line in summarize(path).failures]
+    assert len(failures) == 1 and "the real one" in failures[0], failures

@@ -12,6 +12,7 @@ The language itself is documented in ``docs/trees.md``.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from dataclasses import dataclass, field
@@ -22,12 +23,12 @@ from py_trees.common import ParallelPolicy
 
 from . import nodes  # noqa: F401  (registers the built-in leaves)
 from .problems import Loc, Problem, TreeInvalid, did_you_mean
-from .skill import REGISTRY, ParamError, Param, Ref, Registry, RunContext, SkillInfo, get_field
+from .skill import REGISTRY, ParamError, Param, ParamRef, Ref, Registry, RunContext, SkillInfo, _show, get_field
 from .source import Val, from_plain, parse_yaml
 from .trust import SkillImports, FileRules, Trust, import_skills  # noqa: F401  (import_skills: public API)
 from ..yamlio import Budget, YamlError, load_yaml, read_text
 
-TOP_KEYS = ("tree", "doc", "imports", "params", "inputs", "root")
+TOP_KEYS = ("tree", "doc", "imports", "params", "inputs", "goal", "root")
 COMPOSITES = {"sequence": "sequence", "selector": "selector", "fallback": "selector", "parallel": "parallel"}
 COMPOSITE_PARAMS = {
     "sequence": [Param("memory", "bool", default=True, doc="resume at the running child (true) or restart from the first child every tick (false)")],
@@ -35,12 +36,29 @@ COMPOSITE_PARAMS = {
     "parallel": [
         Param("memory", "bool", default=True, doc="do not re-tick children that already succeeded (py_trees 'synchronise')"),
         Param("policy", "choice", choices=("all", "one"), default="all", doc="succeed when all children succeed, or when one does"),
+        Param("success", "int", default=None, range=(1, None),
+              doc="succeed when this many children succeeded (N of M), fail when that can no longer happen"),
     ],
 }
+
+
+def _count_or_forever(name: str):
+    """An int >= 1, or ``forever`` (infinity)."""
+    count = Param(name, "int", range=(1, None))
+
+    def check(value):
+        if value == "forever":
+            return math.inf
+        if isinstance(value, str):
+            raise ParamError(f"expected an integer or forever, got {_show(value)}{did_you_mean(value, ['forever'])}")
+        return count.coerce(value)
+    return check
+
+
 _SECONDS = Param("seconds", "float", unit="s", range=(0.0, None), doc="backend-clock seconds")
 DECORATORS: dict[str, list[Param]] = {
-    "retry": [Param("attempts", "int", range=(1, None), doc="total attempts before FAILURE")],
-    "repeat": [Param("count", "int", range=(1, None), doc="successful runs needed")],
+    "retry": [Param("attempts", "any", check=_count_or_forever("attempts"), doc="total attempts before FAILURE (or forever)")],
+    "repeat": [Param("count", "any", check=_count_or_forever("count"), doc="successful runs needed (or forever)")],
     "repeat_until_failure": [],
     "timeout": [_SECONDS],
     "wait": [_SECONDS],
@@ -51,7 +69,8 @@ DECORATORS: dict[str, list[Param]] = {
     "once": [],
 }
 LOOPS = ("while", "until")
-KEYWORDS = tuple(COMPOSITES) + tuple(DECORATORS) + LOOPS + ("include",)
+BRANCHES = ("if", "switch")
+KEYWORDS = tuple(COMPOSITES) + tuple(DECORATORS) + LOOPS + BRANCHES + ("include",)
 _REF = re.compile(r"^\$([A-Za-z_][A-Za-z0-9_]*)((?:\.[A-Za-z0-9_-]+)*)$")
 _BAD = object()  # a value that already produced a problem
 MAX_INCLUDES = 1000  #: includes one tree load may resolve (each is a file read and parsed again)
@@ -88,9 +107,28 @@ class TreeSpec:
     imports: list = field(default_factory=list)
     unchecked: list = field(default_factory=list)  #: Problems noting nodes not checked (skills of modules not imported)
     not_imported: list = field(default_factory=list)  #: modules the tree names that were not imported (run)
+    inputs: dict = field(default_factory=dict)  #: checked input values the run's blackboard starts with
+    goal: dict | None = None  #: ``{event: ...}`` or ``{layout: ..., where: ...}`` (see docs/trees.md)
 
     def count(self) -> int:
         return sum(1 for n in self.root.walk() if n.kind != "include")
+
+
+_NO_VALUE = object()
+
+
+@dataclass(frozen=True)
+class Writer:
+    """What a tree knows about who writes a blackboard key: the node, where, and what the key holds
+    (a :attr:`Param.holds` kind, or the literal value a ``set`` or an input gives it)."""
+
+    node: str
+    loc: Loc
+    holds: str | None = None
+    value: Any = _NO_VALUE
+
+    def __str__(self) -> str:
+        return f"written by '{self.node}' at {self.loc}"
 
 
 @dataclass
@@ -110,14 +148,17 @@ class _Loader:
         self.includes = 0
         self.sizes: dict[int, tuple] = {}  # id(param value) -> (the value, kept alive so the id stays its; size)
         self.problems: list[Problem] = []
-        self.written: set[str] = set()
+        self.written: dict[str, Writer] = {}  # blackboard key -> its latest writer in document order
         self.imported: list[str] = []
+        self.inputs: dict[str, Any] = {}  # the top file's inputs, checked values given for them
+        self.goal: dict | None = None  # the top file's goal:
 
     def problem(self, loc: Loc, message: str) -> None:
         self.problems.append(Problem(loc, message))
 
     # ------------------------------------------------------------------ files
-    def load_file(self, path: str, overrides: dict, stack: tuple = (), from_loc: Loc | None = None) -> tuple:
+    def load_file(self, path: str, overrides: dict, stack: tuple = (), from_loc: Loc | None = None,
+                  given_inputs: dict | None = None) -> tuple:
         real = os.path.realpath(path)
         if real in stack:
             chain = [os.path.basename(p) for p in stack[stack.index(real):]] + [os.path.basename(real)]
@@ -151,20 +192,69 @@ class _Loader:
         name_val = top.items.get("tree")
         name = name_val.value if name_val is not None and isinstance(name_val.value, str) else os.path.splitext(os.path.basename(path))[0]
         self.load_imports(top.items.get("imports"), path)
-        if "inputs" in top.items:
-            inputs = top.items["inputs"]
-            if inputs.kind != "seq" or any(not isinstance(i.value, str) for i in inputs.items):
-                self.problem(inputs.loc, "'inputs' must be a list of blackboard key names")
-            else:
-                self.written.update(i.value for i in inputs.items)
+        self.load_inputs(top.items.get("inputs"), given_inputs if from_loc is None else None, path)
         params = self.load_params(top.items.get("params"), overrides, path, from_loc)
         scope = _Scope(path, params, stack + (real,))
+        if "goal" in top.items and from_loc is None:  # an included file's goal is not the run's
+            self.load_goal(top.items["goal"], scope)
         if "root" not in top.items:
             self.problem(top.loc, "missing 'root:' (the tree's top node)")
             return None, params, name
         root = self.node(top.items["root"], scope)
         doc = top.items["doc"].value if "doc" in top.items else ""
         return root, {k: v for k, (v, _) in params.items()}, (name, doc)
+
+    def load_inputs(self, val: Val | None, given: dict | None, path: str) -> None:
+        """``inputs: [key, ...]`` or ``inputs: {key: {type: float, unit: rad, default: ...}}`` (the long form
+        of ``params``): blackboard keys the caller provides (``armbt run --input key=value``). ``given``
+        (None: not running, only validating) are checked against the declarations; a declared input
+        without a default must be given."""
+        declared: dict[str, tuple[Param, Loc]] = {}
+        if val is not None:
+            if val.kind == "seq" and all(i.kind == "scalar" and isinstance(i.value, str) for i in val.items):
+                declared = {i.value: (Param(i.value, "any"), i.loc) for i in val.items}
+            elif val.kind == "map":
+                for key, item in val.items.items():
+                    param, _ = self.param_decl(key, item) if item.kind == "map" else (Param(key, "any"), None)
+                    declared[key] = (param, val.keys[key])
+            else:
+                self.problem(val.loc, "'inputs' must be a list of blackboard key names or a mapping of "
+                                      "name: {type: ..., unit: ..., default: ...}")
+        cli = Loc("<command line>")
+        for key, value in (given or {}).items():
+            if key not in declared:
+                self.problem(cli, f"--input {key}: the tree has no input '{key}'{did_you_mean(key, declared)}"
+                                  f" (inputs: {', '.join(declared) or 'none'})")
+        for key, (param, loc) in declared.items():
+            value = _NO_VALUE
+            if given is not None and key in given:
+                try:
+                    value = param.coerce(given[key])
+                except ParamError as error:
+                    self.problem(cli, f"--input {key}: {error}")
+                    continue
+                self.inputs[key] = value
+            elif not param.required:
+                value = self.inputs[key] = param.default
+            elif given is not None:
+                self.problem(loc, f"input '{key}' has no value (give --input {key}=...)")
+            self.written[key] = Writer("inputs", loc, value=value)
+
+    def load_goal(self, val: Val, scope: _Scope) -> None:
+        """``goal:`` ($params substituted; the blackboard is not there when the goal is scored)."""
+        from ..skills.vocabulary import check_goal
+
+        value = self.subst(val, scope, check=False)
+        if value is _BAD:
+            return
+        refs = [r for r in _refs(value) if not isinstance(r, ParamRef)]
+        if refs:
+            self.problem(val.loc, f"goal: '{refs[0]}' is not a param (a goal cannot read the blackboard)")
+            return
+        try:
+            self.goal = check_goal(value)
+        except ParamError as error:
+            self.problem(_inner_loc(val, error), f"goal: {error}")
 
     def load_imports(self, val: Val | None, path: str) -> None:
         if val is None:
@@ -269,7 +359,7 @@ class _Loader:
                 return _BAD
             for f in fields:
                 if isinstance(result, Ref):
-                    result = Ref(result.key, result.fields + (f,))
+                    result = type(result)(result.key, result.fields + (f,))
                     continue
                 try:
                     result = get_field(result, f, value)
@@ -284,7 +374,8 @@ class _Loader:
             self.problem(val.loc, f"'{value}' is not a param and no node before it writes blackboard key '{name}'"
                                   f"{did_you_mean(name, candidates)}")
             return _BAD
-        return Ref(name, fields)
+        writer = self.written.get(name)
+        return Ref(name, fields, source=str(writer) if writer else "")
 
     def charge(self, value: Any, loc: Loc) -> bool:
         """Count a substituted param value against the tree's node allowance: a big param used in many places
@@ -302,6 +393,8 @@ class _Loader:
         return True
 
     def check_refs(self, value: Any, loc: Loc, note: str = "") -> None:
+        if isinstance(value, ParamRef):
+            return
         if isinstance(value, Ref):
             if value.key not in self.written:
                 self.problem(loc, f"'{value}'{note} reads blackboard key '{value.key}', which no node before it writes"
@@ -329,19 +422,21 @@ class _Loader:
                 else:
                     self.problem(body.keys[key], f"'{what}' takes no parameters, got '{key}'")
         for p in schema:
+            if p.name in skip:  # structure (children) the caller reads itself
+                continue
             if p.name in given:
                 kval = given[p.name]
                 value = self.subst(kval, scope)
                 if value is _BAD:
                     continue
-                if not runtime_refs and _has_ref(value):
+                if not runtime_refs and any(not isinstance(r, ParamRef) for r in _refs(value)):
                     self.problem(kval.loc, f"'{what}' parameter '{p.name}' must be known when the tree is built "
                                            "(blackboard references are not allowed here)")
                     continue
                 try:
                     out[p.name] = p.coerce(value)
                 except ParamError as error:
-                    self.problem(kval.loc, f"'{what}' parameter '{p.name}': {error}")
+                    self.problem(_inner_loc(kval, error), f"'{what}' parameter '{p.name}': {error}")
             elif p.required:
                 loc = body.loc if body is not None else node_loc or Loc(scope.path)
                 self.problem(loc, f"'{what}' is missing required parameter '{p.name}'")
@@ -380,11 +475,19 @@ class _Loader:
             return self.decorator(kind, body, name, kloc, scope)
         if kind in LOOPS:
             return self.loop(kind, body, name, kloc, scope)
+        if kind == "if":
+            return self.if_node(body, name, kloc, scope)
+        if kind == "switch":
+            return self.switch(body, name, kloc, scope)
         if kind == "include":
             return self.include(body, name, kloc, scope)
         info = self.registry.get(kind)
         if info is None and self.imports.unchecked:
-            return NodeSpec("unchecked", name or kind, kloc, self.imports.note_unchecked(kind, kloc, body, self.written))
+            keys: set = set()  # the plain strings it is given: keys it may write
+            args = self.imports.note_unchecked(kind, kloc, body, keys)
+            for key in keys:
+                self.written.setdefault(key, Writer(name or kind, kloc))
+            return NodeSpec("unchecked", name or kind, kloc, args)
         if info is None:
             candidates = list(self.registry.names()) + list(KEYWORDS)
             self.problem(kloc, f"unknown node kind or skill '{kind}'{did_you_mean(kind, candidates)}")
@@ -408,10 +511,42 @@ class _Loader:
                     self.problem(where, f"'{info.name}' parameter '{p.name}' reads blackboard key '{args[p.name]}', "
                                         f"which no node before it writes{did_you_mean(args[p.name], self.written)}")
         for p in info.params.values():
+            if p.required or p.name in (body.items if body is not None and body.kind == "map" else {}):
+                continue
+            for ref in _refs(p.default):  # a default like $blocks is a read too
+                if not ref.optional and ref.key not in self.written:
+                    self.problem(loc, f"'{info.name}' parameter '{p.name}' defaults to '{ref}', but no node before "
+                                      f"it writes blackboard key '{ref.key}' (write it first, or give '{p.name}')")
+        self.check_ref_types(info, args, body, loc)
+        label = name or info.name
+        for p in info.params.values():
             if p.type == "key" and p.writes and isinstance(args.get(p.name), str):
-                self.written.add(args[p.name])
-        self.written.update(info.writes)
-        return NodeSpec("skill", name or info.name, loc, args, [], info)
+                literal = args.get("value", _NO_VALUE) if info.cls is nodes.SetKey else _NO_VALUE
+                self.written[args[p.name]] = Writer(label, loc, p.holds, literal)
+        for key in info.writes:
+            self.written[key] = Writer(label, loc)
+        return NodeSpec("skill", label, loc, args, [], info)
+
+    def check_ref_types(self, info: SkillInfo, args: dict, body: Val | None, loc: Loc) -> None:
+        """A ``$key`` argument against what its writer puts there: the literal a ``set`` or an input
+        gives it (coerced with this parameter: type, unit, range), or the kind of value a skill
+        declares (``holds``). A mismatch names both nodes."""
+        for pname, ref in args.items():
+            p = info.params.get(pname)
+            writer = self.written.get(ref.key) if isinstance(ref, Ref) and not ref.fields else None
+            if p is None or writer is None:
+                continue
+            given = body.items if body is not None and body.kind == "map" else {}
+            where = given[pname].loc if pname in given else loc
+            if writer.value is not _NO_VALUE and not _has_ref(writer.value) and (p.type != "any" or p.check):
+                try:
+                    p.coerce(writer.value)
+                except ParamError as error:
+                    self.problem(where, f"'{info.name}' parameter '{pname}': {ref} is {_show(writer.value)}, "
+                                        f"{writer}: {error}")
+            elif p.holds and writer.holds and p.holds != writer.holds:
+                self.problem(where, f"'{info.name}' parameter '{pname}' takes {_a(p.holds)}, but {ref} holds "
+                                    f"{_a(writer.holds)} ({writer})")
 
     def children_of(self, what: str, val: Val, scope: _Scope) -> list:
         if val.kind != "seq":
@@ -440,6 +575,12 @@ class _Loader:
             return NodeSpec(kind, name or written_as, loc, {}, [])
         if not had:
             self.problem(loc, f"'{written_as}' has no children")
+        if args.get("success") is not None:
+            if body.kind == "map" and "policy" in body.items:
+                self.problem(body.keys["policy"], f"'{written_as}' takes 'policy' or 'success', not both")
+            elif isinstance(args["success"], int) and args["success"] > len(children) and children:
+                self.problem(body.items["success"].loc, f"'{written_as}' needs {args['success']} successes "
+                                                        f"but has {len(children)} children")
         return NodeSpec(kind, name or written_as, loc, args, children)
 
     def decorator(self, kind: str, body: Val | None, name, loc: Loc, scope: _Scope) -> NodeSpec | None:
@@ -472,6 +613,11 @@ class _Loader:
                 self.problem(loc, f"'{kind}' needs exactly one child" + (" ('child: ...')" if schema else ""))
                 if is_none:
                     return None
+        if child_val is not None and child_val.kind == "seq":
+            n = len(child_val.items)
+            self.problem(child_val.loc, f"'{kind}' takes exactly one child, got a list of {n}"
+                                        + (" (wrap them in a sequence)" if n > 1 else ""))
+            return None
         if child_val is None:
             if kind in ("wait", "delay") and "seconds" in args:
                 return NodeSpec("wait", name or kind, loc, args, [])
@@ -494,6 +640,56 @@ class _Loader:
         if cond is None or child is None:
             return None
         return NodeSpec(kind, name or kind, loc, {}, [cond, child])
+
+    def _keys(self, kind: str, body: Val, allowed: tuple, required: tuple, loc: Loc) -> bool:
+        """Unknown keys (did-you-mean) and missing ones of a structural node's mapping; False if missing."""
+        for key, kloc in body.keys.items():
+            if key not in allowed:
+                self.problem(kloc, f"'{kind}' has no key '{key}'{did_you_mean(key, allowed)} (it takes {', '.join(allowed)})")
+        missing = [k for k in required if k not in body.items]
+        if missing:
+            self.problem(loc, f"'{kind}' needs {' and '.join(repr(m) for m in missing)}")
+        return not missing
+
+    def if_node(self, body: Val | None, name, loc: Loc, scope: _Scope) -> NodeSpec | None:
+        """``if: {condition: <node>, then: <node>, else: <node>}`` (else optional)."""
+        if body is None or body.kind != "map":
+            self.problem(loc, "'if' takes {condition: <node>, then: <node>, else: <node>} (else optional)")
+            return None
+        if not self._keys("if", body, ("condition", "then", "else"), ("condition", "then"), loc):
+            return None
+        parts = [self.node(body.items[k], scope) for k in ("condition", "then", "else") if k in body.items]
+        if any(p is None for p in parts):
+            return None
+        return NodeSpec("if", name or "if", loc, {}, parts)
+
+    def switch(self, body: Val | None, name, loc: Loc, scope: _Scope) -> NodeSpec | None:
+        """``switch: {key: <blackboard key>, cases: {label: <node>, ...}, default: <node>}`` (default optional)."""
+        if body is None or body.kind != "map":
+            self.problem(loc, "'switch' takes {key: <blackboard key>, cases: {label: <node>}, default: <node>}")
+            return None
+        if not self._keys("switch", body, ("key", "cases", "default"), ("key", "cases"), loc):
+            return None
+        key_val, cases = body.items["key"], body.items["cases"]
+        key = key_val.value
+        if key_val.kind != "scalar" or not isinstance(key, str) or not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", key):
+            self.problem(key_val.loc, f"'switch' key must be a blackboard key name, got {key_val.describe()}")
+            return None
+        if key not in self.written:
+            self.problem(key_val.loc, f"'switch' reads blackboard key '{key}', which no node before it writes"
+                                      f"{did_you_mean(key, self.written)}")
+        if cases.kind != "map" or not cases.items:
+            self.problem(cases.loc, "'switch' cases must be a mapping of label: <node>")
+            return None
+        labels, children = [], []
+        for label, val in list(cases.items.items()) + ([(None, body.items["default"])] if "default" in body.items else []):
+            child = self.node(val, scope)
+            if child is not None:
+                labels.append(label)
+                children.append(child)
+        if len(children) != len(cases.items) + ("default" in body.items):
+            return None
+        return NodeSpec("switch", name or "switch", loc, {"key": key, "labels": labels}, children)
 
     def include(self, body: Val | None, name, loc: Loc, scope: _Scope) -> NodeSpec | None:
         if body is not None and body.kind == "scalar" and isinstance(body.value, str):
@@ -545,20 +741,51 @@ def _size(value: Any) -> int:
     return 1
 
 
+def _inner_loc(val: Val, error: ParamError) -> Loc:
+    """Where inside ``val`` a nested value's error is: follow ``error.path`` (keys, list indices) as
+    far as the written YAML goes (a ``$param`` stops it: the error is reported at the reference)."""
+    for i, step in enumerate(error.path):
+        if val.kind == "map" and str(step) in val.items:
+            if error.key and i == len(error.path) - 1:
+                return val.keys[str(step)]
+            val = val.items[str(step)]
+        elif val.kind == "seq" and isinstance(step, int) and 0 <= step < len(val.items):
+            val = val.items[step]
+        else:
+            break
+    return val.loc
+
+
+def _refs(value: Any):
+    """Every :class:`Ref` in a (nested) value."""
+    if isinstance(value, Ref):
+        yield value
+    elif isinstance(value, dict):
+        for v in value.values():
+            yield from _refs(v)
+    elif isinstance(value, (list, tuple)):
+        for v in value:
+            yield from _refs(v)
+
+
+def _a(kind: str) -> str:
+    return f"an {kind}" if kind[0] in "aeiou" else f"a {kind}"
+
+
 def _has_ref(value: Any) -> bool:
     from .skill import contains_ref
 
     return contains_ref(value)
 
 
-def parse_param_overrides(items: list[str] | None) -> dict:
+def parse_param_overrides(items: list[str] | None, option: str = "--param") -> dict:
     """``["n=3", "d=250 mm"]`` -> ``{"n": 3, "d": "250 mm"}`` (values parsed as YAML scalars/lists)."""
     from ..errors import UsageError
 
     out: dict[str, Any] = {}
     for item in items or []:
         if "=" not in item:
-            raise UsageError(f"--param expects name=value, got {item!r}")
+            raise UsageError(f"{option} expects name=value, got {item!r}")
         key, text = item.split("=", 1)
         key = key.strip()
         try:
@@ -577,10 +804,12 @@ def _dedupe(problems: list[Problem]) -> list[Problem]:
     return out
 
 
-def load_tree(path: str, params: dict | None = None, registry: Registry | None = None, *,
-              trust: Trust | None = None) -> TreeSpec:
+def load_tree(path: str, params: dict | None = None, registry: Registry | None = None,
+              inputs: dict | None = None, *, trust: Trust | None = None) -> TreeSpec:
     """Load and validate ``path``; ``params`` overrides the tree's params (values as from ``--param``).
 
+    ``inputs`` (for a run): values for the tree's ``inputs:``, checked against their declarations; every
+    declared input without a default must be among them. None (validation only) checks none of that.
     ``trust`` says which of the tree's modules may be imported (run); the default imports none and checks
     their skills from declaration files (see :mod:`armbt.bt.trust`).
     """
@@ -592,13 +821,13 @@ def load_tree(path: str, params: dict | None = None, registry: Registry | None =
         if error:
             loader.problem(Loc("--skills"), error)
     overrides = {k: (v, cli) for k, v in (params or {}).items()}
-    root, values, meta = loader.load_file(path, overrides)
+    root, values, meta = loader.load_file(path, overrides, given_inputs=inputs)
     problems = _dedupe(loader.problems)
     if problems or root is None:
         raise TreeInvalid(problems or [Problem(Loc(path), "no tree")])
     name, doc = meta
     return TreeSpec(name, path, root, values, doc, loader.imported, _dedupe(loader.imports.notes),
-                    loader.imports.not_imported)
+                    loader.imports.not_imported, inputs=loader.inputs, goal=loader.goal)
 
 
 def validate_file(path: str, params: dict | None = None, registry: Registry | None = None, *,
@@ -633,6 +862,8 @@ def _build(spec: NodeSpec, ctx: RunContext) -> py_trees.behaviour.Behaviour:
         node = py_trees.composites.Sequence(spec.name, memory=a["memory"], children=kids)
     elif kind == "selector":
         node = py_trees.composites.Selector(spec.name, memory=a["memory"], children=kids)
+    elif kind == "parallel" and a.get("success") is not None:
+        node = nodes.ParallelAtLeast(spec.name, a["success"], kids)
     elif kind == "parallel":
         policy = ParallelPolicy.SuccessOnAll(synchronise=a["memory"]) if a["policy"] == "all" \
             else ParallelPolicy.SuccessOnOne()
@@ -657,6 +888,10 @@ def _build(spec: NodeSpec, ctx: RunContext) -> py_trees.behaviour.Behaviour:
         node = nodes.Once(spec.name, kids[0])
     elif kind in LOOPS:
         node = nodes.While(spec.name, kids[0], kids[1], until=(kind == "until"))
+    elif kind == "if":
+        node = nodes.IfThenElse(spec.name, kids)
+    elif kind == "switch":
+        node = nodes.Switch(spec.name, a["key"], a["labels"], kids, ctx, where)
     else:  # pragma: no cover
         raise AssertionError(kind)
     node.where = where

@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Any
 
 from .loader import COMPOSITE_PARAMS, COMPOSITES, DECORATORS, LOOPS
-from .skill import REGISTRY, Param, Registry
+from .skill import REGISTRY, Param, Ref, Registry
 
 _REF = {"type": "string", "pattern": r"^\$[A-Za-z_]"}
 _NODE = {"$ref": "#/definitions/node"}
@@ -44,7 +44,20 @@ def _param_schema(p: Param) -> dict:
     doc = p.doc + (f" [{p.unit}]" if p.unit else "")
     if doc:
         base = dict(base, description=doc)
+    if not p.required and p.default is not None:
+        base = dict(base, default=_json(p.default))
     return base
+
+
+def _json(value: Any) -> Any:
+    """A default as the tree would write it: a reference as ``$key``, tuples as lists."""
+    if isinstance(value, Ref):
+        return str(value)
+    if isinstance(value, (list, tuple)):
+        return [_json(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): _json(v) for k, v in value.items()}
+    return value
 
 
 def _args(params: list[Param], extra: dict | None = None) -> dict:
@@ -82,6 +95,12 @@ def tree_schema(registry: Registry | None = None) -> dict:
             kinds.append(_kind(word, with_child))
     for word in LOOPS:
         kinds.append(_kind(word, _args([], {"condition": _NODE, "child": _NODE})))
+    branch = _args([], {"condition": _NODE, "then": _NODE, "else": _NODE})
+    branch["required"] = ["condition", "then"]
+    kinds.append(_kind("if", branch, "run 'then' if the condition succeeds, else 'else'"))
+    kinds.append(_kind("switch", {"type": "object", "properties": {
+        "key": {"type": "string"}, "cases": {"type": "object", "additionalProperties": _NODE}, "default": _NODE},
+        "required": ["key", "cases"], "additionalProperties": False}, "run the case named by a blackboard key's value"))
     kinds.append(_kind("include", {"anyOf": [{"type": "string"}, {
         "type": "object", "properties": {"file": {"type": "string"}, "params": {"type": "object"}},
         "required": ["file"], "additionalProperties": False}]}, "subtree from another file"))
@@ -105,7 +124,11 @@ def tree_schema(registry: Registry | None = None) -> dict:
             "doc": {"type": "string"},
             "imports": {"type": "array", "items": {"type": "string"}, "description": "skill modules or .py files"},
             "params": {"type": "object", "description": "name: default, or name: {default, type, unit, min, max, choices, doc}"},
-            "inputs": {"type": "array", "items": {"type": "string"}, "description": "blackboard keys set by the caller"},
+            "inputs": {"anyOf": [{"type": "array", "items": {"type": "string"}}, {"type": "object"}],
+                       "description": "blackboard keys set by the caller (armbt run --input name=value): a list, "
+                                      "or name: {type, unit, min, max, default, doc}"},
+            "goal": {"type": "object", "description": "what success is: {event: event1} (the competition's "
+                                                     "rules) or {layout: ..., where: ...}"},
             "root": _NODE,
         },
         "required": ["root"],

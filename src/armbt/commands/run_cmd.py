@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import time
 
 from ..bt import exit_code, format_summary, parse_param_overrides, write_json_summary
 from ..errors import UsageError
@@ -15,7 +16,8 @@ def register(sub) -> None:
         "run", help="run a tree on the sim (default) or the real arm",
         description="Validate TREE completely, then run it: in the PyBullet twin (headless, faster than real "
                     "time, deterministic for a scene + seed) or on an RX200 over its serial bus. Prints a "
-                    "summary with the event's score on the sim; exit 0 on success, 1 on failure, 130 on Ctrl-C.")
+                    "summary with the event's score on the sim; exit 0 on success, 1 on failure, 3 on ERROR (a misconfigured "
+                    "node, an internal fault, or the watchdog: robot-time cap or no progress), 130 on Ctrl-C.")
     run.add_argument("tree", metavar="TREE", help="tree file (YAML)")
     run.add_argument("--backend", choices=("sim", "rx200"), default="sim", help="where to run (default: sim)")
     run.add_argument("--scene", metavar="NAME|FILE",
@@ -39,6 +41,8 @@ def register(sub) -> None:
                      help="write every captured frame to DIR (replay later with --camera recorded:DIR)")
     add_tree_arguments(run, runs=True)
     add_consent_argument(run)
+    run.add_argument("--input", "-i", action="append", metavar="NAME=VALUE", default=[],
+                     help="give a value to one of the tree's inputs: (parsed as YAML, checked against its declaration)")
     add_run_arguments(run)
     from ..trace import add_trace_arguments
 
@@ -51,6 +55,17 @@ def tree_params(args) -> dict:
     if getattr(args, "strategy", None):
         params["strategy"] = args.strategy
     return params
+
+
+def format_layout(blocks) -> str:
+    """The final layout, one block a line (the sim's ground truth)."""
+    if blocks is None:
+        return "final layout:  (not known on this backend)"
+    lines = [f"final layout:  {len(blocks)} block{'s' if len(blocks) != 1 else ''}"]
+    for b in sorted(blocks, key=lambda b: (b["position"][0], b["position"][1], b["position"][2])):
+        x, y, z = (1000 * v for v in b["position"])
+        lines.append(f"  {b['colour']:<7}{b['size']:<6} ({x:6.0f}, {y:6.0f}, {z:4.0f}) mm  level {b.get('level')}")
+    return "\n".join(lines)
 
 
 def run_command(args) -> int:
@@ -71,19 +86,29 @@ def run_command(args) -> int:
     from ..bt.trust import Trust
 
     consent = dict(allow_imports=args.allow_imports, skills=tuple(args.skills))
+    inputs = parse_param_overrides(args.input, "--input")
     # every problem of the tree is reported before a tracer or backend opens
-    load_tree(args.tree, params, trust=Trust.for_run(**consent))
+    load_tree(args.tree, params, inputs=inputs, trust=Trust.for_run(**consent))
+    started = time.perf_counter()
     tracer = tracer_from_args(args)
     try:
         summary = run_trial(args.tree, backend=args.backend, scene=args.scene, seed=args.seed, params=params,
                             rate=args.rate, timeout=args.timeout, tracer=tracer, backend_options=options,
                             camera=args.camera, save_frames=args.save_frames,
-                            arm_calibration=args.arm_calibration, **consent)
+                            arm_calibration=args.arm_calibration, stall=args.stall or None, inputs=inputs,
+                            **consent)
+    except KeyboardInterrupt:  # Ctrl-C before the runner took over SIGINT (opening the sim, the port)
+        summary = {"status": "INTERRUPTED", "reason": "interrupted (Ctrl-C) before the first tick", "ticks": 0,
+                   "rate": args.rate, "robot_seconds": 0.0, "wall_seconds": round(time.perf_counter() - started, 6),
+                   "failures": []}
     finally:
         tracer.close()
-    print(format_summary({k: v for k, v in summary.items() if k not in ("score_breakdown", "final_blocks")}))
+    print(format_summary({k: v for k, v in summary.items() if k not in ("score_breakdown", "final_blocks", "goal_problems")}))
     for entry in summary.get("score_breakdown", [])[:10]:
         print(f"  lost {entry['max_points'] - entry['points']} points: {entry['reason']}")
+    for problem in summary.get("goal_problems", [])[:10]:
+        print(f"  goal: {problem}")
+    print(format_layout(summary.get("final_blocks")))
     if args.json_summary:
         write_json_summary(summary, args.json_summary)
     if args.trace:
