@@ -16,7 +16,7 @@ from typing import Sequence
 import numpy as np
 
 from .errors import ArmbtError
-from .planning.layout import BOARD_X, BOARD_Y, COLOURS, RAINBOW, Block, as_blocks, stack_parents
+from .planning.layout import BOARD_X, BOARD_Y, BOARD_Z_TOL, COLOURS, RAINBOW, Block, as_blocks, stack_parents
 
 EVENTS = ("event1", "event2", "event3", "event4", "bonus")
 ALIASES = {"1": "event1", "2": "event2", "3": "event3", "4": "event4", "pick_n_sort": "event1",
@@ -30,7 +30,6 @@ EVENT3_POINTS = 20
 LINE_TOLERANCE = 0.03
 LINE_MAX_LENGTH = 0.30
 TAG_TOLERANCE = 0.02
-BOARD_Z_TOL = 0.008
 
 
 @dataclass

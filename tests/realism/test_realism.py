@@ -178,3 +178,13 @@ def test_eval_counts_false_successes():
                dict(base, status="SUCCESS", success=True, goal_met=True, score=90),
                dict(base, status="FAILURE", success=False, goal_met=False)]
     assert aggregate(results)["false_successes"] == 1
+
+
+def test_a_block_leaning_on_another_is_not_sorted_for_the_tree_nor_the_scorer():
+    from armbt.scoring import score
+
+    flat = _block(0.20, -0.10, 0.038)
+    leaning = _block(0.25, -0.10, 0.049)  # its top 11 mm high: resting on an edge, not on the board
+    assert layout.in_place([flat, leaning], 0, {"by_size": {}})
+    assert not layout.in_place([flat, leaning], 1, {"by_size": {}})
+    assert [e.points for e in score("event1", [flat, leaning], [flat, leaning]).breakdown] == [30, 0]

@@ -52,6 +52,9 @@ BASE_MARGIN = 0.02
 SLOT_GAP = 0.020
 #: margin kept from the board tags (slots never cover a tag, so calibration keeps working)
 TAG_MARGIN = 0.010
+#: a block whose bottom is within this of the board rests on it (a tilted or leaning block does not): the
+#: scorer's rule and the trees' "in place" alike
+BOARD_Z_TOL = 0.008
 #: horizontal / vertical tolerance for "this block stands on that one"
 STACK_XY_TOL = 0.015
 STACK_Z_TOL = 0.008
@@ -682,9 +685,10 @@ def in_place(blocks: Sequence, i: int, layout) -> bool:
         return False
     if kind == "by_size":
         x, y = b.position[0], b.position[1]
-        return b.level == 0 and y < 0.0 and ((x < 0.0) if b.size == "small" else (x > 0.0))
+        return (b.level == 0 and abs(b.bottom) <= BOARD_Z_TOL and y < 0.0
+                and ((x < 0.0) if b.size == "small" else (x > 0.0)))
     if kind == "rainbow_lines":  # a colour outside ROYGBV has no slot: never in place
-        return (b.colour in RAINBOW and b.level == 0
+        return (b.colour in RAINBOW and b.level == 0 and abs(b.bottom) <= BOARD_Z_TOL
                 and float(np.linalg.norm(b.xy - _line_slot(b, opts)[0])) <= PLACED_TOLERANCE)
     if kind == "rainbow_stacks":
         spots = _spots(opts.get(b.size, DEFAULT_STACKS[b.size]))
