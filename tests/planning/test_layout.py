@@ -180,3 +180,120 @@ def test_misplaced_selects_the_blocks_a_layout_has_not_put_in_place_yet():
 def test_an_unknown_filter_key_is_an_error_not_ignored():
     with pytest.raises(Exception, match="unknown filter key 'colur'"):
         filter_blocks(SCENE, {"colur": "red"})
+
+
+# --- rules pinned one by one ----------------------------------------------------------------------------------
+def _gap_to_base(xy, edge):
+    """Clearance between an axis-aligned square footprint and the base box (DOMAIN.md: 249 x 103 mm)."""
+    gx = max(abs(xy[0]) - 0.1245 - edge / 2, 0.0)
+    gy = max(abs(xy[1]) - 0.0515 - edge / 2, 0.0)
+    return math.hypot(gx, gy)
+
+
+def test_stack_layout_fills_its_spots_in_order_up_to_the_height():
+    at = [[0.14, -0.11], [-0.14, -0.11]]
+    new = blk("red", "large", 0.1, 0.3)
+    first = plan_slot(new, {"stack": {"at": at, "height": 2}}, [], model=M)
+    assert first.position == pytest.approx((0.14, -0.11, 0.038)) and first.support_height == 0.0 and first.level == 0
+    one = [blk("blue", "large", 0.14, -0.11)]
+    second = plan_slot(new, {"stack": {"at": at, "height": 2}}, one, model=M)
+    assert second.position == pytest.approx((0.14, -0.11, 0.076)) and second.level == 1
+    full = one + [blk("green", "large", 0.14, -0.11, level=1, below=0.038)]
+    third = plan_slot(new, {"stack": {"at": at, "height": 2}}, full, model=M)
+    assert third.position == pytest.approx((-0.14, -0.11, 0.038))  # the first spot is full: the next one
+    # no height given: one stack as high as it goes (bonus.yaml)
+    assert plan_slot(new, {"stack": {"at": at[:1]}}, full, model=M).level == 2
+    with pytest.raises(NoSlot, match="no stack"):
+        plan_slot(new, {"stack": {"at": at[:1], "height": 2}}, full, model=M)
+
+
+def test_stack_layout_never_puts_a_large_block_on_a_small_one():
+    small = [blk("blue", "small", 0.14, -0.11)]
+    with pytest.raises(NoSlot):
+        plan_slot(blk("red", "large", 0.1, 0.3), {"stack": {"at": [[0.14, -0.11]]}}, small, model=M)
+    assert plan_slot(blk("red", "small", 0.1, 0.3), {"stack": {"at": [[0.14, -0.11]]}}, small, model=M).level == 1
+
+
+def test_a_free_spot_near_the_base_keeps_its_clearance():
+    b = blk("red", "large", 0.14, -0.06)  # the arm reaches here, but the footprint overlaps the base margin
+    spot = find_free_spot(b, [b], model=M)
+    assert _gap_to_base(spot.xy, 0.038) >= 0.02 - 1e-9
+    assert math.dist(spot.xy, (0.14, -0.06)) < 0.06  # still the nearby spot, not a far one
+
+
+def test_a_free_spot_keeps_clear_of_a_reserved_footprint():
+    b = blk("red", "large", 0.2, 0.2)
+    assert find_free_spot(b, [b], model=M).xy == pytest.approx((0.2, 0.2))  # its own spot is free
+    spot = find_free_spot(b, [b], model=M, reserved=[((0.2, 0.2), 0.038)])
+    assert footprint_distance(spot.xy, 0.038, 0, (0.2, 0.2), 0.038, 0) >= 0.02 - 1e-9
+
+
+def test_a_block_is_recognised_by_its_position_when_it_has_no_id():
+    # no id: the block at its own position is the block itself, so its footprint is not in its way
+    b = blk("red", "large", 0.2, 0.2)
+    other = blk("blue", "large", 0.3, 0.3, id=7)
+    assert find_free_spot(b, [other, b], model=M).xy == pytest.approx((0.2, 0.2))
+    # 5 mm away is another block: the spot is taken
+    assert find_free_spot(b, [other, blk("green", "large", 0.205, 0.2)], model=M).xy != pytest.approx((0.2, 0.2))
+
+
+def test_no_free_spot_raises_rather_than_returning_nothing():
+    b = blk("red", "large", 0.0, 0.0)
+    with pytest.raises(NoSlot, match="no free reachable spot"):
+        find_free_spot(b, [], model=M, region=(-0.05, 0.05, -0.03, 0.03))  # all on the base
+    with pytest.raises(NoSlot):
+        plan_slot(b, {"free": {"region": [-0.05, 0.05, -0.03, 0.03]}}, [], model=M)
+
+
+def test_free_spots_stay_inside_the_board_edges():
+    for near, axis, limit in [((0.2, -0.25), 1, -0.175), ((-0.6, 0.1), 0, -0.5), ((0.6, 0.1), 0, 0.5)]:
+        b = blk("red", "large", *near)
+        try:
+            spot = find_free_spot(b, [], model=M, near=near)
+        except NoSlot:
+            continue  # the edge is out of the arm's reach there: nothing to place, nothing off the board
+        assert abs(spot.xy[axis] - limit) >= 0.019 + 0.005 - 1e-9
+
+
+def test_the_board_edge_that_matters_is_in_reach():
+    spot = find_free_spot(blk("red", "large", 0.2, -0.25), [], model=M, near=(0.2, -0.25))
+    assert -0.175 + 0.019 <= spot.xy[1] <= -0.12
+
+
+@pytest.mark.parametrize("order_by, first", [("distance", "blue"), ("-distance", "green"), ("rainbow", "red"),
+                                             ("-rainbow", "violet"), ("size", "violet"), ("-size", "blue"),
+                                             ("height", "orange"), ("-height", "blue")])
+def test_orders_and_their_reverses(order_by, first):
+    blocks = [blk("red", "large", 0.10, 0.25), blk("blue", "small", -0.05, 0.15), blk("green", "large", 0.0, 0.40),
+              blk("orange", "small", 0.25, 0.25, below=0.038), blk("violet", "large", 0.2, -0.12)]
+    # distances: blue 158, violet 233, red 269, orange 354, green 400 mm; tops: orange 63 (held up), blue 25 mm
+    assert select_block(blocks, {"top": False}, order_by).colour == first
+
+
+def test_named_regions():
+    blocks = [blk("red", "large", -0.52, 0.1), blk("blue", "large", -0.26, 0.1), blk("green", "large", -0.24, 0.1),
+              blk("yellow", "large", 0.0, 0.28), blk("orange", "large", 0.0, -0.02)]
+    assert {b.colour for b in filter_blocks(blocks, {"region": "board"})} == {"orange", "yellow", "green", "blue"}
+    assert {b.colour for b in filter_blocks(blocks, {"region": "tag_box"})} == {"green", "orange"}
+    assert {b.colour for b in filter_blocks(blocks, {"region": "left"})} == {"red", "blue", "green"}
+    assert {b.colour for b in filter_blocks(blocks, {"half_plane": "y<0"})} == {"orange"}
+    assert {b.colour for b in filter_blocks(blocks, {"region": [-0.3, 0.0, 0.0, 0.2]})} == {"blue", "green"}
+
+
+@pytest.mark.parametrize("region", [[0, 1, 2], "nowhere", 3.5])
+def test_a_malformed_region_is_an_error(region):
+    from armbt.errors import ArmbtError
+
+    with pytest.raises(ArmbtError, match="region"):
+        select_block(SCENE, {"region": region})
+
+
+def test_the_kind_form_of_a_layout_is_the_same_layout():
+    b = blk("yellow", "large", 0.3, 0.2)
+    opts = {"large": {"origin": [0.05, -0.11], "direction": [1, 0], "pitch": 0.045}}
+    a = plan_slot(b, {"kind": "rainbow_lines", **opts}, [], model=M)
+    # yellow is ROYGBV index 2: two pitches along the line from red's spot
+    assert a.position[:2] == pytest.approx((0.05 + 2 * 0.045, -0.11))
+    assert plan_slot(b, {"rainbow_lines": opts}, [], model=M) == a
+    with pytest.raises(Exception, match="one key naming the layout"):
+        plan_slot(b, {"rainbow_lines": {}, "free": {}}, [], model=M)

@@ -124,3 +124,85 @@ def test_bonus_and_names():
     assert d["score"] == 5 and len(d["breakdown"]) == 6
     with pytest.raises(ArmbtError):
         score("event9", final)
+
+
+# --- rules pinned one by one (each test would fail if that rule were dropped or changed) ---------------
+def test_event2_a_fourth_block_earns_nothing_itself():
+    r = score("event2", tower(["red", "green", "blue", "violet"], "large", 0.25, 0.275))
+    assert [e.points for e in r.breakdown] == [30, 30, 30, 0]
+    assert r.breakdown[3].max_points == 30 and "above the 3" in r.breakdown[3].reason
+
+
+def test_event2_max_counts_full_stacks_the_blocks_allow():
+    # 7 blocks: two full stacks possible -> 180, whatever the final layout
+    final = tower(["red", "green", "blue"], "large", -0.25, -0.025) + [blk(c, "large", 0.1 * k, 0.1)
+                                                                      for k, c in enumerate(ROYGBV[:4])]
+    r = score("event2", final)
+    assert r.max_score == 180 and r.score == 90
+
+
+def test_event2_a_block_in_no_stack_earns_nothing():
+    final = tower(["red", "green", "blue"], "large", 0.25, -0.025) + [blk("blue", "small", 0.0, 0.2, below=0.02)]
+    r = score("event2", final)
+    assert r.breakdown[3].points == 0 and "in no stack" in r.breakdown[3].reason and r.score == 90
+
+
+def test_event1_a_block_off_the_board_earns_nothing():
+    # centre beyond the board's near edge (y = -175 mm) or its right edge (x = +500 mm), resting at z = 0
+    r = score("event1", [blk("red", "large", 0.2, -0.19), blk("red", "large", 0.52, -0.1),
+                         blk("red", "large", 0.2, -0.16)])
+    assert [e.points for e in r.breakdown] == [0, 0, 30]
+    assert "off the board" in r.breakdown[0].reason and "off the board" in r.breakdown[1].reason
+
+
+def test_event3_a_two_block_line_may_run_along_y():
+    # two blocks 8 cm apart along y: the best-fit line is the y axis, so both centres lie on it
+    r = score("event3", [blk("red", "large", 0.1, -0.15), blk("orange", "large", 0.1, -0.07)])
+    assert r.success and r.score == 40
+
+
+def test_event3_reverse_order_must_be_monotone_at_every_step():
+    # violet, green, blue, yellow along +x: neither ROYGBV nor its reverse (green before blue)
+    r = score("event3", _line(["violet", "green", "blue", "yellow"], "large", 0.05, -0.1, 0.05))
+    assert r.score == 0 and "order" in r.breakdown[0].reason
+    # the reason lists the colours in their order along the line
+    r = score("event3", _line(["red", "yellow", "orange"], "large", 0.05, -0.1, 0.05))
+    assert "red, yellow, orange" in r.breakdown[0].reason
+
+
+def test_event3_equal_colours_may_sit_together():
+    r = score("event3", _line(["red", "red", "green", "green"], "large", 0.05, -0.1, 0.05))
+    assert r.success
+
+
+def test_event4_same_colour_twice_breaks_the_stack():
+    r = score("event4", tower(["red", "red", "orange"], "large", 0.1, -0.1))
+    assert [e.points for e in r.breakdown] == [10, 0, 0]
+
+
+def test_event4_each_entry_says_what_its_level_could_earn():
+    # the n-th block of a stack can earn 10 n, broken or not; a block in no stack can earn nothing
+    r = score("event4", tower(["red", "orange", "green", "yellow", "blue"], "large", 0.1, -0.1)
+              + [blk("violet", "large", -0.2, 0.2, below=0.02)])
+    assert [e.max_points for e in r.breakdown] == [10, 20, 30, 40, 50, 0]
+    assert [e.points for e in r.breakdown][-1] == 0 and "in no stack" in r.breakdown[-1].reason
+
+
+def test_event4_max_counts_each_size_separately():
+    # large R, O, Y and small R, R: (10+20+30) + (10) + (10) = 80
+    initial = [blk(c, "large", 0.1 * k, 0.2) for k, c in enumerate(["red", "orange", "yellow"])] + \
+        [blk("red", "small", -0.1, 0.2), blk("red", "small", -0.2, 0.2)]
+    assert score("event4", initial).max_score == 80
+
+
+@pytest.mark.parametrize("name,event", [("event2", "event2"), ("2", "event2"), ("Pick 'n Stack", "event2"),
+                                        ("stack-em-high", "event4"), ("event3_level2", "event3"),
+                                        ("TO THE SKY", "bonus"), ("EVENT1", "event1")])
+def test_event_names_are_normalised(name, event):
+    assert score(name, tower(["red"], "large", 0.2, -0.1)).event == event
+
+
+@pytest.mark.parametrize("name", ["bonus_x", "event", "event5_level1", "stack"])
+def test_unknown_event_names_are_refused(name):
+    with pytest.raises(ArmbtError, match="unknown event"):
+        score(name, [])
