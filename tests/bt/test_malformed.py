@@ -134,3 +134,28 @@ def test_invalid_tree_never_reaches_backend():
         run_tree(os.path.join(M, "40_many_problems.yaml"), backend)
     assert backend.arm.commands == []
     assert backend.clock.now() == 0.0
+
+
+def test_a_param_without_a_value_is_a_usage_error(capsys):
+    from armbt.cli import main
+
+    assert main(["validate", os.path.join(HERE, "trees", "move_sub.yaml"), "-p", "target"]) == 2
+    err = capsys.readouterr().err
+    assert "--param expects name=value, got 'target'" in err and "Traceback" not in err
+
+
+def test_a_skills_file_that_raises_is_an_error_every_time(tmp_path, capsys):
+    from armbt.bt.loader import import_skills
+    from armbt.cli import main
+
+    (tmp_path / "boom.py").write_text("raise RuntimeError('boom')\n")
+    sub = os.path.join(HERE, "trees", "move_sub.yaml")
+    for _ in range(2):  # a failed import is not remembered as done
+        assert main(["validate", sub, "-p", "target=[0, 0, 0]", "--skills", str(tmp_path / "boom.py")]) == 2
+        err = capsys.readouterr().err
+        assert "boom.py': RuntimeError: boom" in err and "Traceback" not in err
+    assert "RuntimeError: boom" in import_skills("boom.py", str(tmp_path))
+    # named by the tree: reported at the entry's line and column
+    (tmp_path / "t.yaml").write_text("imports: [boom.py]\nroot:\n  success: {}\n")
+    assert main(["validate", str(tmp_path / "t.yaml")]) == 1
+    assert "t.yaml:1:11: cannot import 'boom.py': RuntimeError: boom" in capsys.readouterr().out

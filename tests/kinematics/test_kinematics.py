@@ -212,3 +212,18 @@ def test_model_yaml_round_trip(tmp_path):
     assert np.allclose(loaded.M, MODEL.M) and np.allclose(loaded.S, MODEL.S)
     assert np.allclose(loaded.joint_limits, MODEL.joint_limits)
     assert loaded.l4 == MODEL.l4 and loaded.gripper_max == MODEL.gripper_max
+
+
+def test_batched_fk_of_another_shape_is_the_product_of_exponentials():
+    # a wrist roll about z is not the RX200 shape: fk_batch must fall back to the general product,
+    # checked against Modern Robotics' FKinSpace (an independent implementation of the seed's formula)
+    mr = pytest.importorskip("modern_robotics")
+    odd = ArmModel.rx200()
+    odd.S = odd.S.copy()
+    odd.S[:3, 4] = [0, 0, 1]
+    Q = np.random.default_rng(5).uniform(LO, HI, size=(20, 5))
+    B = K.fk_batch(odd, Q)
+    assert B.shape == (20, 4, 4)
+    for T, q in zip(B, Q):
+        assert np.abs(T - mr.FKinSpace(odd.M, odd.S, q)).max() < 1e-12
+    assert K.fk_batch(odd, np.zeros((0, 5))).shape == (0, 4, 4)
