@@ -267,6 +267,9 @@ class Sandbox:
             os.killpg(proc.pid, signal.SIGKILL)  # pytest and any child it started (emulators, CLI runs)
             proc.wait()
             return "timeout", time.monotonic() - start
+        except BaseException:  # Ctrl-C / SIGTERM of the benchmark: leave no test run behind
+            os.killpg(proc.pid, signal.SIGKILL)
+            raise
         return ("passed" if rc == 0 else "failed"), time.monotonic() - start
 
     def close(self) -> None:
@@ -292,6 +295,7 @@ def main(argv=None) -> int:
     ap.add_argument("--list", action="store_true", help="list the chosen mutants and exit")
     ap.add_argument("--fail-under", type=float, default=0.0, metavar="PCT", help="exit 1 below this score")
     args = ap.parse_args(argv)
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # so the sandbox is removed on kill
 
     module = Path(args.module).resolve()
     if not module.is_file() or SRC not in module.parents:

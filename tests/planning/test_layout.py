@@ -297,3 +297,31 @@ def test_the_kind_form_of_a_layout_is_the_same_layout():
     assert plan_slot(b, {"rainbow_lines": opts}, [], model=M) == a
     with pytest.raises(Exception, match="one key naming the layout"):
         plan_slot(b, {"rainbow_lines": {}, "free": {}}, [], model=M)
+
+
+def test_block_dicts_may_give_an_edge_in_metres_and_a_2d_position():
+    b = as_block({"colour": "red", "size": 0.03, "position": [0.1, 0.2, 0.03]})
+    assert b.size == "small" and b.edge == pytest.approx(0.03)  # 30 mm: nearer the small cube's 25 mm
+    assert as_block({"colour": "red", "size": 0.036, "position": [0.1, 0.2, 0.036]}).size == "large"
+    flat = as_block({"colour": "red", "size": "large", "position": [0.1, 0.2]})
+    assert flat.top == pytest.approx(0.038) and flat.bottom == pytest.approx(0.0)  # resting on the board
+
+
+def test_ties_in_the_order_do_not_depend_on_the_input_order():
+    a, b = blk("red", "large", 0.1, 0.2), blk("blue", "large", 0.1, -0.2)  # same distance, same x
+    assert select_block([a, b]).colour == select_block([b, a]).colour == "blue"  # then y: -0.2 first
+    c, d = blk("red", "large", -0.1, 0.2), blk("blue", "large", 0.1, 0.2)
+    assert select_block([d, c]).colour == select_block([c, d]).colour == "red"  # then x: -0.1 first
+
+
+def test_by_size_keeps_the_whole_footprint_behind_the_base_line():
+    # origin just behind y = 0: the nearest grid spot (25 mm) with the footprint 10 mm clear of y = 0
+    slot = plan_slot(blk("red", "large", 0.1, 0.3), {"by_size": {"large": [0.2, -0.03]}}, [], model=M)
+    assert slot.position[:2] == pytest.approx((0.2, -0.05))
+    assert slot.position[1] + 0.019 < 0
+
+
+def test_a_top_face_seen_at_level_one_is_an_unstack_target():
+    # the camera sees only the top face of a 2-stack: level 1, no detected block under it
+    top_only = [blk("red", "large", 0.1, 0.25, level=1, below=0.038), blk("blue", "large", -0.1, 0.25)]
+    assert [b.colour for b in unstack_targets(top_only)] == ["red"]
