@@ -20,7 +20,7 @@ def test_ping_and_models(arm, emu):
     np.testing.assert_allclose(arm.joint_positions(), 0.0, atol=1e-9)
 
 
-def test_other_x_series_model_is_accepted_and_named():
+def test_other_x_series_model_is_accepted_and_named(patient_bus):
     # some course arms carry XM430s where the vendor ships XL430s (and the reverse): same control table
     servos = dict(RX200_SERVOS)
     servos[4] = ("elbow", MODEL_XL430_W250)
@@ -36,7 +36,7 @@ def test_other_x_series_model_is_accepted_and_named():
             arm.close()
 
 
-def test_wrong_model_is_named():
+def test_wrong_model_is_named(patient_bus):
     servos = dict(RX200_SERVOS)
     servos[4] = ("elbow", 1200)  # an XL330: a 5 V servo on a 12 V bus
     with Emulator(servos=servos) as emu:

@@ -216,16 +216,15 @@ SCRIPT = textwrap.dedent("""
     tracer = Tracer({path!r}, batch_ticks=5, flush_seconds={flush})
     install_signal_flush(tracer)
     tracer.start(root, model=backend.arm.model, backend=backend)
-    tick = 0
     try:
-        while True:
+        for tick in range(40):
             root.tick_once()
             tracer.on_tick(tick, clock.now(), root, backend)
             clock.advance(0.02)
-            tick += 1
-            if tick == 40:
-                print("ready", flush=True)
-            time.sleep(0.002)
+        print("ready", flush=True)
+        # the signal lands here, between ticks (where the runner's own SIGINT flag stops a run), never
+        # half-way through a tick: where it lands no longer depends on how loaded the machine is
+        time.sleep(120)
     finally:
         tracer.close(result="INTERRUPTED", reason="test")
 """)
@@ -238,12 +237,12 @@ def test_interrupted_process_leaves_readable_recording(tmp_path, sig):
     proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
     assert proc.stdout.readline().strip() == "ready"
     proc.send_signal(sig)
-    proc.wait(timeout=30)
+    assert proc.wait(timeout=60) != 0
     info = summarize(path)
-    assert info.ticks >= 40
+    assert info.ticks == 40
     assert info.result["result"] == "INTERRUPTED"
     t, _, _ = load(path).scalars("arm/joints")
-    assert len(t) == len(set(t)) and t[-1] == len(t) - 1
+    assert list(t) == list(range(40))  # every tick once, none lost in the close
 
 
 def test_hard_kill_loses_at_most_the_flush_window(tmp_path):
