@@ -159,3 +159,62 @@ def test_a_skills_file_that_raises_is_an_error_every_time(tmp_path, capsys):
     (tmp_path / "t.yaml").write_text("imports: [boom.py]\nroot:\n  success: {}\n")
     assert main(["validate", str(tmp_path / "t.yaml")]) == 1
     assert "t.yaml:1:11: cannot import 'boom.py': RuntimeError: boom" in capsys.readouterr().out
+
+
+def _problems(tmp_path, text, name="t.yaml"):
+    path = tmp_path / name
+    path.write_bytes(text if isinstance(text, bytes) else text.encode())
+    return [f"{os.path.basename(p.loc.path)}:{p.loc.line}:{p.loc.col}: {p.message}" if p.loc.line else
+            f"{os.path.basename(p.loc.path)}: {p.message}" for p in validate_file(str(path))]
+
+
+def test_an_imports_entry_that_is_not_a_name_is_reported_where_it_stands(tmp_path):
+    assert _problems(tmp_path, "imports: [3]\nroot:\n  success: {}\n") == [
+        "t.yaml:1:11: 'imports' entries must be module names or .py file paths"]
+
+
+def test_a_file_that_is_not_utf8_is_one_problem_naming_the_file(tmp_path):
+    (problem,) = _problems(tmp_path, b"root:\n  success: {}\n\xff\xfe\n")
+    assert problem.startswith("t.yaml: cannot read") and "utf-8" in problem
+
+
+def test_a_bad_default_is_reported_at_the_default(tmp_path):
+    (problem,) = _problems(tmp_path, "params:\n  h: {default: abc, type: float}\nroot:\n  success: {}\n")
+    assert problem.startswith("t.yaml:2:16: param 'h'")
+
+
+@pytest.mark.parametrize("kind", ["inverter", "force_success", "retry"])
+def test_a_decorator_without_a_child_is_one_problem(tmp_path, kind):
+    (problem,) = _problems(tmp_path, f"root:\n  {kind}: ~\n")
+    assert problem.startswith(f"t.yaml:2:3: '{kind}' needs exactly one child")
+
+
+def test_a_skill_reading_a_key_nothing_writes_is_refused(tmp_path):
+    from armbt.bt import Skill, skill
+
+    @skill("toy_needs_calibration")
+    class NeedsCalibration(Skill):
+        """Reads the calibration straight from the blackboard."""
+        params = []
+        reads = ["calibration"]
+
+    @skill("toy_calibrates")
+    class Calibrates(Skill):
+        """Writes the calibration."""
+        params = []
+        writes = ["calibration"]
+
+    assert _problems(tmp_path, "root:\n  sequence:\n    - toy_needs_calibration: {}\n") == [
+        "t.yaml:3:7: 'toy_needs_calibration' reads blackboard key 'calibration', which no node before it writes"]
+    assert _problems(tmp_path, "root:\n  sequence:\n    - toy_calibrates: {}\n    - toy_needs_calibration: {}\n") == []
+
+
+def test_an_include_is_named_after_its_file_and_is_not_a_node(tmp_path):
+    from armbt.bt import load_tree
+
+    (tmp_path / "sub.yaml").write_text("root:\n  sequence:\n    - success: {}\n    - failure: {}\n")
+    (tmp_path / "main.yaml").write_text("root:\n  sequence:\n    - include: sub.yaml\n    - success: {}\n")
+    spec = load_tree(str(tmp_path / "main.yaml"))
+    inc = spec.root.children[0]
+    assert inc.kind == "include" and inc.name == "include sub.yaml"
+    assert spec.count() == 5  # two sequences and three leaves; the include itself is no node

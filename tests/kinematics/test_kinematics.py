@@ -227,3 +227,52 @@ def test_batched_fk_of_another_shape_is_the_product_of_exponentials():
     for T, q in zip(B, Q):
         assert np.abs(T - mr.FKinSpace(odd.M, odd.S, q)).max() < 1e-12
     assert K.fk_batch(odd, np.zeros((0, 5))).shape == (0, 4, 4)
+
+
+def test_batched_fk_of_the_same_shape_with_the_gripper_point_off_the_roll_axis():
+    # same axis layout as the RX200, but the gripper point 30 mm below and 10 mm beside the wrist-roll axis:
+    # the closed form must rotate that offset about the roll axis (checked against Modern Robotics)
+    mr = pytest.importorskip("modern_robotics")
+    other = ArmModel.rx200()
+    other.M = other.M.copy()
+    other.M[0, 3] += 0.01
+    other.M[2, 3] -= 0.03
+    Q = np.random.default_rng(6).uniform(LO, HI, size=(50, 5))
+    B = K.fk_batch(other, Q)
+    for T, q in zip(B, Q):
+        assert np.abs(T - mr.FKinSpace(other.M, other.S, q)).max() < 1e-12
+
+
+def _rz(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def _rx(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def _ry(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+@pytest.mark.parametrize("psi", [-math.pi / 2, math.pi / 2, -0.7, 0.0, 1.2])
+def test_euler_zxy_rebuilds_the_rotation_even_in_gimbal_lock(psi):
+    # ZXY: R = Rz(theta) Rx(psi) Ry(phi) (seed §III); at psi = +-pi/2 only theta +- phi is defined,
+    # and whatever split is returned must still rebuild R
+    Rs = [_rz(t) @ _rx(psi) @ _ry(p) for t, p in [(0.3, 0.2), (-2.0, 1.0), (2.9, -0.4)]]
+    batch = K.euler_zxy_batch(np.stack(Rs))
+    for R, angles in zip(Rs, batch):
+        for theta, ps, phi in (K.euler_zxy(R), angles):
+            assert np.abs(_rz(theta) @ _rx(ps) @ _ry(phi) - R).max() < 1e-9
+            assert ps == pytest.approx(psi, abs=1e-9)
+        if abs(abs(psi) - math.pi / 2) < 1e-12:
+            assert K.euler_zxy(R)[2] == 0.0 and angles[2] == 0.0  # the convention: the roll goes to theta
+
+
+def test_wrist_roll_follows_the_block_only_for_a_vertical_grasp():
+    # psi = -1.0 rad is steep but not vertical: the block's yaw must not turn the wrist
+    sols = K.ik(MODEL, [0.0, 0.30, 0.05], [-1.0], block_yaw=0.3)
+    assert np.all(sols.q[:, 4] == 0.0)
