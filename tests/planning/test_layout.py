@@ -256,8 +256,29 @@ def test_free_spots_stay_inside_the_board_edges():
 
 
 def test_the_board_edge_that_matters_is_in_reach():
+    # the near edge (y = -175 mm) is in reach: an unturned block's half edge (19 mm) + 5 mm stays on the
+    # board, so the nearest grid spot is y = -150 mm (footprint edge at -169 mm)
     spot = find_free_spot(blk("red", "large", 0.2, -0.25), [], model=M, near=(0.2, -0.25))
-    assert -0.175 + 0.019 <= spot.xy[1] <= -0.12
+    assert spot.xy == pytest.approx((0.2, -0.15))
+
+
+def test_free_spot_candidates_include_the_region_edges():
+    b = blk("red", "large", 0.0, 0.4)
+    spot = find_free_spot(b, [], model=M, near=(0.3, 0.3), region=(0.1, 0.2, 0.1, 0.2))
+    assert spot.xy == pytest.approx((0.2, 0.2))  # the region's far corner is a candidate
+
+
+def test_a_vertical_place_reaches_as_far_as_the_arm_geometry_allows():
+    # DOMAIN.md: shoulder 104.57 mm up, shoulder->wrist links 205.73 + 200 mm, wrist->gripper point 158.575 mm.
+    # A 38 mm block released 4 mm above the board is held at its mid height (23 mm); the approach is 30 mm
+    # higher, so the wrist must reach (r, 23 + 30 + 158.575 mm) from the shoulder.
+    reach = 0.20573 + 0.200
+    dz = 0.023 + 0.03 + 0.158575 - 0.10457
+    r_max = math.sqrt(reach ** 2 - dz ** 2)
+    assert vertical_place_ok(M, (0.0, r_max - 0.003), 0.0, 0.038)
+    assert not vertical_place_ok(M, (0.0, r_max + 0.003), 0.0, 0.038)
+    # on a 2-block stack the wrist is 76 mm higher still, further from the shoulder: out of reach there
+    assert not vertical_place_ok(M, (0.0, r_max - 0.003), 0.076, 0.038)
 
 
 @pytest.mark.parametrize("order_by, first", [("distance", "blue"), ("-distance", "green"), ("rainbow", "red"),

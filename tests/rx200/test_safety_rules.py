@@ -1,0 +1,102 @@
+"""The RX200 safety check on its own (pure: no bus), each rule from DOMAIN.md and the calibration file:
+joint limits in the seed's convention, the pi rad/s velocity cap, every gripper point 10 mm above the
+board, and malformed trajectories refused — before anything is sent."""
+
+import math
+
+import numpy as np
+import pytest
+
+from armbt.drivers.base import JointTrajectory
+from armbt.drivers.rx200 import Calibration, UnsafeMotion, check_trajectory
+from armbt.kinematics import fk, solve
+from armbt.model import ArmModel
+
+CAL = Calibration.load()
+MODEL = ArmModel.rx200()
+#: DOMAIN.md, degrees: waist +-180, shoulder -108/+113, elbow -93/+108, wrist_angle -123/+100, wrist_rotate +-180
+LIMITS = np.radians([[-180, 180], [-108, 113], [-93, 108], [-123, 100], [-180, 180]])
+#: a pose well inside every limit and clear of the board (upper arm up, forearm forward)
+SAFE = np.zeros(5)
+
+
+def check(times, positions):
+    check_trajectory(MODEL, CAL, JointTrajectory(np.asarray(times, float), np.asarray(positions, float)))
+
+
+def slow_to(q, seconds=20.0):
+    return [0.0, seconds], [SAFE, q]
+
+
+@pytest.mark.parametrize("joint", range(5))
+@pytest.mark.parametrize("side", [0, 1])
+def test_each_joint_limit_is_inclusive_and_refused_just_beyond(joint, side):
+    q = SAFE.copy()
+    q[joint] = LIMITS[joint, side]
+    if joint in (1, 2, 3):  # shoulder, elbow, wrist at a limit: keep the gripper off the board
+        q[[1, 2, 3]] = [0.0, 0.0, 0.0]
+        q[joint] = LIMITS[joint, side]
+        if joint == 1 and side == 1:
+            q[2] = LIMITS[2, 1]  # leaning forward: forearm up
+    try:
+        check(*slow_to(q))
+    except UnsafeMotion as error:
+        assert "below the board" in str(error), error  # at the limit: only the board may refuse it
+    beyond = q.copy()
+    beyond[joint] += math.radians(0.1) * (1 if side else -1)
+    with pytest.raises(UnsafeMotion, match=f"{CAL.joints[joint].name} at .*outside its limits"):
+        check(*slow_to(beyond))
+
+
+@pytest.mark.parametrize("joint", range(5))
+def test_the_velocity_cap_is_pi_rad_per_s_for_every_joint(joint):
+    q = SAFE.copy()
+    q[joint] = 0.3
+    check([0.0, 0.3 / (0.98 * math.pi)], [SAFE, q])  # 2 % under the cap
+    with pytest.raises(UnsafeMotion, match=f"{CAL.joints[joint].name} would turn at .* rad/s"):
+        check([0.0, 0.3 / (1.05 * math.pi)], [SAFE, q])  # 5 % over: beyond the 2 % round-off allowance
+
+
+def test_a_jump_in_zero_time_is_refused_and_a_repeated_sample_is_not():
+    q = SAFE.copy()
+    q[0] = 0.01
+    check([0.0, 1.0, 1.0, 2.0], [SAFE, q, q, SAFE])  # a repeated sample: no motion, no speed
+    with pytest.raises(UnsafeMotion, match="rad/s"):
+        check([0.0, 1.0, 1.0], [SAFE, SAFE, q])
+
+
+@pytest.mark.parametrize("z, ok", [(0.020, True), (0.011, True), (0.008, False), (-0.01, False)])
+def test_the_gripper_point_keeps_10_mm_above_the_board(z, ok):
+    q = solve(MODEL, [0.0, 0.25, z], [-math.pi / 2])  # pointing straight down: the gripper point is lowest
+    if ok:
+        check(*slow_to(q))
+    else:
+        with pytest.raises(UnsafeMotion, match="below the board"):
+            check(*slow_to(q))
+
+
+def test_a_dip_between_two_safe_samples_is_found():
+    # both ends grip a point 30 mm above the board at (0, 150) mm -- one from the front, one over the top --
+    # but the straight joint-space line between them swings the gripper through the board
+    front = np.array([0.0, -0.286, -0.942, -0.915, 0.0])
+    over = np.array([3.14, 1.477, -1.445, -0.219, 0.0])
+    check(*slow_to(front))
+    assert min(fk(MODEL, front + w * (over - front))[2, 3] for w in np.linspace(0, 1, 11)) < 0.0
+    assert fk(MODEL, front)[2, 3] > 0.02 and fk(MODEL, over)[2, 3] > 0.02
+    with pytest.raises(UnsafeMotion, match="below the board"):
+        check([0.0, 20.0, 40.0], [SAFE, front, over])
+
+
+@pytest.mark.parametrize("positions, why", [
+    (np.zeros((2, 4)), "5 joint columns"),
+    ([[0, 0, 0, 0, 0], [0, float("nan"), 0, 0, 0]], "NaN"),
+    ([[0, 0, 0, 0, 0], [0, float("inf"), 0, 0, 0]], "infinite"),
+])
+def test_malformed_trajectories_are_refused(positions, why):
+    with pytest.raises(UnsafeMotion, match=why):
+        check([0.0, 5.0], positions)
+
+
+def test_a_time_that_is_not_finite_is_refused():
+    with pytest.raises(UnsafeMotion, match="NaN or infinite"):
+        check([0.0, float("nan")], [SAFE, SAFE])
