@@ -65,9 +65,10 @@ def test_worker_that_keeps_dying_is_an_infrastructure_error_not_a_failure(marker
     lost = by_seed[ALWAYS]
     assert lost["status"] == "ERROR" and lost["attempts"] == 2 and "infrastructure_error" in lost
     assert report["trials"] == 2 and report["infrastructure_errors"] == 1
-    assert report["success_rate"] == (1.0 if by_seed[1]["success"] else 0.0)  # over the one real trial
-    assert all("ERROR" not in reason for reason in report["failures_by_reason"])
-    assert sum(report["failures_by_reason"].values()) <= 1  # only seed 1 can contribute
+    # the lost trial counts as no trial at all: every figure is that of seed 1 run alone, locally
+    alone, _ = evaluate(trials([1]), LocalExecutor(1))
+    for key in ("success_rate", "score_mean", "robot_seconds_mean", "failures_by_reason", "within_time_limit"):
+        assert report[key] == alone[key], key
 
 
 def test_sweep_2x2_on_ray(markers, tmp_path):

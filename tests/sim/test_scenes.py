@@ -13,51 +13,99 @@ MODEL = ArmModel.rx200()
 SEEDS = range(50)
 
 
-def _in_region(scene, x, y, r):
-    region = scene.rules["region"]
-    if region == "positive":
-        return y - r > 0.0
-    x0, x1, y0, y1 = -0.25, 0.25, -0.025, 0.275
-    return x0 <= x - r and x + r <= x1 and y0 <= y - r and y + r <= y1
+#: the generators' rules from DOMAIN.md / docs/scenes.md, written out here (not read from the generator):
+#: block count, per-size counts, colours, how high a pile may be, the start region, distractors
+RGB = ["blue", "green", "red"]
+RULES = {
+    "event1-l1": dict(region="positive", count=3, sizes={"large": 3}, colours=RGB, high=1),
+    "event1-l2": dict(region="positive", count=6, sizes={"large": 3, "small": 3}, high=1),
+    "event1-l3": dict(region="positive", count=9, high=2),
+    "event2-l1": dict(region="tag_box", count=3, sizes={"large": 3}, colours=RGB, high=1),
+    "event2-l2": dict(region="tag_box", count=6, sizes={"large": 3, "small": 3}, high=1),
+    "event2-l3": dict(region="tag_box", count=6, sizes={"large": 3, "small": 3}, high=2),
+    "event3-l1": dict(region="positive", count=6, sizes={"large": 6}, roygbv_per_size=True, high=1),
+    "event3-l2": dict(region="positive", count=12, sizes={"large": 6, "small": 6}, roygbv_per_size=True, high=4),
+    "event3-l3": dict(region="positive", count=12, sizes={"large": 6, "small": 6}, roygbv_per_size=True, high=1,
+                      distractors={"cylinder", "arch", "semicircle"}),
+    "event4-l1": dict(region="positive", count=6, sizes={"large": 6}, roygbv_per_size=True, high=1),
+    "event4-l2": dict(region="positive", count=12, sizes={"large": 6, "small": 6}, roygbv_per_size=True, high=4),
+    "bonus": dict(region="positive", count=1, sizes={"large": 1}, high=1),
+}
+ROYGBV = ["red", "orange", "yellow", "green", "blue", "violet"]
+EDGE = {"large": 0.038, "small": 0.025}
+BOARD = (-0.50, 0.50, -0.175, 0.475)
+BASE = (-0.1245, 0.1245, -0.0515, 0.0515)  # the base box, 249 x 103 mm, centred on the origin
+TAG_BOX = (-0.25, 0.25, -0.025, 0.275)
 
 
-@pytest.mark.parametrize("name", sc.GENERATORS)
+def _inside(box, x, y, r):
+    return box[0] <= x - r and x + r <= box[1] and box[2] <= y - r and y + r <= box[3]
+
+
+def _gap_to_box(box, x, y):
+    return math.hypot(max(box[0] - x, 0.0, x - box[1]), max(box[2] - y, 0.0, y - box[3]))
+
+
+def _vertical_reach(x, y, z):
+    from armbt.kinematics import ik
+
+    return bool(ik(MODEL, (x, y, z), [-math.pi / 2]).valid.any())
+
+
+def test_the_rules_table_names_every_generator():
+    assert set(RULES) == set(sc.GENERATORS)
+
+
+@pytest.mark.parametrize("name", sorted(RULES))
 def test_generator_obeys_the_event_rules(name):
+    rule = RULES[name]
     for seed in SEEDS:
         scene = sc.generate(name, seed, MODEL)
-        rules = scene.rules
-        assert len(scene.blocks) == rules["count"], (name, seed)
-        for size, n in rules.get("sizes", {}).items():
-            assert sum(b.size == size for b in scene.blocks) == n, (name, seed)
-        assert all(b.colour in sc.COLOURS for b in scene.blocks)
-        if name.endswith("-l1") and name[5] in "12":
-            assert sorted(b.colour for b in scene.blocks) == ["blue", "green", "red"]
-        if "colours_each" in rules:
-            for c in sc.COLOURS:
-                assert sum(b.colour == c for b in scene.blocks) == rules["colours_each"], (name, seed)
+        blocks = scene.blocks
+        assert len(blocks) == rule["count"], (name, seed)
+        for size, n in rule.get("sizes", {}).items():
+            assert sum(b.size == size for b in blocks) == n, (name, seed)
+        assert all(b.colour in ROYGBV and b.size in EDGE for b in blocks)
+        if "colours" in rule:
+            assert sorted(b.colour for b in blocks) == rule["colours"]
+        if rule.get("roygbv_per_size"):
+            for size in rule["sizes"]:
+                assert sorted(b.colour for b in blocks if b.size == size) == sorted(ROYGBV), (name, seed)
+        assert {d.kind for d in scene.distractors} == rule.get("distractors", set())
+        # piles from the geometry: a block's (x, y, bottom z); on top of another when it sits on its top face
         resolved = scene.resolved()
-        assert max(lvl for *_x, lvl in resolved) <= rules["max_level"], (name, seed)
-        assert len(scene.distractors) == rules.get("distractors", 0)
-        # bigger never on smaller; every pile footprint inside the region, on the board, apart from the others
-        piles = []
-        for b, (x, y, z, lvl) in zip(scene.blocks, resolved):
-            if b.on is not None:
-                assert scene.blocks[b.on].edge >= b.edge
-                continue
-            r = b.edge / math.sqrt(2)
-            assert _in_region(scene, x, y, r), (name, seed, x, y)
-            piles.append((x, y, r))
+        xyz = [(x, y, z) for x, y, z, _lvl in resolved]
+        below = {}
+        for i, (b, (x, y, z)) in enumerate(zip(blocks, xyz)):
+            if z > 1e-6:
+                j = next(j for j, (o, (ox, oy, oz)) in enumerate(zip(blocks, xyz))
+                         if abs(oz + EDGE[o.size] - z) < 1e-6 and math.hypot(ox - x, oy - y) < 0.5 * EDGE[o.size])
+                assert EDGE[blocks[j].size] >= EDGE[b.size], (name, seed)  # bigger never on smaller
+                below[i] = j
+        for i in range(len(blocks)):
+            height, k = 1, i
+            while k in below:
+                height, k = height + 1, below[k]
+            assert height <= rule["high"], (name, seed)
+        # every pile's footprint circle on the board, in the start region, 20 mm clear of the base and the others
+        piles = [(x, y, EDGE[b.size] / math.sqrt(2)) for i, (b, (x, y, z)) in enumerate(zip(blocks, xyz))
+                 if i not in below]
+        for x, y, r in piles:
+            if rule["region"] == "positive":
+                assert y - r > 0.0, (name, seed, x, y)
+            else:
+                assert _inside(TAG_BOX, x, y, r), (name, seed, x, y)
         piles += [(d.x, d.y, d.radius) for d in scene.distractors]
         for i, (xi, yi, ri) in enumerate(piles):
-            assert sc._on_board(xi, yi, ri) and sc._clear_of_base(xi, yi, ri)
+            assert _inside(BOARD, xi, yi, ri) and _gap_to_box(BASE, xi, yi) >= ri, (name, seed)
             for xj, yj, rj in piles[i + 1:]:
-                assert math.hypot(xi - xj, yi - yj) >= ri + rj + sc.CLEARANCE - 1e-9, (name, seed)
-        # the top of every pile is reachable with the vertical grasp, at its centre and 100 mm above
-        tops = {}
-        for i, (b, (x, y, z, lvl)) in enumerate(zip(scene.blocks, resolved)):
-            tops[(round(x, 9), round(y, 9))] = (z + b.edge, b.edge, b.yaw)
-        for (x, y), (z_top, edge, yaw) in tops.items():
-            assert sc.reachable(MODEL, x, y, z_top, edge, yaw), (name, seed, x, y)
+                assert math.hypot(xi - xj, yi - yj) >= ri + rj + 0.020 - 1e-9, (name, seed)
+        # the top of every pile: the vertical grasp reaches its centre and 100 mm above its top
+        tops = [i for i in range(len(blocks)) if i not in below.values()]
+        for i in tops:
+            x, y, z = xyz[i]
+            e = EDGE[blocks[i].size]
+            assert _vertical_reach(x, y, z + e / 2) and _vertical_reach(x, y, z + e + 0.1), (name, seed, x, y)
 
 
 def test_generators_are_seeded():
