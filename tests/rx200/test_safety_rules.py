@@ -100,3 +100,16 @@ def test_malformed_trajectories_are_refused(positions, why):
 def test_a_time_that_is_not_finite_is_refused():
     with pytest.raises(UnsafeMotion, match="NaN or infinite"):
         check([0.0, float("nan")], [SAFE, SAFE])
+
+
+@pytest.mark.parametrize("roll, z, ok", [(0.0, 0.04, True), (math.pi / 2, 0.06, True), (math.pi / 2, 0.04, False)])
+def test_the_open_fingers_count_when_the_wrist_is_rolled(roll, z, ok):
+    # gripper horizontal (psi = 0): rolled 90 deg, the open fingers (74 mm apart, 37 mm each side of the
+    # gripper point) stand vertically, so the lower one reaches the board first
+    q = solve(MODEL, [0.0, 0.30, z], [0.0])
+    q[4] = roll
+    if ok:
+        check(*slow_to(q))
+    else:
+        with pytest.raises(UnsafeMotion, match="the finger would reach"):
+            check(*slow_to(q))

@@ -49,3 +49,13 @@ def test_a_limp_arm_is_not_moved(arm):
         _refused(arm, JointTrajectory(np.array([0.0, 1.0]), np.stack([np.zeros(5), q])), "torque is off")
     finally:
         arm.set_torque(True)
+
+
+@pytest.mark.parametrize("joint", range(5))
+def test_a_trajectory_exactly_at_a_limit_is_accepted(arm, joint):
+    # the limits are inclusive: a plan may end exactly on one (the check only refuses what lies beyond)
+    for side in (0, 1):
+        q = np.zeros(5)
+        q[joint] = LIMITS[joint, side]
+        arm.execute(JointTrajectory(np.array([0.0, 10.0]), np.stack([np.zeros(5), q])))
+        arm.halt()  # nothing stepped the world: the arm is still at the start
