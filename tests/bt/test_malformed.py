@@ -183,10 +183,17 @@ def test_a_bad_default_is_reported_at_the_default(tmp_path):
     assert problem.startswith("t.yaml:2:16: param 'h'")
 
 
-@pytest.mark.parametrize("kind", ["inverter", "force_success", "retry"])
-def test_a_decorator_without_a_child_is_one_problem(tmp_path, kind):
-    (problem,) = _problems(tmp_path, f"root:\n  {kind}: ~\n")
+@pytest.mark.parametrize("body", ["~", "{}"])
+@pytest.mark.parametrize("kind", ["inverter", "force_success", "retry", "timeout"])
+def test_a_decorator_without_a_child_is_one_problem(tmp_path, kind, body):
+    # one problem: the missing child, not also the parameters an empty body could not give
+    (problem,) = _problems(tmp_path, f"root:\n  {kind}: {body}\n")
     assert problem.startswith(f"t.yaml:2:3: '{kind}' needs exactly one child")
+
+
+def test_a_bare_decorator_name_in_a_list_is_one_problem(tmp_path):
+    assert _problems(tmp_path, "root:\n  sequence:\n    - inverter\n") == [
+        "t.yaml:3:7: 'inverter' needs exactly one child"]
 
 
 def test_a_skill_reading_a_key_nothing_writes_is_refused(tmp_path):
