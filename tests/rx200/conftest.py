@@ -1,6 +1,7 @@
 """Fixtures: an emulated RX200 bus on a real pty, and the real driver connected to it."""
 
 import sys
+import time
 
 import pytest
 
@@ -48,3 +49,16 @@ def patient_cli_command(*args) -> list:
     code = ("import sys, dynamixel_sdk.port_handler as p; p.LATENCY_TIMER = %d; "
             "from armbt.cli import main; sys.exit(main(sys.argv[1:]))" % PATIENT_LATENCY_MS)
     return [sys.executable, "-c", code, *args]
+
+
+def settled(emu, ids=range(1, 7), deadline=30.0):
+    """Present positions once two reads 0.2 s apart agree to a tick (the hold's profile has run out)."""
+    end = time.monotonic() + deadline
+    a = [emu.present(i) for i in ids]
+    while time.monotonic() < end:
+        time.sleep(0.2)
+        b = [emu.present(i) for i in ids]
+        if max(abs(x - y) for x, y in zip(a, b)) <= 1:
+            return b
+        a = b
+    raise AssertionError(f"the servos never came to rest: {a}")

@@ -4,6 +4,7 @@ import time
 
 import numpy as np
 import pytest
+from conftest import settled
 
 from armbt.drivers.rx200 import HardwareFault, PortLost, RX200Arm, bus_info, reboot_servos
 from armbt.errors import DriverFault
@@ -24,11 +25,12 @@ def test_corrupt_reply_is_retried_and_counted(arm, emu):
     assert arm.counters["gave_up"] == 0
 
 
-def test_short_delay_is_tolerated_long_delay_retried(arm, emu):
+def test_short_delay_is_tolerated_long_delay_retried(patient_bus, arm, emu):
+    # the patient SDK waits ~1 s for a reply: a 5 ms delay is far inside that even on a loaded machine
     emu.delay(0.005, 1)
     arm.joint_positions()
     assert arm.counters["retries"] == 0
-    emu.delay(0.08, 1)  # beyond the SDK's packet timeout
+    emu.delay(1.5, 1)  # beyond the (patient) packet timeout
     np.testing.assert_allclose(arm.joint_positions(), 0.0)
     assert arm.counters["retries"] >= 1
 
@@ -51,7 +53,7 @@ def test_hardware_error_names_servo_and_error_then_reboot_clears(arm, emu):
         while arm.is_moving():
             time.sleep(0.01)
     # policy "hold": the streamer stopped and the healthy servos hold where they were
-    p1 = emu.present(1)
+    p1 = settled(emu, ids=[1])[0]
     time.sleep(0.4)
     assert abs(emu.present(1) - p1) <= 1 and emu.servos[1].torque
     assert not emu.servos[4].torque

@@ -14,7 +14,7 @@ from armbt.drivers.base import Backend, RealClock
 from armbt.teach import (MIN_MOVE_TIME, Recording, Waypoint, move_times, plan_playback, play,
                          profile_trajectory, teach_session)
 from armbt.errors import ArmbtError
-from conftest import patient_cli_command
+from conftest import patient_cli_command, settled
 
 
 def test_course_rule():
@@ -113,19 +113,6 @@ def test_cli_missing_port_one_line():
     assert p.returncode == 1 and len(err.strip().splitlines()) == 1 and "Traceback" not in err
 
 
-def _settled(emu, ids=range(1, 7), deadline=30.0):
-    """Present positions once two reads 0.2 s apart agree to a tick (the hold's profile has run out)."""
-    end = time.monotonic() + deadline
-    a = [emu.present(i) for i in ids]
-    while time.monotonic() < end:
-        time.sleep(0.2)
-        b = [emu.present(i) for i in ids]
-        if max(abs(x - y) for x, y in zip(a, b)) <= 1:
-            return b
-        a = b
-    raise AssertionError(f"the servos never came to rest: {a}")
-
-
 def test_ctrl_c_during_repeat_leaves_servos_holding(emu, tmp_path):
     rec = Recording([Waypoint([1.2, 0.0, 0.0, 0.0, 1.2], "open"), Waypoint([-1.2, 0.0, 0.0, 0.0, -1.2], "open")])
     path = tmp_path / "r.yaml"
@@ -140,7 +127,7 @@ def test_ctrl_c_during_repeat_leaves_servos_holding(emu, tmp_path):
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=120)
     assert p.returncode == 130 and "halted" in err
-    a = _settled(emu)
+    a = settled(emu)
     time.sleep(0.5)
     b = [emu.present(i) for i in range(1, 7)]
     assert max(abs(x - y) for x, y in zip(a, b)) <= 1  # held: still there half a second later
