@@ -74,3 +74,36 @@ def test_line_out_of_reach_runs_nothing():
     q0 = solve(MODEL, (0.0, 0.2, 0.15), [-math.pi / 2])
     with pytest.raises(Unreachable, match="nothing moved"):
         line(MODEL, q0, (0.0, 0.6, 0.15))
+
+
+def test_a_slower_move_scales_acceleration_by_speed_squared():
+    # a short move is acceleration-bound: at half speed its peak acceleration is a quarter of the limit
+    tr = move(MODEL, np.zeros(5), [0.05, 0, 0, 0, 0], speed=0.5)
+    _, a = peak_rates(tr)
+    assert a[0] <= 0.25 * MODEL.accel_limits[0] * 1.01
+    assert a[0] >= 0.25 * MODEL.accel_limits[0] * 0.9  # and it is used: still the fastest such profile
+
+
+def test_a_move_ends_at_its_moving_time_on_the_sample_grid():
+    tr = move(MODEL, np.zeros(5), [1, 0, 0, 0, 0], moving_time=2.0, accel_time=0.5, dt=0.01)
+    assert tr.times[-1] == pytest.approx(2.0) and len(tr.times) == 201
+    assert np.allclose(np.diff(tr.times), 0.01)
+
+
+def test_a_fast_line_is_slowed_to_the_joint_limits():
+    # asked for 2 m/s and 10 m/s^2 past the base: the joints cannot, so the whole line slows down
+    q0 = solve(MODEL, (0.25, 0.05, 0.10), [-math.pi / 2])
+    tr = line(MODEL, q0, (-0.25, 0.05, 0.10), speed=2.0, accel=10.0)
+    v, _ = peak_rates(tr)
+    assert np.all(v <= MODEL.velocity_limits * 1.02)
+    assert np.max(v / MODEL.velocity_limits) > 0.9  # slowed just enough: the waist is at its limit
+
+
+def test_a_line_points_straight_down_by_default_and_starts_where_the_arm_is():
+    # q0 has the gripper tilted (psi = -60 deg): the line's vertical first pose is reached by a joint move
+    q0 = solve(MODEL, (0.0, 0.25, 0.12), [-math.pi / 3])
+    tr = line(MODEL, q0, (0.05, 0.25, 0.08))
+    assert np.allclose(tr.positions[0], q0)
+    assert np.abs(np.diff(tr.positions, axis=0)).max() < 0.05  # continuous: no jump to the line's start
+    for q in tr.positions[-20:]:
+        assert fk(MODEL, q)[2, 1] == pytest.approx(-1.0, abs=1e-6)
