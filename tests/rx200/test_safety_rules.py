@@ -113,3 +113,14 @@ def test_the_open_fingers_count_when_the_wrist_is_rolled(roll, z, ok):
     else:
         with pytest.raises(UnsafeMotion, match="the finger would reach"):
             check(*slow_to(q))
+
+
+def test_a_calibration_without_safety_margins_still_keeps_5_mm():
+    from dataclasses import replace
+
+    bare = replace(CAL, safety={})  # a hand-written calibration that names no margin
+    q_ok = solve(MODEL, [0.0, 0.25, 0.007], [-math.pi / 2])
+    q_low = solve(MODEL, [0.0, 0.25, 0.003], [-math.pi / 2])
+    check_trajectory(MODEL, bare, JointTrajectory(np.array([0.0, 20.0]), np.stack([SAFE, q_ok])))
+    with pytest.raises(UnsafeMotion, match="below the board"):
+        check_trajectory(MODEL, bare, JointTrajectory(np.array([0.0, 20.0]), np.stack([SAFE, q_low])))
