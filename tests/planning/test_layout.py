@@ -346,3 +346,9 @@ def test_a_top_face_seen_at_level_one_is_an_unstack_target():
     # the camera sees only the top face of a 2-stack: level 1, no detected block under it
     top_only = [blk("red", "large", 0.1, 0.25, level=1, below=0.038), blk("blue", "large", -0.1, 0.25)]
     assert [b.colour for b in unstack_targets(top_only)] == ["red"]
+
+
+def test_a_rainbow_stack_takes_no_second_block_of_the_same_colour():
+    board = [blk("green", "large", 0.14, -0.11)]
+    with pytest.raises(NoSlot, match="rainbow stack"):
+        plan_slot(blk("green", "large", 0.1, 0.3), "rainbow_stacks", board, model=M)

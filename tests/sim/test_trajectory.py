@@ -107,3 +107,36 @@ def test_a_line_points_straight_down_by_default_and_starts_where_the_arm_is():
     assert np.abs(np.diff(tr.positions, axis=0)).max() < 0.05  # continuous: no jump to the line's start
     for q in tr.positions[-20:]:
         assert fk(MODEL, q)[2, 1] == pytest.approx(-1.0, abs=1e-6)
+
+
+def test_vendor_times_20_percent_too_fast_are_refused():
+    # 2 rad in 0.85 s with 0.32 s ramps: 3.77 rad/s peak (1.2 x the pi rad/s cap), acceleration within limits
+    with pytest.raises(ArmbtError, match=r"waist joint's limits \(3.77 rad/s of 3.14"):
+        move(MODEL, np.zeros(5), [2.0, 0, 0, 0, 0], moving_time=0.85, accel_time=0.32)
+
+
+def test_a_vertical_line_keeps_the_fingers_world_yaw_as_the_waist_turns():
+    q0 = solve(MODEL, (0.20, 0.20, 0.10), [-math.pi / 2], block_yaw=0.3)
+    tr = line(MODEL, q0, (-0.20, 0.20, 0.10))
+    R0 = fk(MODEL, q0)[:3, :3]
+    yaw0 = math.atan2(R0[1, 0], R0[0, 0])
+    assert abs(tr.final[0] - q0[0]) > 1.0  # the waist turned a lot
+    for q in tr.positions[::20]:
+        R = fk(MODEL, q)[:3, :3]
+        assert abs(math.remainder(math.atan2(R[1, 0], R[0, 0]) - yaw0, math.pi)) < 1e-6
+
+
+def test_a_line_at_another_psi_keeps_the_wrist_roll():
+    q0 = solve(MODEL, (0.0, 0.30, 0.15), [0.0])
+    q0[4] = 0.3
+    tr = line(MODEL, q0, (0.0, 0.30, 0.08), psi=0.0)
+    assert np.allclose(tr.positions[:, 4], 0.3)
+    assert np.allclose(fk(MODEL, tr.final)[:3, 3], (0.0, 0.30, 0.08), atol=1e-9)
+
+
+def test_a_hard_acceleration_request_is_slowed_to_the_joint_limits():
+    # straight down in front of the arm (smooth joint paths) at 100 m/s^2: only the joints' limits bound it
+    q0 = solve(MODEL, (0.0, 0.25, 0.15), [-math.pi / 2])
+    tr = line(MODEL, q0, (0.0, 0.25, 0.05), speed=0.3, accel=100.0)
+    _, a = peak_rates(tr)
+    assert np.all(a <= MODEL.accel_limits * 1.10)
