@@ -1,4 +1,5 @@
-"""The RX200 safety check on its own (pure: no bus), each rule from DOMAIN.md and the calibration file:
+"""The one safety check (armbt.drivers.safety, run by the twin and the RX200 alike) on its own, pure,
+with the shipped RX200 calibration's overrides; each rule from DOMAIN.md and the calibration file:
 joint limits in the seed's convention, the pi rad/s velocity cap, every gripper point 10 mm above the
 board, and malformed trajectories refused — before anything is sent."""
 
@@ -8,20 +9,21 @@ import numpy as np
 import pytest
 
 from armbt.drivers.base import JointTrajectory
-from armbt.drivers.rx200 import Calibration, UnsafeMotion, check_trajectory
+from armbt.drivers.rx200 import Calibration
+from armbt.drivers.safety import SafetyLimits, UnsafeMotion, check_motion
 from armbt.kinematics import fk, solve
 from armbt.model import ArmModel
 
-CAL = Calibration.load()
 MODEL = ArmModel.rx200()
+LIMITS_RX200 = SafetyLimits.from_dict(Calibration.load().safety)
 #: DOMAIN.md, degrees: waist +-180, shoulder -108/+113, elbow -93/+108, wrist_angle -123/+100, wrist_rotate +-180
 LIMITS = np.radians([[-180, 180], [-108, 113], [-93, 108], [-123, 100], [-180, 180]])
 #: a pose well inside every limit and clear of the board (upper arm up, forearm forward)
 SAFE = np.zeros(5)
 
 
-def check(times, positions):
-    check_trajectory(MODEL, CAL, JointTrajectory(np.asarray(times, float), np.asarray(positions, float)))
+def check(times, positions, limits=LIMITS_RX200):
+    check_motion(MODEL, limits, JointTrajectory(np.asarray(times, float), np.asarray(positions, float)))
 
 
 def slow_to(q, seconds=20.0):
@@ -44,7 +46,7 @@ def test_each_joint_limit_is_inclusive_and_refused_just_beyond(joint, side):
         assert "below the board" in str(error), error  # at the limit: only the board may refuse it
     beyond = q.copy()
     beyond[joint] += math.radians(0.1) * (1 if side else -1)
-    with pytest.raises(UnsafeMotion, match=f"{CAL.joints[joint].name} at .*outside its limits"):
+    with pytest.raises(UnsafeMotion, match=f"{MODEL.joint_names[joint]} at .*outside its limits"):
         check(*slow_to(beyond))
 
 
@@ -53,7 +55,7 @@ def test_the_velocity_cap_is_pi_rad_per_s_for_every_joint(joint):
     q = SAFE.copy()
     q[joint] = 0.3
     check([0.0, 0.3 / (0.98 * math.pi)], [SAFE, q])  # 2 % under the cap
-    with pytest.raises(UnsafeMotion, match=f"{CAL.joints[joint].name} would turn at .* rad/s"):
+    with pytest.raises(UnsafeMotion, match=f"{MODEL.joint_names[joint]} would turn at .* rad/s"):
         check([0.0, 0.3 / (1.05 * math.pi)], [SAFE, q])  # 5 % over: beyond the 2 % round-off allowance
 
 
@@ -115,12 +117,11 @@ def test_the_open_fingers_count_when_the_wrist_is_rolled(roll, z, ok):
             check(*slow_to(q))
 
 
-def test_a_calibration_without_safety_margins_still_keeps_5_mm():
-    from dataclasses import replace
-
-    bare = replace(CAL, safety={})  # a hand-written calibration that names no margin
-    q_ok = solve(MODEL, [0.0, 0.25, 0.007], [-math.pi / 2])
-    q_low = solve(MODEL, [0.0, 0.25, 0.003], [-math.pi / 2])
-    check_trajectory(MODEL, bare, JointTrajectory(np.array([0.0, 20.0]), np.stack([SAFE, q_ok])))
+def test_a_calibration_may_override_the_margin_and_names_no_unknown_key():
+    # the calibration's safety block holds keys for the driver too (backstop_margin_deg): those are not
+    # safety limits, while a known key overrides its default
+    limits = SafetyLimits.from_dict({"fingertip_margin": 0.005, "backstop_margin_deg": 2.0})
+    assert SafetyLimits().fingertip_margin == 0.010
+    check(*slow_to(solve(MODEL, [0.0, 0.25, 0.007], [-math.pi / 2])), limits=limits)
     with pytest.raises(UnsafeMotion, match="below the board"):
-        check_trajectory(MODEL, bare, JointTrajectory(np.array([0.0, 20.0]), np.stack([SAFE, q_low])))
+        check(*slow_to(solve(MODEL, [0.0, 0.25, 0.003], [-math.pi / 2])), limits=limits)
