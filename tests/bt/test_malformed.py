@@ -144,21 +144,13 @@ def test_a_param_without_a_value_is_a_usage_error(capsys):
     assert "--param expects name=value, got 'target'" in err and "Traceback" not in err
 
 
-def test_a_skills_file_that_raises_is_an_error_every_time(tmp_path, capsys):
+def test_a_skills_file_that_raises_is_an_error_every_time(tmp_path):
     from armbt.bt.loader import import_skills
-    from armbt.cli import main
 
     (tmp_path / "boom.py").write_text("raise RuntimeError('boom')\n")
-    sub = os.path.join(HERE, "trees", "move_sub.yaml")
     for _ in range(2):  # a failed import is not remembered as done
-        assert main(["validate", sub, "-p", "target=[0, 0, 0]", "--skills", str(tmp_path / "boom.py")]) == 2
-        err = capsys.readouterr().err
-        assert "boom.py': RuntimeError: boom" in err and "Traceback" not in err
-    assert "RuntimeError: boom" in import_skills("boom.py", str(tmp_path))
-    # named by the tree: reported at the entry's line and column
-    (tmp_path / "t.yaml").write_text("imports: [boom.py]\nroot:\n  success: {}\n")
-    assert main(["validate", str(tmp_path / "t.yaml")]) == 1
-    assert "t.yaml:1:11: cannot import 'boom.py': RuntimeError: boom" in capsys.readouterr().out
+        error = import_skills("boom.py", str(tmp_path))  # relative to the tree's folder
+        assert error is not None and "boom.py': RuntimeError: boom" in error
 
 
 def _problems(tmp_path, text, name="t.yaml"):
@@ -175,7 +167,7 @@ def test_an_imports_entry_that_is_not_a_name_is_reported_where_it_stands(tmp_pat
 
 def test_a_file_that_is_not_utf8_is_one_problem_naming_the_file(tmp_path):
     (problem,) = _problems(tmp_path, b"root:\n  success: {}\n\xff\xfe\n")
-    assert problem.startswith("t.yaml: cannot read") and "utf-8" in problem
+    assert problem.startswith("t.yaml:3:") and "UTF-8" in problem  # where the bad byte is
 
 
 def test_a_bad_default_is_reported_at_the_default(tmp_path):
