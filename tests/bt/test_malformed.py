@@ -217,3 +217,26 @@ def test_an_include_is_named_after_its_file_and_is_not_a_node(tmp_path):
     inc = spec.root.children[0]
     assert inc.kind == "include" and inc.name == "include sub.yaml"
     assert spec.count() == 5  # two sequences and three leaves; the include itself is no node
+
+
+def test_a_list_given_to_a_decorator_is_one_problem_with_a_hint_only_for_several(tmp_path):
+    (one,) = _problems(tmp_path, "root:\n  inverter:\n    - success: {}\n")
+    (two,) = _problems(tmp_path, "root:\n  inverter:\n    - success: {}\n    - failure: {}\n")
+    assert "takes exactly one child, got a list of 1" in one and "wrap" not in one
+    assert "got a list of 2 (wrap them in a sequence)" in two
+
+
+def test_the_include_limit_is_said_once(tmp_path, monkeypatch):
+    import armbt.bt.loader as L
+
+    monkeypatch.setattr(L, "MAX_INCLUDES", 3)
+    (tmp_path / "sub.yaml").write_text("root:\n  success: {}\n")
+    body = "".join("    - include: sub.yaml\n" for _ in range(6))
+    problems = _problems(tmp_path, "root:\n  sequence:\n" + body)
+    assert len(problems) == 1 and "more than 3 includes" in problems[0]
+
+
+def test_known_skills_are_still_checked_beside_an_unimported_module(tmp_path):
+    (tmp_path / "mine.py").write_text("raise RuntimeError('must not run at validate')\n")
+    problems = _problems(tmp_path, "imports: [mine.py]\nroot:\n  sequence:\n    - detect: {bogus: 2}\n")
+    assert any("'detect' has no parameter 'bogus'" in p for p in problems), problems
