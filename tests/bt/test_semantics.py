@@ -313,8 +313,7 @@ def test_schema_accepts_valid_trees_and_rejects_bad_ones():
     from armbt.bt.schema import tree_schema
 
     schema = tree_schema()
-    files = glob.glob(os.path.join(HERE, "trees", "*.yaml")) + [  # examples/realism holds realism profiles, not trees
-        f for f in glob.glob(os.path.join(HERE, "..", "..", "examples", "*", "*.yaml")) if "realism" not in f]
+    files = glob.glob(os.path.join(HERE, "trees", "*.yaml")) + glob.glob(os.path.join(HERE, "..", "..", "examples", "*", "*.yaml"))
     files += glob.glob(os.path.join(HERE, "..", "..", "trees", "*.yaml"))
     # tree files only: examples/ also holds skill declarations and realism profiles
     files = [f for f in files if "root" in (yaml.safe_load(open(f)) or {})]
