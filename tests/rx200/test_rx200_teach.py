@@ -14,7 +14,7 @@ from armbt.drivers.base import Backend, RealClock
 from armbt.teach import (MIN_MOVE_TIME, Recording, Waypoint, move_times, plan_playback, play,
                          profile_trajectory, teach_session)
 from armbt.errors import ArmbtError
-from conftest import patient_cli_command, settled
+from rx200_helpers import patient_cli_command, settled
 
 
 def test_course_rule():
