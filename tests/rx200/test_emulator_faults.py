@@ -28,7 +28,7 @@ def test_a_bad_fault_is_one_clear_line(spec, why):
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and spec in p.stderr
 
 
-def test_random_drops_corruption_and_latency_are_survived_and_counted(emu):
+def test_random_drops_corruption_and_latency_are_survived_and_counted(emu, patient_bus):
     emu.apply(parse_faults(["drop=0.05", "corrupt=0.05", "delay=16ms"]), seed=3)
     arm = RX200Arm(emu.port, warn=lambda m: None)
     try:

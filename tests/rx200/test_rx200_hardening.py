@@ -100,7 +100,7 @@ def goal_pwm(emu):
     return emu.servos[7].get(GOAL_PWM, 2, signed=True)
 
 
-def test_gripper_pwm_limit_set_and_released_at_the_finger_limits(arm, emu):
+def test_gripper_pwm_limit_set_and_released_at_the_finger_limits(patient_bus, arm, emu):
     assert emu.servos[7].get(PWM_LIMIT, 2) == 350
     arm.open_gripper()
     wait_still(arm)
@@ -117,7 +117,7 @@ def test_gripper_pwm_limit_set_and_released_at_the_finger_limits(arm, emu):
     assert arm.is_holding() and goal_pwm(emu) == -350  # holds it with the bounded grip
 
 
-def test_close_releases_the_gripper(arm, emu):
+def test_close_releases_the_gripper(patient_bus, arm, emu):
     emu.place_object(1536 + 8 / 44 * 1024)
     arm.close_gripper()
     wait_still(arm)
