@@ -188,3 +188,13 @@ def test_a_block_leaning_on_another_is_not_sorted_for_the_tree_nor_the_scorer():
     assert layout.in_place([flat, leaning], 0, {"by_size": {}})
     assert not layout.in_place([flat, leaning], 1, {"by_size": {}})
     assert [e.points for e in score("event1", [flat, leaning], [flat, leaning]).breakdown] == [30, 0]
+
+
+def test_the_next_layer_goes_on_the_block_that_is_there_not_on_the_spot():
+
+    x, y = 0.25, -0.025  # tag 2
+    below = dict(_block(x + 0.012, y + 0.001, 0.025, edge=0.025, colour="green"), size="small")
+    new = dict(_block(0.0, 0.25, 0.025, edge=0.025, colour="blue"), size="small")
+    slot = layout.plan_slot(new, {"stack_on_tags": {"tags": [2]}}, [below, new])
+    assert slot.position[:2] == pytest.approx((x + 0.012, y + 0.001), abs=1e-9)
+    assert slot.support_height == pytest.approx(0.025)

@@ -503,6 +503,9 @@ def _stack_slot(blocks, block: Block, xy, model, approach_offset, layout, note, 
            and np.linalg.norm(np.asarray(c.position) - np.asarray(block.position)) > 0.002]
     support = col[-1].top if col else 0.0
     level = column_height(col)
+    if col:  # on the block that is really there, not on the spot: a real arm's last layer is a few mm off it,
+        xy = col[-1].xy  # and the next is judged (by the scorer too) against the block below it
+
     if not vertical_place_ok(model, xy, support, block.edge, approach_offset):
         return None
     return Slot(position=(float(xy[0]), float(xy[1]), support + block.edge), support_height=support, yaw=yaw,
