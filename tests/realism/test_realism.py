@@ -191,10 +191,14 @@ def test_a_block_leaning_on_another_is_not_sorted_for_the_tree_nor_the_scorer():
 
 
 def test_the_next_layer_goes_on_the_block_that_is_there_not_on_the_spot():
+    """12 mm off its tag, the top block takes the next layer on itself, pulled at most 4 mm towards the tag
+    (aiming at the tag would hit it; following the top alone lets release offsets add up)."""
 
     x, y = 0.25, -0.025  # tag 2
     below = dict(_block(x + 0.012, y + 0.001, 0.025, edge=0.025, colour="green"), size="small")
     new = dict(_block(0.0, 0.25, 0.025, edge=0.025, colour="blue"), size="small")
     slot = layout.plan_slot(new, {"stack_on_tags": {"tags": [2]}}, [below, new])
-    assert slot.position[:2] == pytest.approx((x + 0.012, y + 0.001), abs=1e-9)
+    top, spot, at = np.array([x + 0.012, y + 0.001]), np.array([x, y]), np.array(slot.position[:2])
+    assert np.linalg.norm(at - top) == pytest.approx(0.004, abs=1e-9)
+    assert np.linalg.norm(at - spot) == pytest.approx(np.linalg.norm(top - spot) - 0.004, abs=1e-9)
     assert slot.support_height == pytest.approx(0.025)

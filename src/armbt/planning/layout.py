@@ -497,14 +497,23 @@ def column_height(col: Sequence[Block]) -> int:
     return max(len(col), int(col[-1].level) + 1)
 
 
+RECENTRE = 0.004  # m: how far a new layer may sit from the top block below it, towards its stack's spot
+
+
 def _stack_slot(blocks, block: Block, xy, model, approach_offset, layout, note, yaw=0.0) -> Slot | None:
     """The slot on top of the column at ``xy`` (or on the board there), if reachable."""
     col = [c for c in column_at(blocks, xy) if not (block.id is not None and c.id == block.id)
            and np.linalg.norm(np.asarray(c.position) - np.asarray(block.position)) > 0.002]
     support = col[-1].top if col else 0.0
     level = column_height(col)
-    if col:  # on the block that is really there, not on the spot: a real arm's last layer is a few mm off it,
-        xy = col[-1].xy  # and the next is judged (by the scorer too) against the block below it
+    if col:
+        # on the block that is really there, drawn back towards the spot by at most RECENTRE: the next layer is
+        # judged (by the scorer too) against the block below it, and a real arm's last layer may sit 10+ mm
+        # off the spot -- aiming at the spot would hit it; following the top alone lets a few mm of release
+        # offset per layer add up until the tower falls
+        top, spot = col[-1].xy, np.asarray(xy, dtype=float)
+        pull = spot - top
+        xy = top + pull * min(1.0, RECENTRE / max(float(np.linalg.norm(pull)), 1e-12))
 
     if not vertical_place_ok(model, xy, support, block.edge, approach_offset):
         return None
