@@ -64,9 +64,9 @@ class ArmCalibration:
 
     @classmethod
     def load(cls, path: "str | Path", n_joints: int) -> "ArmCalibration":
-        from .errors import read_yaml
+        from .yamlio import load_yaml
 
-        data = read_yaml(path, "arm calibration")
+        data = load_yaml(path, what="arm calibration")
         if not isinstance(data, dict) or "joint_offsets_deg" not in data:
             raise ArmbtError(f"{path}: an arm calibration has joint_offsets_deg and compliance_rad_per_nm "
                              "(write one with armbt calibrate-arm)")

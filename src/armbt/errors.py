@@ -25,11 +25,3 @@ class DriverFault(ArmbtError):
 class Unreachable(ArmbtError):
     """No inverse-kinematics candidate reaches a target within the joint limits."""
 
-
-def read_yaml(path, what: str):
-    """The YAML document at ``path`` as plain data, read by the bounded loader
-    (:func:`armbt.yamlio.load_yaml`); a missing file, bad YAML or an exceeded limit is one line naming
-    ``path:line:col`` and ``what`` ("camera info", "scene", ...)."""
-    from .yamlio import load_yaml
-
-    return load_yaml(path, what=what)

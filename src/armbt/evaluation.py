@@ -242,26 +242,6 @@ def _fmt(v) -> str:
     return "-" if v is None else (f"{v:.1f}" if isinstance(v, float) else str(v))
 
 
-EXECUTORS = ("local", "ray")
-
-
-def make_executor(name: str = "local", workers: int | None = None, address: str | None = None):
-    """``local`` (:class:`LocalExecutor`) or ``ray`` (:class:`armbt.evaluation_ray.RayExecutor`)."""
-    if name == "local":
-        if address:
-            from .errors import UsageError
-
-            raise UsageError("--address needs --executor ray")
-        return LocalExecutor(workers)
-    if name == "ray":
-        from .evaluation_ray import RayExecutor
-
-        return RayExecutor(workers, address=address)
-    from .errors import UsageError
-
-    raise UsageError(f"unknown executor {name!r} (known: {', '.join(EXECUTORS)})")
-
-
 def evaluate(trials: list[Trial], executor, progress: Callable[[dict], None] | None = None) -> tuple[dict, bool]:
     """Run every trial; returns (report, interrupted). Ctrl-C stops early with a partial report."""
     results: list[dict] = []
@@ -283,4 +263,4 @@ def evaluate(trials: list[Trial], executor, progress: Callable[[dict], None] | N
     return report, interrupted
 
 
-__all__ = ["Trial", "run_one", "error_result", "LocalExecutor", "make_executor", "EXECUTORS", "Progress", "aggregate", "format_table", "evaluate", "asdict"]
+__all__ = ["Trial", "run_one", "error_result", "LocalExecutor", "Progress", "aggregate", "format_table", "evaluate", "asdict"]

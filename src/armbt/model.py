@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .errors import ArmbtError, read_yaml
+from .errors import ArmbtError
+from .yamlio import load_yaml
 
 JOINT_NAMES = ("waist", "shoulder", "elbow", "wrist_angle", "wrist_rotate")
 
@@ -157,7 +158,7 @@ class ArmModel:
 
     @classmethod
     def load(cls, path: str | Path) -> "ArmModel":
-        data = read_yaml(path, "arm model")
+        data = load_yaml(path, what="arm model")
         if not isinstance(data, dict):
             raise ArmbtError(f"{path}: an arm model is a YAML mapping")
         return cls.from_dict(data, source=str(path))

@@ -30,6 +30,8 @@ EVENT3_POINTS = 20
 LINE_TOLERANCE = 0.03
 LINE_MAX_LENGTH = 0.30
 TAG_TOLERANCE = 0.02
+#: how far (m, in x/y) a block a tree's goal does not name may end from where it started
+GOAL_KEEP_STILL = 0.015
 
 
 @dataclass
@@ -291,7 +293,6 @@ def score_goal(goal: dict, final_blocks: Sequence, initial_blocks: Sequence) -> 
     must end where ``goal["layout"]`` puts it (:func:`armbt.planning.layout.in_place`), every other block
     within 15 mm of where it started. Blocks are matched by index (the twin's bodies)."""
     from .planning.layout import in_place, matches
-    from .skills.vocabulary import GOAL_KEEP_STILL
 
     initial, final = as_blocks(initial_blocks), as_blocks(final_blocks)
     where = {"top": False, **(goal.get("where") or {})}

@@ -33,7 +33,8 @@ import numpy as np
 import yaml
 
 from .drivers.base import Backend, JointTrajectory
-from .errors import ArmbtError, read_yaml
+from .errors import ArmbtError
+from .yamlio import load_yaml
 from .model import JOINT_NAMES
 
 FORMAT = "armbt-teach/1"
@@ -110,7 +111,7 @@ class Recording:
 
     @classmethod
     def load(cls, path: str | Path) -> "Recording":
-        return cls.from_dict(read_yaml(path, "recording"), str(path))
+        return cls.from_dict(load_yaml(path, what="recording"), str(path))
 
 
 # ------------------------------------------------------------------------------------------------

@@ -12,7 +12,8 @@ from conftest import SCENE, TINY
 from armbt.cli import main
 from armbt.commands.sweep_cmd import parse_grid, settings, sweep_rows
 from armbt.errors import ArmbtError, UsageError
-from armbt.evaluation import LocalExecutor, make_executor
+from armbt.commands.eval_cmd import make_executor
+from armbt.evaluation import LocalExecutor
 
 
 def test_parse_grid_values_are_yaml_scalars_and_brackets_group():

@@ -242,7 +242,7 @@ class _Loader:
 
     def load_goal(self, val: Val, scope: _Scope) -> None:
         """``goal:`` ($params substituted; the blackboard is not there when the goal is scored)."""
-        from ..skills.vocabulary import check_goal
+        from .vocabulary import check_goal
 
         value = self.subst(val, scope, check=False)
         if value is _BAD:

@@ -17,7 +17,7 @@ from ..bt import load_tree, parse_param_overrides
 from ..bt.trust import Trust
 from ..errors import UsageError
 from ..yamlio import YamlError, load_yaml
-from .eval_cmd import add_trial_arguments
+from .eval_cmd import add_trial_arguments, make_executor
 from .tree_cmd import check_realism
 
 
@@ -143,7 +143,7 @@ def _show(value) -> str:
 
 
 def sweep_command(args) -> int:
-    from ..evaluation import Progress, Trial, evaluate, make_executor
+    from ..evaluation import Progress, Trial, evaluate
 
     if args.trials < 1:
         raise UsageError("--trials must be at least 1")

@@ -32,7 +32,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..errors import ArmbtError, read_yaml
+from ..errors import ArmbtError
+from ..yamlio import load_yaml
 from .base import Intrinsics
 
 _KNOWN = ("width", "height", "fx", "fy", "cx", "cy", "distortion", "depth_scale", "depth_aligned", "source",
@@ -90,7 +91,7 @@ def write_camera_info(path: str | Path, info: CameraInfo) -> None:
 
 
 def read_camera_info(path: str | Path) -> CameraInfo:
-    return CameraInfo.from_dict(read_yaml(path, "camera info"), str(path))
+    return CameraInfo.from_dict(load_yaml(path, what="camera info"), str(path))
 
 
 def depth_to_png16(depth_m: np.ndarray, depth_scale: float = 0.001) -> np.ndarray:

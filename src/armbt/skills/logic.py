@@ -9,7 +9,7 @@ from ..bt.skill import NodeError
 from ..errors import ArmbtError
 from ..planning import layout
 from .base import DISTRACTORS, STRATEGY
-from .vocabulary import check_goal_layout, check_layout, check_where
+from ..bt.vocabulary import check_goal_layout, check_layout, check_where
 
 
 WHERE = Param("where", "dict", default=None, check=check_where,

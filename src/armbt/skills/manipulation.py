@@ -16,7 +16,7 @@ from ..bt.skill import NodeError
 from ..errors import ArmbtError
 from ..planning import layout, recipes
 from .base import DISTRACTORS, SPEED, STRATEGY, MotionSkill
-from .vocabulary import check_region, check_where
+from ..bt.vocabulary import check_region, check_where
 
 HOLDING_KEY = "holding"
 BLOCKS = Param("blocks", "any", default=Ref("blocks", optional=True), holds="blocks",

@@ -32,7 +32,8 @@ from pathlib import Path
 import numpy as np
 
 from ..drivers.base import Intrinsics
-from ..errors import ArmbtError, read_yaml
+from ..errors import ArmbtError
+from ..yamlio import load_yaml
 from .tags import BOARD_TAGS, FAMILIES, TAG_SIZE
 
 #: pupil_apriltags reports corners ~0.4-0.5 px right/down of OpenCV's pixel-centre convention
@@ -164,7 +165,7 @@ class Extrinsics:
 
     @classmethod
     def load(cls, path: str | Path) -> "Extrinsics":
-        data = read_yaml(path, "extrinsics")
+        data = load_yaml(path, what="extrinsics")
         if not isinstance(data, dict):
             raise ArmbtError(f"extrinsics {path}: expected a mapping")
         return cls.from_dict(data)

@@ -12,8 +12,8 @@ from __future__ import annotations
 import math
 from typing import Any, Callable, Mapping
 
-from ..bt.problems import did_you_mean
-from ..bt.skill import Param, ParamError, Ref
+from .problems import did_you_mean
+from .skill import Param, ParamError, Ref
 from ..planning import layout
 
 #: words authors write for an option that has another name (did-you-mean cannot see these)
@@ -67,7 +67,7 @@ def _nested(check: Callable[[Any], Any], value: Any, *where) -> Any:
 
 
 def _show(value: Any) -> str:
-    from ..bt.skill import _show as show
+    from .skill import _show as show
 
     return show(value)
 
@@ -207,14 +207,10 @@ WHERE: dict[str, Callable[[Any], Any]] = {
 assert set(WHERE) == layout.WHERE_KEYS  # one vocabulary: the filter the planner applies
 
 
-#: how far (m, in x/y) a block the goal does not name may end from where it started
-GOAL_KEEP_STILL = 0.015
-
-
 def check_goal(value: Any) -> dict:
     """A tree's ``goal:``: ``{event: event1}`` (the competition's scoring), or ``{layout: LAYOUT, where:
     FILTER}`` -- the blocks ``where`` names (default: all) must end where ``layout`` puts them, every
-    other block within :data:`GOAL_KEEP_STILL` of where it started."""
+    other block within :data:`armbt.scoring.GOAL_KEEP_STILL` of where it started."""
     from ..scoring import EVENTS
 
     if not isinstance(value, Mapping):
