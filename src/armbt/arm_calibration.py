@@ -25,6 +25,8 @@ own axis (it cannot move the gripper point), so it is not fitted here.
 from __future__ import annotations
 
 import math
+import os
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -383,20 +385,65 @@ def apply_arm_calibration(backend, spec, *, seed: int = 0, realism=None) -> None
         if backend.name != "sim":
             raise ArmbtError("--arm-calibration auto runs the procedure in the twin; on the real arm run "
                              "armbt calibrate-arm once and pass its file")
-        calibration = calibrate_sim_arm(seed, realism)
+        calibration = calibrate_sim_arm(seed, realism, len(backend.arm.model.joint_names))
     else:
         calibration = ArmCalibration.load(spec, len(backend.arm.model.joint_names))
     backend.arm = CalibratedArm(backend.arm, calibration)
 
 
-def calibrate_sim_arm(seed: int, realism) -> ArmCalibration:
+def calibrate_sim_arm(seed: int, realism, n_joints: int) -> ArmCalibration:
     """The procedure in a fresh twin with the run's arm (same seed and profile: the same joint errors and
-    camera), for ``--arm-calibration auto``: what a team does once before its runs."""
+    camera), for ``--arm-calibration auto``: what a team does once before its runs.
+
+    The arm's errors depend on the seed and the profile only (not on the scene), so one calibration serves
+    every event level run with that seed, as one calibration serves a real arm's whole competition. The result
+    is kept in a cache keyed by profile, seed and the source of the procedure and error model, so a change to
+    either calibrates afresh."""
+    cached = _calibration_cache(seed, realism, n_joints)
+    if cached is not None and cached.exists():
+        try:
+            return ArmCalibration.load(cached, n_joints)
+        except ArmbtError:
+            pass  # a damaged cache entry: calibrate again and overwrite it
     from .drivers.sim import open_sim
 
     backend = open_sim(None, seed, realism=realism)
     try:
         backend.world.attach_marker()
-        return calibrate_arm(backend)[0]
+        calibration = calibrate_arm(backend)[0]
     finally:
         backend.close()
+    # what the file keeps (offsets to 1e-4 deg): a fresh and a cached calibration then plan identically
+    saved = calibration.to_dict()
+    calibration = ArmCalibration(offsets=np.radians(np.asarray(saved["joint_offsets_deg"], dtype=float)),
+                                 compliance=float(saved["compliance_rad_per_nm"]))
+    if cached is not None:
+        try:
+            cached.parent.mkdir(parents=True, exist_ok=True)
+            partial = cached.with_suffix(f".{os.getpid()}.tmp")
+            calibration.save(partial)
+            os.replace(partial, cached)  # atomic: parallel trials of the same seed never read half a file
+        except OSError:
+            pass  # a read-only home: the calibration is still used, just not kept
+    return calibration
+
+
+def _calibration_cache(seed: int, realism, n_joints: int) -> "Path | None":
+    """Where ``auto`` keeps the calibration of this seed's arm: ``$ARMBT_CACHE`` (default
+    ``$XDG_CACHE_HOME/armbt``, ``~/.cache/armbt``) ``/arm-calibration/<key>.yaml``; None with ``ARMBT_CACHE=off``."""
+    import hashlib
+    import json
+
+    root = os.environ.get("ARMBT_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "armbt")
+    if root == "off":
+        return None
+    from .drivers.sim.realism import get_profile
+
+    profile = get_profile(realism).as_dict()
+    digest = hashlib.sha256(json.dumps({"profile": profile, "seed": int(seed), "joints": int(n_joints)}, sort_keys=True).encode())
+    from .drivers.sim import arm as sim_arm, realism as realism_module, world as sim_world
+
+    for module in (sys.modules[__name__], sim_arm, realism_module, sim_world):
+        digest.update(Path(module.__file__).read_bytes())
+    return Path(root) / "arm-calibration" / f"{digest.hexdigest()[:24]}.yaml"

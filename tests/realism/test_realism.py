@@ -202,3 +202,50 @@ def test_the_next_layer_goes_on_the_block_that_is_there_not_on_the_spot():
     assert np.linalg.norm(at - top) == pytest.approx(0.004, abs=1e-9)
     assert np.linalg.norm(at - spot) == pytest.approx(np.linalg.norm(top - spot) - 0.004, abs=1e-9)
     assert slot.support_height == pytest.approx(0.025)
+
+
+def test_auto_calibration_is_done_once_per_profile_and_seed_and_reused(tmp_path, monkeypatch):
+    """``--arm-calibration auto`` keeps each seed's calibration: a second level with the same seed and
+    profile reuses it (the same arm), another seed or profile calibrates afresh, a damaged file is redone,
+    and a fresh result plans exactly like its cached copy."""
+    import types
+
+    import armbt.drivers.sim as sim
+    from armbt import arm_calibration as ac
+
+    monkeypatch.setenv("ARMBT_CACHE", str(tmp_path))
+    runs = []
+
+    class FakeBackend:
+        world = types.SimpleNamespace(attach_marker=lambda: None)
+
+        def close(self):
+            pass
+
+    def fake_open_sim(scene, seed, realism=None):
+        runs.append((seed, realism))
+        return FakeBackend()
+
+    def fake_calibrate(backend):
+        seed = runs[-1][0]
+        return ac.ArmCalibration(offsets=np.radians([0.123456789 * seed, -0.2, 0.3, 0.05, 0.0]),
+                                 compliance=0.0123456789), {}
+
+    monkeypatch.setattr(sim, "open_sim", fake_open_sim)
+    monkeypatch.setattr(ac, "calibrate_arm", fake_calibrate)
+
+    first = ac.calibrate_sim_arm(3, "typical", 5)
+    again = ac.calibrate_sim_arm(3, "typical", 5)
+    assert len(runs) == 1
+    np.testing.assert_array_equal(first.offsets, again.offsets)
+    assert first.compliance == again.compliance
+    ac.calibrate_sim_arm(4, "typical", 5)
+    ac.calibrate_sim_arm(3, "harsh", 5)
+    assert [seed for seed, _ in runs] == [3, 4, 3]
+    for entry in (tmp_path / "arm-calibration").iterdir():
+        entry.write_text("not: a calibration\n")
+    ac.calibrate_sim_arm(3, "typical", 5)
+    assert len(runs) == 4
+    monkeypatch.setenv("ARMBT_CACHE", "off")
+    ac.calibrate_sim_arm(3, "typical", 5)
+    assert len(runs) == 5
