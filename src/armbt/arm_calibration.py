@@ -216,8 +216,8 @@ OFFSET_PRIOR = math.radians(5.0)
 
 
 def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> ArmCalibration:
-    """Levenberg-Marquardt fit of the offsets (:data:`FITTED_JOINTS`), the compliance and the marker's position on
-    the gripper to marker observations ``observed`` (N, 3) at encoder angles ``q_encoder`` (N, n), with weak
+    """Levenberg-Marquardt fit of the offsets (:data:`FITTED_JOINTS`), the compliance and the marker's place on the
+    gripper's top (x, y; its height ``marker_guess[2]`` is held, see :data:`MARKER_GUESS`) to marker observations ``observed`` (N, 3) at encoder angles ``q_encoder`` (N, n), with weak
     priors (:data:`MARKER_PRIOR`, :data:`OFFSET_PRIOR`); observations more than 4 sigma off the first fit
     (a mis-detection) are dropped and the fit repeated."""
     q_encoder = np.asarray(q_encoder, dtype=float)
@@ -232,16 +232,16 @@ def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> Ar
     def unpack(x):
         offsets = np.zeros(n)
         offsets[list(FITTED_JOINTS)] = x[:m]
-        return offsets, x[m], x[m + 1:]
+        return offsets, x[m], np.array([x[m + 1], x[m + 2], guess[2]])
 
     def solve(keep):
         def residual(x):
             offsets, compliance, marker = unpack(x)
             r = (predicted_marker(model, q_encoder[keep], offsets, compliance, marker, torques[keep]) - observed[keep]).ravel()
-            prior = np.concatenate([x[:m] / OFFSET_PRIOR, (marker - guess) / MARKER_PRIOR]) * 1e-3
+            prior = np.concatenate([x[:m] / OFFSET_PRIOR, (marker[:2] - guess[:2]) / MARKER_PRIOR]) * 1e-3
             return np.concatenate([r, prior])
 
-        x = np.concatenate([np.zeros(m), [0.0], guess])
+        x = np.concatenate([np.zeros(m), [0.0], guess[:2]])
         r = residual(x)
         damping = 1e-3
         for _ in range(iterations):
@@ -296,12 +296,27 @@ def calibration_targets() -> list[tuple[tuple[float, float, float], float]]:
 
 
 APPROACH = math.radians(2.0)
+#: pitches (deg) tried after a target's own, nearest first, all with the marker facing the camera
+PITCH_FALLBACKS = (0.0, 15.0, -15.0, 30.0, -30.0)
+#: frames the marker is located in at each pose, one camera frame apart
+FRAMES_PER_POSE = 4
+FRAME_INTERVAL = 1.0 / 30.0
+
+
+def pose_for(model, position, pitch: float) -> "np.ndarray | None":
+    """Joint angles putting the gripper point at ``position`` at ``pitch`` (deg), else at the nearest pitch of
+    :data:`PITCH_FALLBACKS` that reaches (the marker still faces the camera); None if none does."""
+    from .kinematics import solve
+
+    try:
+        return solve(model, position, [math.radians(pitch + d) for d in PITCH_FALLBACKS])
+    except ArmbtError:
+        return None
 
 
 def measure(backend, extrinsics, *, settle: float = 0.4, speed: float = 1.0, progress=None):
     """Move through :func:`calibration_targets`, observe the marker at each; returns (q_encoder, observed)
     (unreachable or unseen poses are skipped). ``backend.arm`` must be the raw (uncalibrated) arm."""
-    from .kinematics import solve
     from .planning.trajectory import move
     from .vision.marker import MarkerNotFound, locate_marker
 
@@ -309,9 +324,8 @@ def measure(backend, extrinsics, *, settle: float = 0.4, speed: float = 1.0, pro
     qs, seen = [], []
     targets = calibration_targets()
     for k, (position, pitch) in enumerate(targets):
-        try:
-            q = solve(arm.model, position, [math.radians(pitch)])
-        except ArmbtError:
+        q = pose_for(arm.model, position, pitch)
+        if q is None:
             continue
         # poses are approached from alternate sides (2 deg below, then above, on every joint): the gear play
         # is taken up one way at half of them and the other way at the rest, so it averages out of the
@@ -325,17 +339,21 @@ def measure(backend, extrinsics, *, settle: float = 0.4, speed: float = 1.0, pro
         except ArmbtError:
             continue
         clock.advance(settle)
-        frame = camera.capture()
-        try:
-            observation = locate_marker(frame.rgb, frame.depth, extrinsics.camera_intrinsics(frame.intrinsics),
-                                        extrinsics)
-        except MarkerNotFound:
+        found = []
+        for _ in range(FRAMES_PER_POSE):  # the depth noise differs frame to frame: a median of a few halves it
+            frame = camera.capture()
+            try:
+                found.append(locate_marker(frame.rgb, frame.depth, extrinsics.camera_intrinsics(frame.intrinsics),
+                                           extrinsics).position)
+            except MarkerNotFound:
+                pass
+            clock.advance(FRAME_INTERVAL)
+        if progress:
+            progress(k + 1, len(targets))
+        if len(found) * 2 <= FRAMES_PER_POSE:  # seen in at most half the frames: partly hidden, not a measurement
             continue
-        finally:
-            if progress:
-                progress(k + 1, len(targets))
         qs.append(arm.joint_positions())
-        seen.append(observation.position)
+        seen.append(np.median(np.array(found), axis=0))
     return np.array(qs), np.array(seen)
 
 
@@ -365,8 +383,13 @@ def calibrate_arm(backend, *, marker_guess=None, progress=None) -> tuple[ArmCali
     return calibration, report
 
 
-#: where the procedure asks the user to stick the marker, in the gripper point's frame (m): on top of the
-#: gripper body, 40 mm behind the point between the fingertips (the sim attaches it exactly there)
+#: where the procedure asks the user to stick the marker, in the gripper point's frame (m): flat on top of the
+#: gripper body, 40 mm behind the point between the fingertips. x and y are a guess (fitted, within ~10 mm);
+#: z -- the marker face's height above the fingers' centre line, 30 mm on the RX200's gripper (its top plate
+#: plus the marker's thickness; ``--marker-height`` for another gripper) -- is geometry and stays fixed. At the
+#: procedure's poses (wrist rotate barely moves) a wrist-angle offset is nearly a rotation of the marker's lever
+#: about the wrist axis, which a marker stuck elsewhere would also give; with z fitted too the two were poorly
+#: separated (the wrist offset came out up to 0.43 deg wrong in the twin, about 1 mm at the fingertips).
 MARKER_GUESS = (0.0, -0.040, 0.030)
 
 

@@ -67,7 +67,7 @@ def _poses(n=30, seed=0):
 
 def test_fit_recovers_offsets_eta_and_marker_from_noisy_observations():
     offsets = np.radians([0.8, -0.6, 0.9, -1.1, 0.0])
-    marker = np.array([0.002, -0.038, 0.031])
+    marker = np.array([0.002, -0.038, 0.030])  # at the gripper top's height, off the guess along it
     q = _poses()
     rng = np.random.default_rng(1)
     seen = predicted_marker(MODEL, q, offsets, 0.006, marker) + rng.normal(0, 0.0002, (len(q), 3))
@@ -76,6 +76,36 @@ def test_fit_recovers_offsets_eta_and_marker_from_noisy_observations():
     assert cal.compliance == pytest.approx(0.006, rel=0.1)
     assert np.linalg.norm(cal.marker_offset - marker) < 0.0005
     assert cal.residual_rms < 0.0004
+
+
+def _procedure_poses():
+    """The joint angles the calibration procedure visits (its targets, solved on the nominal model)."""
+    from armbt.arm_calibration import calibration_targets, pose_for
+
+    poses = [pose_for(MODEL, position, pitch) for position, pitch in calibration_targets()]
+    return np.array([q for q in poses if q is not None])
+
+
+def test_the_wrist_offset_is_recovered_at_the_procedures_own_poses():
+    """At the procedure's poses (the gripper level or pitched up, wrist rotate barely moving) a wrist-angle
+    offset is almost a rotation of the marker's lever about the wrist axis -- which a marker stuck elsewhere on
+    the gripper would also give. The marker's height above the fingers is the gripper's geometry, so only its
+    place along the top is fitted; then 0.5 mm of observation noise and gear play leave the wrist offset within
+    0.25 deg (with the height fitted as well, the same observations left it 0.52 deg off)."""
+    q = _procedure_poses()
+    errors = []
+    for seed in range(10):
+        rng = np.random.default_rng(seed)
+        offsets = np.zeros(5)
+        offsets[:4] = np.radians(rng.uniform(-1.0, 1.0, 4))
+        marker = np.array([rng.uniform(-0.003, 0.003), -0.040 + rng.uniform(-0.003, 0.003), 0.030])
+        seen = predicted_marker(MODEL, q, offsets, 0.02, marker) + rng.normal(0, 0.0005, (len(q), 3))
+        q_read = q + np.radians(rng.uniform(-0.12, 0.12, q.shape))  # gear play: the encoders' view of the pose
+        cal = fit(MODEL, q_read, seen, (0.0, -0.040, 0.030))
+        errors.append(np.degrees(cal.offsets[:4] - offsets[:4]))
+    errors = np.abs(np.array(errors))
+    assert errors[:, 3].max() < 0.25, errors[:, 3].round(3)
+    assert errors[:, :3].max() < 0.15, errors.round(3)
 
 
 def test_fit_drops_a_mis_detection():

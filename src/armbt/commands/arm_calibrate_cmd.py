@@ -31,12 +31,15 @@ def register(sub) -> None:
     p.add_argument("--calibration", metavar="FILE", help="rx200: servo calibration YAML (default: the shipped one)")
     p.add_argument("--camera", metavar="SPEC", help="rx200: camera spec (default realsense)")
     p.add_argument("--seed", type=int, default=0, help="sim: the seed (it draws the twin's arm errors)")
+    p.add_argument("--marker-height", type=float, default=30.0, metavar="MM",
+                   help="the marker face's height above the fingers' centre line (default 30 mm: flat on the "
+                        "RX200 gripper's top plate); measure it on another gripper")
     add_realism_argument(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from ..arm_calibration import calibrate_arm
+    from ..arm_calibration import MARKER_GUESS, calibrate_arm
     from ..drivers import open_backend
 
     if args.backend == "sim":
@@ -55,7 +58,10 @@ def run(args) -> int:
         def progress(k, n):
             print(f"\r  pose {k}/{n}", end="", file=sys.stderr, flush=True)
 
-        calibration, report = calibrate_arm(backend, progress=progress)
+        if not 0.0 < args.marker_height < 100.0:
+            raise UsageError(f"--marker-height must be between 0 and 100 mm, got {args.marker_height:g}")
+        guess = (MARKER_GUESS[0], MARKER_GUESS[1], args.marker_height / 1000.0)
+        calibration, report = calibrate_arm(backend, marker_guess=guess, progress=progress)
         print(file=sys.stderr)
         calibration.save(args.out)
         names = backend.arm.model.joint_names

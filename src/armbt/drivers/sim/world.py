@@ -487,9 +487,11 @@ class SimWorld:
         return sets[0] & sets[1]
 
     # -- poses -------------------------------------------------------------------------------------
-    #: where the calibration marker sits on the gripper, in the gripper point's frame (40 mm behind the
-    #: fingertips' point, on top of the gripper body): what a user sticking one on would roughly do
-    MARKER_OFFSET = (0.0, -0.040, 0.030)  # = armbt.arm_calibration.MARKER_GUESS
+    #: the calibration marker's top-face centre in the gripper point's frame: flat on top of the gripper body
+    #: (its face 30 mm above the fingers' centre line, armbt.arm_calibration.MARKER_GUESS's height) and a few
+    #: mm from where the procedure asks for it (40 mm behind the fingertips' point) -- as a user sticks one on
+    MARKER_OFFSET = (0.003, -0.044, 0.030)
+    MARKER_THICKNESS = 0.0005
 
     def attach_marker(self) -> None:
         """Stick the calibration marker (:mod:`armbt.vision.marker`) on top of the gripper: a flat magenta
@@ -499,7 +501,7 @@ class SimWorld:
         from ...vision.marker import MARKER_RGB, MARKER_SIZE
 
         p, cid = self.p, self.client
-        half = [MARKER_SIZE / 2, MARKER_SIZE / 2, 0.00025]
+        half = [MARKER_SIZE / 2, MARKER_SIZE / 2, self.MARKER_THICKNESS / 2]
         vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=[c / 255 for c in MARKER_RGB] + [1],
                                   physicsClientId=cid)
         self.marker = p.createMultiBody(0, -1, vis, basePosition=[0, 0, -1], physicsClientId=cid)
@@ -515,14 +517,15 @@ class SimWorld:
 
     def _carry_marker(self) -> None:
         T = self.gripper_pose()
-        position = T[:3, :3] @ np.asarray(self.MARKER_OFFSET) + T[:3, 3]
+        centre = np.asarray(self.MARKER_OFFSET) - [0.0, 0.0, self.MARKER_THICKNESS / 2]
+        position = T[:3, :3] @ centre + T[:3, 3]
         st = self.p.getLinkState(self.arm, self.gripper_point_link, physicsClientId=self.client)
         self.p.resetBasePositionAndOrientation(self.marker, position.tolist(), st[5], physicsClientId=self.client)
 
     def marker_position(self) -> np.ndarray:
         """Ground truth: the marker's top-face centre (tests and the calibration benchmark)."""
         T = self.gripper_pose()
-        return T[:3, :3] @ (np.asarray(self.MARKER_OFFSET) + [0, 0, 0.00025]) + T[:3, 3]
+        return T[:3, :3] @ np.asarray(self.MARKER_OFFSET) + T[:3, 3]
 
     def gripper_pose(self) -> np.ndarray:
         """4x4 world pose of the gripper point (PyBullet's, to compare with ``kinematics.fk``)."""
