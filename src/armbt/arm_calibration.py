@@ -25,6 +25,8 @@ own axis (it cannot move the gripper point), so it is not fitted here.
 from __future__ import annotations
 
 import math
+import os
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -214,8 +216,8 @@ OFFSET_PRIOR = math.radians(5.0)
 
 
 def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> ArmCalibration:
-    """Levenberg-Marquardt fit of the offsets (:data:`FITTED_JOINTS`), the compliance and the marker's position on
-    the gripper to marker observations ``observed`` (N, 3) at encoder angles ``q_encoder`` (N, n), with weak
+    """Levenberg-Marquardt fit of the offsets (:data:`FITTED_JOINTS`), the compliance and the marker's place on the
+    gripper's top (x, y; its height ``marker_guess[2]`` is held, see :data:`MARKER_GUESS`) to marker observations ``observed`` (N, 3) at encoder angles ``q_encoder`` (N, n), with weak
     priors (:data:`MARKER_PRIOR`, :data:`OFFSET_PRIOR`); observations more than 4 sigma off the first fit
     (a mis-detection) are dropped and the fit repeated."""
     q_encoder = np.asarray(q_encoder, dtype=float)
@@ -230,16 +232,16 @@ def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> Ar
     def unpack(x):
         offsets = np.zeros(n)
         offsets[list(FITTED_JOINTS)] = x[:m]
-        return offsets, x[m], x[m + 1:]
+        return offsets, x[m], np.array([x[m + 1], x[m + 2], guess[2]])
 
     def solve(keep):
         def residual(x):
             offsets, compliance, marker = unpack(x)
             r = (predicted_marker(model, q_encoder[keep], offsets, compliance, marker, torques[keep]) - observed[keep]).ravel()
-            prior = np.concatenate([x[:m] / OFFSET_PRIOR, (marker - guess) / MARKER_PRIOR]) * 1e-3
+            prior = np.concatenate([x[:m] / OFFSET_PRIOR, (marker[:2] - guess[:2]) / MARKER_PRIOR]) * 1e-3
             return np.concatenate([r, prior])
 
-        x = np.concatenate([np.zeros(m), [0.0], guess])
+        x = np.concatenate([np.zeros(m), [0.0], guess[:2]])
         r = residual(x)
         damping = 1e-3
         for _ in range(iterations):
@@ -294,12 +296,27 @@ def calibration_targets() -> list[tuple[tuple[float, float, float], float]]:
 
 
 APPROACH = math.radians(2.0)
+#: pitches (deg) tried after a target's own, nearest first, all with the marker facing the camera
+PITCH_FALLBACKS = (0.0, 15.0, -15.0, 30.0, -30.0)
+#: frames the marker is located in at each pose, one camera frame apart
+FRAMES_PER_POSE = 4
+FRAME_INTERVAL = 1.0 / 30.0
+
+
+def pose_for(model, position, pitch: float) -> "np.ndarray | None":
+    """Joint angles putting the gripper point at ``position`` at ``pitch`` (deg), else at the nearest pitch of
+    :data:`PITCH_FALLBACKS` that reaches (the marker still faces the camera); None if none does."""
+    from .kinematics import solve
+
+    try:
+        return solve(model, position, [math.radians(pitch + d) for d in PITCH_FALLBACKS])
+    except ArmbtError:
+        return None
 
 
 def measure(backend, extrinsics, *, settle: float = 0.4, speed: float = 1.0, progress=None):
     """Move through :func:`calibration_targets`, observe the marker at each; returns (q_encoder, observed)
     (unreachable or unseen poses are skipped). ``backend.arm`` must be the raw (uncalibrated) arm."""
-    from .kinematics import solve
     from .planning.trajectory import move
     from .vision.marker import MarkerNotFound, locate_marker
 
@@ -307,9 +324,8 @@ def measure(backend, extrinsics, *, settle: float = 0.4, speed: float = 1.0, pro
     qs, seen = [], []
     targets = calibration_targets()
     for k, (position, pitch) in enumerate(targets):
-        try:
-            q = solve(arm.model, position, [math.radians(pitch)])
-        except ArmbtError:
+        q = pose_for(arm.model, position, pitch)
+        if q is None:
             continue
         # poses are approached from alternate sides (2 deg below, then above, on every joint): the gear play
         # is taken up one way at half of them and the other way at the rest, so it averages out of the
@@ -323,17 +339,21 @@ def measure(backend, extrinsics, *, settle: float = 0.4, speed: float = 1.0, pro
         except ArmbtError:
             continue
         clock.advance(settle)
-        frame = camera.capture()
-        try:
-            observation = locate_marker(frame.rgb, frame.depth, extrinsics.camera_intrinsics(frame.intrinsics),
-                                        extrinsics)
-        except MarkerNotFound:
+        found = []
+        for _ in range(FRAMES_PER_POSE):  # the depth noise differs frame to frame: a median of a few halves it
+            frame = camera.capture()
+            try:
+                found.append(locate_marker(frame.rgb, frame.depth, extrinsics.camera_intrinsics(frame.intrinsics),
+                                           extrinsics).position)
+            except MarkerNotFound:
+                pass
+            clock.advance(FRAME_INTERVAL)
+        if progress:
+            progress(k + 1, len(targets))
+        if len(found) * 2 <= FRAMES_PER_POSE:  # seen in at most half the frames: partly hidden, not a measurement
             continue
-        finally:
-            if progress:
-                progress(k + 1, len(targets))
         qs.append(arm.joint_positions())
-        seen.append(observation.position)
+        seen.append(np.median(np.array(found), axis=0))
     return np.array(qs), np.array(seen)
 
 
@@ -363,8 +383,13 @@ def calibrate_arm(backend, *, marker_guess=None, progress=None) -> tuple[ArmCali
     return calibration, report
 
 
-#: where the procedure asks the user to stick the marker, in the gripper point's frame (m): on top of the
-#: gripper body, 40 mm behind the point between the fingertips (the sim attaches it exactly there)
+#: where the procedure asks the user to stick the marker, in the gripper point's frame (m): flat on top of the
+#: gripper body, 40 mm behind the point between the fingertips. x and y are a guess (fitted, within ~10 mm);
+#: z -- the marker face's height above the fingers' centre line, 30 mm on the RX200's gripper (its top plate
+#: plus the marker's thickness; ``--marker-height`` for another gripper) -- is geometry and stays fixed. At the
+#: procedure's poses (wrist rotate barely moves) a wrist-angle offset is nearly a rotation of the marker's lever
+#: about the wrist axis, which a marker stuck elsewhere would also give; with z fitted too the two were poorly
+#: separated (the wrist offset came out up to 0.43 deg wrong in the twin, about 1 mm at the fingertips).
 MARKER_GUESS = (0.0, -0.040, 0.030)
 
 
@@ -383,20 +408,65 @@ def apply_arm_calibration(backend, spec, *, seed: int = 0, realism=None) -> None
         if backend.name != "sim":
             raise ArmbtError("--arm-calibration auto runs the procedure in the twin; on the real arm run "
                              "armbt calibrate-arm once and pass its file")
-        calibration = calibrate_sim_arm(seed, realism)
+        calibration = calibrate_sim_arm(seed, realism, len(backend.arm.model.joint_names))
     else:
         calibration = ArmCalibration.load(spec, len(backend.arm.model.joint_names))
     backend.arm = CalibratedArm(backend.arm, calibration)
 
 
-def calibrate_sim_arm(seed: int, realism) -> ArmCalibration:
+def calibrate_sim_arm(seed: int, realism, n_joints: int) -> ArmCalibration:
     """The procedure in a fresh twin with the run's arm (same seed and profile: the same joint errors and
-    camera), for ``--arm-calibration auto``: what a team does once before its runs."""
+    camera), for ``--arm-calibration auto``: what a team does once before its runs.
+
+    The arm's errors depend on the seed and the profile only (not on the scene), so one calibration serves
+    every event level run with that seed, as one calibration serves a real arm's whole competition. The result
+    is kept in a cache keyed by profile, seed and the source of the procedure and error model, so a change to
+    either calibrates afresh."""
+    cached = _calibration_cache(seed, realism, n_joints)
+    if cached is not None and cached.exists():
+        try:
+            return ArmCalibration.load(cached, n_joints)
+        except ArmbtError:
+            pass  # a damaged cache entry: calibrate again and overwrite it
     from .drivers.sim import open_sim
 
     backend = open_sim(None, seed, realism=realism)
     try:
         backend.world.attach_marker()
-        return calibrate_arm(backend)[0]
+        calibration = calibrate_arm(backend)[0]
     finally:
         backend.close()
+    # what the file keeps (offsets to 1e-4 deg): a fresh and a cached calibration then plan identically
+    saved = calibration.to_dict()
+    calibration = ArmCalibration(offsets=np.radians(np.asarray(saved["joint_offsets_deg"], dtype=float)),
+                                 compliance=float(saved["compliance_rad_per_nm"]))
+    if cached is not None:
+        try:
+            cached.parent.mkdir(parents=True, exist_ok=True)
+            partial = cached.with_suffix(f".{os.getpid()}.tmp")
+            calibration.save(partial)
+            os.replace(partial, cached)  # atomic: parallel trials of the same seed never read half a file
+        except OSError:
+            pass  # a read-only home: the calibration is still used, just not kept
+    return calibration
+
+
+def _calibration_cache(seed: int, realism, n_joints: int) -> "Path | None":
+    """Where ``auto`` keeps the calibration of this seed's arm: ``$ARMBT_CACHE`` (default
+    ``$XDG_CACHE_HOME/armbt``, ``~/.cache/armbt``) ``/arm-calibration/<key>.yaml``; None with ``ARMBT_CACHE=off``."""
+    import hashlib
+    import json
+
+    root = os.environ.get("ARMBT_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "armbt")
+    if root == "off":
+        return None
+    from .drivers.sim.realism import get_profile
+
+    profile = get_profile(realism).as_dict()
+    digest = hashlib.sha256(json.dumps({"profile": profile, "seed": int(seed), "joints": int(n_joints)}, sort_keys=True).encode())
+    from .drivers.sim import arm as sim_arm, realism as realism_module, world as sim_world
+
+    for module in (sys.modules[__name__], sim_arm, realism_module, sim_world):
+        digest.update(Path(module.__file__).read_bytes())
+    return Path(root) / "arm-calibration" / f"{digest.hexdigest()[:24]}.yaml"
