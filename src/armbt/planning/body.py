@@ -1,0 +1,158 @@
+"""The arm's body as the clearance model sees it (points with radii along the links, the gripper and a
+held block), and the IK poses the recipes plan with."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..kinematics import fk, ik, wrap_angle
+from .params import HALF_PI, RecipeParams
+from .plans import Held
+
+
+def _axis_points(model) -> list[np.ndarray]:
+    S = model.S
+    return [np.cross(S[:3, i], S[3:, i]) for i in range(5)]
+
+
+def arm_points(model, q) -> dict[str, np.ndarray]:
+    """World positions of the shoulder, elbow and wrist pitch axes and the gripper point, plus the
+    gripper frame ``R`` (columns: finger axis x, approach axis y, z), for joint angles ``q``.
+
+    Uses the same planar chain as :func:`armbt.kinematics.fk` (RX200 shape); ``gripper`` equals
+    ``fk(model, q)[:3, 3]``."""
+    q = np.asarray(q, dtype=float)
+    pts = _axis_points(model)
+    signs = [float(np.sign(model.S[0, i])) for i in (1, 2, 3)]
+    home = {"shoulder": pts[1], "elbow": pts[2], "wrist": pts[3]}
+    T = fk(model, q)
+    out = {}
+    chain = [(pts[1], signs[0] * q[1]), (pts[2], signs[1] * q[2]), (pts[3], signs[2] * q[3])]
+
+    def pitch_apply(p, upto):
+        y, z = p[1], p[2]
+        for (c, a) in reversed(chain[:upto]):
+            cc, ss = math.cos(a), math.sin(a)
+            dy, dz = y - c[1], z - c[2]
+            y, z = cc * dy - ss * dz + c[1], ss * dy + cc * dz + c[2]
+        return np.array([p[0], y, z])
+
+    c1, s1 = math.cos(q[0]), math.sin(q[0])
+    Rz = np.array([[c1, -s1, 0.0], [s1, c1, 0.0], [0.0, 0.0, 1.0]])
+    out["shoulder"] = Rz @ home["shoulder"]
+    out["elbow"] = Rz @ pitch_apply(home["elbow"], 1)
+    out["wrist"] = Rz @ pitch_apply(home["wrist"], 2)
+    out["gripper"] = T[:3, 3].copy()
+    out["R"] = T[:3, :3].copy()
+    return out
+
+
+def _body_points(model, q, p: RecipeParams, held: Held | None) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Sample points (N, 3), radii (N,) and part names of the arm (and held block) at q."""
+    a = arm_points(model, q)
+    R = a["R"]
+    xa, ya = R[:, 0], R[:, 1]
+    gp = a["gripper"]
+    pts, rad, names = [], [], []
+
+    def seg(p0, p1, n, r, name):
+        for t in np.linspace(0.0, 1.0, n):
+            pts.append(p0 + t * (p1 - p0))
+            rad.append(r)
+            names.append(name)
+
+    seg(a["shoulder"], a["elbow"], 4, p.link_radius, "upper arm")
+    seg(a["elbow"], a["wrist"], 5, p.link_radius, "forearm")
+    bar = gp - p.gripper_bar_back * ya
+    seg(a["wrist"], bar, 3, p.gripper_radius, "wrist")
+    for s in (-1.0, -0.5, 0.5, 1.0):
+        pts.append(bar + s * p.gripper_half_width * xa)
+        rad.append(0.012)
+        names.append("gripper bar")
+    half = p.finger_open_half if held is None else 0.5 * held.edge + p.finger_half_thickness
+    za = R[:, 2]
+    for s in (-1.0, 1.0):
+        for back in (-p.finger_beyond, 0.012):  # fingertip and a point up the pad
+            for across in (-p.finger_half_width, 0.0, p.finger_half_width):  # the pad is 20 mm wide
+                pts.append(gp - back * ya + s * half * xa + across * za)
+                rad.append(p.finger_half_thickness)
+                names.append("finger")
+    if held is not None:
+        # the held block stays upright (fingers pinch it along their horizontal axis)
+        ez = np.array([0.0, 0.0, 1.0])
+        bx = np.array([xa[0], xa[1], 0.0])
+        bx = bx / (np.linalg.norm(bx) or 1.0)
+        by = np.cross(ez, bx)
+        centre = gp + (held.grasp_depth - 0.5 * held.edge) * ez
+        h = 0.5 * held.edge
+        for sx in (-1, 1):
+            for sy in (-1, 1):
+                for sz in (-1, 1):
+                    pts.append(centre + h * (sx * bx + sy * by + sz * ez))
+                    rad.append(0.0)
+                    names.append("held block")
+    return np.array(pts), np.array(rad), names
+
+
+# ---------------------------------------------------------------------------------------------
+# IK helpers
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Pose:
+    q: np.ndarray
+    xyz: np.ndarray
+    psi: float
+    roll: float | None
+    branch: tuple[bool, bool]  # (flipped, elbow_up)
+
+
+def _solve(model, xyz, psi: float, roll: float | None, branch=None) -> _Pose | None:
+    sols = ik(model, xyz, [psi], roll=roll if roll is not None else 0.0)
+    for k in np.flatnonzero(sols.valid):
+        br = (bool(sols.flipped[k]), bool(sols.elbow_up[k]))
+        if branch is None or br == branch:
+            return _Pose(sols.q[k].copy(), np.asarray(xyz, float), psi, roll, br)
+    return None
+
+
+def _why_not(model, xyz, psi: float) -> str:
+    sols = ik(model, xyz, [psi])
+    return "out of reach" if not sols.reachable.any() else "outside the joint limits"
+
+
+def _solve_any(model, xyz, psis, roll=None) -> _Pose | None:
+    for psi in psis:
+        pose = _solve(model, xyz, psi, roll if _vertical(psi) else 0.0)
+        if pose is not None:
+            return pose
+    return None
+
+
+def _finger_yaw(model, q) -> float:
+    """World yaw of the finger (sliding) axis, the gripper frame's x column."""
+    R = fk(model, q)[:3, :3]
+    return math.atan2(R[1, 0], R[0, 0])
+
+
+def _vertical(psi: float) -> bool:
+    return abs(wrap_angle(psi + HALF_PI)) < 1e-9
+
+
+def _axis(theta1: float, psi: float) -> np.ndarray:
+    """Unit gripper approach direction for heading theta1 (facing target) and pitch psi."""
+    return np.array([-math.sin(theta1) * math.cos(psi), math.cos(theta1) * math.cos(psi), math.sin(psi)])
+
+
+def _line_ok(model, a: _Pose, b: _Pose, n: int) -> list[np.ndarray] | None:
+    """IK samples of the straight line a -> b on a's branch, or None if any is invalid."""
+    out = []
+    for t in np.linspace(0.0, 1.0, max(n, 2))[1:-1]:
+        pose = _solve(model, a.xyz + t * (b.xyz - a.xyz), b.psi, b.roll, a.branch)
+        if pose is None:
+            return None
+        out.append(pose.q)
+    return out + [b.q]
+

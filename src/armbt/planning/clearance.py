@@ -1,0 +1,146 @@
+"""The recipes' collision check.
+
+Clearance model (what "never sweeps a link through another block" means here)
+
+Clearance model (what "never sweeps a link through another block" means here)
+    Every segment is sampled (``path_samples`` joint-space points for a joint move, ``line_samples``
+    IK points for a straight one). At each sample the arm is a set of points with radii, from the
+    joint axes of the model: the upper arm, forearm and wrist/gripper body (segments between the axis
+    points, radii ``link_radius``/``gripper_radius``), the gripper bar (``gripper_half_width`` either
+    side along the finger axis), both fingertips (open, or closed on the held block), and, when
+    holding, the held block's 8 corners. An obstacle is the block's square footprint (its yaw) from
+    the board to its top. A point collides when its horizontal distance to the footprint is below
+    ``radius + side_margin`` and its lowest point (z - radius) is below ``top + clearance``. Any point
+    below the board collides with the board. The segments at the target (descend, grasp/release,
+    lift/retreat) ignore the target itself and the column it stands on (or is placed on); every other
+    block counts everywhere. The model is conservative for the links (cylinders as spheres along the
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from ..kinematics import ik
+from .body import _Pose, _body_points, _solve
+from .layout import as_block, as_blocks
+from .params import RecipeParams, params_for
+from .plans import Held, Plan, Step
+
+
+@dataclass(frozen=True)
+class _Box:
+    cx: float
+    cy: float
+    half: float
+    yaw: float
+    top: float
+    label: str
+
+
+def _boxes(obstacles: Iterable) -> list[_Box]:
+    out = []
+    for o in obstacles or ():
+        b = as_block(o)
+        out.append(_Box(b.position[0], b.position[1], 0.5 * b.edge, b.yaw, b.top,
+                        f"{b.size} {b.colour} {b.kind} at ({1000 * b.position[0]:.0f}, {1000 * b.position[1]:.0f}) mm"
+                        if b.kind != "block" else
+                        f"{b.size} {b.colour} block at ({1000 * b.position[0]:.0f}, {1000 * b.position[1]:.0f}) mm"))
+    return out
+
+
+def _collisions(P, r, names, boxes: list[_Box], p: RecipeParams) -> list[str]:
+    hits = []
+    low = P[:, 2] - r
+    if np.any(low < -p.board_tolerance):
+        i = int(np.argmin(low))
+        hits.append(f"{names[i]} below the board")
+    for b in boxes:
+        c, s = math.cos(b.yaw), math.sin(b.yaw)
+        dx, dy = P[:, 0] - b.cx, P[:, 1] - b.cy
+        u, v = c * dx + s * dy, -s * dx + c * dy
+        dxy = np.hypot(np.maximum(np.abs(u) - b.half, 0.0), np.maximum(np.abs(v) - b.half, 0.0))
+        hit = (dxy < r + p.side_margin) & (low < b.top + p.clearance)
+        if hit.any():
+            i = int(np.flatnonzero(hit)[0])
+            hits.append(f"{names[i]} would hit the {b.label}")
+    return hits
+
+
+
+def _segment_samples(model, q0, step: Step, p: RecipeParams, prev_pose: _Pose | None) -> list[np.ndarray]:
+    if step.cartesian and prev_pose is not None and step.xyz is not None:
+        samples = []
+        for t in np.linspace(0.0, 1.0, max(p.line_samples, 2)):
+            pose = _solve(model, prev_pose.xyz + t * (step.xyz - prev_pose.xyz), step.psi, step.roll,
+                          prev_pose.branch)
+            samples.append(pose.q if pose is not None else np.asarray(q0) + t * (step.q - np.asarray(q0)))
+        return samples
+    q0 = np.asarray(q0, float)
+    return [q0 + t * (step.q - q0) for t in np.linspace(0.0, 1.0, p.path_samples)]
+
+
+def check_segments(model, start_q, steps: Sequence[Step], poses: Sequence[_Pose | None], obstacles,
+                   target_xy, exclude_radius: float, held: Held, p: RecipeParams,
+                   carried: Sequence = ()) -> list[str]:
+    """Collision reasons of ``steps`` (empty = clear) under the clearance model of the module doc.
+
+    ``carried``: obstacles that travel in the hand once a step is ``holding`` (a pickup's target: it
+    stands in the way on the way in, and is gone from its spot on the way out).
+    """
+    all_boxes = _boxes(obstacles)
+    carried_keys = {(b.label, round(b.top, 4)) for b in _boxes(carried)}
+    far = [b for b in all_boxes if math.hypot(b.cx - target_xy[0], b.cy - target_xy[1]) > exclude_radius]
+    problems = []
+    q0 = np.asarray(start_q, float)
+    prev_pose = None
+    for step, pose in zip(steps, poses):
+        boxes = far if step.near_target else all_boxes
+        if step.holding and carried_keys:
+            boxes = [b for b in boxes if (b.label, round(b.top, 4)) not in carried_keys]
+        h = held if step.holding else None
+        for qs in _segment_samples(model, q0, step, p, prev_pose):
+            P, r, names = _body_points(model, qs, p, h)
+            hits = _collisions(P, r, names, boxes, p)
+            if hits:
+                problems.append(f"{step.name}: {hits[0]}")
+                break
+        q0 = step.q
+        prev_pose = pose
+    return problems
+
+
+def check_plan(model, plan: Plan, obstacles, params: RecipeParams | None = None) -> list[str]:
+    """Re-check a finished plan against ``obstacles`` (e.g. after the scene changed)."""
+    p = params or params_for(plan.strategy)
+    poses = [None if s.xyz is None else _Pose(s.q, s.xyz, s.psi, s.roll, (False, True)) for s in plan.steps]
+    # recover each pose's branch from its q (the branch is implied by how the q was solved)
+    fixed = []
+    for s, pose in zip(plan.steps, poses):
+        if pose is None:
+            fixed.append(None)
+            continue
+        sols = ik(model, s.xyz, [s.psi], roll=s.roll if s.roll is not None else 0.0)
+        k = int(np.argmin(np.linalg.norm(sols.q - s.q, axis=1)))
+        fixed.append(_Pose(s.q, s.xyz, s.psi, s.roll, (bool(sols.flipped[k]), bool(sols.elbow_up[k]))))
+    carried = []
+    if plan.kind == "pickup":  # the picked block: at the grasp point, its top one grasp depth above
+        top = plan.target[2] + plan.held.grasp_depth
+        carried = [o for o in as_blocks(obstacles) if np.linalg.norm(o.xy - plan.target_xy) < 0.002
+                   and abs(o.top - top) < 0.002]
+    return check_segments(model, plan.start_q, plan.steps, fixed, obstacles, plan.target_xy, plan.exclude_radius,
+                          plan.held, p, carried)
+
+
+
+def _joint_move_clear(model, q0, q1, boxes, p: RecipeParams) -> bool:
+    q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
+    for t in np.linspace(0.0, 1.0, 2 * p.path_samples):
+        P, r, names = _body_points(model, q0 + t * (q1 - q0), p, None)
+        if _collisions(P, r, names, boxes, p):
+            return False
+    return True
+

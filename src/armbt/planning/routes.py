@@ -1,0 +1,137 @@
+"""The route search shared by pickup and place: psi -> wrist roll -> approach offset -> transit route,
+the first candidate the clearance check passes."""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+
+from ..errors import Unreachable
+from ..kinematics import CUBE_SYMMETRY, fk, fold_angle
+from .body import _Pose, _axis, _line_ok, _solve, _solve_any, _vertical, _why_not
+from .clearance import check_segments
+from .params import HALF_PI, RecipeParams
+from .plans import Held, Plan, Step
+
+
+def _start(model, start_q) -> np.ndarray:
+    if start_q is None:
+        return np.zeros(5)
+    q = np.asarray(start_q, dtype=float).reshape(5)
+    return q
+
+
+def _rolls(theta1: float, yaw: float) -> list[float]:
+    """Wrist-roll candidates for a vertical grasp/place of a square thing of world yaw ``yaw``: the
+    fold with the smallest turn first, then the other finger orientation (a quarter turn away)."""
+    base = fold_angle(theta1 - yaw, CUBE_SYMMETRY)
+    alt = base - math.copysign(HALF_PI, base) if abs(base) > 1e-12 else HALF_PI
+    return [base, alt] + ([-HALF_PI] if abs(base) <= 1e-12 else [])
+
+
+def _over_base(model, theta1: float, p: RecipeParams) -> _Pose | None:
+    xyz = np.array([-math.sin(theta1) * p.over_base_radius, math.cos(theta1) * p.over_base_radius,
+                    p.over_base_height])
+    return _solve_any(model, xyz, p.hover_psis)
+
+
+def _hover(model, xy, z: float, p: RecipeParams, roll_vertical: float | None) -> _Pose | None:
+    return _solve_any(model, (xy[0], xy[1], z), p.hover_psis, roll_vertical)
+
+
+def _mk(name, pose: _Pose, **kw) -> Step:
+    return Step(name=name, q=pose.q.copy(), xyz=pose.xyz.copy(), psi=pose.psi, roll=pose.roll, **kw)
+
+
+def _transit_routes(model, start_q, start_pose_xyz, approach: _Pose, p: RecipeParams, strategy: str,
+                    holding: bool):
+    """Candidate (steps, poses, note) routes from start_q to the approach point, in preference order."""
+    t1 = float(approach.q[0])
+    roll_v = approach.roll if _vertical(approach.psi) else None
+    if strategy == "seed":
+        hov = _hover(model, approach.xyz[:2], max(p.hover_height, approach.xyz[2]), p, roll_v)
+        if hov is None:
+            return
+        rot_q = np.asarray(start_q, float).copy()
+        rot_q[0] = hov.q[0]
+        steps = [Step("rotate", rot_q, holding=holding, settle=p.settle_waypoint),
+                 _mk("hover", hov, holding=holding, settle=p.settle_waypoint)]
+        yield steps, [None, hov], "seed route: rotate, hover 300 mm"
+        return
+    yield [], [], "direct to the approach point"
+    for H in p.transit_heights:
+        if H <= approach.xyz[2] + 1e-6:
+            continue
+        hov = _hover(model, approach.xyz[:2], H, p, roll_v)
+        if hov is None:
+            continue
+        yield ([_mk("hover", hov, holding=holding)], [hov], f"hop at {1000 * H:.0f} mm over the target")
+        if start_pose_xyz is not None and start_pose_xyz[2] < H:
+            rise = _solve_any(model, (start_pose_xyz[0], start_pose_xyz[1], H), p.hover_psis)
+            if rise is not None:
+                yield ([_mk("rise", rise, holding=holding), _mk("hover", hov, holding=holding)], [rise, hov],
+                       f"rise to {1000 * H:.0f} mm, hop over the target")
+    del t1
+
+
+def _finish(kind, strategy, steps, start_q, psi, target, held, target_xy, excl, notes, placed_yaw=None,
+            approach_offset=0.0) -> Plan:
+    return Plan(kind=kind, strategy=strategy, steps=steps, start_q=np.asarray(start_q, float).copy(), psi=psi,
+                target=np.asarray(target, float).copy(), held=held, target_xy=np.asarray(target_xy, float).copy(),
+                exclude_radius=excl, placed_yaw=placed_yaw, approach_offset=approach_offset, notes=notes)
+
+
+def _offsets(p: RecipeParams) -> list[float]:
+    out = [p.approach_offset]
+    a = p.approach_offset
+    while a - 0.01 >= p.min_approach_offset - 1e-9:
+        a = round(a - 0.01, 6)
+        out.append(a)
+    return out
+
+
+def _plan_at(model, kind, strategy, p, start_q, target_xyz, psis, roll_for, obstacles, target_xy, excl,
+             held: Held, pre_near, post_steps_fn, what: str, carried: Sequence = ()):
+    """Shared search: psi -> roll -> approach offset -> route. Returns (Plan pieces) or raises."""
+    reasons = []
+    start_q = _start(model, start_q)
+    start_xyz = fk(model, start_q)[:3, 3]
+    for psi in psis:
+        t1_front = math.atan2(-target_xyz[0], target_xyz[1])
+        rolls = roll_for(t1_front, psi)
+        why = None
+        for roll in rolls:
+            tgt = _solve(model, target_xyz, psi, roll)
+            if tgt is None:
+                why = f"the {kind} point is {_why_not(model, target_xyz, psi)}"
+                continue
+            axis = _axis(t1_front, psi)  # the same world direction on the over-the-top branch
+            for a in _offsets(p):
+                app = _solve(model, np.asarray(target_xyz) - a * axis, psi, roll, tgt.branch)
+                if app is None:
+                    why = f"its approach point {1000 * a:.0f} mm back is {_why_not(model, np.asarray(target_xyz) - a * axis, psi)}"
+                    continue
+                if _line_ok(model, app, tgt, p.line_samples) is None:
+                    why = "the straight line from the approach point leaves the joint limits"
+                    continue
+                near_steps, near_poses = pre_near(app, tgt, a)
+                post_steps, post_poses = post_steps_fn(tgt, app)
+                for route, route_poses, note in _transit_routes(model, start_q, start_xyz, app, p, strategy,
+                                                                holding=(kind == "place")):
+                    steps = route + near_steps + post_steps
+                    poses = route_poses + near_poses + post_poses
+                    if p.check_clearance:
+                        problems = check_segments(model, start_q, steps, poses, obstacles, target_xy, excl, held, p,
+                                                  carried)
+                        if problems:
+                            why = problems[0]
+                            continue
+                    notes = [note, f"psi {math.degrees(psi):.0f} deg, approach {1000 * a:.0f} mm"]
+                    if a < p.approach_offset - 1e-9:
+                        notes.append(f"approach shortened from {1000 * p.approach_offset:.0f} mm to reach")
+                    return steps, tgt, a, notes
+        reasons.append(f"psi {math.degrees(psi):.0f} deg: {why}")
+    raise Unreachable(f"cannot {what}: " + "; ".join(reasons))
+
