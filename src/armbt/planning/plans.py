@@ -30,12 +30,13 @@ class Step:
     roll: float | None = None  # theta5 of the front-facing pose (ik's ``roll``)
     holding: bool = False  # a block is in the gripper during the move into this step
     near_target: bool = False  # segment at the target: the target column is not an obstacle
+    blend: bool = False  # the arm may pass this pose without stopping (a via point in free space)
 
     def to_dict(self) -> dict:
         return {"name": self.name, "q": [float(v) for v in self.q], "gripper": self.gripper,
                 "cartesian": self.cartesian, "settle": self.settle,
                 "xyz": None if self.xyz is None else [float(v) for v in self.xyz],
-                "psi": self.psi, "holding": self.holding}
+                "psi": self.psi, "holding": self.holding, "blend": self.blend}
 
 
 @dataclass(frozen=True)

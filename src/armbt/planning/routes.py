@@ -67,11 +67,12 @@ def _transit_routes(model, start_q, start_pose_xyz, approach: _Pose, p: RecipePa
         hov = _hover(model, approach.xyz[:2], H, p, roll_v)
         if hov is None:
             continue
-        yield ([_mk("hover", hov, holding=holding)], [hov], f"hop at {1000 * H:.0f} mm over the target")
+        yield ([_mk("hover", hov, holding=holding, blend=True)], [hov], f"hop at {1000 * H:.0f} mm over the target")
         if start_pose_xyz is not None and start_pose_xyz[2] < H:
             rise = _solve_any(model, (start_pose_xyz[0], start_pose_xyz[1], H), p.hover_psis)
             if rise is not None:
-                yield ([_mk("rise", rise, holding=holding), _mk("hover", hov, holding=holding)], [rise, hov],
+                yield ([_mk("rise", rise, holding=holding, blend=True), _mk("hover", hov, holding=holding, blend=True)],
+                       [rise, hov],
                        f"rise to {1000 * H:.0f} mm, hop over the target")
     del t1
 

@@ -7,7 +7,9 @@ joints start and arrive together. :func:`move` does the same: given no times it 
 refuses (:class:`~armbt.errors.ArmbtError`, nothing moves) if any joint would exceed a limit -- like
 ``set_joint_positions``.
 
-:func:`through` chains waypoints (stopping at each, as vendor moves do); :func:`line` is a straight
+:func:`through` chains waypoints (stopping at each, as vendor moves do); :func:`blend` runs segments
+back to back but starts each one while the previous is still slowing down, so the arm passes the via
+point between them without stopping (within every joint's limits); :func:`line` is a straight
 Cartesian segment of the gripper point solved by :func:`armbt.kinematics.ik` at every few millimetres
 first (one unreachable point: :class:`~armbt.errors.Unreachable`, nothing runs), then time-scaled so
 no joint exceeds its limits. All return :class:`~armbt.drivers.base.JointTrajectory` sampled every
@@ -221,3 +223,94 @@ def peak_rates(trajectory: JointTrajectory) -> tuple[np.ndarray, np.ndarray]:
     tm = (t[:-1] + t[1:])[keep] / 2
     a = np.diff(v, axis=0) / np.diff(tm)[:, None] if len(v) > 1 else np.zeros((1, q.shape[1]))
     return np.abs(v).max(axis=0), np.abs(a).max(axis=0)
+
+
+def ramp_times(trajectory: JointTrajectory, model: ArmModel) -> tuple[float, float]:
+    """How long ``trajectory`` speeds up at its start and slows down at its end (s).
+
+    The speed is the largest joint velocity as a fraction of its limit; the ramps end / start where it
+    first / last comes within 2 % of its peak (a trapezoid: both are its accel_time)."""
+    t, q = trajectory.times, trajectory.positions
+    if len(t) < 3:
+        return 0.0, 0.0
+    dt = np.diff(t)
+    keep = dt > 1e-12
+    speed = (np.abs(np.diff(q, axis=0))[keep] / dt[keep, None] / model.velocity_limits).max(axis=1)
+    mid = (0.5 * (t[:-1] + t[1:]))[keep]
+    if not len(speed) or speed.max() <= 0.0:
+        return 0.0, 0.0
+    near = np.flatnonzero(speed >= 0.98 * speed.max())
+    return float(mid[near[0]]), float(trajectory.duration - mid[near[-1]])
+
+
+def blend(model: ArmModel, segments: Sequence[JointTrajectory], may_blend: Sequence[bool] | None = None,
+          dt: float = DT) -> tuple[JointTrajectory, list[float]]:
+    """Segments run so that each starts while the one before it slows down (a via point passed at speed).
+
+    Segment k + 1 starts ``overlap_k = min(slow-down of k, speed-up of k + 1)`` (:func:`ramp_times`) before
+    segment k ends, and the two *displacements* add: the arm's velocity during the overlap is the sum of
+    a falling and a rising ramp, which stays within the larger of the two for a joint that keeps its
+    direction; a joint that turns back would add two accelerations, so a junction whose blend breaks a
+    joint's velocity or acceleration limit (2 % sampling tolerance) runs stop-and-go instead.
+    ``may_blend[k]`` False keeps a full stop between segments k and k + 1 (a point the arm must really be
+    at, e.g. just above a block). Every segment must start where the previous ends. Returns the
+    trajectory and, per segment, the time it ends in it (what a caller reports as "the step being run").
+    """
+    segs = [s for s in segments]
+    if not segs:
+        raise ArmbtError("nothing to blend")
+    n = len(segs)
+    may = [True] * (n - 1) if may_blend is None else [bool(m) for m in may_blend]
+    ramps = [ramp_times(s, model) for s in segs]
+    overlaps = [min(ramps[k][1], ramps[k + 1][0]) if may[k] else 0.0 for k in range(n - 1)]
+    # the limits, or what the segments themselves reach when sampling round-off puts them a little over
+    peaks = [peak_rates(s) for s in segs]
+    vmax = np.maximum(model.velocity_limits, np.max([p[0] for p in peaks], axis=0))
+    amax = np.maximum(model.accel_limits, np.max([p[1] for p in peaks], axis=0))
+    while True:
+        traj, starts = _superpose(segs, overlaps, dt)
+        bad = _over_limits(traj, vmax, amax)
+        if bad is None:
+            break
+        # unblend the junction whose overlap window holds the first violation
+        windows = [(starts[k + 1], starts[k + 1] + overlaps[k]) for k in range(n - 1)]
+        hit = [k for k, (a, b) in enumerate(windows) if overlaps[k] > 0 and a - 2 * dt <= bad <= b + 2 * dt]
+        if not hit:
+            hit = [k for k in range(n - 1) if overlaps[k] > 0]
+            if not hit:  # stop-and-go breaks nothing the segments do not break themselves
+                break
+        overlaps[hit[0]] = 0.0
+    ends = [starts[k] + segs[k].duration for k in range(n)]
+    return traj, ends
+
+
+def _superpose(segs, overlaps, dt):
+    # every segment starts on the sample grid, so its samples and the sum's coincide (interpolating one
+    # between its samples would turn its smooth velocity into steps, and those into acceleration spikes)
+    starts = [0.0]
+    for k in range(1, len(segs)):
+        starts.append(math.ceil((starts[-1] + segs[k - 1].duration - overlaps[k - 1]) / dt - 1e-6) * dt)
+    total = starts[-1] + segs[-1].duration
+    t = _times(total, dt)
+    q = np.repeat(segs[0].positions[:1], len(t), axis=0).astype(float)
+    for s0, seg in zip(starts, segs):
+        local = t - s0
+        base = seg.positions[0]
+        for j in range(q.shape[1]):
+            q[:, j] += np.interp(local, seg.times, seg.positions[:, j]) - base[j]
+    return JointTrajectory(t, q), starts
+
+
+def _over_limits(traj: JointTrajectory, vmax, amax) -> float | None:
+    """The first time a joint's velocity or acceleration exceeds its limit by more than 2 %, or None."""
+    t, q = traj.times, traj.positions
+    if len(t) < 3:
+        return None
+    dt = np.diff(t)
+    keep = dt > 1e-12
+    tv, v = (0.5 * (t[:-1] + t[1:]))[keep], np.diff(q, axis=0)[keep] / dt[keep, None]
+    over_v = np.flatnonzero((np.abs(v) > vmax * 1.02).any(axis=1))
+    a = np.diff(v, axis=0) / np.maximum(np.diff(tv), 1e-12)[:, None]
+    over_a = np.flatnonzero((np.abs(a) > amax * 1.02).any(axis=1))
+    times = ([tv[over_v[0]]] if len(over_v) else []) + ([tv[over_a[0]]] if len(over_a) else [])
+    return min(times) if times else None

@@ -47,7 +47,8 @@ class MotionSkill(Skill):
         self.plan_error = None
         try:
             steps = self.plan()
-            self.execution = PlanExecution(self.arm, self.clock, steps, speed=self._speed())
+            self.execution = PlanExecution(self.arm, self.clock, steps, speed=self._speed(),
+                                           stops=getattr(self, "stops", ()))
             self.execution.start()
         except ArmbtError as error:
             self.plan_error = str(error)

@@ -1,10 +1,14 @@
-"""Running a motion plan without blocking the tree: one step per state, polled every tick.
+"""Running a motion plan without blocking the tree: one trajectory per stretch of steps, polled every tick.
 
 A :class:`PlanExecution` walks a :class:`armbt.planning.recipes.Plan` (or any list of steps with
-``q``, ``gripper``, ``cartesian``, ``settle``, ``xyz``, ``psi``): for each step it sends one joint
-trajectory (a straight Cartesian line when the step asks for it), waits until the arm stops, applies
-the gripper action and waits for the fingers, then waits ``settle`` seconds of backend time. ``poll``
-returns ``None`` while running, ``"done"`` at the end, or raises :class:`MotionFailed`.
+``q``, ``gripper``, ``cartesian``, ``settle``, ``xyz``, ``psi``, optionally ``blend``). The steps up to
+the next one that acts on arrival (a gripper action, a settle, or the last step) are *one* trajectory
+(:func:`armbt.planning.trajectory.blend`): the arm does not wait for a tick between them, and passes
+the pose of a step marked ``blend`` without stopping (where every joint's limits allow). Then it
+applies the gripper action and waits for the fingers, then waits ``settle`` seconds of backend time.
+An ``open`` on a step that holds nothing starts with the motion into it (the fingers open on the way),
+and a gripper already where it is asked to go is not commanded or waited for. ``poll`` returns
+``None`` while running, ``"done"`` at the end, or raises :class:`MotionFailed`.
 """
 
 from __future__ import annotations
@@ -18,6 +22,12 @@ from ..planning import trajectory
 GRIPPER_MIN_TIME = 0.25
 #: and gives up waiting for the fingers after this long
 GRIPPER_MAX_TIME = 2.0
+#: an opening this close to the widest counts as open already (m)
+OPEN_TOLERANCE = 0.002
+#: the straight segments near blocks (m/s, m/s^2); :func:`trajectory.line` slows them further wherever a
+#: joint would break its limits
+LINE_SPEED = 0.10
+LINE_ACCEL = 0.4
 
 
 class MotionFailed(ArmbtError):
@@ -30,7 +40,8 @@ def step_trajectory(model, q_from, step, speed: float = 1.0):
     if getattr(step, "cartesian", False) and getattr(step, "xyz", None) is not None:
         psi = step.psi if step.psi is not None else -np.pi / 2
         try:
-            line = trajectory.line(model, q_from, step.xyz, psi=psi)
+            line = trajectory.line(model, q_from, step.xyz, psi=psi, speed=LINE_SPEED * speed,
+                                   accel=LINE_ACCEL * speed * speed)
         except ArmbtError:
             line = None
         # the line's last IK solution may differ from the planned q in the wrist roll; finish at q
@@ -42,37 +53,94 @@ def step_trajectory(model, q_from, step, speed: float = 1.0):
     return trajectory.move(model, q_from, q_to, speed=speed)
 
 
-class PlanExecution:
-    """Executes steps on ``arm`` against ``clock``; see the module docstring."""
+def _stops(step) -> bool:
+    """The arm must be at this step's pose, still, before the plan goes on."""
+    return bool(getattr(step, "gripper", None)) or getattr(step, "settle", 0.0) > 1e-9
 
-    def __init__(self, arm, clock, steps, speed: float = 1.0):
+
+def _holding(step) -> bool:
+    return bool(getattr(step, "holding", False))
+
+
+class PlanExecution:
+    """Executes steps on ``arm`` against ``clock``; see the module docstring.
+
+    ``stops``: indices of steps after which the arm stops and the stretch ends even without an action
+    there (a caller checks something between them, e.g. the grasp half of an unstack)."""
+
+    def __init__(self, arm, clock, steps, speed: float = 1.0, stops=()):
         self.arm = arm
         self.clock = clock
         self.steps = list(steps)
         self.speed = speed
-        self.index = -1
+        self.stops = set(stops)
+        self.first = 0  # first step of the stretch being run
+        self.last = -1  # its last step
+        self.ends: list[float] = []  # per step of the stretch: when its segment ends (from the stretch start)
         self.phase = "idle"
         self.phase_started = 0.0
-        self.current = None
+        self.moving_since = 0.0
+        self.gripper_since = None  # when the gripper was commanded for the present stretch's action
+
+    @property
+    def index(self) -> int:
+        """The step being run (its segment, gripper action or settle); ``len(steps)`` when done."""
+        if self.phase == "done":
+            return len(self.steps)
+        if self.phase != "move" or not self.ends:
+            return self.last
+        elapsed = self.clock.now() - self.moving_since
+        k = int(np.searchsorted(np.asarray(self.ends), elapsed - 1e-9, side="left"))
+        return self.first + min(k, len(self.ends) - 1)
+
+    @property
+    def current(self):
+        i = self.index
+        return self.steps[i] if 0 <= i < len(self.steps) else None
 
     @property
     def step_name(self) -> str:
-        return self.current.name if self.current is not None else ""
+        step = self.current
+        return step.name if step is not None else ""
 
     def start(self) -> None:
-        self.index = -1
-        self._next_step()
+        self.last = -1
+        self._next_stretch()
 
-    def _next_step(self) -> None:
-        self.index += 1
-        if self.index >= len(self.steps):
+    def _next_stretch(self) -> None:
+        self.first = self.last + 1
+        if self.first >= len(self.steps):
             self.phase = "done"
-            self.current = None
             return
-        self.current = self.steps[self.index]
-        traj = step_trajectory(self.arm.model, self.arm.joint_positions(), self.current, self.speed)
+        last = self.first
+        while last < len(self.steps) - 1 and not _stops(self.steps[last]) and last not in self.stops:
+            last += 1
+        self.last = last
+        stretch = self.steps[self.first:last + 1]
+        model = self.arm.model
+        segments, q_from = [], self.arm.joint_positions()
+        for step in stretch:
+            segments.append(step_trajectory(model, q_from, step, self.speed))
+            q_from = np.asarray(step.q, dtype=float)
+        may = [bool(getattr(s, "blend", False)) for s in stretch[:-1]]
+        traj, self.ends = trajectory.blend(model, segments, may)
+        self.gripper_since = None
+        final = stretch[-1]
+        if getattr(final, "gripper", None) == "open" and not _holding(final):
+            self.gripper_since = self._gripper("open")  # nothing in the hand: open on the way
         self.arm.execute(traj)
+        self.moving_since = self.clock.now()
         self._enter("move")
+
+    def _gripper(self, action: str) -> float | None:
+        """Command the gripper unless it is there already; when commanded, the time it was."""
+        if action == "open":
+            if self.arm.gripper_opening() >= self.arm.model.gripper_max - OPEN_TOLERANCE and not self.arm.is_holding():
+                return None
+            self.arm.open_gripper()
+        elif action == "close":
+            self.arm.close_gripper()
+        return self.clock.now()
 
     def _enter(self, phase: str) -> None:
         self.phase = phase
@@ -84,26 +152,25 @@ class PlanExecution:
             now = self.clock.now()
             if self.phase == "done":
                 return "done"
+            step = self.steps[self.last] if 0 <= self.last < len(self.steps) else None
             if self.phase == "move":
                 if self.arm.is_moving():
                     return None
-                action = getattr(self.current, "gripper", None)
-                if action == "open":
-                    self.arm.open_gripper()
-                elif action == "close":
-                    self.arm.close_gripper()
-                self._enter("gripper" if action else "settle")
+                action = getattr(step, "gripper", None)
+                if action and self.gripper_since is None and not (action == "open" and not _holding(step)):
+                    self.gripper_since = self._gripper(action)
+                self._enter("gripper" if self.gripper_since is not None else "settle")
                 continue
             if self.phase == "gripper":
-                elapsed = now - self.phase_started
+                elapsed = now - self.gripper_since
                 if elapsed < GRIPPER_MIN_TIME or (self.arm.is_moving() and elapsed < GRIPPER_MAX_TIME):
                     return None
                 self._enter("settle")
                 continue
             if self.phase == "settle":
-                if now - self.phase_started < getattr(self.current, "settle", 0.0) - 1e-9:
+                if now - self.phase_started < getattr(step, "settle", 0.0) - 1e-9:
                     return None
-                self._next_step()
+                self._next_stretch()
                 continue
             return None
 

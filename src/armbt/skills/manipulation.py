@@ -165,6 +165,7 @@ class Unstack(MotionSkill):
         except ArmbtError as error:
             raise ArmbtError(f"no spot to unstack the {self.block.colour} {self.block.size} block onto: {error}") from None
         self.grasp_index = len(pick.steps)
+        self.stops = (self.grasp_index - 1,)  # the arm stops after the lift: update checks the grasp there
         return list(pick.steps) + list(put.steps)
 
     def update(self) -> Status:

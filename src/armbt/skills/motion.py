@@ -11,6 +11,7 @@ from .. import kinematics
 from ..bt import Param, Skill, skill
 from ..planning.recipes import Step
 from .base import NAMED_POSES, SPEED, MotionSkill, named_pose
+from .execute import OPEN_TOLERANCE
 
 
 @skill("home")
@@ -66,9 +67,15 @@ class _Gripper(Skill):
 
     def initialise(self) -> None:
         self.started = self.clock.now()
-        (self.arm.open_gripper if self.action == "open" else self.arm.close_gripper)()
+        # fingers already open are not waited for (a close is always commanded: it is also the squeeze)
+        self.already = (self.action == "open" and not self.arm.is_holding()
+                        and self.arm.gripper_opening() >= self.arm.model.gripper_max - OPEN_TOLERANCE)
+        if not self.already:
+            (self.arm.open_gripper if self.action == "open" else self.arm.close_gripper)()
 
     def update(self) -> Status:
+        if self.already:
+            return Status.SUCCESS
         if self.clock.now() - self.started < 0.25 or (self.arm.is_moving() and self.clock.now() - self.started < 2.0):
             return Status.RUNNING
         return Status.SUCCESS

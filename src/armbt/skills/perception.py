@@ -29,7 +29,7 @@ class _Looking(MotionSkill):
             return []
         route = recipes.park_route(self.arm.model, self.arm.joint_positions(), named_pose("park"),
                                    self._obstacles())
-        return [Step(name, q, settle=0.1 if name == "park" else 0.0) for name, q in route]
+        return [Step(name, q, settle=0.1 if name == "park" else 0.0, blend=name != "park") for name, q in route]
 
     def _obstacles(self) -> list:
         """What the arm must not sweep on its way to park: its ``blocks``, ``distractors``, ``unexplained``
