@@ -112,8 +112,10 @@ class PlanExecution:
         if self.first >= len(self.steps):
             self.phase = "done"
             return
+        already_open = self._is_open()
         last = self.first
-        while last < len(self.steps) - 1 and not _stops(self.steps[last]) and last not in self.stops:
+        while last < len(self.steps) - 1 and last not in self.stops and not (
+                _stops(self.steps[last]) and not (already_open and self._open_on_the_way(self.steps[last]))):
             last += 1
         self.last = last
         stretch = self.steps[self.first:last + 1]
@@ -132,10 +134,18 @@ class PlanExecution:
         self.moving_since = self.clock.now()
         self._enter("move")
 
+    def _is_open(self) -> bool:
+        return not self.arm.is_holding() and self.arm.gripper_opening() >= self.arm.model.gripper_max - OPEN_TOLERANCE
+
+    @staticmethod
+    def _open_on_the_way(step) -> bool:
+        """An open with nothing held and no settle: nothing to wait for when the fingers are open already."""
+        return getattr(step, "gripper", None) == "open" and not _holding(step) and getattr(step, "settle", 0.0) <= 1e-9
+
     def _gripper(self, action: str) -> float | None:
         """Command the gripper unless it is there already; when commanded, the time it was."""
         if action == "open":
-            if self.arm.gripper_opening() >= self.arm.model.gripper_max - OPEN_TOLERANCE and not self.arm.is_holding():
+            if self._is_open():
                 return None
             self.arm.open_gripper()
         elif action == "close":
