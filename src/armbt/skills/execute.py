@@ -26,8 +26,11 @@ GRIPPER_MAX_TIME = 2.0
 OPEN_TOLERANCE = 0.002
 #: the straight segments near blocks (m/s, m/s^2); :func:`trajectory.line` slows them further wherever a
 #: joint would break its limits
-LINE_SPEED = 0.10
-LINE_ACCEL = 0.4
+LINE_SPEED = 0.40
+LINE_ACCEL = 2.0
+#: a release waits until the fingers have opened this much wider than on the block (both sides, m), not
+#: for the full stroke: the retreat only needs them clear of it, and they finish opening on the way
+RELEASE_CLEAR = 0.012
 
 
 class MotionFailed(ArmbtError):
@@ -81,6 +84,7 @@ class PlanExecution:
         self.phase_started = 0.0
         self.moving_since = 0.0
         self.gripper_since = None  # when the gripper was commanded for the present stretch's action
+        self.release_from = None  # the opening when a release began (m), None for any other action
 
     @property
     def index(self) -> int:
@@ -127,6 +131,7 @@ class PlanExecution:
         may = [bool(getattr(s, "blend", False)) for s in stretch[:-1]]
         traj, self.ends = trajectory.blend(model, segments, may)
         self.gripper_since = None
+        self.release_from = None
         final = stretch[-1]
         if getattr(final, "gripper", None) == "open" and not _holding(final):
             self.gripper_since = self._gripper("open")  # nothing in the hand: open on the way
@@ -168,11 +173,16 @@ class PlanExecution:
                     return None
                 action = getattr(step, "gripper", None)
                 if action and self.gripper_since is None and not (action == "open" and not _holding(step)):
+                    if action == "open":
+                        self.release_from = self.arm.gripper_opening()
                     self.gripper_since = self._gripper(action)
                 self._enter("gripper" if self.gripper_since is not None else "settle")
                 continue
             if self.phase == "gripper":
                 elapsed = now - self.gripper_since
+                if self.release_from is not None and self.arm.gripper_opening() >= self.release_from + RELEASE_CLEAR:
+                    self._enter("settle")
+                    continue
                 if elapsed < GRIPPER_MIN_TIME or (self.arm.is_moving() and elapsed < GRIPPER_MAX_TIME):
                     return None
                 self._enter("settle")
