@@ -1,12 +1,17 @@
 """Looking at the board: ``calibrate`` (camera pose from the tags) and ``detect`` (the block list).
 
-Both first park the arm out of the camera's view (unless ``park: false``), then capture one frame
-from the backend's camera and run the real vision code on it -- in the sim too, on the rendered frame.
+Both first get the arm out of the camera's view of the board (unless ``park: false``), then capture one
+frame from the backend's camera and run the real vision code on it -- in the sim too, on the rendered
+frame. ``detect`` with a known camera pose looks from where the arm is when the arm hides none of the
+blocks it knows of (the last block list, the slot just placed on) from the camera, else from the arm
+raised upright at its waist angle if that hides none, else from the park pose: the camera's view of the
+blocks is what matters, and a park after every place costs two long moves.
 A tracer on the run context receives the frame and the detections.
 """
 
 from __future__ import annotations
 
+import numpy as np
 from py_trees.common import Status
 
 from ..bt import Param, Ref, skill
@@ -17,6 +22,35 @@ from .base import DISTRACTORS, MotionSkill, named_pose, near
 from .manipulation import BLOCKS
 
 EXTRINSICS_KEY = "camera_extrinsics"
+#: still time before a frame is captured after a look motion (s): the links stop swinging
+LOOK_SETTLE = 0.1
+#: a sight line to a block passing this close to the arm's surface counts as hidden (m): the arm's
+#: links are boxes around the servos, wider than the clearance model's radii
+SIGHT_MARGIN = 0.025
+
+
+def hides_any(model, q, camera, blocks) -> bool:
+    """True when the arm at ``q`` stands in a sight line from ``camera`` to a corner or the centre of any
+    block's top face (the clearance model's body points, radii grown by ``SIGHT_MARGIN``)."""
+    from ..planning.body import _body_points
+
+    blocks = [layout.as_block(b) for b in blocks]
+    if not blocks:
+        return False
+    P, r, _ = _body_points(model, q, recipes.SEED, None)
+    targets = []
+    for b in blocks:
+        c, s_ = np.cos(b.yaw), np.sin(b.yaw)
+        h = 0.5 * b.edge
+        for du, dv in ((0, 0), (h, h), (h, -h), (-h, h), (-h, -h)):
+            targets.append((b.position[0] + c * du - s_ * dv, b.position[1] + s_ * du + c * dv, b.top))
+    T = np.asarray(targets, dtype=float)  # (M, 3)
+    d = T - camera  # sight lines camera -> target
+    w = P[:, None, :] - camera  # (N, M, 3)
+    t = np.clip(np.einsum("nmk,mk->nm", w, d) / np.einsum("mk,mk->m", d, d), 0.0, 1.0)
+    closest = camera + t[..., None] * d
+    dist = np.linalg.norm(P[:, None, :] - closest, axis=2)
+    return bool(np.any(dist < (r[:, None] + SIGHT_MARGIN)))
 
 
 class _Looking(MotionSkill):
@@ -25,11 +59,27 @@ class _Looking(MotionSkill):
     def plan(self):
         if self.camera is None:
             raise self.error(f"{self.skill_name} needs a camera, and this backend has none")
-        if not self.params["park"] or near(self.arm.joint_positions(), named_pose("park")):
+        q = self.arm.joint_positions()
+        if not self.params["park"] or near(q, named_pose("park")):
             return []
-        route = recipes.park_route(self.arm.model, self.arm.joint_positions(), named_pose("park"),
-                                   self._obstacles())
-        return [Step(name, q, settle=0.1 if name == "park" else 0.0, blend=name != "park") for name, q in route]
+        camera = self._camera_centre()
+        if camera is not None:
+            obstacles = self._obstacles()
+            if not hides_any(self.arm.model, q, camera, obstacles):
+                return []
+            up = np.array(recipes.UPRIGHT, float)
+            up[0], up[4] = q[0], q[4]
+            if not hides_any(self.arm.model, up, camera, obstacles):
+                return [Step("upright", up, settle=LOOK_SETTLE)]
+        route = recipes.park_route(self.arm.model, q, named_pose("park"), self._obstacles())
+        return [Step(name, q, settle=LOOK_SETTLE if name == "park" else 0.0, blend=name != "park")
+                for name, q in route]
+
+    def _camera_centre(self):
+        """Where the camera is (world, m) when a calibration is known; None before (calibrate parks)."""
+        if "calibration" not in self.params or self.params["calibration"] is None:
+            return None
+        return np.asarray(self.params["calibration"].translation, dtype=float)
 
     def _obstacles(self) -> list:
         """What the arm must not sweep on its way to park: its ``blocks``, ``distractors``, ``unexplained``
