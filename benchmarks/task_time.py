@@ -115,6 +115,7 @@ class Recorder:
     def __init__(self):
         self.events: list = []
         self.spent: dict[str, float] = defaultdict(float)
+        self.phases: dict[str, float] = defaultdict(float)
         self.start_q = None
         self._last_edge = 0.038
 
@@ -140,9 +141,21 @@ class Recorder:
                     recorder._note(skill)
             return status
 
-        MotionSkill.initialise, MotionSkill.update = initialise, update
+        from armbt.skills.execute import PlanExecution
+
+        original_enter = PlanExecution._enter
+
+        def enter(execution, phase):
+            # robot seconds per executor phase: arm moving, waiting for the fingers, settling
+            if getattr(execution, "_bench_phase", None) is not None:
+                recorder.phases[execution._bench_phase] += execution.clock.now() - execution._bench_since
+            execution._bench_phase, execution._bench_since = phase, execution.clock.now()
+            original_enter(execution, phase)
+
+        MotionSkill.initialise, MotionSkill.update, PlanExecution._enter = initialise, update, enter
         return lambda: (setattr(MotionSkill, "initialise", original_init),
-                        setattr(MotionSkill, "update", original_update))
+                        setattr(MotionSkill, "update", original_update),
+                        setattr(PlanExecution, "_enter", original_enter))
 
     def _note(self, skill):
         block = getattr(skill, "block", None)
@@ -175,7 +188,8 @@ def run_level(level: str, seed: int, params: dict) -> dict:
             "blocks": sum(1 for e in recorder.events if e[0] == "release"),
             "success": bool(summary.get("success", summary["status"] == "SUCCESS")),
             "contacts": summary.get("unintended_contacts"), "drops": summary.get("drops"),
-            "time_limit_s": summary.get("time_limit_s"), "spent": dict(recorder.spent), "wall": wall}
+            "time_limit_s": summary.get("time_limit_s"), "spent": dict(recorder.spent),
+            "phases": {k: v for k, v in recorder.phases.items() if k in ("move", "gripper", "settle")}, "wall": wall}
 
 
 def _seed_list(text: str) -> list[int]:
@@ -208,6 +222,7 @@ def main(argv=None) -> int:
             rows.append(row)
             b = before.get((level, seed))
             spent = ", ".join(f"{k} {v:.1f}" for k, v in sorted(row["spent"].items(), key=lambda kv: -kv[1]))
+            spent += " | " + ", ".join(f"{k} {v:.1f}" for k, v in row["phases"].items())
             print(f"{level:<11} {seed:>4} {row['blocks']:>6} {row['bound']:>6.1f} "
                   f"{b['actual'] if b else float('nan'):>7.1f} {row['actual']:>7.1f} {row['ratio']:>6.2f} "
                   f"{'y' if row['success'] else 'N':>3} {row['contacts']:>4} {row['drops']:>4}  {spent}", flush=True)

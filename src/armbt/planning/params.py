@@ -64,7 +64,7 @@ class RecipeParams:
 
 
 SEED = RecipeParams()
-ADAPTIVE = RecipeParams(approach_offset=0.05, settle_waypoint=0.0)
+ADAPTIVE = RecipeParams(approach_offset=0.05, settle_waypoint=0.0, settle_gripper=0.0)
 
 
 def params_for(strategy: str, params: RecipeParams | dict | None = None) -> RecipeParams:
