@@ -144,3 +144,14 @@ def _joint_move_clear(model, q0, q1, boxes, p: RecipeParams) -> bool:
             return False
     return True
 
+
+
+def path_collisions(model, qs, obstacles, held: Held | None, p: RecipeParams) -> list[str]:
+    """Collision reasons (empty = clear) of the arm at every joint sample of ``qs``, every obstacle counted."""
+    boxes = _boxes(obstacles)
+    for q in qs:
+        P, r, names = _body_points(model, q, p, held)
+        hits = _collisions(P, r, names, boxes, p)
+        if hits:
+            return hits
+    return []

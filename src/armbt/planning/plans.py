@@ -30,7 +30,7 @@ class Step:
     roll: float | None = None  # theta5 of the front-facing pose (ik's ``roll``)
     holding: bool = False  # a block is in the gripper during the move into this step
     near_target: bool = False  # segment at the target: the target column is not an obstacle
-    blend: bool = False  # the arm may pass this pose without stopping (a via point in free space)
+    blend: float = 0.0  # how much of the ramps into and out of this pose may overlap (0: stop here, 1: a via point)
 
     def to_dict(self) -> dict:
         return {"name": self.name, "q": [float(v) for v in self.q], "gripper": self.gripper,

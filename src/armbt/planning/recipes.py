@@ -24,9 +24,10 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 from ..errors import ArmbtError
+from . import trajectory
 from ..kinematics import CUBE_SYMMETRY, fold_angle
 from .body import _finger_yaw, _vertical, arm_points
-from .clearance import _boxes, _joint_move_clear, check_plan, check_segments
+from .clearance import _boxes, _joint_move_clear, check_plan, check_segments, path_collisions
 from .layout import Slot, as_block, as_blocks
 from .params import ADAPTIVE, HALF_PI, SEED, STRATEGIES, VERTICAL, RecipeParams, params_for
 from .plans import Held, Plan, Step
@@ -34,7 +35,8 @@ from .routes import _finish, _hover, _mk, _over_base, _plan_at, _rolls
 
 __all__ = ["ADAPTIVE", "HALF_PI", "SEED", "STRATEGIES", "VERTICAL", "Held", "Plan", "RecipeParams", "Step",
            "arm_points", "check_plan", "check_segments", "first_placeable", "grasp_point", "park_route",
-           "params_for", "plan_pickup", "plan_place", "release_point", "yaw_error", "UPRIGHT", "PARK_CHECK"]
+           "params_for", "plan_pickup", "plan_place", "release_point", "yaw_error", "UPRIGHT", "PARK_CHECK",
+           "blend_where_clear"]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -228,3 +230,53 @@ def first_placeable(choose: Callable[[list], Slot], plan: Callable[[Slot], Plan]
             reserved.append((slot.xy, 0.001))
     raise ArmbtError(f"no slot a place plan exists for among {tries} tried: {problem}")
 
+
+
+#: the corner cuts tried at a via point, largest first (fractions of the ramps that overlap)
+BLEND_FRACTIONS = (1.0, 0.5, 0.25)
+
+
+def blend_where_clear(model, plan: Plan, obstacles: Sequence = (), carried: Sequence = (), speed: float = 1.0,
+                      params: RecipeParams | None = None) -> Plan:
+    """Let the arm pass each of the plan's via points without stopping where the clearance check allows.
+
+    A via point is a step with no settle that is not the last, and no gripper action but an open with
+    nothing held (which the executor passes when the fingers are open already). For each, the two
+    segments meeting there are blended (:func:`trajectory.blend`) with the largest of ``BLEND_FRACTIONS``
+    whose rounded corner -- the samples of the overlap, at the executor's timing -- keeps the arm (and the
+    held block) clear of every obstacle, the target column included: the checked plan went straight
+    through the point, the blend does not. None clear: the arm stops there (``blend`` 0). ``carried``:
+    what the hand holds on the holding steps (a pickup's block, not an obstacle then). Sets ``blend`` on
+    the steps in place and returns the plan.
+    """
+    p = params or params_for(plan.strategy)
+    steps = plan.steps
+    free = list(as_blocks(obstacles))
+    carried_blocks = as_blocks(carried)
+    # a pickup's block: an obstacle until it is held (matched by position, like the plans' ``carried``)
+    held_away = [o for o in free if not any(np.linalg.norm(o.xy - c.xy) < 0.002 and abs(o.top - c.top) < 0.002
+                                            for c in carried_blocks)]
+    q_prev = np.asarray(plan.start_q, float)
+    for k in range(len(steps) - 1):
+        a, b = steps[k], steps[k + 1]
+        q_from = q_prev
+        q_prev = np.asarray(a.q, float)
+        # an open with nothing held is passed when the fingers are open already (the executor's rule)
+        if (a.gripper and not (a.gripper == "open" and not a.holding)) or a.settle > 1e-9:
+            continue
+        seg_a = trajectory.step_trajectory(model, q_from, a, speed)
+        seg_b = trajectory.step_trajectory(model, a.q, b, speed)
+        chosen = 0.0
+        for fraction in BLEND_FRACTIONS:
+            traj, ends = trajectory.blend(model, [seg_a, seg_b], [fraction])
+            t0 = ends[1] - seg_b.duration  # when b starts: the overlap is [t0, end of a]
+            window = (traj.times >= t0 - 1e-9) & (traj.times <= ends[0] + 1e-9)
+            if not window.any() or ends[0] - t0 < 1e-6:
+                break  # nothing overlaps (the blend was refused at the limits): a stop
+            holding = a.holding or b.holding
+            obs = held_away if holding else free
+            if not path_collisions(model, traj.positions[window][::2], obs, plan.held if holding else None, p):
+                chosen = fraction
+                break
+        a.blend = chosen
+    return plan

@@ -243,7 +243,7 @@ def ramp_times(trajectory: JointTrajectory, model: ArmModel) -> tuple[float, flo
     return float(mid[near[0]]), float(trajectory.duration - mid[near[-1]])
 
 
-def blend(model: ArmModel, segments: Sequence[JointTrajectory], may_blend: Sequence[bool] | None = None,
+def blend(model: ArmModel, segments: Sequence[JointTrajectory], may_blend: Sequence[float] | None = None,
           dt: float = DT) -> tuple[JointTrajectory, list[float]]:
     """Segments run so that each starts while the one before it slows down (a via point passed at speed).
 
@@ -252,17 +252,17 @@ def blend(model: ArmModel, segments: Sequence[JointTrajectory], may_blend: Seque
     a falling and a rising ramp, which stays within the larger of the two for a joint that keeps its
     direction; a joint that turns back would add two accelerations, so a junction whose blend breaks a
     joint's velocity or acceleration limit (2 % sampling tolerance) runs stop-and-go instead.
-    ``may_blend[k]`` False keeps a full stop between segments k and k + 1 (a point the arm must really be
-    at, e.g. just above a block). Every segment must start where the previous ends. Returns the
+    ``may_blend[k]`` scales junction k's overlap (1 or True: the full ramps; 0 or False keeps a full stop,
+    a point the arm must really be at; in between: a smaller corner cut). Every segment must start where the previous ends. Returns the
     trajectory and, per segment, the time it ends in it (what a caller reports as "the step being run").
     """
     segs = [s for s in segments]
     if not segs:
         raise ArmbtError("nothing to blend")
     n = len(segs)
-    may = [True] * (n - 1) if may_blend is None else [bool(m) for m in may_blend]
+    may = [1.0] * (n - 1) if may_blend is None else [min(max(float(m), 0.0), 1.0) for m in may_blend]
     ramps = [ramp_times(s, model) for s in segs]
-    overlaps = [min(ramps[k][1], ramps[k + 1][0]) if may[k] else 0.0 for k in range(n - 1)]
+    overlaps = [may[k] * min(ramps[k][1], ramps[k + 1][0]) for k in range(n - 1)]
     # the limits, or what the segments themselves reach when sampling round-off puts them a little over
     peaks = [peak_rates(s) for s in segs]
     vmax = np.maximum(model.velocity_limits, np.max([p[0] for p in peaks], axis=0))
@@ -314,3 +314,28 @@ def _over_limits(traj: JointTrajectory, vmax, amax) -> float | None:
     over_a = np.flatnonzero((np.abs(a) > amax * 1.02).any(axis=1))
     times = ([tv[over_v[0]]] if len(over_v) else []) + ([tv[over_a[0]]] if len(over_a) else [])
     return min(times) if times else None
+
+
+#: the straight segments near blocks (m/s, m/s^2) at speed 1; :func:`line` slows them further wherever a
+#: joint would break its limits
+LINE_SPEED = 0.40
+LINE_ACCEL = 2.0
+
+
+def step_trajectory(model: ArmModel, q_from, step, speed: float = 1.0) -> JointTrajectory:
+    """The joint trajectory into a plan step: a straight line when it asks for one and one exists (at
+    ``LINE_SPEED``/``LINE_ACCEL`` scaled by ``speed``), else a joint move."""
+    q_to = np.asarray(step.q, dtype=float)
+    if getattr(step, "cartesian", False) and getattr(step, "xyz", None) is not None:
+        psi = step.psi if step.psi is not None else -math.pi / 2
+        try:
+            straight = line(model, q_from, step.xyz, psi=psi, speed=LINE_SPEED * speed,
+                            accel=LINE_ACCEL * speed * speed)
+        except ArmbtError:
+            straight = None
+        # the line's last IK solution may differ from the planned q in the wrist roll; finish at q
+        if straight is not None:
+            if np.abs(straight.final - q_to).max() > 1e-6:
+                return concatenate([straight, move(model, straight.final, q_to, speed=speed)])
+            return straight
+    return move(model, q_from, q_to, speed=speed)

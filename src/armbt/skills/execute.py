@@ -24,10 +24,6 @@ GRIPPER_MIN_TIME = 0.25
 GRIPPER_MAX_TIME = 2.0
 #: an opening this close to the widest counts as open already (m)
 OPEN_TOLERANCE = 0.002
-#: the straight segments near blocks (m/s, m/s^2); :func:`trajectory.line` slows them further wherever a
-#: joint would break its limits
-LINE_SPEED = 0.40
-LINE_ACCEL = 2.0
 #: a release waits until the fingers have opened this much wider than on the block (both sides, m), not
 #: for the full stroke: the retreat only needs them clear of it, and they finish opening on the way
 RELEASE_CLEAR = 0.012
@@ -35,25 +31,6 @@ RELEASE_CLEAR = 0.012
 
 class MotionFailed(ArmbtError):
     """A step could not be executed (unreachable line, a limit the trajectory check refused)."""
-
-
-def step_trajectory(model, q_from, step, speed: float = 1.0):
-    """The joint trajectory into ``step``: straight when asked and possible, else a joint move."""
-    q_to = np.asarray(step.q, dtype=float)
-    if getattr(step, "cartesian", False) and getattr(step, "xyz", None) is not None:
-        psi = step.psi if step.psi is not None else -np.pi / 2
-        try:
-            line = trajectory.line(model, q_from, step.xyz, psi=psi, speed=LINE_SPEED * speed,
-                                   accel=LINE_ACCEL * speed * speed)
-        except ArmbtError:
-            line = None
-        # the line's last IK solution may differ from the planned q in the wrist roll; finish at q
-        if line is not None:
-            if np.abs(line.final - q_to).max() > 1e-6:
-                tail = trajectory.move(model, line.final, q_to, speed=speed)
-                return trajectory.concatenate([line, tail])
-            return line
-    return trajectory.move(model, q_from, q_to, speed=speed)
 
 
 def _stops(step) -> bool:
@@ -126,9 +103,9 @@ class PlanExecution:
         model = self.arm.model
         segments, q_from = [], self.arm.joint_positions()
         for step in stretch:
-            segments.append(step_trajectory(model, q_from, step, self.speed))
+            segments.append(trajectory.step_trajectory(model, q_from, step, self.speed))
             q_from = np.asarray(step.q, dtype=float)
-        may = [bool(getattr(s, "blend", False)) for s in stretch[:-1]]
+        may = [float(getattr(s, "blend", 0.0)) for s in stretch[:-1]]
         traj, self.ends = trajectory.blend(model, segments, may)
         self.gripper_since = None
         self.release_from = None

@@ -36,6 +36,11 @@ def _recipe_params(skill_) -> dict | None:
             "transit_heights": tuple(t for t in base.transit_heights if t <= float(h) + 1e-9) or (float(h),)}
 
 
+def _params(skill_) -> recipes.RecipeParams:
+    """The RecipeParams a skill's plans were made with."""
+    return recipes.params_for(skill_.params["strategy"], _recipe_params(skill_))
+
+
 def obstacles(blocks, distractors=(), exclude=()) -> list:
     """Blocks and distractors as planning obstacles, minus the blocks at the ``exclude`` points (top-face
     centres within 10 mm): what every planning skill avoids."""
@@ -86,6 +91,8 @@ class Pickup(MotionSkill):
         obstacles = skill_obstacles(self, exclude=[self.block.position])
         self.recipe = recipes.plan_pickup(self.arm.model, self.block, self.params["strategy"], obstacles,
                                           start_q=self.arm.joint_positions(), params=_recipe_params(self))
+        recipes.blend_where_clear(self.arm.model, self.recipe, obstacles + [self.block], carried=[self.block],
+                                  speed=self._speed(), params=_params(self))
         return self.recipe.steps
 
     def finish(self) -> Status:
@@ -115,6 +122,7 @@ class Place(MotionSkill):
         self.recipe = recipes.plan_place(self.arm.model, slot, strategy=self.params["strategy"],
                                          held=held["held"] if held else None, obstacles=obstacles,
                                          start_q=self.arm.joint_positions(), params=_recipe_params(self))
+        recipes.blend_where_clear(self.arm.model, self.recipe, obstacles, speed=self._speed(), params=_params(self))
         return self.recipe.steps
 
     def finish(self) -> Status:
@@ -164,6 +172,9 @@ class Unstack(MotionSkill):
                 tries=12, reserved=[(column.xy, column.edge * 2 ** 0.5)])
         except ArmbtError as error:
             raise ArmbtError(f"no spot to unstack the {self.block.colour} {self.block.size} block onto: {error}") from None
+        recipes.blend_where_clear(model, pick, obstacles + [self.block], carried=[self.block], speed=self._speed(),
+                                  params=_params(self))
+        recipes.blend_where_clear(model, put, obstacles + [column], speed=self._speed(), params=_params(self))
         self.grasp_index = len(pick.steps)
         self.stops = (self.grasp_index - 1,)  # the arm stops after the lift: update checks the grasp there
         return list(pick.steps) + list(put.steps)
