@@ -5,7 +5,10 @@ doc: >
   (level 2) are first taken apart onto free spots of the positive half-plane. A grasp that misses
   re-detects and tries again; a block knocked off a stack is picked up again (it is "misplaced").
 params:
-  strategy: seed
+  # adaptive: only the hops the scene needs (the seed's fixed recipe takes ~5x the task-time bound, #17)
+  strategy: adaptive
+  line_speed: {default: 0.4, type: float, min: 0.02, max: 2.0,
+               doc: "speed (m/s) of the straight segments near blocks, the aggressiveness knob (see armbt sweep)"}
 goal: {event: event4}   # scored by the competition's rules (armbt.scoring)
 root:
   sequence:
@@ -22,7 +25,7 @@ root:
             child:
               selector:
                 - unstack: {where: {region: positive_half}, region: positive_half, gap: "45 mm",
-                            strategy: $strategy}
+                            strategy: $strategy, line_speed: $line_speed}
                 - sequence:
                     - {detect: {}, name: re-detect}
                     - failure: {reason: unstack failed - re-detected}
@@ -41,10 +44,10 @@ root:
                     - sequence:
                         - select_block: {where: {misplaced: {rainbow_stacks: {}}}, order_by: rainbow, into: target}
                         - home   # lift the parked elbow first: turning the waist in the park pose sweeps it through the outputs
-                        - pickup: {block: $target, strategy: $strategy}
+                        - pickup: {block: $target, strategy: $strategy, line_speed: $line_speed}
                     - sequence:   # missed: look again, then let retry try with the new block list
                         - {detect: {}, name: re-detect}
                         - failure: {reason: grasp failed - re-detected}
             - plan_slot: {for: $target, layout: {rainbow_stacks: {}}, into: slot}
-            - place: {at: $slot, strategy: $strategy}
+            - place: {at: $slot, strategy: $strategy, line_speed: $line_speed}
     - goal_met: {layout: {rainbow_stacks: {}}}   # the goal as the camera sees it: never SUCCESS with it unmet

@@ -322,15 +322,16 @@ LINE_SPEED = 0.40
 LINE_ACCEL = 2.0
 
 
-def step_trajectory(model: ArmModel, q_from, step, speed: float = 1.0) -> JointTrajectory:
+def step_trajectory(model: ArmModel, q_from, step, speed: float = 1.0, line_speed: float = LINE_SPEED) -> JointTrajectory:
     """The joint trajectory into a plan step: a straight line when it asks for one and one exists (at
-    ``LINE_SPEED``/``LINE_ACCEL`` scaled by ``speed``), else a joint move."""
+    ``line_speed`` m/s, accelerating to it in ``LINE_SPEED / LINE_ACCEL`` s, both scaled by ``speed``),
+    else a joint move."""
     q_to = np.asarray(step.q, dtype=float)
     if getattr(step, "cartesian", False) and getattr(step, "xyz", None) is not None:
         psi = step.psi if step.psi is not None else -math.pi / 2
         try:
-            straight = line(model, q_from, step.xyz, psi=psi, speed=LINE_SPEED * speed,
-                            accel=LINE_ACCEL * speed * speed)
+            straight = line(model, q_from, step.xyz, psi=psi, speed=line_speed * speed,
+                            accel=line_speed * LINE_ACCEL / LINE_SPEED * speed * speed)
         except ArmbtError:
             straight = None
         # the line's last IK solution may differ from the planned q in the wrist roll; finish at q

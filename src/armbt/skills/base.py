@@ -26,6 +26,9 @@ STRATEGY = Param("strategy", "choice", choices=("seed", "adaptive"), default="se
 DISTRACTORS = Param("distractors", "any", default=Ref("distractors", optional=True), holds="distractors",
                     doc="the distractor objects to avoid (default: $distractors if set)")
 SPEED = Param("speed", "float", default=1.0, range=(0.05, 1.0), doc="fraction of the joint velocity limits")
+LINE_SPEED = Param("line_speed", "float", default=0.4, range=(0.02, 2.0),
+                   doc="speed (m/s) of the straight segments near blocks (descend, lift, retreat), slowed further "
+                       "where a joint would break its limits: the aggressiveness knob of a pickup or place")
 
 
 class MotionSkill(Skill):
@@ -48,13 +51,16 @@ class MotionSkill(Skill):
         try:
             steps = self.plan()
             self.execution = PlanExecution(self.arm, self.clock, steps, speed=self._speed(),
-                                           stops=getattr(self, "stops", ()))
+                                           stops=getattr(self, "stops", ()), line_speed=self._line_speed())
             self.execution.start()
         except ArmbtError as error:
             self.plan_error = str(error)
 
     def _speed(self) -> float:
         return float(self.params["speed"]) if "speed" in self.params else 1.0
+
+    def _line_speed(self) -> float:
+        return float(self.params["line_speed"]) if "line_speed" in self.params else LINE_SPEED.default
 
     def update(self) -> Status:
         if self.plan_error is not None:
