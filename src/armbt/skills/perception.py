@@ -3,8 +3,8 @@
 Both first get the arm out of the camera's view of the board (unless ``park: false``), then capture one
 frame from the backend's camera and run the real vision code on it -- in the sim too, on the rendered
 frame. ``detect`` with a known camera pose looks from where the arm is when the arm hides none of the
-blocks it knows of (the last block list, the slot just placed on) from the camera, else from the arm
-raised upright at its waist angle if that hides none, else from the park pose: the camera's view of the
+blocks it knows of (the last block list, the slot just placed on) from the camera, else from a pose a
+short clear move aside, else from the first pose on the way to the arm raised upright at its waist angle that hides none, else from the park pose: the camera's view of the
 blocks is what matters, and a park after every place costs two long moves.
 A tracer on the run context receives the frame and the detections.
 """
@@ -24,9 +24,47 @@ from .manipulation import BLOCKS
 EXTRINSICS_KEY = "camera_extrinsics"
 #: still time before a frame is captured after a look motion (s): the links stop swinging
 LOOK_SETTLE = 0.1
+#: gripper displacements (out from the waist axis, sideways, up; m) detect tries to look from
+LOOK_ASIDE = tuple((dr, ds, dz) for dz in (0.0, 0.08) for dr, ds in
+                   ((0.10, 0.0), (0.0, 0.10), (0.0, -0.10), (0.10, 0.10), (0.10, -0.10), (-0.10, 0.0),
+                    (0.0, 0.16), (0.0, -0.16), (0.16, 0.0)))
+#: how far along the joint move to the upright pose detect tries to look from (1: upright itself)
+LOOK_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
 #: a sight line to a block passing this close to the arm's surface counts as hidden (m): the arm's
 #: links are boxes around the servos, wider than the clearance model's radii
 SIGHT_MARGIN = 0.025
+
+
+def look_aside(model, q, camera, blocks):
+    """Joints a short, clear joint move from ``q`` that hide none of ``blocks`` from ``camera``: the
+    gripper moved ``LOOK_ASIDE`` out from the waist axis, sideways or up (the quickest such move first), or
+    None. The move is checked like the park route (fat links, the blocks counted taller)."""
+    from dataclasses import replace
+
+    from ..kinematics import fk
+    from ..planning.body import _solve_any
+    from ..planning.clearance import _boxes, _joint_move_clear
+    from ..planning.trajectory import profile_times
+
+    p0 = fk(model, q)[:3, 3]
+    radial = np.array([p0[0], p0[1], 0.0])
+    if np.linalg.norm(radial) < 1e-6:
+        return None
+    radial /= np.linalg.norm(radial)
+    side = np.array([-radial[1], radial[0], 0.0])
+    up = np.array([0.0, 0.0, 1.0])
+    params = replace(recipes.SEED, **recipes.PARK_CHECK)
+    boxes = [replace(b, top=b.top + 0.02) for b in _boxes(blocks)]
+    found = []
+    for dr, ds, dz in LOOK_ASIDE:
+        pose = _solve_any(model, p0 + dr * radial + ds * side + dz * up, params.hover_psis)
+        if pose is None:
+            continue
+        found.append((profile_times(pose.q - q, model.velocity_limits, model.accel_limits)[0], pose.q))
+    for _, cand in sorted(found, key=lambda c: c[0]):
+        if not hides_any(model, cand, camera, blocks) and _joint_move_clear(model, q, cand, boxes, params):
+            return cand
+    return None
 
 
 def hides_any(model, q, camera, blocks) -> bool:
@@ -67,10 +105,15 @@ class _Looking(MotionSkill):
             obstacles = self._obstacles()
             if not hides_any(self.arm.model, q, camera, obstacles):
                 return []
+            near_look = look_aside(self.arm.model, q, camera, obstacles)
+            if near_look is not None:
+                return [Step("look", near_look, settle=LOOK_SETTLE)]
             up = np.array(recipes.UPRIGHT, float)
             up[0], up[4] = q[0], q[4]
-            if not hides_any(self.arm.model, up, camera, obstacles):
-                return [Step("upright", up, settle=LOOK_SETTLE)]
+            for f in LOOK_FRACTIONS:  # the first pose on the way up that hides nothing (the way is clear)
+                look = q + f * (up - q)
+                if not hides_any(self.arm.model, look, camera, obstacles):
+                    return [Step("upright" if f == 1.0 else "look", look, settle=LOOK_SETTLE)]
         route = recipes.park_route(self.arm.model, q, named_pose("park"), self._obstacles())
         return [Step(name, q, settle=LOOK_SETTLE if name == "park" else 0.0, blend=name != "park")
                 for name, q in route]
