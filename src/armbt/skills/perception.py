@@ -38,7 +38,7 @@ SIGHT_MARGIN = 0.025
 def look_aside(model, q, camera, blocks):
     """Joints a short, clear joint move from ``q`` that hide none of ``blocks`` from ``camera``: the
     gripper moved ``LOOK_ASIDE`` out from the waist axis, sideways or up (the quickest such move first), or
-    None. The move is checked like the park route (fat links, the blocks counted taller)."""
+    None. The move is checked with the park route's fat links and wide side margin."""
     from dataclasses import replace
 
     from ..kinematics import fk
@@ -54,7 +54,7 @@ def look_aside(model, q, camera, blocks):
     side = np.array([-radial[1], radial[0], 0.0])
     up = np.array([0.0, 0.0, 1.0])
     params = replace(recipes.SEED, **recipes.PARK_CHECK)
-    boxes = [replace(b, top=b.top + 0.02) for b in _boxes(blocks)]
+    boxes = _boxes(blocks)  # the slot just placed on is among them: no extra height for a stale list
     found = []
     for dr, ds, dz in LOOK_ASIDE:
         pose = _solve_any(model, p0 + dr * radial + ds * side + dz * up, params.hover_psis)
