@@ -168,3 +168,23 @@ def test_closed_fingers_open_on_the_way_and_a_stop_index_ends_the_stretch():
     _run(ex, clock)
     assert arm.gripper_commands[0] == ("open", 0.0)  # commanded as the first motion started
     assert len(arm.executed) == 3  # approach (its open ends a stretch), a (a stop), b
+
+
+def test_a_blended_pick_passes_the_real_arms_safety_check():
+    from armbt.drivers.safety import SafetyLimits, check_motion
+    from armbt.planning import recipes
+    from armbt.planning.trajectory import step_trajectory
+    from armbt.skills.base import named_pose
+
+    block = {"colour": "red", "size": "large", "position": [0.10, 0.25, 0.038]}
+    pick = recipes.plan_pickup(MODEL, block, "adaptive", start_q=named_pose("park"))
+    place = recipes.plan_place(MODEL, (0.15, -0.10, 0.0), held=pick.held, strategy="adaptive", start_q=pick.end_q)
+    recipes.blend_where_clear(MODEL, place, [])
+    assert place.steps[0].blend > 0  # the approach above the free slot is passed at speed
+    q, segs = place.start_q, []
+    for step in place.steps[:2]:  # approach, descend: one stretch
+        segs.append(step_trajectory(MODEL, q, step))
+        q = step.q
+    traj, _ = blend(MODEL, segs, [place.steps[0].blend])
+    check_motion(MODEL, SafetyLimits(), traj)  # raises UnsafeMotion if a joint turned too fast
+    assert traj.duration < sum(s.duration for s in segs)
