@@ -1,8 +1,6 @@
 """The recipes' collision check.
 
 Clearance model (what "never sweeps a link through another block" means here)
-
-Clearance model (what "never sweeps a link through another block" means here)
     Every segment is sampled (``path_samples`` joint-space points for a joint move, ``line_samples``
     IK points for a straight one). At each sample the arm is a set of points with radii, from the
     joint axes of the model: the upper arm, forearm and wrist/gripper body (segments between the axis
@@ -14,6 +12,7 @@ Clearance model (what "never sweeps a link through another block" means here)
     below the board collides with the board. The segments at the target (descend, grasp/release,
     lift/retreat) ignore the target itself and the column it stands on (or is placed on); every other
     block counts everywhere. The model is conservative for the links (cylinders as spheres along the
+    axis) and exact for the fingers' footprint; it is a planning check, not a physics check.
 """
 
 from __future__ import annotations

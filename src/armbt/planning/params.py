@@ -12,6 +12,7 @@ Strategies
     needs. It first tries to go from where the arm is straight to the approach point (no rotate, no
     300 mm hover), then via a hop at the lowest height of ``transit_heights`` that clears everything,
     and never returns over the base between pick and place. Its approach point is 50 mm out instead
+    of 100 mm, and neither waypoints nor gripper actions settle (the executor waits for the fingers).
 """
 
 from __future__ import annotations

@@ -12,8 +12,8 @@ types), :mod:`.body` (the arm's body and IK poses), :mod:`.clearance` (the colli
 (the route search); this module is the recipes themselves (pickup, place, park) and re-exports the
 public names of the others.
 
-
 Errors
+    :class:`armbt.errors.Unreachable` with the reasons for every psi tried when no plan exists.
 """
 
 from __future__ import annotations
