@@ -5,7 +5,8 @@ A :class:`Plan` is a list of :class:`Step`: a joint target ``q`` (5,), what the 
 straight line (``cartesian``; the IK target ``xyz``/``psi``/``roll`` of the step lets a trajectory
 generator interpolate it) and how long to wait after (``settle``). Semantics of one step: move from
 the previous step's ``q`` (the plan's ``start_q`` for the first) to ``q``, then apply ``gripper``,
-then wait ``settle`` seconds.
+then wait ``settle`` seconds. ``blend`` > 0 lets the executor pass the step's pose without stopping
+(:func:`armbt.planning.recipes.blend_where_clear` sets it where the rounded corner is clear).
 """
 
 from __future__ import annotations
