@@ -13,9 +13,19 @@ from .params import HALF_PI, RecipeParams
 from .plans import Held
 
 
+_AXIS_POINTS: dict[bytes, list[np.ndarray]] = {}
+
+
 def _axis_points(model) -> list[np.ndarray]:
-    S = model.S
-    return [np.cross(S[:3, i], S[3:, i]) for i in range(5)]
+    """A point on each joint axis (w x v of its screw), per screw matrix: the clearance check asks for
+    them at every sample of every candidate route, and five cross products each time were a third of a
+    plan's cost."""
+    key = model.S.tobytes()
+    points = _AXIS_POINTS.get(key)
+    if points is None:
+        S = model.S
+        points = _AXIS_POINTS[key] = [np.cross(S[:3, i], S[3:, i]) for i in range(5)]
+    return points
 
 
 def arm_points(model, q) -> dict[str, np.ndarray]:
