@@ -8,7 +8,9 @@ params:
   # adaptive: only the hops the scene needs (the seed's fixed recipe takes ~5x the task-time bound, #17)
   strategy: adaptive
   line_speed: {default: 0.4, type: float, min: 0.02, max: 2.0,
-               doc: "speed (m/s) of the straight segments near blocks, the aggressiveness knob (see armbt sweep)"}
+               doc: "speed (m/s) of the straight segments near blocks"}
+  accel: {default: 1.0, type: float, min: 0.1, max: 8.0,
+          doc: "multiple of the joint acceleration limits: the aggressiveness knob (see armbt sweep)"}
 goal: {event: event1}   # scored by the competition's rules (armbt.scoring)
 root:
   sequence:
@@ -26,11 +28,11 @@ root:
                     - sequence:
                         - select_block: {where: {misplaced: {by_size: {}}}, order_by: distance, pickable: true,
                                          strategy: $strategy, into: target}
-                        - pickup: {block: $target, strategy: $strategy, line_speed: $line_speed}
+                        - pickup: {block: $target, strategy: $strategy, line_speed: $line_speed, accel: $accel}
                     - force_failure:
                         detect: {}        # missed: look again before the next attempt
             - plan_slot: {for: $target, layout: {by_size: {gap: 0.011}}, placeable: true, strategy: $strategy,
                           into: slot}
-            - place: {at: $slot, strategy: $strategy, line_speed: $line_speed}
+            - place: {at: $slot, strategy: $strategy, line_speed: $line_speed, accel: $accel}
             - detect: {}
     - goal_met: {layout: {by_size: {}}}   # the goal as the camera sees it: never SUCCESS with it unmet

@@ -8,7 +8,9 @@ params:
   # adaptive: only the hops the scene needs (the seed's fixed recipe takes ~5x the task-time bound, #17)
   strategy: adaptive
   line_speed: {default: 0.4, type: float, min: 0.02, max: 2.0,
-               doc: "speed (m/s) of the straight segments near blocks, the aggressiveness knob (see armbt sweep)"}
+               doc: "speed (m/s) of the straight segments near blocks"}
+  accel: {default: 1.0, type: float, min: 0.1, max: 8.0,
+          doc: "multiple of the joint acceleration limits: the aggressiveness knob (see armbt sweep)"}
 goal: {event: event4}   # scored by the competition's rules (armbt.scoring)
 root:
   sequence:
@@ -25,7 +27,7 @@ root:
             child:
               selector:
                 - unstack: {where: {region: positive_half}, region: positive_half, gap: "45 mm",
-                            strategy: $strategy, line_speed: $line_speed}
+                            strategy: $strategy, line_speed: $line_speed, accel: $accel}
                 - sequence:
                     - {detect: {}, name: re-detect}
                     - failure: {reason: unstack failed - re-detected}
@@ -44,10 +46,10 @@ root:
                     - sequence:
                         - select_block: {where: {misplaced: {rainbow_stacks: {}}}, order_by: rainbow, into: target}
                         - home   # lift the parked elbow first: turning the waist in the park pose sweeps it through the outputs
-                        - pickup: {block: $target, strategy: $strategy, line_speed: $line_speed}
+                        - pickup: {block: $target, strategy: $strategy, line_speed: $line_speed, accel: $accel}
                     - sequence:   # missed: look again, then let retry try with the new block list
                         - {detect: {}, name: re-detect}
                         - failure: {reason: grasp failed - re-detected}
             - plan_slot: {for: $target, layout: {rainbow_stacks: {}}, into: slot}
-            - place: {at: $slot, strategy: $strategy, line_speed: $line_speed}
+            - place: {at: $slot, strategy: $strategy, line_speed: $line_speed, accel: $accel}
     - goal_met: {layout: {rainbow_stacks: {}}}   # the goal as the camera sees it: never SUCCESS with it unmet

@@ -188,3 +188,11 @@ def test_a_blended_pick_passes_the_real_arms_safety_check():
     traj, _ = blend(MODEL, segs, [place.steps[0].blend])
     check_motion(MODEL, SafetyLimits(), traj)  # raises UnsafeMotion if a joint turned too fast
     assert traj.duration < sum(s.duration for s in segs)
+
+
+def test_accel_scale_shortens_a_move_and_raises_its_acceleration_by_that_factor():
+    q1 = np.array([1.0, 0.4, -0.3, 0.2, 0.0])
+    base, hard = move(MODEL, np.zeros(5), q1), move(MODEL, np.zeros(5), q1, accel_scale=4.0)
+    assert hard.duration < base.duration
+    assert peak_rates(hard)[1].max() == pytest.approx(4 * peak_rates(base)[1].max(), rel=0.05)
+    assert np.all(peak_rates(hard)[0] <= V * 1.02)  # the speed limit stays

@@ -237,7 +237,8 @@ BLEND_FRACTIONS = (1.0, 0.5, 0.25)
 
 
 def blend_where_clear(model, plan: Plan, obstacles: Sequence = (), carried: Sequence = (), speed: float = 1.0,
-                      params: RecipeParams | None = None, line_speed: float = trajectory.LINE_SPEED) -> Plan:
+                      params: RecipeParams | None = None, line_speed: float = trajectory.LINE_SPEED,
+                      accel: float = 1.0) -> Plan:
     """Let the arm pass each of the plan's via points without stopping where the clearance check allows.
 
     A via point is a step with no settle that is not the last, and no gripper action but an open with
@@ -264,8 +265,8 @@ def blend_where_clear(model, plan: Plan, obstacles: Sequence = (), carried: Sequ
         # an open with nothing held is passed when the fingers are open already (the executor's rule)
         if (a.gripper and not (a.gripper == "open" and not a.holding)) or a.settle > 1e-9:
             continue
-        seg_a = trajectory.step_trajectory(model, q_from, a, speed, line_speed)
-        seg_b = trajectory.step_trajectory(model, a.q, b, speed, line_speed)
+        seg_a = trajectory.step_trajectory(model, q_from, a, speed, line_speed, accel)
+        seg_b = trajectory.step_trajectory(model, a.q, b, speed, line_speed, accel)
         chosen = 0.0
         for fraction in BLEND_FRACTIONS:
             traj, ends = trajectory.blend(model, [seg_a, seg_b], [fraction])

@@ -75,18 +75,20 @@ def _times(T: float, dt: float) -> np.ndarray:
 
 
 def move(model: ArmModel, q0, q1, *, moving_time: float | None = None, accel_time: float | None = None,
-         speed: float = 1.0, dt: float = DT) -> JointTrajectory:
+         speed: float = 1.0, dt: float = DT, accel_scale: float = 1.0) -> JointTrajectory:
     """Point-to-point joint move q0 -> q1, all joints arriving together.
 
     ``moving_time``/``accel_time`` given: the vendor's profile, checked against the limits (accel_time
     defaults to moving_time / 4, must be <= moving_time / 2). Not given: the fastest profile at ``speed``
-    (0 < speed <= 1) times the velocity limits and speed^2 times the acceleration limits.
+    (0 < speed <= 1) times the velocity limits and speed^2 times the acceleration limits; ``accel_scale``
+    multiplies the acceleration limits (above 1: beyond the model's, for a sweep of how hard the arm may
+    accelerate before the held block slips -- the safety check limits speed, not acceleration).
     """
     q0 = np.asarray(q0, dtype=float).reshape(5)
     q1 = np.asarray(q1, dtype=float).reshape(5)
     _check_inside(model, q1, "target")
     delta = q1 - q0
-    vmax, amax = model.velocity_limits, model.accel_limits
+    vmax, amax = model.velocity_limits, model.accel_limits * accel_scale
     if moving_time is None:
         if not 0.0 < speed <= 1.0:
             raise ArmbtError(f"speed must be in (0, 1], got {speed}")
@@ -153,7 +155,7 @@ def through(model: ArmModel, waypoints, *, start=None, speed: float = 1.0, dt: f
 
 
 def line(model: ArmModel, q0, end, *, psi: float = -math.pi / 2, speed: float = 0.10, accel: float = 0.4,
-         step: float = 0.002, dt: float = DT, max_joint_step: float = 0.3) -> JointTrajectory:
+         step: float = 0.002, dt: float = DT, max_joint_step: float = 0.3, accel_scale: float = 1.0) -> JointTrajectory:
     """Straight line of the gripper point from fk(q0) to ``end`` (x, y, z) at wrist angle ``psi``.
 
     Every ``step`` metres the IK candidate nearest the previous point is taken (the finger axis keeps its
@@ -191,7 +193,7 @@ def line(model: ArmModel, q0, end, *, psi: float = -math.pi / 2, speed: float = 
         prev = best
     pre = None
     if np.abs(qs[0] - q0).max() > 1e-6:
-        pre = move(model, q0, qs[0], dt=dt)
+        pre = move(model, q0, qs[0], dt=dt, accel_scale=accel_scale)
     if length < 1e-9:
         seg = JointTrajectory([0.0], [qs[0]])
     else:
@@ -199,7 +201,7 @@ def line(model: ArmModel, q0, end, *, psi: float = -math.pi / 2, speed: float = 
         d1 = np.abs(np.gradient(qs, s, axis=0)).max(axis=0)
         d2 = np.abs(np.gradient(np.gradient(qs, s, axis=0), s, axis=0)).max(axis=0)
         vs, as_ = speed / length, accel / length
-        vmax, amax = model.velocity_limits, model.accel_limits
+        vmax, amax = model.velocity_limits, model.accel_limits * accel_scale
         kv = float(np.max(d1 * vs / vmax))
         ka = float(np.max((d2 * vs * vs + d1 * as_) / amax))
         k = max(1.0, kv, math.sqrt(ka))
@@ -253,8 +255,9 @@ def blend(model: ArmModel, segments: Sequence[JointTrajectory], may_blend: Seque
     direction; a joint that turns back would add two accelerations, so a junction whose blend breaks a
     joint's velocity or acceleration limit (2 % sampling tolerance) runs stop-and-go instead.
     ``may_blend[k]`` scales junction k's overlap (1 or True: the full ramps; 0 or False keeps a full stop,
-    a point the arm must really be at; in between: a smaller corner cut). Every segment must start where the previous ends. Returns the
-    trajectory and, per segment, the time it ends in it (what a caller reports as "the step being run").
+    a point the arm must really be at; in between: a smaller corner cut). Every segment must start where
+    the previous ends. Returns the trajectory and, per segment, the time it ends in it (what a caller
+    reports as "the step being run").
     """
     segs = [s for s in segments]
     if not segs:
@@ -322,21 +325,24 @@ LINE_SPEED = 0.40
 LINE_ACCEL = 2.0
 
 
-def step_trajectory(model: ArmModel, q_from, step, speed: float = 1.0, line_speed: float = LINE_SPEED) -> JointTrajectory:
+def step_trajectory(model: ArmModel, q_from, step, speed: float = 1.0, line_speed: float = LINE_SPEED,
+                    accel_scale: float = 1.0) -> JointTrajectory:
     """The joint trajectory into a plan step: a straight line when it asks for one and one exists (at
     ``line_speed`` m/s, accelerating to it in ``LINE_SPEED / LINE_ACCEL`` s, both scaled by ``speed``),
-    else a joint move."""
+    else a joint move; ``accel_scale`` multiplies every acceleration limit (see :func:`move`)."""
     q_to = np.asarray(step.q, dtype=float)
     if getattr(step, "cartesian", False) and getattr(step, "xyz", None) is not None:
         psi = step.psi if step.psi is not None else -math.pi / 2
         try:
             straight = line(model, q_from, step.xyz, psi=psi, speed=line_speed * speed,
-                            accel=line_speed * LINE_ACCEL / LINE_SPEED * speed * speed)
+                            accel=line_speed * LINE_ACCEL / LINE_SPEED * speed * speed * accel_scale,
+                            accel_scale=accel_scale)
         except ArmbtError:
             straight = None
         # the line's last IK solution may differ from the planned q in the wrist roll; finish at q
         if straight is not None:
             if np.abs(straight.final - q_to).max() > 1e-6:
-                return concatenate([straight, move(model, straight.final, q_to, speed=speed)])
+                return concatenate([straight, move(model, straight.final, q_to, speed=speed,
+                                                   accel_scale=accel_scale)])
             return straight
-    return move(model, q_from, q_to, speed=speed)
+    return move(model, q_from, q_to, speed=speed, accel_scale=accel_scale)

@@ -28,7 +28,10 @@ DISTRACTORS = Param("distractors", "any", default=Ref("distractors", optional=Tr
 SPEED = Param("speed", "float", default=1.0, range=(0.05, 1.0), doc="fraction of the joint velocity limits")
 LINE_SPEED = Param("line_speed", "float", default=0.4, range=(0.02, 2.0),
                    doc="speed (m/s) of the straight segments near blocks (descend, lift, retreat), slowed further "
-                       "where a joint would break its limits: the aggressiveness knob of a pickup or place")
+                       "where a joint would break its limits")
+ACCEL = Param("accel", "float", default=1.0, range=(0.1, 8.0),
+              doc="multiple of the arm model's joint acceleration limits (the RX200's 4 pi rad/s^2 are ours, not "
+                  "the servos'): the aggressiveness knob -- above 1 a held block may slip or a stack sway")
 
 
 class MotionSkill(Skill):
@@ -51,13 +54,17 @@ class MotionSkill(Skill):
         try:
             steps = self.plan()
             self.execution = PlanExecution(self.arm, self.clock, steps, speed=self._speed(),
-                                           stops=getattr(self, "stops", ()), line_speed=self._line_speed())
+                                           stops=getattr(self, "stops", ()), line_speed=self._line_speed(),
+                                           accel=self._accel())
             self.execution.start()
         except ArmbtError as error:
             self.plan_error = str(error)
 
     def _speed(self) -> float:
         return float(self.params["speed"]) if "speed" in self.params else 1.0
+
+    def _accel(self) -> float:
+        return float(self.params["accel"]) if "accel" in self.params else 1.0
 
     def _line_speed(self) -> float:
         return float(self.params["line_speed"]) if "line_speed" in self.params else LINE_SPEED.default

@@ -48,12 +48,14 @@ class PlanExecution:
     ``stops``: indices of steps after which the arm stops and the stretch ends even without an action
     there (a caller checks something between them, e.g. the grasp half of an unstack)."""
 
-    def __init__(self, arm, clock, steps, speed: float = 1.0, stops=(), line_speed: float = trajectory.LINE_SPEED):
+    def __init__(self, arm, clock, steps, speed: float = 1.0, stops=(), line_speed: float = trajectory.LINE_SPEED,
+                 accel: float = 1.0):
         self.arm = arm
         self.clock = clock
         self.steps = list(steps)
         self.speed = speed
         self.line_speed = line_speed
+        self.accel = accel
         self.stops = set(stops)
         self.first = 0  # first step of the stretch being run
         self.last = -1  # its last step
@@ -104,7 +106,8 @@ class PlanExecution:
         model = self.arm.model
         segments, q_from = [], self.arm.joint_positions()
         for step in stretch:
-            segments.append(trajectory.step_trajectory(model, q_from, step, self.speed, self.line_speed))
+            segments.append(trajectory.step_trajectory(model, q_from, step, self.speed, self.line_speed,
+                                                       self.accel))
             q_from = np.asarray(step.q, dtype=float)
         may = [float(getattr(s, "blend", 0.0)) for s in stretch[:-1]]
         traj, self.ends = trajectory.blend(model, segments, may)

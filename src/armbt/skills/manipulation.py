@@ -15,7 +15,7 @@ from ..bt import Param, Ref, skill
 from ..bt.skill import NodeError
 from ..errors import ArmbtError
 from ..planning import layout, recipes
-from .base import DISTRACTORS, LINE_SPEED, SPEED, STRATEGY, MotionSkill
+from .base import ACCEL, DISTRACTORS, LINE_SPEED, SPEED, STRATEGY, MotionSkill
 from ..bt.vocabulary import check_region, check_where
 
 HOLDING_KEY = "holding"
@@ -82,7 +82,7 @@ class Pickup(MotionSkill):
 
     params = [
         Param("block", "any", holds="block", doc="the block to pick (e.g. $target from select_block)"),
-        STRATEGY, BLOCKS, DISTRACTORS, SPEED, LINE_SPEED, HOVER,
+        STRATEGY, BLOCKS, DISTRACTORS, SPEED, LINE_SPEED, ACCEL, HOVER,
         Param("into", "key", writes=True, default=HOLDING_KEY, holds="held", doc="blackboard key for what is held"),
     ]
 
@@ -92,7 +92,8 @@ class Pickup(MotionSkill):
         self.recipe = recipes.plan_pickup(self.arm.model, self.block, self.params["strategy"], obstacles,
                                           start_q=self.arm.joint_positions(), params=_recipe_params(self))
         recipes.blend_where_clear(self.arm.model, self.recipe, obstacles + [self.block], carried=[self.block],
-                                  speed=self._speed(), line_speed=self._line_speed(), params=_params(self))
+                                  speed=self._speed(), line_speed=self._line_speed(), accel=self._accel(),
+                                  params=_params(self))
         return self.recipe.steps
 
     def finish(self) -> Status:
@@ -110,7 +111,7 @@ class Place(MotionSkill):
 
     params = [
         Param("at", "any", holds="slot", doc="where: a slot from plan_slot (e.g. $slot) or {position: [x, y, z_top]}"),
-        STRATEGY, BLOCKS, DISTRACTORS, SPEED, LINE_SPEED, HOVER,
+        STRATEGY, BLOCKS, DISTRACTORS, SPEED, LINE_SPEED, ACCEL, HOVER,
         Param("holding", "key", default=HOLDING_KEY, holds="held", doc="blackboard key of what the gripper holds"),
     ]
 
@@ -123,7 +124,7 @@ class Place(MotionSkill):
                                          held=held["held"] if held else None, obstacles=obstacles,
                                          start_q=self.arm.joint_positions(), params=_recipe_params(self))
         recipes.blend_where_clear(self.arm.model, self.recipe, obstacles, speed=self._speed(),
-                                  line_speed=self._line_speed(), params=_params(self))
+                                  line_speed=self._line_speed(), accel=self._accel(), params=_params(self))
         return self.recipe.steps
 
     def finish(self) -> Status:
@@ -142,7 +143,7 @@ class Unstack(MotionSkill):
     """
 
     params = [
-        BLOCKS, DISTRACTORS, STRATEGY, SPEED, LINE_SPEED, HOVER,
+        BLOCKS, DISTRACTORS, STRATEGY, SPEED, LINE_SPEED, ACCEL, HOVER,
         Param("where", "dict", default=None, check=check_where, doc="only stacks matching this filter (see select_block)"),
         Param("region", "any", default=None, check=check_region, doc="where the free spots may be (default: anywhere on the board)"),
         Param("gap", "float", unit="m", default=layout.SLOT_GAP, range=(0.0, 0.2),
@@ -174,9 +175,9 @@ class Unstack(MotionSkill):
         except ArmbtError as error:
             raise ArmbtError(f"no spot to unstack the {self.block.colour} {self.block.size} block onto: {error}") from None
         recipes.blend_where_clear(model, pick, obstacles + [self.block], carried=[self.block], speed=self._speed(),
-                                  line_speed=self._line_speed(), params=_params(self))
+                                  line_speed=self._line_speed(), accel=self._accel(), params=_params(self))
         recipes.blend_where_clear(model, put, obstacles + [column], speed=self._speed(),
-                                  line_speed=self._line_speed(), params=_params(self))
+                                  line_speed=self._line_speed(), accel=self._accel(), params=_params(self))
         self.grasp_index = len(pick.steps)
         self.stops = (self.grasp_index - 1,)  # the arm stops after the lift: update checks the grasp there
         return list(pick.steps) + list(put.steps)

@@ -4,8 +4,9 @@ Both first get the arm out of the camera's view of the board (unless ``park: fal
 frame from the backend's camera and run the real vision code on it -- in the sim too, on the rendered
 frame. ``detect`` with a known camera pose looks from where the arm is when the arm hides none of the
 blocks it knows of (the last block list, the slot just placed on) from the camera, else from a pose a
-short clear move aside, else from the first pose on the way to the arm raised upright at its waist angle that hides none, else from the park pose: the camera's view of the
-blocks is what matters, and a park after every place costs two long moves.
+short clear move aside, else from the first pose on the way to the arm raised upright at its waist
+angle that hides none, else from the park pose: the camera's view of the blocks is what matters, and
+a park after every place costs two long moves.
 A tracer on the run context receives the frame and the detections.
 """
 
