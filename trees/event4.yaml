@@ -45,7 +45,6 @@ root:
                   selector:
                     - sequence:
                         - select_block: {where: {misplaced: {rainbow_stacks: {}}}, order_by: rainbow, into: target}
-                        - home   # lift the parked elbow first: turning the waist in the park pose sweeps it through the outputs
                         - pickup: {block: $target, strategy: $strategy, line_speed: $line_speed, accel: $accel}
                     - sequence:   # missed: look again, then let retry try with the new block list
                         - {detect: {}, name: re-detect}

@@ -15,7 +15,8 @@ from ..bt import Param, Ref, skill
 from ..bt.skill import NodeError
 from ..errors import ArmbtError
 from ..planning import layout, recipes
-from .base import ACCEL, DISTRACTORS, LINE_SPEED, SPEED, STRATEGY, MotionSkill
+from ..planning.plans import Step
+from .base import ACCEL, DISTRACTORS, LINE_SPEED, SPEED, STRATEGY, MotionSkill, named_pose, near
 from ..bt.vocabulary import check_region, check_where
 
 HOLDING_KEY = "holding"
@@ -89,12 +90,17 @@ class Pickup(MotionSkill):
     def plan(self):
         self.block = layout.as_block(self.params["block"])
         obstacles = skill_obstacles(self, exclude=[self.block.position])
+        start, prefix = self.arm.joint_positions(), []
+        if near(start, named_pose("park")):
+            # the park pose's elbow hangs low behind the base: turning the waist there sweeps it through
+            # what stands around the base, which the plans' link radii do not see -- home first
+            start, prefix = named_pose("home"), [Step("unpark", named_pose("home"))]
         self.recipe = recipes.plan_pickup(self.arm.model, self.block, self.params["strategy"], obstacles,
-                                          start_q=self.arm.joint_positions(), params=_recipe_params(self))
+                                          start_q=start, params=_recipe_params(self))
         recipes.blend_where_clear(self.arm.model, self.recipe, obstacles + [self.block], carried=[self.block],
                                   speed=self._speed(), line_speed=self._line_speed(), accel=self._accel(),
                                   params=_params(self))
-        return self.recipe.steps
+        return prefix + self.recipe.steps
 
     def finish(self) -> Status:
         if not self.arm.is_holding():
