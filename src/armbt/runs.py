@@ -19,12 +19,10 @@ from typing import Any, Iterable
 
 import numpy as np
 
+from . import events
 from .bt import load_tree, run_tree
 from .bt.watchdog import STALL_SECONDS
 from .drivers import open_backend
-
-#: competition time limits in robot seconds (DOMAIN.md)
-TIME_LIMITS = {"event1": 180.0, "event2": 120.0, "event3": 600.0, "event4": 600.0, "bonus": None}
 
 
 def event_of(spec) -> str | None:
@@ -52,8 +50,8 @@ class ScoreHook:
         world = runner.context.backend.world
         if world is not None and hasattr(world, "ground_truth"):
             self.initial = world.ground_truth()["blocks"]
-            if hasattr(world, "pending_handins"):  # bonus: blocks handed in later count for max_score
-                self.initial = self.initial + world.pending_handins()
+            # blocks the scene hands in later (the bonus) count for max_score
+            self.initial = self.initial + world.pending_handins()
             world.reset_contacts()
 
     def on_tick(self, runner) -> None:
@@ -103,7 +101,7 @@ class ScoreHook:
         summary["retries"] = len(failures) if summary["status"] == "SUCCESS" else max(0, len(failures) - 1)
         if self.event is not None:
             summary["event"] = self.event
-            summary["time_limit_s"] = TIME_LIMITS.get(self.event)
+            summary["time_limit_s"] = events.get(self.event).time_limit
         world = runner.context.backend.world
         if self.initial is None:
             return
@@ -168,7 +166,7 @@ DEFAULT_CAP = 1200.0
 
 def time_cap(event: str | None) -> float:
     """Every run's robot-time cap unless ``--timeout`` gives one: twice the event's time limit."""
-    limit = TIME_LIMITS.get(event) if event else None
+    limit = events.get(event).time_limit if event else None
     return 2.0 * limit if limit else DEFAULT_CAP
 
 
@@ -236,6 +234,4 @@ def run_trial(tree: str, *, backend: str = "sim", scene: str | None = None, seed
 
 
 def _default_scene(event: str | None) -> str | None:
-    if event == "bonus":
-        return "bonus"
-    return f"{event}-l1" if event else None
+    return events.get(event).default_scene if event else None

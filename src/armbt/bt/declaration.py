@@ -29,7 +29,7 @@ import yaml
 
 from ..errors import ArmbtError
 from ..yamlio import Val, load_located
-from .skill import REQUIRED, Param, ParamError, Ref, Registry, Skill, SkillInfo
+from .skill import REF_SYNTAX, REQUIRED, Param, ParamError, Ref, Registry, Skill, SkillInfo
 
 SUFFIX = ".skills.yaml"
 _SKILL_KEYS = ("doc", "params", "reads", "writes")
@@ -147,10 +147,8 @@ def _param(skill: str, name: str, val: Val) -> Param:
 
 
 def _ref_or_value(value: Any) -> Any:
-    from .loader import _REF  # the language's one $ref syntax
-
     if isinstance(value, str):
-        match = _REF.match(value)
+        match = REF_SYNTAX.match(value)
         if match:
             return Ref(match.group(1), tuple(f for f in match.group(2).split(".") if f))
     return value

@@ -23,7 +23,7 @@ from py_trees.common import ParallelPolicy
 
 from . import nodes  # noqa: F401  (registers the built-in leaves)
 from .problems import Loc, Problem, TreeInvalid, did_you_mean
-from .skill import REGISTRY, ParamError, Param, ParamRef, Ref, Registry, RunContext, SkillInfo, _show, get_field
+from .skill import REF_SYNTAX as _REF, REGISTRY, ParamError, Param, ParamRef, Ref, Registry, RunContext, SkillInfo, _show, get_field
 from .source import Val, from_plain, parse_yaml
 from .trust import SkillImports, FileRules, Trust, import_skills  # noqa: F401  (import_skills: public API)
 from ..yamlio import Budget, YamlError, load_yaml, read_text
@@ -71,7 +71,6 @@ DECORATORS: dict[str, list[Param]] = {
 LOOPS = ("while", "until")
 BRANCHES = ("if", "switch")
 KEYWORDS = tuple(COMPOSITES) + tuple(DECORATORS) + LOOPS + BRANCHES + ("include",)
-_REF = re.compile(r"^\$([A-Za-z_][A-Za-z0-9_]*)((?:\.[A-Za-z0-9_-]+)*)$")
 _BAD = object()  # a value that already produced a problem
 MAX_INCLUDES = 1000  #: includes one tree load may resolve (each is a file read and parsed again)
 

@@ -39,13 +39,14 @@ run's :class:`RunContext`. The standard py_trees ``terminate(new_status)`` still
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable
 
 import py_trees
 from py_trees.common import Status
 
-from ..drivers.base import Clock, ManualClock
+from ..core import Clock, ManualClock
 from ..errors import ArmbtError
 from ..units import UNITS, UnitError, parse_quantity
 from .problems import did_you_mean
@@ -77,6 +78,10 @@ class ParamError(ValueError):
     def inside(self, *outer) -> "ParamError":
         """The same error one level further out: ``outer`` is prepended to the path."""
         return ParamError(str(self), tuple(outer) + self.path, self.key)
+
+
+#: the language's one ``$key.field`` syntax (the loader and skill declarations read it)
+REF_SYNTAX = re.compile(r"^\$([A-Za-z_][A-Za-z0-9_]*)((?:\.[A-Za-z0-9_-]+)*)$")
 
 
 @dataclass(frozen=True)
@@ -556,22 +561,13 @@ class SkillInfo:
 
 
 class Registry:
-    """Skill name -> :class:`SkillInfo`. :data:`REGISTRY` is the process-wide default.
-
-    A registry made with ``builtins=True`` (the default one) imports :mod:`armbt.skills` the first time
-    it is asked for a skill, so the built-in leaves are there without an import cycle.
+    """Skill name -> :class:`SkillInfo`. :data:`REGISTRY` is the process-wide default: the built-in leaves
+    are put there by :func:`armbt.skills.register` (called once by the ``armbt`` package), user skills by
+    the :func:`skill` decorator when their module is imported.
     """
 
-    def __init__(self, builtins: bool = False) -> None:
+    def __init__(self) -> None:
         self._skills: dict[str, SkillInfo] = {}
-        self._want_builtins = builtins
-
-    @property
-    def _table(self) -> dict[str, SkillInfo]:
-        if self._want_builtins:
-            self._want_builtins = False
-            import armbt.skills  # noqa: F401  (registers the built-in skills into REGISTRY)
-        return self._skills
 
     def register(self, name: str, cls: type) -> type:
         if not isinstance(cls, type) or not issubclass(cls, Skill):
@@ -595,24 +591,24 @@ class Registry:
         return cls
 
     def get(self, name: str) -> SkillInfo | None:
-        return self._table.get(name)
+        return self._skills.get(name)
 
     def __contains__(self, name: str) -> bool:
-        return name in self._table
+        return name in self._skills
 
     def names(self) -> list[str]:
-        return sorted(self._table)
+        return sorted(self._skills)
 
     def items(self):
-        return sorted(self._table.items())
+        return sorted(self._skills.items())
 
     def copy(self) -> "Registry":
         other = Registry()
-        other._skills = dict(self._table)
+        other._skills = dict(self._skills)
         return other
 
 
-REGISTRY = Registry(builtins=True)
+REGISTRY = Registry()
 
 
 def skill(name: str, registry: Registry | None = None) -> Callable[[type], type]:

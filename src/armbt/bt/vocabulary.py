@@ -4,7 +4,7 @@ checked when the tree loads, with did-you-mean, and normalised to SI (``"150 mm"
 Each checker raises :class:`~armbt.bt.skill.ParamError` whose ``path`` points at the culprit inside
 the value, so the loader reports it at that inner key's or value's line:col; a blackboard reference
 (:class:`~armbt.bt.skill.Ref`) inside is left for the run to resolve (the runtime check sees it then).
-The layouts themselves (what each option does) are :func:`armbt.planning.layout.plan_slot`.
+The layouts themselves (what each option does) are the :class:`armbt.events.Layout` classes.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from typing import Any, Callable, Mapping
 
 from .problems import did_you_mean
 from .skill import Param, ParamError, Ref
+from .. import events
 from ..planning import layout
 
 #: words authors write for an option that has another name (did-you-mean cannot see these)
@@ -82,7 +83,7 @@ def _spots(value: Any) -> Any:
 
 
 def _tags(value: Any) -> list:
-    from ..vision.tags import BOARD_TAGS
+    from ..world import BOARD_TAGS
 
     if not isinstance(value, (list, tuple)) or not value:
         raise ParamError(f"expected a list of tag ids ({', '.join(str(t) for t in sorted(BOARD_TAGS))}), got {_show(value)}")
@@ -121,14 +122,15 @@ def _reserved(value: Any) -> list:
     return out
 
 
-LAYOUTS: dict[str, dict[str, Callable[[Any], Any]]] = {
-    "by_size": {"large": _size_spec, "small": _size_spec, "pitch": _param(_PITCH), "gap": _param(_GAP)},
-    "free": {"near": _param(_XY), "region": lambda v: check_region(v), "pitch": _param(_PITCH), "reserved": _reserved},
-    "stack_on_tags": {"tags": _tags, "height": _param(_HEIGHT)},
-    "stack": {"at": _spots, "height": _param(_HEIGHT)},
-    "rainbow_lines": {"large": _line_spec, "small": _line_spec, "pitch": _param(_PITCH)},
-    "rainbow_stacks": {"large": _spots, "small": _spots},
+#: the kinds of value a layout option takes (each :class:`armbt.events.Layout` names its options' kinds)
+OPTION_CHECKS: dict[str, Callable[[Any], Any]] = {
+    "xy": _param(_XY), "rect": _param(_RECT), "pitch": _param(_PITCH), "gap": _param(_GAP),
+    "height": _param(_HEIGHT), "spots": _spots, "tags": _tags, "region": lambda v: check_region(v),
+    "reserved": _reserved, "size_spec": _size_spec, "line_spec": _line_spec,
 }
+#: every layout a tree may name, with its options' checks
+LAYOUTS: dict[str, dict[str, Callable[[Any], Any]]] = {
+    kind: {opt: OPTION_CHECKS[what] for opt, what in cls.options.items()} for kind, cls in events.LAYOUTS.items()}
 
 
 def check_layout(value: Any) -> Any:
@@ -211,8 +213,7 @@ def check_goal(value: Any) -> dict:
     """A tree's ``goal:``: ``{event: event1}`` (the competition's scoring), or ``{layout: LAYOUT, where:
     FILTER}`` -- the blocks ``where`` names (default: all) must end where ``layout`` puts them, every
     other block within :data:`armbt.scoring.GOAL_KEEP_STILL` of where it started."""
-    from ..scoring import EVENTS
-
+    EVENTS = events.names()
     if not isinstance(value, Mapping):
         raise ParamError(f"a goal is {{event: ...}} or {{layout: ..., where: ...}}, got {_show(value)}")
     if "event" in value:
@@ -239,8 +240,8 @@ def check_goal_layout(value: Any) -> Any:
     return value
 
 
-#: the layouts that say where a block belongs (:func:`armbt.planning.layout.in_place`)
-GOAL_LAYOUTS = ("by_size", "stack", "stack_on_tags", "rainbow_stacks", "rainbow_lines")
+#: the layouts that say where a block belongs (:meth:`armbt.events.Layout.holds`)
+GOAL_LAYOUTS = tuple(kind for kind, cls in events.LAYOUTS.items() if cls.goal)
 
 
 def check_where(value: Any) -> Any:

@@ -37,24 +37,15 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from ..errors import ArmbtError
+from ..world import (BASE_BOX, BOARD_TAGS, BOARD_X, BOARD_Y, BOARD_Z_TOL, COLOURS, RAINBOW,  # noqa: F401
+                     SIZES, TAG_SIZE, Block, Slot, as_block, as_blocks, box_distance, clear_of_base, on_board)
 
-COLOURS = ("red", "orange", "yellow", "green", "blue", "violet")
-RAINBOW = {c: i for i, c in enumerate(COLOURS)}
-SIZES = {"large": 0.038, "small": 0.025}
-
-#: the board (DOMAIN.md), metres
-BOARD_X = (-0.50, 0.50)
-BOARD_Y = (-0.175, 0.475)
-#: the arm's base footprint (x_min, x_max, y_min, y_max) and the margin slots keep from it
-BASE_BOX = (-0.1245, 0.1245, -0.0515, 0.0515)
+#: the margin slots keep from the arm's base
 BASE_MARGIN = 0.02
 #: free gap kept between a new slot's footprint and any other footprint (room for the open fingers)
 SLOT_GAP = 0.020
 #: margin kept from the board tags (slots never cover a tag, so calibration keeps working)
 TAG_MARGIN = 0.010
-#: a block whose bottom is within this of the board rests on it (a tilted or leaning block does not): the
-#: scorer's rule and the trees' "in place" alike
-BOARD_Z_TOL = 0.008
 #: horizontal / vertical tolerance for "this block stands on that one"
 STACK_XY_TOL = 0.015
 STACK_Z_TOL = 0.008
@@ -67,96 +58,6 @@ class NoSlot(ArmbtError):
 # ---------------------------------------------------------------------------------------------
 # Blocks
 # ---------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Block:
-    """One block: colour, size class, top-face centre (m), yaw (rad), stack level (0 = on the board)."""
-
-    colour: str
-    size: str
-    position: tuple[float, float, float]
-    yaw: float = 0.0
-    level: int = 0
-    id: Any = None
-    kind: str = "block"
-    #: footprint edge and height for non-cube objects (distractors); None = the cube of ``size``
-    footprint: float | None = None
-    height_override: float | None = None
-
-    @property
-    def edge(self) -> float:
-        if self.footprint is not None:
-            return float(self.footprint)
-        return SIZES.get(self.size, SIZES["large"])
-
-    @property
-    def height(self) -> float:
-        if self.height_override is not None:
-            return float(self.height_override)
-        return self.edge if self.kind == "block" else self.edge
-
-    @property
-    def xy(self) -> np.ndarray:
-        return np.array(self.position[:2], dtype=float)
-
-    @property
-    def top(self) -> float:
-        return float(self.position[2])
-
-    @property
-    def bottom(self) -> float:
-        return self.top - self.height
-
-    @property
-    def distance(self) -> float:
-        """Horizontal distance from the arm's base axis."""
-        return math.hypot(self.position[0], self.position[1])
-
-    @property
-    def rainbow(self) -> int:
-        return RAINBOW.get(self.colour, len(COLOURS))
-
-    def to_dict(self) -> dict:
-        d = {"colour": self.colour, "size": self.size, "position": [float(v) for v in self.position],
-             "yaw": float(self.yaw), "level": int(self.level)}
-        if self.id is not None:
-            d["id"] = self.id
-        if self.kind != "block":
-            d["kind"] = self.kind
-        return d
-
-
-def as_block(b) -> Block:
-    """A :class:`Block` from a Block, a dict (see the module doc) or anything with those attributes."""
-    if isinstance(b, Block):
-        return b
-    if isinstance(b, Mapping):
-        get = b.get
-    else:
-        get = lambda k, d=None: getattr(b, k, d)  # noqa: E731
-    colour = get("colour") or get("color") or "unknown"
-    size = get("size") or "large"
-    footprint = get("footprint")
-    if isinstance(size, (int, float)):  # an edge in metres
-        footprint = float(size) if footprint is None else footprint
-        size = "large" if float(size) > 0.5 * (SIZES["large"] + SIZES["small"]) else "small"
-    pos = get("position")
-    if pos is None:
-        pos = get("xyz")
-    if pos is None:
-        raise ArmbtError(f"block {dict(b) if isinstance(b, Mapping) else b!r} has no position")
-    pos = [float(v) for v in pos]
-    if len(pos) == 2:
-        pos.append(SIZES.get(size, SIZES["large"]))
-    return Block(colour=str(colour), size=str(size), position=tuple(pos[:3]), yaw=float(get("yaw", 0.0) or 0.0),
-                 level=int(get("level", 0) or 0), id=get("id"), kind=str(get("kind", "block") or "block"),
-                 footprint=None if footprint is None else float(footprint),
-                 height_override=None if get("height") is None else float(get("height")))
-
-
-def as_blocks(blocks: Iterable) -> list[Block]:
-    return [as_block(b) for b in (blocks or ())]
-
-
 def footprint_distance(a_xy, a_edge: float, a_yaw: float, b_xy, b_edge: float, b_yaw: float) -> float:
     """A lower bound on the horizontal gap between two square footprints (0 if they may touch).
 
@@ -294,8 +195,13 @@ def matches(blocks: Sequence, i: int, where: Mapping | None) -> bool:
     ids = _as_set(where.get("not_id"))
     if ids is not None and b.id in ids:
         return False
-    if where.get("misplaced") is not None and in_place(bl, i, where["misplaced"]):
-        return False
+    layout = where.get("misplaced")
+    if layout is not None:
+        if not hasattr(layout, "holds"):  # a tree's layout spec: armbt.events resolves it to its Layout
+            raise ArmbtError("misplaced: a Layout (armbt.events.layout_of) is needed here, got "
+                             f"{layout!r}; use armbt.events.filter_blocks")
+        if layout.holds(bl, i):
+            return False
     return True
 
 
@@ -345,24 +251,7 @@ def select_block(blocks: Sequence, where: Mapping | None = None, order_by: str =
 # ---------------------------------------------------------------------------------------------
 # Slots
 # ---------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Slot:
-    """Where a block goes: its top-face centre after the place, the support under it, its yaw."""
 
-    position: tuple[float, float, float]  # top-face centre of the placed block
-    support_height: float  # z of the surface it rests on (0 = board)
-    yaw: float = 0.0
-    level: int = 0
-    layout: str = ""
-    note: str = ""
-
-    @property
-    def xy(self) -> np.ndarray:
-        return np.array(self.position[:2], dtype=float)
-
-    def to_dict(self) -> dict:
-        return {"position": [float(v) for v in self.position], "support_height": float(self.support_height),
-                "yaw": float(self.yaw), "level": int(self.level), "layout": self.layout, "note": self.note}
 
 
 def _model(model):
@@ -387,28 +276,18 @@ def vertical_place_ok(model, xy, support_height: float, edge: float, approach_of
     return True
 
 
-def _clear_of_base(xy, edge: float) -> bool:
-    x0, x1, y0, y1 = BASE_BOX
-    h = edge * math.sqrt(0.5)
-    dx = max(x0 - xy[0], 0.0, xy[0] - x1)
-    dy = max(y0 - xy[1], 0.0, xy[1] - y1)
-    return math.hypot(dx, dy) >= h + BASE_MARGIN
+def _slot_on_board(xy, edge: float, yaw: float) -> bool:
+    # the slot's known yaw gives its real half extent, plus 5 mm so a place's release offset stays on the board
+    return on_board(xy[0], xy[1], 0.5 * edge * (abs(math.cos(yaw)) + abs(math.sin(yaw))) + 0.005)
 
 
 def _clear_of_tags(xy, edge: float) -> bool:
-    from ..vision.tags import BOARD_TAGS, TAG_SIZE
-
+    # a slot's footprint is axis-aligned here and a tag's square is known: the exact gap, not the scene
+    # generator's bounding circles (which keep new scenes further off)
     for tx, ty in BOARD_TAGS.values():
         if footprint_distance(xy, edge, 0.0, (tx, ty), TAG_SIZE, 0.0) < TAG_MARGIN:
             return False
     return True
-
-
-def _on_board(xy, edge: float, yaw: float | None = None) -> bool:
-    # yaw None: any orientation (the half diagonal); a slot's known yaw: its real half extent
-    half = edge * math.sqrt(0.5) if yaw is None else 0.5 * edge * (abs(math.cos(yaw)) + abs(math.sin(yaw)))
-    h = half + 0.005
-    return BOARD_X[0] + h <= xy[0] <= BOARD_X[1] - h and BOARD_Y[0] + h <= xy[1] <= BOARD_Y[1] - h
 
 
 def spot_is_free(xy, edge: float, blocks: Sequence, *, yaw: float = 0.0, gap: float = SLOT_GAP,
@@ -435,7 +314,7 @@ def _grid(region, pitch: float, origin=(0.0, 0.0)) -> list[tuple[float, float]]:
     return [(round(ox + i * pitch, 9), round(oy + j * pitch, 9)) for i in range(i0, i1 + 1) for j in range(j0, j1 + 1)]
 
 
-def _index_of(blocks: Sequence, block) -> int | None:
+def index_of(blocks: Sequence, block) -> int | None:
     """Index of ``block`` in ``blocks`` (by id if both have one, else by position within 2 mm)."""
     b = as_block(block)
     bl = as_blocks(blocks)
@@ -460,7 +339,7 @@ def find_free_spot(block, blocks: Sequence, *, model=None, near=None, region=Non
     """
     model = _model(model)
     b = as_block(block)
-    me = _index_of(blocks, b)  # a stacked block's own footprint stays taken: the column below remains
+    me = index_of(blocks, b)  # a stacked block's own footprint stays taken: the column below remains
     near = b.xy if near is None else np.asarray(near, float)[:2]
     region = region or (BOARD_X[0], BOARD_X[1], BOARD_Y[0], BOARD_Y[1])
     if isinstance(region, str) or isinstance(region, Mapping):
@@ -470,7 +349,8 @@ def find_free_spot(block, blocks: Sequence, *, model=None, near=None, region=Non
     pts.sort(key=lambda p: (round(math.hypot(p[0] - near[0], p[1] - near[1]), 9), p[0], p[1]))
     reserved = list(reserved)
     for p in pts:
-        if not (_on_board(p, b.edge, yaw) and _clear_of_base(p, b.edge) and _clear_of_tags(p, b.edge)):
+        if not (_slot_on_board(p, b.edge, yaw) and clear_of_base(p[0], p[1], b.edge * math.sqrt(0.5), BASE_MARGIN)
+                and _clear_of_tags(p, b.edge)):
             continue
         if not spot_is_free(p, b.edge, blocks, yaw=yaw, gap=gap, ignore=() if me is None or b.level > 0 else (me,),
                             reserved=reserved):
@@ -500,7 +380,7 @@ def column_height(col: Sequence[Block]) -> int:
 RECENTRE = 0.004  # m: how far a new layer may sit from the top block below it, towards its stack's spot
 
 
-def _stack_slot(blocks, block: Block, xy, model, approach_offset, layout, note, yaw=0.0) -> Slot | None:
+def stack_slot(blocks, block: Block, xy, model, approach_offset, layout, note, yaw=0.0) -> Slot | None:
     """The slot on top of the column at ``xy`` (or on the board there), if reachable."""
     col = [c for c in column_at(blocks, xy) if not (block.id is not None and c.id == block.id)
            and np.linalg.norm(np.asarray(c.position) - np.asarray(block.position)) > 0.002]
@@ -521,210 +401,46 @@ def _stack_slot(blocks, block: Block, xy, model, approach_offset, layout, note, 
                 level=level, layout=layout, note=note)
 
 
-# -- the layouts --------------------------------------------------------------------------------
-DEFAULT_BY_SIZE = {
-    "small": {"origin": (-0.20, -0.10), "region": (-0.48, -0.02, -0.175, 0.0)},
-    "large": {"origin": (0.20, -0.10), "region": (0.02, 0.48, -0.175, 0.0)},
-    "pitch": 0.025,
-}
-DEFAULT_LINES = {
-    # red's centre, unit direction along the line, pitch between centres (6 blocks < 30 cm)
-    "large": {"origin": (0.09, -0.105), "direction": (1.0, 0.0), "pitch": 0.050},
-    "small": {"origin": (-0.09, -0.105), "direction": (-1.0, 0.0), "pitch": 0.042},
-}
-DEFAULT_STACKS = {"large": [(0.14, -0.11)], "small": [(-0.14, -0.11)]}
-
-
-def _layout_kind(layout) -> tuple[str, dict]:
-    if isinstance(layout, str):
-        return layout, {}
-    if isinstance(layout, Mapping) and len(layout) == 1:
-        (k, v), = layout.items()
-        return k, dict(v or {})
-    if isinstance(layout, Mapping) and "kind" in layout:
-        d = dict(layout)
-        return d.pop("kind"), d
-    raise ArmbtError(f"layout {layout!r}: one key naming the layout (by_size, stack_on_tags, rainbow_lines, "
-                     "rainbow_stacks, free) with its options")
-
-
-def plan_slot(block, layout, blocks: Sequence, *, model=None, approach_offset: float = 0.03,
-              reserved: Iterable = ()) -> Slot:
-    """Where ``block`` goes under ``layout``, given every block now on the board (``blocks``, which may
-    include ``block`` itself). Raises :class:`NoSlot` with the reason when nothing fits.
-
-    Layouts (options all optional):
-      ``by_size: {large: {origin: [x, y], region: [xmin, xmax, ymin, ymax]}, small: {...}, pitch, gap}`` --
-        also ``{large: [x, y], small: [x, y]}`` (origins only); the nearest free grid spot to the origin,
-        ``gap`` (default 20 mm) clear of every other footprint.
-
-    ``reserved``: (xy, edge) footprints to keep clear as if taken (e.g. spots a caller found unplaceable).
-      ``stack_on_tags: {tags: [1, 2, 3, 4], height: 3}`` -- the tag whose stack is started and not full
-        first (a large block never goes on a small one), else the nearest empty tag.
-      ``rainbow_lines: {large: {origin, direction, pitch}, small: {...}}`` -- slot i (ROYGBV index) at
-        origin + i * pitch * direction; large and small lines apart.
-      ``rainbow_stacks: {large: [[x, y], ...], small: [...]}`` -- on the first stack of its size whose top
-        colour comes before this one in ROYGBV (or an empty stack spot).
-      ``free: {near: [x, y], region: ...}`` -- :func:`find_free_spot`.
-      ``stack: {at: [[x, y], ...], height: N}`` -- on the first of these spots whose stack is under N
-        high (any colours; a large block never on a small one), if the place is reachable.
-    """
-    model = _model(model)
-    b = as_block(block)
-    kind, opts = _layout_kind(layout)
-    if b.size not in SIZES:
-        raise NoSlot(f"block of unknown size {b.size!r}")
-    if kind == "by_size":
-        spec = dict(DEFAULT_BY_SIZE[b.size])
-        mine = opts.get(b.size)
-        if isinstance(mine, Mapping):
-            spec.update(mine)
-        elif mine is not None:
-            spec["origin"] = tuple(mine[:2])
-        pitch = float(opts.get("pitch", DEFAULT_BY_SIZE["pitch"]))
-        gap = float(opts.get("gap", SLOT_GAP))
-        side = "left (x < 0)" if b.size == "small" else "right (x > 0)"
-        # the whole footprint in the negative half-plane, not just the centre: a block centred on the
-        # line was scored outside it and picked again
-        xmin, xmax, ymin, ymax = spec["region"]
-        region = (xmin, xmax, ymin, min(ymax, -(0.5 * b.edge + 0.01)))
-        try:
-            slot = find_free_spot(b, blocks, model=model, near=spec["origin"], region=region, gap=gap,
-                                  reserved=reserved, pitch=pitch, approach_offset=approach_offset, layout="by_size")
-        except NoSlot:
-            raise NoSlot(f"no free reachable spot for the {b.size} {b.colour} block on the {side} side of the "
-                         "negative half-plane") from None
-        return replace(slot, note=f"{b.size} block to the {side}, negative half-plane")
-    if kind == "free":
-        near = opts.get("near")
-        return find_free_spot(b, blocks, model=model, near=near, region=opts.get("region"),
-                              pitch=float(opts.get("pitch", 0.025)), approach_offset=approach_offset,
-                              reserved=[(tuple(r[0]), float(r[1])) for r in opts.get("reserved", ())])
-    if kind == "stack_on_tags":
-        from ..vision.tags import BOARD_TAGS
-
-        tags = list(opts.get("tags", sorted(BOARD_TAGS)))
-        height = int(opts.get("height", 3))
-        tags.sort(key=lambda t: (round(math.hypot(*BOARD_TAGS[t]), 6), t))  # nearest tags first
-        started, empty = [], []
-        for t in tags:
-            xy = BOARD_TAGS[t]
-            col = [c for c in column_at(blocks, xy) if _index_of([c], b) is None]
-            if column_height(col) >= height:
-                continue
-            if col and col[-1].size == "small" and b.size == "large":
-                continue  # never a large block on a small one
-            (started if col else empty).append(t)
-        for t in started + empty:
-            slot = _stack_slot(blocks, b, BOARD_TAGS[t], model, approach_offset, "stack_on_tags",
-                               f"stack on tag {t}")
-            if slot is not None:
-                return slot
-        raise NoSlot(f"no tag stack (tags {tags}, {height} high) can take the {b.size} {b.colour} block")
-    if kind == "stack":
-        spots = _spots(opts.get("at", DEFAULT_STACKS["large"]))
-        height = int(opts.get("height", 100))
-        for k, xy in enumerate(spots):
-            col = [c for c in column_at(blocks, xy) if _index_of([c], b) is None]
-            if column_height(col) >= height or (col and col[-1].size == "small" and b.size == "large"):
-                continue
-            slot = _stack_slot(blocks, b, xy, model, approach_offset, "stack",
-                               f"stack {k + 1}, level {column_height(col) + 1}")
-            if slot is not None:
-                return slot
-        raise NoSlot(f"no stack (at {spots}, {height} high) can take the {b.size} {b.colour} block")
-    if kind == "rainbow_lines":
-        if b.colour not in RAINBOW:
-            raise NoSlot(f"block colour {b.colour!r} has no place in a rainbow line")
-        xy, d = _line_slot(b, opts)
-        me = _index_of(blocks, b)
-        yaw = math.atan2(d[1], d[0])
-        for i, o in enumerate(as_blocks(blocks)):
-            if i != me and footprint_distance(xy, b.edge, yaw, o.xy, o.edge, o.yaw) < 0.004:
-                raise NoSlot(f"rainbow-line slot ({xy[0]:.3f}, {xy[1]:.3f}) of the {b.size} {b.colour} block is "
-                             f"taken by a {o.size} {o.colour} block")
-        if not vertical_place_ok(model, xy, 0.0, b.edge, approach_offset):
-            raise NoSlot(f"rainbow-line slot ({xy[0]:.3f}, {xy[1]:.3f}) is out of reach for a vertical place")
-        return Slot(position=(float(xy[0]), float(xy[1]), b.edge), support_height=0.0, yaw=yaw, level=0,
-                    layout="rainbow_lines", note=f"{b.size} line, position {RAINBOW[b.colour] + 1} ({b.colour})")
-    if kind == "rainbow_stacks":
-        spots = _spots(opts.get(b.size, DEFAULT_STACKS[b.size]))
-        for k, xy in enumerate(spots):
-            col = [c for c in column_at(blocks, xy) if _index_of([c], b) is None]
-            if col and (col[-1].size != b.size or col[-1].rainbow >= b.rainbow):
-                continue
-            slot = _stack_slot(blocks, b, xy, model, approach_offset, "rainbow_stacks",
-                               f"{b.size} rainbow stack {k + 1}, level {column_height(col) + 1}")
-            if slot is not None:
-                return slot
-        raise NoSlot(f"no {b.size} rainbow stack can take the {b.colour} block (stacks at {spots})")
-    raise ArmbtError(f"unknown layout {kind!r} (known: by_size, stack_on_tags, rainbow_lines, rainbow_stacks, stack, "
-                     "free)")
-
-
 PLACED_TOLERANCE = 0.02  # a block this close to where its layout puts it counts as placed
 
 
-def _line_slot(b: Block, opts: dict) -> tuple[np.ndarray, np.ndarray]:
-    """(centre, unit direction) of a rainbow-colour block's slot in its size's line."""
-    spec = dict(DEFAULT_LINES[b.size])
-    spec.update(opts.get(b.size) or {})
-    if "pitch" in opts and "pitch" not in (opts.get(b.size) or {}):
-        spec["pitch"] = float(opts["pitch"])
-    d = np.asarray(spec["direction"], float)
-    d = d / np.linalg.norm(d)
-    return np.asarray(spec["origin"], float) + RAINBOW[b.colour] * float(spec["pitch"]) * d, d
-
-
-def _spots(points) -> list[tuple[float, float]]:
+def spots(points) -> list[tuple[float, float]]:
+    """One [x, y] or a list of them, as a list of (x, y)."""
     if points and isinstance(points[0], (int, float)):
         points = [points]
     return [tuple(float(v) for v in xy[:2]) for xy in points]
 
 
-def in_place(blocks: Sequence, i: int, layout) -> bool:
-    """Is block ``i`` where ``layout`` (as for :func:`plan_slot`) puts blocks like it?
+def stacked_on(blocks: Sequence, i: int, at: Sequence) -> bool:
+    """Does block ``i`` stand in a column on one of the spots ``at`` (within ``PLACED_TOLERANCE``)?
 
-    ``by_size``: resting on the board in the negative half-plane, small at x < 0, large at x > 0 (the
-    event 1 rule); ``rainbow_stacks`` / ``stack`` / ``stack_on_tags``: in a column on one of the layout's
-    spots (for its size); ``rainbow_lines``: at its colour's slot of its size's line. Within
-    ``PLACED_TOLERANCE``. A block knocked off its stack or out of its line is not in place, so a tree
-    that loops over the blocks not in place (``where: {misplaced: LAYOUT}``) picks it up again.
-    """
-    b = as_blocks(blocks)[i]
-    kind, opts = _layout_kind(layout)
-    if b.size not in SIZES:
-        return False
-    if kind == "by_size":
-        x, y = b.position[0], b.position[1]
-        return (b.level == 0 and abs(b.bottom) <= BOARD_Z_TOL and y < 0.0
-                and ((x < 0.0) if b.size == "small" else (x > 0.0)))
-    if kind == "rainbow_lines":  # a colour outside ROYGBV has no slot: never in place
-        return (b.colour in RAINBOW and b.level == 0 and abs(b.bottom) <= BOARD_Z_TOL
-                and float(np.linalg.norm(b.xy - _line_slot(b, opts)[0])) <= PLACED_TOLERANCE)
-    if kind == "rainbow_stacks":
-        spots = _spots(opts.get(b.size, DEFAULT_STACKS[b.size]))
-    elif kind == "stack":
-        spots = _spots(opts.get("at", DEFAULT_STACKS["large"]))
-    elif kind == "stack_on_tags":
-        from ..vision.tags import BOARD_TAGS
-
-        spots = [BOARD_TAGS[t] for t in opts.get("tags", sorted(BOARD_TAGS))]
-    else:
-        raise ArmbtError(f"misplaced: layout {kind!r} does not say where a block belongs (use by_size, "
-                         "rainbow_stacks, stack, stack_on_tags or rainbow_lines)")
-    # a stacked block is in place only if it stands, by the same rule the scorer builds stacks with
-    # (stack_parents), on a column whose bottom block rests on the board at a spot: a layer that slid off its
-    # support is misplaced even when it is still near the spot
-    # A camera sees only a stack's top: when the blocks under a raised block are not in the list, it must
-    # itself be within the scorer's stacking tolerance of the spot (the strictest any layer below allows)
+    A stacked block is there only if it stands, by the same rule the scorer builds stacks with
+    (:func:`stack_parents`), on a column whose bottom block rests on the board at a spot: a layer that slid
+    off its support is misplaced even when it is still near the spot. A camera sees only a stack's top:
+    when the blocks under a raised block are not in the list, it must itself be within the scorer's
+    stacking tolerance of the spot (the strictest any layer below allows)."""
     bl = as_blocks(blocks)
+    b = bl[i]
     root = column_root(bl, i)
     if root is None and b.level and stack_parents(bl)[i] is None:
-        return any(float(np.hypot(*(b.xy - np.asarray(xy)))) <= STACK_XY_TOL for xy in spots)
+        return any(float(np.hypot(*(b.xy - np.asarray(xy)))) <= STACK_XY_TOL for xy in at)
     if root is None:
         return False
-    return any(float(np.hypot(*(bl[root].xy - np.asarray(xy)))) <= PLACED_TOLERANCE for xy in spots)
+    return any(float(np.hypot(*(bl[root].xy - np.asarray(xy)))) <= PLACED_TOLERANCE for xy in at)
+
+
+def stack_candidates(blocks: Sequence, b: Block, at: Sequence, height: float = math.inf, fits=None) -> list:
+    """The spots of ``at`` whose column (without ``b``) can take ``b``: under ``height`` blocks, never a large
+    block on a small one, and ``fits(column)`` when given. Each as (index in ``at``, spot, column), in order."""
+    out = []
+    for k, xy in enumerate(at):
+        col = [c for c in column_at(blocks, xy) if index_of([c], b) is None]
+        if column_height(col) >= height or (col and col[-1].size == "small" and b.size == "large"):
+            continue
+        if fits is not None and not fits(col):
+            continue
+        out.append((k, xy, col))
+    return out
 
 
 def column_root(blocks: Sequence, i: int) -> int | None:

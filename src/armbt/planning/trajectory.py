@@ -22,7 +22,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..drivers.base import JointTrajectory
+from ..core import JointTrajectory
 from ..errors import ArmbtError, Unreachable
 from ..kinematics import fk, ik, wrap_angle
 from ..model import ArmModel

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from py_trees.common import Status
 
-from ..bt import Param, Ref, Skill, skill
+from ..bt import Param, Ref, Skill
 from ..bt.skill import NodeError
+from .. import events
 from ..errors import ArmbtError
 from ..planning import layout
 from .base import DISTRACTORS, STRATEGY
@@ -28,7 +29,6 @@ def _blocks(value) -> list:
     return list(value)
 
 
-@skill("select_block")
 class SelectBlock(Skill):
     """Pick the first block matching ``where`` in ``order_by`` order into the blackboard; FAILURE if none.
 
@@ -50,7 +50,7 @@ class SelectBlock(Skill):
     def update(self) -> Status:
         blocks = _blocks(self.params["from"])
         # no try: a filter the planner refuses is a misconfiguration (ERROR), not "no block matches"
-        candidates = layout.filter_blocks(blocks, self.params["where"], self.params["order_by"])
+        candidates = events.filter_blocks(blocks, self.params["where"], self.params["order_by"])
         if not candidates:
             return self.fail("no block matches")
         chosen, first_reason = candidates[0], None
@@ -81,7 +81,6 @@ class SelectBlock(Skill):
         return None
 
 
-@skill("plan_slot")
 class PlanSlot(Skill):
     """Choose where a block goes under a layout (by_size, stack_on_tags, rainbow_lines, rainbow_stacks, free, stack).
 
@@ -109,7 +108,7 @@ class PlanSlot(Skill):
         blocks = _blocks(self.params["blocks"])
 
         def choose(reserved):
-            return layout.plan_slot(self.params["for"], self.params["layout"], blocks, model=model, reserved=reserved)
+            return events.plan_slot(self.params["for"], self.params["layout"], blocks, model=model, reserved=reserved)
 
         try:
             if self.params["placeable"]:
@@ -133,7 +132,6 @@ class PlanSlot(Skill):
                                   start_q=self.arm.joint_positions())
 
 
-@skill("blocks_remaining")
 class BlocksRemaining(Skill):
     """SUCCESS while at least ``count`` blocks match ``where``, else FAILURE (a loop condition)."""
 
@@ -141,18 +139,17 @@ class BlocksRemaining(Skill):
     params = [FROM, WHERE, Param("count", "int", default=1, range=(0, None), doc="how many must match")]
 
     def update(self) -> Status:
-        found = layout.filter_blocks(_blocks(self.params["from"]), self.params["where"])  # a bad filter: ERROR
+        found = events.filter_blocks(_blocks(self.params["from"]), self.params["where"])  # a bad filter: ERROR
         self.feedback_message = f"{len(found)} match"
         # a condition answering "no" is not a failure of the run: no reason is recorded
         return Status.SUCCESS if len(found) >= self.params["count"] else Status.FAILURE
 
 
-@skill("goal_met")
 class GoalMet(Skill):
     """The last word of an event tree: SUCCESS only if the goal layout holds *as the camera sees it*.
 
     FAILURE, with the reason, when a block in ``from`` is not where ``layout`` puts it (the same
-    :func:`~armbt.planning.layout.in_place` rule the ``misplaced`` filter and the scorer's stacks use), when
+    :func:`~armbt.events.in_place` rule the ``misplaced`` filter and the scorer's stacks use), when
     fewer than ``min_blocks`` blocks are seen at all, or when the last detection reported foreground it could
     not explain as blocks or distractors (a camera or calibration fault must not read as "all done").
     """
@@ -176,7 +173,7 @@ class GoalMet(Skill):
         if len(cubes) < self.params["min_blocks"]:
             return self.fail(f"goal not met: {len(cubes)} blocks seen, expected at least {self.params['min_blocks']}")
         # no try: the layout was checked at load; a fault here is an ERROR, not "goal not met"
-        wrong = [layout.as_blocks(blocks)[i] for i in cubes if not layout.in_place(blocks, i, self.params["layout"])]
+        wrong = [layout.as_blocks(blocks)[i] for i in cubes if not events.in_place(blocks, i, self.params["layout"])]
         if wrong:
             names = ", ".join(f"{b.size} {b.colour} at ({1000 * b.position[0]:.0f}, {1000 * b.position[1]:.0f}) mm"
                               for b in wrong[:3])

@@ -11,8 +11,9 @@ from __future__ import annotations
 import numpy as np
 from py_trees.common import Status
 
-from ..bt import Param, Ref, skill
+from ..bt import Param, Ref
 from ..bt.skill import NodeError
+from .. import events
 from ..errors import ArmbtError
 from ..planning import layout, recipes
 from .base import DISTRACTORS, SPEED, STRATEGY, MotionSkill
@@ -71,7 +72,6 @@ def _slot(value) -> layout.Slot:
     raise NodeError(f"place: 'at' must be a slot from plan_slot or {{position: [x, y, z]}}, got {value!r}")
 
 
-@skill("pickup")
 class Pickup(MotionSkill):
     """Grasp a block and lift it (seed §V-A); FAILURE when unreachable or the grasp missed."""
 
@@ -97,7 +97,6 @@ class Pickup(MotionSkill):
         return Status.SUCCESS
 
 
-@skill("place")
 class Place(MotionSkill):
     """Put the held block down at a slot, square to the board, release, retreat (seed §V-B)."""
 
@@ -125,7 +124,6 @@ class Place(MotionSkill):
         return Status.SUCCESS
 
 
-@skill("unstack")
 class Unstack(MotionSkill):
     """Move the highest stacked block matching ``where`` to the nearest free spot; FAILURE if none is stacked.
 
@@ -142,7 +140,7 @@ class Unstack(MotionSkill):
 
     def plan(self):
         blocks = self.params["blocks"] or []
-        targets = layout.unstack_targets(blocks, self.params["where"])
+        targets = events.unstack_targets(blocks, self.params["where"])
         if not targets:
             raise ArmbtError("nothing is stacked")
         self.block = targets[0]

@@ -8,12 +8,11 @@ import numpy as np
 from py_trees.common import Status
 
 from .. import kinematics
-from ..bt import Param, Skill, skill
+from ..bt import Param, Skill
 from ..planning.recipes import Step
 from .base import NAMED_POSES, SPEED, MotionSkill, named_pose
 
 
-@skill("home")
 class Home(MotionSkill):
     """Move to the home pose (all joints zero); RUNNING until there."""
 
@@ -23,7 +22,6 @@ class Home(MotionSkill):
         return [Step("home", named_pose("home"))]
 
 
-@skill("sleep")
 class Sleep(MotionSkill):
     """Move to the sleep pose (folded over the base); RUNNING until there."""
 
@@ -33,7 +31,6 @@ class Sleep(MotionSkill):
         return [Step("sleep", named_pose("sleep"))]
 
 
-@skill("move_to")
 class MoveTo(MotionSkill):
     """Move to a named pose, a joint configuration, or a gripper point (IK, psi preference list)."""
 
@@ -74,14 +71,12 @@ class _Gripper(Skill):
         return Status.SUCCESS
 
 
-@skill("open_gripper")
 class OpenGripper(_Gripper):
     """Open the gripper fully; RUNNING while the fingers move."""
 
     action = "open"
 
 
-@skill("close_gripper")
 class CloseGripper(_Gripper):
     """Close the gripper with the grasp effort; RUNNING while the fingers move."""
 

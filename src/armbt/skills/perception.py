@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from py_trees.common import Status
 
-from ..bt import Param, Ref, skill
+from ..bt import Param, Ref
 from ..errors import ArmbtError
 from ..planning import layout, recipes
 from ..planning.recipes import Step
@@ -78,7 +78,6 @@ AVOID = [BLOCKS, DISTRACTORS,
                doc="a slot just placed on, not yet in the block list (default: $slot if set)")]
 
 
-@skill("calibrate")
 class Calibrate(_Looking):
     """Solve the camera pose from the board's AprilTags; writes it to the blackboard."""
 
@@ -96,7 +95,6 @@ class Calibrate(_Looking):
         return Status.SUCCESS
 
 
-@skill("detect")
 class Detect(_Looking):
     """Capture a frame and detect the blocks; writes the block list (dicts) to the blackboard.
 

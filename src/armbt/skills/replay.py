@@ -10,13 +10,12 @@ import os
 
 from py_trees.common import Status
 
-from ..bt import Param, Skill, skill
+from ..bt import Param, Skill
 from ..errors import ArmbtError
 from ..teach import Recording, plan_playback
 from .execute import GRIPPER_MAX_TIME, GRIPPER_MIN_TIME
 
 
-@skill("replay")
 class Replay(Skill):
     """Play a recording once (relative paths are relative to the tree file); RUNNING while it plays."""
 

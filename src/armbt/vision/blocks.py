@@ -39,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..drivers.base import Intrinsics
+from ..core import Intrinsics
 from ..errors import ArmbtError
 from .calibration import Extrinsics
 

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..drivers.base import Intrinsics
+from ..core import Intrinsics
 from ..errors import ArmbtError
 from ..yamlio import load_yaml
 from .tags import BOARD_TAGS, FAMILIES, TAG_SIZE

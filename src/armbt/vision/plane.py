@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..drivers.base import Intrinsics
+from ..core import Intrinsics
 
 MIN_POINTS = 200
 

@@ -1,4 +1,4 @@
-"""The board's AprilTags as data (DOMAIN.md) and their images, shared by the sim (textures) and
+"""The board's AprilTags (their positions are world data, :mod:`armbt.world`) and their images, shared by the sim (textures) and
 calibration (known 3-D corners).
 
 ``TAG_SIZE`` is the edge of the tag's black-bordered square (the AprilTag convention), in metres.
@@ -8,14 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-#: tag id -> (x, y) centre on the board, metres, world frame (+x right, +y forward)
-BOARD_TAGS: dict[int, tuple[float, float]] = {
-    1: (-0.250, -0.025),
-    2: (0.250, -0.025),
-    3: (0.250, 0.275),
-    4: (-0.250, 0.275),
-}
-TAG_SIZE = 0.025
+from ..world import BOARD_TAGS, TAG_SIZE  # noqa: F401  (the board's tags are world data)
+
 DEFAULT_FAMILY = "tag36h11"
 FAMILIES = ("tag36h11", "tagStandard41h12")
 

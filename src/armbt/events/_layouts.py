@@ -1,0 +1,149 @@
+"""The layouts no single event owns (``free``, ``stack``) and the functions that take a layout as a tree
+writes it: :func:`layout_of`, :func:`plan_slot`, :func:`in_place`, and the block filters with ``misplaced``.
+
+A layout spec is one key naming the layout with its options (``{by_size: {gap: 0.011}}``), a bare name
+(``rainbow_stacks``) or ``{kind: stack, at: ...}``. Every slot choice is a function of its inputs only:
+candidates are generated on a fixed grid and tried in a fixed order, so the same blocks give the same slot,
+and a slot is returned only if a vertical place there (and its approach point) is within the arm's joint
+limits; :class:`~armbt.planning.layout.NoSlot` says why when none is.
+"""
+
+from __future__ import annotations
+
+from typing import Iterable, Mapping, Sequence
+
+from ..errors import ArmbtError
+from ..model import ArmModel
+from ..planning import layout as geo
+from ..planning.layout import NoSlot
+from ..world import SIZES, Block, Slot, as_block, as_blocks
+from ._base import LAYOUTS, Layout, layout
+
+#: where the generic stack goes without ``at``
+DEFAULT_STACK = [(0.14, -0.11)]
+
+
+@layout
+class Free(Layout):
+    """``free: {near: [x, y], region: ..., pitch, reserved}`` -- the nearest free spot (unstacking)."""
+
+    kind = "free"
+    options = {"near": "xy", "region": "region", "pitch": "pitch", "reserved": "reserved"}
+    goal = False
+
+    def slot(self, b, blocks, *, model, approach_offset, reserved):
+        opts = self.opts
+        return geo.find_free_spot(b, blocks, model=model, near=opts.get("near"), region=opts.get("region"),
+                                  pitch=float(opts.get("pitch", 0.025)), approach_offset=approach_offset,
+                                  reserved=[(tuple(r[0]), float(r[1])) for r in opts.get("reserved", ())])
+
+
+@layout
+class Stack(Layout):
+    """``stack: {at: [[x, y], ...], height: N}`` -- on the first of these spots whose stack is under N high
+    (any colours; a large block never on a small one), if the place is reachable."""
+
+    kind = "stack"
+    options = {"at": "spots", "height": "height"}
+
+    @property
+    def spots(self) -> list[tuple[float, float]]:
+        return geo.spots(self.opts.get("at", DEFAULT_STACK))
+
+    def slot(self, b, blocks, *, model, approach_offset, reserved):
+        spots, height = self.spots, int(self.opts.get("height", 100))
+        for k, xy, col in geo.stack_candidates(blocks, b, spots, height):
+            slot = geo.stack_slot(blocks, b, xy, model, approach_offset, "stack",
+                                  f"stack {k + 1}, level {geo.column_height(col) + 1}")
+            if slot is not None:
+                return slot
+        raise NoSlot(f"no stack (at {spots}, {height} high) can take the {b.size} {b.colour} block")
+
+    def holds(self, blocks, i):
+        return geo.stacked_on(blocks, i, self.spots)
+
+
+def _kind(spec) -> tuple[str, dict]:
+    if isinstance(spec, str):
+        return spec, {}
+    if isinstance(spec, Mapping) and len(spec) == 1:
+        (k, v), = spec.items()
+        return k, dict(v or {})
+    if isinstance(spec, Mapping) and "kind" in spec:
+        d = dict(spec)
+        return d.pop("kind"), d
+    raise ArmbtError(f"layout {spec!r}: one key naming the layout ({', '.join(LAYOUTS)}) with its options")
+
+
+def layout_of(spec) -> Layout:
+    """The :class:`Layout` a tree's layout spec names (a Layout is returned as is)."""
+    if isinstance(spec, Layout):
+        return spec
+    kind, opts = _kind(spec)
+    if kind not in LAYOUTS:
+        raise ArmbtError(f"unknown layout {kind!r} (known: {', '.join(LAYOUTS)})")
+    return LAYOUTS[kind](opts)
+
+
+def plan_slot(block, spec, blocks: Sequence, *, model: ArmModel | None = None, approach_offset: float = 0.03,
+              reserved: Iterable = ()) -> Slot:
+    """Where ``block`` goes under the layout ``spec``, given every block now on the board (``blocks``, which
+    may include ``block`` itself). Raises :class:`NoSlot` with the reason when nothing fits.
+
+    ``reserved``: (xy, edge) footprints to keep clear as if taken (e.g. spots a caller found unplaceable).
+    Each layout's class documents its options (``armbt schema`` lists them).
+    """
+    b = as_block(block)
+    lay = layout_of(spec)
+    if b.size not in SIZES:
+        raise NoSlot(f"block of unknown size {b.size!r}")
+    return lay.slot(b, blocks, model=model or ArmModel.rx200(), approach_offset=approach_offset,
+                    reserved=list(reserved))
+
+
+def in_place(blocks: Sequence, i: int, spec) -> bool:
+    """Is block ``i`` where the layout ``spec`` puts blocks like it? A block knocked off its stack or out of
+    its line is not, so a tree that loops over the blocks not in place (``where: {misplaced: LAYOUT}``)
+    picks it up again."""
+    bl = as_blocks(blocks)
+    lay = layout_of(spec)
+    if bl[i].size not in SIZES:
+        return False
+    return lay.holds(bl, i)
+
+
+def resolve_where(where: Mapping | None) -> dict:
+    """A ``where`` filter with its ``misplaced`` layout spec resolved to the :class:`Layout`."""
+    where = dict(where or {})
+    if where.get("misplaced") is not None:
+        lay = layout_of(where["misplaced"])
+        if not lay.goal:
+            lay.holds([], 0)  # raises: this layout does not say where a block belongs
+        where["misplaced"] = _Sized(lay)
+    return where
+
+
+class _Sized:
+    """A layout as the ``misplaced`` filter asks it: a block of unknown size is never in place."""
+
+    def __init__(self, lay: Layout):
+        self.layout = lay
+
+    def holds(self, blocks, i) -> bool:
+        return blocks[i].size in SIZES and self.layout.holds(blocks, i)
+
+
+def matches(blocks: Sequence, i: int, where: Mapping | None) -> bool:
+    return geo.matches(blocks, i, resolve_where(where))
+
+
+def filter_blocks(blocks: Sequence, where: Mapping | None = None, order_by: str = "distance") -> list[Block]:
+    return geo.filter_blocks(blocks, resolve_where(where), order_by)
+
+
+def select_block(blocks: Sequence, where: Mapping | None = None, order_by: str = "distance") -> Block | None:
+    return geo.select_block(blocks, resolve_where(where), order_by)
+
+
+def unstack_targets(blocks: Sequence, where: Mapping | None = None) -> list[Block]:
+    return geo.unstack_targets(blocks, resolve_where(where))

@@ -1,0 +1,183 @@
+"""Seeded scene generation: blocks placed at random in a region, every one reachable and clear.
+
+An event's levels (its data file) say *what* is on the board -- which blocks, where they start, how high
+they may be piled, which distractors -- and :func:`build_level` places them. Every generated block is
+reachable by :func:`armbt.kinematics.ik` with the vertical grasp (psi = -90 deg) at its centre and 100 mm
+above its top, no two footprints come closer than ``CLEARANCE`` (room for the open fingers), and nothing
+overlaps the arm's base, the gripper of the arm in its start pose, or a tag. The same name and seed give
+the same scene.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ArmbtError
+from ..kinematics import ik
+from ..model import ArmModel
+from ..world import COLOURS, SIZES, BlockSpec, DistractorSpec, Scene, box_distance, clear_of_base, clear_of_tags, on_board
+
+#: free gap between footprints (bounding circles) of separate piles, m
+CLEARANCE = 0.020
+#: the margin a generated footprint keeps from the arm's base (more than a slot's: nothing starts touching)
+BASE_MARGIN = 0.03
+#: where the arm folded in its start (sleep) pose reaches down in front of the base: the open gripper
+#: (fingers +-37 mm, bar +-45 mm) over y 90-130 mm. A block here is touched before the first move.
+SLEEP_GRIPPER_BOX = (-0.045, 0.045, 0.05, 0.135)
+SLEEP_MARGIN = 0.01
+VERTICAL = -math.pi / 2
+HOVER = 0.10
+
+
+def reachable(model: ArmModel, x: float, y: float, z_top: float, edge: float, yaw: float = 0.0) -> bool:
+    """The vertical grasp reaches the block's centre and a hover 100 mm above its top."""
+    for z in (z_top - edge / 2, z_top + HOVER):
+        if not ik(model, (x, y, z), [VERTICAL], block_yaw=yaw).valid.any():
+            return False
+    return True
+
+
+def footprint_radius(edge: float) -> float:
+    return edge * math.sqrt(0.5)
+
+
+def clear_of_start(x: float, y: float, r: float) -> bool:
+    """A footprint of radius ``r`` at (x, y) clears the base and the gripper of the sleeping arm."""
+    return clear_of_base(x, y, r, BASE_MARGIN) and box_distance(x, y, SLEEP_GRIPPER_BOX) >= r + SLEEP_MARGIN
+
+
+#: half the printed tag's width (tagStandard41h12: 55 mm with its quiet border) plus a margin
+TAG_CLEARANCE = 0.0275 + 0.005
+
+
+@dataclass
+class Region:
+    x: tuple[float, float]
+    y: tuple[float, float]
+    inside: float = 0.0  # keep footprints this far inside the region (tag box: fully inside)
+
+
+POSITIVE = Region(x=(-0.40, 0.40), y=(0.02, 0.40))
+TAG_BOX = Region(x=(-0.25, 0.25), y=(-0.025, 0.275), inside=1.0)
+
+
+class Placer:
+    def __init__(self, rng: np.random.Generator, model: ArmModel, region: Region):
+        self.rng, self.model, self.region = rng, model, region
+        self.piles: list[tuple[float, float, float]] = []  # (x, y, footprint radius)
+
+    def place(self, radius: float, height: float, edge: float, yaw_of=None) -> tuple[float, float, float]:
+        reg = self.region
+        margin = radius * reg.inside
+        for _ in range(2000):
+            x = float(self.rng.uniform(reg.x[0] + margin, reg.x[1] - margin))
+            y = float(self.rng.uniform(reg.y[0] + margin, reg.y[1] - margin))
+            # the footprint must clear the half-plane line too when the region is a half-plane
+            if reg.inside == 0.0 and y - radius < 0.0:
+                continue
+            yaw = float(self.rng.uniform(-math.pi / 4, math.pi / 4))
+            if not (on_board(x, y, radius) and clear_of_start(x, y, radius)
+                    and clear_of_tags(x, y, radius, TAG_CLEARANCE)):
+                continue
+            if any(math.hypot(x - px, y - py) < radius + pr + CLEARANCE for px, py, pr in self.piles):
+                continue
+            if edge > 0 and not reachable(self.model, x, y, height, edge, yaw):
+                continue
+            if edge == 0 and not ik(self.model, (x, y, height + HOVER), [VERTICAL]).valid.any():
+                continue
+            self.piles.append((x, y, radius))
+            return x, y, yaw
+        raise ArmbtError("could not place every object without overlap (too many for the region?)")
+
+
+def build(name: str, seed: int, model: ArmModel, region: Region, blocks: list[tuple[str, str]],
+           max_height: int = 1, stack_fraction: float = 0.0, distractors: tuple[str, ...] = ()) -> Scene:
+    """Place ``blocks`` [(colour, size)] in piles of 1..max_height, bigger under smaller."""
+    rng = np.random.default_rng([seed, sum(map(ord, name))])
+    order = list(range(len(blocks)))
+    rng.shuffle(order)
+    # group into piles: each block starts a pile, or (with stack_fraction) joins an open pile
+    piles: list[list[int]] = []
+    for i in order:
+        open_piles = [p for p in piles if len(p) < max_height]
+        if open_piles and rng.random() < stack_fraction:
+            open_piles[int(rng.integers(len(open_piles)))].append(i)
+        else:
+            piles.append([i])
+    if max_height > 1 and stack_fraction > 0 and all(len(p) == 1 for p in piles) and len(piles) > 1:
+        piles[0].append(piles.pop()[0])  # "possibly stacked": make sure at least one stack exists
+    placer = Placer(rng, model, region)
+    scene = Scene(name=name, seed=seed)
+    specs: dict[int, BlockSpec] = {}
+    index_of: dict[int, int] = {}
+    for pile in piles:
+        pile.sort(key=lambda i: -SIZES[blocks[i][1]])  # larger at the bottom
+        height = sum(SIZES[blocks[i][1]] for i in pile)
+        base_edge = SIZES[blocks[pile[0]][1]]
+        top_edge = SIZES[blocks[pile[-1]][1]]
+        x, y, yaw = placer.place(footprint_radius(base_edge), height, top_edge)
+        below = None
+        for i in pile:
+            colour, size = blocks[i]
+            spec = BlockSpec(colour=colour, size=size, x=x, y=y, yaw=yaw, on=below)
+            index_of[i] = len(scene.blocks)
+            scene.blocks.append(spec)
+            specs[i] = spec
+            below = index_of[i]
+            yaw = yaw + float(rng.uniform(-0.1, 0.1))  # stacks are not perfectly aligned
+    for kind in distractors:
+        d = DistractorSpec(kind=kind, colour=str(rng.choice(COLOURS)))
+        d.x, d.y, d.yaw = placer.place(d.radius, d.height, 0.0)
+        scene.distractors.append(d)
+    for b in scene.blocks:  # stacked blocks keep their own (slightly different) yaw; x, y follow the base
+        if b.on is not None:
+            b.x, b.y = scene.blocks[b.on].x, scene.blocks[b.on].y
+    return scene
+
+
+def random_colours(rng_seed, n: int, name: str) -> list[str]:
+    rng = np.random.default_rng([rng_seed, 7, sum(map(ord, name))])
+    return [str(c) for c in rng.choice(COLOURS, size=n)]
+
+
+#: the start regions a level names
+REGIONS = {"positive": POSITIVE, "tag_box": TAG_BOX}
+
+
+def region_of(spec) -> Region:
+    """A level's ``region``: a name (positive, tag_box) or {x: [lo, hi], y: [lo, hi]}."""
+    if isinstance(spec, str):
+        if spec not in REGIONS:
+            raise ArmbtError(f"unknown start region {spec!r} (known: {', '.join(REGIONS)})")
+        return REGIONS[spec]
+    return Region(x=tuple(spec["x"]), y=tuple(spec["y"]), inside=float(spec.get("inside", 0.0)))
+
+
+def build_level(name: str, level: dict, seed: int, model: ArmModel) -> Scene:
+    """The scene a level's data describes, for ``seed``. Level keys:
+
+    ``region`` (positive | tag_box | {x, y}); the blocks as ``blocks: [[colour, size], ...]`` or
+    ``random_colours: [size, ...]`` (random ROYGBV colours, one per size) or ``random_colours: N`` with
+    ``random_sizes: true`` (each block large or small at even odds); ``max_height`` and ``stack_fraction``
+    (piles); ``distractors: [kind, ...]``; ``rules``: what the level promises (kept on the scene).
+    """
+    if "blocks" in level:
+        blocks = [(str(c), str(s)) for c, s in level["blocks"]]
+    else:
+        spec = level["random_colours"]
+        n = spec if isinstance(spec, int) else len(spec)
+        cols = random_colours(seed, n, name)
+        if level.get("random_sizes"):
+            rng = np.random.default_rng([seed, 11])
+            sizes = ["large" if rng.random() < 0.5 else "small" for _ in cols]
+        else:
+            sizes = [str(s) for s in spec]
+        blocks = list(zip(cols, sizes))
+    scene = build(name, seed, model, region_of(level["region"]), blocks,
+                   max_height=int(level.get("max_height", 1)), stack_fraction=float(level.get("stack_fraction", 0.0)),
+                   distractors=tuple(level.get("distractors", ())))
+    scene.rules = dict(level.get("rules") or {})
+    return scene

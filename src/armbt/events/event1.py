@@ -1,0 +1,83 @@
+"""Event 1, pick 'n sort: every block to the negative half-plane, small ones left (x < 0), large right."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from ..planning import layout as geo
+from ..planning.layout import NoSlot
+from ..world import BOARD_Z_TOL
+from ._base import Entry, Event, Layout, Score, layout, rests_on_board
+
+POINTS = 30
+#: where each size goes: the grid origin a slot is searched from and the region it must lie in
+DEFAULT_BY_SIZE = {
+    "small": {"origin": (-0.20, -0.10), "region": (-0.48, -0.02, -0.175, 0.0)},
+    "large": {"origin": (0.20, -0.10), "region": (0.02, 0.48, -0.175, 0.0)},
+    "pitch": 0.025,
+}
+
+
+def _side_ok(b) -> bool:
+    return (b.position[0] < 0.0) if b.size == "small" else (b.position[0] > 0.0)
+
+
+@layout
+class BySize(Layout):
+    """``by_size: {large: {origin: [x, y], region: [xmin, xmax, ymin, ymax]}, small: {...}, pitch, gap}`` --
+    also ``{large: [x, y], small: [x, y]}`` (origins only); the nearest free grid spot to the origin, ``gap``
+    (default 20 mm) clear of every other footprint. A block is in place resting on the board in the
+    negative half-plane, small at x < 0, large at x > 0 (the event 1 rule)."""
+
+    kind = "by_size"
+    options = {"large": "size_spec", "small": "size_spec", "pitch": "pitch", "gap": "gap"}
+
+    def slot(self, b, blocks, *, model, approach_offset, reserved):
+        opts = self.opts
+        spec = dict(DEFAULT_BY_SIZE[b.size])
+        mine = opts.get(b.size)
+        if isinstance(mine, dict):
+            spec.update(mine)
+        elif mine is not None:
+            spec["origin"] = tuple(mine[:2])
+        pitch = float(opts.get("pitch", DEFAULT_BY_SIZE["pitch"]))
+        gap = float(opts.get("gap", geo.SLOT_GAP))
+        side = "left (x < 0)" if b.size == "small" else "right (x > 0)"
+        # the whole footprint in the negative half-plane, not just the centre: a block centred on the
+        # line was scored outside it and picked again
+        xmin, xmax, ymin, ymax = spec["region"]
+        region = (xmin, xmax, ymin, min(ymax, -(0.5 * b.edge + 0.01)))
+        try:
+            slot = geo.find_free_spot(b, blocks, model=model, near=spec["origin"], region=region, gap=gap,
+                                      reserved=reserved, pitch=pitch, approach_offset=approach_offset,
+                                      layout="by_size")
+        except NoSlot:
+            raise NoSlot(f"no free reachable spot for the {b.size} {b.colour} block on the {side} side of the "
+                         "negative half-plane") from None
+        return replace(slot, note=f"{b.size} block to the {side}, negative half-plane")
+
+    def holds(self, blocks, i):
+        b = blocks[i]
+        return b.level == 0 and abs(b.bottom) <= BOARD_Z_TOL and b.position[1] < 0.0 and _side_ok(b)
+
+
+def score(final, initial) -> Score:
+    out = Score("event1", 0, POINTS * len(initial), rules=[
+        f"+{POINTS} per block resting on the board with y < 0: small blocks at x < 0, large at x > 0"])
+    for i, b in enumerate(final):
+        x, y = b.position[0], b.position[1]
+        if not rests_on_board(b):
+            why = "not resting on the board" if abs(b.bottom) > BOARD_Z_TOL else "off the board"
+            pts = 0
+        elif y >= 0:
+            why, pts = f"y = {1000 * y:.0f} mm is not in the negative half-plane", 0
+        elif not _side_ok(b):
+            why, pts = f"{b.size} block on the wrong side (x = {1000 * x:.0f} mm)", 0
+        else:
+            why, pts = "correctly placed", POINTS
+        out.breakdown.append(Entry(i, "sorted", pts, POINTS, why, b.colour, b.size))
+        out.score += pts
+    return out
+
+
+EVENT = Event.from_data(__file__, score)
