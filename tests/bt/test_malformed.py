@@ -80,7 +80,7 @@ EXPECTED = {
     "66_direction_zero.yaml": [(6, 77, "'plan_slot' parameter 'layout': a direction cannot be [0, 0]")],
     "67_where_not_mapping.yaml": [(4, 33, "'blocks_remaining' parameter 'where': expected a mapping, got 'red'")],
     "68_infinite.yaml": [(2, 43, "'toy_move' parameter 'duration': inf is not a finite number")],
-    "69_layout_two_names.yaml": [(6, 41, "'plan_slot' parameter 'layout': a layout is one key naming it (by_size, free, stack_on_tags, stack, rainbow_lines, rainbow_stacks) with its options, got a mapping")],
+    "69_layout_two_names.yaml": [(6, 41, "'plan_slot' parameter 'layout': a layout is one key naming it (free, stack, by_size, stack_on_tags, rainbow_lines, rainbow_stacks) with its options, got a mapping")],
     # issue 16: if/switch/parallel N-of-M/forever and goals
     "70_if_missing_then.yaml": [(4, 5, "'if' has no key 'than' (did you mean 'then'?) (it takes condition, then, else)"),
         (2, 3, "'if' needs 'then'")],
@@ -90,7 +90,7 @@ EXPECTED = {
     "74_goal_event_typo.yaml": [(1, 15, "goal: unknown event 'evnet1' (known: bonus, event1, event2, event3, event4) (did you mean 'event1'?)")],
     "75_retry_forever_typo.yaml": [(2, 21, "'retry' parameter 'attempts': expected an integer or forever, got 'forver' (did you mean 'forever'?)")],
     "76_goal_blackboard_ref.yaml": [(2, 3, "goal: '$spot' is not a param (a goal cannot read the blackboard)")],
-    "77_goal_met_free_layout.yaml": [(4, 26, "'goal_met' parameter 'layout': a 'free' layout does not say where a block belongs (a goal takes by_size, stack, stack_on_tags, rainbow_stacks, rainbow_lines)")],
+    "77_goal_met_free_layout.yaml": [(4, 26, "'goal_met' parameter 'layout': a 'free' layout does not say where a block belongs (a goal takes stack, by_size, stack_on_tags, rainbow_lines, rainbow_stacks)")],
     "40_many_problems.yaml": [
         (3, 7, "unknown node kind or skill 'toy_mvoe' (did you mean 'toy_move'?)"),
         (4, 44, "'toy_move' parameter 'speed': -1 m is out of range [0, 0.5] m"),

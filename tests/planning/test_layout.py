@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from armbt.model import ArmModel
-from armbt.planning.layout import (COLOURS, NoSlot, as_block, filter_blocks, find_free_spot, footprint_distance,
-                                   is_top, plan_slot, select_block, stack_parents, unstack_targets,
-                                   vertical_place_ok)
+from armbt.events import filter_blocks, plan_slot, select_block, unstack_targets
+from armbt.planning.layout import (COLOURS, NoSlot, as_block, find_free_spot, footprint_distance, is_top,
+                                   stack_parents, vertical_place_ok)
 from armbt.planning.recipes import plan_place
 from armbt.scoring import score
 from armbt.vision.tags import BOARD_TAGS
