@@ -100,7 +100,7 @@ BLOCK_COLORS = {
     "white": 0xF0F0F0FF,
 }
 #: block edge by size class, metres (DOMAIN.md)
-BLOCK_SIZES = {"large": 0.038, "small": 0.025}
+from .world import SIZES as BLOCK_SIZES  # noqa: E402
 
 #: colours the EE path cycles through, one per skill kind (stable within a recording)
 SKILL_PALETTE = (
@@ -109,8 +109,7 @@ SKILL_PALETTE = (
 )
 IDLE_COLOR = 0xA0A0A0FF
 
-BOARD_X = (-0.50, 0.50)
-BOARD_Y = (-0.175, 0.475)
+from .world import BOARD_X, BOARD_Y  # noqa: E402
 BOARD_GRID = 0.05
 
 TIMELINE_TICK = "tick"

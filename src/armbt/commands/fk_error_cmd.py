@@ -22,9 +22,7 @@ import numpy as np
 
 from ..errors import ArmbtError
 from ..model import JOINT_NAMES, ArmModel
-
-BOARD_X = (-0.50, 0.50)
-BOARD_Y = (-0.175, 0.475)
+from ..world import BOARD_X, BOARD_Y
 
 
 def register(sub) -> None:

@@ -43,10 +43,10 @@ from ..core import Intrinsics
 from ..errors import ArmbtError
 from .calibration import Extrinsics
 
-SIZES = {"large": 0.038, "small": 0.025}
-BOARD_X = (-0.50, 0.50)
-BOARD_Y = (-0.175, 0.475)
-BLOCK_COLOURS = ("red", "orange", "yellow", "green", "blue", "violet", "pink")
+from ..world import BOARD_X, BOARD_Y, COLOURS, SIZES
+
+#: the colour classes a detection may have: the blocks' six and the distractors' pink
+BLOCK_COLOURS = COLOURS + ("pink",)
 #: a cube's top covers its rectangle's far corners beyond the inscribed circle grown by CORNER_RADIUS
 #: (see _far_corners) at least this much; a disc does not reach there. Measured on event3-l3 seeds
 #: 0-4: cubes 0.49-1.0 (the low end under the harsh profile), the 40 mm cylinder 0.0-0.03

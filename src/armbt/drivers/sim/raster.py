@@ -111,11 +111,11 @@ def _board_texture_filtered(family: str, ppm_img: float):
     footprint; TinyRenderer's nearest sampling aliases instead): (image, metres per texel x, y)."""
     import cv2
 
-    from . import scenes as sc
+    from ... import world as wm
     from .world import BOARD_PPM, board_texture
 
     tex = board_texture(family)
-    (x0, x1), (y0, y1) = sc.BOARD_X, sc.BOARD_Y
+    (x0, x1), (y0, y1) = wm.BOARD_X, wm.BOARD_Y
     scale = min(1.0, 1.5 * ppm_img / BOARD_PPM)
     th, tw = tex.shape[:2]
     small = cv2.resize(tex, (max(1, int(round(tw * scale))), max(1, int(round(th * scale)))),
@@ -200,7 +200,7 @@ class FastRenderer:
     def _background(self) -> None:
         """Floor and textured board (static bodies) as seen from this camera: cached per process, so
         every new world with the same board and camera (benchmarks, evaluation runs) reuses it."""
-        from . import scenes as sc
+        from ... import world as wm
         from .world import BOARD_THICKNESS
 
         world, p, cid = self.world, self.world.p, self.world.client
@@ -211,7 +211,7 @@ class FastRenderer:
         flo, fhi = tuple(np.array(fpos[:2]) - half), tuple(np.array(fpos[:2]) + half)
         fcol = tuple(float(c) for c in floor[7][:3])
         bz = float(p.getBasePositionAndOrientation(world.board, physicsClientId=cid)[0][2] + BOARD_THICKNESS / 2)
-        (x0, x1), (y0, y1) = sc.BOARD_X, sc.BOARD_Y
+        (x0, x1), (y0, y1) = wm.BOARD_X, wm.BOARD_Y
         # (pybullet does not report a texture set by changeVisualShape; SimWorld textures its board
         # unless built with textures=False, which nothing uses)
         family = getattr(world, "tag_family", None) if getattr(world, "textures", True) else None

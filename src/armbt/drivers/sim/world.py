@@ -20,7 +20,7 @@ import numpy as np
 from ...errors import ArmbtError
 from ...model import ArmModel
 from ...vision.tags import BOARD_TAGS, TAG_SIZE, tag_image
-from . import scenes as sc
+from ... import world as wm
 from .urdf import FINGER_JOINTS, JOINTS, arm_urdf
 
 TIME_STEP = 1.0 / 240.0
@@ -111,7 +111,7 @@ def board_texture(family: str = DEFAULT_TAG_FAMILY, ppm: float = BOARD_PPM) -> n
     """RGB image of the board seen from above: row 0 is the far edge (y max), column 0 is x min."""
     import cv2
 
-    (x0, x1), (y0, y1) = sc.BOARD_X, sc.BOARD_Y
+    (x0, x1), (y0, y1) = wm.BOARD_X, wm.BOARD_Y
     w, h = int(round((x1 - x0) * ppm)), int(round((y1 - y0) * ppm))
     img = np.full((h, w, 3), (214, 208, 196), dtype=np.uint8)  # a light wood/paper tone
     line = max(1, int(round(0.0012 * ppm)))
@@ -137,7 +137,7 @@ def board_texture(family: str = DEFAULT_TAG_FAMILY, ppm: float = BOARD_PPM) -> n
 class SimWorld:
     """One PyBullet client with the board, the arm and a scene. Stepping goes through :meth:`step`."""
 
-    def __init__(self, scene: "sc.Scene", *, model: ArmModel | None = None, gui: bool = False,
+    def __init__(self, scene: "wm.Scene", *, model: ArmModel | None = None, gui: bool = False,
                  realtime: bool = False, tag_family: str = DEFAULT_TAG_FAMILY, weld_grasp: bool = False,
                  time_step: float = TIME_STEP, solver_iterations: int = SOLVER_ITERATIONS,
                  grip_force: float = 10.0, settle: float = SETTLE_TIME, textures: bool = True,
@@ -195,7 +195,7 @@ class SimWorld:
                                         visualFramePosition=[0, 0, -0.005], physicsClientId=cid)
         self.floor = p.createMultiBody(0, floor_col, floor_vis, basePosition=[0, 0, -BOARD_THICKNESS],
                                        physicsClientId=cid)
-        (x0, x1), (y0, y1) = sc.BOARD_X, sc.BOARD_Y
+        (x0, x1), (y0, y1) = wm.BOARD_X, wm.BOARD_Y
         cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
         hx, hy, hz = (x1 - x0) / 2, (y1 - y0) / 2, BOARD_THICKNESS / 2
         col = p.createCollisionShape(p.GEOM_BOX, halfExtents=[hx, hy, hz], physicsClientId=cid)
@@ -272,20 +272,20 @@ class SimWorld:
             col = self._shape_cache.get(edge) or p.createCollisionShape(p.GEOM_BOX, halfExtents=[h, h, h],
                                                                          physicsClientId=cid)
             self._shape_cache[edge] = col
-            rgb = [c / 255 for c in sc.RGB[colour]]
+            rgb = [c / 255 for c in wm.RGB[colour]]
             vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[h, h, h], rgbaColor=rgb + [1], physicsClientId=cid)
             self._shape_cache[key] = (col, vis)
         return self._shape_cache[key]
 
-    def _spawn_block(self, spec: "sc.BlockSpec", x: float, y: float, z_bottom: float) -> int:
+    def _spawn_block(self, spec: "wm.BlockSpec", x: float, y: float, z_bottom: float) -> int:
         p, cid = self.p, self.client
-        edge, friction = sc.SIZES[spec.size], FRICTION
+        edge, friction = wm.SIZES[spec.size], FRICTION
         if self.realism is not None:  # this block's true size and friction (its own stream: see RealismDraw)
             rng, errors = self.realism.block_rng(len(self.blocks_meta)), self.realism.blocks
             edge += rng.uniform(-1.0, 1.0) * errors.size_mm / 1000.0
             friction *= 1.0 + rng.uniform(-1.0, 1.0) * errors.friction
         col, vis = self._block_shapes(edge, spec.colour)
-        body = p.createMultiBody(sc.MASSES[spec.size], col, vis, basePosition=[x, y, z_bottom + edge / 2],
+        body = p.createMultiBody(wm.MASSES[spec.size], col, vis, basePosition=[x, y, z_bottom + edge / 2],
                                  baseOrientation=p.getQuaternionFromEuler([0, 0, spec.yaw]), physicsClientId=cid)
         # resting blocks may sleep (bullet skips sleeping islands; contact wakes them): 2x faster, deterministic
         p.changeDynamics(body, -1, lateralFriction=friction, spinningFriction=0.001, rollingFriction=0.0,
@@ -295,9 +295,9 @@ class SimWorld:
         self.blocks_meta.append((body, spec.colour, spec.size, edge))
         return len(self.blocks_meta) - 1
 
-    def _spawn_distractor(self, spec: "sc.DistractorSpec") -> None:
+    def _spawn_distractor(self, spec: "wm.DistractorSpec") -> None:
         p, cid = self.p, self.client
-        rgba = [c / 255 for c in sc.RGB[spec.colour]] + [1]
+        rgba = [c / 255 for c in wm.RGB[spec.colour]] + [1]
         if spec.kind == "cylinder":
             r, hgt = 0.020, spec.height
             col = p.createCollisionShape(p.GEOM_CYLINDER, radius=r, height=hgt, physicsClientId=cid)
@@ -336,9 +336,9 @@ class SimWorld:
 
     def add_block(self, colour: str, size: str, x: float, y: float, yaw: float = 0.0) -> int:
         """Put a new block on the board (the bonus event hands blocks in one at a time); its index."""
-        if colour not in sc.RGB or size not in sc.SIZES:
+        if colour not in wm.RGB or size not in wm.SIZES:
             raise ArmbtError(f"no such block: {colour} {size}")
-        return self._spawn_block(sc.BlockSpec(colour=colour, size=size, x=x, y=y, yaw=yaw), x, y, 0.0)
+        return self._spawn_block(wm.BlockSpec(colour=colour, size=size, x=x, y=y, yaw=yaw), x, y, 0.0)
 
     def _hand_in(self) -> None:
         """Put the next queued block (scene ``handin``) on the board once its spot has been clear of
