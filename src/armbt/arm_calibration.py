@@ -32,7 +32,7 @@ import numpy as np
 
 from .drivers.base import Arm, JointTrajectory
 from .errors import ArmbtError
-from .kinematics import approach_pitch, fk, fk_batch
+from .kinematics import fk_batch
 
 #: the joints whose offsets the fit estimates (indices into the model's joints)
 FITTED_JOINTS = (0, 1, 2, 3)

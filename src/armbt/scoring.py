@@ -9,7 +9,6 @@ Stack membership is computed from the geometry, not from a ``level`` field.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Sequence
 

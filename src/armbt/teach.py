@@ -34,8 +34,8 @@ import yaml
 
 from .drivers.base import Backend, JointTrajectory
 from .errors import ArmbtError
-from .yamlio import load_yaml
 from .model import JOINT_NAMES
+from .yamlio import load_yaml
 
 FORMAT = "armbt-teach/1"
 #: the course rule: joint speed for the largest move, rad/s

@@ -75,6 +75,9 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
+from .world import BOARD_X, BOARD_Y
+from .world import SIZES as BLOCK_SIZES
+
 #: status names in lane order; py_trees.common.Status values are the first four
 STATUSES = ("INVALID", "RUNNING", "SUCCESS", "FAILURE", "ERROR")
 #: 0xRRGGBBAA per status (lanes and graph nodes)
@@ -99,17 +102,12 @@ BLOCK_COLORS = {
     "black": 0x202020FF,
     "white": 0xF0F0F0FF,
 }
-#: block edge by size class, metres (DOMAIN.md)
-from .world import SIZES as BLOCK_SIZES  # noqa: E402
-
 #: colours the EE path cycles through, one per skill kind (stable within a recording)
 SKILL_PALETTE = (
     0x1F77B4FF, 0xFF7F0EFF, 0x2CA02CFF, 0xD62728FF, 0x9467BDFF,
     0x8C564BFF, 0xE377C2FF, 0x17BECFFF, 0xBCBD22FF, 0x7F7F7FFF,
 )
 IDLE_COLOR = 0xA0A0A0FF
-
-from .world import BOARD_X, BOARD_Y  # noqa: E402
 BOARD_GRID = 0.05
 
 TIMELINE_TICK = "tick"

@@ -4,10 +4,10 @@ forever."""
 import textwrap
 
 import pytest
+from toys import LOG, fake_backend
 
 from armbt.bt import load_tree, run_tree
 from armbt.bt.problems import TreeInvalid
-from toys import LOG, fake_backend
 
 
 def run(tmp_path, text, **kw):
@@ -131,9 +131,9 @@ def test_retry_and_repeat_forever(tmp_path):
 
 def test_schema_knows_if_and_switch():
     import yaml
+    from test_semantics import _mini_validate
 
     from armbt.bt.schema import tree_schema
-    from test_semantics import _mini_validate
 
     schema = tree_schema()
     doc = yaml.safe_load(CONTROL_DOC)

@@ -4,10 +4,10 @@ import os
 import textwrap
 
 import pytest
+from toys import LOG, fake_backend
 
 from armbt.bt import exit_code, load_tree, run_tree
 from armbt.bt.problems import TreeInvalid
-from toys import LOG, fake_backend
 
 HERE = os.path.dirname(__file__)
 BLOCK = "{colour: red, size: large, position: [0.1, 0.2, 0.038], yaw: 0, level: 0}"

@@ -4,7 +4,6 @@ has what BT.CPP and Groot2 expect, and BT.CPP itself (behaviortreepy) parses and
 import glob
 import os
 import re
-import textwrap
 import xml.etree.ElementTree as ET
 
 import pytest

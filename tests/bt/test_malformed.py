@@ -4,6 +4,7 @@ import os
 
 import pytest
 
+from armbt import events
 from armbt.bt import validate_file
 
 HERE = os.path.dirname(__file__)
@@ -54,14 +55,14 @@ EXPECTED = {
     "41_unknown_filter_key.yaml": [(4, 53, "'select_block' parameter 'where': unknown filter key 'colur' (known: color, colour, half_plane, level, misplaced, not_id, region, size, top) (did you mean 'colour'?)")],
     # issue 16: nested values, ranges, typed $refs, inputs, the author's text (tabs, encodings, brackets)
     "42_layout_option_typo.yaml": [(8, 50, "'plan_slot' parameter 'layout': unknown stack option 'position' (known: at, height) (did you mean 'at'?)")],
-    "43_layout_name_typo.yaml": [(6, 42, "'plan_slot' parameter 'layout': unknown layout 'stak' (known: by_size, free, rainbow_lines, rainbow_stacks, stack, stack_on_tags) (did you mean 'stack'?)")],
+    "43_layout_name_typo.yaml": [(6, 42, "'plan_slot' parameter 'layout': unknown layout 'stak' (known: {LAYOUTS_SORTED}) (did you mean 'stack'?)")],
     "44_filter_colour.yaml": [(4, 44, "'select_block' parameter 'where': unknown colour 'bleu' (known: blue, green, orange, pink, red, violet, yellow) (did you mean 'blue'?)")],
     "45_filter_region_in_condition.yaml": [(5, 56, "'blocks_remaining' parameter 'where': unknown region 'postive_half' (known: board, left, negative_half, positive_half, right, tag_box, or [xmin, xmax, ymin, ymax] or {x: [lo, hi], y: [lo, hi]}) (did you mean 'positive_half'?)")],
     "46_psi_plain_number.yaml": [(2, 46, "'move_to' parameter 'psi': 90 rad is out of range [-3.14159, 3.14159] rad (a plain number is in radians: for degrees write '90 deg')")],
     "47_speed_nan.yaml": [(2, 17, "'home' parameter 'speed': nan is not a finite number")],
     "48_retry_child_list.yaml": [(2, 31, "'retry' takes exactly one child, got a list of 2 (wrap them in a sequence)")],
     "49_layout_option_unit.yaml": [(6, 54, "'plan_slot' parameter 'layout': '2 s' is a time, expected a length (m)")],
-    "50_layout_string_form.yaml": [(6, 41, "'plan_slot' parameter 'layout': unknown layout 'by_sise' (known: by_size, free, rainbow_lines, rainbow_stacks, stack, stack_on_tags) (did you mean 'by_size'?)")],
+    "50_layout_string_form.yaml": [(6, 41, "'plan_slot' parameter 'layout': unknown layout 'by_sise' (known: {LAYOUTS_SORTED}) (did you mean 'by_size'?)")],
     "51_layout_nested_option.yaml": [(7, 31, "'blocks_remaining' parameter 'where': unknown by_size size option 'orign' (known: origin, region) (did you mean 'origin'?)")],
     "52_layout_unknown_tag.yaml": [(6, 68, "'plan_slot' parameter 'layout': 5 is not a board tag (tags: 1, 2, 3, 4)")],
     "53_filter_size.yaml": [(4, 36, "'select_block' parameter 'where': unknown size 'medium' (known: large, small)")],
@@ -80,17 +81,17 @@ EXPECTED = {
     "66_direction_zero.yaml": [(6, 77, "'plan_slot' parameter 'layout': a direction cannot be [0, 0]")],
     "67_where_not_mapping.yaml": [(4, 33, "'blocks_remaining' parameter 'where': expected a mapping, got 'red'")],
     "68_infinite.yaml": [(2, 43, "'toy_move' parameter 'duration': inf is not a finite number")],
-    "69_layout_two_names.yaml": [(6, 41, "'plan_slot' parameter 'layout': a layout is one key naming it (free, stack, by_size, stack_on_tags, rainbow_lines, rainbow_stacks) with its options, got a mapping")],
+    "69_layout_two_names.yaml": [(6, 41, "'plan_slot' parameter 'layout': a layout is one key naming it ({LAYOUTS}) with its options, got a mapping")],
     # issue 16: if/switch/parallel N-of-M/forever and goals
     "70_if_missing_then.yaml": [(4, 5, "'if' has no key 'than' (did you mean 'then'?) (it takes condition, then, else)"),
         (2, 3, "'if' needs 'then'")],
     "71_switch_cases_not_mapping.yaml": [(3, 30, "'switch' cases must be a mapping of label: <node>")],
     "72_parallel_success_too_many.yaml": [(2, 23, "'parallel' needs 3 successes but has 2 children")],
     "73_goal_unknown_key.yaml": [(3, 3, "goal: unknown goal key 'were' (known: layout, where) (did you mean 'where'?)")],
-    "74_goal_event_typo.yaml": [(1, 15, "goal: unknown event 'evnet1' (known: bonus, event1, event2, event3, event4) (did you mean 'event1'?)")],
+    "74_goal_event_typo.yaml": [(1, 15, "goal: unknown event 'evnet1' (known: {EVENTS_SORTED}) (did you mean 'event1'?)")],
     "75_retry_forever_typo.yaml": [(2, 21, "'retry' parameter 'attempts': expected an integer or forever, got 'forver' (did you mean 'forever'?)")],
     "76_goal_blackboard_ref.yaml": [(2, 3, "goal: '$spot' is not a param (a goal cannot read the blackboard)")],
-    "77_goal_met_free_layout.yaml": [(4, 26, "'goal_met' parameter 'layout': a 'free' layout does not say where a block belongs (a goal takes stack, by_size, stack_on_tags, rainbow_lines, rainbow_stacks)")],
+    "77_goal_met_free_layout.yaml": [(4, 26, "'goal_met' parameter 'layout': a 'free' layout does not say where a block belongs (a goal takes {GOAL_LAYOUTS})")],
     "40_many_problems.yaml": [
         (3, 7, "unknown node kind or skill 'toy_mvoe' (did you mean 'toy_move'?)"),
         (4, 44, "'toy_move' parameter 'speed': -1 m is out of range [0, 0.5] m"),
@@ -105,11 +106,21 @@ def test_corpus_size():
     assert set(EXPECTED) <= set(os.listdir(M))
 
 
+def _fill(message: str) -> str:
+    """The expected message with the lists that grow with every event (its layouts, its name) filled in."""
+    layouts = list(events.LAYOUTS)
+    for key, value in (("{M}", M), ("{LAYOUTS_SORTED}", ", ".join(sorted(layouts))), ("{LAYOUTS}", ", ".join(layouts)),
+                       ("{GOAL_LAYOUTS}", ", ".join(k for k in layouts if events.LAYOUTS[k].goal)),
+                       ("{EVENTS_SORTED}", ", ".join(sorted(events.names())))):
+        message = message.replace(key, value)
+    return message
+
+
 @pytest.mark.parametrize("name", sorted(EXPECTED))
 def test_malformed(name):
     problems = validate_file(os.path.join(M, name))
     got = [(p.loc.line, p.loc.col, p.message, os.path.basename(p.loc.path)) for p in problems]
-    want = [(e[0], e[1], e[2].replace("{M}", M), e[3] if len(e) > 3 else name) for e in EXPECTED[name]]
+    want = [(e[0], e[1], _fill(e[2]), e[3] if len(e) > 3 else name) for e in EXPECTED[name]]
     assert got == want
 
 
@@ -126,8 +137,9 @@ def test_cli_exit_codes(capsys):
 
 
 def test_invalid_tree_never_reaches_backend():
-    from armbt.bt import TreeInvalid, run_tree
     from toys import fake_backend
+
+    from armbt.bt import TreeInvalid, run_tree
 
     backend = fake_backend()
     with pytest.raises(TreeInvalid):

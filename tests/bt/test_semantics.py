@@ -7,9 +7,9 @@ import textwrap
 
 import pytest
 from py_trees.common import Status
-
-from armbt.bt import Runner, RunContext, build, exit_code, load_tree, run_tree
 from toys import LOG, fake_backend
+
+from armbt.bt import RunContext, Runner, build, exit_code, load_tree, run_tree
 
 HERE = os.path.dirname(__file__)
 

@@ -16,7 +16,6 @@ from armbt.drivers.cameras import open_camera
 from armbt.drivers.cameras import realsense as rsmod
 from armbt.errors import ArmbtError, DriverFault
 
-
 # ------------------------------------------------------------------------------ pure conversion
 
 def test_depth_to_metres_uses_the_device_scale():

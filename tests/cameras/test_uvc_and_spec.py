@@ -14,7 +14,6 @@ from armbt.drivers.cameras.uvc import UVCCamera, guessed_intrinsics
 from armbt.errors import ArmbtError, DriverFault, UsageError
 
 
-
 def test_uvc_colour_only_with_guessed_intrinsics(FakeVideoCapture):
     fake = FakeVideoCapture()
     cam = UVCCamera(0, width=320, height=240, warmup_frames=3, clock=ManualClock(4.0), capture_factory=fake)

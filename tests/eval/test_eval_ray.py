@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import itertools
 import json
-import os
 
 import pytest
 from conftest import SCENE, TINY, outcome

@@ -10,9 +10,9 @@ import pytest
 from conftest import SCENE, TINY
 
 from armbt.cli import main
+from armbt.commands.eval_cmd import make_executor
 from armbt.commands.sweep_cmd import parse_grid, settings, sweep_rows
 from armbt.errors import ArmbtError, UsageError
-from armbt.commands.eval_cmd import make_executor
 from armbt.evaluation import LocalExecutor
 
 

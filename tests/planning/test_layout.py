@@ -2,13 +2,20 @@
 
 import math
 
-import numpy as np
 import pytest
 
-from armbt.model import ArmModel
 from armbt.events import filter_blocks, plan_slot, select_block, unstack_targets
-from armbt.planning.layout import (COLOURS, NoSlot, as_block, find_free_spot, footprint_distance, is_top,
-                                   stack_parents, vertical_place_ok)
+from armbt.model import ArmModel
+from armbt.planning.layout import (
+    COLOURS,
+    NoSlot,
+    as_block,
+    find_free_spot,
+    footprint_distance,
+    is_top,
+    stack_parents,
+    vertical_place_ok,
+)
 from armbt.planning.recipes import plan_place
 from armbt.scoring import score
 from armbt.vision.tags import BOARD_TAGS
@@ -82,7 +89,7 @@ def test_by_size_slots_are_free_reachable_and_score_full():
         bb = as_block(a)
         assert bb.position[1] + bb.edge / 2 < 0
         assert (bb.position[0] < 0) == (bb.size == "small")
-        for j, o in enumerate(final[:i]):
+        for _j, o in enumerate(final[:i]):
             oo = as_block(o)
             assert footprint_distance(bb.xy, bb.edge, 0, oo.xy, oo.edge, 0) >= 0.02 - 1e-9
         for t in BOARD_TAGS.values():

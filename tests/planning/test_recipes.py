@@ -8,8 +8,18 @@ import pytest
 from armbt.errors import Unreachable
 from armbt.kinematics import fk
 from armbt.model import ArmModel
-from armbt.planning.recipes import (ADAPTIVE, SEED, arm_points, check_plan, grasp_point, plan_pickup, plan_place,
-                                    release_point, yaw_error, Held)
+from armbt.planning.recipes import (
+    ADAPTIVE,
+    SEED,
+    Held,
+    arm_points,
+    check_plan,
+    grasp_point,
+    plan_pickup,
+    plan_place,
+    release_point,
+    yaw_error,
+)
 
 M = ArmModel.rx200()
 

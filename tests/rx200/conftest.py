@@ -1,10 +1,10 @@
 """Fixtures: an emulated RX200 bus on a real pty, and the real driver connected to it."""
 
 import pytest
+from rx200_helpers import PATIENT_LATENCY_MS
 
 from armbt.drivers.dynamixel_emulator import Emulator
 from armbt.drivers.rx200 import RX200Arm
-from rx200_helpers import PATIENT_LATENCY_MS
 
 
 @pytest.fixture

@@ -5,9 +5,20 @@ import time
 import dynamixel_sdk as sdk
 import pytest
 
-from armbt.drivers.control_table import (ERR_ACCESS, ERR_DATA_LIMIT, ERR_DATA_RANGE, GOAL_POSITION, MAX_POSITION_LIMIT,
-                                         MODEL_NUMBER, OPERATING_MODE, PRESENT_POSITION, HARDWARE_ERROR_STATUS,
-                                         STATUS_RETURN_LEVEL, TORQUE_ENABLE, PROFILE_VELOCITY)
+from armbt.drivers.control_table import (
+    ERR_ACCESS,
+    ERR_DATA_LIMIT,
+    ERR_DATA_RANGE,
+    GOAL_POSITION,
+    HARDWARE_ERROR_STATUS,
+    MAX_POSITION_LIMIT,
+    MODEL_NUMBER,
+    OPERATING_MODE,
+    PRESENT_POSITION,
+    PROFILE_VELOCITY,
+    STATUS_RETURN_LEVEL,
+    TORQUE_ENABLE,
+)
 from armbt.drivers.dynamixel_emulator import HEADER, Emulator, build_packet
 
 

@@ -5,13 +5,19 @@ import time
 
 import numpy as np
 import pytest
+from rx200_helpers import line, wait_still
 
-from armbt.drivers.dynamixel_emulator import (DRIVE_MODE, GOAL_POSITION, MODEL_XL430_W250, MODEL_XM430_W350,
-                                              RX200_SERVOS,
-                                              SECONDARY_ID, TORQUE_ENABLE, Emulator)
+from armbt.drivers.dynamixel_emulator import (
+    DRIVE_MODE,
+    GOAL_POSITION,
+    MODEL_XL430_W250,
+    MODEL_XM430_W350,
+    RX200_SERVOS,
+    SECONDARY_ID,
+    Emulator,
+)
 from armbt.drivers.rx200 import RX200Arm, UnsafeMotion, check_latency_timer
 from armbt.errors import ArmbtError
-from rx200_helpers import line, wait_still
 
 
 def test_ping_and_models(arm, emu):

@@ -4,10 +4,10 @@ import time
 
 import numpy as np
 import pytest
+from rx200_helpers import line, settled
 
 from armbt.drivers.rx200 import HardwareFault, PortLost, RX200Arm, bus_info, reboot_servos
 from armbt.errors import DriverFault
-from rx200_helpers import line, settled
 
 
 def test_dropped_packet_is_retried_and_counted(arm, emu):

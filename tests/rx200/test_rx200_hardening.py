@@ -8,17 +8,25 @@ import time
 
 import numpy as np
 import pytest
+from rx200_helpers import line, wait_still
 
-from armbt.drivers.dynamixel_emulator import (DRIVE_MODE, GOAL_POSITION, GOAL_PWM, MAX_POSITION_LIMIT,
-                                              MIN_POSITION_LIMIT, OPERATING_MODE, PWM_LIMIT, TORQUE_ENABLE,
-                                              VELOCITY_LIMIT, Emulator)
-from armbt.drivers.rx200 import (Bus, Calibration, RX200Arm, ServoSilent, UnsafeMotion,
-                                 configure_servos)
+from armbt.drivers.dynamixel_emulator import (
+    DRIVE_MODE,
+    GOAL_POSITION,
+    GOAL_PWM,
+    MAX_POSITION_LIMIT,
+    MIN_POSITION_LIMIT,
+    OPERATING_MODE,
+    PWM_LIMIT,
+    TORQUE_ENABLE,
+    VELOCITY_LIMIT,
+    Emulator,
+)
+from armbt.drivers.rx200 import Bus, Calibration, RX200Arm, ServoSilent, UnsafeMotion, configure_servos
 from armbt.drivers.safety import SafetyLimits, check_motion
 from armbt.errors import ArmbtError
 from armbt.model import ArmModel
 from armbt.skills.base import NAMED_POSES
-from rx200_helpers import line, wait_still
 
 TICK = 2 * math.pi / 4096
 

@@ -1,7 +1,6 @@
 """Teach and repeat on the emulated bus; the CLI end to end (emulate, arm info/reboot, repeat, Ctrl-C)."""
 
 import math
-import os
 import signal
 import subprocess
 import sys
@@ -9,12 +8,20 @@ import time
 
 import numpy as np
 import pytest
+from rx200_helpers import patient_cli_command, settled
 
 from armbt.drivers.base import Backend, RealClock
-from armbt.teach import (MIN_MOVE_TIME, Recording, Waypoint, move_times, plan_playback, play,
-                         profile_trajectory, teach_session)
 from armbt.errors import ArmbtError
-from rx200_helpers import patient_cli_command, settled
+from armbt.teach import (
+    MIN_MOVE_TIME,
+    Recording,
+    Waypoint,
+    move_times,
+    plan_playback,
+    play,
+    profile_trajectory,
+    teach_session,
+)
 
 
 def test_course_rule():

@@ -7,12 +7,12 @@ import pytest
 
 pytest.importorskip("pybullet")
 
+from rx200_helpers import line  # noqa: E402
+
 from armbt.drivers import open_backend  # noqa: E402
 from armbt.drivers.base import JointTrajectory  # noqa: E402
 from armbt.drivers.safety import UnsafeMotion  # noqa: E402
 from armbt.runs import run_trial  # noqa: E402
-from rx200_helpers import line  # noqa: E402
-
 
 ZERO = np.zeros(5)
 UNSAFE = {

@@ -4,10 +4,10 @@ The long run, with counts and peak memory, is ``benchmarks/fuzz_inputs.py``."""
 
 import random
 
-import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
-
 import fuzzkit
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 KINDS = fuzzkit.kinds()
 FAST = settings(max_examples=40, deadline=None, derandomize=True,

@@ -205,8 +205,8 @@ def test_every_limit_is_one_line_with_file_line_col(tmp_path, text, where, messa
 
 
 def test_file_size_non_regular_files_and_encoding(tmp_path, capsys, hang_guard):
-    from armbt.yamlio import LIMITS, load_yaml
     from armbt.errors import ArmbtError
+    from armbt.yamlio import LIMITS, load_yaml
 
     big = tmp_path / "big.yaml"
     big.write_text("a: '" + "x" * LIMITS.max_bytes + "'\n")

@@ -5,8 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from armbt.drivers.camera_info import (CameraInfo, depth_to_png16, png16_to_depth, read_camera_info,
-                                       write_camera_info)
+from armbt.drivers.camera_info import CameraInfo, depth_to_png16, png16_to_depth, read_camera_info, write_camera_info
 from armbt.drivers.sim.scenes import RGB, scene_from_dict
 
 pytestmark = pytest.mark.sim

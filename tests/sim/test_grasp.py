@@ -2,10 +2,9 @@
 
 import numpy as np
 import pytest
+from scripted import Runner
 
 from armbt.drivers.sim.scenes import scene_from_dict
-
-from scripted import Runner
 
 pytestmark = pytest.mark.sim
 

@@ -2,7 +2,6 @@
 
 import math
 
-import numpy as np
 import pytest
 
 from armbt.drivers.sim import scenes as sc
@@ -115,8 +114,8 @@ def test_generators_are_seeded():
 
 
 def test_possibly_stacked_levels_do_stack():
-    assert any(max(l for *_r, l in sc.generate("event1-l3", s).resolved()) == 2 for s in range(10))
-    assert any(max(l for *_r, l in sc.generate("event4-l2", s).resolved()) >= 3 for s in range(10))
+    assert any(max(lvl for *_r, lvl in sc.generate("event1-l3", s).resolved()) == 2 for s in range(10))
+    assert any(max(lvl for *_r, lvl in sc.generate("event4-l2", s).resolved()) >= 3 for s in range(10))
 
 
 def test_scene_file_round_trip(tmp_path):

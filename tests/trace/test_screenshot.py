@@ -9,8 +9,17 @@ import threading
 
 import pytest
 
-from armbt.trace_screenshot import (OP_GET_STATE, Report, _field, _message, parse_time, parse_views, request,
-                                    screenshot_request, set_time_request)
+from armbt.trace_screenshot import (
+    OP_GET_STATE,
+    Report,
+    _field,
+    _message,
+    parse_time,
+    parse_views,
+    request,
+    screenshot_request,
+    set_time_request,
+)
 
 
 def _captured(call) -> bytes:

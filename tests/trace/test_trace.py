@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
@@ -11,12 +10,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import Q_PLACE, drive, make_tree
 
 from armbt.kinematics import fk
-from armbt.trace import NULL_TRACER, Tracer, hooks_for, open_tracer, skeleton_batch, TraceHook
+from armbt.trace import NULL_TRACER, Tracer, hooks_for, open_tracer, skeleton_batch
 from armbt.trace_read import load, summarize
-
-from conftest import Q_PICK, Q_PLACE, drive, make_tree
 
 
 def run_traced(tmp_path, backend, fail_place=None, **options):

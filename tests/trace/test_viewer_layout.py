@@ -10,12 +10,11 @@ import textwrap
 import numpy as np
 import py_trees
 import pytest
+from conftest import Q_PICK, Q_PLACE, Move, drive
 
 from armbt.drivers.base import Frame, Intrinsics
 from armbt.trace import STATUS_COLORS, WORLD_FRAME, Tracer
 from armbt.trace_read import View, load
-
-from conftest import Move, Q_PICK, Q_PLACE, drive
 
 
 def _frame() -> tuple[Frame, np.ndarray]:

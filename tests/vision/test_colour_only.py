@@ -93,7 +93,7 @@ def test_stacked_blocks_are_flagged_uncertain(seed):
     det = detect(frame.rgb, None, frame.intrinsics, ext)
     assert all(b.level == 0 for b in det.blocks)
     flagged = 0
-    for g, b, _ in _match(tops, det.blocks, radius=0.03):
+    for _g, b, _ in _match(tops, det.blocks, radius=0.03):
         if b is None:
             continue  # e.g. hidden by the arm
         flagged += b.uncertain
@@ -116,7 +116,7 @@ def test_most_stacks_flagged_over_seeds():
         frame, truth = _frame("event1-l3", seed)
         ext = calibrate(frame.rgb, frame.intrinsics)
         det = detect(frame.rgb, None, frame.intrinsics, ext)
-        for g, b, _ in _match([b for b in _visible(truth) if b["level"] > 0], det.blocks, radius=0.03):
+        for _g, b, _ in _match([b for b in _visible(truth) if b["level"] > 0], det.blocks, radius=0.03):
             if b is not None:
                 found += 1
                 flagged += b.uncertain

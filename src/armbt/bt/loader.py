@@ -21,12 +21,13 @@ from typing import Any
 import py_trees
 from py_trees.common import ParallelPolicy
 
+from ..yamlio import Budget, YamlError, load_yaml, read_text
 from . import nodes  # noqa: F401  (registers the built-in leaves)
 from .problems import Loc, Problem, TreeInvalid, did_you_mean
-from .skill import REF_SYNTAX as _REF, REGISTRY, ParamError, Param, ParamRef, Ref, Registry, RunContext, SkillInfo, _show, get_field
-from .source import Val, from_plain, parse_yaml
-from .trust import SkillImports, FileRules, Trust, import_skills  # noqa: F401  (import_skills: public API)
-from ..yamlio import Budget, YamlError, load_yaml, read_text
+from .skill import REF_SYNTAX as _REF
+from .skill import REGISTRY, Param, ParamError, ParamRef, Ref, Registry, RunContext, SkillInfo, _show, get_field
+from .source import Val, parse_yaml
+from .trust import FileRules, SkillImports, Trust, import_skills  # noqa: F401  (import_skills: public API)
 
 TOP_KEYS = ("tree", "doc", "imports", "params", "inputs", "goal", "root")
 COMPOSITES = {"sequence": "sequence", "selector": "selector", "fallback": "selector", "parallel": "parallel"}
@@ -220,7 +221,7 @@ class _Loader:
                 self.problem(val.loc, "'inputs' must be a list of blackboard key names or a mapping of "
                                       "name: {type: ..., unit: ..., default: ...}")
         cli = Loc("<command line>")
-        for key, value in (given or {}).items():
+        for key in given or {}:
             if key not in declared:
                 self.problem(cli, f"--input {key}: the tree has no input '{key}'{did_you_mean(key, declared)}"
                                   f" (inputs: {', '.join(declared) or 'none'})")
@@ -284,7 +285,7 @@ class _Loader:
                         continue
                     declared[pname] = self.param_decl(pname, pval)
         values: dict[str, tuple[Any, Loc]] = {}
-        for oname, (ovalue, oloc) in overrides.items():
+        for oname, (_ovalue, oloc) in overrides.items():
             if oname not in declared:
                 where = "the tree" if from_loc is None else f"'{os.path.basename(path)}'"
                 self.problem(oloc, f"{where} has no param '{oname}'{did_you_mean(oname, declared)}")
@@ -411,7 +412,7 @@ class _Loader:
         given = body.items if body is not None and body.kind == "map" else {}
         by_name = {p.name: p for p in schema}
         out: dict[str, Any] = {}
-        for key, kval in given.items():
+        for key in given:
             if key in skip:
                 continue
             if key not in by_name:

@@ -230,7 +230,7 @@ class Switch(py_trees.composites.Composite):
         if self.status != Status.RUNNING:
             self.initialise()
         if self.case is None:
-            reason = f"no case for {self.key} = {self.value!r} (cases: {', '.join(l for l in self.labels if l is not None)})"
+            reason = f"no case for {self.key} = {self.value!r} (cases: {', '.join(label for label in self.labels if label is not None)})"
             self.feedback_message = reason
             self.context.record_failure(self, reason)
             new_status = Status.FAILURE

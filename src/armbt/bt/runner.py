@@ -47,8 +47,8 @@ from py_trees.common import Status
 
 from ..errors import ArmbtError, DriverFault
 from .loader import build, load_tree
-from .trust import Trust
 from .skill import Blackboard, NodeError, RunContext
+from .trust import Trust
 from .watchdog import STALL_SECONDS, Watchdog
 
 SUCCESS, FAILURE, ERROR, INTERRUPTED, FAULT = "SUCCESS", "FAILURE", "ERROR", "INTERRUPTED", "FAULT"

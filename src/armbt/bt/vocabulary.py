@@ -12,10 +12,10 @@ from __future__ import annotations
 import math
 from typing import Any, Callable, Mapping
 
-from .problems import did_you_mean
-from .skill import Param, ParamError, Ref
 from .. import events
 from ..planning import layout
+from .problems import did_you_mean
+from .skill import Param, ParamError, Ref
 
 #: words authors write for an option that has another name (did-you-mean cannot see these)
 SYNONYMS = {"position": "at", "positions": "at", "spot": "at", "spots": "at", "location": "at",

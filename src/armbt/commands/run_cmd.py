@@ -7,8 +7,14 @@ import time
 
 from ..bt import exit_code, format_summary, parse_param_overrides, write_json_summary
 from ..errors import UsageError
-from .tree_cmd import (add_arm_calibration_argument, add_consent_argument, add_realism_argument, add_run_arguments,
-                       add_tree_arguments, check_realism)
+from .tree_cmd import (
+    add_arm_calibration_argument,
+    add_consent_argument,
+    add_realism_argument,
+    add_run_arguments,
+    add_tree_arguments,
+    check_realism,
+)
 
 
 def register(sub) -> None:

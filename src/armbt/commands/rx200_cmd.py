@@ -6,7 +6,7 @@ from __future__ import annotations
 import sys
 
 from ..drivers.dynamixel_emulator import FAULT_HELP
-from ..errors import ArmbtError, UsageError
+from ..errors import UsageError
 
 
 def _add_port(parser, required: bool = True) -> None:

@@ -12,11 +12,11 @@ import json
 import os
 import sys
 
-from ..errors import UsageError
 from ..bt.loader import load_tree, parse_param_overrides
 from ..bt.problems import TreeInvalid
-from ..bt.trust import SkillImports, Trust
 from ..bt.skill import REGISTRY
+from ..bt.trust import SkillImports, Trust
+from ..errors import UsageError
 
 #: ``validate``'s exit code when the tree is valid as far as it could be checked, but some nodes could not be
 EXIT_UNCHECKED = 3

@@ -71,7 +71,7 @@ class Arm(abc.ABC):
     def is_holding(self) -> bool:
         """True if the closed gripper stopped on an object (opening well above fully closed)."""
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027  (optional: most backends have nothing to release)
         """Release the backend's resources (port, physics client)."""
 
 
@@ -84,7 +84,7 @@ class Camera(abc.ABC):
     def capture(self) -> Frame:
         """Take one frame now (backend time stamps it)."""
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027  (optional: a camera without a device has nothing to release)
         """Release the device."""
 
 

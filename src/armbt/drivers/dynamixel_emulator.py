@@ -53,15 +53,55 @@ import tty
 from collections import Counter
 from dataclasses import dataclass, field
 
-from .control_table import (ALERT, BAUD_RATE, DRIVE_MODE, DRIVE_REVERSE, DRIVE_TIME_BASED, EEPROM_END,  # noqa: F401
-                            ERR_ACCESS, ERR_CRC, ERR_DATA_LENGTH, ERR_DATA_LIMIT, ERR_DATA_RANGE, ERR_INSTRUCTION,
-                            FIRMWARE_VERSION, GOAL_POSITION, GOAL_PWM, HARDWARE_ERROR_STATUS, ID,
-                            MAX_POSITION_LIMIT, MIN_POSITION_LIMIT, MODE_POSITION, MODE_PWM, MODEL_NUMBER,
-                            MODELS, MOVING, MOVING_STATUS, MOVING_THRESHOLD, OPERATING_MODE, PRESENT_CURRENT,
-                            PRESENT_INPUT_VOLTAGE, PRESENT_POSITION, PRESENT_PWM, PRESENT_TEMPERATURE,
-                            PRESENT_VELOCITY, PROFILE_ACCELERATION, PROFILE_VELOCITY, PROTOCOL_TYPE, PWM_LIMIT,
-                            REALTIME_TICK, REGISTERS, RETURN_DELAY_TIME, SECONDARY_ID, SHUTDOWN, STATUS_RETURN_LEVEL,
-                            TABLE_SIZE, TEMPERATURE_LIMIT, TORQUE_ENABLE, VELOCITY_LIMIT)
+from .control_table import (  # noqa: F401
+    ALERT,
+    BAUD_RATE,
+    DRIVE_MODE,
+    DRIVE_REVERSE,
+    DRIVE_TIME_BASED,
+    EEPROM_END,
+    ERR_ACCESS,
+    ERR_CRC,
+    ERR_DATA_LENGTH,
+    ERR_DATA_LIMIT,
+    ERR_DATA_RANGE,
+    ERR_INSTRUCTION,
+    FIRMWARE_VERSION,
+    GOAL_POSITION,
+    GOAL_PWM,
+    HARDWARE_ERROR_STATUS,
+    ID,
+    MAX_POSITION_LIMIT,
+    MIN_POSITION_LIMIT,
+    MODE_POSITION,
+    MODE_PWM,
+    MODEL_NUMBER,
+    MODELS,
+    MOVING,
+    MOVING_STATUS,
+    MOVING_THRESHOLD,
+    OPERATING_MODE,
+    PRESENT_CURRENT,
+    PRESENT_INPUT_VOLTAGE,
+    PRESENT_POSITION,
+    PRESENT_PWM,
+    PRESENT_TEMPERATURE,
+    PRESENT_VELOCITY,
+    PROFILE_ACCELERATION,
+    PROFILE_VELOCITY,
+    PROTOCOL_TYPE,
+    PWM_LIMIT,
+    REALTIME_TICK,
+    REGISTERS,
+    RETURN_DELAY_TIME,
+    SECONDARY_ID,
+    SHUTDOWN,
+    STATUS_RETURN_LEVEL,
+    TABLE_SIZE,
+    TEMPERATURE_LIMIT,
+    TORQUE_ENABLE,
+    VELOCITY_LIMIT,
+)
 
 # -- protocol constants ----------------------------------------------------------------------------
 HEADER = b"\xff\xff\xfd\x00"
@@ -682,7 +722,7 @@ class Emulator:
                 self._flush()
 
     def _handle(self, packet: bytes) -> None:
-        dxl_id, length = packet[4], packet[5] | (packet[6] << 8)
+        dxl_id = packet[4]
         crc_ok = crc16(packet[:-2]) == (packet[-2] | (packet[-1] << 8))
         body = unstuff(packet[7:-2])
         inst, params = body[0], body[1:]
@@ -822,7 +862,7 @@ class Emulator:
             blocks.append(bytes([self._error_byte(s, 0), i]) + bytes(s.table[addr:addr + n]))
         length = 1 + sum(len(b) + 2 for b in blocks)
         packet = bytearray(HEADER + bytes([BROADCAST, length & 0xFF, length >> 8]) + body)
-        for k, block in enumerate(blocks):
+        for _k, block in enumerate(blocks):
             packet += block
             crc = crc16(packet)
             packet += bytes([crc & 0xFF, crc >> 8])

@@ -51,13 +51,34 @@ from ..errors import ArmbtError, DriverFault
 from ..model import ArmModel
 from ..yamlio import load_yaml
 from .base import Arm, Backend, JointTrajectory, RealClock
+from .control_table import (
+    DRIVE_MODE,
+    DRIVE_REVERSE,
+    DRIVE_TIME_BASED,
+    EEPROM_END,
+    ERR_CRC,
+    GOAL_PWM,
+    HARDWARE_ERROR_BITS,
+    HARDWARE_ERROR_STATUS,
+    MAX_POSITION_LIMIT,
+    MIN_POSITION_LIMIT,
+    MODE_POSITION,
+    MODE_PWM,
+    MODEL_NAMES,
+    MODELS,
+    OPERATING_MODE,
+    PACKET_ERRORS,
+    PRESENT_INPUT_VOLTAGE,
+    PRESENT_POSITION,
+    PRESENT_TEMPERATURE,
+    PROFILE_ACCELERATION,
+    PWM_LIMIT,
+    REALTIME_TICK,
+    SECONDARY_ID,
+    TORQUE_ENABLE,
+    VELOCITY_LIMIT,
+)
 from .safety import SafetyLimits, UnsafeMotion, check_motion, check_start
-
-from .control_table import (DRIVE_MODE, DRIVE_REVERSE, DRIVE_TIME_BASED, EEPROM_END, ERR_CRC, GOAL_PWM,
-                            HARDWARE_ERROR_BITS, HARDWARE_ERROR_STATUS, MAX_POSITION_LIMIT, MIN_POSITION_LIMIT,
-                            MODE_POSITION, MODE_PWM, MODEL_NAMES, MODELS, OPERATING_MODE, PACKET_ERRORS,
-                            PRESENT_INPUT_VOLTAGE, PRESENT_POSITION, PRESENT_TEMPERATURE, PROFILE_ACCELERATION,
-                            PWM_LIMIT, REALTIME_TICK, SECONDARY_ID, TORQUE_ENABLE, VELOCITY_LIMIT)
 
 # Realtime Tick(2) Moving(1) Moving Status(1) Present PWM(2) / Current(2) / Velocity(4) / Position(4):
 # one sync read of the state, dated by the tick

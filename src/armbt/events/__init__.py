@@ -17,8 +17,16 @@ import pkgutil
 
 from ..errors import ArmbtError
 from ._base import LAYOUTS, Entry, Event, Layout, Score, columns, layout, rests_on_board
-from ._layouts import (filter_blocks, in_place, layout_of, matches, plan_slot, resolve_where, select_block,
-                       unstack_targets)
+from ._layouts import (
+    filter_blocks,
+    in_place,
+    layout_of,
+    matches,
+    plan_slot,
+    resolve_where,
+    select_block,
+    unstack_targets,
+)
 
 __all__ = ["Event", "Layout", "Score", "Entry", "LAYOUTS", "layout", "columns", "rests_on_board", "get", "names",
            "all_events", "level", "scene_names", "layout_of", "plan_slot", "in_place", "filter_blocks",

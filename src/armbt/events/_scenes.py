@@ -18,7 +18,17 @@ import numpy as np
 from ..errors import ArmbtError
 from ..kinematics import ik
 from ..model import ArmModel
-from ..world import COLOURS, SIZES, BlockSpec, DistractorSpec, Scene, box_distance, clear_of_base, clear_of_tags, on_board
+from ..world import (
+    COLOURS,
+    SIZES,
+    BlockSpec,
+    DistractorSpec,
+    Scene,
+    box_distance,
+    clear_of_base,
+    clear_of_tags,
+    on_board,
+)
 
 #: free gap between footprints (bounding circles) of separate piles, m
 CLEARANCE = 0.020

@@ -31,14 +31,29 @@ Slots
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
 from ..errors import ArmbtError
-from ..world import (BASE_BOX, BOARD_TAGS, BOARD_X, BOARD_Y, BOARD_Z_TOL, COLOURS, RAINBOW,  # noqa: F401
-                     SIZES, TAG_SIZE, Block, Slot, as_block, as_blocks, box_distance, clear_of_base, on_board)
+from ..world import (  # noqa: F401
+    BASE_BOX,
+    BOARD_TAGS,
+    BOARD_X,
+    BOARD_Y,
+    BOARD_Z_TOL,
+    COLOURS,
+    RAINBOW,
+    SIZES,
+    TAG_SIZE,
+    Block,
+    Slot,
+    as_block,
+    as_blocks,
+    box_distance,
+    clear_of_base,
+    on_board,
+)
 
 #: the margin slots keep from the arm's base
 BASE_MARGIN = 0.02

@@ -48,8 +48,8 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 from ..errors import ArmbtError, Unreachable
-from ..kinematics import DEFAULT_PSIS, fk, fold_angle, ik, wrap_angle, CUBE_SYMMETRY
-from .layout import Slot, as_block, as_blocks, SIZES
+from ..kinematics import CUBE_SYMMETRY, DEFAULT_PSIS, fk, fold_angle, ik, wrap_angle
+from .layout import SIZES, Slot, as_block, as_blocks
 
 HALF_PI = 0.5 * math.pi
 VERTICAL = -HALF_PI

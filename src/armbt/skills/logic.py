@@ -4,14 +4,13 @@ from __future__ import annotations
 
 from py_trees.common import Status
 
+from .. import events
 from ..bt import Param, Ref, Skill
 from ..bt.skill import NodeError
-from .. import events
+from ..bt.vocabulary import check_goal_layout, check_layout, check_where
 from ..errors import ArmbtError
 from ..planning import layout
 from .base import DISTRACTORS, STRATEGY
-from ..bt.vocabulary import check_goal_layout, check_layout, check_where
-
 
 WHERE = Param("where", "dict", default=None, check=check_where,
               doc="filter, every key optional: region (positive_half | negative_half | left | right | tag_box | "

@@ -11,13 +11,13 @@ from __future__ import annotations
 import numpy as np
 from py_trees.common import Status
 
+from .. import events
 from ..bt import Param, Ref
 from ..bt.skill import NodeError
-from .. import events
+from ..bt.vocabulary import check_region, check_where
 from ..errors import ArmbtError
 from ..planning import layout, recipes
 from .base import DISTRACTORS, SPEED, STRATEGY, MotionSkill
-from ..bt.vocabulary import check_region, check_where
 
 HOLDING_KEY = "holding"
 BLOCKS = Param("blocks", "any", default=Ref("blocks", optional=True), holds="blocks",

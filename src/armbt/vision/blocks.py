@@ -41,9 +41,8 @@ import numpy as np
 
 from ..core import Intrinsics
 from ..errors import ArmbtError
-from .calibration import Extrinsics
-
 from ..world import BOARD_X, BOARD_Y, COLOURS, SIZES
+from .calibration import Extrinsics
 
 #: the colour classes a detection may have: the blocks' six and the distractors' pink
 BLOCK_COLOURS = COLOURS + ("pink",)
@@ -315,7 +314,6 @@ def detect(
     The intrinsics calibration refined (``extrinsics.intrinsics``) replace ``intrinsics``. With
     ``depth=None`` the colour-only estimate of :func:`_detect_colour_only` (``min_height``/``max_height``/
     ``top_tol`` are unused there)."""
-    import cv2
 
     intrinsics = extrinsics.camera_intrinsics(intrinsics)  # refined by calibration, if it did
     rgb, depth = _check_inputs(rgb, depth, intrinsics)
@@ -659,7 +657,7 @@ def _detect_colour_only(rgb: np.ndarray, g: _Geometry, table: ColourTable, size_
     """
     out = Detection()
     min_px = 0.15 * _small_face_px(g)
-    for (ry0, ry1, rx0, rx1), hsv, cls, reg in _regions(rgb, g, table, _saturated_mask2(rgb, g, table), min_px):
+    for (ry0, _ry1, rx0, _rx1), hsv, cls, reg in _regions(rgb, g, table, _saturated_mask2(rgb, g, table), min_px):
         found, fragments = [], 0
         for colour, comp in _class_components(reg, cls, table, 12):
             if comp.sum() < min_px:

@@ -24,7 +24,6 @@ import numpy as np
 from ..base import Camera, Frame, Intrinsics
 from ..camera_info import CameraInfo
 
-
 LIGHT_DIRECTION = (0.4, -0.3, 1.0)
 RENDERERS = ("opencv", "tiny")
 DEFAULT_RENDERER = "opencv"

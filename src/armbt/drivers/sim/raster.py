@@ -80,7 +80,7 @@ def _hull_faces(vertices, tol: float = 1e-7) -> list[tuple[np.ndarray, np.ndarra
                 continue
             normals = np.cross(ab, v[cs] - v[a])
             lens = np.linalg.norm(normals, axis=1)
-            for c, nrm, ln in zip(cs, normals, lens):
+            for _c, nrm, ln in zip(cs, normals, lens):
                 if ln < 1e-12:
                     continue
                 nrm = nrm / ln
@@ -148,8 +148,8 @@ class FastRenderer:
 
     def __init__(self, world, camera, light_direction=(0.4, -0.3, 1.0)):
         self.world, self.camera = world, camera
-        l = np.asarray(light_direction, dtype=float)
-        self.light = l / np.linalg.norm(l)
+        light = np.asarray(light_direction, dtype=float)
+        self.light = light / np.linalg.norm(light)
         self._key = None
         self._parts: list[_Part] = []
         self._n_bodies = -1
@@ -259,7 +259,6 @@ class FastRenderer:
 
     def _inside_rect(self, z_world, lo, hi) -> np.ndarray:
         """Pixels whose ray meets the plane z = z_world inside the rectangle [lo, hi] (x, y)."""
-        import cv2
 
         corners = np.array([[lo[0], lo[1], z_world], [hi[0], lo[1], z_world], [hi[0], hi[1], z_world],
                             [lo[0], hi[1], z_world]])

@@ -11,22 +11,31 @@ same name and seed give the same scene.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, asdict
 from pathlib import Path
-
-import numpy as np
-import yaml
 
 from ... import events
 from ...errors import ArmbtError
 from ...events.bonus import HANDIN
 from ...model import ArmModel
-from ...yamlio import load_located
 from ...units import UnitError, to_si
-from ...world import (BASE_BOX, BOARD_X, BOARD_Y, COLOURS, DISTRACTOR_KINDS, MASSES, RGB, SIZES,  # noqa: F401
-                      BlockSpec, DistractorSpec, Scene, box_distance, clear_of_base, clear_of_tags, on_board)
-
-
+from ...world import (  # noqa: F401
+    BASE_BOX,
+    BOARD_X,
+    BOARD_Y,
+    COLOURS,
+    DISTRACTOR_KINDS,
+    MASSES,
+    RGB,
+    SIZES,
+    BlockSpec,
+    DistractorSpec,
+    Scene,
+    box_distance,
+    clear_of_base,
+    clear_of_tags,
+    on_board,
+)
+from ...yamlio import load_located
 
 # ---------------------------------------------------------------------------------------------
 # YAML files

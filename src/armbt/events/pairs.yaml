@@ -1,0 +1,16 @@
+# Colour pairs: every block beside the other block of its colour (armbt/events/pairs.py)
+event: pairs
+title: colour pairs
+aliases: [colour_pairs, color_pairs]
+time_limit_s: 240
+goal_layout: {colour_pairs: {}}
+levels:
+  pairs-l1:   # 3 pairs of large blocks (red, green, blue), unstacked, positive half-plane
+    region: positive
+    blocks: [[red, large], [red, large], [green, large], [green, large], [blue, large], [blue, large]]
+    rules: {region: positive, count: 6, sizes: {large: 6}, max_level: 1}
+  pairs-l2:   # 3 large and 2 small pairs
+    region: positive
+    blocks: [[red, large], [red, large], [yellow, large], [yellow, large], [blue, large], [blue, large],
+             [orange, small], [orange, small], [violet, small], [violet, small]]
+    rules: {region: positive, count: 10, sizes: {large: 6, small: 4}, max_level: 1}
