@@ -235,7 +235,9 @@ def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> Ar
     def solve(keep):
         def residual(x):
             offsets, compliance, marker = unpack(x)
-            r = (predicted_marker(model, q_encoder[keep], offsets, compliance, marker, torques[keep]) - observed[keep]).ravel()
+            r = (
+                predicted_marker(model, q_encoder[keep], offsets, compliance, marker, torques[keep]) - observed[keep]
+            ).ravel()
             prior = np.concatenate([x[:m] / OFFSET_PRIOR, (marker - guess) / MARKER_PRIOR]) * 1e-3
             return np.concatenate([r, prior])
 
@@ -268,7 +270,9 @@ def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> Ar
         keep = errors <= 4 * sigma
         x = solve(keep)
         offsets, compliance, marker = unpack(x)
-        errors = np.linalg.norm(predicted_marker(model, q_encoder, offsets, compliance, marker, torques) - observed, axis=1)
+        errors = np.linalg.norm(
+            predicted_marker(model, q_encoder, offsets, compliance, marker, torques) - observed, axis=1
+        )
     rms = float(np.sqrt(np.mean(errors[keep] ** 2)))
     return ArmCalibration(offsets=offsets, compliance=float(compliance), marker_offset=marker, residual_rms=rms,
                           poses=int(keep.sum()))

@@ -263,4 +263,14 @@ def evaluate(trials: list[Trial], executor, progress: Callable[[dict], None] | N
     return report, interrupted
 
 
-__all__ = ["Trial", "run_one", "error_result", "LocalExecutor", "Progress", "aggregate", "format_table", "evaluate", "asdict"]
+__all__ = [
+    "Trial",
+    "run_one",
+    "error_result",
+    "LocalExecutor",
+    "Progress",
+    "aggregate",
+    "format_table",
+    "evaluate",
+    "asdict",
+]

@@ -289,7 +289,8 @@ class TraceInfo:
         lines = [
             f"recording {self.path}",
             f"  tree      {self.tree or '?'}" + (f" on {self.backend}" if self.backend else ""),
-            f"  ticks     {self.ticks}" + (f" ({self.first_tick}..{self.last_tick})" if self.last_tick is not None else ""),
+            f"  ticks     {self.ticks}"
+            + (f" ({self.first_tick}..{self.last_tick})" if self.last_tick is not None else ""),
             f"  duration  {self.duration:.3f} s robot time",
         ]
         if self.result:

@@ -166,7 +166,9 @@ def read_text(path: str | os.PathLike, *, what: str = "file", limits: Limits = L
     except UnicodeDecodeError as error:
         line = data.count(b"\n", 0, error.start) + 1
         col = error.start - (data.rfind(b"\n", 0, error.start) + 1) + 1
-        raise YamlError(Loc(name, line, col), f"not UTF-8 text (byte 0x{data[error.start]:02x}); save the file as UTF-8") from None
+        raise YamlError(
+            Loc(name, line, col), f"not UTF-8 text (byte 0x{data[error.start]:02x}); save the file as UTF-8"
+        ) from None
 
 
 _OPENERS = {"flow sequence": "[", "flow mapping": "{"}
@@ -370,7 +372,9 @@ class _Composer:
         loc = self.loc(event)
         value = event.value
         if len(value) > self.limits.max_scalar:
-            raise YamlError(loc, f"a value of {len(value)} characters, more than {self.limits.max_scalar} (scalar limit)")
+            raise YamlError(
+                loc, f"a value of {len(value)} characters, more than {self.limits.max_scalar} (scalar limit)"
+            )
         tag = event.tag
         if tag is None or tag == "!":
             tag = self.resolver.resolve(yaml.ScalarNode, value, event.implicit)
@@ -382,7 +386,9 @@ class _Composer:
         if construct is None or tag in (_MAP_TAG, _SEQ_TAG) or not tag.startswith("tag:yaml.org,2002:"):
             raise YamlError(loc, _refused_tag(tag))
         if tag in _NUMBER_TAGS and len(value) > self.limits.max_number:
-            raise YamlError(loc, f"a number of {len(value)} characters, more than {self.limits.max_number} (number limit)")
+            raise YamlError(
+                loc, f"a number of {len(value)} characters, more than {self.limits.max_number} (number limit)"
+            )
         node = yaml.ScalarNode(tag, value, event.start_mark, event.end_mark, event.style)
         try:
             return Val("scalar", loc, value=construct(self.constructor, node))

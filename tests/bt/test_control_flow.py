@@ -70,11 +70,18 @@ def test_switch_key_must_be_written_before(tmp_path):
         load_tree(str(path))
 
 
-@pytest.mark.parametrize("test, expected", [
-    ('{key: h, ">=": "50 mm"}', "SUCCESS"), ('{key: h, ">": 0.05}', "FAILURE"), ('{key: h, "<=": 0.05, ">": 0}', "SUCCESS"),
-    ("{key: c, in: [red, blue]}", "SUCCESS"), ("{key: c, not: red}", "FAILURE"), ("{key: c, equals: red}", "SUCCESS"),
-    ("{key: unset}", "FAILURE"),
-])
+@pytest.mark.parametrize(
+    "test, expected",
+    [
+        ('{key: h, ">=": "50 mm"}', "SUCCESS"),
+        ('{key: h, ">": 0.05}', "FAILURE"),
+        ('{key: h, "<=": 0.05, ">": 0}', "SUCCESS"),
+        ("{key: c, in: [red, blue]}", "SUCCESS"),
+        ("{key: c, not: red}", "FAILURE"),
+        ("{key: c, equals: red}", "SUCCESS"),
+        ("{key: unset}", "FAILURE"),
+    ],
+)
 def test_check_comparisons(tmp_path, test, expected):
     s = run(tmp_path, f"""
         root:
@@ -97,13 +104,17 @@ def test_check_comparing_a_list_with_a_number_is_an_error(tmp_path):
 
 
 def test_parallel_n_of_m(tmp_path):
-    s = run(tmp_path, """
+    s = run(
+        tmp_path,
+        """
         root:
           parallel:
             success: 2
-            children: [{toy_move: {target: [0, 0, 0], duration: 0.5}}, failure, {toy_move: {target: [0, 0, 0], duration: 1}},
+            children: [{toy_move: {target: [0, 0, 0], duration: 0.5}}, failure,
+                       {toy_move: {target: [0, 0, 0], duration: 1}},
                        {toy_move: {target: [0, 0, 0], duration: 30}, name: slow}]
-        """)
+        """,
+    )
     assert s["status"] == "SUCCESS" and s["robot_seconds"] == pytest.approx(1.0, abs=0.06)
     assert ("halt", "slow", None) in LOG  # the one still running is halted
     LOG.clear()
@@ -125,7 +136,11 @@ def test_retry_and_repeat_forever(tmp_path):
     assert s["status"] == "FAILURE" and s["ticks"] == 51
     path = tmp_path / "t.yaml"
     path.write_text("root: {retry: {attempts: forevr, child: success}}\n")
-    with pytest.raises(TreeInvalid, match=r"'retry' parameter 'attempts': expected an integer or forever, got 'forevr' \(did you mean 'forever'\?\)"):
+    with pytest.raises(
+        TreeInvalid,
+        match=r"'retry' parameter 'attempts': expected an integer or forever, got 'forevr' "
+        r"\(did you mean 'forever'\?\)",
+    ):
         load_tree(str(path))
 
 

@@ -158,9 +158,20 @@ def test_park_route_avoids_the_slot_the_tree_names(tmp_path):
 
     context = RunContext(backend=fake_backend())
     context.blackboard["s2"] = Slot(position=(0.2, -0.1, 0.038), support_height=0.0)
-    detect = Detect("detect", params={"park": True, "blocks": None, "distractors": None, "unexplained": None, "slot": Ref("s2"),
-                                      "calibration": None, "into": "blocks", "distractors_into": "d"},
-                    context=context)
+    detect = Detect(
+        "detect",
+        params={
+            "park": True,
+            "blocks": None,
+            "distractors": None,
+            "unexplained": None,
+            "slot": Ref("s2"),
+            "calibration": None,
+            "into": "blocks",
+            "distractors_into": "d",
+        },
+        context=context,
+    )
     (obstacle,) = detect._obstacles()
     assert tuple(obstacle.position[:2]) == (0.2, -0.1)
 
@@ -235,13 +246,18 @@ def test_ctrl_c_before_the_first_tick_prints_a_summary(tmp_path, capsys, monkeyp
     monkeypatch.setattr(armbt.runs, "run_trial", interrupted)
     assert main(["run", tree(tmp_path, "root: success\n")]) == 130
     out = capsys.readouterr().out
-    assert "result:        INTERRUPTED (interrupted (Ctrl-C) before the first tick)" in out and "ticks:         0" in out
+    assert (
+        "result:        INTERRUPTED (interrupted (Ctrl-C) before the first tick)" in out and "ticks:         0" in out
+    )
 
 
 def test_eval_reports_an_unknown_scene_before_any_worker(tmp_path, capsys):
     from armbt.cli import main
 
-    assert main(["eval", tree(tmp_path, "root: success\n"), "--scene", "event9-l1", "--trials", "2", "--workers", "2"]) == 1
+    assert (
+        main(["eval", tree(tmp_path, "root: success\n"), "--scene", "event9-l1", "--trials", "2", "--workers", "2"])
+        == 1
+    )
     assert "unknown scene 'event9-l1'" in capsys.readouterr().err
 
 
@@ -277,8 +293,16 @@ def test_goal_is_validated_at_load(tmp_path):
     with pytest.raises(TreeInvalid) as error:
         load_tree(path)
     assert [(p.loc.line, p.loc.col, p.message) for p in error.value.problems] == [
-        (5, 25, "goal: unknown colour 'bleu' (known: blue, green, orange, pink, red, violet, yellow) (did you mean 'blue'?)")]
-    path = tree(tmp_path, 'params: {spot: ["150 mm", "-100 mm"]}\ngoal: {layout: {stack: {at: $spot}}}\nroot: success\n')
+        (
+            5,
+            25,
+            "goal: unknown colour 'bleu' (known: blue, green, orange, pink, red, violet, yellow) "
+            "(did you mean 'blue'?)",
+        )
+    ]
+    path = tree(
+        tmp_path, 'params: {spot: ["150 mm", "-100 mm"]}\ngoal: {layout: {stack: {at: $spot}}}\nroot: success\n'
+    )
     assert load_tree(path).goal == {"layout": {"stack": {"at": [0.15, -0.1]}}}  # the param, in SI
     path = tree(tmp_path, "goal: {event: event5}\nroot: success\n")
     with pytest.raises(TreeInvalid, match=r"goal: unknown event 'event5' .*\(did you mean 'event4'\?\)"):

@@ -138,7 +138,12 @@ def test_wait_and_delay(tmp_path):
 
 def test_runner_timeout_interrupt_fault(tmp_path):
     s, backend = run(tmp_path, "root: {toy_move: {target: [0, 0, 0], duration: 100}}\n", timeout=2.0)
-    assert s["status"] == "ERROR" and "robot-time cap of 2 s" in s["reason"] and s["ticks"] == 40 and ("halt", "toy_move", None) in LOG
+    assert (
+        s["status"] == "ERROR"
+        and "robot-time cap of 2 s" in s["reason"]
+        and s["ticks"] == 40
+        and ("halt", "toy_move", None) in LOG
+    )
     assert "halt" in backend.arm.commands
 
     from armbt.bt import Skill, skill
@@ -153,7 +158,10 @@ def test_runner_timeout_interrupt_fault(tmp_path):
                 os.kill(os.getpid(), signal.SIGINT)
             return Status.RUNNING
 
-    path = tree(tmp_path, "root: {parallel: {policy: one, children: [toy_sigint, {toy_move: {target: [0, 0, 0], duration: 9}}]}}\n")
+    path = tree(
+        tmp_path,
+        "root: {parallel: {policy: one, children: [toy_sigint, {toy_move: {target: [0, 0, 0], duration: 9}}]}}\n",
+    )
     LOG.clear()
     s = run_tree(path, fake_backend())
     assert s["status"] == "INTERRUPTED" and exit_code(s) == 130 and s["ticks"] == 3
@@ -246,7 +254,9 @@ def test_hooks_and_summary_extension(tmp_path):
 
     spec = load_tree(tree(tmp_path, "root: {wait: 0.1}\n"))
     ctx = RunContext(backend=fake_backend())
-    runner = Runner(build(spec, ctx), ctx, rate=50, hooks=[Score(), lambda r: seen.append(r.ticks)], handle_sigint=False)
+    runner = Runner(
+        build(spec, ctx), ctx, rate=50, hooks=[Score(), lambda r: seen.append(r.ticks)], handle_sigint=False
+    )
     s = runner.run()
     assert s["score"] == 42 and seen == ["start", 1, 2, 3, 4, 5, 6]
 
@@ -278,7 +288,11 @@ def _mini_validate(instance, schema, root):
         ok = False
         for one in ts:
             if one in ("number", "integer"):
-                ok |= isinstance(instance, (int, float)) and not isinstance(instance, bool) and (one == "number" or isinstance(instance, int))
+                ok |= (
+                    isinstance(instance, (int, float))
+                    and not isinstance(instance, bool)
+                    and (one == "number" or isinstance(instance, int))
+                )
             else:
                 ok |= isinstance(instance, types[one])
         if not ok:
@@ -313,7 +327,9 @@ def test_schema_accepts_valid_trees_and_rejects_bad_ones():
     from armbt.bt.schema import tree_schema
 
     schema = tree_schema()
-    files = glob.glob(os.path.join(HERE, "trees", "*.yaml")) + glob.glob(os.path.join(HERE, "..", "..", "examples", "*", "*.yaml"))
+    files = glob.glob(os.path.join(HERE, "trees", "*.yaml")) + glob.glob(
+        os.path.join(HERE, "..", "..", "examples", "*", "*.yaml")
+    )
     files += glob.glob(os.path.join(HERE, "..", "..", "trees", "*.yaml"))
     # tree files only: examples/ also holds skill declarations and realism profiles
     files = [f for f in files if "root" in (yaml.safe_load(open(f)) or {})]

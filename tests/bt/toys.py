@@ -67,7 +67,10 @@ class ToyDetect(Skill):
     params = [Param("into", "key", writes=True, default="blocks", doc="key to write")]
 
     def update(self):
-        self.blackboard[self.params["into"]] = [{"name": "b1", "xyz": [0.1, 0.2, 0.0]}, {"name": "b2", "xyz": [0.3, 0.1, 0.0]}]
+        self.blackboard[self.params["into"]] = [
+            {"name": "b1", "xyz": [0.1, 0.2, 0.0]},
+            {"name": "b2", "xyz": [0.3, 0.1, 0.0]},
+        ]
         return Status.SUCCESS
 
 

@@ -90,4 +90,6 @@ def test_sweep_rejects_a_bad_setting_before_running(capsys):
     code = main(["sweep", TINY, "--scene", SCENE, "--grid", "speed=0.5,7", "--trials", "1", "--workers", "1"])
     out, err = capsys.readouterr()
     assert code == 1 and out == ""  # no trial ran, not even the good setting's
-    assert err.strip().splitlines() == ["armbt sweep: error: <command line>: param 'speed': 7 is out of range [0.05, 1]"]
+    assert err.strip().splitlines() == [
+        "armbt sweep: error: <command line>: param 'speed': 7 is out of range [0.05, 1]"
+    ]

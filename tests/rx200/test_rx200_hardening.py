@@ -190,7 +190,9 @@ def test_an_offset_narrows_the_limits_to_the_tick_range():
 def test_eeprom_position_and_velocity_limits_are_the_servos_backstop(arm, emu):
     margin = 2.0 / 360 * 4096
     shoulder = [emu.servos[i].get(a, 4) for i in (2, 3) for a in (MIN_POSITION_LIMIT, MAX_POSITION_LIMIT)]
-    assert shoulder[0] == round(2048 - (108 / 360 * 4096 + margin)) and shoulder[1] == round(2048 + (113 / 360 * 4096 + margin))
+    assert shoulder[0] == round(2048 - (108 / 360 * 4096 + margin)) and shoulder[1] == round(
+        2048 + (113 / 360 * 4096 + margin)
+    )
     assert shoulder[2:] == shoulder[:2]  # the shadow reports in the master's frame
     # elbow: sign -1, so its model's upper limit (+108 deg) is the servo's minimum
     assert emu.servos[4].get(MIN_POSITION_LIMIT, 4) == round(2048 - (108 / 360 * 4096 + margin))

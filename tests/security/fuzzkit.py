@@ -139,11 +139,15 @@ def kinds() -> list[Kind]:
 
     trees = _read("trees/*.yaml", "tests/bt/trees/*.yaml", "examples/*/*.yaml")
     trees = [t for t in trees if "skills:" not in t[:400]]
-    scenes = _read("trees/teach/swap_scene.yaml") + [_dump(generate(n, 3).to_dict()) for n in ("event1-l3", "event3-l3", "bonus")]
+    scenes = _read("trees/teach/swap_scene.yaml") + [
+        _dump(generate(n, 3).to_dict()) for n in ("event1-l3", "event3-l3", "bonus")
+    ]
     camera = {"width": 1280, "height": 720, "fx": 900.0, "fy": 900.0, "cx": 640.0, "cy": 359.0,
               "distortion": [0.0] * 5, "depth_scale": 0.001, "depth_aligned": True, "source": "sim",
               "world_from_camera": [[1, 0, 0, 0], [0, -1, 0, 0.2], [0, 0, -1, 1.0], [0, 0, 0, 1]]}
-    index = {"frames": [{"rgb": f"{i:06d}_rgb.png", "depth": f"{i:06d}_depth.png", "timestamp": i * 0.1} for i in range(4)]}
+    index = {
+        "frames": [{"rgb": f"{i:06d}_rgb.png", "depth": f"{i:06d}_depth.png", "timestamp": i * 0.1} for i in range(4)]
+    }
     extrinsics = {"rotation": [[1, 0, 0], [0, -1, 0], [0, 0, -1]], "translation": [0, 0.2, 1.0],
                   "reprojection_error_px": 0.3, "tags": [1, 2, 3, 4], "family": "tagStandard41h12"}
     return [
@@ -208,7 +212,11 @@ def mutate(rng: random.Random, text: str, rounds: int | None = None) -> str:
         at = rng.randint(0, n)
         op = rng.random()
         if op < 0.45:
-            token = rng.choice(TOKENS) if rng.random() < 0.8 else "".join(rng.choice(string.printable) for _ in range(rng.randint(1, 8)))
+            token = (
+                rng.choice(TOKENS)
+                if rng.random() < 0.8
+                else "".join(rng.choice(string.printable) for _ in range(rng.randint(1, 8)))
+            )
             text = text[:at] + token + text[at:]
         elif op < 0.65 and n:
             end = min(n, at + rng.randint(1, 40))

@@ -124,11 +124,17 @@ def test_a_declaration_checks_a_module_without_importing_it(tmp_path, capsys):
               height: {type: float, unit: m, range: [0, 0.5]}
               into: {type: key, writes: true, default: launched}
         """)
-    good = write(tmp_path, "good.yaml", "imports: [mine]\nroot: {sequence: [{launch: {height: 20 cm}}, {check: {key: launched}}]}\n")
+    good = write(
+        tmp_path,
+        "good.yaml",
+        "imports: [mine]\nroot: {sequence: [{launch: {height: 20 cm}}, {check: {key: launched}}]}\n",
+    )
     bad = write(tmp_path, "bad.yaml", "imports: [mine]\nroot:\n  launch: {height: 2 kg}\n")
     assert main(["validate", str(good)]) == 0
     assert main(["validate", str(bad)]) == 1
-    assert f"{bad}:3:20: 'launch' parameter 'height': '2 kg' is a mass, expected a length (m)" in capsys.readouterr().out
+    assert (
+        f"{bad}:3:20: 'launch' parameter 'height': '2 kg' is a mass, expected a length (m)" in capsys.readouterr().out
+    )
     assert not marker.exists()
 
 
@@ -182,17 +188,39 @@ def test_an_alias_bomb_is_refused_with_bounded_memory(tmp_path, capsys, hang_gua
     assert peak < 200e6
 
 
-@pytest.mark.parametrize("text, where, message", [
-    ("root: " + "[" * 100 + "]" * 100 + "\n", "1:70", "nested more than 64 levels deep (depth limit)"),
-    ("a: &a [x]\nb: &b [*a]\nc: " + "[" * 62 + "*b" + "]" * 62 + "\n", "3:66", "nested more than 64 levels deep through an alias (depth limit)"),
-    ("a: [" + "1, " * 260000 + "1]\n", "1:749996", "the document has more than 250000 nodes (node count limit)"),
-    ("a: &a [1, *a]\n", "1:11", "alias '*a' is used inside its own anchor (recursive alias)"),
-    ("a: 1" + "2" * 2000 + "\n", "1:4", "a number of 2001 characters, more than 1000 (number limit)"),
-    ("a: !!python/object/apply:os.system [echo hi]\n", "1:4", "tag '!!python/object/apply:os.system' is not allowed"),
-    ("a: !!python/name:os.system\n", "1:4", "tag '!!python/name:os.system' is not allowed"),
-    ("a: 1\na: 2\n", "2:1", "duplicate key 'a' (first at line 1)"),
-    ("a: 1\n---\nb: 2\n", "2:1", "a file holds one YAML document"),
-], ids=["depth", "depth-alias", "nodes", "recursive-alias", "number", "python-apply", "python-name", "duplicate", "two-docs"])
+@pytest.mark.parametrize(
+    "text, where, message",
+    [
+        ("root: " + "[" * 100 + "]" * 100 + "\n", "1:70", "nested more than 64 levels deep (depth limit)"),
+        (
+            "a: &a [x]\nb: &b [*a]\nc: " + "[" * 62 + "*b" + "]" * 62 + "\n",
+            "3:66",
+            "nested more than 64 levels deep through an alias (depth limit)",
+        ),
+        ("a: [" + "1, " * 260000 + "1]\n", "1:749996", "the document has more than 250000 nodes (node count limit)"),
+        ("a: &a [1, *a]\n", "1:11", "alias '*a' is used inside its own anchor (recursive alias)"),
+        ("a: 1" + "2" * 2000 + "\n", "1:4", "a number of 2001 characters, more than 1000 (number limit)"),
+        (
+            "a: !!python/object/apply:os.system [echo hi]\n",
+            "1:4",
+            "tag '!!python/object/apply:os.system' is not allowed",
+        ),
+        ("a: !!python/name:os.system\n", "1:4", "tag '!!python/name:os.system' is not allowed"),
+        ("a: 1\na: 2\n", "2:1", "duplicate key 'a' (first at line 1)"),
+        ("a: 1\n---\nb: 2\n", "2:1", "a file holds one YAML document"),
+    ],
+    ids=[
+        "depth",
+        "depth-alias",
+        "nodes",
+        "recursive-alias",
+        "number",
+        "python-apply",
+        "python-name",
+        "duplicate",
+        "two-docs",
+    ],
+)
 def test_every_limit_is_one_line_with_file_line_col(tmp_path, text, where, message):
     from armbt.drivers.sim.scenes import load_scene
     from armbt.errors import ArmbtError
@@ -237,7 +265,8 @@ def test_includes_stay_inside_the_trees_folder_and_the_include_path(tmp_path, ow
     os.symlink(tmp_path / "outside.yaml", tmp_path / "proj" / "link.yaml")
     assert main(["validate", str(tree)]) == 1
     out = capsys.readouterr().out.splitlines()
-    rule = f"is outside the tree's folder ({os.path.realpath(tmp_path / 'proj')}): a tree may only include files under them"
+    folder = os.path.realpath(tmp_path / "proj")
+    rule = f"is outside the tree's folder ({folder}): a tree may only include files under them"
     assert out == [f"{tree}:3:23: include '/etc/passwd' {rule} (add a folder to include_path: in {own_config})",
                    f"{tree}:4:16: include '../../outside.yaml' {rule} (add a folder to include_path: in {own_config})",
                    f"{tree}:5:16: include 'link.yaml' {rule} (add a folder to include_path: in {own_config})"]
@@ -246,7 +275,11 @@ def test_includes_stay_inside_the_trees_folder_and_the_include_path(tmp_path, ow
     lib = tmp_path / "lib"
     write(lib, "shared.yaml", "root: success\n")
     own_config.write_text(f"include_path: [{lib}]\n")
-    tree2 = write(tmp_path / "proj", "t2.yaml", f"root: {{sequence: [{{include: shared.yaml}}, {{include: {lib}/shared.yaml}}]}}\n")
+    tree2 = write(
+        tmp_path / "proj",
+        "t2.yaml",
+        f"root: {{sequence: [{{include: shared.yaml}}, {{include: {lib}/shared.yaml}}]}}\n",
+    )
     assert main(["validate", str(tree2)]) == 0
 
 
@@ -260,17 +293,39 @@ def test_a_py_import_outside_the_trees_folder_is_refused(tmp_path, capsys):
 SCENE_HEAD = "scene: s\nblocks:\n"
 
 
-@pytest.mark.parametrize("blocks, where, message", [
-    ("  - {colour: red, x: 0.49, y: 0.2}\n", "3:5: blocks[0]", "(partly) off the board"),
-    ("  - {colour: red, x: 0.05, y: 0.0}\n", "3:5: blocks[0]", "inside the arm's base"),
-    ("  - {colour: red, x: 0.2, y: 0.2}\n  - {colour: blue, x: 0.21, y: 0.21, yaw: 30 deg}\n", "4:5: blocks[1]", "overlaps blocks[0]"),
-    ("  - {colour: red, x: 0.2, y: 0.2}\n  - {colour: blue, x: 0.238, y: 0.2}\n", None, None),  # faces touching
-    ("  - {colour: red, x: 0.2, y: 0.2}\n  - {colour: blue, on: 0}\n  - {colour: green, on: 0}\n", "5:5: blocks[2]", "blocks[1] already rests on blocks[0]"),
-    ("  - {colour: red, x: .nan, y: 0.2}\n", "3:5: blocks[0]", "nan is not a finite number"),
-    ("  - {colour: red, x: 0.2, y: 0.2}\ndistractors:\n  - {kind: cylinder, x: 0.22, y: 0.2}\n", "5:5: distractors[0]", "overlaps blocks[0]"),
-    ("".join(f"  - {{colour: red, x: {-0.45 + 0.05 * (i % 19):.2f}, y: {0.1 + 0.05 * (i // 19):.2f}}}\n" for i in range(41)),
-     "3:3: blocks", "41 blocks, more than the 40 a scene may hold"),
-], ids=["off-board", "in-base", "overlap", "touching", "two-on-one", "nan", "distractor-overlap", "41-blocks"])
+@pytest.mark.parametrize(
+    "blocks, where, message",
+    [
+        ("  - {colour: red, x: 0.49, y: 0.2}\n", "3:5: blocks[0]", "(partly) off the board"),
+        ("  - {colour: red, x: 0.05, y: 0.0}\n", "3:5: blocks[0]", "inside the arm's base"),
+        (
+            "  - {colour: red, x: 0.2, y: 0.2}\n  - {colour: blue, x: 0.21, y: 0.21, yaw: 30 deg}\n",
+            "4:5: blocks[1]",
+            "overlaps blocks[0]",
+        ),
+        ("  - {colour: red, x: 0.2, y: 0.2}\n  - {colour: blue, x: 0.238, y: 0.2}\n", None, None),  # faces touching
+        (
+            "  - {colour: red, x: 0.2, y: 0.2}\n  - {colour: blue, on: 0}\n  - {colour: green, on: 0}\n",
+            "5:5: blocks[2]",
+            "blocks[1] already rests on blocks[0]",
+        ),
+        ("  - {colour: red, x: .nan, y: 0.2}\n", "3:5: blocks[0]", "nan is not a finite number"),
+        (
+            "  - {colour: red, x: 0.2, y: 0.2}\ndistractors:\n  - {kind: cylinder, x: 0.22, y: 0.2}\n",
+            "5:5: distractors[0]",
+            "overlaps blocks[0]",
+        ),
+        (
+            "".join(
+                f"  - {{colour: red, x: {-0.45 + 0.05 * (i % 19):.2f}, y: {0.1 + 0.05 * (i // 19):.2f}}}\n"
+                for i in range(41)
+            ),
+            "3:3: blocks",
+            "41 blocks, more than the 40 a scene may hold",
+        ),
+    ],
+    ids=["off-board", "in-base", "overlap", "touching", "two-on-one", "nan", "distractor-overlap", "41-blocks"],
+)
 def test_scene_files_are_bounded_and_geometry_checked(tmp_path, blocks, where, message):
     from armbt.drivers.sim.scenes import load_scene
     from armbt.errors import ArmbtError

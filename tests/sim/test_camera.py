@@ -110,7 +110,9 @@ def test_renders_with_the_true_intrinsics_and_reports_the_nominal_ones(sim, rend
     cam = SimCamera(backend.world, CameraConfig(realism=_draw((1.02, 0.99), (6.0, -4.0)), renderer=renderer))
     assert cam.intrinsics == nominal and cam.info().intrinsics == nominal and cam.capture().intrinsics == nominal
     k = cam.true_intrinsics
-    assert (k.fx, k.fy, k.cx, k.cy) == pytest.approx((nominal.fx * 1.02, nominal.fy * 0.99, nominal.cx + 6, nominal.cy - 4))
+    assert (k.fx, k.fy, k.cx, k.cy) == pytest.approx(
+        (nominal.fx * 1.02, nominal.fy * 0.99, nominal.cx + 6, nominal.cy - 4)
+    )
     rgb, _ = cam.render()
     T = np.linalg.inv(cam.world_from_camera)
     for block in backend.world.blocks():

@@ -34,8 +34,15 @@ def _tree(arm):
         node.where = f"trees/t.yaml:{line}:7"
         return node
 
-    inner = py_trees.composites.Sequence("sequence", memory=True, children=[
-        leaf("pickup", Q_PICK, 5, grip="close"), leaf("place", Q_PLACE, 6, grip="open"), leaf("detect", np.zeros(5), 7)])
+    inner = py_trees.composites.Sequence(
+        "sequence",
+        memory=True,
+        children=[
+            leaf("pickup", Q_PICK, 5, grip="close"),
+            leaf("place", Q_PLACE, 6, grip="open"),
+            leaf("detect", np.zeros(5), 7),
+        ],
+    )
     inner.where = "trees/t.yaml:4:5"
     root = py_trees.composites.Sequence("sequence", memory=True, children=[leaf("detect", np.zeros(5), 3), inner])
     root.where = "trees/t.yaml:2:3"

@@ -43,7 +43,9 @@ def render(blocks, R, t, intr: Intrinsics, family="tagStandard41h12", board_rgb=
     tbest[onboard] = tb[onboard]
     base = np.array(board_rgb, np.uint8)
     rgb[onboard] = base
-    grid = onboard & ((np.abs(((px + 0.025) % 0.05) - 0.025) < 0.0006) | (np.abs(((py + 0.025) % 0.05) - 0.025) < 0.0006))
+    grid = onboard & (
+        (np.abs(((px + 0.025) % 0.05) - 0.025) < 0.0006) | (np.abs(((py + 0.025) % 0.05) - 0.025) < 0.0006)
+    )
     rgb[grid] = (base * 0.85).astype(np.uint8)
     rgb[~onboard] = (60, 60, 60)
     tbest[~onboard & hit] = tb[~onboard & hit]

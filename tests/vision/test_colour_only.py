@@ -29,9 +29,13 @@ def _visible(truth):
     """Top faces the camera can see: blocks with nothing on them."""
     blocks = truth["blocks"]
     return [
-        b for b in blocks
-        if not any(o["level"] == b["level"] + 1 and np.hypot(o["position"][0] - b["position"][0],
-                                                             o["position"][1] - b["position"][1]) < 0.03 for o in blocks)
+        b
+        for b in blocks
+        if not any(
+            o["level"] == b["level"] + 1
+            and np.hypot(o["position"][0] - b["position"][0], o["position"][1] - b["position"][1]) < 0.03
+            for o in blocks
+        )
     ]
 
 

@@ -130,7 +130,9 @@ def _param(skill: str, name: str, val: Val) -> Param:
     kwargs: dict[str, Any] = {"name": name}
     for key, item in val.items.items():
         if key not in _PARAM_FIELDS:
-            raise ArmbtError(f"{val.keys[key]}: unknown key '{key}' for parameter '{name}' ({', '.join(_PARAM_FIELDS)})")
+            raise ArmbtError(
+                f"{val.keys[key]}: unknown key '{key}' for parameter '{name}' ({', '.join(_PARAM_FIELDS)})"
+            )
         value = item.plain()
         if key in ("range", "choices") and isinstance(value, list):
             value = tuple(value)

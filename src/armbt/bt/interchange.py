@@ -13,7 +13,8 @@ YAML text. The mapping (armbt -> BT.CPP):
 ``repeat_until_failure``                  ``ForceSuccess`` over ``KeepRunningUntilFailure``
 ``timeout`` / ``wait`` with a child       ``Timeout msec`` / ``Delay delay_msec``
 ``wait`` (a leaf)                         ``Sleep msec``
-``inverter`` / ``force_*`` / ``once``     ``Inverter`` / ``ForceSuccess``, ``ForceFailure`` / ``RunOnce then_skip=false``
+``inverter`` / ``force_*`` / ``once``     ``Inverter`` / ``ForceSuccess``, ``ForceFailure`` /
+                                          ``RunOnce then_skip=false``
 ``if``                                    ``IfThenElse``
 ``switch`` (N cases)                      ``SwitchN variable={key} case_1..case_N`` (no default: ``AlwaysFailure``)
 ``while`` / ``until``                     the custom controls ``While`` / ``Until`` (declared in the model)
@@ -117,7 +118,13 @@ def _element(node: NodeSpec, params: dict) -> ET.Element:
             raise InterchangeError(f"{node.loc}: a parallel with memory: false has no BehaviorTree.CPP form")
         n = len(children)
         success = a.get("success")
-        counts = (-1, 1) if success is None and a["policy"] == "all" else (1, 1) if success is None else (success, n - success + 1)
+        counts = (
+            (-1, 1)
+            if success is None and a["policy"] == "all"
+            else (1, 1)
+            if success is None
+            else (success, n - success + 1)
+        )
         tag, attrs = "Parallel", {"success_count": str(counts[0]), "failure_count": str(counts[1])}
     elif kind == "retry":
         tag, attrs = "RetryUntilSuccessful", {"num_attempts": _count(a["attempts"])}
@@ -131,7 +138,11 @@ def _element(node: NodeSpec, params: dict) -> ET.Element:
     elif kind == "timeout":
         tag, attrs = "Timeout", {"msec": _msec(a["seconds"], params)}
     elif kind in ("wait", "delay"):
-        tag, attrs = ("Delay", {"delay_msec": _msec(a["seconds"], params)}) if children else ("Sleep", {"msec": _msec(a["seconds"], params)})
+        tag, attrs = (
+            ("Delay", {"delay_msec": _msec(a["seconds"], params)})
+            if children
+            else ("Sleep", {"msec": _msec(a["seconds"], params)})
+        )
     elif kind in _SIMPLE:
         tag = _SIMPLE[kind]
     elif kind == "once":
@@ -144,7 +155,9 @@ def _element(node: NodeSpec, params: dict) -> ET.Element:
         labels = a["labels"]
         cases = [lb for lb in labels if lb is not None]
         if len(cases) > 6:
-            raise InterchangeError(f"{node.loc}: BehaviorTree.CPP's Switch takes at most 6 cases, this one has {len(cases)}")
+            raise InterchangeError(
+                f"{node.loc}: BehaviorTree.CPP's Switch takes at most 6 cases, this one has {len(cases)}"
+            )
         default = children[len(cases)] if None in labels else None  # None: BT.CPP needs one -- fail as armbt does
         children = children[:len(cases)]
         if len(cases) == 1:  # there is no Switch1: a second case no value matches
@@ -247,7 +260,9 @@ def _int(element: ET.Element, attr: str, where: str) -> Any:
     try:
         return int(element.get(attr, ""))
     except ValueError:
-        raise InterchangeError(f"{where}: <{element.tag}> needs an integer '{attr}', got {element.get(attr)!r}") from None
+        raise InterchangeError(
+            f"{where}: <{element.tag}> needs an integer '{attr}', got {element.get(attr)!r}"
+        ) from None
 
 
 def _node(element: ET.Element, registry: Registry, where: str) -> Any:

@@ -32,13 +32,43 @@ from .trust import FileRules, SkillImports, Trust, import_skills  # noqa: F401  
 TOP_KEYS = ("tree", "doc", "imports", "params", "inputs", "goal", "root")
 COMPOSITES = {"sequence": "sequence", "selector": "selector", "fallback": "selector", "parallel": "parallel"}
 COMPOSITE_PARAMS = {
-    "sequence": [Param("memory", "bool", default=True, doc="resume at the running child (true) or restart from the first child every tick (false)")],
-    "selector": [Param("memory", "bool", default=True, doc="resume at the running child (true) or re-try higher-priority children every tick (false)")],
+    "sequence": [
+        Param(
+            "memory",
+            "bool",
+            default=True,
+            doc="resume at the running child (true) or restart from the first child every tick (false)",
+        )
+    ],
+    "selector": [
+        Param(
+            "memory",
+            "bool",
+            default=True,
+            doc="resume at the running child (true) or re-try higher-priority children every tick (false)",
+        )
+    ],
     "parallel": [
-        Param("memory", "bool", default=True, doc="do not re-tick children that already succeeded (py_trees 'synchronise')"),
-        Param("policy", "choice", choices=("all", "one"), default="all", doc="succeed when all children succeed, or when one does"),
-        Param("success", "int", default=None, range=(1, None),
-              doc="succeed when this many children succeeded (N of M), fail when that can no longer happen"),
+        Param(
+            "memory",
+            "bool",
+            default=True,
+            doc="do not re-tick children that already succeeded (py_trees 'synchronise')",
+        ),
+        Param(
+            "policy",
+            "choice",
+            choices=("all", "one"),
+            default="all",
+            doc="succeed when all children succeed, or when one does",
+        ),
+        Param(
+            "success",
+            "int",
+            default=None,
+            range=(1, None),
+            doc="succeed when this many children succeeded (N of M), fail when that can no longer happen",
+        ),
     ],
 }
 
@@ -58,7 +88,9 @@ def _count_or_forever(name: str):
 
 _SECONDS = Param("seconds", "float", unit="s", range=(0.0, None), doc="backend-clock seconds")
 DECORATORS: dict[str, list[Param]] = {
-    "retry": [Param("attempts", "any", check=_count_or_forever("attempts"), doc="total attempts before FAILURE (or forever)")],
+    "retry": [
+        Param("attempts", "any", check=_count_or_forever("attempts"), doc="total attempts before FAILURE (or forever)")
+    ],
     "repeat": [Param("count", "any", check=_count_or_forever("count"), doc="successful runs needed (or forever)")],
     "repeat_until_failure": [],
     "timeout": [_SECONDS],
@@ -174,7 +206,10 @@ class _Loader:
             text = read_text(path, what="tree file")  # bounded: a regular file of limited size, UTF-8
         except YamlError as error:
             at_include = from_loc is not None and not error.loc.line
-            self.problem(from_loc if at_include else error.loc, f"include '{path}': {error.reason}" if at_include else error.reason)
+            self.problem(
+                from_loc if at_include else error.loc,
+                f"include '{path}': {error.reason}" if at_include else error.reason,
+            )
             return None, {}, None
         top, problems = parse_yaml(text, path, self.budget)
         self.problems.extend(problems)
@@ -185,12 +220,18 @@ class _Loader:
             return None, {}, None
         for key, loc in top.keys.items():
             if key not in TOP_KEYS:
-                self.problem(loc, f"unknown top-level key '{key}'{did_you_mean(key, TOP_KEYS)} (allowed: {', '.join(TOP_KEYS)})")
+                self.problem(
+                    loc, f"unknown top-level key '{key}'{did_you_mean(key, TOP_KEYS)} (allowed: {', '.join(TOP_KEYS)})"
+                )
         for key in ("tree", "doc"):
             if key in top.items and not isinstance(top.items[key].value, str):
                 self.problem(top.items[key].loc, f"'{key}' must be a string")
         name_val = top.items.get("tree")
-        name = name_val.value if name_val is not None and isinstance(name_val.value, str) else os.path.splitext(os.path.basename(path))[0]
+        name = (
+            name_val.value
+            if name_val is not None and isinstance(name_val.value, str)
+            else os.path.splitext(os.path.basename(path))[0]
+        )
         self.load_imports(top.items.get("imports"), path)
         self.load_inputs(top.items.get("inputs"), given_inputs if from_loc is None else None, path)
         params = self.load_params(top.items.get("params"), overrides, path, from_loc)
@@ -297,7 +338,9 @@ class _Loader:
             else:
                 loc = from_loc or Loc(path)
                 if from_loc is None:
-                    self.problem(val.keys[pname], f"param '{pname}' has no default and no value (give --param {pname}=...)")
+                    self.problem(
+                        val.keys[pname], f"param '{pname}' has no default and no value (give --param {pname}=...)"
+                    )
                 else:
                     self.problem(from_loc, f"'{os.path.basename(path)}' needs param '{pname}' (it has no default)")
                 values[pname] = (_BAD, loc)  # suppress follow-on problems at its uses
@@ -314,7 +357,12 @@ class _Loader:
 
     def param_decl(self, pname: str, pval: Val) -> tuple[Param, Val | None]:
         long_keys = {"default", "type", "unit", "doc", "min", "max", "choices"}
-        if pval.kind == "map" and pval.items and set(pval.items) <= long_keys and ("default" in pval.items or "type" in pval.items):
+        if (
+            pval.kind == "map"
+            and pval.items
+            and set(pval.items) <= long_keys
+            and ("default" in pval.items or "type" in pval.items)
+        ):
             spec = {k: v.plain() for k, v in pval.items.items()}
             kwargs: dict[str, Any] = {"name": pname, "type": spec.get("type", "any"), "doc": spec.get("doc", "")}
             if "unit" in spec:
@@ -406,8 +454,16 @@ class _Loader:
             for v in value:
                 self.check_refs(v, loc, note)
 
-    def args(self, what: str, schema: list[Param], body: Val | None, scope: _Scope, skip: tuple = (), runtime_refs: bool = False,
-             node_loc: Loc | None = None) -> dict:
+    def args(
+        self,
+        what: str,
+        schema: list[Param],
+        body: Val | None,
+        scope: _Scope,
+        skip: tuple = (),
+        runtime_refs: bool = False,
+        node_loc: Loc | None = None,
+    ) -> dict:
         """Validate a mapping of arguments against ``schema``; returns name -> SI value."""
         given = body.items if body is not None and body.kind == "map" else {}
         by_name = {p.name: p for p in schema}
@@ -566,12 +622,17 @@ class _Loader:
             had = bool(body.items)
             children = self.children_of(written_as, body, scope)
         elif body.kind == "map":
-            args = self.args(written_as, schema + [Param("children", "list", default=None)], body, scope, skip=("children",))
+            args = self.args(
+                written_as, schema + [Param("children", "list", default=None)], body, scope, skip=("children",)
+            )
             if "children" in body.items:
                 had = body.items["children"].kind != "seq" or bool(body.items["children"].items)
                 children = self.children_of(written_as, body.items["children"], scope)
         else:
-            self.problem(body.loc, f"'{written_as}' takes a list of children (or {{memory: ..., children: [...]}}), got {body.describe()}")
+            self.problem(
+                body.loc,
+                f"'{written_as}' takes a list of children (or {{memory: ..., children: [...]}}), got {body.describe()}",
+            )
             return NodeSpec(kind, name or written_as, loc, {}, [])
         if not had:
             self.problem(loc, f"'{written_as}' has no children")
@@ -585,7 +646,9 @@ class _Loader:
 
     def decorator(self, kind: str, body: Val | None, name, loc: Loc, scope: _Scope) -> NodeSpec | None:
         schema = DECORATORS[kind]
-        is_none = body is None or (body.kind == "scalar" and body.value is None) or (body.kind == "map" and not body.items)
+        is_none = (
+            body is None or (body.kind == "scalar" and body.value is None) or (body.kind == "map" and not body.items)
+        )
         child_val: Val | None = None
         args: dict = {}
         if not is_none and body.kind == "map" and ("child" in body.items or "children" in body.items):
@@ -602,12 +665,17 @@ class _Loader:
         elif not schema and not is_none and (body.kind == "map" or isinstance(body.value, str)):
             child_val = body  # shorthand: inverter: {pickup: {...}}
         elif kind in ("wait", "delay") and not is_none and body.kind == "scalar":
-            args = self.args(kind, schema, Val("map", body.loc, items={"seconds": body}, keys={"seconds": body.loc}), scope)
+            args = self.args(
+                kind, schema, Val("map", body.loc, items={"seconds": body}, keys={"seconds": body.loc}), scope
+            )
         else:
             if not is_none and body.kind == "map":
                 args = self.args(kind, schema, body, scope)
             elif schema and not is_none:
-                self.problem(body.loc, f"'{kind}' takes a mapping like {{{schema[0].name}: ..., child: ...}}, got {body.describe()}")
+                self.problem(
+                    body.loc,
+                    f"'{kind}' takes a mapping like {{{schema[0].name}: ..., child: ...}}, got {body.describe()}",
+                )
                 return None
             if kind not in ("wait", "delay") or is_none:
                 self.problem(loc, f"'{kind}' needs exactly one child" + (" ('child: ...')" if schema else ""))
@@ -631,7 +699,11 @@ class _Loader:
             return None
         for key, kloc in body.keys.items():
             if key not in ("condition", "child"):
-                self.problem(kloc, f"'{kind}' has no parameter '{key}'{did_you_mean(key, ('condition', 'child'))} (it takes condition and child)")
+                self.problem(
+                    kloc,
+                    f"'{kind}' has no parameter '{key}'{did_you_mean(key, ('condition', 'child'))} "
+                    "(it takes condition and child)",
+                )
         missing = [k for k in ("condition", "child") if k not in body.items]
         if missing:
             self.problem(loc, f"'{kind}' needs {' and '.join(repr(m) for m in missing)}")
@@ -645,7 +717,9 @@ class _Loader:
         """Unknown keys (did-you-mean) and missing ones of a structural node's mapping; False if missing."""
         for key, kloc in body.keys.items():
             if key not in allowed:
-                self.problem(kloc, f"'{kind}' has no key '{key}'{did_you_mean(key, allowed)} (it takes {', '.join(allowed)})")
+                self.problem(
+                    kloc, f"'{kind}' has no key '{key}'{did_you_mean(key, allowed)} (it takes {', '.join(allowed)})"
+                )
         missing = [k for k in required if k not in body.items]
         if missing:
             self.problem(loc, f"'{kind}' needs {' and '.join(repr(m) for m in missing)}")
@@ -682,7 +756,9 @@ class _Loader:
             self.problem(cases.loc, "'switch' cases must be a mapping of label: <node>")
             return None
         labels, children = [], []
-        for label, val in list(cases.items.items()) + ([(None, body.items["default"])] if "default" in body.items else []):
+        for label, val in list(cases.items.items()) + (
+            [(None, body.items["default"])] if "default" in body.items else []
+        ):
             child = self.node(val, scope)
             if child is not None:
                 labels.append(label)
@@ -729,7 +805,9 @@ class _Loader:
         root, params, _ = self.load_file(path, overrides, scope.stack, from_loc=file_val.loc)
         if root is None:
             return None
-        return NodeSpec("include", name or f"include {file_val.value}", loc, {"file": file_val.value, "params": params}, [root])
+        return NodeSpec(
+            "include", name or f"include {file_val.value}", loc, {"file": file_val.value, "params": params}, [root]
+        )
 
 
 def _size(value: Any) -> int:
@@ -877,7 +955,11 @@ def _build(spec: NodeSpec, ctx: RunContext) -> py_trees.behaviour.Behaviour:
     elif kind == "timeout":
         node = nodes.Timeout(spec.name, kids[0], a["seconds"], ctx, where)
     elif kind in ("wait", "delay"):
-        node = nodes.Delay(spec.name, kids[0], a["seconds"], ctx, where) if kids else nodes.Wait(spec.name, a["seconds"], ctx, where)
+        node = (
+            nodes.Delay(spec.name, kids[0], a["seconds"], ctx, where)
+            if kids
+            else nodes.Wait(spec.name, a["seconds"], ctx, where)
+        )
     elif kind == "inverter":
         node = py_trees.decorators.Inverter(spec.name, kids[0])
     elif kind == "force_success":

@@ -21,7 +21,9 @@ class Timeout(py_trees.decorators.Decorator):
     """FAILURE if the child has not finished ``seconds`` after it started (backend clock); the
     running child is halted."""
 
-    def __init__(self, name: str, child: py_trees.behaviour.Behaviour, seconds: float, context: RunContext, where: str = ""):
+    def __init__(
+        self, name: str, child: py_trees.behaviour.Behaviour, seconds: float, context: RunContext, where: str = ""
+    ):
         super().__init__(name=name, child=child)
         self.seconds = seconds
         self.context = context
@@ -63,7 +65,9 @@ class Wait(py_trees.behaviour.Behaviour):
 class Delay(py_trees.decorators.Decorator):
     """RUNNING for ``seconds`` of backend time (child untouched), then ticks the child and returns its status."""
 
-    def __init__(self, name: str, child: py_trees.behaviour.Behaviour, seconds: float, context: RunContext, where: str = ""):
+    def __init__(
+        self, name: str, child: py_trees.behaviour.Behaviour, seconds: float, context: RunContext, where: str = ""
+    ):
         super().__init__(name=name, child=child)
         self.seconds = seconds
         self.context = context
@@ -129,7 +133,13 @@ class While(py_trees.composites.Composite):
     condition no longer holds the loop returns SUCCESS; a failing body makes the loop FAILURE.
     """
 
-    def __init__(self, name: str, condition: py_trees.behaviour.Behaviour, body: py_trees.behaviour.Behaviour, until: bool = False):
+    def __init__(
+        self,
+        name: str,
+        condition: py_trees.behaviour.Behaviour,
+        body: py_trees.behaviour.Behaviour,
+        until: bool = False,
+    ):
         super().__init__(name=name, children=[condition, body])
         self.until = until
         self.in_body = False
@@ -230,7 +240,8 @@ class Switch(py_trees.composites.Composite):
         if self.status != Status.RUNNING:
             self.initialise()
         if self.case is None:
-            reason = f"no case for {self.key} = {self.value!r} (cases: {', '.join(label for label in self.labels if label is not None)})"
+            cases = ", ".join(label for label in self.labels if label is not None)
+            reason = f"no case for {self.key} = {self.value!r} (cases: {cases})"
             self.feedback_message = reason
             self.context.record_failure(self, reason)
             new_status = Status.FAILURE

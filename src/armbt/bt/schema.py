@@ -123,12 +123,20 @@ def tree_schema(registry: Registry | None = None) -> dict:
             "tree": {"type": "string", "description": "tree name"},
             "doc": {"type": "string"},
             "imports": {"type": "array", "items": {"type": "string"}, "description": "skill modules or .py files"},
-            "params": {"type": "object", "description": "name: default, or name: {default, type, unit, min, max, choices, doc}"},
-            "inputs": {"anyOf": [{"type": "array", "items": {"type": "string"}}, {"type": "object"}],
-                       "description": "blackboard keys set by the caller (armbt run --input name=value): a list, "
-                                      "or name: {type, unit, min, max, default, doc}"},
-            "goal": {"type": "object", "description": "what success is: {event: event1} (the competition's "
-                                                     "rules) or {layout: ..., where: ...}"},
+            "params": {
+                "type": "object",
+                "description": "name: default, or name: {default, type, unit, min, max, choices, doc}",
+            },
+            "inputs": {
+                "anyOf": [{"type": "array", "items": {"type": "string"}}, {"type": "object"}],
+                "description": "blackboard keys set by the caller (armbt run --input name=value): a list, "
+                "or name: {type, unit, min, max, default, doc}",
+            },
+            "goal": {
+                "type": "object",
+                "description": "what success is: {event: event1} (the competition's "
+                "rules) or {layout: ..., where: ...}",
+            },
             "root": _NODE,
         },
         "required": ["root"],

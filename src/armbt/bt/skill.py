@@ -264,7 +264,11 @@ class Param:
             unit = f" {self.unit}" if self.unit else ""
             lo_s = "-inf" if lo is None else _num(lo)
             hi_s = "inf" if hi is None else _num(hi)
-            value = _num(number) + unit if not isinstance(shown, str) or not self.unit else f"{shown} = {_num(number)}{unit}"
+            value = (
+                _num(number) + unit
+                if not isinstance(shown, str) or not self.unit
+                else f"{shown} = {_num(number)}{unit}"
+            )
             hint = ""
             if self.unit == "rad" and not isinstance(shown, str) and self._in_range(math.radians(number)):
                 hint = f" (a plain number is in radians: for degrees write '{_num(number)} deg')"
@@ -317,7 +321,9 @@ class Param:
             return value
         if t == "vector":
             if not isinstance(value, (list, tuple)):
-                raise ParamError(f"expected a list of {self.length or ''}{' ' if self.length else ''}numbers, got {_show(value)}")
+                raise ParamError(
+                    f"expected a list of {self.length or ''}{' ' if self.length else ''}numbers, got {_show(value)}"
+                )
             if self.length is not None and len(value) != self.length:
                 raise ParamError(f"expected a list of {self.length} numbers, got {len(value)}")
             out = []

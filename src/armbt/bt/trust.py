@@ -268,7 +268,12 @@ class SkillImports:
         ref = locate(spec, base_dir)
         if isinstance(ref, str):
             return ref
-        if ref.is_file and written_in is not None and self.files is not None and not self.files.allowed(ref.origin, self.trust.trusted):
+        if (
+            ref.is_file
+            and written_in is not None
+            and self.files is not None
+            and not self.files.allowed(ref.origin, self.trust.trusted)
+        ):
             return self.files.refusal(spec, "import")
         if already_imported(ref):
             self.imported.append(spec)

@@ -49,7 +49,9 @@ def _options(what: str, value: Any, schema: Mapping[str, Callable[[Any], Any]], 
     if value is None:
         return {}
     if not isinstance(value, Mapping):
-        raise ParamError(f"the options of {what} are a mapping (e.g. {{{next(iter(schema))}: ...}}), got {_show(value)}")
+        raise ParamError(
+            f"the options of {what} are a mapping (e.g. {{{next(iter(schema))}: ...}}), got {_show(value)}"
+        )
     out = {}
     for key, item in value.items():
         if key not in schema:
@@ -86,10 +88,14 @@ def _tags(value: Any) -> list:
     from ..world import BOARD_TAGS
 
     if not isinstance(value, (list, tuple)) or not value:
-        raise ParamError(f"expected a list of tag ids ({', '.join(str(t) for t in sorted(BOARD_TAGS))}), got {_show(value)}")
+        raise ParamError(
+            f"expected a list of tag ids ({', '.join(str(t) for t in sorted(BOARD_TAGS))}), got {_show(value)}"
+        )
     for i, t in enumerate(value):
         if t not in BOARD_TAGS:
-            raise ParamError(f"{_show(t)} is not a board tag (tags: {', '.join(str(t) for t in sorted(BOARD_TAGS))})", (i,))
+            raise ParamError(
+                f"{_show(t)} is not a board tag (tags: {', '.join(str(t) for t in sorted(BOARD_TAGS))})", (i,)
+            )
     return list(value)
 
 
@@ -101,7 +107,9 @@ def _size_spec(value: Any) -> Any:
 
 
 def _line_spec(value: Any) -> dict:
-    return _options("rainbow_lines size", value, {"origin": _param(_XY), "direction": _direction, "pitch": _param(_PITCH)})
+    return _options(
+        "rainbow_lines size", value, {"origin": _param(_XY), "direction": _direction, "pitch": _param(_PITCH)}
+    )
 
 
 def _direction(value: Any) -> list:
@@ -118,7 +126,12 @@ def _reserved(value: Any) -> list:
     for i, item in enumerate(value):
         if not isinstance(item, (list, tuple)) or len(item) != 2:
             raise ParamError(f"expected [[x, y], edge], got {_show(item)}", (i,))
-        out.append([_nested(_XY.coerce, item[0], i, 0), _nested(Param("edge", "float", unit="m", range=(0, 0.2)).coerce, item[1], i, 1)])
+        out.append(
+            [
+                _nested(_XY.coerce, item[0], i, 0),
+                _nested(Param("edge", "float", unit="m", range=(0, 0.2)).coerce, item[1], i, 1),
+            ]
+        )
     return out
 
 
@@ -170,7 +183,9 @@ def check_region(value: Any) -> Any:
                                           "y": _param(Param("y", "vector", unit="m", length=2))})
     if isinstance(value, (list, tuple)) and len(value) == 4:
         return Param("region", "vector", unit="m", length=4).coerce(value)
-    raise ParamError(f"a region is a name, [xmin, xmax, ymin, ymax] or {{x: [lo, hi], y: [lo, hi]}}, got {_show(value)}")
+    raise ParamError(
+        f"a region is a name, [xmin, xmax, ymin, ymax] or {{x: [lo, hi], y: [lo, hi]}}, got {_show(value)}"
+    )
 
 
 def _one_or_many(check: Callable[[Any], Any]) -> Callable[[Any], Any]:
@@ -219,7 +234,9 @@ def check_goal(value: Any) -> dict:
     if "event" in value:
         extra = [k for k in value if k != "event"]
         if extra:
-            raise ParamError("a goal with 'event' takes nothing else (the event's rules say what counts)", (extra[0],), key=True)
+            raise ParamError(
+                "a goal with 'event' takes nothing else (the event's rules say what counts)", (extra[0],), key=True
+            )
         if value["event"] not in EVENTS:
             raise ParamError(_unknown("event", value["event"], EVENTS), ("event",))
         return dict(value)
@@ -236,7 +253,9 @@ def check_goal_layout(value: Any) -> Any:
         return value
     kind = value if isinstance(value, str) else value.get("kind", next(iter(value)))
     if kind not in GOAL_LAYOUTS:
-        raise ParamError(f"a '{kind}' layout does not say where a block belongs (a goal takes {', '.join(GOAL_LAYOUTS)})")
+        raise ParamError(
+            f"a '{kind}' layout does not say where a block belongs (a goal takes {', '.join(GOAL_LAYOUTS)})"
+        )
     return value
 
 

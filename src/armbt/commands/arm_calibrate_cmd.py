@@ -20,11 +20,16 @@ The procedure (the same on the twin and the real arm; README "From twin to real 
 
 
 def register(sub) -> None:
-    p = sub.add_parser("calibrate-arm", help="fit joint offsets and gravity sag from the camera (writes a file)",
-                       description="Estimate the arm's encoder offsets and the seed's gravity coefficient "
-                                   "sag (a compliance per N m of gravity load) from a magenta marker on the gripper seen by the calibrated camera at "
-                                   "a set of poses, and write them for --arm-calibration.",
-                       epilog=STEPS, formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
+    p = sub.add_parser(
+        "calibrate-arm",
+        help="fit joint offsets and gravity sag from the camera (writes a file)",
+        description="Estimate the arm's encoder offsets and the seed's gravity coefficient "
+        "sag (a compliance per N m of gravity load) from a magenta marker on the gripper seen by the calibrated "
+        "camera at "
+        "a set of poses, and write them for --arm-calibration.",
+        epilog=STEPS,
+        formatter_class=__import__("argparse").RawDescriptionHelpFormatter,
+    )
     p.add_argument("--out", required=True, metavar="FILE.yaml", help="where to write the arm calibration")
     p.add_argument("--backend", choices=("sim", "rx200"), default="sim", help="the twin (default) or the real arm")
     p.add_argument("--port", help="rx200: the serial port")
@@ -69,7 +74,10 @@ def run(args) -> int:
         errors = getattr(getattr(backend.arm, "errors", None), "offsets", None)
         if errors is not None:  # the twin knows the truth: say how close the fit came
             diff = [math.degrees(calibration.offsets[j] - errors[j]) for j in range(4)]
-            print("twin truth: fitted - true offset (deg): " + ", ".join(f"{names[j]} {d:+.3f}" for j, d in enumerate(diff)))
+            print(
+                "twin truth: fitted - true offset (deg): "
+                + ", ".join(f"{names[j]} {d:+.3f}" for j, d in enumerate(diff))
+            )
     finally:
         backend.close()
     return 0

@@ -12,12 +12,15 @@ from .tree_cmd import add_arm_calibration_argument, add_realism_argument, check_
 
 def register(sub) -> None:
     ev = sub.add_parser(
-        "eval", help="run a tree over many random scenes and report its success rate",
+        "eval",
+        help="run a tree over many random scenes and report its success rate",
         description="Run TREE on N randomised layouts of a scene generator (seeds S, S+1, ...) in parallel "
-                    "worker processes (or as Ray tasks: --executor ray), with a progress bar, then print success rate (full score), score, "
-                    "robot seconds (mean, p95), wall seconds, unintended arm-block contacts, blocks dropped in "
-                    "transit and failures by reason. Ctrl-C stops early "
-                    "and still reports what finished.")
+        "worker processes (or as Ray tasks: --executor ray), with a progress bar, then print success rate "
+        "(full score), score, "
+        "robot seconds (mean, p95), wall seconds, unintended arm-block contacts, blocks dropped in "
+        "transit and failures by reason. Ctrl-C stops early "
+        "and still reports what finished.",
+    )
     add_trial_arguments(ev, trials=20, trials_help="number of seeds (default 20)",
                         strategy_help="sets the tree param 'strategy'", param_help="tree param override")
     ev.add_argument("--report", metavar="FILE.json", help="write the full report (every trial) as JSON")
@@ -85,8 +88,10 @@ def eval_command(args) -> int:
 
     get_scene(args.scene, args.seed_start)  # and so is an unknown scene (in a worker it was an "infrastructure error")
     realism = check_realism(args.realism)
-    trials = [Trial(args.tree, args.scene, seed, params, realism, args.arm_calibration, allow_imports=args.allow_imports)
-              for seed in range(args.seed_start, args.seed_start + args.trials)]
+    trials = [
+        Trial(args.tree, args.scene, seed, params, realism, args.arm_calibration, allow_imports=args.allow_imports)
+        for seed in range(args.seed_start, args.seed_start + args.trials)
+    ]
     executor = make_executor(args.executor, args.workers, args.address)
     progress = Progress(len(trials))
     report, interrupted = evaluate(trials, executor, progress.update)

@@ -118,7 +118,9 @@ def _run(args) -> int:
     q, measured = load_measurements(args.csv)
     pred, err = fk_errors(model, q, measured)
     if not args.quiet:
-        print(f"{'#':>3} {'fk x':>8} {'fk y':>8} {'fk z':>8} {'true x':>8} {'true y':>8} {'true z':>8} {'error':>7}  (mm)")
+        print(
+            f"{'#':>3} {'fk x':>8} {'fk y':>8} {'fk z':>8} {'true x':>8} {'true y':>8} {'true z':>8} {'error':>7}  (mm)"
+        )
         for k, (p, m, e) in enumerate(zip(pred * 1000, measured * 1000, err * 1000), start=1):
             print(f"{k:>3} {p[0]:8.1f} {p[1]:8.1f} {p[2]:8.1f} {m[0]:8.1f} {m[1]:8.1f} {m[2]:8.1f} {e:7.2f}")
     s = statistics(pred, measured, err)

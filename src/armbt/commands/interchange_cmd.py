@@ -42,21 +42,27 @@ def _import(args) -> int:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("export", help="write a tree as BehaviorTree.CPP v4 XML (Groot2 opens it)",
-                       description="Validate TREE and write it as BehaviorTree.CPP v4 XML: <root BTCPP_format=\"4\">, "
-                                   "the tree, and a TreeNodesModel with every skill's ports, so Groot2 can open and "
-                                   "edit it. `armbt import` reads it back. Values are in SI units; a tree param stays {name} where "
-                                   "it is used, its value and the goal ride on the <BehaviorTree> element.")
+    p = sub.add_parser(
+        "export",
+        help="write a tree as BehaviorTree.CPP v4 XML (Groot2 opens it)",
+        description="Validate TREE and write it as BehaviorTree.CPP v4 XML: <root BTCPP_format=\"4\">, "
+        "the tree, and a TreeNodesModel with every skill's ports, so Groot2 can open and "
+        "edit it. `armbt import` reads it back. Values are in SI units; a tree param stays {name} where "
+        "it is used, its value and the goal ride on the <BehaviorTree> element.",
+    )
     p.add_argument("tree", metavar="TREE")
     p.add_argument("--format", choices=("btcpp",), default="btcpp", help="btcpp: BehaviorTree.CPP v4 XML (the default)")
     p.add_argument("-o", "--output", metavar="OUT", help="write to OUT instead of stdout")
     add_tree_arguments(p)
     p.set_defaults(func=_export)
 
-    p = sub.add_parser("import", help="read BehaviorTree.CPP v4 XML (from armbt export or Groot2) as a tree file",
-                       description="Read BehaviorTree.CPP v4 XML (FILE, or - for stdin) and write the armbt tree "
-                                   "file (YAML). Nodes armbt has no form for (and skills not registered in this process) are an "
-                                   "error naming them.")
+    p = sub.add_parser(
+        "import",
+        help="read BehaviorTree.CPP v4 XML (from armbt export or Groot2) as a tree file",
+        description="Read BehaviorTree.CPP v4 XML (FILE, or - for stdin) and write the armbt tree "
+        "file (YAML). Nodes armbt has no form for (and skills not registered in this process) are an "
+        "error naming them.",
+    )
     p.add_argument("file", metavar="FILE.xml")
     p.add_argument("-o", "--output", metavar="OUT", help="write to OUT instead of stdout")
     p.set_defaults(func=_import)

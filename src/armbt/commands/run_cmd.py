@@ -19,11 +19,13 @@ from .tree_cmd import (
 
 def register(sub) -> None:
     run = sub.add_parser(
-        "run", help="run a tree on the sim (default) or the real arm",
+        "run",
+        help="run a tree on the sim (default) or the real arm",
         description="Validate TREE completely, then run it: in the PyBullet twin (headless, faster than real "
-                    "time, deterministic for a scene + seed) or on an RX200 over its serial bus. Prints a "
-                    "summary with the event's score on the sim; exit 0 on success, 1 on failure, 3 on ERROR (a misconfigured "
-                    "node, an internal fault, or the watchdog: robot-time cap or no progress), 130 on Ctrl-C.")
+        "time, deterministic for a scene + seed) or on an RX200 over its serial bus. Prints a "
+        "summary with the event's score on the sim; exit 0 on success, 1 on failure, 3 on ERROR (a misconfigured "
+        "node, an internal fault, or the watchdog: robot-time cap or no progress), 130 on Ctrl-C.",
+    )
     run.add_argument("tree", metavar="TREE", help="tree file (YAML)")
     run.add_argument("--backend", choices=("sim", "rx200"), default="sim", help="where to run (default: sim)")
     run.add_argument("--scene", metavar="NAME|FILE",
@@ -109,7 +111,11 @@ def run_command(args) -> int:
                    "failures": []}
     finally:
         tracer.close()
-    print(format_summary({k: v for k, v in summary.items() if k not in ("score_breakdown", "final_blocks", "goal_problems")}))
+    print(
+        format_summary(
+            {k: v for k, v in summary.items() if k not in ("score_breakdown", "final_blocks", "goal_problems")}
+        )
+    )
     for entry in summary.get("score_breakdown", [])[:10]:
         print(f"  lost {entry['max_points'] - entry['points']} points: {entry['reason']}")
     for problem in summary.get("goal_problems", [])[:10]:

@@ -64,8 +64,11 @@ def register(sub) -> None:
                     "targets with --from-targets, no arm needed.)")
     teach.add_argument("--out", required=True, metavar="FILE", help="recording to write (YAML)")
     _add_port(teach, required=False)
-    teach.add_argument("--from-targets", metavar="FILE",
-                       help="YAML list of {xyz: [x, y, z] m | q: [...], gripper: open|closed}: solve IK instead of teaching")
+    teach.add_argument(
+        "--from-targets",
+        metavar="FILE",
+        help="YAML list of {xyz: [x, y, z] m | q: [...], gripper: open|closed}: solve IK instead of teaching",
+    )
     teach.set_defaults(func=_teach)
 
     repeat = sub.add_parser(

@@ -95,13 +95,19 @@ def _validate(args) -> int:
             print(f"{path}: {n} problem{'s' if n != 1 else ''}", file=sys.stderr)
             continue
         # valid does not mean safe to run: say which Python a run would need consent for
-        later = f" (not imported: {', '.join(tree.not_imported)}; running it needs --allow-imports)" if tree.not_imported else ""
+        later = (
+            f" (not imported: {', '.join(tree.not_imported)}; running it needs --allow-imports)"
+            if tree.not_imported
+            else ""
+        )
         if tree.unchecked:
             status = status or EXIT_UNCHECKED  # an invalid file (1) outranks it
             for note in tree.unchecked:
                 print(note)
             n = len(tree.unchecked)
-            print(f"{path}: valid as far as checked; {n} node{'s' if n != 1 else ''} not checked{later}", file=sys.stderr)
+            print(
+                f"{path}: valid as far as checked; {n} node{'s' if n != 1 else ''} not checked{later}", file=sys.stderr
+            )
         elif not args.quiet:
             print(f"{path}: ok{later}")
     return 2 if missing else status

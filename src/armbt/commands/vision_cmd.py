@@ -33,7 +33,9 @@ def _read_depth(path: str, depth_scale: float) -> np.ndarray:
     if raw is None:
         raise ArmbtError(f"cannot read depth image {path}: not an image file")
     if raw.ndim != 2 or raw.dtype != np.uint16:
-        raise ArmbtError(f"depth image {path} must be a single-channel 16-bit PNG, got {raw.dtype} x{raw.shape[2:] or 1}")
+        raise ArmbtError(
+            f"depth image {path} must be a single-channel 16-bit PNG, got {raw.dtype} x{raw.shape[2:] or 1}"
+        )
     return png16_to_depth(raw, depth_scale)
 
 
@@ -50,7 +52,8 @@ def _calibrate(rgb, info, depth=None):
 
     if (rgb.shape[1], rgb.shape[0]) != (info.intrinsics.width, info.intrinsics.height):
         raise ArmbtError(
-            f"image is {rgb.shape[1]}x{rgb.shape[0]} but the camera info says {info.intrinsics.width}x{info.intrinsics.height}"
+            f"image is {rgb.shape[1]}x{rgb.shape[0]} but the camera info says "
+            f"{info.intrinsics.width}x{info.intrinsics.height}"
         )
     return calibrate(rgb, info.intrinsics, depth=depth)
 
@@ -83,7 +86,9 @@ def cmd_calibrate(args) -> int:
     rgb, depth, info = _frame(args, want_depth=True)
     ext = _calibrate(rgb, info, depth)
     c = ext.translation
-    print(f"family {ext.family}, tags {', '.join(map(str, ext.tags))}; reprojection error {ext.reprojection_error:.3f} px")
+    print(
+        f"family {ext.family}, tags {', '.join(map(str, ext.tags))}; reprojection error {ext.reprojection_error:.3f} px"
+    )
     print(f"camera centre (world) x={c[0]:.4f} y={c[1]:.4f} z={c[2]:.4f} m")
     if depth is None:
         print("no depth: the focal length was not checked against the board plane (give --depth)")
@@ -116,8 +121,11 @@ def cmd_detect(args) -> int:
         print(f"{'colour':8} {'size':6} {'x mm':>8} {'y mm':>8} {'z mm':>7} {'yaw deg':>8} {'level':>5} {'conf':>5}")
         for b in det.blocks:
             x, y, z = b.position * 1000
-            print(f"{b.colour:8} {b.size:6} {x:8.1f} {y:8.1f} {z:7.1f} {math.degrees(b.yaw):8.1f} {b.level:5d} {b.confidence:5.2f}"
-                  + ("  uncertain" if b.uncertain else ""))
+            print(
+                f"{b.colour:8} {b.size:6} {x:8.1f} {y:8.1f} {z:7.1f} {math.degrees(b.yaw):8.1f} {b.level:5d} "
+                f"{b.confidence:5.2f}"
+                + ("  uncertain" if b.uncertain else "")
+            )
         for d in det.distractors:
             x, y, z = d.position * 1000
             print(f"distractor {d.colour or '?'} at {x:.0f}, {y:.0f}, {z:.0f} mm ({d.reason})")
@@ -133,8 +141,11 @@ def cmd_detect(args) -> int:
     if args.tune:
         print("regions (OpenCV HSV: H 0-179, S/V 0-255):")
         for r in det.regions:
-            print(f"  {r['colour']:8} px={r['pixels']:5d} z={r['z_top'] * 1000:5.1f} mm{'?' if r.get('z_assumed') else ''}  H/S/V median {r['hsv_median']} "
-                  f"p10 {r['hsv_p10']} p90 {r['hsv_p90']}  {r.get('rejected', 'block')}")
+            print(
+                f"  {r['colour']:8} px={r['pixels']:5d} z={r['z_top'] * 1000:5.1f} mm"
+                f"{'?' if r.get('z_assumed') else ''}  H/S/V median {r['hsv_median']} "
+                f"p10 {r['hsv_p10']} p90 {r['hsv_p90']}  {r.get('rejected', 'block')}"
+            )
     if args.out:
         import cv2
 
@@ -142,7 +153,8 @@ def cmd_detect(args) -> int:
         for b in det.blocks:
             cv2.drawContours(img, [b.contour.reshape(-1, 1, 2)], -1, (0, 255, 0), 2)
             x, y = b.contour.min(axis=0)
-            label = f"{b.colour} {b.size[0].upper()} {b.position[0] * 1000:.0f},{b.position[1] * 1000:.0f} {math.degrees(b.yaw):.0f}d L{b.level}"
+            label = (f"{b.colour} {b.size[0].upper()} {b.position[0] * 1000:.0f},{b.position[1] * 1000:.0f} "
+                     f"{math.degrees(b.yaw):.0f}d L{b.level}")
             label += "?" if b.uncertain else ""
             cv2.putText(img, label, (int(x), int(y) - 4), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
         for d in det.distractors:

@@ -12,11 +12,15 @@ from ._base import Entry, Event, Layout, Score, layout, rests_on_board
 
 POINTS = 20
 #: two blocks are side by side when their centres are at most this far apart beyond one edge
-BESIDE = 0.03
-#: the free gap a block keeps from its partner, and the room a pair's first block keeps around it
-GAP = 0.011
-ROOM = 0.075
+BESIDE = 0.04
+#: the free gap a block keeps from its partner (at 11 mm the camera sees two same-colour blocks as one), and
+#: the room a pair's first block keeps around it (its partner and that gap on one side)
+GAP = 0.02
+ROOM = 0.085
 ORIGIN = (0.20, -0.11)
+#: where pairs go in x: right of the base, then left of it -- never in front of it, where the camera sees a
+#: block next to the higher base and arm (the detector calls it occluded)
+SIDES = ((0.12, 0.48), (-0.48, -0.12))
 
 
 def _parked(b: Block) -> bool:
@@ -39,26 +43,31 @@ class ColourPairs(Layout):
     def slot(self, b, blocks, *, model, approach_offset, reserved):
         bl = geo.as_blocks(blocks)
         me = geo.index_of(bl, b)
-        half = (-0.48, 0.48, -0.175, -(0.5 * b.edge + 0.01))  # the whole footprint in y < 0
+        top = -(0.5 * b.edge + 0.01)  # the whole footprint in y < 0
         partners = [o for i, o in enumerate(bl) if i != me and o.kind == "block" and o.colour == b.colour
                     and _parked(o) and not any(_beside(o, p) for j, p in enumerate(bl)
                                                if j not in (i, me) and p.colour == o.colour)]
-        try:
-            if partners:
-                p = partners[0]
-                x, y = p.position[:2]
-                region = (x - 0.08, x + 0.08, y - 0.08, min(y + 0.08, half[3]))
-                slot = geo.find_free_spot(b, bl, model=model, near=(x, y), region=region, pitch=0.005,
-                                          gap=float(self.opts.get("gap", GAP)), reserved=reserved,
-                                          approach_offset=approach_offset, layout=self.kind)
-                if _beside(p, Block(b.colour, b.size, slot.position)):
-                    return slot
-                raise NoSlot(f"no free spot beside the {p.size} {p.colour} block")
-            return geo.find_free_spot(b, bl, model=model, near=self.opts.get("origin", ORIGIN), region=half,
-                                      gap=ROOM, reserved=reserved, approach_offset=approach_offset,
-                                      layout=self.kind)
-        except NoSlot as error:
-            raise NoSlot(f"colour pairs: {error} for the {b.size} {b.colour} block") from None
+        options = dict(model=model, reserved=reserved, approach_offset=approach_offset, layout=self.kind)
+        if partners:
+            p = partners[0]
+            x, y = p.position[:2]
+            lo, hi = next((s for s in SIDES if s[0] <= x <= s[1]), (-0.48, 0.48))
+            region = (max(x - 0.08, lo), min(x + 0.08, hi), y - 0.08, min(y + 0.08, top))
+            try:
+                slot = geo.find_free_spot(b, bl, near=(x, y), region=region, pitch=0.005,
+                                          gap=float(self.opts.get("gap", GAP)), **options)
+            except NoSlot:
+                slot = None
+            if slot is None or not _beside(p, Block(b.colour, b.size, slot.position)):
+                raise NoSlot(f"colour pairs: no free spot beside the {p.size} {p.colour} block")
+            return slot
+        for lo, hi in SIDES:
+            try:
+                return geo.find_free_spot(b, bl, near=self.opts.get("origin", ORIGIN), region=(lo, hi, -0.175, top),
+                                          gap=ROOM, **options)
+            except NoSlot:
+                continue
+        raise NoSlot(f"colour pairs: no free spot with room for a pair for the {b.size} {b.colour} block")
 
     def holds(self, blocks, i):
         b = blocks[i]

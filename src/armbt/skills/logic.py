@@ -17,7 +17,9 @@ WHERE = Param("where", "dict", default=None, check=check_where,
                   "board | [xmin, xmax, ymin, ymax] | {x: [lo, hi], y: [lo, hi]}), colour, size, level (blocks "
                   "below: 0 = on the board; a value or a list), top (default true), not_id, misplaced (a "
                   "layout as for plan_slot: only blocks not where it puts them)")
-FROM = Param("from", "any", default=Ref("blocks"), holds="blocks", doc="the block list (default: $blocks, written by detect)")
+FROM = Param(
+    "from", "any", default=Ref("blocks"), holds="blocks", doc="the block list (default: $blocks, written by detect)"
+)
 
 
 def _blocks(value) -> list:
@@ -90,7 +92,12 @@ class PlanSlot(Skill):
 
     params = [
         Param("for", "any", holds="block", doc="the block to place (e.g. $target)"),
-        Param("layout", "any", check=check_layout, doc="layout spec, e.g. {by_size: {}} or {rainbow_lines: {pitch: 50 mm}}"),
+        Param(
+            "layout",
+            "any",
+            check=check_layout,
+            doc="layout spec, e.g. {by_size: {}} or {rainbow_lines: {pitch: 50 mm}}",
+        ),
         Param("blocks", "any", default=Ref("blocks"), holds="blocks", doc="every block now on the board"),
         DISTRACTORS,  # the placeable check avoids them
         Param("placeable", "bool", default=False, doc="only slots a place plan exists for"),

@@ -131,11 +131,29 @@ class Unstack(MotionSkill):
     """
 
     params = [
-        BLOCKS, DISTRACTORS, STRATEGY, SPEED, HOVER,
-        Param("where", "dict", default=None, check=check_where, doc="only stacks matching this filter (see select_block)"),
-        Param("region", "any", default=None, check=check_region, doc="where the free spots may be (default: anywhere on the board)"),
-        Param("gap", "float", unit="m", default=layout.SLOT_GAP, range=(0.0, 0.2),
-              doc="free gap kept around the new spot (more: room for the gripper bar when it is picked again)"),
+        BLOCKS,
+        DISTRACTORS,
+        STRATEGY,
+        SPEED,
+        HOVER,
+        Param(
+            "where", "dict", default=None, check=check_where, doc="only stacks matching this filter (see select_block)"
+        ),
+        Param(
+            "region",
+            "any",
+            default=None,
+            check=check_region,
+            doc="where the free spots may be (default: anywhere on the board)",
+        ),
+        Param(
+            "gap",
+            "float",
+            unit="m",
+            default=layout.SLOT_GAP,
+            range=(0.0, 0.2),
+            doc="free gap kept around the new spot (more: room for the gripper bar when it is picked again)",
+        ),
     ]
 
     def plan(self):
@@ -161,7 +179,9 @@ class Unstack(MotionSkill):
                                                 params=_recipe_params(self)),
                 tries=12, reserved=[(column.xy, column.edge * 2 ** 0.5)])
         except ArmbtError as error:
-            raise ArmbtError(f"no spot to unstack the {self.block.colour} {self.block.size} block onto: {error}") from None
+            raise ArmbtError(
+                f"no spot to unstack the {self.block.colour} {self.block.size} block onto: {error}"
+            ) from None
         self.grasp_index = len(pick.steps)
         return list(pick.steps) + list(put.steps)
 

@@ -81,8 +81,13 @@ AVOID = [BLOCKS, DISTRACTORS,
 class Calibrate(_Looking):
     """Solve the camera pose from the board's AprilTags; writes it to the blackboard."""
 
-    params = [PARK, *AVOID,
-              Param("into", "key", writes=True, default=EXTRINSICS_KEY, holds="extrinsics", doc="blackboard key for the pose")]
+    params = [
+        PARK,
+        *AVOID,
+        Param(
+            "into", "key", writes=True, default=EXTRINSICS_KEY, holds="extrinsics", doc="blackboard key for the pose"
+        ),
+    ]
 
     def look(self, frame) -> Status:
         from ..vision.calibration import calibrate
@@ -105,14 +110,32 @@ class Detect(_Looking):
     """
 
     params = [
-        PARK, *AVOID,
-        Param("calibration", "any", default=Ref(EXTRINSICS_KEY, optional=True), holds="extrinsics",
-              doc="the camera pose from calibrate (default: $camera_extrinsics if set, else calibrate from this frame)"),
+        PARK,
+        *AVOID,
+        Param(
+            "calibration",
+            "any",
+            default=Ref(EXTRINSICS_KEY, optional=True),
+            holds="extrinsics",
+            doc="the camera pose from calibrate (default: $camera_extrinsics if set, else calibrate from this frame)",
+        ),
         Param("into", "key", writes=True, default="blocks", holds="blocks", doc="blackboard key for the block list"),
-        Param("distractors_into", "key", writes=True, default="distractors", holds="distractors",
-              doc="blackboard key for distractors"),
-        Param("unexplained_into", "key", writes=True, default="unexplained", holds="unexplained",
-              doc="blackboard key for coloured foreground that is neither a block nor a distractor"),
+        Param(
+            "distractors_into",
+            "key",
+            writes=True,
+            default="distractors",
+            holds="distractors",
+            doc="blackboard key for distractors",
+        ),
+        Param(
+            "unexplained_into",
+            "key",
+            writes=True,
+            default="unexplained",
+            holds="unexplained",
+            doc="blackboard key for coloured foreground that is neither a block nor a distractor",
+        ),
     ]
     writes = (EXTRINSICS_KEY,)  # when it had to calibrate from its own frame
 

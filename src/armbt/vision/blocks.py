@@ -20,7 +20,8 @@ Pipeline (vectorised; only the board region of interest is processed):
    minimum-area rectangle follows every spur), its centre, the share of it the face fills and the
    share of its corners it covers (a disc leaves them empty).
 5. **Classify**: a cube has a square top of 25 mm or 38 mm whose height is a sum of block sizes;
-   anything else coloured and raised (a wrong size or height, a poor fill, round) is a distractor. Stack level (as in ``armbt scene --json``): the number of blocks below the top face (0 = on the board).
+   anything else coloured and raised (a wrong size or height, a poor fill, round) is a distractor. Stack
+   level (as in ``armbt scene --json``): the number of blocks below the top face (0 = on the board).
 6. **Account** for every coloured, raised region: what is neither a block, nor a distractor, nor the
    side of a stack under a detected block is :attr:`Detection.unexplained` (with the reason it was
    not measured), so "no blocks" never silently hides a board that has something on it.
@@ -164,7 +165,9 @@ def load_colours(path: str | Path | None = None) -> ColourTable:
     from ..yamlio import load_yaml
 
     if path is None:
-        data = load_yaml(resources.files("armbt").joinpath("data/colours.yaml").read_text(), source="armbt/data/colours.yaml")
+        data = load_yaml(
+            resources.files("armbt").joinpath("data/colours.yaml").read_text(), source="armbt/data/colours.yaml"
+        )
     else:
         data = load_yaml(path, what="colour table")
     try:
@@ -205,7 +208,12 @@ class _Geometry:
         import cv2
 
         corners = np.array(
-            [[BOARD_X[0], BOARD_Y[0], 0], [BOARD_X[1], BOARD_Y[0], 0], [BOARD_X[1], BOARD_Y[1], 0], [BOARD_X[0], BOARD_Y[1], 0]]
+            [
+                [BOARD_X[0], BOARD_Y[0], 0],
+                [BOARD_X[1], BOARD_Y[0], 0],
+                [BOARD_X[1], BOARD_Y[1], 0],
+                [BOARD_X[0], BOARD_Y[1], 0],
+            ]
         )
         if top > 0:  # the volume above the board up to ``top``: a tall stack's top projects past the board's edge
             corners = np.vstack([corners, corners + [0.0, 0.0, top]])
@@ -520,7 +528,9 @@ def _regions(rgb: np.ndarray, g: _Geometry, table: ColourTable, mask2: np.ndarra
         hsv = cv2.cvtColor(np.ascontiguousarray(rgb[sl]), cv2.COLOR_RGB2HSV)
         cls = table.classify(hsv)
         region = cv2.resize(
-            (labels[by : by + bh, bx : bx + bw] == k).astype(np.uint8), (2 * bw, 2 * bh), interpolation=cv2.INTER_NEAREST
+            (labels[by : by + bh, bx : bx + bw] == k).astype(np.uint8),
+            (2 * bw, 2 * bh),
+            interpolation=cv2.INTER_NEAREST,
         )
         reg = np.zeros(hsv.shape[:2], np.uint8)
         oy, ox = 2 * by - ry0, 2 * bx - rx0
@@ -623,13 +633,17 @@ def _measure(out: Detection, comp, z, z_around, z_raw, known, hsv, g: _Geometry,
         problems.append(f"height {z_top * 1000:.0f} mm")
     if problems:
         stats["rejected"] = ", ".join(problems)
-        out.distractors.append(Distractor(position, colour, ", ".join(problems), contour, (max(rw, rh) / 1000, min(rw, rh) / 1000)))
+        out.distractors.append(
+            Distractor(position, colour, ", ".join(problems), contour, (max(rw, rh) / 1000, min(rw, rh) / 1000))
+        )
         return ""
     conf = float(
         np.clip(1.0 - abs(edge - size) / size_tol * 0.3 - max(0.0, 0.97 - fill) * 2 - herr / 0.008 * 0.3, 0.05, 1.0)
     )
     stats["yaw_deg"] = math.degrees(yaw)
-    out.blocks.append(Block(colour, size_name, position, yaw, int(level), conf, contour, edge, tuple(stats["hsv_median"])))
+    out.blocks.append(
+        Block(colour, size_name, position, yaw, int(level), conf, contour, edge, tuple(stats["hsv_median"]))
+    )
     return ""
 
 
@@ -639,7 +653,9 @@ def _measure(out: Detection, comp, z, z_around, z_raw, known, hsv, g: _Geometry,
 _FLAT_HYPOTHESES = tuple((name, size, size) for name, size in SIZES.items())
 
 
-def _detect_colour_only(rgb: np.ndarray, g: _Geometry, table: ColourTable, size_tol: float, min_fill: float) -> Detection:
+def _detect_colour_only(
+    rgb: np.ndarray, g: _Geometry, table: ColourTable, size_tol: float, min_fill: float
+) -> Detection:
     """Colour-only estimate: every block is assumed to rest on the board (level 0).
 
     A colour region's pixels are rays. Intersected with the plane of an assumed top face
@@ -918,8 +934,8 @@ def detect_blocks(
     **options,
 ) -> list[Block]:
     """The cubes on the board, top faces only (a stack is its top block with ``level`` = the blocks
-    below it, the scene JSON's convention). ``depth`` is float metres along the optical axis, aligned to ``rgb``; ``colours`` a
-    :class:`ColourTable` (default: the packaged YAML). ``options`` go to :func:`detect`
+    below it, the scene JSON's convention). ``depth`` is float metres along the optical axis, aligned to
+    ``rgb``; ``colours`` a :class:`ColourTable` (default: the packaged YAML). ``options`` go to :func:`detect`
     (``min_height``, ``max_height``, ``top_tol``, ``size_tol``, ``min_fill``). Distractors and
     per-region statistics: call :func:`detect`.
     """

@@ -17,8 +17,9 @@ refined -- fx, fy and the pose together, fitting the tag corners' pixels and the
 refined :class:`~armbt.drivers.base.Intrinsics` are returned in ``Extrinsics.intrinsics`` (detection
 uses them). The principal point is left as reported: seen square-on, a board cannot tell a shifted
 principal point from a camera moved sideways (neither changes a depth), and what is left of it is
-small -- a point ``h`` above the board lands ``h * shift / f`` off (0.2 mm for a 38 mm block and 4 px). A real RealSense reports its own factory intrinsics (``drivers/cameras/realsense.py``),
-which usually agree; a camera-info file with nominal values is what this catches.
+small -- a point ``h`` above the board lands ``h * shift / f`` off (0.2 mm for a 38 mm block and 4 px).
+A real RealSense reports its own factory intrinsics (``drivers/cameras/realsense.py``), which usually agree;
+a camera-info file with nominal values is what this catches.
 
 Frames: world is the board frame of DOMAIN.md (+x right, +y forward, +z up, metres); camera is
 OpenCV's (x right, y down, z along the optical axis).
@@ -156,7 +157,9 @@ class Extrinsics:
                 note=str(data.get("note", "")),
             )
         except (TypeError, ValueError, OverflowError) as error:
-            raise ArmbtError(f"extrinsics: malformed reprojection_error_px, depth_mismatch_m or tags ({error})") from None
+            raise ArmbtError(
+                f"extrinsics: malformed reprojection_error_px, depth_mismatch_m or tags ({error})"
+            ) from None
 
     def save(self, path: str | Path) -> None:
         import yaml
@@ -240,7 +243,11 @@ def detect_tags(
                 TagDetection(
                     family,
                     int(det.tag_id),
-                    (refine_corners(grey, det.corners - CORNER_OFFSET_PX) if refine else det.corners - CORNER_OFFSET_PX),
+                    (
+                        refine_corners(grey, det.corners - CORNER_OFFSET_PX)
+                        if refine
+                        else det.corners - CORNER_OFFSET_PX
+                    ),
                     float(det.decision_margin),
                     int(det.hamming),
                 )
@@ -411,10 +418,14 @@ def calibrate(
             err2 = np.sum(residual**2, axis=1)
             rms2, mismatch2 = float(np.sqrt(np.mean(err2))), check.mismatch(rvec2, tvec2, K2)
             # adopted only when it fixes what called for it (tags that are merely blurred stay as they are)
-            if (mismatch > DEPTH_AGREEMENT and mismatch2 < mismatch / 2) or (rms > FIT_REPROJECTION_PX and rms2 < 0.8 * rms):
-                note = (f"tags and depth disagreed by {1000 * mismatch:.1f} mm, reprojection {rms:.2f} px: refined "
-                        f"fx x{new.fx / intrinsics.fx:.4f}, fy x{new.fy / intrinsics.fy:.4f} (now {1000 * mismatch2:.1f} "
-                        f"mm, {rms2:.2f} px)")
+            if (mismatch > DEPTH_AGREEMENT and mismatch2 < mismatch / 2) or (
+                rms > FIT_REPROJECTION_PX and rms2 < 0.8 * rms
+            ):
+                note = (
+                    f"tags and depth disagreed by {1000 * mismatch:.1f} mm, reprojection {rms:.2f} px: refined "
+                    f"fx x{new.fx / intrinsics.fx:.4f}, fy x{new.fy / intrinsics.fy:.4f} (now {1000 * mismatch2:.1f} "
+                    f"mm, {rms2:.2f} px)"
+                )
                 _check_refinement(intrinsics, new, mismatch, mismatch2)
                 refined, rvec, tvec, K, rms, mismatch = new, rvec2, tvec2, K2, rms2, mismatch2
                 per_tag = {i: float(np.sqrt(np.mean(err2[4 * k : 4 * k + 4]))) for k, i in enumerate(ids)}

@@ -1,5 +1,5 @@
-"""The board's AprilTags (their positions are world data, :mod:`armbt.world`) and their images, shared by the sim (textures) and
-calibration (known 3-D corners).
+"""The board's AprilTags (their positions are world data, :mod:`armbt.world`) and their images, shared by
+the sim (textures) and calibration (known 3-D corners).
 
 ``TAG_SIZE`` is the edge of the tag's black-bordered square (the AprilTag convention), in metres.
 """

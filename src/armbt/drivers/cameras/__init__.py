@@ -134,5 +134,16 @@ def attach_camera(backend, spec: str | None = None, **options) -> Camera:
     return camera
 
 
-__all__ = ["open_camera", "attach_camera", "parse_spec", "default_camera_spec", "DEFAULT_CAMERA", "SPECS", "RecordedCamera",
-           "FrameWriter", "record", "read_index", "camera_info_of"]
+__all__ = [
+    "open_camera",
+    "attach_camera",
+    "parse_spec",
+    "default_camera_spec",
+    "DEFAULT_CAMERA",
+    "SPECS",
+    "RecordedCamera",
+    "FrameWriter",
+    "record",
+    "read_index",
+    "camera_info_of",
+]

@@ -93,7 +93,10 @@ def scene_from_dict(data: dict, source: str = "<scene>", doc=None) -> Scene:
         raise ArmbtError(f"{head}: unknown scene key(s) {', '.join(sorted(unknown))}")
     name = data.get("scene", data.get("name", Path(source).stem))
     if not isinstance(name, (str, int)) or len(str(name)) > MAX_NAME:
-        raise ArmbtError(f"{where('scene' if 'scene' in data else 'name')}: a scene name is a string of at most {MAX_NAME} characters")
+        raise ArmbtError(
+            f"{where('scene' if 'scene' in data else 'name')}: a scene name is a string of at most {MAX_NAME} "
+            "characters"
+        )
     seed = data.get("seed")
     if seed is not None and (not isinstance(seed, int) or isinstance(seed, bool) or seed < 0):
         raise ArmbtError(f"{where('seed')}: the seed is a non-negative integer")
