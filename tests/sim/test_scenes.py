@@ -51,8 +51,11 @@ def _vertical_reach(x, y, z):
     return bool(ik(MODEL, (x, y, z), [-math.pi / 2]).valid.any())
 
 
-def test_the_rules_table_names_every_generator():
-    assert set(RULES) == set(sc.GENERATORS)
+def test_the_rules_table_names_every_competition_level():
+    from armbt import events
+
+    competition = {lvl for name in ("event1", "event2", "event3", "event4", "bonus") for lvl in events.get(name).levels}
+    assert set(RULES) == competition and competition <= set(sc.GENERATORS)
 
 
 @pytest.mark.parametrize("name", sorted(RULES))
@@ -153,7 +156,8 @@ def test_bad_scene_files_say_why(tmp_path, text, message):
 
 
 def test_bonus_hands_blocks_in_one_at_a_time():
-    from armbt.drivers.sim.scenes import BONUS_HANDIN, generate, scene_from_dict
+    from armbt.drivers.sim.scenes import generate, scene_from_dict
+    from armbt.events.bonus import HANDIN as BONUS_HANDIN
 
     scene = generate("bonus", 3)
     assert len(scene.blocks) == 1 and len(scene.handin) == BONUS_HANDIN

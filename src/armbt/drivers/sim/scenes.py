@@ -15,7 +15,6 @@ from pathlib import Path
 
 from ... import events
 from ...errors import ArmbtError
-from ...events.bonus import HANDIN
 from ...model import ArmModel
 from ...units import UnitError, to_si
 from ...world import (  # noqa: F401
@@ -277,8 +276,6 @@ def get_scene(name_or_file: str | Scene, seed: int = 0, model: ArmModel | None =
 
 #: every event level a scene can be generated for (each event's data file, :mod:`armbt.events`)
 GENERATORS = events.scene_names()
-#: blocks the bonus scene hands in after the first one
-BONUS_HANDIN = HANDIN
 
 
 def generate(name: str, seed: int = 0, model: ArmModel | None = None) -> Scene:

@@ -1,0 +1,78 @@
+"""The sixth event, colour pairs (armbt/events/pairs.py): its scene levels, its layout's rule, its score
+(which asks the layout, so the two agree), and one run of its tree in the twin."""
+
+import math
+
+import pytest
+
+from armbt import events
+from armbt.drivers.sim import scenes as sc
+from armbt.events import in_place, plan_slot
+from armbt.model import ArmModel
+from armbt.scoring import score
+
+M = ArmModel.rx200()
+
+
+def blk(colour, x, y, size="large", level=0):
+    edge = 0.038 if size == "large" else 0.025
+    return {"colour": colour, "size": size, "position": [x, y, edge * (level + 1)], "level": level}
+
+
+def test_the_event_is_found_with_its_names_time_limit_and_levels():
+    event = events.get("colour pairs")
+    assert event is events.get("pairs") and event.name == "pairs"
+    assert event.time_limit == 240.0 and event.default_scene == "pairs-l1"
+    assert "colour_pairs" in events.LAYOUTS
+    assert {"pairs-l1", "pairs-l2"} <= set(sc.GENERATORS)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_level1_puts_three_same_colour_pairs_in_the_positive_half_plane(seed):
+    scene = sc.generate("pairs-l1", seed, M)
+    colours = sorted(b.colour for b in scene.blocks)
+    assert colours == ["blue", "blue", "green", "green", "red", "red"]
+    assert all(b.on is None and b.y - 0.038 / math.sqrt(2) >= 0.0 for b in scene.blocks)
+    assert scene.to_dict() == sc.generate("pairs-l1", seed, M).to_dict()
+
+
+def test_a_block_is_in_place_only_beside_its_colour_in_the_negative_half_plane():
+    board = [blk("red", 0.20, -0.10), blk("red", 0.26, -0.10), blk("blue", 0.35, -0.10), blk("blue", 0.20, 0.20)]
+    assert [in_place(board, i, "colour_pairs") for i in range(4)] == [True, True, False, False]
+    far = [blk("red", 0.20, -0.10), blk("red", 0.30, -0.10)]  # 100 mm apart: not side by side
+    assert not any(in_place(far, i, "colour_pairs") for i in range(2))
+    stacked = [blk("red", 0.20, -0.10), blk("red", 0.20, -0.10, level=1)]
+    assert not in_place(stacked, 1, "colour_pairs")
+
+
+def test_the_score_is_the_layouts_rule_and_counts_only_blocks_that_have_a_partner():
+    board = [blk("red", 0.20, -0.10), blk("red", 0.26, -0.10), blk("blue", 0.35, -0.10), blk("blue", 0.20, 0.20),
+             blk("green", -0.30, -0.10)]
+    result = score("pairs", board)
+    assert result.max_score == 20 * 4  # the lone green has no partner
+    assert result.score == 20 * sum(in_place(board, i, "colour_pairs") for i in range(len(board))) == 40
+    assert [e.points for e in result.breakdown] == [20, 20, 0, 0, 0]
+
+
+def test_the_second_of_a_colour_goes_beside_the_first_and_the_first_leaves_room():
+    first = blk("red", 0.0, 0.25)
+    board = [first, blk("red", 0.1, 0.25)]
+    slot = plan_slot(first, "colour_pairs", board, model=M)
+    assert slot.position[1] < 0 and abs(slot.position[0]) >= 0.12  # negative half-plane, not before the base
+    placed = [{"colour": "red", "size": "large", "position": list(slot.position)}, board[1]]
+    second = plan_slot(board[1], "colour_pairs", placed, model=M)
+    placed[1] = {"colour": "red", "size": "large", "position": list(second.position)}
+    assert in_place(placed, 0, "colour_pairs") and in_place(placed, 1, "colour_pairs")
+    gap = math.dist(slot.position[:2], second.position[:2]) - 0.038
+    assert gap >= 0.02 - 1e-9  # far enough that the camera sees two blocks
+
+
+@pytest.mark.sim
+def test_the_pairs_tree_scores_full_marks_in_the_twin():
+    pytest.importorskip("pybullet")
+    from armbt.runs import run_trial
+
+    summary = run_trial("trees/pairs.yaml", scene="pairs-l1", seed=2, handle_sigint=False)
+    assert summary["status"] == "SUCCESS", summary["failures"]
+    assert summary["score"] == summary["max_score"] == 120
+    assert summary["success"] and summary["unintended_contacts"] == 0
