@@ -7,11 +7,9 @@ carries all of them.
 
 from __future__ import annotations
 
-import difflib
 from dataclasses import dataclass
-from typing import Iterable
 
-from ..errors import ArmbtError
+from ..errors import ArmbtError, did_you_mean  # noqa: F401  (defined beside the errors it words)
 from ..yamlio import Loc  # noqa: F401  (a position in any file armbt reads; defined with the YAML loader)
 
 
@@ -37,15 +35,3 @@ class TreeInvalid(ArmbtError):
         return "\n".join(str(p) for p in self.problems)
 
 
-def did_you_mean(word: str, candidates: Iterable[str]) -> str:
-    """`` (did you mean 'x'?)`` for the closest candidate, or an empty string. A word with a non-ASCII
-    letter (a Cyrillic 'е' looks like 'e') says which letter, or the suggestion would look identical."""
-    word = str(word)
-    matches = difflib.get_close_matches(word, sorted(set(candidates)), n=1, cutoff=0.6)
-    odd = [c for c in word if not c.isascii()]
-    note = f"contains the non-ASCII letter {odd[0]!r} (U+{ord(odd[0]):04X})" if odd else ""
-    if matches and note:
-        return f" ({note}; did you mean '{matches[0]}'?)"
-    if note:
-        return f" ({note})"
-    return f" (did you mean '{matches[0]}'?)" if matches else ""

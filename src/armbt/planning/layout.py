@@ -35,7 +35,7 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from ..errors import ArmbtError
+from ..errors import ArmbtError, did_you_mean
 from ..world import (  # noqa: F401
     BASE_BOX,
     BOARD_TAGS,
@@ -173,8 +173,6 @@ def where_problem(where: Mapping) -> str | None:
     unknown = [k for k in where if k not in WHERE_KEYS]
     if not unknown:
         return None
-    from ..bt.problems import did_you_mean
-
     return (f"unknown filter key {unknown[0]!r} (known: {', '.join(sorted(WHERE_KEYS))})"
             + did_you_mean(str(unknown[0]), sorted(WHERE_KEYS)))
 
