@@ -112,7 +112,7 @@ class Block:
     def height(self) -> float:
         if self.height_override is not None:
             return float(self.height_override)
-        return self.edge if self.kind == "block" else self.edge
+        return self.edge
 
     @property
     def xy(self) -> np.ndarray:

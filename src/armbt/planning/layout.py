@@ -10,22 +10,17 @@ Blocks
     Anything with ``kind`` other than ``"block"`` (a distractor) is never selected, only avoided.
 
 Selection
-    :func:`select_block` filters (region / half_plane / colour / size / level / top) and orders
-    (distance / rainbow / size) the blocks and returns the first, or ``None``.
+    :func:`select_block` filters (region / half_plane / colour / size / level / top / misplaced) and orders
+    (distance / rainbow / size) the blocks and returns the first, or ``None``. ``misplaced`` takes a
+    layout object (anything with ``holds(blocks, i)``); :mod:`armbt.events` resolves a tree's layout spec.
 
 Slots
-    :func:`plan_slot` answers "where does this block go" for a layout spec:
-
-    * ``{"by_size": {...}}`` -- small blocks left (-x), large right (+x), in the negative half-plane;
-    * ``{"stack_on_tags": {...}}`` -- stacks N high on the board tags;
-    * ``{"rainbow_lines": {...}}`` -- one straight line per size, ROYGBV, with a fixed pitch;
-    * ``{"rainbow_stacks": {...}}`` -- one stack per size, red at the bottom;
-    * ``{"free": {...}}`` -- the nearest free spot (unstacking), :func:`find_free_spot`.
-
-    Every slot choice is a function of its inputs only: candidates are generated on a fixed grid and
-    tried in a fixed order (distance, then x, then y), so the same blocks give the same slot.
-    A slot is returned only if a vertical place there (and its approach point) is within the arm's
-    joint limits; :class:`NoSlot` says why when none is.
+    The geometry every layout builds on (the layouts themselves are in :mod:`armbt.events`, each with
+    the event that owns it): :func:`find_free_spot`, :func:`stack_slot` and :func:`stack_candidates`,
+    :func:`stacked_on`, columns and stacks. Every slot choice is a function of its inputs only: candidates
+    are generated on a fixed grid and tried in a fixed order (distance, then x, then y), so the same blocks
+    give the same slot. A slot is returned only if a vertical place there (and its approach point) is
+    within the arm's joint limits; :class:`NoSlot` says why when none is.
 """
 
 from __future__ import annotations
@@ -255,7 +250,7 @@ def select_block(blocks: Sequence, where: Mapping | None = None, order_by: str =
       ``colour``/``color``, ``size``, ``level``: a value or a list of values;
       ``top``: only blocks with nothing on them (default True: a covered block cannot be picked);
       ``not_id``: ids to skip;
-      ``misplaced``: a layout (as for :func:`plan_slot`): only blocks not where it puts them (:func:`in_place`).
+      ``misplaced``: a layout object: only blocks it does not hold (``armbt.events`` passes a tree's layout).
     """
     hits = filter_blocks(blocks, where, order_by)
     return hits[0] if hits else None

@@ -57,7 +57,7 @@ def skill_obstacles(skill_, exclude=()) -> list:
 def _distractor(d: dict) -> dict:
     # a distractor's top face height is its position z; treat its footprint as a 45 mm square
     return {"colour": d.get("colour", "unknown"), "size": "large", "position": d["position"], "yaw": 0.0,
-            "level": 0, "kind": "distractor", "footprint": 0.045, "height_override": float(d["position"][2])}
+            "level": 0, "kind": "distractor", "footprint": 0.045, "height": float(d["position"][2])}
 
 
 def _slot(value) -> layout.Slot:
