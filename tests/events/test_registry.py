@@ -52,3 +52,15 @@ def test_event1s_score_and_its_layout_agree_on_the_sides():
     result = score("event1", board)
     assert [e.points for e in result.breakdown] == [30, 0, 0]
     assert [events.in_place(board, i, "by_size") for i in range(3)] == [True, False, False]
+
+
+@pytest.mark.parametrize("name", events.names())
+def test_each_events_tree_checks_the_goal_layout_its_data_names(name):
+    # the tree in trees/ ends with goal_met on the layout the event's data file calls its goal
+    from armbt.yamlio import load_yaml
+
+    tree = load_yaml(f"trees/{name}.yaml")
+    assert tree["goal"] == {"event": name}
+    goal_met = tree["root"]["sequence"][-1]["goal_met"]
+    assert events.layout_of(goal_met["layout"]).kind == events.layout_of(events.get(name).goal_layout).kind
+    assert events.layout_of(events.get(name).goal_layout).goal
