@@ -101,9 +101,13 @@ class Layout:
              reserved: list) -> Slot:  # pragma: no cover - every layout overrides it
         raise NotImplementedError
 
-    def holds(self, blocks: list[Block], i: int) -> bool:  # pragma: no cover - goal layouts override it
-        raise ArmbtError(f"misplaced: layout {self.kind!r} does not say where a block belongs (use "
-                         f"{', '.join(k for k, c in LAYOUTS.items() if c.goal)})")
+    def holds(self, blocks: list[Block], i: int) -> bool:  # goal layouts override it
+        raise not_a_goal(self.kind)
+
+
+def not_a_goal(kind: str) -> ArmbtError:
+    return ArmbtError(f"misplaced: layout {kind!r} does not say where a block belongs (use "
+                      f"{', '.join(k for k, c in LAYOUTS.items() if c.goal)})")
 
 
 #: layout name -> class, filled by the event modules (and :mod:`._layouts`) as they are imported

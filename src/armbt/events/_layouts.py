@@ -17,7 +17,7 @@ from ..model import ArmModel
 from ..planning import layout as geo
 from ..planning.layout import NoSlot
 from ..world import SIZES, Block, Slot, as_block, as_blocks
-from ._base import LAYOUTS, Layout, layout
+from ._base import LAYOUTS, Layout, layout, not_a_goal
 
 #: where the generic stack goes without ``at``
 DEFAULT_STACK = [(0.14, -0.11)]
@@ -118,7 +118,7 @@ def resolve_where(where: Mapping | None) -> dict:
     if where.get("misplaced") is not None:
         lay = layout_of(where["misplaced"])
         if not lay.goal:
-            lay.holds([], 0)  # raises: this layout does not say where a block belongs
+            raise not_a_goal(lay.kind)
         where["misplaced"] = _Sized(lay)
     return where
 
