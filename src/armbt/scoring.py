@@ -16,8 +16,6 @@ import numpy as np
 
 from . import events
 from .events import Entry, Score, columns  # noqa: F401  (the score types and stacks, for callers of score())
-from .events.event2 import TAG_TOLERANCE  # noqa: F401
-from .events.event3 import LINE_MAX_LENGTH, LINE_TOLERANCE  # noqa: F401
 from .world import as_blocks
 
 #: the events' names (their aliases: :func:`armbt.events.canonical`)
