@@ -710,7 +710,7 @@ class Tracer:
     def _log_board(self) -> None:
         rr = self._rr
         try:
-            from .vision.tags import BOARD_TAGS, TAG_SIZE
+            from .world import BOARD_TAGS, TAG_SIZE
         except Exception:  # pragma: no cover - vision is part of the package
             BOARD_TAGS, TAG_SIZE = {}, 0.025
         (x0, x1), (y0, y1) = BOARD_X, BOARD_Y

@@ -34,8 +34,9 @@ import numpy as np
 
 from ..core import Intrinsics
 from ..errors import ArmbtError
+from ..world import BOARD_TAGS, TAG_SIZE
 from ..yamlio import load_yaml
-from .tags import BOARD_TAGS, FAMILIES, TAG_SIZE
+from .tags import FAMILIES
 
 #: pupil_apriltags reports corners ~0.4-0.5 px right/down of OpenCV's pixel-centre convention
 #: (measured on synthetic and rendered tags); subtracting this removes a ~1 mm camera-centre bias.

@@ -20,7 +20,8 @@ import numpy as np
 from ... import world as wm
 from ...errors import ArmbtError
 from ...model import ArmModel
-from ...vision.tags import BOARD_TAGS, TAG_SIZE, tag_image
+from ...vision.tags import tag_image
+from ...world import BOARD_TAGS, TAG_SIZE
 from .urdf import FINGER_JOINTS, JOINTS, arm_urdf
 
 TIME_STEP = 1.0 / 240.0
