@@ -24,7 +24,7 @@ def test_the_event_is_found_with_its_names_time_limit_and_levels():
     assert event is events.get("pairs") and event.name == "pairs"
     assert event.time_limit == 240.0 and event.default_scene == "pairs-l1"
     assert "colour_pairs" in events.LAYOUTS
-    assert {"pairs-l1", "pairs-l2"} <= set(sc.GENERATORS)
+    assert "pairs-l1" in sc.GENERATORS
 
 
 @pytest.mark.parametrize("seed", range(5))

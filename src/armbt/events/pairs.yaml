@@ -9,8 +9,3 @@ levels:
     region: positive
     blocks: [[red, large], [red, large], [green, large], [green, large], [blue, large], [blue, large]]
     rules: {region: positive, count: 6, sizes: {large: 6}, max_level: 1}
-  pairs-l2:   # 3 large and 2 small pairs
-    region: positive
-    blocks: [[red, large], [red, large], [yellow, large], [yellow, large], [blue, large], [blue, large],
-             [orange, small], [orange, small], [violet, small], [violet, small]]
-    rules: {region: positive, count: 10, sizes: {large: 6, small: 4}, max_level: 1}
