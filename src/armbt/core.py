@@ -78,7 +78,7 @@ class RealClock(Clock):
 
 @dataclass
 class JointTrajectory:
-    """Joint positions over time: ``positions[k]`` (5 joints, rad) at ``times[k]`` seconds after start.
+    """Joint positions over time: ``positions[k]`` (one column per joint, rad) at ``times[k]`` seconds after start.
 
     ``times[0] == 0``. Backends interpolate linearly between samples; generators in
     ``armbt.planning`` sample densely enough that this is exact for practical purposes.
