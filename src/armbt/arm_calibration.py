@@ -34,7 +34,7 @@ import numpy as np
 
 from .drivers.base import Arm, JointTrajectory
 from .errors import ArmbtError
-from .kinematics import approach_pitch, fk, fk_batch
+from .kinematics import fk_batch
 
 #: the joints whose offsets the fit estimates (indices into the model's joints)
 FITTED_JOINTS = (0, 1, 2, 3)
@@ -217,9 +217,10 @@ OFFSET_PRIOR = math.radians(5.0)
 
 def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> ArmCalibration:
     """Levenberg-Marquardt fit of the offsets (:data:`FITTED_JOINTS`), the compliance and the marker's place on the
-    gripper's top (x, y; its height ``marker_guess[2]`` is held, see :data:`MARKER_GUESS`) to marker observations ``observed`` (N, 3) at encoder angles ``q_encoder`` (N, n), with weak
-    priors (:data:`MARKER_PRIOR`, :data:`OFFSET_PRIOR`); observations more than 4 sigma off the first fit
-    (a mis-detection) are dropped and the fit repeated."""
+    gripper's top (x, y; its height ``marker_guess[2]`` is held, see :data:`MARKER_GUESS`) to marker observations
+    ``observed`` (N, 3) at encoder angles ``q_encoder`` (N, n), with weak priors (:data:`MARKER_PRIOR`,
+    :data:`OFFSET_PRIOR`); observations more than 4 sigma off the first fit (a mis-detection) are dropped and
+    the fit repeated."""
     q_encoder = np.asarray(q_encoder, dtype=float)
     observed = np.asarray(observed, dtype=float)
     n = q_encoder.shape[1]
@@ -237,7 +238,9 @@ def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> Ar
     def solve(keep):
         def residual(x):
             offsets, compliance, marker = unpack(x)
-            r = (predicted_marker(model, q_encoder[keep], offsets, compliance, marker, torques[keep]) - observed[keep]).ravel()
+            r = (
+                predicted_marker(model, q_encoder[keep], offsets, compliance, marker, torques[keep]) - observed[keep]
+            ).ravel()
             prior = np.concatenate([x[:m] / OFFSET_PRIOR, (marker[:2] - guess[:2]) / MARKER_PRIOR]) * 1e-3
             return np.concatenate([r, prior])
 
@@ -270,7 +273,9 @@ def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> Ar
         keep = errors <= 4 * sigma
         x = solve(keep)
         offsets, compliance, marker = unpack(x)
-        errors = np.linalg.norm(predicted_marker(model, q_encoder, offsets, compliance, marker, torques) - observed, axis=1)
+        errors = np.linalg.norm(
+            predicted_marker(model, q_encoder, offsets, compliance, marker, torques) - observed, axis=1
+        )
     rms = float(np.sqrt(np.mean(errors[keep] ** 2)))
     return ArmCalibration(offsets=offsets, compliance=float(compliance), marker_offset=marker, residual_rms=rms,
                           poses=int(keep.sum()))
@@ -464,8 +469,11 @@ def _calibration_cache(seed: int, realism, n_joints: int) -> "Path | None":
     from .drivers.sim.realism import get_profile
 
     profile = get_profile(realism).as_dict()
-    digest = hashlib.sha256(json.dumps({"profile": profile, "seed": int(seed), "joints": int(n_joints)}, sort_keys=True).encode())
-    from .drivers.sim import arm as sim_arm, realism as realism_module, world as sim_world
+    key = {"profile": profile, "seed": int(seed), "joints": int(n_joints)}
+    digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode())
+    from .drivers.sim import arm as sim_arm
+    from .drivers.sim import realism as realism_module
+    from .drivers.sim import world as sim_world
 
     for module in (sys.modules[__name__], sim_arm, realism_module, sim_world):
         digest.update(Path(module.__file__).read_bytes())

@@ -75,6 +75,9 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
+from .world import BOARD_X, BOARD_Y
+from .world import SIZES as BLOCK_SIZES
+
 #: status names in lane order; py_trees.common.Status values are the first four
 STATUSES = ("INVALID", "RUNNING", "SUCCESS", "FAILURE", "ERROR")
 #: 0xRRGGBBAA per status (lanes and graph nodes)
@@ -99,18 +102,12 @@ BLOCK_COLORS = {
     "black": 0x202020FF,
     "white": 0xF0F0F0FF,
 }
-#: block edge by size class, metres (DOMAIN.md)
-BLOCK_SIZES = {"large": 0.038, "small": 0.025}
-
 #: colours the EE path cycles through, one per skill kind (stable within a recording)
 SKILL_PALETTE = (
     0x1F77B4FF, 0xFF7F0EFF, 0x2CA02CFF, 0xD62728FF, 0x9467BDFF,
     0x8C564BFF, 0xE377C2FF, 0x17BECFFF, 0xBCBD22FF, 0x7F7F7FFF,
 )
 IDLE_COLOR = 0xA0A0A0FF
-
-BOARD_X = (-0.50, 0.50)
-BOARD_Y = (-0.175, 0.475)
 BOARD_GRID = 0.05
 
 TIMELINE_TICK = "tick"
@@ -713,7 +710,7 @@ class Tracer:
     def _log_board(self) -> None:
         rr = self._rr
         try:
-            from .vision.tags import BOARD_TAGS, TAG_SIZE
+            from .world import BOARD_TAGS, TAG_SIZE
         except Exception:  # pragma: no cover - vision is part of the package
             BOARD_TAGS, TAG_SIZE = {}, 0.025
         (x0, x1), (y0, y1) = BOARD_X, BOARD_Y

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import itertools
 import json
-import os
 
 import pytest
+
 from conftest import SCENE, TINY, outcome
 
 ray = pytest.importorskip("ray", reason="Ray is not installed (pip install 'armbt[ray]'); Ray tests skipped")

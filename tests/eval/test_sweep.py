@@ -7,13 +7,13 @@ import json
 import sys
 
 import pytest
-from conftest import SCENE, TINY
 
 from armbt.cli import main
+from armbt.commands.eval_cmd import make_executor
 from armbt.commands.sweep_cmd import parse_grid, settings, sweep_rows
 from armbt.errors import ArmbtError, UsageError
-from armbt.commands.eval_cmd import make_executor
 from armbt.evaluation import LocalExecutor
+from conftest import SCENE, TINY
 
 
 def test_parse_grid_values_are_yaml_scalars_and_brackets_group():
@@ -90,4 +90,6 @@ def test_sweep_rejects_a_bad_setting_before_running(capsys):
     code = main(["sweep", TINY, "--scene", SCENE, "--grid", "speed=0.5,7", "--trials", "1", "--workers", "1"])
     out, err = capsys.readouterr()
     assert code == 1 and out == ""  # no trial ran, not even the good setting's
-    assert err.strip().splitlines() == ["armbt sweep: error: <command line>: param 'speed': 7 is out of range [0.05, 1]"]
+    assert err.strip().splitlines() == [
+        "armbt sweep: error: <command line>: param 'speed': 7 is out of range [0.05, 1]"
+    ]

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
@@ -11,9 +9,10 @@ from armbt.arm_calibration import ArmCalibration, CalibratedArm, fit, holding_to
 from armbt.drivers.sim.realism import HARSH, TYPICAL, get_profile, load_profile
 from armbt.errors import ArmbtError
 from armbt.evaluation import aggregate
+from armbt.events import in_place, plan_slot
+from armbt.events.event4 import DEFAULT_STACKS
 from armbt.kinematics import fk
 from armbt.model import ArmModel
-from armbt.planning import layout
 
 
 # -- profiles ----------------------------------------------------------------------------------
@@ -180,25 +179,25 @@ def _block(x, y, z_top, edge=0.038, colour="red", level=0):
 def test_a_layer_that_slid_off_its_support_is_misplaced_like_the_scorer_says():
     from armbt.scoring import score
 
-    spot = layout.DEFAULT_STACKS["large"][0] if isinstance(layout.DEFAULT_STACKS["large"][0], (list, tuple)) \
-        else layout.DEFAULT_STACKS["large"]
+    spot = DEFAULT_STACKS["large"][0] if isinstance(DEFAULT_STACKS["large"][0], (list, tuple)) \
+        else DEFAULT_STACKS["large"]
     x, y = float(spot[0]), float(spot[1])
     blocks = [_block(x, y, 0.038), _block(x + 0.0192, y, 0.076, colour="orange", level=1)]
     # 19.2 mm off: within the old 20 mm spot tolerance, beyond the scorer's stacking tolerance
-    assert layout.in_place(blocks, 0, {"rainbow_stacks": {}})
-    assert not layout.in_place(blocks, 1, {"rainbow_stacks": {}})
+    assert in_place(blocks, 0, {"rainbow_stacks": {}})
+    assert not in_place(blocks, 1, {"rainbow_stacks": {}})
     result = score("event4", blocks, blocks)
     assert [e.points for e in result.breakdown][1] == 0
     blocks[1]["position"][0] = x + 0.005
-    assert layout.in_place(blocks, 1, {"rainbow_stacks": {}})
+    assert in_place(blocks, 1, {"rainbow_stacks": {}})
 
 
 def test_a_stack_top_seen_alone_must_be_over_the_spot():
-    x, y = (float(v) for v in np.ravel(layout.DEFAULT_STACKS["large"])[:2])
+    x, y = (float(v) for v in np.ravel(DEFAULT_STACKS["large"])[:2])
     near = [_block(x + 0.010, y, 0.114, colour="yellow", level=2)]  # the blocks below are hidden from the camera
     far = [_block(x + 0.018, y, 0.114, colour="yellow", level=2)]
-    assert layout.in_place(near, 0, {"rainbow_stacks": {}})
-    assert not layout.in_place(far, 0, {"rainbow_stacks": {}})
+    assert in_place(near, 0, {"rainbow_stacks": {}})
+    assert not in_place(far, 0, {"rainbow_stacks": {}})
 
 
 # -- no silent success -------------------------------------------------------------------------
@@ -215,8 +214,8 @@ def test_a_block_leaning_on_another_is_not_sorted_for_the_tree_nor_the_scorer():
 
     flat = _block(0.20, -0.10, 0.038)
     leaning = _block(0.25, -0.10, 0.049)  # its top 11 mm high: resting on an edge, not on the board
-    assert layout.in_place([flat, leaning], 0, {"by_size": {}})
-    assert not layout.in_place([flat, leaning], 1, {"by_size": {}})
+    assert in_place([flat, leaning], 0, {"by_size": {}})
+    assert not in_place([flat, leaning], 1, {"by_size": {}})
     assert [e.points for e in score("event1", [flat, leaning], [flat, leaning]).breakdown] == [30, 0]
 
 
@@ -227,7 +226,7 @@ def test_the_next_layer_goes_on_the_block_that_is_there_not_on_the_spot():
     x, y = 0.25, -0.025  # tag 2
     below = dict(_block(x + 0.012, y + 0.001, 0.025, edge=0.025, colour="green"), size="small")
     new = dict(_block(0.0, 0.25, 0.025, edge=0.025, colour="blue"), size="small")
-    slot = layout.plan_slot(new, {"stack_on_tags": {"tags": [2]}}, [below, new])
+    slot = plan_slot(new, {"stack_on_tags": {"tags": [2]}}, [below, new])
     top, spot, at = np.array([x + 0.012, y + 0.001]), np.array([x, y]), np.array(slot.position[:2])
     assert np.linalg.norm(at - top) == pytest.approx(0.004, abs=1e-9)
     assert np.linalg.norm(at - spot) == pytest.approx(np.linalg.norm(top - spot) - 0.004, abs=1e-9)

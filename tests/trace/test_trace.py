@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
@@ -13,10 +12,9 @@ import numpy as np
 import pytest
 
 from armbt.kinematics import fk
-from armbt.trace import NULL_TRACER, Tracer, hooks_for, open_tracer, skeleton_batch, TraceHook
+from armbt.trace import NULL_TRACER, Tracer, hooks_for, open_tracer, skeleton_batch
 from armbt.trace_read import load, summarize
-
-from conftest import Q_PICK, Q_PLACE, drive, make_tree
+from conftest import Q_PLACE, drive, make_tree
 
 
 def run_traced(tmp_path, backend, fail_place=None, **options):

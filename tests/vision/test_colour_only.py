@@ -29,9 +29,13 @@ def _visible(truth):
     """Top faces the camera can see: blocks with nothing on them."""
     blocks = truth["blocks"]
     return [
-        b for b in blocks
-        if not any(o["level"] == b["level"] + 1 and np.hypot(o["position"][0] - b["position"][0],
-                                                             o["position"][1] - b["position"][1]) < 0.03 for o in blocks)
+        b
+        for b in blocks
+        if not any(
+            o["level"] == b["level"] + 1
+            and np.hypot(o["position"][0] - b["position"][0], o["position"][1] - b["position"][1]) < 0.03
+            for o in blocks
+        )
     ]
 
 
@@ -93,7 +97,7 @@ def test_stacked_blocks_are_flagged_uncertain(seed):
     det = detect(frame.rgb, None, frame.intrinsics, ext)
     assert all(b.level == 0 for b in det.blocks)
     flagged = 0
-    for g, b, _ in _match(tops, det.blocks, radius=0.03):
+    for _g, b, _ in _match(tops, det.blocks, radius=0.03):
         if b is None:
             continue  # e.g. hidden by the arm
         flagged += b.uncertain
@@ -116,7 +120,7 @@ def test_most_stacks_flagged_over_seeds():
         frame, truth = _frame("event1-l3", seed)
         ext = calibrate(frame.rgb, frame.intrinsics)
         det = detect(frame.rgb, None, frame.intrinsics, ext)
-        for g, b, _ in _match([b for b in _visible(truth) if b["level"] > 0], det.blocks, radius=0.03):
+        for _g, b, _ in _match([b for b in _visible(truth) if b["level"] > 0], det.blocks, radius=0.03):
             if b is not None:
                 found += 1
                 flagged += b.uncertain

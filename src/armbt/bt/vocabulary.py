@@ -4,7 +4,7 @@ checked when the tree loads, with did-you-mean, and normalised to SI (``"150 mm"
 Each checker raises :class:`~armbt.bt.skill.ParamError` whose ``path`` points at the culprit inside
 the value, so the loader reports it at that inner key's or value's line:col; a blackboard reference
 (:class:`~armbt.bt.skill.Ref`) inside is left for the run to resolve (the runtime check sees it then).
-The layouts themselves (what each option does) are :func:`armbt.planning.layout.plan_slot`.
+The layouts themselves (what each option does) are the :class:`armbt.events.Layout` classes.
 """
 
 from __future__ import annotations
@@ -12,9 +12,10 @@ from __future__ import annotations
 import math
 from typing import Any, Callable, Mapping
 
+from .. import events
+from ..planning import layout
 from .problems import did_you_mean
 from .skill import Param, ParamError, Ref
-from ..planning import layout
 
 #: words authors write for an option that has another name (did-you-mean cannot see these)
 SYNONYMS = {"position": "at", "positions": "at", "spot": "at", "spots": "at", "location": "at",
@@ -48,7 +49,9 @@ def _options(what: str, value: Any, schema: Mapping[str, Callable[[Any], Any]], 
     if value is None:
         return {}
     if not isinstance(value, Mapping):
-        raise ParamError(f"the options of {what} are a mapping (e.g. {{{next(iter(schema))}: ...}}), got {_show(value)}")
+        raise ParamError(
+            f"the options of {what} are a mapping (e.g. {{{next(iter(schema))}: ...}}), got {_show(value)}"
+        )
     out = {}
     for key, item in value.items():
         if key not in schema:
@@ -82,13 +85,17 @@ def _spots(value: Any) -> Any:
 
 
 def _tags(value: Any) -> list:
-    from ..vision.tags import BOARD_TAGS
+    from ..world import BOARD_TAGS
 
     if not isinstance(value, (list, tuple)) or not value:
-        raise ParamError(f"expected a list of tag ids ({', '.join(str(t) for t in sorted(BOARD_TAGS))}), got {_show(value)}")
+        raise ParamError(
+            f"expected a list of tag ids ({', '.join(str(t) for t in sorted(BOARD_TAGS))}), got {_show(value)}"
+        )
     for i, t in enumerate(value):
         if t not in BOARD_TAGS:
-            raise ParamError(f"{_show(t)} is not a board tag (tags: {', '.join(str(t) for t in sorted(BOARD_TAGS))})", (i,))
+            raise ParamError(
+                f"{_show(t)} is not a board tag (tags: {', '.join(str(t) for t in sorted(BOARD_TAGS))})", (i,)
+            )
     return list(value)
 
 
@@ -100,7 +107,9 @@ def _size_spec(value: Any) -> Any:
 
 
 def _line_spec(value: Any) -> dict:
-    return _options("rainbow_lines size", value, {"origin": _param(_XY), "direction": _direction, "pitch": _param(_PITCH)})
+    return _options(
+        "rainbow_lines size", value, {"origin": _param(_XY), "direction": _direction, "pitch": _param(_PITCH)}
+    )
 
 
 def _direction(value: Any) -> list:
@@ -117,18 +126,24 @@ def _reserved(value: Any) -> list:
     for i, item in enumerate(value):
         if not isinstance(item, (list, tuple)) or len(item) != 2:
             raise ParamError(f"expected [[x, y], edge], got {_show(item)}", (i,))
-        out.append([_nested(_XY.coerce, item[0], i, 0), _nested(Param("edge", "float", unit="m", range=(0, 0.2)).coerce, item[1], i, 1)])
+        out.append(
+            [
+                _nested(_XY.coerce, item[0], i, 0),
+                _nested(Param("edge", "float", unit="m", range=(0, 0.2)).coerce, item[1], i, 1),
+            ]
+        )
     return out
 
 
-LAYOUTS: dict[str, dict[str, Callable[[Any], Any]]] = {
-    "by_size": {"large": _size_spec, "small": _size_spec, "pitch": _param(_PITCH), "gap": _param(_GAP)},
-    "free": {"near": _param(_XY), "region": lambda v: check_region(v), "pitch": _param(_PITCH), "reserved": _reserved},
-    "stack_on_tags": {"tags": _tags, "height": _param(_HEIGHT)},
-    "stack": {"at": _spots, "height": _param(_HEIGHT)},
-    "rainbow_lines": {"large": _line_spec, "small": _line_spec, "pitch": _param(_PITCH)},
-    "rainbow_stacks": {"large": _spots, "small": _spots},
+#: the kinds of value a layout option takes (each :class:`armbt.events.Layout` names its options' kinds)
+OPTION_CHECKS: dict[str, Callable[[Any], Any]] = {
+    "xy": _param(_XY), "rect": _param(_RECT), "pitch": _param(_PITCH), "gap": _param(_GAP),
+    "height": _param(_HEIGHT), "spots": _spots, "tags": _tags, "region": lambda v: check_region(v),
+    "reserved": _reserved, "size_spec": _size_spec, "line_spec": _line_spec,
 }
+#: every layout a tree may name, with its options' checks
+LAYOUTS: dict[str, dict[str, Callable[[Any], Any]]] = {
+    kind: {opt: OPTION_CHECKS[what] for opt, what in cls.options.items()} for kind, cls in events.LAYOUTS.items()}
 
 
 def check_layout(value: Any) -> Any:
@@ -168,7 +183,9 @@ def check_region(value: Any) -> Any:
                                           "y": _param(Param("y", "vector", unit="m", length=2))})
     if isinstance(value, (list, tuple)) and len(value) == 4:
         return Param("region", "vector", unit="m", length=4).coerce(value)
-    raise ParamError(f"a region is a name, [xmin, xmax, ymin, ymax] or {{x: [lo, hi], y: [lo, hi]}}, got {_show(value)}")
+    raise ParamError(
+        f"a region is a name, [xmin, xmax, ymin, ymax] or {{x: [lo, hi], y: [lo, hi]}}, got {_show(value)}"
+    )
 
 
 def _one_or_many(check: Callable[[Any], Any]) -> Callable[[Any], Any]:
@@ -211,14 +228,15 @@ def check_goal(value: Any) -> dict:
     """A tree's ``goal:``: ``{event: event1}`` (the competition's scoring), or ``{layout: LAYOUT, where:
     FILTER}`` -- the blocks ``where`` names (default: all) must end where ``layout`` puts them, every
     other block within :data:`armbt.scoring.GOAL_KEEP_STILL` of where it started."""
-    from ..scoring import EVENTS
-
+    EVENTS = events.names()
     if not isinstance(value, Mapping):
         raise ParamError(f"a goal is {{event: ...}} or {{layout: ..., where: ...}}, got {_show(value)}")
     if "event" in value:
         extra = [k for k in value if k != "event"]
         if extra:
-            raise ParamError("a goal with 'event' takes nothing else (the event's rules say what counts)", (extra[0],), key=True)
+            raise ParamError(
+                "a goal with 'event' takes nothing else (the event's rules say what counts)", (extra[0],), key=True
+            )
         if value["event"] not in EVENTS:
             raise ParamError(_unknown("event", value["event"], EVENTS), ("event",))
         return dict(value)
@@ -235,12 +253,14 @@ def check_goal_layout(value: Any) -> Any:
         return value
     kind = value if isinstance(value, str) else value.get("kind", next(iter(value)))
     if kind not in GOAL_LAYOUTS:
-        raise ParamError(f"a '{kind}' layout does not say where a block belongs (a goal takes {', '.join(GOAL_LAYOUTS)})")
+        raise ParamError(
+            f"a '{kind}' layout does not say where a block belongs (a goal takes {', '.join(GOAL_LAYOUTS)})"
+        )
     return value
 
 
-#: the layouts that say where a block belongs (:func:`armbt.planning.layout.in_place`)
-GOAL_LAYOUTS = ("by_size", "stack", "stack_on_tags", "rainbow_stacks", "rainbow_lines")
+#: the layouts that say where a block belongs (:meth:`armbt.events.Layout.holds`)
+GOAL_LAYOUTS = tuple(kind for kind, cls in events.LAYOUTS.items() if cls.goal)
 
 
 def check_where(value: Any) -> Any:

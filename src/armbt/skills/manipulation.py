@@ -11,12 +11,13 @@ from __future__ import annotations
 import numpy as np
 from py_trees.common import Status
 
-from ..bt import Param, Ref, skill
+from .. import events
+from ..bt import Param, Ref
 from ..bt.skill import NodeError
+from ..bt.vocabulary import check_region, check_where
 from ..errors import ArmbtError
 from ..planning import layout, recipes
 from .base import DISTRACTORS, SPEED, STRATEGY, MotionSkill
-from ..bt.vocabulary import check_region, check_where
 
 HOLDING_KEY = "holding"
 BLOCKS = Param("blocks", "any", default=Ref("blocks", optional=True), holds="blocks",
@@ -56,7 +57,7 @@ def skill_obstacles(skill_, exclude=()) -> list:
 def _distractor(d: dict) -> dict:
     # a distractor's top face height is its position z; treat its footprint as a 45 mm square
     return {"colour": d.get("colour", "unknown"), "size": "large", "position": d["position"], "yaw": 0.0,
-            "level": 0, "kind": "distractor", "footprint": 0.045, "height_override": float(d["position"][2])}
+            "level": 0, "kind": "distractor", "footprint": 0.045, "height": float(d["position"][2])}
 
 
 def _slot(value) -> layout.Slot:
@@ -71,7 +72,6 @@ def _slot(value) -> layout.Slot:
     raise NodeError(f"place: 'at' must be a slot from plan_slot or {{position: [x, y, z]}}, got {value!r}")
 
 
-@skill("pickup")
 class Pickup(MotionSkill):
     """Grasp a block and lift it (seed §V-A); FAILURE when unreachable or the grasp missed."""
 
@@ -97,7 +97,6 @@ class Pickup(MotionSkill):
         return Status.SUCCESS
 
 
-@skill("place")
 class Place(MotionSkill):
     """Put the held block down at a slot, square to the board, release, retreat (seed §V-B)."""
 
@@ -125,7 +124,6 @@ class Place(MotionSkill):
         return Status.SUCCESS
 
 
-@skill("unstack")
 class Unstack(MotionSkill):
     """Move the highest stacked block matching ``where`` to the nearest free spot; FAILURE if none is stacked.
 
@@ -133,16 +131,34 @@ class Unstack(MotionSkill):
     """
 
     params = [
-        BLOCKS, DISTRACTORS, STRATEGY, SPEED, HOVER,
-        Param("where", "dict", default=None, check=check_where, doc="only stacks matching this filter (see select_block)"),
-        Param("region", "any", default=None, check=check_region, doc="where the free spots may be (default: anywhere on the board)"),
-        Param("gap", "float", unit="m", default=layout.SLOT_GAP, range=(0.0, 0.2),
-              doc="free gap kept around the new spot (more: room for the gripper bar when it is picked again)"),
+        BLOCKS,
+        DISTRACTORS,
+        STRATEGY,
+        SPEED,
+        HOVER,
+        Param(
+            "where", "dict", default=None, check=check_where, doc="only stacks matching this filter (see select_block)"
+        ),
+        Param(
+            "region",
+            "any",
+            default=None,
+            check=check_region,
+            doc="where the free spots may be (default: anywhere on the board)",
+        ),
+        Param(
+            "gap",
+            "float",
+            unit="m",
+            default=layout.SLOT_GAP,
+            range=(0.0, 0.2),
+            doc="free gap kept around the new spot (more: room for the gripper bar when it is picked again)",
+        ),
     ]
 
     def plan(self):
         blocks = self.params["blocks"] or []
-        targets = layout.unstack_targets(blocks, self.params["where"])
+        targets = events.unstack_targets(blocks, self.params["where"])
         if not targets:
             raise ArmbtError("nothing is stacked")
         self.block = targets[0]
@@ -163,7 +179,9 @@ class Unstack(MotionSkill):
                                                 params=_recipe_params(self)),
                 tries=12, reserved=[(column.xy, column.edge * 2 ** 0.5)])
         except ArmbtError as error:
-            raise ArmbtError(f"no spot to unstack the {self.block.colour} {self.block.size} block onto: {error}") from None
+            raise ArmbtError(
+                f"no spot to unstack the {self.block.colour} {self.block.size} block onto: {error}"
+            ) from None
         self.grasp_index = len(pick.steps)
         return list(pick.steps) + list(put.steps)
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from py_trees.common import Status
 
-from ..bt import Param, Ref, skill
+from ..bt import Param, Ref
 from ..errors import ArmbtError
 from ..planning import layout, recipes
 from ..planning.recipes import Step
@@ -78,12 +78,16 @@ AVOID = [BLOCKS, DISTRACTORS,
                doc="a slot just placed on, not yet in the block list (default: $slot if set)")]
 
 
-@skill("calibrate")
 class Calibrate(_Looking):
     """Solve the camera pose from the board's AprilTags; writes it to the blackboard."""
 
-    params = [PARK, *AVOID,
-              Param("into", "key", writes=True, default=EXTRINSICS_KEY, holds="extrinsics", doc="blackboard key for the pose")]
+    params = [
+        PARK,
+        *AVOID,
+        Param(
+            "into", "key", writes=True, default=EXTRINSICS_KEY, holds="extrinsics", doc="blackboard key for the pose"
+        ),
+    ]
 
     def look(self, frame) -> Status:
         from ..vision.calibration import calibrate
@@ -96,7 +100,6 @@ class Calibrate(_Looking):
         return Status.SUCCESS
 
 
-@skill("detect")
 class Detect(_Looking):
     """Capture a frame and detect the blocks; writes the block list (dicts) to the blackboard.
 
@@ -107,14 +110,32 @@ class Detect(_Looking):
     """
 
     params = [
-        PARK, *AVOID,
-        Param("calibration", "any", default=Ref(EXTRINSICS_KEY, optional=True), holds="extrinsics",
-              doc="the camera pose from calibrate (default: $camera_extrinsics if set, else calibrate from this frame)"),
+        PARK,
+        *AVOID,
+        Param(
+            "calibration",
+            "any",
+            default=Ref(EXTRINSICS_KEY, optional=True),
+            holds="extrinsics",
+            doc="the camera pose from calibrate (default: $camera_extrinsics if set, else calibrate from this frame)",
+        ),
         Param("into", "key", writes=True, default="blocks", holds="blocks", doc="blackboard key for the block list"),
-        Param("distractors_into", "key", writes=True, default="distractors", holds="distractors",
-              doc="blackboard key for distractors"),
-        Param("unexplained_into", "key", writes=True, default="unexplained", holds="unexplained",
-              doc="blackboard key for coloured foreground that is neither a block nor a distractor"),
+        Param(
+            "distractors_into",
+            "key",
+            writes=True,
+            default="distractors",
+            holds="distractors",
+            doc="blackboard key for distractors",
+        ),
+        Param(
+            "unexplained_into",
+            "key",
+            writes=True,
+            default="unexplained",
+            holds="unexplained",
+            doc="blackboard key for coloured foreground that is neither a block nor a distractor",
+        ),
     ]
     writes = (EXTRINSICS_KEY,)  # when it had to calibrate from its own frame
 
