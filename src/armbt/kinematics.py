@@ -39,7 +39,7 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from .errors import Unreachable
+from .errors import ArmbtError, Unreachable
 from .model import ArmModel
 
 PI = math.pi
@@ -165,6 +165,48 @@ def fk_poe(model: ArmModel, q) -> np.ndarray:
     return T @ model.M
 
 
+def _rotations(w: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """(N,) angles about the unit axis w -> (N, 3, 3), Rodrigues' formula (seed §III)."""
+    W = _skew(w)
+    s, c = np.sin(theta)[:, None, None], np.cos(theta)[:, None, None]
+    return np.eye(3) + s * W + (1.0 - c) * (W @ W)
+
+
+def joint_frames(model: ArmModel, q) -> np.ndarray:
+    """The arm's frames at joint angles ``q`` (..., n): (..., n + 1, 4, 4).
+
+    Frame j (j < n) sits at the model's joint point j (on axis j), axes parallel to the world's at home,
+    and moves with joints 0..j: ``T_j = [prod_{i<=j} exp([S_i] theta_i)] H_j`` with H_j the home
+    translation to the joint point (seed §III's product, stopped after joint j). Frame n is the
+    gripper, ``T(q) = [prod_i exp([S_i] theta_i)] M`` -- equal to :func:`fk` (the tests check 1e-12).
+    The one chain every user of the arm's shape follows: the clearance model, the trace's skeleton,
+    the safety check, the URDF builder's joint origins and the numeric IK's Jacobian.
+    """
+    q = np.asarray(q, dtype=float)
+    n = model.n
+    if q.shape[-1:] != (n,):
+        raise ArmbtError(f"joint angles for the {model.name} have {n} values, got shape {q.shape}")
+    lead = q.shape[:-1]
+    Q = q.reshape(-1, n)
+    N = len(Q)
+    w = model.S[:3]
+    P = model.joint_points
+    out = np.zeros((N, n + 1, 4, 4))
+    out[:, :, 3, 3] = 1.0
+    R = np.broadcast_to(np.eye(3), (N, 3, 3))
+    t = np.zeros((N, 3))
+    for j in range(n):
+        Rj = _rotations(w[:, j], Q[:, j])
+        # exp([S_j] theta) is a turn about the axis through P_j: (Rj, P_j - Rj P_j); T <- T exp(...)
+        t = t + np.einsum("nij,nj->ni", R, P[j] - Rj @ P[j])
+        R = R @ Rj
+        out[:, j, :3, :3] = R
+        out[:, j, :3, 3] = t + R @ P[j]
+    out[:, n, :3, :3] = R @ model.M[:3, :3]
+    out[:, n, :3, 3] = t + R @ model.M[:3, 3]
+    return out.reshape(*lead, n + 1, 4, 4)
+
+
 class _Shape(NamedTuple):
     """The RX200-shape constants of a model, read off its screw axes (cached per model)."""
 
@@ -177,27 +219,26 @@ class _Shape(NamedTuple):
 
 def _shape(model: ArmModel) -> _Shape | None:
     """Closed-form constants if the model has the RX200's axis layout, else None (use PoE)."""
-    cached = model.__dict__.get("_kinematic_shape", False)
-    if cached is not False:
-        return cached
+    return model.cached("kinematic_shape", _compute_shape)
+
+
+def _compute_shape(model: ArmModel) -> _Shape | None:
     S = model.S
     w, v = S[:3], S[3:]
-    shape = None
-    ok = (np.allclose(w[:, 0], [0, 0, 1]) and np.allclose(v[:, 0], 0)
+    ok = (model.n == 5 and np.allclose(w[:, 0], [0, 0, 1]) and np.allclose(v[:, 0], 0)
           and all(np.allclose(np.abs(w[:, i]), [1, 0, 0]) for i in (1, 2, 3))
           and np.allclose(np.abs(w[:, 4]), [0, 1, 0])
           and np.allclose(model.M[:3, :3], np.eye(3)))
-    if ok:
-        pts = [np.cross(w[:, i], v[:, i]) for i in range(5)]  # closest point of each axis to the origin
-        shape = _Shape(
-            signs=tuple(float(np.sign(w[0, i])) for i in (1, 2, 3)),
-            roll_sign=float(np.sign(w[1, 4])),
-            points=tuple((float(pts[i][1]), float(pts[i][2])) for i in (1, 2, 3)),
-            roll_point=(float(pts[4][0]), float(pts[4][2])),
-            M=model.M.copy(),
-        )
-    model.__dict__["_kinematic_shape"] = shape  # computed once: a model is not edited after use
-    return shape
+    if not ok:
+        return None
+    pts = [np.cross(w[:, i], v[:, i]) for i in range(5)]  # closest point of each axis to the origin
+    return _Shape(
+        signs=tuple(float(np.sign(w[0, i])) for i in (1, 2, 3)),
+        roll_sign=float(np.sign(w[1, 4])),
+        points=tuple((float(pts[i][1]), float(pts[i][2])) for i in (1, 2, 3)),
+        roll_point=(float(pts[4][0]), float(pts[4][2])),
+        M=model.M.copy(),
+    )
 
 
 def _joint_list(q) -> list:
@@ -205,15 +246,16 @@ def _joint_list(q) -> list:
 
 
 def fk(model: ArmModel, q) -> np.ndarray:
-    """Pose (4, 4) of the gripper point for joint angles q (5,), seed §III.
+    """Pose (4, 4) of the gripper point for joint angles q (n,), seed §III.
 
-    Closed form of the PoE product for RX200-shaped arms (falls back to :func:`fk_poe` otherwise):
+    Closed form of the PoE product for RX200-shaped arms (the product itself, :func:`joint_frames`,
+    otherwise):
     joint 5 turns the home pose about its y-axis line, joints 4, 3, 2 each turn it about their x-axis
     lines (a planar chain in y-z), joint 1 about z. Written out in floats: this is the hot path.
     """
     sh = _shape(model)
     if sh is None:
-        return fk_poe(model, q)
+        return joint_frames(model, q)[-1]
     t1, t2, t3, t4, t5 = _joint_list(q)
     M = sh.M
     (y2, z2), (y3, z3), (y4, z4) = sh.points
@@ -253,12 +295,12 @@ def fk(model: ArmModel, q) -> np.ndarray:
 
 
 def fk_batch(model: ArmModel, q) -> np.ndarray:
-    """(N, 5) joint angles -> (N, 4, 4) poses; the batched form of :func:`fk`."""
-    q = np.asarray(q, dtype=float).reshape(-1, 5)
+    """(N, n) joint angles -> (N, 4, 4) poses; the batched form of :func:`fk`."""
+    q = np.asarray(q, dtype=float).reshape(-1, model.n)
     n = len(q)
     sh = _shape(model)
     if sh is None:
-        return np.stack([fk_poe(model, qi) for qi in q]) if n else np.zeros((0, 4, 4))
+        return joint_frames(model, q)[:, -1]
     M = sh.M
     a5 = sh.roll_sign * q[:, 4]
     c5, s5 = np.cos(a5), np.sin(a5)
@@ -343,15 +385,19 @@ def _is_vertical(psi: float) -> bool:
 
 def _ik_constants(model: ArmModel):
     """(l0, l3, l4, sqrt(l1^2 + l2^2), alpha, flat limits with 1e-9 slack), computed once per model."""
-    consts = model.__dict__.get("_ik_constants")
-    if consts is None:
-        lo = (model.joint_limits[:, 0] - 1e-9).tolist()
-        hi = (model.joint_limits[:, 1] + 1e-9).tolist()
-        limits = tuple(v for pair in zip(lo, hi) for v in pair)
-        alpha = math.atan2(model.l2, model.l1)  # seed: alpha = atan(l2 / l1)
-        consts = (model.l0, model.l3, model.l4, model.upper_arm_length, alpha, limits)
-        model.__dict__["_ik_constants"] = consts  # computed once: a model is not edited after use
-    return consts
+    return model.cached("ik_constants", _compute_ik_constants)
+
+
+def _compute_ik_constants(model: ArmModel):
+    if _shape(model) is None:
+        raise ArmbtError(f"arm model {model.name!r}: the geometric IK (seed §IV) needs the RX200's shape "
+                         "(waist, three pitch joints, a wrist roll); use ik_solver: numeric")
+    l0, l1, l2, l3, l4 = model.ik_lengths
+    lo = (model.joint_limits[:, 0] - 1e-9).tolist()
+    hi = (model.joint_limits[:, 1] + 1e-9).tolist()
+    limits = tuple(v for pair in zip(lo, hi) for v in pair)
+    alpha = math.atan2(l2, l1)  # seed: alpha = atan(l2 / l1)
+    return (l0, l3, l4, model.upper_arm_length, alpha, limits)
 
 
 def ik(model: ArmModel, position, psis: Sequence[float] | float | None = None, *,
@@ -359,11 +405,24 @@ def ik(model: ArmModel, position, psis: Sequence[float] | float | None = None, *
        yaw_symmetry: float = CUBE_SYMMETRY) -> IKSolutions:
     """All IK candidates for gripper point ``position`` (x, y, z) and each wrist angle in ``psis``.
 
-    theta5: ``roll`` if given (the wrist roll theta5 would have with theta1 facing the target, i.e.
-    the ZXY phi of a front-facing pose); else, for a vertical psi with a ``block_yaw``,
-    theta1 - block_yaw folded by ``yaw_symmetry`` (seed §IV, corrected); else 0.
+    theta5 (the wrist roll, the model's last joint): ``roll`` if given (the wrist roll theta5 would have
+    with theta1 facing the target, i.e. the ZXY phi of a front-facing pose); else, for a vertical psi
+    with a ``block_yaw``, theta1 - block_yaw folded by ``yaw_symmetry`` (seed §IV, corrected); else 0.
     ``eta`` is the seed's gravity adjustment (0 = none).
+
+    The solver is the model's ``ik_solver``: the seed's geometric one (RX200 shape), or
+    :func:`ik_numeric` -- the same candidates, gripper poses and flags for any other arm.
     """
+    if model.ik_solver == "geometric":
+        return _ik_geometric(model, position, psis, block_yaw=block_yaw, roll=roll, eta=eta,
+                             yaw_symmetry=yaw_symmetry)
+    sols = ik_numeric(model, np.asarray(position, dtype=float).reshape(1, 3), psis, block_yaw=block_yaw,
+                      roll=roll, eta=eta, yaw_symmetry=yaw_symmetry)
+    return IKSolutions(*(field[0] for field in sols))
+
+
+def _ik_geometric(model: ArmModel, position, psis, *, block_yaw, roll, eta, yaw_symmetry) -> IKSolutions:
+    """Seed §IV for one target (see :func:`ik`)."""
     x, y, z = position.tolist() if isinstance(position, np.ndarray) else (float(c) for c in position)
     psis = _as_psis(psis)
     l0, l3, l4, L, alpha, limits = _ik_constants(model)
@@ -456,11 +515,13 @@ IK_CHUNK = 16384
 def ik_batch(model: ArmModel, positions, psis: Sequence[float] | float | None = None, *,
              block_yaw=None, eta: float = 0.0, yaw_symmetry: float = CUBE_SYMMETRY) -> IKSolutions:
     """Batched :func:`ik`: (N, 3) targets (``block_yaw`` None, a scalar or (N,)) -> fields with a
-    leading N axis: ``q`` (N, K, 5), flags (N, K). Same candidate order as :func:`ik`.
+    leading N axis: ``q`` (N, K, n), flags (N, K). Same candidate order as :func:`ik`.
     """
     P = np.asarray(positions, dtype=float).reshape(-1, 3)
     N = len(P)
     psis_t = _as_psis(psis)
+    if model.ik_solver != "geometric":
+        return ik_numeric(model, P, psis_t, block_yaw=block_yaw, eta=eta, yaw_symmetry=yaw_symmetry)
     if N <= IK_CHUNK:
         return _ik_chunk(model, P, psis_t, block_yaw, eta, yaw_symmetry)
     yaw = None if block_yaw is None else np.broadcast_to(np.asarray(block_yaw, dtype=float), (N,))
@@ -548,6 +609,175 @@ def _ik_chunk(model: ArmModel, P: np.ndarray, psis_t: tuple[float, ...], block_y
         flipped=np.broadcast_to(flip_lab, (N, K)),
         reachable=np.repeat(reachable, 4, axis=0).T,
         within_limits=within.reshape(K, N).T,
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Numeric inverse kinematics: damped least squares on joint_frames, for arms the seed's §IV does not fit
+# ---------------------------------------------------------------------------------------------
+#: at most this many damped Gauss-Newton steps per candidate (from the planar guess it takes 1 to 5)
+NUMERIC_STEPS = 40
+#: a candidate is reached when the gripper point is this close (m) and the gripper frame this close (rad)
+NUMERIC_TOLERANCE = 1e-10
+#: damping lambda of the least-squares step (keeps the step finite at singular poses)
+NUMERIC_DAMPING = 1e-3
+#: a step must shrink the pose error below this fraction of the last one, or the candidate is given up
+NUMERIC_PROGRESS = 0.9
+
+
+class _Planar(NamedTuple):
+    """The arm's in-plane geometry at home, read off its joint points: the planar guess's constants."""
+
+    shoulder_yz: np.ndarray  # (2,) the shoulder's point
+    link1: tuple[float, float]  # (length, home angle) shoulder -> elbow
+    link2: tuple[float, float]  # (length, home angle) elbow -> wrist pitch point
+    grip: np.ndarray  # (2,) wrist pitch point -> gripper point at home (y, z)
+    signs: tuple[float, float, float]  # +-1: joint angle -> turn about +x, shoulder / elbow / wrist
+    roll_sign: float  # +-1: the wrist roll's angle -> turn about +y
+
+
+def _planar(model: ArmModel) -> _Planar:
+    return model.cached("planar_geometry", _compute_planar)
+
+
+def _compute_planar(model: ArmModel) -> _Planar:
+    P = model.joint_points
+    sh, el, wr = model.shoulder, model.elbow, model.wrist
+    u1, u2 = P[el, 1:] - P[sh, 1:], P[wr, 1:] - P[el, 1:]
+    return _Planar(P[sh, 1:].copy(), (math.hypot(*u1), math.atan2(u1[1], u1[0])),
+                   (math.hypot(*u2), math.atan2(u2[1], u2[0])), model.M[1:3, 3] - P[wr, 1:],
+                   tuple(float(np.sign(model.S[0, j])) for j in (sh, el, wr)), float(np.sign(model.S[1, model.roll])))
+
+
+def _planar_guess(model: ArmModel, heading, pitch, roll, target, up) -> np.ndarray:
+    """(M, n) starting joint angles: the waist at ``heading``, the shoulder-elbow pair by the law of
+    cosines on the links between the joint points (the seed's §IV triangle, for any arm of this
+    family), the wrist pitch making up ``pitch``, the wrist roll at ``roll``, every other joint 0."""
+    g = _planar(model)
+    c, s = np.cos(heading), np.sin(heading)
+    Y = -s * target[:, 0] + c * target[:, 1]  # the target in the vertical plane the waist faces
+    Z = target[:, 2]
+    cp, sp = np.cos(pitch), np.sin(pitch)
+    wy = Y - (cp * g.grip[0] - sp * g.grip[1]) - g.shoulder_yz[0]  # wrist pitch point from the shoulder
+    wz = Z - (sp * g.grip[0] + cp * g.grip[1]) - g.shoulder_yz[1]
+    (L1, phi1), (L2, phi2) = g.link1, g.link2
+    cos_b = np.clip((wy * wy + wz * wz - L1 * L1 - L2 * L2) / (2.0 * L1 * L2), -1.0, 1.0)
+    beta = np.where(up, -1.0, 1.0) * np.arccos(cos_b)  # link 2's turn from link 1: negative = elbow up
+    a1 = np.arctan2(wz, wy) - np.arctan2(L2 * np.sin(beta), L1 + L2 * np.cos(beta)) - phi1
+    a2 = beta + phi1 - phi2
+    q = np.zeros((len(target), model.n))
+    q[:, 0] = heading
+    q[:, model.shoulder] = g.signs[0] * a1
+    q[:, model.elbow] = g.signs[1] * a2
+    q[:, model.wrist] = g.signs[2] * (pitch - a1 - a2)
+    q[:, model.roll] = g.roll_sign * roll
+    return wrap_angle(q)
+
+
+def elbow_up(model: ArmModel, q) -> np.ndarray:
+    """True where the elbow at ``q`` (..., n) bends up: link 2 (elbow -> wrist pitch point) turned from
+    link 1 (shoulder -> elbow) clockwise about the arm's pitch axis, as at home. The geometric
+    solver's elbow-up candidates (beta > 0 in seed §IV) are exactly these (the tests check it)."""
+    F = joint_frames(model, q)
+    o = F[..., :, :3, 3]
+    d1 = o[..., model.elbow, :] - o[..., model.shoulder, :]
+    d2 = o[..., model.wrist, :] - o[..., model.elbow, :]
+    heading = np.asarray(q, dtype=float)[..., 0]
+    axis = np.stack([np.cos(heading), np.sin(heading), np.zeros_like(heading)], axis=-1)  # +x turned by the waist
+    return np.einsum("...i,...i->...", np.cross(d1, d2), axis) < 0.0
+
+
+def _rotation_error(R_target: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """(M, 3) the rotation vector of R_target R^T (space frame): log of the remaining turn."""
+    E = R_target @ np.swapaxes(R, -1, -2)
+    v = 0.5 * np.stack([E[:, 2, 1] - E[:, 1, 2], E[:, 0, 2] - E[:, 2, 0], E[:, 1, 0] - E[:, 0, 1]], axis=1)
+    sin_a = np.linalg.norm(v, axis=1)
+    cos_a = 0.5 * (np.trace(E, axis1=1, axis2=2) - 1.0)
+    angle = np.arctan2(sin_a, cos_a)
+    scale = np.where(sin_a > 1e-12, angle / np.maximum(sin_a, 1e-300), 1.0)
+    return v * scale[:, None]
+
+
+def _dls(model: ArmModel, q: np.ndarray, p_target: np.ndarray, R_target: np.ndarray):
+    """Damped least squares from ``q`` (M, n) to the gripper poses: (q, reached (M,))."""
+    w = model.S[:3]
+    lam2 = NUMERIC_DAMPING ** 2
+    reached = np.zeros(len(q), dtype=bool)
+    active = np.arange(len(q))
+    last = np.full(len(q), np.inf)
+    for _ in range(NUMERIC_STEPS + 1):
+        F = joint_frames(model, q[active])
+        p = F[:, -1, :3, 3]
+        err = np.concatenate([p_target[active] - p, _rotation_error(R_target[active], F[:, -1, :3, :3])], axis=1)
+        size = np.linalg.norm(err, axis=1)
+        done = (np.linalg.norm(err[:, :3], axis=1) < NUMERIC_TOLERANCE) & \
+               (np.linalg.norm(err[:, 3:], axis=1) < NUMERIC_TOLERANCE)
+        reached[active[done]] = True
+        # a step that no longer shrinks the error has found the nearest pose there is: out of reach
+        keep = ~done & (size < NUMERIC_PROGRESS * last[active])
+        last[active] = size
+        active, F, p, err = active[keep], F[keep], p[keep], err[keep]
+        if not len(active):
+            break
+        axes = np.einsum("mjab,bj->mja", F[:, :-1, :3, :3], w)  # each joint's axis in the world
+        lever = p[:, None, :] - F[:, :-1, :3, 3]
+        J = np.concatenate([np.cross(axes, lever), axes], axis=2).transpose(0, 2, 1)  # (m, 6, n)
+        JJt = J @ J.transpose(0, 2, 1) + lam2 * np.eye(6)
+        q[active] += (J.transpose(0, 2, 1) @ np.linalg.solve(JJt, err[:, :, None]))[:, :, 0]
+    return q, reached
+
+
+def ik_numeric(model: ArmModel, positions, psis: Sequence[float] | float | None = None, *, block_yaw=None,
+               roll: float | None = None, eta: float = 0.0, yaw_symmetry: float = CUBE_SYMMETRY) -> IKSolutions:
+    """:func:`ik_batch`'s candidates for any arm of the model family, by damped least squares.
+
+    Each candidate asks for the gripper pose the geometric solver's would have -- position, and the
+    frame ``Rz(theta1) Rx(psi) Ry(theta5)`` (front) or ``Rz(theta1 + pi) Rx(pi - psi) Ry(theta5')``
+    (over the top) with theta5 from ``roll`` / ``block_yaw`` as in :func:`ik` -- starting from
+    :func:`_planar_guess` on the candidate's elbow branch. ``reachable``: the step converged to that pose
+    on that branch (joint limits aside, as the seed's flag); ``within_limits`` as :func:`ik`.
+    """
+    P = np.asarray(positions, dtype=float).reshape(-1, 3)
+    N = len(P)
+    psis_t = _as_psis(psis)
+    psi_lab, up_lab, flip_lab = _candidate_labels(psis_t)
+    K = len(psi_lab)
+    theta1 = np.arctan2(-P[:, 0], P[:, 1])
+    flip = np.where(theta1 > 0.0, theta1 - PI, theta1 + PI)
+    heading = np.where(flip_lab[None, :], flip[:, None], theta1[:, None])  # (N, K)
+    pitch = np.where(flip_lab, PI - psi_lab, psi_lab)[None, :].repeat(N, axis=0)
+    t5 = np.zeros((N, K))
+    if roll is not None:
+        t5[:] = np.where(flip_lab, wrap_angle(float(roll) - PI), wrap_angle(float(roll)))
+    elif block_yaw is not None:
+        yaw = np.broadcast_to(np.asarray(block_yaw, dtype=float), (N,))
+        half = 0.5 * yaw_symmetry
+        vertical = np.array([_is_vertical(p) for p in psi_lab])
+        folded = half - np.mod(half - (heading - yaw[:, None]), yaw_symmetry)
+        t5[:, vertical] = folded[:, vertical]
+    target = np.repeat(P[:, None, :], K, axis=1)
+    if eta:  # the seed's gravity adjustment moves the wrist, and so the gripper point, back by eta r^2
+        reach = np.linalg.norm(_planar(model).grip)
+        r = np.hypot(P[:, 0], P[:, 1])[:, None] - reach * np.cos(psi_lab)[None, :]
+        shift = eta * r * r
+        outward = np.stack([-np.sin(theta1), np.cos(theta1)], axis=1)[:, None, :]
+        target[:, :, :2] -= shift[:, :, None] * np.cos(psi_lab)[None, :, None] * outward
+        target[:, :, 2] -= shift * np.sin(psi_lab)[None, :]
+    angles = np.stack([heading, pitch, t5], axis=-1).reshape(-1, 3)
+    R_target = rotation_zxy_batch(angles)
+    flat_target = target.reshape(-1, 3)
+    up = np.broadcast_to(up_lab, (N, K)).reshape(-1)
+    q0 = _planar_guess(model, heading.reshape(-1), pitch.reshape(-1), t5.reshape(-1), flat_target, up)
+    q, reached = _dls(model, q0, flat_target, R_target)
+    q = wrap_angle(q)
+    reached &= elbow_up(model, q) == up  # converged, but onto the other branch: not this candidate
+    return IKSolutions(
+        q=q.reshape(N, K, model.n),
+        psi=np.broadcast_to(psi_lab, (N, K)),
+        elbow_up=np.broadcast_to(up_lab, (N, K)),
+        flipped=np.broadcast_to(flip_lab, (N, K)),
+        reachable=reached.reshape(N, K),
+        within_limits=model.within_limits(q).reshape(N, K),
     )
 
 

@@ -13,6 +13,7 @@ from armbt.errors import Unreachable
 from armbt.model import ArmModel
 
 MODEL = ArmModel.rx200()
+WX = ArmModel.named("wx250s")
 LO, HI = MODEL.joint_limits[:, 0], MODEL.joint_limits[:, 1]
 
 
@@ -40,24 +41,22 @@ def test_closed_form_fk_equals_the_literal_product_of_exponentials(q):
 
 
 def test_closed_form_holds_for_another_arm_of_the_same_shape():
-    other = ArmModel.rx200()
     l0, l1, l2, l3, l4 = 0.12, 0.25, 0.04, 0.22, 0.14
     zh = l0 + l1
-    other.M = np.eye(4)
-    other.M[1, 3], other.M[2, 3] = l2 + l3 + l4, zh
-    other.S = np.array([[0, -1, 1, 1, 0], [0, 0, 0, 0, 1], [1, 0, 0, 0, 0],
-                        [0, 0, 0, 0, -zh], [0, -l0, zh, zh, 0], [0, 0, -l2, -(l2 + l3), 0]], float)
+    M = np.eye(4)
+    M[1, 3], M[2, 3] = l2 + l3 + l4, zh
+    other = ArmModel.rx200().replace(
+        M=M, joint_points=None, ik_lengths=(l0, l1, l2, l3, l4),
+        S=np.array([[0, -1, 1, 1, 0], [0, 0, 0, 0, 1], [1, 0, 0, 0, 0],
+                    [0, 0, 0, 0, -zh], [0, -l0, zh, zh, 0], [0, 0, -l2, -(l2 + l3), 0]], float))
     rng = np.random.default_rng(3)
     for q in rng.uniform(LO, HI, size=(200, 5)):
         assert np.abs(K.fk(other, q) - K.fk_poe(other, q)).max() < 1e-12
 
 
 def test_fk_falls_back_to_poe_for_another_shape():
-    odd = ArmModel.rx200()
-    odd.S = odd.S.copy()
-    odd.S[:3, 4] = [0, 0, 1]  # wrist roll about z: not the RX200 shape
-    q = np.array([0.1, 0.2, -0.3, 0.4, 0.5])
-    assert np.allclose(K.fk(odd, q), K.fk_poe(odd, q))
+    q = np.array([0.1, 0.2, -0.3, 0.7, 0.4, 0.5])  # the WidowX's six joints: not the RX200 shape
+    assert np.abs(K.fk(WX, q) - K.fk_poe(WX, q)).max() < 1e-12
 
 
 def test_batched_fk_matches_scalar():
@@ -136,7 +135,8 @@ def test_preferred_psi_unreachable_falls_through_to_the_next():
 
 def _elbow_height(q):
     # the elbow point: the PoE of the first two joints applied to the elbow's home position
-    home_elbow = np.array([0.0, MODEL.l2, MODEL.l0 + MODEL.l1, 1.0])
+    l0, l1, l2, _, _ = MODEL.ik_lengths
+    home_elbow = np.array([0.0, l2, l0 + l1, 1.0])
     T = K.exp_twist(MODEL.S[:, 0], q[0]) @ K.exp_twist(MODEL.S[:, 1], q[1])
     return (T @ home_elbow)[2]
 
@@ -156,15 +156,15 @@ def test_joint_limits_filter_candidates():
     sols = K.ik(MODEL, target, [-math.pi / 3])
     assert np.allclose(K.choose(sols), sols.q[0])  # elbow up, front: first in preference
     up_elbow, down_elbow = sols.q[0][2], sols.q[1][2]
-    wide = ArmModel.rx200()
-    wide.joint_limits = np.tile([-math.pi, math.pi], (5, 1))
-    wide.joint_limits[2] = sorted([down_elbow, up_elbow + 0.01 * np.sign(down_elbow - up_elbow)])  # not elbow up
+    limits = np.tile([-math.pi, math.pi], (5, 1))
+    limits[2] = sorted([down_elbow, up_elbow + 0.01 * np.sign(down_elbow - up_elbow)])  # not elbow up
+    wide = ArmModel.rx200().replace(joint_limits=limits)
     wide_sols = K.ik(wide, target, [-math.pi / 3])
     assert wide_sols.reachable[0] and not wide_sols.within_limits[0] and wide_sols.within_limits[1]
     assert np.allclose(K.choose(wide_sols), wide_sols.q[1])  # falls back to elbow down
-    none = ArmModel.rx200()
-    none.joint_limits = none.joint_limits.copy()
-    none.joint_limits[2] = [up_elbow + 0.1, up_elbow + 0.2]
+    limits = MODEL.joint_limits.copy()
+    limits[2] = [up_elbow + 0.1, up_elbow + 0.2]
+    none = MODEL.replace(joint_limits=limits)
     with pytest.raises(Unreachable, match="outside the joint limits"):
         K.choose(K.ik(none, target, [-math.pi / 3]))
 
@@ -211,32 +211,31 @@ def test_model_yaml_round_trip(tmp_path):
     loaded = ArmModel.load(path)
     assert np.allclose(loaded.M, MODEL.M) and np.allclose(loaded.S, MODEL.S)
     assert np.allclose(loaded.joint_limits, MODEL.joint_limits)
-    assert loaded.l4 == MODEL.l4 and loaded.gripper_max == MODEL.gripper_max
+    assert loaded.ik_lengths == MODEL.ik_lengths and loaded.gripper_max == MODEL.gripper_max
+    assert np.array_equal(loaded.joint_points, MODEL.joint_points) and loaded.named_poses == MODEL.named_poses
+    assert loaded.links == MODEL.links and loaded.ik_solver == "geometric"
 
 
 def test_batched_fk_of_another_shape_is_the_product_of_exponentials():
-    # a wrist roll about z is not the RX200 shape: fk_batch must fall back to the general product,
+    # the WidowX's forearm roll is not the RX200 shape: fk_batch must fall back to the general product,
     # checked against Modern Robotics' FKinSpace (an independent implementation of the seed's formula)
     mr = pytest.importorskip("modern_robotics")
-    odd = ArmModel.rx200()
-    odd.S = odd.S.copy()
-    odd.S[:3, 4] = [0, 0, 1]
-    Q = np.random.default_rng(5).uniform(LO, HI, size=(20, 5))
-    B = K.fk_batch(odd, Q)
+    Q = np.random.default_rng(5).uniform(WX.joint_limits[:, 0], WX.joint_limits[:, 1], size=(20, 6))
+    B = K.fk_batch(WX, Q)
     assert B.shape == (20, 4, 4)
     for T, q in zip(B, Q):
-        assert np.abs(T - mr.FKinSpace(odd.M, odd.S, q)).max() < 1e-12
-    assert K.fk_batch(odd, np.zeros((0, 5))).shape == (0, 4, 4)
+        assert np.abs(T - mr.FKinSpace(WX.M, WX.S, q)).max() < 1e-12
+    assert K.fk_batch(WX, np.zeros((0, 6))).shape == (0, 4, 4)
 
 
 def test_batched_fk_of_the_same_shape_with_the_gripper_point_off_the_roll_axis():
     # same axis layout as the RX200, but the gripper point 30 mm below and 10 mm beside the wrist-roll axis:
     # the closed form must rotate that offset about the roll axis (checked against Modern Robotics)
     mr = pytest.importorskip("modern_robotics")
-    other = ArmModel.rx200()
-    other.M = other.M.copy()
-    other.M[0, 3] += 0.01
-    other.M[2, 3] -= 0.03
+    M = MODEL.M.copy()
+    M[0, 3] += 0.01
+    M[2, 3] -= 0.03
+    other = MODEL.replace(M=M)
     Q = np.random.default_rng(6).uniform(LO, HI, size=(50, 5))
     B = K.fk_batch(other, Q)
     for T, q in zip(B, Q):

@@ -38,7 +38,7 @@ def test_arm_points_end_at_fk():
         a = arm_points(M, q)
         np.testing.assert_allclose(a["gripper"], fk(M, q)[:3, 3], atol=1e-12)
         # link lengths are preserved
-        assert np.linalg.norm(a["wrist"] - a["elbow"]) == pytest.approx(M.l3, abs=1e-9)
+        assert np.linalg.norm(a["wrist"] - a["elbow"]) == pytest.approx(M.ik_lengths[3], abs=1e-9)
         assert np.linalg.norm(a["elbow"] - a["shoulder"]) == pytest.approx(M.upper_arm_length, abs=1e-9)
 
 
