@@ -81,6 +81,7 @@ class ArmModel:
         S: (6, n) space-frame screw axes, one column per joint, rows (wx, wy, wz, vx, vy, vz).
         joint_limits: (n, 2) [lower, upper] rad, seed convention.
         velocity_limits, accel_limits: (n,) rad/s and rad/s^2 per joint.
+        torque_limits: (n,) N m, the most each joint's servo pushes with (the twin's motor force caps).
         gripper_min, gripper_max: finger opening range, metres.
         joint_points: (n, 3) where each joint's frame sits at home, a point on its axis (the URDF's joint
             origins; the skeleton the clearance model, the trace and the safety check follow).
@@ -99,6 +100,7 @@ class ArmModel:
     joint_limits: np.ndarray
     velocity_limits: np.ndarray
     accel_limits: np.ndarray
+    torque_limits: np.ndarray
     gripper_min: float
     gripper_max: float
     joint_names: tuple[str, ...] = JOINT_NAMES
@@ -121,6 +123,7 @@ class ArmModel:
         put(self, "joint_limits", _frozen(self.joint_limits, (n, 2), "joint_limits"))
         put(self, "velocity_limits", _frozen(self.velocity_limits, (n,), "velocity_limits"))
         put(self, "accel_limits", _frozen(self.accel_limits, (n,), "accel_limits"))
+        put(self, "torque_limits", _frozen(self.torque_limits, (n,), "torque_limits"))
         put(self, "gripper_min", float(self.gripper_min))
         put(self, "gripper_max", float(self.gripper_max))
         names = tuple(str(v) for v in self.joint_names)
@@ -272,6 +275,7 @@ class ArmModel:
             "joint_limits_deg": np.degrees(self.joint_limits).round(9).tolist(),
             "velocity_limits": self.velocity_limits.tolist(),
             "accel_limits": self.accel_limits.tolist(),
+            "torque_limits": self.torque_limits.tolist(),
             "gripper": {"min_opening": self.gripper_min, "max_opening": self.gripper_max},
             "links": [{k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(link).items()
                        if v is not None} for link in self.links],
@@ -305,6 +309,7 @@ class ArmModel:
                 joint_limits=np.radians(np.asarray(data["joint_limits_deg"], dtype=float)),
                 velocity_limits=data["velocity_limits"],
                 accel_limits=data["accel_limits"],
+                torque_limits=data.get("torque_limits", (20.0, 30.0, 20.0, 10.0, 5.0) if n == 5 else [20.0] * n),
                 gripper_min=data["gripper"]["min_opening"],
                 gripper_max=data["gripper"]["max_opening"],
                 joint_names=data.get("joint_names", JOINT_NAMES),

@@ -17,7 +17,8 @@ from armbt.drivers.rx200 import (Bus, Calibration, RX200Arm, ServoSilent, Unsafe
 from armbt.drivers.safety import SafetyLimits, check_motion
 from armbt.errors import ArmbtError
 from armbt.model import ArmModel
-from armbt.skills.base import NAMED_POSES
+
+NAMED_POSES = ArmModel.rx200().named_poses
 from rx200_helpers import line, wait_still
 
 TICK = 2 * math.pi / 4096
@@ -174,8 +175,7 @@ def test_an_offset_narrows_the_limits_to_the_tick_range():
     assert math.degrees(cal.limits[0, 1]) == pytest.approx(175.0, abs=1e-9)
     assert math.degrees(cal.limits[0, 0]) == -180.0
     with pytest.raises(UnsafeMotion, match="waist at 178.0 deg, outside its limits"):
-        model = ArmModel.rx200()
-        model.joint_limits = cal.limits
+        model = ArmModel.rx200().replace(joint_limits=cal.limits)
         check_motion(model, SafetyLimits(), line(np.zeros(5), np.radians([178, 0, 0, 0, 0]), 4.0))
 
 

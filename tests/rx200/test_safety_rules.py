@@ -90,7 +90,7 @@ def test_a_dip_between_two_safe_samples_is_found():
 
 
 @pytest.mark.parametrize("positions, why", [
-    (np.zeros((2, 4)), "5 joint columns"),
+    (np.zeros((2, 4)), "has 5 joint columns"),
     ([[0, 0, 0, 0, 0], [0, float("nan"), 0, 0, 0]], "NaN"),
     ([[0, 0, 0, 0, 0], [0, float("inf"), 0, 0, 0]], "infinite"),
 ])

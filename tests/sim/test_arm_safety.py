@@ -30,7 +30,7 @@ def _refused(arm, trajectory, why):
 
 
 def test_a_trajectory_needs_five_joint_columns(arm):
-    _refused(arm, JointTrajectory(np.array([0.0, 1.0]), np.zeros((2, 4))), "5 joint columns")
+    _refused(arm, JointTrajectory(np.array([0.0, 1.0]), np.zeros((2, 4))), "has 5 joint columns")
 
 
 @pytest.mark.parametrize("joint", range(5))

@@ -93,12 +93,12 @@ def _emulate(args) -> int:
     except ValueError as error:
         raise UsageError(str(error)) from None
     from ..drivers.rx200 import Calibration
-    from ..skills.base import NAMED_POSES
+    from ..model import ArmModel
 
     cal = Calibration.load(None)
     ticks = None if args.object_width is None else cal.gripper_ticks_for(args.object_width / 1000.0)
     # limp, the arm falls onto its cradle: shoulder, elbow and wrist go to the sleep pose
-    rest = dict(zip(cal.joint_ids, cal.to_ticks(NAMED_POSES["sleep"])))
+    rest = dict(zip(cal.joint_ids, cal.to_ticks(ArmModel.rx200().pose("sleep"))))
     gravity = {i: float(rest[i]) for i in cal.joint_ids[1:4]}
     return main_loop(args.link, object_ticks=ticks, faults=faults, seed=args.seed, gravity=gravity)
 
@@ -132,7 +132,7 @@ def _info(args) -> int:
 
 def _configure(args) -> int:
     from ..drivers.rx200 import configure_servos
-    from ..skills.base import NAMED_POSES
+    from ..model import ArmModel
 
     def confirm(question: str) -> bool:
         if args.yes:
@@ -140,7 +140,7 @@ def _configure(args) -> int:
         print(f"{question} [y/N] ", end="", flush=True)
         return sys.stdin.readline().strip().lower() in ("y", "yes")
 
-    changed = configure_servos(args.port, args.calibration, sleep_pose=NAMED_POSES["sleep"], confirm=confirm)
+    changed = configure_servos(args.port, args.calibration, sleep_pose=ArmModel.rx200().pose("sleep"), confirm=confirm)
     print(f"configured {changed} servo(s)" if changed else "every servo is already configured")
     return 0
 

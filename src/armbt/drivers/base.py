@@ -84,7 +84,7 @@ class RealClock(Clock):
 
 @dataclass
 class JointTrajectory:
-    """Joint positions over time: ``positions[k]`` (5 joints, rad) at ``times[k]`` seconds after start.
+    """Joint positions over time: ``positions[k]`` (one column per joint, rad) at ``times[k]`` seconds after start.
 
     ``times[0] == 0``. Backends interpolate linearly between samples; generators in
     ``armbt.planning`` sample densely enough that this is exact for practical purposes.
@@ -125,7 +125,7 @@ class JointTrajectory:
 
 
 class Arm(abc.ABC):
-    """A 5-DOF arm with a parallel gripper.
+    """An arm (the joints of its ``model``) with a parallel gripper.
 
     Motion commands are non-blocking: ``execute`` starts a trajectory and returns; the caller polls
     ``is_moving`` between ticks while the backend clock advances. ``halt`` stops wherever the arm is
@@ -137,11 +137,11 @@ class Arm(abc.ABC):
 
     @abc.abstractmethod
     def joint_positions(self) -> np.ndarray:
-        """Present joint angles (5,), rad, model convention."""
+        """Present joint angles (n,), rad, model convention."""
 
     @abc.abstractmethod
     def joint_velocities(self) -> np.ndarray:
-        """Present joint velocities (5,), rad/s."""
+        """Present joint velocities (n,), rad/s."""
 
     @abc.abstractmethod
     def execute(self, trajectory: JointTrajectory) -> None:

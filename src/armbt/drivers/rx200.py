@@ -699,8 +699,8 @@ class RX200Arm(Arm):
         if on_fault not in ("hold", "torque-off"):
             raise ArmbtError(f"on_fault must be 'hold' or 'torque-off', not {on_fault!r}")
         self.cal = calibration if isinstance(calibration, Calibration) else Calibration.load(calibration)
-        self.model = model or ArmModel.rx200()
-        self.model.joint_limits = self.cal.limits.copy()
+        # the calibration's limits (its offsets narrow the tick range): a new model, never an edited one
+        self.model = (model or ArmModel.rx200()).replace(joint_limits=self.cal.limits.copy())
         self.safety = SafetyLimits.from_dict(self.cal.safety)
         self.on_fault = on_fault
         self.fast_read = fast_read

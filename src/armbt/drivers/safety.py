@@ -3,7 +3,7 @@
 :func:`check_motion` refuses a joint trajectory -- raising :class:`UnsafeMotion`, before anything moves
 or any byte is sent, never clamping -- when it
 
-* is malformed (not 5 joint columns) or holds NaN / infinite values;
+* is malformed (not one column per joint of the model) or holds NaN / infinite values;
 * leaves the model's joint limits at any sample;
 * turns any joint faster than its velocity limit (capped at ``velocity_limit``) between samples;
 * puts any gripper point (wrist, gripper body, gripper point, fingertips, both finger tips) below the
@@ -23,7 +23,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ..errors import ArmbtError
-from ..kinematics import fk_batch
+from ..kinematics import joint_frames
 from ..model import ArmModel
 from .base import JointTrajectory
 
@@ -52,12 +52,13 @@ class SafetyLimits:
 
 def gripper_points(model: ArmModel, q, *, finger_length: float = 0.0, half_width: float | None = None) -> np.ndarray:
     """(N, 6, 3): wrist pitch point, mid gripper, gripper point, fingertip centre, both finger tips."""
-    T = fk_batch(model, np.atleast_2d(q))
+    F = joint_frames(model, np.atleast_2d(q))
+    T = F[:, -1]
     p = T[:, :3, 3]
     approach = T[:, :3, 1]  # the gripper points along the tool y axis (M has identity rotation, +y)
     lateral = T[:, :3, 0]  # fingers slide along the tool x axis
     half = model.gripper_max / 2.0 if half_width is None else half_width
-    wrist = p - model.l4 * approach
+    wrist = F[:, model.wrist, :3, 3]
     tip = p + finger_length * approach
     return np.stack([wrist, 0.5 * (wrist + p), p, tip, tip + half * lateral, tip - half * lateral], axis=1)
 
@@ -67,8 +68,8 @@ def check_motion(model: ArmModel, limits: SafetyLimits, trajectory: JointTraject
     Q = np.asarray(trajectory.positions, dtype=float)
     t = np.asarray(trajectory.times, dtype=float)
     names = list(model.joint_names)
-    if Q.ndim != 2 or Q.shape[1] != 5:
-        raise UnsafeMotion(f"a trajectory has 5 joint columns, got shape {Q.shape}")
+    if Q.ndim != 2 or Q.shape[1] != model.n:
+        raise UnsafeMotion(f"a trajectory for the {model.name} has {model.n} joint columns, got shape {Q.shape}")
     if not np.all(np.isfinite(Q)) or not np.all(np.isfinite(t)):
         raise UnsafeMotion("trajectory contains NaN or infinite values")
     _check_joint_limits(model, Q, names)

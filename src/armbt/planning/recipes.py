@@ -1,6 +1,6 @@
 """The seed's motion recipes (§V-A pickup, §V-B place) as waypoint plans, pure functions of plain data.
 
-A :class:`Plan` is a list of :class:`Step`: a joint target ``q`` (5,), what the gripper does on arrival
+A :class:`Plan` is a list of :class:`Step`: a joint target ``q`` (n,), what the gripper does on arrival
 (``None`` | ``"open"`` | ``"close"``), whether the segment *into* this step should be a Cartesian
 straight line (``cartesian``; the IK target ``xyz``/``psi``/``roll`` of the step lets a trajectory
 generator interpolate it) and how long to wait after (``settle``). Semantics of one step: move from
@@ -48,7 +48,7 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 from ..errors import ArmbtError, Unreachable
-from ..kinematics import DEFAULT_PSIS, fk, fold_angle, ik, wrap_angle, CUBE_SYMMETRY
+from ..kinematics import DEFAULT_PSIS, fk, fold_angle, ik, joint_frames, wrap_angle, CUBE_SYMMETRY
 from .layout import Slot, as_block, as_blocks, SIZES
 
 HALF_PI = 0.5 * math.pi
@@ -223,41 +223,13 @@ class Plan:
 # ---------------------------------------------------------------------------------------------
 # Geometry of the arm for the clearance model
 # ---------------------------------------------------------------------------------------------
-def _axis_points(model) -> list[np.ndarray]:
-    S = model.S
-    return [np.cross(S[:3, i], S[3:, i]) for i in range(5)]
-
-
 def arm_points(model, q) -> dict[str, np.ndarray]:
-    """World positions of the shoulder, elbow and wrist pitch axes and the gripper point, plus the
-    gripper frame ``R`` (columns: finger axis x, approach axis y, z), for joint angles ``q``.
-
-    Uses the same planar chain as :func:`armbt.kinematics.fk` (RX200 shape); ``gripper`` equals
-    ``fk(model, q)[:3, 3]``."""
-    q = np.asarray(q, dtype=float)
-    pts = _axis_points(model)
-    signs = [float(np.sign(model.S[0, i])) for i in (1, 2, 3)]
-    home = {"shoulder": pts[1], "elbow": pts[2], "wrist": pts[3]}
+    """World positions of the shoulder, elbow and wrist pitch joints (:func:`armbt.kinematics.joint_frames`)
+    and the gripper point, plus the gripper frame ``R`` (columns: finger axis x, approach axis y, z)."""
+    F = joint_frames(model, q)
     T = fk(model, q)
-    out = {}
-    chain = [(pts[1], signs[0] * q[1]), (pts[2], signs[1] * q[2]), (pts[3], signs[2] * q[3])]
-
-    def pitch_apply(p, upto):
-        y, z = p[1], p[2]
-        for (c, a) in reversed(chain[:upto]):
-            cc, ss = math.cos(a), math.sin(a)
-            dy, dz = y - c[1], z - c[2]
-            y, z = cc * dy - ss * dz + c[1], ss * dy + cc * dz + c[2]
-        return np.array([p[0], y, z])
-
-    c1, s1 = math.cos(q[0]), math.sin(q[0])
-    Rz = np.array([[c1, -s1, 0.0], [s1, c1, 0.0], [0.0, 0.0, 1.0]])
-    out["shoulder"] = Rz @ home["shoulder"]
-    out["elbow"] = Rz @ pitch_apply(home["elbow"], 1)
-    out["wrist"] = Rz @ pitch_apply(home["wrist"], 2)
-    out["gripper"] = T[:3, 3].copy()
-    out["R"] = T[:3, :3].copy()
-    return out
+    return {"shoulder": F[model.shoulder, :3, 3], "elbow": F[model.elbow, :3, 3], "wrist": F[model.wrist, :3, 3],
+            "gripper": T[:3, 3].copy(), "R": T[:3, :3].copy()}
 
 
 def _body_points(model, q, p: RecipeParams, held: Held | None) -> tuple[np.ndarray, np.ndarray, list[str]]:
@@ -475,8 +447,8 @@ def check_plan(model, plan: Plan, obstacles, params: RecipeParams | None = None)
 # ---------------------------------------------------------------------------------------------
 def _start(model, start_q) -> np.ndarray:
     if start_q is None:
-        return np.zeros(5)
-    q = np.asarray(start_q, dtype=float).reshape(5)
+        return np.zeros(model.n)
+    q = np.asarray(start_q, dtype=float).reshape(model.n)
     return q
 
 
@@ -655,7 +627,7 @@ def plan_pickup(model, block, strategy: str = "seed", obstacles: Sequence = (), 
     steps[0].gripper = "open" if steps[0].gripper is None else steps[0].gripper
     finger_yaw = _finger_yaw(model, tgt.q)
     held = Held(b.size, b.height, depth, fold_angle(b.yaw - finger_yaw, CUBE_SYMMETRY), b.colour, psi=tgt.psi)
-    return _finish("pickup", strategy, steps, start_q if start_q is not None else np.zeros(5), tgt.psi, target,
+    return _finish("pickup", strategy, steps, start_q if start_q is not None else np.zeros(model.n), tgt.psi, target,
                    held, b.xy, excl, notes, approach_offset=a)
 
 
@@ -716,7 +688,7 @@ def plan_place(model, target_xyz, yaw: float = 0.0, support_height: float | None
                                     as_blocks(obstacles), xy, excl, h, near, post, what)
     finger_yaw = _finger_yaw(model, tgt.q)
     placed = fold_angle(finger_yaw + h.yaw_offset, CUBE_SYMMETRY)
-    return _finish("place", strategy, steps, start_q if start_q is not None else np.zeros(5), tgt.psi, target, h,
+    return _finish("place", strategy, steps, start_q if start_q is not None else np.zeros(model.n), tgt.psi, target, h,
                    xy, excl, notes, placed_yaw=placed, approach_offset=a)
 
 
@@ -728,11 +700,6 @@ def yaw_error(a: float, b: float) -> float:
 # ---------------------------------------------------------------------------------------------
 # Out of the camera's view
 # ---------------------------------------------------------------------------------------------
-#: the arm straight up (upper arm vertical, forearm raised): every link within ~50 mm of the waist
-#: axis, so turning the waist here sweeps nothing
-UPRIGHT = (0.0, 0.0, 1.5, 0.0, 0.0)
-
-
 def _joint_move_clear(model, q0, q1, boxes, p: RecipeParams) -> bool:
     q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
     for t in np.linspace(0.0, 1.0, 2 * p.path_samples):
@@ -754,7 +721,8 @@ def park_route(model, start_q, park_q, obstacles: Sequence = (), params: RecipeP
 
     A direct joint move if it is clear (every obstacle counted ``extra_height`` taller: a block just
     placed on a known column is not in a stale block list), else ``upright`` (the arm straight up in
-    the current waist direction), ``turn`` (the waist to the park pose's, still upright), then park:
+    the current waist direction: the model's named pose ``upright``), ``turn`` (the waist to the park
+    pose's, still upright), then park:
     the folded park pose has its elbow low behind the base, and turning the waist on the way there
     sweeps it (or the upper arm) through whatever stands around the base."""
     p = replace(params or SEED, **PARK_CHECK)
@@ -763,10 +731,9 @@ def park_route(model, start_q, park_q, obstacles: Sequence = (), params: RecipeP
     boxes = [replace(b, top=b.top + extra_height) for b in _boxes(obstacles)]
     if _joint_move_clear(model, q0, park_q, boxes, p):
         return [("park", park_q)]
-    up = np.array(UPRIGHT, float)
-    up[0], up[4] = q0[0], q0[4]
-    turn = np.array(UPRIGHT, float)
-    turn[0], turn[4] = park_q[0], park_q[4]
+    up, turn = model.pose("upright"), model.pose("upright")
+    up[0], up[model.roll] = q0[0], q0[model.roll]
+    turn[0], turn[model.roll] = park_q[0], park_q[model.roll]
     return [("upright", up), ("turn", turn), ("park", park_q)]
 
 

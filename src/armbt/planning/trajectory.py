@@ -80,8 +80,8 @@ def move(model: ArmModel, q0, q1, *, moving_time: float | None = None, accel_tim
     defaults to moving_time / 4, must be <= moving_time / 2). Not given: the fastest profile at ``speed``
     (0 < speed <= 1) times the velocity limits and speed^2 times the acceleration limits.
     """
-    q0 = np.asarray(q0, dtype=float).reshape(5)
-    q1 = np.asarray(q1, dtype=float).reshape(5)
+    q0 = np.asarray(q0, dtype=float).reshape(model.n)
+    q1 = np.asarray(q1, dtype=float).reshape(model.n)
     _check_inside(model, q1, "target")
     delta = q1 - q0
     vmax, amax = model.velocity_limits, model.accel_limits
@@ -98,7 +98,7 @@ def move(model: ArmModel, q0, q1, *, moving_time: float | None = None, accel_tim
             raise ArmbtError("a move needs a positive moving_time and accel_time")
         if T > 0:
             v = np.abs(delta) / (T - ta)
-            a = v / ta if ta > 0 else np.full(5, np.inf) * (v > 0)
+            a = v / ta if ta > 0 else np.full(model.n, np.inf) * (v > 0)
             over_v = np.flatnonzero(v > vmax * (1 + 1e-9))
             over_a = np.flatnonzero(a > amax * (1 + 1e-9))
             if len(over_v) or len(over_a):
@@ -140,9 +140,9 @@ def through(model: ArmModel, waypoints, *, start=None, speed: float = 1.0, dt: f
 
     ``start`` (the present joint angles) defaults to the first waypoint.
     """
-    wps = [np.asarray(w, dtype=float).reshape(5) for w in waypoints]
+    wps = [np.asarray(w, dtype=float).reshape(model.n) for w in waypoints]
     if start is not None:
-        wps.insert(0, np.asarray(start, dtype=float).reshape(5))
+        wps.insert(0, np.asarray(start, dtype=float).reshape(model.n))
     if not wps:
         raise ArmbtError("no waypoints")
     if len(wps) == 1:
@@ -160,22 +160,22 @@ def line(model: ArmModel, q0, end, *, psi: float = -math.pi / 2, speed: float = 
     (m/s) and ``accel`` (m/s^2) profile is slowed wherever a joint would exceed its limits. If q0's pose
     is not on the line's first IK solution, a joint move to it is prepended.
     """
-    q0 = np.asarray(q0, dtype=float).reshape(5)
+    q0 = np.asarray(q0, dtype=float).reshape(model.n)
     p0 = fk(model, q0)[:3, 3]
     p1 = np.asarray(end, dtype=float).reshape(3)
     length = float(np.linalg.norm(p1 - p0))
     n = max(2, int(math.ceil(length / step)) + 1)
     s = np.linspace(0.0, 1.0, n)
     vertical = abs(wrap_angle(psi + math.pi / 2)) < 1e-9
-    finger_yaw = q0[0] - q0[4]
-    qs = np.empty((n, 5))
+    finger_yaw = q0[0] - q0[model.roll]
+    qs = np.empty((n, model.n))
     prev = q0
     for k, sk in enumerate(s):
         p = p0 + sk * (p1 - p0)
         if vertical:
             sol = ik(model, p, [psi], block_yaw=finger_yaw, yaw_symmetry=2 * math.pi)
         else:
-            sol = ik(model, p, [psi], roll=q0[4])
+            sol = ik(model, p, [psi], roll=q0[model.roll])
         valid = np.flatnonzero(sol.valid)
         if not len(valid):
             raise Unreachable("straight line to ({:.0f}, {:.0f}, {:.0f}) mm leaves the workspace at "
@@ -205,7 +205,7 @@ def line(model: ArmModel, q0, end, *, psi: float = -math.pi / 2, speed: float = 
         T, ta = profile_times([1.0], [vs], [as_])
         t = _times(T, dt)
         f = _trapezoid_fraction(t, T, ta)
-        pos = np.stack([np.interp(f, s, qs[:, j]) for j in range(5)], axis=1)
+        pos = np.stack([np.interp(f, s, qs[:, j]) for j in range(model.n)], axis=1)
         seg = JointTrajectory(t, pos)
     return concatenate([pre, seg]) if pre is not None else seg
 

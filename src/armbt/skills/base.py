@@ -9,17 +9,12 @@ from py_trees.common import Status
 
 from ..bt import Param, Ref, Skill
 from ..errors import ArmbtError
+from ..model import ArmModel, shipped_arms
 from .execute import PlanExecution
 
-#: named joint poses (seed sign convention). ``sleep`` is the vendor's sleep pose with the elbow and
-#: wrist signs flipped into the seed's convention; ``park`` keeps the arm out of the camera's view of the
-#: board: leaning back over the base line with the elbow 255 mm up and the gripper 600 mm up behind the
-#: board, so turning the waist from there sweeps nothing but the air above the blocks.
-NAMED_POSES = {
-    "home": (0.0, 0.0, 0.0, 0.0, 0.0),
-    "sleep": (0.0, -1.80, -1.55, -0.80, 0.0),
-    "park": (0.0, -1.00, 0.30, 0.60, 0.0),
-}
+#: the pose names a tree may use: every shipped arm's (each arm's angles are in its model file; an arm
+#: without one of them refuses it when the skill plans)
+POSE_NAMES = tuple(dict.fromkeys(name for arm in shipped_arms() for name in ArmModel.named(arm).named_poses))
 
 STRATEGY = Param("strategy", "choice", choices=("seed", "adaptive"), default="seed",
                  doc="planning strategy: the seed's fixed recipe, or adaptive (skip hops a clear path does not need)")
@@ -71,11 +66,9 @@ class MotionSkill(Skill):
             self.execution.stop()
 
 
-def named_pose(name: str) -> np.ndarray:
-    try:
-        return np.array(NAMED_POSES[name], dtype=float)
-    except KeyError:
-        raise ArmbtError(f"unknown pose {name!r} (known: {', '.join(NAMED_POSES)})") from None
+def named_pose(model: ArmModel, name: str) -> np.ndarray:
+    """The arm's named pose ``name`` (its model file's ``named_poses``)."""
+    return model.pose(name)
 
 
 def near(q_a, q_b, tol: float = math.radians(1.0)) -> bool:

@@ -10,7 +10,7 @@ from py_trees.common import Status
 from .. import kinematics
 from ..bt import Param, Skill, skill
 from ..planning.recipes import Step
-from .base import NAMED_POSES, SPEED, MotionSkill, named_pose
+from .base import POSE_NAMES, SPEED, MotionSkill, named_pose
 
 
 @skill("home")
@@ -20,7 +20,7 @@ class Home(MotionSkill):
     params = [SPEED]
 
     def plan(self):
-        return [Step("home", named_pose("home"))]
+        return [Step("home", named_pose(self.arm.model, "home"))]
 
 
 @skill("sleep")
@@ -30,7 +30,7 @@ class Sleep(MotionSkill):
     params = [SPEED]
 
     def plan(self):
-        return [Step("sleep", named_pose("sleep"))]
+        return [Step("sleep", named_pose(self.arm.model, "sleep"))]
 
 
 @skill("move_to")
@@ -38,9 +38,9 @@ class MoveTo(MotionSkill):
     """Move to a named pose, a joint configuration, or a gripper point (IK, psi preference list)."""
 
     params = [
-        Param("pose", "choice", choices=tuple(NAMED_POSES), default=None, doc="a named pose"),
-        Param("joints", "vector", unit="rad", length=5, default=None, range=(-math.pi, math.pi),
-              doc="a joint configuration"),
+        Param("pose", "choice", choices=POSE_NAMES, default=None, doc="a named pose"),
+        Param("joints", "vector", unit="rad", default=None, range=(-math.pi, math.pi),
+              doc="a joint configuration (one angle per joint of the arm)"),
         Param("position", "vector", unit="m", length=3, default=None, doc="a gripper point (x, y, z)"),
         Param("psi", "float", unit="rad", default=None, range=(-math.pi, math.pi),
               doc="wrist angle from horizontal (default: the preference list -90..0 deg)"),
@@ -52,9 +52,12 @@ class MoveTo(MotionSkill):
         if len(given) != 1:
             raise self.error(f"move_to needs exactly one of pose, joints, position (got {len(given)})")
         if self.params["pose"] is not None:
-            return [Step(self.params["pose"], named_pose(self.params["pose"]))]
+            return [Step(self.params["pose"], named_pose(self.arm.model, self.params["pose"]))]
         if self.params["joints"] is not None:
-            return [Step("joints", np.asarray(self.params["joints"], dtype=float))]
+            q = np.asarray(self.params["joints"], dtype=float)
+            if q.shape != (self.arm.model.n,):
+                raise self.error(f"joints has {q.size} angles; the {self.arm.model.name} has {self.arm.model.n} joints")
+            return [Step("joints", q)]
         psi = self.params["psi"]
         target = np.asarray(self.params["position"], dtype=float)
         q = kinematics.solve(self.arm.model, target, None if psi is None else [psi])

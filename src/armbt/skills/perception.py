@@ -25,9 +25,9 @@ class _Looking(MotionSkill):
     def plan(self):
         if self.camera is None:
             raise self.error(f"{self.skill_name} needs a camera, and this backend has none")
-        if not self.params["park"] or near(self.arm.joint_positions(), named_pose("park")):
+        if not self.params["park"] or near(self.arm.joint_positions(), named_pose(self.arm.model, "park")):
             return []
-        route = recipes.park_route(self.arm.model, self.arm.joint_positions(), named_pose("park"),
+        route = recipes.park_route(self.arm.model, self.arm.joint_positions(), named_pose(self.arm.model, "park"),
                                    self._obstacles())
         return [Step(name, q, settle=0.1 if name == "park" else 0.0) for name, q in route]
 

@@ -38,6 +38,8 @@ joint_limits_deg:
 # Interbotix caps joint velocity at pi rad/s; the accelerations are ours (a 0.25 s ramp to the cap)
 velocity_limits: [3.141592653589793, 3.141592653589793, 3.141592653589793, 3.141592653589793, 3.141592653589793]
 accel_limits: [12.566370614359172, 12.566370614359172, 12.566370614359172, 12.566370614359172, 12.566370614359172]
+# the twin's servo force caps, N m
+torque_limits: [20.0, 30.0, 20.0, 10.0, 5.0]
 gripper: {min_opening: 0.03, max_opening: 0.074}
 # base (its box), then the link each joint turns (kg, DOMAIN.md; width of the twin's bar, m)
 links:
@@ -54,3 +56,6 @@ named_poses:
   home: [0.0, 0.0, 0.0, 0.0, 0.0]
   sleep: [0.0, -1.80, -1.55, -0.80, 0.0]
   park: [0.0, -1.00, 0.30, 0.60, 0.0]
+  # the arm straight up (upper arm vertical, forearm raised): every link near the waist axis, so turning
+  # the waist here sweeps nothing (the park route's way round)
+  upright: [0.0, 0.0, 1.5, 0.0, 0.0]

@@ -38,6 +38,8 @@ joint_limits_deg:
 - [-180.0, 180.0]
 velocity_limits: [3.141592653589793, 3.141592653589793, 3.141592653589793, 3.141592653589793, 3.141592653589793, 3.141592653589793]
 accel_limits: [12.566370614359172, 12.566370614359172, 12.566370614359172, 12.566370614359172, 12.566370614359172, 12.566370614359172]
+# the twin's servo force caps, N m (shoulder and elbow are servo pairs)
+torque_limits: [20.0, 40.0, 30.0, 10.0, 10.0, 5.0]
 gripper: {min_opening: 0.03, max_opening: 0.074}
 # masses are estimates (the vendor lists the arm's total and its 250 g payload, not per link)
 links:
@@ -54,3 +56,6 @@ named_poses:
   home: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
   sleep: [0.0, -1.80, -1.55, 0.0, -0.80, 0.0]
   park: [0.0, -1.00, 0.30, 0.0, 0.60, 0.0]
+  # the arm straight up (upper arm vertical, forearm raised): every link near the waist axis, so turning
+  # the waist here sweeps nothing (the park route's way round)
+  upright: [0.0, 0.0, 1.5, 0.0, 0.0, 0.0]

@@ -50,9 +50,8 @@ def open_sim(scene: str | Scene | None = "event1-l1", seed: int = 0, *, gui: boo
     from .realism import get_profile
 
     profile = get_profile(realism)
-    draw = profile.draw(seed, len(model.joint_names) if model else 5) if not profile.is_ideal else None
-
     model = model or ArmModel.rx200()
+    draw = profile.draw(seed, model.n) if not profile.is_ideal else None
     sc = Scene(name="empty") if scene is None else get_scene(scene, seed, model)
     kwargs = dict(world_options)
     if tag_family:

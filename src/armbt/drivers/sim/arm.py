@@ -12,7 +12,6 @@ from ..base import Arm, JointTrajectory
 from ..safety import SafetyLimits, check_motion, check_start
 
 #: per-joint motor force limits (N m): well above the loads, so tracking is tight like the servos' PID
-JOINT_FORCES = (20.0, 30.0, 20.0, 10.0, 5.0)
 POSITION_GAIN = 0.5
 VELOCITY_GAIN = 1.0
 GRIPPER_SPEED = 0.06  # m/s per finger (a full stroke in ~0.4 s)
@@ -80,8 +79,10 @@ class JointErrorModel:
 
         model = self.world.model
         q = np.zeros(len(model.joint_names))
-        level = math.pi / 2 - math.atan2(model.l2, model.l1)  # tilts the upper arm's shoulder-elbow line level
-        q[1], q[2] = level, level
+        dy, dz = model.joint_points[model.elbow, 1:] - model.joint_points[model.shoulder, 1:]
+        level = math.pi / 2 - math.atan2(dy, dz)  # tilts the upper arm's shoulder-elbow line level
+        # seed signs: a positive shoulder tilts the arm forward, a positive elbow raises the forearm
+        q[model.shoulder], q[model.elbow] = level, level
         tau = self.holding_torque(q)
         z = fk(model, q)[2, 3]
         z_bent = fk(model, q - 1e-3 * tau)[2, 3]  # a small compliance: the droop is linear in it
@@ -120,7 +121,7 @@ class SimArm(Arm):
         self._grip_moving = False
         self._weld = None
         self.max_tracking_error = 0.0  # largest |q - target| seen while following (rad), for tests
-        self._send(self._hold, np.zeros(5))
+        self._send(self._hold, np.zeros(self.model.n))
         world._pre_step.append(self._before_step)
 
     # -- reading -----------------------------------------------------------------------------
@@ -171,18 +172,19 @@ class SimArm(Arm):
         self._traj = None
         if enabled:
             self._hold = self.joint_positions()
-            self._send(self._hold, np.zeros(5))
+            self._send(self._hold, np.zeros(self.model.n))
         else:
-            p.setJointMotorControlArray(w.arm, w.joint_ids, p.VELOCITY_CONTROL, targetVelocities=[0.0] * 5,
-                                        forces=[0.05] * 5, physicsClientId=w.client)
+            n = self.model.n
+            p.setJointMotorControlArray(w.arm, w.joint_ids, p.VELOCITY_CONTROL, targetVelocities=[0.0] * n,
+                                        forces=[0.05] * n, physicsClientId=w.client)
 
     def _send(self, q, qd) -> None:
         p, w = self.p, self.world
         if self.errors is not None:
             q = self.errors.command(q)
         p.setJointMotorControlArray(w.arm, w.joint_ids, p.POSITION_CONTROL, targetPositions=list(map(float, q)),
-                                    targetVelocities=list(map(float, qd)), forces=JOINT_FORCES,
-                                    positionGains=[POSITION_GAIN] * 5, velocityGains=[VELOCITY_GAIN] * 5,
+                                    targetVelocities=list(map(float, qd)), forces=self.model.torque_limits.tolist(),
+                                    positionGains=[POSITION_GAIN] * len(q), velocityGains=[VELOCITY_GAIN] * len(q),
                                     physicsClientId=w.client)
 
     def _before_step(self) -> None:

@@ -1,8 +1,8 @@
 """A URDF of the arm generated at run time from an :class:`~armbt.model.ArmModel`.
 
 Every link frame is parallel to the world frame at the home pose (all joints zero), so each joint's
-origin is the translation between consecutive axis points read off the model's screw axes and each
-joint's axis is the screw's angular part. The fixed link ``gripper_point`` sits at ``M``: its pose in
+origin is the translation between consecutive joint points of the model (``joint_points``, the frames
+of :func:`armbt.kinematics.joint_frames` at home) and each joint's axis is the screw's angular part. The fixed link ``gripper_point`` sits at ``M``: its pose in
 PyBullet equals ``kinematics.fk(model, q)`` (tests/sim/test_fidelity.py checks 200 poses).
 
 Shapes are primitive boxes and cylinders with DOMAIN.md's dimensions and masses. The gripper has two
@@ -27,15 +27,23 @@ PAD_SIZE = (0.008, 0.036, 0.020)
 FINGERTIP_BEYOND = 0.008
 FINGER_MASS = 0.012
 
-LINKS = ("base_link", "shoulder_link", "upper_arm_link", "forearm_link", "wrist_link", "gripper_link")
-JOINTS = ("waist", "shoulder", "elbow", "wrist_angle", "wrist_rotate")
 FINGER_JOINTS = ("left_finger", "right_finger")
+#: the Interbotix gripper (both shipped arms carry it): the gripper point sits this far past the bar's front
+#: face, whose depth along the approach axis is GRIPPER_BAR
+GRIPPER_POINT_PAST_BAR = 0.027575
+GRIPPER_BAR = 0.023
 
 
-def _axis_points(model: ArmModel) -> np.ndarray:
-    """(5, 3) a point on each joint's axis (q_i = w_i x v_i, the closest point to the origin)."""
-    w, v = model.S[:3], model.S[3:]
-    return np.array([np.cross(w[:, i], v[:, i]) for i in range(5)])
+def _bar(d: np.ndarray, width: float) -> list:
+    """The boxes of a link from its joint to the next one ``d`` away (d in the arm's plane at home):
+    a vertical part, then a part along y at its top (an L when both are there, like the RX200's upper arm)."""
+    boxes = []
+    dy, dz = float(d[1]), float(d[2])
+    if abs(dz) > 1e-9:
+        boxes.append(((width, width, abs(dz)), (0, 0, dz / 2)))
+    if abs(dy) > 1e-9:
+        boxes.append(((width, abs(dy) + (width if boxes else 0.0), width), (0, dy / 2, dz if boxes else 0)))
+    return boxes
 
 
 def _box_inertia(m: float, sx: float, sy: float, sz: float) -> tuple[float, float, float]:
@@ -73,54 +81,39 @@ def _link(name: str, mass: float, boxes, rgba, com=None, contact: str = "") -> s
 
 
 def arm_urdf(model: ArmModel) -> str:
-    """The URDF text of ``model`` (RX200 shape: waist z, three pitch axes along x, wrist roll along y)."""
-    pts = _axis_points(model)
-    w = model.S[:3].T  # (5, 3) joint axes
-    masses = {"base": 0.766, "shoulder": 0.258, "upper_arm": 0.298, "forearm": 0.259, "wrist": 0.085,
-              "gripper": 0.073}
-    masses.update(model.link_masses or {})
-    # joint origins in the world at home: waist on the base top, then the axis points
-    z_waist = min(0.06566, 0.63 * pts[1][2]) if pts[1][2] > 0 else 0.06566
-    origins = np.array([
-        [0.0, 0.0, z_waist],
-        [pts[1][0], pts[1][1], pts[1][2]],
-        pts[2], pts[3],
-        [pts[4][0], pts[3][1] + 0.065, pts[4][2]],  # wrist roll 65 mm past the wrist pitch axis
-    ])
-    # the roll axis runs along y through (x, z) of its point; keep y at the wrist offset
+    """The URDF text of ``model``: its joints at :attr:`~armbt.model.ArmModel.joint_points` about their
+    screw axes, its :attr:`~armbt.model.ArmModel.links` as bars between them, the Interbotix gripper."""
+    origins = np.asarray(model.joint_points)  # (n, 3) joint frames at home, world = link frames
+    w = model.S[:3].T  # (n, 3) joint axes
+    n = model.n
     gp = model.M[:3, 3]
-    dark, grey, light = (0.15, 0.15, 0.17, 1), (0.35, 0.35, 0.38, 1), (0.6, 0.6, 0.62, 1)
-    shoulder_z = origins[1][2] - origins[0][2]
-    up = origins[2] - origins[1]  # shoulder -> elbow
-    fore = origins[3] - origins[2]  # elbow -> wrist
-    wrist = origins[4] - origins[3]
-    grip_len = gp[1] - origins[4][1]  # wrist roll -> gripper point along y
-    rail = max(grip_len - 0.027575 - 0.023, 0.01)
-    bar_y = rail + 0.023  # bar front face, relative to the roll joint
-    links = [
-        _link("base_link", masses["base"], [((0.249, 0.103, 0.066), (0, 0, 0.033))], dark),
-        _link("shoulder_link", masses["shoulder"],
-              [((0.06, 0.06, max(shoulder_z, 0.01)), (0, 0, shoulder_z / 2))], grey),
-        _link("upper_arm_link", masses["upper_arm"],
-              [((0.035, 0.035, abs(up[2])), (0, 0, up[2] / 2)),
-               ((0.035, abs(up[1]) + 0.035, 0.035), (0, up[1] / 2, up[2]))], light),
-        _link("forearm_link", masses["forearm"], [((0.03, abs(fore[1]), 0.03), (0, fore[1] / 2, 0))], grey),
-        _link("wrist_link", masses["wrist"], [((0.03, abs(wrist[1]), 0.03), (0, wrist[1] / 2, 0))], light),
-        _link("gripper_link", masses["gripper"],
-              [((0.03, rail, 0.03), (0, rail / 2, 0)), ((0.09, 0.023, 0.03), (0, rail + 0.0115, 0))], dark),
-    ]
+    palette = [(0.35, 0.35, 0.38, 1), (0.6, 0.6, 0.62, 1)]
+    dark = (0.15, 0.15, 0.17, 1)
+    names = [f"{link.name}_link" for link in model.links[:-1]] + ["gripper_link"]
+    base = model.links[0]
+    base_size = base.size or (0.249, 0.103, float(origins[0][2]))
+    links = [_link(names[0], base.mass, [(base_size, (0, 0, base_size[2] / 2))], dark)]
+    for i in range(1, n):  # the link joint i - 1 turns, from its joint to joint i
+        link = model.links[i]
+        boxes = _bar(origins[i] - origins[i - 1], link.width or 0.03)
+        links.append(_link(names[i], link.mass, boxes, palette[(i - 1) % 2]))
+    grip_len = gp[1] - origins[-1][1]  # wrist roll -> gripper point along y
+    rail = max(grip_len - GRIPPER_POINT_PAST_BAR - GRIPPER_BAR, 0.01)
+    bar_y = rail + GRIPPER_BAR  # bar front face, relative to the roll joint
+    links.append(_link("gripper_link", model.links[-1].mass,
+                       [((0.03, rail, 0.03), (0, rail / 2, 0)), ((0.09, GRIPPER_BAR, 0.03), (0, rail + GRIPPER_BAR / 2, 0))],
+                       dark))
     joints = []
-    parents = LINKS
-    for i, name in enumerate(JOINTS):
+    for i, name in enumerate(model.joint_names):
         rel = origins[i] - (origins[i - 1] if i else np.zeros(3))
         lo, hi = model.joint_limits[i]
         joints.append(
-            f'<joint name="{name}" type="revolute"><parent link="{parents[i]}"/><child link="{parents[i + 1]}"/>'
+            f'<joint name="{name}" type="revolute"><parent link="{names[i]}"/><child link="{names[i + 1]}"/>'
             f'<origin xyz="{_f(*rel)}" rpy="0 0 0"/><axis xyz="{_f(*w[i])}"/>'
             f'<limit lower="{lo:.9g}" upper="{hi:.9g}" effort="10" velocity="{model.velocity_limits[i]:.9g}"/>'
             f'<dynamics damping="0.0" friction="0.0"/></joint>')
     # fingers: prismatic along gripper x, frames at x = -+q on the bar front
-    pad_len = grip_len - 0.023 - rail + FINGERTIP_BEYOND
+    pad_len = grip_len - GRIPPER_BAR - rail + FINGERTIP_BEYOND
     pad_len = max(pad_len, PAD_SIZE[1])
     pad_cy = grip_len + FINGERTIP_BEYOND - pad_len / 2 - bar_y
     contact = ('<contact><lateral_friction value="1.0"/><rolling_friction value="0.0"/>'
@@ -139,6 +132,6 @@ def arm_urdf(model: ArmModel) -> str:
     links.append(_link("gripper_point", 0.001, [], dark))
     joints.append(
         f'<joint name="gripper_point_joint" type="fixed"><parent link="gripper_link"/><child link="gripper_point"/>'
-        f'<origin xyz="{_f(*(gp - origins[4]))}" rpy="0 0 0"/></joint>')
+        f'<origin xyz="{_f(*(gp - origins[-1]))}" rpy="0 0 0"/></joint>')
     return (f'<?xml version="1.0"?>\n<robot name="{model.name}">\n' + "\n".join(links) + "\n"
             + "\n".join(joints) + "\n</robot>\n")

@@ -21,7 +21,7 @@ from ...errors import ArmbtError
 from ...model import ArmModel
 from ...vision.tags import BOARD_TAGS, TAG_SIZE, tag_image
 from . import scenes as sc
-from .urdf import FINGER_JOINTS, JOINTS, arm_urdf
+from .urdf import FINGER_JOINTS, arm_urdf
 
 TIME_STEP = 1.0 / 240.0
 SOLVER_ITERATIONS = 150
@@ -37,8 +37,6 @@ SETTLE_TIME = 0.25
 HANDIN_CHECK_STEPS = 24
 HANDIN_DELAY = 1.0
 HANDIN_MARGIN = 0.02
-#: named start poses (model convention); "sleep" is the vendor's rest pose with the seed's signs
-POSES = {"home": (0.0, 0.0, 0.0, 0.0, 0.0), "sleep": (0.0, -1.80, -1.55, -0.80, 0.0)}
 
 
 def _import_pybullet():
@@ -166,7 +164,8 @@ class SimWorld:
         self._pre_step = []  # callables run before every physics step (the arm's trajectory follower)
         self._wall_start = time.perf_counter()
         self._build_table(textures)
-        self.start_q = np.array(POSES[start_pose] if isinstance(start_pose, str) else start_pose, dtype=float)
+        self.start_q = (self.model.pose(start_pose) if isinstance(start_pose, str)
+                        else np.array(start_pose, dtype=float))
         self._build_arm()
         self.blocks_meta: list[tuple[int, str, str, float]] = []  # (body, colour, size, edge)
         self.distractors_meta: list[tuple[int, str, str, float]] = []  # (body, kind, colour, height)
@@ -237,7 +236,7 @@ class SimWorld:
             info = p.getJointInfo(self.arm, j, physicsClientId=cid)
             names[info[1].decode()] = j
             names[info[12].decode()] = j  # link name -> its index too
-        self.joint_ids = [names[n] for n in JOINTS]
+        self.joint_ids = [names[n] for n in self.model.joint_names]
         self.finger_ids = [names[n] for n in FINGER_JOINTS]
         self.gripper_link = names["gripper_link"]
         self.gripper_point_link = names["gripper_point"]
@@ -259,7 +258,7 @@ class SimWorld:
             p.resetJointState(self.arm, j, float(a), physicsClientId=cid)
         p.setJointMotorControlArray(self.arm, self.joint_ids, p.POSITION_CONTROL,
                                     targetPositions=[float(a) for a in self.start_q],
-                                    forces=[20.0] * 5, physicsClientId=cid)
+                                    forces=[20.0] * self.model.n, physicsClientId=cid)
         p.setJointMotorControlArray(self.arm, self.finger_ids, p.POSITION_CONTROL,
                                     targetPositions=[self.model.gripper_max / 2] * 2,
                                     forces=[self.grip_force] * 2, physicsClientId=cid)
