@@ -32,10 +32,11 @@ class Trial:
     realism: str = "ideal"  # the twin's realism profile (a name or a profile file)
     arm_calibration: str | None = None  # a calibrate-arm file, or "auto" (calibrate this trial's arm first)
     allow_imports: bool = False  #: the user's consent to import the tree's modules (``--allow-imports``)
+    arm: str = "rx200"  #: the arm model (a shipped name or a model YAML)
 
     def key(self) -> tuple:
         return (self.tree, self.scene, self.seed, tuple(sorted((k, repr(v)) for k, v in self.params.items())),
-                self.realism, self.arm_calibration)
+                self.realism, self.arm_calibration, self.arm)
 
 
 #: test-only fault injection, ``SEEDS:MODE[:DIR]`` (several joined by ``;``): for a trial whose seed is in
@@ -62,12 +63,13 @@ def _inject_fault(trial: Trial) -> None:
 
 def run_one(trial: Trial) -> dict:
     """Run one trial in a fresh sim (no tracer, no SIGINT handler) and keep what the report needs."""
+    from .model import ArmModel
     from .runs import run_trial
 
     _inject_fault(trial)
     start = time.perf_counter()
     summary = run_trial(trial.tree, scene=trial.scene, seed=trial.seed, params=dict(trial.params),
-                        handle_sigint=False, backend_options={"realism": trial.realism},
+                        handle_sigint=False, backend_options={"realism": trial.realism, "model": ArmModel.named(trial.arm)},
                         arm_calibration=trial.arm_calibration, allow_imports=trial.allow_imports)
     summary.pop("final_blocks", None)
     failures = summary.get("failures") or []

@@ -7,7 +7,7 @@ import json
 from ..bt import load_tree, parse_param_overrides
 from ..bt.trust import Trust
 from ..errors import UsageError
-from .tree_cmd import add_arm_calibration_argument, add_realism_argument, check_realism
+from .tree_cmd import add_arm_argument, add_arm_calibration_argument, add_realism_argument, check_arm, check_realism
 
 
 def register(sub) -> None:
@@ -34,6 +34,7 @@ def add_trial_arguments(parser, *, trials: int, trials_help: str, strategy_help:
     add_executor_arguments(parser)
     parser.add_argument("--strategy", choices=("seed", "adaptive"), help=strategy_help)
     add_realism_argument(parser)
+    add_arm_argument(parser)
     add_arm_calibration_argument(parser)
     parser.add_argument("--param", "-p", action="append", default=[], metavar="NAME=VALUE", help=param_help)
     from .tree_cmd import add_consent_argument
@@ -85,7 +86,9 @@ def eval_command(args) -> int:
 
     get_scene(args.scene, args.seed_start)  # and so is an unknown scene (in a worker it was an "infrastructure error")
     realism = check_realism(args.realism)
-    trials = [Trial(args.tree, args.scene, seed, params, realism, args.arm_calibration, allow_imports=args.allow_imports)
+    check_arm(args.arm)
+    trials = [Trial(args.tree, args.scene, seed, params, realism, args.arm_calibration, allow_imports=args.allow_imports,
+                    arm=args.arm)
               for seed in range(args.seed_start, args.seed_start + args.trials)]
     executor = make_executor(args.executor, args.workers, args.address)
     progress = Progress(len(trials))

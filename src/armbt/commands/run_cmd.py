@@ -7,8 +7,8 @@ import time
 
 from ..bt import exit_code, format_summary, parse_param_overrides, write_json_summary
 from ..errors import UsageError
-from .tree_cmd import (add_arm_calibration_argument, add_consent_argument, add_realism_argument, add_run_arguments,
-                       add_tree_arguments, check_realism)
+from .tree_cmd import (add_arm_argument, add_arm_calibration_argument, add_consent_argument, add_realism_argument,
+                       add_run_arguments, add_tree_arguments, check_arm, check_realism)
 
 
 def register(sub) -> None:
@@ -27,6 +27,7 @@ def register(sub) -> None:
     run.add_argument("--strategy", choices=("seed", "adaptive"),
                      help="planning strategy; sets the tree param 'strategy'")
     add_realism_argument(run)
+    add_arm_argument(run)
     add_arm_calibration_argument(run)
     run.add_argument("--gui", action="store_true", help="open the PyBullet window")
     run.add_argument("--realtime", action="store_true", help="pace the sim to wall time")
@@ -75,8 +76,11 @@ def run_command(args) -> int:
     params = tree_params(args)
     options = {}
     if args.backend == "sim":
-        options.update(gui=args.gui, realtime=args.realtime, realism=check_realism(args.realism))
+        options.update(gui=args.gui, realtime=args.realtime, realism=check_realism(args.realism),
+                       model=check_arm(args.arm))
     else:
+        if check_arm(args.arm).name != "rx200":
+            raise UsageError(f"--arm {args.arm}: the rx200 backend drives an RX200 (use --backend sim)")
         if args.realism != "ideal":
             raise UsageError("--realism changes the twin; a real arm brings its own errors (use --backend sim)")
         if not args.port:

@@ -67,6 +67,26 @@ def add_arm_calibration_argument(parser) -> None:
                              "auto (sim): run the procedure on this seed's twin first, as a team would once")
 
 
+def add_arm_argument(parser) -> None:
+    """``--arm NAME|FILE``: which arm model the twin builds and every plan uses."""
+    from ..model import DEFAULT_ARM, shipped_arms
+
+    parser.add_argument("--arm", default=DEFAULT_ARM, metavar="NAME|FILE",
+                        help=f"the arm: a shipped model ({', '.join(shipped_arms())}) or an arm model YAML "
+                             f"(default {DEFAULT_ARM}; the rx200 backend is the rx200)")
+
+
+def check_arm(spec: str):
+    """The arm model ``--arm`` names, loaded here so a bad name or file is a usage error before anything runs."""
+    from ..errors import ArmbtError
+    from ..model import ArmModel
+
+    try:
+        return ArmModel.named(spec)
+    except ArmbtError as error:
+        raise UsageError(f"--arm {spec}: {error}") from None
+
+
 def check_realism(spec: str) -> str:
     """The profile named by ``--realism``, loaded once here so a bad name or file is a usage error before
     anything runs; returns ``spec`` unchanged (workers load it again)."""
