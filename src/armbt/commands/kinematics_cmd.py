@@ -15,7 +15,10 @@ from ..units import UnitError, to_si
 
 
 def _model(args) -> ArmModel:
-    return ArmModel.load(args.model) if args.model else ArmModel.rx200()
+    try:
+        return ArmModel.named(args.arm)
+    except ArmbtError as error:
+        raise UsageError(f"--arm {args.arm}: {error}") from None
 
 
 def _number(text: str, dimension: str, default_unit: float = 1.0) -> float:
@@ -31,15 +34,20 @@ def _number(text: str, dimension: str, default_unit: float = 1.0) -> float:
 
 
 def _add_model_option(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--model", metavar="FILE", help="arm model YAML (default: the built-in RX200)")
+    from ..model import DEFAULT_ARM, shipped_arms
+
+    parser.add_argument("--arm", "--model", dest="arm", default=DEFAULT_ARM, metavar="NAME|FILE",
+                        help=f"the arm: a shipped model ({', '.join(shipped_arms())}) or an arm model YAML "
+                             f"(default {DEFAULT_ARM})")
 
 
 def register(sub) -> None:
     fk = sub.add_parser(
         "fk", help="forward kinematics: joint angles -> gripper pose",
-        description="Gripper-point position and ZXY Euler angles (seed §III) for five joint angles. "
+        description="Gripper-point position and ZXY Euler angles (seed §III) for one angle per joint "
+                    "(the RX200's five: waist shoulder elbow wrist_angle wrist_rotate). "
                     "Angles are radians unless --deg; each may also carry a unit, e.g. 90deg.")
-    fk.add_argument("q", nargs=5, metavar="Q", help="waist shoulder elbow wrist_angle wrist_rotate")
+    fk.add_argument("q", nargs="+", metavar="Q", help="one angle per joint of the arm, waist first")
     fk.add_argument("--deg", action="store_true", help="plain numbers are degrees")
     fk.add_argument("--json", action="store_true", help="print one JSON object (metres, radians)")
     _add_model_option(fk)
@@ -47,8 +55,9 @@ def register(sub) -> None:
 
     ik = sub.add_parser(
         "ik", help="inverse kinematics: gripper position -> every joint-angle candidate",
-        description="All geometric IK candidates (seed §IV: elbow up/down for each wrist angle psi, plus "
-                    "the over-the-top branch) with reachable / within-limits flags, and the chosen one. "
+        description="All IK candidates (seed §IV: elbow up/down for each wrist angle psi, plus the "
+                    "over-the-top branch; the arm's solver, geometric or numeric) with reachable / "
+                    "within-limits flags, and the chosen one. "
                     "Coordinates are metres unless they carry a unit (250mm). Exit 1 if unreachable.")
     ik.add_argument("xyz", nargs=3, metavar="X", help="target x y z of the gripper point")
     ik.add_argument("--psi", action="append", metavar="DEG",
@@ -65,6 +74,8 @@ def run_fk(args) -> int:
     model = _model(args)
     factor = math.pi / 180.0 if args.deg else 1.0
     q = np.array([_number(v, "angle", factor) for v in args.q])
+    if len(q) != model.n:
+        raise UsageError(f"the {model.name} has {model.n} joints ({' '.join(model.joint_names)}); got {len(q)} angles")
     T = kinematics.fk(model, q)
     theta, psi, phi = kinematics.euler_zxy(T[:3, :3])
     inside = bool(model.within_limits(q))
@@ -106,7 +117,8 @@ def run_ik(args) -> int:
         print(json.dumps({"target": target.tolist(), "candidates": rows,
                           "chosen": None if chosen is None else chosen.tolist(), "error": reason}))
     elif chosen is not None:
-        print("  psi   elbow  branch         waist  shoulder     elbow     wrist      roll   reach  limits")
+        print("  psi   elbow  branch      " + "".join(f"{name[:9]:>10}" for name in model.joint_names)
+              + "   reach  limits")
         for row in rows:
             angles = "".join(f"{math.degrees(a):10.2f}" for a in row["q"])
             print(f"{math.degrees(row['psi']):5.0f}   {row['elbow']:<5}  {row['branch']:<12}{angles}"
