@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from armbt.arm_calibration import FITTED_JOINTS, CalibratedArm, calibrate_arm
+from armbt.arm_calibration import CalibratedArm, calibrate_arm, fitted_joints
 from armbt.drivers.sim import open_sim
 from armbt.errors import ArmbtError
 from armbt.kinematics import fk, solve
@@ -57,7 +57,7 @@ def main() -> None:
             calibration, report = calibrate_arm(backend)
             backend.world.detach_marker()
             truth = backend.arm.errors.offsets
-            diff = [math.degrees(calibration.offsets[j] - truth[j]) for j in FITTED_JOINTS]
+            diff = [math.degrees(calibration.offsets[j] - truth[j]) for j in fitted_joints(backend.arm.model)]
             worst = max(worst, max(abs(d) for d in diff))
             rng = np.random.default_rng(1000 + seed)
             targets = [(rng.uniform(-0.35, 0.35), rng.uniform(-0.1, 0.42), rng.uniform(0.02, 0.12))

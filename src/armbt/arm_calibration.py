@@ -34,8 +34,9 @@ from .drivers.base import Arm, JointTrajectory
 from .errors import ArmbtError
 from .kinematics import approach_pitch, fk, fk_batch
 
-#: the joints whose offsets the fit estimates (indices into the model's joints)
-FITTED_JOINTS = (0, 1, 2, 3)
+def fitted_joints(model) -> tuple[int, ...]:
+    """The joints that move the gripper point, whose offsets the fit estimates: waist, shoulder, elbow, wrist."""
+    return (0, model.shoulder, model.elbow, model.wrist)
 
 
 @dataclass
@@ -84,9 +85,6 @@ class ArmCalibration:
 # The model of the error, and its inverse
 # ---------------------------------------------------------------------------------------------
 GRAVITY = 9.81
-#: the pitch joints a gravity load bends (shoulder, elbow, wrist angle); waist and wrist rotate carry none
-PITCH_JOINTS = (1, 2, 3)
-
 
 def holding_torques(model, q) -> np.ndarray:
     """The torque (N m) each joint's servo holds against gravity at ``q``, from the model's link masses as
@@ -103,14 +101,15 @@ def holding_torques(model, q) -> np.ndarray:
         (masses.get("wrist", 0.0), pts["wrist"] + 0.0325 * approach),
         (masses.get("gripper", 0.0), grip - 0.05 * approach),
     ]
-    axes = {1: pts["shoulder"], 2: pts["elbow"], 3: pts["wrist"]}
+    # the pitch joints a gravity load bends (shoulder, elbow, wrist angle); waist and rolls carry none
+    axes = ((model.shoulder, pts["shoulder"]), (model.elbow, pts["elbow"]), (model.wrist, pts["wrist"]))
     # the pitch axes are horizontal, perpendicular to the arm's plane: along the waist-turned x axis
     c, s_ = math.cos(q[0]), math.sin(q[0])
     tau = np.zeros(len(q))
-    for j, origin in axes.items():
+    for rank, (j, origin) in enumerate(axes):
         axis = np.sign(model.S[0, j]) * np.array([c, s_, 0.0])
         for k, (m, centre) in enumerate(loads):
-            if m == 0.0 or k < j - 1:  # load k is moved by joint j only if it is distal to it
+            if m == 0.0 or k < rank:  # load k is moved by the rank-th pitch joint only if it is distal to it
                 continue
             lever = centre - origin
             tau[j] -= float(np.cross(lever, [0.0, 0.0, -m * GRAVITY]) @ axis)
@@ -214,7 +213,7 @@ OFFSET_PRIOR = math.radians(5.0)
 
 
 def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> ArmCalibration:
-    """Levenberg-Marquardt fit of the offsets (:data:`FITTED_JOINTS`), the compliance and the marker's position on
+    """Levenberg-Marquardt fit of the offsets (:func:`fitted_joints`), the compliance and the marker's position on
     the gripper to marker observations ``observed`` (N, 3) at encoder angles ``q_encoder`` (N, n), with weak
     priors (:data:`MARKER_PRIOR`, :data:`OFFSET_PRIOR`); observations more than 4 sigma off the first fit
     (a mis-detection) are dropped and the fit repeated."""
@@ -224,12 +223,13 @@ def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> Ar
     if len(observed) < 8:
         raise ArmbtError(f"arm calibration needs at least 8 marker observations, got {len(observed)}")
     guess = np.asarray(marker_guess, dtype=float)
-    m = len(FITTED_JOINTS)
+    fitted = list(fitted_joints(model))
+    m = len(fitted)
     torques = np.array([holding_torques(model, qi) for qi in q_encoder])
 
     def unpack(x):
         offsets = np.zeros(n)
-        offsets[list(FITTED_JOINTS)] = x[:m]
+        offsets[fitted] = x[:m]
         return offsets, x[m], x[m + 1:]
 
     def solve(keep):

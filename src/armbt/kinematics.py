@@ -357,7 +357,7 @@ class IKSolutions(NamedTuple):
     leading N axis on every field.
     """
 
-    q: np.ndarray  # (K, 5) joint angles, each wrapped to (-pi, pi]
+    q: np.ndarray  # (K, n) joint angles, each wrapped to (-pi, pi]
     psi: np.ndarray  # (K,) the requested psi of each candidate
     elbow_up: np.ndarray  # (K,) bool
     flipped: np.ndarray  # (K,) bool: over-the-top branch (theta1 + pi)

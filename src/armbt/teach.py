@@ -54,7 +54,7 @@ class Waypoint:
     dwell: float = 0.0
 
     def __post_init__(self) -> None:
-        self.q = np.asarray(self.q, dtype=float).reshape(5)
+        self.q = np.asarray(self.q, dtype=float).reshape(-1)
         if self.gripper not in GRIPPER_STATES:
             raise ArmbtError(f"gripper state must be 'open' or 'closed', not {self.gripper!r}")
 
@@ -92,11 +92,14 @@ class Recording:
         waypoints = []
         if not isinstance(data.get("waypoints") or [], list):
             raise ArmbtError(f"{source}: waypoints is a list of {{q, gripper, dwell}}")
+        names = data.get("joint_names", JOINT_NAMES)
+        if not isinstance(names, (list, tuple)) or not all(isinstance(n, str) for n in names):
+            raise ArmbtError(f"{source}: joint_names is a list of names")
         for k, item in enumerate(data.get("waypoints") or []):
             try:
                 q = np.asarray(item["q"], dtype=float) * scale
-                if q.shape != (5,):
-                    raise ValueError(f"q has {q.size} values, want 5")
+                if q.shape != (len(names),):
+                    raise ValueError(f"q has {q.size} values, want {len(names)} (one per joint name)")
                 waypoints.append(Waypoint(q, item.get("gripper", "open"), float(item.get("dwell", 0.0))))
             except (KeyError, TypeError, ValueError) as error:
                 raise ArmbtError(f"{source}: waypoint {k}: {error}") from None
@@ -104,9 +107,6 @@ class Recording:
                 raise ArmbtError(f"{source}: waypoint {k}: {error}") from None
         if not waypoints:
             raise ArmbtError(f"{source}: the recording has no waypoints")
-        names = data.get("joint_names", JOINT_NAMES)
-        if not isinstance(names, (list, tuple)) or not all(isinstance(n, str) for n in names):
-            raise ArmbtError(f"{source}: joint_names is a list of names")
         return cls(waypoints, data.get("arm", "rx200"), tuple(names), data.get("notes", ""))
 
     @classmethod
@@ -280,6 +280,6 @@ def recording_from_targets(model, targets: Iterable[dict], psis=None) -> Recordi
                 raise ArmbtError(f"target {k}: give xyz or q") from None
             if "yaw" in t:
                 q = np.array(q, float)
-                q[4] = q[0] - float(t["yaw"])
+                q[model.roll] = q[0] - float(t["yaw"])
         waypoints.append(Waypoint(q, t.get("gripper", "open"), float(t.get("dwell", 0.0))))
-    return Recording(waypoints)
+    return Recording(waypoints, model.name, model.joint_names)

@@ -193,7 +193,7 @@ class Plan:
         return self.steps[-1].q.copy()
 
     def joint_path(self) -> np.ndarray:
-        """(len + 1, 5): start_q then every step's q."""
+        """(len + 1, n): start_q then every step's q."""
         return np.vstack([self.start_q] + [s.q for s in self.steps])
 
     def joint_path_length(self) -> float:

@@ -164,7 +164,7 @@ class SimArm(Arm):
     def halt(self) -> None:
         self._traj = None
         self._hold = self.joint_positions()
-        self._send(self._hold, np.zeros(5))
+        self._send(self._hold, np.zeros(self.model.n))
 
     def set_torque(self, enabled: bool) -> None:
         p, w = self.p, self.world
