@@ -86,15 +86,19 @@ def test_graph_has_every_node_and_edge(tmp_path, backend):
     assert colored and colored[-1].value == [0x2EA043FF] * 4  # all SUCCESS at the end
 
 
-def test_fk_skeleton_ends_at_fk():
+@pytest.mark.parametrize("arm", ["rx200", "wx250s"])
+def test_fk_skeleton_ends_at_fk(arm):
+    from armbt.kinematics import joint_frames
     from armbt.model import ArmModel
 
-    model = ArmModel.rx200()
+    model = ArmModel.named(arm)
     rng = np.random.default_rng(1)
-    Q = rng.uniform(-1.0, 1.0, (20, 5))
+    Q = rng.uniform(-1.0, 1.0, (20, model.n))
     pts = skeleton_batch(model, Q)
+    assert pts.shape == (20, model.n + 2, 3)  # the base, every joint, the gripper point
     for q, p in zip(Q, pts):
         np.testing.assert_allclose(p[-1], fk(model, q)[:3, 3], atol=1e-12)
+        np.testing.assert_allclose(p[1:-1], joint_frames(model, q)[:-1, :3, 3], atol=1e-15)
 
 
 def test_urdf_arm_is_logged_and_animated(tmp_path, backend):

@@ -7,6 +7,7 @@ import json
 from ..bt import load_tree, parse_param_overrides
 from ..bt.trust import Trust
 from ..errors import UsageError
+from ..model import DEFAULT_ARM
 from .tree_cmd import add_arm_argument, add_arm_calibration_argument, add_realism_argument, check_arm, check_realism
 
 
@@ -94,9 +95,10 @@ def eval_command(args) -> int:
     progress = Progress(len(trials))
     report, interrupted = evaluate(trials, executor, progress.update)
     report.update(tree=args.tree, scene=args.scene, params=params, realism=realism, workers=executor.workers,
-                  executor=args.executor)
+                  executor=args.executor, arm=args.arm)
     title = f"{args.tree} on {args.scene}, seeds {args.seed_start}..{args.seed_start + args.trials - 1}" + (
-        f", {params}" if params else "") + (f", realism {realism}" if realism != "ideal" else "")
+        f", {params}" if params else "") + (f", realism {realism}" if realism != "ideal" else "") + (
+        f", arm {args.arm}" if args.arm != DEFAULT_ARM else "")
     print(format_table(report, title))
     if interrupted:
         print(f"interrupted: {len(report['results'])} of {len(trials)} trials finished")
