@@ -5,11 +5,14 @@ Each has a scalar form and a batched form over a leading axis of N poses.
 
 Forward kinematics
     :func:`fk_poe` is §III literally: ``T(q) = prod_i exp([S_i] theta_i) M`` with Rodrigues' formula.
-    :func:`fk` / :func:`fk_batch` compute the same product in closed form for arms of the RX200's
-    shape (waist about z, three pitch axes parallel to x, a wrist roll about y): the pitch joints
-    compose into a planar chain, so ``R = Rz(t1) Rx(pitch) Ry(t5)`` and the position is a sum of
-    rotated offsets between the axes' points (taken from S itself, q_i = w_i x v_i). The tests check
-    it equals :func:`fk_poe` to 1e-12.
+    :func:`joint_frames` is the same product batched over any leading shape, stopped after every
+    joint: each joint's frame and the gripper's -- the one chain the clearance model, the trace, the
+    safety check, the URDF and the numeric IK follow. :func:`fk` / :func:`fk_batch` compute the
+    gripper's in closed form for arms of the RX200's shape (waist about z, three pitch axes parallel
+    to x, a wrist roll about y): the pitch joints compose into a planar chain, so
+    ``R = Rz(t1) Rx(pitch) Ry(t5)`` and the position is a sum of rotated offsets between the axes'
+    points (taken from S itself, q_i = w_i x v_i); for any other arm they are :func:`joint_frames`'
+    last frame. The tests check both equal :func:`fk_poe` to 1e-12.
 
 Inverse kinematics
     :func:`ik` follows §IV equation by equation and returns every candidate. Corrections against the
@@ -30,6 +33,11 @@ Inverse kinematics
     psi is the gripper's pitch in the vertical plane through the target, measured from the outward
     horizontal: -pi/2 points straight down, 0 points away from the base, |psi| > pi/2 leans back.
     For a front-facing pose it equals the ZXY Euler psi of the gripper (see :func:`approach_pitch`).
+
+    That solver is the model's ``ik_solver: geometric`` (the RX200). Any other arm (``numeric``, the
+    WidowX-250) gets :func:`ik_numeric`: the same candidates in the same order, each asking for the
+    gripper pose the geometric candidate would reach, found by damped least squares on
+    :func:`joint_frames` from the §IV triangle drawn between the model's joint points.
 """
 
 from __future__ import annotations
