@@ -52,7 +52,9 @@ def open_sim(scene: str | Scene | None = "event1-l1", seed: int = 0, *, gui: boo
     profile = get_profile(realism)
     model = model or ArmModel.rx200()
     draw = profile.draw(seed, model.n) if not profile.is_ideal else None
-    sc = Scene(name="empty") if scene is None else get_scene(scene, seed, model)
+    # a scene is the event's board, the same for every arm: generated for the reference arm (the RX200,
+    # whose reach the shipped arms all cover), so a seed means one layout whichever arm works it
+    sc = Scene(name="empty") if scene is None else get_scene(scene, seed)
     kwargs = dict(world_options)
     if tag_family:
         kwargs["tag_family"] = tag_family
