@@ -217,6 +217,12 @@ class ArmModel:
             value = self._cache[key] = compute(self)
             return value
 
+    def __reduce__(self):
+        # pickled (to a worker process, by deepcopy) as its fields: the named poses' read-only view is not
+        fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init}
+        fields["named_poses"] = dict(self.named_poses)
+        return (_rebuild, (fields,))
+
     def replace(self, **changes) -> "ArmModel":
         """A copy with some fields changed (validated again; its caches start empty)."""
         return dataclasses.replace(self, **changes)
@@ -335,6 +341,10 @@ class ArmModel:
 
     def save(self, path: str | Path) -> None:
         Path(path).write_text(yaml.safe_dump(self.to_dict(), sort_keys=False))
+
+
+def _rebuild(fields: dict) -> ArmModel:
+    return ArmModel(**fields)
 
 
 def _default_links(n: int) -> tuple:

@@ -149,6 +149,18 @@ def test_a_model_cannot_change_so_no_cache_goes_stale():
     assert K.ik(RX, target, [-math.pi / 3]).within_limits[0]
 
 
+def test_a_model_survives_pickling_bit_for_bit():
+    import copy
+    import pickle
+
+    for model in (RX, WX):
+        for again in (pickle.loads(pickle.dumps(model)), copy.deepcopy(model)):
+            assert all(np.array_equal(getattr(again, k), getattr(model, k))
+                       for k in ("M", "S", "joint_limits", "joint_points", "velocity_limits", "torque_limits"))
+            assert again.named_poses == model.named_poses and again.ik_solver == model.ik_solver
+            assert np.array_equal(K.ik(again, [0.1, 0.3, 0.1]).q, K.ik(model, [0.1, 0.3, 0.1]).q)
+
+
 def test_shipped_arms_carry_their_data():
     assert shipped_arms() == ["rx200", "wx250s"]
     assert (RX.n, RX.ik_solver, RX.pitch_joints, RX.roll) == (5, "geometric", (1, 2, 3), 4)
