@@ -85,6 +85,16 @@ def main() -> None:
         print(f"armbt IK batched, N={N:<7}, 4 psi    {i / 1e6:8.2f} M targets/s (target >= 2)")
     print(f"armbt IK scalar, 4 psi (16 cand.)     {ik_us:8.2f} us/call   (target <= 20)")
     print(f"armbt IK success over {min(len(Q), 5000)} random q   {100 * success:7.2f} %")
+    # the numeric solver (damped least squares), on the WidowX-250 and on the RX200 it must agree with
+    wx = ArmModel.named("wx250s")
+    Qw = rng.uniform(wx.joint_limits[:, 0], wx.joint_limits[:, 1], size=(n_peer, 6))
+    Qw[:, 3] = 0.0  # forearm roll straight: the poses the psi / roll targets describe
+    Pw = K.fk_batch(wx, Qw)[:, :3, 3].copy()
+    numeric_us = per_call_us(lambda p: K.ik(wx, p), list(Pw))
+    rx_numeric = model.replace(ik_solver="numeric")
+    rx_numeric_us = per_call_us(lambda p: K.ik(rx_numeric, p), list(P[:n_peer]))
+    print(f"armbt IK numeric, wx250s (16 cand.)   {numeric_us:8.2f} us/call")
+    print(f"armbt IK numeric, rx200 (16 cand.)    {rx_numeric_us:8.2f} us/call   (the geometric: {ik_us:.2f})")
 
     try:
         import modern_robotics as mr
@@ -111,8 +121,9 @@ def main() -> None:
         print("roboticstoolbox not installed: skipped")
         rtb = None
     if rtb is not None:
-        ets = (ET.Rz() * ET.tz(model.l0) * ET.Rx(flip=True) * ET.ty(model.l2) * ET.tz(model.l1) * ET.Rx()
-               * ET.ty(model.l3) * ET.Rx() * ET.ty(model.l4) * ET.Ry())
+        l0, l1, l2, l3, l4 = model.ik_lengths
+        ets = (ET.Rz() * ET.tz(l0) * ET.Rx(flip=True) * ET.ty(l2) * ET.tz(l1) * ET.Rx()
+               * ET.ty(l3) * ET.Rx() * ET.ty(l4) * ET.Ry())
         assert np.abs(ets.eval(Q[0]) - K.fk(model, Q[0])).max() < 1e-12, "ETS is not the same arm"
         rtb_fk = per_call_us(ets.eval, list(Q[:n_calls // 4]))
         errors, start = [], time.perf_counter()
