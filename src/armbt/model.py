@@ -155,7 +155,7 @@ class ArmModel:
         for pose, q in dict(self.named_poses).items():
             poses[str(pose)] = tuple(float(a) for a in _frozen(q, (n,), f"named pose {pose!r}"))
         put(self, "named_poses", MappingProxyType(poses))
-        links = tuple(l if isinstance(l, Link) else Link(*l) for l in (self.links or _default_links(n)))
+        links = tuple(k if isinstance(k, Link) else Link(*k) for k in (self.links or _default_links(n)))
         if len(links) != n + 1:
             raise ArmbtError(f"arm model {self.name!r}: {len(links)} links for {n} joints (base + one per joint)")
         put(self, "links", links)
@@ -304,10 +304,10 @@ class ArmModel:
                 masses = data.get("link_masses") or {}
                 links = [Link(nm, float(masses.get(nm, m)), w, s) for nm, m, w, s in _default_links(n)]
             else:
-                links = [Link(str(l["name"]), float(l.get("mass", 0.0)),
-                              None if l.get("width") is None else float(l["width"]),
-                              None if l.get("size") is None else tuple(float(x) for x in l["size"]))
-                         for l in links]
+                links = [Link(str(k["name"]), float(k.get("mass", 0.0)),
+                              None if k.get("width") is None else float(k["width"]),
+                              None if k.get("size") is None else tuple(float(x) for x in k["size"]))
+                         for k in links]
             return cls(
                 name=data.get("name", Path(source).stem),
                 M=data["M"],

@@ -1,8 +1,12 @@
 """Digest of the RX200's FK and IK numbers on a fixed grid (run with the code under test on sys.path)."""
-import hashlib, json, math, sys
+import hashlib
+import json
+
 import numpy as np
+
 from armbt import kinematics as K
 from armbt.model import ArmModel
+
 
 def digests():
     m = ArmModel.rx200()
@@ -18,7 +22,10 @@ def digests():
             s = K.ik(m, p, **kw)
             rows.append(np.concatenate([s.q.ravel(), s.reachable, s.within_limits]))
     ikb = K.ik_batch(m, P, block_yaw=0.25)
-    h = lambda *arrays: hashlib.sha256(b"".join(np.ascontiguousarray(a, dtype=float).tobytes() for a in arrays)).hexdigest()
+
+    def h(*arrays):
+        return hashlib.sha256(b"".join(np.ascontiguousarray(a, dtype=float).tobytes() for a in arrays)).hexdigest()
+
     return {"fk": h(fk), "fk_batch": h(fkb), "ik": h(*rows),
             "ik_batch": h(ikb.q, ikb.reachable, ikb.within_limits)}
 
