@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...kinematics import joint_frames
 from ...model import ArmModel
 
 #: pad inner face, measured inward from the finger joint position (m)
@@ -83,10 +84,11 @@ def _link(name: str, mass: float, boxes, rgba, com=None, contact: str = "") -> s
 def arm_urdf(model: ArmModel) -> str:
     """The URDF text of ``model``: its joints at :attr:`~armbt.model.ArmModel.joint_points` about their
     screw axes, its :attr:`~armbt.model.ArmModel.links` as bars between them, the Interbotix gripper."""
-    origins = np.asarray(model.joint_points)  # (n, 3) joint frames at home, world = link frames
+    home = joint_frames(model, np.zeros(model.n))  # every link frame at home: parallel to the world's
+    origins = home[:-1, :3, 3]  # (n, 3) the joint points
     w = model.S[:3].T  # (n, 3) joint axes
     n = model.n
-    gp = model.M[:3, 3]
+    gp = home[-1, :3, 3]  # M's point
     palette = [(0.35, 0.35, 0.38, 1), (0.6, 0.6, 0.62, 1)]
     dark = (0.15, 0.15, 0.17, 1)
     names = [f"{link.name}_link" for link in model.links[:-1]] + ["gripper_link"]
