@@ -21,7 +21,7 @@ from ..model import ArmModel
 
 
 class Arm(abc.ABC):
-    """A 5-DOF arm with a parallel gripper.
+    """An arm (the joints of its ``model``) with a parallel gripper.
 
     Motion commands are non-blocking: ``execute`` starts a trajectory and returns; the caller polls
     ``is_moving`` between ticks while the backend clock advances. ``halt`` stops wherever the arm is
@@ -33,11 +33,11 @@ class Arm(abc.ABC):
 
     @abc.abstractmethod
     def joint_positions(self) -> np.ndarray:
-        """Present joint angles (5,), rad, model convention."""
+        """Present joint angles (n,), rad, model convention."""
 
     @abc.abstractmethod
     def joint_velocities(self) -> np.ndarray:
-        """Present joint velocities (5,), rad/s."""
+        """Present joint velocities (n,), rad/s."""
 
     @abc.abstractmethod
     def execute(self, trajectory: JointTrajectory) -> None:
