@@ -43,7 +43,8 @@ def register(sub) -> None:
     run.add_argument("--on-fault", choices=("hold", "torque-off"), default="hold",
                      help="rx200: after a fault or Ctrl-C hold position (default) or switch torque off")
     run.add_argument("--camera", metavar="SPEC",
-                     help="camera: sim | realsense[:SERIAL] | uvc[:INDEX] | recorded:DIR | none "
+                     help="camera: sim | realsense[:SERIAL] | uvc[:INDEX] | recorded:DIR | twin:PATH (the camera of "
+                          "`armbt emulate --link PATH --twin SCENE`) | none "
                           "(default: the twin's camera on sim, realsense on rx200)")
     run.add_argument("--save-frames", metavar="DIR",
                      help="write every captured frame to DIR (replay later with --camera recorded:DIR)")

@@ -30,7 +30,16 @@ def register(sub) -> None:
     emulate.add_argument("--fault", action="append", default=[], metavar="SPEC",
                          help="inject a fault (repeatable): " + FAULT_HELP + "; e.g. --fault drop=0.01 "
                               "--fault corrupt=0.005 --fault delay=16ms --fault overload=4@10s --fault disconnect@30s")
-    emulate.add_argument("--seed", type=int, default=0, help="seed of the random faults (default 0)")
+    emulate.add_argument("--twin", metavar="SCENE",
+                         help="back the servos with the PyBullet twin of SCENE (event1-l1 ... or a scene YAML): "
+                              "goals drive the twin's joints, present position/velocity/current come from its "
+                              "physics, the gripper closes on real blocks, and the twin's RGB-D camera is served "
+                              "on PATH.camera for `armbt run ... --backend rx200 --port PATH --camera twin:PATH`; "
+                              "the twin runs in real time (needs --link)")
+    emulate.add_argument("--seed", type=int, default=0, help="scene seed of --twin and seed of the random faults "
+                                                              "(default 0)")
+    emulate.add_argument("--score-out", metavar="FILE.json",
+                         help="--twin: on exit write the final layout and the event's score here")
     emulate.set_defaults(func=_emulate)
 
     arm = sub.add_parser("arm", help="inspect or reset the real arm's servos",
@@ -103,6 +112,17 @@ def _emulate(args) -> int:
     # limp, the arm falls onto its cradle: shoulder, elbow and wrist go to the sleep pose
     rest = dict(zip(cal.joint_ids, cal.to_ticks(NAMED_POSES["sleep"])))
     gravity = {i: float(rest[i]) for i in cal.joint_ids[1:4]}
+    if args.twin:
+        if not args.link:
+            raise UsageError("--twin needs --link PATH (its camera is served on PATH.camera)")
+        if args.object_width is not None:
+            raise UsageError("--object-width pretends a block; with --twin the fingers close on the twin's blocks")
+        from ..drivers.twin_emulator import twin_main
+
+        return twin_main(args.link, args.twin, args.seed, faults=faults, fault_seed=args.seed, gravity=gravity,
+                         score_out=args.score_out)
+    if args.score_out:
+        raise UsageError("--score-out scores the twin's layout: it needs --twin SCENE")
     return main_loop(args.link, object_ticks=ticks, faults=faults, seed=args.seed, gravity=gravity)
 
 

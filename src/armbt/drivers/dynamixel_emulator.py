@@ -436,6 +436,7 @@ class Emulator:
         self.plan = FaultPlan()
         self._rng = random.Random(0)
         self._schedule: list = []
+        self.fault_times: list[tuple[FaultEvent, float]] = []  # timed faults as they fired (monotonic s)
         self.on_event = None  # called with each timed fault as it fires (the CLI prints it)
         self._late: list = []  # heap of (due, seq, bytes): replies sent late, in order
         self._partial_since: float | None = None  # when the incomplete packet at the buffer's head began
@@ -529,6 +530,7 @@ class Emulator:
         while self._schedule and self._schedule[0][0] <= now:
             _, _, event = self._schedule.pop(0)
             self.stats[f"fault_{event.kind}"] += 1
+            self.fault_times.append((event, now))
             if self.on_event:
                 self.on_event(event)
             if event.kind == "overload":
@@ -601,6 +603,14 @@ class Emulator:
             self.step(time.monotonic())
             return self._reported_position(self.servos[dxl_id])
 
+    def motion_end(self, ids=None) -> float:
+        """Monotonic time the last goal profile of the torqued servos ``ids`` (default all) ends: after it
+        nothing moves unless a new goal comes. A stop is measured on this clock, not the client's."""
+        with self.lock:
+            ends = [s.profile.t0 + s.profile.total for i, s in self.servos.items()
+                    if (ids is None or i in ids) and s.torque and s.profile is not None]
+            return max(ends, default=-math.inf)
+
     def count(self, *names: str) -> int:
         with self.lock:
             return sum(self.stats[n] for n in names)
@@ -616,7 +626,12 @@ class Emulator:
         if dt <= 0.0:
             return
         self._last = now
-        shadow_id, master_id = self.shadow if self.shadow else (None, None)
+        self._move(dt, now)
+        self._step_shadow(dt, now)
+
+    def _move(self, dt: float, now: float) -> None:
+        """Move every shaft but the shadow's over the last ``dt`` s (the twin-backed bus overrides this)."""
+        shadow_id = self.shadow[0] if self.shadow else None
         for s in self.servos.values():
             if s.dxl_id == shadow_id:
                 continue
@@ -636,6 +651,10 @@ class Emulator:
                     s.position += (target - s.position) * k
             s.velocity = (s.position - before) / dt
             self._refresh(s, now)
+
+    def _step_shadow(self, dt: float, now: float) -> None:
+        """The shadow sits on its master's shaft; a torqued shadow fighting its master latches an overload."""
+        shadow_id, master_id = self.shadow if self.shadow else (None, None)
         if shadow_id in self.servos:
             sh, m = self.servos[shadow_id], self.servos[master_id]
             sh.position = TICKS_PER_REV - m.position

@@ -9,6 +9,8 @@ spec                camera
 ``recorded:DIR``    replays a directory written by ``armbt capture``; ``recorded:DIR:loop`` loops,
                     ``recorded:DIR:hold`` (the default) keeps returning the last frame, ``:stop`` raises
 ``sim``             the PyBullet twin's overhead RGB-D camera (the backend's own when the backend is the sim)
+``twin:PATH``       the twin behind ``armbt emulate --link PATH --twin SCENE`` (served on ``PATH.camera``);
+                    ``twin`` alone: the rx200 backend's ``--port``
 =================== ===============================================================================
 
 Every camera here also has ``info() -> CameraInfo`` (intrinsics, distortion, depth scale, source and,
@@ -24,7 +26,7 @@ from ..base import Camera, Frame
 from ..camera_info import CameraInfo
 from .recorded import FrameWriter, RecordedCamera, camera_info_of, read_index, record
 
-SPECS = ("realsense", "uvc", "recorded:DIR", "sim")
+SPECS = ("realsense", "uvc", "recorded:DIR", "sim", "twin:PATH")
 #: which camera a backend uses when the user names none
 DEFAULT_CAMERA = {"rx200": "realsense", "sim": "sim"}
 
@@ -48,7 +50,7 @@ def parse_spec(spec: str) -> tuple[str, str | None, str | None]:
                 break
         if not arg:
             raise UsageError("recorded camera needs a directory: --camera recorded:DIR")
-    elif kind not in ("realsense", "uvc", "sim"):
+    elif kind not in ("realsense", "uvc", "sim", "twin"):
         raise UsageError(f"unknown camera {spec!r} (one of {', '.join(SPECS)})")
     return kind, (arg or None), option
 
@@ -103,6 +105,13 @@ def open_camera(spec: str, backend=None, *, clock=None, config: str | Path | dic
         return UVCCamera(device, width=width or 1280, height=height or 720, camera_info=camera_info, clock=clock)
     if kind == "recorded":
         return RecordedCamera(arg, end=option or "hold", clock=clock)
+    if kind == "twin":
+        from .twin import TwinCamera  # noqa: PLC0415
+
+        path = arg or (getattr(backend, "options", None) or {}).get("port")
+        if not path:
+            raise UsageError("the twin camera needs the emulator's port: --camera twin:PATH")
+        return TwinCamera(path, clock=clock)
     # sim
     if backend is not None:
         if getattr(backend, "name", None) != "sim":

@@ -168,15 +168,22 @@ class SimCamera(Camera):
         return CameraInfo(intrinsics=self.intrinsics, depth_scale=0.001, source="sim",
                           world_from_camera=self.world_from_camera.copy())
 
-    def render(self) -> tuple[np.ndarray, np.ndarray]:
-        """(rgb uint8 HxWx3, depth float32 HxW metres) of the world as it is now, noise included."""
+    def rasteriser(self):
+        """The opencv renderer (built on first use), or None with the tiny renderer."""
+        if self.config.renderer != "opencv":
+            return None
+        if self._raster is None:
+            from .raster import FastRenderer
+
+            self._raster = FastRenderer(self.world, self, light_direction=LIGHT_DIRECTION)
+        return self._raster
+
+    def render(self, poses: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(rgb uint8 HxWx3, depth float32 HxW metres) of the world as it is now (or at ``poses``, a
+        snapshot of the opencv renderer), noise included."""
         c = self.config
         if c.renderer == "opencv":
-            if self._raster is None:
-                from .raster import FastRenderer
-
-                self._raster = FastRenderer(self.world, self, light_direction=LIGHT_DIRECTION)
-            rgb, depth = self._raster.render()
+            rgb, depth = self.rasteriser().render(poses)
         else:
             rgb, depth = self._render_tiny()
         if self._errors is not None:

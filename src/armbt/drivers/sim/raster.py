@@ -370,24 +370,31 @@ class FastRenderer:
         return poses
 
     # -- per frame ------------------------------------------------------------------------------
-    def render(self) -> tuple[np.ndarray, np.ndarray]:
-        """(rgb uint8 HxWx3, depth float32 HxW metres, 0 where nothing is in range)."""
+    def snapshot(self) -> dict:
+        """The body and link poses of the world now: the only PyBullet calls of a frame, so a renderer in
+        another thread holds the client's lock for this alone (the twin-backed bus keeps answering)."""
+        p, cid = self.world.p, self.world.client
+        if p.getNumBodies(physicsClientId=cid) != self._n_bodies:
+            self._scan()
+        try:
+            return self._poses()
+        except Exception:  # noqa: BLE001 -- a body was removed (and another added): look again
+            self._scan()
+            return self._poses()
+
+    def render(self, poses: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(rgb uint8 HxWx3, depth float32 HxW metres, 0 where nothing is in range) of the world now, or
+        as it was at ``poses`` (a :meth:`snapshot`)."""
         k = self.camera.true_intrinsics
         key = (k.width, k.height, k.fx, k.cx, k.cy, tuple(self.camera.world_from_camera.ravel()))
         if key != self._key:
             self._setup()
-        p, cid = self.world.p, self.world.client
-        if p.getNumBodies(physicsClientId=cid) != self._n_bodies:
-            self._scan()
+        if poses is None:
+            poses = self.snapshot()
         rgb = self.bg_rgb.copy()
         zbuf = self.bg_depth.copy()
         Rcw, tcw = self.camera_from_world[:3, :3], self.camera_from_world[:3, 3]
         fx, fy, cx, cy, W, H = self.fx, self.fy, self.cx, self.cy, self.W, self.H
-        try:
-            poses = self._poses()
-        except Exception:  # noqa: BLE001 -- a body was removed (and another added): look again
-            self._scan()
-            poses = self._poses()
         faces = []  # (mean depth, uv, camera-frame normal, plane offset, colour)
         for part in self._parts:
             pos, R = poses[(part.body, part.link)]

@@ -1,0 +1,116 @@
+"""The whole event over the emulated bus against the twin, beside the same seed on the sim backend.
+
+For each case: ``armbt run TREE --scene S --seed N`` on the sim (the baseline, measured in the same
+invocation), then ``armbt emulate --link L --twin S --seed N --score-out F`` with
+``armbt run TREE --backend rx200 --port L --camera twin:L``; prints score and robot seconds of both and
+their ratio. ``--fault SPEC`` (repeatable) goes to the emulator. A timed fault's line reports how long the
+healthy servos kept moving after it (the emulator's clock) and how long the run took to exit after it
+(wall clock).
+
+    python3 benchmarks/twin_bus.py event1-l1:0 event1-l2:1 --tree trees/event1.yaml
+    python3 benchmarks/twin_bus.py event1-l1:0 --fault drop=0.01 --fault corrupt=0.005 --fault delay=16ms
+    python3 benchmarks/twin_bus.py event1-l1:0 --fault overload=4@10s --no-baseline
+
+Slow by nature: a bus run takes the event's robot seconds in wall time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+
+
+def sim_run(tree: str, scene: str, seed: int, out: str) -> dict:
+    subprocess.run([sys.executable, "-m", "armbt", "run", tree, "--scene", scene, "--seed", str(seed),
+                    "--json-summary", out], capture_output=True, text=True, timeout=1800)
+    with open(out) as f:
+        return json.load(f)
+
+
+def bus_run(tree: str, scene: str, seed: int, work: str, faults: list[str], trace: str | None) -> dict:
+    link = os.path.join(work, f"tty-{scene}-{seed}")
+    score_out = os.path.join(work, f"score-{scene}-{seed}.json")
+    summary_out = os.path.join(work, f"bus-{scene}-{seed}.json")
+    emu_args = [sys.executable, "-m", "armbt", "emulate", "--link", link, "--twin", scene, "--seed", str(seed),
+                "--score-out", score_out]
+    for f in faults:
+        emu_args += ["--fault", f]
+    emu = subprocess.Popen(emu_args, stdout=subprocess.PIPE, text=True)
+    fault_wall = []
+    try:
+        first = emu.stdout.readline()
+        if "RX200 emulator" not in first:
+            raise RuntimeError(f"emulator did not start: {first!r}")
+        run_args = [sys.executable, "-m", "armbt", "run", tree, "--backend", "rx200", "--port", link,
+                    "--camera", f"twin:{link}", "--json-summary", summary_out]
+        if trace:
+            run_args += ["--trace", trace]
+        run = subprocess.Popen(run_args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        out, err = run.communicate(timeout=1800)
+        ended = time.time()
+    finally:
+        emu.terminate()
+        rest, _ = emu.communicate(timeout=60)
+    for line in rest.splitlines():
+        m = re.search(r"\(wall ([0-9.]+)\)", line)
+        if m:
+            fault_wall.append(float(m.group(1)))
+    summary = {}
+    if os.path.exists(summary_out):
+        with open(summary_out) as f:
+            summary = json.load(f)
+    with open(score_out) as f:
+        score = json.load(f)
+    return {"summary": summary, "score": score, "returncode": run.returncode, "stdout": out, "stderr": err,
+            "exit_after_fault_s": [round(ended - t, 3) for t in fault_wall]}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("cases", nargs="+", metavar="SCENE:SEED")
+    ap.add_argument("--tree", default="trees/event1.yaml")
+    ap.add_argument("--fault", action="append", default=[])
+    ap.add_argument("--no-baseline", action="store_true", help="skip the sim runs")
+    ap.add_argument("--trace-dir", help="write each bus run's trace here")
+    ap.add_argument("--json", help="write all rows here")
+    args = ap.parse_args(argv)
+    rows = []
+    print(f"{'case':<14} {'sim score':>9} {'sim s':>7} | {'bus score':>9} {'bus s':>7} {'ratio':>6} {'bus':<60}")
+    with tempfile.TemporaryDirectory(prefix="armbt-twin-") as work:
+        for case in args.cases:
+            scene, _, seed = case.partition(":")
+            seed = int(seed or 0)
+            sim = None if args.no_baseline else sim_run(args.tree, scene, seed, os.path.join(work, "sim.json"))
+            trace = os.path.join(args.trace_dir, f"{scene}-{seed}.rrd") if args.trace_dir else None
+            bus = bus_run(args.tree, scene, seed, work, args.fault, trace)
+            s, b = bus["summary"], bus["score"]
+            ratio = (s.get("robot_seconds", 0) / sim["robot_seconds"]) if sim and s else float("nan")
+            row = {"case": case, "sim_score": sim and sim.get("score"), "sim_max": sim and sim.get("max_score"),
+                   "sim_seconds": sim and sim.get("robot_seconds"), "bus_status": s.get("status"),
+                   "bus_score": b.get("score"), "bus_max": b.get("max_score"),
+                   "bus_seconds": s.get("robot_seconds"), "ratio": round(ratio, 3), "bus": s.get("bus"),
+                   "faults": b.get("faults"), "exit_after_fault_s": bus["exit_after_fault_s"],
+                   "reason": s.get("reason"), "returncode": bus["returncode"],
+                   "behind_steps": b.get("behind_steps")}
+            rows.append(row)
+            sim_txt = f"{row['sim_score']}/{row['sim_max']} {row['sim_seconds']:7.1f}" if sim else f"{'-':>9} {'-':>7}"
+            print(f"{case:<14} {sim_txt} | {b.get('score')}/{b.get('max_score'):<6} "
+                  f"{s.get('robot_seconds', float('nan')):7.1f} {ratio:6.3f} {s.get('status')} {s.get('bus', '')}",
+                  flush=True)
+            if b.get("faults") or bus["exit_after_fault_s"]:
+                print(f"{'':<14} faults {b.get('faults')} run exited {bus['exit_after_fault_s']} s after; "
+                      f"reason: {s.get('reason')}", flush=True)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(rows, f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,343 @@
+"""The emulated RX200 bus backed by the PyBullet twin: ``armbt emulate --link PATH --twin SCENE --seed N``.
+
+The servos are those of :mod:`armbt.drivers.dynamixel_emulator` (control table, profiles, faults,
+Status Return Level, ...); what moves is the twin's arm instead of a kinematic shaft model:
+
+* **Joints.** A torqued joint servo's goal profile (the trapezoid its firmware plans from Goal Position,
+  Profile Velocity and Profile Acceleration, see :class:`~armbt.drivers.dynamixel_emulator.Profile`) is the
+  position and velocity target of the twin's joint motor at every physics step -- the motor plays the
+  servo's PID, with the sim backend's force limits and gains. Present position, velocity and current are
+  read back from the twin's physics (current from the motor torque, scaled by the servo model's stall
+  torque and current), so a collision or a held block shows in what the driver reads. A limp joint
+  falls to its cradle (the sleep pose) as on the kinematic bus, pushed there by the twin's motor at up
+  to ``fall_speed`` with a bounded force (a block in the way stops it); waist and wrist rotate just stay.
+* **Gripper.** In PWM mode a non-zero goal PWM drives both fingers towards open or closed at the sim
+  backend's gripper speed and force when the PWM is the shipped ``pwm`` (350; both scale with it), so
+  the fingers stop on a real block; PWM 0 or torque off leaves them passive. Its present position is
+  the twin's finger opening through the calibration (``closed_ticks`` .. ``open_ticks``).
+* **Camera.** The twin's overhead RGB-D camera is served on a Unix socket at ``PATH.camera`` (``PATH`` =
+  the ``--link``); ``armbt run ... --backend rx200 --port PATH --camera twin:PATH`` reads it through
+  :class:`armbt.drivers.cameras.twin.TwinCamera`. Protocol (one request a line): ``info`` -> one JSON line
+  (intrinsics, depth scale); ``frame`` -> one JSON line ``{width, height, timestamp, rgb, depth}`` (byte
+  counts) followed by the RGB bytes (uint8, H x W x 3) and the depth bytes (float32 metres, H x W).
+  A frame is the world at the moment it was asked for: the poses are taken under the bus lock, the
+  rasterising runs outside it so the servos keep answering.
+
+Time. The twin runs in real time: twin seconds are wall seconds since the emulator started
+(``time.monotonic()``), stepped in whole 1/240 s physics steps whenever the bus loop comes round (at
+least every 5 ms, and before every packet is handled); a step that falls behind is caught up at once, so
+the twin never drifts from the wall clock the servos' profiles use. The RX200 driver runs on its own
+wall clock (:class:`~armbt.drivers.base.RealClock`), so a run's robot seconds over the bus are wall
+seconds -- the same seconds as the twin's and therefore comparable to the sim backend's robot seconds
+for the same scene and seed.
+
+Scoring. On exit (Ctrl-C, SIGTERM, or the port vanishing) the final ground-truth layout is scored by the
+event's rules (the scene name's event) and written to ``--score-out`` as JSON.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import socket
+import threading
+import time
+
+import numpy as np
+
+from .control_table import GOAL_PWM, MODE_PWM, PRESENT_CURRENT, PRESENT_PWM, PWM_LIMIT
+from .dynamixel_emulator import Emulator, FaultEvent, FaultPlan
+
+TICK = 2.0 * math.pi / 4096.0
+CURRENT_UNIT = 0.00269  # A per Present Current unit (X-series)
+#: (stall torque N m, stall current A) at 12 V, from the X-series e-manuals
+STALL = {"XM430-W350": (4.1, 2.3), "XM430-W210": (3.0, 2.3), "XL430-W250": (1.5, 1.4)}
+LIMP_FORCE = 0.05  # N m: a limp servo's gear drag
+PASSIVE_FINGER_FORCE = 0.2  # N: a gripper with no PWM still has its linkage's friction
+CAMERA_SUFFIX = ".camera"
+
+
+def camera_socket(link: str) -> str:
+    """Where the twin's camera is served for a bus at ``link``."""
+    return str(link) + CAMERA_SUFFIX
+
+
+class TwinEmulator(Emulator):
+    """Seven RX200 servos on a pty whose shafts are the joints of a PyBullet twin of ``scene``/``seed``.
+
+    ``calibration``: the RX200 calibration the twin's joints are mapped through (default: the shipped one,
+    the one the driver uses). ``gravity``: limp joints' cradle ticks (see module doc; default: the twin's
+    start pose for shoulder, elbow and wrist). Other keywords go to
+    :class:`~armbt.drivers.dynamixel_emulator.Emulator`. Call :meth:`serve_camera` to serve the camera.
+    """
+
+    def __init__(self, link: str | None, scene: str, seed: int = 0, *, calibration=None,
+                 gravity: dict[int, float] | None = None, width: int | None = None, height: int | None = None,
+                 **options):
+        from . import sim as sim_pkg  # noqa: PLC0415 -- pybullet only when the twin is asked for
+        from .rx200 import Calibration  # noqa: PLC0415
+        from .sim.arm import GRIPPER_SPEED, JOINT_FORCES, POSITION_GAIN, VELOCITY_GAIN  # noqa: PLC0415
+
+        self.cal = calibration if isinstance(calibration, Calibration) else Calibration.load(calibration)
+        self.sim = sim_pkg.open_sim(scene, seed=seed, width=width, height=height)
+        self.world = w = self.sim.world
+        # nothing but the servos moves the twin's arm: the sim's own trajectory follower is unhooked
+        w._pre_step.remove(self.sim.arm._before_step)
+        self.scene_name = self.sim.options["scene"]
+        self.seed = seed
+        self.initial_blocks = w.ground_truth()["blocks"]
+        self._forces, self._kp, self._kd = JOINT_FORCES, POSITION_GAIN, VELOCITY_GAIN
+        self._finger_speed = GRIPPER_SPEED
+        self._pwm_nominal = float(self.cal.gripper.get("pwm", 350))
+        g = self.cal.gripper
+        ticks = dict(zip(self.cal.joint_ids, (float(t) for t in self._ticks_of(w.start_q))))
+        if gravity is None:  # the twin starts at rest on its cradle: shoulder, elbow and wrist fall back there
+            gravity = {i: ticks[i] for i in self.cal.joint_ids[1:4]}
+        ticks[self.cal.gripper_id] = self.cal.gripper_ticks_for(self._opening())
+        super().__init__(link, initial_ticks=ticks, gravity=gravity, gripper_id=self.cal.gripper_id,
+                         gripper_stops=(int(g["closed_ticks"]), int(g["open_ticks"])), **options)
+        self._hold: dict[int, float] = {}  # torqued servo without a profile: where it holds
+        self.t0 = time.monotonic() - w.time  # twin time = monotonic - t0
+        self.behind_steps = 0  # physics steps that had to be caught up (the twin fell behind the wall clock)
+        self._camera_server: socket.socket | None = None
+        self._render_lock = threading.Lock()
+        self.frames_served = 0
+        with self.lock:
+            self._read_back(time.monotonic())
+
+    # -- mapping ------------------------------------------------------------------------------------
+    def _ticks_of(self, q) -> np.ndarray:
+        """Joint angles -> each joint servo's own ticks (float; the inverse of Calibration.to_angles)."""
+        return 2048.0 + self.cal.signs * (np.asarray(q, dtype=float) - self.cal.offsets) / TICK
+
+    def _opening(self) -> float:
+        w = self.world
+        st = w.p.getJointStates(w.arm, w.finger_ids, physicsClientId=w.client)
+        return float(st[0][0] + st[1][0])
+
+    # -- physics ------------------------------------------------------------------------------------
+    def _move(self, dt: float, now: float) -> None:
+        w = self.world
+        due = int(math.floor((now - self.t0) / w.time_step + 1e-9)) - w.steps
+        if due <= 0:
+            return
+        if due > 2:
+            self.behind_steps += due - 1
+        for _ in range(due):
+            self._drive(self.t0 + (w.steps + 1) * w.time_step, w.time_step)
+            w.step(1)
+        self._read_back(now)
+
+    def _drive(self, t: float, dt: float) -> None:
+        """Set the twin's motors for the physics step ending at monotonic time ``t``."""
+        w, p, cid = self.world, self.world.p, self.world.client
+        q_now = [s[0] for s in p.getJointStates(w.arm, w.joint_ids, physicsClientId=cid)]
+        for k, (jc, joint) in enumerate(zip(self.cal.joints, w.joint_ids)):
+            s = self.servos[jc.dxl_id]
+            if s.torque and s.mode != MODE_PWM:
+                if s.profile is not None:
+                    tick, before = s.profile.at(t), s.profile.at(t - dt)
+                else:
+                    tick = before = self._hold.setdefault(s.dxl_id, s.position)
+                q = jc.sign * (tick - 2048.0) * TICK + jc.offset
+                qd = jc.sign * (tick - before) / dt * TICK
+                p.setJointMotorControl2(w.arm, joint, p.POSITION_CONTROL, targetPosition=q, targetVelocity=qd,
+                                        force=self._forces[k], positionGain=self._kp, velocityGain=self._kd,
+                                        physicsClientId=cid)
+                continue
+            self._hold.pop(s.dxl_id, None)
+            if s.dxl_id in self.gravity:  # limp: falls onto its cradle, at most fall_speed, bounded force
+                rest = jc.sign * (self.gravity[s.dxl_id] - 2048.0) * TICK + jc.offset
+                d = rest - q_now[k]
+                step = math.copysign(min(abs(d), self.fall_speed * TICK * dt), d)
+                p.setJointMotorControl2(w.arm, joint, p.POSITION_CONTROL, targetPosition=q_now[k] + step,
+                                        force=0.5 * self._forces[k], physicsClientId=cid)
+            else:
+                p.setJointMotorControl2(w.arm, joint, p.VELOCITY_CONTROL, targetVelocity=0.0, force=LIMP_FORCE,
+                                        physicsClientId=cid)
+        g = self.servos[self.gripper_id]
+        pwm = 0
+        if g.torque and g.mode == MODE_PWM:
+            limit = g.get(PWM_LIMIT, 2)
+            pwm = max(-limit, min(limit, g.get(GOAL_PWM, 2, signed=True)))
+        g.put(PRESENT_PWM, 2, pwm)
+        model = w.model
+        if pwm:
+            effort = abs(pwm) / self._pwm_nominal
+            opens = pwm * float(self.cal.gripper.get("open_sign", 1)) > 0
+            # closing squeezes past the stroke's end, like SimArm.close_gripper: the fingers stop on the block
+            target = model.gripper_max if opens else model.gripper_min - 0.004
+            for j in w.finger_ids:
+                p.setJointMotorControl2(w.arm, j, p.POSITION_CONTROL, targetPosition=target / 2,
+                                        force=w.grip_force * effort, maxVelocity=self._finger_speed * effort,
+                                        physicsClientId=cid)
+        else:
+            for j in w.finger_ids:
+                p.setJointMotorControl2(w.arm, j, p.VELOCITY_CONTROL, targetVelocity=0.0,
+                                        force=PASSIVE_FINGER_FORCE, physicsClientId=cid)
+
+    def _read_back(self, now: float) -> None:
+        """Present position, velocity and current of every servo from the twin's joint states."""
+        w, p, cid = self.world, self.world.p, self.world.client
+        states = p.getJointStates(w.arm, w.joint_ids, physicsClientId=cid)
+        for jc, st in zip(self.cal.joints, states):
+            s = self.servos[jc.dxl_id]
+            s.position = 2048.0 + jc.sign * (st[0] - jc.offset) / TICK
+            s.velocity = jc.sign * st[1] / TICK
+            self._refresh(s, now)
+            if s.torque:
+                stall_torque, stall_current = STALL.get(jc.model, STALL["XL430-W250"])
+                s.put(PRESENT_CURRENT, 2, int(round(jc.sign * st[3] / stall_torque * stall_current / CURRENT_UNIT)))
+        g = self.servos[self.gripper_id]
+        fingers = p.getJointStates(w.arm, w.finger_ids, physicsClientId=cid)
+        opening = fingers[0][0] + fingers[1][0]
+        cal = self.cal.gripper
+        per_metre = (cal["open_ticks"] - cal["closed_ticks"]) / (cal["max_opening"] - cal["min_opening"])
+        g.position = self.cal.gripper_ticks_for(opening)
+        g.velocity = (fingers[0][1] + fingers[1][1]) * per_metre
+        self._refresh(g, now)
+        force = abs(fingers[0][3]) + abs(fingers[1][3])
+        effort = force / max(w.grip_force, 1e-9)  # 1 = the nominal PWM's squeeze
+        g.put(PRESENT_CURRENT, 2, int(round(math.copysign(effort * 0.4 / CURRENT_UNIT, g.get(PRESENT_PWM, 2, True)
+                                                           or 1.0))) if force > 1e-3 else 0)
+
+    # -- camera -------------------------------------------------------------------------------------
+    def capture(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """One RGB-D frame of the twin now: (rgb, depth m, twin time)."""
+        camera = self.sim.camera
+        with self._render_lock:
+            raster = camera.rasteriser()
+            with self.lock:
+                self.step(time.monotonic())
+                stamp = self.world.time
+                poses = raster.snapshot() if raster is not None else None
+                if raster is None:  # the tiny renderer calls PyBullet throughout
+                    rgb, depth = camera.render()
+            if raster is not None:
+                rgb, depth = camera.render(poses)
+            self.frames_served += 1
+        return rgb, depth, stamp
+
+    def camera_info(self) -> dict:
+        k = self.sim.camera.intrinsics
+        return {"width": k.width, "height": k.height, "fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy,
+                "depth_scale": 0.001, "source": f"twin {self.scene_name} seed {self.seed}"}
+
+    def serve_camera(self, path: str) -> str:
+        """Serve the camera on a Unix socket at ``path`` (from a thread); returns the path."""
+        if os.path.exists(path):
+            os.unlink(path)
+        server = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        server.bind(path)
+        server.listen(4)
+        self._camera_server, self._camera_path = server, path
+        with self._render_lock, self.lock:
+            raster = self.sim.camera.rasteriser()
+            if raster is not None:
+                raster.snapshot()  # builds the renderer's geometry (PyBullet calls) before any client
+        threading.Thread(target=self._accept, args=(server,), name="twin-camera", daemon=True).start()
+        return path
+
+    def _accept(self, server: socket.socket) -> None:
+        while not self._stop.is_set():
+            try:
+                conn, _ = server.accept()
+            except OSError:
+                return
+            threading.Thread(target=self._answer, args=(conn,), name="twin-camera-client", daemon=True).start()
+
+    def _answer(self, conn: socket.socket) -> None:
+        with conn, conn.makefile("rb") as requests:
+            for line in requests:
+                what = line.strip()
+                try:
+                    if what == b"info":
+                        conn.sendall(json.dumps(self.camera_info()).encode() + b"\n")
+                    elif what == b"frame":
+                        rgb, depth, stamp = self.capture()
+                        rgb = np.ascontiguousarray(rgb, dtype=np.uint8)
+                        depth = np.ascontiguousarray(depth, dtype=np.float32)
+                        head = {"width": int(rgb.shape[1]), "height": int(rgb.shape[0]), "timestamp": stamp,
+                                "rgb": rgb.nbytes, "depth": depth.nbytes}
+                        conn.sendall(json.dumps(head).encode() + b"\n" + rgb.tobytes() + depth.tobytes())
+                    else:
+                        conn.sendall(json.dumps({"error": f"unknown request {what[:40]!r}"}).encode() + b"\n")
+                except OSError:
+                    return
+
+    def _close_fds(self) -> None:
+        super()._close_fds()
+        server, self._camera_server = self._camera_server, None
+        if server is not None:
+            server.close()
+            try:
+                os.unlink(self._camera_path)
+            except OSError:
+                pass
+
+    # -- the event's score ----------------------------------------------------------------------------
+    def final_score(self) -> dict:
+        """The ground-truth layout now, scored by the scene's event (``score`` None for a scene of no event)."""
+        with self.lock:
+            final = self.world.ground_truth()["blocks"]
+            twin_seconds = self.world.time
+        out = {"scene": self.scene_name, "seed": self.seed, "twin_seconds": round(twin_seconds, 3),
+               "behind_steps": self.behind_steps, "frames_served": self.frames_served, "final_blocks": final,
+               "score": None, "max_score": None, "goal_met": None}
+        event = self.scene_name.split("-")[0] if self.scene_name.startswith(("event", "bonus")) else None
+        if event:
+            from ..scoring import score  # noqa: PLC0415
+
+            result = score(event, final, self.initial_blocks)
+            out.update(event=event, score=result.score, max_score=result.max_score, goal_met=bool(result.success),
+                       breakdown=[e.to_dict() for e in result.breakdown if e.points < e.max_points])
+        return out
+
+    def close_twin(self) -> None:
+        self.sim.close()
+
+
+def twin_main(link: str, scene: str, seed: int = 0, *, faults: FaultPlan | None = None, fault_seed: int = 0,
+              gravity: dict[int, float] | None = None, score_out: str | None = None, quiet: bool = False) -> int:
+    """``armbt emulate --link PATH --twin SCENE``: serve the bus and the camera until Ctrl-C, SIGTERM or a
+    disconnect fault; then score the final layout (printed, and written to ``score_out``)."""
+    import signal  # noqa: PLC0415
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, stop)
+    say = (lambda msg: None) if quiet else (lambda msg: print(msg, flush=True))
+    emu = TwinEmulator(link, scene, seed, gravity=gravity)
+    cam = emu.serve_camera(camera_socket(link))
+    if faults is not None:
+        def fired(event: FaultEvent) -> None:
+            who = f" on servo {event.dxl_id} ({emu.servos[event.dxl_id].name})" if event.dxl_id in emu.servos else ""
+            say(f"fault: {event.kind}{who} at {event.at:g} s (wall {time.time():.3f})")
+        emu.on_event = fired
+        emu.apply(faults, fault_seed)
+    say(f"RX200 emulator: 7 servos on {emu.link} -> {emu.port}, twin {emu.scene_name} seed {seed}, camera {cam} "
+        f"(Ctrl-C to stop)")
+    try:
+        emu.serve_forever()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        emu.stop()
+        result = emu.final_score()
+        for event, at in emu.fault_times:
+            healthy = [i for i, s in emu.servos.items() if s.torque and i != event.dxl_id]
+            end = emu.motion_end(healthy)
+            result.setdefault("faults", []).append(
+                {"kind": event.kind, "servo": event.dxl_id, "at": event.at,
+                 "motion_ended_after_s": None if end == -math.inf else round(max(0.0, end - at), 3)})
+        result["bus"] = dict(sorted(emu.stats.items()))
+        if score_out:
+            with open(score_out, "w") as f:
+                json.dump(result, f, indent=1)
+        score = f"score {result['score']}/{result['max_score']}" if result["score"] is not None else "no event score"
+        say(f"RX200 emulator stopped: twin {result['scene']} seed {seed}, {score} after {result['twin_seconds']:.1f} "
+            f"twin s ({', '.join(f'{k} {v}' for k, v in sorted(emu.stats.items()))})")
+        emu.close_twin()
+    return 0
