@@ -11,7 +11,9 @@ healthy servos kept moving after it (the emulator's clock) and how long the run 
     python3 benchmarks/twin_bus.py event1-l1:0 --fault drop=0.01 --fault corrupt=0.005 --fault delay=16ms
     python3 benchmarks/twin_bus.py event1-l1:0 --fault overload=4@10s --no-baseline
 
-Slow by nature: a bus run takes the event's robot seconds in wall time.
+Slow by nature: a bus run takes the event's robot seconds in wall time. The sim baselines run at nice 5;
+the bus runs do not -- the emulator stands in for servos, which no other process delays (on a loaded machine
+a starved emulator misses the SDK's 34 ms reply window and the run sees timeouts a real bus would not).
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ import time
 
 
 def sim_run(tree: str, scene: str, seed: int, out: str) -> dict:
-    subprocess.run([sys.executable, "-m", "armbt", "run", tree, "--scene", scene, "--seed", str(seed),
+    subprocess.run(["nice", "-n", "5", sys.executable, "-m", "armbt", "run", tree, "--scene", scene, "--seed", str(seed),
                     "--json-summary", out], capture_output=True, text=True, timeout=1800)
     with open(out) as f:
         return json.load(f)

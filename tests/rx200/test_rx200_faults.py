@@ -35,12 +35,19 @@ def test_short_delay_is_tolerated_long_delay_retried(patient_bus, arm, emu):
 
 
 def test_persistent_loss_is_a_bounded_fault(arm, emu):
+    # bounded in attempts, counted on both ends (not in wall time: the machine may be loaded)
     emu.drop(100)
-    t = time.monotonic()
     with pytest.raises(DriverFault, match="no valid reply after 4 attempts"):
         arm.joint_positions()
-    assert time.monotonic() - t < 1.0
-    assert arm.counters["gave_up"] >= 1
+    # the failed read, and the hold the fault policy then tries: each gives up after exactly 4 attempts
+    gave_up = arm.counters["gave_up"]
+    assert 1 <= gave_up <= 2
+    assert arm.counters["timeout"] == 4 * gave_up and arm.counters["retries"] == 3 * gave_up
+    lost = emu.stats["dropped"]
+    assert lost < 100  # it stopped asking (the pings naming a silent servo are lost too)
+    with pytest.raises(DriverFault):  # the fault stays: no more traffic on a dead bus
+        arm.joint_positions()
+    assert emu.stats["dropped"] == lost and arm.counters["gave_up"] == gave_up
 
 
 def test_hardware_error_names_servo_and_error_then_reboot_clears(arm, emu):

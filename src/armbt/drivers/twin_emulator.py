@@ -53,6 +53,7 @@ TICK = 2.0 * math.pi / 4096.0
 CURRENT_UNIT = 0.00269  # A per Present Current unit (X-series)
 #: (stall torque N m, stall current A) at 12 V, from the X-series e-manuals
 STALL = {"XM430-W350": (4.1, 2.3), "XM430-W210": (3.0, 2.3), "XL430-W250": (1.5, 1.4)}
+CRADLE_RATE = 10.0  # 1/s: a limp joint near its cradle settles onto it with this rate
 LIMP_FORCE = 0.05  # N m: a limp servo's gear drag
 PASSIVE_FINGER_FORCE = 0.2  # N: a gripper with no PWM still has its linkage's friction
 CAMERA_SUFFIX = ".camera"
@@ -150,8 +151,8 @@ class TwinEmulator(Emulator):
             if s.dxl_id in self.gravity:  # limp: falls onto its cradle, at most fall_speed, bounded force
                 rest = jc.sign * (self.gravity[s.dxl_id] - 2048.0) * TICK + jc.offset
                 d = rest - q_now[k]
-                step = math.copysign(min(abs(d), self.fall_speed * TICK * dt), d)
-                p.setJointMotorControl2(w.arm, joint, p.POSITION_CONTROL, targetPosition=q_now[k] + step,
+                speed = math.copysign(min(self.fall_speed * TICK, CRADLE_RATE * abs(d)), d)
+                p.setJointMotorControl2(w.arm, joint, p.VELOCITY_CONTROL, targetVelocity=speed,
                                         force=0.5 * self._forces[k], physicsClientId=cid)
             else:
                 p.setJointMotorControl2(w.arm, joint, p.VELOCITY_CONTROL, targetVelocity=0.0, force=LIMP_FORCE,

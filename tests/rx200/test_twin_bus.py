@@ -1,0 +1,121 @@
+"""`armbt emulate --twin`: the emulated servos move the PyBullet twin, its camera is served to the driver,
+and a pick and place over the bus is a real grasp of a twin block, scored by the twin's ground truth."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from armbt.drivers.cameras import open_camera
+from armbt.drivers.rx200 import RX200Arm
+from armbt.drivers.twin_emulator import TwinEmulator
+from rx200_helpers import line, patient_cli_command, wait_still
+
+pytestmark = pytest.mark.sim
+
+ONE_BLOCK = "scene: event1-one-block\nblocks:\n  - {colour: red, size: large, x: 0.22, y: 0.12, yaw: 0.3}\n"
+
+
+@pytest.fixture
+def twin(tmp_path):
+    emu = TwinEmulator(str(tmp_path / "tty"), "event1-l1", 0)
+    emu.start()
+    yield emu
+    emu.stop()
+    emu.close_twin()
+
+
+@pytest.fixture
+def twin_arm(patient_bus, twin):
+    a = RX200Arm(twin.path, warn=lambda msg: None)
+    yield a
+    a.close()
+
+
+def twin_q(emu):
+    w = emu.world
+    with emu.lock:
+        return np.array([s[0] for s in w.p.getJointStates(w.arm, w.joint_ids, physicsClientId=w.client)])
+
+
+def test_goals_drive_the_twin_and_present_positions_come_from_it(twin, twin_arm):
+    q0 = twin_arm.joint_positions()
+    np.testing.assert_allclose(q0, twin.world.start_q, atol=2e-3)  # it starts on its cradle, as the sim does
+    target = np.array([0.4, -0.2, 0.1, 0.5, 0.3])
+    twin_arm.execute(line(q0, target, 1.5))
+    wait_still(twin_arm, timeout=10.0)
+    np.testing.assert_allclose(twin_q(twin), target, atol=5e-3)  # the twin's own joints are there
+    np.testing.assert_allclose(twin_arm.joint_positions(), twin_q(twin), atol=2e-3)  # and the driver reads them
+    assert twin.world.steps > 0 and twin.world.time > 1.5  # the twin ran on its clock meanwhile
+
+
+def test_a_limp_arm_falls_back_onto_its_cradle(twin, twin_arm):
+    q0 = twin_arm.joint_positions()
+    twin_arm.execute(line(q0, np.zeros(5), 1.5))
+    wait_still(twin_arm, timeout=10.0)
+    up = twin_q(twin)
+    twin_arm.set_torque(False)
+    t = twin.world.time
+    while twin.world.time < t + 2.0:  # the twin's clock, not the test's
+        wait_still(twin_arm, timeout=10.0)
+    down = twin_q(twin)
+    assert np.abs(up[1:4]).max() < 0.01
+    np.testing.assert_allclose(down[1:4], twin.world.start_q[1:4], atol=0.02)
+
+
+def test_the_gripper_closes_to_its_stop_on_nothing_and_lets_go_of_the_pwm(twin, twin_arm):
+    twin_arm.set_torque(True)
+    twin_arm.close_gripper()
+    wait_still(twin_arm, timeout=10.0)
+    assert twin_arm.gripper_opening() < twin.world.model.gripper_min + 0.002
+    assert not twin_arm.is_holding()
+    assert twin.servos[7].get(100, 2, signed=True) == 0  # goal PWM released at the end stop
+
+
+def test_the_twin_camera_serves_the_twins_frame(twin, twin_arm):
+    twin.serve_camera(twin.path + ".camera")
+    camera = open_camera(f"twin:{twin.path}")
+    try:
+        frame = camera.capture()
+        assert camera.intrinsics == twin.sim.camera.intrinsics
+        with twin.lock:  # the arm rests on its cradle: the same scene, but for an edge pixel or two
+            rgb, depth = twin.sim.camera.render()
+        assert frame.rgb.shape == rgb.shape and frame.depth.dtype == np.float32
+        assert np.mean(np.abs(frame.depth - depth) > 1e-3) < 1e-3
+        assert np.mean(np.any(frame.rgb != rgb, axis=2)) < 1e-3
+        assert 0.9 < np.median(frame.depth) < 1.1  # the board, a metre below
+        assert twin.frames_served == 1
+    finally:
+        camera.close()
+
+
+def test_a_twin_camera_without_an_emulator_is_one_clear_error(tmp_path):
+    from armbt.errors import ArmbtError
+
+    with pytest.raises(ArmbtError, match=r"no twin camera at .*tty\.camera.*armbt emulate --link"):
+        open_camera(f"twin:{tmp_path / 'tty'}")
+
+
+def test_one_pick_and_place_over_the_bus_is_a_real_grasp_scored_by_the_twin(tmp_path):
+    scene = tmp_path / "one.yaml"
+    scene.write_text(ONE_BLOCK)
+    link, score_out = str(tmp_path / "tty"), tmp_path / "score.json"
+    emu = subprocess.Popen([sys.executable, "-m", "armbt", "emulate", "--link", link, "--twin", str(scene),
+                            "--score-out", str(score_out)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert "twin event1-one-block" in emu.stdout.readline()
+        run = subprocess.run(patient_cli_command("run", "trees/event1.yaml", "--backend", "rx200", "--port", link,
+                                                 "--camera", f"twin:{link}"),
+                             capture_output=True, text=True, timeout=600)
+    finally:
+        emu.terminate()
+        emu.wait(60)
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert "SUCCESS" in run.stdout
+    result = json.loads(score_out.read_text())
+    assert result["score"] == result["max_score"] > 0 and result["goal_met"], result
+    (block,) = result["final_blocks"]
+    assert block["position"][1] < 0  # picked up in the positive half-plane, set down in the negative one
+    assert result["bus"]["sync_write"] > 0 and result["frames_served"] >= 2
