@@ -2,10 +2,13 @@
 
 import subprocess
 import sys
+import time
 
 import pytest
 
+from armbt.drivers.dynamixel_emulator import Emulator
 from armbt.trace_read import load
+from rx200_helpers import patient_cli_command
 
 WAVE = ("tree: wave\nroot:\n  sequence:\n    - home: {}\n    - repeat:\n        count: 3\n        child:\n"
         "          sequence:\n            - move_to: {joints: [0.6, 0.2, -0.3, -0.3, 0.5]}\n"
@@ -71,3 +74,63 @@ def test_a_disconnect_mid_run_names_the_port(tmp_path, wave):
     finally:
         proc.kill()
         proc.wait(10)
+
+
+# -- how fast a hard fault stops the arm, on the emulator's own clock -----------------------------------
+HEALTHY_OF_4 = [1, 2, 3, 5, 6]  # every joint servo but the elbow (3 is the shoulder's shadow)
+
+
+def fault_mid_motion(emu, tree, trace, inject, *extra):
+    """Run ``tree`` against ``emu``; once goals stream (the arm moves), ``inject()`` the fault. Returns the
+    finished process and the fault's time on the emulator's clock."""
+    p = subprocess.Popen(patient_cli_command("run", str(tree), "--backend", "rx200", "--port", emu.path,
+                                             "--camera", "none", "--trace", str(trace), *extra),
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        while emu.count("sync_write") < 60 and p.poll() is None:  # 60 goals: well into the first move
+            time.sleep(0.01)
+        assert p.poll() is None, "the run ended before it moved"
+        at = time.monotonic()
+        inject()
+        out, err = p.communicate(timeout=180)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    p.out = out + err
+    return p, at
+
+
+def trace_info(trace):
+    p = subprocess.run([sys.executable, "-m", "armbt", "trace", "info", str(trace)], capture_output=True, text=True)
+    assert p.returncode == 0, p.stdout + p.stderr
+    return p.stdout
+
+
+def test_an_overload_stops_the_other_joints_within_a_second_and_they_hold(tmp_path, wave):
+    with Emulator(str(tmp_path / "tty")) as emu:
+        p, at = fault_mid_motion(emu, wave, tmp_path / "run.rrd", lambda: emu.hardware_error(4))
+        assert p.returncode == 1, p.out
+        assert "servo 4 (elbow): hardware error: overload" in p.out and "Traceback" not in p.out
+        # the last goal a healthy joint got ends within 1 s of the fault, and none came later
+        assert emu.motion_end(HEALTHY_OF_4) - at <= 1.0
+        assert max(t for name, _, t in emu.log if name == "sync_write") - at <= 1.0
+        assert all(emu.servos[i].torque for i in HEALTHY_OF_4) and not emu.servos[4].torque  # hold, not limp
+    assert "overload" in trace_info(tmp_path / "run.rrd")
+
+
+def test_on_fault_torque_off_goes_limp_when_asked(tmp_path, wave):
+    with Emulator(str(tmp_path / "tty")) as emu:
+        p, _ = fault_mid_motion(emu, wave, tmp_path / "run.rrd", lambda: emu.hardware_error(4),
+                                "--on-fault", "torque-off")
+        assert p.returncode == 1, p.out
+        assert not any(s.torque for s in emu.servos.values())
+
+
+def test_a_disconnect_leaves_no_goal_reaching_more_than_a_second_past_it(tmp_path, wave):
+    with Emulator(str(tmp_path / "tty")) as emu:
+        p, at = fault_mid_motion(emu, wave, tmp_path / "run.rrd", emu.disconnect)
+        assert p.returncode == 1, p.out
+        assert f"serial port {emu.path} vanished" in p.out and "Traceback" not in p.out
+        # with nobody left to stop them the servos finish their last goal: the stream's look-ahead bounds it
+        assert emu.motion_end() - at <= 1.0
+    assert "vanished" in trace_info(tmp_path / "run.rrd")
