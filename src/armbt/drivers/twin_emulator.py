@@ -24,9 +24,10 @@ Status Return Level, ...); what moves is the twin's arm instead of a kinematic s
   rasterising runs outside it so the servos keep answering.
 
 Time. The twin runs in real time: twin seconds are wall seconds since the emulator started
-(``time.monotonic()``), stepped in whole 1/240 s physics steps whenever the bus loop comes round (at
-least every 5 ms, and before every packet is handled); a step that falls behind is caught up at once, so
-the twin never drifts from the wall clock the servos' profiles use. The RX200 driver runs on its own
+(``time.monotonic()``), stepped in whole 1/240 s physics steps by a thread of its own as the wall clock
+reaches each step; a step that falls behind is caught up at once (``behind_steps`` counts them), so the
+twin never drifts from the wall clock the servos' profiles use. The bus loop answers from the control
+table without waiting for physics: what a servo reports is at most one physics step (4 ms) old. The RX200 driver runs on its own
 wall clock (:class:`~armbt.drivers.base.RealClock`), so a run's robot seconds over the bus are wall
 seconds -- the same seconds as the twin's and therefore comparable to the sim backend's robot seconds
 for the same scene and seed.
@@ -57,6 +58,7 @@ CRADLE_RATE = 10.0  # 1/s: a limp joint near its cradle settles onto it with thi
 LIMP_FORCE = 0.05  # N m: a limp servo's gear drag
 PASSIVE_FINGER_FORCE = 0.2  # N: a gripper with no PWM still has its linkage's friction
 CAMERA_SUFFIX = ".camera"
+CATCH_UP = 4  # physics steps at most per hold of the bus lock
 
 
 def camera_socket(link: str) -> str:
@@ -104,6 +106,7 @@ class TwinEmulator(Emulator):
         self._camera_server: socket.socket | None = None
         self._render_lock = threading.Lock()
         self.frames_served = 0
+        self._physics_stop = threading.Event()
         with self.lock:
             self._read_back(time.monotonic())
 
@@ -118,13 +121,39 @@ class TwinEmulator(Emulator):
         return float(st[0][0] + st[1][0])
 
     # -- physics ------------------------------------------------------------------------------------
+    def step(self, now: float) -> None:
+        """The bus loop's step is a no-op: the twin moves in its own thread (:meth:`_physics`), so a packet
+        is answered from the control table at once instead of after the physics has caught up."""
+
+    def serve_forever(self) -> None:
+        physics = threading.Thread(target=self._physics, name="twin-physics", daemon=True)
+        physics.start()
+        try:
+            super().serve_forever()
+        finally:
+            self._physics_stop.set()
+            physics.join(timeout=2.0)
+
+    def _physics(self) -> None:
+        """Step the twin in real time: each physics step runs (under the bus lock) once the wall clock has
+        reached it; one that is late is caught up at once, a few steps per lock so the bus keeps answering."""
+        w = self.world
+        while not (self._stop.is_set() or self._physics_stop.is_set()):
+            now = time.monotonic()
+            due = int(math.floor((now - self.t0) / w.time_step + 1e-9)) - w.steps
+            if due > 0:
+                if due > 2:
+                    self.behind_steps += due - 2
+                with self.lock:
+                    Emulator.step(self, min(now, self.t0 + (w.steps + CATCH_UP) * w.time_step))
+                continue
+            time.sleep(max(0.0, self.t0 + (w.steps + 1) * w.time_step - time.monotonic()))
+
     def _move(self, dt: float, now: float) -> None:
         w = self.world
         due = int(math.floor((now - self.t0) / w.time_step + 1e-9)) - w.steps
         if due <= 0:
             return
-        if due > 2:
-            self.behind_steps += due - 1
         for _ in range(due):
             self._drive(self.t0 + (w.steps + 1) * w.time_step, w.time_step)
             w.step(1)
@@ -210,7 +239,6 @@ class TwinEmulator(Emulator):
         with self._render_lock:
             raster = camera.rasteriser()
             with self.lock:
-                self.step(time.monotonic())
                 stamp = self.world.time
                 poses = raster.snapshot() if raster is not None else None
                 if raster is None:  # the tiny renderer calls PyBullet throughout
