@@ -35,11 +35,13 @@ def sim_run(tree: str, scene: str, seed: int, out: str) -> dict:
         return json.load(f)
 
 
-def bus_run(tree: str, scene: str, seed: int, work: str, faults: list[str], trace: str | None) -> dict:
+def bus_run(tree: str, scene: str, seed: int, work: str, faults: list[str], trace: str | None,
+            emulator_nice: int = 0) -> dict:
     link = os.path.join(work, f"tty-{scene}-{seed}")
     score_out = os.path.join(work, f"score-{scene}-{seed}.json")
     summary_out = os.path.join(work, f"bus-{scene}-{seed}.json")
-    emu_args = [sys.executable, "-m", "armbt", "emulate", "--link", link, "--twin", scene, "--seed", str(seed),
+    emu_args = (["nice", "-n", str(emulator_nice)] if emulator_nice else []) + [
+        sys.executable, "-m", "armbt", "emulate", "--link", link, "--twin", scene, "--seed", str(seed),
                 "--score-out", score_out]
     for f in faults:
         emu_args += ["--fault", f]
@@ -81,6 +83,9 @@ def main(argv=None) -> int:
     ap.add_argument("--no-baseline", action="store_true", help="skip the sim runs")
     ap.add_argument("--trace-dir", help="write each bus run's trace here")
     ap.add_argument("--json", help="write all rows here")
+    ap.add_argument("--emulator-nice", type=int, default=0,
+                    help="run the emulator at this nice value (e.g. -10 on a loaded machine: it stands in for "
+                         "servos, which no host load delays; needs root)")
     args = ap.parse_args(argv)
     rows = []
     print(f"{'case':<14} {'sim score':>9} {'sim s':>7} | {'bus score':>9} {'bus s':>7} {'ratio':>6} {'bus':<60}")
@@ -90,7 +95,8 @@ def main(argv=None) -> int:
             seed = int(seed or 0)
             sim = None if args.no_baseline else sim_run(args.tree, scene, seed, os.path.join(work, "sim.json"))
             trace = os.path.join(args.trace_dir, f"{scene}-{seed}.rrd") if args.trace_dir else None
-            bus = bus_run(args.tree, scene, seed, work, args.fault, trace)
+            load = os.getloadavg()[0]
+            bus = bus_run(args.tree, scene, seed, work, args.fault, trace, args.emulator_nice)
             s, b = bus["summary"], bus["score"]
             ratio = (s.get("robot_seconds", 0) / sim["robot_seconds"]) if sim and s else float("nan")
             row = {"case": case, "sim_score": sim and sim.get("score"), "sim_max": sim and sim.get("max_score"),
@@ -99,11 +105,15 @@ def main(argv=None) -> int:
                    "bus_seconds": s.get("robot_seconds"), "ratio": round(ratio, 3), "bus": s.get("bus"),
                    "faults": b.get("faults"), "exit_after_fault_s": bus["exit_after_fault_s"],
                    "reason": s.get("reason"), "returncode": bus["returncode"],
-                   "behind_steps": b.get("behind_steps")}
+                   "behind_steps": b.get("behind_steps"), "max_loop_gap_ms": b.get("max_loop_gap_ms"),
+                   "load_before": round(load, 1),
+                   "load_after": round(os.getloadavg()[0], 1)}
             rows.append(row)
             sim_txt = f"{row['sim_score']}/{row['sim_max']} {row['sim_seconds']:7.1f}" if sim else f"{'-':>9} {'-':>7}"
             print(f"{case:<14} {sim_txt} | {b.get('score')}/{b.get('max_score'):<6} "
-                  f"{s.get('robot_seconds', float('nan')):7.1f} {ratio:6.3f} {s.get('status')} {s.get('bus', '')}",
+                  f"{s.get('robot_seconds', float('nan')):7.1f} {ratio:6.3f} {s.get('status')} {s.get('bus', '')} "
+                  f"(load {row['load_before']}-{row['load_after']}, twin behind {row['behind_steps']} steps, "
+                  f"bus loop gap max {row['max_loop_gap_ms']} ms)",
                   flush=True)
             if b.get("faults") or bus["exit_after_fault_s"]:
                 print(f"{'':<14} faults {b.get('faults')} run exited {bus['exit_after_fault_s']} s after; "

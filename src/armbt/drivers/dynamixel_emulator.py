@@ -437,6 +437,7 @@ class Emulator:
         self._rng = random.Random(0)
         self._schedule: list = []
         self.fault_times: list[tuple[FaultEvent, float]] = []  # timed faults as they fired (monotonic s)
+        self.max_loop_gap = 0.0  # s: the longest the bus loop was away (a starved emulator answers late)
         self.on_event = None  # called with each timed fault as it fires (the CLI prints it)
         self._late: list = []  # heap of (due, seq, bytes): replies sent late, in order
         self._partial_since: float | None = None  # when the incomplete packet at the buffer's head began
@@ -495,7 +496,11 @@ class Emulator:
                 pass
 
     def serve_forever(self) -> None:
+        last = time.monotonic()
         while not self._stop.is_set() and self.connected:
+            now = time.monotonic()
+            self.max_loop_gap = max(self.max_loop_gap, now - last)  # > 34 ms: a reply window missed
+            last = now
             self._send_due()
             self._run_schedule()
             wait = 0.005 if not self._late else min(0.005, max(0.0, self._late[0][0] - time.monotonic()))

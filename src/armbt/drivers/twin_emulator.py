@@ -42,6 +42,7 @@ import json
 import math
 import os
 import socket
+import sys
 import threading
 import time
 
@@ -59,6 +60,7 @@ LIMP_FORCE = 0.05  # N m: a limp servo's gear drag
 PASSIVE_FINGER_FORCE = 0.2  # N: a gripper with no PWM still has its linkage's friction
 CAMERA_SUFFIX = ".camera"
 CATCH_UP = 4  # physics steps at most per hold of the bus lock
+YIELD = 0.0005  # s the physics thread steps aside between catch-up chunks
 
 
 def camera_socket(link: str) -> str:
@@ -146,6 +148,9 @@ class TwinEmulator(Emulator):
                     self.behind_steps += due - 2
                 with self.lock:
                     Emulator.step(self, min(now, self.t0 + (w.steps + CATCH_UP) * w.time_step))
+                # let a waiting bus thread have the lock and the GIL: re-taking both at once when behind
+                # starved it past the SDK's 34 ms reply window (timeouts on a loaded machine)
+                time.sleep(YIELD)
                 continue
             time.sleep(max(0.0, self.t0 + (w.steps + 1) * w.time_step - time.monotonic()))
 
@@ -312,7 +317,8 @@ class TwinEmulator(Emulator):
             final = self.world.ground_truth()["blocks"]
             twin_seconds = self.world.time
         out = {"scene": self.scene_name, "seed": self.seed, "twin_seconds": round(twin_seconds, 3),
-               "behind_steps": self.behind_steps, "frames_served": self.frames_served, "final_blocks": final,
+               "behind_steps": self.behind_steps, "max_loop_gap_ms": round(1000 * self.max_loop_gap, 1),
+               "frames_served": self.frames_served, "final_blocks": final,
                "score": None, "max_score": None, "goal_met": None}
         event = self.scene_name.split("-")[0] if self.scene_name.startswith(("event", "bonus")) else None
         if event:
@@ -337,6 +343,9 @@ def twin_main(link: str, scene: str, seed: int = 0, *, faults: FaultPlan | None 
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, stop)
+    # the camera's rasteriser holds the GIL in long stretches of Python; a waiting bus thread gets it back
+    # within 1 ms instead of 5 (each lost millisecond eats into the SDK's 34 ms reply window)
+    sys.setswitchinterval(0.001)
     say = (lambda msg: None) if quiet else (lambda msg: print(msg, flush=True))
     emu = TwinEmulator(link, scene, seed, gravity=gravity)
     cam = emu.serve_camera(camera_socket(link))
