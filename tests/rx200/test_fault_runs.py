@@ -6,7 +6,7 @@ import time
 
 import pytest
 
-from armbt.drivers.dynamixel_emulator import Emulator
+from armbt.drivers.dynamixel_emulator import Emulator, parse_faults
 from armbt.trace_read import load
 from rx200_helpers import patient_cli_command
 
@@ -37,15 +37,14 @@ def wave(tmp_path):
 
 
 def test_a_run_rides_out_drops_corruption_and_16ms_latency(tmp_path, wave):
-    link = str(tmp_path / "tty")
-    proc = emulate(link, "drop=0.01", "corrupt=0.005", "delay=16ms")
-    try:
-        p = run(wave, link, tmp_path / "run.rrd")
+    # the emulator in this (otherwise idle) process: a starved emulator child on a loaded machine misses the
+    # SDK's 34 ms window with 16 ms of it gone to the delay, and a run then fails for want of CPU, not of bus
+    with Emulator(str(tmp_path / "tty")) as emu:
+        emu.apply(parse_faults(["drop=0.01", "corrupt=0.005", "delay=16ms"]))
+        p = run(wave, emu.path, tmp_path / "run.rrd")
         assert p.returncode == 0, p.stdout + p.stderr
         assert "SUCCESS" in p.stdout and "gave_up 0" in p.stdout
-    finally:
-        proc.terminate()
-        proc.wait(10)
+        assert emu.stats["dropped"] > 0 and emu.stats["corrupted"] > 0 and emu.stats["late_sent"] > 0
 
 
 def test_an_overload_mid_run_names_the_servo_holds_and_leaves_a_trace(tmp_path, wave):

@@ -1,5 +1,6 @@
 """Every injected fault class: retried and counted, or a clear DriverFault with the arm made safe."""
 
+import re
 import time
 
 import numpy as np
@@ -10,7 +11,8 @@ from armbt.drivers.rx200 import HardwareFault, PortLost, RX200Arm, bus_info, reb
 from armbt.errors import DriverFault
 
 
-def test_dropped_packet_is_retried_and_counted(arm, emu):
+def test_dropped_packet_is_retried_and_counted(patient_bus, arm, emu):
+    # patient: on a loaded machine a starved emulator thread adds timeouts of its own to the one counted here
     emu.drop(1)
     np.testing.assert_allclose(arm.joint_positions(), 0.0)
     assert arm.counters["timeout"] == 1 and arm.counters["retries"] == 1
@@ -35,16 +37,19 @@ def test_short_delay_is_tolerated_long_delay_retried(patient_bus, arm, emu):
 
 
 def test_persistent_loss_is_a_bounded_fault(arm, emu):
-    # bounded in attempts, counted on both ends (not in wall time: the machine may be loaded)
-    emu.drop(100)
-    with pytest.raises(DriverFault, match="no valid reply after 4 attempts"):
+    # bounded in attempts and counted on both ends (not timed here: the machine may be loaded)
+    emu.drop(1000)
+    with pytest.raises(DriverFault, match=r"no valid reply after (\d+) attempts in [0-9.]+ s") as fault:
         arm.joint_positions()
-    # the failed read, and the hold the fault policy then tries: each gives up after exactly 4 attempts
+    attempts = int(re.search(r"after (\d+) attempts", str(fault.value)).group(1))
+    assert attempts >= 4  # retries: 3, then as long as the retry window lasts
+    # the failed read, and the hold the fault policy then tries: every attempt a timeout, the last of
+    # each given-up transaction not retried
     gave_up = arm.counters["gave_up"]
     assert 1 <= gave_up <= 2
-    assert arm.counters["timeout"] == 4 * gave_up and arm.counters["retries"] == 3 * gave_up
+    assert arm.counters["timeout"] == arm.counters["retries"] + gave_up >= attempts
     lost = emu.stats["dropped"]
-    assert lost < 100  # it stopped asking (the pings naming a silent servo are lost too)
+    assert lost < 1000  # it stopped asking (the pings naming a silent servo are lost too)
     with pytest.raises(DriverFault):  # the fault stays: no more traffic on a dead bus
         arm.joint_positions()
     assert emu.stats["dropped"] == lost and arm.counters["gave_up"] == gave_up

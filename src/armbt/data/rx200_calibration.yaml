@@ -33,5 +33,6 @@ safety:
   backstop_margin_deg: 2.0  # EEPROM Min/Max Position Limits sit this far outside the joint limits
 bus:
   retries: 3                # extra attempts for a transaction that timed out or came back corrupt
+  retry_window: 0.3         # s: ...and it is given up only after this long too (a host stall is not a dead bus)
   stream_rate: 100          # Hz, goal updates while following a trajectory
   lookahead: 0.1            # s a goal reaches ahead: a write may be this late before a servo stops

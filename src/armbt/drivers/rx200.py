@@ -24,7 +24,8 @@ One U2D2 adapter, one bus at 1 Mbps, seven servos (DOMAIN.md). What this driver 
 * **Gripper**: PWM mode with a bounded effort; the PWM goes to 0 at the finger limits (and on
   :meth:`close`), so it never pushes an end stop; closed on an object it keeps its grip.
 * **Faults**: timeouts, corrupt replies and CRC-error status replies are retried (``bus.retries``,
-  default 3) and counted (:attr:`RX200Arm.counters`, shown by ``armbt arm info`` and a run's summary);
+  default 3, and for at least ``bus.retry_window``, 0.3 s, so a stalled host is not taken for a dead bus)
+  and counted (:attr:`RX200Arm.counters`, shown by ``armbt arm info`` and a run's summary);
   a status packet with the alert bit makes the driver read Hardware Error Status (70) and raise a
   :class:`HardwareFault` naming servo and error; a servo that stops answering raises
   :class:`ServoSilent` naming it; the port vanishing raises :class:`PortLost` at once. On any fault
@@ -284,13 +285,17 @@ def check_latency_timer(port: str, sysfs_root: str = "/sys/bus/usb-serial/device
 class Bus:
     """Protocol 2.0 transactions on one port with retries, counters and a lock (thread-safe)."""
 
-    def __init__(self, port: str, baudrate: int = 1_000_000, retries: int = 3, names=None):
+    def __init__(self, port: str, baudrate: int = 1_000_000, retries: int = 3, names=None,
+                 retry_window: float = 0.0):
         import dynamixel_sdk as sdk
 
         self.sdk = sdk
         self.port_name = port
         self.baudrate = baudrate
         self.retries = int(retries)
+        # a transaction is given up only after `retries` retries *and* this long: a host that stalls for a
+        # few hundred ms (vision, a loaded machine) is not a dead bus
+        self.retry_window = float(retry_window)
         self.names = names or (lambda i: f"id{i}")
         self.counters: Counter = Counter()
         self.lock = threading.RLock()
@@ -336,7 +341,9 @@ class Bus:
             if self.lost:
                 raise self.lost
             kind = "error"
-            for attempt in range(self.retries + 1):
+            started, attempt = time.monotonic(), 0
+            while True:
+                attempt += 1
                 self.port.is_using = False
                 if self.before_transaction is not None:
                     self.before_transaction()
@@ -352,11 +359,12 @@ class Bus:
                 else:
                     kind = {sdk.COMM_RX_TIMEOUT: "timeout", sdk.COMM_RX_CORRUPT: "corrupt"}.get(result, "comm_error")
                 self.counters[kind] += 1
-                if attempt < self.retries:
-                    self.counters["retries"] += 1
+                if attempt > self.retries and time.monotonic() - started >= self.retry_window:
+                    break
+                self.counters["retries"] += 1
             self.counters["gave_up"] += 1
-            raise DriverFault(f"bus: {what}: no valid reply after {self.retries + 1} attempts (last: {kind}); "
-                              f"check the servo's power and cabling")
+            raise DriverFault(f"bus: {what}: no valid reply after {attempt} attempts in "
+                              f"{time.monotonic() - started:.2f} s (last: {kind}); check the servo's power and cabling")
 
     def _fresh(self, dxl_id: int, tick: int) -> bool:
         """Is a reply dated ``tick`` (Realtime Tick, ms) newer than the last one accepted from the servo?
@@ -742,7 +750,7 @@ class RX200Arm(Arm):
             self._note(latency)
         self.bus = Bus(port, self.cal.baudrate,
                        int(self.cal.bus.get("retries", 3) if retries is None else retries),
-                       names=self.cal.servo_name)
+                       names=self.cal.servo_name, retry_window=float(self.cal.bus.get("retry_window", 0.0)))
         self.bus.before_transaction = self._goal_due
         try:
             self.models = self._ping_all()
