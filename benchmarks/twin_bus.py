@@ -103,6 +103,9 @@ def main(argv=None) -> int:
                    "sim_seconds": sim and sim.get("robot_seconds"), "bus_status": s.get("status"),
                    "bus_score": b.get("score"), "bus_max": b.get("max_score"),
                    "bus_seconds": s.get("robot_seconds"), "ratio": round(ratio, 3), "bus": s.get("bus"),
+                   "sim_ticks": sim and sim.get("ticks"), "bus_ticks": s.get("ticks"),
+                   # robot seconds beyond whole ticks: ticks that overran their period (the host's compute)
+                   "bus_overrun_s": s and round(s["robot_seconds"] - s["ticks"] / s["rate"], 2),
                    "faults": b.get("faults"), "exit_after_fault_s": bus["exit_after_fault_s"],
                    "reason": s.get("reason"), "returncode": bus["returncode"],
                    "behind_steps": b.get("behind_steps"), "max_loop_gap_ms": b.get("max_loop_gap_ms"),
@@ -112,7 +115,8 @@ def main(argv=None) -> int:
             sim_txt = f"{row['sim_score']}/{row['sim_max']} {row['sim_seconds']:7.1f}" if sim else f"{'-':>9} {'-':>7}"
             print(f"{case:<14} {sim_txt} | {b.get('score')}/{b.get('max_score'):<6} "
                   f"{s.get('robot_seconds', float('nan')):7.1f} {ratio:6.3f} {s.get('status')} {s.get('bus', '')} "
-                  f"(load {row['load_before']}-{row['load_after']}, twin behind {row['behind_steps']} steps, "
+                  f"(ticks sim {row['sim_ticks']} bus {row['bus_ticks']}, bus overrun {row['bus_overrun_s']} s; "
+                  f"load {row['load_before']}-{row['load_after']}, twin behind {row['behind_steps']} steps, "
                   f"bus loop gap max {row['max_loop_gap_ms']} ms)",
                   flush=True)
             if b.get("faults") or bus["exit_after_fault_s"]:

@@ -1,4 +1,6 @@
-"""Whole tree runs on `armbt emulate --fault ...`: transient faults are ridden out, hard ones end the run."""
+"""Whole tree runs over an emulated bus with faults: transient ones are ridden out, hard ones (injected
+mid-motion, so a loaded machine cannot make them land before the run starts) end it. `armbt emulate --fault`
+itself: test_emulator_faults."""
 
 import subprocess
 import sys
@@ -13,15 +15,6 @@ from rx200_helpers import patient_cli_command
 WAVE = ("tree: wave\nroot:\n  sequence:\n    - home: {}\n    - repeat:\n        count: 3\n        child:\n"
         "          sequence:\n            - move_to: {joints: [0.6, 0.2, -0.3, -0.3, 0.5]}\n"
         "            - move_to: {joints: [-0.6, 0.1, -0.2, -0.2, -0.5]}\n    - home: {}\n")
-
-
-def emulate(link, *faults):
-    args = [sys.executable, "-m", "armbt", "emulate", "--link", link]
-    for f in faults:
-        args += ["--fault", f]
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, text=True)
-    assert "RX200 emulator" in proc.stdout.readline()
-    return proc
 
 
 def run(tree, link, trace):
@@ -45,34 +38,6 @@ def test_a_run_rides_out_drops_corruption_and_16ms_latency(tmp_path, wave):
         assert p.returncode == 0, p.stdout + p.stderr
         assert "SUCCESS" in p.stdout and "gave_up 0" in p.stdout
         assert emu.stats["dropped"] > 0 and emu.stats["corrupted"] > 0 and emu.stats["late_sent"] > 0
-
-
-def test_an_overload_mid_run_names_the_servo_holds_and_leaves_a_trace(tmp_path, wave):
-    link = str(tmp_path / "tty")
-    proc = emulate(link, "overload=4@4s")
-    try:
-        p = run(wave, link, tmp_path / "run.rrd")
-        assert p.returncode == 1, p.stdout + p.stderr
-        assert "servo 4 (elbow): hardware error: overload" in p.stdout + p.stderr
-        assert "Traceback" not in p.stderr
-        ticks, _, _ = load(tmp_path / "run.rrd").scalars("arm/joints")  # the trace is readable, up to the fault
-        assert len(ticks) >= 1
-    finally:
-        proc.terminate()
-        proc.wait(10)
-
-
-def test_a_disconnect_mid_run_names_the_port(tmp_path, wave):
-    link = str(tmp_path / "tty")
-    proc = emulate(link, "disconnect@4s")
-    try:
-        p = run(wave, link, tmp_path / "run.rrd")
-        assert p.returncode == 1, p.stdout + p.stderr
-        assert f"serial port {link} vanished" in p.stdout + p.stderr and "Traceback" not in p.stderr
-        load(tmp_path / "run.rrd")  # readable
-    finally:
-        proc.kill()
-        proc.wait(10)
 
 
 # -- how fast a hard fault stops the arm, on the emulator's own clock -----------------------------------
@@ -115,6 +80,8 @@ def test_an_overload_stops_the_other_joints_within_a_second_and_they_hold(tmp_pa
         assert max(t for name, _, t in emu.log if name == "sync_write") - at <= 1.0
         assert all(emu.servos[i].torque for i in HEALTHY_OF_4) and not emu.servos[4].torque  # hold, not limp
     assert "overload" in trace_info(tmp_path / "run.rrd")
+    ticks, _, _ = load(tmp_path / "run.rrd").scalars("arm/joints")  # the trace holds the run up to the fault
+    assert len(ticks) >= 1
 
 
 def test_on_fault_torque_off_goes_limp_when_asked(tmp_path, wave):
