@@ -152,6 +152,9 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=2, help="runs per cell (the worst is kept)")
     args = ap.parse_args()
+    # emulator, streamer, sampler and the SDK's busy-waiting reads share this process's GIL: hand it over
+    # within 0.5 ms (default 5 ms), or on a loaded machine the emulator thread misses the 34 ms reply window
+    sys.setswitchinterval(0.0005)
     model = ArmModel.rx200()
     trajectory = workload(model)
     print(f"trajectory: {trajectory.duration:.2f} s (joint move, 80 mm straight descent, joint move); "
