@@ -267,9 +267,9 @@ class TwinEmulator(Emulator):
         server.listen(4)
         self._camera_server, self._camera_path = server, path
         with self._render_lock, self.lock:
-            raster = self.sim.camera.rasteriser()
-            if raster is not None:
-                raster.snapshot()  # builds the renderer's geometry (PyBullet calls) before any client
+            # one frame now, before any client: the first render builds the board texture and geometry
+            # (~0.3 s holding the GIL on a loaded machine), which would stall the bus loop mid-run
+            self.sim.camera.render()
         threading.Thread(target=self._accept, args=(server,), name="twin-camera", daemon=True).start()
         return path
 
