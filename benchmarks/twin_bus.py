@@ -13,7 +13,8 @@ healthy servos kept moving after it (the emulator's clock) and how long the run 
 
 Slow by nature: a bus run takes the event's robot seconds in wall time. The sim baselines run at nice 5;
 the bus runs do not -- the emulator stands in for servos, which no other process delays (on a loaded machine
-a starved emulator misses the SDK's 34 ms reply window and the run sees timeouts a real bus would not).
+a starved emulator misses the SDK's 34 ms reply window and the run sees timeouts a real bus would not;
+``--emulator-rt 5`` runs it under SCHED_FIFO).
 """
 
 from __future__ import annotations
@@ -36,11 +37,11 @@ def sim_run(tree: str, scene: str, seed: int, out: str) -> dict:
 
 
 def bus_run(tree: str, scene: str, seed: int, work: str, faults: list[str], trace: str | None,
-            emulator_nice: int = 0) -> dict:
+            emulator_rt: int = 0) -> dict:
     link = os.path.join(work, f"tty-{scene}-{seed}")
     score_out = os.path.join(work, f"score-{scene}-{seed}.json")
     summary_out = os.path.join(work, f"bus-{scene}-{seed}.json")
-    emu_args = (["nice", "-n", str(emulator_nice)] if emulator_nice else []) + [
+    emu_args = (["chrt", "-f", str(emulator_rt)] if emulator_rt else []) + [
         sys.executable, "-m", "armbt", "emulate", "--link", link, "--twin", scene, "--seed", str(seed),
                 "--score-out", score_out]
     for f in faults:
@@ -83,9 +84,10 @@ def main(argv=None) -> int:
     ap.add_argument("--no-baseline", action="store_true", help="skip the sim runs")
     ap.add_argument("--trace-dir", help="write each bus run's trace here")
     ap.add_argument("--json", help="write all rows here")
-    ap.add_argument("--emulator-nice", type=int, default=0,
-                    help="run the emulator at this nice value (e.g. -10 on a loaded machine: it stands in for "
-                         "servos, which no host load delays; needs root)")
+    ap.add_argument("--emulator-rt", type=int, default=0, metavar="PRIO",
+                    help="run the emulator under SCHED_FIFO at this priority (chrt -f PRIO; needs root): it "
+                         "stands in for servos, which no host load delays. On a loaded machine a late reply "
+                         "(> 34 ms) is flushed by the SDK's next attempt, so a slow emulator fails every retry")
     args = ap.parse_args(argv)
     rows = []
     print(f"{'case':<14} {'sim score':>9} {'sim s':>7} | {'bus score':>9} {'bus s':>7} {'ratio':>6} {'bus':<60}")
@@ -96,7 +98,7 @@ def main(argv=None) -> int:
             sim = None if args.no_baseline else sim_run(args.tree, scene, seed, os.path.join(work, "sim.json"))
             trace = os.path.join(args.trace_dir, f"{scene}-{seed}.rrd") if args.trace_dir else None
             load = os.getloadavg()[0]
-            bus = bus_run(args.tree, scene, seed, work, args.fault, trace, args.emulator_nice)
+            bus = bus_run(args.tree, scene, seed, work, args.fault, trace, args.emulator_rt)
             s, b = bus["summary"], bus["score"]
             ratio = (s.get("robot_seconds", 0) / sim["robot_seconds"]) if sim and s else float("nan")
             row = {"case": case, "sim_score": sim and sim.get("score"), "sim_max": sim and sim.get("max_score"),
