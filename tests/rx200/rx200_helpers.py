@@ -50,3 +50,13 @@ def settled(emu, ids=range(1, 7), deadline=30.0):
             return b
         a = b
     raise AssertionError(f"the servos never came to rest: {a}")
+
+
+def realtime_prefix() -> list:
+    """``chrt -f 5`` when this user may use it (root), else nothing: an emulator child standing in for servos
+    runs under SCHED_FIFO, as hardware is not delayed by host load. On a heavily loaded machine an
+    unprivileged twin-backed emulator falls behind the wall clock and reports stale servo states."""
+    import os
+    import shutil
+
+    return ["chrt", "-f", "5"] if os.geteuid() == 0 and shutil.which("chrt") else []

@@ -11,7 +11,7 @@ import pytest
 from armbt.drivers.cameras import open_camera
 from armbt.drivers.rx200 import RX200Arm
 from armbt.drivers.twin_emulator import TwinEmulator
-from rx200_helpers import line, patient_cli_command, wait_still
+from rx200_helpers import line, patient_cli_command, realtime_prefix, wait_still
 
 pytestmark = pytest.mark.sim
 
@@ -102,7 +102,7 @@ def test_one_pick_and_place_over_the_bus_is_a_real_grasp_scored_by_the_twin(tmp_
     scene = tmp_path / "one.yaml"
     scene.write_text(ONE_BLOCK)
     link, score_out = str(tmp_path / "tty"), tmp_path / "score.json"
-    emu = subprocess.Popen([sys.executable, "-m", "armbt", "emulate", "--link", link, "--twin", str(scene),
+    emu = subprocess.Popen([*realtime_prefix(), sys.executable, "-m", "armbt", "emulate", "--link", link, "--twin", str(scene),
                             "--score-out", str(score_out)], stdout=subprocess.PIPE, text=True)
     try:
         assert "twin event1-one-block" in emu.stdout.readline()

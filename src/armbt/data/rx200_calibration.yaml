@@ -25,7 +25,9 @@ gripper:
   max_opening: 0.074
   pwm: 350                  # grasp/release effort, goal PWM units (885 = 100 %)
   open_sign: 1              # +PWM opens
-  holding_margin: 0.004     # closed and stopped more than this above min_opening = holding something
+  holding_margin: 0.0015    # closed and stopped more than this above min_opening = holding something: a 25 mm
+                            # block squeezed by the fingers reads only ~3 mm above closed (33 mm, measured in
+                            # the twin, whose fingers are the 30-74 mm of DOMAIN.md); closed on nothing, < 1 mm
   timeout: 2.0              # s: a gripper motion counts as finished after this even if still pushing
 # Motion safety: the defaults of armbt.drivers.safety.SafetyLimits (the twin's check too); a key of it
 # here (velocity_limit, fingertip_margin, finger_length, start_tolerance, ...) overrides it on this arm only.

@@ -1048,7 +1048,7 @@ class RX200Arm(Arm):
         if self._gripper_moving(s, time.monotonic()):
             return False
         opening = self.cal.gripper_opening(s.ticks[self.cal.gripper_id])
-        return opening > float(self.cal.gripper["min_opening"]) + float(self.cal.gripper.get("holding_margin", 0.004))
+        return opening > float(self.cal.gripper["min_opening"]) + float(self.cal.gripper.get("holding_margin", 0.0015))
 
     # -- maintenance ----------------------------------------------------------------------------------------
     def reboot(self, dxl_id: int) -> None:
