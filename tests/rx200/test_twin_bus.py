@@ -15,7 +15,9 @@ from rx200_helpers import line, patient_cli_command, realtime_prefix, wait_still
 
 pytestmark = pytest.mark.sim
 
-ONE_BLOCK = "scene: event1-one-block\nblocks:\n  - {colour: red, size: large, x: 0.22, y: 0.12, yaw: 0.3}\n"
+# a large and a small block: the small one's grasp reads only ~3 mm above closed (the holding margin)
+TWO_BLOCKS = ("scene: event1-two-blocks\nblocks:\n  - {colour: red, size: large, x: 0.22, y: 0.12, yaw: 0.3}\n"
+              "  - {colour: blue, size: small, x: -0.15, y: 0.20, yaw: -0.2}\n")
 
 
 @pytest.fixture
@@ -98,14 +100,14 @@ def test_a_twin_camera_without_an_emulator_is_one_clear_error(tmp_path):
         open_camera(f"twin:{tmp_path / 'tty'}")
 
 
-def test_one_pick_and_place_over_the_bus_is_a_real_grasp_scored_by_the_twin(tmp_path):
-    scene = tmp_path / "one.yaml"
-    scene.write_text(ONE_BLOCK)
+def test_two_picks_and_places_over_the_bus_are_real_grasps_scored_by_the_twin(tmp_path):
+    scene = tmp_path / "two.yaml"
+    scene.write_text(TWO_BLOCKS)
     link, score_out = str(tmp_path / "tty"), tmp_path / "score.json"
     emu = subprocess.Popen([*realtime_prefix(), sys.executable, "-m", "armbt", "emulate", "--link", link, "--twin", str(scene),
                             "--score-out", str(score_out)], stdout=subprocess.PIPE, text=True)
     try:
-        assert "twin event1-one-block" in emu.stdout.readline()
+        assert "twin event1-two-blocks" in emu.stdout.readline()
         run = subprocess.run(patient_cli_command("run", "trees/event1.yaml", "--backend", "rx200", "--port", link,
                                                  "--camera", f"twin:{link}"),
                              capture_output=True, text=True, timeout=600)
@@ -116,8 +118,10 @@ def test_one_pick_and_place_over_the_bus_is_a_real_grasp_scored_by_the_twin(tmp_
     assert "SUCCESS" in run.stdout
     result = json.loads(score_out.read_text())
     assert result["score"] == result["max_score"] > 0 and result["goal_met"], result
-    (block,) = result["final_blocks"]
-    assert block["position"][1] < 0  # picked up in the positive half-plane, set down in the negative one
+    large, small = result["final_blocks"]
+    # picked up in the positive half-plane, set down in the negative one: large to the right, small to the left
+    assert large["position"][1] < 0 < large["position"][0] and small["position"][1] < 0 and small["position"][0] < 0
+    assert large["position"][2] < 0.05 and small["position"][2] < 0.05  # on the board, not left in the gripper
     assert result["bus"]["sync_write"] > 0 and result["frames_served"] >= 2
 
 
