@@ -30,7 +30,8 @@ import time
 
 
 def sim_run(tree: str, scene: str, seed: int, out: str) -> dict:
-    subprocess.run(["nice", "-n", "5", sys.executable, "-m", "armbt", "run", tree, "--scene", scene, "--seed", str(seed),
+    subprocess.run(["nice", "-n", "5", sys.executable, "-m", "armbt", "run", tree, "--scene", scene,
+                    "--seed", str(seed),
                     "--json-summary", out], capture_output=True, text=True, timeout=1800)
     with open(out) as f:
         return json.load(f)

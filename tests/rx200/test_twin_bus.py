@@ -7,11 +7,11 @@ import sys
 
 import numpy as np
 import pytest
+from rx200_helpers import line, patient_cli_command, realtime_prefix, wait_still
 
 from armbt.drivers.cameras import open_camera
 from armbt.drivers.rx200 import RX200Arm
 from armbt.drivers.twin_emulator import TwinEmulator
-from rx200_helpers import line, patient_cli_command, realtime_prefix, wait_still
 
 pytestmark = pytest.mark.sim
 
@@ -104,8 +104,8 @@ def test_two_picks_and_places_over_the_bus_are_real_grasps_scored_by_the_twin(tm
     scene = tmp_path / "two.yaml"
     scene.write_text(TWO_BLOCKS)
     link, score_out = str(tmp_path / "tty"), tmp_path / "score.json"
-    emu = subprocess.Popen([*realtime_prefix(), sys.executable, "-m", "armbt", "emulate", "--link", link, "--twin", str(scene),
-                            "--score-out", str(score_out)], stdout=subprocess.PIPE, text=True)
+    emu = subprocess.Popen([*realtime_prefix(), sys.executable, "-m", "armbt", "emulate", "--link", link,
+                            "--twin", str(scene), "--score-out", str(score_out)], stdout=subprocess.PIPE, text=True)
     try:
         assert "twin event1-two-blocks" in emu.stdout.readline()
         run = subprocess.run(patient_cli_command("run", "trees/event1.yaml", "--backend", "rx200", "--port", link,
