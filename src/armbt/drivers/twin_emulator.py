@@ -30,7 +30,8 @@ twin never drifts from the wall clock the servos' profiles use. The bus loop ans
 table without waiting for physics: what a servo reports is at most one physics step (4 ms) old (more
 when the host starves the emulator: ``armbt emulate`` under ``chrt -f 5`` is the stand-in for servos that
 no host load delays). The RX200 driver runs on its own wall clock (:class:`~armbt.drivers.base.RealClock`),
-so a run's robot seconds over the bus are wall seconds -- the same seconds as the twin's and therefore comparable to the sim backend's robot seconds
+so a run's robot seconds over the bus are wall seconds -- the same seconds as the twin's and therefore comparable
+to the sim backend's robot seconds
 for the same scene and seed.
 
 Scoring. On exit (Ctrl-C, SIGTERM, or the port vanishing) the final ground-truth layout is scored by the
