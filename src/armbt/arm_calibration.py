@@ -34,10 +34,12 @@ import numpy as np
 
 from .drivers.base import Arm, JointTrajectory
 from .errors import ArmbtError
-from .kinematics import approach_pitch, fk, fk_batch
+from .kinematics import fk_batch
 
-#: the joints whose offsets the fit estimates (indices into the model's joints)
-FITTED_JOINTS = (0, 1, 2, 3)
+
+def fitted_joints(model) -> tuple[int, ...]:
+    """The joints that move the gripper point, whose offsets the fit estimates: waist, shoulder, elbow, wrist."""
+    return (0, model.shoulder, model.elbow, model.wrist)
 
 
 @dataclass
@@ -86,9 +88,6 @@ class ArmCalibration:
 # The model of the error, and its inverse
 # ---------------------------------------------------------------------------------------------
 GRAVITY = 9.81
-#: the pitch joints a gravity load bends (shoulder, elbow, wrist angle); waist and wrist rotate carry none
-PITCH_JOINTS = (1, 2, 3)
-
 
 def holding_torques(model, q) -> np.ndarray:
     """The torque (N m) each joint's servo holds against gravity at ``q``, from the model's link masses as
@@ -105,14 +104,15 @@ def holding_torques(model, q) -> np.ndarray:
         (masses.get("wrist", 0.0), pts["wrist"] + 0.0325 * approach),
         (masses.get("gripper", 0.0), grip - 0.05 * approach),
     ]
-    axes = {1: pts["shoulder"], 2: pts["elbow"], 3: pts["wrist"]}
+    # the pitch joints a gravity load bends (shoulder, elbow, wrist angle); waist and rolls carry none
+    axes = ((model.shoulder, pts["shoulder"]), (model.elbow, pts["elbow"]), (model.wrist, pts["wrist"]))
     # the pitch axes are horizontal, perpendicular to the arm's plane: along the waist-turned x axis
     c, s_ = math.cos(q[0]), math.sin(q[0])
     tau = np.zeros(len(q))
-    for j, origin in axes.items():
+    for rank, (j, origin) in enumerate(axes):
         axis = np.sign(model.S[0, j]) * np.array([c, s_, 0.0])
         for k, (m, centre) in enumerate(loads):
-            if m == 0.0 or k < j - 1:  # load k is moved by joint j only if it is distal to it
+            if m == 0.0 or k < rank:  # load k is moved by the rank-th pitch joint only if it is distal to it
                 continue
             lever = centre - origin
             tau[j] -= float(np.cross(lever, [0.0, 0.0, -m * GRAVITY]) @ axis)
@@ -216,28 +216,32 @@ OFFSET_PRIOR = math.radians(5.0)
 
 
 def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> ArmCalibration:
-    """Levenberg-Marquardt fit of the offsets (:data:`FITTED_JOINTS`), the compliance and the marker's place on the
-    gripper's top (x, y; its height ``marker_guess[2]`` is held, see :data:`MARKER_GUESS`) to marker observations ``observed`` (N, 3) at encoder angles ``q_encoder`` (N, n), with weak
-    priors (:data:`MARKER_PRIOR`, :data:`OFFSET_PRIOR`); observations more than 4 sigma off the first fit
-    (a mis-detection) are dropped and the fit repeated."""
+    """Levenberg-Marquardt fit of the offsets (:func:`fitted_joints`), the compliance and the marker's place on the
+    gripper's top (x, y; its height ``marker_guess[2]`` is held, see :data:`MARKER_GUESS`) to marker observations
+    ``observed`` (N, 3) at encoder angles ``q_encoder`` (N, n), with weak priors (:data:`MARKER_PRIOR`,
+    :data:`OFFSET_PRIOR`); observations more than 4 sigma off the first fit (a mis-detection) are dropped and
+    the fit repeated."""
     q_encoder = np.asarray(q_encoder, dtype=float)
     observed = np.asarray(observed, dtype=float)
     n = q_encoder.shape[1]
     if len(observed) < 8:
         raise ArmbtError(f"arm calibration needs at least 8 marker observations, got {len(observed)}")
     guess = np.asarray(marker_guess, dtype=float)
-    m = len(FITTED_JOINTS)
+    fitted = list(fitted_joints(model))
+    m = len(fitted)
     torques = np.array([holding_torques(model, qi) for qi in q_encoder])
 
     def unpack(x):
         offsets = np.zeros(n)
-        offsets[list(FITTED_JOINTS)] = x[:m]
+        offsets[fitted] = x[:m]
         return offsets, x[m], np.array([x[m + 1], x[m + 2], guess[2]])
 
     def solve(keep):
         def residual(x):
             offsets, compliance, marker = unpack(x)
-            r = (predicted_marker(model, q_encoder[keep], offsets, compliance, marker, torques[keep]) - observed[keep]).ravel()
+            r = (
+                predicted_marker(model, q_encoder[keep], offsets, compliance, marker, torques[keep]) - observed[keep]
+            ).ravel()
             prior = np.concatenate([x[:m] / OFFSET_PRIOR, (marker[:2] - guess[:2]) / MARKER_PRIOR]) * 1e-3
             return np.concatenate([r, prior])
 
@@ -270,7 +274,9 @@ def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> Ar
         keep = errors <= 4 * sigma
         x = solve(keep)
         offsets, compliance, marker = unpack(x)
-        errors = np.linalg.norm(predicted_marker(model, q_encoder, offsets, compliance, marker, torques) - observed, axis=1)
+        errors = np.linalg.norm(
+            predicted_marker(model, q_encoder, offsets, compliance, marker, torques) - observed, axis=1
+        )
     rms = float(np.sqrt(np.mean(errors[keep] ** 2)))
     return ArmCalibration(offsets=offsets, compliance=float(compliance), marker_offset=marker, residual_rms=rms,
                           poses=int(keep.sum()))
@@ -464,8 +470,11 @@ def _calibration_cache(seed: int, realism, n_joints: int) -> "Path | None":
     from .drivers.sim.realism import get_profile
 
     profile = get_profile(realism).as_dict()
-    digest = hashlib.sha256(json.dumps({"profile": profile, "seed": int(seed), "joints": int(n_joints)}, sort_keys=True).encode())
-    from .drivers.sim import arm as sim_arm, realism as realism_module, world as sim_world
+    key = {"profile": profile, "seed": int(seed), "joints": int(n_joints)}
+    digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode())
+    from .drivers.sim import arm as sim_arm
+    from .drivers.sim import realism as realism_module
+    from .drivers.sim import world as sim_world
 
     for module in (sys.modules[__name__], sim_arm, realism_module, sim_world):
         digest.update(Path(module.__file__).read_bytes())

@@ -177,7 +177,7 @@ def test_a_blended_pick_passes_the_real_arms_safety_check():
     from armbt.skills.base import named_pose
 
     block = {"colour": "red", "size": "large", "position": [0.10, 0.25, 0.038]}
-    pick = recipes.plan_pickup(MODEL, block, "adaptive", start_q=named_pose("park"))
+    pick = recipes.plan_pickup(MODEL, block, "adaptive", start_q=named_pose(MODEL, "park"))
     place = recipes.plan_place(MODEL, (0.15, -0.10, 0.0), held=pick.held, strategy="adaptive", start_q=pick.end_q)
     recipes.blend_where_clear(MODEL, place, [])
     assert place.steps[0].blend > 0  # the approach above the free slot is passed at speed

@@ -23,10 +23,10 @@ def test_the_gripper_just_above_a_block_hides_it_and_not_one_across_the_board():
 
 def test_the_park_pose_hides_no_block_on_the_board_but_one_right_behind_the_base():
     blocks = [_block(x, y) for x in (-0.2, 0.0, 0.2) for y in (0.1, 0.3)] + [_block(-0.14, -0.11), _block(0.14, -0.11)]
-    assert not hides_any(MODEL, named_pose("park"), CAMERA, blocks)
-    assert hides_any(MODEL, named_pose("park"), CAMERA, [_block(0.0, -0.12)])  # under the leaning arm
+    assert not hides_any(MODEL, named_pose(MODEL, "park"), CAMERA, blocks)
+    assert hides_any(MODEL, named_pose(MODEL, "park"), CAMERA, [_block(0.0, -0.12)])  # under the leaning arm
 
 
 def test_home_hides_the_blocks_under_its_forearm():
-    assert hides_any(MODEL, named_pose("home"), CAMERA, [_block(0.0, 0.30)])
-    assert not hides_any(MODEL, named_pose("home"), CAMERA, [])
+    assert hides_any(MODEL, named_pose(MODEL, "home"), CAMERA, [_block(0.0, 0.30)])
+    assert not hides_any(MODEL, named_pose(MODEL, "home"), CAMERA, [])

@@ -1,24 +1,20 @@
-"""Whole tree runs on `armbt emulate --fault ...`: transient faults are ridden out, hard ones end the run."""
+"""Whole tree runs over an emulated bus with faults: transient ones are ridden out, hard ones (injected
+mid-motion, so a loaded machine cannot make them land before the run starts) end it. `armbt emulate --fault`
+itself: test_emulator_faults."""
 
 import subprocess
 import sys
+import time
 
 import pytest
+from rx200_helpers import patient_cli_command
 
+from armbt.drivers.dynamixel_emulator import Emulator, parse_faults
 from armbt.trace_read import load
 
 WAVE = ("tree: wave\nroot:\n  sequence:\n    - home: {}\n    - repeat:\n        count: 3\n        child:\n"
         "          sequence:\n            - move_to: {joints: [0.6, 0.2, -0.3, -0.3, 0.5]}\n"
         "            - move_to: {joints: [-0.6, 0.1, -0.2, -0.2, -0.5]}\n    - home: {}\n")
-
-
-def emulate(link, *faults):
-    args = [sys.executable, "-m", "armbt", "emulate", "--link", link]
-    for f in faults:
-        args += ["--fault", f]
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, text=True)
-    assert "RX200 emulator" in proc.stdout.readline()
-    return proc
 
 
 def run(tree, link, trace):
@@ -34,40 +30,73 @@ def wave(tmp_path):
 
 
 def test_a_run_rides_out_drops_corruption_and_16ms_latency(tmp_path, wave):
-    link = str(tmp_path / "tty")
-    proc = emulate(link, "drop=0.01", "corrupt=0.005", "delay=16ms")
-    try:
-        p = run(wave, link, tmp_path / "run.rrd")
+    # the emulator in this (otherwise idle) process: a starved emulator child on a loaded machine misses the
+    # SDK's 34 ms window with 16 ms of it gone to the delay, and a run then fails for want of CPU, not of bus
+    with Emulator(str(tmp_path / "tty")) as emu:
+        emu.apply(parse_faults(["drop=0.01", "corrupt=0.005", "delay=16ms"]))
+        p = run(wave, emu.path, tmp_path / "run.rrd")
         assert p.returncode == 0, p.stdout + p.stderr
         assert "SUCCESS" in p.stdout and "gave_up 0" in p.stdout
-    finally:
-        proc.terminate()
-        proc.wait(10)
+        assert emu.stats["dropped"] > 0 and emu.stats["corrupted"] > 0 and emu.stats["late_sent"] > 0
 
 
-def test_an_overload_mid_run_names_the_servo_holds_and_leaves_a_trace(tmp_path, wave):
-    link = str(tmp_path / "tty")
-    proc = emulate(link, "overload=4@4s")
+# -- how fast a hard fault stops the arm, on the emulator's own clock -----------------------------------
+HEALTHY_OF_4 = [1, 2, 3, 5, 6]  # every joint servo but the elbow (3 is the shoulder's shadow)
+
+
+def fault_mid_motion(emu, tree, trace, inject, *extra):
+    """Run ``tree`` against ``emu``; once goals stream (the arm moves), ``inject()`` the fault. Returns the
+    finished process and the fault's time on the emulator's clock."""
+    p = subprocess.Popen(patient_cli_command("run", str(tree), "--backend", "rx200", "--port", emu.path,
+                                             "--camera", "none", "--trace", str(trace), *extra),
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        p = run(wave, link, tmp_path / "run.rrd")
-        assert p.returncode == 1, p.stdout + p.stderr
-        assert "servo 4 (elbow): hardware error: overload" in p.stdout + p.stderr
-        assert "Traceback" not in p.stderr
-        ticks, _, _ = load(tmp_path / "run.rrd").scalars("arm/joints")  # the trace is readable, up to the fault
-        assert len(ticks) >= 1
+        while emu.count("sync_write") < 60 and p.poll() is None:  # 60 goals: well into the first move
+            time.sleep(0.01)
+        assert p.poll() is None, "the run ended before it moved"
+        at = time.monotonic()
+        inject()
+        out, err = p.communicate(timeout=180)
     finally:
-        proc.terminate()
-        proc.wait(10)
+        if p.poll() is None:
+            p.kill()
+    p.out = out + err
+    return p, at
 
 
-def test_a_disconnect_mid_run_names_the_port(tmp_path, wave):
-    link = str(tmp_path / "tty")
-    proc = emulate(link, "disconnect@4s")
-    try:
-        p = run(wave, link, tmp_path / "run.rrd")
-        assert p.returncode == 1, p.stdout + p.stderr
-        assert f"serial port {link} vanished" in p.stdout + p.stderr and "Traceback" not in p.stderr
-        load(tmp_path / "run.rrd")  # readable
-    finally:
-        proc.kill()
-        proc.wait(10)
+def trace_info(trace):
+    p = subprocess.run([sys.executable, "-m", "armbt", "trace", "info", str(trace)], capture_output=True, text=True)
+    assert p.returncode == 0, p.stdout + p.stderr
+    return p.stdout
+
+
+def test_an_overload_stops_the_other_joints_within_a_second_and_they_hold(tmp_path, wave):
+    with Emulator(str(tmp_path / "tty")) as emu:
+        p, at = fault_mid_motion(emu, wave, tmp_path / "run.rrd", lambda: emu.hardware_error(4))
+        assert p.returncode == 1, p.out
+        assert "servo 4 (elbow): hardware error: overload" in p.out and "Traceback" not in p.out
+        # the last goal a healthy joint got ends within 1 s of the fault, and none came later
+        assert emu.motion_end(HEALTHY_OF_4) - at <= 1.0
+        assert max(t for name, _, t in emu.log if name == "sync_write") - at <= 1.0
+        assert all(emu.servos[i].torque for i in HEALTHY_OF_4) and not emu.servos[4].torque  # hold, not limp
+    assert "overload" in trace_info(tmp_path / "run.rrd")
+    ticks, _, _ = load(tmp_path / "run.rrd").scalars("arm/joints")  # the trace holds the run up to the fault
+    assert len(ticks) >= 1
+
+
+def test_on_fault_torque_off_goes_limp_when_asked(tmp_path, wave):
+    with Emulator(str(tmp_path / "tty")) as emu:
+        p, _ = fault_mid_motion(emu, wave, tmp_path / "run.rrd", lambda: emu.hardware_error(4),
+                                "--on-fault", "torque-off")
+        assert p.returncode == 1, p.out
+        assert not any(s.torque for s in emu.servos.values())
+
+
+def test_a_disconnect_leaves_no_goal_reaching_more_than_a_second_past_it(tmp_path, wave):
+    with Emulator(str(tmp_path / "tty")) as emu:
+        p, at = fault_mid_motion(emu, wave, tmp_path / "run.rrd", emu.disconnect)
+        assert p.returncode == 1, p.out
+        assert f"serial port {emu.path} vanished" in p.out and "Traceback" not in p.out
+        # with nobody left to stop them the servos finish their last goal: the stream's look-ahead bounds it
+        assert emu.motion_end() - at <= 1.0
+    assert "vanished" in trace_info(tmp_path / "run.rrd")

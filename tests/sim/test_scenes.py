@@ -2,7 +2,6 @@
 
 import math
 
-import numpy as np
 import pytest
 
 from armbt.drivers.sim import scenes as sc
@@ -52,8 +51,11 @@ def _vertical_reach(x, y, z):
     return bool(ik(MODEL, (x, y, z), [-math.pi / 2]).valid.any())
 
 
-def test_the_rules_table_names_every_generator():
-    assert set(RULES) == set(sc.GENERATORS)
+def test_the_rules_table_names_every_competition_level():
+    from armbt import events
+
+    competition = {lvl for name in ("event1", "event2", "event3", "event4", "bonus") for lvl in events.get(name).levels}
+    assert set(RULES) == competition and competition <= set(sc.GENERATORS)
 
 
 @pytest.mark.parametrize("name", sorted(RULES))
@@ -115,8 +117,8 @@ def test_generators_are_seeded():
 
 
 def test_possibly_stacked_levels_do_stack():
-    assert any(max(l for *_r, l in sc.generate("event1-l3", s).resolved()) == 2 for s in range(10))
-    assert any(max(l for *_r, l in sc.generate("event4-l2", s).resolved()) >= 3 for s in range(10))
+    assert any(max(lvl for *_r, lvl in sc.generate("event1-l3", s).resolved()) == 2 for s in range(10))
+    assert any(max(lvl for *_r, lvl in sc.generate("event4-l2", s).resolved()) >= 3 for s in range(10))
 
 
 def test_scene_file_round_trip(tmp_path):
@@ -154,7 +156,8 @@ def test_bad_scene_files_say_why(tmp_path, text, message):
 
 
 def test_bonus_hands_blocks_in_one_at_a_time():
-    from armbt.drivers.sim.scenes import BONUS_HANDIN, generate, scene_from_dict
+    from armbt.drivers.sim.scenes import generate, scene_from_dict
+    from armbt.events.bonus import HANDIN as BONUS_HANDIN
 
     scene = generate("bonus", 3)
     assert len(scene.blocks) == 1 and len(scene.handin) == BONUS_HANDIN

@@ -14,8 +14,7 @@ import pytest
 from armbt.drivers.base import Frame, Intrinsics
 from armbt.trace import STATUS_COLORS, WORLD_FRAME, Tracer
 from armbt.trace_read import View, load
-
-from conftest import Move, Q_PICK, Q_PLACE, drive
+from conftest import Q_PICK, Q_PLACE, Move, drive
 
 
 def _frame() -> tuple[Frame, np.ndarray]:
@@ -35,8 +34,15 @@ def _tree(arm):
         node.where = f"trees/t.yaml:{line}:7"
         return node
 
-    inner = py_trees.composites.Sequence("sequence", memory=True, children=[
-        leaf("pickup", Q_PICK, 5, grip="close"), leaf("place", Q_PLACE, 6, grip="open"), leaf("detect", np.zeros(5), 7)])
+    inner = py_trees.composites.Sequence(
+        "sequence",
+        memory=True,
+        children=[
+            leaf("pickup", Q_PICK, 5, grip="close"),
+            leaf("place", Q_PLACE, 6, grip="open"),
+            leaf("detect", np.zeros(5), 7),
+        ],
+    )
     inner.where = "trees/t.yaml:4:5"
     root = py_trees.composites.Sequence("sequence", memory=True, children=[leaf("detect", np.zeros(5), 3), inner])
     root.where = "trees/t.yaml:2:3"

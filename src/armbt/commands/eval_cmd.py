@@ -7,17 +7,21 @@ import json
 from ..bt import load_tree, parse_param_overrides
 from ..bt.trust import Trust
 from ..errors import UsageError
-from .tree_cmd import add_arm_calibration_argument, add_realism_argument, check_realism
+from ..model import DEFAULT_ARM
+from .tree_cmd import add_arm_argument, add_arm_calibration_argument, add_realism_argument, check_arm, check_realism
 
 
 def register(sub) -> None:
     ev = sub.add_parser(
-        "eval", help="run a tree over many random scenes and report its success rate",
+        "eval",
+        help="run a tree over many random scenes and report its success rate",
         description="Run TREE on N randomised layouts of a scene generator (seeds S, S+1, ...) in parallel "
-                    "worker processes (or as Ray tasks: --executor ray), with a progress bar, then print success rate (full score), score, "
-                    "robot seconds (mean, p95), wall seconds, unintended arm-block contacts, blocks dropped in "
-                    "transit and failures by reason. Ctrl-C stops early "
-                    "and still reports what finished.")
+        "worker processes (or as Ray tasks: --executor ray), with a progress bar, then print success rate "
+        "(full score), score, "
+        "robot seconds (mean, p95), wall seconds, unintended arm-block contacts, blocks dropped in "
+        "transit and failures by reason. Ctrl-C stops early "
+        "and still reports what finished.",
+    )
     add_trial_arguments(ev, trials=20, trials_help="number of seeds (default 20)",
                         strategy_help="sets the tree param 'strategy'", param_help="tree param override")
     ev.add_argument("--report", metavar="FILE.json", help="write the full report (every trial) as JSON")
@@ -34,6 +38,7 @@ def add_trial_arguments(parser, *, trials: int, trials_help: str, strategy_help:
     add_executor_arguments(parser)
     parser.add_argument("--strategy", choices=("seed", "adaptive"), help=strategy_help)
     add_realism_argument(parser)
+    add_arm_argument(parser)
     add_arm_calibration_argument(parser)
     parser.add_argument("--param", "-p", action="append", default=[], metavar="NAME=VALUE", help=param_help)
     from .tree_cmd import add_consent_argument
@@ -85,15 +90,20 @@ def eval_command(args) -> int:
 
     get_scene(args.scene, args.seed_start)  # and so is an unknown scene (in a worker it was an "infrastructure error")
     realism = check_realism(args.realism)
-    trials = [Trial(args.tree, args.scene, seed, params, realism, args.arm_calibration, allow_imports=args.allow_imports)
-              for seed in range(args.seed_start, args.seed_start + args.trials)]
+    check_arm(args.arm)
+    trials = [
+        Trial(args.tree, args.scene, seed, params, realism, args.arm_calibration,
+              allow_imports=args.allow_imports, arm=args.arm)
+        for seed in range(args.seed_start, args.seed_start + args.trials)
+    ]
     executor = make_executor(args.executor, args.workers, args.address)
     progress = Progress(len(trials))
     report, interrupted = evaluate(trials, executor, progress.update)
     report.update(tree=args.tree, scene=args.scene, params=params, realism=realism, workers=executor.workers,
-                  executor=args.executor)
+                  executor=args.executor, arm=args.arm)
     title = f"{args.tree} on {args.scene}, seeds {args.seed_start}..{args.seed_start + args.trials - 1}" + (
-        f", {params}" if params else "") + (f", realism {realism}" if realism != "ideal" else "")
+        f", {params}" if params else "") + (f", realism {realism}" if realism != "ideal" else "") + (
+        f", arm {args.arm}" if args.arm != DEFAULT_ARM else "")
     print(format_table(report, title))
     if interrupted:
         print(f"interrupted: {len(report['results'])} of {len(trials)} trials finished")

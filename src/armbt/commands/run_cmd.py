@@ -7,17 +7,27 @@ import time
 
 from ..bt import exit_code, format_summary, parse_param_overrides, write_json_summary
 from ..errors import UsageError
-from .tree_cmd import (add_arm_calibration_argument, add_consent_argument, add_realism_argument, add_run_arguments,
-                       add_tree_arguments, check_realism)
+from .tree_cmd import (
+    add_arm_argument,
+    add_arm_calibration_argument,
+    add_consent_argument,
+    add_realism_argument,
+    add_run_arguments,
+    add_tree_arguments,
+    check_arm,
+    check_realism,
+)
 
 
 def register(sub) -> None:
     run = sub.add_parser(
-        "run", help="run a tree on the sim (default) or the real arm",
+        "run",
+        help="run a tree on the sim (default) or the real arm",
         description="Validate TREE completely, then run it: in the PyBullet twin (headless, faster than real "
-                    "time, deterministic for a scene + seed) or on an RX200 over its serial bus. Prints a "
-                    "summary with the event's score on the sim; exit 0 on success, 1 on failure, 3 on ERROR (a misconfigured "
-                    "node, an internal fault, or the watchdog: robot-time cap or no progress), 130 on Ctrl-C.")
+        "time, deterministic for a scene + seed) or on an RX200 over its serial bus. Prints a "
+        "summary with the event's score on the sim; exit 0 on success, 1 on failure, 3 on ERROR (a misconfigured "
+        "node, an internal fault, or the watchdog: robot-time cap or no progress), 130 on Ctrl-C.",
+    )
     run.add_argument("tree", metavar="TREE", help="tree file (YAML)")
     run.add_argument("--backend", choices=("sim", "rx200"), default="sim", help="where to run (default: sim)")
     run.add_argument("--scene", metavar="NAME|FILE",
@@ -27,6 +37,7 @@ def register(sub) -> None:
     run.add_argument("--strategy", choices=("seed", "adaptive"),
                      help="planning strategy; sets the tree param 'strategy'")
     add_realism_argument(run)
+    add_arm_argument(run)
     add_arm_calibration_argument(run)
     run.add_argument("--gui", action="store_true", help="open the PyBullet window")
     run.add_argument("--realtime", action="store_true", help="pace the sim to wall time")
@@ -35,7 +46,8 @@ def register(sub) -> None:
     run.add_argument("--on-fault", choices=("hold", "torque-off"), default="hold",
                      help="rx200: after a fault or Ctrl-C hold position (default) or switch torque off")
     run.add_argument("--camera", metavar="SPEC",
-                     help="camera: sim | realsense[:SERIAL] | uvc[:INDEX] | recorded:DIR | none "
+                     help="camera: sim | realsense[:SERIAL] | uvc[:INDEX] | recorded:DIR | twin:PATH (the camera of "
+                          "`armbt emulate --link PATH --twin SCENE`) | none "
                           "(default: the twin's camera on sim, realsense on rx200)")
     run.add_argument("--save-frames", metavar="DIR",
                      help="write every captured frame to DIR (replay later with --camera recorded:DIR)")
@@ -75,8 +87,11 @@ def run_command(args) -> int:
     params = tree_params(args)
     options = {}
     if args.backend == "sim":
-        options.update(gui=args.gui, realtime=args.realtime, realism=check_realism(args.realism))
+        options.update(gui=args.gui, realtime=args.realtime, realism=check_realism(args.realism),
+                       model=check_arm(args.arm))
     else:
+        if check_arm(args.arm).name != "rx200":
+            raise UsageError(f"--arm {args.arm}: the rx200 backend drives an RX200 (use --backend sim)")
         if args.realism != "ideal":
             raise UsageError("--realism changes the twin; a real arm brings its own errors (use --backend sim)")
         if not args.port:
@@ -103,7 +118,11 @@ def run_command(args) -> int:
                    "failures": []}
     finally:
         tracer.close()
-    print(format_summary({k: v for k, v in summary.items() if k not in ("score_breakdown", "final_blocks", "goal_problems")}))
+    print(
+        format_summary(
+            {k: v for k, v in summary.items() if k not in ("score_breakdown", "final_blocks", "goal_problems")}
+        )
+    )
     for entry in summary.get("score_breakdown", [])[:10]:
         print(f"  lost {entry['max_points'] - entry['points']} points: {entry['reason']}")
     for problem in summary.get("goal_problems", [])[:10]:

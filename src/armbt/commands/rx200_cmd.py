@@ -6,7 +6,7 @@ from __future__ import annotations
 import sys
 
 from ..drivers.dynamixel_emulator import FAULT_HELP
-from ..errors import ArmbtError, UsageError
+from ..errors import UsageError
 
 
 def _add_port(parser, required: bool = True) -> None:
@@ -30,7 +30,16 @@ def register(sub) -> None:
     emulate.add_argument("--fault", action="append", default=[], metavar="SPEC",
                          help="inject a fault (repeatable): " + FAULT_HELP + "; e.g. --fault drop=0.01 "
                               "--fault corrupt=0.005 --fault delay=16ms --fault overload=4@10s --fault disconnect@30s")
-    emulate.add_argument("--seed", type=int, default=0, help="seed of the random faults (default 0)")
+    emulate.add_argument("--twin", metavar="SCENE",
+                         help="back the servos with the PyBullet twin of SCENE (event1-l1 ... or a scene YAML): "
+                              "goals drive the twin's joints, present position/velocity/current come from its "
+                              "physics, the gripper closes on real blocks, and the twin's RGB-D camera is served "
+                              "on PATH.camera for `armbt run ... --backend rx200 --port PATH --camera twin:PATH`; "
+                              "the twin runs in real time (needs --link)")
+    emulate.add_argument("--seed", type=int, default=0, help="scene seed of --twin and seed of the random faults "
+                                                              "(default 0)")
+    emulate.add_argument("--score-out", metavar="FILE.json",
+                         help="--twin: on exit write the final layout and the event's score here")
     emulate.set_defaults(func=_emulate)
 
     arm = sub.add_parser("arm", help="inspect or reset the real arm's servos",
@@ -64,8 +73,11 @@ def register(sub) -> None:
                     "targets with --from-targets, no arm needed.)")
     teach.add_argument("--out", required=True, metavar="FILE", help="recording to write (YAML)")
     _add_port(teach, required=False)
-    teach.add_argument("--from-targets", metavar="FILE",
-                       help="YAML list of {xyz: [x, y, z] m | q: [...], gripper: open|closed}: solve IK instead of teaching")
+    teach.add_argument(
+        "--from-targets",
+        metavar="FILE",
+        help="YAML list of {xyz: [x, y, z] m | q: [...], gripper: open|closed}: solve IK instead of teaching",
+    )
     teach.set_defaults(func=_teach)
 
     repeat = sub.add_parser(
@@ -93,13 +105,24 @@ def _emulate(args) -> int:
     except ValueError as error:
         raise UsageError(str(error)) from None
     from ..drivers.rx200 import Calibration
-    from ..skills.base import NAMED_POSES
+    from ..model import ArmModel
 
     cal = Calibration.load(None)
     ticks = None if args.object_width is None else cal.gripper_ticks_for(args.object_width / 1000.0)
     # limp, the arm falls onto its cradle: shoulder, elbow and wrist go to the sleep pose
-    rest = dict(zip(cal.joint_ids, cal.to_ticks(NAMED_POSES["sleep"])))
+    rest = dict(zip(cal.joint_ids, cal.to_ticks(ArmModel.rx200().pose("sleep"))))
     gravity = {i: float(rest[i]) for i in cal.joint_ids[1:4]}
+    if args.twin:
+        if not args.link:
+            raise UsageError("--twin needs --link PATH (its camera is served on PATH.camera)")
+        if args.object_width is not None:
+            raise UsageError("--object-width pretends a block; with --twin the fingers close on the twin's blocks")
+        from ..drivers.twin_emulator import twin_main
+
+        return twin_main(args.link, args.twin, args.seed, faults=faults, fault_seed=args.seed, gravity=gravity,
+                         score_out=args.score_out)
+    if args.score_out:
+        raise UsageError("--score-out scores the twin's layout: it needs --twin SCENE")
     return main_loop(args.link, object_ticks=ticks, faults=faults, seed=args.seed, gravity=gravity)
 
 
@@ -132,7 +155,7 @@ def _info(args) -> int:
 
 def _configure(args) -> int:
     from ..drivers.rx200 import configure_servos
-    from ..skills.base import NAMED_POSES
+    from ..model import ArmModel
 
     def confirm(question: str) -> bool:
         if args.yes:
@@ -140,7 +163,7 @@ def _configure(args) -> int:
         print(f"{question} [y/N] ", end="", flush=True)
         return sys.stdin.readline().strip().lower() in ("y", "yes")
 
-    changed = configure_servos(args.port, args.calibration, sleep_pose=NAMED_POSES["sleep"], confirm=confirm)
+    changed = configure_servos(args.port, args.calibration, sleep_pose=ArmModel.rx200().pose("sleep"), confirm=confirm)
     print(f"configured {changed} servo(s)" if changed else "every servo is already configured")
     return 0
 

@@ -12,11 +12,11 @@ import json
 import os
 import sys
 
-from ..errors import UsageError
 from ..bt.loader import load_tree, parse_param_overrides
 from ..bt.problems import TreeInvalid
-from ..bt.trust import SkillImports, Trust
 from ..bt.skill import REGISTRY
+from ..bt.trust import SkillImports, Trust
+from ..errors import UsageError
 
 #: ``validate``'s exit code when the tree is valid as far as it could be checked, but some nodes could not be
 EXIT_UNCHECKED = 3
@@ -67,6 +67,26 @@ def add_arm_calibration_argument(parser) -> None:
                              "auto (sim): run the procedure on this seed's twin first, as a team would once")
 
 
+def add_arm_argument(parser) -> None:
+    """``--arm NAME|FILE``: which arm model the twin builds and every plan uses."""
+    from ..model import DEFAULT_ARM, shipped_arms
+
+    parser.add_argument("--arm", default=DEFAULT_ARM, metavar="NAME|FILE",
+                        help=f"the arm: a shipped model ({', '.join(shipped_arms())}) or an arm model YAML "
+                             f"(default {DEFAULT_ARM}; the rx200 backend is the rx200)")
+
+
+def check_arm(spec: str):
+    """The arm model ``--arm`` names, loaded here so a bad name or file is a usage error before anything runs."""
+    from ..errors import ArmbtError
+    from ..model import ArmModel
+
+    try:
+        return ArmModel.named(spec)
+    except ArmbtError as error:
+        raise UsageError(f"--arm {spec}: {error}") from None
+
+
 def check_realism(spec: str) -> str:
     """The profile named by ``--realism``, loaded once here so a bad name or file is a usage error before
     anything runs; returns ``spec`` unchanged (workers load it again)."""
@@ -95,13 +115,19 @@ def _validate(args) -> int:
             print(f"{path}: {n} problem{'s' if n != 1 else ''}", file=sys.stderr)
             continue
         # valid does not mean safe to run: say which Python a run would need consent for
-        later = f" (not imported: {', '.join(tree.not_imported)}; running it needs --allow-imports)" if tree.not_imported else ""
+        later = (
+            f" (not imported: {', '.join(tree.not_imported)}; running it needs --allow-imports)"
+            if tree.not_imported
+            else ""
+        )
         if tree.unchecked:
             status = status or EXIT_UNCHECKED  # an invalid file (1) outranks it
             for note in tree.unchecked:
                 print(note)
             n = len(tree.unchecked)
-            print(f"{path}: valid as far as checked; {n} node{'s' if n != 1 else ''} not checked{later}", file=sys.stderr)
+            print(
+                f"{path}: valid as far as checked; {n} node{'s' if n != 1 else ''} not checked{later}", file=sys.stderr
+            )
         elif not args.quiet:
             print(f"{path}: ok{later}")
     return 2 if missing else status

@@ -53,15 +53,55 @@ import tty
 from collections import Counter
 from dataclasses import dataclass, field
 
-from .control_table import (ALERT, BAUD_RATE, DRIVE_MODE, DRIVE_REVERSE, DRIVE_TIME_BASED, EEPROM_END,  # noqa: F401
-                            ERR_ACCESS, ERR_CRC, ERR_DATA_LENGTH, ERR_DATA_LIMIT, ERR_DATA_RANGE, ERR_INSTRUCTION,
-                            FIRMWARE_VERSION, GOAL_POSITION, GOAL_PWM, HARDWARE_ERROR_STATUS, ID,
-                            MAX_POSITION_LIMIT, MIN_POSITION_LIMIT, MODE_POSITION, MODE_PWM, MODEL_NUMBER,
-                            MODELS, MOVING, MOVING_STATUS, MOVING_THRESHOLD, OPERATING_MODE, PRESENT_CURRENT,
-                            PRESENT_INPUT_VOLTAGE, PRESENT_POSITION, PRESENT_PWM, PRESENT_TEMPERATURE,
-                            PRESENT_VELOCITY, PROFILE_ACCELERATION, PROFILE_VELOCITY, PROTOCOL_TYPE, PWM_LIMIT,
-                            REALTIME_TICK, REGISTERS, RETURN_DELAY_TIME, SECONDARY_ID, SHUTDOWN, STATUS_RETURN_LEVEL,
-                            TABLE_SIZE, TEMPERATURE_LIMIT, TORQUE_ENABLE, VELOCITY_LIMIT)
+from .control_table import (  # noqa: F401
+    ALERT,
+    BAUD_RATE,
+    DRIVE_MODE,
+    DRIVE_REVERSE,
+    DRIVE_TIME_BASED,
+    EEPROM_END,
+    ERR_ACCESS,
+    ERR_CRC,
+    ERR_DATA_LENGTH,
+    ERR_DATA_LIMIT,
+    ERR_DATA_RANGE,
+    ERR_INSTRUCTION,
+    FIRMWARE_VERSION,
+    GOAL_POSITION,
+    GOAL_PWM,
+    HARDWARE_ERROR_STATUS,
+    ID,
+    MAX_POSITION_LIMIT,
+    MIN_POSITION_LIMIT,
+    MODE_POSITION,
+    MODE_PWM,
+    MODEL_NUMBER,
+    MODELS,
+    MOVING,
+    MOVING_STATUS,
+    MOVING_THRESHOLD,
+    OPERATING_MODE,
+    PRESENT_CURRENT,
+    PRESENT_INPUT_VOLTAGE,
+    PRESENT_POSITION,
+    PRESENT_PWM,
+    PRESENT_TEMPERATURE,
+    PRESENT_VELOCITY,
+    PROFILE_ACCELERATION,
+    PROFILE_VELOCITY,
+    PROTOCOL_TYPE,
+    PWM_LIMIT,
+    REALTIME_TICK,
+    REGISTERS,
+    RETURN_DELAY_TIME,
+    SECONDARY_ID,
+    SHUTDOWN,
+    STATUS_RETURN_LEVEL,
+    TABLE_SIZE,
+    TEMPERATURE_LIMIT,
+    TORQUE_ENABLE,
+    VELOCITY_LIMIT,
+)
 
 # -- protocol constants ----------------------------------------------------------------------------
 HEADER = b"\xff\xff\xfd\x00"
@@ -396,6 +436,8 @@ class Emulator:
         self.plan = FaultPlan()
         self._rng = random.Random(0)
         self._schedule: list = []
+        self.fault_times: list[tuple[FaultEvent, float]] = []  # timed faults as they fired (monotonic s)
+        self.max_loop_gap = 0.0  # s: the longest the bus loop was away (a starved emulator answers late)
         self.on_event = None  # called with each timed fault as it fires (the CLI prints it)
         self._late: list = []  # heap of (due, seq, bytes): replies sent late, in order
         self._partial_since: float | None = None  # when the incomplete packet at the buffer's head began
@@ -454,7 +496,11 @@ class Emulator:
                 pass
 
     def serve_forever(self) -> None:
+        last = time.monotonic()
         while not self._stop.is_set() and self.connected:
+            now = time.monotonic()
+            self.max_loop_gap = max(self.max_loop_gap, now - last)  # > 34 ms: a reply window missed
+            last = now
             self._send_due()
             self._run_schedule()
             wait = 0.005 if not self._late else min(0.005, max(0.0, self._late[0][0] - time.monotonic()))
@@ -489,6 +535,7 @@ class Emulator:
         while self._schedule and self._schedule[0][0] <= now:
             _, _, event = self._schedule.pop(0)
             self.stats[f"fault_{event.kind}"] += 1
+            self.fault_times.append((event, now))
             if self.on_event:
                 self.on_event(event)
             if event.kind == "overload":
@@ -561,6 +608,14 @@ class Emulator:
             self.step(time.monotonic())
             return self._reported_position(self.servos[dxl_id])
 
+    def motion_end(self, ids=None) -> float:
+        """Monotonic time the last goal profile of the torqued servos ``ids`` (default all) ends: after it
+        nothing moves unless a new goal comes. A stop is measured on this clock, not the client's."""
+        with self.lock:
+            ends = [s.profile.t0 + s.profile.total for i, s in self.servos.items()
+                    if (ids is None or i in ids) and s.torque and s.profile is not None]
+            return max(ends, default=-math.inf)
+
     def count(self, *names: str) -> int:
         with self.lock:
             return sum(self.stats[n] for n in names)
@@ -576,7 +631,12 @@ class Emulator:
         if dt <= 0.0:
             return
         self._last = now
-        shadow_id, master_id = self.shadow if self.shadow else (None, None)
+        self._move(dt, now)
+        self._step_shadow(dt, now)
+
+    def _move(self, dt: float, now: float) -> None:
+        """Move every shaft but the shadow's over the last ``dt`` s (the twin-backed bus overrides this)."""
+        shadow_id = self.shadow[0] if self.shadow else None
         for s in self.servos.values():
             if s.dxl_id == shadow_id:
                 continue
@@ -596,6 +656,10 @@ class Emulator:
                     s.position += (target - s.position) * k
             s.velocity = (s.position - before) / dt
             self._refresh(s, now)
+
+    def _step_shadow(self, dt: float, now: float) -> None:
+        """The shadow sits on its master's shaft; a torqued shadow fighting its master latches an overload."""
+        shadow_id, master_id = self.shadow if self.shadow else (None, None)
         if shadow_id in self.servos:
             sh, m = self.servos[shadow_id], self.servos[master_id]
             sh.position = TICKS_PER_REV - m.position
@@ -682,7 +746,7 @@ class Emulator:
                 self._flush()
 
     def _handle(self, packet: bytes) -> None:
-        dxl_id, length = packet[4], packet[5] | (packet[6] << 8)
+        dxl_id = packet[4]
         crc_ok = crc16(packet[:-2]) == (packet[-2] | (packet[-1] << 8))
         body = unstuff(packet[7:-2])
         inst, params = body[0], body[1:]
@@ -822,7 +886,7 @@ class Emulator:
             blocks.append(bytes([self._error_byte(s, 0), i]) + bytes(s.table[addr:addr + n]))
         length = 1 + sum(len(b) + 2 for b in blocks)
         packet = bytearray(HEADER + bytes([BROADCAST, length & 0xFF, length >> 8]) + body)
-        for k, block in enumerate(blocks):
+        for _k, block in enumerate(blocks):
             packet += block
             crc = crc16(packet)
             packet += bytes([crc & 0xFF, crc >> 8])

@@ -24,7 +24,8 @@ One U2D2 adapter, one bus at 1 Mbps, seven servos (DOMAIN.md). What this driver 
 * **Gripper**: PWM mode with a bounded effort; the PWM goes to 0 at the finger limits (and on
   :meth:`close`), so it never pushes an end stop; closed on an object it keeps its grip.
 * **Faults**: timeouts, corrupt replies and CRC-error status replies are retried (``bus.retries``,
-  default 3) and counted (:attr:`RX200Arm.counters`, shown by ``armbt arm info`` and a run's summary);
+  default 3, and for at least ``bus.retry_window``, 0.3 s, so a stalled host is not taken for a dead bus)
+  and counted (:attr:`RX200Arm.counters`, shown by ``armbt arm info`` and a run's summary);
   a status packet with the alert bit makes the driver read Hardware Error Status (70) and raise a
   :class:`HardwareFault` naming servo and error; a servo that stops answering raises
   :class:`ServoSilent` naming it; the port vanishing raises :class:`PortLost` at once. On any fault
@@ -51,13 +52,34 @@ from ..errors import ArmbtError, DriverFault
 from ..model import ArmModel
 from ..yamlio import load_yaml
 from .base import Arm, Backend, JointTrajectory, RealClock
+from .control_table import (
+    DRIVE_MODE,
+    DRIVE_REVERSE,
+    DRIVE_TIME_BASED,
+    EEPROM_END,
+    ERR_CRC,
+    GOAL_PWM,
+    HARDWARE_ERROR_BITS,
+    HARDWARE_ERROR_STATUS,
+    MAX_POSITION_LIMIT,
+    MIN_POSITION_LIMIT,
+    MODE_POSITION,
+    MODE_PWM,
+    MODEL_NAMES,
+    MODELS,
+    OPERATING_MODE,
+    PACKET_ERRORS,
+    PRESENT_INPUT_VOLTAGE,
+    PRESENT_POSITION,
+    PRESENT_TEMPERATURE,
+    PROFILE_ACCELERATION,
+    PWM_LIMIT,
+    REALTIME_TICK,
+    SECONDARY_ID,
+    TORQUE_ENABLE,
+    VELOCITY_LIMIT,
+)
 from .safety import SafetyLimits, UnsafeMotion, check_motion, check_start
-
-from .control_table import (DRIVE_MODE, DRIVE_REVERSE, DRIVE_TIME_BASED, EEPROM_END, ERR_CRC, GOAL_PWM,
-                            HARDWARE_ERROR_BITS, HARDWARE_ERROR_STATUS, MAX_POSITION_LIMIT, MIN_POSITION_LIMIT,
-                            MODE_POSITION, MODE_PWM, MODEL_NAMES, MODELS, OPERATING_MODE, PACKET_ERRORS,
-                            PRESENT_INPUT_VOLTAGE, PRESENT_POSITION, PRESENT_TEMPERATURE, PROFILE_ACCELERATION,
-                            PWM_LIMIT, REALTIME_TICK, SECONDARY_ID, TORQUE_ENABLE, VELOCITY_LIMIT)
 
 # Realtime Tick(2) Moving(1) Moving Status(1) Present PWM(2) / Current(2) / Velocity(4) / Position(4):
 # one sync read of the state, dated by the tick
@@ -263,13 +285,17 @@ def check_latency_timer(port: str, sysfs_root: str = "/sys/bus/usb-serial/device
 class Bus:
     """Protocol 2.0 transactions on one port with retries, counters and a lock (thread-safe)."""
 
-    def __init__(self, port: str, baudrate: int = 1_000_000, retries: int = 3, names=None):
+    def __init__(self, port: str, baudrate: int = 1_000_000, retries: int = 3, names=None,
+                 retry_window: float = 0.0):
         import dynamixel_sdk as sdk
 
         self.sdk = sdk
         self.port_name = port
         self.baudrate = baudrate
         self.retries = int(retries)
+        # a transaction is given up only after `retries` retries *and* this long: a host that stalls for a
+        # few hundred ms (vision, a loaded machine) is not a dead bus
+        self.retry_window = float(retry_window)
         self.names = names or (lambda i: f"id{i}")
         self.counters: Counter = Counter()
         self.lock = threading.RLock()
@@ -315,7 +341,9 @@ class Bus:
             if self.lost:
                 raise self.lost
             kind = "error"
-            for attempt in range(self.retries + 1):
+            started, attempt = time.monotonic(), 0
+            while True:
+                attempt += 1
                 self.port.is_using = False
                 if self.before_transaction is not None:
                     self.before_transaction()
@@ -331,11 +359,12 @@ class Bus:
                 else:
                     kind = {sdk.COMM_RX_TIMEOUT: "timeout", sdk.COMM_RX_CORRUPT: "corrupt"}.get(result, "comm_error")
                 self.counters[kind] += 1
-                if attempt < self.retries:
-                    self.counters["retries"] += 1
+                if attempt > self.retries and time.monotonic() - started >= self.retry_window:
+                    break
+                self.counters["retries"] += 1
             self.counters["gave_up"] += 1
-            raise DriverFault(f"bus: {what}: no valid reply after {self.retries + 1} attempts (last: {kind}); "
-                              f"check the servo's power and cabling")
+            raise DriverFault(f"bus: {what}: no valid reply after {attempt} attempts in "
+                              f"{time.monotonic() - started:.2f} s (last: {kind}); check the servo's power and cabling")
 
     def _fresh(self, dxl_id: int, tick: int) -> bool:
         """Is a reply dated ``tick`` (Realtime Tick, ms) newer than the last one accepted from the servo?
@@ -699,8 +728,8 @@ class RX200Arm(Arm):
         if on_fault not in ("hold", "torque-off"):
             raise ArmbtError(f"on_fault must be 'hold' or 'torque-off', not {on_fault!r}")
         self.cal = calibration if isinstance(calibration, Calibration) else Calibration.load(calibration)
-        self.model = model or ArmModel.rx200()
-        self.model.joint_limits = self.cal.limits.copy()
+        # the calibration's limits (its offsets narrow the tick range): a new model, never an edited one
+        self.model = (model or ArmModel.rx200()).replace(joint_limits=self.cal.limits.copy())
         self.safety = SafetyLimits.from_dict(self.cal.safety)
         self.on_fault = on_fault
         self.fast_read = fast_read
@@ -721,7 +750,7 @@ class RX200Arm(Arm):
             self._note(latency)
         self.bus = Bus(port, self.cal.baudrate,
                        int(self.cal.bus.get("retries", 3) if retries is None else retries),
-                       names=self.cal.servo_name)
+                       names=self.cal.servo_name, retry_window=float(self.cal.bus.get("retry_window", 0.0)))
         self.bus.before_transaction = self._goal_due
         try:
             self.models = self._ping_all()
@@ -1019,7 +1048,7 @@ class RX200Arm(Arm):
         if self._gripper_moving(s, time.monotonic()):
             return False
         opening = self.cal.gripper_opening(s.ticks[self.cal.gripper_id])
-        return opening > float(self.cal.gripper["min_opening"]) + float(self.cal.gripper.get("holding_margin", 0.004))
+        return opening > float(self.cal.gripper["min_opening"]) + float(self.cal.gripper.get("holding_margin", 0.0015))
 
     # -- maintenance ----------------------------------------------------------------------------------------
     def reboot(self, dxl_id: int) -> None:

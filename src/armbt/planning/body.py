@@ -8,56 +8,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kinematics import fk, ik, wrap_angle
+from ..kinematics import fk, ik, joint_frames, wrap_angle
 from .params import HALF_PI, RecipeParams
 from .plans import Held
 
 
-_AXIS_POINTS: dict[bytes, list[np.ndarray]] = {}
-
-
-def _axis_points(model) -> list[np.ndarray]:
-    """A point on each joint axis (w x v of its screw), per screw matrix: the clearance check asks for
-    them at every sample of every candidate route, and five cross products each time were a third of a
-    plan's cost."""
-    key = model.S.tobytes()
-    points = _AXIS_POINTS.get(key)
-    if points is None:
-        S = model.S
-        points = _AXIS_POINTS[key] = [np.cross(S[:3, i], S[3:, i]) for i in range(5)]
-    return points
-
-
 def arm_points(model, q) -> dict[str, np.ndarray]:
-    """World positions of the shoulder, elbow and wrist pitch axes and the gripper point, plus the
-    gripper frame ``R`` (columns: finger axis x, approach axis y, z), for joint angles ``q``.
-
-    Uses the same planar chain as :func:`armbt.kinematics.fk` (RX200 shape); ``gripper`` equals
-    ``fk(model, q)[:3, 3]``."""
-    q = np.asarray(q, dtype=float)
-    pts = _axis_points(model)
-    signs = [float(np.sign(model.S[0, i])) for i in (1, 2, 3)]
-    home = {"shoulder": pts[1], "elbow": pts[2], "wrist": pts[3]}
+    """World positions of the shoulder, elbow and wrist pitch joints (:func:`armbt.kinematics.joint_frames`)
+    and the gripper point, plus the gripper frame ``R`` (columns: finger axis x, approach axis y, z)."""
+    F = joint_frames(model, q)
     T = fk(model, q)
-    out = {}
-    chain = [(pts[1], signs[0] * q[1]), (pts[2], signs[1] * q[2]), (pts[3], signs[2] * q[3])]
-
-    def pitch_apply(p, upto):
-        y, z = p[1], p[2]
-        for (c, a) in reversed(chain[:upto]):
-            cc, ss = math.cos(a), math.sin(a)
-            dy, dz = y - c[1], z - c[2]
-            y, z = cc * dy - ss * dz + c[1], ss * dy + cc * dz + c[2]
-        return np.array([p[0], y, z])
-
-    c1, s1 = math.cos(q[0]), math.sin(q[0])
-    Rz = np.array([[c1, -s1, 0.0], [s1, c1, 0.0], [0.0, 0.0, 1.0]])
-    out["shoulder"] = Rz @ home["shoulder"]
-    out["elbow"] = Rz @ pitch_apply(home["elbow"], 1)
-    out["wrist"] = Rz @ pitch_apply(home["wrist"], 2)
-    out["gripper"] = T[:3, 3].copy()
-    out["R"] = T[:3, :3].copy()
-    return out
+    return {"shoulder": F[model.shoulder, :3, 3], "elbow": F[model.elbow, :3, 3], "wrist": F[model.wrist, :3, 3],
+            "gripper": T[:3, 3].copy(), "R": T[:3, :3].copy()}
 
 
 def _body_points(model, q, p: RecipeParams, held: Held | None) -> tuple[np.ndarray, np.ndarray, list[str]]:

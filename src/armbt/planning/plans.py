@@ -1,6 +1,6 @@
 """The plan types of the recipes: steps, what the gripper holds, whole plans.
 
-A :class:`Plan` is a list of :class:`Step`: a joint target ``q`` (5,), what the gripper does on arrival
+A :class:`Plan` is a list of :class:`Step`: a joint target ``q`` (n,), what the gripper does on arrival
 (``None`` | ``"open"`` | ``"close"``), whether the segment *into* this step should be a Cartesian
 straight line (``cartesian``; the IK target ``xyz``/``psi``/``roll`` of the step lets a trajectory
 generator interpolate it) and how long to wait after (``settle``). Semantics of one step: move from
@@ -99,7 +99,7 @@ class Plan:
         return self.steps[-1].q.copy()
 
     def joint_path(self) -> np.ndarray:
-        """(len + 1, 5): start_q then every step's q."""
+        """(len + 1, n): start_q then every step's q."""
         return np.vstack([self.start_q] + [s.q for s in self.steps])
 
     def joint_path_length(self) -> float:

@@ -1,6 +1,6 @@
 """The seed's motion recipes (§V-A pickup, §V-B place) as waypoint plans, pure functions of plain data.
 
-A :class:`Plan` is a list of :class:`Step`: a joint target ``q`` (5,), what the gripper does on arrival
+A :class:`Plan` is a list of :class:`Step`: a joint target ``q`` (n,), what the gripper does on arrival
 (``None`` | ``"open"`` | ``"close"``), whether the segment *into* this step should be a Cartesian
 straight line (``cartesian``; the IK target ``xyz``/``psi``/``roll`` of the step lets a trajectory
 generator interpolate it) and how long to wait after (``settle``). Semantics of one step: move from
@@ -35,7 +35,7 @@ from .routes import _finish, _hover, _mk, _over_base, _plan_at, _rolls
 
 __all__ = ["ADAPTIVE", "HALF_PI", "SEED", "STRATEGIES", "VERTICAL", "Held", "Plan", "RecipeParams", "Step",
            "arm_points", "check_plan", "check_segments", "first_placeable", "grasp_point", "park_route",
-           "params_for", "plan_pickup", "plan_place", "release_point", "yaw_error", "UPRIGHT", "PARK_CHECK",
+           "params_for", "plan_pickup", "plan_place", "release_point", "yaw_error", "PARK_CHECK",
            "blend_where_clear"]
 
 
@@ -101,7 +101,7 @@ def plan_pickup(model, block, strategy: str = "seed", obstacles: Sequence = (), 
     steps[0].gripper = "open" if steps[0].gripper is None else steps[0].gripper
     finger_yaw = _finger_yaw(model, tgt.q)
     held = Held(b.size, b.height, depth, fold_angle(b.yaw - finger_yaw, CUBE_SYMMETRY), b.colour, psi=tgt.psi)
-    return _finish("pickup", strategy, steps, start_q if start_q is not None else np.zeros(5), tgt.psi, target,
+    return _finish("pickup", strategy, steps, start_q if start_q is not None else np.zeros(model.n), tgt.psi, target,
                    held, b.xy, excl, notes, approach_offset=a)
 
 
@@ -162,7 +162,7 @@ def plan_place(model, target_xyz, yaw: float = 0.0, support_height: float | None
                                     as_blocks(obstacles), xy, excl, h, near, post, what)
     finger_yaw = _finger_yaw(model, tgt.q)
     placed = fold_angle(finger_yaw + h.yaw_offset, CUBE_SYMMETRY)
-    return _finish("place", strategy, steps, start_q if start_q is not None else np.zeros(5), tgt.psi, target, h,
+    return _finish("place", strategy, steps, start_q if start_q is not None else np.zeros(model.n), tgt.psi, target, h,
                    xy, excl, notes, placed_yaw=placed, approach_offset=a)
 
 
@@ -174,11 +174,6 @@ def yaw_error(a: float, b: float) -> float:
 # ---------------------------------------------------------------------------------------------
 # Out of the camera's view
 # ---------------------------------------------------------------------------------------------
-#: the arm straight up (upper arm vertical, forearm raised): every link within ~50 mm of the waist
-#: axis, so turning the waist here sweeps nothing
-UPRIGHT = (0.0, 0.0, 1.5, 0.0, 0.0)
-
-
 
 #: the park route's check is stricter than the plans' (fatter links, wider side margin): the sim's arm
 #: links are boxes around the servos, and a 6-high stack knocked by an elbow passing 45 mm beside it
@@ -192,7 +187,8 @@ def park_route(model, start_q, park_q, obstacles: Sequence = (), params: RecipeP
 
     A direct joint move if it is clear (every obstacle counted ``extra_height`` taller: a block just
     placed on a known column is not in a stale block list), else ``upright`` (the arm straight up in
-    the current waist direction), ``turn`` (the waist to the park pose's, still upright), then park:
+    the current waist direction: the model's named pose ``upright``), ``turn`` (the waist to the park
+    pose's, still upright), then park:
     the folded park pose has its elbow low behind the base, and turning the waist on the way there
     sweeps it (or the upper arm) through whatever stands around the base."""
     p = replace(params or SEED, **PARK_CHECK)
@@ -201,10 +197,9 @@ def park_route(model, start_q, park_q, obstacles: Sequence = (), params: RecipeP
     boxes = [replace(b, top=b.top + extra_height) for b in _boxes(obstacles)]
     if _joint_move_clear(model, q0, park_q, boxes, p):
         return [("park", park_q)]
-    up = np.array(UPRIGHT, float)
-    up[0], up[4] = q0[0], q0[4]
-    turn = np.array(UPRIGHT, float)
-    turn[0], turn[4] = park_q[0], park_q[4]
+    up, turn = model.pose("upright"), model.pose("upright")
+    up[0], up[model.roll] = q0[0], q0[model.roll]
+    turn[0], turn[model.roll] = park_q[0], park_q[model.roll]
     return [("upright", up), ("turn", turn), ("park", park_q)]
 
 

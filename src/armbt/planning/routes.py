@@ -18,8 +18,8 @@ from .plans import Held, Plan, Step
 
 def _start(model, start_q) -> np.ndarray:
     if start_q is None:
-        return np.zeros(5)
-    q = np.asarray(start_q, dtype=float).reshape(5)
+        return np.zeros(model.n)
+    q = np.asarray(start_q, dtype=float).reshape(model.n)
     return q
 
 

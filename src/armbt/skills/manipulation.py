@@ -11,13 +11,14 @@ from __future__ import annotations
 import numpy as np
 from py_trees.common import Status
 
-from ..bt import Param, Ref, skill
+from .. import events
+from ..bt import Param, Ref
 from ..bt.skill import NodeError
+from ..bt.vocabulary import check_region, check_where
 from ..errors import ArmbtError
 from ..planning import layout, recipes
 from ..planning.plans import Step
 from .base import ACCEL, DISTRACTORS, LINE_SPEED, SPEED, STRATEGY, MotionSkill, named_pose, near
-from ..bt.vocabulary import check_region, check_where
 
 HOLDING_KEY = "holding"
 BLOCKS = Param("blocks", "any", default=Ref("blocks", optional=True), holds="blocks",
@@ -62,7 +63,7 @@ def skill_obstacles(skill_, exclude=()) -> list:
 def _distractor(d: dict) -> dict:
     # a distractor's top face height is its position z; treat its footprint as a 45 mm square
     return {"colour": d.get("colour", "unknown"), "size": "large", "position": d["position"], "yaw": 0.0,
-            "level": 0, "kind": "distractor", "footprint": 0.045, "height_override": float(d["position"][2])}
+            "level": 0, "kind": "distractor", "footprint": 0.045, "height": float(d["position"][2])}
 
 
 def _slot(value) -> layout.Slot:
@@ -77,7 +78,6 @@ def _slot(value) -> layout.Slot:
     raise NodeError(f"place: 'at' must be a slot from plan_slot or {{position: [x, y, z]}}, got {value!r}")
 
 
-@skill("pickup")
 class Pickup(MotionSkill):
     """Grasp a block and lift it (seed §V-A); FAILURE when unreachable or the grasp missed."""
 
@@ -91,10 +91,11 @@ class Pickup(MotionSkill):
         self.block = layout.as_block(self.params["block"])
         obstacles = skill_obstacles(self, exclude=[self.block.position])
         start, prefix = self.arm.joint_positions(), []
-        if near(start, named_pose("park")):
+        if near(start, named_pose(self.arm.model, "park")):
             # the park pose's elbow hangs low behind the base: turning the waist there sweeps it through
             # what stands around the base, which the plans' link radii do not see -- home first
-            start, prefix = named_pose("home"), [Step("unpark", named_pose("home"))]
+            home = named_pose(self.arm.model, "home")
+            start, prefix = home, [Step("unpark", home)]
         self.recipe = recipes.plan_pickup(self.arm.model, self.block, self.params["strategy"], obstacles,
                                           start_q=start, params=_recipe_params(self))
         recipes.blend_where_clear(self.arm.model, self.recipe, obstacles + [self.block], carried=[self.block],
@@ -111,7 +112,6 @@ class Pickup(MotionSkill):
         return Status.SUCCESS
 
 
-@skill("place")
 class Place(MotionSkill):
     """Put the held block down at a slot, square to the board, release, retreat (seed §V-B)."""
 
@@ -141,7 +141,6 @@ class Place(MotionSkill):
         return Status.SUCCESS
 
 
-@skill("unstack")
 class Unstack(MotionSkill):
     """Move the highest stacked block matching ``where`` to the nearest free spot; FAILURE if none is stacked.
 
@@ -149,16 +148,36 @@ class Unstack(MotionSkill):
     """
 
     params = [
-        BLOCKS, DISTRACTORS, STRATEGY, SPEED, LINE_SPEED, ACCEL, HOVER,
-        Param("where", "dict", default=None, check=check_where, doc="only stacks matching this filter (see select_block)"),
-        Param("region", "any", default=None, check=check_region, doc="where the free spots may be (default: anywhere on the board)"),
-        Param("gap", "float", unit="m", default=layout.SLOT_GAP, range=(0.0, 0.2),
-              doc="free gap kept around the new spot (more: room for the gripper bar when it is picked again)"),
+        BLOCKS,
+        DISTRACTORS,
+        STRATEGY,
+        SPEED,
+        LINE_SPEED,
+        ACCEL,
+        HOVER,
+        Param(
+            "where", "dict", default=None, check=check_where, doc="only stacks matching this filter (see select_block)"
+        ),
+        Param(
+            "region",
+            "any",
+            default=None,
+            check=check_region,
+            doc="where the free spots may be (default: anywhere on the board)",
+        ),
+        Param(
+            "gap",
+            "float",
+            unit="m",
+            default=layout.SLOT_GAP,
+            range=(0.0, 0.2),
+            doc="free gap kept around the new spot (more: room for the gripper bar when it is picked again)",
+        ),
     ]
 
     def plan(self):
         blocks = self.params["blocks"] or []
-        targets = layout.unstack_targets(blocks, self.params["where"])
+        targets = events.unstack_targets(blocks, self.params["where"])
         if not targets:
             raise ArmbtError("nothing is stacked")
         self.block = targets[0]
@@ -179,7 +198,9 @@ class Unstack(MotionSkill):
                                                 params=_recipe_params(self)),
                 tries=12, reserved=[(column.xy, column.edge * 2 ** 0.5)])
         except ArmbtError as error:
-            raise ArmbtError(f"no spot to unstack the {self.block.colour} {self.block.size} block onto: {error}") from None
+            raise ArmbtError(
+                f"no spot to unstack the {self.block.colour} {self.block.size} block onto: {error}"
+            ) from None
         recipes.blend_where_clear(model, pick, obstacles + [self.block], carried=[self.block], speed=self._speed(),
                                   line_speed=self._line_speed(), accel=self._accel(), params=_params(self))
         recipes.blend_where_clear(model, put, obstacles + [column], speed=self._speed(),

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from py_trees.common import Status
 
-from ..bt import Param, Ref, skill
+from ..bt import Param, Ref
 from ..errors import ArmbtError
 from ..planning import layout, recipes
 from ..planning.recipes import Step
@@ -99,7 +99,7 @@ class _Looking(MotionSkill):
         if self.camera is None:
             raise self.error(f"{self.skill_name} needs a camera, and this backend has none")
         q = self.arm.joint_positions()
-        if not self.params["park"] or near(q, named_pose("park")):
+        if not self.params["park"] or near(q, named_pose(self.arm.model, "park")):
             return []
         camera = self._camera_centre()
         if camera is not None:
@@ -109,13 +109,13 @@ class _Looking(MotionSkill):
             near_look = look_aside(self.arm.model, q, camera, obstacles)
             if near_look is not None:
                 return [Step("look", near_look, settle=LOOK_SETTLE)]
-            up = np.array(recipes.UPRIGHT, float)
-            up[0], up[4] = q[0], q[4]
+            up = self.arm.model.pose("upright")
+            up[0], up[self.arm.model.roll] = q[0], q[self.arm.model.roll]
             for f in LOOK_FRACTIONS:  # the first pose on the way up that hides nothing (the way is clear)
                 look = q + f * (up - q)
                 if not hides_any(self.arm.model, look, camera, obstacles):
                     return [Step("upright" if f == 1.0 else "look", look, settle=LOOK_SETTLE)]
-        route = recipes.park_route(self.arm.model, q, named_pose("park"), self._obstacles())
+        route = recipes.park_route(self.arm.model, q, named_pose(self.arm.model, "park"), self._obstacles())
         return [Step(name, q, settle=LOOK_SETTLE if name == "park" else 0.0, blend=name != "park")
                 for name, q in route]
 
@@ -172,12 +172,16 @@ AVOID = [BLOCKS, DISTRACTORS,
                doc="a slot just placed on, not yet in the block list (default: $slot if set)")]
 
 
-@skill("calibrate")
 class Calibrate(_Looking):
     """Solve the camera pose from the board's AprilTags; writes it to the blackboard."""
 
-    params = [PARK, *AVOID,
-              Param("into", "key", writes=True, default=EXTRINSICS_KEY, holds="extrinsics", doc="blackboard key for the pose")]
+    params = [
+        PARK,
+        *AVOID,
+        Param(
+            "into", "key", writes=True, default=EXTRINSICS_KEY, holds="extrinsics", doc="blackboard key for the pose"
+        ),
+    ]
 
     def look(self, frame) -> Status:
         from ..vision.calibration import calibrate
@@ -190,7 +194,6 @@ class Calibrate(_Looking):
         return Status.SUCCESS
 
 
-@skill("detect")
 class Detect(_Looking):
     """Capture a frame and detect the blocks; writes the block list (dicts) to the blackboard.
 
@@ -201,14 +204,32 @@ class Detect(_Looking):
     """
 
     params = [
-        PARK, *AVOID,
-        Param("calibration", "any", default=Ref(EXTRINSICS_KEY, optional=True), holds="extrinsics",
-              doc="the camera pose from calibrate (default: $camera_extrinsics if set, else calibrate from this frame)"),
+        PARK,
+        *AVOID,
+        Param(
+            "calibration",
+            "any",
+            default=Ref(EXTRINSICS_KEY, optional=True),
+            holds="extrinsics",
+            doc="the camera pose from calibrate (default: $camera_extrinsics if set, else calibrate from this frame)",
+        ),
         Param("into", "key", writes=True, default="blocks", holds="blocks", doc="blackboard key for the block list"),
-        Param("distractors_into", "key", writes=True, default="distractors", holds="distractors",
-              doc="blackboard key for distractors"),
-        Param("unexplained_into", "key", writes=True, default="unexplained", holds="unexplained",
-              doc="blackboard key for coloured foreground that is neither a block nor a distractor"),
+        Param(
+            "distractors_into",
+            "key",
+            writes=True,
+            default="distractors",
+            holds="distractors",
+            doc="blackboard key for distractors",
+        ),
+        Param(
+            "unexplained_into",
+            "key",
+            writes=True,
+            default="unexplained",
+            holds="unexplained",
+            doc="blackboard key for coloured foreground that is neither a block nor a distractor",
+        ),
     ]
     writes = (EXTRINSICS_KEY,)  # when it had to calibrate from its own frame
 

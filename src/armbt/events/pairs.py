@@ -1,0 +1,97 @@
+"""Colour pairs (not a competition event; the example of adding one): every block beside the other block
+of its colour, each pair resting on the board in the negative half-plane."""
+
+from __future__ import annotations
+
+import math
+
+from ..planning import layout as geo
+from ..planning.layout import NoSlot
+from ..world import Block
+from ._base import Entry, Event, Layout, Score, layout, rests_on_board
+
+POINTS = 20
+#: two blocks are side by side when their centres are at most this far apart beyond one edge
+BESIDE = 0.04
+#: the free gap a block keeps from its partner (at 11 mm the camera sees two same-colour blocks as one), and
+#: the room a pair's first block keeps around it (its partner and that gap on one side)
+GAP = 0.02
+ROOM = 0.085
+ORIGIN = (0.20, -0.11)
+#: where pairs go in x: right of the base, then left of it -- never in front of it, where the camera sees a
+#: block next to the higher base and arm (the detector calls it occluded)
+SIDES = ((0.12, 0.48), (-0.48, -0.12))
+
+
+def _parked(b: Block) -> bool:
+    return rests_on_board(b) and b.position[1] < 0.0
+
+
+def _beside(a: Block, b: Block) -> bool:
+    return math.dist(a.position[:2], b.position[:2]) <= max(a.edge, b.edge) + BESIDE
+
+
+@layout
+class ColourPairs(Layout):
+    """``colour_pairs: {origin: [x, y], gap}`` -- beside the block of the same colour already in the negative
+    half-plane (``gap`` clear of it), else the free spot nearest ``origin`` with room for its partner. A
+    block is in place resting on the board in the negative half-plane beside a block of its colour."""
+
+    kind = "colour_pairs"
+    options = {"origin": "xy", "gap": "gap"}
+
+    def slot(self, b, blocks, *, model, approach_offset, reserved):
+        bl = geo.as_blocks(blocks)
+        me = geo.index_of(bl, b)
+        top = -(0.5 * b.edge + 0.01)  # the whole footprint in y < 0
+        partners = [o for i, o in enumerate(bl) if i != me and o.kind == "block" and o.colour == b.colour
+                    and _parked(o) and not any(_beside(o, p) for j, p in enumerate(bl)
+                                               if j not in (i, me) and p.colour == o.colour)]
+        options = dict(model=model, reserved=reserved, approach_offset=approach_offset, layout=self.kind)
+        if partners:
+            p = partners[0]
+            x, y = p.position[:2]
+            lo, hi = next((s for s in SIDES if s[0] <= x <= s[1]), (-0.48, 0.48))
+            region = (max(x - 0.08, lo), min(x + 0.08, hi), y - 0.08, min(y + 0.08, top))
+            try:
+                slot = geo.find_free_spot(b, bl, near=(x, y), region=region, pitch=0.005,
+                                          gap=float(self.opts.get("gap", GAP)), **options)
+            except NoSlot:
+                slot = None
+            if slot is None or not _beside(p, Block(b.colour, b.size, slot.position)):
+                raise NoSlot(f"colour pairs: no free spot beside the {p.size} {p.colour} block")
+            return slot
+        for lo, hi in SIDES:
+            try:
+                return geo.find_free_spot(b, bl, near=self.opts.get("origin", ORIGIN), region=(lo, hi, -0.175, top),
+                                          gap=ROOM, **options)
+            except NoSlot:
+                continue
+        raise NoSlot(f"colour pairs: no free spot with room for a pair for the {b.size} {b.colour} block")
+
+    def holds(self, blocks, i):
+        b = blocks[i]
+        return _parked(b) and any(j != i and o.kind == "block" and o.colour == b.colour and _parked(o)
+                                  and _beside(b, o) for j, o in enumerate(blocks))
+
+
+def score(final, initial) -> Score:
+    counts: dict[str, int] = {}
+    for b in initial:
+        counts[b.colour] = counts.get(b.colour, 0) + 1
+    out = Score("pairs", 0, POINTS * sum(2 * (n // 2) for n in counts.values()), rules=[
+        f"+{POINTS} per block resting on the board with y < 0 whose centre is within its edge + "
+        f"{1000 * BESIDE:.0f} mm of a block of its colour (the colour_pairs layout's rule)",
+        "max: every block that has a partner of its colour"])
+    pairs = ColourPairs()
+    for i, b in enumerate(final):
+        ok = pairs.holds(final, i)
+        why = "beside its partner" if ok else ("not resting on the board in y < 0" if not _parked(b)
+                                               else "no block of its colour beside it")
+        out.breakdown.append(Entry(i, "paired", POINTS if ok else 0, POINTS, why, b.colour, b.size))
+        out.score += POINTS if ok else 0
+    out.score = min(out.score, out.max_score)
+    return out
+
+
+EVENT = Event.from_data(__file__, score)
