@@ -17,7 +17,8 @@ from ..bt.skill import NodeError
 from ..bt.vocabulary import check_region, check_where
 from ..errors import ArmbtError
 from ..planning import layout, recipes
-from .base import DISTRACTORS, SPEED, STRATEGY, MotionSkill
+from ..planning.plans import Step
+from .base import ACCEL, DISTRACTORS, LINE_SPEED, SPEED, STRATEGY, MotionSkill, named_pose, near
 
 HOLDING_KEY = "holding"
 BLOCKS = Param("blocks", "any", default=Ref("blocks", optional=True), holds="blocks",
@@ -35,6 +36,11 @@ def _recipe_params(skill_) -> dict | None:
     base = recipes.params_for(skill_.params["strategy"])
     return {"hover_height": float(h), "over_base_height": min(base.over_base_height, float(h)),
             "transit_heights": tuple(t for t in base.transit_heights if t <= float(h) + 1e-9) or (float(h),)}
+
+
+def _params(skill_) -> recipes.RecipeParams:
+    """The RecipeParams a skill's plans were made with."""
+    return recipes.params_for(skill_.params["strategy"], _recipe_params(skill_))
 
 
 def obstacles(blocks, distractors=(), exclude=()) -> list:
@@ -77,16 +83,25 @@ class Pickup(MotionSkill):
 
     params = [
         Param("block", "any", holds="block", doc="the block to pick (e.g. $target from select_block)"),
-        STRATEGY, BLOCKS, DISTRACTORS, SPEED, HOVER,
+        STRATEGY, BLOCKS, DISTRACTORS, SPEED, LINE_SPEED, ACCEL, HOVER,
         Param("into", "key", writes=True, default=HOLDING_KEY, holds="held", doc="blackboard key for what is held"),
     ]
 
     def plan(self):
         self.block = layout.as_block(self.params["block"])
         obstacles = skill_obstacles(self, exclude=[self.block.position])
+        start, prefix = self.arm.joint_positions(), []
+        if near(start, named_pose(self.arm.model, "park")):
+            # the park pose's elbow hangs low behind the base: turning the waist there sweeps it through
+            # what stands around the base, which the plans' link radii do not see -- home first
+            home = named_pose(self.arm.model, "home")
+            start, prefix = home, [Step("unpark", home)]
         self.recipe = recipes.plan_pickup(self.arm.model, self.block, self.params["strategy"], obstacles,
-                                          start_q=self.arm.joint_positions(), params=_recipe_params(self))
-        return self.recipe.steps
+                                          start_q=start, params=_recipe_params(self))
+        recipes.blend_where_clear(self.arm.model, self.recipe, obstacles + [self.block], carried=[self.block],
+                                  speed=self._speed(), line_speed=self._line_speed(), accel=self._accel(),
+                                  params=_params(self))
+        return prefix + self.recipe.steps
 
     def finish(self) -> Status:
         if not self.arm.is_holding():
@@ -102,7 +117,7 @@ class Place(MotionSkill):
 
     params = [
         Param("at", "any", holds="slot", doc="where: a slot from plan_slot (e.g. $slot) or {position: [x, y, z_top]}"),
-        STRATEGY, BLOCKS, DISTRACTORS, SPEED, HOVER,
+        STRATEGY, BLOCKS, DISTRACTORS, SPEED, LINE_SPEED, ACCEL, HOVER,
         Param("holding", "key", default=HOLDING_KEY, holds="held", doc="blackboard key of what the gripper holds"),
     ]
 
@@ -114,6 +129,8 @@ class Place(MotionSkill):
         self.recipe = recipes.plan_place(self.arm.model, slot, strategy=self.params["strategy"],
                                          held=held["held"] if held else None, obstacles=obstacles,
                                          start_q=self.arm.joint_positions(), params=_recipe_params(self))
+        recipes.blend_where_clear(self.arm.model, self.recipe, obstacles, speed=self._speed(),
+                                  line_speed=self._line_speed(), accel=self._accel(), params=_params(self))
         return self.recipe.steps
 
     def finish(self) -> Status:
@@ -135,6 +152,8 @@ class Unstack(MotionSkill):
         DISTRACTORS,
         STRATEGY,
         SPEED,
+        LINE_SPEED,
+        ACCEL,
         HOVER,
         Param(
             "where", "dict", default=None, check=check_where, doc="only stacks matching this filter (see select_block)"
@@ -182,7 +201,12 @@ class Unstack(MotionSkill):
             raise ArmbtError(
                 f"no spot to unstack the {self.block.colour} {self.block.size} block onto: {error}"
             ) from None
+        recipes.blend_where_clear(model, pick, obstacles + [self.block], carried=[self.block], speed=self._speed(),
+                                  line_speed=self._line_speed(), accel=self._accel(), params=_params(self))
+        recipes.blend_where_clear(model, put, obstacles + [column], speed=self._speed(),
+                                  line_speed=self._line_speed(), accel=self._accel(), params=_params(self))
         self.grasp_index = len(pick.steps)
+        self.stops = (self.grasp_index - 1,)  # the arm stops after the lift: update checks the grasp there
         return list(pick.steps) + list(put.steps)
 
     def update(self) -> Status:
