@@ -454,7 +454,8 @@ def _ik_geometric(model: ArmModel, position, psis, *, block_yaw, roll, eta, yaw_
         s = s_ee - l4 * spsi
         if eta:  # gravity adjustment: pull the wrist back in proportion to r^2
             r, s = r - eta * r * r * cpsi, s - eta * r * r * spsi
-        cos_b = (base - r * r - s * s) / denom  # seed: beta = +-acos((l1^2+l2^2+l3^2-(r^2+s^2)) / (2 sqrt(l1^2+l2^2) l3))
+        # seed: beta = +-acos((l1^2+l2^2+l3^2-(r^2+s^2)) / (2 sqrt(l1^2+l2^2) l3))
+        cos_b = (base - r * r - s * s) / denom
         reachable = -1.0 - 1e-12 <= cos_b <= 1.0 + 1e-12
         cos_b = 1.0 if cos_b > 1.0 else (-1.0 if cos_b < -1.0 else cos_b)
         b = math.acos(cos_b)

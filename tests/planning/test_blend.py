@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from armbt.drivers.base import ManualClock
+from armbt.kinematics import fk, solve
 from armbt.model import ArmModel
 from armbt.planning.plans import Step
 from armbt.planning.trajectory import blend, line, move, peak_rates, ramp_times
-from armbt.kinematics import fk, solve
 from armbt.skills.execute import PlanExecution
 
 MODEL = ArmModel.rx200()

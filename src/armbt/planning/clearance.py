@@ -24,7 +24,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from ..kinematics import ik
-from .body import _Pose, _body_points, _solve
+from .body import _body_points, _Pose, _solve
 from .layout import as_block, as_blocks
 from .params import RecipeParams, params_for
 from .plans import Held, Plan, Step

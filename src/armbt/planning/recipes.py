@@ -24,8 +24,8 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 from ..errors import ArmbtError
-from . import trajectory
 from ..kinematics import CUBE_SYMMETRY, fold_angle
+from . import trajectory
 from .body import _finger_yaw, _vertical, arm_points
 from .clearance import _boxes, _joint_move_clear, check_plan, check_segments, path_collisions
 from .layout import Slot, as_block, as_blocks

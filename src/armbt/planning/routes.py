@@ -10,7 +10,7 @@ import numpy as np
 
 from ..errors import Unreachable
 from ..kinematics import CUBE_SYMMETRY, fk, fold_angle
-from .body import _Pose, _axis, _line_ok, _solve, _solve_any, _vertical, _why_not
+from .body import _axis, _line_ok, _Pose, _solve, _solve_any, _vertical, _why_not
 from .clearance import check_segments
 from .params import HALF_PI, RecipeParams
 from .plans import Held, Plan, Step
@@ -112,7 +112,8 @@ def _plan_at(model, kind, strategy, p, start_q, target_xyz, psis, roll_for, obst
             for a in _offsets(p):
                 app = _solve(model, np.asarray(target_xyz) - a * axis, psi, roll, tgt.branch)
                 if app is None:
-                    why = f"its approach point {1000 * a:.0f} mm back is {_why_not(model, np.asarray(target_xyz) - a * axis, psi)}"
+                    reason = _why_not(model, np.asarray(target_xyz) - a * axis, psi)
+                    why = f"its approach point {1000 * a:.0f} mm back is {reason}"
                     continue
                 if _line_ok(model, app, tgt, p.line_samples) is None:
                     why = "the straight line from the approach point leaves the joint limits"
