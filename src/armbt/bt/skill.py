@@ -33,7 +33,8 @@ Writing a skill::
 ``self.params`` holds the validated, SI-converted parameter values (defaults filled in); a parameter
 given as ``$key`` (a blackboard reference) is read from the blackboard each time it is accessed.
 ``self.backend``, ``self.arm``, ``self.camera``, ``self.clock`` and ``self.blackboard`` come from the
-run's :class:`RunContext`. The standard py_trees ``terminate(new_status)`` still works too.
+run's :class:`RunContext`. The standard py_trees ``terminate(new_status)`` still works too; overriding it
+replaces ``halt`` (call ``super().terminate(new_status)`` to keep both).
 """
 
 from __future__ import annotations
@@ -541,12 +542,11 @@ class Skill(py_trees.behaviour.Behaviour):
         self.context.record_failure(self, reason)
         return Status.FAILURE
 
-    def stop(self, new_status: Status = Status.INVALID) -> None:
+    def terminate(self, new_status: Status) -> None:
+        # terminate, not an override of stop(): py_trees calls it from stop() anyway, and an extra
+        # stop() frame on every finished leaf was most of armbt's per-tick cost over raw py_trees
         if new_status is Status.INVALID and self.status is Status.RUNNING:
-            py_trees.behaviour.Behaviour.stop(self, new_status)
             self.halt()
-        else:
-            py_trees.behaviour.Behaviour.stop(self, new_status)
 
     def update(self) -> Status:  # pragma: no cover - subclasses override
         return Status.SUCCESS
