@@ -29,7 +29,7 @@ from .skill import REGISTRY, Param, ParamError, ParamRef, Ref, Registry, RunCont
 from .source import Val, parse_yaml
 from .trust import FileRules, SkillImports, Trust, import_skills  # noqa: F401  (import_skills: public API)
 
-TOP_KEYS = ("tree", "doc", "imports", "params", "inputs", "goal", "root")
+TOP_KEYS = ("tree", "doc", "imports", "params", "inputs", "outputs", "goal", "root")
 COMPOSITES = {"sequence": "sequence", "selector": "selector", "fallback": "selector", "parallel": "parallel"}
 COMPOSITE_PARAMS = {
     "sequence": [
@@ -118,6 +118,11 @@ class NodeSpec:
     args: dict = field(default_factory=dict)
     children: list = field(default_factory=list)
     skill: SkillInfo | None = None
+    #: inside an include: argument -> the blackboard entry it names in the subtree's scope (``args`` keep
+    #: the names as written, for ``show`` and the export)
+    keys: dict = field(default_factory=dict)
+    #: inside an include: a key of the skill's own ``reads``/``writes`` -> its entry in the subtree's scope
+    own: dict = field(default_factory=dict)
 
     @property
     def label(self) -> str:
@@ -168,6 +173,34 @@ class _Scope:
     path: str
     params: dict  # name -> (value, loc)
     stack: tuple  # absolute paths of the files being loaded (include chain)
+    ports: dict = field(default_factory=dict)  # an included file's port -> the includer's entry it is mapped to
+    prefix: str = ""  # an included file's private entries: prefix + key ("" for the top file)
+    inputs: frozenset = frozenset()  # ports mapped by 'in:' only: read, never written (not the subtree's to change)
+
+    def key(self, name: str) -> str:
+        """The blackboard entry a key name written in this file stands for."""
+        return self.ports.get(name, self.prefix + name)
+
+    def local(self, entry: str) -> str | None:
+        """The name this file knows an entry by (None: not visible here)."""
+        for port, mapped in self.ports.items():
+            if mapped == entry:
+                return port
+        rest = entry[len(self.prefix):] if entry.startswith(self.prefix) else None
+        return rest if rest is not None and "/" not in rest else None
+
+    def visible(self, written: dict) -> list:
+        return [n for n in (self.local(e) for e in written) if n is not None]
+
+
+@dataclass
+class _Binding:
+    """What an include site gives the file it includes: its ports' entries and where it is."""
+
+    loc: Loc
+    prefix: str
+    given_in: dict  # port -> (entry, loc of the port name at the include, Writer of the entry or None)
+    given_out: dict  # port -> (entry, loc of the port name at the include)
 
 
 class _Loader:
@@ -190,7 +223,7 @@ class _Loader:
 
     # ------------------------------------------------------------------ files
     def load_file(self, path: str, overrides: dict, stack: tuple = (), from_loc: Loc | None = None,
-                  given_inputs: dict | None = None) -> tuple:
+                  given_inputs: dict | None = None, binding: _Binding | None = None) -> tuple:
         real = os.path.realpath(path)
         if real in stack:
             chain = [os.path.basename(p) for p in stack[stack.index(real):]] + [os.path.basename(real)]
@@ -233,34 +266,36 @@ class _Loader:
             else os.path.splitext(os.path.basename(path))[0]
         )
         self.load_imports(top.items.get("imports"), path)
-        self.load_inputs(top.items.get("inputs"), given_inputs if from_loc is None else None, path)
-        params = self.load_params(top.items.get("params"), overrides, path, from_loc)
-        scope = _Scope(path, params, stack + (real,))
+        scope = _Scope(path, {}, stack + (real,), prefix=binding.prefix if binding else "")
+        if binding is None:
+            self.load_inputs(top.items.get("inputs"), given_inputs if from_loc is None else None, path)
+        else:
+            self.bind_inputs(top.items.get("inputs"), binding, scope, path)
+        outputs = self.load_outputs(top.items.get("outputs"), binding, scope, path)
+        scope.params = self.load_params(top.items.get("params"), overrides, path, from_loc, scope)
         if "goal" in top.items and from_loc is None:  # an included file's goal is not the run's
             self.load_goal(top.items["goal"], scope)
         if "root" not in top.items:
             self.problem(top.loc, "missing 'root:' (the tree's top node)")
-            return None, params, name
+            return None, {k: v for k, (v, _) in scope.params.items()}, name
+        before = {port: self.written.get(scope.key(port)) for port in outputs}
         root = self.node(top.items["root"], scope)
+        for port, (param, loc) in outputs.items():
+            writer = self.written.get(scope.key(port))
+            if writer is None or writer is before[port]:
+                self.problem(loc, f"output '{port}' is never written in '{os.path.basename(path)}'")
+            elif param.holds and writer.holds and param.holds != writer.holds:
+                self.problem(loc, f"output '{port}' is declared to hold {_a(param.holds)}, but it holds "
+                                  f"{_a(writer.holds)} ({writer})")
         doc = top.items["doc"].value if "doc" in top.items else ""
-        return root, {k: v for k, (v, _) in params.items()}, (name, doc)
+        return root, {k: v for k, (v, _) in scope.params.items()}, (name, doc)
 
     def load_inputs(self, val: Val | None, given: dict | None, path: str) -> None:
         """``inputs: [key, ...]`` or ``inputs: {key: {type: float, unit: rad, default: ...}}`` (the long form
         of ``params``): blackboard keys the caller provides (``armbt run --input key=value``). ``given``
         (None: not running, only validating) are checked against the declarations; a declared input
         without a default must be given."""
-        declared: dict[str, tuple[Param, Loc]] = {}
-        if val is not None:
-            if val.kind == "seq" and all(i.kind == "scalar" and isinstance(i.value, str) for i in val.items):
-                declared = {i.value: (Param(i.value, "any"), i.loc) for i in val.items}
-            elif val.kind == "map":
-                for key, item in val.items.items():
-                    param, _ = self.param_decl(key, item) if item.kind == "map" else (Param(key, "any"), None)
-                    declared[key] = (param, val.keys[key])
-            else:
-                self.problem(val.loc, "'inputs' must be a list of blackboard key names or a mapping of "
-                                      "name: {type: ..., unit: ..., default: ...}")
+        declared = self.ports_decl("inputs", val)
         cli = Loc("<command line>")
         for key in given or {}:
             if key not in declared:
@@ -280,6 +315,77 @@ class _Loader:
             elif given is not None:
                 self.problem(loc, f"input '{key}' has no value (give --input {key}=...)")
             self.written[key] = Writer("inputs", loc, value=value)
+
+    def ports_decl(self, what: str, val: Val | None, scope: _Scope | None = None) -> dict:
+        """``inputs:``/``outputs:`` -> name -> (Param, loc of the name)."""
+        declared: dict[str, tuple[Param, Loc]] = {}
+        if val is None:
+            return declared
+        if val.kind == "seq" and all(i.kind == "scalar" and isinstance(i.value, str) for i in val.items):
+            declared = {i.value: (Param(i.value, "any"), i.loc) for i in val.items}
+        elif val.kind == "map":
+            for key, item in val.items.items():
+                param, _ = self.param_decl(key, item, scope) if item.kind == "map" else (Param(key, "any"), None)
+                declared[key] = (param, val.keys[key])
+        else:
+            self.problem(val.loc, f"'{what}' must be a list of blackboard key names or a mapping of "
+                                  "name: {type: ..., unit: ..., holds: ..., default: ...}")
+            return {}
+        for key, (_, loc) in declared.items():
+            if not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", key):
+                self.problem(loc, f"{what[:-1]} name '{key}' is not a plain identifier")
+        return {k: v for k, v in declared.items() if re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", k)}
+
+    def bind_inputs(self, val: Val | None, binding: _Binding, scope: _Scope, path: str) -> None:
+        """An included file's ``inputs:`` are its input ports: the include maps each to an entry of the
+        includer (``in: {port: $key}``), checked against the port's declaration; a port it does not map
+        is the subtree's own entry, set to the port's default (none: an error at the include)."""
+        declared = self.ports_decl("inputs", val, scope)
+        base = os.path.basename(path)
+        for port, (_, loc, _) in binding.given_in.items():
+            if port not in declared:
+                self.problem(loc, f"'{base}' has no input '{port}'{did_you_mean(port, declared)}"
+                                  f" (inputs: {', '.join(declared) or 'none'})")
+        for port, (param, loc) in declared.items():
+            if port in binding.given_in:
+                entry, at, writer = binding.given_in[port]
+                scope.ports[port] = entry
+                if writer is None:
+                    continue
+                if writer.value is not _NO_VALUE and not _has_ref(writer.value) and (param.type != "any" or param.check):
+                    try:
+                        param.coerce(writer.value)
+                    except ParamError as error:
+                        self.problem(at, f"input '{port}' of '{base}': {_show(writer.value)} {writer}: {error}")
+                elif param.holds and writer.holds and param.holds != writer.holds:
+                    self.problem(at, f"input '{port}' of '{base}' takes {_a(param.holds)}, but the key mapped to it "
+                                     f"holds {_a(writer.holds)} ({writer})")
+            elif not param.required:
+                entry = scope.key(port)
+                self.inputs[entry] = param.default
+                self.written[entry] = Writer("inputs", loc, value=param.default)
+            else:
+                self.problem(binding.loc, f"'{base}' needs input '{port}' (it has no default: "
+                                          f"give in: {{{port}: $key}})")
+                self.written[scope.key(port)] = Writer("inputs", loc)  # said once: not again at its reads
+        scope.inputs = frozenset(p for p in binding.given_in if p in declared and p not in binding.given_out)
+
+    def load_outputs(self, val: Val | None, binding: _Binding | None, scope: _Scope, path: str) -> dict:
+        """``outputs:``: keys the tree writes for whoever includes it (``out: {port: key}`` at the include
+        maps each to an entry of the includer; a port it does not map stays private)."""
+        declared = self.ports_decl("outputs", val, scope)
+        for port, (param, loc) in declared.items():
+            if not param.required or param.type != "any":
+                self.problem(loc, f"output '{port}' takes no default or type (only holds: and doc:); "
+                                  "a default belongs to inputs")
+        if binding is not None:
+            for port, (entry, loc) in binding.given_out.items():
+                if port not in declared:
+                    self.problem(loc, f"'{os.path.basename(path)}' has no output '{port}'{did_you_mean(port, declared)}"
+                                      f" (outputs: {', '.join(declared) or 'none'})")
+                else:
+                    scope.ports[port] = entry
+        return declared
 
     def load_goal(self, val: Val, scope: _Scope) -> None:
         """``goal:`` ($params substituted; the blackboard is not there when the goal is scored)."""
@@ -314,7 +420,8 @@ class _Loader:
             else:
                 self.imported.append(item.value)
 
-    def load_params(self, val: Val | None, overrides: dict, path: str, from_loc: Loc | None) -> dict:
+    def load_params(self, val: Val | None, overrides: dict, path: str, from_loc: Loc | None,
+                    scope: _Scope | None = None) -> dict:
         declared: dict[str, tuple[Param, Val | None]] = {}
         if val is not None:
             if val.kind != "map":
@@ -324,7 +431,7 @@ class _Loader:
                     if not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", pname):
                         self.problem(val.keys[pname], f"param name '{pname}' is not a plain identifier")
                         continue
-                    declared[pname] = self.param_decl(pname, pval)
+                    declared[pname] = self.param_decl(pname, pval, scope)
         values: dict[str, tuple[Any, Loc]] = {}
         for oname, (_ovalue, oloc) in overrides.items():
             if oname not in declared:
@@ -355,14 +462,10 @@ class _Loader:
             values[pname] = (value, loc)
         return values
 
-    def param_decl(self, pname: str, pval: Val) -> tuple[Param, Val | None]:
-        long_keys = {"default", "type", "unit", "doc", "min", "max", "choices"}
-        if (
-            pval.kind == "map"
-            and pval.items
-            and set(pval.items) <= long_keys
-            and ("default" in pval.items or "type" in pval.items)
-        ):
+    def param_decl(self, pname: str, pval: Val, scope: _Scope | None = None) -> tuple[Param, Val | None]:
+        long_keys = {"default", "type", "unit", "doc", "min", "max", "choices", "holds"}
+        if pval.kind == "map" and pval.items and set(pval.items) <= long_keys and \
+                ("default" in pval.items or "type" in pval.items or "holds" in pval.items):
             spec = {k: v.plain() for k, v in pval.items.items()}
             kwargs: dict[str, Any] = {"name": pname, "type": spec.get("type", "any"), "doc": spec.get("doc", "")}
             if "unit" in spec:
@@ -371,15 +474,17 @@ class _Loader:
                 kwargs["range"] = (spec.get("min"), spec.get("max"))
             if "choices" in spec:
                 kwargs["choices"] = spec["choices"]
+            if "holds" in spec:
+                kwargs["holds"] = spec["holds"]
             default_val = pval.items.get("default")
             if default_val is not None:
-                kwargs["default"] = self.subst(default_val, None)
+                kwargs["default"] = self.subst(default_val, _keys_only(scope), check=False)
             try:
                 return Param(**kwargs), default_val
             except (ValueError, TypeError) as error:
                 self.problem(pval.loc, f"param '{pname}': {error}")
                 return Param(pname, "any", default=kwargs.get("default")), default_val
-        return Param(pname, "any", default=self.subst(pval, None)), pval
+        return Param(pname, "any", default=self.subst(pval, _keys_only(scope), check=False)), pval
 
     # ------------------------------------------------------------------ values
     def subst(self, val: Val, scope: _Scope | None, check: bool = True) -> Any:
@@ -415,15 +520,16 @@ class _Loader:
                     self.problem(val.loc, f"'{value}': param '{name}' has no field '{f}'")
                     return _BAD
             if check:
-                self.check_refs(result, val.loc, f" (via param '{name}')")
+                self.check_refs(result, val.loc, f" (via param '{name}')", scope)
             return result
-        if scope is not None and check and name not in self.written:
-            candidates = list(self.written) + list(scope.params)
+        entry = scope.key(name) if scope is not None else name
+        if scope is not None and check and entry not in self.written:
+            candidates = scope.visible(self.written) + list(scope.params)
             self.problem(val.loc, f"'{value}' is not a param and no node before it writes blackboard key '{name}'"
                                   f"{did_you_mean(name, candidates)}")
             return _BAD
-        writer = self.written.get(name)
-        return Ref(name, fields, source=str(writer) if writer else "")
+        writer = self.written.get(entry)
+        return Ref(entry, fields, source=str(writer) if writer else "", shown=name if entry != name else "")
 
     def charge(self, value: Any, loc: Loc) -> bool:
         """Count a substituted param value against the tree's node allowance: a big param used in many places
@@ -440,19 +546,20 @@ class _Loader:
             return False
         return True
 
-    def check_refs(self, value: Any, loc: Loc, note: str = "") -> None:
+    def check_refs(self, value: Any, loc: Loc, note: str, scope: _Scope) -> None:
         if isinstance(value, ParamRef):
             return
         if isinstance(value, Ref):
             if value.key not in self.written:
-                self.problem(loc, f"'{value}'{note} reads blackboard key '{value.key}', which no node before it writes"
-                                  f"{did_you_mean(value.key, self.written)}")
+                name = value.shown or value.key
+                self.problem(loc, f"'{value}'{note} reads blackboard key '{name}', which no node before it writes"
+                                  f"{did_you_mean(name, scope.visible(self.written))}")
         elif isinstance(value, dict):
             for v in value.values():
-                self.check_refs(v, loc, note)
+                self.check_refs(v, loc, note, scope)
         elif isinstance(value, list):
             for v in value:
-                self.check_refs(v, loc, note)
+                self.check_refs(v, loc, note, scope)
 
     def args(
         self,
@@ -542,7 +649,7 @@ class _Loader:
             keys: set = set()  # the plain strings it is given: keys it may write
             args = self.imports.note_unchecked(kind, kloc, body, keys)
             for key in keys:
-                self.written.setdefault(key, Writer(name or kind, kloc))
+                self.written.setdefault(scope.key(key), Writer(name or kind, kloc))
             return NodeSpec("unchecked", name or kind, kloc, args)
         if info is None:
             candidates = list(self.registry.names()) + list(KEYWORDS)
@@ -555,33 +662,46 @@ class _Loader:
             self.problem(body.loc, f"parameters of '{info.name}' must be a mapping, got {body.describe()}")
             body = None
         args = self.args(info.name, list(info.params.values()), body, scope, runtime_refs=True, node_loc=loc)
+        given = body.items if body is not None and body.kind == "map" else {}
+        own = {key: scope.key(key) for key in (*info.reads, *info.writes) if scope.key(key) != key}
         for key in info.reads:
-            if key not in self.written:
+            if scope.key(key) not in self.written:
                 self.problem(loc, f"'{info.name}' reads blackboard key '{key}', which no node before it writes")
+        # key parameters (and check's key) name entries in this file's scope
+        keys = {p.name: scope.key(args[p.name]) for p in info.params.values()
+                if (p.type == "key" or (info.cls is nodes.Check and p.name == "key")) and isinstance(args.get(p.name), str)}
         for p in info.params.values():
-            if p.type == "key" and isinstance(args.get(p.name), str):
-                if p.writes:
-                    continue
-                if args[p.name] not in self.written:
-                    where = body.items[p.name].loc if body is not None and p.name in body.items else loc
-                    self.problem(where, f"'{info.name}' parameter '{p.name}' reads blackboard key '{args[p.name]}', "
-                                        f"which no node before it writes{did_you_mean(args[p.name], self.written)}")
+            if p.type == "key" and p.name in keys and not p.writes and keys[p.name] not in self.written:
+                where = given[p.name].loc if p.name in given else loc
+                self.problem(where, f"'{info.name}' parameter '{p.name}' reads blackboard key '{args[p.name]}', "
+                                    f"which no node before it writes{did_you_mean(args[p.name], scope.visible(self.written))}")
         for p in info.params.values():
-            if p.required or p.name in (body.items if body is not None and body.kind == "map" else {}):
+            if p.required or p.name in given:
                 continue
-            for ref in _refs(p.default):  # a default like $blocks is a read too
+            if scope.prefix or scope.ports:  # a default like $blocks means this file's blocks
+                args[p.name] = _scoped(p.default, scope)
+            for ref in _refs(args[p.name]):  # a default like $blocks is a read too
                 if not ref.optional and ref.key not in self.written:
                     self.problem(loc, f"'{info.name}' parameter '{p.name}' defaults to '{ref}', but no node before "
-                                      f"it writes blackboard key '{ref.key}' (write it first, or give '{p.name}')")
+                                      f"it writes blackboard key '{ref.shown or ref.key}' (write it first, or give '{p.name}')")
         self.check_ref_types(info, args, body, loc)
         label = name or info.name
         for p in info.params.values():
-            if p.type == "key" and p.writes and isinstance(args.get(p.name), str):
+            if p.type == "key" and p.writes and p.name in keys:
+                self.check_writable(args[p.name], given[p.name].loc if p.name in given else loc, label, scope)
                 literal = args.get("value", _NO_VALUE) if info.cls is nodes.SetKey else _NO_VALUE
-                self.written[args[p.name]] = Writer(label, loc, p.holds, literal)
+                self.written[keys[p.name]] = Writer(label, loc, p.holds, literal)
         for key in info.writes:
-            self.written[key] = Writer(label, loc)
-        return NodeSpec("skill", label, loc, args, [], info)
+            self.written[scope.key(key)] = Writer(label, loc)
+        return NodeSpec("skill", label, loc, args, [], info,
+                        keys={k: v for k, v in keys.items() if v != args[k]}, own=own)
+
+    def check_writable(self, key: str, loc: Loc, node: str, scope: _Scope) -> None:
+        """An input mapped by the include is the includer's entry: the subtree reads it, and writes it
+        only if it declares it an output too (then the include maps both ways)."""
+        if key in scope.inputs:
+            self.problem(loc, f"'{node}' writes '{key}', an input of '{os.path.basename(scope.path)}' mapped to "
+                              f"the including tree's key (declare it in outputs: and map it with out: to write it back)")
 
     def check_ref_types(self, info: SkillInfo, args: dict, body: Val | None, loc: Loc) -> None:
         """A ``$key`` argument against what its writer puts there: the literal a ``set`` or an input
@@ -749,9 +869,9 @@ class _Loader:
         if key_val.kind != "scalar" or not isinstance(key, str) or not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", key):
             self.problem(key_val.loc, f"'switch' key must be a blackboard key name, got {key_val.describe()}")
             return None
-        if key not in self.written:
+        if scope.key(key) not in self.written:
             self.problem(key_val.loc, f"'switch' reads blackboard key '{key}', which no node before it writes"
-                                      f"{did_you_mean(key, self.written)}")
+                                      f"{did_you_mean(key, scope.visible(self.written))}")
         if cases.kind != "map" or not cases.items:
             self.problem(cases.loc, "'switch' cases must be a mapping of label: <node>")
             return None
@@ -765,26 +885,33 @@ class _Loader:
                 children.append(child)
         if len(children) != len(cases.items) + ("default" in body.items):
             return None
-        return NodeSpec("switch", name or "switch", loc, {"key": key, "labels": labels}, children)
+        return NodeSpec("switch", name or "switch", loc, {"key": key, "labels": labels}, children,
+                        keys={"key": scope.key(key)} if scope.key(key) != key else {})
 
     def include(self, body: Val | None, name, loc: Loc, scope: _Scope) -> NodeSpec | None:
+        """``include: file`` or ``{file, params: {...}, in: {port: $key}, out: {port: key}}``: the file's
+        tree in a scope of its own (see :meth:`bind_inputs`, :meth:`load_outputs`)."""
+        allowed = ("file", "params", "in", "out")
+        parts: dict = {}
         if body is not None and body.kind == "scalar" and isinstance(body.value, str):
-            file_val, params_val = body, None
+            file_val = body
         elif body is not None and body.kind == "map":
             for key, kloc in body.keys.items():
-                if key not in ("file", "params"):
-                    self.problem(kloc, f"'include' has no parameter '{key}'{did_you_mean(key, ('file', 'params'))}")
-            file_val, params_val = body.items.get("file"), body.items.get("params")
+                if key not in allowed:
+                    self.problem(kloc, f"'include' has no parameter '{key}'{did_you_mean(key, allowed)}")
+            parts = body.items
+            file_val = parts.get("file")
             if file_val is None:
                 self.problem(loc, "'include' needs 'file'")
                 return None
         else:
-            self.problem(loc, "'include' takes a file name or {file: ..., params: {...}}")
+            self.problem(loc, "'include' takes a file name or {file: ..., params: {...}, in: {...}, out: {...}}")
             return None
         if not isinstance(file_val.value, str) or file_val.kind != "scalar":
             self.problem(file_val.loc, "'include' file must be a string")
             return None
         overrides: dict = {}
+        params_val = parts.get("params")
         if params_val is not None:
             if params_val.kind != "map":
                 self.problem(params_val.loc, "'include' params must be a mapping")
@@ -793,6 +920,11 @@ class _Loader:
                     value = self.subst(pval, scope)
                     if value is not _BAD:
                         overrides[pname] = (value, params_val.keys[pname])
+        given_in, given_out = self.port_map(parts.get("in"), "in", scope), self.port_map(parts.get("out"), "out", scope)
+        for port in set(given_in) & set(given_out):
+            if given_in[port][0] != given_out[port][0]:
+                self.problem(given_out[port][1], f"'include' maps '{port}' in from one key and out to another "
+                                                 "(a port both read and written is one entry: map it to the same key)")
         path, refusal = self.files.resolve(file_val.value, scope.path)
         self.includes += 1
         if self.includes > MAX_INCLUDES:  # said once; the includes after it are dropped silently
@@ -802,12 +934,55 @@ class _Loader:
         if refusal:
             self.problem(file_val.loc, refusal)
             return None
-        root, params, _ = self.load_file(path, overrides, scope.stack, from_loc=file_val.loc)
+        stem = re.sub(r"[^A-Za-z0-9_]", "_", os.path.splitext(os.path.basename(file_val.value))[0])
+        binding = _Binding(file_val.loc, f"{scope.prefix}{stem}#{self.includes}/",
+                           {p: (e, at, self.written.get(e)) for p, (e, at) in given_in.items()}, given_out)
+        root, params, _ = self.load_file(path, overrides, scope.stack, from_loc=file_val.loc, binding=binding)
         if root is None:
             return None
-        return NodeSpec(
-            "include", name or f"include {file_val.value}", loc, {"file": file_val.value, "params": params}, [root]
-        )
+        args = {"file": file_val.value, "params": params,
+                "in": {p: f"${parts['in'].items[p].value[1:]}" for p in given_in},
+                "out": {p: parts["out"].items[p].value for p in given_out}}
+        return NodeSpec("include", name or f"include {file_val.value}", loc, args, [root])
+
+    def port_map(self, val: Val | None, side: str, scope: _Scope) -> dict:
+        """An include's ``in:`` (port: $key, read here now) or ``out:`` (port: key, written by the subtree)
+        -> port -> (entry in the including file's scope, loc of the port name)."""
+        out: dict = {}
+        if val is None:
+            return out
+        if val.kind != "map":
+            self.problem(val.loc, f"'include' {side} must be a mapping of port: "
+                                  + ("$key (a blackboard key of this tree)" if side == "in" else "key (the key to write)"))
+            return out
+        for port, item in val.items.items():
+            text = item.value if item.kind == "scalar" and isinstance(item.value, str) else None
+            name = text[1:] if side == "in" and text and text.startswith("$") else text if side == "out" else None
+            if name is None or not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", name):
+                if side == "out" and text and text.startswith("$") and re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", text[1:]):
+                    hint = f" (the key it writes: '{text[1:]}', not '{text}')"
+                elif side == "in" and text and re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", text):
+                    hint = f" (a key it reads: '${text}'; a constant goes in params:)"
+                else:
+                    hint = ""
+                self.problem(item.loc, f"'include' {side}: '{port}' must map to "
+                                       + ("a blackboard key as $key" if side == "in" else "a blackboard key name")
+                                       + f", got {item.describe()}{hint}")
+                continue
+            entry = scope.key(name)
+            if side == "in":
+                if name in scope.params:
+                    self.problem(item.loc, f"'include' in: '${name}' is a param of this tree, not a blackboard key "
+                                           "(pass a param with params:)")
+                    continue
+                if entry not in self.written:
+                    self.problem(item.loc, f"'include' in: '${name}' reads blackboard key '{name}', which no node "
+                                           f"before it writes{did_you_mean(name, scope.visible(self.written))}")
+                    continue
+            else:
+                self.check_writable(name, item.loc, "include", scope)
+            out[port] = (entry, val.keys[port])
+        return out
 
 
 def _size(value: Any) -> int:
@@ -817,6 +992,23 @@ def _size(value: Any) -> int:
     if isinstance(value, (list, tuple)):
         return 1 + sum(_size(v) for v in value)
     return 1
+
+
+def _keys_only(scope: _Scope | None) -> _Scope | None:
+    """The key scope of ``scope`` without its params (a param's default names no other param)."""
+    return None if scope is None else _Scope(scope.path, {}, scope.stack, scope.ports, scope.prefix, scope.inputs)
+
+
+def _scoped(value: Any, scope: _Scope) -> Any:
+    """A skill default's ``$refs`` as the entries they are in ``scope``."""
+    if isinstance(value, Ref) and not isinstance(value, ParamRef):
+        entry = scope.key(value.key)
+        return value if entry == value.key else Ref(entry, value.fields, value.optional, value.source, value.key)
+    if isinstance(value, dict):
+        return {k: _scoped(v, scope) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_scoped(v, scope) for v in value]
+    return value
 
 
 def _inner_loc(val: Val, error: ParamError) -> Loc:
@@ -933,7 +1125,9 @@ def _build(spec: NodeSpec, ctx: RunContext) -> py_trees.behaviour.Behaviour:
     kind, a = spec.kind, spec.args
     kids = [_build(c, ctx) for c in spec.children]
     if kind == "skill":
-        node = spec.skill.cls(name=spec.name, params=dict(a), context=ctx, where=where)
+        node = spec.skill.cls(name=spec.name, params={**a, **spec.keys}, context=ctx, where=where)
+        if spec.own:
+            node.own_keys = spec.own
     elif kind == "include":
         return kids[0]
     elif kind == "sequence":
@@ -973,7 +1167,7 @@ def _build(spec: NodeSpec, ctx: RunContext) -> py_trees.behaviour.Behaviour:
     elif kind == "if":
         node = nodes.IfThenElse(spec.name, kids)
     elif kind == "switch":
-        node = nodes.Switch(spec.name, a["key"], a["labels"], kids, ctx, where)
+        node = nodes.Switch(spec.name, spec.keys.get("key", a["key"]), a["labels"], kids, ctx, where, shown=a["key"])
     else:  # pragma: no cover
         raise AssertionError(kind)
     node.where = where

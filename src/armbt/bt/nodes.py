@@ -217,16 +217,18 @@ class Switch(py_trees.composites.Composite):
     blackboard value of ``key`` (read when the switch starts; a non-string value matches its YAML
     text, so ``3`` matches the label ``3``), else ``default``; FAILURE with a reason when neither."""
 
-    def __init__(self, name: str, key: str, labels: list, children: list, context: RunContext, where: str = ""):
+    def __init__(self, name: str, key: str, labels: list, children: list, context: RunContext, where: str = "",
+                 shown: str | None = None):
         super().__init__(name=name, children=children)
         self.key, self.labels, self.context, self.where = key, list(labels), context, where
+        self.shown = shown or key  # the key as the tree file names it (key: an include's entry for it)
         self.case: py_trees.behaviour.Behaviour | None = None
 
     def initialise(self) -> None:
         from .skill import BlackboardMissing
 
         if self.key not in self.context.blackboard:
-            raise BlackboardMissing(f"switch: blackboard key '{self.key}' is not set")
+            raise BlackboardMissing(f"switch: blackboard key '{self.shown}' is not set")
         value = self.context.blackboard[self.key]
         text = value if isinstance(value, str) else repr_scalar(value).strip("'")
         self.case = None
@@ -241,7 +243,7 @@ class Switch(py_trees.composites.Composite):
             self.initialise()
         if self.case is None:
             cases = ", ".join(label for label in self.labels if label is not None)
-            reason = f"no case for {self.key} = {self.value!r} (cases: {cases})"
+            reason = f"no case for {self.shown} = {self.value!r} (cases: {cases})"
             self.feedback_message = reason
             self.context.record_failure(self, reason)
             new_status = Status.FAILURE

@@ -39,8 +39,8 @@ def _label(node: NodeSpec, shapes: dict = _SHAPES) -> str:
     title = node.label if node.name == node.label else f"{node.name} ({node.label})"
     args = {k: v for k, v in node.args.items() if k not in ("params", "labels")} if node.kind != "include" \
         else {"file": node.args["file"]}
-    if node.kind == "include" and node.args.get("params"):
-        args["params"] = node.args["params"]
+    if node.kind == "include":
+        args.update({k: node.args[k] for k in ("params", "in", "out") if node.args.get(k)})
     text = ", ".join(f"{k}={_fmt(v)}" for k, v in args.items())
     return f"{head} {title}" + (f"  {text}" if text else "")
 

@@ -102,7 +102,9 @@ def tree_schema(registry: Registry | None = None) -> dict:
         "key": {"type": "string"}, "cases": {"type": "object", "additionalProperties": _NODE}, "default": _NODE},
         "required": ["key", "cases"], "additionalProperties": False}, "run the case named by a blackboard key's value"))
     kinds.append(_kind("include", {"anyOf": [{"type": "string"}, {
-        "type": "object", "properties": {"file": {"type": "string"}, "params": {"type": "object"}},
+        "type": "object", "properties": {"file": {"type": "string"}, "params": {"type": "object"},
+                                             "in": {"type": "object", "additionalProperties": {"type": "string", "pattern": "^\\$"}},
+                                             "out": {"type": "object", "additionalProperties": {"type": "string"}}},
         "required": ["file"], "additionalProperties": False}]}, "subtree from another file"))
     leaf_names = []
     for name, info in registry.items():
@@ -130,7 +132,13 @@ def tree_schema(registry: Registry | None = None) -> dict:
             "inputs": {
                 "anyOf": [{"type": "array", "items": {"type": "string"}}, {"type": "object"}],
                 "description": "blackboard keys set by the caller (armbt run --input name=value): a list, "
-                "or name: {type, unit, min, max, default, doc}",
+                "or name: {type, unit, min, max, holds, default, doc}; in an included file, its input ports "
+                "(the include's in:)",
+            },
+            "outputs": {
+                "anyOf": [{"type": "array", "items": {"type": "string"}}, {"type": "object"}],
+                "description": "blackboard keys the tree writes for its includer (the include's out:): "
+                "a list, or name: {holds, doc}",
             },
             "goal": {
                 "type": "object",

@@ -91,15 +91,18 @@ class Ref:
 
     ``optional``: an unset key reads as None (a skill default like "the last block list, if any").
     ``source``: who writes the key, as the loader knows it (for messages that name both ends).
+    ``shown``: the name as the tree file writes it, when ``key`` is a subtree's private or remapped
+    entry (``pick#2/target``): messages, ``show`` and the export say what the author wrote.
     """
 
     key: str
     fields: tuple = ()
     optional: bool = False
     source: str = field(default="", compare=False)
+    shown: str = field(default="", compare=False)
 
     def __str__(self) -> str:
-        return "$" + ".".join((self.key,) + tuple(str(f) for f in self.fields))
+        return "$" + ".".join((self.shown or self.key,) + tuple(str(f) for f in self.fields))
 
     def resolve(self, blackboard: dict) -> Any:
         try:
@@ -107,7 +110,7 @@ class Ref:
         except KeyError:
             if self.optional:
                 return None
-            raise BlackboardMissing(f"blackboard key '{self.key}' is not set (read as {self})") from None
+            raise BlackboardMissing(f"blackboard key '{self.shown or self.key}' is not set (read as {self})") from None
         for name in self.fields:
             value = get_field(value, name, str(self))
         return value
@@ -492,6 +495,9 @@ class Skill(py_trees.behaviour.Behaviour):
     condition: bool = False
     #: the tick of the last :meth:`fail` (a FAILURE at another tick is a condition answering "no")
     failure_tick: int | None = None
+    #: a key of ``reads``/``writes`` -> the blackboard entry it is in this node's scope (set by the
+    #: builder for a node inside an include; see :meth:`key`)
+    own_keys: dict = {}
 
     def __init__(self, name: str, params: dict | None = None, context: RunContext | None = None, where: str = ""):
         super().__init__(name=name)
@@ -528,6 +534,11 @@ class Skill(py_trees.behaviour.Behaviour):
     @property
     def blackboard(self) -> Blackboard:
         return self.context.blackboard
+
+    def key(self, name: str) -> str:
+        """The blackboard entry of ``name``, one of the skill's own ``reads``/``writes``: inside an
+        include it is the subtree's (private, or the entry the include maps it to)."""
+        return self.own_keys.get(name, name)
 
     def error(self, reason: str) -> NodeError:
         """Stop the whole run with status ERROR (a misconfiguration, not a failure to try again):

@@ -146,7 +146,7 @@ class Detect(_Looking):
         extrinsics = self.params["calibration"]
         if extrinsics is None:
             extrinsics = calibrate(frame.rgb, frame.intrinsics, depth=frame.depth)
-            self.blackboard[EXTRINSICS_KEY] = extrinsics
+            self.blackboard[self.key(EXTRINSICS_KEY)] = extrinsics
         found = detect(frame.rgb, frame.depth, frame.intrinsics, extrinsics)  # depth None: colour-only estimate
         blocks = [dict(b.to_json(), confidence=round(float(b.confidence), 3)) for b in found.blocks]
         self.blackboard[self.params["into"]] = blocks

@@ -1,0 +1,235 @@
+"""Includes have their own scope: a subtree's keys are private unless its include maps a port
+(``in: {port: $key}``, ``out: {port: key}``), and the remap is checked when the tree loads."""
+
+import os
+import textwrap
+
+import pytest
+
+from armbt.bt import TreeInvalid, load_tree, run_tree, validate_file
+from armbt.bt.render import render_text
+from toys import LOG, fake_backend
+
+# writes its own 'scratch', waits, then copies it to its output: two of these side by side in a
+# parallel clash on 'scratch' unless each has its own
+SCRATCH = """
+tree: scratch
+params: {v: 0}
+outputs: [result]
+root:
+  sequence:
+    - set: {key: scratch, value: $v}
+    - wait: 0.5
+    - set: {key: result, value: $scratch}
+"""
+
+
+def files(tmp_path, main, **subs):
+    for name, text in subs.items():
+        (tmp_path / f"{name}.yaml").write_text(textwrap.dedent(text))
+    path = tmp_path / "main.yaml"
+    path.write_text(textwrap.dedent(main))
+    return str(path)
+
+
+def problems(path):
+    return [f"{os.path.basename(p.loc.path)}:{p.loc.line}:{p.loc.col}: {p.message}" for p in validate_file(path)]
+
+
+def run(path):
+    backend = fake_backend()
+    return run_tree(path, backend, handle_sigint=False)
+
+
+def test_two_includes_of_one_subtree_keep_their_keys_apart(tmp_path, monkeypatch):
+    path = files(tmp_path, """
+        root:
+          sequence:
+            - parallel:
+                - include: {file: scratch.yaml, params: {v: 1}, out: {result: a}}
+                - include: {file: scratch.yaml, params: {v: 2}, out: {result: b}}
+            - check: {key: a, equals: 1}
+            - check: {key: b, equals: 2}
+        """, scratch=SCRATCH)
+    seen = {}
+    import armbt.bt.runner as runner_module
+    real = runner_module.Runner.run
+
+    def keep(self):
+        summary = real(self)
+        seen.update(self.context.blackboard)
+        return summary
+    monkeypatch.setattr(runner_module.Runner, "run", keep)
+    s = run(path)
+    assert s["status"] == "SUCCESS", s["reason"]
+    assert seen["a"] == 1 and seen["b"] == 2
+    assert "scratch" not in seen and "result" not in seen  # private to each include, not the top tree's
+
+
+def test_without_scopes_the_same_trees_would_clash(tmp_path):
+    """The clash the scopes prevent, written out by hand: one shared 'scratch'."""
+    path = files(tmp_path, """
+        root:
+          sequence:
+            - parallel:
+                - sequence: [{set: {key: scratch, value: 1}}, {wait: 0.5}, {set: {key: a, value: $scratch}}]
+                - sequence: [{set: {key: scratch, value: 2}}, {wait: 0.5}, {set: {key: b, value: $scratch}}]
+            - check: {key: a, equals: 1}
+        """)
+    assert run(path)["status"] == "FAILURE"
+
+
+def test_an_input_port_reads_the_includers_key(tmp_path):
+    path = files(tmp_path, """
+        root:
+          sequence:
+            - toy_detect: {into: found}
+            - include: {file: go.yaml, in: {where: $found}}
+        """, go="""
+        inputs: [where]
+        root: {toy_move: {target: $where.0.xyz}}
+        """)
+    s = run(path)
+    assert s["status"] == "SUCCESS", s["reason"]
+    assert [e[2] for e in LOG if e[0] == "start"][-1] == [0.1, 0.2, 0.0]
+
+
+def test_an_unmapped_input_with_a_default_is_the_subtrees_own(tmp_path):
+    path = files(tmp_path, """
+        root:
+          sequence:
+            - set: {key: n, value: 7}
+            - include: go.yaml
+            - check: {key: n, equals: 7}
+        """, go="""
+        inputs: {n: {type: int, default: 2}}
+        root: {sequence: [{check: {key: n, equals: 2}}, {set: {key: n, value: 3}}]}
+        """)
+    s = run(path)
+    assert s["status"] == "SUCCESS", s["reason"]
+
+
+def test_a_subtree_cannot_read_the_includers_keys_unless_mapped(tmp_path):
+    path = files(tmp_path, """
+        root:
+          sequence:
+            - toy_detect: {into: found}
+            - include: go.yaml
+        """, go="root: {toy_move: {target: $found.0.xyz}}\n")
+    assert problems(path) == [f"go.yaml:1:27: '$found.0.xyz' is not a param and no node before it writes blackboard key 'found'"]
+
+
+def test_remap_errors_name_the_port_and_both_ends(tmp_path):
+    path = files(tmp_path, """
+        root:
+          sequence:
+            - set: {key: d, value: "25 kg"}
+            - include: {file: go.yaml, in: {height: $d, tagret: $d}}
+            - include: {file: go.yaml, in: {height: $nowhere}}
+            - include: {file: go.yaml, out: {done: $d}}
+        """, go="""
+        inputs: {height: {type: float, unit: m}}
+        outputs: [done]
+        root: {set: {key: done, value: $height}}
+        """)
+    assert [p.replace(str(tmp_path) + os.sep, "") for p in problems(path)] == [
+        "main.yaml:5:49: 'go.yaml' has no input 'tagret' (inputs: height)",
+        "main.yaml:5:37: input 'height' of 'go.yaml': '25 kg' written by 'set' at main.yaml:4:7: '25 kg' is a mass, "
+        "expected a length (m)",
+        "main.yaml:6:45: 'include' in: '$nowhere' reads blackboard key 'nowhere', which no node before it writes",
+        "main.yaml:6:23: 'go.yaml' needs input 'height' (it has no default: give in: {height: $key})",
+        "main.yaml:7:44: 'include' out: 'done' must map to a blackboard key name, got '$d' (the key it writes: 'd', not '$d')",
+        "main.yaml:7:23: 'go.yaml' needs input 'height' (it has no default: give in: {height: $key})",
+    ]
+
+
+def test_holds_across_the_remap(tmp_path):
+    path = files(tmp_path, """
+        root:
+          sequence:
+            - detect: {}
+            - include: {file: go.yaml, in: {target: $blocks}, out: {slot: s}}
+            - place: {at: $s}
+        """, go="""
+        inputs: {target: {holds: block}}
+        outputs: {slot: {holds: slot}}
+        root: {select_block: {into: slot}}
+        """)
+    assert [p.replace(str(tmp_path) + os.sep, "") for p in problems(path)] == [
+        "main.yaml:5:37: input 'target' of 'go.yaml' takes a block, but the key mapped to it holds a blocks "
+        "(written by 'detect' at main.yaml:4:7)",
+        # select_block's default $blocks is go.yaml's own blocks, which nothing there writes
+        "go.yaml:4:8: 'select_block' parameter 'from' defaults to '$blocks', but no node before it writes "
+        "blackboard key 'blocks' (write it first, or give 'from')",
+        "go.yaml:3:11: output 'slot' is declared to hold a slot, but it holds a block (written by 'select_block' at go.yaml:4:8)",
+        "main.yaml:6:7: 'place' parameter 'holding' reads blackboard key 'holding', which no node before it writes",
+        "main.yaml:6:19: 'place' parameter 'at' takes a slot, but $s holds a block (written by 'select_block' at go.yaml:4:8)",
+    ]
+
+
+def test_a_subtree_writes_an_input_only_if_it_is_also_an_output(tmp_path):
+    sub = """
+        inputs: [n]
+        outputs: [n]
+        root: {set: {key: n, value: 5}}
+        """
+    main = """
+        root:
+          sequence:
+            - set: {key: m, value: 1}
+            - include: {file: sub.yaml, in: {n: $m}%s}
+            - check: {key: m, equals: 5}
+        """
+    only_in = files(tmp_path, main % "", sub=sub)
+    assert problems(only_in) == ["sub.yaml:4:19: 'set' writes 'n', an input of 'sub.yaml' mapped to the including tree's key "
+                                 "(declare it in outputs: and map it with out: to write it back)"]
+    both = files(tmp_path, main % ", out: {n: m}", sub=sub)
+    assert run(both)["status"] == "SUCCESS"
+    other = files(tmp_path, main % ", out: {n: k}", sub=sub)
+    assert "maps 'n' in from one key and out to another" in problems(other)[0]
+
+
+def test_an_output_must_be_written_and_an_unknown_one_is_named(tmp_path):
+    path = files(tmp_path, """
+        root: {include: {file: sub.yaml, out: {reslt: r}}}
+        """, sub="""
+        outputs: [result]
+        root: success
+        """)
+    assert problems(path) == ["main.yaml:2:40: 'sub.yaml' has no output 'reslt' (did you mean 'result'?) (outputs: result)",
+                              "sub.yaml:2:11: output 'result' is never written in 'sub.yaml'"]
+
+
+def test_nested_includes_pass_ports_through(tmp_path):
+    path = files(tmp_path, """
+        root:
+          sequence:
+            - set: {key: x, value: 4}
+            - include: {file: mid.yaml, in: {v: $x}, out: {r: y}}
+            - check: {key: y, equals: 4}
+        """, mid="""
+        inputs: [v]
+        outputs: [r]
+        root: {include: {file: leaf.yaml, in: {a: $v}, out: {b: r}}}
+        """, leaf="""
+        inputs: [a]
+        outputs: [b]
+        root: {sequence: [{set: {key: tmp, value: $a}}, {set: {key: b, value: $tmp}}]}
+        """)
+    assert run(path)["status"] == "SUCCESS"
+
+
+def test_show_keeps_the_names_as_written(tmp_path):
+    path = files(tmp_path, """
+        root:
+          sequence:
+            - set: {key: x, value: 4}
+            - include: {file: leaf.yaml, in: {a: $x}, out: {b: y}}
+        """, leaf="""
+        inputs: [a]
+        outputs: [b]
+        root: {set: {key: b, value: $a}}
+        """)
+    text = render_text(load_tree(path))
+    assert "in={a: $x}" in text.replace("'", "") or "in={'a': '$x'}" in text, text
+    assert "key=b, value=$a" in text, text
