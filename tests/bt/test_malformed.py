@@ -91,6 +91,22 @@ EXPECTED = {
     "74_goal_event_typo.yaml": [(1, 15, "goal: unknown event 'evnet1' (known: {EVENTS_SORTED}) (did you mean 'event1'?)")],
     "75_retry_forever_typo.yaml": [(2, 21, "'retry' parameter 'attempts': expected an integer or forever, got 'forver' (did you mean 'forever'?)")],
     "76_goal_blackboard_ref.yaml": [(2, 3, "goal: '$spot' is not a param (a goal cannot read the blackboard)")],
+    # includes have their own scope: ports are mapped at the include and checked across the remap
+    "79_include_unknown_port.yaml": [
+        (4, 52, "'port_sub.yaml' has no input 'hieght' (did you mean 'height'?) (inputs: height)"),
+        (4, 23, "'port_sub.yaml' needs input 'height' (it has no default: give in: {height: $key})"),
+    ],
+    "80_include_port_unit.yaml": [
+        (4, 52, "input 'height' of 'port_sub.yaml': '90 deg' written by 'set' at {M}/80_include_port_unit.yaml:3:7: "
+                "'90 deg' is an angle, expected a length (m)"),
+    ],
+    "81_include_private_key.yaml": [
+        (3, 22, "'$goal' is not a param and no node before it writes blackboard key 'goal'", "reads_outer.yaml"),
+    ],
+    "82_include_out_ref.yaml": [
+        (4, 77, "'include' out: 'done' must map to a blackboard key name, got '$finished' (the key it writes: "
+                "'finished', not '$finished')"),
+    ],
     "77_goal_met_free_layout.yaml": [(4, 26, "'goal_met' parameter 'layout': a 'free' layout does not say where a block belongs (a goal takes {GOAL_LAYOUTS})")],
     "40_many_problems.yaml": [
         (3, 7, "unknown node kind or skill 'toy_mvoe' (did you mean 'toy_move'?)"),
@@ -102,7 +118,7 @@ EXPECTED = {
 
 
 def test_corpus_size():
-    assert len([f for f in os.listdir(M) if f.endswith(".yaml")]) >= 78
+    assert len([f for f in os.listdir(M) if f.endswith(".yaml")]) >= 82
     assert set(EXPECTED) <= set(os.listdir(M))
 
 

@@ -1,0 +1,3 @@
+tree: reads_outer
+root:
+  toy_move: {target: $goal}
