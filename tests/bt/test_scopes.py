@@ -233,3 +233,99 @@ def test_show_keeps_the_names_as_written(tmp_path):
     text = render_text(load_tree(path))
     assert "in={a: $x}" in text.replace("'", "") or "in={'a': '$x'}" in text, text
     assert "key=b, value=$a" in text, text
+
+
+# ------------------------------------------------------------------ BehaviorTree.CPP SubTree
+
+
+def _btcpp_runnable(xml: str) -> str:
+    """armbt's ``set`` as BT.CPP's own ``Script`` (key:=value), so BT.CPP can run the export itself."""
+    import re
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(xml)
+    for element in root.iter():
+        if element.tag == "set":
+            key = element.get("key").strip("{}")
+            value = element.get("value", "true")
+            value = value.strip("{}") if value.startswith("{") else value
+            element.tag, element.attrib = "Script", {"code": f"{key}:={value}"}
+    root.remove(root.find("TreeNodesModel"))
+    return re.sub(r"\s+_armbt_\w+=\"[^\"]*\"", "", ET.tostring(root, encoding="unicode"))
+
+
+COPY = """
+inputs: [a]
+outputs: [b]
+root: {sequence: [{set: {key: tmp, value: $a}}, {set: {key: b, value: $tmp}}]}
+"""
+TWICE = """
+tree: twice
+root:
+  sequence:
+    - set: {key: x, value: 4}
+    - set: {key: w, value: 5}
+    - include: {file: copy.yaml, in: {a: $x}, out: {b: y}}
+    - include: {file: copy.yaml, in: {a: $w}, out: {b: z}}
+"""
+
+
+def test_btcpp_export_maps_an_include_to_a_subtree_with_its_remaps(tmp_path):
+    import xml.etree.ElementTree as ET
+
+    from armbt.bt.interchange import export_file
+
+    root = ET.fromstring(export_file(files(tmp_path, TWICE, copy=COPY)))
+    subtrees = root.find("BehaviorTree").findall(".//SubTree")
+    assert [s.attrib for s in subtrees] == [{"ID": "copy", "a": "{x}", "b": "{y}"}, {"ID": "copy", "a": "{w}", "b": "{z}"}]
+    assert [t.get("ID") for t in root.findall("BehaviorTree")] == ["twice", "copy"]  # one tree for both
+    model = root.find("TreeNodesModel").find("SubTree[@ID='copy']")
+    assert [(p.tag, p.get("name")) for p in model] == [("input_port", "a"), ("output_port", "b")]
+
+
+def test_behaviortree_cpp_runs_the_subtrees_in_scopes_of_their_own(tmp_path):
+    """BT.CPP itself (behaviortreepy) runs the export: each SubTree writes its own tmp, the main tree
+    sees only the remapped outputs -- the scoping armbt's loader gives the includes."""
+    bt = pytest.importorskip("behaviortreepy")
+    from armbt.bt.interchange import export_file
+
+    factory = bt.BehaviorTreeFactory()
+    factory.register_behavior_tree_from_text(_btcpp_runnable(export_file(files(tmp_path, TWICE, copy=COPY))))
+    tree = factory.create_tree("twice")
+    assert tree.tick_while_running() == bt.NodeStatus.SUCCESS
+    board = tree.root_blackboard()
+    assert sorted(board.get_keys()) == ["w", "x", "y", "z"]  # no 'tmp', no 'a'/'b'
+    assert (board.get_int("y"), board.get_int("z")) == (4, 5)
+
+
+def test_an_exported_subtree_imports_as_an_include_that_runs_the_same(tmp_path, monkeypatch):
+    from armbt.bt.interchange import export_file, from_btcpp
+
+    original = files(tmp_path, TWICE, copy=COPY)
+    out = tmp_path / "back"
+    out.mkdir()
+    subtrees = {}
+    (out / "twice.yaml").write_text(from_btcpp(export_file(original), subtrees=subtrees))
+    assert list(subtrees) == ["copy.yaml"]
+    for name, text in subtrees.items():
+        (out / name).write_text(text)
+    a, b = load_tree(original), load_tree(str(out / "twice.yaml"))
+    assert render_text(a).splitlines()[1:] == render_text(b).splitlines()[1:]
+    with pytest.raises(Exception, match="import with -o OUT"):
+        from_btcpp(export_file(original))
+
+
+def test_a_ref_passed_through_params_has_no_subtree_form(tmp_path):
+    from armbt.bt.interchange import InterchangeError, export_file
+
+    path = files(tmp_path, """
+        root:
+          sequence:
+            - toy_detect: {into: b}
+            - include: {file: go.yaml, params: {target: $b.0.xyz}}
+        """, go="""
+        params: {target: {type: vector, unit: m}}
+        root: {toy_move: {target: $target}}
+        """)
+    with pytest.raises(InterchangeError, match="comes from the including tree through params"):
+        export_file(path)

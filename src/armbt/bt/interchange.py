@@ -31,6 +31,7 @@ and ``_description``. An ``include`` is inlined.
 from __future__ import annotations
 
 import math
+import os
 import re
 import xml.etree.ElementTree as ET
 from typing import Any
@@ -101,10 +102,70 @@ def _msec(seconds: Any, params: dict) -> str:
     return str(int(round(seconds * 1000)))
 
 
-def _element(node: NodeSpec, params: dict) -> ET.Element:
-    kind, a = node.kind, node.args
+class _Export:
+    """What one export collects: the params' values and a ``<BehaviorTree>`` per distinct subtree."""
+
+    def __init__(self, params: dict):
+        self.params = params
+        self.trees: dict[str, ET.Element] = {}  # SubTree ID -> its <BehaviorTree>
+        self.ports: dict[str, tuple] = {}  # SubTree ID -> (input ports, output ports)
+
+
+def _subtree(node: NodeSpec, ex: _Export) -> ET.Element:
+    """An include as BT.CPP's ``<SubTree ID=... port="{key}"/>``: BT.CPP gives a SubTree a blackboard of
+    its own and remaps exactly the ports written on the element, which is armbt's include scope."""
+    _check_visible(node.children[0], node)
+    body = _element(node.children[0], ex)
+    base = re.sub(r"[^A-Za-z0-9_]", "_", os.path.splitext(os.path.basename(node.args["file"]))[0])
+    tree_id, n, text = base, 1, ET.tostring(body)
+    while tree_id in ex.trees and ET.tostring(ex.trees[tree_id][0]) != text:  # other params: another tree
+        n += 1
+        tree_id = f"{base}_{n}"
+    if tree_id not in ex.trees:
+        ex.trees[tree_id] = ET.Element("BehaviorTree", {"ID": tree_id})
+        ex.trees[tree_id].append(body)
+        ex.ports[tree_id] = (set(), set())
+    ex.ports[tree_id][0].update(node.args["in"])
+    ex.ports[tree_id][1].update(node.args["out"])
+    attrs = {"ID": tree_id, **{p: "{" + v[1:] + "}" for p, v in node.args["in"].items()},
+             **{p: "{" + v + "}" for p, v in node.args["out"].items()}}
+    if node.name != f"include {node.args['file']}":
+        attrs["name"] = node.name
+    return ET.Element("SubTree", attrs)
+
+
+def _check_visible(node: NodeSpec, include: NodeSpec) -> None:
+    """A subtree's ``$refs`` must be its own entries or its ports: a value an include passes through
+    ``params:`` as a ``$ref`` is the includer's entry, which a BT.CPP SubTree does not see."""
+    if node.kind == "include":
+        return
+    ports = set(include.keys.values())
+    for value in node.args.values():
+        for ref in _refs_of(value):
+            rest = ref.key[len(include.scope):] if ref.key.startswith(include.scope) else None
+            if ref.key in ports or (rest is not None and "/" not in rest):
+                continue
+            raise InterchangeError(f"{node.loc}: '{ref}' comes from the including tree through params: -- a BT.CPP "
+                                   f"SubTree sees only its ports (map it with in: to export this tree)")
+    for child in node.children:
+        _check_visible(child, include)
+
+
+def _refs_of(value: Any):
+    if isinstance(value, Ref):
+        yield value
+    elif isinstance(value, dict):
+        for v in value.values():
+            yield from _refs_of(v)
+    elif isinstance(value, (list, tuple)):
+        for v in value:
+            yield from _refs_of(v)
+
+
+def _element(node: NodeSpec, ex: _Export) -> ET.Element:
+    kind, a, params = node.kind, node.args, ex.params
     if kind == "include":
-        return _element(node.children[0], params)
+        return _subtree(node, ex)
     attrs: dict[str, str] = {}
     children = list(node.children)
     if kind == "skill":
@@ -133,7 +194,7 @@ def _element(node: NodeSpec, params: dict) -> ET.Element:
     elif kind == "repeat_until_failure":
         outer = ET.Element("ForceSuccess", _named(node, {}))
         inner = ET.SubElement(outer, "KeepRunningUntilFailure")
-        inner.append(_element(children[0], params))
+        inner.append(_element(children[0], ex))
         return outer
     elif kind == "timeout":
         tag, attrs = "Timeout", {"msec": _msec(a["seconds"], params)}
@@ -169,7 +230,7 @@ def _element(node: NodeSpec, params: dict) -> ET.Element:
         raise InterchangeError(f"{node.loc}: no BehaviorTree.CPP form for '{kind}'")
     element = ET.Element(tag, _named(node, attrs))
     for child in children:
-        element.append(ET.Element("AlwaysFailure", {"name": _NO_DEFAULT}) if child is None else _element(child, params))
+        element.append(ET.Element("AlwaysFailure", {"name": _NO_DEFAULT}) if child is None else _element(child, ex))
     return element
 
 
@@ -227,8 +288,17 @@ def to_btcpp(tree: TreeSpec, registry: Registry | None = None, params: dict | No
     if tree.goal:
         attrs["_armbt_goal"] = _text(tree.goal)
     behaviour = ET.SubElement(root, "BehaviorTree", attrs)
-    behaviour.append(_element(tree.root, params))
-    root.append(_model(registry or REGISTRY))
+    ex = _Export(params)
+    behaviour.append(_element(tree.root, ex))
+    for element in ex.trees.values():
+        root.append(element)
+    model = _model(registry or REGISTRY)
+    for tree_id, (ins, outs) in ex.ports.items():
+        sub = ET.SubElement(model, "SubTree", {"ID": tree_id})
+        for port in sorted(ins | outs):
+            direction = "inout_port" if port in ins and port in outs else "input_port" if port in ins else "output_port"
+            ET.SubElement(sub, direction, {"name": port})
+    root.append(model)
     ET.indent(root, space="  ")
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
@@ -265,7 +335,59 @@ def _int(element: ET.Element, attr: str, where: str) -> Any:
         ) from None
 
 
-def _node(element: ET.Element, registry: Registry, where: str) -> Any:
+class _Import:
+    """One import: the registry, the XML's trees and SubTree models, and the subtree files written."""
+
+    def __init__(self, root: ET.Element, registry: Registry, subtrees: dict | None):
+        self.registry, self.subtrees = registry, subtrees
+        self.trees = {t.get("ID"): t for t in root.findall("BehaviorTree")}
+        model = root.find("TreeNodesModel")
+        self.models = {m.get("ID"): m for m in (model.findall("SubTree") if model is not None else [])}
+
+
+def _include(element: ET.Element, ctx: _Import, here: str) -> dict:
+    """``<SubTree ID=x port="{key}"/>`` -> ``include: {file: x.yaml, in: ..., out: ...}``, and ``x.yaml``
+    (its ports from the SubTree's model entry) into ``ctx.subtrees``."""
+    tree_id = element.get("ID", "")
+    if ctx.subtrees is None:
+        raise InterchangeError(f"{here}: a SubTree ('{tree_id}') becomes an include of its own file: "
+                               "import with -o OUT (its file is written beside OUT)")
+    if tree_id not in ctx.trees or tree_id not in ctx.models:
+        raise InterchangeError(f"{here}: SubTree '{tree_id}' needs a <BehaviorTree ID=\"{tree_id}\"> and a "
+                               "<SubTree> entry in the TreeNodesModel declaring its ports")
+    model = ctx.models[tree_id]
+    ins = [p.get("name") for p in model if p.tag in ("input_port", "inout_port")]
+    outs = [p.get("name") for p in model if p.tag in ("output_port", "inout_port")]
+    file = f"{tree_id}.yaml"
+    if file not in ctx.subtrees:
+        tree = ctx.trees[tree_id]
+        if len(tree) != 1:
+            raise InterchangeError(f"<BehaviorTree ID={tree_id!r}> must have exactly one child node")
+        doc: dict[str, Any] = {"tree": tree_id}
+        if ins:
+            doc["inputs"] = ins
+        if outs:
+            doc["outputs"] = outs
+        ctx.subtrees[file] = None  # a SubTree that includes itself is refused by the loader as a cycle
+        doc["root"] = _node(tree[0], ctx, tree_id)
+        ctx.subtrees[file] = yaml.safe_dump(doc, sort_keys=False, default_flow_style=False, width=110, allow_unicode=True)
+    body: dict[str, Any] = {"file": file}
+    for side, ports in (("in", ins), ("out", outs)):
+        mapped = {}
+        for port in ports:
+            braced = _BRACED.match(element.get(port, ""))
+            if braced:
+                mapped[port] = ("$" if side == "in" else "") + braced.group(1)
+        if mapped:
+            body[side] = mapped
+    unknown = [k for k in element.attrib if k not in ("ID", "name", *ins, *outs)]
+    if unknown:
+        raise InterchangeError(f"{here}: SubTree '{tree_id}' has no port '{unknown[0]}' in its model")
+    name = element.get("name")
+    return {"include": body, "name": name} if name else {"include": body}
+
+
+def _node(element: ET.Element, ctx: _Import, where: str) -> Any:
     tag, kids = element.tag, list(element)
     here = f"{where}/{tag}"
     name = element.get("name")
@@ -276,15 +398,17 @@ def _node(element: ET.Element, registry: Registry, where: str) -> Any:
     def child(i: int = 0) -> Any:
         if len(kids) <= i:
             raise InterchangeError(f"{here}: missing child {i + 1}")
-        return _node(kids[i], registry, here)
+        return _node(kids[i], ctx, here)
 
+    if tag == "SubTree":
+        return _include(element, ctx, here)
     if tag in _COMPOSITES:
         kind, memory = _COMPOSITES[tag]
-        children = [_node(k, registry, here) for k in kids]
+        children = [_node(k, ctx, here) for k in kids]
         return out(kind, children if memory else {"memory": False, "children": children})
     if tag == "Parallel":
         s, f, n = _int(element, "success_count", here), _int(element, "failure_count", here), len(kids)
-        children = [_node(k, registry, here) for k in kids]
+        children = [_node(k, ctx, here) for k in kids]
         if (s, f) == (-1, 1):
             return out("parallel", children)
         if (s, f) == (1, 1):
@@ -299,7 +423,7 @@ def _node(element: ET.Element, registry: Registry, where: str) -> Any:
         n = _int(element, "num_cycles", here)
         return out("repeat", {"count": "forever" if isinstance(n, int) and n < 0 else n, "child": child()})
     if tag == "ForceSuccess" and len(kids) == 1 and kids[0].tag == "KeepRunningUntilFailure":
-        return out("repeat_until_failure", _node(kids[0][0], registry, here))
+        return out("repeat_until_failure", _node(kids[0][0], ctx, here))
     if tag == "Timeout":
         return out("timeout", {"seconds": _int(element, "msec", here) / 1000, "child": child()})
     if tag == "Delay":
@@ -327,7 +451,7 @@ def _node(element: ET.Element, registry: Registry, where: str) -> Any:
         if len(kids) > n and not _filler(kids[n]):
             body["default"] = child(n)
         return out("switch", body)
-    info = registry.get(tag)
+    info = ctx.registry.get(tag)
     if info is None:
         raise InterchangeError(f"{here}: unknown node '{tag}' (not a BehaviorTree.CPP node armbt maps, nor a skill)")
     args = {k: _value(v, info.params.get(k)) for k, v in element.attrib.items() if k != "name"}
@@ -339,8 +463,9 @@ def _filler(element: ET.Element) -> bool:
     return element.tag == "AlwaysFailure" and element.get("name") == _NO_DEFAULT
 
 
-def from_btcpp(text: str, registry: Registry | None = None) -> str:
-    """BT.CPP v4 XML text -> the YAML text of an armbt tree file."""
+def from_btcpp(text: str, registry: Registry | None = None, subtrees: dict | None = None) -> str:
+    """BT.CPP v4 XML text -> the YAML text of an armbt tree file. Each ``<SubTree>`` becomes an include
+    of a file of its own, whose YAML goes into ``subtrees`` (file name -> text; None: refused)."""
     registry = registry or REGISTRY
     try:
         root = ET.fromstring(text)
@@ -362,5 +487,5 @@ def from_btcpp(text: str, registry: Registry | None = None) -> str:
         doc["params"] = yaml.safe_load(tree.get("_armbt_params"))
     if tree.get("_armbt_goal"):
         doc["goal"] = yaml.safe_load(tree.get("_armbt_goal"))
-    doc["root"] = _node(tree[0], registry, tree.get("ID"))
+    doc["root"] = _node(tree[0], _Import(root, registry, subtrees), tree.get("ID"))
     return yaml.safe_dump(doc, sort_keys=False, default_flow_style=False, width=110, allow_unicode=True)

@@ -123,6 +123,8 @@ class NodeSpec:
     keys: dict = field(default_factory=dict)
     #: inside an include: a key of the skill's own ``reads``/``writes`` -> its entry in the subtree's scope
     own: dict = field(default_factory=dict)
+    #: an include: the prefix of its subtree's private entries (``keys``: its ports' entries)
+    scope: str = ""
 
     @property
     def label(self) -> str:
@@ -943,7 +945,9 @@ class _Loader:
         args = {"file": file_val.value, "params": params,
                 "in": {p: f"${parts['in'].items[p].value[1:]}" for p in given_in},
                 "out": {p: parts["out"].items[p].value for p in given_out}}
-        return NodeSpec("include", name or f"include {file_val.value}", loc, args, [root])
+        ports = {p: e for p, (e, _) in given_in.items()} | {p: e for p, (e, _) in given_out.items()}
+        return NodeSpec("include", name or f"include {file_val.value}", loc, args, [root], keys=ports,
+                        scope=binding.prefix)
 
     def port_map(self, val: Val | None, side: str, scope: _Scope) -> dict:
         """An include's ``in:`` (port: $key, read here now) or ``out:`` (port: key, written by the subtree)

@@ -37,7 +37,12 @@ def _import(args) -> int:
                 text = handle.read()
         except OSError as error:
             raise UsageError(f"{args.file}: {error.strerror or error}") from None
-    _emit(from_btcpp(text), args.output)
+    subtrees: dict | None = {} if args.output else None  # each SubTree: a file beside OUT
+    tree = from_btcpp(text, subtrees=subtrees)
+    for name, sub in (subtrees or {}).items():
+        with open(os.path.join(os.path.dirname(os.path.abspath(args.output)), name), "w", encoding="utf-8") as handle:
+            handle.write(sub)
+    _emit(tree, args.output)
     return 0
 
 
@@ -60,8 +65,8 @@ def register(sub) -> None:
         "import",
         help="read BehaviorTree.CPP v4 XML (from armbt export or Groot2) as a tree file",
         description="Read BehaviorTree.CPP v4 XML (FILE, or - for stdin) and write the armbt tree "
-        "file (YAML). Nodes armbt has no form for (and skills not registered in this process) are an "
-        "error naming them.",
+        "file (YAML); each <SubTree> becomes an include of its own file, written beside OUT (-o). Nodes armbt "
+        "has no form for (and skills not registered in this process) are an error naming them.",
     )
     p.add_argument("file", metavar="FILE.xml")
     p.add_argument("-o", "--output", metavar="OUT", help="write to OUT instead of stdout")
