@@ -3,6 +3,7 @@ with the shipped RX200 calibration's overrides; each rule from DOMAIN.md and the
 joint limits in the seed's convention, the pi rad/s velocity cap, every gripper point 10 mm above the
 board, and malformed trajectories refused — before anything is sent."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -10,7 +11,7 @@ import pytest
 
 from armbt.drivers.base import JointTrajectory
 from armbt.drivers.rx200 import Calibration
-from armbt.drivers.safety import SafetyLimits, UnsafeMotion, check_motion
+from armbt.drivers.safety import SafetyLimits, UnsafeMotion, check_motion, check_start
 from armbt.kinematics import fk, solve
 from armbt.model import ArmModel
 
@@ -125,3 +126,77 @@ def test_a_calibration_may_override_the_margin_and_names_no_unknown_key():
     check(*slow_to(solve(MODEL, [0.0, 0.25, 0.007], [-math.pi / 2])), limits=limits)
     with pytest.raises(UnsafeMotion, match="below the board"):
         check(*slow_to(solve(MODEL, [0.0, 0.25, 0.003], [-math.pi / 2])), limits=limits)
+
+
+# ---- rules the mutation benchmark found unpinned (benchmarks/mutation.py src/armbt/drivers/safety.py)
+
+
+def test_the_limits_cannot_be_changed_once_made():
+    # one SafetyLimits is shared by a backend's every check: nothing may loosen it on the way
+    limits = SafetyLimits()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        limits.fingertip_margin = 0.0
+
+
+def test_by_default_the_fingertips_are_the_gripper_point():
+    # pointing straight down 20 mm above the board: fine unless the fingers reached beyond the gripper point
+    q = solve(MODEL, [0.0, 0.25, 0.020], [-math.pi / 2])
+    check(*slow_to(q), limits=SafetyLimits())
+    with pytest.raises(UnsafeMotion, match=r"the fingertip would reach z = -10.0 mm"):
+        check(*slow_to(q), limits=SafetyLimits(finger_length=0.030))  # 30 mm of finger: 20 - 30 = -10 mm
+
+
+@pytest.mark.parametrize("roll", [math.pi / 2, -math.pi / 2])
+def test_the_lower_open_finger_counts_whichever_way_the_wrist_rolls(roll):
+    # gripper horizontal 40 mm up, rolled a quarter turn either way: one open finger is 37 mm lower (3 mm)
+    q = solve(MODEL, [0.0, 0.30, 0.04], [0.0])
+    q[4] = roll
+    with pytest.raises(UnsafeMotion, match=r"the finger would reach z = 3.0 mm"):
+        check(*slow_to(q))
+
+
+def test_the_depth_reported_is_the_gripper_really_reaches():
+    # horizontal 20 mm under the board: every point of the gripper is at -20 mm, none lower
+    q = solve(MODEL, [0.0, 0.35, -0.020], [0.0])
+    with pytest.raises(UnsafeMotion, match=r"would reach z = -20.0 mm .*below the board plus margin \(10.0 mm\)"):
+        check(*slow_to(q))
+
+
+def test_a_start_exactly_at_the_tolerance_is_accepted_and_beyond_it_names_the_joint():
+    limits = SafetyLimits()
+    start = np.array([0.0, 0.0, 0.10, 0.0, 0.0])
+    trajectory = JointTrajectory(np.array([0.0, 1.0]), np.array([start, start]))
+    check_start(MODEL, limits, trajectory, np.zeros(5))  # 0.10 rad: not *more* than the tolerance
+    off = np.array([0.0, 0.05, -0.12, 0.0, 0.0])  # the elbow is further off than the shoulder
+    trajectory = JointTrajectory(np.array([0.0, 1.0]), np.array([off, off]))
+    with pytest.raises(UnsafeMotion, match=r"starts 6.9 deg away from the present elbow angle \(tolerance 5.7 deg\)"):
+        check_start(MODEL, limits, trajectory, np.zeros(5))
+
+
+def test_round_off_in_a_repeated_sample_is_no_motion():
+    # two samples at the same time differing by 1e-10 rad (arithmetic round-off): no jump, no speed
+    q = SAFE.copy()
+    q[0] = 0.01
+    nudged = q.copy()
+    nudged[0] += 1e-10
+    check([0.0, 1.0, 1.0], [SAFE, q, nudged])
+
+
+def test_a_repeated_sample_is_no_motion_under_a_low_velocity_cap():
+    # a calibration may cap the joints far below pi rad/s; a sample repeated at the same time still moves nothing
+    slow = SafetyLimits(velocity_limit=0.5)
+    q = SAFE.copy()
+    q[0] = 0.1
+    check([0.0, 1.0, 1.0], [SAFE, q, q], limits=slow)  # 0.1 rad/s, then no motion at all
+    with pytest.raises(UnsafeMotion, match="would turn at 0.60 rad/s"):
+        check([0.0, 1.0], [SAFE, 6 * q], limits=slow)
+
+
+def test_the_last_sample_is_checked_even_after_a_short_step():
+    # pointing down: 13 mm above the board is fine; one short last step (< the 0.02 rad check spacing) to 9 mm is not
+    high = solve(MODEL, [0.0, 0.25, 0.013], [-math.pi / 2])
+    low = solve(MODEL, [0.0, 0.25, 0.009], [-math.pi / 2])
+    assert np.abs(low - high).max() < 0.02
+    check([0.0, 1.0], [high, high])
+    with pytest.raises(UnsafeMotion, match="gripper point would reach z = 9.0 mm"):
+        check([0.0, 1.0], [high, low])
