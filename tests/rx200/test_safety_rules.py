@@ -200,3 +200,15 @@ def test_the_last_sample_is_checked_even_after_a_short_step():
     check([0.0, 1.0], [high, high])
     with pytest.raises(UnsafeMotion, match="gripper point would reach z = 9.0 mm"):
         check([0.0, 1.0], [high, low])
+
+
+def test_a_dip_in_a_step_under_one_radian_is_found():
+    # both ends 21+ mm above the board, 0.86 rad apart at most; halfway the gripper point touches the board
+    a = np.array([0.0, 0.456, -0.101, -0.448, 0.0])
+    b = np.array([0.0, 0.028, -0.807, -1.303, 0.0])
+    assert fk(MODEL, a)[2, 3] > 0.02 and fk(MODEL, b)[2, 3] > 0.02
+    assert np.abs(b - a).max() < 0.9
+    assert min(fk(MODEL, a + w * (b - a))[2, 3] for w in np.linspace(0, 1, 41)) < 0.002
+    check([0.0, 20.0], [a, a])
+    with pytest.raises(UnsafeMotion, match="below the board"):
+        check([0.0, 20.0], [a, b])
