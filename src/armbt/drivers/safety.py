@@ -50,7 +50,7 @@ class SafetyLimits:
         return cls(**{k: float(v) for k, v in data.items() if k in known})
 
 
-def gripper_points(model: ArmModel, q, *, finger_length: float = 0.0, half_width: float | None = None) -> np.ndarray:
+def gripper_points(model: ArmModel, q, *, finger_length: float, half_width: float | None = None) -> np.ndarray:
     """(N, 6, 3): wrist pitch point, mid gripper, gripper point, fingertip centre, both finger tips."""
     T = fk_batch(model, np.atleast_2d(q))
     p = T[:, :3, 3]
