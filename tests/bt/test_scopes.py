@@ -329,3 +329,12 @@ def test_a_ref_passed_through_params_has_no_subtree_form(tmp_path):
         """)
     with pytest.raises(InterchangeError, match="comes from the including tree through params"):
         export_file(path)
+
+
+def test_what_an_input_holds_is_checked_where_it_is_read(tmp_path):
+    path = files(tmp_path, """
+        inputs: {target: {holds: slot}}
+        root: {pickup: {block: $target}}
+        """)
+    assert [p.replace(str(tmp_path) + os.sep, "") for p in problems(path)] == [
+        "main.yaml:3:24: 'pickup' parameter 'block' takes a block, but $target holds a slot (written by 'inputs' at main.yaml:2:10)"]

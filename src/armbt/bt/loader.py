@@ -316,7 +316,7 @@ class _Loader:
                 value = self.inputs[key] = param.default
             elif given is not None:
                 self.problem(loc, f"input '{key}' has no value (give --input {key}=...)")
-            self.written[key] = Writer("inputs", loc, value=value)
+            self.written[key] = Writer("inputs", loc, param.holds, value)
 
     def ports_decl(self, what: str, val: Val | None, scope: _Scope | None = None) -> dict:
         """``inputs:``/``outputs:`` -> name -> (Param, loc of the name)."""
@@ -365,7 +365,7 @@ class _Loader:
             elif not param.required:
                 entry = scope.key(port)
                 self.inputs[entry] = param.default
-                self.written[entry] = Writer("inputs", loc, value=param.default)
+                self.written[entry] = Writer("inputs", loc, param.holds, param.default)
             else:
                 self.problem(binding.loc, f"'{base}' needs input '{port}' (it has no default: "
                                           f"give in: {{{port}: $key}})")
