@@ -33,8 +33,13 @@ PATIENT_LATENCY_MS = 500
 
 
 def patient_cli_command(*args) -> list:
-    """``python -m armbt ARGS`` with the patient SDK of :func:`patient_bus` in the child process."""
-    code = ("import sys, dynamixel_sdk.port_handler as p; p.LATENCY_TIMER = %d; "
+    """``python -m armbt ARGS`` with the patient SDK of :func:`patient_bus` in the child process.
+
+    Ctrl-C is a KeyboardInterrupt there as in a terminal, whatever the test run inherited: a pytest
+    started in the background (``&``, nohup, some CI runners) ignores SIGINT, every child inherits
+    that, and a test sending SIGINT would wait for nothing."""
+    code = ("import sys, signal, dynamixel_sdk.port_handler as p; p.LATENCY_TIMER = %d; "
+            "signal.signal(signal.SIGINT, signal.default_int_handler); "
             "from armbt.cli import main; sys.exit(main(sys.argv[1:]))" % PATIENT_LATENCY_MS)
     return [sys.executable, "-c", code, *args]
 

@@ -204,7 +204,9 @@ def test_close_is_idempotent_and_exception_leaves_readable_file(tmp_path, backen
 
 
 SCRIPT = textwrap.dedent("""
-    import sys, time, os
+    import sys, time, os, signal
+    # SIGINT as a terminal gives it, whatever this test run inherited (a background pytest ignores it)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     sys.path.insert(0, {tests!r})
     from conftest import FakeArm, make_tree
     from armbt.drivers.base import Backend, ManualClock
