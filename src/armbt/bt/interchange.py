@@ -25,7 +25,9 @@ Parameter values are written as YAML text in SI units; a value equal to the para
 out; a blackboard reference ``$key`` is BT.CPP's ``{key}``, and a key parameter (``into: target``) is
 written ``{target}`` too. The tree's ``params`` stay ``{name}`` where they are used; their values, the
 ``goal`` and the ``doc`` ride on the ``<BehaviorTree>`` element as ``_armbt_params``, ``_armbt_goal``
-and ``_description``. An ``include`` is inlined.
+and ``_description``. An ``include`` is a ``<SubTree>`` with its ``in:``/``out:`` remaps as attributes and its
+own ``<BehaviorTree>`` (BT.CPP's SubTree scope is armbt's include scope); the import writes each SubTree as
+a file of its own.
 """
 
 from __future__ import annotations
