@@ -338,3 +338,33 @@ def test_what_an_input_holds_is_checked_where_it_is_read(tmp_path):
         """)
     assert [p.replace(str(tmp_path) + os.sep, "") for p in problems(path)] == [
         "main.yaml:3:24: 'pickup' parameter 'block' takes a block, but $target holds a slot (written by 'inputs' at main.yaml:2:10)"]
+
+
+def test_an_include_without_a_file_and_port_maps_that_are_not_mappings(tmp_path):
+    path = files(tmp_path, """
+        root:
+          sequence:
+            - include
+            - include: {file: s.yaml, in: [a]}
+            - include: {file: s.yaml, out: b}
+        """, s="root: success\n")
+    assert problems(path) == [
+        "main.yaml:4:7: 'include' takes a file name or {file: ..., params: {...}, in: {...}, out: {...}}",
+        "main.yaml:5:35: 'include' in must be a mapping of port: $key (a blackboard key of this tree)",
+        "main.yaml:6:36: 'include' out must be a mapping of port: key (the key to write)",
+    ]
+
+
+def test_an_error_inside_a_param_value_is_reported_at_the_reference(tmp_path):
+    # the written YAML at the use is '$w', not the mapping the error is inside: report it at '$w'
+    path = files(tmp_path, """
+        params:
+          w: {colour: [red, bleu]}
+        root:
+          sequence:
+            - detect: {}
+            - select_block: {where: $w, into: t}
+        """)
+    assert problems(path) == [
+        "main.yaml:7:29: 'select_block' parameter 'where': unknown colour 'bleu' (known: blue, green, orange, pink, "
+        "red, violet, yellow) (did you mean 'blue'?)"]
