@@ -368,3 +368,16 @@ def test_an_error_inside_a_param_value_is_reported_at_the_reference(tmp_path):
     assert problems(path) == [
         "main.yaml:7:29: 'select_block' parameter 'where': unknown colour 'bleu' (known: blue, green, orange, pink, "
         "red, violet, yellow) (did you mean 'blue'?)"]
+
+
+def test_ports_that_are_not_key_names(tmp_path):
+    path = files(tmp_path, """
+        inputs: [3]
+        outputs: [ok, "not a name"]
+        root: {set: {key: ok, value: 1}}
+        """)
+    assert problems(path) == [
+        "main.yaml:2:9: 'inputs' must be a list of blackboard key names or a mapping of name: {type: ..., unit: ..., "
+        "holds: ..., default: ...}",
+        "main.yaml:3:15: output name 'not a name' is not a plain identifier",
+    ]
