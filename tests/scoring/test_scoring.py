@@ -206,3 +206,10 @@ def test_event_names_are_normalised(name, event):
 def test_unknown_event_names_are_refused(name):
     with pytest.raises(ArmbtError, match="unknown event"):
         score(name, [])
+
+
+def test_event1_a_block_centred_on_the_x_axis_is_not_in_the_negative_half():
+    # the negative half-plane is y < 0: a block centred exactly on y = 0 straddles it and earns nothing
+    r = score("event1", [blk("red", "large", 0.2, 0.0), blk("red", "large", 0.2, -0.001)])
+    assert [e.points for e in r.breakdown] == [0, 30]
+    assert "not in the negative half-plane" in r.breakdown[0].reason
