@@ -213,3 +213,10 @@ def test_event1_a_block_centred_on_the_x_axis_is_not_in_the_negative_half():
     r = score("event1", [blk("red", "large", 0.2, 0.0), blk("red", "large", 0.2, -0.001)])
     assert [e.points for e in r.breakdown] == [0, 30]
     assert "not in the negative half-plane" in r.breakdown[0].reason
+
+
+@pytest.mark.parametrize("dx, dy", [(0.0, -0.05), (0.035, -0.035)])  # along y, and diagonal
+def test_event3_a_line_of_several_blocks_may_run_in_any_direction(dx, dy):
+    line = [blk(c, "large", 0.1 + k * dx, -0.02 + k * dy) for k, c in enumerate(["red", "orange", "yellow", "green"])]
+    r = score("event3", line)
+    assert r.score == 80 and all("valid large rainbow line" in e.reason for e in r.breakdown)
