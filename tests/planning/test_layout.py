@@ -359,3 +359,12 @@ def test_a_rainbow_stack_takes_no_second_block_of_the_same_colour():
     board = [blk("green", "large", 0.14, -0.11)]
     with pytest.raises(NoSlot, match="rainbow stack"):
         plan_slot(blk("green", "large", 0.1, 0.3), "rainbow_stacks", board, model=M)
+
+
+@pytest.mark.parametrize("region", [{"x": [0.10, 0.30], "y": [-0.10, 0.20]}, [0.10, 0.30, -0.10, 0.20]])
+def test_a_region_includes_its_edges(region):
+    # docs/trees.md: a region's [lo, hi] ends are included -- a block centred on an edge is inside
+    blocks = [blk("red", "large", 0.10, 0.0), blk("red", "large", 0.30, 0.20), blk("red", "large", 0.0999, 0.0),
+              blk("red", "large", 0.20, 0.2001)]
+    picked = filter_blocks(blocks, {"region": region})
+    assert sorted(tuple(b.position[:2]) for b in picked) == [(0.10, 0.0), (0.30, 0.20)]
