@@ -368,3 +368,12 @@ def test_a_region_includes_its_edges(region):
               blk("red", "large", 0.20, 0.2001)]
     picked = filter_blocks(blocks, {"region": region})
     assert sorted(tuple(b.position[:2]) for b in picked) == [(0.10, 0.0), (0.30, 0.20)]
+
+
+def test_the_board_region_includes_the_boards_edges():
+    from armbt.planning.layout import BOARD_X, BOARD_Y
+
+    blocks = [blk("red", "large", BOARD_X[0], 0.0), blk("red", "large", BOARD_X[1], BOARD_Y[1]),
+              blk("red", "large", BOARD_X[1] + 0.001, 0.0)]
+    assert sorted(tuple(b.position[:2]) for b in filter_blocks(blocks, {"region": "board"})) == \
+        [(BOARD_X[0], 0.0), (BOARD_X[1], BOARD_Y[1])]

@@ -220,3 +220,11 @@ def test_event3_a_line_of_several_blocks_may_run_in_any_direction(dx, dy):
     line = [blk(c, "large", 0.1 + k * dx, -0.02 + k * dy) for k, c in enumerate(["red", "orange", "yellow", "green"])]
     r = score("event3", line)
     assert r.score == 80 and all("valid large rainbow line" in e.reason for e in r.breakdown)
+
+
+def test_event1_a_block_centred_on_the_boards_side_edges_is_on_the_board():
+    from armbt.planning.layout import BOARD_X
+
+    # small to the left, large to the right, centred exactly on the board's left / right edge
+    r = score("event1", [blk("blue", "small", BOARD_X[0], -0.1), blk("red", "large", BOARD_X[1], -0.1)])
+    assert [e.points for e in r.breakdown] == [30, 30]
