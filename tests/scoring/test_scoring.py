@@ -228,3 +228,13 @@ def test_event1_a_block_centred_on_the_boards_side_edges_is_on_the_board():
     # small to the left, large to the right, centred exactly on the board's left / right edge
     r = score("event1", [blk("blue", "small", BOARD_X[0], -0.1), blk("red", "large", BOARD_X[1], -0.1)])
     assert [e.points for e in r.breakdown] == [30, 30]
+
+
+def test_a_goal_names_a_block_under_another_too():
+    from armbt.scoring import score_goal
+
+    # the red block starts under the blue one; the goal names red: red must be placed, covered or not
+    initial = [blk("red", "large", 0.1, 0.2), blk("blue", "large", 0.1, 0.2, below=0.038)]
+    r = score_goal({"layout": {"stack": {"at": [0.2, -0.1]}}, "where": {"colour": ["red"]}}, initial, initial)
+    assert (r.met, r.named, r.placed) == (False, 1, 0)
+    assert r.problems == ["the red large block at (100, 200) mm is not where the goal's layout puts it"]
