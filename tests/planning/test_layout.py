@@ -377,3 +377,13 @@ def test_the_board_region_includes_the_boards_edges():
               blk("red", "large", BOARD_X[1] + 0.001, 0.0)]
     assert sorted(tuple(b.position[:2]) for b in filter_blocks(blocks, {"region": "board"})) == \
         [(BOARD_X[0], 0.0), (BOARD_X[1], BOARD_Y[1])]
+
+
+def test_a_next_layer_just_off_its_spot_goes_back_onto_the_spot():
+    # the top block 3 mm off its tag: within the 4 mm the next layer may be pulled, so it goes on the tag
+    x, y = 0.25, -0.025  # tag 2
+    below = blk("green", "small", x + 0.003, y + 0.001)
+    new = blk("blue", "small", 0.0, 0.25)
+    slot = plan_slot(new, {"stack_on_tags": {"tags": [2]}}, [below, new])
+    assert slot.position[:2] == pytest.approx((x, y), abs=1e-9)
+    assert slot.support_height == pytest.approx(0.025)
