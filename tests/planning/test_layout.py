@@ -387,3 +387,11 @@ def test_a_next_layer_just_off_its_spot_goes_back_onto_the_spot():
     slot = plan_slot(new, {"stack_on_tags": {"tags": [2]}}, [below, new])
     assert slot.position[:2] == pytest.approx((x, y), abs=1e-9)
     assert slot.support_height == pytest.approx(0.025)
+
+
+def test_free_spots_lie_on_a_grid_through_the_arms_base():
+    # the grid is anchored at the base (0, 0): with a 30 mm pitch every spot is a multiple of 30 mm
+    b = blk("red", "large", 0.0, 0.30)
+    for near in ([0.1, -0.1], [-0.2, 0.05], [0.31, 0.16]):
+        spot = find_free_spot(b, [b], model=M, near=near, pitch=0.03)
+        assert [round(c / 0.03, 6) % 1 for c in spot.position[:2]] == [0.0, 0.0], spot.position
