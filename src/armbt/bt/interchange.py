@@ -47,8 +47,14 @@ from .skill import REGISTRY, ParamRef, Ref, Registry
 WHILE_CONTROLS = {"while": "While", "until": "Until"}
 _SIMPLE = {"inverter": "Inverter", "force_success": "ForceSuccess", "force_failure": "ForceFailure"}
 _NO_DEFAULT = "_no_default"
-_TYPES = {"float": "double", "int": "int", "bool": "bool", "str": "std::string", "choice": "std::string",
-          "key": "std::string"}
+_TYPES = {
+    "float": "double",
+    "int": "int",
+    "bool": "bool",
+    "str": "std::string",
+    "choice": "std::string",
+    "key": "std::string",
+}
 
 
 class InterchangeError(ArmbtError):
@@ -64,9 +70,8 @@ def _text(value: Any) -> str:
         return "$" + value if value.startswith("$") else value  # a literal "$x" stays literal
     if isinstance(value, float) and math.isinf(value):
         return "forever"
-    dumped = yaml.safe_dump(_plain(value), default_flow_style=True, width=10 ** 6, sort_keys=False).strip()
+    dumped = yaml.safe_dump(_plain(value), default_flow_style=True, width=10**6, sort_keys=False).strip()
     return dumped.removesuffix("...").strip()  # a scalar document ends with '...'
-
 
 
 def _plain(value: Any) -> Any:
@@ -129,8 +134,11 @@ def _subtree(node: NodeSpec, ex: _Export) -> ET.Element:
         ex.ports[tree_id] = (set(), set())
     ex.ports[tree_id][0].update(node.args["in"])
     ex.ports[tree_id][1].update(node.args["out"])
-    attrs = {"ID": tree_id, **{p: "{" + v[1:] + "}" for p, v in node.args["in"].items()},
-             **{p: "{" + v + "}" for p, v in node.args["out"].items()}}
+    attrs = {
+        "ID": tree_id,
+        **{p: "{" + v[1:] + "}" for p, v in node.args["in"].items()},
+        **{p: "{" + v + "}" for p, v in node.args["out"].items()},
+    }
     if node.name != f"include {node.args['file']}":
         attrs["name"] = node.name
     return ET.Element("SubTree", attrs)
@@ -144,11 +152,13 @@ def _check_visible(node: NodeSpec, include: NodeSpec) -> None:
     ports = set(include.keys.values())
     for value in node.args.values():
         for ref in _refs_of(value):
-            rest = ref.key[len(include.scope):] if ref.key.startswith(include.scope) else None
+            rest = ref.key[len(include.scope) :] if ref.key.startswith(include.scope) else None
             if ref.key in ports or (rest is not None and "/" not in rest):
                 continue
-            raise InterchangeError(f"{node.loc}: '{ref}' comes from the including tree through params: -- a BT.CPP "
-                                   f"SubTree sees only its ports (map it with in: to export this tree)")
+            raise InterchangeError(
+                f"{node.loc}: '{ref}' comes from the including tree through params: -- a BT.CPP "
+                f"SubTree sees only its ports (map it with in: to export this tree)"
+            )
     for child in node.children:
         _check_visible(child, include)
 
@@ -222,7 +232,7 @@ def _element(node: NodeSpec, ex: _Export) -> ET.Element:
                 f"{node.loc}: BehaviorTree.CPP's Switch takes at most 6 cases, this one has {len(cases)}"
             )
         default = children[len(cases)] if None in labels else None  # None: BT.CPP needs one -- fail as armbt does
-        children = children[:len(cases)]
+        children = children[: len(cases)]
         if len(cases) == 1:  # there is no Switch1: a second case no value matches
             cases, children = cases + [_NO_DEFAULT], children + [None]
         tag = f"Switch{len(cases)}"
@@ -253,8 +263,11 @@ def _model(registry: Registry) -> ET.Element:
                 port["type"] = _TYPES[p.type]
             if not p.required and p.default is not None:
                 braced = isinstance(p.default, Ref) or p.type == "key"
-                port["default"] = "{" + (p.default.key if isinstance(p.default, Ref) else p.default) + "}" if braced \
+                port["default"] = (
+                    "{" + (p.default.key if isinstance(p.default, Ref) else p.default) + "}"
+                    if braced
                     else _text(p.default)
+                )
             direction = "output_port" if p.type == "key" and p.writes else "input_port"
             ET.SubElement(node, direction, port).text = p.doc + (f" [{p.unit}]" if p.unit else "")
         if info.doc:
@@ -264,7 +277,8 @@ def _model(registry: Registry) -> ET.Element:
         ET.SubElement(control, "description").text = (
             f"armbt {word}: children [condition, body]; loop {'while' if word == 'while' else 'until'} the "
             "condition succeeds (runs the body to completion each time); SUCCESS when it stops holding, "
-            "FAILURE if the body fails")
+            "FAILURE if the body fails"
+        )
     return model
 
 
@@ -273,8 +287,11 @@ def export_file(path: str, params: dict | None = None, registry: Registry | None
     as for :func:`~armbt.bt.loader.load_tree` (default: import none of the tree's modules)."""
     spec = load_tree(path, params, registry, trust=trust)
     symbolic = {name: ParamRef(name) for name in spec.params if name not in (params or {})}
-    return to_btcpp(load_tree(path, {**(params or {}), **symbolic}, registry, trust=trust) if symbolic else spec,
-                    registry, spec.params)
+    return to_btcpp(
+        load_tree(path, {**(params or {}), **symbolic}, registry, trust=trust) if symbolic else spec,
+        registry,
+        spec.params,
+    )
 
 
 def to_btcpp(tree: TreeSpec, registry: Registry | None = None, params: dict | None = None) -> str:
@@ -308,8 +325,12 @@ def to_btcpp(tree: TreeSpec, registry: Registry | None = None, params: dict | No
 # ---------------------------------------------------------------------------------------------- import
 
 _BRACED = re.compile(r"^\{([A-Za-z_][A-Za-z0-9_.-]*)\}$")
-_COMPOSITES = {"Sequence": ("sequence", True), "ReactiveSequence": ("sequence", False),
-               "Fallback": ("selector", True), "ReactiveFallback": ("selector", False)}
+_COMPOSITES = {
+    "Sequence": ("sequence", True),
+    "ReactiveSequence": ("sequence", False),
+    "Fallback": ("selector", True),
+    "ReactiveFallback": ("selector", False),
+}
 _DECORATORS = {v: k for k, v in _SIMPLE.items()}
 
 
@@ -352,11 +373,15 @@ def _include(element: ET.Element, ctx: _Import, here: str) -> dict:
     (its ports from the SubTree's model entry) into ``ctx.subtrees``."""
     tree_id = element.get("ID", "")
     if ctx.subtrees is None:
-        raise InterchangeError(f"{here}: a SubTree ('{tree_id}') becomes an include of its own file: "
-                               "import with -o OUT (its file is written beside OUT)")
+        raise InterchangeError(
+            f"{here}: a SubTree ('{tree_id}') becomes an include of its own file: "
+            "import with -o OUT (its file is written beside OUT)"
+        )
     if tree_id not in ctx.trees or tree_id not in ctx.models:
-        raise InterchangeError(f"{here}: SubTree '{tree_id}' needs a <BehaviorTree ID=\"{tree_id}\"> and a "
-                               "<SubTree> entry in the TreeNodesModel declaring its ports")
+        raise InterchangeError(
+            f"{here}: SubTree '{tree_id}' needs a <BehaviorTree ID=\"{tree_id}\"> and a "
+            "<SubTree> entry in the TreeNodesModel declaring its ports"
+        )
     model = ctx.models[tree_id]
     ins = [p.get("name") for p in model if p.tag in ("input_port", "inout_port")]
     outs = [p.get("name") for p in model if p.tag in ("output_port", "inout_port")]
@@ -372,7 +397,9 @@ def _include(element: ET.Element, ctx: _Import, here: str) -> dict:
             doc["outputs"] = outs
         ctx.subtrees[file] = None  # a SubTree that includes itself is refused by the loader as a cycle
         doc["root"] = _node(tree[0], ctx, tree_id)
-        ctx.subtrees[file] = yaml.safe_dump(doc, sort_keys=False, default_flow_style=False, width=110, allow_unicode=True)
+        ctx.subtrees[file] = yaml.safe_dump(
+            doc, sort_keys=False, default_flow_style=False, width=110, allow_unicode=True
+        )
     body: dict[str, Any] = {"file": file}
     for side, ports in (("in", ins), ("out", outs)):
         mapped = {}

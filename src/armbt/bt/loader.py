@@ -83,6 +83,7 @@ def _count_or_forever(name: str):
         if isinstance(value, str):
             raise ParamError(f"expected an integer or forever, got {_show(value)}{did_you_mean(value, ['forever'])}")
         return count.coerce(value)
+
     return check
 
 
@@ -188,7 +189,7 @@ class _Scope:
         for port, mapped in self.ports.items():
             if mapped == entry:
                 return port
-        rest = entry[len(self.prefix):] if entry.startswith(self.prefix) else None
+        rest = entry[len(self.prefix) :] if entry.startswith(self.prefix) else None
         return rest if rest is not None and "/" not in rest else None
 
     def visible(self, written: dict) -> list:
@@ -224,11 +225,18 @@ class _Loader:
         self.problems.append(Problem(loc, message))
 
     # ------------------------------------------------------------------ files
-    def load_file(self, path: str, overrides: dict, stack: tuple = (), from_loc: Loc | None = None,
-                  given_inputs: dict | None = None, binding: _Binding | None = None) -> tuple:
+    def load_file(
+        self,
+        path: str,
+        overrides: dict,
+        stack: tuple = (),
+        from_loc: Loc | None = None,
+        given_inputs: dict | None = None,
+        binding: _Binding | None = None,
+    ) -> tuple:
         real = os.path.realpath(path)
         if real in stack:
-            chain = [os.path.basename(p) for p in stack[stack.index(real):]] + [os.path.basename(real)]
+            chain = [os.path.basename(p) for p in stack[stack.index(real) :]] + [os.path.basename(real)]
             self.problem(from_loc, f"include cycle: {' -> '.join(chain)}")
             return None, {}, None
         if not os.path.exists(path):
@@ -287,8 +295,11 @@ class _Loader:
             if writer is None or writer is before[port]:
                 self.problem(loc, f"output '{port}' is never written in '{os.path.basename(path)}'")
             elif param.holds and writer.holds and param.holds != writer.holds:
-                self.problem(loc, f"output '{port}' is declared to hold {_a(param.holds)}, but it holds "
-                                  f"{_a(writer.holds)} ({writer})")
+                self.problem(
+                    loc,
+                    f"output '{port}' is declared to hold {_a(param.holds)}, but it holds "
+                    f"{_a(writer.holds)} ({writer})",
+                )
         doc = top.items["doc"].value if "doc" in top.items else ""
         return root, {k: v for k, (v, _) in scope.params.items()}, (name, doc)
 
@@ -301,8 +312,11 @@ class _Loader:
         cli = Loc("<command line>")
         for key in given or {}:
             if key not in declared:
-                self.problem(cli, f"--input {key}: the tree has no input '{key}'{did_you_mean(key, declared)}"
-                                  f" (inputs: {', '.join(declared) or 'none'})")
+                self.problem(
+                    cli,
+                    f"--input {key}: the tree has no input '{key}'{did_you_mean(key, declared)}"
+                    f" (inputs: {', '.join(declared) or 'none'})",
+                )
         for key, (param, loc) in declared.items():
             value = _NO_VALUE
             if given is not None and key in given:
@@ -330,8 +344,11 @@ class _Loader:
                 param, _ = self.param_decl(key, item, scope) if item.kind == "map" else (Param(key, "any"), None)
                 declared[key] = (param, val.keys[key])
         else:
-            self.problem(val.loc, f"'{what}' must be a list of blackboard key names or a mapping of "
-                                  "name: {type: ..., unit: ..., holds: ..., default: ...}")
+            self.problem(
+                val.loc,
+                f"'{what}' must be a list of blackboard key names or a mapping of "
+                "name: {type: ..., unit: ..., holds: ..., default: ...}",
+            )
             return {}
         for key, (_, loc) in declared.items():
             if not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", key):
@@ -346,29 +363,40 @@ class _Loader:
         base = os.path.basename(path)
         for port, (_, loc, _) in binding.given_in.items():
             if port not in declared:
-                self.problem(loc, f"'{base}' has no input '{port}'{did_you_mean(port, declared)}"
-                                  f" (inputs: {', '.join(declared) or 'none'})")
+                self.problem(
+                    loc,
+                    f"'{base}' has no input '{port}'{did_you_mean(port, declared)}"
+                    f" (inputs: {', '.join(declared) or 'none'})",
+                )
         for port, (param, loc) in declared.items():
             if port in binding.given_in:
                 entry, at, writer = binding.given_in[port]
                 scope.ports[port] = entry
                 if writer is None:
                     continue
-                if writer.value is not _NO_VALUE and not _has_ref(writer.value) and (param.type != "any" or param.check):
+                if (
+                    writer.value is not _NO_VALUE
+                    and not _has_ref(writer.value)
+                    and (param.type != "any" or param.check)
+                ):
                     try:
                         param.coerce(writer.value)
                     except ParamError as error:
                         self.problem(at, f"input '{port}' of '{base}': {_show(writer.value)} {writer}: {error}")
                 elif param.holds and writer.holds and param.holds != writer.holds:
-                    self.problem(at, f"input '{port}' of '{base}' takes {_a(param.holds)}, but the key mapped to it "
-                                     f"holds {_a(writer.holds)} ({writer})")
+                    self.problem(
+                        at,
+                        f"input '{port}' of '{base}' takes {_a(param.holds)}, but the key mapped to it "
+                        f"holds {_a(writer.holds)} ({writer})",
+                    )
             elif not param.required:
                 entry = scope.key(port)
                 self.inputs[entry] = param.default
                 self.written[entry] = Writer("inputs", loc, param.holds, param.default)
             else:
-                self.problem(binding.loc, f"'{base}' needs input '{port}' (it has no default: "
-                                          f"give in: {{{port}: $key}})")
+                self.problem(
+                    binding.loc, f"'{base}' needs input '{port}' (it has no default: give in: {{{port}: $key}})"
+                )
                 self.written[scope.key(port)] = Writer("inputs", loc)  # said once: not again at its reads
         scope.inputs = frozenset(p for p in binding.given_in if p in declared and p not in binding.given_out)
 
@@ -378,13 +406,17 @@ class _Loader:
         declared = self.ports_decl("outputs", val, scope)
         for port, (param, loc) in declared.items():
             if not param.required or param.type != "any":
-                self.problem(loc, f"output '{port}' takes no default or type (only holds: and doc:); "
-                                  "a default belongs to inputs")
+                self.problem(
+                    loc, f"output '{port}' takes no default or type (only holds: and doc:); a default belongs to inputs"
+                )
         if binding is not None:
             for port, (entry, loc) in binding.given_out.items():
                 if port not in declared:
-                    self.problem(loc, f"'{os.path.basename(path)}' has no output '{port}'{did_you_mean(port, declared)}"
-                                      f" (outputs: {', '.join(declared) or 'none'})")
+                    self.problem(
+                        loc,
+                        f"'{os.path.basename(path)}' has no output '{port}'{did_you_mean(port, declared)}"
+                        f" (outputs: {', '.join(declared) or 'none'})",
+                    )
                 else:
                     scope.ports[port] = entry
         return declared
@@ -422,8 +454,9 @@ class _Loader:
             else:
                 self.imported.append(item.value)
 
-    def load_params(self, val: Val | None, overrides: dict, path: str, from_loc: Loc | None,
-                    scope: _Scope | None = None) -> dict:
+    def load_params(
+        self, val: Val | None, overrides: dict, path: str, from_loc: Loc | None, scope: _Scope | None = None
+    ) -> dict:
         declared: dict[str, tuple[Param, Val | None]] = {}
         if val is not None:
             if val.kind != "map":
@@ -466,8 +499,12 @@ class _Loader:
 
     def param_decl(self, pname: str, pval: Val, scope: _Scope | None = None) -> tuple[Param, Val | None]:
         long_keys = {"default", "type", "unit", "doc", "min", "max", "choices", "holds"}
-        if pval.kind == "map" and pval.items and set(pval.items) <= long_keys and \
-                ("default" in pval.items or "type" in pval.items or "holds" in pval.items):
+        if (
+            pval.kind == "map"
+            and pval.items
+            and set(pval.items) <= long_keys
+            and ("default" in pval.items or "type" in pval.items or "holds" in pval.items)
+        ):
             spec = {k: v.plain() for k, v in pval.items.items()}
             kwargs: dict[str, Any] = {"name": pname, "type": spec.get("type", "any"), "doc": spec.get("doc", "")}
             if "unit" in spec:
@@ -527,8 +564,11 @@ class _Loader:
         entry = scope.key(name) if scope is not None else name
         if scope is not None and check and entry not in self.written:
             candidates = scope.visible(self.written) + list(scope.params)
-            self.problem(val.loc, f"'{value}' is not a param and no node before it writes blackboard key '{name}'"
-                                  f"{did_you_mean(name, candidates)}")
+            self.problem(
+                val.loc,
+                f"'{value}' is not a param and no node before it writes blackboard key '{name}'"
+                f"{did_you_mean(name, candidates)}",
+            )
             return _BAD
         writer = self.written.get(entry)
         return Ref(entry, fields, source=str(writer) if writer else "", shown=name if entry != name else "")
@@ -543,8 +583,9 @@ class _Loader:
         self.budget.spent += size
         if self.budget.spent > self.budget.nodes:
             if not over:
-                self.problem(loc, f"params substituted here make the tree more than {self.budget.nodes} nodes "
-                                  f"(node count limit)")
+                self.problem(
+                    loc, f"params substituted here make the tree more than {self.budget.nodes} nodes (node count limit)"
+                )
             return False
         return True
 
@@ -554,8 +595,11 @@ class _Loader:
         if isinstance(value, Ref):
             if value.key not in self.written:
                 name = value.shown or value.key
-                self.problem(loc, f"'{value}'{note} reads blackboard key '{name}', which no node before it writes"
-                                  f"{did_you_mean(name, scope.visible(self.written))}")
+                self.problem(
+                    loc,
+                    f"'{value}'{note} reads blackboard key '{name}', which no node before it writes"
+                    f"{did_you_mean(name, scope.visible(self.written))}",
+                )
         elif isinstance(value, dict):
             for v in value.values():
                 self.check_refs(v, loc, note, scope)
@@ -582,8 +626,11 @@ class _Loader:
                 continue
             if key not in by_name:
                 if by_name:
-                    self.problem(body.keys[key], f"'{what}' has no parameter '{key}'{did_you_mean(key, by_name)}"
-                                                 f" (parameters: {', '.join(by_name)})")
+                    self.problem(
+                        body.keys[key],
+                        f"'{what}' has no parameter '{key}'{did_you_mean(key, by_name)}"
+                        f" (parameters: {', '.join(by_name)})",
+                    )
                 else:
                     self.problem(body.keys[key], f"'{what}' takes no parameters, got '{key}'")
         for p in schema:
@@ -595,8 +642,11 @@ class _Loader:
                 if value is _BAD:
                     continue
                 if not runtime_refs and any(not isinstance(r, ParamRef) for r in _refs(value)):
-                    self.problem(kval.loc, f"'{what}' parameter '{p.name}' must be known when the tree is built "
-                                           "(blackboard references are not allowed here)")
+                    self.problem(
+                        kval.loc,
+                        f"'{what}' parameter '{p.name}' must be known when the tree is built "
+                        "(blackboard references are not allowed here)",
+                    )
                     continue
                 try:
                     out[p.name] = p.coerce(value)
@@ -619,8 +669,11 @@ class _Loader:
                 self.problem(val.loc, "a node needs a kind (a skill, composite or decorator), e.g. {sequence: [...]}")
                 return None
             if len(kinds) > 1:
-                self.problem(val.keys[kinds[1]], f"a node has exactly one kind, got {', '.join(repr(k) for k in kinds)}"
-                                                 " (put several nodes in a list under a composite)")
+                self.problem(
+                    val.keys[kinds[1]],
+                    f"a node has exactly one kind, got {', '.join(repr(k) for k in kinds)}"
+                    " (put several nodes in a list under a composite)",
+                )
                 return None
             kind = kinds[0]
             body, kloc = val.items[kind], val.keys[kind]
@@ -670,13 +723,19 @@ class _Loader:
             if scope.key(key) not in self.written:
                 self.problem(loc, f"'{info.name}' reads blackboard key '{key}', which no node before it writes")
         # key parameters (and check's key) name entries in this file's scope
-        keys = {p.name: scope.key(args[p.name]) for p in info.params.values()
-                if (p.type == "key" or (info.cls is nodes.Check and p.name == "key")) and isinstance(args.get(p.name), str)}
+        keys = {
+            p.name: scope.key(args[p.name])
+            for p in info.params.values()
+            if (p.type == "key" or (info.cls is nodes.Check and p.name == "key")) and isinstance(args.get(p.name), str)
+        }
         for p in info.params.values():
             if p.type == "key" and p.name in keys and not p.writes and keys[p.name] not in self.written:
                 where = given[p.name].loc if p.name in given else loc
-                self.problem(where, f"'{info.name}' parameter '{p.name}' reads blackboard key '{args[p.name]}', "
-                                    f"which no node before it writes{did_you_mean(args[p.name], scope.visible(self.written))}")
+                self.problem(
+                    where,
+                    f"'{info.name}' parameter '{p.name}' reads blackboard key '{args[p.name]}', "
+                    f"which no node before it writes{did_you_mean(args[p.name], scope.visible(self.written))}",
+                )
         for p in info.params.values():
             if p.required or p.name in given:
                 continue
@@ -684,8 +743,11 @@ class _Loader:
                 args[p.name] = _scoped(p.default, scope)
             for ref in _refs(args[p.name]):  # a default like $blocks is a read too
                 if not ref.optional and ref.key not in self.written:
-                    self.problem(loc, f"'{info.name}' parameter '{p.name}' defaults to '{ref}', but no node before "
-                                      f"it writes blackboard key '{ref.shown or ref.key}' (write it first, or give '{p.name}')")
+                    self.problem(
+                        loc,
+                        f"'{info.name}' parameter '{p.name}' defaults to '{ref}', but no node before "
+                        f"it writes blackboard key '{ref.shown or ref.key}' (write it first, or give '{p.name}')",
+                    )
         self.check_ref_types(info, args, body, loc)
         label = name or info.name
         for p in info.params.values():
@@ -695,15 +757,19 @@ class _Loader:
                 self.written[keys[p.name]] = Writer(label, loc, p.holds, literal)
         for key in info.writes:
             self.written[scope.key(key)] = Writer(label, loc)
-        return NodeSpec("skill", label, loc, args, [], info,
-                        keys={k: v for k, v in keys.items() if v != args[k]}, own=own)
+        return NodeSpec(
+            "skill", label, loc, args, [], info, keys={k: v for k, v in keys.items() if v != args[k]}, own=own
+        )
 
     def check_writable(self, key: str, loc: Loc, node: str, scope: _Scope) -> None:
         """An input mapped by the include is the includer's entry: the subtree reads it, and writes it
         only if it declares it an output too (then the include maps both ways)."""
         if key in scope.inputs:
-            self.problem(loc, f"'{node}' writes '{key}', an input of '{os.path.basename(scope.path)}' mapped to "
-                              f"the including tree's key (declare it in outputs: and map it with out: to write it back)")
+            self.problem(
+                loc,
+                f"'{node}' writes '{key}', an input of '{os.path.basename(scope.path)}' mapped to "
+                f"the including tree's key (declare it in outputs: and map it with out: to write it back)",
+            )
 
     def check_ref_types(self, info: SkillInfo, args: dict, body: Val | None, loc: Loc) -> None:
         """A ``$key`` argument against what its writer puts there: the literal a ``set`` or an input
@@ -720,11 +786,15 @@ class _Loader:
                 try:
                     p.coerce(writer.value)
                 except ParamError as error:
-                    self.problem(where, f"'{info.name}' parameter '{pname}': {ref} is {_show(writer.value)}, "
-                                        f"{writer}: {error}")
+                    self.problem(
+                        where, f"'{info.name}' parameter '{pname}': {ref} is {_show(writer.value)}, {writer}: {error}"
+                    )
             elif p.holds and writer.holds and p.holds != writer.holds:
-                self.problem(where, f"'{info.name}' parameter '{pname}' takes {_a(p.holds)}, but {ref} holds "
-                                    f"{_a(writer.holds)} ({writer})")
+                self.problem(
+                    where,
+                    f"'{info.name}' parameter '{pname}' takes {_a(p.holds)}, but {ref} holds "
+                    f"{_a(writer.holds)} ({writer})",
+                )
 
     def children_of(self, what: str, val: Val, scope: _Scope) -> list:
         if val.kind != "seq":
@@ -762,8 +832,10 @@ class _Loader:
             if body.kind == "map" and "policy" in body.items:
                 self.problem(body.keys["policy"], f"'{written_as}' takes 'policy' or 'success', not both")
             elif isinstance(args["success"], int) and args["success"] > len(children) and children:
-                self.problem(body.items["success"].loc, f"'{written_as}' needs {args['success']} successes "
-                                                        f"but has {len(children)} children")
+                self.problem(
+                    body.items["success"].loc,
+                    f"'{written_as}' needs {args['success']} successes but has {len(children)} children",
+                )
         return NodeSpec(kind, name or written_as, loc, args, children)
 
     def decorator(self, kind: str, body: Val | None, name, loc: Loc, scope: _Scope) -> NodeSpec | None:
@@ -780,8 +852,11 @@ class _Loader:
             child_val = body.items.get("child")
         elif not is_none and body.kind == "seq":
             n = len(body.items)
-            self.problem(body.loc, f"'{kind}' takes exactly one child, got a list of {n}"
-                                   + (" (wrap them in a sequence)" if n > 1 else ""))
+            self.problem(
+                body.loc,
+                f"'{kind}' takes exactly one child, got a list of {n}"
+                + (" (wrap them in a sequence)" if n > 1 else ""),
+            )
             args = self.args(kind, schema, None, scope) if not any(p.required for p in schema) else {}
             return None
         elif not schema and not is_none and (body.kind == "map" or isinstance(body.value, str)):
@@ -805,8 +880,11 @@ class _Loader:
                     return None
         if child_val is not None and child_val.kind == "seq":
             n = len(child_val.items)
-            self.problem(child_val.loc, f"'{kind}' takes exactly one child, got a list of {n}"
-                                        + (" (wrap them in a sequence)" if n > 1 else ""))
+            self.problem(
+                child_val.loc,
+                f"'{kind}' takes exactly one child, got a list of {n}"
+                + (" (wrap them in a sequence)" if n > 1 else ""),
+            )
             return None
         if child_val is None:
             if kind in ("wait", "delay") and "seconds" in args:
@@ -872,8 +950,11 @@ class _Loader:
             self.problem(key_val.loc, f"'switch' key must be a blackboard key name, got {key_val.describe()}")
             return None
         if scope.key(key) not in self.written:
-            self.problem(key_val.loc, f"'switch' reads blackboard key '{key}', which no node before it writes"
-                                      f"{did_you_mean(key, scope.visible(self.written))}")
+            self.problem(
+                key_val.loc,
+                f"'switch' reads blackboard key '{key}', which no node before it writes"
+                f"{did_you_mean(key, scope.visible(self.written))}",
+            )
         if cases.kind != "map" or not cases.items:
             self.problem(cases.loc, "'switch' cases must be a mapping of label: <node>")
             return None
@@ -887,8 +968,14 @@ class _Loader:
                 children.append(child)
         if len(children) != len(cases.items) + ("default" in body.items):
             return None
-        return NodeSpec("switch", name or "switch", loc, {"key": key, "labels": labels}, children,
-                        keys={"key": scope.key(key)} if scope.key(key) != key else {})
+        return NodeSpec(
+            "switch",
+            name or "switch",
+            loc,
+            {"key": key, "labels": labels},
+            children,
+            keys={"key": scope.key(key)} if scope.key(key) != key else {},
+        )
 
     def include(self, body: Val | None, name, loc: Loc, scope: _Scope) -> NodeSpec | None:
         """``include: file`` or ``{file, params: {...}, in: {port: $key}, out: {port: key}}``: the file's
@@ -925,8 +1012,11 @@ class _Loader:
         given_in, given_out = self.port_map(parts.get("in"), "in", scope), self.port_map(parts.get("out"), "out", scope)
         for port in set(given_in) & set(given_out):
             if given_in[port][0] != given_out[port][0]:
-                self.problem(given_out[port][1], f"'include' maps '{port}' in from one key and out to another "
-                                                 "(a port both read and written is one entry: map it to the same key)")
+                self.problem(
+                    given_out[port][1],
+                    f"'include' maps '{port}' in from one key and out to another "
+                    "(a port both read and written is one entry: map it to the same key)",
+                )
         path, refusal = self.files.resolve(file_val.value, scope.path)
         self.includes += 1
         if self.includes > MAX_INCLUDES:  # said once; the includes after it are dropped silently
@@ -937,17 +1027,25 @@ class _Loader:
             self.problem(file_val.loc, refusal)
             return None
         stem = re.sub(r"[^A-Za-z0-9_]", "_", os.path.splitext(os.path.basename(file_val.value))[0])
-        binding = _Binding(file_val.loc, f"{scope.prefix}{stem}#{self.includes}/",
-                           {p: (e, at, self.written.get(e)) for p, (e, at) in given_in.items()}, given_out)
+        binding = _Binding(
+            file_val.loc,
+            f"{scope.prefix}{stem}#{self.includes}/",
+            {p: (e, at, self.written.get(e)) for p, (e, at) in given_in.items()},
+            given_out,
+        )
         root, params, _ = self.load_file(path, overrides, scope.stack, from_loc=file_val.loc, binding=binding)
         if root is None:
             return None
-        args = {"file": file_val.value, "params": params,
-                "in": {p: f"${parts['in'].items[p].value[1:]}" for p in given_in},
-                "out": {p: parts["out"].items[p].value for p in given_out}}
+        args = {
+            "file": file_val.value,
+            "params": params,
+            "in": {p: f"${parts['in'].items[p].value[1:]}" for p in given_in},
+            "out": {p: parts["out"].items[p].value for p in given_out},
+        }
         ports = {p: e for p, (e, _) in given_in.items()} | {p: e for p, (e, _) in given_out.items()}
-        return NodeSpec("include", name or f"include {file_val.value}", loc, args, [root], keys=ports,
-                        scope=binding.prefix)
+        return NodeSpec(
+            "include", name or f"include {file_val.value}", loc, args, [root], keys=ports, scope=binding.prefix
+        )
 
     def port_map(self, val: Val | None, side: str, scope: _Scope) -> dict:
         """An include's ``in:`` (port: $key, read here now) or ``out:`` (port: key, written by the subtree)
@@ -956,8 +1054,11 @@ class _Loader:
         if val is None:
             return out
         if val.kind != "map":
-            self.problem(val.loc, f"'include' {side} must be a mapping of port: "
-                                  + ("$key (a blackboard key of this tree)" if side == "in" else "key (the key to write)"))
+            self.problem(
+                val.loc,
+                f"'include' {side} must be a mapping of port: "
+                + ("$key (a blackboard key of this tree)" if side == "in" else "key (the key to write)"),
+            )
             return out
         for port, item in val.items.items():
             text = item.value if item.kind == "scalar" and isinstance(item.value, str) else None
@@ -969,19 +1070,28 @@ class _Loader:
                     hint = f" (a key it reads: '${text}'; a constant goes in params:)"
                 else:
                     hint = ""
-                self.problem(item.loc, f"'include' {side}: '{port}' must map to "
-                                       + ("a blackboard key as $key" if side == "in" else "a blackboard key name")
-                                       + f", got {item.describe()}{hint}")
+                self.problem(
+                    item.loc,
+                    f"'include' {side}: '{port}' must map to "
+                    + ("a blackboard key as $key" if side == "in" else "a blackboard key name")
+                    + f", got {item.describe()}{hint}",
+                )
                 continue
             entry = scope.key(name)
             if side == "in":
                 if name in scope.params:
-                    self.problem(item.loc, f"'include' in: '${name}' is a param of this tree, not a blackboard key "
-                                           "(pass a param with params:)")
+                    self.problem(
+                        item.loc,
+                        f"'include' in: '${name}' is a param of this tree, not a blackboard key "
+                        "(pass a param with params:)",
+                    )
                     continue
                 if entry not in self.written:
-                    self.problem(item.loc, f"'include' in: '${name}' reads blackboard key '{name}', which no node "
-                                           f"before it writes{did_you_mean(name, scope.visible(self.written))}")
+                    self.problem(
+                        item.loc,
+                        f"'include' in: '${name}' reads blackboard key '{name}', which no node "
+                        f"before it writes{did_you_mean(name, scope.visible(self.written))}",
+                    )
                     continue
             else:
                 self.check_writable(name, item.loc, "include", scope)
@@ -1078,8 +1188,14 @@ def _dedupe(problems: list[Problem]) -> list[Problem]:
     return out
 
 
-def load_tree(path: str, params: dict | None = None, registry: Registry | None = None,
-              inputs: dict | None = None, *, trust: Trust | None = None) -> TreeSpec:
+def load_tree(
+    path: str,
+    params: dict | None = None,
+    registry: Registry | None = None,
+    inputs: dict | None = None,
+    *,
+    trust: Trust | None = None,
+) -> TreeSpec:
     """Load and validate ``path``; ``params`` overrides the tree's params (values as from ``--param``).
 
     ``inputs`` (for a run): values for the tree's ``inputs:``, checked against their declarations; every
@@ -1100,12 +1216,23 @@ def load_tree(path: str, params: dict | None = None, registry: Registry | None =
     if problems or root is None:
         raise TreeInvalid(problems or [Problem(Loc(path), "no tree")])
     name, doc = meta
-    return TreeSpec(name, path, root, values, doc, loader.imported, _dedupe(loader.imports.notes),
-                    loader.imports.not_imported, inputs=loader.inputs, goal=loader.goal)
+    return TreeSpec(
+        name,
+        path,
+        root,
+        values,
+        doc,
+        loader.imported,
+        _dedupe(loader.imports.notes),
+        loader.imports.not_imported,
+        inputs=loader.inputs,
+        goal=loader.goal,
+    )
 
 
-def validate_file(path: str, params: dict | None = None, registry: Registry | None = None, *,
-                  trust: Trust | None = None) -> list[Problem]:
+def validate_file(
+    path: str, params: dict | None = None, registry: Registry | None = None, *, trust: Trust | None = None
+) -> list[Problem]:
     """Every problem in ``path`` (and its includes); an empty list means the tree is valid (as far as it
     could be checked: see ``TreeSpec.unchecked``)."""
     try:
@@ -1141,8 +1268,11 @@ def _build(spec: NodeSpec, ctx: RunContext) -> py_trees.behaviour.Behaviour:
     elif kind == "parallel" and a.get("success") is not None:
         node = nodes.ParallelAtLeast(spec.name, a["success"], kids)
     elif kind == "parallel":
-        policy = ParallelPolicy.SuccessOnAll(synchronise=a["memory"]) if a["policy"] == "all" \
+        policy = (
+            ParallelPolicy.SuccessOnAll(synchronise=a["memory"])
+            if a["policy"] == "all"
             else ParallelPolicy.SuccessOnOne()
+        )
         node = py_trees.composites.Parallel(spec.name, policy=policy, children=kids)
     elif kind == "retry":
         node = py_trees.decorators.Retry(spec.name, kids[0], num_failures=a["attempts"])

@@ -98,14 +98,44 @@ def tree_schema(registry: Registry | None = None) -> dict:
     branch = _args([], {"condition": _NODE, "then": _NODE, "else": _NODE})
     branch["required"] = ["condition", "then"]
     kinds.append(_kind("if", branch, "run 'then' if the condition succeeds, else 'else'"))
-    kinds.append(_kind("switch", {"type": "object", "properties": {
-        "key": {"type": "string"}, "cases": {"type": "object", "additionalProperties": _NODE}, "default": _NODE},
-        "required": ["key", "cases"], "additionalProperties": False}, "run the case named by a blackboard key's value"))
-    kinds.append(_kind("include", {"anyOf": [{"type": "string"}, {
-        "type": "object", "properties": {"file": {"type": "string"}, "params": {"type": "object"},
-                                             "in": {"type": "object", "additionalProperties": {"type": "string", "pattern": "^\\$"}},
-                                             "out": {"type": "object", "additionalProperties": {"type": "string"}}},
-        "required": ["file"], "additionalProperties": False}]}, "subtree from another file"))
+    kinds.append(
+        _kind(
+            "switch",
+            {
+                "type": "object",
+                "properties": {
+                    "key": {"type": "string"},
+                    "cases": {"type": "object", "additionalProperties": _NODE},
+                    "default": _NODE,
+                },
+                "required": ["key", "cases"],
+                "additionalProperties": False,
+            },
+            "run the case named by a blackboard key's value",
+        )
+    )
+    kinds.append(
+        _kind(
+            "include",
+            {
+                "anyOf": [
+                    {"type": "string"},
+                    {
+                        "type": "object",
+                        "properties": {
+                            "file": {"type": "string"},
+                            "params": {"type": "object"},
+                            "in": {"type": "object", "additionalProperties": {"type": "string", "pattern": "^\\$"}},
+                            "out": {"type": "object", "additionalProperties": {"type": "string"}},
+                        },
+                        "required": ["file"],
+                        "additionalProperties": False,
+                    },
+                ]
+            },
+            "subtree from another file",
+        )
+    )
     leaf_names = []
     for name, info in registry.items():
         params = list(info.params.values())
