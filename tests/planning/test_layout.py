@@ -4,6 +4,7 @@ import math
 
 import pytest
 
+from armbt.errors import ArmbtError
 from armbt.events import filter_blocks, plan_slot, select_block, unstack_targets
 from armbt.model import ArmModel
 from armbt.planning.layout import (
@@ -395,3 +396,10 @@ def test_free_spots_lie_on_a_grid_through_the_arms_base():
     for near in ([0.1, -0.1], [-0.2, 0.05], [0.31, 0.16]):
         spot = find_free_spot(b, [b], model=M, near=near, pitch=0.03)
         assert [round(c / 0.03, 6) % 1 for c in spot.position[:2]] == [0.0, 0.0], spot.position
+
+
+def test_not_id_leaves_those_blocks_out_and_an_unknown_order_is_refused():
+    blocks = [blk("red", "large", 0.1, 0.2, id=1), blk("red", "large", 0.2, 0.2, id=2)]
+    assert [b.id for b in filter_blocks(blocks, {"not_id": [1]})] == [2]
+    with pytest.raises(ArmbtError, match="unknown order_by 'nearest'"):
+        filter_blocks(blocks, order_by="nearest")
