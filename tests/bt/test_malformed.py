@@ -43,7 +43,7 @@ EXPECTED = {
     "29_timeout_wrong_unit.yaml": [(2, 22, "'timeout' parameter 'seconds': '5 mm' is a length, expected a time (s)")],
     "30_include_unknown_param.yaml": [(2, 52, "'move_sub.yaml' has no param 'hieght' (did you mean 'height'?)")],
     "31_include_missing_param.yaml": [(2, 19, "'move_sub.yaml' needs param 'target' (it has no default)")],
-    "32_unknown_top_key.yaml": [(2, 1, "unknown top-level key 'parms' (did you mean 'params'?) (allowed: tree, doc, imports, params, inputs, goal, root)")],
+    "32_unknown_top_key.yaml": [(2, 1, "unknown top-level key 'parms' (did you mean 'params'?) (allowed: tree, doc, imports, params, inputs, outputs, goal, root)")],
     "33_missing_root.yaml": [(1, 1, "missing 'root:' (the tree's top node)")],
     "34_two_kinds.yaml": [(3, 39, "a node has exactly one kind, got 'toy_move', 'toy_detect' (put several nodes in a list under a composite)")],
     "35_params_not_mapping.yaml": [(2, 13, "parameters of 'toy_move' must be a mapping, got a list of 3"),
@@ -76,7 +76,7 @@ EXPECTED = {
     "61_ref_unit_mismatch.yaml": [(4, 50, "'move_to' parameter 'psi': $p is '25 kg', written by 'set' at {M}/61_ref_unit_mismatch.yaml:3:7: '25 kg' is a mass, expected an angle (rad)")],
     "62_ref_kind_mismatch.yaml": [(6, 19, "'place' parameter 'at' takes a slot, but $target holds a block (written by 'select_block' at {M}/62_ref_kind_mismatch.yaml:4:7)")],
     "63_default_ref_unwritten.yaml": [(4, 7, "'select_block' parameter 'from' defaults to '$blocks', but no node before it writes blackboard key 'blocks' (write it first, or give 'from')")],
-    "64_inputs_bad.yaml": [(1, 9, "'inputs' must be a list of blackboard key names or a mapping of name: {type: ..., unit: ..., default: ...}")],
+    "64_inputs_bad.yaml": [(1, 9, "'inputs' must be a list of blackboard key names or a mapping of name: {type: ..., unit: ..., holds: ..., default: ...}")],
     "65_joints_out_of_range.yaml": [(2, 21, "'move_to' parameter 'joints': 7 rad is out of range [-3.14159, 3.14159] rad (a plain number is in radians: for degrees write '7 deg')")],
     "66_direction_zero.yaml": [(6, 77, "'plan_slot' parameter 'layout': a direction cannot be [0, 0]")],
     "67_where_not_mapping.yaml": [(4, 33, "'blocks_remaining' parameter 'where': expected a mapping, got 'red'")],
@@ -91,6 +91,22 @@ EXPECTED = {
     "74_goal_event_typo.yaml": [(1, 15, "goal: unknown event 'evnet1' (known: {EVENTS_SORTED}) (did you mean 'event1'?)")],
     "75_retry_forever_typo.yaml": [(2, 21, "'retry' parameter 'attempts': expected an integer or forever, got 'forver' (did you mean 'forever'?)")],
     "76_goal_blackboard_ref.yaml": [(2, 3, "goal: '$spot' is not a param (a goal cannot read the blackboard)")],
+    # includes have their own scope: ports are mapped at the include and checked across the remap
+    "79_include_unknown_port.yaml": [
+        (4, 52, "'port_sub.yaml' has no input 'hieght' (did you mean 'height'?) (inputs: height)"),
+        (4, 23, "'port_sub.yaml' needs input 'height' (it has no default: give in: {height: $key})"),
+    ],
+    "80_include_port_unit.yaml": [
+        (4, 52, "input 'height' of 'port_sub.yaml': '90 deg' written by 'set' at {M}/80_include_port_unit.yaml:3:7: "
+                "'90 deg' is an angle, expected a length (m)"),
+    ],
+    "81_include_private_key.yaml": [
+        (3, 22, "'$goal' is not a param and no node before it writes blackboard key 'goal'", "reads_outer.yaml"),
+    ],
+    "82_include_out_ref.yaml": [
+        (4, 77, "'include' out: 'done' must map to a blackboard key name, got '$finished' (the key it writes: "
+                "'finished', not '$finished')"),
+    ],
     "77_goal_met_free_layout.yaml": [(4, 26, "'goal_met' parameter 'layout': a 'free' layout does not say where a block belongs (a goal takes {GOAL_LAYOUTS})")],
     "40_many_problems.yaml": [
         (3, 7, "unknown node kind or skill 'toy_mvoe' (did you mean 'toy_move'?)"),
@@ -102,7 +118,7 @@ EXPECTED = {
 
 
 def test_corpus_size():
-    assert len([f for f in os.listdir(M) if f.endswith(".yaml")]) >= 78
+    assert len([f for f in os.listdir(M) if f.endswith(".yaml")]) >= 82
     assert set(EXPECTED) <= set(os.listdir(M))
 
 

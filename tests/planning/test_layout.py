@@ -4,6 +4,7 @@ import math
 
 import pytest
 
+from armbt.errors import ArmbtError
 from armbt.events import filter_blocks, plan_slot, select_block, unstack_targets
 from armbt.model import ArmModel
 from armbt.planning.layout import (
@@ -359,3 +360,46 @@ def test_a_rainbow_stack_takes_no_second_block_of_the_same_colour():
     board = [blk("green", "large", 0.14, -0.11)]
     with pytest.raises(NoSlot, match="rainbow stack"):
         plan_slot(blk("green", "large", 0.1, 0.3), "rainbow_stacks", board, model=M)
+
+
+@pytest.mark.parametrize("region", [{"x": [0.10, 0.30], "y": [-0.10, 0.20]}, [0.10, 0.30, -0.10, 0.20]])
+def test_a_region_includes_its_edges(region):
+    # docs/trees.md: a region's [lo, hi] ends are included -- a block centred on an edge is inside
+    blocks = [blk("red", "large", 0.10, 0.0), blk("red", "large", 0.30, 0.20), blk("red", "large", 0.0999, 0.0),
+              blk("red", "large", 0.20, 0.2001)]
+    picked = filter_blocks(blocks, {"region": region})
+    assert sorted(tuple(b.position[:2]) for b in picked) == [(0.10, 0.0), (0.30, 0.20)]
+
+
+def test_the_board_region_includes_the_boards_edges():
+    from armbt.planning.layout import BOARD_X, BOARD_Y
+
+    blocks = [blk("red", "large", BOARD_X[0], 0.0), blk("red", "large", BOARD_X[1], BOARD_Y[1]),
+              blk("red", "large", BOARD_X[1] + 0.001, 0.0)]
+    assert sorted(tuple(b.position[:2]) for b in filter_blocks(blocks, {"region": "board"})) == \
+        [(BOARD_X[0], 0.0), (BOARD_X[1], BOARD_Y[1])]
+
+
+def test_a_next_layer_just_off_its_spot_goes_back_onto_the_spot():
+    # the top block 3 mm off its tag: within the 4 mm the next layer may be pulled, so it goes on the tag
+    x, y = 0.25, -0.025  # tag 2
+    below = blk("green", "small", x + 0.003, y + 0.001)
+    new = blk("blue", "small", 0.0, 0.25)
+    slot = plan_slot(new, {"stack_on_tags": {"tags": [2]}}, [below, new])
+    assert slot.position[:2] == pytest.approx((x, y), abs=1e-9)
+    assert slot.support_height == pytest.approx(0.025)
+
+
+def test_free_spots_lie_on_a_grid_through_the_arms_base():
+    # the grid is anchored at the base (0, 0): with a 30 mm pitch every spot is a multiple of 30 mm
+    b = blk("red", "large", 0.0, 0.30)
+    for near in ([0.1, -0.1], [-0.2, 0.05], [0.31, 0.16]):
+        spot = find_free_spot(b, [b], model=M, near=near, pitch=0.03)
+        assert [round(c / 0.03, 6) % 1 for c in spot.position[:2]] == [0.0, 0.0], spot.position
+
+
+def test_not_id_leaves_those_blocks_out_and_an_unknown_order_is_refused():
+    blocks = [blk("red", "large", 0.1, 0.2, id=1), blk("red", "large", 0.2, 0.2, id=2)]
+    assert [b.id for b in filter_blocks(blocks, {"not_id": [1]})] == [2]
+    with pytest.raises(ArmbtError, match="unknown order_by 'nearest'"):
+        filter_blocks(blocks, order_by="nearest")

@@ -206,3 +206,35 @@ def test_event_names_are_normalised(name, event):
 def test_unknown_event_names_are_refused(name):
     with pytest.raises(ArmbtError, match="unknown event"):
         score(name, [])
+
+
+def test_event1_a_block_centred_on_the_x_axis_is_not_in_the_negative_half():
+    # the negative half-plane is y < 0: a block centred exactly on y = 0 straddles it and earns nothing
+    r = score("event1", [blk("red", "large", 0.2, 0.0), blk("red", "large", 0.2, -0.001)])
+    assert [e.points for e in r.breakdown] == [0, 30]
+    assert "not in the negative half-plane" in r.breakdown[0].reason
+
+
+@pytest.mark.parametrize("dx, dy", [(0.0, -0.05), (0.035, -0.035)])  # along y, and diagonal
+def test_event3_a_line_of_several_blocks_may_run_in_any_direction(dx, dy):
+    line = [blk(c, "large", 0.1 + k * dx, -0.02 + k * dy) for k, c in enumerate(["red", "orange", "yellow", "green"])]
+    r = score("event3", line)
+    assert r.score == 80 and all("valid large rainbow line" in e.reason for e in r.breakdown)
+
+
+def test_event1_a_block_centred_on_the_boards_side_edges_is_on_the_board():
+    from armbt.planning.layout import BOARD_X
+
+    # small to the left, large to the right, centred exactly on the board's left / right edge
+    r = score("event1", [blk("blue", "small", BOARD_X[0], -0.1), blk("red", "large", BOARD_X[1], -0.1)])
+    assert [e.points for e in r.breakdown] == [30, 30]
+
+
+def test_a_goal_names_a_block_under_another_too():
+    from armbt.scoring import score_goal
+
+    # the red block starts under the blue one; the goal names red: red must be placed, covered or not
+    initial = [blk("red", "large", 0.1, 0.2), blk("blue", "large", 0.1, 0.2, below=0.038)]
+    r = score_goal({"layout": {"stack": {"at": [0.2, -0.1]}}, "where": {"colour": ["red"]}}, initial, initial)
+    assert (r.met, r.named, r.placed) == (False, 1, 0)
+    assert r.problems == ["the red large block at (100, 200) mm is not where the goal's layout puts it"]

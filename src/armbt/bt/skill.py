@@ -33,7 +33,8 @@ Writing a skill::
 ``self.params`` holds the validated, SI-converted parameter values (defaults filled in); a parameter
 given as ``$key`` (a blackboard reference) is read from the blackboard each time it is accessed.
 ``self.backend``, ``self.arm``, ``self.camera``, ``self.clock`` and ``self.blackboard`` come from the
-run's :class:`RunContext`. The standard py_trees ``terminate(new_status)`` still works too.
+run's :class:`RunContext`. The standard py_trees ``terminate(new_status)`` still works too; overriding it
+replaces ``halt`` (call ``super().terminate(new_status)`` to keep both).
 """
 
 from __future__ import annotations
@@ -90,15 +91,18 @@ class Ref:
 
     ``optional``: an unset key reads as None (a skill default like "the last block list, if any").
     ``source``: who writes the key, as the loader knows it (for messages that name both ends).
+    ``shown``: the name as the tree file writes it, when ``key`` is a subtree's private or remapped
+    entry (``pick#2/target``): messages, ``show`` and the export say what the author wrote.
     """
 
     key: str
     fields: tuple = ()
     optional: bool = False
     source: str = field(default="", compare=False)
+    shown: str = field(default="", compare=False)
 
     def __str__(self) -> str:
-        return "$" + ".".join((self.key,) + tuple(str(f) for f in self.fields))
+        return "$" + ".".join((self.shown or self.key,) + tuple(str(f) for f in self.fields))
 
     def resolve(self, blackboard: dict) -> Any:
         try:
@@ -106,7 +110,7 @@ class Ref:
         except KeyError:
             if self.optional:
                 return None
-            raise BlackboardMissing(f"blackboard key '{self.key}' is not set (read as {self})") from None
+            raise BlackboardMissing(f"blackboard key '{self.shown or self.key}' is not set (read as {self})") from None
         for name in self.fields:
             value = get_field(value, name, str(self))
         return value
@@ -491,6 +495,9 @@ class Skill(py_trees.behaviour.Behaviour):
     condition: bool = False
     #: the tick of the last :meth:`fail` (a FAILURE at another tick is a condition answering "no")
     failure_tick: int | None = None
+    #: a key of ``reads``/``writes`` -> the blackboard entry it is in this node's scope (set by the
+    #: builder for a node inside an include; see :meth:`key`)
+    own_keys: dict = {}
 
     def __init__(self, name: str, params: dict | None = None, context: RunContext | None = None, where: str = ""):
         super().__init__(name=name)
@@ -528,6 +535,11 @@ class Skill(py_trees.behaviour.Behaviour):
     def blackboard(self) -> Blackboard:
         return self.context.blackboard
 
+    def key(self, name: str) -> str:
+        """The blackboard entry of ``name``, one of the skill's own ``reads``/``writes``: inside an
+        include it is the subtree's (private, or the entry the include maps it to)."""
+        return self.own_keys.get(name, name)
+
     def error(self, reason: str) -> NodeError:
         """Stop the whole run with status ERROR (a misconfiguration, not a failure to try again):
         ``raise self.error("...")``."""
@@ -541,12 +553,11 @@ class Skill(py_trees.behaviour.Behaviour):
         self.context.record_failure(self, reason)
         return Status.FAILURE
 
-    def stop(self, new_status: Status = Status.INVALID) -> None:
+    def terminate(self, new_status: Status) -> None:
+        # terminate, not an override of stop(): py_trees calls it from stop() anyway, and an extra
+        # stop() frame on every finished leaf was most of armbt's per-tick cost over raw py_trees
         if new_status is Status.INVALID and self.status is Status.RUNNING:
-            py_trees.behaviour.Behaviour.stop(self, new_status)
             self.halt()
-        else:
-            py_trees.behaviour.Behaviour.stop(self, new_status)
 
     def update(self) -> Status:  # pragma: no cover - subclasses override
         return Status.SUCCESS
