@@ -9,8 +9,12 @@ from armbt.events import filter_blocks, plan_slot, select_block, unstack_targets
 from armbt.model import ArmModel
 from armbt.planning.layout import (
     COLOURS,
+    TAG_SIZE,
     NoSlot,
+    _clear_of_tags,
     as_block,
+    column_height,
+    column_root,
     find_free_spot,
     footprint_distance,
     is_top,
@@ -403,3 +407,49 @@ def test_not_id_leaves_those_blocks_out_and_an_unknown_order_is_refused():
     assert [b.id for b in filter_blocks(blocks, {"not_id": [1]})] == [2]
     with pytest.raises(ArmbtError, match="unknown order_by 'nearest'"):
         filter_blocks(blocks, order_by="nearest")
+
+
+def test_a_column_is_rooted_on_the_board_or_not_at_all():
+    """column_root: a stack's blocks lead down to the one on the board; a block held in the air (nothing under
+    it, its camera level above 0) belongs to no column, so no layout can count it as stacked."""
+    on_board = blk("red", "large", 0.10, 0.25)
+    second = blk("orange", "large", 0.10, 0.25, level=1, below=0.038)
+    floating = blk("green", "large", -0.10, 0.25, level=2, below=0.076)
+    blocks = [on_board, second, floating]
+    assert column_root(blocks, 0) == 0
+    assert column_root(blocks, 1) == 0
+    assert column_root(blocks, 2) is None
+
+
+def test_a_column_seen_from_above_counts_the_blocks_under_its_top():
+    """A camera sees only a stack's top face: a top block at level 2 is a column of three."""
+    top = as_block(blk("red", "large", 0.10, 0.25, level=2, below=0.076))
+    assert column_height([top]) == 3
+    assert column_height([]) == 0
+
+
+def test_the_tag_gap_is_measured_on_the_squares_not_their_circles():
+    """A slot 11 mm beside a tag's square (the margin is 10 mm) is clear; the same slot turned 45 degrees
+    would reach into it, which is why both squares are taken axis-aligned, as they are placed."""
+    tx, ty = next(iter(BOARD_TAGS.values()))
+    edge = E["large"]
+    gap = 0.011
+    assert _clear_of_tags((tx + TAG_SIZE / 2 + edge / 2 + gap, ty), edge)
+    assert not _clear_of_tags((tx + TAG_SIZE / 2 + edge / 2 + 0.009, ty), edge)
+    assert not _clear_of_tags((tx, ty + TAG_SIZE / 2 + edge / 2 + 0.005), edge)
+
+
+def test_a_free_spot_in_a_named_region_comes_from_the_whole_board_grid():
+    """find_free_spot over a named half-plane searches the board's lattice, nearest the block first."""
+    b = blk("red", "large", 0.12, 0.22)
+    slot = find_free_spot(b, [b], model=M, region="positive_half")
+    assert slot.xy[0] > 0 and slot.xy[1] > 0
+    assert math.dist(slot.xy, (0.12, 0.22)) < 0.06
+
+
+def test_the_reach_check_uses_the_arm_it_is_given():
+    """vertical_place_ok plans with the model passed in: a point past the RX200's vertical reach is fine for
+    the longer WidowX-250."""
+    far = (0.0, 0.42)
+    assert not vertical_place_ok(M, far, 0.0, E["large"])
+    assert vertical_place_ok(ArmModel.named("wx250s"), far, 0.0, E["large"])

@@ -84,7 +84,7 @@ class TwinEmulator(Emulator):
                  **options):
         from . import sim as sim_pkg  # noqa: PLC0415 -- pybullet only when the twin is asked for
         from .rx200 import Calibration  # noqa: PLC0415
-        from .sim.arm import GRIPPER_SPEED, JOINT_FORCES, POSITION_GAIN, VELOCITY_GAIN  # noqa: PLC0415
+        from .sim.arm import GRIPPER_SPEED, POSITION_GAIN, VELOCITY_GAIN  # noqa: PLC0415
 
         self.cal = calibration if isinstance(calibration, Calibration) else Calibration.load(calibration)
         self.sim = sim_pkg.open_sim(scene, seed=seed, width=width, height=height)
@@ -94,7 +94,8 @@ class TwinEmulator(Emulator):
         self.scene_name = self.sim.options["scene"]
         self.seed = seed
         self.initial_blocks = w.ground_truth()["blocks"]
-        self._forces, self._kp, self._kd = JOINT_FORCES, POSITION_GAIN, VELOCITY_GAIN
+        # the twin's motor caps are the arm model's (as the sim backend's own follower uses them)
+        self._forces, self._kp, self._kd = self.sim.arm.model.torque_limits.tolist(), POSITION_GAIN, VELOCITY_GAIN
         self._finger_speed = GRIPPER_SPEED
         self._pwm_nominal = float(self.cal.gripper.get("pwm", 350))
         g = self.cal.gripper

@@ -112,8 +112,9 @@ def is_top(blocks: Sequence, i: int) -> bool:
     bl = as_blocks(blocks)
     b = bl[i]
     for j, o in enumerate(bl):
+        # centres closer than half the edges' sum: the footprints overlap whatever the yaws (each square
+        # holds its inscribed circle), so no separate footprint test is needed
         if j != i and o.bottom >= b.top - STACK_Z_TOL and o.bottom <= b.top + STACK_Z_TOL \
-                and footprint_distance(o.xy, o.edge, o.yaw, b.xy, b.edge, b.yaw) <= 0.0 \
                 and np.linalg.norm(o.xy - b.xy) < 0.5 * (o.edge + b.edge):
             return False
     return True
@@ -313,13 +314,12 @@ def spot_is_free(xy, edge: float, blocks: Sequence, *, yaw: float = 0.0, gap: fl
     return True
 
 
-def _grid(region, pitch: float, origin=(0.0, 0.0)) -> list[tuple[float, float]]:
-    """Grid points inside ``region`` ([xmin, xmax, ymin, ymax]) on a lattice through ``origin``."""
+def _grid(region, pitch: float) -> list[tuple[float, float]]:
+    """Grid points inside ``region`` ([xmin, xmax, ymin, ymax]) on a lattice through the arm's base (0, 0)."""
     xmin, xmax, ymin, ymax = region
-    ox, oy = origin
-    i0, i1 = math.ceil((xmin - ox) / pitch - 1e-9), math.floor((xmax - ox) / pitch + 1e-9)
-    j0, j1 = math.ceil((ymin - oy) / pitch - 1e-9), math.floor((ymax - oy) / pitch + 1e-9)
-    return [(round(ox + i * pitch, 9), round(oy + j * pitch, 9)) for i in range(i0, i1 + 1) for j in range(j0, j1 + 1)]
+    i0, i1 = math.ceil(xmin / pitch - 1e-9), math.floor(xmax / pitch + 1e-9)
+    j0, j1 = math.ceil(ymin / pitch - 1e-9), math.floor(ymax / pitch + 1e-9)
+    return [(round(i * pitch, 9), round(j * pitch, 9)) for i in range(i0, i1 + 1) for j in range(j0, j1 + 1)]
 
 
 def index_of(blocks: Sequence, block) -> int | None:
@@ -463,12 +463,12 @@ def column_root(blocks: Sequence, i: int) -> int | None:
     return i if abs(bl[i].bottom) <= STACK_Z_TOL or (parents[i] is None and bl[i].level == 0) else None
 
 
-def unstack_targets(blocks: Sequence, where: Mapping | None = None) -> list[Block]:
+def unstack_targets(blocks: Sequence, where: Mapping) -> list[Block]:
     """Blocks that must come off a stack first: every top block with level > 0, highest first."""
     bl = as_blocks(blocks)
     parents = stack_parents(bl)
     # a block with a detected block under it, or (top faces only, as a camera sees them) level > 0
     out = [b for i, b in enumerate(bl) if b.kind == "block" and (parents[i] is not None or b.level > 0)
            and is_top(bl, i)
-           and matches(bl, i, {**(where or {}), "top": True})]
+           and matches(bl, i, {**where, "top": True})]
     return sorted(out, key=lambda b: order_key(b, "height"))
