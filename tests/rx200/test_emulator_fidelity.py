@@ -96,5 +96,6 @@ def test_a_limp_arm_falls_and_a_torqued_one_holds():
         while emu.present(2) > 1001:
             assert time.monotonic() < end, "the limp shoulder did not fall"
             time.sleep(0.01)
-        assert emu.servos[3].position == 4096 - emu.servos[2].position  # the shadow is on the same shaft
+        with emu.lock:  # both read at one instant: the emulator's thread moves the falling shaft between reads
+            assert emu.servos[3].position == 4096 - emu.servos[2].position  # the shadow is on the same shaft
         assert emu.present(4) == 2048
