@@ -935,6 +935,28 @@ class Emulator:
             pass
 
 
+def stop_on_sigterm() -> None:
+    """SIGTERM ends a foreground emulator like Ctrl-C does (its ``finally`` still runs)."""
+    import signal
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, stop)
+
+
+def apply_announced(emu: "Emulator", faults: "FaultPlan", seed: int, say, *, wall_clock: bool = False) -> None:
+    """``emu.apply(faults, seed)``, saying each timed fault as it fires (with the wall time if asked: the
+    twin's benchmark lines faults up with the run's own log)."""
+    def fired(event: FaultEvent) -> None:
+        who = f" on servo {event.dxl_id} ({emu.servos[event.dxl_id].name})" if event.dxl_id in emu.servos else ""
+        wall = f" (wall {time.time():.3f})" if wall_clock else ""
+        say(f"fault: {event.kind}{who} at {event.at:g} s{wall}")
+
+    emu.on_event = fired
+    emu.apply(faults, seed)
+
+
 def main_loop(link: str | None = None, quiet: bool = False, object_ticks: float | None = None,
               faults: FaultPlan | None = None, seed: int = 0, gravity: dict[int, float] | None = None) -> int:
     """Run an emulator in the foreground until Ctrl-C or SIGTERM (what ``armbt emulate`` does).
@@ -943,22 +965,13 @@ def main_loop(link: str | None = None, quiet: bool = False, object_ticks: float 
     pass in a rehearsal where no real block exists. ``faults``: a :class:`FaultPlan` (seeded by ``seed``);
     each timed fault is printed as it fires.
     """
-    import signal
-
-    def stop(signum, frame):
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, stop)
+    stop_on_sigterm()
     emu = Emulator(link, gravity=gravity)
     if object_ticks is not None:
         emu.place_object(object_ticks)
     say = (lambda msg: None) if quiet else (lambda msg: print(msg, flush=True))
     if faults is not None:
-        def fired(event: FaultEvent) -> None:
-            who = f" on servo {event.dxl_id} ({emu.servos[event.dxl_id].name})" if event.dxl_id in emu.servos else ""
-            say(f"fault: {event.kind}{who} at {event.at:g} s")
-        emu.on_event = fired
-        emu.apply(faults, seed)
+        apply_announced(emu, faults, seed, say)
     where = f"{emu.link} -> {emu.port}" if emu.link else emu.port
     say(f"RX200 emulator: 7 servos on {where} (Ctrl-C to stop)")
     try:

@@ -51,7 +51,7 @@ import time
 import numpy as np
 
 from .control_table import GOAL_PWM, MODE_PWM, PRESENT_CURRENT, PRESENT_PWM, PWM_LIMIT
-from .dynamixel_emulator import Emulator, FaultEvent, FaultPlan
+from .dynamixel_emulator import Emulator, FaultPlan, apply_announced, stop_on_sigterm
 
 TICK = 2.0 * math.pi / 4096.0
 CURRENT_UNIT = 0.00269  # A per Present Current unit (X-series)
@@ -340,12 +340,7 @@ def twin_main(link: str, scene: str, seed: int = 0, *, faults: FaultPlan | None 
               gravity: dict[int, float] | None = None, score_out: str | None = None, quiet: bool = False) -> int:
     """``armbt emulate --link PATH --twin SCENE``: serve the bus and the camera until Ctrl-C, SIGTERM or a
     disconnect fault; then score the final layout (printed, and written to ``score_out``)."""
-    import signal  # noqa: PLC0415
-
-    def stop(signum, frame):
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, stop)
+    stop_on_sigterm()
     # the camera's rasteriser holds the GIL in long stretches of Python; a waiting bus thread gets it back
     # within 1 ms instead of 5 (each lost millisecond eats into the SDK's 34 ms reply window)
     sys.setswitchinterval(0.001)
@@ -353,11 +348,7 @@ def twin_main(link: str, scene: str, seed: int = 0, *, faults: FaultPlan | None 
     emu = TwinEmulator(link, scene, seed, gravity=gravity)
     cam = emu.serve_camera(camera_socket(link))
     if faults is not None:
-        def fired(event: FaultEvent) -> None:
-            who = f" on servo {event.dxl_id} ({emu.servos[event.dxl_id].name})" if event.dxl_id in emu.servos else ""
-            say(f"fault: {event.kind}{who} at {event.at:g} s (wall {time.time():.3f})")
-        emu.on_event = fired
-        emu.apply(faults, fault_seed)
+        apply_announced(emu, faults, fault_seed, say, wall_clock=True)
     say(f"RX200 emulator: 7 servos on {emu.link} -> {emu.port}, twin {emu.scene_name} seed {seed}, camera {cam} "
         f"(Ctrl-C to stop)")
     try:
