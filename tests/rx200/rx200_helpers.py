@@ -65,3 +65,23 @@ def realtime_prefix() -> list:
     import shutil
 
     return ["chrt", "-f", "5"] if os.geteuid() == 0 and shutil.which("chrt") else []
+
+
+#: a tree whose second move dips the gripper through the board: refused before any byte, on every backend
+DIP_TREE = ("tree: dip\nroot:\n  sequence:\n"
+            "    - home: {}\n"
+            "    - move_to: {joints: [0.0, 1.2, -0.3, -1.3, 0.0]}\n")
+
+
+def assert_refused_alike(tmp_path, port):
+    """The dip tree on the arm at ``port`` and in the sim twin: the same FAILURE for the same reason."""
+    from armbt.runs import run_trial
+
+    tree = tmp_path / "dip.yaml"
+    tree.write_text(DIP_TREE)
+    on_arm = run_trial(str(tree), backend="rx200", camera="none", backend_options={"port": port},
+                       handle_sigint=False)
+    in_sim = run_trial(str(tree), backend="sim", camera="none", handle_sigint=False)
+    assert on_arm["status"] == in_sim["status"] == "FAILURE"
+    reasons = [[f["reason"] for f in s["failures"]] for s in (on_arm, in_sim)]
+    assert reasons[0] == reasons[1] and "below the board" in reasons[0][-1]

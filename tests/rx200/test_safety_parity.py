@@ -7,12 +7,11 @@ import pytest
 
 pytest.importorskip("pybullet")
 
-from rx200_helpers import line  # noqa: E402
+from rx200_helpers import assert_refused_alike, line  # noqa: E402
 
 from armbt.drivers import open_backend  # noqa: E402
 from armbt.drivers.base import JointTrajectory  # noqa: E402
 from armbt.drivers.safety import UnsafeMotion  # noqa: E402
-from armbt.runs import run_trial  # noqa: E402
 
 ZERO = np.zeros(5)
 UNSAFE = {
@@ -42,14 +41,5 @@ def test_the_twin_refuses_what_the_arm_refuses(arm, emu, twin, case):
 
 
 def test_a_tree_refused_on_the_arm_is_refused_identically_in_the_twin(tmp_path, emu):
-    tree = tmp_path / "dip.yaml"
-    tree.write_text("tree: dip\nroot:\n  sequence:\n"
-                    "    - home: {}\n"
-                    "    - move_to: {joints: [0.0, 1.2, -0.3, -1.3, 0.0]}\n")  # the gripper through the board
-    on_arm = run_trial(str(tree), backend="rx200", camera="none", backend_options={"port": emu.port},
-                       handle_sigint=False)
-    in_twin = run_trial(str(tree), backend="sim", camera="none", handle_sigint=False)
-    assert on_arm["status"] == in_twin["status"] == "FAILURE"
-    reasons = [[f["reason"] for f in s["failures"]] for s in (on_arm, in_twin)]
-    assert reasons[0] == reasons[1] and "below the board" in reasons[0][-1]
+    assert_refused_alike(tmp_path, emu.port)
     assert math.isclose(abs(emu.present(2) - 2048), 0, abs_tol=3)  # the arm never left home

@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 import pytest
-from rx200_helpers import line, patient_cli_command, realtime_prefix, wait_still
+from rx200_helpers import assert_refused_alike, line, patient_cli_command, realtime_prefix, wait_still
 
 from armbt.drivers.cameras import open_camera
 from armbt.drivers.rx200 import RX200Arm
@@ -126,16 +126,5 @@ def test_two_picks_and_places_over_the_bus_are_real_grasps_scored_by_the_twin(tm
 
 
 def test_a_tree_refused_on_the_twin_backed_arm_is_refused_identically_on_the_sim(patient_bus, twin, tmp_path):
-    from armbt.runs import run_trial
-
-    tree = tmp_path / "dip.yaml"
-    tree.write_text("tree: dip\nroot:\n  sequence:\n"
-                    "    - home: {}\n"
-                    "    - move_to: {joints: [0.0, 1.2, -0.3, -1.3, 0.0]}\n")  # the gripper through the board
-    on_arm = run_trial(str(tree), backend="rx200", camera="none", backend_options={"port": twin.path},
-                       handle_sigint=False)
-    in_sim = run_trial(str(tree), backend="sim", camera="none", handle_sigint=False)
-    assert on_arm["status"] == in_sim["status"] == "FAILURE"
-    reasons = [[f["reason"] for f in s["failures"]] for s in (on_arm, in_sim)]
-    assert reasons[0] == reasons[1] and "below the board" in reasons[0][-1]
+    assert_refused_alike(tmp_path, twin.path)
     np.testing.assert_allclose(twin_q(twin), np.zeros(5), atol=0.01)  # the twin's arm stopped at home
