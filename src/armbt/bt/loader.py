@@ -350,10 +350,13 @@ class _Loader:
                 "name: {type: ..., unit: ..., holds: ..., default: ...}",
             )
             return {}
-        for key, (_, loc) in declared.items():
-            if not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", key):
+        plain = {}
+        for key, (param, loc) in declared.items():
+            if key.isidentifier() and key.isascii():
+                plain[key] = (param, loc)
+            else:
                 self.problem(loc, f"{what[:-1]} name '{key}' is not a plain identifier")
-        return {k: v for k, v in declared.items() if re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", k)}
+        return plain
 
     def bind_inputs(self, val: Val | None, binding: _Binding, scope: _Scope, path: str) -> None:
         """An included file's ``inputs:`` are its input ports: the include maps each to an entry of the
