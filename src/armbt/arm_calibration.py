@@ -145,12 +145,14 @@ class CalibratedArm(Arm):
     gripper really is, and commands the encoder angles that put it where the planner asked.
 
     Every other call (gripper, torque, halt, moving) goes to the wrapped arm unchanged, which keeps its own
-    safety checks on the corrected commands it receives."""
+    safety checks on the corrected commands it receives -- its board check through this calibration
+    (``arm.calibrated``), since the nominal FK of a corrected command is off by the error corrected."""
 
     def __init__(self, arm: Arm, calibration: ArmCalibration):
         self.inner = arm
         self.model = arm.model
         self.calibration = calibration
+        arm.calibrated = self._to_model
 
     def _to_model(self, q_encoder) -> np.ndarray:
         q = np.asarray(q_encoder, dtype=float) - self.calibration.offsets

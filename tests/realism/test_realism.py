@@ -157,6 +157,8 @@ def test_calibrated_arm_reports_and_commands_through_the_calibration():
     assert np.allclose(inner.sent.positions[0], inner.q, atol=2e-5)  # commanding what it reports: no motion
     really = predicted_marker(MODEL, inner.q[None], cal.offsets, cal.compliance, np.zeros(3))[0]
     assert np.linalg.norm(fk(MODEL, seen)[:3, 3] - really) < 1e-4  # where the error model puts the gripper
+    # the wrapped arm's own board check sees the pose through the calibration, not the nominal FK
+    assert inner.calibrated is not None and np.allclose(inner.calibrated(inner.q), seen)
 
 
 def test_calibration_file_round_trip_and_bad_file(tmp_path):

@@ -212,3 +212,26 @@ def test_a_dip_in_a_step_under_one_radian_is_found():
     check([0.0, 20.0], [a, a])
     with pytest.raises(UnsafeMotion, match="below the board"):
         check([0.0, 20.0], [a, b])
+
+
+def test_the_board_check_judges_where_a_calibrated_arm_really_goes():
+    """A calibrated arm's corrected command differs from its true pose by the very error it corrects: the
+    board check follows the calibration's angles (both ways), the joint limits stay on the command."""
+    q = solve(MODEL, [0.0, 0.25, 0.012], [-math.pi / 2])  # gripper point 2 mm above the margin, nominal
+    check(*slow_to(q))
+    # the shoulder really sits 1 deg further forward than its encoder says: the point is ~5 mm lower
+    forward = lambda c: np.asarray(c) + np.radians([0.0, 1.0, 0.0, 0.0, 0.0])  # noqa: E731
+    assert fk(MODEL, forward(q))[2, 3] < 0.009
+    times, positions = slow_to(q)
+    with pytest.raises(UnsafeMotion, match="below the board"):
+        check_motion(MODEL, LIMITS_RX200, JointTrajectory(np.asarray(times), np.asarray(positions)), forward)
+    low = solve(MODEL, [0.0, 0.25, 0.008], [-math.pi / 2])  # nominally 2 mm inside the margin
+    times, positions = slow_to(low)
+    with pytest.raises(UnsafeMotion):
+        check(times, positions)
+    back = lambda c: np.asarray(c) - np.radians([0.0, 1.0, 0.0, 0.0, 0.0])  # noqa: E731
+    check_motion(MODEL, LIMITS_RX200, JointTrajectory(np.asarray(times), np.asarray(positions)), back)
+    beyond = SAFE.copy()
+    beyond[0] = LIMITS[0, 1] + 0.01  # past the waist limit: refused whatever the calibration says
+    with pytest.raises(UnsafeMotion, match="limit"):
+        check_motion(MODEL, LIMITS_RX200, JointTrajectory(*map(np.asarray, slow_to(beyond))), back)

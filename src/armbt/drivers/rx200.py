@@ -928,11 +928,11 @@ class RX200Arm(Arm):
     # -- motion -----------------------------------------------------------------------------------------
     def check(self, trajectory: JointTrajectory) -> None:
         """The safety checks of :meth:`execute` alone (pure: touches no bus)."""
-        check_motion(self.model, self.safety, trajectory)
+        check_motion(self.model, self.safety, trajectory, self.calibrated)
 
     def execute(self, trajectory: JointTrajectory) -> None:
         self._raise_if_faulted()
-        check_motion(self.model, self.safety, trajectory)  # before anything goes on the bus
+        check_motion(self.model, self.safety, trajectory, self.calibrated)  # before anything goes on the bus
         check_start(self.model, self.safety, trajectory, self.joint_positions())
         self._stop_stream()
         if not self._torque:

@@ -7,7 +7,9 @@ or any byte is sent, never clamping -- when it
 * leaves the model's joint limits at any sample;
 * turns any joint faster than its velocity limit (capped at ``velocity_limit``) between samples;
 * puts any gripper point (wrist, gripper body, gripper point, fingertips, both finger tips) below the
-  board plus ``fingertip_margin``, checked by FK along the path every 0.02 rad;
+  board plus ``fingertip_margin``, checked by FK along the path every 0.02 rad -- of the angles the arm
+  will really reach when an arm calibration says how they differ from the encoder angles commanded
+  (``calibrated``): a nominal FK of a calibrated arm's commands is off by the very error it corrects;
 and :func:`check_start` refuses one that starts more than ``start_tolerance`` away from the arm's
 present joint angles (a backend reads them after the first check passed: a refused path costs no bus
 traffic at all).
@@ -63,8 +65,11 @@ def gripper_points(model: ArmModel, q, *, finger_length: float, half_width: floa
     return np.stack([wrist, 0.5 * (wrist + p), p, tip, tip + half * lateral, tip - half * lateral], axis=1)
 
 
-def check_motion(model: ArmModel, limits: SafetyLimits, trajectory: JointTrajectory) -> None:
-    """Raise :class:`UnsafeMotion` if ``trajectory`` breaks any check of this module (see its doc)."""
+def check_motion(model: ArmModel, limits: SafetyLimits, trajectory: JointTrajectory, calibrated=None) -> None:
+    """Raise :class:`UnsafeMotion` if ``trajectory`` breaks any check of this module (see its doc).
+
+    ``calibrated`` maps commanded (encoder) angles (n,) to the angles whose FK is where the gripper really
+    goes (:attr:`armbt.drivers.base.Arm.calibrated`); the joint and speed limits stay on the commands."""
     Q = np.asarray(trajectory.positions, dtype=float)
     t = np.asarray(trajectory.times, dtype=float)
     names = list(model.joint_names)
@@ -74,7 +79,7 @@ def check_motion(model: ArmModel, limits: SafetyLimits, trajectory: JointTraject
         raise UnsafeMotion("trajectory contains NaN or infinite values")
     _check_joint_limits(model, Q, names)
     _check_speed(model, limits, Q, t, names)
-    _check_board(model, limits, Q)
+    _check_board(model, limits, Q, calibrated)
 
 
 def check_start(model: ArmModel, limits: SafetyLimits, trajectory: JointTrajectory, present) -> None:
@@ -113,7 +118,7 @@ def _check_speed(model: ArmModel, limits: SafetyLimits, Q: np.ndarray, t: np.nda
             f"above its limit {vmax[j]:.2f} rad/s (nothing was sent)")
 
 
-def _check_board(model: ArmModel, limits: SafetyLimits, Q: np.ndarray) -> None:
+def _check_board(model: ArmModel, limits: SafetyLimits, Q: np.ndarray, calibrated=None) -> None:
     # densify so no segment jumps over a dip below the board
     dense = [Q[:1]]
     for a, b in zip(Q[:-1], Q[1:]):
@@ -121,6 +126,8 @@ def _check_board(model: ArmModel, limits: SafetyLimits, Q: np.ndarray) -> None:
         w = np.linspace(0.0, 1.0, n + 1)[1:, None]
         dense.append(a + w * (b - a))
     D = np.concatenate(dense)
+    if calibrated is not None:
+        D = np.array([calibrated(q) for q in D])
     z = gripper_points(model, D, finger_length=limits.finger_length)[:, :, 2]
     floor = limits.board_z + limits.fingertip_margin
     if np.any(z < floor):

@@ -154,7 +154,7 @@ class SimArm(Arm):
     # -- motion --------------------------------------------------------------------------------
     def execute(self, trajectory: JointTrajectory) -> None:
         # the real arm's check, to the letter: a tree refused there is refused here
-        check_motion(self.model, SAFETY, trajectory)
+        check_motion(self.model, SAFETY, trajectory, self.calibrated)
         check_start(self.model, SAFETY, trajectory, self.joint_positions())
         if not self._torque:
             raise ArmbtError("torque is off: turn it on before moving")
