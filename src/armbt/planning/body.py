@@ -22,51 +22,59 @@ def arm_points(model, q) -> dict[str, np.ndarray]:
             "gripper": T[:3, 3].copy(), "R": T[:3, :3].copy()}
 
 
-def _body_points(model, q, p: RecipeParams, held: Held | None) -> tuple[np.ndarray, np.ndarray, list[str]]:
-    """Sample points (N, 3), radii (N,) and part names of the arm (and held block) at q."""
-    a = arm_points(model, q)
-    R = a["R"]
-    xa, ya = R[:, 0], R[:, 1]
-    gp = a["gripper"]
+def body_points(model, Q, p: RecipeParams, held: Held | None) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Sample points (S, N, 3) of the arm (and held block) at each of the joint samples Q (S, n), with
+    their radii (N,) and part names -- one batched FK for a whole segment of the clearance check."""
+    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    F = joint_frames(model, Q)
+    T = np.array([fk(model, q) for q in Q])  # the closed form, as arm_points: the hot path's own FK
+    R = T[:, :3, :3]
+    xa, ya, za = R[:, :, 0], R[:, :, 1], R[:, :, 2]
+    gp = T[:, :3, 3]
     pts, rad, names = [], [], []
 
     def seg(p0, p1, n, r, name):
-        for t in np.linspace(0.0, 1.0, n):
-            pts.append(p0 + t * (p1 - p0))
-            rad.append(r)
-            names.append(name)
+        t = np.linspace(0.0, 1.0, n)
+        pts.append(p0[:, None, :] + t[None, :, None] * (p1 - p0)[:, None, :])
+        rad.extend([r] * n)
+        names.extend([name] * n)
 
-    seg(a["shoulder"], a["elbow"], 4, p.link_radius, "upper arm")
-    seg(a["elbow"], a["wrist"], 5, p.link_radius, "forearm")
+    def point(P, r, name):
+        pts.append(P[:, None, :])
+        rad.append(r)
+        names.append(name)
+
+    shoulder, elbow, wrist = (F[:, j, :3, 3] for j in (model.shoulder, model.elbow, model.wrist))
+    seg(shoulder, elbow, 4, p.link_radius, "upper arm")
+    seg(elbow, wrist, 5, p.link_radius, "forearm")
     bar = gp - p.gripper_bar_back * ya
-    seg(a["wrist"], bar, 3, p.gripper_radius, "wrist")
+    seg(wrist, bar, 3, p.gripper_radius, "wrist")
     for s in (-1.0, -0.5, 0.5, 1.0):
-        pts.append(bar + s * p.gripper_half_width * xa)
-        rad.append(0.012)
-        names.append("gripper bar")
+        point(bar + s * p.gripper_half_width * xa, 0.012, "gripper bar")
     half = p.finger_open_half if held is None else 0.5 * held.edge + p.finger_half_thickness
-    za = R[:, 2]
     for s in (-1.0, 1.0):
         for back in (-p.finger_beyond, 0.012):  # fingertip and a point up the pad
             for across in (-p.finger_half_width, 0.0, p.finger_half_width):  # the pad is 20 mm wide
-                pts.append(gp - back * ya + s * half * xa + across * za)
-                rad.append(p.finger_half_thickness)
-                names.append("finger")
+                point(gp - back * ya + s * half * xa + across * za, p.finger_half_thickness, "finger")
     if held is not None:
         # the held block stays upright (fingers pinch it along their horizontal axis)
         ez = np.array([0.0, 0.0, 1.0])
-        bx = np.array([xa[0], xa[1], 0.0])
-        bx = bx / (np.linalg.norm(bx) or 1.0)
+        bx = np.stack([xa[:, 0], xa[:, 1], np.zeros(len(Q))], axis=1)
+        bx = bx / np.array([np.linalg.norm(b) or 1.0 for b in bx])[:, None]
         by = np.cross(ez, bx)
         centre = gp + (held.grasp_depth - 0.5 * held.edge) * ez
         h = 0.5 * held.edge
         for sx in (-1, 1):
             for sy in (-1, 1):
                 for sz in (-1, 1):
-                    pts.append(centre + h * (sx * bx + sy * by + sz * ez))
-                    rad.append(0.0)
-                    names.append("held block")
-    return np.array(pts), np.array(rad), names
+                    point(centre + h * (sx * bx + sy * by + sz * ez), 0.0, "held block")
+    return np.concatenate(pts, axis=1), np.array(rad), names
+
+
+def _body_points(model, q, p: RecipeParams, held: Held | None) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Sample points (N, 3), radii (N,) and part names of the arm (and held block) at q."""
+    P, r, names = body_points(model, np.asarray(q, dtype=float)[None], p, held)
+    return P[0], r, names
 
 
 # ---------------------------------------------------------------------------------------------

@@ -24,7 +24,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from ..kinematics import ik
-from .body import _body_points, _Pose, _solve
+from .body import _Pose, _solve, body_points
 from .layout import as_block, as_blocks
 from .params import RecipeParams, params_for
 from .plans import Held, Plan, Step
@@ -69,6 +69,25 @@ def _collisions(P, r, names, boxes: list[_Box], p: RecipeParams) -> list[str]:
     return hits
 
 
+def _first_collisions(model, Q, boxes: list[_Box], held: Held | None, p: RecipeParams) -> list[str]:
+    """:func:`_collisions` at the first of the joint samples Q (S, n) that collides (empty: none does),
+    with every sample's body points from one batched FK."""
+    if len(Q) == 0:
+        return []
+    P, r, names = body_points(model, Q, p, held)
+    low = P[:, :, 2] - r
+    hit = np.any(low < -p.board_tolerance, axis=1)
+    for b in boxes:
+        c, s = math.cos(b.yaw), math.sin(b.yaw)
+        dx, dy = P[:, :, 0] - b.cx, P[:, :, 1] - b.cy
+        u, v = c * dx + s * dy, -s * dx + c * dy
+        dxy = np.hypot(np.maximum(np.abs(u) - b.half, 0.0), np.maximum(np.abs(v) - b.half, 0.0))
+        hit |= np.any((dxy < r + p.side_margin) & (low < b.top + p.clearance), axis=1)
+    if not hit.any():
+        return []
+    k = int(np.argmax(hit))
+    return _collisions(P[k], r, names, boxes, p)
+
 
 def _segment_samples(model, q0, step: Step, p: RecipeParams, prev_pose: _Pose | None) -> list[np.ndarray]:
     if step.cartesian and prev_pose is not None and step.xyz is not None:
@@ -101,12 +120,9 @@ def check_segments(model, start_q, steps: Sequence[Step], poses: Sequence[_Pose 
         if step.holding and carried_keys:
             boxes = [b for b in boxes if (b.label, round(b.top, 4)) not in carried_keys]
         h = held if step.holding else None
-        for qs in _segment_samples(model, q0, step, p, prev_pose):
-            P, r, names = _body_points(model, qs, p, h)
-            hits = _collisions(P, r, names, boxes, p)
-            if hits:
-                problems.append(f"{step.name}: {hits[0]}")
-                break
+        hits = _first_collisions(model, np.array(_segment_samples(model, q0, step, p, prev_pose)), boxes, h, p)
+        if hits:
+            problems.append(f"{step.name}: {hits[0]}")
         q0 = step.q
         prev_pose = pose
     return problems
@@ -137,20 +153,11 @@ def check_plan(model, plan: Plan, obstacles, params: RecipeParams | None = None)
 
 def _joint_move_clear(model, q0, q1, boxes, p: RecipeParams) -> bool:
     q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
-    for t in np.linspace(0.0, 1.0, 2 * p.path_samples):
-        P, r, names = _body_points(model, q0 + t * (q1 - q0), p, None)
-        if _collisions(P, r, names, boxes, p):
-            return False
-    return True
+    Q = np.array([q0 + t * (q1 - q0) for t in np.linspace(0.0, 1.0, 2 * p.path_samples)])
+    return not _first_collisions(model, Q, boxes, None, p)
 
 
 
 def path_collisions(model, qs, obstacles, held: Held | None, p: RecipeParams) -> list[str]:
     """Collision reasons (empty = clear) of the arm at every joint sample of ``qs``, every obstacle counted."""
-    boxes = _boxes(obstacles)
-    for q in qs:
-        P, r, names = _body_points(model, q, p, held)
-        hits = _collisions(P, r, names, boxes, p)
-        if hits:
-            return hits
-    return []
+    return _first_collisions(model, np.array(list(qs), dtype=float).reshape(-1, model.n), _boxes(obstacles), held, p)
