@@ -385,6 +385,14 @@ def column_height(col: Sequence[Block]) -> int:
     return max(len(col), int(col[-1].level) + 1)
 
 
+def count_blocks(blocks: Sequence) -> int:
+    """How many cubes a block list accounts for: each one nothing stands on, with the blocks under it (its
+    ``level``: a camera looking down sees only a stack's top, and a lower block it does see is under that top
+    and counted there). Distractors do not count."""
+    bl = as_blocks(blocks)
+    return sum(int(b.level or 0) + 1 for i, b in enumerate(bl) if b.kind == "block" and is_top(bl, i))
+
+
 RECENTRE = 0.004  # m: how far a new layer may sit from the top block below it, towards its stack's spot
 
 

@@ -156,14 +156,20 @@ class GoalMet(Skill):
 
     FAILURE, with the reason, when a block in ``from`` is not where ``layout`` puts it (the same
     :func:`~armbt.events.in_place` rule the ``misplaced`` filter and the scorer's stacks use), when
-    fewer than ``min_blocks`` blocks are seen at all, or when the last detection reported foreground it could
+    fewer than ``min_blocks`` blocks are seen at all, when fewer blocks are seen than the run's first detection
+    saw (``at_start``: a block knocked off the board or out of the camera's view is in no list, so "every
+    block seen is in place" would hold without it), or when the last detection reported foreground it could
     not explain as blocks or distractors (a camera or calibration fault must not read as "all done").
+    Blocks hidden under a stack's top count by its level (:func:`~armbt.planning.layout.count_blocks`).
     """
 
     params = [
         FROM,
         Param("layout", "any", check=check_goal_layout, doc="the goal layout, as for plan_slot (e.g. {by_size: {}})"),
         Param("min_blocks", "int", default=1, range=(0, None), doc="fewer blocks seen than this: not met"),
+        Param("at_start", "any", default=Ref("blocks_at_start", optional=True), holds="blocks",
+              doc="the run's first block list (default: $blocks_at_start, written by the first detect): fewer "
+                  "blocks seen now than then is not met"),
         Param("unexplained", "any", default=Ref("unexplained"),
               doc="foreground the last detect could not explain (default: $unexplained, written by detect)"),
     ]
@@ -178,6 +184,10 @@ class GoalMet(Skill):
         cubes = [i for i, b in enumerate(layout.as_blocks(blocks)) if b.kind == "block"]
         if len(cubes) < self.params["min_blocks"]:
             return self.fail(f"goal not met: {len(cubes)} blocks seen, expected at least {self.params['min_blocks']}")
+        seen, at_start = layout.count_blocks(blocks), layout.count_blocks(_blocks(self.params["at_start"]))
+        if seen < at_start:
+            return self.fail(f"goal not met: {seen} blocks seen, {at_start} at the start (a block off the board or "
+                             f"out of the camera's view is not in place)")
         # no try: the layout was checked at load; a fault here is an ERROR, not "goal not met"
         wrong = [layout.as_blocks(blocks)[i] for i in cubes if not events.in_place(blocks, i, self.params["layout"])]
         if wrong:

@@ -200,7 +200,8 @@ class Detect(_Looking):
     Uses the calibration in ``camera_extrinsics`` if a ``calibrate`` ran, else calibrates from the same
     frame. Succeeds even when no block is seen (the list is empty); coloured foreground that is neither
     a block nor a distractor goes to ``unexplained`` (dicts: colour, position, reason, area_mm2), so a
-    goal check can tell an empty board from one vision could not read.
+    goal check can tell an empty board from one vision could not read. The run's first block list is also
+    kept in ``first_into`` (written once): what the goal check counts the final blocks against.
     """
 
     params = [
@@ -230,6 +231,14 @@ class Detect(_Looking):
             holds="unexplained",
             doc="blackboard key for coloured foreground that is neither a block nor a distractor",
         ),
+        Param(
+            "first_into",
+            "key",
+            writes=True,
+            default="blocks_at_start",
+            holds="blocks",
+            doc="blackboard key for the run's first block list (written by the first detect only)",
+        ),
     ]
     writes = (EXTRINSICS_KEY,)  # when it had to calibrate from its own frame
 
@@ -244,6 +253,10 @@ class Detect(_Looking):
         found = detect(frame.rgb, frame.depth, frame.intrinsics, extrinsics)  # depth None: colour-only estimate
         blocks = [dict(b.to_json(), confidence=round(float(b.confidence), 3)) for b in found.blocks]
         self.blackboard[self.params["into"]] = blocks
+        if self.blackboard.get(self.params["first_into"]) is None:
+            # the blocks the run started with: a block that later leaves the board or the camera's view is
+            # missing from every list after, and only a count against this one tells the goal check so
+            self.blackboard[self.params["first_into"]] = blocks
         self.blackboard[self.params["distractors_into"]] = [d.to_json() for d in found.distractors]
         self.blackboard[self.params["unexplained_into"]] = [u.to_json() for u in found.unexplained]
         self.feedback_message = f"{len(blocks)} blocks"

@@ -1,0 +1,55 @@
+"""goal_met counts the blocks it sees against the run's first detection: a block gone from every list (off the
+board, out of the camera's view) must not leave "every block seen is in place" true (issue 15: a bus run of
+event1-l2 seed 1 ended SUCCESS with a block on the floor, score 150/180)."""
+
+import textwrap
+
+from toys import fake_backend
+
+from armbt.bt import run_tree
+from armbt.planning.layout import count_blocks
+
+SMALL = "{{colour: {c}, size: small, position: [{x}, -0.1, 0.025], yaw: 0, level: {lv}}}"
+LARGE = "{{colour: {c}, size: large, position: [{x}, -0.1, 0.038], yaw: 0, level: 0}}"
+
+
+def goal_run(tmp_path, at_start: list[str], now: list[str]) -> dict:
+    path = tmp_path / "t.yaml"
+    path.write_text(textwrap.dedent(f"""
+        root:
+          sequence:
+            - toy_emit: {{into: blocks_at_start, value: [{", ".join(at_start)}]}}
+            - toy_emit: {{into: blocks, value: [{", ".join(now)}]}}
+            - toy_emit: {{into: unexplained, value: []}}
+            - goal_met: {{layout: {{by_size: {{}}}}}}
+        """))
+    return run_tree(str(path), fake_backend(), handle_sigint=False)
+
+
+def test_a_block_missing_since_the_start_is_not_in_place(tmp_path):
+    sorted_now = [SMALL.format(c="red", x=-0.2, lv=0), LARGE.format(c="blue", x=0.2)]
+    at_start = [*sorted_now, SMALL.format(c="yellow", x=0.3, lv=0).replace("-0.1", "0.1")]
+    s = goal_run(tmp_path, at_start, sorted_now)
+    assert s["status"] == "FAILURE", s["reason"]
+    assert "2 blocks seen, 3 at the start" in s["failures"][-1]["reason"]
+    # the same final board with nothing lost since the start: met
+    assert goal_run(tmp_path, sorted_now, sorted_now)["status"] == "SUCCESS"
+
+
+def test_a_stack_taken_apart_is_the_same_blocks(tmp_path):
+    # at the start a small block hidden under a large one (the camera sees the top, level 1); at the end both
+    # are sorted on the board: two blocks then, two now
+    top = "{colour: blue, size: large, position: [0.3, 0.1, 0.063], yaw: 0, level: 1}"
+    now = [SMALL.format(c="red", x=-0.2, lv=0), LARGE.format(c="blue", x=0.2)]
+    assert goal_run(tmp_path, [top], now)["status"] == "SUCCESS"
+
+
+def test_count_blocks_counts_hidden_blocks_once():
+    def block(x, z, level, size="large", **kw):
+        return {"colour": "red", "size": size, "position": [x, 0.1, z], "yaw": 0.0, "level": level, **kw}
+
+    assert count_blocks([]) == 0
+    assert count_blocks([block(0.1, 0.038, 0), block(0.2, 0.038, 0)]) == 2
+    assert count_blocks([block(0.1, 0.076, 1)]) == 2  # a stack's top: the one under it is hidden
+    assert count_blocks([block(0.1, 0.038, 0), block(0.105, 0.076, 1)]) == 2  # the lower one seen too
+    assert count_blocks([block(0.1, 0.038, 0), block(0.2, 0.02, 0, kind="cylinder")]) == 1  # distractor
