@@ -197,3 +197,26 @@ def test_halt_during_motion_holds(arm, emu):
     assert 0.15 < q[0] < 0.5  # stopped part way, not at the goal
     assert not arm.is_moving()
     assert time.monotonic() - t_halt < 2.0
+
+
+def test_a_held_block_rocking_the_fingers_is_still_held(arm, emu, monkeypatch):
+    # as the arm stops after a lift, the held block rocks the fingers: their velocity passes the moving
+    # threshold while the opening stays put (a twin-backed bus run of event1-l1 seed 1 read "grasp missed: the
+    # fingers closed to 46 mm" on a large block it went on carrying, issue 15)
+    emu.place_object(1536 + 8 / 44 * 1024)  # a 38 mm block
+    arm.close_gripper()
+    wait_still(arm)
+    step_pwm = emu._step_pwm
+
+    def rocking(s, dt):
+        step_pwm(s, dt)
+        if s.dxl_id == emu.gripper_id:
+            s.position = emu.object_tick + 3.0 * math.sin(2 * math.pi * 5.0 * time.monotonic())
+
+    monkeypatch.setattr(emu, "_step_pwm", rocking)
+    time.sleep(0.1)
+    assert arm.is_holding()
+    emu.place_object(None)  # the block slips out: the fingers close on nothing
+    monkeypatch.setattr(emu, "_step_pwm", step_pwm)
+    wait_still(arm)
+    assert not arm.is_holding()

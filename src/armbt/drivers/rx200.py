@@ -90,6 +90,10 @@ X_SERIES_12V = {MODELS["XL430-W250"], MODELS["XM430-W350"], MODELS["XM430-W210"]
 TICK = 2.0 * math.pi / 4096.0
 VELOCITY_UNIT = 0.229 * 2.0 * math.pi / 60.0  # rad/s per LSB
 MAX_PROFILE_MS = 32737
+#: s is_holding waits for the fingers to come to rest (a held block rocks them as the arm stops), and how far
+#: (m) the opening may change meanwhile for fingers that still read as moving to count as resting on it
+HOLD_SETTLE = 0.3
+HOLD_STILL = 0.001
 
 
 class PortLost(DriverFault):
@@ -1041,13 +1045,23 @@ class RX200Arm(Arm):
         return self.cal.gripper_opening(s.ticks[self.cal.gripper_id])
 
     def is_holding(self) -> bool:
-        """Closed, stopped, and stopped well short of fully closed: something is between the fingers."""
+        """Closed, stopped, and stopped well short of fully closed: something is between the fingers.
+
+        Fingers that still read as moving get ``HOLD_SETTLE`` s to come to rest. A held block rocks them as
+        the arm stops after the lift (their velocity then passes the moving threshold for a while, the
+        opening stays within a millimetre); that is resting on the block, not a grasp still closing --
+        judged by velocity alone, a held block read as a missed grasp over the bus (event1-l1 seed 1 with
+        faults, issue 15) and the tree went on with the block in the hand."""
         if self._gripper_cmd is None or self._gripper_cmd[0] != "close":
             return False
         s = self._state()
-        if self._gripper_moving(s, time.monotonic()):
-            return False
+        first, start = self.cal.gripper_opening(s.ticks[self.cal.gripper_id]), time.monotonic()
+        while self._gripper_moving(s, time.monotonic()) and time.monotonic() - start < HOLD_SETTLE:
+            time.sleep(0.01)
+            s = self._state()
         opening = self.cal.gripper_opening(s.ticks[self.cal.gripper_id])
+        if self._gripper_moving(s, time.monotonic()) and abs(opening - first) > HOLD_STILL:
+            return False  # still closing (or opening): nothing to tell yet
         return opening > float(self.cal.gripper["min_opening"]) + float(self.cal.gripper.get("holding_margin", 0.0015))
 
     # -- maintenance ----------------------------------------------------------------------------------------
