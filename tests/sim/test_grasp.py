@@ -88,3 +88,33 @@ def test_weld_grasp_is_a_debug_switch_that_glues_and_releases(sim):
     assert backend.world.weld_grasp
     assert report[0]["held"] and report[0]["error"] <= 0.005
     assert backend.arm._weld is None  # released on open
+
+
+@pytest.mark.parametrize("friction", [0.8, 1.2])  # the typical profile's +-20 % on the pads' 1.0
+def test_a_pinched_block_does_not_creep_in_fast_swings(sim, friction):
+    """Four full-speed 2.4 rad waist swings (pi rad/s, 4 pi rad/s^2) with a large block in the fingers: it
+    stays within 3 mm of where it was pinched. The pads hold it with 20 N of friction against 0.09 N of
+    centrifugal pull; without friction anchors PyBullet let it creep 11.8 mm along the pads."""
+    from armbt.planning.trajectory import move
+
+    backend = sim(scene_from_dict(SCENE), camera=False)
+    world, r = backend.world, Runner(backend)
+    for body, *_ in world.blocks_meta:
+        world.p.changeDynamics(body, -1, lateralFriction=friction, physicsClientId=world.client)
+    block = world.blocks()[0]
+    assert r.pick(block.position, block.edge, block.yaw)
+
+    def in_fingers():
+        T = backend.world.gripper_pose()
+        return T[:3, :3].T @ (world.blocks()[0].centre - T[:3, 3])
+
+    start, worst = in_fingers(), 0.0
+    for k in range(4):
+        q = backend.arm.joint_positions().copy()
+        q[0] = 1.2 if k % 2 == 0 else -1.2
+        backend.arm.execute(move(r.model, backend.arm.joint_positions(), q))
+        while backend.arm.is_moving():
+            backend.clock.advance(0.02)
+            worst = max(worst, float(np.linalg.norm(in_fingers() - start)))
+    assert backend.arm.is_holding()
+    assert worst < 0.003, f"the block crept {1000 * worst:.1f} mm in the fingers"

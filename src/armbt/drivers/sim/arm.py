@@ -215,11 +215,13 @@ class SimArm(Arm):
 
     def open_gripper(self) -> None:
         self._release_weld()
+        self.world.anchor_pads(False)
         self._grip_cmd = "open"
         self._command_fingers(self.model.gripper_max)
 
     def close_gripper(self) -> None:
         self._grip_cmd = "close"
+        self.world.anchor_pads(True)
         self._command_fingers(self.model.gripper_min - 0.004)  # squeeze: stop on the object, not the limit
 
     def set_gripper_opening(self, opening: float) -> None:
@@ -228,6 +230,7 @@ class SimArm(Arm):
             raise ArmbtError(f"gripper opening {opening * 1000:.0f} mm outside "
                              f"{self.model.gripper_min * 1000:.0f}-{self.model.gripper_max * 1000:.0f} mm")
         self._release_weld()
+        self.world.anchor_pads(False)
         self._grip_cmd = "position"
         self._command_fingers(opening)
 

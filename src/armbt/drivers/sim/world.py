@@ -3,8 +3,14 @@ ground truth and arm-block contact counts. :class:`SimWorld` owns the physics cl
 camera and clock in this package are views onto it.
 
 Physics follows the facts verified in DESIGN.md: step 1/240 s, 150 solver iterations, lateral
-friction 1.0 on pads and blocks, ``frictionAnchor`` off (pybullet's default), fingers coupled by a
-gear constraint (ratio -1, erp 0), grip force 10 N.
+friction 1.0 on pads and blocks, fingers coupled by a gear constraint (ratio -1, erp 0), grip force 10 N.
+While the gripper is closed the pads use ``frictionAnchor`` (the blocks never do): without it a pinched
+block creeps along the pads under any steady load -- 11.8 mm outwards in four full-speed 2.4 rad waist
+swings (0.09 N of centrifugal pull against 20 N of pad friction), the same at 0.8 or 1.2 friction and at half
+the acceleration; 1.5 mm with anchors (``tests/sim/test_grasp_creep.py``). Rubber pads do not let a block
+creep like that, and a typical-realism run lost event1-l3 seed 2 to it (a block carried 13 mm off centre
+pushed two placed blocks aside). Opening turns the anchors off again: an anchored pad drags the block it
+lets go of.
 """
 
 from __future__ import annotations
@@ -263,6 +269,11 @@ class SimWorld:
         p.setJointMotorControlArray(self.arm, self.finger_ids, p.POSITION_CONTROL,
                                     targetPositions=[self.model.gripper_max / 2] * 2,
                                     forces=[self.grip_force] * 2, physicsClientId=cid)
+
+    def anchor_pads(self, on: bool) -> None:
+        """Anchor the pads' friction contacts (closing on a block) or not (opening): see the module doc."""
+        for j in self.finger_ids:
+            self.p.changeDynamics(self.arm, j, frictionAnchor=int(on), physicsClientId=self.client)
 
     def _block_shapes(self, edge: float, colour: str):
         p, cid = self.p, self.client
