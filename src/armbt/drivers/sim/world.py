@@ -7,10 +7,10 @@ friction 1.0 on pads and blocks, fingers coupled by a gear constraint (ratio -1,
 While the gripper is closed the pads use ``frictionAnchor`` (the blocks never do): without it a pinched
 block creeps along the pads under any steady load -- 11.8 mm outwards in four full-speed 2.4 rad waist
 swings (0.09 N of centrifugal pull against 20 N of pad friction), the same at 0.8 or 1.2 friction and at half
-the acceleration; 1.5 mm with anchors (``tests/sim/test_grasp_creep.py``). Rubber pads do not let a block
+the acceleration; 1.5 mm with anchors (``tests/sim/test_grasp.py``). Rubber pads do not let a block
 creep like that, and a typical-realism run lost event1-l3 seed 2 to it (a block carried 13 mm off centre
-pushed two placed blocks aside). Opening turns the anchors off again: an anchored pad drags the block it
-lets go of.
+pushed two placed blocks aside). Opening turns the anchors off, and the pads frictionless from when they have
+parted 2 mm until the fingers stop (:meth:`SimWorld.slick_pads`): an anchored pad drags the block it lets go of.
 """
 
 from __future__ import annotations
@@ -274,6 +274,15 @@ class SimWorld:
         """Anchor the pads' friction contacts (closing on a block) or not (opening): see the module doc."""
         for j in self.finger_ids:
             self.p.changeDynamics(self.arm, j, frictionAnchor=int(on), physicsClientId=self.client)
+
+    def slick_pads(self, on: bool) -> None:
+        """Pads frictionless (``on``: the fingers are parting from a block they let go of) or back to normal.
+
+        Turning an anchor off does not reach the contact it already holds: an opening pad dragged the block it
+        let go of 12 mm sideways and then off the board. Slick only once the squeeze is off (the fingers have
+        parted), or the pinched block would squirt out sideways."""
+        for j in self.finger_ids:
+            self.p.changeDynamics(self.arm, j, lateralFriction=0.0 if on else FRICTION, physicsClientId=self.client)
 
     def _block_shapes(self, edge: float, colour: str):
         p, cid = self.p, self.client
