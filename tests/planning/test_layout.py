@@ -453,3 +453,91 @@ def test_the_reach_check_uses_the_arm_it_is_given():
     far = (0.0, 0.42)
     assert not vertical_place_ok(M, far, 0.0, E["large"])
     assert vertical_place_ok(ArmModel.named("wx250s"), far, 0.0, E["large"])
+
+
+# --- rules pinned after the mutation run of issue 21 ----------------------------------------------------------
+def test_the_tag_box_includes_the_tag_centres_edges():
+    # DOMAIN.md: tags 1-4 at x = +-250 mm, y = -25 / 275 mm bound the box; a block centred on an edge is inside
+    inside = [(-0.25, 0.10), (0.25, 0.10), (0.0, -0.025), (0.0, 0.275)]
+    outside = [(-0.2501, 0.10), (0.2501, 0.10), (0.0, -0.0251), (0.0, 0.2751)]
+    blocks = [blk("red", "large", x, y) for x, y in inside + outside]
+    assert sorted(tuple(b.position[:2]) for b in filter_blocks(blocks, {"region": "tag_box"})) == sorted(inside)
+
+
+@pytest.mark.parametrize("order_by", ["distance", "rainbow", "size"])
+def test_distances_equal_to_the_micrometre_are_a_tie(order_by):
+    # 0.1 um further is no reason to go first: the distances tie (to 1 um), so x decides (-0.1 before 0.1)
+    near = blk("red", "large", 0.1, 0.2)  # 223.6068 mm
+    same = blk("red", "large", -0.1, 0.2000001)  # 223.6069 mm
+    assert select_block([near, same], order_by=order_by) is not None
+    assert select_block([near, same], order_by=order_by).position[0] == -0.1
+    assert select_block([same, near], order_by=order_by).position[0] == -0.1
+
+
+def test_an_x_equal_to_the_micrometre_is_a_tie():
+    # same distance and x to 1 um: y decides (-0.2 before 0.2), not the 0.3 um of x
+    a = blk("red", "large", 0.1, 0.2)
+    b = blk("red", "large", 0.1000003, -0.2)
+    assert select_block([a, b]).position[1] == -0.2
+    assert select_block([b, a]).position[1] == -0.2
+
+
+def test_heights_equal_to_the_micrometre_are_a_tie():
+    # 'height' (unstacking): tops 0.3 um apart are equally high, then the distances tie, so x decides
+    higher = blk("red", "large", 0.1, 0.2, below=0.0000003)
+    lower = blk("red", "large", -0.1, 0.2000001)
+    assert select_block([higher, lower], order_by="height").position[0] == -0.1
+    assert select_block([lower, higher], order_by="height").position[0] == -0.1
+
+
+def test_a_free_spot_keeps_5_mm_more_than_its_half_edge_from_the_board_edge():
+    # on a 5 mm grid the first spot in from the near edge (y = -175 mm) with 19 + 5 mm to spare is y = -150 mm;
+    # y = -155 mm (20 mm to spare) would let a place's release offset push the block over the edge
+    spot = find_free_spot(blk("red", "large", 0.2, 0.2), [], model=M, near=(0.2, -0.25), pitch=0.005)
+    assert spot.xy == pytest.approx((0.2, -0.15))
+
+
+def test_a_free_spot_stays_inside_its_region_on_the_near_side():
+    # the region's lower-left corner is the nearest candidate to a point below-left of it, not a grid
+    # point one step outside
+    b = blk("red", "large", 0.0, 0.4)
+    assert find_free_spot(b, [], model=M, near=(0.0, 0.1), region=(0.1, 0.2, 0.15, 0.25)).xy == pytest.approx(
+        (0.1, 0.15))
+    # and on the far side: the upper-right corner, not a grid point beyond it
+    assert find_free_spot(b, [], model=M, near=(0.3, 0.35), region=(0.1, 0.2, 0.15, 0.25)).xy == pytest.approx(
+        (0.2, 0.25))
+
+
+def test_slot_footprints_are_axis_aligned_when_checked_against_others():
+    # pitch 5 mm: two unturned 38 mm squares 20 mm apart need 58 mm between centres along x or y, so the
+    # nearest free spot beside a reserved footprint is 60 mm off (x first on a tie); a slot or reserved
+    # square taken as turned would need more
+    b = blk("red", "large", 0.2, 0.2)
+    spot = find_free_spot(b, [b], model=M, reserved=[((0.2, 0.2), 0.038)], pitch=0.005)
+    assert spot.xy == pytest.approx((0.14, 0.2))
+    assert spot.yaw == 0.0
+    # the same beside an unturned block standing there
+    mover = blk("red", "large", 0.0, 0.3, id=0)
+    spot = find_free_spot(mover, [mover, blk("blue", "large", 0.2, 0.2, id=1)], model=M, near=(0.2, 0.2), pitch=0.005)
+    assert spot.xy == pytest.approx((0.14, 0.2))
+
+
+def test_a_next_layer_far_off_its_spot_is_pulled_back_by_at_most_4_mm():
+    # the top block 10 mm off the stack's spot (6 mm in x, 8 mm in y): the next layer sits on it, moved
+    # 4 mm towards the spot (RECENTRE), i.e. 6 mm from the spot along the same line
+    sx, sy = 0.14, -0.11
+    below = blk("green", "large", sx + 0.006, sy + 0.008)
+    slot = plan_slot(blk("blue", "large", 0.1, 0.3), {"stack": {"at": [[sx, sy]]}}, [below], model=M)
+    assert slot.position[:2] == pytest.approx((sx + 0.006 * 0.6, sy + 0.008 * 0.6), abs=1e-9)
+    assert slot.support_height == pytest.approx(0.038) and slot.level == 1 and slot.yaw == 0.0
+
+
+def test_a_block_without_an_id_standing_in_its_own_column_is_lifted_off_it():
+    # re-planning the top block of a stack (no id: matched by position): its slot is on the block under it,
+    # level 1, not on top of itself
+    spot = (0.14, -0.11)
+    bottom = blk("blue", "large", *spot)
+    top = blk("red", "large", *spot, level=1, below=0.038)
+    slot = plan_slot(top, {"stack": {"at": [spot]}}, [bottom, top], model=M)
+    assert slot.level == 1 and slot.support_height == pytest.approx(0.038)
+    assert slot.position == pytest.approx((*spot, 0.076))

@@ -214,23 +214,29 @@ def matches(blocks: Sequence, i: int, where: Mapping | None) -> bool:
     return True
 
 
+def _um(v: float) -> float:
+    """A length to the micrometre: what the orders compare, so float noise below that is a tie, not a rank."""
+    return round(v, 6)
+
+
 def order_key(b: Block, order_by: str) -> tuple:
     """Sort key: ``distance`` (nearest first), ``rainbow`` (ROYGBV, large before small, then nearest),
-    ``size`` (large first, then nearest); ``-`` in front reverses the primary criterion. Ties are
-    broken by level (top-most first), x, y, so the order is total and deterministic."""
+    ``size`` (large first, then nearest); ``-`` in front reverses the primary criterion. Lengths equal to
+    the micrometre tie; ties are broken by level (top-most first), x, y, so the order is total and
+    deterministic (y, the last key, is compared as it is)."""
     reverse = order_by.startswith("-")
     key = order_by.lstrip("-+")
-    tie = (-b.level, round(b.position[0], 6), round(b.position[1], 6))
+    tie = (-b.level, _um(b.position[0]), b.position[1])
     sgn = -1 if reverse else 1
     size_rank = 0 if b.size == "large" else 1
     if key == "distance":
-        return (sgn * round(b.distance, 6),) + tie
+        return (sgn * _um(b.distance),) + tie
     if key == "rainbow":
-        return (sgn * b.rainbow, size_rank, round(b.distance, 6)) + tie
+        return (sgn * b.rainbow, size_rank, _um(b.distance)) + tie
     if key == "size":
-        return (sgn * size_rank, round(b.distance, 6)) + tie
+        return (sgn * size_rank, _um(b.distance)) + tie
     if key == "height":  # highest top first (unstacking)
-        return (-sgn * round(b.top, 6), round(b.distance, 6)) + tie
+        return (-sgn * _um(b.top), _um(b.distance)) + tie
     raise ArmbtError(f"unknown order_by {order_by!r} (known: distance, rainbow, size, height)")
 
 
@@ -285,9 +291,9 @@ def vertical_place_ok(model, xy, support_height: float, edge: float, approach_of
     return True
 
 
-def _slot_on_board(xy, edge: float, yaw: float) -> bool:
-    # the slot's known yaw gives its real half extent, plus 5 mm so a place's release offset stays on the board
-    return on_board(xy[0], xy[1], 0.5 * edge * (abs(math.cos(yaw)) + abs(math.sin(yaw))) + 0.005)
+def _slot_on_board(xy, edge: float) -> bool:
+    # a slot is placed unturned: its half edge, plus 5 mm so a place's release offset stays on the board
+    return on_board(xy[0], xy[1], 0.5 * edge + 0.005)
 
 
 def _clear_of_tags(xy, edge: float) -> bool:
@@ -299,17 +305,18 @@ def _clear_of_tags(xy, edge: float) -> bool:
     return True
 
 
-def spot_is_free(xy, edge: float, blocks: Sequence, *, yaw: float = 0.0, gap: float = SLOT_GAP,
-                 ignore: Iterable[int] = (), reserved: Iterable = ()) -> bool:
-    """No block (except indices in ``ignore``) and no reserved (xy, edge) comes within ``gap``."""
+def spot_is_free(xy, edge: float, blocks: Sequence, *, gap: float = SLOT_GAP, ignore: Iterable[int] = (),
+                 reserved: Iterable = ()) -> bool:
+    """No block (except indices in ``ignore``) and no reserved (xy, edge) comes within ``gap`` of an unturned
+    square of ``edge`` at ``xy`` (a slot is placed unturned; a reserved footprint is unturned too)."""
     ign = set(ignore)
     for i, o in enumerate(as_blocks(blocks)):
         if i in ign:
             continue
-        if footprint_distance(xy, edge, yaw, o.xy, o.edge, o.yaw) < gap:
+        if footprint_distance(xy, edge, 0.0, o.xy, o.edge, o.yaw) < gap:
             return False
     for r_xy, r_edge in reserved:
-        if footprint_distance(xy, edge, yaw, r_xy, r_edge, 0.0) < gap:
+        if footprint_distance(xy, edge, 0.0, r_xy, r_edge, 0.0) < gap:
             return False
     return True
 
@@ -337,7 +344,7 @@ def index_of(blocks: Sequence, block) -> int | None:
 
 def find_free_spot(block, blocks: Sequence, *, model=None, near=None, region=None, pitch: float = 0.025,
                    gap: float = SLOT_GAP, reserved: Iterable = (), approach_offset: float = 0.03,
-                   yaw: float = 0.0, layout: str = "free") -> Slot:
+                   layout: str = "free") -> Slot:
     """The free board spot nearest ``near`` (default: the block itself) for ``block``.
 
     Candidates lie on a ``pitch`` grid over ``region`` ([xmin, xmax, ymin, ymax], default the whole
@@ -357,15 +364,15 @@ def find_free_spot(block, blocks: Sequence, *, model=None, near=None, region=Non
     pts.sort(key=lambda p: (round(math.hypot(p[0] - near[0], p[1] - near[1]), 9), p[0], p[1]))
     reserved = list(reserved)
     for p in pts:
-        if not (_slot_on_board(p, b.edge, yaw) and clear_of_base(p[0], p[1], b.edge * math.sqrt(0.5), BASE_MARGIN)
+        if not (_slot_on_board(p, b.edge) and clear_of_base(p[0], p[1], b.edge * math.sqrt(0.5), BASE_MARGIN)
                 and _clear_of_tags(p, b.edge)):
             continue
-        if not spot_is_free(p, b.edge, blocks, yaw=yaw, gap=gap, ignore=() if me is None or b.level > 0 else (me,),
+        if not spot_is_free(p, b.edge, blocks, gap=gap, ignore=() if me is None or b.level > 0 else (me,),
                             reserved=reserved):
             continue
         if not vertical_place_ok(model, p, 0.0, b.edge, approach_offset):
             continue
-        return Slot(position=(p[0], p[1], b.edge), support_height=0.0, yaw=yaw, level=0, layout=layout,
+        return Slot(position=(p[0], p[1], b.edge), support_height=0.0, level=0, layout=layout,
                     note=f"free spot nearest ({near[0]:.3f}, {near[1]:.3f})")
     raise NoSlot(f"no free reachable spot for the {b.size} {b.colour} block in the region {region}")
 
@@ -388,8 +395,8 @@ def column_height(col: Sequence[Block]) -> int:
 RECENTRE = 0.004  # m: how far a new layer may sit from the top block below it, towards its stack's spot
 
 
-def stack_slot(blocks, block: Block, xy, model, approach_offset, layout, note, yaw=0.0) -> Slot | None:
-    """The slot on top of the column at ``xy`` (or on the board there), if reachable."""
+def stack_slot(blocks, block: Block, xy, model, approach_offset, layout, note) -> Slot | None:
+    """The slot on top of the column at ``xy`` (or on the board there), if reachable; placed unturned."""
     col = [c for c in column_at(blocks, xy) if not (block.id is not None and c.id == block.id)
            and np.linalg.norm(np.asarray(c.position) - np.asarray(block.position)) > 0.002]
     support = col[-1].top if col else 0.0
@@ -405,7 +412,7 @@ def stack_slot(blocks, block: Block, xy, model, approach_offset, layout, note, y
 
     if not vertical_place_ok(model, xy, support, block.edge, approach_offset):
         return None
-    return Slot(position=(float(xy[0]), float(xy[1]), support + block.edge), support_height=support, yaw=yaw,
+    return Slot(position=(float(xy[0]), float(xy[1]), support + block.edge), support_height=support,
                 level=level, layout=layout, note=note)
 
 
