@@ -541,3 +541,50 @@ def test_a_block_without_an_id_standing_in_its_own_column_is_lifted_off_it():
     slot = plan_slot(top, {"stack": {"at": [spot]}}, [bottom, top], model=M)
     assert slot.level == 1 and slot.support_height == pytest.approx(0.038)
     assert slot.position == pytest.approx((*spot, 0.076))
+
+
+def test_a_layout_object_is_a_layout_spec_too():
+    # the Python API may pass the Layout a spec names instead of the spec
+    from armbt.events import layout_of
+
+    b = blk("red", "large", 0.1, 0.3)
+    lay = layout_of({"stack": {"at": [[-0.14, -0.11]]}})
+    assert layout_of(lay) is lay
+    assert plan_slot(b, lay, [], model=M).position == pytest.approx((-0.14, -0.11, 0.038))
+
+
+def test_an_unknown_layout_is_named_in_a_clear_error():
+    with pytest.raises(ArmbtError, match="unknown layout 'stacks'"):
+        plan_slot(blk("red", "large", 0.1, 0.3), {"stacks": {}}, [], model=M)
+
+
+def test_the_generic_stack_without_spots_goes_right_behind_the_base():
+    # docs: without ``at`` the stack layout builds at (140, -110) mm, the band bonus.yaml stacks in
+    slot = plan_slot(blk("red", "large", 0.1, 0.3), "stack", [], model=M)
+    assert slot.position == pytest.approx((0.14, -0.11, 0.038))
+
+
+def test_a_layout_plans_with_the_arm_it_is_given():
+    # a stack at (0, 420) mm is past the RX200's vertical reach but within the longer WidowX-250's
+    spec = {"stack": {"at": [[0.0, 0.42]]}}
+    b = blk("red", "large", 0.1, 0.3)
+    with pytest.raises(NoSlot):
+        plan_slot(b, spec, [], model=M)
+    assert plan_slot(b, spec, [], model=ArmModel.named("wx250s")).position == pytest.approx((0.0, 0.42, 0.038))
+
+
+def test_a_free_layout_keeps_clear_of_its_reserved_footprints():
+    # free: {reserved: [[[x, y], edge], ...]} as a tree writes it, on the layout's own 25 mm grid
+    b = blk("red", "large", 0.2, 0.2)
+    assert plan_slot(b, {"free": {}}, [b], model=M).position[:2] == pytest.approx((0.2, 0.2))
+    slot = plan_slot(b, {"free": {"reserved": [[[0.2, 0.2], 0.038]]}}, [b], model=M)
+    # two unturned 38 mm squares 20 mm apart: 58 mm between centres, the next grid step is 75 mm off
+    assert slot.position[:2] == pytest.approx((0.125, 0.2))
+
+
+def test_a_layout_that_is_no_goal_is_refused_as_misplaced_even_with_nothing_to_check():
+    # the spec is wrong whatever the blocks: an empty board or a filter no block passes says so too
+    with pytest.raises(ArmbtError, match="does not say where"):
+        filter_blocks([], {"misplaced": {"free": {}}})
+    with pytest.raises(ArmbtError, match="does not say where"):
+        filter_blocks(SCENE, {"misplaced": "free", "colour": "pink"})
