@@ -64,3 +64,20 @@ def test_each_events_tree_checks_the_goal_layout_its_data_names(name):
     goal_met = tree["root"]["sequence"][-1]["goal_met"]
     assert events.layout_of(goal_met["layout"]).kind == events.layout_of(events.get(name).goal_layout).kind
     assert events.layout_of(events.get(name).goal_layout).goal
+
+
+def test_a_layout_kind_is_defined_once():
+    from armbt.events import LAYOUTS, Layout, layout
+
+    stack = LAYOUTS["stack"]
+    assert layout(stack) is stack  # registering the same class again is harmless
+
+    class Other(Layout):
+        kind = "stack"
+
+    try:
+        with pytest.raises(ArmbtError, match="layout 'stack' is defined twice"):
+            layout(Other)
+    finally:
+        LAYOUTS["stack"] = stack
+    assert LAYOUTS["stack"] is stack

@@ -238,3 +238,29 @@ def test_a_goal_names_a_block_under_another_too():
     r = score_goal({"layout": {"stack": {"at": [0.2, -0.1]}}, "where": {"colour": ["red"]}}, initial, initial)
     assert (r.met, r.named, r.placed) == (False, 1, 0)
     assert r.problems == ["the red large block at (100, 200) mm is not where the goal's layout puts it"]
+
+
+def test_a_block_centred_on_any_board_edge_is_on_the_board_and_one_past_it_is_not():
+    # DOMAIN.md: the board spans x in [-500, 500] mm, y in [-175, 475] mm; event 4 counts a lone block on the
+    # board as the first of its stack (10 points), a block off the board as in no stack
+    on = [(-0.5, 0.1), (0.5, 0.1), (0.1, -0.175), (0.1, 0.475)]
+    off = [(-0.5001, 0.1), (0.5001, 0.1), (0.1, -0.1751), (0.1, 0.4751)]
+    r = score("event4", [blk("red", "large", x, y) for x, y in on + off])
+    assert [e.points for e in r.breakdown] == [10] * 4 + [0] * 4
+
+
+def test_a_block_rests_on_the_board_up_to_8_mm_above_or_below_it():
+    # world.BOARD_Z_TOL: a bottom within 8 mm of the board rests on it (tops 46 / 30 mm for a 38 mm cube)
+    def at_top(z):
+        return {"colour": "red", "size": "large", "position": [0.2, -0.1, z], "yaw": 0.0}
+
+    r = score("event1", [at_top(0.046), at_top(0.030), at_top(0.0461), at_top(0.0299)])
+    assert [e.points for e in r.breakdown] == [30, 30, 0, 0]
+    assert "not resting on the board" in r.breakdown[2].reason
+
+
+def test_in_place_under_a_layout_that_is_no_goal_is_an_error_not_a_no():
+    from armbt import events
+
+    with pytest.raises(ArmbtError, match="does not say where a block belongs"):
+        events.in_place([blk("red", "large", 0.2, -0.1)], 0, {"free": {}})
