@@ -588,3 +588,47 @@ def test_a_layout_that_is_no_goal_is_refused_as_misplaced_even_with_nothing_to_c
         filter_blocks([], {"misplaced": {"free": {}}})
     with pytest.raises(ArmbtError, match="does not say where"):
         filter_blocks(SCENE, {"misplaced": "free", "colour": "pink"})
+
+
+def test_by_size_holds_a_block_only_strictly_inside_its_quarter():
+    # event 1: y < 0, small at x < 0, large at x > 0 -- a block centred on either axis is not in place
+    blocks = [blk("red", "large", 0.2, 0.0), blk("red", "large", 0.0, -0.1), blk("red", "small", 0.0, -0.1),
+              blk("red", "large", 0.2, -0.001), blk("red", "small", -0.001, -0.1)]
+    left = filter_blocks(blocks, {"misplaced": {"by_size": {}}, "top": False})
+    assert sorted((b.size, tuple(b.position[:2])) for b in left) == [
+        ("large", (0.0, -0.1)), ("large", (0.2, 0.0)), ("small", (0.0, -0.1))]
+
+
+def test_a_rainbow_stack_never_puts_a_small_block_on_a_large_one():
+    # a large red block left on the small blocks' spot: no small block goes on it, and it is not in place
+    board = [blk("red", "large", -0.14, -0.11)]
+    with pytest.raises(NoSlot, match="rainbow stack"):
+        plan_slot(blk("blue", "small", 0.1, 0.3), "rainbow_stacks", board, model=M)
+    assert [b.colour for b in filter_blocks(board, {"misplaced": "rainbow_stacks"})] == ["red"]
+
+
+def test_stack_on_tags_starts_on_the_nearest_tag_and_the_lower_number_of_a_pair():
+    # tags 1 and 2 are equally near the base (251 mm), 3 and 4 further (372 mm): an empty board starts on
+    # tag 1; given only 3 and 4, on tag 3
+    b = blk("red", "large", 0.0, 0.15)
+    assert plan_slot(b, "stack_on_tags", [], model=M).position[:2] == pytest.approx(BOARD_TAGS[1])
+    assert plan_slot(b, {"stack_on_tags": {"tags": [4, 3]}}, [], model=M).position[:2] == pytest.approx(
+        BOARD_TAGS[3])
+
+
+@pytest.mark.parametrize("spec, xy", [({"by_size": {}}, (0.2, -0.1)), ({"rainbow_lines": {}}, (0.09, -0.105))])
+def test_a_layout_holds_a_block_resting_within_8_mm_of_the_board(spec, xy):
+    # world.BOARD_Z_TOL: a 38 mm cube's bottom 8 mm above (top 46 mm) or below (top 30 mm) the board still rests
+    # on it; 8.1 mm does not (red: the first slot of the large rainbow line)
+    def at_top(z):
+        return {"colour": "red", "size": "large", "position": [*xy, z], "yaw": 0.0, "level": 0}
+
+    for z, held in [(0.046, True), (0.030, True), (0.0461, False), (0.0299, False)]:
+        assert (filter_blocks([at_top(z)], {"misplaced": spec}) == []) is held, z
+
+
+def test_a_rainbow_line_holds_a_block_up_to_20_mm_from_its_slot():
+    # PLACED_TOLERANCE: 20 mm from the slot is in place, 20.1 mm is not (red's slot is the line's origin)
+    spec = {"rainbow_lines": {"large": {"origin": [0.25, 0.0], "direction": [1, 0]}}}
+    assert filter_blocks([blk("red", "large", 0.25, 0.02)], {"misplaced": spec}) == []
+    assert len(filter_blocks([blk("red", "large", 0.25, 0.0201)], {"misplaced": spec})) == 1

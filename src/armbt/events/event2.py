@@ -27,7 +27,9 @@ class StackOnTags(Layout):
     def slot(self, b, blocks, *, model, approach_offset, reserved):
         tags = list(self.opts.get("tags", sorted(BOARD_TAGS)))
         height = int(self.opts.get("height", HEIGHT))
-        tags.sort(key=lambda t: (round(math.hypot(*BOARD_TAGS[t]), 6), t))  # nearest tags first
+        # nearest tags first; the board's tags are mirror pairs (1/2, 3/4), equally far to the last bit, so
+        # the tag number orders each pair
+        tags.sort(key=lambda t: (math.hypot(*BOARD_TAGS[t]), t))
         found = geo.stack_candidates(blocks, b, [BOARD_TAGS[t] for t in tags], height)
         started = [tags[k] for k, _, col in found if col]
         empty = [tags[k] for k, _, col in found if not col]
