@@ -515,7 +515,7 @@ def test_slot_footprints_are_axis_aligned_when_checked_against_others():
     b = blk("red", "large", 0.2, 0.2)
     spot = find_free_spot(b, [b], model=M, reserved=[((0.2, 0.2), 0.038)], pitch=0.005)
     assert spot.xy == pytest.approx((0.14, 0.2))
-    assert spot.yaw == 0.0
+    assert spot.yaw == 0.0 and spot.level == 0 and spot.support_height == 0.0
     # the same beside an unturned block standing there
     mover = blk("red", "large", 0.0, 0.3, id=0)
     spot = find_free_spot(mover, [mover, blk("blue", "large", 0.2, 0.2, id=1)], model=M, near=(0.2, 0.2), pitch=0.005)
@@ -632,3 +632,28 @@ def test_a_rainbow_line_holds_a_block_up_to_20_mm_from_its_slot():
     spec = {"rainbow_lines": {"large": {"origin": [0.25, 0.0], "direction": [1, 0]}}}
     assert filter_blocks([blk("red", "large", 0.25, 0.02)], {"misplaced": spec}) == []
     assert len(filter_blocks([blk("red", "large", 0.25, 0.0201)], {"misplaced": spec})) == 1
+
+
+def test_a_free_spot_keeps_5_mm_more_than_its_half_edge_from_the_side_edges():
+    # the board's side edges (x = -+500 mm) are out of the RX200's reach, within the WidowX-250's: on a 5 mm
+    # grid the first spot in from x = -500 mm with 19 + 5 mm to spare is x = -475 mm (and -475 on the right)
+    wx = ArmModel.named("wx250s")
+    b = blk("red", "large", 0.0, 0.3)
+    assert find_free_spot(b, [], model=wx, near=(-0.6, 0.1), pitch=0.005).xy == pytest.approx((-0.475, 0.1))
+    assert find_free_spot(b, [], model=wx, near=(0.6, 0.1), pitch=0.005).xy == pytest.approx((0.475, 0.1))
+
+
+def test_a_stack_spot_may_carry_a_height():
+    # spots are [x, y]; a 3-vector such as a slot's position is read by its x and y
+    b = blk("red", "large", 0.1, 0.3)
+    below = [blk("blue", "large", 0.14, -0.11)]
+    assert plan_slot(b, {"stack": {"at": [[0.14, -0.11, 0.038]]}}, below, model=M) == plan_slot(
+        b, {"stack": {"at": [[0.14, -0.11]]}}, below, model=M)
+
+
+def test_in_place_answers_a_bool():
+    from armbt.events import in_place
+
+    board = [blk("red", "large", 0.14, -0.11), blk("blue", "large", 0.3, 0.3)]
+    assert in_place(board, 0, "stack") is True
+    assert in_place(board, 1, "stack") is False
