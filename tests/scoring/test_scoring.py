@@ -264,3 +264,15 @@ def test_in_place_under_a_layout_that_is_no_goal_is_an_error_not_a_no():
 
     with pytest.raises(ArmbtError, match="does not say where a block belongs"):
         events.in_place([blk("red", "large", 0.2, -0.1)], 0, {"free": {}})
+
+
+def test_a_goal_lets_a_block_it_does_not_name_move_up_to_15_mm():
+    from armbt.scoring import score_goal
+
+    goal = {"layout": {"stack": {"at": [0.2, -0.1]}}, "where": {"colour": ["red"]}}
+    initial = [blk("red", "large", 0.1, 0.2), blk("blue", "large", 0.0, 0.3)]
+    placed = blk("red", "large", 0.2, -0.1)
+    assert score_goal(goal, [placed, blk("blue", "large", 0.015, 0.3)], initial).met  # 15 mm: still
+    r = score_goal(goal, [placed, blk("blue", "large", 0.0151, 0.3)], initial)
+    assert not r.met and (r.placed, r.named) == (1, 1)
+    assert r.problems == ["the blue large block at (15, 300) mm moved 15 mm, and the goal does not name it"]
