@@ -276,3 +276,12 @@ def test_a_goal_lets_a_block_it_does_not_name_move_up_to_15_mm():
     r = score_goal(goal, [placed, blk("blue", "large", 0.0151, 0.3)], initial)
     assert not r.met and (r.placed, r.named) == (1, 1)
     assert r.problems == ["the blue large block at (15, 300) mm moved 15 mm, and the goal does not name it"]
+
+
+def test_event2_a_stack_counts_with_its_bottom_up_to_20_mm_from_a_tag():
+    # tag 1 at (-250, -25) mm (DOMAIN.md); TAG_TOLERANCE 20 mm, inclusive
+    at_20 = tower(["red", "green", "blue"], "large", -0.25, -0.025 + 0.02)
+    past = tower(["red", "green", "blue"], "large", -0.25, -0.025 + 0.0201)
+    assert score("event2", at_20).score == 90
+    r = score("event2", past)
+    assert r.score == 0 and all(e.reason == "stack not on a tag" for e in r.breakdown)
