@@ -657,3 +657,29 @@ def test_in_place_answers_a_bool():
     board = [blk("red", "large", 0.14, -0.11), blk("blue", "large", 0.3, 0.3)]
     assert in_place(board, 0, "stack") is True
     assert in_place(board, 1, "stack") is False
+
+
+def test_by_size_defaults_start_200_mm_either_side_of_the_base_100_mm_behind_it():
+    # an empty board: the large block goes to (200, -100) mm, the small one to (-200, -100) mm, as the
+    # report's team placed them; an origin given as {origin: ...} is the same as the bare [x, y]
+    assert plan_slot(blk("red", "large", 0.1, 0.3), "by_size", [], model=M).position[:2] == pytest.approx((0.2, -0.1))
+    assert plan_slot(blk("red", "small", 0.1, 0.3), "by_size", [], model=M).position[:2] == pytest.approx(
+        (-0.2, -0.1))
+    given = plan_slot(blk("red", "large", 0.1, 0.3), {"by_size": {"large": {"origin": [0.25, -0.125]}}}, [], model=M)
+    assert given.position[:2] == pytest.approx((0.25, -0.125))
+    assert plan_slot(blk("red", "large", 0.1, 0.3), {"by_size": {"large": [0.25, -0.125]}}, [], model=M) == given
+
+
+def test_by_size_says_which_side_has_no_room():
+    # a region all out of reach (x < -460 mm)
+    with pytest.raises(NoSlot, match=r"small red block on the left \(x < 0\) side of the negative half-plane"):
+        plan_slot(blk("red", "small", 0.1, 0.3), {"by_size": {"small": {"region": [-0.48, -0.46, -0.175, 0.0]}}},
+                  [], model=M)
+
+
+def test_a_rainbow_lines_direction_need_not_be_a_unit_vector():
+    # direction [0, -2] is "towards -y": yellow (ROYGBV index 2) sits two pitches from red's slot
+    spec = {"rainbow_lines": {"large": {"origin": [0.2, -0.02], "direction": [0, -2], "pitch": 0.05}}}
+    slot = plan_slot(blk("yellow", "large", 0.1, 0.3), spec, [], model=M)
+    assert slot.position[:2] == pytest.approx((0.2, -0.12))
+    assert slot.yaw == pytest.approx(-math.pi / 2)  # the fingers across the line

@@ -6,14 +6,16 @@ from dataclasses import replace
 
 from ..planning import layout as geo
 from ..planning.layout import NoSlot
-from ..world import BOARD_Z_TOL
+from ..world import BOARD_X, BOARD_Y, BOARD_Z_TOL
 from ._base import Entry, Event, Layout, Score, layout, rests_on_board
 
 POINTS = 30
-#: where each size goes: the grid origin a slot is searched from and the region it must lie in
+#: where each size goes: the grid origin a slot is searched from and the region it must lie in (its side of
+#: the negative half-plane, 20 mm off the y axis; the board's edges and the footprint's distance from y = 0
+#: are kept by the slot search itself)
 DEFAULT_BY_SIZE = {
-    "small": {"origin": (-0.20, -0.10), "region": (-0.48, -0.02, -0.175, 0.0)},
-    "large": {"origin": (0.20, -0.10), "region": (0.02, 0.48, -0.175, 0.0)},
+    "small": {"origin": (-0.20, -0.10), "region": (BOARD_X[0], -0.02, BOARD_Y[0], 0.0)},
+    "large": {"origin": (0.20, -0.10), "region": (0.02, BOARD_X[1], BOARD_Y[0], 0.0)},
     "pitch": 0.025,
 }
 
@@ -39,7 +41,7 @@ class BySize(Layout):
         if isinstance(mine, dict):
             spec.update(mine)
         elif mine is not None:
-            spec["origin"] = tuple(mine[:2])
+            spec["origin"] = tuple(mine)  # [x, y] (a z is ignored: the search is on the board)
         pitch = float(opts.get("pitch", DEFAULT_BY_SIZE["pitch"]))
         gap = float(opts.get("gap", geo.SLOT_GAP))
         side = "left (x < 0)" if b.size == "small" else "right (x > 0)"
