@@ -683,3 +683,35 @@ def test_a_rainbow_lines_direction_need_not_be_a_unit_vector():
     slot = plan_slot(blk("yellow", "large", 0.1, 0.3), spec, [], model=M)
     assert slot.position[:2] == pytest.approx((0.2, -0.12))
     assert slot.yaw == pytest.approx(-math.pi / 2)  # the fingers across the line
+
+
+@pytest.mark.parametrize("where", [{"colour": "pink"}, {"region": "negative_half"}, {"half_plane": "left"},
+                                   {"size": "small"}, {"level": 1}, {"not_id": [3]},
+                                   {"misplaced": {"stack": {"at": [[0.1, 0.2]]}}}])
+def test_each_filter_answers_a_bool(where):
+    from armbt.events import matches
+
+    blocks = [blk("red", "large", 0.1, 0.2, id=3), blk("blue", "large", 0.1, 0.2, level=1, below=0.038, id=4)]
+    assert matches(blocks[:1], 0, where) is False
+    assert matches(blocks[:1], 0, {}) is True
+    assert matches(blocks, 0, {"colour": "red"}) is False  # covered: top by default
+    assert matches([{"kind": "arch", "colour": "red", "size": "large", "position": [0.1, 0.2, 0.038]}], 0, {}) is False
+
+
+def test_a_block_with_an_id_is_recognised_by_it_wherever_the_list_has_it():
+    # the list holds block 5 at 5 mm from where the caller thinks it is (ids win over positions): its own
+    # footprint is not in its way, so its spot is free
+    b = blk("red", "large", 0.2, 0.2, id=5)
+    assert find_free_spot(b, [blk("red", "large", 0.205, 0.2, id=5)], model=M).xy == pytest.approx((0.2, 0.2))
+    assert find_free_spot(b, [blk("red", "large", 0.205, 0.2, id=6)], model=M).xy != pytest.approx((0.2, 0.2))
+
+
+def test_a_block_on_a_column_that_does_not_reach_the_board_is_not_in_place():
+    # the camera saw a top face at level 1 (38 mm up, nothing under it) and a block standing on that: the
+    # column under the upper block is broken, so it is not stacked on the spot, whatever its position
+    from armbt.events import in_place
+
+    spot = (0.14, -0.11)
+    raised = blk("blue", "large", *spot, level=1, below=0.038)
+    upper = blk("red", "large", *spot, level=2, below=0.076)
+    assert in_place([raised, upper], 1, {"stack": {"at": [spot]}}) is False
