@@ -275,3 +275,43 @@ def test_wrist_roll_follows_the_block_only_for_a_vertical_grasp():
     # psi = -1.0 rad is steep but not vertical: the block's yaw must not turn the wrist
     sols = K.ik(MODEL, [0.0, 0.30, 0.05], [-1.0], block_yaw=0.3)
     assert np.all(sols.q[:, 4] == 0.0)
+
+
+# --- rules pinned after the mutation run of issue 21 ----------------------------------------------------------
+def test_the_candidate_labels_ik_shares_are_read_only():
+    # ik returns the psi / elbow / flipped labels cached for its psi list: a caller writing into them would
+    # change every later answer for that list
+    sol = K.ik(MODEL, [0.0, 0.3, 0.05], [-math.pi / 2, 0.0])
+    for labels in (sol.psi, sol.elbow_up, sol.flipped):
+        with pytest.raises(ValueError):
+            labels[0] = labels[1]
+
+
+def test_angles_wrap_to_the_half_open_interval():
+    # (-pi, pi]: -pi itself becomes pi, as does 3 pi; just above -pi stays
+    a = np.array([-math.pi, math.pi, 3 * math.pi, -math.pi + 1e-9, -2.5 * math.pi])
+    out = K._wrap_inplace(a.copy())
+    assert out[0] == pytest.approx(math.pi) and out[1] == pytest.approx(math.pi) and out[2] == pytest.approx(math.pi)
+    assert out[3] == pytest.approx(-math.pi + 1e-9, abs=1e-12) and out[4] == pytest.approx(-0.5 * math.pi)
+
+
+@pytest.mark.parametrize("psi", [-math.pi / 2, -math.pi / 4, 0.0])
+def test_gravity_adjustment_is_the_same_batched_and_aims_eta_r2_along_the_approach(psi):
+    # seed §IV: the wrist centre is moved back by eta r^2 along the approach; for a vertical grasp that lifts
+    # the gripper point eta r^2 above the target (r: the wrist centre's distance from the base axis)
+    target, eta = np.array([0.05, 0.28, 0.06]), 0.2
+    one = K.ik(MODEL, target, [psi], eta=eta)
+    many = K.ik_batch(MODEL, target[None], [psi], eta=eta)
+    assert np.allclose(one.q, many.q[0], atol=1e-9) and np.array_equal(one.valid, many.valid[0])
+    if psi == -math.pi / 2:
+        q = K.choose(one)
+        r = math.hypot(target[0], target[1])
+        assert K.fk(MODEL, q)[:3, 3] == pytest.approx(target + [0, 0, eta * r * r], abs=1e-9)
+
+
+def test_the_rotation_error_is_the_remaining_turn_as_a_rotation_vector():
+    # what is left to turn from R to R_target, about the space axes: Rz(0.5) from the identity is 0.5 rad about z
+    err = K._rotation_error(K.rot_z(0.5)[None], np.eye(3)[None])
+    assert err[0] == pytest.approx([0.0, 0.0, 0.5], abs=1e-12)
+    err = K._rotation_error(K.rot_x(2.5)[None], K.rot_x(-0.2)[None])
+    assert err[0] == pytest.approx([2.7, 0.0, 0.0], abs=1e-12)
