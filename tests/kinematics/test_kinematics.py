@@ -315,3 +315,19 @@ def test_the_rotation_error_is_the_remaining_turn_as_a_rotation_vector():
     assert err[0] == pytest.approx([0.0, 0.0, 0.5], abs=1e-12)
     err = K._rotation_error(K.rot_x(2.5)[None], K.rot_x(-0.2)[None])
     assert err[0] == pytest.approx([2.7, 0.0, 0.0], abs=1e-12)
+
+
+def test_the_numeric_solvers_first_guess_is_exact_for_a_planar_arm_with_its_shoulder_forward():
+    # the RX200 with every pitch joint moved 30 mm forward of the waist axis (v_z = -w_x * y for an x axis):
+    # for an arm whose links stay in one plane the law-of-cosines guess is already the solution
+    d = 0.03
+    S = MODEL.S.copy()
+    S[5, 1:4] -= S[0, 1:4] * d
+    M = MODEL.M.copy()
+    M[1, 3] += d
+    arm = MODEL.replace(S=S, M=M, joint_points=None, ik_solver="numeric")
+    target = np.array([[0.05, 0.3, 0.08]])
+    heading = np.array([math.atan2(-0.05, 0.3)])
+    for pitch in (-math.pi / 2, -0.3):
+        q = K._planar_guess(arm, heading, np.array([pitch]), np.array([0.0]), target, np.array([True]))
+        assert K.fk(arm, q[0])[:3, 3] == pytest.approx(target[0], abs=1e-9)
