@@ -285,3 +285,8 @@ def test_event2_a_stack_counts_with_its_bottom_up_to_20_mm_from_a_tag():
     assert score("event2", at_20).score == 90
     r = score("event2", past)
     assert r.score == 0 and all(e.reason == "stack not on a tag" for e in r.breakdown)
+
+
+def test_event1_a_wrong_side_entry_gives_the_blocks_x():
+    r = score("event1", [blk("green", "large", -0.2, -0.12)])
+    assert r.breakdown[0].reason == "large block on the wrong side (x = -200 mm)"
