@@ -290,3 +290,9 @@ def test_event2_a_stack_counts_with_its_bottom_up_to_20_mm_from_a_tag():
 def test_event1_a_wrong_side_entry_gives_the_blocks_x():
     r = score("event1", [blk("green", "large", -0.2, -0.12)])
     assert r.breakdown[0].reason == "large block on the wrong side (x = -200 mm)"
+
+
+def test_event1_says_off_the_board_for_a_resting_block_past_its_edge():
+    # resting (bottom 8 mm up: still within the tolerance) but centred past the right edge (x = 500 mm)
+    r = score("event1", [{"colour": "red", "size": "large", "position": [0.6, -0.1, 0.046], "yaw": 0.0}])
+    assert r.breakdown[0].points == 0 and r.breakdown[0].reason == "off the board"
