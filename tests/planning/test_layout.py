@@ -715,3 +715,14 @@ def test_a_block_on_a_column_that_does_not_reach_the_board_is_not_in_place():
     raised = blk("blue", "large", *spot, level=1, below=0.038)
     upper = blk("red", "large", *spot, level=2, below=0.076)
     assert in_place([raised, upper], 1, {"stack": {"at": [spot]}}) is False
+
+
+@pytest.mark.parametrize("spec, held_xy", [("stack", (0.14, -0.11)), ("stack_on_tags", (-0.25, -0.025)),
+                                          ("rainbow_stacks", (0.14, -0.11)), ("by_size", (0.2, -0.1)),
+                                          ("rainbow_lines", (0.09, -0.105))])
+def test_every_goal_layout_answers_in_place_with_a_bool(spec, held_xy):
+    from armbt.events import in_place
+
+    board = [blk("red", "large", *held_xy), blk("red", "large", 0.3, 0.3)]
+    assert in_place(board, 0, spec) is True
+    assert in_place(board, 1, spec) is False
