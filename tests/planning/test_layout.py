@@ -726,3 +726,10 @@ def test_every_goal_layout_answers_in_place_with_a_bool(spec, held_xy):
     board = [blk("red", "large", *held_xy), blk("red", "large", 0.3, 0.3)]
     assert in_place(board, 0, spec) is True
     assert in_place(board, 1, spec) is False
+
+
+def test_stack_on_tags_says_when_every_tag_stack_is_full():
+    full = [b for t in (1, 2) for b in [blk(c, "large", *BOARD_TAGS[t], below=0.038 * k)
+                                       for k, c in enumerate(["red", "green", "blue"])]]
+    with pytest.raises(NoSlot, match=r"no tag stack \(tags \[1, 2\], 3 high\)"):
+        plan_slot(blk("violet", "large", 0.0, 0.3), {"stack_on_tags": {"tags": [1, 2]}}, full, model=M)

@@ -296,3 +296,9 @@ def test_event1_says_off_the_board_for_a_resting_block_past_its_edge():
     # resting (bottom 8 mm up: still within the tolerance) but centred past the right edge (x = 500 mm)
     r = score("event1", [{"colour": "red", "size": "large", "position": [0.6, -0.1, 0.046], "yaw": 0.0}])
     assert r.breakdown[0].points == 0 and r.breakdown[0].reason == "off the board"
+
+
+def test_event2_names_the_tag_each_stack_stands_on():
+    # tags 1 and 2 are mirror images in x: a stack on tag 1 is on tag 1, not on its mirror
+    r = score("event2", tower(["red", "green", "blue"], "large", -0.25, -0.025))
+    assert [e.reason for e in r.breakdown] == [f"level {k} of the stack on tag 1" for k in (1, 2, 3)]
