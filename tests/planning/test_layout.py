@@ -453,3 +453,283 @@ def test_the_reach_check_uses_the_arm_it_is_given():
     far = (0.0, 0.42)
     assert not vertical_place_ok(M, far, 0.0, E["large"])
     assert vertical_place_ok(ArmModel.named("wx250s"), far, 0.0, E["large"])
+
+
+# --- rules pinned after the mutation run of issue 21 ----------------------------------------------------------
+def test_the_tag_box_includes_the_tag_centres_edges():
+    # DOMAIN.md: tags 1-4 at x = +-250 mm, y = -25 / 275 mm bound the box; a block centred on an edge is inside
+    inside = [(-0.25, 0.10), (0.25, 0.10), (0.0, -0.025), (0.0, 0.275)]
+    outside = [(-0.2501, 0.10), (0.2501, 0.10), (0.0, -0.0251), (0.0, 0.2751)]
+    blocks = [blk("red", "large", x, y) for x, y in inside + outside]
+    assert sorted(tuple(b.position[:2]) for b in filter_blocks(blocks, {"region": "tag_box"})) == sorted(inside)
+
+
+@pytest.mark.parametrize("order_by", ["distance", "rainbow", "size"])
+def test_distances_equal_to_the_micrometre_are_a_tie(order_by):
+    # 0.1 um further is no reason to go first: the distances tie (to 1 um), so x decides (-0.1 before 0.1)
+    near = blk("red", "large", 0.1, 0.2)  # 223.6068 mm
+    same = blk("red", "large", -0.1, 0.2000001)  # 223.6069 mm
+    assert select_block([near, same], order_by=order_by) is not None
+    assert select_block([near, same], order_by=order_by).position[0] == -0.1
+    assert select_block([same, near], order_by=order_by).position[0] == -0.1
+
+
+def test_an_x_equal_to_the_micrometre_is_a_tie():
+    # same distance and x to 1 um: y decides (-0.2 before 0.2), not the 0.3 um of x
+    a = blk("red", "large", 0.1, 0.2)
+    b = blk("red", "large", 0.1000003, -0.2)
+    assert select_block([a, b]).position[1] == -0.2
+    assert select_block([b, a]).position[1] == -0.2
+
+
+def test_heights_equal_to_the_micrometre_are_a_tie():
+    # 'height' (unstacking): tops 0.3 um apart are equally high, then the distances tie, so x decides
+    higher = blk("red", "large", 0.1, 0.2, below=0.0000003)
+    lower = blk("red", "large", -0.1, 0.2000001)
+    assert select_block([higher, lower], order_by="height").position[0] == -0.1
+    assert select_block([lower, higher], order_by="height").position[0] == -0.1
+
+
+def test_a_free_spot_keeps_5_mm_more_than_its_half_edge_from_the_board_edge():
+    # on a 5 mm grid the first spot in from the near edge (y = -175 mm) with 19 + 5 mm to spare is y = -150 mm;
+    # y = -155 mm (20 mm to spare) would let a place's release offset push the block over the edge
+    spot = find_free_spot(blk("red", "large", 0.2, 0.2), [], model=M, near=(0.2, -0.25), pitch=0.005)
+    assert spot.xy == pytest.approx((0.2, -0.15))
+
+
+def test_a_free_spot_stays_inside_its_region_on_the_near_side():
+    # the region's lower-left corner is the nearest candidate to a point below-left of it, not a grid
+    # point one step outside
+    b = blk("red", "large", 0.0, 0.4)
+    assert find_free_spot(b, [], model=M, near=(0.0, 0.1), region=(0.1, 0.2, 0.15, 0.25)).xy == pytest.approx(
+        (0.1, 0.15))
+    # and on the far side: the upper-right corner, not a grid point beyond it
+    assert find_free_spot(b, [], model=M, near=(0.3, 0.35), region=(0.1, 0.2, 0.15, 0.25)).xy == pytest.approx(
+        (0.2, 0.25))
+
+
+def test_slot_footprints_are_axis_aligned_when_checked_against_others():
+    # pitch 5 mm: two unturned 38 mm squares 20 mm apart need 58 mm between centres along x or y, so the
+    # nearest free spot beside a reserved footprint is 60 mm off (x first on a tie); a slot or reserved
+    # square taken as turned would need more
+    b = blk("red", "large", 0.2, 0.2)
+    spot = find_free_spot(b, [b], model=M, reserved=[((0.2, 0.2), 0.038)], pitch=0.005)
+    assert spot.xy == pytest.approx((0.14, 0.2))
+    assert spot.yaw == 0.0 and spot.level == 0 and spot.support_height == 0.0
+    # the same beside an unturned block standing there
+    mover = blk("red", "large", 0.0, 0.3, id=0)
+    spot = find_free_spot(mover, [mover, blk("blue", "large", 0.2, 0.2, id=1)], model=M, near=(0.2, 0.2), pitch=0.005)
+    assert spot.xy == pytest.approx((0.14, 0.2))
+
+
+def test_a_next_layer_far_off_its_spot_is_pulled_back_by_at_most_4_mm():
+    # the top block 10 mm off the stack's spot (6 mm in x, 8 mm in y): the next layer sits on it, moved
+    # 4 mm towards the spot (RECENTRE), i.e. 6 mm from the spot along the same line
+    sx, sy = 0.14, -0.11
+    below = blk("green", "large", sx + 0.006, sy + 0.008)
+    slot = plan_slot(blk("blue", "large", 0.1, 0.3), {"stack": {"at": [[sx, sy]]}}, [below], model=M)
+    assert slot.position[:2] == pytest.approx((sx + 0.006 * 0.6, sy + 0.008 * 0.6), abs=1e-9)
+    assert slot.support_height == pytest.approx(0.038) and slot.level == 1 and slot.yaw == 0.0
+
+
+def test_a_block_without_an_id_standing_in_its_own_column_is_lifted_off_it():
+    # re-planning the top block of a stack (no id: matched by position): its slot is on the block under it,
+    # level 1, not on top of itself
+    spot = (0.14, -0.11)
+    bottom = blk("blue", "large", *spot)
+    top = blk("red", "large", *spot, level=1, below=0.038)
+    slot = plan_slot(top, {"stack": {"at": [spot]}}, [bottom, top], model=M)
+    assert slot.level == 1 and slot.support_height == pytest.approx(0.038)
+    assert slot.position == pytest.approx((*spot, 0.076))
+
+
+def test_a_layout_object_is_a_layout_spec_too():
+    # the Python API may pass the Layout a spec names instead of the spec
+    from armbt.events import layout_of
+
+    b = blk("red", "large", 0.1, 0.3)
+    lay = layout_of({"stack": {"at": [[-0.14, -0.11]]}})
+    assert layout_of(lay) is lay
+    assert plan_slot(b, lay, [], model=M).position == pytest.approx((-0.14, -0.11, 0.038))
+
+
+def test_an_unknown_layout_is_named_in_a_clear_error():
+    with pytest.raises(ArmbtError, match="unknown layout 'stacks'"):
+        plan_slot(blk("red", "large", 0.1, 0.3), {"stacks": {}}, [], model=M)
+
+
+def test_the_generic_stack_without_spots_goes_right_behind_the_base():
+    # docs: without ``at`` the stack layout builds at (140, -110) mm, the band bonus.yaml stacks in
+    slot = plan_slot(blk("red", "large", 0.1, 0.3), "stack", [], model=M)
+    assert slot.position == pytest.approx((0.14, -0.11, 0.038))
+
+
+def test_a_layout_plans_with_the_arm_it_is_given():
+    # a stack at (0, 420) mm is past the RX200's vertical reach but within the longer WidowX-250's
+    spec = {"stack": {"at": [[0.0, 0.42]]}}
+    b = blk("red", "large", 0.1, 0.3)
+    with pytest.raises(NoSlot):
+        plan_slot(b, spec, [], model=M)
+    assert plan_slot(b, spec, [], model=ArmModel.named("wx250s")).position == pytest.approx((0.0, 0.42, 0.038))
+
+
+def test_a_free_layout_keeps_clear_of_its_reserved_footprints():
+    # free: {reserved: [[[x, y], edge], ...]} as a tree writes it, on the layout's own 25 mm grid
+    b = blk("red", "large", 0.2, 0.2)
+    assert plan_slot(b, {"free": {}}, [b], model=M).position[:2] == pytest.approx((0.2, 0.2))
+    slot = plan_slot(b, {"free": {"reserved": [[[0.2, 0.2], 0.038]]}}, [b], model=M)
+    # two unturned 38 mm squares 20 mm apart: 58 mm between centres, the next grid step is 75 mm off
+    assert slot.position[:2] == pytest.approx((0.125, 0.2))
+
+
+def test_a_layout_that_is_no_goal_is_refused_as_misplaced_even_with_nothing_to_check():
+    # the spec is wrong whatever the blocks: an empty board or a filter no block passes says so too
+    with pytest.raises(ArmbtError, match="does not say where"):
+        filter_blocks([], {"misplaced": {"free": {}}})
+    with pytest.raises(ArmbtError, match="does not say where"):
+        filter_blocks(SCENE, {"misplaced": "free", "colour": "pink"})
+
+
+def test_by_size_holds_a_block_only_strictly_inside_its_quarter():
+    # event 1: y < 0, small at x < 0, large at x > 0 -- a block centred on either axis is not in place
+    blocks = [blk("red", "large", 0.2, 0.0), blk("red", "large", 0.0, -0.1), blk("red", "small", 0.0, -0.1),
+              blk("red", "large", 0.2, -0.001), blk("red", "small", -0.001, -0.1)]
+    left = filter_blocks(blocks, {"misplaced": {"by_size": {}}, "top": False})
+    assert sorted((b.size, tuple(b.position[:2])) for b in left) == [
+        ("large", (0.0, -0.1)), ("large", (0.2, 0.0)), ("small", (0.0, -0.1))]
+
+
+def test_a_rainbow_stack_never_puts_a_small_block_on_a_large_one():
+    # a large red block left on the small blocks' spot: no small block goes on it, and it is not in place
+    board = [blk("red", "large", -0.14, -0.11)]
+    with pytest.raises(NoSlot, match="rainbow stack"):
+        plan_slot(blk("blue", "small", 0.1, 0.3), "rainbow_stacks", board, model=M)
+    assert [b.colour for b in filter_blocks(board, {"misplaced": "rainbow_stacks"})] == ["red"]
+
+
+def test_stack_on_tags_starts_on_the_nearest_tag_and_the_lower_number_of_a_pair():
+    # tags 1 and 2 are equally near the base (251 mm), 3 and 4 further (372 mm): an empty board starts on
+    # tag 1; given only 3 and 4, on tag 3
+    b = blk("red", "large", 0.0, 0.15)
+    assert plan_slot(b, "stack_on_tags", [], model=M).position[:2] == pytest.approx(BOARD_TAGS[1])
+    assert plan_slot(b, {"stack_on_tags": {"tags": [4, 3]}}, [], model=M).position[:2] == pytest.approx(
+        BOARD_TAGS[3])
+
+
+@pytest.mark.parametrize("spec, xy", [({"by_size": {}}, (0.2, -0.1)), ({"rainbow_lines": {}}, (0.09, -0.105))])
+def test_a_layout_holds_a_block_resting_within_8_mm_of_the_board(spec, xy):
+    # world.BOARD_Z_TOL: a 38 mm cube's bottom 8 mm above (top 46 mm) or below (top 30 mm) the board still rests
+    # on it; 8.1 mm does not (red: the first slot of the large rainbow line)
+    def at_top(z):
+        return {"colour": "red", "size": "large", "position": [*xy, z], "yaw": 0.0, "level": 0}
+
+    for z, held in [(0.046, True), (0.030, True), (0.0461, False), (0.0299, False)]:
+        assert (filter_blocks([at_top(z)], {"misplaced": spec}) == []) is held, z
+
+
+def test_a_rainbow_line_holds_a_block_up_to_20_mm_from_its_slot():
+    # PLACED_TOLERANCE: 20 mm from the slot is in place, 20.1 mm is not (red's slot is the line's origin)
+    spec = {"rainbow_lines": {"large": {"origin": [0.25, 0.0], "direction": [1, 0]}}}
+    assert filter_blocks([blk("red", "large", 0.25, 0.02)], {"misplaced": spec}) == []
+    assert len(filter_blocks([blk("red", "large", 0.25, 0.0201)], {"misplaced": spec})) == 1
+
+
+def test_a_free_spot_keeps_5_mm_more_than_its_half_edge_from_the_side_edges():
+    # the board's side edges (x = -+500 mm) are out of the RX200's reach, within the WidowX-250's: on a 5 mm
+    # grid the first spot in from x = -500 mm with 19 + 5 mm to spare is x = -475 mm (and -475 on the right)
+    wx = ArmModel.named("wx250s")
+    b = blk("red", "large", 0.0, 0.3)
+    assert find_free_spot(b, [], model=wx, near=(-0.6, 0.1), pitch=0.005).xy == pytest.approx((-0.475, 0.1))
+    assert find_free_spot(b, [], model=wx, near=(0.6, 0.1), pitch=0.005).xy == pytest.approx((0.475, 0.1))
+
+
+def test_a_stack_spot_may_carry_a_height():
+    # spots are [x, y]; a 3-vector such as a slot's position is read by its x and y
+    b = blk("red", "large", 0.1, 0.3)
+    below = [blk("blue", "large", 0.14, -0.11)]
+    assert plan_slot(b, {"stack": {"at": [[0.14, -0.11, 0.038]]}}, below, model=M) == plan_slot(
+        b, {"stack": {"at": [[0.14, -0.11]]}}, below, model=M)
+
+
+def test_in_place_answers_a_bool():
+    from armbt.events import in_place
+
+    board = [blk("red", "large", 0.14, -0.11), blk("blue", "large", 0.3, 0.3)]
+    assert in_place(board, 0, "stack") is True
+    assert in_place(board, 1, "stack") is False
+
+
+def test_by_size_defaults_start_200_mm_either_side_of_the_base_100_mm_behind_it():
+    # an empty board: the large block goes to (200, -100) mm, the small one to (-200, -100) mm, as the
+    # report's team placed them; an origin given as {origin: ...} is the same as the bare [x, y]
+    assert plan_slot(blk("red", "large", 0.1, 0.3), "by_size", [], model=M).position[:2] == pytest.approx((0.2, -0.1))
+    assert plan_slot(blk("red", "small", 0.1, 0.3), "by_size", [], model=M).position[:2] == pytest.approx(
+        (-0.2, -0.1))
+    given = plan_slot(blk("red", "large", 0.1, 0.3), {"by_size": {"large": {"origin": [0.25, -0.125]}}}, [], model=M)
+    assert given.position[:2] == pytest.approx((0.25, -0.125))
+    assert plan_slot(blk("red", "large", 0.1, 0.3), {"by_size": {"large": [0.25, -0.125]}}, [], model=M) == given
+
+
+def test_by_size_says_which_side_has_no_room():
+    # a region all out of reach (x < -460 mm)
+    with pytest.raises(NoSlot, match=r"small red block on the left \(x < 0\) side of the negative half-plane"):
+        plan_slot(blk("red", "small", 0.1, 0.3), {"by_size": {"small": {"region": [-0.48, -0.46, -0.175, 0.0]}}},
+                  [], model=M)
+
+
+def test_a_rainbow_lines_direction_need_not_be_a_unit_vector():
+    # direction [0, -2] is "towards -y": yellow (ROYGBV index 2) sits two pitches from red's slot
+    spec = {"rainbow_lines": {"large": {"origin": [0.2, -0.02], "direction": [0, -2], "pitch": 0.05}}}
+    slot = plan_slot(blk("yellow", "large", 0.1, 0.3), spec, [], model=M)
+    assert slot.position[:2] == pytest.approx((0.2, -0.12))
+    assert slot.yaw == pytest.approx(-math.pi / 2)  # the fingers across the line
+
+
+@pytest.mark.parametrize("where", [{"colour": "pink"}, {"region": "negative_half"}, {"half_plane": "left"},
+                                   {"size": "small"}, {"level": 1}, {"not_id": [3]},
+                                   {"misplaced": {"stack": {"at": [[0.1, 0.2]]}}}])
+def test_each_filter_answers_a_bool(where):
+    from armbt.events import matches
+
+    blocks = [blk("red", "large", 0.1, 0.2, id=3), blk("blue", "large", 0.1, 0.2, level=1, below=0.038, id=4)]
+    assert matches(blocks[:1], 0, where) is False
+    assert matches(blocks[:1], 0, {}) is True
+    assert matches(blocks, 0, {"colour": "red"}) is False  # covered: top by default
+    assert matches([{"kind": "arch", "colour": "red", "size": "large", "position": [0.1, 0.2, 0.038]}], 0, {}) is False
+
+
+def test_a_block_with_an_id_is_recognised_by_it_wherever_the_list_has_it():
+    # the list holds block 5 at 5 mm from where the caller thinks it is (ids win over positions): its own
+    # footprint is not in its way, so its spot is free
+    b = blk("red", "large", 0.2, 0.2, id=5)
+    assert find_free_spot(b, [blk("red", "large", 0.205, 0.2, id=5)], model=M).xy == pytest.approx((0.2, 0.2))
+    assert find_free_spot(b, [blk("red", "large", 0.205, 0.2, id=6)], model=M).xy != pytest.approx((0.2, 0.2))
+
+
+def test_a_block_on_a_column_that_does_not_reach_the_board_is_not_in_place():
+    # the camera saw a top face at level 1 (38 mm up, nothing under it) and a block standing on that: the
+    # column under the upper block is broken, so it is not stacked on the spot, whatever its position
+    from armbt.events import in_place
+
+    spot = (0.14, -0.11)
+    raised = blk("blue", "large", *spot, level=1, below=0.038)
+    upper = blk("red", "large", *spot, level=2, below=0.076)
+    assert in_place([raised, upper], 1, {"stack": {"at": [spot]}}) is False
+
+
+@pytest.mark.parametrize("spec, held_xy", [("stack", (0.14, -0.11)), ("stack_on_tags", (-0.25, -0.025)),
+                                          ("rainbow_stacks", (0.14, -0.11)), ("by_size", (0.2, -0.1)),
+                                          ("rainbow_lines", (0.09, -0.105))])
+def test_every_goal_layout_answers_in_place_with_a_bool(spec, held_xy):
+    from armbt.events import in_place
+
+    board = [blk("red", "large", *held_xy), blk("red", "large", 0.3, 0.3)]
+    assert in_place(board, 0, spec) is True
+    assert in_place(board, 1, spec) is False
+
+
+def test_stack_on_tags_says_when_every_tag_stack_is_full():
+    full = [b for t in (1, 2) for b in [blk(c, "large", *BOARD_TAGS[t], below=0.038 * k)
+                                       for k, c in enumerate(["red", "green", "blue"])]]
+    with pytest.raises(NoSlot, match=r"no tag stack \(tags \[1, 2\], 3 high\)"):
+        plan_slot(blk("violet", "large", 0.0, 0.3), {"stack_on_tags": {"tags": [1, 2]}}, full, model=M)

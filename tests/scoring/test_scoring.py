@@ -238,3 +238,67 @@ def test_a_goal_names_a_block_under_another_too():
     r = score_goal({"layout": {"stack": {"at": [0.2, -0.1]}}, "where": {"colour": ["red"]}}, initial, initial)
     assert (r.met, r.named, r.placed) == (False, 1, 0)
     assert r.problems == ["the red large block at (100, 200) mm is not where the goal's layout puts it"]
+
+
+def test_a_block_centred_on_any_board_edge_is_on_the_board_and_one_past_it_is_not():
+    # DOMAIN.md: the board spans x in [-500, 500] mm, y in [-175, 475] mm; event 4 counts a lone block on the
+    # board as the first of its stack (10 points), a block off the board as in no stack
+    on = [(-0.5, 0.1), (0.5, 0.1), (0.1, -0.175), (0.1, 0.475)]
+    off = [(-0.5001, 0.1), (0.5001, 0.1), (0.1, -0.1751), (0.1, 0.4751)]
+    r = score("event4", [blk("red", "large", x, y) for x, y in on + off])
+    assert [e.points for e in r.breakdown] == [10] * 4 + [0] * 4
+
+
+def test_a_block_rests_on_the_board_up_to_8_mm_above_or_below_it():
+    # world.BOARD_Z_TOL: a bottom within 8 mm of the board rests on it (tops 46 / 30 mm for a 38 mm cube)
+    def at_top(z):
+        return {"colour": "red", "size": "large", "position": [0.2, -0.1, z], "yaw": 0.0}
+
+    r = score("event1", [at_top(0.046), at_top(0.030), at_top(0.0461), at_top(0.0299)])
+    assert [e.points for e in r.breakdown] == [30, 30, 0, 0]
+    assert "not resting on the board" in r.breakdown[2].reason
+
+
+def test_in_place_under_a_layout_that_is_no_goal_is_an_error_not_a_no():
+    from armbt import events
+
+    with pytest.raises(ArmbtError, match="does not say where a block belongs"):
+        events.in_place([blk("red", "large", 0.2, -0.1)], 0, {"free": {}})
+
+
+def test_a_goal_lets_a_block_it_does_not_name_move_up_to_15_mm():
+    from armbt.scoring import score_goal
+
+    goal = {"layout": {"stack": {"at": [0.2, -0.1]}}, "where": {"colour": ["red"]}}
+    initial = [blk("red", "large", 0.1, 0.2), blk("blue", "large", 0.0, 0.3)]
+    placed = blk("red", "large", 0.2, -0.1)
+    assert score_goal(goal, [placed, blk("blue", "large", 0.015, 0.3)], initial).met  # 15 mm: still
+    r = score_goal(goal, [placed, blk("blue", "large", 0.0151, 0.3)], initial)
+    assert not r.met and (r.placed, r.named) == (1, 1)
+    assert r.problems == ["the blue large block at (15, 300) mm moved 15 mm, and the goal does not name it"]
+
+
+def test_event2_a_stack_counts_with_its_bottom_up_to_20_mm_from_a_tag():
+    # tag 1 at (-250, -25) mm (DOMAIN.md); TAG_TOLERANCE 20 mm, inclusive
+    at_20 = tower(["red", "green", "blue"], "large", -0.25, -0.025 + 0.02)
+    past = tower(["red", "green", "blue"], "large", -0.25, -0.025 + 0.0201)
+    assert score("event2", at_20).score == 90
+    r = score("event2", past)
+    assert r.score == 0 and all(e.reason == "stack not on a tag" for e in r.breakdown)
+
+
+def test_event1_a_wrong_side_entry_gives_the_blocks_x():
+    r = score("event1", [blk("green", "large", -0.2, -0.12)])
+    assert r.breakdown[0].reason == "large block on the wrong side (x = -200 mm)"
+
+
+def test_event1_says_off_the_board_for_a_resting_block_past_its_edge():
+    # resting (bottom 8 mm up: still within the tolerance) but centred past the right edge (x = 500 mm)
+    r = score("event1", [{"colour": "red", "size": "large", "position": [0.6, -0.1, 0.046], "yaw": 0.0}])
+    assert r.breakdown[0].points == 0 and r.breakdown[0].reason == "off the board"
+
+
+def test_event2_names_the_tag_each_stack_stands_on():
+    # tags 1 and 2 are mirror images in x: a stack on tag 1 is on tag 1, not on its mirror
+    r = score("event2", tower(["red", "green", "blue"], "large", -0.25, -0.025))
+    assert [e.reason for e in r.breakdown] == [f"level {k} of the stack on tag 1" for k in (1, 2, 3)]
