@@ -235,3 +235,14 @@ def test_the_board_check_judges_where_a_calibrated_arm_really_goes():
     beyond[0] = LIMITS[0, 1] + 0.01  # past the waist limit: refused whatever the calibration says
     with pytest.raises(UnsafeMotion, match="limit"):
         check_motion(MODEL, LIMITS_RX200, JointTrajectory(*map(np.asarray, slow_to(beyond))), back)
+
+
+def test_a_dip_between_two_mirrored_poses_is_found():
+    """Sampling density comes from how far the joints travel (|b - a|), not from where they end: two poses
+    whose angles are each other's negatives (both clear of the board, 154 and 66 mm) sweep the gripper 114 mm
+    below the board on the way between them."""
+    a = np.array([2.585, -1.18, 1.61, 1.185, 1.823])
+    for q in (a, -a):
+        check([0.0, 1.0], [q, q])  # standing at either is allowed
+    with pytest.raises(UnsafeMotion, match="below the board"):
+        check([0.0, 20.0], [a, -a])
