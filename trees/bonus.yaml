@@ -37,4 +37,9 @@ root:
                         - failure: {reason: grasp failed - re-detected}
             - plan_slot: {for: $target, layout: {stack: {at: [[0.14, -0.11]]}}, into: slot}
             - place: {at: $slot, strategy: $strategy}
-    - goal_met: {layout: {stack: {at: [[0.14, -0.11]]}}}   # the goal as the camera sees it: never SUCCESS with it unmet
+    - selector:   # the goal as the camera sees it: never SUCCESS with it unmet -- and looked at again
+        # before it is declared unmet (one frame's noise once read a placed block as a distractor)
+        - goal_met: {layout: {stack: {at: [[0.14, -0.11]]}}}
+        - sequence:
+            - detect: {}
+            - goal_met: {layout: {stack: {at: [[0.14, -0.11]]}}}

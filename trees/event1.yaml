@@ -35,4 +35,9 @@ root:
                           into: slot}
             - place: {at: $slot, strategy: $strategy, line_speed: $line_speed, accel: $accel}
             - detect: {}
-    - goal_met: {layout: {by_size: {}}}   # the goal as the camera sees it: never SUCCESS with it unmet
+    - selector:   # the goal as the camera sees it: never SUCCESS with it unmet -- and looked at again
+        # before it is declared unmet (one frame's noise once read a placed block as a distractor)
+        - goal_met: {layout: {by_size: {}}}
+        - sequence:
+            - detect: {}
+            - goal_met: {layout: {by_size: {}}}

@@ -53,4 +53,9 @@ root:
                         - failure: {reason: grasp failed - re-detected}
             - plan_slot: {for: $target, layout: {stack_on_tags: {height: 3}}, into: slot}
             - place: {at: $slot, strategy: $strategy, hover_height: $hover_height}
-    - goal_met: {layout: {stack_on_tags: {}}}   # the goal as the camera sees it: never SUCCESS with it unmet
+    - selector:   # the goal as the camera sees it: never SUCCESS with it unmet -- and looked at again
+        # before it is declared unmet (one frame's noise once read a placed block as a distractor)
+        - goal_met: {layout: {stack_on_tags: {}}}
+        - sequence:
+            - detect: {}
+            - goal_met: {layout: {stack_on_tags: {}}}

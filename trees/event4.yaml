@@ -51,4 +51,9 @@ root:
                         - failure: {reason: grasp failed - re-detected}
             - plan_slot: {for: $target, layout: {rainbow_stacks: {}}, into: slot}
             - place: {at: $slot, strategy: $strategy, line_speed: $line_speed, accel: $accel}
-    - goal_met: {layout: {rainbow_stacks: {}}}   # the goal as the camera sees it: never SUCCESS with it unmet
+    - selector:   # the goal as the camera sees it: never SUCCESS with it unmet -- and looked at again
+        # before it is declared unmet (one frame's noise once read a placed block as a distractor)
+        - goal_met: {layout: {rainbow_stacks: {}}}
+        - sequence:
+            - detect: {}
+            - goal_met: {layout: {rainbow_stacks: {}}}

@@ -29,4 +29,9 @@ root:
                           into: slot}
             - place: {at: $slot, strategy: $strategy}
             - detect: {}
-    - goal_met: {layout: {colour_pairs: {}}}   # the goal as the camera sees it: never SUCCESS with it unmet
+    - selector:   # the goal as the camera sees it: never SUCCESS with it unmet -- and looked at again
+        # before it is declared unmet (one frame's noise once read a placed block as a distractor)
+        - goal_met: {layout: {colour_pairs: {}}}
+        - sequence:
+            - detect: {}
+            - goal_met: {layout: {colour_pairs: {}}}

@@ -56,13 +56,16 @@ def test_event1s_score_and_its_layout_agree_on_the_sides():
 
 @pytest.mark.parametrize("name", events.names())
 def test_each_events_tree_checks_the_goal_layout_its_data_names(name):
-    # the tree in trees/ ends with goal_met on the layout the event's data file calls its goal
+    # the tree in trees/ ends with goal_met on the layout the event's data file calls its goal -- checked
+    # on what is known, and again after a second look when that fails
     from armbt.yamlio import load_yaml
 
     tree = load_yaml(f"trees/{name}.yaml")
     assert tree["goal"] == {"event": name}
-    goal_met = tree["root"]["sequence"][-1]["goal_met"]
-    assert events.layout_of(goal_met["layout"]).kind == events.layout_of(events.get(name).goal_layout).kind
+    first, again = tree["root"]["sequence"][-1]["selector"]
+    assert [next(iter(node)) for node in again["sequence"]] == ["detect", "goal_met"]
+    for goal_met in (first["goal_met"], again["sequence"][-1]["goal_met"]):
+        assert events.layout_of(goal_met["layout"]).kind == events.layout_of(events.get(name).goal_layout).kind
     assert events.layout_of(events.get(name).goal_layout).goal
 
 

@@ -16,7 +16,6 @@ POSITION_GAIN = 0.5
 VELOCITY_GAIN = 1.0
 GRIPPER_SPEED = 0.06  # m/s per finger (a full stroke in ~0.4 s)
 GRIPPER_SETTLE = 0.08  # s of still fingers that end a gripper motion
-SLICK_AFTER = 0.002  # m the fingers open beyond where they were before their pads go slick (see SimWorld.slick_pads)
 GRIPPER_TIMEOUT = 1.5
 SAFETY = SafetyLimits()  # the RX200's own (its shipped calibration overrides none of them)
 
@@ -121,8 +120,9 @@ class SimArm(Arm):
         self._grip_still = 0
         self._grip_moving = False
         self._weld = None
-        self._parting_from = None  # the opening when the fingers began to open (m), None before any open
-        self._slick = False  # the pads are frictionless while they part from a block
+        self._parted: list = []  # pad-block collision pairs off for the step after an open (SimWorld.part_pads)
+        self._parted_at = 0
+        self._anchored = False  # the pads' friction is anchored (closed on a block, SimWorld.anchor_pads)
         self.max_tracking_error = 0.0  # largest |q - target| seen while following (rad), for tests
         self._send(self._hold, np.zeros(self.model.n))
         world._pre_step.append(self._before_step)
@@ -223,13 +223,19 @@ class SimArm(Arm):
         self._command_fingers(self.model.gripper_max)
 
     def _part(self) -> None:
-        """Opening: anchors off now, the pads slick once parted (:meth:`SimWorld.slick_pads`)."""
+        """Opening: anchors off, and the pads' held contacts dropped for one step (:meth:`SimWorld.part_pads`)."""
+        if not self._anchored:
+            return
         self.world.anchor_pads(False)
-        self._parting_from = self.gripper_opening()
+        self._anchored = False
+        self.world.rejoin_pads(self._parted)
+        self._parted, self._parted_at = self.world.part_pads(), self.world.steps
 
     def close_gripper(self) -> None:
         self._grip_cmd = "close"
-        self.world.anchor_pads(True)
+        if not self.world.weld_grasp:  # the debug weld holds the block itself
+            self.world.anchor_pads(True)
+            self._anchored = True
         self._command_fingers(self.model.gripper_min - 0.004)  # squeeze: stop on the object, not the limit
 
     def set_gripper_opening(self, opening: float) -> None:
@@ -245,18 +251,14 @@ class SimArm(Arm):
     def _gripper_tick(self) -> None:
         w = self.world
         st = self.p.getJointStates(w.arm, w.finger_ids, physicsClientId=w.client)
-        if (self._grip_cmd != "close" and not self._slick and self._parting_from is not None
-                and st[0][0] + st[1][0] > self._parting_from + SLICK_AFTER):
-            w.slick_pads(True)  # parted from what the fingers held: no anchored contact may drag it along
-            self._slick = True
+        if self._parted and w.steps > self._parted_at:  # one step without them: their contacts are gone
+            w.rejoin_pads(self._parted)
+            self._parted = []
         speed = max(abs(st[0][1]), abs(st[1][1]))
         self._grip_still = self._grip_still + 1 if speed < 2e-3 else 0
         elapsed = (w.steps - self._grip_start) * w.time_step
         if (elapsed > 0.05 and self._grip_still * w.time_step >= GRIPPER_SETTLE) or elapsed > GRIPPER_TIMEOUT:
             self._grip_moving = False
-            if self._slick:
-                w.slick_pads(False)
-                self._slick = False
             if self._grip_cmd == "close" and w.weld_grasp:
                 self._make_weld()
 

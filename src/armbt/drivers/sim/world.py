@@ -9,8 +9,8 @@ block creeps along the pads under any steady load -- 11.8 mm outwards in four fu
 swings (0.09 N of centrifugal pull against 20 N of pad friction), the same at 0.8 or 1.2 friction and at half
 the acceleration; 1.5 mm with anchors (``tests/sim/test_grasp.py``). Rubber pads do not let a block
 creep like that, and a typical-realism run lost event1-l3 seed 2 to it (a block carried 13 mm off centre
-pushed two placed blocks aside). Opening turns the anchors off, and the pads frictionless from when they have
-parted 2 mm until the fingers stop (:meth:`SimWorld.slick_pads`): an anchored pad drags the block it lets go of.
+pushed two placed blocks aside). Opening turns the anchors off and drops the contacts the pads hold for one step
+(:meth:`SimWorld.part_pads`): an anchored contact outlives its anchor and holds the parting pad.
 """
 
 from __future__ import annotations
@@ -275,14 +275,23 @@ class SimWorld:
         for j in self.finger_ids:
             self.p.changeDynamics(self.arm, j, frictionAnchor=int(on), physicsClientId=self.client)
 
-    def slick_pads(self, on: bool) -> None:
-        """Pads frictionless (``on``: the fingers are parting from a block they let go of) or back to normal.
+    def part_pads(self) -> list[tuple[int, int]]:
+        """The fingers start opening: drop the contacts the pads hold on blocks (their collision pairs off for one
+        step; :meth:`rejoin_pads` turns them on again). Turning an anchor off does not reach a contact it holds
+        already, and such a contact held the parting pad: the fingers stuck shut on a placed block (the arm lifted
+        it again) or dragged it off the board."""
+        p, cid, pairs = self.p, self.client, []
+        for link in self.finger_ids:
+            for c in p.getContactPoints(bodyA=self.arm, linkIndexA=link, physicsClientId=cid):
+                if c[2] in self._body_to_block and (link, c[2]) not in pairs:
+                    pairs.append((link, c[2]))
+                    p.setCollisionFilterPair(self.arm, c[2], link, -1, 0, physicsClientId=cid)
+        return pairs
 
-        Turning an anchor off does not reach the contact it already holds: an opening pad dragged the block it
-        let go of 12 mm sideways and then off the board. Slick only once the squeeze is off (the fingers have
-        parted), or the pinched block would squirt out sideways."""
-        for j in self.finger_ids:
-            self.p.changeDynamics(self.arm, j, lateralFriction=0.0 if on else FRICTION, physicsClientId=self.client)
+    def rejoin_pads(self, pairs) -> None:
+        """Collision back on for the pairs :meth:`part_pads` turned off (new contacts are not anchored)."""
+        for link, body in pairs:
+            self.p.setCollisionFilterPair(self.arm, body, link, -1, 1, physicsClientId=self.client)
 
     def _block_shapes(self, edge: float, colour: str):
         p, cid = self.p, self.client
