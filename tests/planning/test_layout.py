@@ -733,3 +733,25 @@ def test_stack_on_tags_says_when_every_tag_stack_is_full():
                                        for k, c in enumerate(["red", "green", "blue"])]]
     with pytest.raises(NoSlot, match=r"no tag stack \(tags \[1, 2\], 3 high\)"):
         plan_slot(blk("violet", "large", 0.0, 0.3), {"stack_on_tags": {"tags": [1, 2]}}, full, model=M)
+
+
+def test_a_column_takes_a_block_exactly_its_tolerance_off_and_not_beyond():
+    """``column_at``'s 20 mm is inclusive: a layer placed 20 mm off (a 4 mm recentre on top of a 16 mm
+    release slide) still stands in the column; 20.5 mm is another column."""
+    from armbt.planning.layout import column_at
+
+    base = {"colour": "red", "size": "large", "position": [0.0, 0.2, 0.038]}
+    for dx, inside in ((0.02, True), (0.0205, False)):
+        top = {"colour": "blue", "size": "large", "position": [dx, 0.2, 0.076], "level": 1}
+        col = column_at([base, top], (0.0, 0.2))
+        assert [b.colour for b in col] == (["red", "blue"] if inside else ["red"]), dx
+
+
+def test_a_spot_is_free_answers_a_bool_for_a_reserved_footprint_too():
+    """The same answer type whichever check says no: another block or a reserved footprint."""
+    from armbt.planning.layout import spot_is_free
+
+    other = {"colour": "red", "size": "large", "position": [0.2, -0.1, 0.038]}
+    assert spot_is_free((0.2, -0.1), 0.038, [other]) is False
+    assert spot_is_free((0.2, -0.1), 0.038, [], reserved=[((0.2, -0.1), 0.038)]) is False
+    assert spot_is_free((0.2, -0.1), 0.038, [], reserved=[((0.3, -0.1), 0.038)]) is True
