@@ -140,6 +140,22 @@ def predicted_marker(model, q_encoder, offsets, compliance, marker_offset, torqu
     return np.einsum("nij,j->ni", T[:, :3, :3], marker_offset) + T[:, :3, 3]
 
 
+#: N m, above the largest gravity torque a pitch joint of the arms we ship holds (the RX200's shoulder with the
+#: arm level, about 1.5 N m): how far a sag can move a model angle from its encoder angle, per unit compliance
+SAG_TORQUE_BOUND = 2.0
+
+
+def model_limits(model, calibration: ArmCalibration) -> np.ndarray:
+    """The joint limits in the calibrated model's angles: the servos enforce theirs on the encoder angles, and
+    ``q_encoder = q_model + offset`` (plus the sag's few tenths of a degree on the pitch joints) -- a planner
+    keeping the nominal limits asked for the waist at exactly -180 deg, which an offset of -0.02 deg put past the
+    encoder's limit (event3-l1 seed 1, typical: a look refused, a run lost with every block in place)."""
+    limits = np.asarray(model.joint_limits, dtype=float) - np.asarray(calibration.offsets, dtype=float)[:, None]
+    room = np.zeros(model.n)
+    room[[model.shoulder, model.elbow, model.wrist]] = calibration.compliance * SAG_TORQUE_BOUND
+    return np.stack([limits[:, 0] + room, limits[:, 1] - room], axis=1)
+
+
 class CalibratedArm(Arm):
     """An :class:`Arm` seen through an :class:`ArmCalibration`: reports the angles whose ``fk`` is where the
     gripper really is, and commands the encoder angles that put it where the planner asked.
@@ -150,7 +166,7 @@ class CalibratedArm(Arm):
 
     def __init__(self, arm: Arm, calibration: ArmCalibration):
         self.inner = arm
-        self.model = arm.model
+        self.model = arm.model.replace(joint_limits=model_limits(arm.model, calibration))
         self.calibration = calibration
         arm.calibrated = self._to_model
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -159,6 +161,22 @@ def test_calibrated_arm_reports_and_commands_through_the_calibration():
     assert np.linalg.norm(fk(MODEL, seen)[:3, 3] - really) < 1e-4  # where the error model puts the gripper
     # the wrapped arm's own board check sees the pose through the calibration, not the nominal FK
     assert inner.calibrated is not None and np.allclose(inner.calibrated(inner.q), seen)
+
+
+def test_a_calibrated_arm_plans_within_the_limits_its_servos_enforce():
+    """The servos' limits hold for encoder angles: in the calibrated model's angles they move by the offsets (and
+    the pitch joints lose room for the sag). A pose at the calibrated model's limit is inside the encoder's."""
+    inner = _Recorder(MODEL)
+    cal = ArmCalibration(offsets=np.radians([-0.02, 0.3, -0.4, 0.5, 0.0]), compliance=0.006)
+    arm = CalibratedArm(inner, cal)
+    lo, hi = MODEL.joint_limits[:, 0], MODEL.joint_limits[:, 1]
+    assert arm.model.joint_limits[0, 0] == pytest.approx(lo[0] + math.radians(0.02))  # the waist at -180 deg + 0.02
+    for side, limits in ((0, arm.model.joint_limits[:, 0]), (1, arm.model.joint_limits[:, 1])):
+        for j in range(5):  # each joint at its calibrated limit, the others at zero
+            probe = np.zeros(5)
+            probe[j] = limits[j]
+            sent = arm._to_encoder(probe)
+            assert lo[j] - 1e-9 <= sent[j] <= hi[j] + 1e-9, (side, j, sent[j])
 
 
 def test_calibration_file_round_trip_and_bad_file(tmp_path):
