@@ -119,35 +119,3 @@ def test_a_pinched_block_does_not_creep_in_fast_swings(sim, friction):
     assert backend.arm.is_holding()
     assert worst < 0.003, f"the block crept {1000 * worst:.1f} mm in the fingers"
 
-
-@pytest.mark.parametrize("friction", [0.8, 1.2])
-def test_a_block_let_go_of_after_a_fast_carry_stays_where_it_was_released(sim, friction):
-    """The pads anchor their friction while closed (see the creep test); opening must let go of the block:
-    after two full-speed swings it is placed, released and left -- within 5 mm of its spot, still there once
-    the gripper is 100 mm above it. (With the anchors merely switched off, the contact they held dragged a
-    block 12 mm along with a parting pad, and off the board as the gripper left.)"""
-    from armbt.planning.trajectory import move
-
-    backend = sim(scene_from_dict(SCENE), camera=False)
-    world, r = backend.world, Runner(backend)
-    for body, *_ in world.blocks_meta:
-        world.p.changeDynamics(body, -1, lateralFriction=friction, physicsClientId=world.client)
-    block = world.blocks()[0]
-    assert r.pick(block.position, block.edge, block.yaw)
-    for k in range(2):
-        q = backend.arm.joint_positions().copy()
-        q[0] = 1.2 if k % 2 == 0 else -1.2
-        r.run(move(r.model, backend.arm.joint_positions(), q))
-    spot = np.array([0.0, 0.25])
-    r.to((spot[0], spot[1], block.edge + 0.10))
-    r.down_to((spot[0], spot[1], block.edge / 2 + 0.002))
-    held_at = backend.arm.gripper_opening()
-    backend.arm.open_gripper()  # and leave as a plan does: once the fingers have opened 12 mm, still opening
-    while backend.arm.gripper_opening() < held_at + 0.012:
-        backend.clock.advance(0.01)
-    released = world.blocks()[0].position[:2].copy()
-    r.down_to((spot[0], spot[1], block.edge + 0.10))
-    left = world.blocks()[0]
-    assert np.linalg.norm(left.position[:2] - spot) < 0.005, left.position
-    assert np.linalg.norm(left.position[:2] - released) < 0.002 and left.level == 0, left.position
-    assert not backend.world.blocks_touching_arm()

@@ -51,42 +51,41 @@ def _boxes(obstacles: Iterable) -> list[_Box]:
     return out
 
 
-def _collisions(P, r, names, boxes: list[_Box], p: RecipeParams) -> list[str]:
-    hits = []
-    low = P[:, 2] - r
-    if np.any(low < -p.board_tolerance):
-        i = int(np.argmin(low))
-        hits.append(f"{names[i]} below the board")
+def _hits(P, r, boxes: list[_Box], p: RecipeParams) -> list[tuple[str | None, np.ndarray]]:
+    """The clearance model's tests on body points P (..., N, 3) with radii r (N,): (what, mask (..., N)) for the
+    board (what None) and each box -- one formula for a single pose and for every sample of a segment."""
+    low = P[..., 2] - r
+    out = [(None, low < -p.board_tolerance)]
     for b in boxes:
         c, s = math.cos(b.yaw), math.sin(b.yaw)
-        dx, dy = P[:, 0] - b.cx, P[:, 1] - b.cy
+        dx, dy = P[..., 0] - b.cx, P[..., 1] - b.cy
         u, v = c * dx + s * dy, -s * dx + c * dy
         dxy = np.hypot(np.maximum(np.abs(u) - b.half, 0.0), np.maximum(np.abs(v) - b.half, 0.0))
-        hit = (dxy < r + p.side_margin) & (low < b.top + p.clearance)
-        if hit.any():
-            i = int(np.flatnonzero(hit)[0])
-            hits.append(f"{names[i]} would hit the {b.label}")
-    return hits
+        out.append((b.label, (dxy < r + p.side_margin) & (low < b.top + p.clearance)))
+    return out
 
 
 def _first_collisions(model, Q, boxes: list[_Box], held: Held | None, p: RecipeParams) -> list[str]:
-    """:func:`_collisions` at the first of the joint samples Q (S, n) that collides (empty: none does),
+    """The collision reasons at the first of the joint samples Q (S, n) that collides (empty: none does),
     with every sample's body points from one batched FK."""
     if len(Q) == 0:
         return []
     P, r, names = body_points(model, Q, p, held)
-    low = P[:, :, 2] - r
-    hit = np.any(low < -p.board_tolerance, axis=1)
-    for b in boxes:
-        c, s = math.cos(b.yaw), math.sin(b.yaw)
-        dx, dy = P[:, :, 0] - b.cx, P[:, :, 1] - b.cy
-        u, v = c * dx + s * dy, -s * dx + c * dy
-        dxy = np.hypot(np.maximum(np.abs(u) - b.half, 0.0), np.maximum(np.abs(v) - b.half, 0.0))
-        hit |= np.any((dxy < r + p.side_margin) & (low < b.top + p.clearance), axis=1)
-    if not hit.any():
+    hits = _hits(P, r, boxes, p)
+    colliding = np.any([mask.any(axis=1) for _, mask in hits], axis=0)
+    if not colliding.any():
         return []
-    k = int(np.argmax(hit))
-    return _collisions(P[k], r, names, boxes, p)
+    k = int(np.argmax(colliding))
+    low = P[k, :, 2] - r
+    reasons = []
+    for label, mask in hits:
+        if not mask[k].any():
+            continue
+        if label is None:  # the lowest point names the part below the board
+            reasons.append(f"{names[int(np.argmin(low))]} below the board")
+        else:
+            reasons.append(f"{names[int(np.flatnonzero(mask[k])[0])]} would hit the {label}")
+    return reasons
 
 
 def _segment_samples(model, q0, step: Step, p: RecipeParams, prev_pose: _Pose | None) -> list[np.ndarray]:
