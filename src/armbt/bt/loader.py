@@ -303,6 +303,11 @@ class _Loader:
         doc = top.items["doc"].value if "doc" in top.items else ""
         return root, {k: v for k, (v, _) in scope.params.items()}, (name, doc)
 
+
+    def _no_such_input(self, loc, who: str, name: str, declared) -> None:
+        """One message for an input nobody declared, given on the command line or at an include."""
+        self.problem(loc, f"{who} has no input '{name}'{did_you_mean(name, declared)}"
+                          f" (inputs: {', '.join(declared) or 'none'})")
     def load_inputs(self, val: Val | None, given: dict | None, path: str) -> None:
         """``inputs: [key, ...]`` or ``inputs: {key: {type: float, unit: rad, default: ...}}`` (the long form
         of ``params``): blackboard keys the caller provides (``armbt run --input key=value``). ``given``
@@ -312,11 +317,7 @@ class _Loader:
         cli = Loc("<command line>")
         for key in given or {}:
             if key not in declared:
-                self.problem(
-                    cli,
-                    f"--input {key}: the tree has no input '{key}'{did_you_mean(key, declared)}"
-                    f" (inputs: {', '.join(declared) or 'none'})",
-                )
+                self._no_such_input(cli, f"--input {key}: the tree", key, declared)
         for key, (param, loc) in declared.items():
             value = _NO_VALUE
             if given is not None and key in given:
@@ -366,11 +367,7 @@ class _Loader:
         base = os.path.basename(path)
         for port, (_, loc, _) in binding.given_in.items():
             if port not in declared:
-                self.problem(
-                    loc,
-                    f"'{base}' has no input '{port}'{did_you_mean(port, declared)}"
-                    f" (inputs: {', '.join(declared) or 'none'})",
-                )
+                self._no_such_input(loc, f"'{base}'", port, declared)
         for port, (param, loc) in declared.items():
             if port in binding.given_in:
                 entry, at, writer = binding.given_in[port]
