@@ -34,7 +34,7 @@ import numpy as np
 
 from .drivers.base import Arm, JointTrajectory
 from .errors import ArmbtError
-from .kinematics import fk_batch
+from .kinematics import fk_batch, joint_frames
 
 
 def fitted_joints(model) -> tuple[int, ...]:
@@ -90,40 +90,47 @@ class ArmCalibration:
 GRAVITY = 9.81
 
 def holding_torques(model, q) -> np.ndarray:
-    """The torque (N m) each joint's servo holds against gravity at ``q``, from the model's link masses as
-    point masses halfway along each link (upper arm, forearm, wrist, gripper) -- a real arm's calibration
-    cannot know more, and the compliance fit absorbs the rest."""
-    from .planning.recipes import arm_points
+    """The torque (N m) each joint's servo holds against gravity at ``q`` (n,) or (N, n) -> the same shape, from
+    the model's link masses as point masses halfway along each link (upper arm, forearm, wrist, gripper) -- a real
+    arm's calibration cannot know more, and the compliance fit absorbs the rest.
 
-    pts = arm_points(model, q)
+    Batched: a calibrated arm converts every sample of every trajectory through it (one pose at a time this was
+    two thirds of an event's computing)."""
+    q = np.asarray(q, dtype=float)
+    Q = q.reshape(-1, model.n)
+    F = joint_frames(model, Q)  # (N, n + 1, 4, 4); frame n is the gripper (fk)
+    shoulder, elbow, wrist = (F[:, j, :3, 3] for j in (model.shoulder, model.elbow, model.wrist))
+    grip, approach = F[:, -1, :3, 3], F[:, -1, :3, 1]
     masses = model.link_masses or {}
-    grip, approach = pts["gripper"], pts["R"][:, 1]
     loads = [  # (mass, centre) from the shoulder out: joint j carries loads j-1 onwards
-        (masses.get("upper_arm", 0.0), 0.5 * (pts["shoulder"] + pts["elbow"])),
-        (masses.get("forearm", 0.0), 0.5 * (pts["elbow"] + pts["wrist"])),
-        (masses.get("wrist", 0.0), pts["wrist"] + 0.0325 * approach),
+        (masses.get("upper_arm", 0.0), 0.5 * (shoulder + elbow)),
+        (masses.get("forearm", 0.0), 0.5 * (elbow + wrist)),
+        (masses.get("wrist", 0.0), wrist + 0.0325 * approach),
         (masses.get("gripper", 0.0), grip - 0.05 * approach),
     ]
     # the pitch joints a gravity load bends (shoulder, elbow, wrist angle); waist and rolls carry none
-    axes = ((model.shoulder, pts["shoulder"]), (model.elbow, pts["elbow"]), (model.wrist, pts["wrist"]))
-    # the pitch axes are horizontal, perpendicular to the arm's plane: along the waist-turned x axis
-    c, s_ = math.cos(q[0]), math.sin(q[0])
-    tau = np.zeros(len(q))
+    axes = ((model.shoulder, shoulder), (model.elbow, elbow), (model.wrist, wrist))
+    # the pitch axes are horizontal, perpendicular to the arm's plane: along the waist-turned x axis (c, s, 0);
+    # the torque of a weight (0, 0, -m g) at lever l about it is (l x (0, 0, -m g)) . axis = m g (s l_x - c l_y)
+    c, s_ = np.cos(Q[:, 0]), np.sin(Q[:, 0])
+    tau = np.zeros_like(Q)
     for rank, (j, origin) in enumerate(axes):
-        axis = np.sign(model.S[0, j]) * np.array([c, s_, 0.0])
+        sign = np.sign(model.S[0, j])
         for k, (m, centre) in enumerate(loads):
             if m == 0.0 or k < rank:  # load k is moved by the rank-th pitch joint only if it is distal to it
                 continue
             lever = centre - origin
-            tau[j] -= float(np.cross(lever, [0.0, 0.0, -m * GRAVITY]) @ axis)
-    return tau
+            tau[:, j] -= sign * m * GRAVITY * (s_ * lever[:, 0] - c * lever[:, 1])
+    return tau.reshape(q.shape)
 
 
 def sag(model, q, compliance: float) -> np.ndarray:
-    """How far each joint's output droops below its motor at ``q`` (rad): ``-compliance x holding torque``."""
+    """How far each joint's output droops below its motor at ``q`` (n,) or (N, n) (rad):
+    ``-compliance x holding torque``."""
+    q = np.asarray(q, dtype=float)
     if compliance == 0.0:
-        return np.zeros(len(q))
-    return -compliance * holding_torques(model, np.asarray(q, dtype=float))
+        return np.zeros_like(q)
+    return -compliance * holding_torques(model, q)
 
 
 def predicted_marker(model, q_encoder, offsets, compliance, marker_offset, torques=None) -> np.ndarray:
@@ -134,7 +141,7 @@ def predicted_marker(model, q_encoder, offsets, compliance, marker_offset, torqu
     q = np.asarray(q_encoder, dtype=float) - offsets
     if compliance:
         if torques is None:
-            torques = np.array([holding_torques(model, qi) for qi in q])
+            torques = holding_torques(model, q)
         q = q - compliance * np.asarray(torques)
     T = fk_batch(model, q)
     return np.einsum("nij,j->ni", T[:, :3, :3], marker_offset) + T[:, :3, 3]
@@ -171,6 +178,7 @@ class CalibratedArm(Arm):
         arm.calibrated = self._to_model
 
     def _to_model(self, q_encoder) -> np.ndarray:
+        """Encoder angles (n,) or (N, n) -> the model angles the arm is really at."""
         q = np.asarray(q_encoder, dtype=float) - self.calibration.offsets
         return q + sag(self.model, q, self.calibration.compliance)
 
@@ -190,7 +198,7 @@ class CalibratedArm(Arm):
         return self.inner.joint_velocities()
 
     def execute(self, trajectory: JointTrajectory) -> None:
-        positions = np.array([self._to_encoder(q) for q in trajectory.positions])
+        positions = self._to_encoder(trajectory.positions)
         corrected = JointTrajectory(trajectory.times, positions)
         if getattr(trajectory, "gripper", None) is not None:
             corrected.gripper = trajectory.gripper
@@ -247,7 +255,7 @@ def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> Ar
     guess = np.asarray(marker_guess, dtype=float)
     fitted = list(fitted_joints(model))
     m = len(fitted)
-    torques = np.array([holding_torques(model, qi) for qi in q_encoder])
+    torques = holding_torques(model, q_encoder)
 
     def unpack(x):
         offsets = np.zeros(n)

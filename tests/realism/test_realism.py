@@ -163,6 +163,25 @@ def test_calibrated_arm_reports_and_commands_through_the_calibration():
     assert inner.calibrated is not None and np.allclose(inner.calibrated(inner.q), seen)
 
 
+def test_a_whole_trajectory_is_commanded_through_the_calibration_sample_by_sample():
+    """The batched conversion (every sample of a trajectory at once) against the arm's report of each sample:
+    commanding the encoder angles sent must put the arm, as reported, on the planned model angles."""
+    from armbt.drivers.base import JointTrajectory
+
+    inner = _Recorder(MODEL)
+    cal = ArmCalibration(offsets=np.radians([1.0, -0.5, 0.5, 0.2, 0.0]), compliance=0.006)
+    arm = CalibratedArm(inner, cal)
+    planned = _poses(12, seed=7)
+    arm.execute(JointTrajectory(np.arange(12) * 0.1, planned))
+    assert inner.sent.positions.shape == planned.shape
+    for q_sent, q_planned in zip(inner.sent.positions, planned):
+        inner.q = q_sent
+        assert np.allclose(arm.joint_positions(), q_planned, atol=2e-5)
+    torques = holding_torques(MODEL, planned)
+    assert torques.shape == planned.shape
+    assert np.allclose(torques[5], holding_torques(MODEL, planned[5]), atol=1e-12)
+
+
 def test_a_calibrated_arm_plans_within_the_limits_its_servos_enforce():
     """The servos' limits hold for encoder angles: in the calibrated model's angles they move by the offsets (and
     the pitch joints lose room for the sag). A pose at the calibrated model's limit is inside the encoder's."""

@@ -163,3 +163,15 @@ def test_colour_gain_per_channel(sim):
     assert board.sum() > 1000
     before, after = rgb[board][0].astype(float), gained[board][0].astype(float)
     assert after == pytest.approx(np.minimum(np.round(before * [1.1, 0.9, 1.0]), 255), abs=1)
+
+
+def test_colour_gain_rounds_and_clips_every_level():
+    """The lookup table against the product it stands for, on every 8-bit level of each channel."""
+    from armbt.drivers.sim.camera import CameraErrorModel
+
+    levels = np.repeat(np.arange(256, dtype=np.uint8)[:, None, None], 3, axis=2)  # (256, 1, 3)
+    gains = (1.13, 0.87, 1.0)
+    gained = CameraErrorModel.apply_gains(levels, np.array(gains))
+    for c, g in enumerate(gains):
+        assert gained[:, 0, c].tolist() == [min(255, int(np.rint(np.float32(v) * np.float32(g)))) for v in range(256)]
+    assert gained[255, 0, 0] == 255 and gained[255, 0, 1] == round(255 * 0.87)

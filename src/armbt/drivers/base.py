@@ -30,7 +30,7 @@ class Arm(abc.ABC):
     """
 
     model: ArmModel
-    #: maps commanded encoder angles (n,) to the angles whose FK is where the gripper really goes: an arm
+    #: maps commanded encoder angles (N, n) to the angles whose FK is where the gripper really goes: an arm
     #: calibration installs it (:class:`armbt.arm_calibration.CalibratedArm`) so the board check judges the
     #: pose the arm will reach, not the nominal one; None trusts the nominal model
     calibrated = None

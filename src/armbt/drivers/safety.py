@@ -68,7 +68,7 @@ def gripper_points(model: ArmModel, q, *, finger_length: float, half_width: floa
 def check_motion(model: ArmModel, limits: SafetyLimits, trajectory: JointTrajectory, calibrated=None) -> None:
     """Raise :class:`UnsafeMotion` if ``trajectory`` breaks any check of this module (see its doc).
 
-    ``calibrated`` maps commanded (encoder) angles (n,) to the angles whose FK is where the gripper really
+    ``calibrated`` maps commanded (encoder) angles (N, n) to the angles whose FK is where the gripper really
     goes (:attr:`armbt.drivers.base.Arm.calibrated`); the joint and speed limits stay on the commands."""
     Q = np.asarray(trajectory.positions, dtype=float)
     t = np.asarray(trajectory.times, dtype=float)
@@ -127,7 +127,7 @@ def _check_board(model: ArmModel, limits: SafetyLimits, Q: np.ndarray, calibrate
         dense.append(a + w * (b - a))
     D = np.concatenate(dense)
     if calibrated is not None:
-        D = np.array([calibrated(q) for q in D])
+        D = calibrated(D)  # batched: (N, n) encoder angles -> model angles
     z = gripper_points(model, D, finger_length=limits.finger_length)[:, :, 2]
     floor = limits.board_z + limits.fingertip_margin
     if np.any(z < floor):

@@ -98,12 +98,24 @@ class CameraErrorModel:
             sigma = errors.depth_noise_mm / 1000.0 * (depth / self.NOISE_REFERENCE) ** 2
             out = np.maximum(depth + rng.standard_normal(depth.shape, dtype=np.float32) * sigma, 1e-4)
         if errors.depth_holes > 0:
-            out[self.near_edges(depth) & (rng.random(depth.shape) < errors.depth_holes)] = 0.0
+            rows, cols = np.nonzero(self.near_edges(depth))  # (draws only for the few % of pixels at an edge)
+            hole = rng.random(len(rows)) < errors.depth_holes
+            out[rows[hole], cols[hole]] = 0.0
         out[~valid] = 0.0
         gains = np.asarray(self.draw.colour_gains, dtype=np.float32)
         if np.any(gains != 1.0):
-            rgb = np.clip(np.rint(rgb.astype(np.float32) * gains), 0, 255).astype(np.uint8)
+            rgb = self.apply_gains(rgb, gains)
         return rgb, out
+
+    @staticmethod
+    def apply_gains(rgb: np.ndarray, gains: np.ndarray) -> np.ndarray:
+        """Each channel times its gain, rounded and clipped to 0..255 -- as a lookup table per channel (the
+        same values as the float product, a tenth of its time on a full frame)."""
+        import cv2
+
+        levels = np.arange(256, dtype=np.float32)[:, None] * np.asarray(gains, dtype=np.float32)[None, :]
+        table = np.clip(np.rint(levels), 0, 255).astype(np.uint8)  # (256, 3)
+        return cv2.LUT(np.ascontiguousarray(rgb), table[:, None, :])
 
     @classmethod
     def near_edges(cls, depth: np.ndarray) -> np.ndarray:
