@@ -213,3 +213,27 @@ def test_board_plane_heights_do_not_depend_on_the_intrinsics(synthetic):
     for k in (intr, replace(intr, fx=intr.fx * 1.02, fy=intr.fy * 0.99, cx=intr.cx + 5, cy=intr.cy - 5)):
         scale, h = plane.height_scale(k, np.array([v]), np.array([u]))
         assert float(depth[v, u] * scale[0, 0] + h) == pytest.approx(0.038, abs=0.0005)
+
+
+def _row_of_pairs(x0, y0, gap=0.011):
+    """Two large yellow blocks side by side and two small red ones in front, ``gap`` apart (event1-l3's rows)."""
+    from armbt.drivers.sim.scenes import scene_from_dict
+
+    row2 = y0 + 0.019 + gap + 0.0125
+    return scene_from_dict({"blocks": [
+        {"colour": "yellow", "size": "large", "x": x0, "y": y0},
+        {"colour": "yellow", "size": "large", "x": x0 + 0.038 + gap, "y": y0},
+        {"colour": "red", "size": "small", "x": x0, "y": row2},
+        {"colour": "red", "size": "small", "x": x0 + 0.025 + gap, "y": row2}]})
+
+
+@pytest.mark.parametrize("x0, y0, seed", [(-0.30, 0.10, 0), (-0.30, 0.10, 1), (-0.30, 0.40, 0), (0.10, 0.40, 2)])
+def test_blocks_side_by_side_are_each_found_under_typical_errors(x0, y0, seed):
+    """Same-colour neighbours 11 mm apart: one colour component (their facing sides join them), measured as
+    one it was an 87 x 36 mm distractor (event1-l3 seed 9); a small block beside a large one read as
+    'occluded' by the large one's top edge (13 mm higher, not resting on it); and a shaded strip of a block's
+    side read as a 4 mm wide distractor. Each block found, nothing else reported."""
+    rgb, depth, intr, _, truth = _frame(_row_of_pairs(x0, y0), seed, _draw(profile="typical", seed=seed))
+    det = detect(rgb, depth, intr, calibrate(rgb, intr, depth=depth))
+    _assert_all_found(det, truth)
+    assert det.distractors == [], [d.to_json() for d in det.distractors]

@@ -51,6 +51,8 @@ BLOCK_COLOURS = COLOURS + ("pink",)
 #: (see _far_corners) at least this much; a disc does not reach there. Measured on event3-l3 seeds
 #: 0-4: cubes 0.49-1.0 (the low end under the harsh profile), the 40 mm cylinder 0.0-0.03
 MIN_CORNERS = 0.3
+#: m: how much higher than a face its surroundings must be for the face to count as occluded (see _measure)
+OCCLUDER_RISE = 0.02
 CORNER_RADIUS = 1.1
 #: the area of the unit square [0, 1]^2 outside the circle of radius CORNER_RADIUS about the origin
 #: (1 minus the quarter disc within the square: the strip u < a where it covers the full height, plus
@@ -352,20 +354,20 @@ def detect(
         z = _smooth(_fill_unknown(z_raw, known), heights.median_passes)
         reg &= (z > min_height) & (z < max_height)
         measured = False
-        for colour, comp in _class_components(reg, cls, table, min_px):
-            measured = True
-            # the component's own heights, smoothed without the board's: its corners stay square
-            z_comp = _smooth(_fill_unknown(z_raw, known & comp), heights.median_passes)
-            reason = _measure(
-                out, comp, z_comp, z, z_raw, known, hsv, g, heights, (ry0, rx0), colour,
-                top_tol=top_tol, size_tol=size_tol, min_fill=min_fill,
-            )
-            if reason:
-                rejected.append((colour, comp, z, (ry0, rx0), reason))
+        for colour, whole in _class_components(reg, cls, table, min_px):
+            for comp, z_comp in _one_top_each(whole, z_raw, known, heights.median_passes, top_tol, min_px):
+                measured = True
+                reason = _measure(
+                    out, comp, z_comp, z, z_raw, known, hsv, g, heights, (ry0, rx0), colour,
+                    top_tol=top_tol, size_tol=size_tol, min_fill=min_fill,
+                )
+                if reason:
+                    rejected.append((colour, comp, z, (ry0, rx0), reason))
         if not measured and reg.sum() >= min_px:
             rejected.append((None, reg, z, (ry0, rx0), "colour unknown"))
     # what is left of a lower block in a stack (its visible sides) is not a distractor, nor unexplained
-    out.distractors = [dis for dis in out.distractors if not _under_a_block(dis.position, out.blocks)]
+    out.distractors = [dis for dis in out.distractors
+                       if not _under_a_block(dis.position, out.blocks) and not _a_blocks_side(dis, out.blocks)]
     for colour, comp, z, origin, reason in rejected:
         item = _unexplained(comp, z, g, heights, origin, colour, reason)
         if not _under_a_block(item.position, out.blocks) and not _near_a_distractor(item.position, out.distractors):
@@ -378,6 +380,20 @@ def _under_a_block(position: np.ndarray, blocks: list[Block]) -> bool:
     return any(
         b.position[2] > position[2] + 0.01
         and np.hypot(*(b.position[:2] - position[:2])) < SIZES[b.size] * 0.75 + 0.005
+        for b in blocks
+    )
+
+
+#: m: a same-colour strip narrower than this beside a block is that block's side face, not an object (no
+#: distractor of the events is thinner than 20 mm)
+SIDE_STRIP = 0.008
+
+
+def _a_blocks_side(dis: Distractor, blocks: list[Block]) -> bool:
+    """``dis`` is a thin strip of a block's colour along it: the block's own side face, cut from its top by
+    a shaded edge (harsh realism, two blocks 11 mm apart: up to three such strips per frame), not an object."""
+    return bool(dis.extent) and dis.extent[1] < SIDE_STRIP and any(
+        b.colour == dis.colour and np.hypot(*(b.position[:2] - dis.position[:2])) < SIZES[b.size] * 0.75 + 0.01
         for b in blocks
     )
 
@@ -556,6 +572,33 @@ def _class_components(reg: np.ndarray, cls: np.ndarray, table: ColourTable, min_
                 yield table.names[c], clab == j
 
 
+
+def _one_top_each(comp, z_raw, known, passes: int, top_tol: float, min_px: float):
+    """Split one colour component into one piece per top face: yields ``(piece, its heights)``.
+
+    Two blocks of one colour side by side, a few millimetres apart, are one colour component -- their facing
+    sides join them in the image -- and measured as one they read as an 87 x 36 mm distractor (event1-l3 seed
+    9 under ``typical``: two large yellow blocks at the tree's 11 mm gap). Their tops are apart: the pixels of
+    the component within ``top_tol`` of its top height form one connected piece per face. Each piece of at
+    least ``min_px`` claims the component's pixels nearest to it (its own sides); a single face yields the
+    component unchanged. The heights are each piece's own, smoothed without the board's: corners stay square."""
+    import cv2
+
+    z = _smooth(_fill_unknown(z_raw, known & comp), passes)
+    z_top = float(np.percentile(z[comp], 90))
+    top = (comp & (np.abs(z - z_top) < top_tol)).astype(np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(top, connectivity=8)
+    faces = [k for k in range(1, n) if stats[k, 4] >= min_px]
+    if len(faces) < 2:
+        yield comp, z
+        return
+    # nearest face for every pixel: the distance to each face, the smallest wins
+    dist = np.stack([cv2.distanceTransform((labels != k).astype(np.uint8), cv2.DIST_L2, 3) for k in faces])
+    nearest = np.argmin(dist, axis=0)
+    for i in range(len(faces)):
+        piece = comp & (nearest == i)
+        yield piece, _smooth(_fill_unknown(z_raw, known & piece), passes)
+
 def _measure(out: Detection, comp, z, z_around, z_raw, known, hsv, g: _Geometry, heights: _Heights, origin, colour,
              top_tol, size_tol, min_fill) -> str:
     """Measure one colour component's top face into ``out`` (a block or a distractor); returns "" then,
@@ -611,9 +654,12 @@ def _measure(out: Detection, comp, z, z_around, z_raw, known, hsv, g: _Geometry,
     contour = _contour(top, ry0 + g.roi[0], rx0 + g.roi[2])
     position = np.array([centre[0], centre[1], z_top])
     # occluded by something higher right next to it: a lower block partly under another (measured
-    # depth only: a pixel without a return is unknown, not higher)
+    # depth only: a pixel without a return is unknown, not higher). Higher means by more than
+    # OCCLUDER_RISE: what rests on a block is a block's height (25 mm) above its top, while the top edge of a
+    # large block 11 mm from a small one, 13 mm higher, touches the small one's ring once depth noise has
+    # been smoothed (typical realism, the board's far side: read as occluded, a placed block lost)
     ring = cv2.dilate(comp.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool) & ~comp & known
-    if np.count_nonzero(ring & (z_around > z_top + 0.01)) > max(6, 0.05 * np.count_nonzero(ring)):
+    if np.count_nonzero(ring & (z_around > z_top + OCCLUDER_RISE)) > max(6, 0.05 * np.count_nonzero(ring)):
         stats["rejected"] = "occluded"
         return "occluded"
 
