@@ -52,6 +52,9 @@ class ArmCalibration:
     marker_offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
     residual_rms: float = float("nan")  # m, of the fit
     poses: int = 0
+    #: the camera-side error the fit took out with the offsets (not applied to the arm): the observations'
+    #: sideways error per metre of height (x, y), a principal-point error the board's tags cannot show
+    camera_lean: np.ndarray = field(default_factory=lambda: np.zeros(2))
 
     def to_dict(self) -> dict:
         return {"joint_offsets_deg": [round(math.degrees(float(v)), 4) for v in self.offsets],
@@ -147,19 +150,32 @@ def predicted_marker(model, q_encoder, offsets, compliance, marker_offset, torqu
     return np.einsum("nij,j->ni", T[:, :3, :3], marker_offset) + T[:, :3, 3]
 
 
-#: N m, above the largest gravity torque a pitch joint of the arms we ship holds (the RX200's shoulder with the
-#: arm level, about 1.5 N m): how far a sag can move a model angle from its encoder angle, per unit compliance
-SAG_TORQUE_BOUND = 2.0
+#: how far above the empty arm's largest gravity torque a joint's may go (a carried block, the model's masses
+#: being estimates): the margin of :func:`sag_torque_bounds`
+SAG_TORQUE_MARGIN = 1.25
+
+
+def sag_torque_bounds(model) -> np.ndarray:
+    """N m per joint, above any gravity torque the joint holds: ``SAG_TORQUE_MARGIN`` x the torque with the arm
+    stretched out level (upper arm and forearm horizontal, wrist straight), where every pitch joint's lever is
+    longest (on the RX200 model: shoulder 1.81, elbow 0.67, wrist 0.11 N m)."""
+    q = np.zeros(model.n)
+    dy, dz = model.joint_points[model.elbow, 1:] - model.joint_points[model.shoulder, 1:]
+    level = math.pi / 2 - math.atan2(dy, dz)  # tilts the shoulder-elbow line level (seed signs, see sim.arm)
+    q[model.shoulder], q[model.elbow] = level, level
+    return SAG_TORQUE_MARGIN * np.abs(holding_torques(model, q))
 
 
 def model_limits(model, calibration: ArmCalibration) -> np.ndarray:
     """The joint limits in the calibrated model's angles: the servos enforce theirs on the encoder angles, and
     ``q_encoder = q_model + offset`` (plus the sag's few tenths of a degree on the pitch joints) -- a planner
     keeping the nominal limits asked for the waist at exactly -180 deg, which an offset of -0.02 deg put past the
-    encoder's limit (event3-l1 seed 1, typical: a look refused, a run lost with every block in place)."""
+    encoder's limit (event3-l1 seed 1, typical: a look refused, a run lost with every block in place). The sag's
+    room is each joint's own (:func:`sag_torque_bounds`): one bound for all, the shoulder's, took 0.8 deg off the
+    wrist's range, and a rainbow line's far slot asked for the wrist just inside the nominal limit (event3-l1
+    seed 45, typical: "target puts wrist_angle at -121.4 deg, outside [-121, 100] deg")."""
     limits = np.asarray(model.joint_limits, dtype=float) - np.asarray(calibration.offsets, dtype=float)[:, None]
-    room = np.zeros(model.n)
-    room[[model.shoulder, model.elbow, model.wrist]] = calibration.compliance * SAG_TORQUE_BOUND
+    room = calibration.compliance * sag_torque_bounds(model)
     return np.stack([limits[:, 0] + room, limits[:, 1] - room], axis=1)
 
 
@@ -239,6 +255,18 @@ class CalibratedArm(Arm):
 #: few degrees at most -- these keep the fit well posed where the poses alone leave a direction weak
 MARKER_PRIOR = 0.010
 OFFSET_PRIOR = math.radians(5.0)
+#: prior width of the camera's lean (m of sideways error per m of height): a principal point off by 3 px at
+#: f = 900 px puts a point on the board right and one 0.1 m above it 0.33 mm aside (PnP takes the error up as a
+#: camera shift, exact on the board's plane only); 5 mm/m is such an error of 4.5 px
+LEAN_PRIOR = 0.005
+
+
+def observed_marker(predicted: np.ndarray, lean) -> np.ndarray:
+    """Where a camera with a ``lean`` (see :attr:`ArmCalibration.camera_lean`) sees markers really at
+    ``predicted`` (N, 3): each moved sideways by lean x its height."""
+    out = np.array(predicted, dtype=float)
+    out[:, :2] += out[:, 2:3] * np.asarray(lean, dtype=float)[None, :]
+    return out
 
 
 def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> ArmCalibration:
@@ -246,7 +274,8 @@ def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> Ar
     gripper's top (x, y; its height ``marker_guess[2]`` is held, see :data:`MARKER_GUESS`) to marker observations
     ``observed`` (N, 3) at encoder angles ``q_encoder`` (N, n), with weak priors (:data:`MARKER_PRIOR`,
     :data:`OFFSET_PRIOR`); observations more than 4 sigma off the first fit (a mis-detection) are dropped and
-    the fit repeated."""
+    the fit repeated. The camera's lean (:func:`observed_marker`, prior :data:`LEAN_PRIOR`) is fitted beside
+    them: left out, a principal point 2-3 px off moved the shoulder's offset by 0.03-0.04 deg (twin, typical)."""
     q_encoder = np.asarray(q_encoder, dtype=float)
     observed = np.asarray(observed, dtype=float)
     n = q_encoder.shape[1]
@@ -260,18 +289,22 @@ def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> Ar
     def unpack(x):
         offsets = np.zeros(n)
         offsets[fitted] = x[:m]
-        return offsets, x[m], np.array([x[m + 1], x[m + 2], guess[2]])
+        return offsets, x[m], np.array([x[m + 1], x[m + 2], guess[2]]), x[m + 3 : m + 5]
+
+    def seen(x, rows):
+        offsets, compliance, marker, lean = unpack(x)
+        return observed_marker(predicted_marker(model, q_encoder[rows], offsets, compliance, marker, torques[rows]),
+                               lean)
 
     def solve(keep):
         def residual(x):
-            offsets, compliance, marker = unpack(x)
-            r = (
-                predicted_marker(model, q_encoder[keep], offsets, compliance, marker, torques[keep]) - observed[keep]
-            ).ravel()
-            prior = np.concatenate([x[:m] / OFFSET_PRIOR, (marker[:2] - guess[:2]) / MARKER_PRIOR]) * 1e-3
+            _, _, marker, lean = unpack(x)
+            r = (seen(x, keep) - observed[keep]).ravel()
+            prior = np.concatenate([x[:m] / OFFSET_PRIOR, (marker[:2] - guess[:2]) / MARKER_PRIOR,
+                                    lean / LEAN_PRIOR]) * 1e-3
             return np.concatenate([r, prior])
 
-        x = np.concatenate([np.zeros(m), [0.0], guess[:2]])
+        x = np.concatenate([np.zeros(m), [0.0], guess[:2], [0.0, 0.0]])
         r = residual(x)
         damping = 1e-3
         for _ in range(iterations):
@@ -291,21 +324,19 @@ def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> Ar
                 damping *= 5
         return x
 
-    keep = np.ones(len(observed), dtype=bool)
+    every = np.ones(len(observed), dtype=bool)
+    keep = every
     x = solve(keep)
-    offsets, compliance, marker = unpack(x)
-    errors = np.linalg.norm(predicted_marker(model, q_encoder, offsets, compliance, marker, torques) - observed, axis=1)
+    errors = np.linalg.norm(seen(x, every) - observed, axis=1)
     sigma = max(float(np.sqrt(np.mean(errors[keep] ** 2))), 0.0005)
     if np.any(errors > 4 * sigma) and (errors <= 4 * sigma).sum() >= 8:
         keep = errors <= 4 * sigma
         x = solve(keep)
-        offsets, compliance, marker = unpack(x)
-        errors = np.linalg.norm(
-            predicted_marker(model, q_encoder, offsets, compliance, marker, torques) - observed, axis=1
-        )
+        errors = np.linalg.norm(seen(x, every) - observed, axis=1)
+    offsets, compliance, marker, lean = unpack(x)
     rms = float(np.sqrt(np.mean(errors[keep] ** 2)))
     return ArmCalibration(offsets=offsets, compliance=float(compliance), marker_offset=marker, residual_rms=rms,
-                          poses=int(keep.sum()))
+                          poses=int(keep.sum()), camera_lean=np.asarray(lean, dtype=float))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -399,7 +430,8 @@ def calibrate_arm(backend, *, marker_guess=None, progress=None) -> tuple[ArmCali
         raise ArmbtError("arm calibration needs the camera (it locates the gripper marker)")
     start = backend.clock.now()
     frame = backend.camera.capture()
-    extrinsics = calibrate(frame.rgb, frame.intrinsics, depth=frame.depth)  # depth: refines the focal length
+    # depth: refines the focal length -- always here, see calibrate's refine_focal
+    extrinsics = calibrate(frame.rgb, frame.intrinsics, depth=frame.depth, refine_focal=True)
     guess = np.asarray(MARKER_GUESS if marker_guess is None else marker_guess, dtype=float)
     q, observed = measure(backend, extrinsics, progress=progress)
     if len(observed) < 8:
@@ -408,10 +440,11 @@ def calibrate_arm(backend, *, marker_guess=None, progress=None) -> tuple[ArmCali
     calibration = fit(backend.arm.model, q, observed, guess)
     n = q.shape[1]
     nominal = predicted_marker(backend.arm.model, q, np.zeros(n), 0.0, guess) - observed
-    fitted = predicted_marker(backend.arm.model, q, calibration.offsets, calibration.compliance,
-                              calibration.marker_offset) - observed
+    fitted = observed_marker(predicted_marker(backend.arm.model, q, calibration.offsets, calibration.compliance,
+                                              calibration.marker_offset), calibration.camera_lean) - observed
     report = {"poses": len(observed), "robot_seconds": backend.clock.now() - start,
-              "error_before_mm": _stats(nominal), "error_after_mm": _stats(fitted)}
+              "error_before_mm": _stats(nominal), "error_after_mm": _stats(fitted),
+              "camera_lean_mm_per_m": [round(1000 * float(v), 2) for v in calibration.camera_lean]}
     return calibration, report
 
 
@@ -501,7 +534,10 @@ def _calibration_cache(seed: int, realism, n_joints: int) -> "Path | None":
     from .drivers.sim import arm as sim_arm
     from .drivers.sim import realism as realism_module
     from .drivers.sim import world as sim_world
+    from .vision import calibration as camera_calibration
+    from .vision import marker
 
-    for module in (sys.modules[__name__], sim_arm, realism_module, sim_world):
+    # the procedure, the error model and the two measurements it rests on (the tags, the marker)
+    for module in (sys.modules[__name__], sim_arm, realism_module, sim_world, camera_calibration, marker):
         digest.update(Path(module.__file__).read_bytes())
     return Path(root) / "arm-calibration" / f"{digest.hexdigest()[:24]}.yaml"

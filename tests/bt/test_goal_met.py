@@ -53,3 +53,22 @@ def test_count_blocks_counts_hidden_blocks_once():
     assert count_blocks([block(0.1, 0.076, 1)]) == 2  # a stack's top: the one under it is hidden
     assert count_blocks([block(0.1, 0.038, 0), block(0.105, 0.076, 1)]) == 2  # the lower one seen too
     assert count_blocks([block(0.1, 0.038, 0), block(0.2, 0.02, 0, kind="cylinder")]) == 1  # distractor
+
+
+def test_a_stack_counts_as_few_blocks_as_fill_its_height():
+    """Under a small top at 100 mm there are 75 mm: two large cubes (76) or three small ones (75), one
+    millimetre apart -- the detector's level took the nearer under depth noise (3), and a run of event3-l2 with
+    every block in place failed its goal check against that count. The count is the fewer (2 + the top)."""
+    def top(z, level, size="small"):
+        return {"colour": "orange", "size": size, "position": [0.1, 0.1, z], "yaw": 0.0, "level": level}
+
+    assert count_blocks([top(0.1001, 3)]) == 3
+    assert count_blocks([top(0.0885, 2)]) == 3  # 63.5 mm under it: a large and a small, nothing else fits
+    assert count_blocks([top(0.050, 1)]) == 2
+    assert count_blocks([top(0.131, 4)]) == 5  # 106 mm fits nothing within 2 mm: the detector's level stands
+
+
+def test_a_stack_read_one_block_too_high_at_the_start_is_not_a_loss(tmp_path):
+    at_start = ["{colour: orange, size: small, position: [0.3, 0.1, 0.1001], yaw: 0, level: 3}"]
+    now = [SMALL.format(c="orange", x=-0.2, lv=0), LARGE.format(c="blue", x=0.2), LARGE.format(c="red", x=0.1)]
+    assert goal_run(tmp_path, at_start, now)["status"] == "SUCCESS"

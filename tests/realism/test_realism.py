@@ -109,6 +109,27 @@ def test_the_wrist_offset_is_recovered_at_the_procedures_own_poses():
     assert errors[:, :3].max() < 0.15, errors.round(3)
 
 
+def test_the_fit_takes_a_cameras_lean_out_of_the_offsets():
+    """A principal point a few pixels off leaves the board right (the tag pose absorbs it) and moves a point
+    sideways by its height x 3.3 mm/m: the fit finds that lean beside the offsets, which stay within 0.05 deg
+    (fitted without it, the same observations moved them by more)."""
+    from armbt.arm_calibration import observed_marker
+
+    q = _procedure_poses()
+    offsets = np.radians([0.5, -0.7, 0.6, 0.9, 0.0])
+    marker = np.array([0.002, -0.042, 0.030])
+    lean = np.array([0.0025, -0.003])
+    rng = np.random.default_rng(3)
+    truth = observed_marker(predicted_marker(MODEL, q, offsets, 0.006, marker), lean)
+    seen = truth + rng.normal(0, 0.0001, (len(q), 3))
+    cal = fit(MODEL, q, seen, (0.0, -0.040, 0.030))
+    assert np.abs(np.degrees(cal.offsets[:4] - offsets[:4])).max() < 0.05
+    assert cal.camera_lean == pytest.approx(lean, abs=0.0005)
+    # the lean moves points by their height: none on the board, 0.3 mm at 0.1 m
+    assert np.allclose(observed_marker(np.array([[0.1, 0.2, 0.0]]), lean), [[0.1, 0.2, 0.0]])
+    assert np.allclose(observed_marker(np.array([[0.1, 0.2, 0.1]]), lean), [[0.10025, 0.1997, 0.1]])
+
+
 def test_fit_drops_a_mis_detection():
     q = _poses()
     seen = predicted_marker(MODEL, q, np.zeros(5), 0.0, np.array([0.0, -0.04, 0.03]))
@@ -196,6 +217,17 @@ def test_a_calibrated_arm_plans_within_the_limits_its_servos_enforce():
             probe[j] = limits[j]
             sent = arm._to_encoder(probe)
             assert lo[j] - 1e-9 <= sent[j] <= hi[j] + 1e-9, (side, j, sent[j])
+    # ... where the sag is largest too: the arm stretched out level, each pitch joint at its limit in turn
+    stretched = np.array([0.0, 1.2, 1.2, 0.0, 0.0])  # about level on the RX200 (see sag_torque_bounds)
+    for j in (1, 2, 3):
+        for limits in (arm.model.joint_limits[:, 0], arm.model.joint_limits[:, 1]):
+            probe = stretched.copy()
+            probe[j] = limits[j]
+            sent = arm._to_encoder(probe)
+            assert lo[j] - 1e-9 <= sent[j] <= hi[j] + 1e-9, (j, sent[j])
+    # and each joint loses only the room its own load needs: the wrist, which holds the gripper alone, keeps its
+    # range to within 0.1 deg (one bound for every joint, the shoulder's, took 0.7 deg: event3-l1 seed 45)
+    assert arm.model.joint_limits[3, 0] < lo[3] - math.radians(0.5) + math.radians(0.1)  # offset +0.5 deg
 
 
 def test_calibration_file_round_trip_and_bad_file(tmp_path):

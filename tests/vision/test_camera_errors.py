@@ -237,3 +237,32 @@ def test_blocks_side_by_side_are_each_found_under_typical_errors(x0, y0, seed):
     det = detect(rgb, depth, intr, calibrate(rgb, intr, depth=depth))
     _assert_all_found(det, truth)
     assert det.distractors == [], [d.to_json() for d in det.distractors]
+
+
+def test_the_markers_board_plane_is_fitted_along_the_rays():
+    """Depth noise is along each pixel's ray: the board plane around the calibration marker fitted in depth
+    puts a point 0.1 m above the board at 0.1 m on average (a total-least-squares plane tilted with the noise
+    and read it 1.2 mm low), for a ring seen obliquely at typical noise (8 mm at 1 m)."""
+    from armbt.vision.marker import _plane_along_rays
+
+    rng = np.random.default_rng(0)
+    errors = []
+    for _ in range(200):
+        angle, radius = rng.uniform(0, 2 * np.pi, 2000), rng.uniform(0.033, 0.05, 2000)
+        ring = np.stack([0.3 + radius * np.cos(angle), 0.2 + radius * np.sin(angle), np.ones(2000)], axis=1)
+        depth = 1.0 + rng.standard_normal(2000) * 0.003 * (1.0 / 0.6) ** 2
+        normal, offset = _plane_along_rays(ring * depth[:, None])  # the board z = 1 m, noisy along the rays
+        assert normal[2] < 0  # towards the camera
+        errors.append(np.array([0.27, 0.18, 0.9]) @ normal - offset - 0.1)  # on the ring's ray, 0.1 m up
+    assert abs(np.mean(errors)) < 0.0001 and np.std(errors) < 0.0005
+
+
+def test_the_arm_calibration_refines_a_focal_error_the_tags_alone_let_pass():
+    """fx 0.25 % off moves the tag pose's board by less than the 3 mm that calls for a refinement, and the
+    marker 0.1-0.2 m above the board by a fraction of a millimetre: ``refine_focal`` (the arm calibration's)
+    refines it anyway; the default keeps the camera's own."""
+    rgb, depth, intr, _, _ = _frame("event1-l1", 100, _draw((0.9975, 1.0)))
+    assert calibrate(rgb, intr, depth=depth).intrinsics is None
+    refined = calibrate(rgb, intr, depth=depth, refine_focal=True).intrinsics
+    assert refined.fx == pytest.approx(0.9975 * intr.fx, rel=0.0005)
+    assert refined.fy == pytest.approx(intr.fy, rel=0.0005)

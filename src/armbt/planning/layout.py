@@ -392,12 +392,37 @@ def column_height(col: Sequence[Block]) -> int:
     return max(len(col), int(col[-1].level) + 1)
 
 
+#: m: how closely the blocks under a stack's top must fill its height to be a way the stack may be built
+#: (a height measured to a millimetre or two, each block half a millimetre off its size)
+COUNT_TOLERANCE = 0.002
+
+
+def fewest_under(top_height: float, size: str, tolerance: float = COUNT_TOLERANCE) -> int | None:
+    """The fewest cubes that fill the height under a ``size`` top face at ``top_height`` within ``tolerance``
+    (None when none does). A height cannot tell two large cubes (76 mm) from three small ones (75 mm): the
+    detector's level takes the nearer, which under depth noise read a stack of four as five (event3-l2 typical,
+    7 of 50 seeds: a run with every block in place failed its goal check); a count takes the fewer."""
+    below = float(top_height) - SIZES[size]
+    best = None
+    for n_large in range(9):
+        for n_small in range(9 - n_large):
+            if abs(below - (n_large * SIZES["large"] + n_small * SIZES["small"])) <= tolerance:
+                best = n_large + n_small if best is None else min(best, n_large + n_small)
+    return best
+
+
 def count_blocks(blocks: Sequence) -> int:
-    """How many cubes a block list accounts for: each one nothing stands on, with the blocks under it (its
-    ``level``: a camera looking down sees only a stack's top, and a lower block it does see is under that top
-    and counted there). Distractors do not count."""
+    """How many cubes a block list accounts for, at least: each one nothing stands on, with the blocks under it
+    (a camera looking down sees only a stack's top, and a lower block it does see is under that top and counted
+    there) -- as few as fill its height (:func:`fewest_under`), else its ``level``. Distractors do not count."""
     bl = as_blocks(blocks)
-    return sum(int(b.level or 0) + 1 for i, b in enumerate(bl) if b.kind == "block" and is_top(bl, i))
+    total = 0
+    for i, b in enumerate(bl):
+        if b.kind != "block" or not is_top(bl, i):
+            continue
+        under = fewest_under(b.position[2], b.size) if b.size in SIZES else None
+        total += (int(b.level or 0) if under is None else under) + 1
+    return total
 
 
 RECENTRE = 0.004  # m: how far a new layer may sit from the top block below it, towards its stack's spot

@@ -347,6 +347,7 @@ def calibrate(
     refine: bool = True,
     depth: np.ndarray | None = None,
     max_reprojection_px: float = MAX_REPROJECTION_PX,
+    refine_focal: bool = False,
 ) -> Extrinsics:
     """Solve the camera pose from the board tags in one image.
 
@@ -355,7 +356,10 @@ def calibrate(
     found from the data, so textures may be laid in any of the four orientations. ``depth`` (float
     metres, aligned to ``rgb``; 0 = no return) turns on the depth check of the module docstring: the
     intrinsics are refined when tags and depth disagree, and the calibration fails if they still do.
-    A reprojection error above ``max_reprojection_px`` (RMS) fails it too.
+    A reprojection error above ``max_reprojection_px`` (RMS) fails it too. ``refine_focal`` refines the
+    focal lengths from the depth even when tags and depth agree within :data:`DEPTH_AGREEMENT`, keeping the
+    result if it brings them closer: the arm calibration's marker, 50-200 mm above the board, moves by a
+    fraction of a millimetre per 0.1 % of focal error, which leaves the tags and the board's depth within 3 mm.
     """
     import cv2
 
@@ -412,7 +416,7 @@ def calibrate(
     if depth is not None:
         check = _DepthCheck(depth, intrinsics, obj, img_pts, ids)
         mismatch = check.mismatch(rvec, tvec, K)
-        if mismatch > DEPTH_AGREEMENT or rms > FIT_REPROJECTION_PX:
+        if mismatch > DEPTH_AGREEMENT or rms > FIT_REPROJECTION_PX or refine_focal:
             new, rvec2, tvec2 = check.refine(rvec, tvec)
             K2 = new.matrix
             residual = cv2.projectPoints(obj, rvec2, tvec2, K2, None)[0].reshape(-1, 2) - img_pts
@@ -421,7 +425,7 @@ def calibrate(
             # adopted only when it fixes what called for it (tags that are merely blurred stay as they are)
             if (mismatch > DEPTH_AGREEMENT and mismatch2 < mismatch / 2) or (
                 rms > FIT_REPROJECTION_PX and rms2 < 0.8 * rms
-            ):
+            ) or (refine_focal and mismatch2 < mismatch and rms2 <= max(rms, FIT_REPROJECTION_PX)):
                 note = (
                     f"tags and depth disagreed by {1000 * mismatch:.1f} mm, reprojection {rms:.2f} px: refined "
                     f"fx x{new.fx / intrinsics.fx:.4f}, fy x{new.fy / intrinsics.fy:.4f} (now {1000 * mismatch2:.1f} "

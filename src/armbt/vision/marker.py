@@ -97,7 +97,7 @@ def _board_plane(points: np.ndarray, extrinsics) -> tuple[np.ndarray, float]:
 
     The tag calibration says roughly where the board is (within the few mm a focal-length error moves the
     camera): ring points more than 15 mm from that plane (the arm, a block) are not board. The plane is then
-    fitted to the rest in depth alone, and its tilt must agree with the tags'."""
+    fitted to the rest in depth alone (:func:`_plane_along_rays`), and its tilt must agree with the tags'."""
     R, t = np.asarray(extrinsics.rotation), np.asarray(extrinsics.translation)
     n0 = R.T @ np.array([0.0, 0.0, 1.0])  # the board's up in camera coordinates: towards the camera
     d0 = float(n0 @ (R.T @ (np.zeros(3) - t)))  # the world origin (on the board) in camera coordinates
@@ -105,13 +105,32 @@ def _board_plane(points: np.ndarray, extrinsics) -> tuple[np.ndarray, float]:
     if keep.sum() < 50:
         raise MarkerNotFound("too little board around the gripper marker to fit the board plane")
     for _ in range(3):
-        centre = points[keep].mean(axis=0)
-        _, _, vt = np.linalg.svd(points[keep] - centre, full_matrices=False)
-        n = vt[2] * (-1.0 if vt[2][2] > 0 else 1.0)
-        d = float(n @ centre)
+        n, d = _plane_along_rays(points[keep])
         residual = points @ n - d
         keep = np.abs(residual) < max(0.003, 3.0 * np.std(residual[keep]))
     rms = float(np.sqrt(np.mean(residual[keep] ** 2)))
     if float(n @ n0) < np.cos(np.radians(5.0)):
         raise MarkerNotFound("the board plane in depth disagrees with the tag calibration by more than 5 deg")
     return np.append(n, d), rms
+
+
+def _plane_along_rays(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """The plane (n towards the camera, d: n.p = d) through camera-frame points whose error is along their
+    viewing rays -- a depth sensor's -- by least squares *in depth*.
+
+    On a plane, a pixel's depth is ``z = 1 / (w . ray)`` with ``ray = (x/z, y/z, 1)`` (the pixel's, free of
+    the depth noise) and ``w = n / d``: Gauss-Newton on the depth residuals from the linear fit of ``1/z``. A
+    total-least-squares plane (SVD) is the wrong estimator here: it takes depth noise along oblique rays for
+    spread and tilts the plane, and the marker, a few centimetres beside the ring's centre once projected,
+    read 0.2 mm low under typical depth noise (0.13 deg of wrist offset in the arm calibration); the linear
+    fit alone, weighted by the noisy depths, read 0.25 mm high."""
+    z = points[:, 2]
+    rays = points / z[:, None]
+    w, *_ = np.linalg.lstsq(rays, 1.0 / z, rcond=None)
+    for _ in range(4):
+        s_ = rays @ w
+        J = -rays / (s_ ** 2)[:, None]  # d(1 / (w . ray)) / dw
+        step, *_ = np.linalg.lstsq(J, z - 1.0 / s_, rcond=None)
+        w = w + step
+    norm = float(np.linalg.norm(w))
+    return -w / norm, -1.0 / norm
