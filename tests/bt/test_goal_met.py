@@ -72,3 +72,24 @@ def test_a_stack_read_one_block_too_high_at_the_start_is_not_a_loss(tmp_path):
     at_start = ["{colour: orange, size: small, position: [0.3, 0.1, 0.1001], yaw: 0, level: 3}"]
     now = [SMALL.format(c="orange", x=-0.2, lv=0), LARGE.format(c="blue", x=0.2), LARGE.format(c="red", x=0.1)]
     assert goal_run(tmp_path, at_start, now)["status"] == "SUCCESS"
+
+
+def test_a_stack_built_by_the_run_is_counted_as_many_as_fill_its_height(tmp_path):
+    """The other way round: event4-l2 ends with six small cubes stacked, its top at 150 mm; 125 mm under it
+    is five small (125) or two large and two small (126). Counted as few as possible now, against six spread on
+    the board at the start, every run with the stack built failed its goal check; the board now may hold as
+    many as fill the height (6), the start as few (6 on the board: 6)."""
+    top = {"colour": "violet", "size": "small", "position": [0.1, 0.1, 0.150], "yaw": 0.0, "level": 5}
+    assert count_blocks([top], most=True) == 6
+    assert count_blocks([top]) == 5
+    spread = [SMALL.format(c=c, x=x, lv=0) for c, x in
+              zip(("red", "orange", "yellow", "green", "blue", "violet"), (-0.3, -0.2, -0.1, 0.1, 0.2, 0.3))]
+    stack = "{colour: violet, size: small, position: [0.2, 0.15, 0.150], yaw: 0, level: 5}"
+    s = goal_run(tmp_path, spread, [stack])
+    assert "blocks seen" not in (s.get("reason") or ""), s["reason"]
+    # a block really gone still shows: five small stacked (125 mm top: 4 under it, or 1 large + 2 small + ...)
+    four_high = "{colour: blue, size: small, position: [0.2, 0.15, 0.125], yaw: 0, level: 4}"
+    assert count_blocks([{"colour": "blue", "size": "small", "position": [0.2, 0.15, 0.125], "level": 4}],
+                        most=True) == 5
+    s = goal_run(tmp_path, spread, [four_high])
+    assert s["status"] == "FAILURE" and "5 blocks seen, 6 at the start" in s["failures"][-1]["reason"]

@@ -397,30 +397,34 @@ def column_height(col: Sequence[Block]) -> int:
 COUNT_TOLERANCE = 0.002
 
 
-def fewest_under(top_height: float, size: str, tolerance: float = COUNT_TOLERANCE) -> int | None:
-    """The fewest cubes that fill the height under a ``size`` top face at ``top_height`` within ``tolerance``
-    (None when none does). A height cannot tell two large cubes (76 mm) from three small ones (75 mm): the
-    detector's level takes the nearer, which under depth noise read a stack of four as five (event3-l2 typical,
-    7 of 50 seeds: a run with every block in place failed its goal check); a count takes the fewer."""
+def blocks_under(top_height: float, size: str, most: bool = False, tolerance: float = COUNT_TOLERANCE) -> int | None:
+    """The fewest (``most``: the most) cubes that fill the height under a ``size`` top face at ``top_height``
+    within ``tolerance``; None when no combination does. A height cannot tell two large cubes (76 mm) from three
+    small ones (75 mm), nor five small (125) from two large and two small (126): the detector's level takes the
+    nearer, which under depth noise read a stack of four as five (event3-l2 typical, 7 of 50 seeds: a run with
+    every block in place failed its goal check). A count that must not exceed the truth takes the fewest, one
+    that must not fall short of it the most."""
     below = float(top_height) - SIZES[size]
-    best = None
-    for n_large in range(9):
-        for n_small in range(9 - n_large):
-            if abs(below - (n_large * SIZES["large"] + n_small * SIZES["small"])) <= tolerance:
-                best = n_large + n_small if best is None else min(best, n_large + n_small)
-    return best
+    fits = [n_large + n_small for n_large in range(9) for n_small in range(9 - n_large)
+            if abs(below - (n_large * SIZES["large"] + n_small * SIZES["small"])) <= tolerance]
+    if not fits:
+        return None
+    return max(fits) if most else min(fits)
 
 
-def count_blocks(blocks: Sequence) -> int:
-    """How many cubes a block list accounts for, at least: each one nothing stands on, with the blocks under it
-    (a camera looking down sees only a stack's top, and a lower block it does see is under that top and counted
-    there) -- as few as fill its height (:func:`fewest_under`), else its ``level``. Distractors do not count."""
+def count_blocks(blocks: Sequence, most: bool = False) -> int:
+    """How many cubes a block list accounts for: each one nothing stands on, with the blocks under it (a camera
+    looking down sees only a stack's top, and a lower block it does see is under that top and counted there) --
+    as few as fill its height (``most``: as many; :func:`blocks_under`), else its ``level``. Distractors do not
+    count. ``goal_met`` compares the most the board may hold now with the fewest it held at the start: a stack
+    that is ambiguous in height never reads as a block lost (event4-l2 typical ends with a stack of six small
+    cubes, 150 mm: counted as few as possible, 2 large + 2 small + the top, it failed 39 of 50 runs)."""
     bl = as_blocks(blocks)
     total = 0
     for i, b in enumerate(bl):
         if b.kind != "block" or not is_top(bl, i):
             continue
-        under = fewest_under(b.position[2], b.size) if b.size in SIZES else None
+        under = blocks_under(b.position[2], b.size, most) if b.size in SIZES else None
         total += (int(b.level or 0) if under is None else under) + 1
     return total
 

@@ -160,7 +160,7 @@ class GoalMet(Skill):
     saw (``at_start``: a block knocked off the board or out of the camera's view is in no list, so "every
     block seen is in place" would hold without it), or when the last detection reported foreground it could
     not explain as blocks or distractors (a camera or calibration fault must not read as "all done").
-    Blocks hidden under a stack's top count by its level (:func:`~armbt.planning.layout.count_blocks`).
+    Blocks hidden under a stack's top count by its height (:func:`~armbt.planning.layout.count_blocks`).
     """
 
     params = [
@@ -184,7 +184,8 @@ class GoalMet(Skill):
         cubes = [i for i, b in enumerate(layout.as_blocks(blocks)) if b.kind == "block"]
         if len(cubes) < self.params["min_blocks"]:
             return self.fail(f"goal not met: {len(cubes)} blocks seen, expected at least {self.params['min_blocks']}")
-        seen, at_start = layout.count_blocks(blocks), layout.count_blocks(_blocks(self.params["at_start"]))
+        # the most the board may hold now against the fewest it held then: an ambiguous stack is never a loss
+        seen, at_start = layout.count_blocks(blocks, most=True), layout.count_blocks(_blocks(self.params["at_start"]))
         if seen < at_start:
             return self.fail(f"goal not met: {seen} blocks seen, {at_start} at the start (a block off the board or "
                              f"out of the camera's view is not in place)")
