@@ -76,3 +76,25 @@ def test_the_pairs_tree_scores_full_marks_in_the_twin():
     assert summary["status"] == "SUCCESS", summary["failures"]
     assert summary["score"] == summary["max_score"] == 120
     assert summary["success"] and summary["unintended_contacts"] == 0
+
+
+def test_a_partners_spot_is_planned_inside_the_rule_by_a_margin():
+    """The rule allows 78 mm between two large partners' centres; a block lands and is seen a millimetre or two
+    off its spot, so a spot at 75 mm (the nearest free one with blocks on both sides of the partner) passed the
+    tree's check and failed the scorer's (pairs-l1 seed 21, typical: tree SUCCESS at 80/120). A spot is taken
+    only SLOT_MARGIN inside the rule, else no spot."""
+    from armbt.events.pairs import BESIDE, SLOT_MARGIN
+    from armbt.planning.layout import NoSlot
+
+    partner, mover = blk("red", 0.25, -0.10), blk("red", 0.0, 0.25)
+    for blockers, free_at_60 in (([0, 180], False), ([0, 90, 270], True)):
+        others = [blk("green", 0.25 + 0.06 * math.cos(math.radians(a)), -0.10 + 0.06 * math.sin(math.radians(a)))
+                  for a in blockers]
+        try:
+            slot = plan_slot(mover, "colour_pairs", [partner, mover, *others], model=M)
+        except NoSlot:
+            assert not free_at_60
+            continue
+        distance = math.dist(slot.position[:2], partner["position"][:2])
+        assert distance <= 0.038 + BESIDE - SLOT_MARGIN
+        assert free_at_60 and distance == pytest.approx(0.060)

@@ -27,8 +27,16 @@ def _parked(b: Block) -> bool:
     return rests_on_board(b) and b.position[1] < 0.0
 
 
-def _beside(a: Block, b: Block) -> bool:
-    return math.dist(a.position[:2], b.position[:2]) <= max(a.edge, b.edge) + BESIDE
+#: how far inside the "beside" rule a planned spot must be: a block lands a millimetre or two from its slot and
+#: the camera sees it a millimetre or two from where it is. A spot planned 77 mm from its partner (the rule
+#: allows 78) was seen at 77.4 mm and "in place" while the truth was 78.8 mm: tree SUCCESS at 80/120
+#: (pairs-l1 seed 21, typical); two more such spots ended FAILURE with the block just outside (seeds 5, 28).
+#: Five millimetres: the landing and the camera's error together, at typical p95
+SLOT_MARGIN = 0.005
+
+
+def _beside(a: Block, b: Block, margin: float = 0.0) -> bool:
+    return math.dist(a.position[:2], b.position[:2]) <= max(a.edge, b.edge) + BESIDE - margin
 
 
 @layout
@@ -58,7 +66,7 @@ class ColourPairs(Layout):
                                           gap=float(self.opts.get("gap", GAP)), **options)
             except NoSlot:
                 slot = None
-            if slot is None or not _beside(p, Block(b.colour, b.size, slot.position)):
+            if slot is None or not _beside(p, Block(b.colour, b.size, slot.position), margin=SLOT_MARGIN):
                 raise NoSlot(f"colour pairs: no free spot beside the {p.size} {p.colour} block")
             return slot
         for lo, hi in SIDES:
