@@ -34,7 +34,7 @@ import numpy as np
 
 from .drivers.base import Arm, JointTrajectory
 from .errors import ArmbtError
-from .kinematics import fk_batch, joint_frames
+from .kinematics import fk_batch, joint_frames, stretched_level
 
 
 def fitted_joints(model) -> tuple[int, ...]:
@@ -159,11 +159,7 @@ def sag_torque_bounds(model) -> np.ndarray:
     """N m per joint, above any gravity torque the joint holds: ``SAG_TORQUE_MARGIN`` x the torque with the arm
     stretched out level (upper arm and forearm horizontal, wrist straight), where every pitch joint's lever is
     longest (on the RX200 model: shoulder 1.81, elbow 0.67, wrist 0.11 N m)."""
-    q = np.zeros(model.n)
-    dy, dz = model.joint_points[model.elbow, 1:] - model.joint_points[model.shoulder, 1:]
-    level = math.pi / 2 - math.atan2(dy, dz)  # tilts the shoulder-elbow line level (seed signs, see sim.arm)
-    q[model.shoulder], q[model.elbow] = level, level
-    return SAG_TORQUE_MARGIN * np.abs(holding_torques(model, q))
+    return SAG_TORQUE_MARGIN * np.abs(holding_torques(model, stretched_level(model)))
 
 
 def model_limits(model, calibration: ArmCalibration) -> np.ndarray:

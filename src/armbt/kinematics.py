@@ -302,6 +302,16 @@ def fk(model: ArmModel, q) -> np.ndarray:
     )).reshape(4, 4)
 
 
+def stretched_level(model: ArmModel) -> np.ndarray:
+    """Joint angles with the arm stretched out level in front (upper arm and forearm horizontal, wrist straight):
+    where every pitch joint's gravity lever is longest. Seed signs: a positive shoulder tilts the arm forward, a
+    positive elbow raises the forearm; the angle tilts the shoulder-elbow line level."""
+    q = np.zeros(model.n)
+    dy, dz = model.joint_points[model.elbow, 1:] - model.joint_points[model.shoulder, 1:]
+    q[model.shoulder] = q[model.elbow] = math.pi / 2 - math.atan2(dy, dz)
+    return q
+
+
 def fk_batch(model: ArmModel, q) -> np.ndarray:
     """(N, n) joint angles -> (N, 4, 4) poses; the batched form of :func:`fk`."""
     q = np.asarray(q, dtype=float).reshape(-1, model.n)

@@ -62,6 +62,13 @@ TAG_SIZE = 0.025
 # ---------------------------------------------------------------------------------------------
 # Board checks
 # ---------------------------------------------------------------------------------------------
+def stack_fillings(max_blocks: int = 8) -> list[tuple[int, float]]:
+    """Every way large and small cubes can stand under a top face, up to ``max_blocks``: (number of cubes, their
+    height in m), fewest first. Detection's stack level and goal_met's count both read a height through it."""
+    return sorted((n_large + n_small, n_large * SIZES["large"] + n_small * SIZES["small"])
+                  for n_large in range(max_blocks + 1) for n_small in range(max_blocks + 1 - n_large))
+
+
 def on_board(x: float, y: float, half: float) -> bool:
     """A footprint reaching ``half`` from (x, y) in x and y lies on the board."""
     return BOARD_X[0] + half <= x <= BOARD_X[1] - half and BOARD_Y[0] + half <= y <= BOARD_Y[1] - half

@@ -218,7 +218,9 @@ def test_a_calibrated_arm_plans_within_the_limits_its_servos_enforce():
             sent = arm._to_encoder(probe)
             assert lo[j] - 1e-9 <= sent[j] <= hi[j] + 1e-9, (side, j, sent[j])
     # ... where the sag is largest too: the arm stretched out level, each pitch joint at its limit in turn
-    stretched = np.array([0.0, 1.2, 1.2, 0.0, 0.0])  # about level on the RX200 (see sag_torque_bounds)
+    from armbt.kinematics import stretched_level
+
+    stretched = stretched_level(MODEL)
     for j in (1, 2, 3):
         for limits in (arm.model.joint_limits[:, 0], arm.model.joint_limits[:, 1]):
             probe = stretched.copy()

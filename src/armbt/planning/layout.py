@@ -48,6 +48,7 @@ from ..world import (  # noqa: F401
     box_distance,
     clear_of_base,
     on_board,
+    stack_fillings,
 )
 
 #: the margin slots keep from the arm's base
@@ -405,8 +406,7 @@ def blocks_under(top_height: float, size: str, most: bool = False, tolerance: fl
     every block in place failed its goal check). A count that must not exceed the truth takes the fewest, one
     that must not fall short of it the most."""
     below = float(top_height) - SIZES[size]
-    fits = [n_large + n_small for n_large in range(9) for n_small in range(9 - n_large)
-            if abs(below - (n_large * SIZES["large"] + n_small * SIZES["small"])) <= tolerance]
+    fits = [n for n, height in stack_fillings() if abs(below - height) <= tolerance]
     if not fits:
         return None
     return max(fits) if most else min(fits)

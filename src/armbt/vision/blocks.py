@@ -42,7 +42,7 @@ import numpy as np
 
 from ..core import Intrinsics
 from ..errors import ArmbtError
-from ..world import BOARD_X, BOARD_Y, COLOURS, SIZES
+from ..world import BOARD_X, BOARD_Y, COLOURS, SIZES, stack_fillings
 from .calibration import Extrinsics
 
 #: the colour classes a detection may have: the blocks' six and the distractors' pink
@@ -276,12 +276,11 @@ def level_from_height(below: float, top_size: float, tol: float = 0.007, max_lev
     """Blocks below a top face at ``below`` metres above the board (``z_top - top_size``), with the
     fit error: the combination of large and small cubes whose height fits best (fewest blocks on a tie)."""
     best = None
-    for n_large in range(max_level + 1):
-        for n_small in range(max_level + 1 - n_large):
-            err = abs(below - (n_large * SIZES["large"] + n_small * SIZES["small"]))
-            key = (err > tol, round(err / 0.0004), n_large + n_small)
-            if best is None or key < best[0]:
-                best = (key, n_large + n_small, err)
+    for n, height in stack_fillings(max_level):
+        err = abs(below - height)
+        key = (err > tol, round(err / 0.0004), n)
+        if best is None or key < best[0]:
+            best = (key, n, err)
     return best[1], best[2]
 
 

@@ -75,14 +75,10 @@ class JointErrorModel:
         horizontal reach with an empty gripper: upper arm and forearm level, wrist straight."""
         if droop <= 0.0:
             return 0.0
-        from ...kinematics import fk
+        from ...kinematics import fk, stretched_level
 
         model = self.world.model
-        q = np.zeros(len(model.joint_names))
-        dy, dz = model.joint_points[model.elbow, 1:] - model.joint_points[model.shoulder, 1:]
-        level = math.pi / 2 - math.atan2(dy, dz)  # tilts the upper arm's shoulder-elbow line level
-        # seed signs: a positive shoulder tilts the arm forward, a positive elbow raises the forearm
-        q[model.shoulder], q[model.elbow] = level, level
+        q = stretched_level(model)
         tau = self.holding_torque(q)
         z = fk(model, q)[2, 3]
         z_bent = fk(model, q - 1e-3 * tau)[2, 3]  # a small compliance: the droop is linear in it
