@@ -246,3 +246,22 @@ def test_a_dip_between_two_mirrored_poses_is_found():
         check([0.0, 1.0], [q, q])  # standing at either is allowed
     with pytest.raises(UnsafeMotion, match="below the board"):
         check([0.0, 20.0], [a, -a])
+
+
+def test_from_inside_the_margin_only_the_way_out_is_allowed():
+    """A place can leave the arm a little inside the margin (a real arm never stops exactly where it was
+    sent): from there a path that never goes lower than its start is allowed, one that goes lower is
+    refused, and nothing may start or pass below half the margin."""
+    inside = solve(MODEL, [0.0, 0.25, 0.0097], [-math.pi / 2])
+    lower = solve(MODEL, [0.0, 0.25, 0.0090], [-math.pi / 2])
+    up = solve(MODEL, [0.0, 0.25, 0.060], [-math.pi / 2])
+    aside = solve(MODEL, [0.03, 0.25, 0.0097], [-math.pi / 2])
+    check([0.0, 2.0], [inside, up])  # straight up
+    check([0.0, 2.0], [inside, aside])  # along, no lower than the start
+    with pytest.raises(UnsafeMotion, match="gripper point would reach z = 9.0 mm"):
+        check([0.0, 2.0], [inside, lower])
+    with pytest.raises(UnsafeMotion, match="gripper point would reach z = 9.7 mm"):
+        check([0.0, 2.0], [up, inside])  # going in is still refused
+    deep = solve(MODEL, [0.0, 0.25, 0.004], [-math.pi / 2])
+    with pytest.raises(UnsafeMotion, match="below the board plus margin \\(5.0 mm\\)"):
+        check([0.0, 2.0], [deep, up])  # below half the margin: not even the way out

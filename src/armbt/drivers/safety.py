@@ -9,7 +9,10 @@ or any byte is sent, never clamping -- when it
 * puts any gripper point (wrist, gripper body, gripper point, fingertips, both finger tips) below the
   board plus ``fingertip_margin``, checked by FK along the path every 0.02 rad -- of the angles the arm
   will really reach when an arm calibration says how they differ from the encoder angles commanded
-  (``calibrated``): a nominal FK of a calibrated arm's commands is off by the very error it corrects;
+  (``calibrated``): a nominal FK of a calibrated arm's commands is off by the very error it corrects.
+  A path that starts inside the margin (a place left the arm a little lower than planned: a real arm
+  never ends exactly where it was sent) may leave it, never going lower than it starts, and never
+  below half the margin;
 and :func:`check_start` refuses one that starts more than ``start_tolerance`` away from the arm's
 present joint angles (a backend reads them after the first check passed: a refused path costs no bus
 traffic at all).
@@ -130,6 +133,9 @@ def _check_board(model: ArmModel, limits: SafetyLimits, Q: np.ndarray, calibrate
         D = calibrated(D)  # batched: (N, n) encoder angles -> model angles
     z = gripper_points(model, D, finger_length=limits.finger_length)[:, :, 2]
     floor = limits.board_z + limits.fingertip_margin
+    # from inside the margin, the way out: no sample lower than the start (harsh realism: the look after a
+    # small block's release started 0.04 mm inside it and was refused -- event1-l2 seeds 4, 17)
+    floor = max(min(floor, float(z[0].min()) - 1e-4), limits.board_z + 0.5 * limits.fingertip_margin)
     if np.any(z < floor):
         k = int(np.argmin(z.min(axis=1)))
         which = ["wrist", "gripper body", "gripper point", "fingertip", "finger", "finger"][int(np.argmin(z[k]))]

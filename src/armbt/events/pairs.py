@@ -55,20 +55,29 @@ class ColourPairs(Layout):
         partners = [o for i, o in enumerate(bl) if i != me and o.kind == "block" and o.colour == b.colour
                     and _parked(o) and not any(_beside(o, p) for j, p in enumerate(bl)
                                                if j not in (i, me) and p.colour == o.colour)]
-        options = dict(model=model, reserved=reserved, approach_offset=approach_offset, layout=self.kind)
+        options = dict(model=model, reserved=list(reserved), approach_offset=approach_offset, layout=self.kind)
         if partners:
             p = partners[0]
             x, y = p.position[:2]
             lo, hi = next((s for s in SIDES if s[0] <= x <= s[1]), (-0.48, 0.48))
             region = (max(x - 0.08, lo), min(x + 0.08, hi), y - 0.08, min(y + 0.08, top))
-            try:
-                slot = geo.find_free_spot(b, bl, near=(x, y), region=region, pitch=0.005,
-                                          gap=float(self.opts.get("gap", GAP)), **options)
-            except NoSlot:
-                slot = None
-            if slot is None or not _beside(p, Block(b.colour, b.size, slot.position), margin=SLOT_MARGIN):
-                raise NoSlot(f"colour pairs: no free spot beside the {p.size} {p.colour} block")
-            return slot
+            # the other colours' first blocks still waiting for their partners keep their room: a partner put
+            # into it can leave the waiting block no spot beside it (pairs-l1 seed 7: the red pair took the
+            # only side of a blue block at the edge of its side of the board). Without that room if need be.
+            waiting = [(o.position[:2], o.edge + 2 * (ROOM - GAP)) for i, o in enumerate(bl)
+                       if i != me and o.kind == "block" and o.colour != b.colour and _parked(o)
+                       and not any(_beside(o, q) for j, q in enumerate(bl)
+                                   if j not in (i, me) and q.colour == o.colour)]
+            for keep in (waiting, []):
+                try:
+                    slot = geo.find_free_spot(b, bl, near=(x, y), region=region, pitch=0.005,
+                                              gap=float(self.opts.get("gap", GAP)),
+                                              **{**options, "reserved": [*options["reserved"], *keep]})
+                except NoSlot:
+                    continue
+                if _beside(p, Block(b.colour, b.size, slot.position), margin=SLOT_MARGIN):
+                    return slot
+            raise NoSlot(f"colour pairs: no free spot beside the {p.size} {p.colour} block")
         for lo, hi in SIDES:
             try:
                 return geo.find_free_spot(b, bl, near=self.opts.get("origin", ORIGIN), region=(lo, hi, -0.175, top),

@@ -1,11 +1,12 @@
 """The recipes' collision check.
 
 Clearance model (what "never sweeps a link through another block" means here)
-    Every segment is sampled (``path_samples`` joint-space points for a joint move, ``line_samples``
-    IK points for a straight one). At each sample the arm is a set of points with radii, from the
-    joint axes of the model: the upper arm, forearm and wrist/gripper body (segments between the axis
-    points, radii ``link_radius``/``gripper_radius``), the gripper bar (``gripper_half_width`` either
-    side along the finger axis), both fingertips (open, or closed on the held block), and, when
+    Every segment is sampled (``path_samples`` joint-space points for a joint move, more for a long
+    one: no two :data:`SAMPLE_STEP` apart in any joint; ``line_samples`` IK points for a straight
+    one). At each sample the arm is a set of points with radii, from the joint axes of the model:
+    the upper arm, forearm and wrist/gripper body (segments between the axis points, radii
+    ``link_radius``/``gripper_radius``), the gripper bar (``gripper_half_width`` either side along
+    the finger axis), both fingertips (open, or closed on the held block), and, when
     holding, the held block's 8 corners. An obstacle is the block's square footprint (its yaw) from
     the board to its top. A point collides when its horizontal distance to the footprint is below
     ``radius + side_margin`` and its lowest point (z - radius) is below ``top + clearance``. Any point
@@ -97,7 +98,20 @@ def _segment_samples(model, q0, step: Step, p: RecipeParams, prev_pose: _Pose | 
             samples.append(pose.q if pose is not None else np.asarray(q0) + t * (step.q - np.asarray(q0)))
         return samples
     q0 = np.asarray(q0, float)
-    return [q0 + t * (step.q - q0) for t in np.linspace(0.0, 1.0, p.path_samples)]
+    return [q0 + t * (step.q - q0) for t in np.linspace(0.0, 1.0, joint_move_samples(q0, step.q, p.path_samples))]
+
+
+#: rad: the widest joint step between two checked samples of a joint move (about 9 mm of gripper travel at full
+#: reach). A fixed count left 25 mm between the samples of a long waist swing, and an open finger passed through
+#: the corner of a stack's top block between two of them (event4-l1 seed 31, typical: the stack knocked over)
+SAMPLE_STEP = 0.02
+
+
+def joint_move_samples(q0, q1, least: int) -> int:
+    """How many samples check the joint move q0 -> q1: at least ``least``, and no two more than
+    :data:`SAMPLE_STEP` apart in any joint."""
+    span = float(np.max(np.abs(np.asarray(q1, float) - np.asarray(q0, float)))) if len(q0) else 0.0
+    return max(least, int(math.ceil(span / SAMPLE_STEP)) + 1)
 
 
 def check_segments(model, start_q, steps: Sequence[Step], poses: Sequence[_Pose | None], obstacles,
@@ -152,7 +166,7 @@ def check_plan(model, plan: Plan, obstacles, params: RecipeParams | None = None)
 
 def _joint_move_clear(model, q0, q1, boxes, p: RecipeParams) -> bool:
     q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
-    Q = np.array([q0 + t * (q1 - q0) for t in np.linspace(0.0, 1.0, 2 * p.path_samples)])
+    Q = np.array([q0 + t * (q1 - q0) for t in np.linspace(0.0, 1.0, joint_move_samples(q0, q1, 2 * p.path_samples))])
     return not _first_collisions(model, Q, boxes, None, p)
 
 

@@ -20,6 +20,8 @@ STRATEGY = Param("strategy", "choice", choices=("seed", "adaptive"), default="se
                  doc="planning strategy: the seed's fixed recipe, or adaptive (skip hops a clear path does not need)")
 DISTRACTORS = Param("distractors", "any", default=Ref("distractors", optional=True), holds="distractors",
                     doc="the distractor objects to avoid (default: $distractors if set)")
+UNEXPLAINED = Param("unexplained", "any", default=Ref("unexplained", optional=True), holds="unexplained",
+                    doc="foreground the last detect could not explain (default: $unexplained if set)")
 SPEED = Param("speed", "float", default=1.0, range=(0.05, 1.0), doc="fraction of the joint velocity limits")
 LINE_SPEED = Param("line_speed", "float", default=0.4, range=(0.02, 2.0),
                    doc="speed (m/s) of the straight segments near blocks (descend, lift, retreat), slowed further "

@@ -10,7 +10,8 @@ from ..bt.skill import NodeError
 from ..bt.vocabulary import check_goal_layout, check_layout, check_where
 from ..errors import ArmbtError
 from ..planning import layout
-from .base import DISTRACTORS, STRATEGY
+from .base import DISTRACTORS, STRATEGY, UNEXPLAINED
+from .manipulation import standing_footprints
 
 WHERE = Param("where", "dict", default=None, check=check_where,
               doc="filter, every key optional: region (positive_half | negative_half | left | right | tag_box | "
@@ -99,7 +100,8 @@ class PlanSlot(Skill):
             doc="layout spec, e.g. {by_size: {}} or {rainbow_lines: {pitch: 50 mm}}",
         ),
         Param("blocks", "any", default=Ref("blocks"), holds="blocks", doc="every block now on the board"),
-        DISTRACTORS,  # the placeable check avoids them
+        DISTRACTORS,  # the placeable check avoids them, and a free slot keeps its gap from them
+        UNEXPLAINED,  # as from the distractors
         Param("placeable", "bool", default=False, doc="only slots a place plan exists for"),
         STRATEGY,  # the place's: the placeable check plans with it
         Param("tries", "int", default=12, range=(1, 100), doc="slots to try with placeable"),
@@ -114,7 +116,8 @@ class PlanSlot(Skill):
         blocks = _blocks(self.params["blocks"])
 
         def choose(reserved):
-            return events.plan_slot(self.params["for"], self.params["layout"], blocks, model=model, reserved=reserved)
+            return events.plan_slot(self.params["for"], self.params["layout"], blocks, model=model,
+                                    reserved=[*reserved, *standing_footprints(self)])
 
         try:
             if self.params["placeable"]:

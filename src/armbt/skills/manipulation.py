@@ -18,7 +18,7 @@ from ..bt.vocabulary import check_region, check_where
 from ..errors import ArmbtError
 from ..planning import layout, recipes
 from ..planning.plans import Step
-from .base import ACCEL, DISTRACTORS, LINE_SPEED, SPEED, STRATEGY, MotionSkill, named_pose, near
+from .base import ACCEL, DISTRACTORS, LINE_SPEED, SPEED, STRATEGY, UNEXPLAINED, MotionSkill, named_pose, near
 
 HOLDING_KEY = "holding"
 BLOCKS = Param("blocks", "any", default=Ref("blocks", optional=True), holds="blocks",
@@ -64,6 +64,18 @@ def _distractor(d: dict) -> dict:
     # a distractor's top face height is its position z; treat its footprint as a 45 mm square
     return {"colour": d.get("colour", "unknown"), "size": "large", "position": d["position"], "yaw": 0.0,
             "level": 0, "kind": "distractor", "footprint": 0.045, "height": float(d["position"][2])}
+
+
+def standing_footprints(skill_) -> list:
+    """(xy, edge) of what else stands on the board -- the skill's ``distractors`` and ``unexplained``
+    foreground -- for a free-spot search to keep its gap from: a block the camera could not measure (the
+    arm hid most of it) is still there (event4-l2 seed 2: a block unstacked onto one the look had hidden)."""
+    out = []
+    for key in ("distractors", "unexplained"):
+        for d in skill_.params.get(key) or []:
+            f = _distractor(d)
+            out.append((tuple(f["position"][:2]), f["footprint"]))
+    return out
 
 
 def _slot(value) -> layout.Slot:
@@ -129,8 +141,13 @@ class Place(MotionSkill):
         self.recipe = recipes.plan_place(self.arm.model, slot, strategy=self.params["strategy"],
                                          held=held["held"] if held else None, obstacles=obstacles,
                                          start_q=self.arm.joint_positions(), params=_recipe_params(self))
-        recipes.blend_where_clear(self.arm.model, self.recipe, obstacles, speed=self._speed(),
-                                  line_speed=self._line_speed(), accel=self._accel(), params=_params(self))
+        # once released, the block stands in the way of the retreat's corner: carried until then (event4-l1 seed
+        # 31, typical: a corner cut beside a block just released on a stack of four dragged the stack over)
+        placed = [layout.Block(held["block"]["colour"], held["block"]["size"], tuple(slot.position),
+                               float(slot.yaw or 0.0))] if held else []
+        recipes.blend_where_clear(self.arm.model, self.recipe, obstacles + placed, carried=placed,
+                                  speed=self._speed(), line_speed=self._line_speed(), accel=self._accel(),
+                                  params=_params(self))
         return self.recipe.steps
 
     def finish(self) -> Status:
@@ -173,6 +190,9 @@ class Unstack(MotionSkill):
             range=(0.0, 0.2),
             doc="free gap kept around the new spot (more: room for the gripper bar when it is picked again)",
         ),
+        UNEXPLAINED,  # the new spot keeps its gap from it too
+        Param("into", "key", writes=True, default="slot", holds="slot",
+              doc="blackboard key for the spot the block went to (a detect after it keeps the arm from hiding it)"),
     ]
 
     def plan(self):
@@ -196,7 +216,7 @@ class Unstack(MotionSkill):
                 lambda spot: recipes.plan_place(model, spot, strategy=self.params["strategy"], held=pick.held,
                                                 obstacles=obstacles + [column], start_q=pick.end_q,
                                                 params=_recipe_params(self)),
-                tries=12, reserved=[(column.xy, column.edge * 2 ** 0.5)])
+                tries=12, reserved=[(column.xy, column.edge * 2 ** 0.5), *standing_footprints(self)])
         except ArmbtError as error:
             raise ArmbtError(
                 f"no spot to unstack the {self.block.colour} {self.block.size} block onto: {error}"
@@ -206,6 +226,7 @@ class Unstack(MotionSkill):
         recipes.blend_where_clear(model, put, obstacles + [column], speed=self._speed(),
                                   line_speed=self._line_speed(), accel=self._accel(), params=_params(self))
         self.grasp_index = len(pick.steps)
+        self.spot = _spot
         self.stops = (self.grasp_index - 1,)  # the arm stops after the lift: update checks the grasp there
         return list(pick.steps) + list(put.steps)
 
@@ -222,3 +243,7 @@ class Unstack(MotionSkill):
     def initialise(self) -> None:
         self.grasp_checked = False
         super().initialise()
+
+    def finish(self) -> Status:
+        self.blackboard[self.params["into"]] = self.spot
+        return Status.SUCCESS

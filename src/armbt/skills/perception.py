@@ -6,7 +6,8 @@ frame. ``detect`` with a known camera pose looks from where the arm is when the 
 blocks it knows of (the last block list, the slot just placed on) from the camera, else from a pose a
 short clear move aside, else from the first pose on the way to the arm raised upright at its waist
 angle that hides none, else from the park pose: the camera's view of the blocks is what matters, and
-a park after every place costs two long moves.
+a park after every place costs two long moves. A look from anywhere else that leaves coloured
+foreground unexplained is taken again from the park pose (once).
 A tracer on the run context receives the frame and the detections.
 """
 
@@ -19,7 +20,8 @@ from ..bt import Param, Ref
 from ..errors import ArmbtError
 from ..planning import layout, recipes
 from ..planning.recipes import Step
-from .base import DISTRACTORS, MotionSkill, named_pose, near
+from .base import DISTRACTORS, UNEXPLAINED, MotionSkill, named_pose, near
+from .execute import PlanExecution
 from .manipulation import BLOCKS
 
 EXTRINSICS_KEY = "camera_extrinsics"
@@ -115,9 +117,29 @@ class _Looking(MotionSkill):
                 look = q + f * (up - q)
                 if not hides_any(self.arm.model, look, camera, obstacles):
                     return [Step("upright" if f == 1.0 else "look", look, settle=LOOK_SETTLE)]
+        return self._park_steps(q)
+
+    def _park_steps(self, q) -> list:
         route = recipes.park_route(self.arm.model, q, named_pose(self.arm.model, "park"), self._obstacles())
         return [Step(name, q, settle=LOOK_SETTLE if name == "park" else 0.0, blend=name != "park")
                 for name, q in route]
+
+    def initialise(self) -> None:
+        self.looked_again = False
+        super().initialise()
+
+    def _park_to_look_again(self) -> bool:
+        """Start the park route when this look was taken from anywhere but the park pose, once per run of
+        the skill (True: started). An arm beside the view can make a block's surroundings read higher than
+        it, "occluded" (pairs-l1 seed 5, typical: a block just placed, hidden from the next plan)."""
+        q = self.arm.joint_positions()
+        if self.looked_again or not self.params["park"] or near(q, named_pose(self.arm.model, "park")):
+            return False
+        self.looked_again = True
+        self.execution = PlanExecution(self.arm, self.clock, self._park_steps(q), speed=self._speed(),
+                                       line_speed=self._line_speed(), accel=self._accel())
+        self.execution.start()
+        return True
 
     def _camera_centre(self):
         """Where the camera is (world, m) when a calibration is known; None before (calibrate parks)."""
@@ -165,9 +187,7 @@ class _Looking(MotionSkill):
 
 PARK = Param("park", "bool", default=True, doc="park the arm out of the camera's view first")
 #: what the park route avoids (declared, so a tree that keeps its slot under another key can say so)
-AVOID = [BLOCKS, DISTRACTORS,
-         Param("unexplained", "any", default=Ref("unexplained", optional=True), holds="unexplained",
-               doc="foreground the last detect could not explain (default: $unexplained if set)"),
+AVOID = [BLOCKS, DISTRACTORS, UNEXPLAINED,
          Param("slot", "any", default=Ref("slot", optional=True), holds="slot",
                doc="a slot just placed on, not yet in the block list (default: $slot if set)")]
 
@@ -251,6 +271,9 @@ class Detect(_Looking):
             extrinsics = calibrate(frame.rgb, frame.intrinsics, depth=frame.depth)
             self.blackboard[self.key(EXTRINSICS_KEY)] = extrinsics
         found = detect(frame.rgb, frame.depth, frame.intrinsics, extrinsics)  # depth None: colour-only estimate
+        if found.unexplained and self._park_to_look_again():
+            self.feedback_message = f"{len(found.unexplained)} unexplained coloured regions: parking to look again"
+            return Status.RUNNING
         blocks = [dict(b.to_json(), confidence=round(float(b.confidence), 3)) for b in found.blocks]
         self.blackboard[self.params["into"]] = blocks
         if self.blackboard.get(self.params["first_into"]) is None:

@@ -51,6 +51,14 @@ BLOCK_COLOURS = COLOURS + ("pink",)
 #: (see _far_corners) at least this much; a disc does not reach there. Measured on event3-l3 seeds
 #: 0-4: cubes 0.49-1.0 (the low end under the harsh profile), the 40 mm cylinder 0.0-0.03
 MIN_CORNERS = 0.3
+#: a face that covers less than SURE_CORNERS of its corners and fills less than ROUND_FILL of its rectangle is
+#: round too: a disc's outline pulls its median-side rectangle in (40 mm cylinder read 34.5-37.5 mm), so its
+#: rim reaches into the corners of that smaller rectangle -- corners 0.31 and 0.35 at fill 0.88 and 0.90
+#: (event3-l3 seeds 24 and 23, typical, mid-run: a cylinder taken for the large cube of its colour). Cubes fill
+#: 0.95 at p5 (typical; 0.92 harsh); of 1200 cube faces (event3-l3 seeds 0-49, typical and harsh) 2 are
+#: below both bounds
+SURE_CORNERS = 0.4
+ROUND_FILL = 0.9
 #: m: how much higher than a face its surroundings must be for the face to count as occluded (see _measure)
 OCCLUDER_RISE = 0.02
 CORNER_RADIUS = 1.1
@@ -671,8 +679,8 @@ def _measure(out: Detection, comp, z, z_around, z_raw, known, hsv, g: _Geometry,
         problems.append(f"size {max(rw, rh):.0f}x{min(rw, rh):.0f} mm")
     if fill < min_fill:
         problems.append(f"fill {fill:.2f}")
-    elif corners < MIN_CORNERS:
-        problems.append(f"round (corners {corners:.2f} covered)")
+    elif corners < MIN_CORNERS or (corners < SURE_CORNERS and fill < ROUND_FILL):
+        problems.append(f"round (corners {corners:.2f} covered, fill {fill:.2f})")
     level, herr = level_from_height(z_top - size, size)
     if herr > 0.008:
         problems.append(f"height {z_top * 1000:.0f} mm")
