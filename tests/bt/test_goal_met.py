@@ -93,3 +93,16 @@ def test_a_stack_built_by_the_run_is_counted_as_many_as_fill_its_height(tmp_path
                         most=True) == 5
     s = goal_run(tmp_path, spread, [four_high])
     assert s["status"] == "FAILURE" and "5 blocks seen, 6 at the start" in s["failures"][-1]["reason"]
+
+
+def test_a_stack_top_read_two_millimetres_low_still_counts_as_few_as_it_may_hold():
+    """Harsh realism read a large top over two large cubes (114 mm) at 111.5 mm: 73.5 mm under it, 1.5 from three
+    small cubes, 2.5 from two large ones. With a 2 mm bound only the three small fitted, the start counted 13
+    blocks where there were 12, and a run with every block in place failed its goal check (event3-l2 seed 11).
+    The fewest takes both; the most stays three."""
+    from armbt.planning.layout import blocks_under
+
+    assert blocks_under(0.1115, "large") == 2 and blocks_under(0.1115, "large", most=True) == 3
+    assert blocks_under(0.114, "large") == 2 and blocks_under(0.1135, "small") == 3  # 1 large + 2 small: 3
+    top = {"colour": "green", "size": "large", "position": [0.28, 0.07, 0.1115], "level": 3}
+    assert count_blocks([top]) == 3 and count_blocks([top], most=True) == 4

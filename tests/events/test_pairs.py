@@ -98,3 +98,20 @@ def test_a_partners_spot_is_planned_inside_the_rule_by_a_margin():
         distance = math.dist(slot.position[:2], partner["position"][:2])
         assert distance <= 0.038 + BESIDE - SLOT_MARGIN
         assert free_at_60 and distance == pytest.approx(0.060)
+
+
+def test_a_partner_keeps_out_of_the_room_of_a_block_still_waiting_for_its_own():
+    """pairs-l1 seed 7 (ideal): the first blue block went to the inner edge of the left side (x = -0.125), the
+    first red 87 mm to its left, and red's partner took the spot between them -- the blue block's only side
+    left, so its partner had no spot beside it. A partner keeps ROOM from the other colours' waiting blocks
+    (and does without that room only when nothing else is left)."""
+    greens = [blk("green", 0.20, -0.10), blk("green", 0.26, -0.10)]
+    blue, red = blk("blue", -0.125, -0.10), blk("red", -0.252, -0.10)  # seen 2 mm left of its spot
+    red_to_move, blue_to_move = blk("red", 0.279, 0.106), blk("blue", 0.132, 0.329)
+    board = [*greens, blue, red, red_to_move, blue_to_move]
+    red_spot = plan_slot(red_to_move, "colour_pairs", board, model=M)
+    board[4] = {"colour": "red", "size": "large", "position": list(red_spot.position)}
+    blue_spot = plan_slot(blue_to_move, "colour_pairs", board, model=M)  # NoSlot before the fix
+    board[5] = {"colour": "blue", "size": "large", "position": list(blue_spot.position)}
+    assert all(in_place(board, i, "colour_pairs") for i in range(len(board)))
+    assert red_spot.position[0] < -0.25  # red's partner went to the side away from the waiting blue block

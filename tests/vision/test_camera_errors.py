@@ -266,3 +266,39 @@ def test_the_arm_calibration_refines_a_focal_error_the_tags_alone_let_pass():
     refined = calibrate(rgb, intr, depth=depth, refine_focal=True).intrinsics
     assert refined.fx == pytest.approx(0.9975 * intr.fx, rel=0.0005)
     assert refined.fy == pytest.approx(intr.fy, rel=0.0005)
+
+
+def test_the_arms_own_base_is_not_unexplained_foreground():
+    """Harsh camera errors, event1-l2 seed 6, the arm parked: the arm's dark base, 104 mm high, read as a
+    57 x 52 mm blue region, "occluded" -- unexplained foreground, so every goal check of the run failed on it
+    (event1-l2, event2-l3 and event3-l2 harsh, seed 6 each). No block stands over the base: not unexplained,
+    and every block is still found."""
+    from armbt.drivers.sim import open_sim
+    from armbt.drivers.sim.camera import CameraConfig, SimCamera
+
+    backend = open_sim("event1-l2", 6, camera=False)
+    try:
+        backend.world.set_joint_positions(backend.arm.model.pose("park"))
+        cam = SimCamera(backend.world, CameraConfig(seed=6, realism=_draw(profile="harsh", seed=6)), backend.clock)
+        rgb, depth = cam.render()
+        truth = backend.world.ground_truth()["blocks"]
+    finally:
+        backend.close()
+    det = detect(rgb, depth, cam.intrinsics, calibrate(rgb, cam.intrinsics, depth=depth))
+    assert det.unexplained == [] and det.distractors == [], [u.to_json() for u in det.unexplained]
+    assert sorted((b.colour, b.size) for b in det.blocks) == sorted((b["colour"], b["size"]) for b in truth)
+
+
+@pytest.mark.parametrize("fill, corners, round_", [
+    (0.877, 0.307, True), (0.896, 0.352, True),  # the 40 mm cylinder mid-run (event3-l3 seeds 24, 23, typical)
+    (0.873, 0.0, True), (0.909, 0.226, True),  # the cylinder's usual reading; its highest corners (harsh)
+    (0.951, 0.69, False), (0.92, 0.571, False),  # cubes: fill and corners at p5 (typical; harsh)
+    (0.933, 0.323, False), (0.861, 0.98, False)])  # cubes: low corners with a full face; a poor fill, square
+def test_a_disc_that_pulls_its_rectangle_in_is_still_round(fill, corners, round_):
+    """A disc's outline pulls its median-side rectangle in (the 40 mm cylinder read 34.5 mm), so its rim
+    reaches into that rectangle's corners: corners alone (0.3) took it for the large cube of its colour, and
+    the tree found that cube's slot taken. Round also below SURE_CORNERS when the face fills less than
+    ROUND_FILL of its rectangle; the cube readings are event3-l3 seeds 0-49 under typical and harsh."""
+    from armbt.vision.blocks import looks_round
+
+    assert looks_round(fill, corners) is round_

@@ -394,8 +394,10 @@ def column_height(col: Sequence[Block]) -> int:
 
 
 #: m: how closely the blocks under a stack's top must fill its height to be a way the stack may be built
-#: (a height measured to a millimetre or two, each block half a millimetre off its size)
-COUNT_TOLERANCE = 0.002
+#: (each block half a millimetre off its size, the top's height measured to a few millimetres: harsh realism
+#: read a top 2 mm low and 2 mm was the bound, so the start counted 3 small cubes under it, not 2 large --
+#: event3-l2 seed 11, every block in place, "12 blocks seen, 13 at the start")
+COUNT_TOLERANCE = 0.004
 
 
 def blocks_under(top_height: float, size: str, most: bool = False, tolerance: float = COUNT_TOLERANCE) -> int | None:

@@ -42,7 +42,7 @@ import numpy as np
 
 from ..core import Intrinsics
 from ..errors import ArmbtError
-from ..world import BOARD_X, BOARD_Y, COLOURS, SIZES, stack_fillings
+from ..world import BASE_BOX, BOARD_X, BOARD_Y, COLOURS, SIZES, stack_fillings
 from .calibration import Extrinsics
 
 #: the colour classes a detection may have: the blocks' six and the distractors' pink
@@ -59,6 +59,12 @@ MIN_CORNERS = 0.3
 #: below both bounds
 SURE_CORNERS = 0.4
 ROUND_FILL = 0.9
+
+
+def looks_round(fill: float, corners: float) -> bool:
+    """Whether a top face that fills ``fill`` of its rectangle and covers ``corners`` of its far corners is
+    round (a disc, not a cube's square)."""
+    return corners < MIN_CORNERS or (corners < SURE_CORNERS and fill < ROUND_FILL)
 #: m: how much higher than a face its surroundings must be for the face to count as occluded (see _measure)
 OCCLUDER_RISE = 0.02
 CORNER_RADIUS = 1.1
@@ -375,11 +381,21 @@ def detect(
     # what is left of a lower block in a stack (its visible sides) is not a distractor, nor unexplained
     out.distractors = [dis for dis in out.distractors
                        if not _under_a_block(dis.position, out.blocks) and not _a_blocks_side(dis, out.blocks)]
+    out.distractors = [dis for dis in out.distractors if not _on_the_arms_base(dis.position)]
     for colour, comp, z, origin, reason in rejected:
         item = _unexplained(comp, z, g, heights, origin, colour, reason)
-        if not _under_a_block(item.position, out.blocks) and not _near_a_distractor(item.position, out.distractors):
+        if not (_under_a_block(item.position, out.blocks) or _near_a_distractor(item.position, out.distractors)
+                or _on_the_arms_base(item.position)):
             out.unexplained.append(item)
     return out
+
+
+def _on_the_arms_base(position: np.ndarray) -> bool:
+    """Centred over the arm's base (no block stands there): the arm itself. Dark, it can pass for a block
+    colour under a colour gain error (harsh realism seed 6: the base read as a 57 x 52 mm blue region 104 mm
+    high, "occluded", and every goal check failed on it)."""
+    x0, x1, y0, y1 = BASE_BOX
+    return bool(x0 <= position[0] <= x1 and y0 <= position[1] <= y1)
 
 
 def _under_a_block(position: np.ndarray, blocks: list[Block]) -> bool:
@@ -679,7 +695,7 @@ def _measure(out: Detection, comp, z, z_around, z_raw, known, hsv, g: _Geometry,
         problems.append(f"size {max(rw, rh):.0f}x{min(rw, rh):.0f} mm")
     if fill < min_fill:
         problems.append(f"fill {fill:.2f}")
-    elif corners < MIN_CORNERS or (corners < SURE_CORNERS and fill < ROUND_FILL):
+    elif looks_round(fill, corners):
         problems.append(f"round (corners {corners:.2f} covered, fill {fill:.2f})")
     level, herr = level_from_height(z_top - size, size)
     if herr > 0.008:
