@@ -30,3 +30,29 @@ def test_the_park_pose_hides_no_block_on_the_board_but_one_right_behind_the_base
 def test_home_hides_the_blocks_under_its_forearm():
     assert hides_any(MODEL, named_pose(MODEL, "home"), CAMERA, [_block(0.0, 0.30)])
     assert not hides_any(MODEL, named_pose(MODEL, "home"), CAMERA, [])
+
+
+def test_a_long_joint_move_is_checked_densely_enough_to_find_a_thin_obstacle():
+    """A waist swing of 340 deg with the gripper 300 mm out: a fixed 48 samples left 31 mm of gripper travel
+    between two, and an obstacle narrower than that stood between them unseen (event4-l1 seed 31, typical:
+    an open finger went through the corner of a stack's top block on such a swing and knocked the stack
+    over). Every joint move is checked at most SAMPLE_STEP apart in every joint."""
+    import math
+
+    from armbt.kinematics import solve
+    from armbt.planning import clearance as C
+    from armbt.planning.layout import Block
+    from armbt.planning.params import ADAPTIVE
+
+    q = solve(MODEL, [0.0, 0.30, 0.10], [-math.pi / 2])
+    q0, q1 = q.copy(), q.copy()
+    q0[0], q1[0] = math.radians(-170), math.radians(170)
+    post = C._boxes([Block("red", "small", (0.0, 0.30, 0.08), kind="distractor", footprint=0.002,
+                           height_override=0.08)])
+
+    def hits(n):
+        return bool(C._first_collisions(MODEL, np.linspace(q0, q1, n), post, None, ADAPTIVE))
+
+    assert hits(3000) and not hits(48)  # there, and missed by the old fixed count
+    assert not C._joint_move_clear(MODEL, q0, q1, post, ADAPTIVE)
+    assert C.joint_move_samples(q0, q1, 48) - 1 >= math.radians(340) / C.SAMPLE_STEP

@@ -302,3 +302,33 @@ def test_a_disc_that_pulls_its_rectangle_in_is_still_round(fill, corners, round_
     from armbt.vision.blocks import looks_round
 
     assert looks_round(fill, corners) is round_
+
+
+def test_a_look_from_aside_that_leaves_foreground_unexplained_is_taken_again_from_park(tmp_path):
+    """detect looks from where the arm is when the arm hides none of the blocks it knows of -- here none yet,
+    the arm hovering over a block: that look cannot measure the block, so detect parks and looks again, and
+    the block is back (pairs-l1 seeds 5, 28, typical: a block just placed read "occluded" beside the arm,
+    and the next plan paired its partner with nothing)."""
+    import math
+
+    from armbt.bt import RunContext, Runner, build, load_tree
+    from armbt.bt.skill import Blackboard
+    from armbt.drivers.sim import open_sim
+    from armbt.kinematics import solve
+
+    tree = tmp_path / "look.yaml"
+    tree.write_text("root:\n  sequence:\n    - calibrate: {park: false}\n    - detect: {}\n")
+    backend = open_sim("event1-l1", 0)
+    try:
+        block = backend.world.blocks()[0]
+        backend.world.set_joint_positions(solve(backend.arm.model, np.array(block.position) + [0.015, 0, 0.03],
+                                                psis=-math.pi / 2))
+        context = RunContext(backend=backend, blackboard=Blackboard())
+        summary = Runner(build(load_tree(str(tree)), context), context, handle_sigint=False).run()
+        parked = np.abs(backend.arm.joint_positions() - backend.arm.model.pose("park")).max()
+    finally:
+        backend.close()
+    assert summary["status"] == "SUCCESS"
+    board = context.blackboard
+    assert sorted(b["colour"] for b in board["blocks"]) == ["blue", "green", "red"] and board["unexplained"] == []
+    assert parked < math.radians(1.0)

@@ -141,8 +141,8 @@ class Place(MotionSkill):
         self.recipe = recipes.plan_place(self.arm.model, slot, strategy=self.params["strategy"],
                                          held=held["held"] if held else None, obstacles=obstacles,
                                          start_q=self.arm.joint_positions(), params=_recipe_params(self))
-        # once released, the block stands in the way of the retreat's corner: carried until then (event4-l1 seed
-        # 31, typical: a corner cut beside a block just released on a stack of four dragged the stack over)
+        # once released, the block stands in the way of a corner after the release (the seed strategy's retreat
+        # into its hop over the base is blended): carried until then, an obstacle after
         placed = [layout.Block(held["block"]["colour"], held["block"]["size"], tuple(slot.position),
                                float(slot.yaw or 0.0))] if held else []
         recipes.blend_where_clear(self.arm.model, self.recipe, obstacles + placed, carried=placed,
