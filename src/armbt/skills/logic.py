@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 from py_trees.common import Status
 
 from .. import events
@@ -154,6 +155,21 @@ class BlocksRemaining(Skill):
         return Status.SUCCESS if len(found) >= self.params["count"] else Status.FAILURE
 
 
+#: m: a distractor now within this of one at the start is that one (distractors stay where they are)
+SAME_DISTRACTOR = 0.03
+
+
+def _new_cube_sized(now, at_start) -> list:
+    """The cube-sized distractors of ``now`` with no distractor of ``at_start`` within SAME_DISTRACTOR: a block
+    misread as one (harsh realism, event4-l2 seeds 4, 28, 35, 41: a small cube read as round at the end, and the
+    count of a six-block stack -- as many as may fill its height -- hid its loss: tree SUCCESS at 360-370 of 420)."""
+    if at_start is None:
+        return []
+    old = [np.asarray(d["position"][:2], float) for d in at_start]
+    return [d for d in now or [] if d.get("cube_sized")
+            and not any(np.hypot(*(np.asarray(d["position"][:2], float) - p)) < SAME_DISTRACTOR for p in old)]
+
+
 class GoalMet(Skill):
     """The last word of an event tree: SUCCESS only if the goal layout holds *as the camera sees it*.
 
@@ -161,8 +177,9 @@ class GoalMet(Skill):
     :func:`~armbt.events.in_place` rule the ``misplaced`` filter and the scorer's stacks use), when
     fewer than ``min_blocks`` blocks are seen at all, when fewer blocks are seen than the run's first detection
     saw (``at_start``: a block knocked off the board or out of the camera's view is in no list, so "every
-    block seen is in place" would hold without it), or when the last detection reported foreground it could
-    not explain as blocks or distractors (a camera or calibration fault must not read as "all done").
+    block seen is in place" would hold without it), when the last detection reported foreground it could
+    not explain as blocks or distractors (a camera or calibration fault must not read as "all done"), or a
+    cube-sized distractor where the first detection had none (a block misread: not checked).
     Blocks hidden under a stack's top count by its height (:func:`~armbt.planning.layout.count_blocks`).
     """
 
@@ -175,6 +192,12 @@ class GoalMet(Skill):
                   "blocks seen now than then is not met"),
         Param("unexplained", "any", default=Ref("unexplained"),
               doc="foreground the last detect could not explain (default: $unexplained, written by detect)"),
+        Param("distractors", "any", default=Ref("distractors", optional=True), holds="distractors",
+              doc="the last detect's distractors (default: $distractors)"),
+        Param("distractors_at_start", "any", default=Ref("distractors_at_start", optional=True),
+              holds="distractors",
+              doc="the first detect's distractors (default: $distractors_at_start): a cube-sized distractor "
+                  "where there was none is a block misread, and the goal is not checked"),
     ]
 
     def update(self) -> Status:
@@ -184,6 +207,12 @@ class GoalMet(Skill):
             why = sorted({str(u.get("reason", "?")) if isinstance(u, dict) else "?" for u in unexplained})
             return self.fail(f"goal not checked: the camera sees {len(unexplained)} foreground region(s) it cannot "
                              f"explain as blocks ({', '.join(why)}; check the camera calibration and lighting)")
+        new = _new_cube_sized(self.params["distractors"], self.params["distractors_at_start"])
+        if new:
+            where = ", ".join(f"{d.get('colour')} at ({1000 * d['position'][0]:.0f}, {1000 * d['position'][1]:.0f}) mm"
+                              for d in new[:3])
+            return self.fail(f"goal not checked: {len(new)} cube-sized distractor(s) the board did not have at the "
+                             f"start ({where}: a block read as something else?)")
         cubes = [i for i, b in enumerate(layout.as_blocks(blocks)) if b.kind == "block"]
         if len(cubes) < self.params["min_blocks"]:
             return self.fail(f"goal not met: {len(cubes)} blocks seen, expected at least {self.params['min_blocks']}")

@@ -259,6 +259,14 @@ class Detect(_Looking):
             holds="blocks",
             doc="blackboard key for the run's first block list (written by the first detect only)",
         ),
+        Param(
+            "first_distractors_into",
+            "key",
+            writes=True,
+            default="distractors_at_start",
+            holds="distractors",
+            doc="blackboard key for the run's first distractor list (written with first_into)",
+        ),
     ]
     writes = (EXTRINSICS_KEY,)  # when it had to calibrate from its own frame
 
@@ -280,6 +288,7 @@ class Detect(_Looking):
             # the blocks the run started with: a block that later leaves the board or the camera's view is
             # missing from every list after, and only a count against this one tells the goal check so
             self.blackboard[self.params["first_into"]] = blocks
+            self.blackboard[self.params["first_distractors_into"]] = [d.to_json() for d in found.distractors]
         self.blackboard[self.params["distractors_into"]] = [d.to_json() for d in found.distractors]
         self.blackboard[self.params["unexplained_into"]] = [u.to_json() for u in found.unexplained]
         self.feedback_message = f"{len(blocks)} blocks"

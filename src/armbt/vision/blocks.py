@@ -114,12 +114,15 @@ class Distractor:
     reason: str
     contour: np.ndarray
     extent: tuple = ()  # (long side, short side) of the top face, metres
+    #: a cube's colour and size, rejected for its shape or height only: it may be a block misread
+    cube_sized: bool = False
 
     def to_json(self) -> dict:
         return {
             "colour": self.colour,
             "position": [round(float(v), 5) for v in self.position],
             "reason": self.reason,
+            "cube_sized": self.cube_sized,
         }
 
 
@@ -702,9 +705,9 @@ def _measure(out: Detection, comp, z, z_around, z_raw, known, hsv, g: _Geometry,
         problems.append(f"height {z_top * 1000:.0f} mm")
     if problems:
         stats["rejected"] = ", ".join(problems)
-        out.distractors.append(
-            Distractor(position, colour, ", ".join(problems), contour, (max(rw, rh) / 1000, min(rw, rh) / 1000))
-        )
+        cube_sized = colour in COLOURS and not any(p.startswith("size") for p in problems)
+        out.distractors.append(Distractor(position, colour, ", ".join(problems), contour,
+                                          (max(rw, rh) / 1000, min(rw, rh) / 1000), cube_sized))
         return ""
     conf = float(
         np.clip(1.0 - abs(edge - size) / size_tol * 0.3 - max(0.0, 0.97 - fill) * 2 - herr / 0.008 * 0.3, 0.05, 1.0)
