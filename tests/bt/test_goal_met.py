@@ -106,3 +106,34 @@ def test_a_stack_top_read_two_millimetres_low_still_counts_as_few_as_it_may_hold
     assert blocks_under(0.114, "large") == 2 and blocks_under(0.1135, "small") == 3  # 1 large + 2 small: 3
     top = {"colour": "green", "size": "large", "position": [0.28, 0.07, 0.1115], "level": 3}
     assert count_blocks([top]) == 3 and count_blocks([top], most=True) == 4
+
+
+def test_a_cube_sized_distractor_the_start_did_not_have_leaves_the_goal_unchecked(tmp_path):
+    """Harsh realism, event4-l2 seeds 4, 28, 35, 41: a small cube read as round at the end (a cube-sized
+    distractor), and the count of a six-block stack -- as many cubes as may fill its height -- hid its loss:
+    tree SUCCESS at 360-370 of 420. A cube-sized distractor where the first detect had none leaves the goal
+    unchecked; one there from the start (a real distractor), or one no cube could be, does not."""
+    board = [SMALL.format(c="red", x=-0.2, lv=0), LARGE.format(c="blue", x=0.2)]
+    misread = "{colour: violet, position: [-0.30, 0.026, 0.025], reason: round, cube_sized: true}"
+    strip = "{colour: violet, position: [-0.30, 0.026, 0.025], reason: size 19x4 mm, cube_sized: false}"
+
+    def run(now, at_start):
+        path = tmp_path / "d.yaml"
+        path.write_text(textwrap.dedent(f"""
+            root:
+              sequence:
+                - toy_emit: {{into: blocks_at_start, value: [{", ".join(board)}]}}
+                - toy_emit: {{into: distractors_at_start, value: [{", ".join(at_start)}]}}
+                - toy_emit: {{into: blocks, value: [{", ".join(board)}]}}
+                - toy_emit: {{into: distractors, value: [{", ".join(now)}]}}
+                - toy_emit: {{into: unexplained, value: []}}
+                - goal_met: {{layout: {{by_size: {{}}}}}}
+            """))
+        return run_tree(str(path), fake_backend(), handle_sigint=False)
+
+    s = run([misread], [])
+    assert s["status"] == "FAILURE" and "cube-sized distractor" in s["failures"][-1]["reason"], s["reason"]
+    assert "violet at (-300, 26) mm" in s["failures"][-1]["reason"]
+    assert run([misread], [misread.replace("-0.30", "-0.31")])["status"] == "SUCCESS"  # there from the start
+    assert run([strip], [])["status"] == "SUCCESS"
+    assert run([], [])["status"] == "SUCCESS"
