@@ -13,13 +13,16 @@ SMALL = "{{colour: {c}, size: small, position: [{x}, -0.1, 0.025], yaw: 0, level
 LARGE = "{{colour: {c}, size: large, position: [{x}, -0.1, 0.038], yaw: 0, level: 0}}"
 
 
-def goal_run(tmp_path, at_start: list[str], now: list[str]) -> dict:
+def goal_run(tmp_path, at_start: list[str], now: list[str], distractors=(), distractors_at_start=None) -> dict:
     path = tmp_path / "t.yaml"
+    first = ("" if distractors_at_start is None else
+             f"\n            - toy_emit: {{into: distractors_at_start, value: [{', '.join(distractors_at_start)}]}}")
     path.write_text(textwrap.dedent(f"""
         root:
           sequence:
-            - toy_emit: {{into: blocks_at_start, value: [{", ".join(at_start)}]}}
+            - toy_emit: {{into: blocks_at_start, value: [{", ".join(at_start)}]}}{first}
             - toy_emit: {{into: blocks, value: [{", ".join(now)}]}}
+            - toy_emit: {{into: distractors, value: [{", ".join(distractors)}]}}
             - toy_emit: {{into: unexplained, value: []}}
             - goal_met: {{layout: {{by_size: {{}}}}}}
         """))
@@ -118,18 +121,7 @@ def test_a_cube_sized_distractor_the_start_did_not_have_leaves_the_goal_unchecke
     strip = "{colour: violet, position: [-0.30, 0.026, 0.025], reason: size 19x4 mm, cube_sized: false}"
 
     def run(now, at_start):
-        path = tmp_path / "d.yaml"
-        path.write_text(textwrap.dedent(f"""
-            root:
-              sequence:
-                - toy_emit: {{into: blocks_at_start, value: [{", ".join(board)}]}}
-                - toy_emit: {{into: distractors_at_start, value: [{", ".join(at_start)}]}}
-                - toy_emit: {{into: blocks, value: [{", ".join(board)}]}}
-                - toy_emit: {{into: distractors, value: [{", ".join(now)}]}}
-                - toy_emit: {{into: unexplained, value: []}}
-                - goal_met: {{layout: {{by_size: {{}}}}}}
-            """))
-        return run_tree(str(path), fake_backend(), handle_sigint=False)
+        return goal_run(tmp_path, board, board, now, at_start)
 
     s = run([misread], [])
     assert s["status"] == "FAILURE" and "cube-sized distractor" in s["failures"][-1]["reason"], s["reason"]

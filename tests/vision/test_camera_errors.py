@@ -160,11 +160,9 @@ def test_calibrate_cli_checks_against_depth(tmp_path, synthetic, capsys):
     assert "disagree" in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
 
 
-@pytest.mark.parametrize("park", [False, True])
-def test_detect_skill_reports_what_it_cannot_explain(tmp_path, park):
-    """The arm hovering over a block hides part of it: detect without parking cannot measure it and
-    says so on the blackboard (``unexplained``) instead of reporting one block fewer; parked, the
-    block is back."""
+def _look_with_the_arm_over_a_block(tmp_path, steps: str):
+    """Run ``steps`` (YAML sequence items) in event1-l1 seed 0 with the arm hovering 30 mm over its first block:
+    (summary, blackboard, that block, how far the arm ends from its park pose in rad)."""
     import math
 
     from armbt.bt import RunContext, Runner, build, load_tree
@@ -173,8 +171,7 @@ def test_detect_skill_reports_what_it_cannot_explain(tmp_path, park):
     from armbt.kinematics import solve
 
     tree = tmp_path / "look.yaml"
-    tree.write_text(f"root:\n  sequence:\n    - calibrate: {{park: {str(park).lower()}}}\n"
-                    f"    - detect: {{park: {str(park).lower()}}}\n")
+    tree.write_text("root:\n  sequence:\n" + steps)
     backend = open_sim("event1-l1", 0)
     try:
         block = backend.world.blocks()[0]
@@ -182,10 +179,21 @@ def test_detect_skill_reports_what_it_cannot_explain(tmp_path, park):
                                                 psis=-math.pi / 2))
         context = RunContext(backend=backend, blackboard=Blackboard())
         summary = Runner(build(load_tree(str(tree)), context), context, handle_sigint=False).run()
+        parked = float(np.abs(backend.arm.joint_positions() - backend.arm.model.pose("park")).max())
     finally:
         backend.close()
+    return summary, context.blackboard, block, parked
+
+
+@pytest.mark.parametrize("park", [False, True])
+def test_detect_skill_reports_what_it_cannot_explain(tmp_path, park):
+    """The arm hovering over a block hides part of it: detect without parking cannot measure it and
+    says so on the blackboard (``unexplained``) instead of reporting one block fewer; parked, the
+    block is back."""
+    flag = str(park).lower()
+    summary, board, block, _ = _look_with_the_arm_over_a_block(
+        tmp_path, f"    - calibrate: {{park: {flag}}}\n    - detect: {{park: {flag}}}\n")
     assert summary["status"] == "SUCCESS"
-    board = context.blackboard
     colours = sorted(b["colour"] for b in board["blocks"])
     if park:
         assert colours == ["blue", "green", "red"] and board["unexplained"] == []
@@ -311,24 +319,8 @@ def test_a_look_from_aside_that_leaves_foreground_unexplained_is_taken_again_fro
     and the next plan paired its partner with nothing)."""
     import math
 
-    from armbt.bt import RunContext, Runner, build, load_tree
-    from armbt.bt.skill import Blackboard
-    from armbt.drivers.sim import open_sim
-    from armbt.kinematics import solve
-
-    tree = tmp_path / "look.yaml"
-    tree.write_text("root:\n  sequence:\n    - calibrate: {park: false}\n    - detect: {}\n")
-    backend = open_sim("event1-l1", 0)
-    try:
-        block = backend.world.blocks()[0]
-        backend.world.set_joint_positions(solve(backend.arm.model, np.array(block.position) + [0.015, 0, 0.03],
-                                                psis=-math.pi / 2))
-        context = RunContext(backend=backend, blackboard=Blackboard())
-        summary = Runner(build(load_tree(str(tree)), context), context, handle_sigint=False).run()
-        parked = np.abs(backend.arm.joint_positions() - backend.arm.model.pose("park")).max()
-    finally:
-        backend.close()
+    summary, board, _, parked = _look_with_the_arm_over_a_block(tmp_path, "    - calibrate: {park: false}\n"
+                                                                            "    - detect: {}\n")
     assert summary["status"] == "SUCCESS"
-    board = context.blackboard
     assert sorted(b["colour"] for b in board["blocks"]) == ["blue", "green", "red"] and board["unexplained"] == []
     assert parked < math.radians(1.0)
