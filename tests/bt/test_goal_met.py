@@ -13,7 +13,8 @@ SMALL = "{{colour: {c}, size: small, position: [{x}, -0.1, 0.025], yaw: 0, level
 LARGE = "{{colour: {c}, size: large, position: [{x}, -0.1, 0.038], yaw: 0, level: 0}}"
 
 
-def goal_run(tmp_path, at_start: list[str], now: list[str], distractors=(), distractors_at_start=None) -> dict:
+def goal_run(tmp_path, at_start: list[str], now: list[str], distractors=(), distractors_at_start=None,
+             layout="{by_size: {}}") -> dict:
     path = tmp_path / "t.yaml"
     first = ("" if distractors_at_start is None else
              f"\n            - toy_emit: {{into: distractors_at_start, value: [{', '.join(distractors_at_start)}]}}")
@@ -24,7 +25,7 @@ def goal_run(tmp_path, at_start: list[str], now: list[str], distractors=(), dist
             - toy_emit: {{into: blocks, value: [{", ".join(now)}]}}
             - toy_emit: {{into: distractors, value: [{", ".join(distractors)}]}}
             - toy_emit: {{into: unexplained, value: []}}
-            - goal_met: {{layout: {{by_size: {{}}}}}}
+            - goal_met: {{layout: {layout}}}
         """))
     return run_tree(str(path), fake_backend(), handle_sigint=False)
 
@@ -129,3 +130,21 @@ def test_a_cube_sized_distractor_the_start_did_not_have_leaves_the_goal_unchecke
     assert run([misread], [misread.replace("-0.30", "-0.31")])["status"] == "SUCCESS"  # there from the start
     assert run([strip], [])["status"] == "SUCCESS"
     assert run([], [])["status"] == "SUCCESS"
+
+
+def test_one_size_stacks_leave_no_slack_to_hide_a_lost_block(tmp_path):
+    """Harsh event4-l2 seed 28: the large orange block fell off the board; the large stack's top at 190 mm
+    and the small one's at 147 mm were counted as many as may fill their heights -- 13 blocks, at least as
+    many as the 12 at the start: tree SUCCESS at 360/420. The goal's stacks are of one size (rainbow_stacks), so a top counts cubes of its size only:
+    4 large and 5 small, 11 blocks."""
+    rainbow = ("red", "orange", "yellow", "green", "blue", "violet")
+    start = [LARGE.format(c=c, x=0.05 * k) for k, c in enumerate(rainbow)]
+    start += [SMALL.format(c=c, x=-0.05 * k - 0.02, lv=0) for k, c in enumerate(rainbow)]
+    now = ["{colour: violet, size: large, position: [0.141, -0.110, 0.1909], yaw: 0, level: 4}",
+           "{colour: violet, size: small, position: [-0.141, -0.110, 0.1472], yaw: 0, level: 5}"]
+    s = goal_run(tmp_path, start, now, layout="{rainbow_stacks: {}}")
+    assert s["status"] == "FAILURE" and "11 blocks seen, 12 at the start" in s["failures"][-1]["reason"], s["reason"]
+    tops = [{"colour": "violet", "size": "large", "position": [0.141, -0.11, 0.1909], "level": 4},
+            {"colour": "violet", "size": "small", "position": [-0.141, -0.11, 0.1472], "level": 5}]
+    assert count_blocks(tops, most=True) == 13  # counted as any stack may be built: the loss hidden
+    assert count_blocks(tops, most=True, one_size=True) == 11

@@ -87,12 +87,14 @@ class Layout:
     ``options``: option name -> the kind of value it takes (a check in :mod:`armbt.bt.vocabulary`:
     ``xy``, ``spots``, ``rect``, ``pitch``, ``gap``, ``height``, ``tags``, ``region``, ``reserved``,
     ``size_spec``, ``line_spec``). ``goal``: False for a layout that says where to put a block but not
-    where one belongs (``free``), which cannot be a goal.
+    where one belongs (``free``), which cannot be a goal. ``one_size_stacks``: every stack the goal holds is of
+    one block size, so ``goal_met`` counts the blocks under a top in cubes of its size only.
     """
 
     kind: ClassVar[str] = ""
     options: ClassVar[dict[str, str]] = {}
     goal: ClassVar[bool] = True
+    one_size_stacks: ClassVar[bool] = False
 
     def __init__(self, opts: Mapping | None = None):
         self.opts = dict(opts or {})

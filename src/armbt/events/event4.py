@@ -18,6 +18,7 @@ class RainbowStacks(Layout):
 
     kind = "rainbow_stacks"
     options = {"large": "spots", "small": "spots"}
+    one_size_stacks = True  # a rainbow stack is of one size (holds() asks it of every block in it)
 
     def spots(self, size: str) -> list[tuple[float, float]]:
         return geo.spots(self.opts.get(size, DEFAULT_STACKS[size]))

@@ -400,7 +400,8 @@ def column_height(col: Sequence[Block]) -> int:
 COUNT_TOLERANCE = 0.004
 
 
-def blocks_under(top_height: float, size: str, most: bool = False, tolerance: float = COUNT_TOLERANCE) -> int | None:
+def blocks_under(top_height: float, size: str, most: bool = False, tolerance: float = COUNT_TOLERANCE,
+                 one_size: bool = False) -> int | None:
     """The fewest (``most``: the most) cubes that fill the height under a ``size`` top face at ``top_height``
     within ``tolerance``; None when no combination does. A height cannot tell two large cubes (76 mm) from three
     small ones (75 mm), nor five small (125) from two large and two small (126): the detector's level takes the
@@ -408,25 +409,30 @@ def blocks_under(top_height: float, size: str, most: bool = False, tolerance: fl
     every block in place failed its goal check). A count that must not exceed the truth takes the fewest, one
     that must not fall short of it the most."""
     below = float(top_height) - SIZES[size]
+    if one_size:  # cubes of the top's size only (``one_size``): a height then has one filling at most
+        n = round(below / SIZES[size])
+        return n if n >= 0 and abs(below - n * SIZES[size]) <= tolerance else None
     fits = [n for n, height in stack_fillings() if abs(below - height) <= tolerance]
     if not fits:
         return None
     return max(fits) if most else min(fits)
 
 
-def count_blocks(blocks: Sequence, most: bool = False) -> int:
+def count_blocks(blocks: Sequence, most: bool = False, one_size: bool = False) -> int:
     """How many cubes a block list accounts for: each one nothing stands on, with the blocks under it (a camera
     looking down sees only a stack's top, and a lower block it does see is under that top and counted there) --
     as few as fill its height (``most``: as many; :func:`blocks_under`), else its ``level``. Distractors do not
     count. ``goal_met`` compares the most the board may hold now with the fewest it held at the start: a stack
     that is ambiguous in height never reads as a block lost (event4-l2 typical ends with a stack of six small
-    cubes, 150 mm: counted as few as possible, 2 large + 2 small + the top, it failed 39 of 50 runs)."""
+    cubes, 150 mm: counted as few as possible, 2 large + 2 small + the top, it failed 39 of 50 runs).
+    ``one_size``: every stack is of its top's size (a goal layout of one-size stacks): no ambiguity, and no
+    slack to hide a lost block in (harsh event4-l2 seed 28: a block off the board, tree SUCCESS at 360/420)."""
     bl = as_blocks(blocks)
     total = 0
     for i, b in enumerate(bl):
         if b.kind != "block" or not is_top(bl, i):
             continue
-        under = blocks_under(b.position[2], b.size, most) if b.size in SIZES else None
+        under = blocks_under(b.position[2], b.size, most, one_size=one_size) if b.size in SIZES else None
         total += (int(b.level or 0) if under is None else under) + 1
     return total
 

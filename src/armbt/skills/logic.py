@@ -217,7 +217,11 @@ class GoalMet(Skill):
         if len(cubes) < self.params["min_blocks"]:
             return self.fail(f"goal not met: {len(cubes)} blocks seen, expected at least {self.params['min_blocks']}")
         # the most the board may hold now against the fewest it held then: an ambiguous stack is never a loss
-        seen, at_start = layout.count_blocks(blocks, most=True), layout.count_blocks(_blocks(self.params["at_start"]))
+        # a goal of one-size stacks (event 4) counts a stack built to it in cubes of its top's size: the start's
+        # stacks may be mixed, so its count stays as few as may fill their heights
+        one_size = events.layout_of(self.params["layout"]).one_size_stacks
+        seen = layout.count_blocks(blocks, most=True, one_size=one_size)
+        at_start = layout.count_blocks(_blocks(self.params["at_start"]))
         if seen < at_start:
             return self.fail(f"goal not met: {seen} blocks seen, {at_start} at the start (a block off the board or "
                              f"out of the camera's view is not in place)")
