@@ -135,8 +135,8 @@ def test_a_cube_sized_distractor_the_start_did_not_have_leaves_the_goal_unchecke
 def test_one_size_stacks_leave_no_slack_to_hide_a_lost_block(tmp_path):
     """Harsh event4-l2 seed 28: the large orange block fell off the board; the large stack's top at 190 mm
     and the small one's at 147 mm were counted as many as may fill their heights -- 13 blocks, at least as
-    many as the 12 at the start: tree SUCCESS at 360/420. The goal's stacks are of one size (rainbow_stacks), so a top counts cubes of its size only:
-    4 large and 5 small, 11 blocks."""
+    many as the 12 at the start: tree SUCCESS at 360/420. The goal's stacks are of one size (rainbow_stacks),
+    so a top counts cubes of its size only: 4 large and 5 small under them, 11 blocks."""
     rainbow = ("red", "orange", "yellow", "green", "blue", "violet")
     start = [LARGE.format(c=c, x=0.05 * k) for k, c in enumerate(rainbow)]
     start += [SMALL.format(c=c, x=-0.05 * k - 0.02, lv=0) for k, c in enumerate(rainbow)]
