@@ -39,6 +39,13 @@ def _beside(a: Block, b: Block, margin: float = 0.0) -> bool:
     return math.dist(a.position[:2], b.position[:2]) <= max(a.edge, b.edge) + BESIDE - margin
 
 
+def _waiting(bl, me) -> list[Block]:
+    """The blocks parked in the negative half-plane with no block of their colour beside them (``me``, the
+    block being planned, aside): each a pair's first, waiting for its partner."""
+    return [o for i, o in enumerate(bl) if i != me and o.kind == "block" and _parked(o)
+            and not any(_beside(o, q) for j, q in enumerate(bl) if j not in (i, me) and q.colour == o.colour)]
+
+
 @layout
 class ColourPairs(Layout):
     """``colour_pairs: {origin: [x, y], gap}`` -- beside the block of the same colour already in the negative
@@ -52,9 +59,8 @@ class ColourPairs(Layout):
         bl = geo.as_blocks(blocks)
         me = geo.index_of(bl, b)
         top = -(0.5 * b.edge + 0.01)  # the whole footprint in y < 0
-        partners = [o for i, o in enumerate(bl) if i != me and o.kind == "block" and o.colour == b.colour
-                    and _parked(o) and not any(_beside(o, p) for j, p in enumerate(bl)
-                                               if j not in (i, me) and p.colour == o.colour)]
+        waiting = _waiting(bl, me)
+        partners = [o for o in waiting if o.colour == b.colour]
         options = dict(model=model, reserved=list(reserved), approach_offset=approach_offset, layout=self.kind)
         if partners:
             p = partners[0]
@@ -64,11 +70,8 @@ class ColourPairs(Layout):
             # the other colours' first blocks still waiting for their partners keep their room: a partner put
             # into it can leave the waiting block no spot beside it (pairs-l1 seed 7: the red pair took the
             # only side of a blue block at the edge of its side of the board). Without that room if need be.
-            waiting = [(o.position[:2], o.edge + 2 * (ROOM - GAP)) for i, o in enumerate(bl)
-                       if i != me and o.kind == "block" and o.colour != b.colour and _parked(o)
-                       and not any(_beside(o, q) for j, q in enumerate(bl)
-                                   if j not in (i, me) and q.colour == o.colour)]
-            for keep in (waiting, []):
+            room = [(o.position[:2], o.edge + 2 * (ROOM - GAP)) for o in waiting if o.colour != b.colour]
+            for keep in (room, []):
                 try:
                     slot = geo.find_free_spot(b, bl, near=(x, y), region=region, pitch=0.005,
                                               gap=float(self.opts.get("gap", GAP)),

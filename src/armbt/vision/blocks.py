@@ -694,7 +694,8 @@ def _measure(out: Detection, comp, z, z_around, z_raw, known, hsv, g: _Geometry,
     problems = []
     if colour not in BLOCK_COLOURS:
         problems.append("colour")
-    if abs(max(rw, rh) / 1000.0 - size) > size_tol or abs(min(rw, rh) / 1000.0 - size) > size_tol:
+    cube_sized = abs(max(rw, rh) / 1000.0 - size) <= size_tol and abs(min(rw, rh) / 1000.0 - size) <= size_tol
+    if not cube_sized:
         problems.append(f"size {max(rw, rh):.0f}x{min(rw, rh):.0f} mm")
     if fill < min_fill:
         problems.append(f"fill {fill:.2f}")
@@ -705,9 +706,8 @@ def _measure(out: Detection, comp, z, z_around, z_raw, known, hsv, g: _Geometry,
         problems.append(f"height {z_top * 1000:.0f} mm")
     if problems:
         stats["rejected"] = ", ".join(problems)
-        cube_sized = colour in COLOURS and not any(p.startswith("size") for p in problems)
         out.distractors.append(Distractor(position, colour, ", ".join(problems), contour,
-                                          (max(rw, rh) / 1000, min(rw, rh) / 1000), cube_sized))
+                                          (max(rw, rh) / 1000, min(rw, rh) / 1000), cube_sized and colour in COLOURS))
         return ""
     conf = float(
         np.clip(1.0 - abs(edge - size) / size_tol * 0.3 - max(0.0, 0.97 - fill) * 2 - herr / 0.008 * 0.3, 0.05, 1.0)
