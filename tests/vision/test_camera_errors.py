@@ -297,19 +297,51 @@ def test_the_arms_own_base_is_not_unexplained_foreground():
     assert sorted((b.colour, b.size) for b in det.blocks) == sorted((b["colour"], b["size"]) for b in truth)
 
 
-@pytest.mark.parametrize("fill, corners, round_", [
-    (0.877, 0.307, True), (0.896, 0.352, True),  # the 40 mm cylinder mid-run (event3-l3 seeds 24, 23, typical)
-    (0.873, 0.0, True), (0.909, 0.226, True),  # the cylinder's usual reading; its highest corners (harsh)
-    (0.951, 0.69, False), (0.92, 0.571, False),  # cubes: fill and corners at p5 (typical; harsh)
-    (0.933, 0.323, False), (0.861, 0.98, False)])  # cubes: low corners with a full face; a poor fill, square
-def test_a_disc_that_pulls_its_rectangle_in_is_still_round(fill, corners, round_):
-    """A disc's outline pulls its median-side rectangle in (the 40 mm cylinder read 34.5 mm), so its rim
-    reaches into that rectangle's corners: corners alone (0.3) took it for the large cube of its colour, and
-    the tree found that cube's slot taken. Round also below SURE_CORNERS when the face fills less than
-    ROUND_FILL of its rectangle; the cube readings are event3-l3 seeds 0-49 under typical and harsh."""
-    from armbt.vision.blocks import looks_round
+@pytest.mark.parametrize("scene, seed, xy", [
+    ("event1-l2", 0, (-0.180, 0.243)), ("event2-l2", 4, (0.076, 0.249)), ("event3-l3", 0, (-0.122, 0.256))])
+def test_a_small_cube_with_depth_holes_along_its_outline_is_still_a_cube(scene, seed, xy):
+    """Harsh depth holes lie along a face's outline; filled from the board beside them they cut the face's edge
+    short, and the small cube read under-filled or round (a distractor: the block was lost). A hole beside the
+    face is the face's, and roundness is judged on the colour outline, which holes do not touch."""
+    rgb, depth, intr, _, truth = _frame(scene, seed, _draw(profile="harsh", seed=seed))
+    det = detect(rgb, depth, intr, calibrate(rgb, intr, depth=depth))
+    g = min(truth, key=lambda b: np.hypot(*(np.array(b["position"][:2]) - xy)))
+    assert np.count_nonzero(depth == 0) > 0 and np.hypot(*(np.array(g["position"][:2]) - xy)) < 0.002
+    near = [b for b in det.blocks if np.linalg.norm(b.position - g["position"]) < 0.005]
+    assert [(b.colour, b.size) for b in near] == [(g["colour"], g["size"])], [d.reason for d in det.distractors]
 
-    assert looks_round(fill, corners) is round_
+
+@pytest.mark.parametrize("seed", (45, 24))
+def test_the_cylinder_reads_round_whatever_depth_holes_do_to_its_face(seed):
+    """The 40 mm cylinder is about the large cube's size, so only its roundness tells them apart. Holes kept
+    as the face's grow its face into its rectangle's corners (event3-l3 seed 45, harsh: read as a cube by the
+    corner test this replaced); its far colour outline still lies on a circle."""
+    from armbt.drivers.sim import open_sim
+
+    rgb, depth, intr, _, _ = _frame("event3-l3", seed, _draw(profile="harsh", seed=seed))
+    backend = open_sim("event3-l3", seed, camera=False)
+    try:
+        cylinders = [d for d in backend.world.ground_truth()["distractors"] if d.get("kind") == "cylinder"]
+    finally:
+        backend.close()
+    det = detect(rgb, depth, intr, calibrate(rgb, intr, depth=depth))
+    assert cylinders
+    for c in cylinders:
+        xy = np.array(c["position"][:2])
+        assert not [b.to_json() for b in det.blocks if np.hypot(*(b.position[:2] - xy)) < 0.02]
+        assert any("round" in d.reason for d in det.distractors if np.hypot(*(d.position[:2] - xy)) < 0.02)
+
+
+def test_a_square_outline_is_not_round_and_a_circle_is():
+    """far_outline_residual on exact outlines: a disc's points lie on their fitted circle, a square's corners
+    1.41 times as far out as its sides' middles do not."""
+    from armbt.vision.blocks import far_outline_residual, looks_round
+
+    g = np.mgrid[-20:20.5:0.5, -20:20.5:0.5].reshape(2, -1).T / 1000.0
+    square, disc = g, g[np.hypot(g[:, 0], g[:, 1]) <= 0.02]
+    for foot in ((0.0, 0.0), (0.0, -0.5)):  # under the camera: the whole outline; far from it: the far side
+        assert looks_round(far_outline_residual(disc, np.zeros(2), np.array(foot), 0.02))
+        assert not looks_round(far_outline_residual(square, np.zeros(2), np.array(foot), 0.02))
 
 
 def test_a_look_from_aside_that_leaves_foreground_unexplained_is_taken_again_from_park(tmp_path):

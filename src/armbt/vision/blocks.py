@@ -17,8 +17,8 @@ Pipeline (vectorised; only the board region of interest is processed):
    the noisier the sensor measures on the board, the cut's one-pixel gaps and spurs closed and opened.
 4. **Measure** the top face on the plane ``z = z_top``: yaw (minimum-area rectangle, then line fits to
    the four sides), the rectangle through the median outline pixel of each side (noise-proof, where a
-   minimum-area rectangle follows every spur), its centre, the share of it the face fills and the
-   share of its corners it covers (a disc leaves them empty).
+   minimum-area rectangle follows every spur), its centre, the share of it the face fills, and how
+   far its colour outline away from the camera departs from a circle (a disc's does not).
 5. **Classify**: a cube has a square top of 25 mm or 38 mm whose height is a sum of block sizes;
    anything else coloured and raised (a wrong size or height, a poor fill, round) is a distractor. Stack
    level (as in ``armbt scene --json``): the number of blocks below the top face (0 = on the board).
@@ -47,32 +47,22 @@ from .calibration import Extrinsics
 
 #: the colour classes a detection may have: the blocks' six and the distractors' pink
 BLOCK_COLOURS = COLOURS + ("pink",)
-#: a cube's top covers its rectangle's far corners beyond the inscribed circle grown by CORNER_RADIUS
-#: (see _far_corners) at least this much; a disc does not reach there. Measured on event3-l3 seeds
-#: 0-4: cubes 0.49-1.0 (the low end under the harsh profile), the 40 mm cylinder 0.0-0.03
-MIN_CORNERS = 0.3
-#: a face that covers less than SURE_CORNERS of its corners and fills less than ROUND_FILL of its rectangle is
-#: round too: a disc's outline pulls its median-side rectangle in (40 mm cylinder read 34.5-37.5 mm), so its
-#: rim reaches into the corners of that smaller rectangle -- corners 0.31 and 0.35 at fill 0.88 and 0.90
-#: (event3-l3 seeds 24 and 23, typical, mid-run: a cylinder taken for the large cube of its colour). Cubes fill
-#: 0.95 at p5 (typical; 0.92 harsh); of 1200 cube faces (event3-l3 seeds 0-49, typical and harsh) 2 are
-#: below both bounds
-SURE_CORNERS = 0.4
-ROUND_FILL = 0.9
+#: a face is round when its far outline (see :func:`far_outline_residual`) departs from the circle fitted to
+#: it by less than this share of that circle's radius (RMS). A square's far outline reaches 1.41 times as far
+#: at its corners as at its sides' middles; a disc's stays on its circle. The outline is the colour
+#: component's, which depth holes and depth noise do not move. Measured (event3-l3 seeds 0-49 and every other
+#: level's seeds 0-4; ideal, typical, harsh): the 40 mm cylinder 0.004-0.014, whole cube faces 0.042 and up
+ROUND_RESIDUAL = 0.025
 
 
-def looks_round(fill: float, corners: float) -> bool:
-    """Whether a top face that fills ``fill`` of its rectangle and covers ``corners`` of its far corners is
-    round (a disc, not a cube's square)."""
-    return corners < MIN_CORNERS or (corners < SURE_CORNERS and fill < ROUND_FILL)
+def looks_round(residual: float) -> bool:
+    """Whether a face whose far outline fits a circle to ``residual`` (RMS, share of the radius) is round
+    (a disc, not a cube's square)."""
+    return residual < ROUND_RESIDUAL
+
+
 #: m: how much higher than a face its surroundings must be for the face to count as occluded (see _measure)
 OCCLUDER_RISE = 0.02
-CORNER_RADIUS = 1.1
-#: the area of the unit square [0, 1]^2 outside the circle of radius CORNER_RADIUS about the origin
-#: (1 minus the quarter disc within the square: the strip u < a where it covers the full height, plus
-#: the integral of sqrt(R^2 - u^2) from a to 1)
-_CORNER_AREA = 1.0 - math.sqrt(CORNER_RADIUS**2 - 1) - CORNER_RADIUS**2 / 2 * (
-    math.asin(1 / CORNER_RADIUS) - math.asin(math.sqrt(CORNER_RADIUS**2 - 1) / CORNER_RADIUS))
 
 
 @dataclass
@@ -368,7 +358,9 @@ def detect(
         known = d > 0
         z_raw = heights.z(d, y0 + ry0, y0 + ry1, x0 + rx0, x0 + rx1, 1)
         z = _smooth(_fill_unknown(z_raw, known), heights.median_passes)
-        reg &= (z > min_height) & (z < max_height)
+        # a pixel without a depth return is unknown, not as low as the board its neighbours' filling may give it:
+        # it keeps its colour's say (depth holes lie along a block's edges and took its corners with them)
+        reg &= ((z > min_height) & (z < max_height)) | ~known
         measured = False
         for colour, whole in _class_components(reg, cls, table, min_px):
             for comp, z_comp in _one_top_each(whole, z_raw, known, heights.median_passes, top_tol, min_px):
@@ -645,6 +637,10 @@ def _measure(out: Detection, comp, z, z_around, z_raw, known, hsv, g: _Geometry,
     top = _whole_face(comp & (np.abs(z - z_top) < tol), comp)
     if top.sum() < 12:
         return "no top face"
+    # depth holes sit on depth edges, the face's outline among them: a pixel there without a return, within 2 px
+    # of the face, is the face's (its filled height came from a side below; harsh realism cut one side of a small
+    # face 2 mm short and its fill to 0.83)
+    top |= cv2.dilate(top.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool) & comp & ~known
     # the face's height from every measured pixel of its interior, unsmoothed: the band's edge pixels
     # lean towards the side faces below, smoothing reaches them from a small face's middle, and a median
     # of only the pixels the band let in would be truncated by it
@@ -660,9 +656,14 @@ def _measure(out: Detection, comp, z, z_around, z_raw, known, hsv, g: _Geometry,
     rang = cv2.minAreaRect((pts * 1000.0).astype(np.float32))[2]
     pix = g.pixel_size * (g.t[2] - z_top * heights.to_tag) / g.t[2] * 1000.0  # mm per pixel at this height
     yaw = _refine_yaw(pts, centre, math.radians(rang), top, ys, xs)
-    centre, (rw, rh), fill = _rectangle(pts, centre, yaw, top, ys, xs, pix / 1000.0)
+    centre, (rw, rh) = _rectangle(pts, centre, yaw, top, ys, xs, pix / 1000.0)
     cys, cxs = np.nonzero(comp)
-    corners = _far_corners(heights.xy(ry0 + cys, rx0 + cxs, z_top), centre, yaw, (rw, rh), g.t[:2], pix / 1000.0)
+    coloured = heights.xy(ry0 + cys, rx0 + cxs, z_top)
+    # the share of the rectangle the colour covers, not the depth band: harsh depth noise bit 2 x 8 mm out of a
+    # small cube's band (event2-l2 seed 4: fill 0.85, a distractor), and the colour there is the face's all the
+    # same (side faces lie outside the top's rectangle, towards the camera's foot point)
+    fill = _coverage(coloured, centre, yaw, (rw, rh), pix / 1000.0)
+    outline_residual = far_outline_residual(coloured, centre, g.t[:2], max(rw, rh) / 2)
     rw, rh = rw * 1000.0, rh * 1000.0
     edge = 0.5 * (rw + rh) / 1000.0
     stats = {
@@ -674,7 +675,7 @@ def _measure(out: Detection, comp, z, z_around, z_raw, known, hsv, g: _Geometry,
         "z_top": z_top,
         "edge_mm": (rw, rh),
         "fill": fill,
-        "corners": corners,
+        "outline_residual": outline_residual,
     }
     out.regions.append(stats)
     contour = _contour(top, ry0 + g.roi[0], rx0 + g.roi[2])
@@ -699,8 +700,8 @@ def _measure(out: Detection, comp, z, z_around, z_raw, known, hsv, g: _Geometry,
         problems.append(f"size {max(rw, rh):.0f}x{min(rw, rh):.0f} mm")
     if fill < min_fill:
         problems.append(f"fill {fill:.2f}")
-    elif looks_round(fill, corners):
-        problems.append(f"round (corners {corners:.2f} covered, fill {fill:.2f})")
+    elif looks_round(outline_residual):
+        problems.append(f"round (outline {outline_residual:.3f} off a circle)")
     level, herr = level_from_height(z_top - size, size)
     if herr > 0.008:
         problems.append(f"height {z_top * 1000:.0f} mm")
@@ -895,7 +896,7 @@ def _rectangle(pts: np.ndarray, centre: np.ndarray, yaw: float, top, ys, xs, pix
     """The top face's rectangle from its outline: each side where the median boundary pixel along it
     lies (plus half a pixel: boundary pixel centres sit inside the edge), so a noisy outline's spurs
     and bites do not move it, as they move the extremes a minimum-area rectangle takes. Returns
-    (centre (2,), (edge along yaw, edge across), fill: the share of the rectangle the face covers)."""
+    (centre (2,), (edge along yaw, edge across))."""
     import cv2
 
     c, s = math.cos(yaw), math.sin(yaw)
@@ -919,28 +920,43 @@ def _rectangle(pts: np.ndarray, centre: np.ndarray, yaw: float, top, ys, xs, pix
                     lo[axis] = value
     size = np.maximum(hi - lo, pix)
     mid = 0.5 * (lo + hi)
-    inside = np.all((local >= lo) & (local <= hi), axis=1)
-    fill = float(np.count_nonzero(inside)) * pix * pix / float(size[0] * size[1])
-    return centre + rot @ mid, (float(size[0]), float(size[1])), fill
+    return centre + rot @ mid, (float(size[0]), float(size[1]))
 
 
-def _far_corners(pts: np.ndarray, centre: np.ndarray, yaw: float, size, foot: np.ndarray, pix: float) -> float:
-    """How much of its rectangle's far corners a face covers beyond the rectangle's inscribed circle
-    (grown by :data:`CORNER_RADIUS`): about 1 for a square, about 0 for a disc, whose outline never
-    leaves that circle. ``pts``: the colour component's points on the top face's plane -- the colour
-    outline is exact whatever the depth noise, and away from the camera's foot point ``foot`` it is
-    the top face's own (the visible side faces lie towards the foot point). Far corners: those facing
-    away from ``foot``; all four when the face is nearly under it."""
+def _coverage(pts: np.ndarray, centre: np.ndarray, yaw: float, size, pix: float) -> float:
+    """The share of the rectangle (``centre``, ``yaw``, ``size``) that ``pts`` (one per pixel of side ``pix``)
+    cover."""
     c, s = math.cos(yaw), math.sin(yaw)
-    rot = np.array([[c, -s], [s, c]])
-    half = np.asarray(size, dtype=float) / 2
-    unit = ((pts - centre) @ rot) / half  # the rectangle is [-1, 1]^2
-    away = rot.T @ (centre - foot)
-    beyond = (np.abs(unit) <= 1.0).all(axis=1) & (np.sum(unit**2, axis=1) > CORNER_RADIUS**2)
-    quadrants = [(sx, sy) for sx in (-1, 1) for sy in (-1, 1)
-                 if np.linalg.norm(away) <= half.max() or np.array([sx, sy]) @ (away / half) >= 0]
-    covered = sum(int(np.count_nonzero(beyond & (sx * unit[:, 0] > 0) & (sy * unit[:, 1] > 0))) for sx, sy in quadrants)
-    return covered * pix * pix / (half[0] * half[1]) / (len(quadrants) * _CORNER_AREA)
+    local = (pts - centre) @ np.array([[c, -s], [s, c]])
+    inside = np.all(np.abs(local) <= np.asarray(size) / 2, axis=1)
+    return float(np.count_nonzero(inside)) * pix * pix / float(size[0] * size[1])
+
+
+def far_outline_residual(pts: np.ndarray, centre: np.ndarray, foot: np.ndarray, half: float) -> float:
+    """How far a face's far outline departs from a circle: the RMS distance of its outermost point in each
+    10-degree sector from the circle fitted to those points (least squares, algebraic fit), as a share of
+    that circle's radius -- about 0.01 for a disc, 0.05 and up for a square. ``pts``: the colour component's
+    points on the top face's plane (its colour outline is exact whatever the depth noise and depth holes);
+    ``centre``: the face's; far: the sectors within 75 degrees of the direction away from the camera's foot
+    point ``foot`` (towards the foot the visible side faces widen the outline), every sector when the face
+    lies within ``half`` of it."""
+    d = pts - centre
+    r = np.hypot(d[:, 0], d[:, 1])
+    sector = np.floor((np.arctan2(d[:, 1], d[:, 0]) + math.pi) / (2 * math.pi) * 36).astype(int) % 36
+    order = np.lexsort((r, sector))  # by sector, then radius: each sector's last entry is its outermost point
+    last = np.r_[sector[order][1:] != sector[order][:-1], True]
+    ends = pts[order[last]]
+    away = centre - foot
+    if np.linalg.norm(away) > half:
+        e = ends - centre
+        ends = ends[e @ away >= math.cos(math.radians(75)) * np.linalg.norm(away) * np.hypot(e[:, 0], e[:, 1])]
+    if len(ends) < 6:
+        return 1.0  # too little outline to call it round
+    # circle x^2 + y^2 = 2 a x + 2 b y + c: linear in (a, b, c); radius^2 = c + a^2 + b^2
+    sol, *_ = np.linalg.lstsq(np.c_[2 * ends, np.ones(len(ends))], (ends**2).sum(axis=1), rcond=None)
+    c = sol[:2]
+    radius = math.sqrt(max(float(sol[2] + c @ c), 1e-12))
+    return float(np.sqrt(np.mean((np.hypot(*(ends - c).T) - radius) ** 2)) / radius)
 
 
 def _refine_yaw(pts: np.ndarray, centre: np.ndarray, yaw0: float, top, ys, xs) -> float:
