@@ -128,3 +128,61 @@ def test_two_picks_and_places_over_the_bus_are_real_grasps_scored_by_the_twin(tm
 def test_a_tree_refused_on_the_twin_backed_arm_is_refused_identically_on_the_sim(patient_bus, twin, tmp_path):
     assert_refused_alike(tmp_path, twin.path)
     np.testing.assert_allclose(twin_q(twin), np.zeros(5), atol=0.01)  # the twin's arm stopped at home
+
+
+def test_with_realism_the_servos_report_encoder_angles_and_the_twins_joints_stand_off_by_the_errors(
+        patient_bus, tmp_path):
+    """``armbt emulate --twin S --realism typical``: the same joint errors as the sim backend's, drawn from the
+    seed, between the bus and the twin -- the driver reads back the angle it commanded (the encoders), while the
+    twin's physical joints stand off by the encoder offsets (plus sag and play), as a real arm's do."""
+    emu = TwinEmulator(str(tmp_path / "tty"), "event1-l1", 3, realism="typical")
+    emu.start()
+    try:
+        arm = RX200Arm(emu.path, warn=lambda msg: None)
+        try:
+            target = np.array([0.4, -0.2, 0.1, 0.5, 0.3])
+            arm.execute(line(arm.joint_positions(), target, 1.5))
+            wait_still(arm, timeout=10.0)
+            offsets = emu.errors.offsets
+            assert np.max(np.abs(offsets)) > 0.005  # a draw with visible offsets
+            np.testing.assert_allclose(arm.joint_positions(), target, atol=5e-3)
+            np.testing.assert_allclose(twin_q(emu), target - offsets, atol=8e-3)
+            assert np.max(np.abs(twin_q(emu) - target)) > 0.005
+        finally:
+            arm.close()
+    finally:
+        emu.stop()
+        emu.close_twin()
+
+
+def test_a_marker_twin_has_a_clear_board_and_the_marker_on_its_gripper(tmp_path):
+    """``armbt emulate --twin S --marker``: steps 1-2 of calibrate-arm's procedure done on the twin."""
+    emu = TwinEmulator(str(tmp_path / "tty"), "event1-l1", 0, marker=True)
+    try:
+        assert emu.world.ground_truth()["blocks"] == [] and emu.world.marker is not None
+        assert emu.final_score()["score"] is None  # an empty board scores no event
+    finally:
+        emu.close_twin()
+
+
+def test_calibrate_arm_on_the_arm_without_a_terminal_to_confirm_is_one_line(patient_bus, twin, tmp_path):
+    """The arm moves only once the user confirms the marker is on and the board clear; with no terminal (a
+    script) that is a one-line error naming --yes, not an EOFError traceback, and nothing moved."""
+    from armbt.drivers.twin_emulator import camera_socket
+
+    twin.serve_camera(camera_socket(twin.path))
+    q0 = twin_q(twin)
+    run = subprocess.run(patient_cli_command("calibrate-arm", "--backend", "rx200", "--port", twin.path, "--camera",
+                                             f"twin:{twin.path}", "--out", str(tmp_path / "arm.yaml")),
+                         capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL)
+    assert run.returncode != 0 and "Traceback" not in run.stderr, run.stderr
+    assert "--yes" in run.stderr.strip().splitlines()[-1]
+    assert not (tmp_path / "arm.yaml").exists()
+    np.testing.assert_allclose(twin_q(twin), q0, atol=2e-3)
+
+
+def test_emulate_refuses_twin_options_without_a_twin():
+    for extra in (["--marker"], ["--realism", "typical"]):
+        run = subprocess.run([sys.executable, "-m", "armbt", "emulate", *extra], capture_output=True, text=True,
+                             timeout=60)
+        assert run.returncode != 0 and "needs --twin" in run.stderr and "Traceback" not in run.stderr, run.stderr

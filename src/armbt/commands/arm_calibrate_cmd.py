@@ -39,6 +39,8 @@ def register(sub) -> None:
     p.add_argument("--marker-height", type=float, default=30.0, metavar="MM",
                    help="the marker face's height above the fingers' centre line (default 30 mm: flat on the "
                         "RX200 gripper's top plate); measure it on another gripper")
+    p.add_argument("--yes", action="store_true",
+                   help="rx200: the marker is on and the board clear -- start without asking (scripts, CI)")
     add_realism_argument(p)
     p.set_defaults(func=run)
 
@@ -58,7 +60,13 @@ def run(args) -> int:
         backend = open_backend("rx200", port=args.port, calibration=args.calibration)
         attach_camera(backend, args.camera)
         print(STEPS, file=sys.stderr)
-        input("Marker on the gripper, board clear? Press Enter to start (Ctrl-C to stop) ")
+        if not args.yes:
+            try:
+                input("Marker on the gripper, board clear? Press Enter to start (Ctrl-C to stop) ")
+            except EOFError:
+                backend.close()
+                raise UsageError("the arm moves once you confirm the marker is on and the board clear: "
+                                 "press Enter at the prompt, or pass --yes") from None
     try:
         def progress(k, n):
             print(f"\r  pose {k}/{n}", end="", file=sys.stderr, flush=True)

@@ -38,6 +38,15 @@ def register(sub) -> None:
                               "the twin runs in real time (needs --link)")
     emulate.add_argument("--seed", type=int, default=0, help="scene seed of --twin and seed of the random faults "
                                                               "(default 0)")
+    emulate.add_argument("--realism", default="ideal", metavar="PROFILE",
+                         help="--twin: give the twin a real arm's and camera's errors (ideal, typical, harsh or a "
+                              "profile YAML, drawn from --seed, as `armbt run --realism`): the servos report encoder "
+                              "angles, the camera serves its frames with the profile's errors (default ideal)")
+    emulate.add_argument("--marker", action="store_true",
+                         help="--twin: clear the twin's board and stick the calibration marker on its gripper, "
+                              "for `armbt calibrate-arm --backend rx200 --port PATH --camera twin:PATH --yes`; then "
+                              "start the event's twin with the same --seed and --realism (the arm's errors are the "
+                              "seed's) and run with --arm-calibration FILE")
     emulate.add_argument("--score-out", metavar="FILE.json",
                          help="--twin: on exit write the final layout and the event's score here")
     emulate.set_defaults(func=_emulate)
@@ -118,9 +127,16 @@ def _emulate(args) -> int:
         if args.object_width is not None:
             raise UsageError("--object-width pretends a block; with --twin the fingers close on the twin's blocks")
         from ..drivers.twin_emulator import twin_main
+        from .tree_cmd import check_realism
 
+        realism = check_realism(args.realism)
         return twin_main(args.link, args.twin, args.seed, faults=faults, fault_seed=args.seed, gravity=gravity,
-                         score_out=args.score_out)
+                         score_out=args.score_out, realism=None if realism == "ideal" else realism,
+                         marker=args.marker)
+    if args.marker:
+        raise UsageError("--marker goes on the twin's gripper: it needs --twin SCENE")
+    if args.realism != "ideal":
+        raise UsageError("--realism gives the twin its errors: it needs --twin SCENE")
     if args.score_out:
         raise UsageError("--score-out scores the twin's layout: it needs --twin SCENE")
     return main_loop(args.link, object_ticks=ticks, faults=faults, seed=args.seed, gravity=gravity)

@@ -81,14 +81,22 @@ class TwinEmulator(Emulator):
 
     def __init__(self, link: str | None, scene: str, seed: int = 0, *, calibration=None,
                  gravity: dict[int, float] | None = None, width: int | None = None, height: int | None = None,
-                 **options):
+                 realism=None, marker: bool = False, **options):
         from . import sim as sim_pkg  # noqa: PLC0415 -- pybullet only when the twin is asked for
         from .rx200 import Calibration  # noqa: PLC0415
         from .sim.arm import GRIPPER_SPEED, POSITION_GAIN, VELOCITY_GAIN  # noqa: PLC0415
 
         self.cal = calibration if isinstance(calibration, Calibration) else Calibration.load(calibration)
-        self.sim = sim_pkg.open_sim(scene, seed=seed, width=width, height=height)
+        # marker: steps 1-2 of `armbt calibrate-arm`'s procedure -- the board cleared, the marker on the gripper
+        self.sim = sim_pkg.open_sim(None if marker else scene, seed=seed, width=width, height=height,
+                                    realism=realism)
         self.world = w = self.sim.world
+        if marker:
+            w.attach_marker()
+        #: the realism draw's joint errors (encoder offsets, backlash, sag, lag) between the servos' goals and
+        #: readings and the twin's physical joints, as in the sim backend; None: ideal joints. The camera's and
+        #: the blocks' errors are the twin's own (``open_sim`` drew them from the same seed)
+        self.errors = self.sim.arm.errors
         # nothing but the servos moves the twin's arm: the sim's own trajectory follower is unhooked
         w._pre_step.remove(self.sim.arm._before_step)
         self.scene_name = self.sim.options["scene"]
@@ -99,7 +107,7 @@ class TwinEmulator(Emulator):
         self._finger_speed = GRIPPER_SPEED
         self._pwm_nominal = float(self.cal.gripper.get("pwm", 350))
         g = self.cal.gripper
-        ticks = dict(zip(self.cal.joint_ids, (float(t) for t in self._ticks_of(w.start_q))))
+        ticks = dict(zip(self.cal.joint_ids, (float(t) for t in self._ticks_of(self._encoders(w.start_q)))))
         if gravity is None:  # the twin starts at rest on its cradle: shoulder, elbow and wrist fall back there
             gravity = {i: ticks[i] for i in self.cal.joint_ids[1:4]}
         ticks[self.cal.gripper_id] = self.cal.gripper_ticks_for(self._opening())
@@ -119,6 +127,10 @@ class TwinEmulator(Emulator):
     def _ticks_of(self, q) -> np.ndarray:
         """Joint angles -> each joint servo's own ticks (float; the inverse of Calibration.to_angles)."""
         return 2048.0 + self.cal.signs * (np.asarray(q, dtype=float) - self.cal.offsets) / TICK
+
+    def _encoders(self, q_physical) -> np.ndarray:
+        """What the servos' encoders read with the twin's joints at ``q_physical``."""
+        return np.asarray(q_physical, dtype=float) if self.errors is None else self.errors.reported(q_physical)
 
     def _opening(self) -> float:
         w = self.world
@@ -171,18 +183,29 @@ class TwinEmulator(Emulator):
         """Set the twin's motors for the physics step ending at monotonic time ``t``."""
         w, p, cid = self.world, self.world.p, self.world.client
         q_now = [s[0] for s in p.getJointStates(w.arm, w.joint_ids, physicsClientId=cid)]
-        for k, (jc, joint) in enumerate(zip(self.cal.joints, w.joint_ids)):
+        # each joint's goal as its encoder should read it (a limp joint: where it reads now), then through the
+        # joint errors to where the physical joint goes; the servos follow tracking_lag_s late
+        lag = self.errors.lag if self.errors is not None else 0.0
+        goal = self._encoders(q_now)
+        goal_before = goal.copy()
+        driven = []
+        for k, jc in enumerate(self.cal.joints):
             s = self.servos[jc.dxl_id]
             if s.torque and s.mode != MODE_PWM:
                 if s.profile is not None:
-                    tick, before = s.profile.at(t), s.profile.at(t - dt)
+                    tick, before = s.profile.at(t - lag), s.profile.at(t - lag - dt)
                 else:
                     tick = before = self._hold.setdefault(s.dxl_id, s.position)
-                q = jc.sign * (tick - 2048.0) * TICK + jc.offset
-                qd = jc.sign * (tick - before) / dt * TICK
-                p.setJointMotorControl2(w.arm, joint, p.POSITION_CONTROL, targetPosition=q, targetVelocity=qd,
-                                        force=self._forces[k], positionGain=self._kp, velocityGain=self._kd,
-                                        physicsClientId=cid)
+                goal[k] = jc.sign * (tick - 2048.0) * TICK + jc.offset
+                goal_before[k] = jc.sign * (before - 2048.0) * TICK + jc.offset
+                driven.append(k)
+        target = goal if self.errors is None else self.errors.command(goal)
+        for k, (jc, joint) in enumerate(zip(self.cal.joints, w.joint_ids)):
+            s = self.servos[jc.dxl_id]
+            if k in driven:
+                p.setJointMotorControl2(w.arm, joint, p.POSITION_CONTROL, targetPosition=float(target[k]),
+                                        targetVelocity=float(goal[k] - goal_before[k]) / dt, force=self._forces[k],
+                                        positionGain=self._kp, velocityGain=self._kd, physicsClientId=cid)
                 continue
             self._hold.pop(s.dxl_id, None)
             if s.dxl_id in self.gravity:  # limp: falls onto its cradle, at most fall_speed, bounded force
@@ -219,9 +242,10 @@ class TwinEmulator(Emulator):
         """Present position, velocity and current of every servo from the twin's joint states."""
         w, p, cid = self.world, self.world.p, self.world.client
         states = p.getJointStates(w.arm, w.joint_ids, physicsClientId=cid)
-        for jc, st in zip(self.cal.joints, states):
+        encoders = self._encoders([st[0] for st in states])
+        for jc, st, q in zip(self.cal.joints, states, encoders):
             s = self.servos[jc.dxl_id]
-            s.position = 2048.0 + jc.sign * (st[0] - jc.offset) / TICK
+            s.position = 2048.0 + jc.sign * (q - jc.offset) / TICK
             s.velocity = jc.sign * st[1] / TICK
             self._refresh(s, now)
             if s.torque:
@@ -337,7 +361,8 @@ class TwinEmulator(Emulator):
 
 
 def twin_main(link: str, scene: str, seed: int = 0, *, faults: FaultPlan | None = None, fault_seed: int = 0,
-              gravity: dict[int, float] | None = None, score_out: str | None = None, quiet: bool = False) -> int:
+              gravity: dict[int, float] | None = None, score_out: str | None = None, quiet: bool = False,
+              realism=None, marker: bool = False) -> int:
     """``armbt emulate --link PATH --twin SCENE``: serve the bus and the camera until Ctrl-C, SIGTERM or a
     disconnect fault; then score the final layout (printed, and written to ``score_out``)."""
     stop_on_sigterm()
@@ -345,12 +370,16 @@ def twin_main(link: str, scene: str, seed: int = 0, *, faults: FaultPlan | None 
     # within 1 ms instead of 5 (each lost millisecond eats into the SDK's 34 ms reply window)
     sys.setswitchinterval(0.001)
     say = (lambda msg: None) if quiet else (lambda msg: print(msg, flush=True))
-    emu = TwinEmulator(link, scene, seed, gravity=gravity)
+    emu = TwinEmulator(link, scene, seed, gravity=gravity, realism=realism, marker=marker)
     cam = emu.serve_camera(camera_socket(link))
     if faults is not None:
         apply_announced(emu, faults, fault_seed, say, wall_clock=True)
     say(f"RX200 emulator: 7 servos on {emu.link} -> {emu.port}, twin {emu.scene_name} seed {seed}, camera {cam} "
         f"(Ctrl-C to stop)")
+    if realism is not None:
+        from .sim.realism import get_profile  # noqa: PLC0415
+
+        say(f"realism: {get_profile(realism).describe()}")
     try:
         emu.serve_forever()
     except KeyboardInterrupt:
