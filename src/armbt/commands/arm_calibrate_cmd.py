@@ -49,6 +49,8 @@ def run(args) -> int:
     from ..arm_calibration import MARKER_GUESS, calibrate_arm
     from ..drivers import open_backend
 
+    if not 0.0 < args.marker_height < 100.0:  # before anything opens, let alone moves
+        raise UsageError(f"--marker-height must be between 0 and 100 mm, got {args.marker_height:g}")
     if args.backend == "sim":
         backend = open_backend("sim", scene=None, seed=args.seed, realism=check_realism(args.realism))
         backend.world.attach_marker()  # step 1 of the procedure, done for the user
@@ -60,19 +62,17 @@ def run(args) -> int:
         backend = open_backend("rx200", port=args.port, calibration=args.calibration)
         attach_camera(backend, args.camera)
         print(STEPS, file=sys.stderr)
-        if not args.yes:
+    try:
+        if args.backend == "rx200" and not args.yes:
             try:
                 input("Marker on the gripper, board clear? Press Enter to start (Ctrl-C to stop) ")
             except EOFError:
-                backend.close()
                 raise UsageError("the arm moves once you confirm the marker is on and the board clear: "
                                  "press Enter at the prompt, or pass --yes") from None
-    try:
+
         def progress(k, n):
             print(f"\r  pose {k}/{n}", end="", file=sys.stderr, flush=True)
 
-        if not 0.0 < args.marker_height < 100.0:
-            raise UsageError(f"--marker-height must be between 0 and 100 mm, got {args.marker_height:g}")
         guess = (MARKER_GUESS[0], MARKER_GUESS[1], args.marker_height / 1000.0)
         calibration, report = calibrate_arm(backend, marker_guess=guess, progress=progress)
         print(file=sys.stderr)

@@ -129,10 +129,8 @@ def _emulate(args) -> int:
         from ..drivers.twin_emulator import twin_main
         from .tree_cmd import check_realism
 
-        realism = check_realism(args.realism)
         return twin_main(args.link, args.twin, args.seed, faults=faults, fault_seed=args.seed, gravity=gravity,
-                         score_out=args.score_out, realism=None if realism == "ideal" else realism,
-                         marker=args.marker)
+                         score_out=args.score_out, realism=check_realism(args.realism), marker=args.marker)
     if args.marker:
         raise UsageError("--marker goes on the twin's gripper: it needs --twin SCENE")
     if args.realism != "ideal":

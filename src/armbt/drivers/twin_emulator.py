@@ -186,9 +186,9 @@ class TwinEmulator(Emulator):
         # each joint's goal as its encoder should read it (a limp joint: where it reads now), then through the
         # joint errors to where the physical joint goes; the servos follow tracking_lag_s late
         lag = self.errors.lag if self.errors is not None else 0.0
-        goal = self._encoders(q_now)
+        goal = np.full(len(q_now), np.nan)
         goal_before = goal.copy()
-        driven = []
+        driven = set()
         for k, jc in enumerate(self.cal.joints):
             s = self.servos[jc.dxl_id]
             if s.torque and s.mode != MODE_PWM:
@@ -198,7 +198,10 @@ class TwinEmulator(Emulator):
                     tick = before = self._hold.setdefault(s.dxl_id, s.position)
                 goal[k] = jc.sign * (tick - 2048.0) * TICK + jc.offset
                 goal_before[k] = jc.sign * (before - 2048.0) * TICK + jc.offset
-                driven.append(k)
+                driven.add(k)
+        if len(driven) < len(goal):  # the joint errors move every joint's play at once: limp ones where they read
+            idle = np.isnan(goal)
+            goal[idle] = self._encoders(q_now)[idle]
         target = goal if self.errors is None else self.errors.command(goal)
         for k, (jc, joint) in enumerate(zip(self.cal.joints, w.joint_ids)):
             s = self.servos[jc.dxl_id]
@@ -376,10 +379,8 @@ def twin_main(link: str, scene: str, seed: int = 0, *, faults: FaultPlan | None 
         apply_announced(emu, faults, fault_seed, say, wall_clock=True)
     say(f"RX200 emulator: 7 servos on {emu.link} -> {emu.port}, twin {emu.scene_name} seed {seed}, camera {cam} "
         f"(Ctrl-C to stop)")
-    if realism is not None:
-        from .sim.realism import get_profile  # noqa: PLC0415
-
-        say(f"realism: {get_profile(realism).describe()}")
+    if emu.sim.options["realism"] != "ideal":
+        say(f"realism: {emu.sim.options['realism_profile']}")
     try:
         emu.serve_forever()
     except KeyboardInterrupt:

@@ -51,7 +51,7 @@ BLOCK_COLOURS = COLOURS + ("pink",)
 #: it by less than this share of that circle's radius (RMS). A square's far outline reaches 1.41 times as far
 #: at its corners as at its sides' middles; a disc's stays on its circle. The outline is the colour
 #: component's, which depth holes and depth noise do not move. Measured (event3-l3 seeds 0-49 and every other
-#: level's seeds 0-4; ideal, typical, harsh): the 40 mm cylinder 0.004-0.014, whole cube faces 0.042 and up
+#: level's seeds 0-4; ideal, typical, harsh): the 40 mm cylinder 0.014 at most, whole cube faces 0.042 and up
 ROUND_RESIDUAL = 0.025
 
 
@@ -935,7 +935,7 @@ def _coverage(pts: np.ndarray, centre: np.ndarray, yaw: float, size, pix: float)
 def far_outline_residual(pts: np.ndarray, centre: np.ndarray, foot: np.ndarray, half: float) -> float:
     """How far a face's far outline departs from a circle: the RMS distance of its outermost point in each
     10-degree sector from the circle fitted to those points (least squares, algebraic fit), as a share of
-    that circle's radius -- about 0.01 for a disc, 0.05 and up for a square. ``pts``: the colour component's
+    that circle's radius -- about 0.01 for a disc, 0.04 and up for a square. ``pts``: the colour component's
     points on the top face's plane (its colour outline is exact whatever the depth noise and depth holes);
     ``centre``: the face's; far: the sectors within 75 degrees of the direction away from the camera's foot
     point ``foot`` (towards the foot the visible side faces widen the outline), every sector when the face
