@@ -24,6 +24,16 @@ def wait_still(arm, timeout=5.0):
         time.sleep(0.01)
 
 
+def wait_at(arm, target, atol, timeout=10.0):
+    """Poll until the arm reports ``target`` (within ``atol`` rad on every joint) and has stopped; fails the
+    test after ``timeout`` s. On a loaded machine the servos' profile can end after the streamed trajectory
+    has, so "stopped" alone is not yet "there"."""
+    end = time.monotonic() + timeout
+    while np.max(np.abs(arm.joint_positions() - np.asarray(target))) > atol or arm.is_moving():
+        assert time.monotonic() < end, f"never reached {target}: at {arm.joint_positions()}"
+        time.sleep(0.01)
+
+
 #: The SDK waits 2 x its USB latency timer (16 ms) + 2 ms for a reply: about 34 ms. The emulator answers
 #: from a thread of the test process, so on a loaded machine a starved emulator misses that window a few
 #: times in a row and a present servo reads as missing. A patient latency timer (500 ms: about 1 s per

@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 import pytest
-from rx200_helpers import assert_refused_alike, line, patient_cli_command, realtime_prefix, wait_still
+from rx200_helpers import assert_refused_alike, line, patient_cli_command, realtime_prefix, wait_at, wait_still
 
 from armbt.drivers.cameras import open_camera
 from armbt.drivers.rx200 import RX200Arm
@@ -36,10 +36,14 @@ def twin_arm(patient_bus, twin):
     a.close()
 
 
-def twin_q(emu):
+def _twin_q_unlocked(emu):
     w = emu.world
+    return np.array([s[0] for s in w.p.getJointStates(w.arm, w.joint_ids, physicsClientId=w.client)])
+
+
+def twin_q(emu):
     with emu.lock:
-        return np.array([s[0] for s in w.p.getJointStates(w.arm, w.joint_ids, physicsClientId=w.client)])
+        return _twin_q_unlocked(emu)
 
 
 def test_goals_drive_the_twin_and_present_positions_come_from_it(twin, twin_arm):
@@ -142,12 +146,16 @@ def test_with_realism_the_servos_report_encoder_angles_and_the_twins_joints_stan
         try:
             target = np.array([0.4, -0.2, 0.1, 0.5, 0.3])
             arm.execute(line(arm.joint_positions(), target, 1.5))
-            wait_still(arm, timeout=10.0)
+            wait_at(arm, target, atol=5e-3)  # the driver reads back the angle it commanded
             offsets = emu.errors.offsets
             assert np.max(np.abs(offsets)) > 0.005  # a draw with visible offsets
-            np.testing.assert_allclose(arm.joint_positions(), target, atol=5e-3)
-            np.testing.assert_allclose(twin_q(emu), target - offsets, atol=8e-3)
-            assert np.max(np.abs(twin_q(emu) - target)) > 0.005
+            with emu.lock:
+                q_twin = _twin_q_unlocked(emu)
+                droop = emu.errors.sag(q_twin)
+            # physically: the motor side (target - offsets), the output within half the play of it, then the
+            # gravity droop; 3 mrad for the twin's PD tracking and the encoder's quantisation
+            np.testing.assert_allclose(q_twin - droop, target - offsets, atol=emu.errors.play / 2 + 3e-3)
+            assert np.max(np.abs(q_twin - target)) > 0.005
         finally:
             arm.close()
     finally:
