@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import statistics
 import sys
 import time
@@ -173,7 +174,7 @@ def run_level(level: str, seed: int, params: dict) -> dict:
     recorder = Recorder()
     uninstall = recorder.install()
     try:
-        tree = ROOT / "trees" / f"{level.split('-')[0]}.yaml"
+        tree = Path(os.environ.get("ARMBT_TREES", ROOT / "trees")) / f"{level.split('-')[0]}.yaml"
         t0 = time.perf_counter()
         summary = run_trial(str(tree), scene=level, seed=seed, params=dict(params), handle_sigint=False,
                             hooks=[recorder])

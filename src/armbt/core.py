@@ -16,6 +16,10 @@ import numpy as np
 class Clock(abc.ABC):
     """Backend time. In the sim ``advance`` steps physics; on hardware it sleeps until the deadline."""
 
+    #: the shortest ``advance`` that lets anything happen (s): the sim's physics step; the runner never
+    #: asks for less when a node wants to be ticked early
+    resolution: float = 0.001
+
     @abc.abstractmethod
     def now(self) -> float:
         """Seconds since the backend started."""

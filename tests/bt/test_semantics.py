@@ -351,3 +351,28 @@ def test_schema_accepts_valid_trees_and_rejects_bad_ones():
     except ImportError:
         return
     jsonschema.validate(yaml.safe_load(open(files[0])), schema)
+
+
+def test_a_node_that_asks_to_be_woken_is_ticked_then_and_otherwise_at_the_period():
+    """``context.wake_at``: a motion ending between ticks goes on at once; a wake already due waits one
+    clock resolution (an early tick must let time pass), and without a wake the period holds."""
+    import py_trees
+
+    ctx = RunContext(backend=fake_backend())
+    times = []
+
+    class Wakes(py_trees.behaviour.Behaviour):
+        def update(self):
+            now = ctx.clock.now()
+            times.append(now)
+            if len(times) == 1:
+                ctx.wake_at(0.013)  # before the next periodic tick (0.1)
+            elif len(times) == 2:
+                ctx.wake_at(0.5)  # after it: the period wins
+            elif len(times) == 3:
+                ctx.wake_at(now - 1.0)  # already due: one resolution on
+            return Status.SUCCESS if len(times) == 5 else Status.RUNNING
+
+    Runner(Wakes("w"), ctx, rate=10, handle_sigint=False).run()
+    res = ctx.clock.resolution
+    assert times == pytest.approx([0.0, 0.013, 0.113, 0.113 + res, 0.213 + res])

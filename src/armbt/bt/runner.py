@@ -10,7 +10,9 @@ Use::
 ``run_tree`` loads and validates the tree first (raising :class:`~armbt.bt.problems.TreeInvalid`
 before the backend sees a single command), builds it bound to the backend, and runs a
 :class:`Runner`. Each loop iteration: tick the tree once, call the per-tick hooks, stop if the tree
-finished, else advance the backend clock by one period (the sim steps physics; hardware sleeps).
+finished, else advance the backend clock by one period (the sim steps physics; hardware sleeps) -- or
+less, to the backend time a node asked for with ``context.wake_at`` (a motion's end, a gripper's
+minimum time, a settle's end), so motion never waits for the next periodic tick.
 
 It stops on tree SUCCESS/FAILURE, SIGINT (INTERRUPTED), a :class:`~armbt.errors.DriverFault`
 (FAULT), or with status ERROR: a node raised (a :class:`~armbt.bt.skill.NodeError` -- a misconfigured
@@ -113,6 +115,15 @@ class Runner:
             hook(self)
         return self.status
 
+    def _until_next_tick(self) -> float:
+        """One period, or less when a node asked to be ticked earlier (``context.wake_at``): the tick rate
+        is how often the tree is looked at, not a grid that motion has to wait on. Never less than the
+        clock's resolution (a sim step), so an early tick always lets something happen."""
+        wake, self.context.wake = self.context.wake, None
+        if wake is None:
+            return self.period
+        return min(self.period, max(wake - self.clock.now(), getattr(self.clock, "resolution", 0.001)))
+
     def run(self) -> dict:
         previous = None
         if self.handle_sigint and threading.current_thread() is threading.main_thread():
@@ -144,7 +155,7 @@ class Runner:
                 if self.max_ticks is not None and self.ticks >= self.max_ticks:
                     status, reason = FAILURE, f"stopped after {self.max_ticks} ticks"
                     break
-                self.clock.advance(self.period)
+                self.clock.advance(self._until_next_tick())
                 if self.timeout is not None and self.clock.now() - robot0 >= self.timeout - 1e-9:
                     status, reason = ERROR, f"watchdog: the robot-time cap of {self.timeout:g} s was reached"
                     self._log_failure("runner", reason, "")

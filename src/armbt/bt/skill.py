@@ -423,6 +423,14 @@ class RunContext:
     moves: list = field(default_factory=list)  #: blocks moved: {block, from, to, where} (see note_move)
     tick: int = 0
     tracer: Any = None  #: the run's tracer when tracing is on (skills log camera frames to it)
+    wake: float | None = None  #: the earliest backend time a node asked to be ticked at (see wake_at)
+
+    def wake_at(self, t: float) -> None:
+        """Ask the runner to tick the tree at backend time ``t`` if that comes before the next periodic
+        tick: a motion that ends between ticks goes on at once instead of waiting up to a period. Asked
+        afresh on every tick (the runner forgets it once it has advanced)."""
+        if self.wake is None or t < self.wake:
+            self.wake = float(t)
 
     def __post_init__(self) -> None:
         if self.clock is None:

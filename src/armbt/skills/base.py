@@ -72,6 +72,9 @@ class MotionSkill(Skill):
         try:
             if self.execution.poll() is None:
                 self.feedback_message = self.execution.step_name
+                due = self.execution.next_event()
+                if due is not None:
+                    self.context.wake_at(due)
                 return Status.RUNNING
         except ArmbtError as error:
             return self.fail(f"{self.execution.step_name}: {error}")

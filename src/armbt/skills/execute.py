@@ -22,6 +22,8 @@ from ..planning import trajectory
 GRIPPER_MIN_TIME = 0.25
 #: and gives up waiting for the fingers after this long
 GRIPPER_MAX_TIME = 2.0
+#: how soon to look again at a motion or gripper past its expected end (s of backend time)
+POLL_PERIOD = 0.01
 #: an opening this close to the widest counts as open already (m)
 OPEN_TOLERANCE = 0.002
 #: a release waits until the fingers have opened this much wider than on the block (both sides, m), not
@@ -63,6 +65,7 @@ class PlanExecution:
         self.phase = "idle"
         self.phase_started = 0.0
         self.moving_since = 0.0
+        self.moving_until = 0.0  # when the stretch's trajectory ends (backend time)
         self.gripper_since = None  # when the gripper was commanded for the present stretch's action
         self.release_from = None  # the opening when a release began (m), None for any other action
 
@@ -118,6 +121,7 @@ class PlanExecution:
             self.gripper_since = self._gripper("open")  # nothing in the hand: open on the way
         self.arm.execute(traj)
         self.moving_since = self.clock.now()
+        self.moving_until = self.moving_since + traj.duration
         self._enter("move")
 
     def _is_open(self) -> bool:
@@ -174,6 +178,25 @@ class PlanExecution:
                 self._next_stretch()
                 continue
             return None
+
+    def next_event(self) -> float | None:
+        """The backend time at which :meth:`poll` may next have something to do (None when idle or done):
+        the stretch's end, the gripper's minimum time, the settle's end -- and past those (the servos
+        follow late, the fingers are still closing) ``POLL_PERIOD`` later. Where the arm reports the end
+        one step after the trajectory's, a step's worth is added (the sim clears a finished trajectory at
+        the step after it ends)."""
+        now = self.clock.now()
+        step = getattr(self.clock, "resolution", 0.0)
+        if self.phase == "move":
+            due = self.moving_until + step
+        elif self.phase == "gripper":
+            due = self.gripper_since + GRIPPER_MIN_TIME + step
+        elif self.phase == "settle":
+            last = self.steps[self.last] if 0 <= self.last < len(self.steps) else None
+            due = self.phase_started + getattr(last, "settle", 0.0)
+        else:
+            return None
+        return due if due > now + 1e-9 else now + POLL_PERIOD
 
     def stop(self) -> None:
         if self.phase not in ("idle", "done"):

@@ -21,6 +21,7 @@ class SimClock(Clock):
     def __init__(self, world: SimWorld):
         self.world = world
         self._target = world.time
+        self.resolution = world.time_step
 
     def now(self) -> float:
         return self.world.time
