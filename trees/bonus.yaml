@@ -6,7 +6,7 @@ doc: >
   When no block is waiting, the tree waits `patience` and looks again; it ends when none has come.
   A grasp that misses re-detects and tries again.
 params:
-  strategy: seed
+  strategy: adaptive
   patience: {default: "5 s", type: float, unit: s, min: 0, max: 120, doc: how long to wait for the next block}
 goal: {event: bonus}   # scored by the competition's rules (armbt.scoring)
 root:
@@ -30,7 +30,6 @@ root:
                   selector:
                     - sequence:
                         - select_block: {where: {region: positive_half, size: large}, into: target}
-                        - home   # lift the parked elbow first: turning the waist in the park pose sweeps it through the stack
                         - pickup: {block: $target, strategy: $strategy}
                     - sequence:   # missed: look again, then let retry try with the new block list
                         - {detect: {}, name: re-detect}

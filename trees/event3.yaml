@@ -5,7 +5,7 @@ doc: >
   onto free spots of the positive half-plane; distractors (level 3) are obstacles for every plan.
   A grasp that misses re-detects and tries again; a block knocked out of its line is lined up again.
 params:
-  strategy: seed
+  strategy: adaptive
 goal: {event: event3}   # scored by the competition's rules (armbt.scoring)
 root:
   sequence:
@@ -41,7 +41,6 @@ root:
                     - sequence:
                         - select_block: {where: {misplaced: {rainbow_lines: {}}}, order_by: distance, pickable: true,
                                          strategy: $strategy, into: target}
-                        - home   # lift the parked elbow first: turning the waist in the park pose sweeps it through the outputs
                         - pickup: {block: $target, strategy: $strategy}
                     - sequence:   # missed: look again, then let retry try with the new block list
                         - {detect: {}, name: re-detect}

@@ -4,7 +4,7 @@ doc: >
   beside the other block of its colour. The first of a colour goes to a free spot with room for its
   partner, the second beside it. A grasp that misses looks again and retries (3 attempts per block).
 params:
-  strategy: seed
+  strategy: adaptive
 goal: {event: pairs}   # scored by the event's rules (armbt.events.pairs)
 root:
   sequence:

@@ -242,3 +242,30 @@ def test_first_placeable_sets_refused_slots_aside_and_says_why_it_gave_up():
     assert got == "plan" and slot.position[0] == pytest.approx(0.2) and len(offered) == 3
     with pytest.raises(ArmbtError, match="among 2 tried: finger would hit something at x = 0.15"):
         first_placeable(choose, plan, tries=2)
+
+
+def test_a_held_block_swung_into_the_arms_own_base_is_a_collision():
+    """The base box (the model's ``links[0].size``) is an obstacle for what the hand carries: event3-l2
+    seed 0 (adaptive) swung a small block from (-115, 126) to (-132, -105) mm at lift height past the
+    base's corner; it caught, the fingers were forced open and the block dropped."""
+    from armbt.planning.body import _solve_any
+    from armbt.planning.clearance import path_collisions
+    from armbt.planning.params import ADAPTIVE
+    from armbt.planning.plans import Held
+
+    held = Held("small", 0.025, 0.0125, 0.0, "red", psi=-math.pi / 2)
+    half_x, half_y, top = (0.5 * M.links[0].size[0], 0.5 * M.links[0].size[1], M.links[0].size[2])
+
+    def q_at(x, y, z):
+        return _solve_any(M, (x, y, z), [-math.pi / 2]).q
+
+    # the block's corner 5 mm inside the base's footprint, its bottom below the base's top
+    corner_in = q_at(-(half_x + 0.0125 - 0.005), -(half_y + 0.02), top - 0.01 + 0.0125)
+    assert any("held block would hit the arm's base" in r for r in path_collisions(M, [corner_in], [], held, ADAPTIVE))
+    # the same spot 25 mm above the base's top, and level with it but 30 mm out: clear
+    above = q_at(-(half_x + 0.0125 - 0.005), -(half_y + 0.02), top + 0.025 + 0.0125)
+    beside = q_at(-(half_x + 0.0125 + 0.03), -(half_y + 0.02), top - 0.01 + 0.0125)
+    assert path_collisions(M, [above], [], held, ADAPTIVE) == []
+    assert path_collisions(M, [beside], [], held, ADAPTIVE) == []
+    # the empty hand there is not refused (the twin's gripper clears the places beside the base)
+    assert path_collisions(M, [corner_in], [], None, ADAPTIVE) == []

@@ -12,8 +12,9 @@ Clearance model (what "never sweeps a link through another block" means here)
     ``radius + side_margin`` and its lowest point (z - radius) is below ``top + clearance``. Any point
     below the board collides with the board. The segments at the target (descend, grasp/release,
     lift/retreat) ignore the target itself and the column it stands on (or is placed on); every other
-    block counts everywhere. The model is conservative for the links (cylinders as spheres along the
-    axis) and exact for the fingers' footprint; it is a planning check, not a physics check.
+    block counts everywhere, and the arm's own base box counts for the held block. The model is
+    conservative for the links (cylinders as spheres along the axis) and exact for the fingers'
+    footprint; it is a planning check, not a physics check.
 """
 
 from __future__ import annotations
@@ -66,13 +67,30 @@ def _hits(P, r, boxes: list[_Box], p: RecipeParams) -> list[tuple[str | None, np
     return out
 
 
+def _base_hits(model, P, r, names, p: RecipeParams) -> np.ndarray:
+    """(S, N) mask: a corner of the held block inside the arm's base box (its model's ``links[0].size``,
+    centred on the waist axis, from the board up) grown by the side margin, or less than ``clearance``
+    above it. A waist swing at lift height from one side of the base to the other pulls the hand in, and
+    a held block caught the base's corner (event3-l2 seed 0, adaptive: the fingers forced open, the block
+    dropped). Only the held block: the links turn about axes above the base, and the gripper's own body
+    points (fat spheres) would refuse the places beside the base that the twin's gripper clears."""
+    size = model.links[0].size if model.links and model.links[0].size else None
+    if size is None:
+        return np.zeros(P.shape[:2], dtype=bool)
+    carried = np.array([n == "held block" for n in names])
+    grow = r + p.side_margin
+    inside = ((np.abs(P[..., 0]) < 0.5 * size[0] + grow) & (np.abs(P[..., 1]) < 0.5 * size[1] + grow)
+              & (P[..., 2] - r < size[2] + p.clearance))
+    return inside & carried
+
+
 def _first_collisions(model, Q, boxes: list[_Box], held: Held | None, p: RecipeParams) -> list[str]:
     """The collision reasons at the first of the joint samples Q (S, n) that collides (empty: none does),
     with every sample's body points from one batched FK."""
     if len(Q) == 0:
         return []
     P, r, names = body_points(model, Q, p, held)
-    hits = _hits(P, r, boxes, p)
+    hits = _hits(P, r, boxes, p) + [("arm's base", _base_hits(model, P, r, names, p))]
     colliding = np.any([mask.any(axis=1) for _, mask in hits], axis=0)
     if not colliding.any():
         return []
