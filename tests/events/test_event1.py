@@ -12,13 +12,35 @@ from armbt.runs import run_trial  # noqa: E402
 TREE = "trees/event1.yaml"
 
 
+class LooksAfterPlaces:
+    """For every tick in which a place finished: did the detect after it in the same sequence have to move
+    (RUNNING) before its frame, or capture at once (SUCCESS)?"""
+
+    def __init__(self):
+        self.places, self.moved, self.was = 0, 0, {}
+
+    def on_tick(self, runner):
+        for seq in runner.root.iterate():
+            kids = getattr(seq, "children", [])
+            for a, b in zip(kids, kids[1:]):
+                if a.name != "place" or b.name != "detect":
+                    continue
+                if a.status.name == "SUCCESS" and self.was.get(id(a)) == "RUNNING":  # finished this tick
+                    self.places += 1
+                    self.moved += b.status.name == "RUNNING"
+                self.was[id(a)] = a.status.name
+
+
 @pytest.mark.sim
 def test_event1_level1_full_score_with_vision():
-    summary = run_trial(TREE, scene="event1-l1", seed=3, handle_sigint=False)
+    looks = LooksAfterPlaces()
+    summary = run_trial(TREE, scene="event1-l1", seed=3, handle_sigint=False, hooks=[looks])
     assert summary["status"] == "SUCCESS", summary["failures"]
     assert summary["score"] == summary["max_score"] == 90
     assert summary["success"] and summary["robot_seconds"] < summary["time_limit_s"]
     assert summary["unintended_contacts"] == 0
+    # place ends its retreat out of the camera's sight lines: the look after it needs no move of its own
+    assert looks.places >= 3 and looks.moved == 0
 
 
 class NudgeOnce:

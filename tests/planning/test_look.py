@@ -4,8 +4,8 @@ import numpy as np
 
 from armbt.kinematics import solve
 from armbt.model import ArmModel
+from armbt.planning.sight import hides_any
 from armbt.skills.base import named_pose
-from armbt.skills.perception import hides_any
 
 MODEL = ArmModel.rx200()
 CAMERA = np.array([0.0, 0.15, 1.0])  # the twin's camera, straight above the board

@@ -322,7 +322,7 @@ def _over_limits(traj: JointTrajectory, vmax, amax) -> float | None:
 #: the straight segments near blocks (m/s, m/s^2) at speed 1; :func:`line` slows them further wherever a
 #: joint would break its limits
 LINE_SPEED = 0.40
-LINE_ACCEL = 2.0
+LINE_ACCEL = 4.0
 
 
 def step_trajectory(model: ArmModel, q_from, step, speed: float = 1.0, line_speed: float = LINE_SPEED,

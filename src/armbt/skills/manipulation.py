@@ -18,6 +18,7 @@ from ..bt.vocabulary import check_region, check_where
 from ..errors import ArmbtError
 from ..planning import layout, recipes
 from ..planning.plans import Step
+from ..planning.sight import hides_any, look_aside
 from .base import ACCEL, DISTRACTORS, LINE_SPEED, SPEED, STRATEGY, UNEXPLAINED, MotionSkill, named_pose, near
 
 HOLDING_KEY = "holding"
@@ -125,12 +126,18 @@ class Pickup(MotionSkill):
 
 
 class Place(MotionSkill):
-    """Put the held block down at a slot, square to the board, release, retreat (seed §V-B)."""
+    """Put the held block down at a slot, square to the board, release, retreat (seed §V-B).
+
+    With a camera pose known (``calibration``), a retreat that leaves the arm in the camera's sight line
+    to a block (the one just placed, as a rule) goes on, without stopping, to a pose a short move aside
+    that hides none: the look that follows every place then needs no move of its own."""
 
     params = [
         Param("at", "any", holds="slot", doc="where: a slot from plan_slot (e.g. $slot) or {position: [x, y, z_top]}"),
         STRATEGY, BLOCKS, DISTRACTORS, SPEED, LINE_SPEED, ACCEL, HOVER,
         Param("holding", "key", default=HOLDING_KEY, holds="held", doc="blackboard key of what the gripper holds"),
+        Param("calibration", "any", default=Ref("camera_extrinsics", optional=True), holds="extrinsics",
+              doc="the camera pose (default: $camera_extrinsics if set): end the retreat out of its view"),
     ]
 
     def plan(self):
@@ -145,10 +152,24 @@ class Place(MotionSkill):
         # into its hop over the base is blended): carried until then, an obstacle after
         placed = [layout.Block(held["block"]["colour"], held["block"]["size"], tuple(slot.position),
                                float(slot.yaw or 0.0))] if held else []
+        self._out_of_view(obstacles + placed)
         recipes.blend_where_clear(self.arm.model, self.recipe, obstacles + placed, carried=placed,
                                   speed=self._speed(), line_speed=self._line_speed(), accel=self._accel(),
                                   params=_params(self))
         return self.recipe.steps
+
+    def _out_of_view(self, blocks) -> None:
+        """Append the "clear view" step when the retreat's end hides a block from the camera."""
+        extrinsics = self.params["calibration"]
+        if extrinsics is None or not self.recipe.steps:
+            return
+        camera = np.asarray(extrinsics.translation, dtype=float)
+        end = np.asarray(self.recipe.steps[-1].q, dtype=float)
+        if not hides_any(self.arm.model, end, camera, blocks):
+            return
+        view = look_aside(self.arm.model, end, camera, blocks)
+        if view is not None:
+            self.recipe.steps.append(Step("clear view", view))
 
     def finish(self) -> Status:
         held = self.blackboard.pop(self.params["holding"], None)
