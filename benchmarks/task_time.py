@@ -1,7 +1,8 @@
 """Task time against a lower bound: how far a tree's robot seconds are from what the arm could do.
 
     python benchmarks/task_time.py [--levels event1-l2 event4-l1] [--seeds 10] [--seed-start 0]
-                                   [--param strategy=adaptive] [--json out.json] [--compare before.json]
+                                   [--param strategy=adaptive] [--trees DIR] [--json out.json]
+                                   [--compare before.json]
 
 Runs each level's tree (``trees/<event>.yaml``) in the ideal twin for every seed and records what the run
 itself did: every block it picked up (the grasp step's joints, psi, roll, the block's height) and every
@@ -26,7 +27,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import statistics
 import sys
 import time
@@ -168,13 +168,13 @@ class Recorder:
                 self.events.append(("release", step, self._last_edge))
 
 
-def run_level(level: str, seed: int, params: dict) -> dict:
+def run_level(level: str, seed: int, params: dict, trees: Path = ROOT / "trees") -> dict:
     from armbt.runs import run_trial
 
     recorder = Recorder()
     uninstall = recorder.install()
     try:
-        tree = Path(os.environ.get("ARMBT_TREES", ROOT / "trees")) / f"{level.split('-')[0]}.yaml"
+        tree = Path(trees) / f"{level.split('-')[0]}.yaml"
         t0 = time.perf_counter()
         summary = run_trial(str(tree), scene=level, seed=seed, params=dict(params), handle_sigint=False,
                             hooks=[recorder])
@@ -203,6 +203,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--seed-start", type=int, default=0)
     ap.add_argument("--param", "-p", action="append", default=[], help="tree param override NAME=VALUE")
+    ap.add_argument("--trees", default=str(ROOT / "trees"), help="folder of the <event>.yaml trees (default: trees/)")
     ap.add_argument("--json", help="write every row as JSON")
     ap.add_argument("--compare", help="a --json file of an earlier run: its actual seconds as 'before'")
     args = ap.parse_args(argv)
@@ -219,7 +220,7 @@ def main(argv=None) -> int:
           f"{'ok':>3} {'cont':>4} {'drop':>4}  where the time went (robot s)", flush=True)
     for level in args.levels:
         for seed in range(args.seed_start, args.seed_start + args.seeds):
-            row = run_level(level, seed, params)
+            row = run_level(level, seed, params, Path(args.trees))
             rows.append(row)
             b = before.get((level, seed))
             spent = ", ".join(f"{k} {v:.1f}" for k, v in sorted(row["spent"].items(), key=lambda kv: -kv[1]))
