@@ -122,6 +122,9 @@ def main(argv=None) -> int:
                   f"load {row['load_before']}-{row['load_after']}, twin behind {row['behind_steps']} steps, "
                   f"bus loop gap max {row['max_loop_gap_ms']} ms)",
                   flush=True)
+            if s.get("status") != "SUCCESS" or b.get("score") != b.get("max_score"):
+                for f in s.get("failures") or []:
+                    print(f"{'':<14} {f.get('node')} [{f.get('where')}]: {f.get('reason')}", flush=True)
             if b.get("faults") or bus["exit_after_fault_s"]:
                 print(f"{'':<14} faults {b.get('faults')} run exited {bus['exit_after_fault_s']} s after; "
                       f"reason: {s.get('reason')}", flush=True)
