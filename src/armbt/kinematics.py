@@ -180,6 +180,16 @@ def _rotations(w: np.ndarray, theta: np.ndarray) -> np.ndarray:
     return np.eye(3) + s * W + (1.0 - c) * (W @ W)
 
 
+def base_box(model: ArmModel) -> tuple[float, float, float]:
+    """The base's box (x, y, z extents, m), centred on the waist axis and standing on the board: its link's
+    ``size``, else the RX200's footprint up to the waist joint. The one definition the twin builds and the
+    clearance model avoids."""
+    size = model.links[0].size if model.links else None
+    if size:
+        return tuple(float(v) for v in size)
+    return (0.249, 0.103, float(joint_frames(model, np.zeros(model.n))[0, :3, 3][2]))
+
+
 def joint_frames(model: ArmModel, q) -> np.ndarray:
     """The arm's frames at joint angles ``q`` (..., n): (..., n + 1, 4, 4).
 

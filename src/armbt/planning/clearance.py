@@ -25,7 +25,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from ..kinematics import ik
+from ..kinematics import base_box, ik
 from .body import _Pose, _solve, body_points
 from .layout import as_block, as_blocks
 from .params import RecipeParams, params_for
@@ -68,15 +68,13 @@ def _hits(P, r, boxes: list[_Box], p: RecipeParams) -> list[tuple[str | None, np
 
 
 def _base_hits(model, P, r, names, p: RecipeParams) -> np.ndarray:
-    """(S, N) mask: a corner of the held block inside the arm's base box (its model's ``links[0].size``,
-    centred on the waist axis, from the board up) grown by the side margin, or less than ``clearance``
+    """(S, N) mask: a corner of the held block inside the arm's base box (:func:`~armbt.kinematics.base_box`,
+    the twin's own) grown by the side margin, or less than ``clearance``
     above it. A waist swing at lift height from one side of the base to the other pulls the hand in, and
     a held block caught the base's corner (event3-l2 seed 0, adaptive: the fingers forced open, the block
     dropped). Only the held block: the links turn about axes above the base, and the gripper's own body
     points (fat spheres) would refuse the places beside the base that the twin's gripper clears."""
-    size = model.links[0].size if model.links and model.links[0].size else None
-    if size is None:
-        return np.zeros(P.shape[:2], dtype=bool)
+    size = base_box(model)
     carried = np.array([n == "held block" for n in names])
     grow = r + p.side_margin
     inside = ((np.abs(P[..., 0]) < 0.5 * size[0] + grow) & (np.abs(P[..., 1]) < 0.5 * size[1] + grow)

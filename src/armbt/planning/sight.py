@@ -28,6 +28,11 @@ LOOK_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
 SIGHT_MARGIN = 0.025
 
 
+def camera_centre(extrinsics) -> np.ndarray | None:
+    """Where the camera is (world, m) from a calibration's extrinsics; None when there is none yet."""
+    return None if extrinsics is None else np.asarray(extrinsics.translation, dtype=float)
+
+
 def look_aside(model, q, camera, blocks):
     """Joints a short, clear joint move from ``q`` that hide none of ``blocks`` from ``camera``: the
     gripper moved ``LOOK_ASIDE`` out from the waist axis, sideways or up (the quickest such move first), or

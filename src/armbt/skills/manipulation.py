@@ -18,7 +18,7 @@ from ..bt.vocabulary import check_region, check_where
 from ..errors import ArmbtError
 from ..planning import layout, recipes
 from ..planning.plans import Step
-from ..planning.sight import hides_any, look_aside
+from ..planning.sight import camera_centre, hides_any, look_aside
 from .base import ACCEL, DISTRACTORS, LINE_SPEED, SPEED, STRATEGY, UNEXPLAINED, MotionSkill, named_pose, near
 
 HOLDING_KEY = "holding"
@@ -160,10 +160,9 @@ class Place(MotionSkill):
 
     def _out_of_view(self, blocks) -> None:
         """Append the "clear view" step when the retreat's end hides a block from the camera."""
-        extrinsics = self.params["calibration"]
-        if extrinsics is None or not self.recipe.steps:
+        camera = camera_centre(self.params["calibration"])
+        if camera is None or not self.recipe.steps:
             return
-        camera = np.asarray(extrinsics.translation, dtype=float)
         end = np.asarray(self.recipe.steps[-1].q, dtype=float)
         if not hides_any(self.arm.model, end, camera, blocks):
             return

@@ -13,14 +13,13 @@ A tracer on the run context receives the frame and the detections.
 
 from __future__ import annotations
 
-import numpy as np
 from py_trees.common import Status
 
 from ..bt import Param, Ref
 from ..errors import ArmbtError
 from ..planning import layout, recipes
 from ..planning.recipes import Step
-from ..planning.sight import LOOK_FRACTIONS, hides_any, look_aside
+from ..planning.sight import LOOK_FRACTIONS, camera_centre, hides_any, look_aside
 from .base import DISTRACTORS, UNEXPLAINED, MotionSkill, named_pose, near
 from .execute import PlanExecution
 from .manipulation import BLOCKS
@@ -75,9 +74,7 @@ class _Looking(MotionSkill):
 
     def _camera_centre(self):
         """Where the camera is (world, m) when a calibration is known; None before (calibrate parks)."""
-        if "calibration" not in self.params or self.params["calibration"] is None:
-            return None
-        return np.asarray(self.params["calibration"].translation, dtype=float)
+        return camera_centre(self.params["calibration"]) if "calibration" in self.params else None
 
     def _obstacles(self) -> list:
         """What the arm must not sweep on its way to park: its ``blocks``, ``distractors``, ``unexplained``

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...kinematics import joint_frames
+from ...kinematics import base_box, joint_frames
 from ...model import ArmModel
 
 #: pad inner face, measured inward from the finger joint position (m)
@@ -94,7 +94,7 @@ def arm_urdf(model: ArmModel) -> str:
     dark = (0.15, 0.15, 0.17, 1)
     names = [f"{link.name}_link" for link in model.links[:-1]] + ["gripper_link"]
     base = model.links[0]
-    base_size = base.size or (0.249, 0.103, float(origins[0][2]))
+    base_size = base_box(model)
     links = [_link(names[0], base.mass, [(base_size, (0, 0, base_size[2] / 2))], dark)]
     for i in range(1, n):  # the link joint i - 1 turns, from its joint to joint i
         link = model.links[i]
