@@ -269,3 +269,24 @@ def test_a_held_block_swung_into_the_arms_own_base_is_a_collision():
     assert path_collisions(M, [beside], [], held, ADAPTIVE) == []
     # the empty hand there is not refused (the twin's gripper clears the places beside the base)
     assert path_collisions(M, [corner_in], [], None, ADAPTIVE) == []
+
+
+def test_the_base_box_the_planner_avoids_is_the_one_the_twin_builds():
+    """One definition (kinematics.base_box): the model file's base size, else the RX200 footprint up to the
+    waist joint -- an arm file whose base lists no size still gets a base in the clearance check."""
+    from armbt.kinematics import base_box, joint_frames
+    from armbt.planning.body import _solve_any
+    from armbt.planning.clearance import path_collisions
+    from armbt.planning.params import ADAPTIVE
+    from armbt.planning.plans import Held
+
+    assert base_box(M) == pytest.approx(M.links[0].size)
+    data = M.to_dict()
+    data["links"][0].pop("size")
+    bare = ArmModel.from_dict(data)
+    waist_z = joint_frames(bare, np.zeros(bare.n))[0, 2, 3]
+    assert base_box(bare) == pytest.approx((0.249, 0.103, waist_z))
+    held = Held("small", 0.025, 0.0125, 0.0, "red", psi=-math.pi / 2)
+    # the held block's corner over the base's corner, its bottom 7.5 mm above the board
+    q = _solve_any(bare, (-0.130, -0.07, 0.0125 + 0.02), [-math.pi / 2]).q
+    assert any("arm's base" in r for r in path_collisions(bare, [q], [], held, ADAPTIVE))
