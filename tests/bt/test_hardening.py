@@ -3,6 +3,7 @@
 import os
 import textwrap
 
+import numpy as np
 import pytest
 from toys import LOG, fake_backend
 
@@ -310,3 +311,30 @@ def test_goal_is_validated_at_load(tmp_path):
     path = tree(tmp_path, "goal: {layout: {free: {}}}\nroot: success\n")
     with pytest.raises(TreeInvalid, match=r"a 'free' layout does not say where a block belongs"):
         load_tree(path)
+
+
+def test_the_watchdog_looks_at_the_joints_once_a_sample_period_and_still_sees_a_move():
+    # on the real arm each look is a sync read of the bus: one a tick was 60 % of a bus run's reads
+    from types import SimpleNamespace
+
+    from armbt.bt.watchdog import JOINT_SAMPLE, Watchdog
+
+    clock = SimpleNamespace(t=0.0)
+    reads, aborted = [], []
+
+    class Arm:
+        def joint_positions(self):
+            reads.append(clock.t)
+            return np.full(5, 0.01 if clock.t >= 3.0 else 0.0)  # one move, at 3 s
+
+    runner = SimpleNamespace(clock=SimpleNamespace(now=lambda: clock.t), abort=aborted.append,
+                             context=SimpleNamespace(backend=SimpleNamespace(arm=Arm()), moves=[],
+                                                     blackboard=SimpleNamespace(version=0)))
+    dog = Watchdog(stall=5.0)
+    dog.on_start(runner)
+    while not aborted and clock.t < 20.0:
+        clock.t = round(clock.t + 0.05, 10)
+        dog.on_tick(runner)
+    assert len(reads) <= 2 + clock.t / JOINT_SAMPLE
+    # the move at 3 s was progress: the stall ends the run 5 s after it was seen, not 5 s after the start
+    assert aborted and 8.0 - 1e-9 <= clock.t <= 8.0 + JOINT_SAMPLE + 1e-9

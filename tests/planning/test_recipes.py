@@ -290,3 +290,50 @@ def test_the_base_box_the_planner_avoids_is_the_one_the_twin_builds():
     # the held block's corner over the base's corner, its bottom 7.5 mm above the board
     q = _solve_any(bare, (-0.130, -0.07, 0.0125 + 0.02), [-math.pi / 2]).q
     assert any("arm's base" in r for r in path_collisions(bare, [q], [], held, ADAPTIVE))
+
+
+def test_a_plan_asked_for_again_from_the_same_joints_is_the_first_plan_not_planned_again(monkeypatch):
+    # plan_slot's placeable check plans the place, and the place node asks again in the same tick: a real
+    # arm stood still for the second planning (up to 0.7 s a block on event1-l3 over the bus)
+    from armbt.planning import recipes
+
+    calls = []
+    real = recipes._plan_at
+    monkeypatch.setattr(recipes, "_plan_at", lambda *a, **k: calls.append(1) or real(*a, **k))
+    start = np.array([0.31, -0.23, 0.17, 0.41, 0.05])  # joints no other test plans from
+    ask = dict(strategy="adaptive", held="large", obstacles=BLOCKS)
+    a = plan_place(M, (0.15, 0.2), start_q=start, **ask)
+    assert len(calls) == 1
+    b = plan_place(M, (0.15, 0.2), start_q=start + 0.002, **ask)  # within two encoder ticks: the same plan
+    assert len(calls) == 1 and b.names == a.names and all(np.array_equal(x.q, y.q) for x, y in zip(a, b))
+    b.steps.append(b.steps[-1])  # the motion nodes add steps and blends to the plan they get ...
+    b.steps[0].blend = 0.5
+    c = plan_place(M, (0.15, 0.2), start_q=start, **ask)  # ... which the next ask does not see
+    assert c.names == a.names and c.steps[0].blend == a.steps[0].blend and len(calls) == 1
+    plan_place(M, (0.15, 0.2), start_q=start + 0.01, **ask)  # the arm has moved: planned again
+    assert len(calls) == 2
+    plan_place(M, (0.15, 0.2), start_q=start, strategy="adaptive", held="large", obstacles=BLOCKS[:2])
+    assert len(calls) == 3  # the board changed: planned again
+
+
+def test_a_blocked_end_of_plan_is_checked_once_not_once_per_route_to_it(monkeypatch):
+    # what follows the approach point is the same whatever the route there: a place boxed in by its neighbours
+    # fails without one route being tried (event1-l3 seed 0: a retreat into a neighbour failed 13 routes in turn)
+    from armbt.planning import routes
+
+    tried = []
+    real = routes._transit_routes
+
+    def counting(*a, **k):
+        for route in real(*a, **k):
+            tried.append(route[2])
+            yield route
+
+    monkeypatch.setattr(routes, "_transit_routes", counting)
+    box = [blk("green", "large", 0.045, 0.25), blk("blue", "large", -0.045, 0.25),
+           blk("blue", "large", 0.0, 0.295), blk("violet", "large", 0.0, 0.205)]
+    with pytest.raises(Unreachable, match="would hit"):
+        plan_place(M, (0.0, 0.25), strategy="adaptive", held="large", obstacles=box)
+    assert tried == []
+    plan = plan_place(M, (0.0, 0.25), strategy="adaptive", held="large", obstacles=box[:2])
+    assert tried and check_plan(M, plan, box[:2]) == []

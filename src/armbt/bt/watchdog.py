@@ -6,7 +6,8 @@ Two checks, both on the backend clock (never wall time):
   :data:`PUT_BACKS`-th time (skills report moves with :meth:`RunContext.note_move`): a loop that picks
   the same block and puts it back where it was is going nowhere, however busy the arm looks.
 * **stall** -- for ``stall`` seconds of robot time no joint moved more than :data:`JOINT_EPS` and no
-  blackboard value changed (:attr:`Blackboard.version`).
+  blackboard value changed (:attr:`Blackboard.version`). The blackboard is looked at every tick, the joints
+  every :data:`JOINT_SAMPLE` s (so a stall ends the run up to that much later than ``stall``).
 
 The run's robot-time cap is the runner's ``timeout`` (``armbt run`` sets it to twice the event's time
 limit unless ``--timeout`` says otherwise).
@@ -26,6 +27,9 @@ PUT_BACKS = 3
 JOINT_EPS = 1e-3
 #: default stall time (robot seconds)
 STALL_SECONDS = 60.0
+#: robot seconds between two looks at the joints: a stall is a minute, and on the real arm every look is a
+#: sync read of the bus (reading at every tick was 60 % of a bus run's reads and made its ticks overrun)
+JOINT_SAMPLE = 1.0
 
 
 class Watchdog:
@@ -38,11 +42,13 @@ class Watchdog:
     def on_start(self, runner) -> None:
         self.seen_moves = 0
         self.back: dict[tuple, int] = {}  # (block label, rounded spot) -> put-backs there
-        self._progress(runner)
+        self.last_look = runner.clock.now()
+        self._progress(runner, self._joints(runner))
 
-    def _progress(self, runner) -> None:
+    def _progress(self, runner, q) -> None:
         self.last_change = runner.clock.now()
-        self.last_q = self._joints(runner)
+        if q is not None:
+            self.last_q = q
         self.last_version = runner.context.blackboard.version
 
     @staticmethod
@@ -60,11 +66,13 @@ class Watchdog:
                 return
         if self.stall is None:
             return
-        q = self._joints(runner)
+        now, q = runner.clock.now(), None
+        if now - self.last_look >= JOINT_SAMPLE - 1e-9:
+            q, self.last_look = self._joints(runner), now
         moved = q is not None and self.last_q is not None and float(np.abs(q - self.last_q).max()) > JOINT_EPS
         if moved or runner.context.blackboard.version != self.last_version:
-            self._progress(runner)
-        elif runner.clock.now() - self.last_change >= self.stall - 1e-9:
+            self._progress(runner, q)
+        elif now - self.last_change >= self.stall - 1e-9:
             runner.abort(f"watchdog: no progress -- no joint moved and no blackboard value changed for "
                          f"{self.stall:g} s of robot time")
 

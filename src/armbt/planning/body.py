@@ -27,7 +27,7 @@ def body_points(model, Q, p: RecipeParams, held: Held | None) -> tuple[np.ndarra
     their radii (N,) and part names -- one batched FK for a whole segment of the clearance check."""
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
     F = joint_frames(model, Q)
-    T = np.array([fk(model, q) for q in Q])  # the closed form, as arm_points: the hot path's own FK
+    T = F[:, -1]  # the gripper frame of the same product (within 1e-15 of fk's closed form)
     R = T[:, :3, :3]
     xa, ya, za = R[:, :, 0], R[:, :, 1], R[:, :, 2]
     gp = T[:, :3, 3]

@@ -132,18 +132,21 @@ def joint_move_samples(q0, q1, least: int) -> int:
 
 def check_segments(model, start_q, steps: Sequence[Step], poses: Sequence[_Pose | None], obstacles,
                    target_xy, exclude_radius: float, held: Held, p: RecipeParams,
-                   carried: Sequence = ()) -> list[str]:
+                   carried: Sequence = (), start_pose: _Pose | None = None) -> list[str]:
     """Collision reasons of ``steps`` (empty = clear) under the clearance model of the module doc.
 
     ``carried``: obstacles that travel in the hand once a step is ``holding`` (a pickup's target: it
-    stands in the way on the way in, and is gone from its spot on the way out).
+    stands in the way on the way in, and is gone from its spot on the way out). ``start_pose``: the IK
+    pose at ``start_q`` when the steps continue a plan (a Cartesian first step is a line from it).
+    Each segment's verdict depends only on its own step and the one before, so a plan's tail can be
+    checked on its own.
     """
     all_boxes = _boxes(obstacles)
     carried_keys = {(b.label, round(b.top, 4)) for b in _boxes(carried)}
     far = [b for b in all_boxes if math.hypot(b.cx - target_xy[0], b.cy - target_xy[1]) > exclude_radius]
     problems = []
     q0 = np.asarray(start_q, float)
-    prev_pose = None
+    prev_pose = start_pose
     for step, pose in zip(steps, poses):
         boxes = far if step.near_target else all_boxes
         if step.holding and carried_keys:

@@ -18,6 +18,11 @@ Errors
 
 from __future__ import annotations
 
+import copy
+import functools
+import inspect
+import pickle
+from collections import deque
 from dataclasses import replace
 from typing import Callable, Iterable, Sequence
 
@@ -39,6 +44,52 @@ __all__ = ["ADAPTIVE", "HALF_PI", "SEED", "STRATEGIES", "VERTICAL", "Held", "Pla
            "blend_where_clear"]
 
 
+#: rad: a plan asked for again from joints this close to the first ask's (each joint) is the first plan
+#: (two encoder ticks: a holding servo's reading flickers by one between two reads in the same tick)
+REUSE_TOLERANCE = 0.003
+
+
+def _reusing_recent(plan_fn):
+    """Let ``plan_fn`` hand back (a copy of) one of its last few plans when asked again with the same
+    arguments from (nearly) the same joints.
+
+    The trees check a plan before they commit to it -- ``select_block`` with ``pickable`` plans the
+    pickup, ``plan_slot`` with ``placeable`` the place -- and the motion node that follows, in the same
+    tick, plans it again: up to half a second of planning per block that a real arm spends standing still
+    (the sim backend's clock does not see it). Same arguments = the same pickled bytes (the model by
+    identity); joints within :data:`REUSE_TOLERANCE`. A copy both ways: the motion nodes add steps and
+    blends to the plan they get."""
+    signature = inspect.signature(plan_fn)
+    recent: deque = deque(maxlen=8)
+
+    @functools.wraps(plan_fn)
+    def plan(model, *args, **kwargs):
+        bound = signature.bind(model, *args, **kwargs)
+        bound.apply_defaults()
+        arguments = dict(bound.arguments)
+        del arguments["model"]
+        start = arguments.pop("start_q")
+        start = None if start is None else np.asarray(start, dtype=float)
+        try:
+            key = pickle.dumps(arguments, protocol=pickle.HIGHEST_PROTOCOL)
+        except (pickle.PicklingError, TypeError, AttributeError):
+            return plan_fn(model, *args, **kwargs)
+        for seen_model, seen_key, seen_start, seen_plan in recent:
+            if seen_model is model and seen_key == key and _close(seen_start, start):
+                return copy.deepcopy(seen_plan)
+        result = plan_fn(model, *args, **kwargs)
+        recent.append((model, key, start, copy.deepcopy(result)))
+        return result
+
+    return plan
+
+
+def _close(a, b) -> bool:
+    if a is None or b is None:
+        return a is None and b is None
+    return a.shape == b.shape and bool(np.all(np.abs(a - b) <= REUSE_TOLERANCE))
+
+
 # ---------------------------------------------------------------------------------------------
 # Pickup (seed §V-A)
 # ---------------------------------------------------------------------------------------------
@@ -49,6 +100,7 @@ def grasp_point(block, params: RecipeParams = SEED) -> np.ndarray:
     return np.array([b.position[0], b.position[1], z])
 
 
+@_reusing_recent
 def plan_pickup(model, block, strategy: str = "seed", obstacles: Sequence = (), *, start_q=None,
                 params: RecipeParams | dict | None = None) -> Plan:
     """Plan to grasp ``block`` (Block or dict, top-face centre given) and lift it.
@@ -113,6 +165,7 @@ def release_point(xy, support_height: float, held: Held, params: RecipeParams = 
     return np.array([xy[0], xy[1], support_height + params.release_gap + held.edge - held.grasp_depth])
 
 
+@_reusing_recent
 def plan_place(model, target_xyz, yaw: float = 0.0, support_height: float | None = None, strategy: str = "seed", *,
                held=None, obstacles: Sequence = (), start_q=None, params: RecipeParams | dict | None = None) -> Plan:
     """Plan to put the held block down at ``target_xyz`` and let go.

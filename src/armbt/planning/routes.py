@@ -120,13 +120,23 @@ def _plan_at(model, kind, strategy, p, start_q, target_xyz, psis, roll_for, obst
                     continue
                 near_steps, near_poses = pre_near(app, tgt, a)
                 post_steps, post_poses = post_steps_fn(tgt, app)
+                if p.check_clearance:
+                    # everything after the approach point is the same whatever the route to it: checked
+                    # once here, not once per route (a retreat into a neighbour failed all 13 routes of a
+                    # roll in turn: 0.7 s of a real arm standing still)
+                    problems = check_segments(model, near_steps[0].q, near_steps[1:] + post_steps,
+                                              near_poses[1:] + post_poses, obstacles, target_xy, excl, held, p,
+                                              carried, start_pose=near_poses[0])
+                    if problems:
+                        why = problems[0]
+                        continue
                 for route, route_poses, note in _transit_routes(model, start_q, start_xyz, app, p, strategy,
                                                                 holding=(kind == "place")):
                     steps = route + near_steps + post_steps
                     poses = route_poses + near_poses + post_poses
-                    if p.check_clearance:
-                        problems = check_segments(model, start_q, steps, poses, obstacles, target_xy, excl, held, p,
-                                                  carried)
+                    if p.check_clearance:  # the route and the move onto the approach point
+                        problems = check_segments(model, start_q, route + near_steps[:1], route_poses + near_poses[:1],
+                                                  obstacles, target_xy, excl, held, p, carried)
                         if problems:
                             why = problems[0]
                             continue
