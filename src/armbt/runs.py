@@ -62,8 +62,11 @@ class ScoreHook:
             return
         world = runner.context.backend.world
         between = world.blocks_between_fingers()
-        opening = runner.context.backend.arm.gripper_opening()
-        self._watch_drops(between, opening, world)
+        arm = runner.context.backend.arm
+        opening = arm.gripper_opening()
+        # fingers pushed open while told to close are no release (a held block knocked out of them)
+        closing = getattr(arm, "gripper_command", None) == "close"
+        self._watch_drops(between, opening, world, closing)
         touching = world.blocks_touching_arm() - between - self.dropped
         if touching:
             # the handled column: the block at the gripper point and any it stands on (a place on a
@@ -75,23 +78,23 @@ class ScoreHook:
         self.unintended += len(touching - self.touching)
         self.touching = touching
 
-    def _watch_drops(self, between: set, opening: float, world) -> None:
+    def _watch_drops(self, between: set, opening: float, world, closing: bool = False) -> None:
         # a block that leaves the fingers while they are not opening is a suspect (one pad may just have
         # lost touch for a tick); it is a drop once it is 30 mm from the gripper point with the fingers
-        # still not opened, and it stays dropped until it is held again. Block states are read only
-        # while there is a suspect: this runs every tick.
+        # still not opened -- or opened only by force, told to close -- and it stays dropped until it is
+        # held again. Block states are read only while there is a suspect: this runs every tick.
         if self.suspects:
             grip = world.gripper_pose()[:3, 3]
             blocks = world.blocks()
         for i in list(self.suspects):
-            if i in between or opening > self.suspects[i] + 0.002:
+            if i in between or (opening > self.suspects[i] + 0.002 and not closing):
                 del self.suspects[i]
             elif np.linalg.norm(blocks[i].centre - grip) > 0.03:
                 del self.suspects[i]
                 self.drops += 1
                 self.dropped.add(i)
         for i in self.held - between:
-            if opening <= self.opening + 0.001:
+            if opening <= self.opening + 0.001 or closing:
                 self.suspects[i] = self.opening
         self.dropped -= between
         self.held, self.opening = between, opening

@@ -1,4 +1,4 @@
-"""The run's drop detector: a block that leaves closed fingers and falls away is a drop, a release is not."""
+"""The run summary's ``drops``: a held block that leaves the fingers without a release."""
 
 from types import SimpleNamespace
 
@@ -6,33 +6,36 @@ import numpy as np
 
 from armbt.runs import ScoreHook
 
-GRIP = np.array([0.1, 0.2, 0.15])
+
+class _World:
+    def __init__(self):
+        self.block = SimpleNamespace(centre=np.array([0.0, 0.2, 0.05]))
+
+    def gripper_pose(self):
+        pose = np.eye(4)
+        pose[:3, 3] = (0.0, 0.2, 0.05)
+        return pose
+
+    def blocks(self):
+        return [self.block]
 
 
-def _world(z):
-    """The two things the detector reads of a world: the gripper pose and block 0 at height z."""
-    pose = np.eye(4)
-    pose[:3, 3] = GRIP
-    return SimpleNamespace(gripper_pose=lambda: pose, blocks=lambda: [SimpleNamespace(centre=np.array([0.1, 0.2, z]))])
+def _carry(opening_after: float, closing: bool) -> int:
+    """Block 0 held at 46 mm; then out of the fingers as they read ``opening_after``; then 100 mm away."""
+    hook, world = ScoreHook(None), _World()
+    hook._watch_drops({0}, 0.046, world, closing=True)
+    hook._watch_drops(set(), opening_after, world, closing=closing)
+    world.block.centre = np.array([0.1, 0.2, 0.05])
+    hook._watch_drops(set(), opening_after, world, closing=closing)
+    return hook.drops
 
 
-def _feed(ticks):
-    hook = ScoreHook(None)
-    for between, opening, z in ticks:
-        hook._watch_drops(set(between), opening, _world(z))
-    return hook
+def test_a_block_out_of_fingers_pushed_open_while_told_to_close_is_a_drop():
+    # event3-l2 seed 42, typical: a knock forced the fingers from 46 to 56 mm, the block flew off the board,
+    # and the run reported 0 drops because the fingers had "opened"
+    assert _carry(0.056, closing=True) == 1
 
 
-def test_a_block_falling_out_of_closed_fingers_is_a_drop():
-    hook = _feed([({0}, 0.033, 0.15), ((), 0.031, 0.14), ((), 0.030, 0.10)])
-    assert hook.drops == 1 and hook.dropped == {0}
-    # held again: no longer counted as dropped
-    hook._watch_drops({0}, 0.033, _world(0.15))
-    assert hook.dropped == set() and hook.drops == 1
-
-
-def test_a_release_and_a_one_tick_flicker_are_not_drops():
-    released = _feed([({0}, 0.033, 0.15), ((), 0.040, 0.15), ((), 0.074, 0.11)])
-    assert released.drops == 0
-    flicker = _feed([({0}, 0.046, 0.15), ((), 0.046, 0.15), ({0}, 0.046, 0.15), ({0}, 0.046, 0.12)])
-    assert flicker.drops == 0
+def test_a_release_is_no_drop_and_fingers_that_did_not_open_are():
+    assert _carry(0.056, closing=False) == 0  # told to open: a place
+    assert _carry(0.030, closing=False) == 1  # slipped out, the fingers closing on nothing

@@ -196,3 +196,22 @@ def test_accel_scale_shortens_a_move_and_raises_its_acceleration_by_that_factor(
     assert hard.duration < base.duration
     assert peak_rates(hard)[1].max() == pytest.approx(4 * peak_rates(base)[1].max(), rel=0.05)
     assert np.all(peak_rates(hard)[0] <= V * 1.02)  # the speed limit stays
+
+
+def test_a_release_with_nothing_left_between_the_fingers_fails_instead_of_opening():
+    # a block knocked out of the fingers on the way (event3-l2 seed 42, typical: flung off the board) was
+    # "placed" by opening an empty hand, and the run ended SUCCESS without it
+    from armbt.errors import ArmbtError
+
+    clock = ManualClock()
+    arm = _FakeArm(clock, opening=0.01)  # closed on nothing
+    steps = [Step("approach", MONOTONE[1], holding=True), Step("release", MONOTONE[2], gripper="open", holding=True)]
+    ex = PlanExecution(arm, clock, steps)
+    with pytest.raises(ArmbtError, match="no longer in the fingers"):
+        _run(ex, clock)
+    assert arm.gripper_commands == []  # the hand was not opened
+    arm = _FakeArm(clock, opening=0.038)
+    arm.is_holding = lambda: True
+    ex = PlanExecution(arm, clock, steps)
+    _run(ex, clock)
+    assert [c[0] for c in arm.gripper_commands] == ["open"] and ex.index == len(steps)

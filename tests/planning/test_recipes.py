@@ -337,3 +337,14 @@ def test_a_blocked_end_of_plan_is_checked_once_not_once_per_route_to_it(monkeypa
     assert tried == []
     plan = plan_place(M, (0.0, 0.25), strategy="adaptive", held="large", obstacles=box[:2])
     assert tried and check_plan(M, plan, box[:2]) == []
+
+
+def test_a_place_carries_its_block_along_the_route_and_the_check_sees_it():
+    # the route to a place's approach point (hover, rise) was checked with an empty hand: the held block
+    # swept through what the hand passed over (event3-l2 seed 42, typical: knocked out of the fingers)
+    tower = [blk("green", "large", 0.0, 0.25, level=3)]  # in the way at the start: the place hops
+    start = plan_pickup(M, blk("red", "large", -0.1, 0.2), "adaptive").steps[-1].q
+    plan = plan_place(M, (0.1, 0.28), strategy="adaptive", held="large", obstacles=tower, start_q=start)
+    release = plan.names.index("release")
+    assert any(n in plan.names[:release] for n in ("hover", "rise")), plan.notes
+    assert all(s.holding for s in plan.steps[:release + 1])

@@ -130,8 +130,9 @@ def _plan_at(model, kind, strategy, p, start_q, target_xyz, psis, roll_for, obst
                     if problems:
                         why = problems[0]
                         continue
+                # a place carries its block along the route (its kind here is the action at the target)
                 for route, route_poses, note in _transit_routes(model, start_q, start_xyz, app, p, strategy,
-                                                                holding=(kind == "place")):
+                                                                holding=(kind == "release")):
                     steps = route + near_steps + post_steps
                     poses = route_poses + near_poses + post_poses
                     if p.check_clearance:  # the route and the move onto the approach point

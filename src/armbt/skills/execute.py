@@ -142,6 +142,14 @@ class PlanExecution:
             self.arm.close_gripper()
         return self.clock.now()
 
+    def _check_still_held(self) -> None:
+        """Before a release: the block must still be between the fingers. One that left them on the way (forced
+        out by a knock, event3-l2 seed 42 typical: flung off the board) would otherwise be "placed" by
+        opening an empty hand, and the camera, which never sees it again, could not tell."""
+        if not self.arm.is_holding():
+            raise ArmbtError(f"the block is no longer in the fingers (they are {1000 * self.arm.gripper_opening():.0f} "
+                             f"mm apart): it left them on the way here")
+
     def _enter(self, phase: str) -> None:
         self.phase = phase
         self.phase_started = self.clock.now()
@@ -159,6 +167,7 @@ class PlanExecution:
                 action = getattr(step, "gripper", None)
                 if action and self.gripper_since is None and not (action == "open" and not _holding(step)):
                     if action == "open":
+                        self._check_still_held()
                         self.release_from = self.arm.gripper_opening()
                     self.gripper_since = self._gripper(action)
                 self._enter("gripper" if self.gripper_since is not None else "settle")

@@ -212,6 +212,11 @@ class SimArm(Arm):
         self._grip_still = 0
         self._grip_moving = True
 
+    @property
+    def gripper_command(self) -> str:
+        """What the fingers were last told: ``"open"``, ``"close"`` or ``"position"``."""
+        return self._grip_cmd
+
     def open_gripper(self) -> None:
         self._release_weld()
         self._part()
