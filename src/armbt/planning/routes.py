@@ -134,7 +134,6 @@ def _plan_at(model, kind, strategy, p, start_q, target_xyz, psis, roll_for, obst
                 for route, route_poses, note in _transit_routes(model, start_q, start_xyz, app, p, strategy,
                                                                 holding=(kind == "release")):
                     steps = route + near_steps + post_steps
-                    poses = route_poses + near_poses + post_poses
                     if p.check_clearance:  # the route and the move onto the approach point
                         problems = check_segments(model, start_q, route + near_steps[:1], route_poses + near_poses[:1],
                                                   obstacles, target_xy, excl, held, p, carried)
