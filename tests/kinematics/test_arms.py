@@ -52,8 +52,16 @@ def test_rx200_fk_and_ik_are_bit_identical_to_the_seed_implementation():
     here = {"numpy": np.__version__, "machine": platform.machine(), "python": platform.python_version()}
     if here != pinned["_platform"]:
         pytest.skip(f"digests pinned on {pinned['_platform']}; libm/numpy round differently on {here}")
+    # numpy picks SIMD kernels by CPU at run time; where they round differently, the seed implementation's
+    # digests on such a CPU are pinned too (computed with that code there)
+    from numpy._core._multiarray_umath import __cpu_features__
+
+    expected = dict(pinned)
+    for feature, variant in pinned.get("_by_cpu_feature", {}).items():
+        if __cpu_features__.get(feature):
+            expected.update(variant)
     now = digests()
-    assert {k: now[k] for k in now} == {k: pinned[k] for k in now}
+    assert {k: now[k] for k in now} == {k: expected[k] for k in now}
 
 
 def test_numeric_ik_gives_the_geometric_candidates_on_the_rx200():
