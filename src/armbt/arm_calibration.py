@@ -189,6 +189,10 @@ class CalibratedArm(Arm):
         self.calibration = calibration
         arm.calibrated = self._to_model
 
+    @property
+    def finger_speed(self) -> float | None:
+        return self.inner.finger_speed
+
     def _to_model(self, q_encoder) -> np.ndarray:
         """Encoder angles (n,) or (N, n) -> the model angles the arm is really at."""
         q = np.asarray(q_encoder, dtype=float) - self.calibration.offsets

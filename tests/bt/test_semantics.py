@@ -376,3 +376,17 @@ def test_a_node_that_asks_to_be_woken_is_ticked_then_and_otherwise_at_the_period
     Runner(Wakes("w"), ctx, rate=10, handle_sigint=False).run()
     res = ctx.clock.resolution
     assert times == pytest.approx([0.0, 0.013, 0.113, 0.113 + res, 0.213 + res])
+
+
+def test_a_loop_asks_for_its_next_iteration_at_once_not_a_tick_period_later(tmp_path):
+    """An iteration that ends starts the next on the next tick, which the loop asks for one clock
+    resolution later: a loop over pick-and-place does not stand still a tick period per block."""
+    s, backend = run(tmp_path, """
+        root:
+          while:
+            condition: {toy_counter: {key: c, limit: 4}}
+            child: {toy_record: {value: $c}}
+        """)
+    assert [e[2][0] for e in LOG if e[0] == "record"] == [1, 2, 3, 4]
+    # four iterations, then the condition that fails: each on its own tick, one resolution apart
+    assert s["robot_seconds"] == pytest.approx(4 * backend.clock.resolution)

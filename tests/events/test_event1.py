@@ -13,8 +13,9 @@ TREE = "trees/event1.yaml"
 
 
 class LooksAfterPlaces:
-    """For every tick in which a place finished: did the detect after it in the same sequence have to move
-    (RUNNING) before its frame, or capture at once (SUCCESS)?"""
+    """For every tick in which a place finished: did the detect after it in the same sequence plan a move of
+    its own before its frame (a look pose or the park), or look from where the place left the arm (at once,
+    or as the arm finishes the place's move)?"""
 
     def __init__(self):
         self.places, self.moved, self.was = 0, 0, {}
@@ -27,7 +28,8 @@ class LooksAfterPlaces:
                     continue
                 if a.status.name == "SUCCESS" and self.was.get(id(a)) == "RUNNING":  # finished this tick
                     self.places += 1
-                    self.moved += b.status.name == "RUNNING"
+                    execution = getattr(b, "execution", None)
+                    self.moved += bool(execution is not None and execution.steps)
                 self.was[id(a)] = a.status.name
 
 

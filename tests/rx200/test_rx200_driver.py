@@ -220,3 +220,37 @@ def test_a_held_block_rocking_the_fingers_is_still_held(arm, emu, monkeypatch):
     monkeypatch.setattr(emu, "_step_pwm", step_pwm)
     wait_still(arm)
     assert not arm.is_holding()
+
+
+def test_a_trajectory_taking_over_a_moving_arm_starts_at_the_command_not_at_the_lagging_joints(patient_bus):
+    # servos that follow 60 ms late: at pi rad/s the joints are ~0.19 rad behind the command, more than the
+    # start tolerance -- a plan that continues the command (a skill handing its move to the next) must pass,
+    # one that jumps away from the command must not
+    with Emulator(tau=0.06) as emu:
+        arm = RX200Arm(emu.port, warn=lambda m: None)
+        try:
+            first = line(np.zeros(5), np.array([1.2, 0, 0, 0, 0]), 0.45)
+            arm.execute(first)
+            started = time.monotonic()
+            time.sleep(0.2)
+            into = time.monotonic() - started
+            commanded = first.sample(into)
+            assert commanded[0] - arm.joint_positions()[0] > 0.1  # the joints lag by more than the tolerance
+            with pytest.raises(UnsafeMotion, match="starts"):
+                arm.execute(line(commanded + [0.15, 0, 0, 0, 0], np.array([1.2, 0, 0, 0, 0]), 0.5))
+            arm.execute(line(first.sample(time.monotonic() - started), np.array([1.2, 0, 0, 0, 0]), 0.3))
+            wait_still(arm)
+            assert arm.joint_positions()[0] == pytest.approx(1.2, abs=0.01)
+        finally:
+            arm.close()
+
+
+def test_the_finger_speed_a_grasp_is_timed_by_is_never_below_the_fingers_real_speed(arm, emu):
+    # the calibration's stroke (1024 ticks for 44 mm) at the XL430's no-load 61 rpm, full PWM, per finger
+    assert arm.finger_speed == pytest.approx(61 / 60 * 4096 * 0.044 / 1024 / 2)
+    # the emulated fingers at the PWM the driver grasps with are slower: a close timed by it starts late
+    g = arm.cal.gripper
+    emulated = emu.gripper_speed * float(g["pwm"]) / 885 * 0.044 / 1024 / 2
+    assert emulated < arm.finger_speed
+    arm.cal.gripper["finger_speed"] = 0.03  # measured on this arm: used as given
+    assert arm.finger_speed == 0.03

@@ -1297,7 +1297,7 @@ def _build(spec: NodeSpec, ctx: RunContext) -> py_trees.behaviour.Behaviour:
     elif kind == "once":
         node = nodes.Once(spec.name, kids[0])
     elif kind in LOOPS:
-        node = nodes.While(spec.name, kids[0], kids[1], until=(kind == "until"))
+        node = nodes.While(spec.name, kids[0], kids[1], until=(kind == "until"), context=ctx)
     elif kind == "if":
         node = nodes.IfThenElse(spec.name, kids)
     elif kind == "switch":

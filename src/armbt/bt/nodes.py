@@ -129,7 +129,9 @@ class While(py_trees.composites.Composite):
     """``while``/``until`` loop over two children: [condition, body].
 
     Each iteration ticks the condition to completion; if it holds (SUCCESS for ``while``, FAILURE for
-    ``until``) the body runs to completion, then the next iteration starts on the next tick. When the
+    ``until``) the body runs to completion, then the next iteration starts on the next tick -- which the
+    loop asks for at once (``context.wake_at``: one clock resolution later, a sim step), so an iteration
+    does not wait up to a tick period for the next (50 ms per block of an event tree). When the
     condition no longer holds the loop returns SUCCESS; a failing body makes the loop FAILURE.
     """
 
@@ -139,10 +141,12 @@ class While(py_trees.composites.Composite):
         condition: py_trees.behaviour.Behaviour,
         body: py_trees.behaviour.Behaviour,
         until: bool = False,
+        context=None,
     ):
         super().__init__(name=name, children=[condition, body])
         self.until = until
         self.in_body = False
+        self.context = context
 
     def initialise(self) -> None:
         self.in_body = False
@@ -167,7 +171,9 @@ class While(py_trees.composites.Composite):
             if body.status == Status.FAILURE:
                 new_status = Status.FAILURE
             elif body.status == Status.SUCCESS:
-                self.in_body = False  # next iteration on the next tick
+                self.in_body = False  # next iteration on the next tick, asked for now
+                if self.context is not None:
+                    self.context.wake_at(self.context.clock.now())
         if new_status != Status.RUNNING:
             self.stop(new_status)
         self.status = new_status

@@ -29,6 +29,10 @@ gripper:
                             # block squeezed by the fingers reads only ~3 mm above closed (33 mm, measured in
                             # the twin, whose fingers are the 30-74 mm of DOMAIN.md); closed on nothing, < 1 mm
   timeout: 2.0              # s: a gripper motion counts as finished after this even if still pushing
+  # finger_speed: 0.035     # m/s per finger at the grasp PWM, if measured (a full stroke's 44 mm / 2 / its
+                            # seconds): a grasp's close then starts this much earlier before the arm arrives. Unset:
+                            # the servo's no-load speed at full PWM through the stroke (0.089 m/s), an upper bound
+                            # (a close timed by a speed above the real one starts late, never early)
 # Motion safety: the defaults of armbt.drivers.safety.SafetyLimits (the twin's check too); a key of it
 # here (velocity_limit, fingertip_margin, finger_length, start_tolerance, ...) overrides it on this arm only.
 safety:

@@ -34,6 +34,9 @@ class Arm(abc.ABC):
     #: calibration installs it (:class:`armbt.arm_calibration.CalibratedArm`) so the board check judges the
     #: pose the arm will reach, not the nominal one; None trusts the nominal model
     calibrated = None
+    #: m/s: how fast each finger moves at the most (None: not known). Known, a grasp's close starts before
+    #: the arm arrives, timed to leave the fingers clear of the block until it does (skills/execute.py)
+    finger_speed: float | None = None
 
     @abc.abstractmethod
     def joint_positions(self) -> np.ndarray:

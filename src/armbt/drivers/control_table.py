@@ -117,6 +117,8 @@ MODE_POSITION, MODE_PWM = 3, 16  # Operating Mode
 DRIVE_REVERSE, DRIVE_TIME_BASED = 0x01, 0x04  # Drive Mode bits
 MODELS = {"XL430-W250": 1060, "XM430-W350": 1020, "XM430-W210": 1030, "XL330-M288": 1200}
 MODEL_NAMES = {v: k for k, v in MODELS.items()}
+#: rpm at 12 V with no load (ROBOTIS e-Manual): the fastest a shaft can turn, at full PWM
+NO_LOAD_RPM = {"XL430-W250": 61.0, "XM430-W350": 46.0}
 #: Hardware Error Status bit -> name
 HARDWARE_ERROR_BITS = {0: "input voltage error", 2: "overheating", 3: "motor encoder error",
                        4: "electrical shock", 5: "overload"}

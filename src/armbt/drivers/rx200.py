@@ -67,6 +67,7 @@ from .control_table import (
     MODE_PWM,
     MODEL_NAMES,
     MODELS,
+    NO_LOAD_RPM,
     OPERATING_MODE,
     PACKET_ERRORS,
     PRESENT_INPUT_VOLTAGE,
@@ -937,11 +938,20 @@ class RX200Arm(Arm):
     def execute(self, trajectory: JointTrajectory) -> None:
         self._raise_if_faulted()
         check_motion(self.model, self.safety, trajectory, self.calibrated)  # before anything goes on the bus
-        check_start(self.model, self.safety, trajectory, self.joint_positions())
+        commanded = self._commanded()
+        check_start(self.model, self.safety, trajectory, self.joint_positions() if commanded is None else commanded)
         self._stop_stream()
         if not self._torque:
             self.set_torque(True)
         self._start_stream(trajectory)
+
+    def _commanded(self) -> np.ndarray | None:
+        """Where the trajectory being streamed puts the joints now, or None when none is (or a stop ramp
+        runs): a trajectory that takes the motion over starts there, not at the joints, which follow late."""
+        stream = self._stream
+        if stream is None or stream.ramp or not stream.thread.is_alive():
+            return None
+        return stream.trajectory.sample(time.monotonic() - stream.start)
 
     def _start_stream(self, trajectory: JointTrajectory, ramp: bool = False) -> None:
         self._stream_error = None
@@ -1022,6 +1032,21 @@ class RX200Arm(Arm):
         if at_limit:
             self.bus.write(self.cal.gripper_id, GOAL_PWM, b"\x00\x00")
             self._gripper_pushing = False
+
+    @property
+    def finger_speed(self) -> float | None:
+        """m/s per finger, at the most: the calibration's ``gripper.finger_speed`` if measured, else the
+        gripper servo's no-load speed at full PWM through the stroke (ticks to opening) -- an upper bound
+        whatever the grasp PWM, so a close timed by it never starts too early. None for an unknown model."""
+        g = self.cal.gripper
+        if g.get("finger_speed") is not None:
+            return float(g["finger_speed"])
+        rpm = NO_LOAD_RPM.get(str(g.get("model", "")))
+        if rpm is None:
+            return None
+        metres_per_tick = (float(g["max_opening"]) - float(g["min_opening"])) / abs(
+            float(g["open_ticks"]) - float(g["closed_ticks"]))
+        return rpm / 60.0 * 4096 * metres_per_tick / 2.0
 
     def open_gripper(self) -> None:
         self._gripper_pwm("open")

@@ -86,7 +86,9 @@ def check_motion(model: ArmModel, limits: SafetyLimits, trajectory: JointTraject
 
 
 def check_start(model: ArmModel, limits: SafetyLimits, trajectory: JointTrajectory, present) -> None:
-    """Raise :class:`UnsafeMotion` unless ``trajectory`` starts within ``start_tolerance`` of ``present``."""
+    """Raise :class:`UnsafeMotion` unless ``trajectory`` starts within ``start_tolerance`` of ``present``: the
+    joints, or -- while a trajectory runs -- where it puts them now (one that takes a moving arm over continues
+    its command; the joints lag it by the servos' following error)."""
     gap = np.abs(np.asarray(trajectory.positions, dtype=float)[0] - np.asarray(present, dtype=float))
     if np.max(gap) > limits.start_tolerance:
         j = int(np.argmax(gap))

@@ -32,6 +32,7 @@ class Step:
     holding: bool = False  # a block is in the gripper during the move into this step
     near_target: bool = False  # segment at the target: the target column is not an obstacle
     blend: float = 0.0  # how much of the ramps into and out of this pose may overlap (0: stop here, 1: a via point)
+    closes_on: float | None = None  # a grasp's: the block's width between the fingers (m), when known
 
     def to_dict(self) -> dict:
         return {"name": self.name, "q": [float(v) for v in self.q], "gripper": self.gripper,

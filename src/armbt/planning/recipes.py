@@ -151,6 +151,9 @@ def plan_pickup(model, block, strategy: str = "seed", obstacles: Sequence = (), 
                                     b.xy, excl, held_open, near, post, what, carried=[b])
     # open the gripper on the way: on the first step
     steps[0].gripper = "open" if steps[0].gripper is None else steps[0].gripper
+    for step in steps:
+        if step.gripper == "close":
+            step.closes_on = b.edge
     finger_yaw = _finger_yaw(model, tgt.q)
     held = Held(b.size, b.height, depth, fold_angle(b.yaw - finger_yaw, CUBE_SYMMETRY), b.colour, psi=tgt.psi)
     return _finish("pickup", strategy, steps, start_q if start_q is not None else np.zeros(model.n), tgt.psi, target,

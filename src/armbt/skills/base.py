@@ -10,7 +10,7 @@ from py_trees.common import Status
 from ..bt import Param, Ref, Skill
 from ..errors import ArmbtError
 from ..model import ArmModel, shipped_arms
-from .execute import PlanExecution
+from .execute import PlanExecution, resting_joints
 
 #: the pose names a tree may use: every shipped arm's (each arm's angles are in its model file; an arm
 #: without one of them refuses it when the skill plans)
@@ -37,7 +37,23 @@ class MotionSkill(Skill):
     ``initialise`` asks :meth:`plan` for the steps (an :class:`ArmbtError` there makes the skill fail
     with that message on its first tick) and starts them; ``update`` is RUNNING while they run, then
     returns :meth:`finish`'s verdict; ``halt`` stops the arm where it is.
+
+    A skill with ``hands_over`` is done when its last move starts to slow down (when it ends without a
+    gripper action): the arm arrives on its own, and the next motion skill takes the move over without
+    a stop where its :meth:`corner_clear` passes the rounded corner (``armbt.skills.execute``). Plans
+    start from :meth:`resting_joints`, where the arm comes to rest.
     """
+
+    hands_over = False
+
+    def resting_joints(self) -> np.ndarray:
+        """Where the arm comes to rest: the end of a move still running that a skill handed over, else now."""
+        return resting_joints(self.arm, self.clock)
+
+    def corner_clear(self, positions, holding: bool) -> bool:
+        """Whether the arm at these joint samples is clear of the scene; without a scene, never (the move
+        taken over ends before this skill's first starts)."""
+        return False
 
     def plan(self) -> list:  # pragma: no cover - subclasses override
         raise NotImplementedError
@@ -52,7 +68,7 @@ class MotionSkill(Skill):
             steps = self.plan()
             self.execution = PlanExecution(self.arm, self.clock, steps, speed=self._speed(),
                                            stops=getattr(self, "stops", ()), line_speed=self._line_speed(),
-                                           accel=self._accel())
+                                           accel=self._accel(), hand_over=self.hands_over, clear=self.corner_clear)
             self.execution.start()
         except ArmbtError as error:
             self.plan_error = str(error)

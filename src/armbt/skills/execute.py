@@ -9,12 +9,25 @@ applies the gripper action and waits for the fingers, then waits ``settle`` seco
 An ``open`` on a step that holds nothing starts with the motion into it (the fingers open on the way),
 and a gripper already where it is asked to go is not commanded or waited for. ``poll`` returns
 ``None`` while running, ``"done"`` at the end, or raises :class:`MotionFailed`.
+
+**Handing a moving arm over.** An execution made with ``hand_over`` whose plan ends in a plain move (no
+gripper action, no settle there) is done when that move starts to slow down: the arm finishes the move
+on its own, and what it is still doing is its :class:`Flight`. The next execution on the same arm takes
+the flight over: it plans from the flight's end (:func:`resting_joints`), runs the flight's rest as the
+first segment of its own first stretch and blends it into its first move (:func:`trajectory.blend`)
+where ``clear`` passes the rounded corner -- the arm goes from one skill to the next without stopping
+(a pickup's lift into the place's first move: the two stops the lower bound of issue 17 does not make).
+An execution with nothing to move waits for the flight to end; so do the gripper and replay skills.
 """
 
 from __future__ import annotations
 
+import weakref
+from dataclasses import dataclass
+
 import numpy as np
 
+from ..core import JointTrajectory
 from ..errors import ArmbtError
 from ..planning import trajectory
 
@@ -26,9 +39,48 @@ GRIPPER_MAX_TIME = 2.0
 POLL_PERIOD = 0.01
 #: an opening this close to the widest counts as open already (m)
 OPEN_TOLERANCE = 0.002
+#: m: a grasp's early close leaves each finger at least half this clear of the block until the arm arrives
+CLOSE_MARGIN = 0.016
 #: a release waits until the fingers have opened this much wider than on the block (both sides, m), not
 #: for the full stroke: the retreat only needs them clear of it, and they finish opening on the way
 RELEASE_CLEAR = 0.012
+
+
+@dataclass
+class Flight:
+    """A trajectory an execution left running when it handed the arm over (see the module docstring)."""
+
+    trajectory: JointTrajectory
+    started: float  # backend time of its first sample
+    holding: bool  # a block in the hand during its last segment
+
+    @property
+    def end(self) -> float:
+        return self.started + self.trajectory.duration
+
+    def rest(self, now: float) -> JointTrajectory:
+        """What is left of it from ``now``, as a trajectory starting at 0 on its own sample grid (a blend
+        adds segments sample by sample; one off the grid would turn into acceleration spikes)."""
+        traj = self.trajectory
+        k = int(np.argmin(np.abs(traj.times - (now - self.started))))  # the sample nearest now
+        return JointTrajectory(traj.times[k:] - traj.times[k], traj.positions[k:])
+
+
+#: per arm, the flight its last execution left (weak: an arm that is gone takes its flight with it)
+_FLIGHTS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def in_flight(arm, now: float) -> Flight | None:
+    """The motion an execution handed over on ``arm`` that is still running at ``now``, or None."""
+    flight = _FLIGHTS.get(arm)
+    return flight if flight is not None and now < flight.end - 1e-9 else None
+
+
+def resting_joints(arm, clock) -> np.ndarray:
+    """Where the arm comes to rest: a handed-over motion's end while it runs, else its joints now. What a
+    plan made while the arm finishes a move starts from."""
+    flight = in_flight(arm, clock.now())
+    return flight.trajectory.final.copy() if flight is not None else arm.joint_positions()
 
 
 class MotionFailed(ArmbtError):
@@ -48,10 +100,14 @@ class PlanExecution:
     """Executes steps on ``arm`` against ``clock``; see the module docstring.
 
     ``stops``: indices of steps after which the arm stops and the stretch ends even without an action
-    there (a caller checks something between them, e.g. the grasp half of an unstack)."""
+    there (a caller checks something between them, e.g. the grasp half of an unstack). ``hand_over``: be
+    done when the plan's last move starts to slow down, if it ends without an action. ``clear(positions,
+    holding)``: whether the arm at those joint samples (holding a block or not) is clear of the scene --
+    given, the rounded corner from a flight taken over into the first move is run where it passes,
+    otherwise the flight ends and the first move starts from rest."""
 
     def __init__(self, arm, clock, steps, speed: float = 1.0, stops=(), line_speed: float = trajectory.LINE_SPEED,
-                 accel: float = 1.0):
+                 accel: float = 1.0, hand_over: bool = False, clear=None):
         self.arm = arm
         self.clock = clock
         self.steps = list(steps)
@@ -68,6 +124,12 @@ class PlanExecution:
         self.moving_until = 0.0  # when the stretch's trajectory ends (backend time)
         self.gripper_since = None  # when the gripper was commanded for the present stretch's action
         self.release_from = None  # the opening when a release began (m), None for any other action
+        self.hand_over = hand_over
+        self.clear = clear
+        self.flight: Flight | None = None  # the motion this execution takes over (first stretch)
+        self.handing_over_at = None  # when the last stretch hands the arm over (backend time), if it does
+        self.closing_on = None  # the block width a grasp at the stretch's end closes on early (m)
+        self.trajectory: JointTrajectory | None = None  # the stretch's
 
     @property
     def index(self) -> int:
@@ -92,10 +154,17 @@ class PlanExecution:
 
     def start(self) -> None:
         self.last = -1
+        self.flight = in_flight(self.arm, self.clock.now())
+        if not self.steps and self.flight is not None:  # nothing to move: the arm comes to rest first
+            self.moving_since, self.moving_until = self.clock.now(), self.flight.end
+            self.flight = None
+            self._enter("move")
+            return
         self._next_stretch()
 
     def _next_stretch(self) -> None:
         self.first = self.last + 1
+        self.handing_over_at = None
         if self.first >= len(self.steps):
             self.phase = "done"
             return
@@ -107,13 +176,21 @@ class PlanExecution:
         self.last = last
         stretch = self.steps[self.first:last + 1]
         model = self.arm.model
-        segments, q_from = [], self.arm.joint_positions()
+        flight, self.flight = self.flight, None
+        now = self.clock.now()
+        if flight is not None and now >= flight.end - 1e-9:
+            flight = None
+        segments, q_from = [], flight.trajectory.final if flight is not None else self.arm.joint_positions()
         for step in stretch:
             segments.append(trajectory.step_trajectory(model, q_from, step, self.speed, self.line_speed,
                                                        self.accel))
             q_from = np.asarray(step.q, dtype=float)
         may = [float(getattr(s, "blend", 0.0)) for s in stretch[:-1]]
-        traj, self.ends = trajectory.blend(model, segments, may)
+        if flight is None:
+            traj, self.ends = trajectory.blend(model, segments, may)
+        else:
+            traj, self.ends = self._take_over(flight, now, segments, may, _holding(stretch[0]))
+        self.trajectory = traj
         self.gripper_since = None
         self.release_from = None
         final = stretch[-1]
@@ -122,7 +199,39 @@ class PlanExecution:
         self.arm.execute(traj)
         self.moving_since = self.clock.now()
         self.moving_until = self.moving_since + traj.duration
+        _FLIGHTS[self.arm] = Flight(traj, self.moving_since, _holding(final))
+        self.closing_on = None
+        if getattr(final, "gripper", None) == "close" and getattr(final, "closes_on", None) \
+                and getattr(self.arm, "finger_speed", None):
+            self.closing_on = float(final.closes_on)  # a grasp: close before arriving (see _close_early)
+        if self.hand_over and last == len(self.steps) - 1 and not _stops(final):
+            slowing = trajectory.ramp_times(traj, model)[1]
+            if slowing > 1e-6:
+                self.handing_over_at = self.moving_until - slowing
         self._enter("move")
+
+    def _close_due(self) -> float:
+        """When a grasp's close may start and still leave the fingers ``CLOSE_MARGIN`` wider than the block
+        until the arm arrives: the fingers' travel to there, at the arm's finger speed, before the stretch
+        ends. From the opening now: fingers still opening only make it later (a close never starts early)."""
+        travel = self.arm.gripper_opening() - (self.closing_on + CLOSE_MARGIN)
+        return self.moving_until - max(travel, 0.0) / (2.0 * self.arm.finger_speed)
+
+    def _take_over(self, flight: Flight, now: float, segments, may, holding: bool):
+        """The stretch's trajectory with the rest of ``flight`` run first and blended into its first move
+        where ``clear`` passes the corner (else the flight ends, then the move starts); its per-step ends."""
+        model = self.arm.model
+        rest = flight.rest(now)
+        holding = holding or flight.holding
+        for corner in ((1.0, 0.0) if self.clear is not None else (0.0,)):
+            traj, ends = trajectory.blend(model, [rest] + segments, [corner] + may)
+            if corner == 0.0:
+                break
+            start_b = ends[1] - segments[0].duration
+            window = (traj.times >= start_b - 1e-9) & (traj.times <= ends[0] + 1e-9)
+            if not window.any() or self.clear(traj.positions[window][::2], holding):
+                break
+        return traj, ends[1:]
 
     def _is_open(self) -> bool:
         return not self.arm.is_holding() and self.arm.gripper_opening() >= self.arm.model.gripper_max - OPEN_TOLERANCE
@@ -162,6 +271,14 @@ class PlanExecution:
                 return "done"
             step = self.steps[self.last] if 0 <= self.last < len(self.steps) else None
             if self.phase == "move":
+                if self.handing_over_at is not None:
+                    if now < self.handing_over_at - 1e-9:
+                        return None
+                    self.phase = "done"  # the arm finishes the move on its own: a flight the next plan takes over
+                    continue
+                if self.closing_on is not None and self._close_due() <= now + 1e-9:
+                    self.gripper_since = self._gripper("close")
+                    self.closing_on = None
                 if self.arm.is_moving():
                     return None
                 action = getattr(step, "gripper", None)
@@ -197,7 +314,9 @@ class PlanExecution:
         now = self.clock.now()
         step = getattr(self.clock, "resolution", 0.0)
         if self.phase == "move":
-            due = self.moving_until + step
+            due = self.handing_over_at if self.handing_over_at is not None else self.moving_until + step
+            if self.closing_on is not None:
+                due = min(due, self._close_due())
         elif self.phase == "gripper":
             due = self.gripper_since + GRIPPER_MIN_TIME + step
         elif self.phase == "settle":
@@ -210,4 +329,5 @@ class PlanExecution:
     def stop(self) -> None:
         if self.phase not in ("idle", "done"):
             self.arm.halt()
+            _FLIGHTS.pop(self.arm, None)
         self.phase = "idle"

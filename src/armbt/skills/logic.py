@@ -12,6 +12,7 @@ from ..bt.vocabulary import check_goal_layout, check_layout, check_where
 from ..errors import ArmbtError
 from ..planning import layout
 from .base import DISTRACTORS, STRATEGY, UNEXPLAINED
+from .execute import resting_joints
 from .manipulation import standing_footprints
 
 WHERE = Param("where", "dict", default=None, check=check_where,
@@ -78,7 +79,7 @@ class SelectBlock(Skill):
         others = obstacles(blocks, self.params["distractors"] or [], exclude=[block.position])
         try:
             recipes.plan_pickup(self.arm.model, block, self.params["strategy"], others,
-                                start_q=self.arm.joint_positions())
+                                start_q=resting_joints(self.arm, self.clock))
         except ArmbtError as error:
             return str(error)
         return None
@@ -139,7 +140,7 @@ class PlanSlot(Skill):
         exclude = [held["block"]["position"]] if held else []
         return recipes.plan_place(self.arm.model, slot, strategy=self.params["strategy"],
                                   held=held["held"] if held else None, obstacles=skill_obstacles(self, exclude=exclude),
-                                  start_q=self.arm.joint_positions())
+                                  start_q=resting_joints(self.arm, self.clock))
 
 
 class BlocksRemaining(Skill):

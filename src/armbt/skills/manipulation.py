@@ -17,6 +17,7 @@ from ..bt.skill import NodeError
 from ..bt.vocabulary import check_region, check_where
 from ..errors import ArmbtError
 from ..planning import layout, recipes
+from ..planning.clearance import path_collisions
 from ..planning.plans import Step
 from ..planning.sight import camera_centre, hides_any, look_aside
 from .base import ACCEL, DISTRACTORS, LINE_SPEED, SPEED, STRATEGY, UNEXPLAINED, MotionSkill, named_pose, near
@@ -100,10 +101,13 @@ class Pickup(MotionSkill):
         Param("into", "key", writes=True, default=HOLDING_KEY, holds="held", doc="blackboard key for what is held"),
     ]
 
+    hands_over = True
+
     def plan(self):
         self.block = layout.as_block(self.params["block"])
         obstacles = skill_obstacles(self, exclude=[self.block.position])
-        start, prefix = self.arm.joint_positions(), []
+        self.scene = (obstacles + [self.block], None)  # the block is in the way until it is grasped
+        start, prefix = self.resting_joints(), []
         if near(start, named_pose(self.arm.model, "park")):
             # the park pose's elbow hangs low behind the base: turning the waist there sweeps it through
             # what stands around the base, which the plans' link radii do not see -- home first
@@ -124,6 +128,9 @@ class Pickup(MotionSkill):
         self.blackboard[self.params["into"]] = {"block": self.block.to_dict(), "held": self.recipe.held}
         return Status.SUCCESS
 
+    def corner_clear(self, positions, holding: bool) -> bool:
+        return _clear(self, positions, holding)
+
 
 class Place(MotionSkill):
     """Put the held block down at a slot, square to the board, release, retreat (seed §V-B).
@@ -140,6 +147,8 @@ class Place(MotionSkill):
               doc="the camera pose (default: $camera_extrinsics if set): end the retreat out of its view"),
     ]
 
+    hands_over = True
+
     def plan(self):
         self.slot = slot = _slot(self.params["at"])
         held = self.blackboard.get(self.params["holding"])
@@ -147,7 +156,8 @@ class Place(MotionSkill):
         obstacles = skill_obstacles(self, exclude=exclude)
         self.recipe = recipes.plan_place(self.arm.model, slot, strategy=self.params["strategy"],
                                          held=held["held"] if held else None, obstacles=obstacles,
-                                         start_q=self.arm.joint_positions(), params=_recipe_params(self))
+                                         start_q=self.resting_joints(), params=_recipe_params(self))
+        self.scene = (obstacles, self.recipe.held)
         # once released, the block stands in the way of a corner after the release (the seed strategy's retreat
         # into its hop over the base is blended): carried until then, an obstacle after
         placed = [layout.Block(held["block"]["colour"], held["block"]["size"], tuple(slot.position),
@@ -176,6 +186,9 @@ class Place(MotionSkill):
             block = held["block"]
             self.context.note_move(self, f"{block['colour']} {block['size']}", block["position"], self.slot.position)
         return Status.SUCCESS
+
+    def corner_clear(self, positions, holding: bool) -> bool:
+        return _clear(self, positions, holding)
 
 
 class Unstack(MotionSkill):
@@ -223,8 +236,9 @@ class Unstack(MotionSkill):
         self.block = targets[0]
         model = self.arm.model
         obstacles = skill_obstacles(self, exclude=[self.block.position])
+        self.scene = (obstacles + [self.block], None)
         pick = recipes.plan_pickup(model, self.block, self.params["strategy"], obstacles,
-                                   start_q=self.arm.joint_positions(), params=_recipe_params(self))
+                                   start_q=self.resting_joints(), params=_recipe_params(self))
         # the camera never sees the blocks under the top one: once it is lifted away, the column below
         # stays, as wide as a large block for all we know -- keep the new spot and the place clear of it
         column = layout.Block(colour="unknown", size="large", position=(*self.block.position[:2], self.block.bottom),
@@ -267,3 +281,17 @@ class Unstack(MotionSkill):
     def finish(self) -> Status:
         self.blackboard[self.params["into"]] = self.spot
         return Status.SUCCESS
+
+    hands_over = True
+
+    def corner_clear(self, positions, holding: bool) -> bool:
+        return _clear(self, positions, holding)
+
+
+def _clear(skill_, positions, holding: bool) -> bool:
+    """A manipulation skill's :meth:`~MotionSkill.corner_clear`: its plan's obstacles (``skill_.scene``:
+    the obstacles and what the hand holds once the block is in it), the clearance model of its plans."""
+    obstacles, held = getattr(skill_, "scene", ((), None))
+    if holding and held is None:
+        return False  # a block in the hand the plan knows nothing of: no corner cut
+    return not path_collisions(skill_.arm.model, positions, obstacles, held if holding else None, _params(skill_))

@@ -11,7 +11,7 @@ from .. import kinematics
 from ..bt import Param, Skill
 from ..planning.recipes import Step
 from .base import POSE_NAMES, SPEED, MotionSkill, named_pose
-from .execute import OPEN_TOLERANCE
+from .execute import OPEN_TOLERANCE, in_flight
 
 
 class Home(MotionSkill):
@@ -66,6 +66,10 @@ class _Gripper(Skill):
     action = "open"
 
     def initialise(self) -> None:
+        self.pending = True
+
+    def _command(self) -> None:
+        self.pending = False
         self.started = self.clock.now()
         # fingers already open are not waited for (a close is always commanded: it is also the squeeze)
         self.already = (self.action == "open" and not self.arm.is_holding()
@@ -74,6 +78,12 @@ class _Gripper(Skill):
             (self.arm.open_gripper if self.action == "open" else self.arm.close_gripper)()
 
     def update(self) -> Status:
+        if self.pending:
+            flight = in_flight(self.arm, self.clock.now())
+            if flight is not None:  # a move a skill handed over: the fingers act where it ends
+                self.context.wake_at(flight.end)
+                return Status.RUNNING
+            self._command()
         if self.already:
             return Status.SUCCESS
         if self.clock.now() - self.started < 0.25 or (self.arm.is_moving() and self.clock.now() - self.started < 2.0):

@@ -13,6 +13,7 @@ A tracer on the run context receives the frame and the detections.
 
 from __future__ import annotations
 
+import numpy as np
 from py_trees.common import Status
 
 from ..bt import Param, Ref
@@ -21,23 +22,32 @@ from ..planning import layout, recipes
 from ..planning.recipes import Step
 from ..planning.sight import LOOK_FRACTIONS, camera_centre, hides_any, look_aside
 from .base import DISTRACTORS, UNEXPLAINED, MotionSkill, named_pose, near
-from .execute import PlanExecution
+from .execute import PlanExecution, in_flight
 from .manipulation import BLOCKS
 
 EXTRINSICS_KEY = "camera_extrinsics"
+#: s: how old a frame may be when it arrives (a real camera's latency and exposure, with margin): a look
+#: taken while the arm finishes a move needs the arm out of the view since then
+FRAME_AGE = 0.05
+#: s between the poses checked along a move the arm is finishing
+LOOK_SAMPLE = 0.01
 class _Looking(MotionSkill):
     """Park (a motion), then capture and interpret one frame in :meth:`look`."""
 
     def plan(self):
         if self.camera is None:
             raise self.error(f"{self.skill_name} needs a camera, and this backend has none")
-        q = self.arm.joint_positions()
+        q = self.resting_joints()
+        self.look_at = None
         if not self.params["park"] or near(q, named_pose(self.arm.model, "park")):
             return []
         camera = self._camera_centre()
         if camera is not None:
             obstacles = self._obstacles()
             if not hides_any(self.arm.model, q, camera, obstacles):
+                flight = in_flight(self.arm, self.clock.now())
+                if flight is not None:
+                    self.look_at = self._clear_of_the_view(flight, camera, obstacles)
                 return []
             near_look = look_aside(self.arm.model, q, camera, obstacles)
             if near_look is not None:
@@ -49,6 +59,27 @@ class _Looking(MotionSkill):
                 if not hides_any(self.arm.model, look, camera, obstacles):
                     return [Step("upright" if f == 1.0 else "look", look)]
         return self._park_steps(q)
+
+    def _clear_of_the_view(self, flight, camera, obstacles) -> float | None:
+        """When a frame may be taken while the arm finishes a move a skill handed over: the first time from
+        which on, :data:`FRAME_AGE` before included, the arm hides none of the blocks (None: only at the
+        end). A look that waits for the arm to stop costs its slow-down; the next move takes over from
+        wherever the arm is when the frame is in."""
+        now = self.clock.now()
+        times = np.arange(max(flight.started, now - FRAME_AGE), flight.end, LOOK_SAMPLE)
+        hiding = [t for t in times if hides_any(self.arm.model, flight.trajectory.sample(t - flight.started),
+                                                camera, obstacles)]
+        t_clear = now if not hiding else hiding[-1] + LOOK_SAMPLE + FRAME_AGE
+        return t_clear if t_clear < flight.end - 1e-9 else None
+
+    def update(self) -> Status:
+        if getattr(self, "look_at", None) is not None and self.plan_error is None:
+            if self.clock.now() < self.look_at - 1e-9:
+                self.context.wake_at(self.look_at)
+                return Status.RUNNING
+            self.look_at = None  # the frame is taken while the arm finishes its move, out of the view
+            return self.finish()
+        return super().update()
 
     def _park_steps(self, q) -> list:
         route = recipes.park_route(self.arm.model, q, named_pose(self.arm.model, "park"), self._obstacles())
@@ -71,6 +102,12 @@ class _Looking(MotionSkill):
                                        line_speed=self._line_speed(), accel=self._accel())
         self.execution.start()
         return True
+
+    def corner_clear(self, positions, holding: bool) -> bool:
+        from ..planning.clearance import path_collisions
+
+        return not holding and not path_collisions(self.arm.model, positions, self._obstacles(), None,
+                                                   recipes.params_for("adaptive"))
 
     def _camera_centre(self):
         """Where the camera is (world, m) when a calibration is known; None before (calibrate parks)."""

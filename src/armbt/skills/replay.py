@@ -13,7 +13,7 @@ from py_trees.common import Status
 from ..bt import Param, Skill
 from ..errors import ArmbtError
 from ..teach import Recording, plan_playback
-from .execute import GRIPPER_MAX_TIME, GRIPPER_MIN_TIME
+from .execute import GRIPPER_MAX_TIME, GRIPPER_MIN_TIME, in_flight
 
 
 class Replay(Skill):
@@ -35,7 +35,11 @@ class Replay(Skill):
         except ArmbtError as error:
             self.error = str(error)
             return
-        self.steps = plan_playback(recording, self.arm.joint_positions(), getattr(self, "gripper", None))
+        self.recording = recording
+        self.steps = None
+
+    def _begin(self) -> None:
+        self.steps = plan_playback(self.recording, self.arm.joint_positions(), getattr(self, "gripper", None))
         self.index = -1
         self._next()
 
@@ -55,6 +59,12 @@ class Replay(Skill):
     def update(self) -> Status:
         if self.error:
             return self.fail(self.error)
+        if self.steps is None:
+            flight = in_flight(self.arm, self.clock.now())
+            if flight is not None:  # a move a skill handed over: play back from where it ends
+                self.context.wake_at(flight.end)
+                return Status.RUNNING
+            self._begin()
         while self.index < len(self.steps):
             step = self.steps[self.index]
             elapsed = self.clock.now() - self.started

@@ -101,6 +101,8 @@ class JointErrorModel:
 
 
 class SimArm(Arm):
+    finger_speed = GRIPPER_SPEED  # the twin's finger motors' velocity cap
+
     def __init__(self, world, realism=None):
         self.world = world
         self.model = world.model
@@ -109,6 +111,7 @@ class SimArm(Arm):
         self.errors = JointErrorModel(world, realism) if realism is not None and not _ideal_joints(realism) else None
         self._traj: JointTrajectory | None = None
         self._start = 0
+        self._prev = None  # (trajectory, start step) a new one took over from, while the lag still follows it
         self._hold = self.joint_positions()  # the start pose as the encoders read it
         self._torque = True
         self._grip_cmd = "open"
@@ -154,21 +157,33 @@ class SimArm(Arm):
     def execute(self, trajectory: JointTrajectory) -> None:
         # the real arm's check, to the letter: a tree refused there is refused here
         check_motion(self.model, SAFETY, trajectory, self.calibrated)
-        check_start(self.model, SAFETY, trajectory, self.joint_positions())
+        commanded = self._commanded()
+        check_start(self.model, SAFETY, trajectory, self.joint_positions() if commanded is None else commanded)
         if not self._torque:
             raise ArmbtError("torque is off: turn it on before moving")
+        # a trajectory taking over a moving one: the servos, late by the lag, still follow the old one until
+        # the new one's first sample reaches them (the command stream is delayed as a whole)
+        self._prev = (self._traj, self._start) if self._traj is not None else None
         self._traj = trajectory
         self._start = self.world.steps
 
+    def _commanded(self) -> np.ndarray | None:
+        """Where the trajectory being followed puts the joints now (what the servos are told, before their
+        lag), or None when none is: a trajectory that takes the motion over starts there, not at the
+        lagging joints (the real arm's check the same way)."""
+        if self._traj is None:
+            return None
+        return self._traj.sample((self.world.steps - self._start) * self.world.time_step)
+
     def halt(self) -> None:
-        self._traj = None
+        self._traj = self._prev = None
         self._hold = self.joint_positions()
         self._send(self._hold, np.zeros(self.model.n))
 
     def set_torque(self, enabled: bool) -> None:
         p, w = self.p, self.world
         self._torque = bool(enabled)
-        self._traj = None
+        self._traj = self._prev = None
         if enabled:
             self._hold = self.joint_positions()
             self._send(self._hold, np.zeros(self.model.n))
@@ -193,8 +208,14 @@ class SimArm(Arm):
             # the servos follow late (realism): the command ends on time, the joints tracking_lag_s after
             lag = self.errors.lag if self.errors is not None else 0.0
             t = (w.steps + 1 - self._start) * dt
-            q = self._traj.sample(t - lag)
-            qd = (q - self._traj.sample(t - lag - dt)) / dt
+            traj, t_in = self._traj, t
+            if self._prev is not None and t - lag < 0.0:
+                traj, start = self._prev
+                t_in = (w.steps + 1 - start) * dt
+            else:
+                self._prev = None
+            q = traj.sample(t_in - lag)
+            qd = (q - traj.sample(t_in - lag - dt)) / dt
             self._send(q, qd)
             if t >= self._traj.duration + lag:
                 self._hold = self._traj.final.copy()
