@@ -11,6 +11,8 @@ params:
                doc: "speed (m/s) of the straight segments near blocks"}
   accel: {default: 1.0, type: float, min: 0.1, max: 8.0,
           doc: "multiple of the joint acceleration limits: the aggressiveness knob (see armbt sweep)"}
+  close_margin: {default: "16 mm", type: float, unit: m, min: -0.02, max: 0.04,
+                 doc: "how much wider than the block the fingers still are as the arm arrives at a grasp (the close starts on the way): the other knob of armbt sweep"}
 goal: {event: event1}   # scored by the competition's rules (armbt.scoring)
 root:
   sequence:
@@ -28,7 +30,8 @@ root:
                     - sequence:
                         - select_block: {where: {misplaced: {by_size: {}}}, order_by: distance, pickable: true,
                                          strategy: $strategy, into: target}
-                        - pickup: {block: $target, strategy: $strategy, line_speed: $line_speed, accel: $accel}
+                        - pickup: {block: $target, strategy: $strategy, line_speed: $line_speed, accel: $accel,
+                                   close_margin: $close_margin}
                     - force_failure:
                         detect: {}        # missed: look again before the next attempt
             - plan_slot: {for: $target, layout: {by_size: {gap: 0.011}}, placeable: true, strategy: $strategy,

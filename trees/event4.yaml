@@ -11,6 +11,8 @@ params:
                doc: "speed (m/s) of the straight segments near blocks"}
   accel: {default: 1.0, type: float, min: 0.1, max: 8.0,
           doc: "multiple of the joint acceleration limits: the aggressiveness knob (see armbt sweep)"}
+  close_margin: {default: "16 mm", type: float, unit: m, min: -0.02, max: 0.04,
+                 doc: "how much wider than the block the fingers still are as the arm arrives at a grasp (the close starts on the way): the other knob of armbt sweep"}
 goal: {event: event4}   # scored by the competition's rules (armbt.scoring)
 root:
   sequence:
@@ -27,7 +29,7 @@ root:
             child:
               selector:
                 - unstack: {where: {region: positive_half}, region: positive_half, gap: "45 mm",
-                            strategy: $strategy, line_speed: $line_speed, accel: $accel}
+                            strategy: $strategy, line_speed: $line_speed, accel: $accel, close_margin: $close_margin}
                 - sequence:
                     - {detect: {}, name: re-detect}
                     - failure: {reason: unstack failed - re-detected}
@@ -45,7 +47,8 @@ root:
                   selector:
                     - sequence:
                         - select_block: {where: {misplaced: {rainbow_stacks: {}}}, order_by: rainbow, into: target}
-                        - pickup: {block: $target, strategy: $strategy, line_speed: $line_speed, accel: $accel}
+                        - pickup: {block: $target, strategy: $strategy, line_speed: $line_speed, accel: $accel,
+                                   close_margin: $close_margin}
                     - sequence:   # missed: look again, then let retry try with the new block list
                         - {detect: {}, name: re-detect}
                         - failure: {reason: grasp failed - re-detected}

@@ -120,3 +120,19 @@ def summary_blocks(log):
     from armbt.planning import layout
 
     return [layout.as_block(b) for b in log.context.blackboard.get("blocks_at_start")]
+
+
+@pytest.mark.sim
+def test_a_smaller_close_margin_starts_the_close_sooner(run_log):
+    _, default = run_log
+    log = ArmLog()
+    summary = run_trial(TREE, scene="event1-l1", seed=0, handle_sigint=False, hooks=[log],
+                        params={"close_margin": 0.0})
+    assert summary["success"], summary["failures"]
+
+    def lead(log_):
+        return [log_.running_at(t)[0] + log_.running_at(t)[1].duration - t for t, _ in log_.closes]
+
+    # 16 mm less of finger travel before the arm arrives: 8 mm per finger at the twin's finger speed sooner
+    sooner = np.array(lead(log)) - np.array(lead(default))
+    assert sooner == pytest.approx(0.008 / SimArm.finger_speed, abs=0.01)

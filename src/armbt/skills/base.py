@@ -10,6 +10,7 @@ from py_trees.common import Status
 from ..bt import Param, Ref, Skill
 from ..errors import ArmbtError
 from ..model import ArmModel, shipped_arms
+from .execute import CLOSE_MARGIN as _CLOSE_MARGIN
 from .execute import PlanExecution, resting_joints
 
 #: the pose names a tree may use: every shipped arm's (each arm's angles are in its model file; an arm
@@ -29,6 +30,11 @@ LINE_SPEED = Param("line_speed", "float", default=0.4, range=(0.02, 2.0),
 ACCEL = Param("accel", "float", default=1.0, range=(0.1, 8.0),
               doc="multiple of the arm model's joint acceleration limits (the RX200's 4 pi rad/s^2 are ours, not "
                   "the servos'): the aggressiveness knob -- above 1 a held block may slip or a stack sway")
+
+CLOSE_MARGIN = Param("close_margin", "float", unit="m", default=_CLOSE_MARGIN, range=(-0.02, 0.04),
+                     doc="how much wider than the block (both sides together) the fingers still are when the arm "
+                         "arrives at a grasp whose close started on the way (an arm that knows its finger speed); "
+                         "smaller is sooner -- below 0 the fingers reach the block before the arm does")
 
 
 class MotionSkill(Skill):
@@ -68,7 +74,8 @@ class MotionSkill(Skill):
             steps = self.plan()
             self.execution = PlanExecution(self.arm, self.clock, steps, speed=self._speed(),
                                            stops=getattr(self, "stops", ()), line_speed=self._line_speed(),
-                                           accel=self._accel(), hand_over=self.hands_over, clear=self.corner_clear)
+                                           accel=self._accel(), hand_over=self.hands_over, clear=self.corner_clear,
+                                           close_margin=float(self.params.get("close_margin", _CLOSE_MARGIN)))
             self.execution.start()
         except ArmbtError as error:
             self.plan_error = str(error)

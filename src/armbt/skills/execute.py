@@ -104,10 +104,11 @@ class PlanExecution:
     done when the plan's last move starts to slow down, if it ends without an action. ``clear(positions,
     holding)``: whether the arm at those joint samples (holding a block or not) is clear of the scene --
     given, the rounded corner from a flight taken over into the first move is run where it passes,
-    otherwise the flight ends and the first move starts from rest."""
+    otherwise the flight ends and the first move starts from rest. ``close_margin``: how much wider than the
+    block the fingers of a grasp whose close starts on the way still are when the arm arrives (m)."""
 
     def __init__(self, arm, clock, steps, speed: float = 1.0, stops=(), line_speed: float = trajectory.LINE_SPEED,
-                 accel: float = 1.0, hand_over: bool = False, clear=None):
+                 accel: float = 1.0, hand_over: bool = False, clear=None, close_margin: float = CLOSE_MARGIN):
         self.arm = arm
         self.clock = clock
         self.steps = list(steps)
@@ -125,6 +126,7 @@ class PlanExecution:
         self.gripper_since = None  # when the gripper was commanded for the present stretch's action
         self.release_from = None  # the opening when a release began (m), None for any other action
         self.hand_over = hand_over
+        self.close_margin = close_margin
         self.clear = clear
         self.flight: Flight | None = None  # the motion this execution takes over (first stretch)
         self.handing_over_at = None  # when the last stretch hands the arm over (backend time), if it does
@@ -211,10 +213,10 @@ class PlanExecution:
         self._enter("move")
 
     def _close_due(self) -> float:
-        """When a grasp's close may start and still leave the fingers ``CLOSE_MARGIN`` wider than the block
+        """When a grasp's close may start and still leave the fingers ``close_margin`` wider than the block
         until the arm arrives: the fingers' travel to there, at the arm's finger speed, before the stretch
         ends. From the opening now: fingers still opening only make it later (a close never starts early)."""
-        travel = self.arm.gripper_opening() - (self.closing_on + CLOSE_MARGIN)
+        travel = self.arm.gripper_opening() - (self.closing_on + self.close_margin)
         return self.moving_until - max(travel, 0.0) / (2.0 * self.arm.finger_speed)
 
     def _take_over(self, flight: Flight, now: float, segments, may, holding: bool):

@@ -20,7 +20,18 @@ from ..planning import layout, recipes
 from ..planning.clearance import path_collisions
 from ..planning.plans import Step
 from ..planning.sight import camera_centre, hides_any, look_aside
-from .base import ACCEL, DISTRACTORS, LINE_SPEED, SPEED, STRATEGY, UNEXPLAINED, MotionSkill, named_pose, near
+from .base import (
+    ACCEL,
+    CLOSE_MARGIN,
+    DISTRACTORS,
+    LINE_SPEED,
+    SPEED,
+    STRATEGY,
+    UNEXPLAINED,
+    MotionSkill,
+    named_pose,
+    near,
+)
 
 HOLDING_KEY = "holding"
 BLOCKS = Param("blocks", "any", default=Ref("blocks", optional=True), holds="blocks",
@@ -97,7 +108,7 @@ class Pickup(MotionSkill):
 
     params = [
         Param("block", "any", holds="block", doc="the block to pick (e.g. $target from select_block)"),
-        STRATEGY, BLOCKS, DISTRACTORS, SPEED, LINE_SPEED, ACCEL, HOVER,
+        STRATEGY, BLOCKS, DISTRACTORS, SPEED, LINE_SPEED, ACCEL, CLOSE_MARGIN, HOVER,
         Param("into", "key", writes=True, default=HOLDING_KEY, holds="held", doc="blackboard key for what is held"),
     ]
 
@@ -204,6 +215,7 @@ class Unstack(MotionSkill):
         SPEED,
         LINE_SPEED,
         ACCEL,
+        CLOSE_MARGIN,
         HOVER,
         Param(
             "where", "dict", default=None, check=check_where, doc="only stacks matching this filter (see select_block)"
