@@ -215,3 +215,16 @@ def test_a_release_with_nothing_left_between_the_fingers_fails_instead_of_openin
     ex = PlanExecution(arm, clock, steps)
     _run(ex, clock)
     assert [c[0] for c in arm.gripper_commands] == ["open"] and ex.index == len(steps)
+
+
+def test_a_reading_a_hair_beyond_a_joint_limit_starts_the_next_move_at_the_limit():
+    # a wrist rotate commanded to +180 deg reads 180.1 through its encoder error: every move from the reading
+    # was refused (outside the limits) and the run ended at score 0 (event3-l2 seed 13, harsh)
+    clock = ManualClock()
+    arm = _FakeArm(clock)
+    arm.q = np.array([0.0, 0.0, 0.0, 0.0, MODEL.joint_limits[4, 1] + 0.002])
+    ex = PlanExecution(arm, clock, [Step("back", np.zeros(5))])
+    _run(ex, clock)
+    first = arm.executed[0].positions[0]
+    assert first[4] == MODEL.joint_limits[4, 1]
+    assert np.all(arm.executed[0].positions[:, 4] <= MODEL.joint_limits[4, 1])

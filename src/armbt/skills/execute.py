@@ -182,7 +182,7 @@ class PlanExecution:
         now = self.clock.now()
         if flight is not None and now >= flight.end - 1e-9:
             flight = None
-        segments, q_from = [], flight.trajectory.final if flight is not None else self.arm.joint_positions()
+        segments, q_from = [], flight.trajectory.final if flight is not None else self._present(model)
         for step in stretch:
             segments.append(trajectory.step_trajectory(model, q_from, step, self.speed, self.line_speed,
                                                        self.accel))
@@ -218,6 +218,13 @@ class PlanExecution:
         ends. From the opening now: fingers still opening only make it later (a close never starts early)."""
         travel = self.arm.gripper_opening() - (self.closing_on + self.close_margin)
         return self.moving_until - max(travel, 0.0) / (2.0 * self.arm.finger_speed)
+
+    def _present(self, model) -> np.ndarray:
+        """The joints a stretch from rest starts at: as read, a reading a hair outside a joint's limit taken
+        back to the limit (a command at the limit reads beyond it by the encoder's error: every trajectory
+        from there was refused, and the run ended at score 0 -- event3-l2 seed 13, harsh)."""
+        lo, hi = model.joint_limits[:, 0], model.joint_limits[:, 1]
+        return np.clip(self.arm.joint_positions(), lo, hi)
 
     def _take_over(self, flight: Flight, now: float, segments, may, holding: bool):
         """The stretch's trajectory with the rest of ``flight`` run first and blended into its first move
