@@ -122,7 +122,8 @@ def main(argv=None) -> int:
                   f"load {row['load_before']}-{row['load_after']}, twin behind {row['behind_steps']} steps, "
                   f"bus loop gap max {row['max_loop_gap_ms']} ms)",
                   flush=True)
-            if s.get("status") != "SUCCESS" or b.get("score") != b.get("max_score"):
+            # every failure a skill reported, the retried ones too: a run that recovered has still lost time
+            if s.get("failures"):
                 for f in s.get("failures") or []:
                     print(f"{'':<14} {f.get('node')} [{f.get('where')}]: {f.get('reason')}", flush=True)
             if b.get("faults") or bus["exit_after_fault_s"]:
