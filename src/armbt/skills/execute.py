@@ -131,7 +131,6 @@ class PlanExecution:
         self.flight: Flight | None = None  # the motion this execution takes over (first stretch)
         self.handing_over_at = None  # when the last stretch hands the arm over (backend time), if it does
         self.closing_on = None  # the block width a grasp at the stretch's end closes on early (m)
-        self.trajectory: JointTrajectory | None = None  # the stretch's
 
     @property
     def index(self) -> int:
@@ -192,7 +191,6 @@ class PlanExecution:
             traj, self.ends = trajectory.blend(model, segments, may)
         else:
             traj, self.ends = self._take_over(flight, now, segments, may, _holding(stretch[0]))
-        self.trajectory = traj
         self.gripper_since = None
         self.release_from = None
         final = stretch[-1]
@@ -205,7 +203,7 @@ class PlanExecution:
         self.closing_on = None
         if getattr(final, "gripper", None) == "close" and getattr(final, "closes_on", None) \
                 and getattr(self.arm, "finger_speed", None):
-            self.closing_on = float(final.closes_on)  # a grasp: close before arriving (see _close_early)
+            self.closing_on = float(final.closes_on)  # a grasp: close before arriving (_close_due)
         if self.hand_over and last == len(self.steps) - 1 and not _stops(final):
             slowing = trajectory.ramp_times(traj, model)[1]
             if slowing > 1e-6:
