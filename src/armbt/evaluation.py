@@ -180,7 +180,9 @@ def _reason_class(reason: str) -> str:
 
 
 def aggregate(results: list[dict]) -> dict:
-    """The report: per-trial results plus the summary statistics."""
+    """The report: per-trial results plus the summary statistics, computed in seed order (trials finish in
+    any order; a mean summed in finishing order differs in its last bit between two runs of the same seeds)."""
+    results = sorted(results, key=lambda r: r["seed"])
     n = len(results)
     # a tree's own ERROR (a misconfigured node, the watchdog) is a task result; only a trial that never
     # produced a result is an infrastructure error
@@ -214,7 +216,7 @@ def aggregate(results: list[dict]) -> dict:
         "unintended_contacts": sum(r.get("unintended_contacts") or 0 for r in task),
         "drops": sum(r.get("drops") or 0 for r in task),
         "failures_by_reason": dict(reasons.most_common()),
-        "results": sorted(results, key=lambda r: r["seed"]),
+        "results": results,
     }
 
 
