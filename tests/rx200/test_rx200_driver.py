@@ -252,5 +252,9 @@ def test_the_finger_speed_a_grasp_is_timed_by_is_never_below_the_fingers_real_sp
     g = arm.cal.gripper
     emulated = emu.gripper_speed * float(g["pwm"]) / 885 * 0.044 / 1024 / 2
     assert emulated < arm.finger_speed
+    # and the twin's behind `armbt emulate --twin` (its finger motors' cap at the nominal grasp PWM)
+    from armbt.drivers.sim.arm import GRIPPER_SPEED
+
+    assert GRIPPER_SPEED < arm.finger_speed
     arm.cal.gripper["finger_speed"] = 0.03  # measured on this arm: used as given
     assert arm.finger_speed == 0.03

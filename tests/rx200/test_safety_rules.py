@@ -173,6 +173,18 @@ def test_a_start_exactly_at_the_tolerance_is_accepted_and_beyond_it_names_the_jo
         check_start(MODEL, limits, trajectory, np.zeros(5))
 
 
+def test_while_a_trajectory_runs_the_start_is_judged_against_its_command_not_the_lagging_joints():
+    limits = SafetyLimits()
+    commanded = np.array([0.6, 0.0, 0.0, 0.0, 0.0])
+    lagging = np.array([0.4, 0.0, 0.0, 0.0, 0.0])  # 0.2 rad behind the command: the servos follow late
+    takeover = JointTrajectory(np.array([0.0, 1.0]), np.array([commanded, commanded + 0.1]))
+    check_start(MODEL, limits, takeover, lagging, commanded)
+    with pytest.raises(UnsafeMotion, match="waist"):
+        check_start(MODEL, limits, takeover, lagging)  # nothing running: against the joints
+    with pytest.raises(UnsafeMotion, match="waist"):  # a jump away from the command is refused as from the joints
+        check_start(MODEL, limits, takeover, commanded, lagging)
+
+
 def test_round_off_in_a_repeated_sample_is_no_motion():
     # two samples at the same time differing by 1e-10 rad (arithmetic round-off): no jump, no speed
     q = SAFE.copy()

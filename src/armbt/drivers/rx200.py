@@ -938,8 +938,7 @@ class RX200Arm(Arm):
     def execute(self, trajectory: JointTrajectory) -> None:
         self._raise_if_faulted()
         check_motion(self.model, self.safety, trajectory, self.calibrated)  # before anything goes on the bus
-        commanded = self._commanded()
-        check_start(self.model, self.safety, trajectory, self.joint_positions() if commanded is None else commanded)
+        check_start(self.model, self.safety, trajectory, self.joint_positions(), self._commanded())
         self._stop_stream()
         if not self._torque:
             self.set_torque(True)

@@ -85,11 +85,14 @@ def check_motion(model: ArmModel, limits: SafetyLimits, trajectory: JointTraject
     _check_board(model, limits, Q, calibrated)
 
 
-def check_start(model: ArmModel, limits: SafetyLimits, trajectory: JointTrajectory, present) -> None:
-    """Raise :class:`UnsafeMotion` unless ``trajectory`` starts within ``start_tolerance`` of ``present``: the
-    joints, or -- while a trajectory runs -- where it puts them now (one that takes a moving arm over continues
-    its command; the joints lag it by the servos' following error)."""
-    gap = np.abs(np.asarray(trajectory.positions, dtype=float)[0] - np.asarray(present, dtype=float))
+def check_start(model: ArmModel, limits: SafetyLimits, trajectory: JointTrajectory, present,
+                commanded=None) -> None:
+    """Raise :class:`UnsafeMotion` unless ``trajectory`` starts within ``start_tolerance`` of where the arm is:
+    ``commanded`` -- where a trajectory still running puts the joints now -- when there is one (a trajectory
+    that takes a moving arm over continues its command; the joints lag it by the servos' following error),
+    else the ``present`` joints."""
+    reference = present if commanded is None else commanded
+    gap = np.abs(np.asarray(trajectory.positions, dtype=float)[0] - np.asarray(reference, dtype=float))
     if np.max(gap) > limits.start_tolerance:
         j = int(np.argmax(gap))
         raise UnsafeMotion(f"refused: the trajectory starts {math.degrees(gap[j]):.1f} deg away from the present "

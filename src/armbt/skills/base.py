@@ -10,6 +10,7 @@ from py_trees.common import Status
 from ..bt import Param, Ref, Skill
 from ..errors import ArmbtError
 from ..model import ArmModel, shipped_arms
+from ..planning.clearance import path_collisions
 from .execute import CLOSE_MARGIN as _CLOSE_MARGIN
 from .execute import PlanExecution, resting_joints
 
@@ -51,15 +52,24 @@ class MotionSkill(Skill):
     """
 
     hands_over = False
+    #: what :meth:`corner_clear` checks against, set by :meth:`plan`: (obstacles, what the hand holds once a
+    #: block is in it, the RecipeParams of the clearance model); None: no scene known
+    scene = None
 
     def resting_joints(self) -> np.ndarray:
         """Where the arm comes to rest: the end of a move still running that a skill handed over, else now."""
         return resting_joints(self.arm, self.clock)
 
     def corner_clear(self, positions, holding: bool) -> bool:
-        """Whether the arm at these joint samples is clear of the scene; without a scene, never (the move
-        taken over ends before this skill's first starts)."""
-        return False
+        """Whether the arm at these joint samples (holding a block or not) is clear of :attr:`scene`, under
+        the plans' clearance model; without a scene, or with a block in the hand the plan knows nothing of,
+        never (the move taken over ends before this skill's first starts)."""
+        if self.scene is None:
+            return False
+        obstacles, held, params = self.scene
+        if holding and held is None:
+            return False
+        return not path_collisions(self.arm.model, positions, obstacles, held if holding else None, params)
 
     def plan(self) -> list:  # pragma: no cover - subclasses override
         raise NotImplementedError

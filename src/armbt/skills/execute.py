@@ -76,11 +76,28 @@ def in_flight(arm, now: float) -> Flight | None:
     return flight if flight is not None and now < flight.end - 1e-9 else None
 
 
+def waiting_for_flight(skill) -> bool:
+    """For a skill that commands the arm but cannot take a moving arm over (the gripper, a playback): True,
+    and a wake at its end asked for, while a move a skill handed over still runs."""
+    flight = in_flight(skill.arm, skill.clock.now())
+    if flight is not None:
+        skill.context.wake_at(flight.end)
+    return flight is not None
+
+
+def present_joints(arm) -> np.ndarray:
+    """The joints as read, a reading a hair beyond a joint's limit taken back to the limit: where a move
+    from rest starts (a command at the limit reads beyond it by the encoder's error, and every trajectory
+    from the reading was refused -- event3-l2 seed 13, harsh, ended at score 0)."""
+    lo, hi = arm.model.joint_limits[:, 0], arm.model.joint_limits[:, 1]
+    return np.clip(arm.joint_positions(), lo, hi)
+
+
 def resting_joints(arm, clock) -> np.ndarray:
-    """Where the arm comes to rest: a handed-over motion's end while it runs, else its joints now. What a
-    plan made while the arm finishes a move starts from."""
+    """Where the arm comes to rest: a handed-over motion's end while it runs, else :func:`present_joints`.
+    What a plan made while the arm finishes a move starts from."""
     flight = in_flight(arm, clock.now())
-    return flight.trajectory.final.copy() if flight is not None else arm.joint_positions()
+    return flight.trajectory.final.copy() if flight is not None else present_joints(arm)
 
 
 class MotionFailed(ArmbtError):
@@ -131,6 +148,7 @@ class PlanExecution:
         self.flight: Flight | None = None  # the motion this execution takes over (first stretch)
         self.handing_over_at = None  # when the last stretch hands the arm over (backend time), if it does
         self.closing_on = None  # the block width a grasp at the stretch's end closes on early (m)
+        self.close_due = 0.0  # when that close may start, as the last poll found (backend time)
 
     @property
     def index(self) -> int:
@@ -181,7 +199,7 @@ class PlanExecution:
         now = self.clock.now()
         if flight is not None and now >= flight.end - 1e-9:
             flight = None
-        segments, q_from = [], flight.trajectory.final if flight is not None else self._present(model)
+        segments, q_from = [], flight.trajectory.final if flight is not None else present_joints(self.arm)
         for step in stretch:
             segments.append(trajectory.step_trajectory(model, q_from, step, self.speed, self.line_speed,
                                                        self.accel))
@@ -210,19 +228,19 @@ class PlanExecution:
                 self.handing_over_at = self.moving_until - slowing
         self._enter("move")
 
-    def _close_due(self) -> float:
+    def _close_due(self, now: float) -> float:
         """When a grasp's close may start and still leave the fingers ``close_margin`` wider than the block
         until the arm arrives: the fingers' travel to there, at the arm's finger speed, before the stretch
-        ends. From the opening now: fingers still opening only make it later (a close never starts early)."""
+        ends. From the opening now: fingers still opening only make it later (a close never starts early).
+        The opening is read only once the close could be due at all (on the arm every read is a bus read):
+        before that, the earliest it could be, from a gripper open to its stroke and a little beyond (a reading
+        overshoots it by a fraction of a millimetre)."""
+        travel_at_most = self.arm.model.gripper_max + 0.005 - (self.closing_on + self.close_margin)
+        earliest = self.moving_until - max(travel_at_most, 0.0) / (2.0 * self.arm.finger_speed)
+        if now < earliest - 1e-9:
+            return earliest
         travel = self.arm.gripper_opening() - (self.closing_on + self.close_margin)
         return self.moving_until - max(travel, 0.0) / (2.0 * self.arm.finger_speed)
-
-    def _present(self, model) -> np.ndarray:
-        """The joints a stretch from rest starts at: as read, a reading a hair outside a joint's limit taken
-        back to the limit (a command at the limit reads beyond it by the encoder's error: every trajectory
-        from there was refused, and the run ended at score 0 -- event3-l2 seed 13, harsh)."""
-        lo, hi = model.joint_limits[:, 0], model.joint_limits[:, 1]
-        return np.clip(self.arm.joint_positions(), lo, hi)
 
     def _take_over(self, flight: Flight, now: float, segments, may, holding: bool):
         """The stretch's trajectory with the rest of ``flight`` run first and blended into its first move
@@ -283,9 +301,11 @@ class PlanExecution:
                         return None
                     self.phase = "done"  # the arm finishes the move on its own: a flight the next plan takes over
                     continue
-                if self.closing_on is not None and self._close_due() <= now + 1e-9:
-                    self.gripper_since = self._gripper("close")
-                    self.closing_on = None
+                if self.closing_on is not None:
+                    self.close_due = self._close_due(now)
+                    if self.close_due <= now + 1e-9:
+                        self.gripper_since = self._gripper("close")
+                        self.closing_on = None
                 if self.arm.is_moving():
                     return None
                 action = getattr(step, "gripper", None)
@@ -323,7 +343,7 @@ class PlanExecution:
         if self.phase == "move":
             due = self.handing_over_at if self.handing_over_at is not None else self.moving_until + step
             if self.closing_on is not None:
-                due = min(due, self._close_due())
+                due = min(due, self.close_due)  # poll's, just computed: no second read
         elif self.phase == "gripper":
             due = self.gripper_since + GRIPPER_MIN_TIME + step
         elif self.phase == "settle":

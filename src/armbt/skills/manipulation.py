@@ -17,7 +17,6 @@ from ..bt.skill import NodeError
 from ..bt.vocabulary import check_region, check_where
 from ..errors import ArmbtError
 from ..planning import layout, recipes
-from ..planning.clearance import path_collisions
 from ..planning.plans import Step
 from ..planning.sight import camera_centre, hides_any, look_aside
 from .base import (
@@ -117,7 +116,7 @@ class Pickup(MotionSkill):
     def plan(self):
         self.block = layout.as_block(self.params["block"])
         obstacles = skill_obstacles(self, exclude=[self.block.position])
-        self.scene = (obstacles + [self.block], None)  # the block is in the way until it is grasped
+        self.scene = (obstacles + [self.block], None, _params(self))  # the block is in the way until grasped
         start, prefix = self.resting_joints(), []
         if near(start, named_pose(self.arm.model, "park")):
             # the park pose's elbow hangs low behind the base: turning the waist there sweeps it through
@@ -138,9 +137,6 @@ class Pickup(MotionSkill):
                              f"{self.block.colour} {self.block.size} block")
         self.blackboard[self.params["into"]] = {"block": self.block.to_dict(), "held": self.recipe.held}
         return Status.SUCCESS
-
-    def corner_clear(self, positions, holding: bool) -> bool:
-        return _clear(self, positions, holding)
 
 
 class Place(MotionSkill):
@@ -168,7 +164,7 @@ class Place(MotionSkill):
         self.recipe = recipes.plan_place(self.arm.model, slot, strategy=self.params["strategy"],
                                          held=held["held"] if held else None, obstacles=obstacles,
                                          start_q=self.resting_joints(), params=_recipe_params(self))
-        self.scene = (obstacles, self.recipe.held)
+        self.scene = (obstacles, self.recipe.held, _params(self))
         # once released, the block stands in the way of a corner after the release (the seed strategy's retreat
         # into its hop over the base is blended): carried until then, an obstacle after
         placed = [layout.Block(held["block"]["colour"], held["block"]["size"], tuple(slot.position),
@@ -197,9 +193,6 @@ class Place(MotionSkill):
             block = held["block"]
             self.context.note_move(self, f"{block['colour']} {block['size']}", block["position"], self.slot.position)
         return Status.SUCCESS
-
-    def corner_clear(self, positions, holding: bool) -> bool:
-        return _clear(self, positions, holding)
 
 
 class Unstack(MotionSkill):
@@ -240,6 +233,8 @@ class Unstack(MotionSkill):
               doc="blackboard key for the spot the block went to (a detect after it keeps the arm from hiding it)"),
     ]
 
+    hands_over = True
+
     def plan(self):
         blocks = self.params["blocks"] or []
         targets = events.unstack_targets(blocks, self.params["where"])
@@ -248,7 +243,7 @@ class Unstack(MotionSkill):
         self.block = targets[0]
         model = self.arm.model
         obstacles = skill_obstacles(self, exclude=[self.block.position])
-        self.scene = (obstacles + [self.block], None)
+        self.scene = (obstacles + [self.block], None, _params(self))
         pick = recipes.plan_pickup(model, self.block, self.params["strategy"], obstacles,
                                    start_q=self.resting_joints(), params=_recipe_params(self))
         # the camera never sees the blocks under the top one: once it is lifted away, the column below
@@ -294,16 +289,3 @@ class Unstack(MotionSkill):
         self.blackboard[self.params["into"]] = self.spot
         return Status.SUCCESS
 
-    hands_over = True
-
-    def corner_clear(self, positions, holding: bool) -> bool:
-        return _clear(self, positions, holding)
-
-
-def _clear(skill_, positions, holding: bool) -> bool:
-    """A manipulation skill's :meth:`~MotionSkill.corner_clear`: its plan's obstacles (``skill_.scene``:
-    the obstacles and what the hand holds once the block is in it), the clearance model of its plans."""
-    obstacles, held = getattr(skill_, "scene", ((), None))
-    if holding and held is None:
-        return False  # a block in the hand the plan knows nothing of: no corner cut
-    return not path_collisions(skill_.arm.model, positions, obstacles, held if holding else None, _params(skill_))

@@ -11,7 +11,7 @@ from .. import kinematics
 from ..bt import Param, Skill
 from ..planning.recipes import Step
 from .base import POSE_NAMES, SPEED, MotionSkill, named_pose
-from .execute import OPEN_TOLERANCE, in_flight
+from .execute import OPEN_TOLERANCE, waiting_for_flight
 
 
 class Home(MotionSkill):
@@ -79,9 +79,7 @@ class _Gripper(Skill):
 
     def update(self) -> Status:
         if self.pending:
-            flight = in_flight(self.arm, self.clock.now())
-            if flight is not None:  # a move a skill handed over: the fingers act where it ends
-                self.context.wake_at(flight.end)
+            if waiting_for_flight(self):  # a move a skill handed over: the fingers act where it ends
                 return Status.RUNNING
             self._command()
         if self.already:

@@ -39,6 +39,8 @@ class _Looking(MotionSkill):
             raise self.error(f"{self.skill_name} needs a camera, and this backend has none")
         q = self.resting_joints()
         self.look_at = None
+        # a look move taking a moving arm over: its corner is checked as the park route's obstacles, empty-handed
+        self.scene = (self._obstacles(), None, recipes.params_for("adaptive"))
         if not self.params["park"] or near(q, named_pose(self.arm.model, "park")):
             return []
         camera = self._camera_centre()
@@ -102,12 +104,6 @@ class _Looking(MotionSkill):
                                        line_speed=self._line_speed(), accel=self._accel())
         self.execution.start()
         return True
-
-    def corner_clear(self, positions, holding: bool) -> bool:
-        from ..planning.clearance import path_collisions
-
-        return not holding and not path_collisions(self.arm.model, positions, self._obstacles(), None,
-                                                   recipes.params_for("adaptive"))
 
     def _camera_centre(self):
         """Where the camera is (world, m) when a calibration is known; None before (calibrate parks)."""

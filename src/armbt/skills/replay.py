@@ -13,7 +13,7 @@ from py_trees.common import Status
 from ..bt import Param, Skill
 from ..errors import ArmbtError
 from ..teach import Recording, plan_playback
-from .execute import GRIPPER_MAX_TIME, GRIPPER_MIN_TIME, in_flight
+from .execute import GRIPPER_MAX_TIME, GRIPPER_MIN_TIME, present_joints, waiting_for_flight
 
 
 class Replay(Skill):
@@ -39,7 +39,7 @@ class Replay(Skill):
         self.steps = None
 
     def _begin(self) -> None:
-        self.steps = plan_playback(self.recording, self.arm.joint_positions(), getattr(self, "gripper", None))
+        self.steps = plan_playback(self.recording, present_joints(self.arm), getattr(self, "gripper", None))
         self.index = -1
         self._next()
 
@@ -50,7 +50,7 @@ class Replay(Skill):
             return
         step = self.steps[self.index]
         if step.kind == "move":
-            step.trajectory.positions[0] = self.arm.joint_positions()  # from where the arm really is
+            step.trajectory.positions[0] = present_joints(self.arm)  # from where the arm really is
             self.arm.execute(step.trajectory)
         else:
             (self.arm.close_gripper if step.gripper == "closed" else self.arm.open_gripper)()
@@ -60,9 +60,7 @@ class Replay(Skill):
         if self.error:
             return self.fail(self.error)
         if self.steps is None:
-            flight = in_flight(self.arm, self.clock.now())
-            if flight is not None:  # a move a skill handed over: play back from where it ends
-                self.context.wake_at(flight.end)
+            if waiting_for_flight(self):  # a move a skill handed over: play back from where it ends
                 return Status.RUNNING
             self._begin()
         while self.index < len(self.steps):

@@ -157,8 +157,7 @@ class SimArm(Arm):
     def execute(self, trajectory: JointTrajectory) -> None:
         # the real arm's check, to the letter: a tree refused there is refused here
         check_motion(self.model, SAFETY, trajectory, self.calibrated)
-        commanded = self._commanded()
-        check_start(self.model, SAFETY, trajectory, self.joint_positions() if commanded is None else commanded)
+        check_start(self.model, SAFETY, trajectory, self.joint_positions(), self._commanded())
         if not self._torque:
             raise ArmbtError("torque is off: turn it on before moving")
         # a trajectory taking over a moving one: the servos, late by the lag, still follow the old one until
