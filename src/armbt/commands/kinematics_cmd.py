@@ -15,8 +15,12 @@ from ..units import UnitError, to_si
 
 
 def _model(args) -> ArmModel:
+    from ..drivers.arm_file import check_servos
+
     try:
-        return ArmModel.named(args.arm)
+        model = ArmModel.named(args.arm)
+        check_servos(args.arm, model)
+        return model
     except ArmbtError as error:
         raise UsageError(f"--arm {args.arm}: {error}") from None
 

@@ -98,12 +98,14 @@ def add_arm_argument(parser) -> None:
 
 def check_arm(spec: str):
     """The arm model ``--arm`` names, loaded here so a bad name or file is a usage error before anything runs."""
+    from ..drivers.arm_file import check_servos
     from ..errors import ArmbtError
     from ..model import ArmModel
     from ..world import use_board
 
     try:
         model = ArmModel.named(spec)
+        check_servos(spec, model)  # a file the real arm would refuse is refused on the desk too
     except ArmbtError as error:
         raise UsageError(f"--arm {spec}: {error}") from None
     use_board(model.board)  # the tree is checked against this arm's desk (its tags, its regions)

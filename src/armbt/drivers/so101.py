@@ -28,7 +28,7 @@ from pathlib import Path
 
 from ..errors import ArmbtError
 from ..model import ARMS_DIR, ArmModel
-from ..yamlio import load_yaml
+from .arm_file import servos_of
 from .base import Backend, RealClock
 from .lerobot_calibration import apply_lerobot, default_path, servo_eeprom
 from .motors.feetech import FeetechDrive
@@ -47,19 +47,12 @@ def servo_section(arm: str = "so101", calibration: str | Path | None = None, mod
     path = Path(arm) if Path(arm).suffix in (".yaml", ".yml") else ARMS_DIR / f"{arm}.yaml"
     if not path.is_file():
         raise ArmbtError(f"unknown arm {arm!r}: no arm file {path}")
-    data = load_yaml(path, what="arm file")
-    if not isinstance(data, dict) or "servos" not in data:
-        raise ArmbtError(f"{path}: servos: missing key (the arm file names no servos, so no bus can drive it)")
     model = model or ArmModel.named(str(arm))
-    cal = Calibration.from_dict(data["servos"], str(path), model.joint_names, what="servos")
+    cal = servos_of(path, model.joint_names)
+    if cal is None:
+        raise ArmbtError(f"{path}: servos: missing key (the arm file names no servos, so no bus can drive it)")
     if cal.vendor != DRIVE.vendor:
         raise ArmbtError(f"{path}: servos.vendor: {cal.vendor!r}, but the so101 backend drives {DRIVE.vendor} servos")
-    models = [(f"joints.{j.name}.model", j.model) for j in cal.joints] + [("gripper.model", cal.gripper["model"])]
-    for key, model_name in models:
-        try:
-            DRIVE.bus_class.table.model_number(model_name)
-        except ArmbtError as error:
-            raise ArmbtError(f"{path}: servos.{key}: {error}") from None
     if calibration is None and search:
         calibration = default_path()
     if calibration is not None and str(calibration) != "none":  # "none": the servo section's middles (a twin)
