@@ -91,20 +91,32 @@ def test_detect_blocks_and_json_shape(flat_frames):
     assert b.to_json()["uncertain"] is True
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2, 3])
-def test_stacked_blocks_are_flagged_uncertain(seed):
-    frame, truth = _frame("event1-l3", seed)
+def _read_or_flagged(truth, det):
+    """(stacked tops read at their level, stacked tops left on the board flagged, matched); asserts that no
+    block reads at a level it does not stand at"""
     tops = [b for b in _visible(truth) if b["level"] > 0]
-    assert tops, "event1-l3 has stacks"
-    ext = calibrate(frame.rgb, frame.intrinsics)
-    det = detect(frame.rgb, None, frame.intrinsics, ext)
-    assert all(b.level == 0 for b in det.blocks)
-    flagged = 0
-    for _g, b, _ in _match(tops, det.blocks, radius=0.03):
+    read = flagged = found = 0
+    matched = set()
+    for g, b, _ in _match(tops, det.blocks, radius=0.03):
         if b is None:
             continue  # e.g. hidden by the arm
-        flagged += b.uncertain
-    assert flagged >= 1
+        matched.add(id(b))
+        found += 1
+        assert b.level in (0, g["level"]), (g, b)  # never higher (or lower) than it stands
+        read += b.level == g["level"] and not b.uncertain
+        flagged += b.level == 0 and b.uncertain
+    assert all(b.level == 0 for b in det.blocks if id(b) not in matched), det.blocks
+    return read, flagged, found
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_a_stacks_top_is_read_at_its_level_or_flagged_uncertain(seed):
+    frame, truth = _frame("event1-l3", seed)
+    assert [b for b in _visible(truth) if b["level"] > 0], "event1-l3 has stacks"
+    ext = calibrate(frame.rgb, frame.intrinsics)
+    det = detect(frame.rgb, None, frame.intrinsics, ext)
+    read, flagged, found = _read_or_flagged(truth, det)
+    assert read + flagged >= 1
     # cubes on the board with nothing on or under them stay certain and accurate
     singles = [
         g for g in _visible(truth)
@@ -117,17 +129,15 @@ def test_stacked_blocks_are_flagged_uncertain(seed):
             assert (b.colour, b.size) == (g["colour"], g["size"]) and d < 0.005
 
 
-def test_most_stacks_flagged_over_seeds():
-    found = flagged = 0
+def test_most_stacks_read_or_flagged_over_seeds():
+    found = known = 0
     for seed in range(4, 8):
         frame, truth = _frame("event1-l3", seed)
         ext = calibrate(frame.rgb, frame.intrinsics)
-        det = detect(frame.rgb, None, frame.intrinsics, ext)
-        for _g, b, _ in _match([b for b in _visible(truth) if b["level"] > 0], det.blocks, radius=0.03):
-            if b is not None:
-                found += 1
-                flagged += b.uncertain
-    assert found and flagged / found >= 0.75, (flagged, found)
+        read, flagged, n = _read_or_flagged(truth, detect(frame.rgb, None, frame.intrinsics, ext))
+        found += n
+        known += read + flagged
+    assert found and known / found >= 0.75, (known, found)
 
 
 def test_cli_detect_without_depth(tmp_path, capsys):
@@ -186,33 +196,70 @@ blocks:
 """
 
 
-def test_the_so101_webcam_reads_a_large_stacks_top_at_its_level_and_leaves_small_stacks_on_the_board(tmp_path):
-    # 700 mm under the SO-101's webcam a 38 mm cube looks 2.3 mm bigger a level up: told apart; a 25 mm one
-    # 1 mm: not, so a small stack's top stays on the board, flagged (never read higher than it stands)
+def _so101_look(tmp_path, text, pose="park"):
     from armbt.drivers.sim import camera_config, open_sim
     from armbt.model import ArmModel
     from armbt.world import use_board
 
     so = ArmModel.named("so101")
     path = tmp_path / "stacks.yaml"
-    path.write_text(SO101_STACKS)
+    path.write_text(text)
+    empty = open_sim(None, 0, model=so, camera=camera_config(so))  # the tags in view (the stacks hide them)
+    try:
+        first = empty.camera.capture()
+        ext = calibrate(first.rgb, first.intrinsics)
+    finally:
+        empty.close()
     backend = open_sim(str(path), 0, model=so, camera=camera_config(so))
     try:
-        backend.world.set_joint_positions(np.array(so.named_poses["park"]))
+        backend.world.set_joint_positions(np.array(so.named_poses[pose]))
         frame = backend.camera.capture()
         truth = backend.world.ground_truth()
         assert frame.depth is None
-        det = detect(frame.rgb, None, frame.intrinsics, calibrate(frame.rgb, frame.intrinsics))
+        det = detect(frame.rgb, None, frame.intrinsics, ext)
     finally:
         backend.close()
         use_board(None)
-    tops = _visible(truth)
-    pairs = {(g["colour"], g["size"], g["level"]): (b, d) for g, b, d in _match(tops, det.blocks, radius=0.03)}
-    for key in [("blue", "large", 2), ("violet", "large", 1), ("orange", "large", 0), ("yellow", "small", 0)]:
+    return {(g["colour"], g["size"], g["level"]): (b, d) for g, b, d in _match(_visible(truth), det.blocks, 0.03)}
+
+
+def test_the_so101_webcam_reads_stack_tops_at_their_level(tmp_path):
+    # 700 mm under the SO-101's webcam a 38 mm cube looks 2.3 mm bigger a level up: its face's size tells the
+    # level; a 25 mm one 1 mm, but 125 mm from the camera's foot point the cube under it shows a side 4.5 mm
+    # deep: the stack's outline tells it
+    pairs = _so101_look(tmp_path, SO101_STACKS)
+    for key in [("blue", "large", 2), ("violet", "large", 1), ("orange", "large", 0), ("yellow", "small", 0),
+                ("red", "small", 1)]:
         b, d = pairs[key]
         assert b is not None, key
         assert (b.colour, b.size, b.level) == key and not b.uncertain, (key, b)
-        assert b.position[2] == pytest.approx(0.038 * (key[2] + 1) if key[1] == "large" else 0.025, abs=1e-6)
+        assert b.position[2] == pytest.approx((key[2] + 1) * (0.038 if key[1] == "large" else 0.025), abs=1e-6)
         assert d < 0.004, (key, d)
-    b, _ = pairs[("red", "small", 1)]
+
+
+SO101_TAG_STACKS = """scene: so101-tag-stacks
+blocks:
+  - {colour: red, size: small, x: -0.16, y: 0.01, yaw: 0.3}
+  - {colour: orange, size: small, on: 0}
+  - {colour: yellow, size: small, on: 1}
+  - {colour: green, size: small, x: 0.16, y: 0.23, yaw: -0.2}
+  - {colour: blue, size: small, on: 3}
+  - {colour: violet, size: small, x: 0.16, y: 0.01}
+  - {colour: red, size: large, x: -0.16, y: 0.23}
+  - {colour: green, size: large, on: 6}
+  - {colour: orange, size: large, on: 7}
+  - {colour: blue, size: small, x: 0.03, y: 0.11}
+  - {colour: violet, size: small, on: 9}
+"""
+
+
+def test_small_stacks_on_the_so101_tags_are_read_at_their_level_and_one_under_the_camera_is_flagged(tmp_path):
+    # event 2's stacks stand on the tags, 175-220 mm from the webcam's foot point: each level a band ~6 mm
+    # deep; 40 mm from it the sides are under 2 mm: level 0, uncertain, never read higher than it stands
+    pairs = _so101_look(tmp_path, SO101_TAG_STACKS)
+    for key in [("yellow", "small", 2), ("blue", "small", 1), ("violet", "small", 0), ("orange", "large", 2)]:
+        b, d = pairs[key]
+        assert b is not None and (b.colour, b.size, b.level) == key and not b.uncertain, (key, b)
+        assert d < 0.004, (key, d)
+    b, _ = pairs[("violet", "small", 1)]
     assert b is not None and b.level == 0 and b.uncertain

@@ -25,6 +25,14 @@ STACK_MARGIN = 0.001
 #: one 1.0 mm; 1 m under the RX200's camera a 38 mm one 1.6 mm): such a stack's top stays on the board, flagged
 #: uncertain, and the count of the cubes seen falls short rather than a stack reading higher than it stands
 STACK_RESOLUTION = 0.002
+#: m: the least shift of a stack's near outline from one level to the next for the outline to tell its level
+#: (:func:`_silhouette_level`): a level up, the bottom face's image moves R s / t_z nearer the camera's foot
+#: point (R: the top's distance from it), ~6 mm for a 25 mm cube on the SO-101's tags 700 mm under its
+#: webcam; nearer the foot point the sides vanish and the top face's size alone is left
+SILHOUETTE_RESOLUTION = 0.003
+#: the share of one level's band (the outline's change from one level to the next) by which the best level's
+#: outline must misfit less than every other level's to be taken
+SILHOUETTE_MARGIN = 0.4
 #: (size class, edge, level): the top face at (level + 1) x edge
 _FLAT_HYPOTHESES = tuple((name, size, level) for name, size in SIZES.items() for level in range(STACK_LEVELS + 1))
 
@@ -48,7 +56,9 @@ def detect_colour_only(
     board when the cubes below share its colour. Each size is also fitted one and two cubes up
     (:data:`STACK_LEVELS`); a stacked fit better by :data:`STACK_MARGIN` gives the block that level and height,
     its lower cubes' slivers then explained (the later count reads the cubes under it from the height, as
-    for a depth camera's top faces).
+    for a depth camera's top faces). Where a level changes the face's size too little, the whole stack's
+    outline still tells it (:func:`_silhouette_level`): the cubes below show their sides between the top face
+    and the board, each level's a band as deep as the top's parallax.
 
     A region that fits neither (too big: a stack of one colour, two touching cubes) becomes a block
     flagged ``uncertain``; so does a cube touching a sliver of another colour (a lower block's sides:
@@ -62,7 +72,7 @@ def detect_colour_only(
             if comp.sum() < min_px:
                 fragments += int(comp.sum())
                 continue
-            item = _measure_flat(out, comp, hsv, g, (ry0, rx0), colour, size_tol, min_fill)
+            item = _measure_flat(out, comp, hsv, g, (ry0, rx0), colour, size_tol, min_fill, reg)
             if item is None:
                 fragments += int(comp.sum())
             else:
@@ -82,8 +92,9 @@ def detect_colour_only(
     return out
 
 
-def _measure_flat(out: Detection, comp, hsv, g: Geometry, origin, colour, size_tol, min_fill):
-    """One colour component without depth: a :class:`SeenBlock`, a :class:`Distractor`, or None (too few pixels)."""
+def _measure_flat(out: Detection, comp, hsv, g: Geometry, origin, colour, size_tol, min_fill, region=None):
+    """One colour component without depth: a :class:`SeenBlock`, a :class:`Distractor`, or None (too few pixels).
+    ``region``: every coloured pixel connected to it (the cubes under a stack's top among them)."""
     import cv2
 
     ys, xs = np.nonzero(comp)
@@ -92,21 +103,9 @@ def _measure_flat(out: Detection, comp, hsv, g: Geometry, origin, colour, size_t
     ry0, rx0 = origin
     dirs = g.dir[ry0 + ys, rx0 + xs].astype(np.float64)
     tz = float(g.t[2])
-    foot = g.t[:2]
     fits = []
     for name, size, level in _FLAT_HYPOTHESES:
-        h = (level + 1) * size
-        pts = g.t[:2] + ((h - tz) / dirs[:, 2])[:, None] * dirs[:, :2]  # world xy on the plane z = h
-        pix = g.pixel_size * (tz - h) / tz  # metres per pixel at this height
-        (_, _), (rw, rh), ang = cv2.minAreaRect((pts * 1000.0).astype(np.float32))
-        yaw = refine_yaw(pts, pts.mean(axis=0), math.radians(ang), comp, ys, xs)
-        # sides to its own bottom (cubes of other colours below) or to the board (one colour all the way down)
-        fit = min((_fit_flat(pts, foot, yaw, size, h, tz, pix, bottom) for bottom in {h - size, 0.0}),
-                  key=lambda f: f["err"])
-        # a cube's outline (top face + sides) nearly fills its bounding rectangle; a disc fills ~80 %
-        rect_fill = len(pts) * pix * pix / max((rw / 1000.0 + pix) * (rh / 1000.0 + pix), 1e-12)
-        fit.update(name=name, size=size, h=h, level=level, pts=pts, pix=pix, rect_fill=rect_fill)
-        fits.append(fit)
+        fits.append(_fit_at(comp, ys, xs, dirs, g, name, size, (level + 1) * size, level))
     best = min((f for f in fits if f["level"] == 0), key=lambda f: f["err"])
     # one level up a face of edge s nears the camera by s: it looks s / (t_z - 2 s) bigger
     resolved = [f for f in fits if f["level"] > 0 and f["fill"] >= min_fill
@@ -114,6 +113,13 @@ def _measure_flat(out: Detection, comp, hsv, g: Geometry, origin, colour, size_t
     stacked = min(resolved, key=lambda f: f["err"], default=None)
     if stacked is not None and stacked["err"] + STACK_MARGIN < best["err"]:
         best = stacked
+    if region is not None:
+        read = _silhouette_level(best, region, g, origin, min_fill)
+        if read is not None:
+            h, level = read
+            best = next((f for f in fits if f["name"] == best["name"] and f["level"] == level
+                         and abs(f["h"] - h) < 1e-9), None) \
+                or _fit_at(comp, ys, xs, dirs, g, best["name"], best["size"], h, level)
     name, size, h, pts, pix = best["name"], best["size"], best["h"], best["pts"], best["pix"]
     edges = best["edges"]
     aspect = max(edges) / max(min(edges), 1e-9)
@@ -214,3 +220,111 @@ def _fit_flat(pts: np.ndarray, foot: np.ndarray, yaw: float, size: float, h: flo
     fill = min(fill, 1.0 / max(fill, 1e-9))  # too many pixels is as bad as too few
     err = float(np.max(np.abs(edges - size)))
     return dict(centre=foot + rot @ centre_local, edges=edges, err=err, fill=fill, yaw=yaw, extent=extent)
+
+
+def _fit_at(comp, ys, xs, dirs, g: Geometry, name: str, size: float, h: float, level: int) -> dict:
+    """One hypothesis: the component's top face of edge ``size`` at height ``h``, ``level`` cubes under it."""
+    import cv2
+
+    tz = float(g.t[2])
+    pts = g.t[:2] + ((h - tz) / dirs[:, 2])[:, None] * dirs[:, :2]  # world xy on the plane z = h
+    pix = g.pixel_size * (tz - h) / tz  # metres per pixel at this height
+    (_, _), (rw, rh), ang = cv2.minAreaRect((pts * 1000.0).astype(np.float32))
+    yaw = refine_yaw(pts, pts.mean(axis=0), math.radians(ang), comp, ys, xs)
+    # sides to its own bottom (cubes of other colours below) or to the board (one colour all the way down)
+    fit = min((_fit_flat(pts, g.t[:2], yaw, size, h, tz, pix, bottom) for bottom in {h - size, 0.0}),
+              key=lambda f: f["err"])
+    # a cube's outline (top face + sides) nearly fills its bounding rectangle; a disc fills ~80 %
+    rect_fill = len(pts) * pix * pix / max((rw / 1000.0 + pix) * (rh / 1000.0 + pix), 1e-12)
+    fit.update(name=name, size=size, h=h, level=level, pts=pts, pix=pix, rect_fill=rect_fill)
+    return fit
+
+
+#: m: the grid the stack outlines of :func:`_silhouette_level` are drawn on, in the board's plane
+_OUTLINE_CELL = 0.0005
+
+
+def _stack_hypotheses(size: float) -> list[tuple[float, ...]]:
+    """The edges of the cubes under a top cube of edge ``size``: none, or up to :data:`STACK_LEVELS` of any
+    size, bottom first (a stack of one size, or a small cube on large ones and the like)."""
+    out: list[tuple[float, ...]] = [()]
+    for _ in range(STACK_LEVELS):
+        out += [below + (s,) for below in out if len(below) == len(out[-1]) for s in SIZES.values()]
+    return [below + (size,) for below in dict.fromkeys(out)]
+
+
+def _silhouette_level(fit0: dict, region: np.ndarray, g: Geometry, origin, min_fill: float):
+    """(top height, cubes under it) of the stack whose whole outline matches the coloured region, from the
+    top face's fit (its centre and yaw at any one height); None where no outline stands out.
+
+    On the board's plane a cube's outline is the hull of its bottom face's image and its top face's, each
+    grown from the camera's foot point by t_z / (t_z - z); a stack's is the union of its cubes' (each under
+    the top face's centre). The top face's image is the same whatever the height (it is what the camera
+    sees); the higher the top, the further the cubes under it reach towards the foot point. The region's
+    pixels inside the widest outline are compared with each stack's: those outside it, and its own area they
+    leave empty, are its misfit; the best must misfit less than every other by :data:`SILHOUETTE_MARGIN` of
+    the area where their outlines differ."""
+    import cv2
+
+    ry0, rx0 = origin
+    ys, xs = np.nonzero(region)
+    dirs = g.dir[ry0 + ys, rx0 + xs].astype(np.float64)
+    tz = float(g.t[2])
+    foot = g.t[:2]
+    pts0 = foot - (tz / dirs[:, 2])[:, None] * dirs[:, :2]  # each pixel's ray on the board plane z = 0
+    size = fit0["size"]
+    # the top face's image on the board plane, whatever height it is at
+    c, s_ = math.cos(fit0["yaw"]), math.sin(fit0["yaw"])
+    unit = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) / 2 @ np.array([[c, s_], [-s_, c]])
+    top_image = foot + (fit0["centre"] + size * unit - foot) * tz / (tz - fit0["h"])
+    stacks = _stack_hypotheses(size)
+    outlines = []
+    for edges in stacks:
+        h = float(sum(edges))
+        centre = foot + (top_image.mean(axis=0) - foot) * (tz - h) / tz  # the top face's centre, z = h
+        cubes, z = [], 0.0
+        for e in edges:
+            lo, hi = (foot + (centre + e * unit - foot) * tz / (tz - zz) for zz in (z, z + e))
+            cubes.append(np.vstack([lo, hi]))
+            z += e
+        outlines.append(cubes)
+    every = np.vstack([p for cubes in outlines for p in cubes])
+    origin0 = every.min(axis=0) - 2 * _OUTLINE_CELL
+    shape = tuple(int(v) for v in np.ceil((every.max(axis=0) + 2 * _OUTLINE_CELL - origin0) / _OUTLINE_CELL))[::-1]
+    masks = []
+    for cubes in outlines:
+        m = np.zeros(shape, np.uint8)
+        for p in cubes:
+            cv2.fillConvexPoly(m, cv2.convexHull(np.round((p - origin0) / _OUTLINE_CELL).astype(np.int32)), 1)
+        masks.append(m.astype(bool))
+    cells = np.round((pts0 - origin0) / _OUTLINE_CELL).astype(int)
+    ok = (cells[:, 0] >= 0) & (cells[:, 0] < shape[1]) & (cells[:, 1] >= 0) & (cells[:, 1] < shape[0])
+    cells = cells[ok]
+    inside = np.array([m[cells[:, 1], cells[:, 0]] for m in masks])  # (stacks, pixels)
+    anywhere = inside.any(axis=0)
+    pix_area, cell_area = g.pixel_size ** 2, _OUTLINE_CELL ** 2
+    areas = np.array([np.count_nonzero(m) * cell_area for m in masks])
+    seen = inside.sum(axis=1) * pix_area
+    misfit = (anywhere & ~inside).sum(axis=1) * pix_area + np.maximum(0.0, areas - seen)
+    best = int(np.argmin(misfit))
+    for other in range(len(stacks)):
+        if other == best:
+            continue
+        band = np.count_nonzero(masks[best] ^ masks[other]) * cell_area
+        if band < SILHOUETTE_RESOLUTION * size or misfit[other] - misfit[best] < SILHOUETTE_MARGIN * band:
+            return None  # not told apart from another stack
+    if misfit[best] > (1.0 - min_fill) * areas[best]:
+        return None  # nothing like a stack's outline (a neighbour touching it, a hidden part)
+    if any(e != size for e in stacks[best]):
+        # a stack of mixed sizes: the top face's ring on a larger cube, partly hidden and shaded, fits the
+        # outlines of more than one height as well (measured: a small cube on a large one read a level high)
+        return None
+    return float(sum(stacks[best])), len(stacks[best]) - 1
+
+
+def _in_convex(pts: np.ndarray, hull: np.ndarray) -> np.ndarray:
+    """Which of the points lie inside the convex polygon ``hull`` (vertices in order, either turn)."""
+    edges = np.roll(hull, -1, axis=0) - hull
+    rel = pts[:, None, :] - hull[None, :, :]
+    cross = edges[None, :, 0] * rel[..., 1] - edges[None, :, 1] * rel[..., 0]
+    return np.all(cross >= 0, axis=1) | np.all(cross <= 0, axis=1)
