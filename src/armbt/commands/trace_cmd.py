@@ -7,7 +7,7 @@ import json
 import os
 import re
 
-from ..errors import ArmbtError, UsageError
+from ..errors import UsageError
 
 
 def _info(args) -> int:
@@ -60,12 +60,8 @@ def _screenshot(args) -> int:
     size = re.fullmatch(r"(\d+)x(\d+)", args.size)
     if not size:
         raise UsageError(f"--size {args.size!r}: expected WIDTHxHEIGHT, e.g. 1600x1000")
-    try:
-        shots, logs = take(args.file, args.out, args.time or [], args.view or [], width=int(size.group(1)),
-                           height=int(size.group(2)), timeout=args.timeout)
-    except TimeoutError:  # the DevTools socket: a viewer starved of CPU answers late
-        raise ArmbtError(f"the viewer did not answer in time (a busy machine renders slowly: try --timeout "
-                         f"{2 * int(args.timeout)})") from None
+    shots, logs = take(args.file, args.out, args.time or [], args.view or [], width=int(size.group(1)),
+                       height=int(size.group(2)), timeout=args.timeout)
     problems = 0
     for shot in shots:
         for view, reports in sorted(shot.reports.items()):
@@ -87,16 +83,17 @@ def _screenshot(args) -> int:
 
 
 SCREENSHOT_HELP = """Render a recording in the real rerun web viewer (the rerun-sdk's own `rerun --serve-web`, so the
-version that wrote the file) inside a headless Chromium driven over the DevTools protocol, and write one
-PNG per --time and --view to DIR. The viewer paints each image itself after its time cursor moved; its
-own reports are printed: every warning or error a view shows behind its "!" (zero expected; the exit
-code is 1 if there is any), and how many warnings and errors the viewer's own log has (--verbose prints
+version that wrote the file) inside a headless Chromium driven by Playwright, and write one PNG per
+--time and --view to DIR. The viewer paints each image itself after its time cursor moved; its own
+reports are printed: every warning or error a view shows behind its "!" (zero expected; the exit code
+is 1 if there is any), and how many warnings and errors the viewer's own log has (--verbose prints
 them: its web backend's, none about the recording).
 
-Needs: Chromium (Debian: `apt-get install -y chromium`; any Chromium binary via ARMBT_CHROMIUM) with
-software GL, which is what headless Chromium uses without a GPU; the viewer runs with WebGL
-(`renderer=webgl`: WebGPU crashes under SwiftShader). Nothing else: no network, no extra Python
-package. Software rendering is slow: allow a minute or two per recording, plus a few seconds per image.
+Needs: the screenshot extra (`pip install 'armbt[screenshot]'`: Playwright and the protobuf runtime;
+Playwright's own browser download is not used) and Chromium (Debian: `apt-get install -y chromium`;
+any Chromium binary via ARMBT_CHROMIUM) with software GL, which is what headless Chromium uses without
+a GPU; the viewer runs with WebGL (`renderer=webgl`: WebGPU crashes under SwiftShader). No network.
+Software rendering is slow: allow a minute or two per recording, plus a few seconds per image.
 
 Files are named RUN_TIME[_VIEW].png, e.g. event1_t12.50s.png, event1_end_world.png."""
 

@@ -1,147 +1,44 @@
 """``armbt trace screenshot``: a recording as a person sees it, rendered by the real rerun web viewer.
 
 The recording is served by ``rerun --serve-web`` (the rerun-sdk's own viewer, so the same version that
-wrote the file), opened in a headless Chromium (Debian's ``chromium``, software GL; the viewer's
-``renderer=webgl`` because WebGPU crashes under SwiftShader) and driven over the Chrome DevTools
-protocol. The viewer itself does the work through its control API (``window._handle.viewer_control``,
-the protobuf messages of rerun's ``viewer_control.proto``): move the time cursor, paint and capture the
+wrote the file) and opened in a headless Chromium (Debian's ``chromium``, software GL; the viewer's
+``renderer=webgl`` because WebGPU crashes under SwiftShader) that Playwright drives. The viewer itself
+does the work through its control API (``window._handle.viewer_control``, which takes and returns the
+protobuf messages of rerun's ``viewer_control.proto``): move the time cursor, paint and capture the
 viewer or one view, and report every view's warnings and errors and its own log.
 
-Nothing here imports rerun; the browser and the viewer are child processes, ended when done. The
-standard library is enough: the DevTools websocket and the few protobuf messages are small.
+The browser is Playwright's to start, drive and end; the messages are the protobuf runtime's to encode
+and decode, from the declaration of the fields used here (:data:`VIEWER_CONTROL`). Both are the
+``screenshot`` extra (``pip install 'armbt[screenshot]'``), imported only when a screenshot is taken.
+Nothing here imports rerun; its viewer server is a child process, ended when done.
 """
 
 from __future__ import annotations
 
 import base64
-import json
 import os
 import re
 import shutil
 import socket
-import struct
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 import urllib.parse
-import urllib.request
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 from ..errors import ArmbtError
 
-#: Chromium's flags for a headless, offline, throw-away profile: without the network switches the
-#: browser keeps opening connections a closed network refuses, and slows down doing so
-CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                  "--hide-scrollbars", "--mute-audio")
+#: Chromium's switches beyond Playwright's own (which already turn off background networking,
+#: component updates, sync and the first-run page): software GL, and no QUIC, which a closed network
+#: refuses slowly
+CHROMIUM_FLAGS = ("--disable-gpu", "--disable-quic")
 CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
 INSTALL_HINT = "install Debian's chromium (`apt-get install -y chromium`) or set ARMBT_CHROMIUM to a Chromium binary"
-
-
-# ---------------------------------------------------------------------------------------------
-# a websocket client, just enough for the DevTools protocol (RFC 6455: text frames, client masking)
-# ---------------------------------------------------------------------------------------------
-class WebSocket:
-    """One websocket connection that sends and receives whole text messages."""
-
-    def __init__(self, url: str, timeout: float = 60.0):
-        parts = urllib.parse.urlsplit(url)
-        if parts.scheme != "ws" or parts.hostname is None:
-            raise ArmbtError(f"not a ws:// url: {url}")
-        self.sock = socket.create_connection((parts.hostname, parts.port or 80), timeout=timeout)
-        key = base64.b64encode(os.urandom(16)).decode()
-        path = parts.path + (f"?{parts.query}" if parts.query else "")
-        self.sock.sendall((f"GET {path} HTTP/1.1\r\nHost: {parts.netloc}\r\nUpgrade: websocket\r\n"
-                           f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n")
-                          .encode())
-        self._buf = b""
-        while b"\r\n\r\n" not in self._buf:
-            self._fill()
-        head, self._buf = self._buf.split(b"\r\n\r\n", 1)
-        if b" 101 " not in head.split(b"\r\n", 1)[0]:
-            raise ArmbtError(f"the browser refused the DevTools connection: {head.splitlines()[0]!r}")
-
-    def _fill(self) -> None:
-        chunk = self.sock.recv(1 << 20)
-        if not chunk:
-            raise ConnectionError("the browser closed the DevTools connection")
-        self._buf += chunk
-
-    def _take(self, n: int) -> bytes:
-        while len(self._buf) < n:
-            self._fill()
-        out, self._buf = self._buf[:n], self._buf[n:]
-        return out
-
-    def send(self, text: str) -> None:
-        data = text.encode()
-        n = len(data)
-        head = bytes([0x81]) + (bytes([0x80 | n]) if n < 126 else bytes([0x80 | 126]) + struct.pack(">H", n)
-                                if n < 65536 else bytes([0x80 | 127]) + struct.pack(">Q", n))
-        mask = os.urandom(4)
-        masked = bytes(b ^ mask[i & 3] for i, b in enumerate(data))
-        self.sock.sendall(head + mask + masked)
-
-    def recv(self) -> str:
-        message = b""
-        while True:
-            b0, b1 = self._take(2)
-            n = b1 & 0x7F
-            if n == 126:
-                n = struct.unpack(">H", self._take(2))[0]
-            elif n == 127:
-                n = struct.unpack(">Q", self._take(8))[0]
-            payload = self._take(n)  # the server never masks
-            opcode = b0 & 0x0F
-            if opcode == 8:
-                raise ConnectionError("the browser closed the DevTools connection")
-            if opcode in (0, 1, 2):
-                message += payload
-                if b0 & 0x80:
-                    return message.decode("utf-8", "replace")
-            # ping/pong (9/10): Chromium sends none unprompted; ignore
-
-    def close(self) -> None:
-        try:
-            self.sock.close()
-        except OSError:  # pragma: no cover
-            pass
-
-
-class DevTools:
-    """A DevTools protocol session on one page: commands by id, events kept aside."""
-
-    def __init__(self, ws_url: str, timeout: float):
-        self.ws = WebSocket(ws_url, timeout=timeout)
-        self.timeout = timeout
-        self._id = 0
-
-    def call(self, method: str, **params: Any) -> dict:
-        self._id += 1
-        me = self._id
-        self.ws.send(json.dumps({"id": me, "method": method, "params": params}))
-        while True:
-            message = json.loads(self.ws.recv())
-            if message.get("id") == me:
-                if "error" in message:
-                    raise ArmbtError(f"DevTools {method}: {message['error'].get('message')}")
-                return message.get("result", {})
-
-    def evaluate(self, expression: str) -> Any:
-        """The value of a JavaScript expression in the page (promises awaited)."""
-        result = self.call("Runtime.evaluate", expression=expression, awaitPromise=True, returnByValue=True)
-        if "exceptionDetails" in result:
-            details = result["exceptionDetails"]
-            text = details.get("exception", {}).get("description") or details.get("text", "")
-            raise ViewerError(text.splitlines()[0] if text else "JavaScript exception")
-        return result.get("result", {}).get("value")
-
-    def close(self) -> None:
-        self.ws.close()
+EXTRA_HINT = "pip install 'armbt[screenshot]'"
 
 
 class ViewerError(ArmbtError):
@@ -149,7 +46,153 @@ class ViewerError(ArmbtError):
 
 
 # ---------------------------------------------------------------------------------------------
-# child processes: the browser and the viewer's web server
+# the viewer's control messages: declared here, encoded and decoded by the protobuf runtime
+# ---------------------------------------------------------------------------------------------
+#: The messages of rerun 0.41's ``viewer_control.proto`` (package ``rerun.viewer_control.v1alpha1``)
+#: that this module sends or reads, with only the fields it uses: ``name: (number, type)``, a type
+#: being a scalar, another message here, or ``[message]`` for a repeated one. The decoder skips every
+#: other field of the viewer's answers. The tests check the requests against the bytes rerun's own
+#: Python client sends for the same operations.
+VIEWER_CONTROL: dict[str, dict[str, tuple[int, Any]]] = {
+    # the envelopes: one operation each (a oneof), the answer in the field of the same name
+    "ViewerControlRequest": {"get_logs": (2, "GetLogsRequest"), "get_state": (3, "GetStateRequest"),
+                             "save_screenshot": (5, "SaveScreenshotRequest"),
+                             "set_time_cursor": (6, "SetTimeCursorRequest")},
+    "ViewerControlResponse": {"get_logs": (2, "GetLogsResponse"), "get_state": (3, "GetStateResponse"),
+                              "save_screenshot": (5, "SaveScreenshotResponse"),
+                              "set_time_cursor": (6, "SetTimeCursorResponse")},
+    "GetLogsRequest": {"after_sequence": (1, "uint64")},
+    "GetLogsResponse": {"entries": (1, ["LogEntry"])},
+    "LogEntry": {"sequence": (1, "uint64"), "level": (2, "string"), "target": (3, "string"),
+                 "message": (4, "string")},
+    "GetStateRequest": {},
+    "GetStateResponse": {"recordings": (3, ["Recording"]), "views": (5, ["View"])},
+    "Recording": {"store_id": (1, "string"), "timelines": (2, ["Timeline"])},
+    "Timeline": {"timeline": (1, "TimelineName"), "time_range": (3, "TimeRange")},
+    "TimelineName": {"name": (1, "string")},
+    "TimeRange": {"start": (1, "int64"), "end": (2, "int64")},
+    "View": {"view_id": (1, "string"), "view_class": (2, "string"), "name": (3, "string"),
+             "origin": (4, "string"), "visible": (5, "bool"), "reports": (6, ["ViewReport"])},
+    "ViewReport": {"severity": (1, "string"), "summary": (2, "string"), "details": (3, "string")},
+    "SaveScreenshotRequest": {"view_id": (1, "string")},
+    "SaveScreenshotResponse": {"png": (1, "bytes")},
+    "SetTimeCursorRequest": {"timeline": (2, "TimelineName"), "time": (3, "TimeInt"), "play_state": (5, "int32")},
+    "TimeInt": {"time": (1, "int64")},
+    "SetTimeCursorResponse": {},
+}
+#: ``PlayState.PLAY_STATE_PAUSED`` (an enum on the wire is its number)
+PLAY_STATE_PAUSED = 1
+_PACKAGE = "rerun.viewer_control.v1alpha1"
+_ENVELOPES = ("ViewerControlRequest", "ViewerControlResponse")
+
+
+def _protobuf():
+    try:
+        from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+    except ImportError:
+        raise ArmbtError(f"armbt trace screenshot needs the protobuf runtime: {EXTRA_HINT}") from None
+    return descriptor_pb2, descriptor_pool, message_factory
+
+
+@lru_cache(maxsize=1)
+def messages() -> dict[str, type]:
+    """The message classes of :data:`VIEWER_CONTROL`, by name (built once, in a pool of their own)."""
+    descriptor_pb2, descriptor_pool, message_factory = _protobuf()
+    F = descriptor_pb2.FieldDescriptorProto
+    scalars = {"string": F.TYPE_STRING, "bytes": F.TYPE_BYTES, "bool": F.TYPE_BOOL, "int32": F.TYPE_INT32,
+               "int64": F.TYPE_INT64, "uint64": F.TYPE_UINT64}
+    proto = descriptor_pb2.FileDescriptorProto(name="armbt/viewer_control.proto", package=_PACKAGE,
+                                               syntax="proto3")
+    for name, fields in VIEWER_CONTROL.items():
+        message = proto.message_type.add(name=name)
+        if name in _ENVELOPES:
+            message.oneof_decl.add(name="kind")
+        for field_name, (number, kind) in fields.items():
+            repeated = isinstance(kind, list)
+            kind = kind[0] if repeated else kind
+            f = message.field.add(name=field_name, number=number,
+                                  label=F.LABEL_REPEATED if repeated else F.LABEL_OPTIONAL)
+            if kind in scalars:
+                f.type = scalars[kind]
+            else:
+                f.type, f.type_name = F.TYPE_MESSAGE, f".{_PACKAGE}.{kind}"
+            if name in _ENVELOPES:
+                f.oneof_index = 0
+    pool = descriptor_pool.DescriptorPool()
+    pool.Add(proto)
+    return {name: message_factory.GetMessageClass(pool.FindMessageTypeByName(f"{_PACKAGE}.{name}"))
+            for name in VIEWER_CONTROL}
+
+
+def request(op: str, **body: Any) -> bytes:
+    """An encoded ViewerControlRequest: operation ``op`` (a field of the envelope) with its request."""
+    m = messages()
+    kind = VIEWER_CONTROL["ViewerControlRequest"][op][1]
+    return m["ViewerControlRequest"](**{op: m[kind](**body)}).SerializeToString()
+
+
+def set_time_request(timeline: str, value: int) -> bytes:
+    """SetTimeCursorRequest: the cursor at ``value`` (nanoseconds on a duration timeline), paused."""
+    m = messages()
+    return request("set_time_cursor", timeline=m["TimelineName"](name=timeline), time=m["TimeInt"](time=int(value)),
+                   play_state=PLAY_STATE_PAUSED)
+
+
+def screenshot_request(view_id: str | None = None) -> bytes:
+    """SaveScreenshotRequest of the whole viewer or one view (the web viewer answers with the PNG)."""
+    return request("save_screenshot", **({"view_id": view_id} if view_id else {}))
+
+
+def response(op: str, encoded: bytes):
+    """The decoded answer to operation ``op`` out of an encoded ViewerControlResponse."""
+    reply = messages()["ViewerControlResponse"].FromString(encoded)
+    if reply.WhichOneof("kind") != op:
+        raise ViewerError(f"the viewer answered {op} with {reply.WhichOneof('kind')}")
+    return getattr(reply, op)
+
+
+@dataclass
+class Report:
+    """A warning or error one view reported the last time it was drawn (the viewer's "!")."""
+
+    severity: str
+    summary: str
+    details: str = ""
+
+
+@dataclass
+class ViewState:
+    view_id: str
+    kind: str
+    name: str
+    origin: str
+    visible: bool
+    reports: list[Report] = field(default_factory=list)
+
+
+@dataclass
+class LogLine:
+    sequence: int
+    level: str
+    target: str
+    message: str
+
+
+def parse_views(state) -> list[ViewState]:
+    """The views of a decoded GetStateResponse, with their reports."""
+    return [ViewState(v.view_id, v.view_class, v.name, v.origin, v.visible,
+                      [Report(r.severity, r.summary, r.details) for r in v.reports]) for v in state.views]
+
+
+def timeline_end(state, timeline: str) -> int | None:
+    """The last time a decoded GetStateResponse holds on ``timeline`` (over its open recordings)."""
+    ends = [t.time_range.end for r in state.recordings for t in r.timelines
+            if t.timeline.name == timeline and t.HasField("time_range")]
+    return max(ends) if ends else None
+
+
+# ---------------------------------------------------------------------------------------------
+# child processes: the viewer's web server; the browser, through Playwright
 # ---------------------------------------------------------------------------------------------
 def _free_port() -> int:
     with socket.socket() as s:
@@ -163,8 +206,8 @@ class _Child:
     def __init__(self, argv: list[str], what: str):
         self.what = what
         try:
-            # its own session: stop() ends the whole group (chromium's helpers; the binary a
-            # launcher script may have started) and nothing else
+            # its own session: stop() ends the whole group (the binary a launcher script may have
+            # started) and nothing else
             self.proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                                          errors="replace", start_new_session=True)
         except OSError as error:
@@ -221,15 +264,17 @@ class _Child:
 
 
 def find_chromium() -> str:
-    """The Chromium binary: ``$ARMBT_CHROMIUM``, else the first of :data:`CHROMIUM_NAMES` on PATH."""
+    """The Chromium binary's path: ``$ARMBT_CHROMIUM``, else the first of :data:`CHROMIUM_NAMES` on PATH."""
     env = os.environ.get("ARMBT_CHROMIUM")
     if env:
-        if shutil.which(env) is None:
+        path = shutil.which(env)
+        if path is None:
             raise ArmbtError(f"ARMBT_CHROMIUM={env} is not an executable")
-        return env
+        return path
     for name in CHROMIUM_NAMES:
-        if shutil.which(name):
-            return name
+        path = shutil.which(name)
+        if path:
+            return path
     raise ArmbtError(f"no Chromium found: {INSTALL_HINT}")
 
 
@@ -248,34 +293,55 @@ def rerun_command() -> list[str]:
     return [exe] if exe else [sys.executable, "-m", "rerun"]
 
 
+def _sync_playwright():
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        raise ArmbtError(f"armbt trace screenshot needs Playwright: {EXTRA_HINT}") from None
+    return sync_playwright
+
+
+def _one_line(error: BaseException) -> str:
+    """Playwright's message without its call log (the lines after the first)."""
+    return (str(error).strip().splitlines() or [type(error).__name__])[0]
+
+
 class Browser:
-    """Headless Chromium on a fresh profile with DevTools on a free port; ``page`` opens a tab session."""
+    """Headless Chromium (the system's binary, launched by Playwright on a throw-away profile) with
+    one page; ``timeout``: seconds any one browser operation may take."""
 
     def __init__(self, width: int, height: int, timeout: float):
-        self.profile = tempfile.mkdtemp(prefix="armbt_chromium_")
-        self.child = _Child([find_chromium(), *CHROMIUM_FLAGS, f"--user-data-dir={self.profile}",
-                             "--remote-debugging-port=0", f"--window-size={width},{height}", "about:blank"],
-                            "chromium")
-        url = self.child.wait_for(r"DevTools listening on (ws://\S+)", timeout).group(1)
-        self.http = "http://" + urllib.parse.urlsplit(url).netloc
+        chromium = find_chromium()
+        self._playwright = _sync_playwright()().start()
         self.timeout = timeout
+        try:
+            self.browser = self._playwright.chromium.launch(executable_path=chromium, args=list(CHROMIUM_FLAGS),
+                                                            timeout=timeout * 1000)
+            self.page = self.browser.new_page(viewport={"width": width, "height": height}, device_scale_factor=1)
+            self.page.set_default_timeout(timeout * 1000)
+        except Exception as error:
+            self.close()
+            raise ArmbtError(f"cannot start chromium ({chromium}): {_one_line(error)}") from None
 
-    def page(self) -> DevTools:
-        with urllib.request.urlopen(f"{self.http}/json/list", timeout=self.timeout) as response:
-            targets = json.load(response)
-        page = next((t for t in targets if t.get("type") == "page"), None)
-        if page is None:
-            raise ArmbtError("chromium opened no page")
-        return DevTools(page["webSocketDebuggerUrl"], self.timeout)
+    def set_size(self, width: int, height: int) -> None:
+        """The page's size in CSS pixels (one device pixel each)."""
+        self.page.set_viewport_size({"width": width, "height": height})
+
+    def evaluate(self, expression: str, arg: Any = None) -> Any:
+        """The value of a JavaScript expression (or of a function called with ``arg``) in the page."""
+        from playwright.sync_api import Error
+
+        try:
+            return self.page.evaluate(expression, arg)
+        except Error as error:
+            raise ViewerError(_one_line(error).removeprefix("Error: ")) from None
 
     def close(self) -> None:
-        self.child.stop()
-        shutil.rmtree(self.profile, ignore_errors=True)
-
-
-def set_window(tools: DevTools, width: int, height: int) -> None:
-    """The page's size in CSS pixels (one device pixel each)."""
-    tools.call("Emulation.setDeviceMetricsOverride", width=width, height=height, deviceScaleFactor=1, mobile=False)
+        try:
+            if getattr(self, "browser", None) is not None:
+                self.browser.close()
+        finally:
+            self._playwright.stop()
 
 
 class WebViewerServer:
@@ -299,187 +365,68 @@ class WebViewerServer:
 
 
 # ---------------------------------------------------------------------------------------------
-# the viewer's control API: protobuf messages in, protobuf messages out
+# the viewer's control API, called in the page
 # ---------------------------------------------------------------------------------------------
-# Field numbers of rerun 0.41's viewer_control.proto (ViewerControlRequest/-Response `kind`):
-OP_GET_LOGS, OP_GET_STATE, OP_SAVE_SCREENSHOT, OP_SET_TIME = 2, 3, 5, 6
-PLAY_STATE_PAUSED = 1
-
-
-def _varint(n: int) -> bytes:
-    out = bytearray()
-    n &= (1 << 64) - 1  # two's complement for negative int64
-    while True:
-        b = n & 0x7F
-        n >>= 7
-        out.append(b | (0x80 if n else 0))
-        if not n:
-            return bytes(out)
-
-
-def _field(number: int, value: bytes | int) -> bytes:
-    if isinstance(value, int):
-        return _varint(number << 3) + _varint(value)
-    return _varint(number << 3 | 2) + _varint(len(value)) + value
-
-
-def _read_varint(buf: bytes, i: int) -> tuple[int, int]:
-    n = shift = 0
-    while True:
-        b = buf[i]
-        i += 1
-        n |= (b & 0x7F) << shift
-        shift += 7
-        if not b & 0x80:
-            return n, i
-
-
-def _message(buf: bytes) -> dict[int, list]:
-    """A protobuf message's fields by number: varints as ints, length-delimited fields as bytes."""
-    out: dict[int, list] = {}
-    i = 0
-    while i < len(buf):
-        key, i = _read_varint(buf, i)
-        number, wire = key >> 3, key & 7
-        if wire == 0:
-            value, i = _read_varint(buf, i)
-        elif wire == 2:
-            n, i = _read_varint(buf, i)
-            value, i = buf[i:i + n], i + n
-        elif wire == 1:
-            value, i = buf[i:i + 8], i + 8
-        elif wire == 5:
-            value, i = buf[i:i + 4], i + 4
-        else:
-            raise ViewerError(f"unexpected protobuf wire type {wire}")
-        out.setdefault(number, []).append(value)
-    return out
-
-
-def _text(fields: dict[int, list], number: int, default: str = "") -> str:
-    values = fields.get(number)
-    return values[-1].decode("utf-8", "replace") if values else default
-
-
-@dataclass
-class Report:
-    """A warning or error one view reported the last time it was drawn (the viewer's "!")."""
-
-    severity: str
-    summary: str
-    details: str = ""
-
-
-@dataclass
-class ViewState:
-    view_id: str
-    kind: str
-    name: str
-    origin: str
-    visible: bool
-    reports: list[Report] = field(default_factory=list)
-
-
-@dataclass
-class LogLine:
-    sequence: int
-    level: str
-    target: str
-    message: str
-
-
-def request(op: int, body: bytes = b"") -> bytes:
-    """An encoded ViewerControlRequest: operation ``op`` with its encoded request message."""
-    return _field(op, body)
-
-
-def set_time_request(timeline: str, value: int) -> bytes:
-    """SetTimeCursorRequest: the cursor at ``value`` (nanoseconds on a duration timeline), paused."""
-    return request(OP_SET_TIME, _field(2, _field(1, timeline.encode())) + _field(3, _field(1, int(value)))
-                   + _field(5, PLAY_STATE_PAUSED))
-
-
-def screenshot_request(view_id: str | None = None) -> bytes:
-    """SaveScreenshotRequest of the whole viewer or one view (the web viewer answers with the PNG)."""
-    return request(OP_SAVE_SCREENSHOT, _field(1, view_id.encode()) if view_id else b"")
-
-
-def parse_views(state: dict[int, list]) -> list[ViewState]:
-    """The views of a decoded GetViewerStateResponse (ViewerView, with its ViewerReports)."""
-    out = []
-    for raw in state.get(5, []):
-        v = _message(raw)
-        reports = [Report(_text(rf, 1), _text(rf, 2), _text(rf, 3)) for rf in map(_message, v.get(6, []))]
-        out.append(ViewState(_text(v, 1), _text(v, 2), _text(v, 3), _text(v, 4), bool(v.get(5, [0])[-1]), reports))
-    return out
+#: one call of the handle: the request and the answer cross as base64 (a Uint8Array does not cross
+#: Playwright's bridge as bytes); a viewer that never answers is an error after ``ms``
+_CALL = """async ([request, ms]) => {
+  const req = Uint8Array.from(atob(request), c => c.charCodeAt(0));
+  const late = new Promise((_, no) => setTimeout(() => no(new Error(`no answer within ${ms / 1000} s`)), ms));
+  let res;
+  try { res = await Promise.race([window._handle.viewer_control(req), late]); }
+  catch (e) { throw new Error(e.message || String(e)); }
+  let s = '';
+  for (let i = 0; i < res.length; i += 32768) s += String.fromCharCode.apply(null, res.subarray(i, i + 32768));
+  return btoa(s);
+}"""
 
 
 class ViewerControl:
-    """The web viewer's control API, called in the page through DevTools."""
+    """The web viewer's control API, called in the page through Playwright."""
 
-    def __init__(self, tools: DevTools):
-        self.tools = tools
+    def __init__(self, browser: Browser):
+        self.browser = browser
 
     def ready(self) -> bool:
-        return bool(self.tools.evaluate("typeof window._handle === 'object' && window._handle !== null"))
+        return bool(self.browser.evaluate("typeof window._handle === 'object' && window._handle !== null"))
 
     def panic(self) -> str | None:
         """The viewer's panic message if it crashed (the page then shows "Rerun has crashed")."""
-        return self.tools.evaluate("window._handle && window._handle.has_panicked() ? "
-                                   "(window._handle.panic_message() || 'panic') : null")
+        return self.browser.evaluate("window._handle && window._handle.has_panicked() ? "
+                                     "(window._handle.panic_message() || 'panic') : null")
 
-    def send(self, encoded: bytes) -> dict[int, list]:
-        """Send an encoded request; the decoded response message of the same operation."""
-        op = _read_varint(encoded, 0)[0] >> 3
-        data = base64.b64encode(encoded).decode()
-        reply = self.tools.evaluate(
-            "(async () => { const req = Uint8Array.from(atob('%s'), c => c.charCodeAt(0));"
-            " let res; try { res = await window._handle.viewer_control(req); }"
-            " catch (e) { throw new Error(e.message || String(e)); }"
-            " let s = ''; for (let i = 0; i < res.length; i += 32768)"
-            " s += String.fromCharCode.apply(null, res.subarray(i, i + 32768)); return btoa(s); })()" % data)
-        response = _message(base64.b64decode(reply or ""))
-        if op not in response:
-            raise ViewerError(f"the viewer answered operation {op} with {sorted(response)}")
-        return _message(response[op][-1])
+    def send(self, op: str, encoded: bytes):
+        """Send an encoded request of operation ``op``; the decoded answer of the same operation."""
+        ms = int(self.browser.timeout * 1000)
+        reply = self.browser.evaluate(_CALL, [base64.b64encode(encoded).decode(), ms])
+        return response(op, base64.b64decode(reply or ""))
 
-    def call(self, op: int, body: bytes = b"") -> dict[int, list]:
-        return self.send(request(op, body))
+    def call(self, op: str, **body: Any):
+        return self.send(op, request(op, **body))
 
     def views(self) -> list[ViewState]:
         """Every view of the active blueprint with what it reports."""
-        return parse_views(self.call(OP_GET_STATE))
+        return parse_views(self.call("get_state"))
 
     def timeline_end(self, timeline: str) -> int | None:
-        """The last time the viewer holds on ``timeline`` (ViewerRecording.timelines[].time_range)."""
-        ends = []
-        for raw in self.call(OP_GET_STATE).get(3, []):
-            for tl in _message(raw).get(2, []):
-                t = _message(tl)
-                if t.get(1) and _text(_message(t[1][-1]), 1) == timeline and t.get(3):
-                    ends.append(int(_message(t[3][-1]).get(2, [0])[-1]))
-        return max(ends) if ends else None
+        return timeline_end(self.call("get_state"), timeline)
 
     def recordings(self) -> list[str]:
-        return [_text(_message(r), 1) for r in self.call(OP_GET_STATE).get(3, [])]
+        return [r.store_id for r in self.call("get_state").recordings]
 
     def set_time(self, timeline: str, value: int) -> None:
-        self.send(set_time_request(timeline, value))
+        self.send("set_time_cursor", set_time_request(timeline, value))
 
     def screenshot(self, view_id: str | None = None) -> bytes:
         """A PNG of the whole viewer or of one view, painted by the viewer after the call."""
-        png = self.send(screenshot_request(view_id)).get(1, [b""])[-1]
+        png = self.send("save_screenshot", screenshot_request(view_id)).png
         if not png.startswith(b"\x89PNG"):
             raise ViewerError("the viewer returned no PNG")
         return png
 
     def logs(self, after: int = 0) -> list[LogLine]:
-        reply = self.call(OP_GET_LOGS, _field(1, after) if after else b"")
-        out = []
-        for raw in reply.get(1, []):
-            f = _message(raw)
-            out.append(LogLine(int(f.get(1, [0])[-1]), _text(f, 2), _text(f, 3), _text(f, 4)))
-        return out
+        reply = self.call("get_logs", after_sequence=after)
+        return [LogLine(e.sequence, e.level, e.target, e.message) for e in reply.entries]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -535,19 +482,17 @@ class Screenshotter:
     def __init__(self, rrd: Path, *, width: int = 1600, height: int = 1000, timeout: float = 300.0,
                  max_captures: int = 6):
         self.rrd, self.timeout, self.max_captures = rrd, timeout, max_captures
-        self.server = self.browser = self.tools = None
+        self.server = self.browser = None
         try:
             self.server = WebViewerServer(rrd, timeout=60.0)
-            # the window (the page is sized below); one DevTools call may take a fifth of --timeout on a
-            # machine that starves the browser, a minute at the least
-            self.browser = Browser(width, height, timeout=max(60.0, timeout / 5))
-            self.tools = self.browser.page()
-            # a tiny page while the recording streams in: the viewer repaints on every message, and
-            # a software-rendered full-size frame costs seconds
-            set_window(self.tools, 320, 200)
+            # one browser call may take a fifth of --timeout on a machine that starves the browser, a
+            # minute at the least; a tiny page while the recording streams in: the viewer repaints on
+            # every message, and a software-rendered full-size frame costs seconds
+            self.browser = Browser(320, 200, timeout=max(60.0, timeout / 5))
             self.size = (width, height)
-            self.tools.call("Page.navigate", url=self.server.url())
-            self.viewer = ViewerControl(self.tools)
+            # "commit": the page's own load event waits on web fonts a closed network never serves
+            self.browser.page.goto(self.server.url(), wait_until="commit")
+            self.viewer = ViewerControl(self.browser)
         except BaseException:
             self.close()
             raise
@@ -571,7 +516,7 @@ class Screenshotter:
         self._until("start", self.viewer.ready)
         self._until("open the recording", lambda: self.viewer.recordings() and self.viewer.views())
         self._until("load the whole recording", lambda: (self.viewer.timeline_end(timeline) or -1) >= last_time_ns)
-        set_window(self.tools, *self.size)
+        self.browser.set_size(*self.size)
 
     def capture(self, view_id: str | None) -> bytes:
         """The viewer (or one view) once it has settled: images decode and panels lay out over a few
@@ -587,7 +532,7 @@ class Screenshotter:
         return last
 
     def close(self) -> None:
-        for part in (self.tools, self.browser, self.server):
+        for part in (self.browser, self.server):
             if part is not None:
                 try:
                     part.close()
@@ -602,7 +547,10 @@ def take(rrd: str | Path, out: str | Path, times: list[str], views: list[str], *
     from . import TIMELINE_TIME
     from .read import load
 
-    find_chromium()  # a missing browser or recording is one clear line before anything starts
+    # a missing browser, library or recording is one clear line before anything starts
+    find_chromium()
+    _sync_playwright()
+    messages()
     rrd = Path(rrd)
     rec = load(rrd)
     start, end = rec.time_range()
