@@ -176,13 +176,19 @@ def write_new(folder: str, name: str, text: str, *, replace: bool = False) -> st
     if not name or os.sep in name or (os.altsep and os.altsep in name) or name in (".", ".."):
         raise FileRefused(f"{name!r}: not a plain file name")
     target = os.path.join(folder, name)
+    check_replaceable(target, replace)
+    write_atomic(target, text.encode("utf-8"))
+    return target
+
+
+def check_replaceable(target: str, replace: bool) -> None:
+    """Refuse to write ``target`` over what is there: anything at all unless ``replace``, and with it
+    anything but a regular file (a symlink, a folder or a device is never replaced)."""
     if os.path.lexists(target):
         if not replace:
             raise FileRefused(f"{target}: exists (armbt overwrites a file only with --force)")
         if os.path.islink(target) or not os.path.isfile(target):
             raise FileRefused(f"{target}: exists and is not a regular file (armbt replaces only regular files)")
-    write_atomic(target, text.encode("utf-8"))
-    return target
 
 
 def write_atomic(path: str, data: bytes, mode: int = 0o644) -> None:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 
 from ..errors import ArmbtError
-from ..files import FileRefused, safe_file_name, write_new
+from ..files import FileRefused, check_replaceable, safe_file_name, write_new
 
 MAX_DEPTH = 64  #: nested elements (the YAML loader's depth: an imported tree must load again)
 MAX_ELEMENTS = 100_000  #: elements in one file (far above a Groot2 tree; 1 M siblings took a minute)
@@ -81,11 +81,6 @@ def write_import(output: str, text: str, subtrees: dict[str, str], *, force: boo
     files = {os.path.basename(output): text, **subtrees}
     if len(files) < 1 + len(subtrees):
         raise FileRefused(f"{output}: a SubTree's file has the output's name; choose another -o")
-    for name in files:
-        target = os.path.join(folder, name)
-        if os.path.lexists(target):
-            if not force:
-                raise FileRefused(f"{target}: exists (armbt import overwrites only with --force)")
-            if os.path.islink(target) or not os.path.isfile(target):
-                raise FileRefused(f"{target}: exists and is not a regular file (never replaced)")
+    for name in files:  # every file checked before the first is written
+        check_replaceable(os.path.join(folder, name), force)
     return [write_new(folder, name, body, replace=force) for name, body in files.items()]
