@@ -56,13 +56,12 @@ class VideoWriter:
         stream.thread_count = 1
         stream.options = {"g": str(GOP), "crf": str(CRF), "preset": PRESET, "threads": "1"}
         self._stream = stream
-        # one frame, written into for every picture: the encoder copies a picture in before encode() returns
-        # (one thread, no lookahead), so the next one can take its place
-        self._frame = av.VideoFrame(self.width, self.height, PIXEL_FORMAT)
-        self._planes = [np.frombuffer(plane, dtype=np.uint8).reshape(plane.height, plane.line_size)[:, : plane.width]
-                        for plane in self._frame.planes]
-        self._yuv = np.empty((self.height * 3 // 2, self.width), dtype=np.uint8)  # OpenCV's I420 layout
-        self._grey = False  # whether the frame's chroma is the neutral grey's already
+        # one picture in OpenCV's I420 layout (Y rows, then U's, then V's) and one frame over its memory,
+        # written into for every picture: the encoder copies a picture in before encode() returns (one
+        # thread, no lookahead), so the next one can take its place
+        self._yuv = np.empty((self.height * 3 // 2, self.width), dtype=np.uint8)
+        self._frame = av.VideoFrame.from_numpy_buffer(self._yuv, format=PIXEL_FORMAT)
+        self._grey = False  # whether the picture's chroma is the neutral grey's already
         self.frames = 0
 
     def write(self, rgb: np.ndarray) -> None:
@@ -70,10 +69,6 @@ class VideoWriter:
 
         # OpenCV's I420 conversion (BT.601, video range: what a decoder assumes) is twice as fast as swscale's
         cv2.cvtColor(np.ascontiguousarray(rgb[: self.height, : self.width]), cv2.COLOR_RGB2YUV_I420, dst=self._yuv)
-        h, w = self.height, self.width
-        chroma = self._yuv[h:].reshape(2, h // 2, w // 2)  # U's rows, then V's
-        for plane, values in zip(self._planes, (self._yuv[:h], chroma[0], chroma[1])):
-            np.copyto(plane, values)
         self._grey = False
         self._encode()
 
@@ -82,9 +77,9 @@ class VideoWriter:
         gives the grey back as R = G = B), without building the three-channel frame first."""
         import cv2
 
-        np.copyto(self._planes[0], cv2.LUT(np.ascontiguousarray(level[: self.height, : self.width]), GREY_LUMA))
+        cv2.LUT(np.ascontiguousarray(level[: self.height, : self.width]), GREY_LUMA, dst=self._yuv[: self.height])
         if not self._grey:
-            self._planes[1][:] = self._planes[2][:] = 128
+            self._yuv[self.height:] = 128
             self._grey = True
         self._encode()
 

@@ -92,19 +92,29 @@ class CameraErrorModel:
         self.frames = 0
 
     def apply(self, rgb: np.ndarray, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(rgb, depth) with this frame's errors: ``depth`` is the renderer's float32 H x W metres.
+
+        The arithmetic is the formula of the class text, written in place (one noise buffer, no
+        temporaries a frame): every operation rounds as the plain float32 expression does, so the frames
+        are the same to the bit."""
         errors = self.draw.camera
         rng = np.random.default_rng([int(self.draw.noise_seed), self.frames])
         self.frames += 1
-        valid = depth > 0
-        out = depth.astype(np.float32, copy=True)
         if errors.depth_noise_mm > 0:  # (drawn first: the same noise with or without holes)
-            sigma = errors.depth_noise_mm / 1000.0 * (depth / self.NOISE_REFERENCE) ** 2
-            out = np.maximum(depth + rng.standard_normal(depth.shape, dtype=np.float32) * sigma, 1e-4)
+            out = rng.standard_normal(depth.shape, dtype=np.float32)
+            sigma = np.divide(depth, self.NOISE_REFERENCE)  # depth_noise_mm / 1000 * (depth / 0.6) ** 2
+            np.square(sigma, out=sigma)
+            np.multiply(sigma, float(errors.depth_noise_mm) / 1000.0, out=sigma)
+            np.multiply(out, sigma, out=out)
+            np.add(out, depth, out=out)
+            np.maximum(out, 1e-4, out=out)
+        else:
+            out = depth.astype(np.float32, copy=True)
         if errors.depth_holes > 0:
-            rows, cols = np.nonzero(self.near_edges(depth))  # (draws only for the few % of pixels at an edge)
-            hole = rng.random(len(rows)) < errors.depth_holes
-            out[rows[hole], cols[hole]] = 0.0
-        out[~valid] = 0.0
+            at = np.flatnonzero(self.near_edges(depth))  # (draws only for the few % of pixels at an edge)
+            hole = rng.random(len(at)) < errors.depth_holes
+            out.reshape(-1)[at[hole]] = 0.0
+        np.copyto(out, 0.0, where=~(depth > 0))  # no return stays no return (NaN included)
         gains = np.asarray(self.draw.colour_gains, dtype=np.float32)
         if np.any(gains != 1.0):
             rgb = self.apply_gains(rgb, gains)
@@ -122,18 +132,19 @@ class CameraErrorModel:
 
     @classmethod
     def near_edges(cls, depth: np.ndarray) -> np.ndarray:
-        """Pixels within :attr:`EDGE_REACH` px of a depth jump > :attr:`EDGE_JUMP` (or of no return)."""
+        """Pixels within :attr:`EDGE_REACH` px of a depth jump > :attr:`EDGE_JUMP` (or of no return): both
+        pixels of a step between neighbours in a row or a column, dilated by ``EDGE_REACH - 1`` px."""
         import cv2
 
-        jump = np.zeros(depth.shape, bool)
-        dx = np.abs(np.diff(depth, axis=1)) > cls.EDGE_JUMP
-        dy = np.abs(np.diff(depth, axis=0)) > cls.EDGE_JUMP
-        jump[:, :-1] |= dx
+        jump = np.zeros(depth.shape, np.uint8)
+        dx = cv2.absdiff(depth[:, 1:], depth[:, :-1]) > cls.EDGE_JUMP
+        dy = cv2.absdiff(depth[1:], depth[:-1]) > cls.EDGE_JUMP
+        jump[:, :-1] = dx
         jump[:, 1:] |= dx
-        jump[:-1, :] |= dy
-        jump[1:, :] |= dy
-        k = 2 * cls.EDGE_REACH - 1  # the step's two pixels, dilated by reach - 1 each side
-        return cv2.dilate(jump.astype(np.uint8), np.ones((k, k), np.uint8)).astype(bool)
+        jump[:-1] |= dy
+        jump[1:] |= dy
+        k = 2 * cls.EDGE_REACH - 1
+        return cv2.dilate(jump, np.ones((k, k), np.uint8)).view(bool)  # (0 or 1: a valid bool array)
 
 
 def true_intrinsics(reported: Intrinsics, draw) -> Intrinsics:

@@ -391,16 +391,28 @@ class FastRenderer:
             self._scan()
             return self._poses()
 
-    def _start_frame(self, poses: dict | None):
+    def _start_frame(self, poses: dict | None, painted: bool = False):
         """A frame's start: set up again if the camera changed, the poses (now if None), and copies of the
-        background's colour and depth to draw on."""
+        background's colour and depth to draw on (``painted``: the depth with nothing in range at 0 already,
+        see :meth:`render_painted`)."""
         k = self.camera.true_intrinsics
         key = (k.width, k.height, k.fx, k.cx, k.cy, tuple(self.camera.world_from_camera.ravel()))
         if key != self._key:
             self._setup()
         if poses is None:
             poses = self.snapshot()
-        return poses, self.bg_rgb.copy(), self.bg_depth.copy()
+        return poses, self.bg_rgb.copy(), (self._painted_background() if painted else self.bg_depth).copy()
+
+    def _painted_background(self) -> np.ndarray:
+        """The background's depth with 0 where nothing is in range (non-finite or at least ``far``), made
+        once per background and range."""
+        made = getattr(self, "_bg_painted", None)
+        if made is None or made[0] is not self.bg_depth or made[1] != self.far:
+            depth = self.bg_depth.copy()
+            depth[~np.isfinite(depth) | (depth >= self.far)] = 0.0
+            depth.setflags(write=False)
+            made = self._bg_painted = (self.bg_depth, self.far, depth)
+        return made[2]
 
     def render(self, poses: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(rgb uint8 HxWx3, depth float32 HxW metres, 0 where nothing is in range) of the world now, or
@@ -492,7 +504,7 @@ class FastRenderer:
         call, so it can run in another thread while the world steps on."""
         import cv2
 
-        poses, rgb, zbuf = self._start_frame(poses)
+        poses, rgb, zbuf = self._start_frame(poses, painted=True)
         pack = self._packed(poses)
         if not pack["keys"]:
             return rgb, zbuf
@@ -515,10 +527,15 @@ class FastRenderer:
         colours = np.minimum(np.floor(pack["base"][fp[front]] * self._shade(normals_world[front])[:, None]), 255)
         points = np.round(uv * 16.0).astype(np.int32)  # 4 bits of sub-pixel precision
         order = np.argsort(-depth_of_face[front], kind="stable")  # far to near
-        for i in order:
+        # a face's depth as the float32 frame holds it; out of range, it is painted as no return (0), so
+        # the frame needs no pass of its own for that (the background's is done once)
+        face_depth = depth_of_face[front]
+        stored = face_depth.astype(np.float32)
+        face_depth = np.where(~np.isfinite(stored) | (stored >= self.far), 0.0, face_depth).tolist()
+        colour_list = colours.tolist()
+        for i in order.tolist():
             f = front[i]
             polygon = points[starts[f]:starts[f] + sizes[f]]
-            cv2.fillConvexPoly(rgb, polygon, colours[i].tolist(), lineType=cv2.LINE_8, shift=4)
-            cv2.fillConvexPoly(zbuf, polygon, float(depth_of_face[f]), lineType=cv2.LINE_8, shift=4)
-        zbuf[~np.isfinite(zbuf) | (zbuf >= self.far)] = 0.0
+            cv2.fillConvexPoly(rgb, polygon, colour_list[i], lineType=cv2.LINE_8, shift=4)
+            cv2.fillConvexPoly(zbuf, polygon, face_depth[i], lineType=cv2.LINE_8, shift=4)
         return rgb, zbuf

@@ -1,0 +1,99 @@
+"""CameraErrorModel's in-place arithmetic gives the frames of its formula, written out plainly, to the bit."""
+
+import numpy as np
+import pytest
+
+from armbt.drivers.sim.camera import CameraErrorModel
+from armbt.drivers.sim.realism import CameraErrors, RealismDraw, RealismProfile
+
+
+def _draw(noise_mm, holes, gains, seed):
+    profile = RealismProfile(name="test", camera=CameraErrors(depth_noise_mm=noise_mm, depth_holes=holes))
+    return RealismDraw(profile, np.zeros(5), np.ones(2), np.zeros(2), np.array(gains), seed, 0)
+
+
+def _plain_near_edges(depth):
+    """Both pixels of every step > 10 mm between row or column neighbours, then a 3 x 3 dilation."""
+    jump = np.zeros(depth.shape, bool)
+    dx = np.abs(np.diff(depth, axis=1)) > 0.010
+    dy = np.abs(np.diff(depth, axis=0)) > 0.010
+    jump[:, :-1] |= dx
+    jump[:, 1:] |= dx
+    jump[:-1, :] |= dy
+    jump[1:, :] |= dy
+    padded = np.pad(jump, 1)
+    h, w = depth.shape
+    return np.any([padded[r:r + h, c:c + w] for r in range(3) for c in range(3)], axis=0)
+
+
+def _plain_apply(draw, frame, rgb, depth):
+    """The class text's formula as plain float32 expressions: noise, holes, no return, gains."""
+    errors = draw.camera
+    rng = np.random.default_rng([int(draw.noise_seed), frame])
+    valid = depth > 0
+    out = depth.astype(np.float32, copy=True)
+    if errors.depth_noise_mm > 0:
+        sigma = errors.depth_noise_mm / 1000.0 * (depth / 0.6) ** 2
+        out = np.maximum(depth + rng.standard_normal(depth.shape, dtype=np.float32) * sigma, 1e-4)
+    if errors.depth_holes > 0:
+        rows, cols = np.nonzero(_plain_near_edges(depth))
+        hole = rng.random(len(rows)) < errors.depth_holes
+        out[rows[hole], cols[hole]] = 0.0
+    out[~valid] = 0.0
+    gains = np.asarray(draw.colour_gains, dtype=np.float32)
+    if np.any(gains != 1.0):
+        rgb = np.clip(np.rint(rgb.astype(np.float32) * gains), 0, 255).astype(np.uint8)
+    return rgb, out
+
+
+def _scene(rng, h, w):
+    """A depth field like a render's: a tilted board, boxes with steps on both sides of the 10 mm edge
+    threshold (to the float32 ulp), holes of no return and a NaN; and a colour frame of every level."""
+    y, x = np.mgrid[0:h, 0:w]
+    depth = (0.95 + 0.0001 * x + 0.00005 * y).astype(np.float32)
+    for _ in range(12):
+        r, c = rng.integers(0, h - 8), rng.integers(0, w - 8)
+        step = rng.choice([np.nextafter(np.float32(0.010), np.float32(0)), np.float32(0.010),
+                           np.nextafter(np.float32(0.010), np.float32(1)), 0.004, 0.05, 0.3])
+        depth[r:r + rng.integers(3, 40), c:c + rng.integers(3, 40)] -= np.float32(step)
+    depth[rng.random((h, w)) < 0.01] = 0.0
+    depth[rng.integers(h), rng.integers(w)] = np.nan
+    rgb = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
+    return rgb, depth
+
+
+@pytest.mark.parametrize("noise_mm, holes, gains", [
+    (3.0, 0.1, (1.04, 1.0, 0.93)),  # like the typical profile
+    (6.0, 0.0, (1.0, 1.0, 1.0)),  # noise alone
+    (0.0, 0.25, (1.0, 1.0, 1.0)),  # holes alone
+    (0.0, 0.0, (1.2, 0.5, 1.49)),  # colour alone
+    (2, 1.0, (0.8, 1.3, 1.0)),  # a whole-number noise, every edge pixel a hole
+])
+def test_frames_equal_the_formula_bit_for_bit(noise_mm, holes, gains):
+    rng = np.random.default_rng(7)
+    draw = _draw(noise_mm, holes, gains, seed=int(rng.integers(2**31)))
+    model = CameraErrorModel(draw)
+    for frame, (h, w) in enumerate([(120, 160), (97, 131), (480, 640)]):
+        rgb, depth = _scene(rng, h, w)
+        want_rgb, want_depth = _plain_apply(draw, frame, rgb, depth)
+        kept_rgb, kept_depth = rgb.copy(), depth.copy()
+        got_rgb, got_depth = model.apply(rgb, depth)
+        assert got_depth.dtype == np.float32 and got_depth.shape == depth.shape
+        assert np.array_equal(got_depth.view(np.uint32), want_depth.view(np.uint32))  # (bits: -0.0, NaN too)
+        assert np.array_equal(got_rgb, want_rgb)
+        assert np.array_equal(rgb, kept_rgb) and np.array_equal(depth.view(np.uint32), kept_depth.view(np.uint32))
+    assert model.frames == 3
+
+
+def test_edges_equal_the_plain_definition_at_the_threshold():
+    rng = np.random.default_rng(11)
+    for h, w in [(2, 2), (5, 3), (64, 80)]:
+        _, depth = _scene(rng, max(h, 9), max(w, 9))
+        depth = depth[:h, :w]
+        near = CameraErrorModel.near_edges(depth)
+        assert near.dtype == bool and np.array_equal(near, _plain_near_edges(depth))
+    step = np.full((6, 6), 1.0, np.float32)
+    step[:, 3:] += np.float32(0.0101)  # just over 10 mm between columns 2 and 3: columns 1..4 are near it
+    assert CameraErrorModel.near_edges(step).all(axis=0).tolist() == [False, True, True, True, True, False]
+    step[:, 3:] = np.float32(1.0) + np.float32(0.0099)  # just under: no edge
+    assert not CameraErrorModel.near_edges(step).any()
