@@ -174,3 +174,38 @@ def test_a_block_lost_from_the_fingers_is_not_taken_away():
     assert lost.taken
     assert summary["status"] != "SUCCESS" and not summary["success"]
     assert any("at the start" in f["reason"] for f in summary["failures"]), summary["failures"]
+
+
+class KnockedAsTheFingersOpen:
+    """Pushes the block the fingers are letting go of ``d`` (m) across the board, once, as a ``place``
+    opens the gripper over its slot: the place ends with its block elsewhere."""
+
+    def __init__(self, d):
+        self.d, self.done, self.was_closed = np.asarray(d, float), False, False
+
+    def on_tick(self, runner):
+        if self.done:
+            return
+        arm = runner.context.backend.arm
+        placing = any(n.name == "place" and n.status.name == "RUNNING" for n in runner.root.iterate())
+        closed = getattr(arm, "_grip_cmd", None) == "close"
+        if placing and self.was_closed and not closed:
+            world = runner.context.backend.world
+            grip = world.gripper_pose()[:3, 3]
+            block = min(world.blocks(), key=lambda b: math.hypot(*(b.position[:2] - grip[:2])))
+            _move(world, block, block.centre[0] + self.d[0], block.centre[1] + self.d[1])
+            self.done = True
+        self.was_closed = closed
+
+
+@pytest.mark.sim
+def test_a_place_whose_block_does_not_rest_at_its_slot_fails_and_is_fixed(tmp_path):
+    scene = tmp_path / "two.yaml"
+    scene.write_text("scene: two\nblocks:\n  - {colour: orange, size: large, x: 0.10, y: 0.20}\n"
+                     "  - {colour: blue, size: small, x: -0.12, y: 0.22}\n")
+    knock = KnockedAsTheFingersOpen((0.0, 0.06))
+    summary = run_trial("trees/event1.yaml", scene=str(scene), seed=0, hooks=[knock], handle_sigint=False)
+    assert knock.done
+    places = [f for f in summary["failures"] if f["node"] == "place"]
+    assert len(places) == 1 and "is not where it was put" in places[0]["reason"], summary["failures"]
+    assert summary["status"] == "SUCCESS" and summary["success"]  # looked again and put it back in place

@@ -7,8 +7,9 @@ import pytest
 pytest.importorskip("pybullet")
 
 from armbt.drivers.sim.arm import SimArm  # noqa: E402
+from armbt.planning import sight  # noqa: E402
 from armbt.planning.sight import camera_centre, hides_any  # noqa: E402
-from armbt.skills import execute, perception  # noqa: E402
+from armbt.skills import execute  # noqa: E402
 from armbt.trials.run import run_trial  # noqa: E402
 
 TREE = "trees/event1.yaml"
@@ -111,7 +112,7 @@ def test_a_look_taken_while_the_arm_finishes_its_move_sees_an_arm_out_of_the_vie
     in_flight = [(t, f) for t, f in log.looks if f is not None]
     assert in_flight  # the looks after a place do not wait for the arm to stop
     for t, flight in in_flight:
-        for s in np.arange(t - perception.FRAME_AGE, flight.end, 0.005):
+        for s in np.arange(t - sight.FRAME_AGE, flight.end, 0.005):
             q = flight.trajectory.sample(s - flight.started)
             assert not hides_any(log.arm.model, q, camera, blocks)
 

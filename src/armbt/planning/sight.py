@@ -26,6 +26,11 @@ LOOK_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
 #: a sight line to a block passing this close to the arm's surface counts as hidden (m): the arm's
 #: links are boxes around the servos, wider than the clearance model's radii
 SIGHT_MARGIN = 0.025
+#: s: how old a frame may be when it arrives (a real camera's latency and exposure, with margin): a look
+#: taken while the arm finishes a move needs the arm out of the view since then
+FRAME_AGE = 0.05
+#: s between the poses checked along a move the arm is finishing
+LOOK_SAMPLE = 0.01
 
 
 def camera_centre(extrinsics) -> np.ndarray | None:
@@ -78,3 +83,15 @@ def hides_any(model, q, camera, blocks) -> bool:
     closest = camera + t[..., None] * d
     dist = np.linalg.norm(P[:, None, :] - closest, axis=2)
     return bool(np.any(dist < (r[:, None] + SIGHT_MARGIN)))
+
+
+def view_clear_at(model, flight, now: float, camera, blocks) -> float | None:
+    """When a frame may be taken while the arm finishes a handed-over move (``flight``: its ``trajectory``,
+    ``started`` and ``end``, backend seconds): the first time from which on, :data:`FRAME_AGE` before
+    included, the arm hides none of ``blocks`` from ``camera`` -- or None: only once the move has ended.
+    A look that waits for the arm to stop costs its slow-down; the next move takes over from wherever the
+    arm is when the frame is in."""
+    times = np.arange(max(flight.started, now - FRAME_AGE), flight.end, LOOK_SAMPLE)
+    hiding = [t for t in times if hides_any(model, flight.trajectory.sample(t - flight.started), camera, blocks)]
+    t_clear = now if not hiding else hiding[-1] + LOOK_SAMPLE + FRAME_AGE
+    return t_clear if t_clear < flight.end - 1e-9 else None

@@ -2,8 +2,10 @@
 
 Each plans with :mod:`armbt.planning.recipes` in ``initialise`` (strategy ``seed`` = the report's fixed
 recipe, ``adaptive`` = only the hops the scene needs), is RUNNING while the arm moves, and checks the
-outcome: a pickup that closed on nothing fails with "grasp missed" (after lifting clear, so a retry
-starts from a safe pose); an unreachable block fails with the planner's reason.
+outcome: a pickup that closed on nothing fails with "grasp closed on nothing" (after lifting clear, so a
+retry starts from a safe pose); a ``place`` or ``unstack`` whose block does not rest where it was put fails
+once its retreat has cleared the camera's view (:mod:`.verify`); an unreachable block fails with the
+planner's reason.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from .base import (
     named_pose,
     near,
 )
+from .verify import ReleaseCheck
 
 HOLDING_KEY = "holding"
 BLOCKS = Param("blocks", "any", default=Ref("blocks", optional=True), holds="blocks",
@@ -239,7 +242,8 @@ class Place(MotionSkill):
         # into its hop over the base is blended): carried until then, an obstacle after
         placed = [layout.Block(held["block"]["colour"], held["block"]["size"], tuple(slot.position),
                                float(slot.yaw or 0.0))] if held else []
-        self._out_of_view(obstacles + placed)
+        self.sight = obstacles + placed  # what the camera must see once the arm has let go
+        self._out_of_view(self.sight)
         recipes.blend_where_clear(self.arm.model, self.recipe, obstacles + placed, carried=placed,
                                   speed=self._speed(), line_speed=self._line_speed(), accel=self._accel(),
                                   params=_params(self))
@@ -257,12 +261,20 @@ class Place(MotionSkill):
         if view is not None:
             self.recipe.steps.append(Step("clear view", view))
 
+    def initialise(self) -> None:
+        self.release = None
+        super().initialise()
+
     def finish(self) -> Status:
-        held = self.blackboard.pop(self.params["holding"], None)
-        if held:  # for the watchdog: a block put back where it was picked up is no progress
-            block = held["block"]
+        if self.release is None:  # the fingers have just let go
+            held = self.blackboard.pop(self.params["holding"], None)
+            if not held:
+                return Status.SUCCESS
+            block = held["block"]  # for the watchdog: a block put back where it was picked up is no progress
             self.context.note_move(self, f"{block['colour']} {block['size']}", block["position"], self.slot.position)
-        return Status.SUCCESS
+            self.release = ReleaseCheck(self, block["colour"], block["size"], self.slot, self.params["calibration"],
+                                        self.sight, prefix="place")
+        return self.release.status()
 
 
 @skill("unstack")
@@ -300,6 +312,8 @@ class Unstack(MotionSkill):
             doc="free gap kept around the new spot (more: room for the gripper bar when it is picked again)",
         ),
         UNEXPLAINED,  # the new spot keeps its gap from it too
+        Param("calibration", "any", default=Ref("camera_extrinsics", optional=True), holds="extrinsics",
+              doc="the camera pose (default: $camera_extrinsics if set): check where the block came to rest"),
         Param("into", "key", writes=True, default="slot", holds="slot",
               doc="blackboard key for the spot the block went to (a detect after it keeps the arm from hiding it)"),
     ]
@@ -339,6 +353,7 @@ class Unstack(MotionSkill):
                                   line_speed=self._line_speed(), accel=self._accel(), params=_params(self))
         self.grasp_index = len(pick.steps)
         self.spot = _spot
+        self.sight = obstacles + [column]  # what the camera must see once the arm has let go (and the block)
         self.stops = (self.grasp_index - 1,)  # the arm stops after the lift: update checks the grasp there
         return list(pick.steps) + list(put.steps)
 
@@ -356,9 +371,15 @@ class Unstack(MotionSkill):
 
     def initialise(self) -> None:
         self.grasp_checked = False
+        self.release = None
         super().initialise()
 
     def finish(self) -> Status:
-        self.blackboard[self.params["into"]] = self.spot
-        return Status.SUCCESS
+        if self.release is None:  # the fingers have just let go at the new spot
+            self.blackboard[self.params["into"]] = self.spot
+            moved = layout.Block(self.block.colour, self.block.size, tuple(self.spot.position),
+                                 float(self.spot.yaw or 0.0))
+            self.release = ReleaseCheck(self, self.block.colour, self.block.size, self.spot,
+                                        self.params["calibration"], self.sight + [moved], prefix="unstacking")
+        return self.release.status()
 

@@ -13,24 +13,21 @@ A tracer on the run context receives the frame and the detections.
 
 from __future__ import annotations
 
-import numpy as np
 from py_trees.common import Status
 
 from ..bt import Param, Ref, skill
 from ..errors import ArmbtError
 from ..planning import layout, recipes
 from ..planning.recipes import Step
-from ..planning.sight import LOOK_FRACTIONS, camera_centre, hides_any, look_aside
+from ..planning.sight import LOOK_FRACTIONS, camera_centre, hides_any, look_aside, view_clear_at
 from .base import DISTRACTORS, UNEXPLAINED, MotionSkill, named_pose, near
 from .execute import PlanExecution, in_flight
 from .manipulation import BLOCKS
+from .verify import trace_frame
 
 EXTRINSICS_KEY = "camera_extrinsics"
-#: s: how old a frame may be when it arrives (a real camera's latency and exposure, with margin): a look
-#: taken while the arm finishes a move needs the arm out of the view since then
-FRAME_AGE = 0.05
-#: s between the poses checked along a move the arm is finishing
-LOOK_SAMPLE = 0.01
+
+
 class _Looking(MotionSkill):
     """Park (a motion), then capture and interpret one frame in :meth:`look`."""
 
@@ -49,7 +46,7 @@ class _Looking(MotionSkill):
             if not hides_any(self.arm.model, q, camera, obstacles):
                 flight = in_flight(self.arm, self.clock.now())
                 if flight is not None:
-                    self.look_at = self._clear_of_the_view(flight, camera, obstacles)
+                    self.look_at = view_clear_at(self.arm.model, flight, self.clock.now(), camera, obstacles)
                 return []
             near_look = look_aside(self.arm.model, q, camera, obstacles)
             if near_look is not None:
@@ -61,18 +58,6 @@ class _Looking(MotionSkill):
                 if not hides_any(self.arm.model, look, camera, obstacles):
                     return [Step("upright" if f == 1.0 else "look", look)]
         return self._park_steps(q)
-
-    def _clear_of_the_view(self, flight, camera, obstacles) -> float | None:
-        """When a frame may be taken while the arm finishes a move a skill handed over: the first time from
-        which on, :data:`FRAME_AGE` before included, the arm hides none of the blocks (None: only at the
-        end). A look that waits for the arm to stop costs its slow-down; the next move takes over from
-        wherever the arm is when the frame is in."""
-        now = self.clock.now()
-        times = np.arange(max(flight.started, now - FRAME_AGE), flight.end, LOOK_SAMPLE)
-        hiding = [t for t in times if hides_any(self.arm.model, flight.trajectory.sample(t - flight.started),
-                                                camera, obstacles)]
-        t_clear = now if not hiding else hiding[-1] + LOOK_SAMPLE + FRAME_AGE
-        return t_clear if t_clear < flight.end - 1e-9 else None
 
     def update(self) -> Status:
         if getattr(self, "look_at", None) is not None and self.plan_error is None:
@@ -134,17 +119,7 @@ class _Looking(MotionSkill):
         raise NotImplementedError
 
     def _trace(self, frame, extrinsics, detections=()) -> None:
-        tracer = getattr(self.context, "tracer", None)
-        if tracer is None:
-            return
-        labelled = []
-        for b in detections:  # 2-D boxes around each top face, labelled like the seed's GUI
-            x0, y0 = b.contour.min(axis=0)
-            x1, y1 = b.contour.max(axis=0)
-            labelled.append({"bbox": (x0, y0, x1, y1), "colour": b.colour, "size": b.size,
-                             "position": b.position, "yaw": b.yaw, "level": b.level,
-                             "label": f"{b.colour} {b.size} L{b.level}"})
-        tracer.log_frame(frame, extrinsics=extrinsics, detections=labelled)
+        trace_frame(self.context, frame, extrinsics, detections)
 
 
 PARK = Param("park", "bool", default=True, doc="park the arm out of the camera's view first")
