@@ -93,3 +93,11 @@ def test_sweep_rejects_a_bad_setting_before_running(capsys):
     assert err.strip().splitlines() == [
         "armbt sweep: error: <command line>: param 'speed': 7 is out of range [0.05, 1]"
     ]
+
+
+def test_eval_of_an_event_tree_judges_success_by_the_full_score(tmp_path, capsys):
+    report_path = tmp_path / "eval.json"
+    main(["eval", TINY, "--scene", SCENE, "--trials", "1", "--workers", "1", "--report", str(report_path)])
+    out = capsys.readouterr().out
+    assert "success (full score):" in out and "no goal" not in out
+    assert json.loads(report_path.read_text())["scored_by"] == "event"

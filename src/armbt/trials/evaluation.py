@@ -84,6 +84,8 @@ def run_one(trial: Trial) -> dict:
         "status": summary["status"],
         "success": bool(summary.get("success", summary["status"] == "SUCCESS")),
         "goal_met": summary.get("goal_met"),
+        # what the report judges success by: the event's rules, the tree's goal, or its status
+        **{k: summary[k] for k in ("event", "goal") if summary.get(k) is not None},
         "score": summary.get("score"),
         "max_score": summary.get("max_score"),
         "robot_seconds": summary["robot_seconds"],
