@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..planning import layout as geo
 from ..planning.layout import NoSlot
 from ..world import board
@@ -34,6 +36,9 @@ class StackOnTags(Layout):
         found = geo.stack_candidates(blocks, b, [BOARD_TAGS[t] for t in tags], height)
         started = [tags[k] for k, _, col in found if col]
         empty = [tags[k] for k, _, col in found if not col]
+        # an empty tag with a block still to move beside it last: a stack there would stand where the
+        # gripper's body comes down on that block (a stable sort: nearest first otherwise)
+        empty.sort(key=lambda t: _crowded(blocks, b, BOARD_TAGS[t], BOARD_TAGS.values(), model))
         for t in started + empty:
             slot = geo.stack_slot(blocks, b, BOARD_TAGS[t], model, approach_offset, "stack_on_tags",
                                   f"stack on tag {t}")
@@ -44,6 +49,28 @@ class StackOnTags(Layout):
     def holds(self, blocks, i):
         BOARD_TAGS = board().tags
         return geo.stacked_on(blocks, i, [BOARD_TAGS[t] for t in self.opts.get("tags", sorted(BOARD_TAGS))])
+
+
+def _crowded(blocks, b, xy, tags, model) -> bool:
+    """Whether a block other than ``b``, not in a column on a tag, stands within the reach of a gripper's
+    body coming down on it from a stack at ``xy`` (the arm's ``recipe: gripper_body``; none without one)."""
+    from ..planning.params import params_for  # noqa: PLC0415
+
+    p = params_for("adaptive", None, model)
+    if not p.gripper_body:
+        return False
+    x0, x1, _b0, _b1, z_half = p.gripper_body
+    # the body's farthest corner from the gripper point, the margin, a large block's half-diagonal
+    reach = math.hypot(max(abs(x0), abs(x1)), z_half) + p.side_margin + geo.SIZES["large"] / math.sqrt(2)
+    placed = [np.asarray(c.position) for t in tags for c in geo.column_at(blocks, t)]
+    for o in geo.as_blocks(blocks):
+        here = np.asarray(o.position)
+        if o.kind != "block" or (b.id is not None and o.id == b.id) or np.linalg.norm(here - b.position) <= 0.002 \
+                or any(np.linalg.norm(here - c) <= 0.002 for c in placed):
+            continue
+        if math.hypot(o.position[0] - xy[0], o.position[1] - xy[1]) < reach:
+            return True
+    return False
 
 
 def score(final, initial) -> Score:

@@ -51,6 +51,13 @@ def body_points(model, Q, p: RecipeParams, held: Held | None) -> tuple[np.ndarra
     seg(wrist, bar, 3, p.gripper_radius, "wrist")
     for s in (-1.0, -0.5, 0.5, 1.0):
         point(bar + s * p.gripper_half_width * xa, 0.012, "gripper bar")
+    if p.gripper_body:  # a one-jaw gripper's servo housing: as wide across (z) as along the closing axis
+        x0, x1, b0, b1, zh = p.gripper_body
+        r = 0.010
+        for x in np.linspace(x0 + r, x1 - r, 3):
+            for back in (b0 + r, b1 - r):
+                for z in (-zh + r, zh - r):
+                    point(gp + x * xa - back * ya + z * za, r, "gripper body")
     # the pads' centres along x: two fingers either side of the gripper point; one moving jaw closing onto a
     # fixed one whose inner face passes through it (the held block between them, its centre at grasp_offset)
     width = 2.0 * p.finger_open_half if held is None else held.edge

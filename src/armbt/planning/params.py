@@ -61,6 +61,10 @@ class RecipeParams:
     finger_half_thickness: float = 0.004
     finger_half_width: float = 0.005  # pad points at 0 and +-5 mm (radius 4 mm) cover 18 of the pads' 20 mm width
     finger_open_half: float = 0.037
+    #: a one-jaw gripper's body behind its jaws as a box in the gripper frame, (x min, x max, back min, back max,
+    #: z half) m: x the closing axis, back along the approach axis behind the gripper point, z across; sampled by
+    #: the clearance model beside the bar's points. Empty: the bar alone (the Interbotix gripper)
+    gripper_body: tuple[float, ...] = ()
     # duration estimate (not used for planning)
     gripper_time: float = 0.4
 

@@ -152,6 +152,12 @@ recipe:
   over_base_radius: 0.10
   over_base_height: 0.20
   finger_open_half: 0.030
+  # the gripper's body behind its jaws (the moving jaw's servo and the wrist-roll follower): x -38..+27 mm along
+  # the closing axis, 45 mm back from the fingertips to the wrist roll (98 mm), 56 mm across; the twin builds
+  # it as this box and the clearance model samples it (56 mm across: wider than the bar model alone)
+  gripper_body: [-0.038, 0.027, 0.045, 0.098, 0.028]
+  # no bar across the jaws (the Interbotix gripper's, 90 mm wide): its points stay within the body's x span
+  gripper_half_width: 0.015
 # the usual SO-101 camera: a USB webcam (colour only) 700 mm over the board, 1280 x 720
 camera:
   depth: false

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...errors import ArmbtError
 from ...kinematics import base_box, joint_frames
 from ...model import ArmModel
 
@@ -33,10 +34,8 @@ FINGER_JOINTS = ("left_finger", "right_finger")
 #: a one-jaw gripper's moving jaw (prismatic: its value is the opening) and the links of its two pads
 JAW_JOINT = "jaw"
 JAW_PADS = ("fixed_jaw_link", "jaw_link")
-#: the one-jaw gripper's body behind its jaws (gripper frame: x closing axis, y approach, z across): the SO-101's
-#: servo and wrist-roll follower span x -38..+27 mm and z +-28 mm; its jaws reach 45 mm back from the tip
-JAW_BODY_X = (-0.038, 0.027)
-JAW_BODY_Z = 0.028
+#: a one-jaw gripper's jaws reach this far back from the tip; its body behind them is the arm file's
+#: ``recipe: gripper_body`` (the box the clearance model samples, so the twin and the planner share it)
 JAW_LENGTH = 0.045
 
 
@@ -123,9 +122,14 @@ def _one_jaw_urdf(model: ArmModel, links: list[str], joints: list[str], gp) -> s
     R = np.array([[np.cos(beta), 0.0, np.sin(beta)], [0.0, 1.0, 0.0], [-np.sin(beta), 0.0, np.cos(beta)]])
     grip_len = float(gp[1])  # wrist roll -> gripper point along the approach axis
     dark = (0.15, 0.15, 0.17, 1)
-    body_y = (-grip_len, -JAW_LENGTH)
-    size = (JAW_BODY_X[1] - JAW_BODY_X[0], body_y[1] - body_y[0], 2 * JAW_BODY_Z)
-    centre = gp + R @ np.array([sum(JAW_BODY_X) / 2, sum(body_y) / 2, 0.0])
+    try:
+        x0, x1, back0, _back1, z_half = model.recipe["gripper_body"]
+    except (KeyError, ValueError):
+        raise ArmbtError(f"arm model {model.name!r}: a one-jaw gripper needs recipe: gripper_body "
+                         "(x min, x max, back min, back max, z half)") from None
+    body_y = (-grip_len, -back0)  # back to the wrist roll
+    size = (x1 - x0, body_y[1] - body_y[0], 2 * z_half)
+    centre = gp + R @ np.array([(x0 + x1) / 2, sum(body_y) / 2, 0.0])
     rpy = f"0 {beta:.9g} 0"
     geom = f'<geometry><box size="{_f(*size)}"/></geometry>'
     origin = f'<origin xyz="{_f(*centre)}" rpy="{rpy}"/>'
