@@ -41,7 +41,8 @@ def test_the_body_points_span_the_housing_across_the_closing_axis():
     body = np.array([n == "gripper body" for n in names])
     reach = np.abs(local[body, 2]) + r[body]
     assert reach.max() == pytest.approx(z_half)  # 28 mm either side: the whole housing, not a bar's 12 mm
-    assert (local[body, 0] - r[body]).min() == pytest.approx(x0) and (local[body, 0] + r[body]).max() == pytest.approx(x1)
+    assert (local[body, 0] - r[body]).min() == pytest.approx(x0)
+    assert (local[body, 0] + r[body]).max() == pytest.approx(x1)
     assert (-local[body, 1] - r[body]).min() == pytest.approx(b0)
     # the Interbotix arms have no such body
     assert "gripper body" not in body_points(RX, np.zeros(RX.n), params_for("adaptive", None, RX), None)[2]
