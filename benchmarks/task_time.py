@@ -6,7 +6,7 @@
 
 Runs each level's tree (``trees/<event>.yaml``) in the ideal twin for every seed and records what the run
 itself did: every block it picked up (the grasp step's joints, psi, roll, the block's height) and every
-place (the release step's), in order. The **bound** for that run (issue #17):
+place (the release step's), in order. The **bound** for that run:
 
 * from the previous release pose (the run's start pose for the first block) to the grasp -- a rest-to-rest
   move, each joint at its own minimum time (trapezoid at the model's velocity and acceleration limits),

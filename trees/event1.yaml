@@ -6,7 +6,7 @@ doc: >
   block not in place is chosen from what it sees -- a grasp that missed, a block knocked out of its side or
   put back among the inputs are all just blocks not in place (3 failed attempts per block end the run).
 params:
-  # adaptive: only the hops the scene needs (the seed's fixed recipe takes ~5x the task-time bound, #17)
+  # adaptive: only the hops the scene needs (the seed's fixed recipe takes ~5x the task-time bound: benchmarks/task_time.py)
   strategy: adaptive
   line_speed: {default: 0.4, type: float, min: 0.02, max: 2.0,
                doc: "speed (m/s) of the straight segments near blocks"}

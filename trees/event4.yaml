@@ -6,7 +6,7 @@ doc: >
   round looks and fixes one discrepancy -- a block knocked off a stack, a stack whose base moved (what stands
   on its site goes out of the way, then the stack is built again from red), a grasp that missed.
 params:
-  # adaptive: only the hops the scene needs (the seed's fixed recipe takes ~5x the task-time bound, #17)
+  # adaptive: only the hops the scene needs (the seed's fixed recipe takes ~5x the task-time bound: benchmarks/task_time.py)
   strategy: adaptive
   line_speed: {default: 0.4, type: float, min: 0.02, max: 2.0,
                doc: "speed (m/s) of the straight segments near blocks"}

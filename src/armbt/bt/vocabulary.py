@@ -147,25 +147,27 @@ LAYOUTS: dict[str, dict[str, Callable[[Any], Any]]] = {
     kind: {opt: OPTION_CHECKS[what] for opt, what in cls.options.items()} for kind, cls in events.LAYOUTS.items()}
 
 
-def check_layout(value: Any) -> Any:
+def check_layout(value: Any, known: Any = None) -> Any:
     """A layout (``by_size`` | ``{stack: {at: [x, y]}}`` | ``{kind: stack, at: ...}``): the known name,
-    its known options with values of the right type, unit and range. Returns it normalised."""
+    its known options with values of the right type, unit and range. Returns it normalised. ``known``: the
+    names an unknown layout's message lists (default: every layout; a goal lists the goal layouts)."""
+    known = LAYOUTS if known is None else known
     if isinstance(value, Ref):
         return value
     if isinstance(value, str):
         if value not in LAYOUTS:
-            raise ParamError(_unknown("layout", value, LAYOUTS))
+            raise ParamError(_unknown("layout", value, known))
         return value
     if isinstance(value, Mapping) and "kind" in value:
         kind = value["kind"]
         if kind not in LAYOUTS:
-            raise ParamError(_unknown("layout", kind, LAYOUTS), ("kind",))
+            raise ParamError(_unknown("layout", kind, known), ("kind",))
         rest = _options(kind, {k: v for k, v in value.items() if k != "kind"}, LAYOUTS[kind])
         return {"kind": kind, **rest}
     if isinstance(value, Mapping) and len(value) == 1:
         (kind, opts), = value.items()
         if kind not in LAYOUTS:
-            raise ParamError(_unknown("layout", kind, LAYOUTS), (kind,), key=True)
+            raise ParamError(_unknown("layout", kind, known), (kind,), key=True)
         return {kind: _nested(lambda v: _options(kind, v, LAYOUTS[kind]), opts, kind)}
     raise ParamError(f"a layout is one key naming it ({', '.join(LAYOUTS)}) with its options, got {_show(value)}")
 
@@ -265,7 +267,7 @@ def _goal_part(value: Any) -> dict:
 
 def check_goal_layout(value: Any) -> Any:
     """A layout that says where a block belongs (for goals and ``goal_met``), checked as :func:`check_layout`."""
-    value = check_layout(value)
+    value = check_layout(value, known=GOAL_LAYOUTS)
     if isinstance(value, Ref):
         return value
     kind = value if isinstance(value, str) else value.get("kind", next(iter(value)))

@@ -23,6 +23,8 @@ from .tree_cmd import (
 
 
 def register(sub) -> None:
+    from ..drivers.sim.scenes import GENERATORS  # every event's levels (scene_cmd imports them for its help too)
+
     run = sub.add_parser(
         "run",
         help="run a tree on the sim (default) or the real arm",
@@ -35,7 +37,7 @@ def register(sub) -> None:
     run.add_argument("--backend", choices=("sim", "rx200", "so101"), default="sim",
                      help="where to run: the twin, or a real arm's bus (default: sim)")
     run.add_argument("--scene", metavar="NAME|FILE",
-                     help="sim scene: a generator (event1-l1 ... event4-l2, bonus) or a scene YAML "
+                     help=f"sim scene: a generator ({', '.join(GENERATORS)}) or a scene YAML "
                           "(default: level 1 of the tree's event)")
     run.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
     run.add_argument("--strategy", choices=("seed", "adaptive"),

@@ -88,7 +88,7 @@ class SelectBlock(Skill):
 
 @skill("plan_slot")
 class PlanSlot(Skill):
-    """Choose where a block goes under a layout (by_size, stack_on_tags, rainbow_lines, rainbow_stacks, free, stack).
+    """Choose where a block goes under a layout (any layout: by_size, stack, row, free, ...; `armbt schema` lists them).
 
     With ``placeable: true`` a slot is taken only if a place plan into it exists from where the arm is
     (the fingers can open there without touching a neighbour); spots that fail are set aside and the
@@ -176,7 +176,7 @@ def _new_cube_sized(now, at_start) -> list:
 
 @skill("goal_met")
 class GoalMet(Skill):
-    """The last word of an event tree: SUCCESS only if the goal layout holds *as the camera sees it*.
+    """SUCCESS only if the goal holds *as the camera sees it* (by default the tree's own goal; achieve's check).
 
     FAILURE, with the reason, when a block in ``from`` is not where ``layout`` puts it (the same
     :func:`~armbt.events.in_place` rule the ``misplaced`` filter and the scorer's stacks use), when
