@@ -5,6 +5,7 @@ import argparse
 
 import pytest
 
+from armbt.bt import format_summary
 from armbt.bt.skill import Param, ParamError
 from armbt.cli import main
 from armbt.commands.arm_calibrate_cmd import marker_height
@@ -78,6 +79,17 @@ def test_points_lost_for_one_reason_by_several_blocks_are_one_line():
         {"points": 10, "max_points": 20, "reason": "small line: colours out of ROYGBV order"}]
     assert breakdown_lines(entries) == ["  lost 120 points: large line: line is 320 mm long (6 blocks, 20 each)",
                                         "  lost 10 points: small line: colours out of ROYGBV order"]
+
+
+def test_a_failure_repeated_by_one_node_is_one_summary_line_with_its_count():
+    miss = {"node": "select_block", "where": "t.yaml:17:19", "reason": "no block matches"}
+    text = format_summary({"status": "SUCCESS", "reason": "tree succeeded", "ticks": 10, "rate": 20,
+                           "robot_seconds": 1.0, "wall_seconds": 1.0,
+                           "failures": [miss, {"node": "pickup", "reason": "grasp closed on nothing"}, miss, miss]})
+    lines = text.splitlines()
+    assert "failures:      4" in lines
+    assert lines[-2:] == ["  - select_block [t.yaml:17:19]: no block matches (3 times)",
+                          "  - pickup: grasp closed on nothing"]
 
 
 def test_an_eval_of_a_tree_without_a_goal_says_so():

@@ -292,9 +292,14 @@ def format_summary(summary: dict) -> str:
     failures = summary.get("failures") or []
     if failures:
         lines.append(f"failures:      {len(failures)}")
-        for f in failures[-10:]:
-            where = f" [{f['where']}]" if f.get("where") else ""
-            lines.append(f"  - {f['node']}{where}: {f['reason']}")
+        # one line per distinct failure (a selector's first branch finding nothing each round is one line)
+        counts: dict[tuple, int] = {}
+        for f in failures:
+            key = (f["node"], f.get("where") or "", f["reason"])
+            counts[key] = counts.get(key, 0) + 1
+        for (node, where, reason), n in list(counts.items())[-10:]:
+            where = f" [{where}]" if where else ""
+            lines.append(f"  - {node}{where}: {reason}" + (f" ({n} times)" if n > 1 else ""))
     return "\n".join(lines)
 
 
