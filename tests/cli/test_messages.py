@@ -105,6 +105,9 @@ def test_an_eval_of_a_tree_without_a_goal_says_so():
 @pytest.mark.parametrize("command, wanted", [
     ("show", "Print the tree in FILE as it will run"),
     ("fk-error", "* joint readings: waist, shoulder"),
+    ("schema", "Print the JSON Schema of tree files"),
+    ("calibrate", "Find the camera's pose over the board"),
+    ("detect", "Detect the blocks in one RGB-D frame"),
 ])
 def test_help_describes_the_command_in_plain_text(capsys, command, wanted):
     with pytest.raises(SystemExit):

@@ -234,7 +234,11 @@ def register(subparsers) -> None:
     add_tree_arguments(p)
     p.set_defaults(func=_show)
 
-    p = subparsers.add_parser("schema", help="print the JSON Schema of tree files (for editors)")
+    p = subparsers.add_parser(
+        "schema", help="print the JSON Schema of tree files (for editors)",
+        description="Print the JSON Schema of tree files: every node kind and every skill with its parameters "
+        "(their types, defaults and docs). Point an editor's YAML plugin at it for completion as you type; "
+        "`armbt validate` checks the rest (units, ranges, layouts, blackboard keys, includes).")
     p.add_argument("-o", "--output", metavar="OUT")
     p.add_argument("--skills", action="append", metavar="MODULE_OR_FILE", default=[], help=_SKILLS_CHECK)
     p.set_defaults(func=_schema)

@@ -151,7 +151,10 @@ def cmd_detect(args) -> int:
 def register(sub) -> None:
     camera_help = ("capture one frame from this camera instead of reading files: realsense | uvc[:INDEX] | "
                    "recorded:DIR | sim (the twin's default scene)")
-    p = sub.add_parser("calibrate", help="camera extrinsics from the board's AprilTags in one image")
+    p = sub.add_parser(
+        "calibrate", help="camera extrinsics from the board's AprilTags in one image",
+        description="Find the camera's pose over the board from the AprilTags in one image (files, or one frame "
+        "from --camera), print it and with --out write it as the extrinsics YAML `armbt detect` reads.")
     p.add_argument("--image", help="RGB image (PNG/JPEG)")
     p.add_argument("--depth", help="16-bit depth PNG aligned to the image: check the tag pose against the board "
                                    "plane in depth, refine the focal lengths when they disagree, fail if they still do")
@@ -160,7 +163,11 @@ def register(sub) -> None:
     p.add_argument("--out", help="write the extrinsics YAML here")
     p.set_defaults(func=cmd_calibrate)
 
-    p = sub.add_parser("detect", help="detect blocks in an RGB-D frame (or a colour-only estimate without --depth)")
+    p = sub.add_parser(
+        "detect", help="detect blocks in an RGB-D frame (or a colour-only estimate without --depth)",
+        description="Detect the blocks in one RGB-D frame (files, or one frame from --camera) and print each "
+        "block's colour, size, position, yaw and stack level, with the distractors and any foreground left "
+        "unexplained; --out writes the image annotated, --json the list.")
     p.add_argument("--image", help="RGB image")
     p.add_argument("--depth", help="16-bit depth PNG aligned to the image (depth_scale from camera info); without it "
                                    "a colour-only estimate (blocks assumed on the board, stacks flagged uncertain)")
