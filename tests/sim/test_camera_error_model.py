@@ -97,3 +97,26 @@ def test_edges_equal_the_plain_definition_at_the_threshold():
     assert CameraErrorModel.near_edges(step).all(axis=0).tolist() == [False, True, True, True, True, False]
     step[:, 3:] = np.float32(1.0) + np.float32(0.0099)  # just under: no edge
     assert not CameraErrorModel.near_edges(step).any()
+
+
+def test_a_painted_frame_takes_the_gains_in_its_painting_as_a_frame_looked_up_after(sim):
+    """The recordings' frame paints the gains into its faces and background: the frame equals the ungained
+    painted frame with every pixel through the gain table; its depth errors are the model's as ever."""
+    from armbt.drivers.sim.camera import CameraConfig, SimCamera
+    from armbt.drivers.sim.scenes import scene_from_dict
+
+    scene = {"blocks": [{"colour": "red", "size": "large", "x": 0.20, "y": 0.30, "yaw": "20 deg"},
+                        {"colour": "blue", "size": "small", "x": -0.25, "y": 0.05}]}
+    backend = sim(scene_from_dict(scene))
+    backend.world.set_joint_positions([0.5, -0.4, 0.3, 0.9, 0.4])
+    draw = _draw(3.0, 0.1, (1.3, 0.7, 1.05), seed=9)
+    camera = SimCamera(backend.world, CameraConfig(width=320, height=240, realism=draw))
+    raster, reference = camera.rasteriser(), CameraErrorModel(draw)
+    poses = raster.snapshot()
+    for _ in range(2):  # (the second frame from the cached gained background)
+        rgb, depth = camera.render(poses, painted=True)
+        plain_rgb, plain_depth = raster.render_painted(poses)
+        assert np.array_equal(rgb, CameraErrorModel.apply_gains(plain_rgb, draw.colour_gains))
+        assert np.array_equal(depth.view(np.uint32), reference.apply_depth(plain_depth).view(np.uint32))
+    blue = (plain_rgb[..., 2] > 150) & (plain_rgb[..., 0] < 60)
+    assert blue.sum() > 20 and not np.array_equal(rgb[blue], plain_rgb[blue])  # a block, gained

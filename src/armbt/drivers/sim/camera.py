@@ -92,7 +92,24 @@ class CameraErrorModel:
         self.frames = 0
 
     def apply(self, rgb: np.ndarray, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(rgb, depth) with this frame's errors: ``depth`` is the renderer's float32 H x W metres.
+        """(rgb, depth) with this frame's errors: :meth:`apply_colour` and :meth:`apply_depth`."""
+        return self.apply_colour(rgb), self.apply_depth(depth)
+
+    def colour_table(self) -> np.ndarray | None:
+        """The gains as a (256, 3) uint8 lookup table, a level per channel (None: all gains are 1)."""
+        gains = np.asarray(self.draw.colour_gains, dtype=np.float32)
+        return self.gain_table(gains) if np.any(gains != 1.0) else None
+
+    def apply_colour(self, rgb: np.ndarray) -> np.ndarray:
+        """The frame's colour with the gains (the same frame where they are all 1)."""
+        import cv2
+
+        table = self.colour_table()
+        return rgb if table is None else cv2.LUT(np.ascontiguousarray(rgb), table[:, None, :])
+
+    def apply_depth(self, depth: np.ndarray) -> np.ndarray:
+        """This frame's depth errors (noise, then holes) on the renderer's float32 H x W metres; the next
+        call is the next frame.
 
         The arithmetic is the formula of the class text, written in place (one noise buffer, no
         temporaries a frame): every operation rounds as the plain float32 expression does, so the frames
@@ -115,20 +132,21 @@ class CameraErrorModel:
             hole = rng.random(len(at)) < errors.depth_holes
             out.reshape(-1)[at[hole]] = 0.0
         np.copyto(out, 0.0, where=~(depth > 0))  # no return stays no return (NaN included)
-        gains = np.asarray(self.draw.colour_gains, dtype=np.float32)
-        if np.any(gains != 1.0):
-            rgb = self.apply_gains(rgb, gains)
-        return rgb, out
+        return out
 
     @staticmethod
-    def apply_gains(rgb: np.ndarray, gains: np.ndarray) -> np.ndarray:
+    def gain_table(gains) -> np.ndarray:
+        """(256, 3) uint8: each level times each channel's gain (float32), rounded and clipped to 0..255."""
+        levels = np.arange(256, dtype=np.float32)[:, None] * np.asarray(gains, dtype=np.float32)[None, :]
+        return np.clip(np.rint(levels), 0, 255).astype(np.uint8)
+
+    @classmethod
+    def apply_gains(cls, rgb: np.ndarray, gains) -> np.ndarray:
         """Each channel times its gain, rounded and clipped to 0..255 -- as a lookup table per channel (the
         same values as the float product, a tenth of its time on a full frame)."""
         import cv2
 
-        levels = np.arange(256, dtype=np.float32)[:, None] * np.asarray(gains, dtype=np.float32)[None, :]
-        table = np.clip(np.rint(levels), 0, 255).astype(np.uint8)  # (256, 3)
-        return cv2.LUT(np.ascontiguousarray(rgb), table[:, None, :])
+        return cv2.LUT(np.ascontiguousarray(rgb), cls.gain_table(gains)[:, None, :])
 
     @classmethod
     def near_edges(cls, depth: np.ndarray) -> np.ndarray:
@@ -209,14 +227,17 @@ class SimCamera(Camera):
         """(rgb uint8 HxWx3, depth float32 HxW metres) of the world as it is now (or at ``poses``, a
         snapshot of the opencv renderer), noise included. ``painted``: the opencv renderer's cheaper
         frame for recordings (:meth:`~armbt.drivers.sim.raster.FastRenderer.render_painted`)."""
-        c = self.config
-        if c.renderer == "opencv":
-            raster = self.rasteriser()
-            rgb, depth = raster.render_painted(poses) if painted else raster.render(poses)
+        c, errors = self.config, self._errors
+        painted = painted and c.renderer == "opencv"
+        if painted:  # (the gains go into the painting: the same frame, see render_painted)
+            table = errors.colour_table() if errors is not None else None
+            rgb, depth = self.rasteriser().render_painted(poses, colour_table=table)
+        elif c.renderer == "opencv":
+            rgb, depth = self.rasteriser().render(poses)
         else:
             rgb, depth = self._render_tiny()
-        if self._errors is not None:
-            rgb, depth = self._errors.apply(rgb, depth)
+        if errors is not None:
+            rgb, depth = (rgb, errors.apply_depth(depth)) if painted else errors.apply(rgb, depth)
         if c.depth_noise > 0:
             depth = np.where(depth > 0, depth + self._rng.normal(0, c.depth_noise, depth.shape).astype(np.float32),
                              0).astype(np.float32)

@@ -391,28 +391,34 @@ class FastRenderer:
             self._scan()
             return self._poses()
 
-    def _start_frame(self, poses: dict | None, painted: bool = False):
+    def _start_frame(self, poses: dict | None, painted: bool = False, colour_table=None):
         """A frame's start: set up again if the camera changed, the poses (now if None), and copies of the
-        background's colour and depth to draw on (``painted``: the depth with nothing in range at 0 already,
-        see :meth:`render_painted`)."""
+        background's colour and depth to draw on (``painted``: the background :meth:`render_painted` draws
+        on, see :meth:`_painted_background`)."""
         k = self.camera.true_intrinsics
         key = (k.width, k.height, k.fx, k.cx, k.cy, tuple(self.camera.world_from_camera.ravel()))
         if key != self._key:
             self._setup()
         if poses is None:
             poses = self.snapshot()
-        return poses, self.bg_rgb.copy(), (self._painted_background() if painted else self.bg_depth).copy()
+        rgb, depth = self._painted_background(colour_table) if painted else (self.bg_rgb, self.bg_depth)
+        return poses, rgb.copy(), depth.copy()
 
-    def _painted_background(self) -> np.ndarray:
-        """The background's depth with 0 where nothing is in range (non-finite or at least ``far``), made
-        once per background and range."""
+    def _painted_background(self, colour_table=None) -> tuple[np.ndarray, np.ndarray]:
+        """The background's colour through ``colour_table`` (if any) and its depth with 0 where nothing is
+        in range (non-finite or at least ``far``): made once per background, range and table."""
+        tag = (self.far, None if colour_table is None else colour_table.tobytes())
         made = getattr(self, "_bg_painted", None)
-        if made is None or made[0] is not self.bg_depth or made[1] != self.far:
+        if made is None or made[0] != tag or made[1] is not self.bg_rgb or made[2] is not self.bg_depth:
+            import cv2
+
             depth = self.bg_depth.copy()
             depth[~np.isfinite(depth) | (depth >= self.far)] = 0.0
-            depth.setflags(write=False)
-            made = self._bg_painted = (self.bg_depth, self.far, depth)
-        return made[2]
+            rgb = self.bg_rgb if colour_table is None else cv2.LUT(self.bg_rgb, colour_table[:, None, :])
+            for image in (rgb, depth):
+                image.setflags(write=False)
+            made = self._bg_painted = (tag, self.bg_rgb, self.bg_depth, rgb, depth)
+        return made[3], made[4]
 
     def render(self, poses: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(rgb uint8 HxWx3, depth float32 HxW metres, 0 where nothing is in range) of the world now, or
@@ -495,16 +501,20 @@ class FastRenderer:
             self._pack_tag = tag
         return self._pack
 
-    def render_painted(self, poses: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def render_painted(self, poses: dict | None = None, colour_table=None) -> tuple[np.ndarray, np.ndarray]:
         """A cheaper frame for recordings: every front face painted far to near with OpenCV's polygon fill
         (the shapes posed and shaded all at once, then one fill a face, no per-pixel depth test), each
         face's depth its mean. Where convex shapes do not interpenetrate -- the board, blocks and the arm
         seen from above -- it matches :meth:`render` but along edges (a pixel's width); a face that dips
         behind a nearer one it does not cut. With ``poses`` (a :meth:`snapshot`) it makes no PyBullet
-        call, so it can run in another thread while the world steps on."""
+        call, so it can run in another thread while the world steps on.
+
+        ``colour_table`` (256 x 3 uint8, a level per channel: a camera's gains) gives the frame with every
+        pixel looked up in it: a painted pixel is the background's or a face's one colour, so the table is
+        applied to the face colours and, once, to the background, not to each frame's pixels."""
         import cv2
 
-        poses, rgb, zbuf = self._start_frame(poses, painted=True)
+        poses, rgb, zbuf = self._start_frame(poses, painted=True, colour_table=colour_table)
         pack = self._packed(poses)
         if not pack["keys"]:
             return rgb, zbuf
@@ -525,6 +535,8 @@ class FastRenderer:
         np.logical_or.at(near, vp, z <= self.near)
         front = np.nonzero((plane < -1e-9) & ~near[fp])[0]
         colours = np.minimum(np.floor(pack["base"][fp[front]] * self._shade(normals_world[front])[:, None]), 255)
+        if colour_table is not None:
+            colours = colour_table[np.clip(colours, 0, 255).astype(np.intp), np.arange(3)]
         points = np.round(uv * 16.0).astype(np.int32)  # 4 bits of sub-pixel precision
         order = np.argsort(-depth_of_face[front], kind="stable")  # far to near
         # a face's depth as the float32 frame holds it; out of range, it is painted as no return (0), so
