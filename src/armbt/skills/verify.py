@@ -20,7 +20,7 @@ from py_trees.common import Status
 
 from ..errors import ArmbtError
 from ..planning import layout
-from ..planning.sight import camera_centre, view_clear_at
+from ..planning.sight import camera_centre, hides_any, view_clear_at
 from .execute import in_flight
 
 
@@ -92,7 +92,7 @@ class ReleaseCheck:
     def __init__(self, skill_, colour: str, size: str, slot: layout.Slot, extrinsics, blocks, prefix: str):
         self.skill, self.colour, self.size, self.slot = skill_, colour, size, slot
         self.extrinsics, self.prefix = extrinsics, prefix
-        camera = camera_centre(extrinsics)
+        self.camera_at = camera = camera_centre(extrinsics)
         now = skill_.clock.now()
         self.due: float | None = None  # None: nothing to judge with
         if camera is not None and skill_.camera is not None:
@@ -108,6 +108,11 @@ class ReleaseCheck:
             skill_.context.wake_at(self.due)
             skill_.feedback_message = "released: waiting for the arm to clear the camera's view"
             return Status.RUNNING
+        released = layout.Block(self.colour, self.size, tuple(self.slot.position), float(self.slot.yaw or 0.0))
+        if hides_any(skill_.arm.model, skill_.arm.joint_positions(), self.camera_at, [released]):
+            # a retreat that ends over the block (no clear-view move after it): the next look moves aside
+            skill_.feedback_message = "released: the arm hides the block from the camera, the next look decides"
+            return Status.SUCCESS
         verdict = check_release(skill_, self.colour, self.size, self.slot, self.extrinsics)
         if verdict.problem is not None:
             return skill_.fail(f"{self.prefix}: {verdict.problem}")
