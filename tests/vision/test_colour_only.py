@@ -263,3 +263,25 @@ def test_small_stacks_on_the_so101_tags_are_read_at_their_level_and_one_under_th
         assert d < 0.004, (key, d)
     b, _ = pairs[("violet", "small", 1)]
     assert b is not None and b.level == 0 and b.uncertain
+
+
+SO101_ONE_COLOUR_STACKS = """scene: so101-one-colour-stacks
+blocks:
+  - {colour: violet, size: small, x: 0.162, y: 0.232, yaw: 0.2}
+  - {colour: violet, size: small, on: 0}
+  - {colour: green, size: small, x: -0.16, y: 0.01}
+  - {colour: green, size: small, on: 2}
+  - {colour: green, size: small, on: 3}
+  - {colour: red, size: large, x: 0.16, y: 0.01}
+  - {colour: red, size: large, on: 5}
+"""
+
+
+def test_a_stack_of_one_colour_is_read_at_its_level_not_as_one_tall_or_hidden_block(tmp_path):
+    # one colour all the way down: the region is the whole stack's outline, a long hexagon no cube on the
+    # board makes (a 3-high small stack's top face is about a large cube's size on the board's plane)
+    pairs = _so101_look(tmp_path, SO101_ONE_COLOUR_STACKS)
+    for key in [("violet", "small", 1), ("green", "small", 2), ("red", "large", 1)]:
+        b, d = pairs[key]
+        assert b is not None and (b.colour, b.size, b.level) == key and not b.uncertain, (key, b)
+        assert d < 0.004, (key, d)

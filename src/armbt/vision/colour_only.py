@@ -33,6 +33,9 @@ SILHOUETTE_RESOLUTION = 0.003
 #: the share of one level's band (the outline's change from one level to the next) by which the best level's
 #: outline must misfit less than every other level's to be taken
 SILHOUETTE_MARGIN = 0.4
+#: the most a stack's outline may misfit the region, as a share of its area (a one-colour stack's sides, a
+#: cube or two placed a few mm off the one under it, the region's anti-aliased rim: 20 % measured)
+SILHOUETTE_MISFIT = 0.25
 #: (size class, edge, level): the top face at (level + 1) x edge
 _FLAT_HYPOTHESES = tuple((name, size, level) for name, size in SIZES.items() for level in range(STACK_LEVELS + 1))
 
@@ -114,12 +117,13 @@ def _measure_flat(out: Detection, comp, hsv, g: Geometry, origin, colour, size_t
     if stacked is not None and stacked["err"] + STACK_MARGIN < best["err"]:
         best = stacked
     if region is not None:
-        read = _silhouette_level(best, region, g, origin, min_fill)
+        read = _silhouette_level([f for f in fits if f["level"] == 0], region, g, origin)
         if read is not None:
-            h, level = read
-            best = next((f for f in fits if f["name"] == best["name"] and f["level"] == level
-                         and abs(f["h"] - h) < 1e-9), None) \
-                or _fit_at(comp, ys, xs, dirs, g, best["name"], best["size"], h, level)
+            name, h, level = read
+            best = next((f for f in fits if f["name"] == name and f["level"] == level), None) \
+                or _fit_at(comp, ys, xs, dirs, g, name, SIZES[name], h, level)
+    # the region is a stack's outline (cubes under the top): no disc, nothing hiding it
+    outlined = region is not None and read is not None and read[2] > 0
     name, size, h, pts, pix = best["name"], best["size"], best["h"], best["pts"], best["pix"]
     edges = best["edges"]
     aspect = max(edges) / max(min(edges), 1e-9)
@@ -158,7 +162,7 @@ def _measure_flat(out: Detection, comp, hsv, g: Geometry, origin, colour, size_t
     ring = cv2.dilate(comp.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool) & ~comp
     dark = ring & (hsv[..., 2] < 60) & (hsv[..., 1] < 90)
     misfit = best["err"] > size_tol or best["fill"] < min_fill
-    if misfit and np.count_nonzero(dark) > max(6, 0.05 * np.count_nonzero(ring)):
+    if misfit and not outlined and np.count_nonzero(dark) > max(6, 0.05 * np.count_nonzero(ring)):
         stats["rejected"] = "occluded"
         return None
 
@@ -169,7 +173,7 @@ def _measure_flat(out: Detection, comp, hsv, g: Geometry, origin, colour, size_t
         problems.append(f"shape {1000 * max(edges):.0f}x{1000 * min(edges):.0f} mm")
     if best["fill"] < 0.75:
         problems.append(f"fill {best['fill']:.2f}")
-    elif best["rect_fill"] < 0.85:
+    elif best["rect_fill"] < 0.85 and not outlined:
         problems.append(f"round (fills {best['rect_fill']:.2f} of its rectangle)")
     if max(edges) < 0.6 * SIZES["small"] or min(edges) > 1.6 * SIZES["large"]:
         problems.append(f"size {1000 * max(edges):.0f}x{1000 * min(edges):.0f} mm")
@@ -253,17 +257,17 @@ def _stack_hypotheses(size: float) -> list[tuple[float, ...]]:
     return [below + (size,) for below in dict.fromkeys(out)]
 
 
-def _silhouette_level(fit0: dict, region: np.ndarray, g: Geometry, origin, min_fill: float):
-    """(top height, cubes under it) of the stack whose whole outline matches the coloured region, from the
-    top face's fit (its centre and yaw at any one height); None where no outline stands out.
+def _silhouette_level(fits0: list[dict], region: np.ndarray, g: Geometry, origin):
+    """(size class, top height, cubes under it) of the stack whose whole outline matches the coloured region,
+    from each size's fit of the top face on the board (its centre and yaw); None where no outline stands out.
 
     On the board's plane a cube's outline is the hull of its bottom face's image and its top face's, each
     grown from the camera's foot point by t_z / (t_z - z); a stack's is the union of its cubes' (each under
     the top face's centre). The top face's image is the same whatever the height (it is what the camera
-    sees); the higher the top, the further the cubes under it reach towards the foot point. The region's
-    pixels inside the widest outline are compared with each stack's: those outside it, and its own area they
-    leave empty, are its misfit; the best must misfit less than every other by :data:`SILHOUETTE_MARGIN` of
-    the area where their outlines differ."""
+    sees); the higher the top, the further the cubes under it reach towards the foot point (and the smaller
+    a top face that image is). The region's pixels inside the widest outline are compared with each stack's,
+    of either top size: those outside it, and its own area they leave empty, are its misfit; the best must
+    misfit less than every other by :data:`SILHOUETTE_MARGIN` of the area where their outlines differ."""
     import cv2
 
     ry0, rx0 = origin
@@ -272,22 +276,23 @@ def _silhouette_level(fit0: dict, region: np.ndarray, g: Geometry, origin, min_f
     tz = float(g.t[2])
     foot = g.t[:2]
     pts0 = foot - (tz / dirs[:, 2])[:, None] * dirs[:, :2]  # each pixel's ray on the board plane z = 0
-    size = fit0["size"]
-    # the top face's image on the board plane, whatever height it is at
-    c, s_ = math.cos(fit0["yaw"]), math.sin(fit0["yaw"])
-    unit = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) / 2 @ np.array([[c, s_], [-s_, c]])
-    top_image = foot + (fit0["centre"] + size * unit - foot) * tz / (tz - fit0["h"])
-    stacks = _stack_hypotheses(size)
-    outlines = []
-    for edges in stacks:
-        h = float(sum(edges))
-        centre = foot + (top_image.mean(axis=0) - foot) * (tz - h) / tz  # the top face's centre, z = h
-        cubes, z = [], 0.0
-        for e in edges:
-            lo, hi = (foot + (centre + e * unit - foot) * tz / (tz - zz) for zz in (z, z + e))
-            cubes.append(np.vstack([lo, hi]))
-            z += e
-        outlines.append(cubes)
+    stacks, outlines = [], []
+    for fit0 in fits0:
+        size = fit0["size"]
+        # the top face's image on the board plane, whatever height it is at
+        c, s_ = math.cos(fit0["yaw"]), math.sin(fit0["yaw"])
+        unit = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) / 2 @ np.array([[c, s_], [-s_, c]])
+        top_image = foot + (fit0["centre"] + size * unit - foot) * tz / (tz - fit0["h"])
+        for edges in _stack_hypotheses(size):
+            h = float(sum(edges))
+            centre = foot + (top_image.mean(axis=0) - foot) * (tz - h) / tz  # the top face's centre, z = h
+            cubes, z = [], 0.0
+            for e in edges:
+                lo, hi = (foot + (centre + e * unit - foot) * tz / (tz - zz) for zz in (z, z + e))
+                cubes.append(np.vstack([lo, hi]))
+                z += e
+            stacks.append((fit0["name"], edges))
+            outlines.append(cubes)
     every = np.vstack([p for cubes in outlines for p in cubes])
     origin0 = every.min(axis=0) - 2 * _OUTLINE_CELL
     shape = tuple(int(v) for v in np.ceil((every.max(axis=0) + 2 * _OUTLINE_CELL - origin0) / _OUTLINE_CELL))[::-1]
@@ -307,19 +312,20 @@ def _silhouette_level(fit0: dict, region: np.ndarray, g: Geometry, origin, min_f
     seen = inside.sum(axis=1) * pix_area
     misfit = (anywhere & ~inside).sum(axis=1) * pix_area + np.maximum(0.0, areas - seen)
     best = int(np.argmin(misfit))
+    name, edges = stacks[best]
     for other in range(len(stacks)):
         if other == best:
             continue
         band = np.count_nonzero(masks[best] ^ masks[other]) * cell_area
-        if band < SILHOUETTE_RESOLUTION * size or misfit[other] - misfit[best] < SILHOUETTE_MARGIN * band:
+        if band < SILHOUETTE_RESOLUTION * edges[-1] or misfit[other] - misfit[best] < SILHOUETTE_MARGIN * band:
             return None  # not told apart from another stack
-    if misfit[best] > (1.0 - min_fill) * areas[best]:
+    if misfit[best] > SILHOUETTE_MISFIT * areas[best]:
         return None  # nothing like a stack's outline (a neighbour touching it, a hidden part)
-    if any(e != size for e in stacks[best]):
+    if any(e != edges[-1] for e in edges):
         # a stack of mixed sizes: the top face's ring on a larger cube, partly hidden and shaded, fits the
         # outlines of more than one height as well (measured: a small cube on a large one read a level high)
         return None
-    return float(sum(stacks[best])), len(stacks[best]) - 1
+    return name, float(sum(edges)), len(edges) - 1
 
 
 def _in_convex(pts: np.ndarray, hull: np.ndarray) -> np.ndarray:
