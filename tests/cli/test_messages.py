@@ -100,6 +100,11 @@ def test_an_eval_of_a_tree_without_a_goal_says_so():
     text = format_table(report)
     assert "success (no goal):    100.0 %" in text and "full score" not in text
     assert "within time limit:    - (no event: no time limit)" in text
+    assert "failures by reason" not in text
+    report["failures_by_reason"] = {"select_block: no block matches": 9}
+    assert format_table(report).splitlines()[-2:] == [
+        "failures by reason (every node's FAILURE, those the tree got past too):",
+        "     9  select_block: no block matches"]
 
 
 @pytest.mark.parametrize("command, wanted", [

@@ -263,7 +263,8 @@ def format_table(report: dict, title: str = "") -> str:
         for reason, count in report["disturbances_not_applied"].items():
             lines.append(f"  {count:4d}  not applied: {reason}")
     if report["failures_by_reason"]:
-        lines.append("failures by reason:")
+        # a node's FAILURE a selector moved past counts too: a tree that succeeded may list some
+        lines.append("failures by reason (every node's FAILURE, those the tree got past too):")
         for reason, count in report["failures_by_reason"].items():
             lines.append(f"  {count:4d}  {reason}")
     return "\n".join(lines)
