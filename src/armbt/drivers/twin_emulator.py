@@ -30,9 +30,11 @@ instead of a kinematic shaft model:
 
 Time. The twin runs in real time: twin seconds are wall seconds since the emulator started
 (``time.monotonic()``), stepped in whole 1/240 s physics steps by a thread of its own as the wall clock
-reaches each step; a step that falls behind is caught up at once (``behind_steps`` counts them), so the
-twin never drifts from the wall clock the servos' profiles use. The bus loop answers from the control
-table without waiting for physics: what a servo reports is at most one physics step (4 ms) old (more
+reaches each step; a step that falls behind is caught up at once (``behind_steps`` counts them,
+``max_behind_ms`` says by how much at worst), so the twin never drifts from the wall clock the servos'
+profiles use. The bus loop answers from the control table without waiting for physics, the servos read back
+from the twin's joints when a packet comes after a physics step (the driver polls at ~100 Hz, the physics
+runs at 240): what a servo reports is at most one physics step (4 ms) old (more
 when the host starves the emulator: ``armbt emulate`` under ``chrt -f 5`` is the stand-in for servos that
 no host load delays). The RX200 driver runs on its own wall clock (:class:`~armbt.drivers.base.RealClock`),
 so a run's robot seconds over the bus are wall seconds -- the same seconds as the twin's and therefore comparable
@@ -134,7 +136,10 @@ class TwinBacked(BusEmulator):
         #: the wall clock: physics in a thread of its own; a test's clock: stepped in the bus loop (module doc)
         self._threaded = self.clock is time.monotonic
         self.t0 = self.clock() - w.time  # twin time = clock - t0
-        self.behind_steps = 0  # physics steps that had to be caught up (the twin fell behind the wall clock)
+        self.behind_steps = 0  # physics steps run late (the twin behind the wall clock by more than 2 steps)
+        self.max_behind_s = 0.0  # how far the twin fell behind the wall clock at worst
+        self._late_until = 0  # the steps up to this one are counted in behind_steps
+        self._stale = False  # the physics stepped since the servos were last read back from it
         self._camera_server: socket.socket | None = None
         self._render_lock = threading.Lock()
         self.frames_served = 0
@@ -183,8 +188,11 @@ class TwinBacked(BusEmulator):
             now = time.monotonic()
             due = int(math.floor((now - self.t0) / w.time_step + 1e-9)) - w.steps
             if due > 0:
-                if due > 2:
-                    self.behind_steps += due - 2
+                if due > 2:  # each late step counted once, however many chunks it takes to catch up
+                    late_until = w.steps + due - 2
+                    self.behind_steps += late_until - max(self._late_until, w.steps)
+                    self._late_until = late_until
+                    self.max_behind_s = max(self.max_behind_s, due * w.time_step)
                 with self.lock:
                     BusEmulator.step(self, min(now, self.t0 + (w.steps + CATCH_UP) * w.time_step))
                 # let a waiting bus thread have the lock and the GIL: re-taking both at once when behind
@@ -201,7 +209,18 @@ class TwinBacked(BusEmulator):
         for _ in range(due):
             self._drive(self.t0 + (w.steps + 1) * w.time_step, w.time_step)
             w.step(1)
-        self._read_back(now)
+        if self._threaded:  # read back when a packet asks (~100 Hz), not after every physics step (240 Hz)
+            self._stale = True
+        else:
+            self._read_back(now)
+
+    def _receive(self, packet: bytes) -> None:
+        """Answer a packet from the twin as it is now: its joints are read into the servos first if the
+        physics thread has stepped since the last read."""
+        if self._stale:
+            self._stale = False
+            self._read_back(self.clock())
+        super()._receive(packet)
 
     def _drive(self, t: float, dt: float) -> None:
         """Set the twin's motors for the physics step ending at monotonic time ``t``."""
@@ -227,12 +246,16 @@ class TwinBacked(BusEmulator):
             idle = np.isnan(goal)
             goal[idle] = self._encoders(q_now)[idle]
         target = goal if self.errors is None else self.errors.command(goal)
+        if driven:  # one call for every torqued joint (a call per joint costs as much as the physics step)
+            ks = sorted(driven)
+            p.setJointMotorControlArray(w.arm, [w.joint_ids[k] for k in ks], p.POSITION_CONTROL,
+                                        targetPositions=[float(target[k]) for k in ks],
+                                        targetVelocities=[float(goal[k] - goal_before[k]) / dt for k in ks],
+                                        forces=[self._forces[k] for k in ks], positionGains=[self._kp] * len(ks),
+                                        velocityGains=[self._kd] * len(ks), physicsClientId=cid)
         for k, (jc, joint) in enumerate(zip(self.cal.joints, w.joint_ids)):
             s = self.servos[jc.dxl_id]
             if k in driven:
-                p.setJointMotorControl2(w.arm, joint, p.POSITION_CONTROL, targetPosition=float(target[k]),
-                                        targetVelocity=float(goal[k] - goal_before[k]) / dt, force=self._forces[k],
-                                        positionGain=self._kp, velocityGain=self._kd, physicsClientId=cid)
                 continue
             self._hold.pop(s.dxl_id, None)
             if s.dxl_id in self.gravity:  # limp: falls onto its cradle, at most fall_speed, bounded force
@@ -371,7 +394,8 @@ class TwinBacked(BusEmulator):
             final = self.world.ground_truth()["blocks"]
             twin_seconds = self.world.time
         out = {"scene": self.scene_name, "seed": self.seed, "twin_seconds": round(twin_seconds, 3),
-               "behind_steps": self.behind_steps, "max_loop_gap_ms": round(1000 * self.max_loop_gap, 1),
+               "behind_steps": self.behind_steps, "max_behind_ms": round(1000 * self.max_behind_s, 1),
+               "max_loop_gap_ms": round(1000 * self.max_loop_gap, 1),
                "frames_served": self.frames_served, "final_blocks": final,
                "score": None, "max_score": None, "goal_met": None}
         event = self.scene_name.split("-")[0] if self.scene_name.startswith(("event", "bonus")) else None
