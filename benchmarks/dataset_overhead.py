@@ -7,7 +7,7 @@ load falls on both sides alike.
 
 Every round runs each seed plain, then recorded; each such pair gives the ratios recorded / plain of
 
-* **wall** seconds -- what the issue's budget (1.3x) is about. The painter (the recorder's process,
+* **wall** seconds -- what the budget (1.3x) is about. The painter (the recorder's process,
   :mod:`armbt.dataset.painter`) renders and encodes beside the run: where a core is free for it the wall
   ratio is about the run's CPU ratio (or the painter's CPU over the run's, if the painter is the slower);
   where every core is busy it tends to the all-CPU ratio;

@@ -40,7 +40,7 @@ from armbt.kinematics import ik
 from armbt.model import ArmModel
 
 ROOT = Path(__file__).resolve().parent.parent
-LIMITS = {"event1-l2": 1.5, "event2-l2": 1.5}  # the target ratio; 2.0 elsewhere
+LIMITS = {"event1-l2": 1.5, "event2-l2": 1.5}  # the target ratio; 2.0 elsewhere
 
 
 def rest_to_rest(d: float, v: float, a: float) -> float:

@@ -6,7 +6,7 @@
 Synthetic: a tree of ``--leaves`` moving leaves under sequences/selectors, repeated, on a fake arm whose
 joints are linear in backend time; ``--ticks`` ticks per run. Three variants, interleaved over
 ``--repeat`` rounds (best of): no tracer at all, ``open_tracer(None)`` (the no-op path), and a real
-Tracer writing an .rrd. The ratio traced/untraced is what the issue bounds (<= 1.10 for event 1 in the sim).
+Tracer writing an .rrd. The ratio traced/untraced is bounded (<= 1.10 for event 1 in the sim).
 """
 
 from __future__ import annotations

@@ -61,8 +61,8 @@ def test_count_blocks_counts_hidden_blocks_once():
 
 def test_a_stack_counts_as_few_blocks_as_fill_its_height():
     """Under a small top at 100 mm there are 75 mm: two large cubes (76) or three small ones (75), one
-    millimetre apart -- the detector's level took the nearer under depth noise (3), and a run of event3-l2 with
-    every block in place failed its goal check against that count. The count is the fewer (2 + the top)."""
+    millimetre apart -- the detector's level takes the nearer under depth noise (3), against which a board
+    with every block in place would fail its goal check. The count is the fewer (2 + the top)."""
     def top(z, level, size="small"):
         return {"colour": "orange", "size": size, "position": [0.1, 0.1, z], "yaw": 0.0, "level": level}
 
@@ -79,10 +79,10 @@ def test_a_stack_read_one_block_too_high_at_the_start_is_not_a_loss(tmp_path):
 
 
 def test_a_stack_built_by_the_run_is_counted_as_many_as_fill_its_height(tmp_path):
-    """The other way round: event4-l2 ends with six small cubes stacked, its top at 150 mm; 125 mm under it
-    is five small (125) or two large and two small (126). Counted as few as possible now, against six spread on
-    the board at the start, every run with the stack built failed its goal check; the board now may hold as
-    many as fill the height (6), the start as few (6 on the board: 6)."""
+    """The other way round: six small cubes stacked, the top at 150 mm; 125 mm under it is five small (125) or
+    two large and two small (126). Counted as few as possible at the end, against six spread on the board at
+    the start, the built stack would fail the goal check; so the end may hold as many as fill the height (6),
+    the start as few (6 on the board: 6)."""
     top = {"colour": "violet", "size": "small", "position": [0.1, 0.1, 0.150], "yaw": 0.0, "level": 5}
     assert count_blocks([top], most=True) == 6
     assert count_blocks([top]) == 5
@@ -100,9 +100,9 @@ def test_a_stack_built_by_the_run_is_counted_as_many_as_fill_its_height(tmp_path
 
 
 def test_a_stack_top_read_two_millimetres_low_still_counts_as_few_as_it_may_hold():
-    """Harsh realism read a large top over two large cubes (114 mm) at 111.5 mm: 73.5 mm under it, 1.5 from three
-    small cubes, 2.5 from two large ones. With a 2 mm bound only the three small fitted, the start counted 13
-    blocks where there were 12, and a run with every block in place failed its goal check (event3-l2 seed 11).
+    """Harsh realism can read a large top over two large cubes (114 mm) at 111.5 mm: 73.5 mm under it, 1.5 from
+    three small cubes, 2.5 from two large ones. With a 2 mm bound only the three small would fit, the start
+    would count 13 blocks where there are 12, and a board with every block in place would fail its goal check.
     The fewest takes both; the most stays three."""
     from armbt.planning.layout import blocks_under
 
@@ -113,9 +113,8 @@ def test_a_stack_top_read_two_millimetres_low_still_counts_as_few_as_it_may_hold
 
 
 def test_a_cube_sized_distractor_the_start_did_not_have_leaves_the_goal_unchecked(tmp_path):
-    """Harsh realism, event4-l2 seeds 4, 28, 35, 41: a small cube read as round at the end (a cube-sized
-    distractor), and the count of a six-block stack -- as many cubes as may fill its height -- hid its loss:
-    tree SUCCESS at 360-370 of 420. A cube-sized distractor where the first detect had none leaves the goal
+    """Under harsh realism a small cube can read as round at the end (a cube-sized distractor), and the count
+    of a six-block stack -- as many cubes as may fill its height -- then hides its loss. A cube-sized distractor where the first detect had none leaves the goal
     unchecked; one there from the start (a real distractor), or one no cube could be, does not."""
     board = [SMALL.format(c="red", x=-0.2, lv=0), LARGE.format(c="blue", x=0.2)]
     misread = "{colour: violet, position: [-0.30, 0.026, 0.025], reason: round, cube_sized: true}"
@@ -133,9 +132,9 @@ def test_a_cube_sized_distractor_the_start_did_not_have_leaves_the_goal_unchecke
 
 
 def test_one_size_stacks_leave_no_slack_to_hide_a_lost_block(tmp_path):
-    """Harsh event4-l2 seed 28: the large orange block fell off the board; the large stack's top at 190 mm
-    and the small one's at 147 mm were counted as many as may fill their heights -- 13 blocks, at least as
-    many as the 12 at the start: tree SUCCESS at 360/420. The goal's stacks are of one size (rainbow_stacks),
+    """The large orange block off the board, the large stack's top at 190 mm and the small one's at 147 mm:
+    counted as many as may fill their heights they make 13 blocks, at least as many as the 12 at the start, and
+    the loss would go unseen. The goal's stacks are of one size (rainbow_stacks),
     so a top counts cubes of its size only: 4 large and 5 small under them, 11 blocks."""
     rainbow = ("red", "orange", "yellow", "green", "blue", "violet")
     start = [LARGE.format(c=c, x=0.05 * k) for k, c in enumerate(rainbow)]

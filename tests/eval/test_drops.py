@@ -31,8 +31,8 @@ def _carry(opening_after: float, closing: bool) -> int:
 
 
 def test_a_block_out_of_fingers_pushed_open_while_told_to_close_is_a_drop():
-    # event3-l2 seed 42, typical: a knock forced the fingers from 46 to 56 mm, the block flew off the board,
-    # and the run reported 0 drops because the fingers had "opened"
+    # a knock can force the fingers from 46 to 56 mm and fling the block off the board: the fingers "opened",
+    # but nothing let go of the block, so it is a drop
     assert _carry(0.056, closing=True) == 1
 
 

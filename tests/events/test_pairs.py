@@ -80,8 +80,8 @@ def test_the_pairs_tree_scores_full_marks_in_the_twin():
 
 def test_a_partners_spot_is_planned_inside_the_rule_by_a_margin():
     """The rule allows 78 mm between two large partners' centres; a block lands and is seen a millimetre or two
-    off its spot, so a spot at 75 mm (the nearest free one with blocks on both sides of the partner) passed the
-    tree's check and failed the scorer's (pairs-l1 seed 21, typical: tree SUCCESS at 80/120). A spot is taken
+    off its spot, so a spot at 75 mm (the nearest free one with blocks on both sides of the partner) can pass the
+    tree's check and fail the scorer's. A spot is taken
     only SLOT_MARGIN inside the rule, else no spot."""
     from armbt.events.pairs import BESIDE, SLOT_MARGIN
     from armbt.planning.layout import NoSlot
@@ -101,9 +101,9 @@ def test_a_partners_spot_is_planned_inside_the_rule_by_a_margin():
 
 
 def test_a_partner_keeps_out_of_the_room_of_a_block_still_waiting_for_its_own():
-    """pairs-l1 seed 7 (ideal): the first blue block went to the inner edge of the left side (x = -0.125), the
-    first red 87 mm to its left, and red's partner took the spot between them -- the blue block's only side
-    left, so its partner had no spot beside it. A partner keeps ROOM from the other colours' waiting blocks
+    """The first blue block at the inner edge of the left side (x = -0.125), the first red 87 mm to its left:
+    red's partner in the spot between them would take the blue block's only side left, leaving its partner no
+    spot beside it. A partner keeps ROOM from the other colours' waiting blocks
     (and does without that room only when nothing else is left)."""
     greens = [blk("green", 0.20, -0.10), blk("green", 0.26, -0.10)]
     blue, red = blk("blue", -0.125, -0.10), blk("red", -0.252, -0.10)  # seen 2 mm left of its spot
@@ -111,7 +111,7 @@ def test_a_partner_keeps_out_of_the_room_of_a_block_still_waiting_for_its_own():
     board = [*greens, blue, red, red_to_move, blue_to_move]
     red_spot = plan_slot(red_to_move, "colour_pairs", board, model=M)
     board[4] = {"colour": "red", "size": "large", "position": list(red_spot.position)}
-    blue_spot = plan_slot(blue_to_move, "colour_pairs", board, model=M)  # NoSlot before the fix
+    blue_spot = plan_slot(blue_to_move, "colour_pairs", board, model=M)  # NoSlot had red's partner taken blue's side
     board[5] = {"colour": "blue", "size": "large", "position": list(blue_spot.position)}
     assert all(in_place(board, i, "colour_pairs") for i in range(len(board)))
     assert red_spot.position[0] < -0.25  # red's partner went to the side away from the waiting blue block

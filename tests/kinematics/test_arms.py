@@ -43,17 +43,17 @@ def test_joint_frames_refuse_the_wrong_joint_count():
         K.joint_frames(WX, np.zeros(5))
 
 
-def test_rx200_fk_and_ik_are_bit_identical_to_the_seed_implementation():
-    # the digests were made by the code before the n-joint model (tests/kinematics/data): same numbers,
-    # to the bit, is what keeps every evaluation figure of the RX200 unchanged
+def test_rx200_fk_and_ik_are_bit_identical_to_the_pinned_digests():
+    # the digests pin the closed-form five-joint kinematics (tests/kinematics/data): the same numbers, to the
+    # bit, keep every evaluation figure of the RX200 the same
     from golden_kinematics import digests
 
     pinned = json.loads((Path(__file__).parent / "data" / "rx200_digests.json").read_text())
     here = {"numpy": np.__version__, "machine": platform.machine(), "python": platform.python_version()}
     if here != pinned["_platform"]:
         pytest.skip(f"digests pinned on {pinned['_platform']}; libm/numpy round differently on {here}")
-    # numpy picks SIMD kernels by CPU at run time; where they round differently, the seed implementation's
-    # digests on such a CPU are pinned too (computed with that code there)
+    # numpy picks SIMD kernels by CPU at run time; where they round differently, the closed-form
+    # kinematics' digests on such a CPU are pinned too
     from numpy._core._multiarray_umath import __cpu_features__
 
     expected = dict(pinned)

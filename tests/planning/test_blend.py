@@ -199,8 +199,8 @@ def test_accel_scale_shortens_a_move_and_raises_its_acceleration_by_that_factor(
 
 
 def test_a_release_with_nothing_left_between_the_fingers_fails_instead_of_opening():
-    # a block knocked out of the fingers on the way (event3-l2 seed 42, typical: flung off the board) was
-    # "placed" by opening an empty hand, and the run ended SUCCESS without it
+    # a block knocked out of the fingers on the way would otherwise be "placed" by opening an empty hand, and
+    # the run would end SUCCESS without it
     from armbt.errors import ArmbtError
 
     clock = ManualClock()
@@ -219,7 +219,7 @@ def test_a_release_with_nothing_left_between_the_fingers_fails_instead_of_openin
 
 def test_a_reading_a_hair_beyond_a_joint_limit_starts_the_next_move_at_the_limit():
     # a wrist rotate commanded to +180 deg reads 180.1 through its encoder error: every move from the reading
-    # was refused (outside the limits) and the run ended at score 0 (event3-l2 seed 13, harsh)
+    # would be refused (outside the limits)
     clock = ManualClock()
     arm = _FakeArm(clock)
     arm.q = np.array([0.0, 0.0, 0.0, 0.0, MODEL.joint_limits[4, 1] + 0.002])

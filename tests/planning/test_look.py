@@ -33,10 +33,9 @@ def test_home_hides_the_blocks_under_its_forearm():
 
 
 def test_a_long_joint_move_is_checked_densely_enough_to_find_a_thin_obstacle():
-    """A waist swing of 340 deg with the gripper 300 mm out: a fixed 48 samples left 31 mm of gripper travel
-    between two, and an obstacle narrower than that stood between them unseen (event4-l1 seed 31, typical:
-    an open finger went through the corner of a stack's top block on such a swing and knocked the stack
-    over). Every joint move is checked at most SAMPLE_STEP apart in every joint."""
+    """A waist swing of 340 deg with the gripper 300 mm out: a fixed 48 samples leave 31 mm of gripper travel
+    between two, and an obstacle narrower than that (the corner of a stack's top block an open finger passes
+    through) stands between them unseen. Every joint move is checked at most SAMPLE_STEP apart in every joint."""
     import math
 
     from armbt.kinematics import solve
@@ -53,6 +52,6 @@ def test_a_long_joint_move_is_checked_densely_enough_to_find_a_thin_obstacle():
     def hits(n):
         return bool(C._first_collisions(MODEL, np.linspace(q0, q1, n), post, None, ADAPTIVE))
 
-    assert hits(3000) and not hits(48)  # there, and missed by the old fixed count
+    assert hits(3000) and not hits(48)  # there, and missed by a fixed 48 samples
     assert not C._joint_move_clear(MODEL, q0, q1, post, ADAPTIVE)
     assert C.joint_move_samples(q0, q1, 48) - 1 >= math.radians(340) / C.SAMPLE_STEP

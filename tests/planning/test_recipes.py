@@ -209,7 +209,7 @@ def test_a_far_block_is_still_grasped_vertically_when_only_a_short_approach_reac
 
 def test_a_block_grasped_at_a_pitch_is_set_down_at_that_pitch():
     # 400 mm out the vertical grasp does not reach: psi -60. In a vertical gripper that block would hang
-    # 30 deg tilted and land off its slot (event2-l3 seed 11 lost a stack that way)
+    # 30 deg tilted and land off its slot (a stack built on it falls)
     far = blk("red", "large", 0.0, 0.40)
     pick = plan_pickup(M, far, "seed")
     assert pick.psi == pytest.approx(-math.pi / 3) and pick.held.psi == pytest.approx(pick.psi)
@@ -245,9 +245,9 @@ def test_first_placeable_sets_refused_slots_aside_and_says_why_it_gave_up():
 
 
 def test_a_held_block_swung_into_the_arms_own_base_is_a_collision():
-    """The base box (the model's ``links[0].size``) is an obstacle for what the hand carries: event3-l2
-    seed 0 (adaptive) swung a small block from (-115, 126) to (-132, -105) mm at lift height past the
-    base's corner; it caught, the fingers were forced open and the block dropped."""
+    """The base box (the model's ``links[0].size``) is an obstacle for what the hand carries: a small block
+    swung from (-115, 126) to (-132, -105) mm at lift height passes the base's corner, catches, and is forced
+    out of the fingers."""
     from armbt.planning.body import _solve_any
     from armbt.planning.clearance import path_collisions
     from armbt.planning.params import ADAPTIVE
@@ -318,7 +318,7 @@ def test_a_plan_asked_for_again_from_the_same_joints_is_the_first_plan_not_plann
 
 def test_a_blocked_end_of_plan_is_checked_once_not_once_per_route_to_it(monkeypatch):
     # what follows the approach point is the same whatever the route there: a place boxed in by its neighbours
-    # fails without one route being tried (event1-l3 seed 0: a retreat into a neighbour failed 13 routes in turn)
+    # fails without one route being tried (a retreat into a neighbour would fail every route in turn)
     from armbt.planning import routes
 
     tried = []
@@ -340,8 +340,8 @@ def test_a_blocked_end_of_plan_is_checked_once_not_once_per_route_to_it(monkeypa
 
 
 def test_a_place_carries_its_block_along_the_route_and_the_check_sees_it():
-    # the route to a place's approach point (hover, rise) was checked with an empty hand: the held block
-    # swept through what the hand passed over (event3-l2 seed 42, typical: knocked out of the fingers)
+    # the route to a place's approach point (hover, rise) is checked with the block in the hand: it sweeps
+    # through what the hand passes over and can be knocked out of the fingers
     tower = [blk("green", "large", 0.0, 0.25, level=3)]  # in the way at the start: the place hops
     start = plan_pickup(M, blk("red", "large", -0.1, 0.2), "adaptive").steps[-1].q
     plan = plan_place(M, (0.1, 0.28), strategy="adaptive", held="large", obstacles=tower, start_q=start)

@@ -28,8 +28,8 @@ def _unstack(tmp_path, unexplained=None):
 
 @pytest.mark.sim
 def test_an_unstacked_block_keeps_off_unexplained_foreground_and_its_spot_is_the_next_looks(tmp_path):
-    """event4-l2 seed 2 (ideal): a block unstacked onto one the look before had seen only as an "occluded"
-    strip (the arm hid the rest) -- the fingers hit it and the block fell beside. The spot keeps the gap from
+    """A block the look saw only as an "occluded" strip (the arm hid the rest) is still there: a block
+    unstacked onto it would be knocked off by the fingers. The spot keeps the gap from
     unexplained foreground as from a block, and is written to ``slot`` (a detect after it keeps the arm from
     hiding it)."""
     pytest.importorskip("pybullet")

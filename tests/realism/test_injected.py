@@ -1,4 +1,4 @@
-"""The four injected cases of the reality-gap issue, as profile files (examples/realism/): each run either
+"""Four injected reality-gap cases, as profile files (examples/realism/): each run either
 succeeds or fails with a true reason -- never a tree SUCCESS with the goal unmet."""
 
 from __future__ import annotations
@@ -40,9 +40,9 @@ def test_a_blind_camera_fails_with_the_reason_instead_of_reporting_the_board_cle
 
 @pytest.mark.sim
 def test_a_placed_block_is_let_go_of_under_typical_errors():
-    """event1-l1 seed 19 under the typical profile: the third block's release once left the fingers stuck shut
-    on it (the pads' anchored contacts outlived their anchors), the arm lifted it again and dropped it off the
-    board during the look aside -- 60/90, FAILURE. The fingers must part, and the run score full marks."""
+    """event1-l1 seed 19 under the typical profile: a scene where the third block's release can leave the
+    fingers stuck shut on it (the pads' anchored contacts outliving their anchors), and the arm would lift it
+    again and drop it off the board during the look aside. The fingers must part, and the run score full marks."""
     summary = run_trial(str(ROOT / "trees" / "event1.yaml"), scene="event1-l1", seed=19, handle_sigint=False,
                         backend_options={"realism": "typical"}, arm_calibration="auto")
     assert summary["success"] and summary["score"] == 90, (summary["status"], summary["score"], summary.get("failures"))

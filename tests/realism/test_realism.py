@@ -231,7 +231,7 @@ def test_a_calibrated_arm_plans_within_the_limits_its_servos_enforce():
             sent = arm._to_encoder(probe)
             assert lo[j] - 1e-9 <= sent[j] <= hi[j] + 1e-9, (j, sent[j])
     # and each joint loses only the room its own load needs: the wrist, which holds the gripper alone, keeps its
-    # range to within 0.1 deg (one bound for every joint, the shoulder's, took 0.7 deg: event3-l1 seed 45)
+    # range to within 0.1 deg (one bound for every joint, the shoulder's, would take 0.7 deg off it)
     assert arm.model.joint_limits[3, 0] < lo[3] - math.radians(0.5) + math.radians(0.1)  # offset +0.5 deg
 
 
@@ -259,7 +259,7 @@ def test_a_layer_that_slid_off_its_support_is_misplaced_like_the_scorer_says():
         else DEFAULT_STACKS["large"]
     x, y = float(spot[0]), float(spot[1])
     blocks = [_block(x, y, 0.038), _block(x + 0.0192, y, 0.076, colour="orange", level=1)]
-    # 19.2 mm off: within the old 20 mm spot tolerance, beyond the scorer's stacking tolerance
+    # 19.2 mm off: within a 20 mm spot tolerance, beyond the scorer's stacking tolerance
     assert in_place(blocks, 0, {"rainbow_stacks": {}})
     assert not in_place(blocks, 1, {"rainbow_stacks": {}})
     result = score("event4", blocks, blocks)

@@ -34,8 +34,8 @@ def test_a_run_rides_out_drops_corruption_and_16ms_latency(tmp_path, wave):
     # the emulator in this (otherwise idle) process: a starved emulator child on a loaded machine misses the
     # SDK's 34 ms window with 16 ms of it gone to the delay, and a run then fails for want of CPU, not of bus
     with Emulator(str(tmp_path / "tty")) as emu:
-        # corrupt 2 % (the issue's 0.5 % gave no corrupt reply at all in some short runs, the packet count
-        # depending on timing): the run must ride out at least as much as the issue asks
+        # corrupt 2 % (0.5 % gives no corrupt reply at all in some short runs, the packet count depending on
+        # timing): the run must ride out at least 0.5 %
         emu.apply(parse_faults(["drop=0.01", "corrupt=0.02", "delay=16ms"]))
         p = run(wave, emu.path, tmp_path / "run.rrd")
         assert p.returncode == 0, p.stdout + p.stderr

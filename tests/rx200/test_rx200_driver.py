@@ -204,8 +204,7 @@ def test_halt_during_motion_holds(clocked):
 
 def test_a_held_block_rocking_the_fingers_is_still_held(arm, emu, monkeypatch):
     # as the arm stops after a lift, the held block rocks the fingers: their velocity passes the moving
-    # threshold while the opening stays put (a twin-backed bus run of event1-l1 seed 1 read "grasp missed: the
-    # fingers closed to 46 mm" on a large block it went on carrying)
+    # threshold while the opening stays put: that is no "grasp missed", the block is still carried
     emu.place_object(1536 + 8 / 44 * 1024)  # a 38 mm block
     arm.close_gripper()
     wait_still(arm)

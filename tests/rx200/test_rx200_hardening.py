@@ -92,7 +92,7 @@ def test_arm_configure_needs_the_sleep_pose_and_a_yes():
         assert "limp" in asked[0]
         assert not any(s.torque for s in emu.servos.values())
         assert [emu.servos[i].table[DRIVE_MODE] for i in range(1, 8)] == [4, 4, 5, 4, 4, 4, 0]
-        RX200Arm(emu.port, warn=lambda m: pytest.fail(m)).close()  # now starts without a word
+        RX200Arm(emu.port, warn=lambda m: pytest.fail(m)).close()  # configured: starts without a word
 
 
 def test_arm_configure_cli_with_yes():

@@ -1,8 +1,8 @@
 """Files from other people: checking a tree runs none of its Python, YAML cannot exhaust the machine,
 includes stay inside the tree's folder, scene files are bounded and geometry-checked.
 
-The first three tests are the issue's demonstrations; each failed before (the marker file was written, the
-loader ran for minutes into gigabytes, /etc/passwd was opened and parsed)."""
+The first three tests are attacks a naive loader falls for (a marker file written, the loader running for
+minutes into gigabytes, /etc/passwd opened and parsed)."""
 
 import os
 import sys

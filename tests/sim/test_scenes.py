@@ -168,7 +168,8 @@ def test_bonus_hands_blocks_in_one_at_a_time():
 
 @pytest.mark.sim
 def test_no_block_touches_the_arm_in_its_start_pose(sim):
-    # event1-l3 seed 11 once stood a stack against the sleeping gripper: a contact before the first move
+    # a stack generated against the sleeping gripper is a contact before the first move (seed 11's scene has
+    # a stack beside it)
     for seed in range(12):
         backend = sim("event1-l3", seed, camera=False)
         backend.clock.advance(0.2)

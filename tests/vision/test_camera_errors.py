@@ -17,7 +17,7 @@ from armbt.vision.calibration import CalibrationError, Extrinsics, calibrate
 sys.path.insert(0, str(Path(__file__).parent))
 import synth  # noqa: E402
 
-SEEDS = (100, 101)  # the issue measured seeds 100-109
+SEEDS = (100, 101)  # two event1-l2 scenes
 
 
 def _draw(focal=(1.0, 1.0), shift=(0.0, 0.0), noise_mm=0.0, holes=0.0, seed=7, profile=None):
@@ -59,8 +59,8 @@ def _assert_all_found(det, truth, tol=0.003):
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_focal_and_principal_point_error(seed):
-    """fx, fy x1.01 and cx, cy +4 px: the tags alone put the camera 10 mm low (every block read as a
-    distractor before); the depth plane catches it and calibration refines the focal lengths."""
+    """fx, fy x1.01 and cx, cy +4 px: the tags alone put the camera 10 mm low (every block would read
+    as a distractor); the depth plane catches it and calibration refines the focal lengths."""
     rgb, depth, intr, eye, truth = _frame("event1-l2", seed, _draw((1.01, 1.01), (4.0, 4.0)))
     stale = calibrate(rgb, intr)  # no depth: what the tags alone say
     assert stale.translation[2] == pytest.approx(eye[2] - 0.0099, abs=0.0015)
@@ -81,7 +81,7 @@ def test_focal_and_principal_point_error(seed):
 @pytest.mark.parametrize("seed", SEEDS)
 def test_depth_noise_and_holes_at_edges(seed):
     """2 mm depth noise and zero depth at a fraction of the pixels along depth edges (0.27 % of the
-    image, as in the issue): every block was rejected as 'occluded' before."""
+    image): a pixel without a return must count as unknown, not higher, or every block reads 'occluded'."""
     rgb, depth, intr, _, truth = _frame("event1-l2", seed, _draw(noise_mm=2.0, holes=0.11))
     assert 0.0015 < np.mean(depth == 0) < 0.004
     ext = calibrate(rgb, intr, depth=depth)
@@ -238,9 +238,9 @@ def _row_of_pairs(x0, y0, gap=0.011):
 @pytest.mark.parametrize("x0, y0, seed", [(-0.30, 0.10, 0), (-0.30, 0.10, 1), (-0.30, 0.40, 0), (0.10, 0.40, 2)])
 def test_blocks_side_by_side_are_each_found_under_typical_errors(x0, y0, seed):
     """Same-colour neighbours 11 mm apart: one colour component (their facing sides join them), measured as
-    one it was an 87 x 36 mm distractor (event1-l3 seed 9); a small block beside a large one read as
-    'occluded' by the large one's top edge (13 mm higher, not resting on it); and a shaded strip of a block's
-    side read as a 4 mm wide distractor. Each block found, nothing else reported."""
+    one it is an 87 x 36 mm distractor; a small block beside a large one can read as 'occluded' by the large
+    one's top edge (13 mm higher, not resting on it); and a shaded strip of a block's side as a 4 mm wide
+    distractor. Each block found, nothing else reported."""
     rgb, depth, intr, _, truth = _frame(_row_of_pairs(x0, y0), seed, _draw(profile="typical", seed=seed))
     det = detect(rgb, depth, intr, calibrate(rgb, intr, depth=depth))
     _assert_all_found(det, truth)
@@ -277,9 +277,9 @@ def test_the_arm_calibration_refines_a_focal_error_the_tags_alone_let_pass():
 
 
 def test_the_arms_own_base_is_not_unexplained_foreground():
-    """Harsh camera errors, event1-l2 seed 6, the arm parked: the arm's dark base, 104 mm high, read as a
-    57 x 52 mm blue region, "occluded" -- unexplained foreground, so every goal check of the run failed on it
-    (event1-l2, event2-l3 and event3-l2 harsh, seed 6 each). No block stands over the base: not unexplained,
+    """Harsh camera errors, event1-l2 seed 6, the arm parked: a colour gain draw under which the arm's dark
+    base, 104 mm high, reads as a 57 x 52 mm blue region, "occluded" -- unexplained foreground, on which every
+    goal check would fail. No block stands over the base: not unexplained,
     and every block is still found."""
     from armbt.drivers.sim import open_sim
     from armbt.drivers.sim.camera import CameraConfig, SimCamera
@@ -301,7 +301,7 @@ def test_the_arms_own_base_is_not_unexplained_foreground():
     ("event1-l2", 0, (-0.180, 0.243)), ("event2-l2", 4, (0.076, 0.249)), ("event3-l3", 0, (-0.122, 0.256))])
 def test_a_small_cube_with_depth_holes_along_its_outline_is_still_a_cube(scene, seed, xy):
     """Harsh depth holes lie along a face's outline; filled from the board beside them they cut the face's edge
-    short, and the small cube read under-filled or round (a distractor: the block was lost). A hole beside the
+    short, and the small cube would read under-filled or round (a distractor: the block lost). A hole beside the
     face is the face's, and roundness is judged on the colour outline, which holes do not touch."""
     rgb, depth, intr, _, truth = _frame(scene, seed, _draw(profile="harsh", seed=seed))
     det = detect(rgb, depth, intr, calibrate(rgb, intr, depth=depth))
@@ -314,8 +314,8 @@ def test_a_small_cube_with_depth_holes_along_its_outline_is_still_a_cube(scene, 
 @pytest.mark.parametrize("seed", (45, 24))
 def test_the_cylinder_reads_round_whatever_depth_holes_do_to_its_face(seed):
     """The 40 mm cylinder is about the large cube's size, so only its roundness tells them apart. Holes kept
-    as the face's grow its face into its rectangle's corners (event3-l3 seed 45, harsh: read as a cube by the
-    corner test this replaced); its far colour outline still lies on a circle."""
+    as the face's grow its face into its rectangle's corners (seed 45: a corner test reads it as a cube); its
+    far colour outline still lies on a circle."""
     from armbt.drivers.sim import open_sim
 
     rgb, depth, intr, _, _ = _frame("event3-l3", seed, _draw(profile="harsh", seed=seed))
@@ -347,8 +347,8 @@ def test_a_square_outline_is_not_round_and_a_circle_is():
 def test_a_look_from_aside_that_leaves_foreground_unexplained_is_taken_again_from_park(tmp_path):
     """detect looks from where the arm is when the arm hides none of the blocks it knows of -- here none yet,
     the arm hovering over a block: that look cannot measure the block, so detect parks and looks again, and
-    the block is back (pairs-l1 seeds 5, 28, typical: a block just placed read "occluded" beside the arm,
-    and the next plan paired its partner with nothing)."""
+    the block is back (a block just placed, read "occluded" beside the arm, would leave the next plan nothing
+    to pair its partner with)."""
     import math
 
     summary, board, _, parked = _look_with_the_arm_over_a_block(tmp_path, "    - calibrate: {park: false}\n"

@@ -41,7 +41,7 @@ def fit(model, q_encoder, observed, marker_guess, *, iterations: int = 50) -> Ar
     ``observed`` (N, 3) at encoder angles ``q_encoder`` (N, n), with weak priors (:data:`MARKER_PRIOR`,
     :data:`OFFSET_PRIOR`); observations more than 4 sigma off the first fit (a mis-detection) are dropped and
     the fit repeated. The camera's lean (:func:`observed_marker`, prior :data:`LEAN_PRIOR`) is fitted beside
-    them: left out, a principal point 2-3 px off moved the shoulder's offset by 0.03-0.04 deg (twin, typical)."""
+    them: left out, a principal point 2-3 px off moves the shoulder's offset by 0.03-0.04 deg (twin, typical)."""
     q_encoder = np.asarray(q_encoder, dtype=float)
     observed = np.asarray(observed, dtype=float)
     n = q_encoder.shape[1]

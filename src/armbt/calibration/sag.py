@@ -83,11 +83,10 @@ def sag_torque_bounds(model) -> np.ndarray:
 def model_limits(model, calibration: ArmCalibration) -> np.ndarray:
     """The joint limits in the calibrated model's angles: the servos enforce theirs on the encoder angles, and
     ``q_encoder = q_model + offset`` (plus the sag's few tenths of a degree on the pitch joints) -- a planner
-    keeping the nominal limits asked for the waist at exactly -180 deg, which an offset of -0.02 deg put past the
-    encoder's limit (event3-l1 seed 1, typical: a look refused, a run lost with every block in place). The sag's
-    room is each joint's own (:func:`sag_torque_bounds`): one bound for all, the shoulder's, took 0.8 deg off the
-    wrist's range, and a rainbow line's far slot asked for the wrist just inside the nominal limit (event3-l1
-    seed 45, typical: "target puts wrist_angle at -121.4 deg, outside [-121, 100] deg")."""
+    keeping the nominal limits may ask for the waist at exactly -180 deg, which an offset of -0.02 deg puts past
+    the encoder's limit, and the servo refuses it. The sag's room is each joint's own (:func:`sag_torque_bounds`):
+    one bound for all, the shoulder's, would take 0.8 deg off the wrist's range, which a rainbow line's far slot
+    needs (its wrist just inside the nominal limit)."""
     limits = np.asarray(model.joint_limits, dtype=float) - np.asarray(calibration.offsets, dtype=float)[:, None]
     room = calibration.compliance * sag_torque_bounds(model)
     return np.stack([limits[:, 0] + room, limits[:, 1] - room], axis=1)

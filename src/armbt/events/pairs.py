@@ -29,9 +29,8 @@ def _parked(b: Block) -> bool:
 
 #: how far inside the "beside" rule a planned spot must be: a block lands a millimetre or two from its slot and
 #: the camera sees it a millimetre or two from where it is. A spot planned 77 mm from its partner (the rule
-#: allows 78) was seen at 77.4 mm and "in place" while the truth was 78.8 mm: tree SUCCESS at 80/120
-#: (pairs-l1 seed 21, typical); two more such spots ended FAILURE with the block just outside (seeds 5, 28).
-#: Five millimetres: the landing and the camera's error together, at typical p95
+#: allows 78) can be seen at 77.4 mm, "in place", while the truth is 78.8 mm: the tree's check passes and the
+#: scorer's fails. Five millimetres: the landing and the camera's error together, at typical p95
 SLOT_MARGIN = 0.005
 
 
@@ -68,8 +67,8 @@ class ColourPairs(Layout):
             lo, hi = next((s for s in SIDES if s[0] <= x <= s[1]), (-0.48, 0.48))
             region = (max(x - 0.08, lo), min(x + 0.08, hi), y - 0.08, min(y + 0.08, top))
             # the other colours' first blocks still waiting for their partners keep their room: a partner put
-            # into it can leave the waiting block no spot beside it (pairs-l1 seed 7: the red pair took the
-            # only side of a blue block at the edge of its side of the board). Without that room if need be.
+            # into it can leave the waiting block no spot beside it (one at the edge of its side of the board
+            # has only one side free). Without that room if need be.
             room = [(o.position[:2], o.edge + 2 * (ROOM - GAP)) for o in waiting if o.colour != b.colour]
             for keep in (room, []):
                 try:

@@ -71,8 +71,7 @@ def _base_hits(model, P, r, names, p: RecipeParams) -> np.ndarray:
     """(S, N) mask: a corner of the held block inside the arm's base box (:func:`~armbt.kinematics.base_box`,
     the twin's own) grown by the side margin, or less than ``clearance``
     above it. A waist swing at lift height from one side of the base to the other pulls the hand in, and
-    a held block caught the base's corner (event3-l2 seed 0, adaptive: the fingers forced open, the block
-    dropped). Only the held block: the links turn about axes above the base, and the gripper's own body
+    a held block can catch the base's corner, forcing the fingers open and dropping it. Only the held block: the links turn about axes above the base, and the gripper's own body
     points (fat spheres) would refuse the places beside the base that the twin's gripper clears."""
     size = base_box(model)
     carried = np.array([n == "held block" for n in names])
@@ -118,8 +117,8 @@ def _segment_samples(model, q0, step: Step, p: RecipeParams, prev_pose: _Pose | 
 
 
 #: rad: the widest joint step between two checked samples of a joint move (about 9 mm of gripper travel at full
-#: reach). A fixed count left 25 mm between the samples of a long waist swing, and an open finger passed through
-#: the corner of a stack's top block between two of them (event4-l1 seed 31, typical: the stack knocked over)
+#: reach). A fixed count leaves 25 mm between the samples of a long waist swing, room for an open finger to pass
+#: through the corner of a stack's top block unchecked and knock the stack over
 SAMPLE_STEP = 0.02
 
 

@@ -409,9 +409,9 @@ def column_height(col: Sequence[Block]) -> int:
 
 
 #: m: how closely the blocks under a stack's top must fill its height to be a way the stack may be built
-#: (each block half a millimetre off its size, the top's height measured to a few millimetres: harsh realism
-#: read a top 2 mm low and 2 mm was the bound, so the start counted 3 small cubes under it, not 2 large --
-#: event3-l2 seed 11, every block in place, "12 blocks seen, 13 at the start")
+#: (each block half a millimetre off its size, the top's height measured to a few millimetres: under harsh
+#: realism a top reads 2 mm low, and with a 2 mm bound the start would count 3 small cubes under it, not 2 large,
+#: so a board with every block in place would seem a block short)
 COUNT_TOLERANCE = 0.004
 
 
@@ -420,8 +420,8 @@ def blocks_under(top_height: float, size: str, most: bool = False, tolerance: fl
     """The fewest (``most``: the most) cubes that fill the height under a ``size`` top face at ``top_height``
     within ``tolerance``; None when no combination does. A height cannot tell two large cubes (76 mm) from three
     small ones (75 mm), nor five small (125) from two large and two small (126): the detector's level takes the
-    nearer, which under depth noise read a stack of four as five (event3-l2 typical, 7 of 50 seeds: a run with
-    every block in place failed its goal check). A count that must not exceed the truth takes the fewest, one
+    nearer, which under depth noise can read a stack of four as five and fail the goal check of a board with
+    every block in place. A count that must not exceed the truth takes the fewest, one
     that must not fall short of it the most."""
     below = float(top_height) - SIZES[size]
     if one_size:  # cubes of the top's size only (``one_size``): a height then has one filling at most
@@ -438,10 +438,10 @@ def count_blocks(blocks: Sequence, most: bool = False, one_size: bool = False) -
     looking down sees only a stack's top, and a lower block it does see is under that top and counted there) --
     as few as fill its height (``most``: as many; :func:`blocks_under`), else its ``level``. Distractors do not
     count. ``goal_met`` compares the most the board may hold now with the fewest it held at the start: a stack
-    that is ambiguous in height never reads as a block lost (event4-l2 typical ends with a stack of six small
-    cubes, 150 mm: counted as few as possible, 2 large + 2 small + the top, it failed 39 of 50 runs).
+    that is ambiguous in height never reads as a block lost (a stack of six small cubes, 150 mm, counted as few
+    as possible is 2 large + 2 small + the top: one short).
     ``one_size``: every stack is of its top's size (a goal layout of one-size stacks): no ambiguity, and no
-    slack to hide a lost block in (harsh event4-l2 seed 28: a block off the board, tree SUCCESS at 360/420)."""
+    slack to hide a lost block in (a block pushed off the board must fail the goal check)."""
     bl = as_blocks(blocks)
     total = 0
     for i, b in enumerate(bl):

@@ -88,7 +88,7 @@ def waiting_for_flight(skill) -> bool:
 def present_joints(arm) -> np.ndarray:
     """The joints as read, a reading a hair beyond a joint's limit taken back to the limit: where a move
     from rest starts (a command at the limit reads beyond it by the encoder's error, and every trajectory
-    from the reading was refused -- event3-l2 seed 13, harsh, ended at score 0)."""
+    from the reading would be refused, leaving the arm unable to move)."""
     lo, hi = arm.model.joint_limits[:, 0], arm.model.joint_limits[:, 1]
     return np.clip(arm.joint_positions(), lo, hi)
 
@@ -278,7 +278,7 @@ class PlanExecution:
 
     def _check_still_held(self) -> None:
         """Before a release: the block must still be between the fingers. One that left them on the way (forced
-        out by a knock, event3-l2 seed 42 typical: flung off the board) would otherwise be "placed" by
+        out by a knock, say, and flung off the board) would otherwise be "placed" by
         opening an empty hand, and the camera, which never sees it again, could not tell."""
         if not self.arm.is_holding():
             raise ArmbtError(f"the block is no longer in the fingers (they are {1000 * self.arm.gripper_opening():.0f} "

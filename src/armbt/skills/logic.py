@@ -165,8 +165,8 @@ SAME_DISTRACTOR = 0.03
 
 def _new_cube_sized(now, at_start) -> list:
     """The cube-sized distractors of ``now`` with no distractor of ``at_start`` within SAME_DISTRACTOR: a block
-    misread as one (harsh realism, event4-l2 seeds 4, 28, 35, 41: a small cube read as round at the end, and the
-    count of a six-block stack -- as many as may fill its height -- hid its loss: tree SUCCESS at 360-370 of 420)."""
+    misread as one (under harsh realism a small cube can read as round at the end, and the count of a six-block
+    stack -- as many as may fill its height -- then hides its loss)."""
     if at_start is None:
         return []
     old = [np.asarray(d["position"][:2], float) for d in at_start]

@@ -84,7 +84,7 @@ def _distractor(d: dict) -> dict:
 def standing_footprints(skill_) -> list:
     """(xy, edge) of what else stands on the board -- the skill's ``distractors`` and ``unexplained``
     foreground -- for a free-spot search to keep its gap from: a block the camera could not measure (the
-    arm hid most of it) is still there (event4-l2 seed 2: a block unstacked onto one the look had hidden)."""
+    arm hid most of it) is still there, and a block put down on it would land on top of it."""
     out = []
     for key in ("distractors", "unexplained"):
         for d in skill_.params.get(key) or []:

@@ -80,7 +80,7 @@ class _Looking(MotionSkill):
     def _park_to_look_again(self) -> bool:
         """Start the park route when this look was taken from anywhere but the park pose, once per run of
         the skill (True: started). An arm beside the view can make a block's surroundings read higher than
-        it, "occluded" (pairs-l1 seed 5, typical: a block just placed, hidden from the next plan)."""
+        it ("occluded"): a block just placed would be hidden from the next plan."""
         q = self.arm.joint_positions()
         if self.looked_again or not self.params["park"] or near(q, named_pose(self.arm.model, "park")):
             return False

@@ -160,8 +160,8 @@ def detect(
 
 def _on_the_arms_base(position: np.ndarray) -> bool:
     """Centred over the arm's base (no block stands there): the arm itself. Dark, it can pass for a block
-    colour under a colour gain error (harsh realism seed 6: the base read as a 57 x 52 mm blue region 104 mm
-    high, "occluded", and every goal check failed on it)."""
+    colour under a colour gain error (it can read as a 57 x 52 mm blue region 104 mm high, "occluded", and
+    fail every goal check)."""
     x0, x1, y0, y1 = board().base_box
     return bool(x0 <= position[0] <= x1 and y0 <= position[1] <= y1)
 
@@ -208,8 +208,8 @@ def _one_top_each(comp, z_raw, known, passes: int, top_tol: float, min_px: float
     """Split one colour component into one piece per top face: yields ``(piece, its heights)``.
 
     Two blocks of one colour side by side, a few millimetres apart, are one colour component -- their facing
-    sides join them in the image -- and measured as one they read as an 87 x 36 mm distractor (event1-l3 seed
-    9 under ``typical``: two large yellow blocks at the tree's 11 mm gap). Their tops are apart: the pixels of
+    sides join them in the image -- and measured as one they read as an 87 x 36 mm distractor (two large
+    yellow blocks at the tree's 11 mm gap under ``typical``). Their tops are apart: the pixels of
     the component within ``top_tol`` of its top height form one connected piece per face. Each piece of at
     least ``min_px`` claims the component's pixels nearest to it (its own sides); a single face yields the
     component unchanged. The heights are each piece's own, smoothed without the board's: corners stay square."""
@@ -272,8 +272,8 @@ def _measure(out: Detection, comp, z, z_around, z_raw, known, hsv, g: Geometry, 
     centre, (rw, rh) = rectangle(pts, centre, yaw, top, ys, xs, pix / 1000.0)
     cys, cxs = np.nonzero(comp)
     coloured = heights.xy(ry0 + cys, rx0 + cxs, z_top)
-    # the share of the rectangle the colour covers, not the depth band: harsh depth noise bit 2 x 8 mm out of a
-    # small cube's band (event2-l2 seed 4: fill 0.85, a distractor), and the colour there is the face's all the
+    # the share of the rectangle the colour covers, not the depth band: harsh depth noise can bite 2 x 8 mm out
+    # of a small cube's band (fill 0.85: a distractor), and the colour there is the face's all the
     # same (side faces lie outside the top's rectangle, towards the camera's foot point)
     fill = coverage(coloured, centre, yaw, (rw, rh), pix / 1000.0)
     outline_residual = far_outline_residual(coloured, centre, g.t[:2], max(rw, rh) / 2)
@@ -297,7 +297,7 @@ def _measure(out: Detection, comp, z, z_around, z_raw, known, hsv, g: Geometry, 
     # depth only: a pixel without a return is unknown, not higher). Higher means by more than
     # OCCLUDER_RISE: what rests on a block is a block's height (25 mm) above its top, while the top edge of a
     # large block 11 mm from a small one, 13 mm higher, touches the small one's ring once depth noise has
-    # been smoothed (typical realism, the board's far side: read as occluded, a placed block lost)
+    # been smoothed (typical realism, the board's far side): a lower bound would call a placed block occluded
     ring = cv2.dilate(comp.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool) & ~comp & known
     if np.count_nonzero(ring & (z_around > z_top + OCCLUDER_RISE)) > max(6, 0.05 * np.count_nonzero(ring)):
         stats["rejected"] = "occluded"
