@@ -114,8 +114,9 @@ def test_a_stack_top_read_two_millimetres_low_still_counts_as_few_as_it_may_hold
 
 def test_a_cube_sized_distractor_the_start_did_not_have_leaves_the_goal_unchecked(tmp_path):
     """Under harsh realism a small cube can read as round at the end (a cube-sized distractor), and the count
-    of a six-block stack -- as many cubes as may fill its height -- then hides its loss. A cube-sized distractor where the first detect had none leaves the goal
-    unchecked; one there from the start (a real distractor), or one no cube could be, does not."""
+    of a six-block stack -- as many cubes as may fill its height -- then hides its loss. A cube-sized
+    distractor where the first detect had none leaves the goal unchecked; one there from the start (a real
+    distractor), or one no cube could be, does not."""
     board = [SMALL.format(c="red", x=-0.2, lv=0), LARGE.format(c="blue", x=0.2)]
     misread = "{colour: violet, position: [-0.30, 0.026, 0.025], reason: round, cube_sized: true}"
     strip = "{colour: violet, position: [-0.30, 0.026, 0.025], reason: size 19x4 mm, cube_sized: false}"

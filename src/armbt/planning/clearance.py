@@ -71,8 +71,9 @@ def _base_hits(model, P, r, names, p: RecipeParams) -> np.ndarray:
     """(S, N) mask: a corner of the held block inside the arm's base box (:func:`~armbt.kinematics.base_box`,
     the twin's own) grown by the side margin, or less than ``clearance``
     above it. A waist swing at lift height from one side of the base to the other pulls the hand in, and
-    a held block can catch the base's corner, forcing the fingers open and dropping it. Only the held block: the links turn about axes above the base, and the gripper's own body
-    points (fat spheres) would refuse the places beside the base that the twin's gripper clears."""
+    a held block can catch the base's corner, forcing the fingers open and dropping it. Only the held block:
+    the links turn about axes above the base, and the gripper's own body points (fat spheres) would refuse
+    the places beside the base that the twin's gripper clears."""
     size = base_box(model)
     carried = np.array([n == "held block" for n in names])
     grow = r + p.side_margin
