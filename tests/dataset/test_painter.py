@@ -31,8 +31,12 @@ def test_the_painter_renders_what_the_dataset_camera_renders_also_after_a_block_
     for step in range(3):
         if step == 2:  # a block put on the board between two frames (a disturbance does this)
             backend.world.add_block("red", "large", 0.0, 0.15)
-        poses = grabber.grab(painter)
-        painter.frame(poses)
+        grabbed = grabber.grab(painter)
+        painter.frame(grabbed)
+        poses = painting.unpacked_poses(grabbed)
+        snapshot = grabber.raster.snapshot()  # (nothing moved since the grab: the same poses)
+        assert poses.keys() == snapshot.keys() and all(
+            np.array_equal(poses[k][0], snapshot[k][0]) and np.array_equal(poses[k][1], snapshot[k][1]) for k in poses)
         here.append(grabber.camera.render(poses, painted=True))
     result = painter.end()
     assert result["frames"] == {key: 3, key + "_depth": 3} and len(result["histograms"][key]) == 3

@@ -2,7 +2,8 @@
 episode's videos, beside the run.
 
 A run records in two halves. At each frame time the recorder *grabs* what a frame needs -- in the
-twin, the bodies' poses (:meth:`~armbt.drivers.sim.raster.FastRenderer.snapshot`, a few kB); on
+twin, the bodies' poses (:meth:`~armbt.drivers.sim.raster.FastRenderer.snapshot`, a few kB, packed in
+one array); on
 hardware, the camera's colour and depth -- and sends it down a pipe. The painter *develops* it
 (renders the twin's frame from the poses, or resizes the hardware's), turns depth into grey levels,
 encodes both videos and counts the pixel levels for the statistics. Rendering and encoding are most of
@@ -61,15 +62,32 @@ class Resize:
         return rgb, depth
 
 
+def packed_poses(poses: dict) -> tuple[tuple, np.ndarray]:
+    """A pose snapshot (``(body, link) -> (position, rotation)``) as its keys and one float64 array, a row
+    per key (the position, then the rotation's rows): one array to send a frame, not two per part."""
+    keys = tuple(poses)
+    rows = np.empty((len(keys), 12))
+    for row, key in zip(rows, keys):
+        position, rotation = poses[key]
+        row[:3], row[3:] = position, np.asarray(rotation).reshape(9)
+    return keys, rows
+
+
+def unpacked_poses(packed: tuple[tuple, np.ndarray]) -> dict:
+    """The snapshot :func:`packed_poses` packed, the same values."""
+    keys, rows = packed
+    return {key: (row[:3], row[3:].reshape(3, 3)) for key, row in zip(keys, rows)}
+
+
 class SimDeveloper:
-    """Develops the twin's frame from a pose snapshot: the dataset camera's ``render(poses, painted=True)``
-    (its errors included)."""
+    """Develops the twin's frame from a packed pose snapshot (:func:`packed_poses`): the dataset camera's
+    ``render(poses, painted=True)`` (its errors included)."""
 
     def __init__(self, camera):
         self.camera = camera
 
-    def develop(self, poses):
-        return self.camera.render(poses, painted=True)
+    def develop(self, packed):
+        return self.camera.render(unpacked_poses(packed), painted=True)
 
     def replace_renderer(self, raster) -> None:
         """The renderer again, after the scene's bodies changed (its camera is this one)."""

@@ -124,7 +124,7 @@ class _SimGrabber:
         if self.bodies is not None and bodies != self.bodies:  # bodies came or went: the renderer has new parts
             painter.renderer(painting.detached(self.raster, (*self.world_parts, self.camera)))
         self.bodies = bodies
-        return poses
+        return painting.packed_poses(poses)
 
 
 class _CameraGrabber:
