@@ -323,6 +323,16 @@ class Browser:
             self.close()
             raise ArmbtError(f"cannot start chromium ({chromium}): {_one_line(error)}") from None
 
+    def open(self, url: str) -> None:
+        """Navigate the page to ``url``, waiting only until the server answered ("commit": the page's own
+        load event waits on web fonts a closed network never serves)."""
+        from playwright.sync_api import Error
+
+        try:
+            self.page.goto(url, wait_until="commit")
+        except Error as error:
+            raise ArmbtError(f"chromium could not open {url}: {_one_line(error)}") from None
+
     def set_size(self, width: int, height: int) -> None:
         """The page's size in CSS pixels (one device pixel each)."""
         self.page.set_viewport_size({"width": width, "height": height})
@@ -490,8 +500,7 @@ class Screenshotter:
             # every message, and a software-rendered full-size frame costs seconds
             self.browser = Browser(320, 200, timeout=max(60.0, timeout / 5))
             self.size = (width, height)
-            # "commit": the page's own load event waits on web fonts a closed network never serves
-            self.browser.page.goto(self.server.url(), wait_until="commit")
+            self.browser.open(self.server.url())
             self.viewer = ViewerControl(self.browser)
         except BaseException:
             self.close()
