@@ -14,7 +14,9 @@ rounds interleave what they compare: one round times raw py_trees and armbt back
 one, each in a fresh subprocess timing the same trees (its ratio is this checkout's time over the
 baseline's; its overhead/baseline is armbt/raw over the baseline's armbt/raw, each taken within one
 process, the figure least moved by load). What is printed is the median of the per-round ratios, with
-their spread (lowest-highest) and the load average while the rounds ran.
+their spread (lowest-highest) and the load average while the rounds ran. Times are the process's CPU
+seconds (``time.process_time``), not the wall clock's: on a shared machine the wall clock also counts the
+time other processes held the core.
 """
 
 from __future__ import annotations
@@ -82,34 +84,34 @@ class Bench:
         return self.RunContext(backend=self.Backend("bench", arm=None, clock=self.ManualClock()))
 
     def raw(self, nodes: int, ticks: int) -> float:
-        """Seconds per tick of the hand-built py_trees tree."""
+        """CPU seconds per tick of the hand-built py_trees tree."""
         Sequence = self.py_trees.composites.Sequence
         kids = [Sequence("sequence", memory=False, children=[self.RawOk("bench_ok") for _ in range(9)])
                 for _ in range(shape(nodes))]
         return _ticking(Sequence("sequence", memory=False, children=kids), ticks)
 
     def tree(self, nodes: int, ticks: int) -> float:
-        """Seconds per tick of the tree armbt built from YAML, ticked in a bare loop."""
+        """CPU seconds per tick of the tree armbt built from YAML, ticked in a bare loop."""
         return _ticking(self.build(self.specs[nodes], self._context()), ticks)
 
     def runner(self, nodes: int, ticks: int) -> float:
-        """Seconds per tick of armbt's whole runner loop (tick, hooks, clock advance); the root repeats
+        """CPU seconds per tick of armbt's whole runner loop (tick, hooks, clock advance); the root repeats
         forever, so the runner stops at ``max_ticks``."""
         root = self.build(self.specs[nodes], self._context())
         runner = self.Runner(root, self._context(), max_ticks=ticks, handle_sigint=False)
         runner.root = self.py_trees.decorators.Repeat("forever", root, num_success=-1)
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         runner.run()
-        return (time.perf_counter() - t0) / ticks
+        return (time.process_time() - t0) / ticks
 
 
 def _ticking(root, ticks: int) -> float:
     for _ in range(10):  # warm-up: first ticks set up statuses and caches
         root.tick_once()
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for _ in range(ticks):
         root.tick_once()
-    return (time.perf_counter() - t0) / ticks
+    return (time.process_time() - t0) / ticks
 
 
 def measure(bench: Bench, ticks: int, repeats: int) -> dict[int, dict[str, float]]:
@@ -174,6 +176,7 @@ def main() -> None:
                 bench = Bench(tmp)
             rounds.append((measure(bench, args.ticks, args.repeats), None))
         loads.append(os.getloadavg()[0])
+        print(f"round {len(rounds)}/{args.rounds} done (load {loads[-1]:.1f})", file=sys.stderr, flush=True)
     print(f"{args.rounds} rounds of {args.ticks} ticks (best of {args.repeats} per round); load average "
           f"{min(loads):.1f}-{max(loads):.1f} (1 min) on {os.cpu_count()} cores while they ran")
     print("ratios: median of the per-round ratios (lowest-highest)")
