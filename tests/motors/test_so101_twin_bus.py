@@ -58,3 +58,20 @@ def test_the_drivers_do_not_import_the_scorer():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]"
+
+
+def test_the_twins_webcam_serves_colour_only(twin):
+    # the SO-101's camera is a webcam: over the emulated bus the driver gets no depth, as from the real one
+    from armbt.drivers.cameras import open_camera
+
+    twin.serve_camera(twin.path + ".camera")
+    camera = open_camera(f"twin:{twin.path}")
+    try:
+        frame = camera.capture()
+        assert frame.depth is None
+        with twin.lock:
+            rgb, _ = twin.sim.camera.render()
+        assert frame.rgb.shape == rgb.shape == (720, 1280, 3)
+        assert np.mean(np.any(frame.rgb != rgb, axis=2)) < 1e-3
+    finally:
+        camera.close()

@@ -24,7 +24,8 @@ instead of a kinematic shaft model:
   the ``--link``); ``armbt run ... --backend rx200 --port PATH --camera twin:PATH`` reads it through
   :class:`armbt.drivers.cameras.twin.TwinCamera`. Protocol (one request a line): ``info`` -> one JSON line
   (intrinsics, depth scale); ``frame`` -> one JSON line ``{width, height, timestamp, rgb, depth}`` (byte
-  counts) followed by the RGB bytes (uint8, H x W x 3) and the depth bytes (float32 metres, H x W).
+  counts) followed by the RGB bytes (uint8, H x W x 3) and the depth bytes (float32 metres, H x W; none when
+  the arm's camera is colour only, as the SO-101's webcam).
   A frame is the world at the moment it was asked for: the poses are taken under the bus lock, the
   rasterising runs outside it so the servos keep answering.
 
@@ -367,10 +368,13 @@ class TwinBacked(BusEmulator):
                     elif what == b"frame":
                         rgb, depth, stamp = self.capture()
                         rgb = np.ascontiguousarray(rgb, dtype=np.uint8)
-                        depth = np.ascontiguousarray(depth, dtype=np.float32)
+                        # a colour-only camera (the SO-101's webcam) sends no depth: the driver sees what the
+                        # real one gives it
+                        depth = np.ascontiguousarray(depth, dtype=np.float32).tobytes() \
+                            if self.sim.camera.config.depth else b""
                         head = {"width": int(rgb.shape[1]), "height": int(rgb.shape[0]), "timestamp": stamp,
-                                "rgb": rgb.nbytes, "depth": depth.nbytes}
-                        conn.sendall(json.dumps(head).encode() + b"\n" + rgb.tobytes() + depth.tobytes())
+                                "rgb": rgb.nbytes, "depth": len(depth)}
+                        conn.sendall(json.dumps(head).encode() + b"\n" + rgb.tobytes() + depth)
                     else:
                         conn.sendall(json.dumps({"error": f"unknown request {what[:40]!r}"}).encode() + b"\n")
                 except OSError:

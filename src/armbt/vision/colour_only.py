@@ -119,7 +119,7 @@ def _measure_flat(out: Detection, comp, hsv, g: Geometry, origin, colour, size_t
     if region is not None:
         read = _silhouette_level([f for f in fits if f["level"] == 0], region, g, origin)
         if read is not None:
-            name, h, level = read
+            name, h, level, _ambiguous = read
             best = next((f for f in fits if f["name"] == name and f["level"] == level), None) \
                 or _fit_at(comp, ys, xs, dirs, g, name, SIZES[name], h, level)
     # the region is a stack's outline (cubes under the top): no disc, nothing hiding it
@@ -180,7 +180,7 @@ def _measure_flat(out: Detection, comp, hsv, g: Geometry, origin, colour, size_t
     if problems:
         stats["rejected"] = ", ".join(problems)
         return Distractor(position, colour, ", ".join(problems), contour, extent)
-    uncertain = best["err"] > size_tol or best["fill"] < min_fill or shaded > 0.04
+    uncertain = best["err"] > size_tol or best["fill"] < min_fill or shaded > 0.04 or (outlined and read[3])
     if uncertain:
         stats["uncertain"] = (f"edges {1000 * edges[0]:.0f}x{1000 * edges[1]:.0f} mm at z = {1000 * h:.0f} mm, "
                               f"fill {best['fill']:.2f}, shaded {shaded:.2f}")
@@ -266,8 +266,10 @@ def _silhouette_level(fits0: list[dict], region: np.ndarray, g: Geometry, origin
     the top face's centre). The top face's image is the same whatever the height (it is what the camera
     sees); the higher the top, the further the cubes under it reach towards the foot point (and the smaller
     a top face that image is). The region's pixels inside the widest outline are compared with each stack's,
-    of either top size: those outside it, and its own area they leave empty, are its misfit; the best must
-    misfit less than every other by :data:`SILHOUETTE_MARGIN` of the area where their outlines differ."""
+    of either top size: those outside it, and its own area they leave empty, are its misfit. Those that misfit
+    less than :data:`SILHOUETTE_MARGIN` of the area where their outlines differ more than the best are not told
+    apart from it: all of one size and one size each, the lowest is taken (flagged as such); else None.
+    Returns (size class, top height, cubes under it, whether another height fitted alike)."""
     import cv2
 
     ry0, rx0 = origin
@@ -312,20 +314,21 @@ def _silhouette_level(fits0: list[dict], region: np.ndarray, g: Geometry, origin
     seen = inside.sum(axis=1) * pix_area
     misfit = (anywhere & ~inside).sum(axis=1) * pix_area + np.maximum(0.0, areas - seen)
     best = int(np.argmin(misfit))
-    name, edges = stacks[best]
-    for other in range(len(stacks)):
-        if other == best:
-            continue
-        band = np.count_nonzero(masks[best] ^ masks[other]) * cell_area
-        if band < SILHOUETTE_RESOLUTION * edges[-1] or misfit[other] - misfit[best] < SILHOUETTE_MARGIN * band:
-            return None  # not told apart from another stack
     if misfit[best] > SILHOUETTE_MISFIT * areas[best]:
         return None  # nothing like a stack's outline (a neighbour touching it, a hidden part)
-    if any(e != edges[-1] for e in edges):
-        # a stack of mixed sizes: the top face's ring on a larger cube, partly hidden and shaded, fits the
-        # outlines of more than one height as well (measured: a small cube on a large one read a level high)
+    # the stacks not told apart from the best: its band against each is too thin or not clearly emptier
+    close = [k for k in range(len(stacks)) if k == best or (lambda band: band < SILHOUETTE_RESOLUTION
+             * stacks[best][1][-1] or misfit[k] - misfit[best] < SILHOUETTE_MARGIN * band)(
+             np.count_nonzero(masks[best] ^ masks[k]) * cell_area)]
+    if len({stacks[k][0] for k in close}) > 1 or any(e != stacks[k][1][-1] for k in close for e in stacks[k][1]):
+        # another top size, or a stack of mixed sizes: the top face's ring on a larger cube, partly hidden and
+        # shaded, fits the outlines of more than one height as well (measured: a small cube on a large one read
+        # a level high)
         return None
-    return name, float(sum(edges)), len(edges) - 1
+    # of one size's stacks that fit alike, the lowest: a stack never reads higher than it stands
+    low = min(close, key=lambda k: len(stacks[k][1]))
+    name, edges = stacks[low]
+    return name, float(sum(edges)), len(edges) - 1, len(close) > 1
 
 
 def _in_convex(pts: np.ndarray, hull: np.ndarray) -> np.ndarray:

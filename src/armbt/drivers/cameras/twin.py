@@ -68,7 +68,8 @@ class TwinCamera(Camera):
         head = self._ask(b"frame")
         h, w = int(head["height"]), int(head["width"])
         rgb = np.frombuffer(self._read(int(head["rgb"])), dtype=np.uint8).reshape(h, w, 3).copy()
-        depth = np.frombuffer(self._read(int(head["depth"])), dtype=np.float32).reshape(h, w).copy()
+        n = int(head["depth"])  # 0: the twin's camera is colour only (a webcam): no depth, as the real one
+        depth = np.frombuffer(self._read(n), dtype=np.float32).reshape(h, w).copy() if n else None
         stamp = self.clock.now() if self.clock is not None else float(head["timestamp"])
         return Frame(rgb=rgb, depth=depth, intrinsics=self.intrinsics, timestamp=stamp)
 
