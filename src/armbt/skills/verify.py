@@ -89,7 +89,7 @@ class ReleaseCheck:
     :meth:`status` is RUNNING (a wake asked for) until then, then SUCCESS -- also when there is no camera or
     no camera pose to judge with -- or the skill's FAILURE naming where the block is instead."""
 
-    def __init__(self, skill_, colour: str, size: str, slot: layout.Slot, extrinsics, blocks, prefix: str):
+    def __init__(self, skill_, colour: str, size: str, slot: layout.Slot, extrinsics, blocks, prefix: str = ""):
         self.skill, self.colour, self.size, self.slot = skill_, colour, size, slot
         self.extrinsics, self.prefix = extrinsics, prefix
         self.camera_at = camera = camera_centre(extrinsics)
@@ -115,7 +115,7 @@ class ReleaseCheck:
             return Status.SUCCESS
         verdict = check_release(skill_, self.colour, self.size, self.slot, self.extrinsics)
         if verdict.problem is not None:
-            return skill_.fail(f"{self.prefix}: {verdict.problem}")
+            return skill_.fail(f"{self.prefix}: {verdict.problem}" if self.prefix else verdict.problem)
         skill_.feedback_message = verdict.seen
         return Status.SUCCESS
 

@@ -8,9 +8,9 @@ While the gripper is closed the pads use ``frictionAnchor`` (the blocks never do
 block creeps along the pads under any steady load -- 11.8 mm outwards in four full-speed 2.4 rad waist
 swings (0.09 N of centrifugal pull against 20 N of pad friction), the same at 0.8 or 1.2 friction and at half
 the acceleration; 1.5 mm with anchors (``tests/sim/test_grasp.py``). Rubber pads do not let a block
-creep like that, and a typical-realism run lost event1-l3 seed 2 to it (a block carried 13 mm off centre
-pushed two placed blocks aside). Opening turns the anchors off and drops the contacts the pads hold for one step
-(:meth:`SimWorld.part_pads`): an anchored contact outlives its anchor and holds the parting pad.
+creep like that, and a block carried 13 mm off centre pushes the blocks placed beside its slot aside.
+Opening turns the anchors off and drops the contacts the pads hold for one step (:meth:`SimWorld.part_pads`):
+an anchored contact outlives its anchor and holds the parting pad.
 """
 
 from __future__ import annotations
