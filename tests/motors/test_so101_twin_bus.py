@@ -60,12 +60,13 @@ def test_the_drivers_do_not_import_the_scorer():
     assert out.stdout.strip() == "[]"
 
 
-def test_the_twins_webcam_serves_colour_only(twin):
+def test_the_twins_webcam_serves_colour_only(twin, tmp_path):
     # the SO-101's camera is a webcam: over the emulated bus the driver gets no depth, as from the real one
     from armbt.drivers.cameras import open_camera
 
-    twin.serve_camera(twin.path + ".camera")
-    camera = open_camera(f"twin:{twin.path}")
+    link = str(tmp_path / "so101")
+    twin.serve_camera(link + ".camera")
+    camera = open_camera(f"twin:{link}")
     try:
         frame = camera.capture()
         assert frame.depth is None
