@@ -55,7 +55,7 @@ def test_a_small_block_beside_a_finished_stack_is_not_taken_from_above(so101_des
     near = blk("blue", "small", -0.118, 0.045, yaw=-0.436)  # 55 mm from the stack's axis
     with pytest.raises(ArmbtError, match="would hit the large red block"):
         plan_pickup(SO, near, "adaptive", obstacles=top)
-    # the jaws and the wrist alone would pass it (what the arm did, and knocked the stack's top off)
+    # the jaws and the wrist alone pass it: the body across them is what strikes the stack
     bare = replace(params_for("adaptive", None, SO), gripper_body=())
     assert plan_pickup(SO, near, "adaptive", obstacles=top, params=bare).steps
     far = blk("blue", "small", -0.09, 0.09, yaw=-0.436)  # 106 mm away: clear
