@@ -144,7 +144,7 @@ def plan_pickup(model, block, strategy: str = "seed", obstacles: Sequence = (), 
     held_open = Held(b.size, b.height, depth, 0.0, b.colour)
 
     def roll_for(t1, psi):
-        return _rolls(t1, b.yaw, model.roll_zero, model.gripper_jaws == 1) if _vertical(psi) else [0.0]
+        return _rolls(t1, b.yaw, model.roll_zero) if _vertical(psi) else [0.0]
 
     def near(app, tgt, a):
         return ([_mk("approach", app, settle=p.settle_waypoint),

@@ -23,18 +23,13 @@ def _start(model, start_q) -> np.ndarray:
     return q
 
 
-def _rolls(theta1: float, yaw: float, zero: float = 0.0, half_turns: bool = False) -> list[float]:
+def _rolls(theta1: float, yaw: float, zero: float = 0.0) -> list[float]:
     """Wrist-roll candidates for a vertical grasp/place of a square thing of world yaw ``yaw``: the
     fold with the smallest turn of the roll joint (whose zero is the gripper frame's roll ``zero``,
-    :attr:`~armbt.model.ArmModel.roll_zero`) first, then the other finger orientation (a quarter turn away).
-    ``half_turns``: then each turned by half a turn too (a one-jaw gripper's body is not symmetric: the other
-    side may clear a neighbour the first does not)."""
+    :attr:`~armbt.model.ArmModel.roll_zero`) first, then the other finger orientation (a quarter turn away)."""
     base = fold_angle(theta1 - yaw - zero, CUBE_SYMMETRY)
     alt = base - math.copysign(HALF_PI, base) if abs(base) > 1e-12 else HALF_PI
-    rolls = [base, alt] + ([-HALF_PI] if abs(base) <= 1e-12 else [])
-    if half_turns:
-        rolls += [r - math.copysign(math.pi, r) if abs(r) > 1e-12 else math.pi for r in rolls[:2]]
-    return [zero + r for r in rolls]
+    return [zero + r for r in [base, alt] + ([-HALF_PI] if abs(base) <= 1e-12 else [])]
 
 
 def _over_base(model, theta1: float, p: RecipeParams) -> _Pose | None:
