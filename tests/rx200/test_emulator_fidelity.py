@@ -5,6 +5,7 @@ import time
 import dynamixel_sdk as sdk
 import pytest
 
+from armbt.core import ManualClock
 from armbt.drivers.control_table import (
     ERR_ACCESS,
     ERR_DATA_LIMIT,
@@ -90,12 +91,15 @@ def test_bad_framing_costs_one_packet_not_the_bus(bus, emu, junk):
 
 def test_a_limp_arm_falls_and_a_torqued_one_holds():
     rest = {2: 1000.0, 4: 3000.0}
-    with Emulator(gravity=rest) as emu:
+    clock = ManualClock()  # no time passes before servo 4 is torqued, however late the test's thread runs
+    with Emulator(gravity=rest, clock=clock.now) as emu:
         emu.servos[4].put(TORQUE_ENABLE, 1, 1)
-        end = time.monotonic() + 10
-        while emu.present(2) > 1001:
-            assert time.monotonic() < end, "the limp shoulder did not fall"
-            time.sleep(0.01)
+        for _ in range(1000):  # 10 s of the emulator's time: the fall from 2048 takes 0.7 s
+            if emu.present(2) <= 1001:
+                break
+            clock.advance(0.01)
+            time.sleep(0.002)
+        assert emu.present(2) <= 1001, "the limp shoulder did not fall"
         with emu.lock:  # both read at one instant: the emulator's thread moves the falling shaft between reads
             assert emu.servos[3].position == 4096 - emu.servos[2].position  # the shadow is on the same shaft
         assert emu.present(4) == 2048
