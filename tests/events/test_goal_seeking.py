@@ -102,11 +102,17 @@ class ShiftAsTheGripperArrives:
                 return
 
 
-@pytest.mark.sim
-def test_a_grasp_on_nothing_fails_at_the_pickup(tmp_path):
+def orange_and_blue(tmp_path):
+    """A scene file with two blocks to sort: an orange large one and a blue small one."""
     scene = tmp_path / "two.yaml"
     scene.write_text("scene: two\nblocks:\n  - {colour: orange, size: large, x: 0.10, y: 0.20}\n"
                      "  - {colour: blue, size: small, x: -0.12, y: 0.22}\n")
+    return scene
+
+
+@pytest.mark.sim
+def test_a_grasp_on_nothing_fails_at_the_pickup(tmp_path):
+    scene = orange_and_blue(tmp_path)
     shift = ShiftAsTheGripperArrives((0.02, 0.0))
     summary = run_trial("trees/event1.yaml", scene=str(scene), seed=0, hooks=[shift], handle_sigint=False)
     assert shift.done
@@ -200,9 +206,7 @@ class KnockedAsTheFingersOpen:
 
 @pytest.mark.sim
 def test_a_place_whose_block_does_not_rest_at_its_slot_fails_and_is_fixed(tmp_path):
-    scene = tmp_path / "two.yaml"
-    scene.write_text("scene: two\nblocks:\n  - {colour: orange, size: large, x: 0.10, y: 0.20}\n"
-                     "  - {colour: blue, size: small, x: -0.12, y: 0.22}\n")
+    scene = orange_and_blue(tmp_path)
     knock = KnockedAsTheFingersOpen((0.0, 0.06))
     summary = run_trial("trees/event1.yaml", scene=str(scene), seed=0, hooks=[knock], handle_sigint=False)
     assert knock.done

@@ -56,15 +56,15 @@ def rests_at(found, colour: str, size: str, slot: layout.Slot, has_depth: bool) 
     top = float(slot.position[2])
     name = f"{colour} {size} block"
     mm = f"({1000 * where[0]:.0f}, {1000 * where[1]:.0f}) mm"
-    same = [b for b in found.blocks if b.colour == colour and b.size == size]
-    edge = layout.SIZES[size]
 
-    def at_slot(b) -> bool:
-        if float(np.hypot(*(np.asarray(b.position[:2], dtype=float) - where))) > layout.PLACED_TOLERANCE:
-            return False
-        return not has_depth or abs(float(b.position[2]) - top) <= 0.5 * edge
+    def off(b) -> float:  # m across the board from the slot
+        return float(np.hypot(*(np.asarray(b.position[:2], dtype=float) - where)))
 
-    if any(at_slot(b) for b in same):
+    def too_low_or_high(b) -> bool:
+        return has_depth and abs(float(b.position[2]) - top) > 0.5 * layout.SIZES[size]
+
+    same = sorted((b for b in found.blocks if b.colour == colour and b.size == size), key=off)
+    if any(off(b) <= layout.PLACED_TOLERANCE and not too_low_or_high(b) for b in same):
         return Verdict(None, f"the {name} rests at {mm}")
     if found.unexplained:
         return Verdict(None, f"the {name} is not seen at {mm}, but the view is not clear "
@@ -74,11 +74,9 @@ def rests_at(found, colour: str, size: str, slot: layout.Slot, has_depth: bool) 
                              "the next look decides")
     if not same:
         return Verdict(f"the {name} is not where it was put {mm}: none is seen", "none seen")
-    off = min(float(np.hypot(*(np.asarray(b.position[:2], dtype=float) - where))) for b in same)
-    nearest = min(same, key=lambda b: float(np.hypot(*(np.asarray(b.position[:2], dtype=float) - where))))
-    low = has_depth and off <= layout.PLACED_TOLERANCE
-    why = (f"its top is at {1000 * float(nearest.position[2]):.0f} mm, not {1000 * top:.0f} mm" if low
-           else f"the nearest is {1000 * off:.0f} mm away")
+    nearest = same[0]
+    why = (f"its top is at {1000 * float(nearest.position[2]):.0f} mm, not {1000 * top:.0f} mm"
+           if off(nearest) <= layout.PLACED_TOLERANCE else f"the nearest is {1000 * off(nearest):.0f} mm away")
     return Verdict(f"the {name} is not where it was put {mm}: {why}", why)
 
 
