@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from armbt.drivers.sim.camera import CameraErrorModel
+from armbt.drivers.sim.camera import BankedNoiseErrors, CameraErrorModel
 from armbt.drivers.sim.realism import CameraErrors, RealismDraw, RealismProfile
 
 
@@ -120,3 +120,37 @@ def test_a_painted_frame_takes_the_gains_in_its_painting_as_a_frame_looked_up_af
         assert np.array_equal(depth.view(np.uint32), reference.apply_depth(plain_depth).view(np.uint32))
     blue = (plain_rgb[..., 2] > 150) & (plain_rgb[..., 0] < 60)
     assert blue.sum() > 20 and not np.array_equal(rgb[blue], plain_rgb[blue])  # a block, gained
+
+
+def test_banked_noise_has_the_noise_distribution_and_is_the_same_for_the_same_seed():
+    """The dataset camera's noise read from its bank: per pixel N(0, sigma^2) over a frame, a frame's noise
+    unlike the last one's, the same frames again from the same seed, another seed other frames."""
+    rng = np.random.default_rng(5)
+    _, depth = _scene(rng, 240, 320)
+    depth[~(depth > 0)] = 0.9  # (every pixel a return: the noise is seen everywhere)
+    sigma = 6.0 / 1000.0 * (depth / 0.6) ** 2
+    draw = _draw(6.0, 0.0, (1.0, 1.0, 1.0), seed=21)
+    runs = [BankedNoiseErrors(draw), BankedNoiseErrors(draw), BankedNoiseErrors(_draw(6.0, 0.0, (1, 1, 1), seed=22))]
+    frames = [[model.apply_depth(depth) for _ in range(4)] for model in runs]
+    for a, b in zip(frames[0], frames[1]):
+        assert np.array_equal(a.view(np.uint32), b.view(np.uint32))
+    for a, c in zip(frames[0], frames[2]):
+        assert not np.array_equal(a, c)
+    normalised = [(frame - depth) / sigma for frame in frames[0]]
+    for z in normalised:
+        assert abs(float(z.mean())) < 0.02 and abs(float(z.std()) - 1.0) < 0.02
+        assert abs(float(np.mean(z ** 4)) - 3.0) < 0.1  # (Gaussian tails, not a uniform's 1.8)
+    assert not np.allclose(normalised[0], normalised[1])
+    assert abs(float(np.corrcoef(normalised[0].ravel(), normalised[1].ravel())[0, 1])) < 0.02
+
+
+def test_banked_noise_leaves_holes_and_gains_as_the_model_makes_them():
+    """Without depth noise the banked model draws nothing of its bank: its frames are the model's, to the bit."""
+    rng = np.random.default_rng(3)
+    draw = _draw(0.0, 0.3, (1.1, 0.9, 1.0), seed=4)
+    banked, model = BankedNoiseErrors(draw), CameraErrorModel(draw)
+    for _ in range(3):
+        rgb, depth = _scene(rng, 120, 160)
+        (want_rgb, want), (got_rgb, got) = model.apply(rgb, depth), banked.apply(rgb, depth)
+        assert np.array_equal(got.view(np.uint32), want.view(np.uint32)) and np.array_equal(got_rgb, want_rgb)
+        assert (want == 0).sum() > (depth == 0).sum()  # (holes were made)

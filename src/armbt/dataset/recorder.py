@@ -102,14 +102,15 @@ class SamplingClock(Clock):
 
 
 class _SimGrabber:
-    """The twin's dataset camera: the run camera's pose and errors at the dataset's size. ``grab`` takes the
+    """The twin's dataset camera: the run camera's pose and errors (the depth noise read from a bank:
+    :class:`~armbt.drivers.sim.camera.BankedNoiseErrors`) at the dataset's size. ``grab`` takes the
     bodies' poses at the frame's instant; the painter renders them with a copy of this camera."""
 
     def __init__(self, backend, size):
-        from ..drivers.sim.camera import SimCamera
+        from ..drivers.sim.camera import BankedNoiseErrors, SimCamera
 
         config = dataclasses.replace(backend.camera.config, width=size[0], height=size[1])
-        self.camera = SimCamera(backend.world, config, backend.clock)
+        self.camera = SimCamera(backend.world, config, backend.clock, error_model=BankedNoiseErrors)
         self.raster = self.camera.rasteriser()
         self.raster.render_painted()  # the background, drawn here: the painter's copy has no world to draw it from
         self.world_parts = (backend.world, backend.clock)

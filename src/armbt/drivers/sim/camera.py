@@ -118,11 +118,11 @@ class CameraErrorModel:
         rng = np.random.default_rng([int(self.draw.noise_seed), self.frames])
         self.frames += 1
         if errors.depth_noise_mm > 0:  # (drawn first: the same noise with or without holes)
-            out = rng.standard_normal(depth.shape, dtype=np.float32)
-            sigma = np.divide(depth, self.NOISE_REFERENCE)  # depth_noise_mm / 1000 * (depth / 0.6) ** 2
-            np.square(sigma, out=sigma)
-            np.multiply(sigma, float(errors.depth_noise_mm) / 1000.0, out=sigma)
-            np.multiply(out, sigma, out=out)
+            noise = self.standard_noise(rng, depth.shape)
+            out = np.divide(depth, self.NOISE_REFERENCE)  # sigma = depth_noise_mm / 1000 * (depth / 0.6) ** 2
+            np.square(out, out=out)
+            np.multiply(out, float(errors.depth_noise_mm) / 1000.0, out=out)
+            np.multiply(out, noise, out=out)  # (sigma x noise: the product noise x sigma is, to the bit)
             np.add(out, depth, out=out)
             np.maximum(out, 1e-4, out=out)
         else:
@@ -133,6 +133,10 @@ class CameraErrorModel:
             out.reshape(-1)[at[hole]] = 0.0
         np.copyto(out, 0.0, where=~(depth > 0))  # no return stays no return (NaN included)
         return out
+
+    def standard_noise(self, rng: np.random.Generator, shape) -> np.ndarray:
+        """The frame's standard normal draws (float32), one a pixel, from the frame's generator."""
+        return rng.standard_normal(shape, dtype=np.float32)
 
     @staticmethod
     def gain_table(gains) -> np.ndarray:
@@ -165,6 +169,36 @@ class CameraErrorModel:
         return cv2.dilate(jump, np.ones((k, k), np.uint8)).view(bool)  # (0 or 1: a valid bool array)
 
 
+class BankedNoiseErrors(CameraErrorModel):
+    """The camera errors of :class:`CameraErrorModel` with the depth noise read from a bank: the dataset
+    camera's model (a recording's frames need the noise's distribution, not a fresh draw of every pixel,
+    which costs more than rendering the frame).
+
+    The bank is :attr:`BANK_FRAMES` frames' worth of standard normal draws from the draw's noise seed,
+    drawn once; a frame's noise is the run of pixels starting at an offset its own generator draws
+    (``(noise_seed, frame number)``, as the holes after it). Each pixel's noise is N(0, sigma^2) and the
+    pixels of a frame are independent, as in :class:`CameraErrorModel`; two frames may share draws at
+    shifted pixels. The same seed gives the same frames. Holes and gains are :class:`CameraErrorModel`'s.
+    """
+
+    BANK_FRAMES = 16
+    #: the bank's seed words after the noise seed: a sequence no frame number makes
+    BANK_KEY = (1, 1)
+
+    def __init__(self, draw):
+        super().__init__(draw)
+        self._bank: np.ndarray | None = None
+
+    def standard_noise(self, rng: np.random.Generator, shape) -> np.ndarray:
+        """A view of the bank, ``shape``'s number of draws from the offset ``rng`` draws."""
+        n = math.prod(shape)
+        if self._bank is None or len(self._bank) < n * self.BANK_FRAMES:
+            bank_rng = np.random.default_rng([int(self.draw.noise_seed), *self.BANK_KEY])
+            self._bank = bank_rng.standard_normal(n * self.BANK_FRAMES, dtype=np.float32)
+        start = int(rng.integers(0, len(self._bank) - n + 1))
+        return self._bank[start:start + n].reshape(shape)
+
+
 def true_intrinsics(reported: Intrinsics, draw) -> Intrinsics:
     """The intrinsics a frame is really rendered with: ``reported`` scaled and shifted by ``draw``."""
     if draw is None:
@@ -179,12 +213,14 @@ class SimCamera(Camera):
     """The twin's overhead RGB-D camera. ``intrinsics`` are what it *reports* (nominal);
     ``true_intrinsics`` what it renders with (different only under a realism profile)."""
 
-    def __init__(self, world, config: CameraConfig | None = None, clock=None):
+    def __init__(self, world, config: CameraConfig | None = None, clock=None, error_model=CameraErrorModel):
+        """``error_model``: the class of the realism draw's errors (:class:`CameraErrorModel`, or the
+        dataset camera's :class:`BankedNoiseErrors`)."""
         self.world = world
         self.config = config or CameraConfig()
         self.clock = clock
         self._rng = np.random.default_rng(self.config.seed)
-        self._errors = CameraErrorModel(self.config.realism) if self.config.realism is not None else None
+        self._errors = error_model(self.config.realism) if self.config.realism is not None else None
         self._setup()
 
     def _setup(self) -> None:
