@@ -85,3 +85,18 @@ def test_an_so101_file_without_a_joint_says_which(tmp_path):
     data["joint_names"] = data["joint_names"][:4]
     with pytest.raises(ArmbtError, match=r"arm\.yaml: .*4 joint names for 5 joints"):
         ArmModel.from_dict(data, "arm.yaml")
+
+
+def test_a_repeated_numeric_ik_question_gets_the_same_answer_and_owns_it():
+    model = ArmModel.named("so101")  # a model of its own: nothing asked of it yet
+    target = (0.03, 0.2, 0.05)
+    first = K.ik(model, target, block_yaw=0.3)
+    solved = K.ik_numeric(model, np.array([target]), None, block_yaw=0.3)
+    for field, fresh in zip(first, solved):
+        np.testing.assert_array_equal(field, fresh[0])
+    first.q[:] = 9.0  # a caller that edits its answer does not edit the next one
+    again = K.ik(model, np.array(target), block_yaw=np.float64(0.3))
+    for field, fresh in zip(again, solved):
+        np.testing.assert_array_equal(field, fresh[0])
+    other = K.ik(model, target, block_yaw=0.31)
+    assert not np.array_equal(other.q, again.q)

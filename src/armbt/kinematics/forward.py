@@ -45,11 +45,20 @@ def fk_poe(model: ArmModel, q) -> np.ndarray:
     return T @ model.M
 
 
-def _rotations(w: np.ndarray, theta: np.ndarray) -> np.ndarray:
-    """(N,) angles about the unit axis w -> (N, 3, 3), Rodrigues' formula (seed §III)."""
-    W = _skew(w)
+_EYE3 = np.eye(3)
+
+
+def _joint_skews(model: ArmModel) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+    """([w_j], [w_j]^2) of every joint axis, once per model: Rodrigues' constants, the same numbers each time."""
+    def compute(m: ArmModel):
+        return tuple((W, W @ W) for W in (_skew(m.S[:3, j]) for j in range(m.n)))
+    return model.cached("joint_skews", compute)
+
+
+def _rotations(W: np.ndarray, WW: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """(N,) angles about the unit axis w -> (N, 3, 3), Rodrigues' formula (seed §III); W = [w], WW = [w]^2."""
     s, c = np.sin(theta)[:, None, None], np.cos(theta)[:, None, None]
-    return np.eye(3) + s * W + (1.0 - c) * (W @ W)
+    return _EYE3 + s * W + (1.0 - c) * WW
 
 
 def base_box(model: ArmModel) -> tuple[float, float, float]:
@@ -79,14 +88,14 @@ def joint_frames(model: ArmModel, q) -> np.ndarray:
     lead = q.shape[:-1]
     Q = q.reshape(-1, n)
     N = len(Q)
-    w = model.S[:3]
     P = model.joint_points
+    skews = _joint_skews(model)
     out = np.zeros((N, n + 1, 4, 4))
     out[:, :, 3, 3] = 1.0
     R = np.broadcast_to(np.eye(3), (N, 3, 3))
     t = np.zeros((N, 3))
     for j in range(n):
-        Rj = _rotations(w[:, j], Q[:, j])
+        Rj = _rotations(*skews[j], Q[:, j])
         # exp([S_j] theta) is a turn about the axis through P_j: (Rj, P_j - Rj P_j); T <- T exp(...)
         t = t + np.einsum("nij,nj->ni", R, P[j] - Rj @ P[j])
         R = R @ Rj

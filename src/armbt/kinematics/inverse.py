@@ -27,6 +27,7 @@
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from typing import Sequence
 
 import numpy as np
@@ -37,6 +38,9 @@ from .candidates import IKSolutions, as_psis, candidate_labels, choose, is_verti
 from .forward import approach_pitch, closed_form_shape
 from .numeric import ik_numeric
 from .rotations import CUBE_SYMMETRY, HALF_PI, PI, TWO_PI, fold_angle, rot_z, wrap_angle
+
+#: numeric IK answers kept per model (least recently asked dropped first): a trial asks ~1000 distinct targets
+IK_MEMO_SIZE = 4096
 
 
 def _ik_constants(model: ArmModel):
@@ -72,9 +76,23 @@ def ik(model: ArmModel, position, psis: Sequence[float] | float | None = None, *
     if model.ik_solver == "geometric":
         return _ik_geometric(model, position, psis, block_yaw=block_yaw, roll=roll, eta=eta,
                              yaw_symmetry=yaw_symmetry)
-    sols = ik_numeric(model, np.asarray(position, dtype=float).reshape(1, 3), psis, block_yaw=block_yaw,
-                      roll=roll, eta=eta, yaw_symmetry=yaw_symmetry)
-    return IKSolutions(*(field[0] for field in sols))
+    P = np.asarray(position, dtype=float).reshape(1, 3)
+    psis = as_psis(psis)
+    # planning asks the same target again (a slot's clearance check, then its route; each poll of a line):
+    # the damped least squares is the costly part of a tick on a real-time backend, and its answer is a
+    # pure function of these inputs, so a repeated question gets the stored answer (copied: callers own it)
+    key = (P.tobytes(), psis, None if block_yaw is None else float(block_yaw), None if roll is None else float(roll),
+           float(eta), float(yaw_symmetry))
+    memo = model.cached("ik_memo", lambda _: OrderedDict())
+    sols = memo.get(key)
+    if sols is None:
+        batch = ik_numeric(model, P, psis, block_yaw=block_yaw, roll=roll, eta=eta, yaw_symmetry=yaw_symmetry)
+        sols = memo[key] = IKSolutions(*(field[0].copy() for field in batch))
+        if len(memo) > IK_MEMO_SIZE:
+            memo.popitem(last=False)
+    else:
+        memo.move_to_end(key)
+    return IKSolutions(*(field.copy() for field in sols))
 
 
 def _ik_geometric(model: ArmModel, position, psis, *, block_yaw, roll, eta, yaw_symmetry) -> IKSolutions:
