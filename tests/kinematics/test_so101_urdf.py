@@ -100,3 +100,16 @@ def test_a_repeated_numeric_ik_question_gets_the_same_answer_and_owns_it():
         np.testing.assert_array_equal(field, fresh[0])
     other = K.ik(model, target, block_yaw=0.31)
     assert not np.array_equal(other.q, again.q)
+
+
+@pytest.mark.parametrize("aim", [{"block_yaw": 0.4, "yaw_symmetry": 2 * math.pi}, {"roll": -0.7}])
+def test_numeric_ik_of_many_points_answers_each_as_it_would_alone(aim):
+    # a straight line's points are solved in one batch: each must be the very answer ik() gives that point
+    psi = -math.pi / 2 if "block_yaw" in aim else -1.0
+    points = np.array([0.02, 0.16, 0.02]) + np.linspace(0.0, 1.0, 25)[:, None] * np.array([0.06, 0.08, 0.09])
+    batch = K.ik_numeric(SO, points, [psi], **aim)
+    assert batch.reachable.any()
+    for k, p in enumerate(points):
+        alone = K.ik(ArmModel.named("so101"), p, [psi], **aim)
+        for field, one in zip(batch, alone):
+            np.testing.assert_array_equal(field[k], one)

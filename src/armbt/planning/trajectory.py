@@ -26,7 +26,7 @@ import numpy as np
 
 from ..core import JointTrajectory
 from ..errors import ArmbtError, Unreachable
-from ..kinematics import fk, ik, wrap_angle
+from ..kinematics import IKSolutions, fk, ik, ik_numeric, wrap_angle
 from ..model import ArmModel
 
 DT = 1.0 / 240.0
@@ -176,12 +176,14 @@ def line(model: ArmModel, q0, end, *, psi: float = -math.pi / 2, speed: float = 
     finger_yaw = q0[0] - frame_roll
     qs = np.empty((n, model.n))
     prev = q0
-    for k, sk in enumerate(s):
-        p = p0 + sk * (p1 - p0)
-        if vertical:
-            sol = ik(model, p, [psi], block_yaw=finger_yaw, yaw_symmetry=2 * math.pi)
-        else:
-            sol = ik(model, p, [psi], roll=frame_roll)
+    points = p0 + s[:, None] * (p1 - p0)
+    aim = dict(block_yaw=finger_yaw, yaw_symmetry=2 * math.pi) if vertical else dict(roll=frame_roll)
+    if model.ik_solver == "geometric":
+        sols = (ik(model, p, [psi], **aim) for p in points)
+    else:  # damped least squares over every point at once: each point's answer is the one it gets alone
+        batch = ik_numeric(model, points, [psi], **aim)
+        sols = (IKSolutions(*(field[k] for field in batch)) for k in range(n))
+    for k, (p, sol) in enumerate(zip(points, sols)):
         valid = np.flatnonzero(sol.valid)
         if not len(valid):
             raise Unreachable("straight line to ({:.0f}, {:.0f}, {:.0f}) mm leaves the workspace at "
