@@ -92,7 +92,7 @@ def joint_frames(model: ArmModel, q) -> np.ndarray:
     skews = _joint_skews(model)
     out = np.zeros((N, n + 1, 4, 4))
     out[:, :, 3, 3] = 1.0
-    R = np.broadcast_to(np.eye(3), (N, 3, 3))
+    R = np.broadcast_to(_EYE3, (N, 3, 3))
     t = np.zeros((N, 3))
     for j in range(n):
         Rj = _rotations(*skews[j], Q[:, j])

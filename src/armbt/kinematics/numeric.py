@@ -82,6 +82,14 @@ def _planar_guess(model: ArmModel, heading, pitch, roll, target, up) -> np.ndarr
     return wrap_angle(q)
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis (3, same shapes): np.cross's products and differences, in its order (the same
+    numbers), without its axis bookkeeping, which costs more than the products for the solver's small arrays."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def elbow_up(model: ArmModel, q) -> np.ndarray:
     """True where the elbow at ``q`` (..., n) bends up: link 2 (elbow -> wrist pitch point) turned from
     link 1 (shoulder -> elbow) clockwise about the arm's pitch axis, as at home. The geometric
@@ -92,7 +100,7 @@ def elbow_up(model: ArmModel, q) -> np.ndarray:
     d2 = o[..., model.wrist, :] - o[..., model.elbow, :]
     heading = np.asarray(q, dtype=float)[..., 0]
     axis = np.stack([np.cos(heading), np.sin(heading), np.zeros_like(heading)], axis=-1)  # +x turned by the waist
-    return np.einsum("...i,...i->...", np.cross(d1, d2), axis) < 0.0
+    return np.einsum("...i,...i->...", _cross(d1, d2), axis) < 0.0
 
 
 def _rotation_error(R_target: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -109,7 +117,7 @@ def _rotation_error(R_target: np.ndarray, R: np.ndarray) -> np.ndarray:
 def _dls(model: ArmModel, q: np.ndarray, p_target: np.ndarray, R_target: np.ndarray):
     """Damped least squares from ``q`` (M, n) to the gripper poses: (q, reached (M,))."""
     w = model.S[:3]
-    lam2 = NUMERIC_DAMPING ** 2
+    damping = NUMERIC_DAMPING ** 2 * np.eye(6)
     reached = np.zeros(len(q), dtype=bool)
     active = np.arange(len(q))
     last = np.full(len(q), np.inf)
@@ -129,8 +137,8 @@ def _dls(model: ArmModel, q: np.ndarray, p_target: np.ndarray, R_target: np.ndar
             break
         axes = np.einsum("mjab,bj->mja", F[:, :-1, :3, :3], w)  # each joint's axis in the world
         lever = p[:, None, :] - F[:, :-1, :3, 3]
-        J = np.concatenate([np.cross(axes, lever), axes], axis=2).transpose(0, 2, 1)  # (m, 6, n)
-        JJt = J @ J.transpose(0, 2, 1) + lam2 * np.eye(6)
+        J = np.concatenate([_cross(axes, lever), axes], axis=2).transpose(0, 2, 1)  # (m, 6, n)
+        JJt = J @ J.transpose(0, 2, 1) + damping
         q[active] += (J.transpose(0, 2, 1) @ np.linalg.solve(JJt, err[:, :, None]))[:, :, 0]
     return q, reached
 
