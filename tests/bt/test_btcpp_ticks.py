@@ -208,6 +208,8 @@ def run_btcpp(xml: str, max_ticks: int = 40) -> tuple:
             return LEAVES.answer(node.name)
         if node.id in achieve.leaves:
             return achieve.leaves[node.id](node)
+        if node.id == "set_down":  # achieve's default set_down: the toys' fingers hold nothing (armbt's: SUCCESS)
+            return "SUCCESS"
         raise AssertionError(f"{node.id} is not a leaf of the corpus")
 
     factory = bt.BehaviorTreeFactory()

@@ -213,3 +213,28 @@ def test_a_place_whose_block_does_not_rest_at_its_slot_fails_and_is_fixed(tmp_pa
     places = [f for f in summary["failures"] if f["node"] == "place"]
     assert len(places) == 1 and "is not where it was put" in places[0]["reason"], summary["failures"]
     assert summary["status"] == "SUCCESS" and summary["success"]  # looked again and put it back in place
+
+
+@pytest.mark.sim
+def test_a_pickup_never_opens_the_fingers_on_a_held_block_and_set_down_puts_it_back(tmp_path):
+    # a fix that failed with a block in the fingers: another pickup refuses (the recipe would open the fingers
+    # over the board and drop it); set_down puts it on a free spot near where it was picked up
+    scene = orange_and_blue(tmp_path)
+    tree = tmp_path / "hold.yaml"
+    tree.write_text(
+        "tree: hold\nroot:\n  sequence:\n    - calibrate: {}\n    - detect: {}\n"
+        "    - select_block: {where: {colour: orange}, into: first}\n    - pickup: {block: $first}\n"
+        "    - select_block: {where: {colour: blue}, into: second}\n"
+        "    - selector:\n        - pickup: {block: $second}\n        - set_down: {}\n"
+        "    - set_down: {}\n")
+    summary = run_trial(str(tree), scene=str(scene), seed=0, handle_sigint=False)
+    assert summary["status"] == "SUCCESS", summary["failures"]
+    (refused,) = [f for f in summary["failures"] if f["node"] == "pickup"]
+    assert "still holds the orange large block" in refused["reason"]
+    orange = next(b for b in summary["final_blocks"] if b["colour"] == "orange")
+    blue = next(b for b in summary["final_blocks"] if b["colour"] == "blue")
+    # back where it came from (the nearest free spot to it), on the board, out of the fingers
+    assert orange["level"] == 0 and math.hypot(orange["position"][0] - 0.10, orange["position"][1] - 0.20) < 0.02
+    assert orange["position"][2] < 0.05
+    assert np.allclose(blue["position"][:2], (-0.12, 0.22), atol=0.005)  # never touched
+    assert summary["drops"] == 0 and summary["unintended_contacts"] == 0

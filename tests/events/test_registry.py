@@ -64,8 +64,9 @@ def test_each_events_tree_seeks_the_goal_layout_its_data_names(name):
     assert spec.goal == {"event": name}
     loops = [n for n in spec.root.walk() if n.kind == "achieve"]
     assert len(loops) == 1
-    look, check, confirm, _fix = loops[0].children
+    look, check, confirm, _fix, set_down = loops[0].children
     assert check.label == "goal_met" and "detect" in {n.label for n in confirm.walk()} and look.label == "detect"
+    assert set_down.label == "set_down"  # a failed fix never leaves a block in the fingers
     assert check.args["goal"] is None and check.args["layout"] is None  # the tree's goal, from the run's context
     assert events.layout_of(events.get(name).goal_layout).goal
     assert loops[0].args["time_limit"] == events.get(name).time_limit

@@ -230,3 +230,43 @@ def test_an_event_trigger_that_cannot_apply_waits_for_the_next_such_event(sim):
     arrive()  # the next grasp
     (f,) = d.report()
     assert f["applied"] and f["block"] == 1 and world.blocks()[1].position[1] > 0.02
+
+
+class _ArmGoingTo:
+    """Stands in for the twin's arm: its motion ahead is a straight joint-space move to ``q``."""
+
+    def __init__(self, start, q):
+        self.path = np.linspace(start, q, 20)
+
+    def motion_ahead(self, horizon=None):
+        return self.path
+
+
+def test_a_block_is_not_set_down_where_the_moving_arm_is_about_to_pass(sim):
+    backend = sim(_scene(("red", "large", 0.20, 0.20), ("blue", "small", -0.20, 0.22)), seed=0, camera=False)
+    world = backend.world
+    d = Disturbances(world, parse_disturbances(["steal@0"]), 0, goal=BY_SIZE, region=POSITIVE)
+    spot = (0.16, -0.12)
+    edge = world.blocks()[0].edge
+    assert d._out_of_the_arms_way(*spot, edge, edge)  # the arm at rest: nothing ahead
+    d.arm = _ArmGoingTo(backend.arm.joint_positions(), choose(ik(world.model, (*spot, edge + 0.03), [-math.pi / 2])))
+    d._ahead = None
+    assert not d._out_of_the_arms_way(*spot, edge, edge)  # the fingers come down 30 mm over it
+    assert d._out_of_the_arms_way(-0.20, -0.20, edge, edge)  # a spot the move stays far from
+
+
+def test_the_twins_arm_reports_the_motion_it_is_still_to_follow(sim):
+    from armbt.core import JointTrajectory
+
+    backend = sim(_scene(("red", "large", 0.20, 0.20)), seed=0, camera=False)
+    arm, world = backend.arm, backend.world
+    assert arm.motion_ahead().shape == (0, world.model.n)
+    q0 = arm.commanded_joints()
+    q1 = q0 + np.r_[0.4, np.zeros(world.model.n - 1)]
+    arm.execute(JointTrajectory([0.0, 1.0], [q0, q1]))
+    world.step(int(0.5 / world.time_step))
+    ahead = arm.motion_ahead()
+    assert np.allclose(ahead[0], arm.commanded_joints(), atol=1e-6) and np.allclose(ahead[-1], q1)
+    assert 0.19 < ahead[0][0] - q0[0] < 0.21  # from halfway on
+    soon = arm.motion_ahead(0.25)
+    assert np.allclose(soon[-1][0] - q0[0], 0.3, atol=0.01)  # a quarter second on: three quarters of the way

@@ -50,3 +50,12 @@ def test_a_colour_only_frame_judges_a_block_on_the_board_but_not_one_on_a_stack(
     found = Detection(blocks=[seen("red", "large", 0.15, -0.04, 0.038)])
     assert rests_at(found, "red", "large", ON_BOARD, has_depth=False).problem is not None
     assert rests_at(found, "red", "large", ON_A_STACK, has_depth=False).problem is None
+
+
+def test_a_block_set_on_the_released_one_leaves_the_verdict_to_the_next_look():
+    # someone stacked the orange block on the red one just released: the red one is under it, not gone
+    covered = Detection(blocks=[seen("orange", "large", 0.151, -0.10, 0.076, level=1)])
+    verdict = rests_at(covered, "red", "large", ON_BOARD, has_depth=True)
+    assert verdict.problem is None and "orange large block stands over" in verdict.seen
+    beside = Detection(blocks=[seen("orange", "large", 0.151, -0.04, 0.076, level=1)])
+    assert "none is seen" in rests_at(beside, "red", "large", ON_BOARD, has_depth=True).problem

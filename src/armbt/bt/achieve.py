@@ -13,14 +13,17 @@ the rest, whatever changed the table in between -- the tree's own fumble or a pe
             attempts: 3                     # failed fixes per block before the run gives up
             child: <fix one discrepancy>    # e.g. select_block misplaced -> pickup -> plan_slot -> place
 
-Each round (children: look, check, confirm, fix):
+Each round (children: look, check, confirm, fix, set_down):
 
 1. **look** (``detect``) -- the block list the check and the fix plan from;
 2. **check** (``goal_met`` on the tree's goal) -- SUCCESS: go to 3; FAILURE: go to 4;
 3. **confirm** (a second look, by default ``detect`` again: free when the first was taken with the arm out of
    the view) and check again -- SUCCESS ends the loop with SUCCESS, else 4;
 4. **fix** -- run the body once. Whatever it returns, the next round starts with a fresh look: a failure
-   leads to a new plan from what is seen, never a blind retry of the old one.
+   leads to a new plan from what is seen, never a blind retry of the old one;
+5. **set down** (after a failed fix; by default ``set_down``: nothing to do unless the fingers still hold a
+   block) -- a block the fix picked up and could not put where it belongs goes back on the table, so the
+   next look sees it and no pickup opens the fingers over the board with it.
 
 It ends with FAILURE, naming why, when one block's fixes failed ``attempts`` times (the block the body
 chose -- its ``target`` -- or, when it wrote none, the node that failed), when ``3 x attempts`` fixes in a
@@ -52,7 +55,7 @@ def _label(value) -> str | None:
 
 
 class Achieve(py_trees.composites.Composite):
-    """Children [look, check, confirm, fix]; see the module docstring for what each tick does."""
+    """Children [look, check, confirm, fix, set_down]; see the module docstring for what each tick does."""
 
     def __init__(self, name: str, children: list, context: RunContext, *, attempts: int = 3,
                  time_limit: float | None = None, target: str = "target", where: str = ""):
@@ -107,10 +110,11 @@ class Achieve(py_trees.composites.Composite):
     def tick(self) -> typing.Iterator[py_trees.behaviour.Behaviour]:
         if self.status != Status.RUNNING:
             self.initialise()
-        look, check, confirm, fix = self.children
+        look, check, confirm, fix, set_down = self.children
         new_status = Status.RUNNING
         while new_status == Status.RUNNING:
-            node = {"look": look, "check": check, "confirm": confirm, "recheck": check, "fix": fix}[self.phase]
+            node = {"look": look, "check": check, "confirm": confirm, "recheck": check, "fix": fix,
+                    "set_down": set_down}[self.phase]
             self.current_child = node
             yield from node.tick()
             if node.status == Status.RUNNING:
@@ -149,6 +153,14 @@ class Achieve(py_trees.composites.Composite):
                 if verdict is not None:
                     new_status = verdict
                     continue
+                if node.status == Status.FAILURE:
+                    self.phase = "set_down"
+                    continue
+                self.phase = "look"
+                # the next round on the next tick, asked for now (as a loop does)
+                self.context.wake_at(self.context.clock.now())
+                break
+            elif self.phase == "set_down":  # its failure is its own record; the next look sees what it left
                 self.phase = "look"
                 # the next round on the next tick, asked for now (as a loop does)
                 self.context.wake_at(self.context.clock.now())
@@ -163,8 +175,9 @@ PARAMS = [
           doc="give up when this much backend time has passed with the goal unmet (default: the event's)"),
     Param("target", "key", default="target", doc="blackboard key the fix writes the block it works on to"),
 ]
-#: the keys of ``achieve:`` besides its parameters: the fix (``child``) and the optional look/check/confirm nodes
-PARTS = ("look", "check", "confirm", "child")
+#: the keys of ``achieve:`` besides its parameters: the fix (``child``) and the optional look/check/confirm/set_down
+#: nodes
+PARTS = ("look", "check", "confirm", "child", "set_down")
 
 
 def checkable(goal: dict | None) -> bool:
@@ -189,13 +202,14 @@ def goal_time_limit(goal: dict | None) -> float | None:
 
 
 def load(loader, body, name, loc, scope):
-    """The loader's reading of ``achieve: {attempts, time_limit, target, look, check, confirm, child}``: its
-    NodeSpec with children [look, check, confirm, child], or None after a problem. Without ``look``/``confirm``
-    they are ``detect: {}``; without ``check`` it is ``goal_met`` on the tree's goal."""
+    """The loader's reading of ``achieve: {attempts, time_limit, target, look, check, confirm, child, set_down}``:
+    its NodeSpec with children [look, check, confirm, child, set_down], or None after a problem. Without
+    ``look``/``confirm`` they are ``detect: {}``; without ``check`` it is ``goal_met`` on the tree's goal; without
+    ``set_down`` it is ``set_down: {}``."""
     schema = PARAMS
     if body is None or body.kind != "map" or "child" not in body.items:
         loader.problem(loc, "'achieve' takes {child: <node fixing one discrepancy>} (and attempts, look, check, "
-                            "confirm, time_limit)")
+                            "confirm, set_down, time_limit)")
         return None
     args = loader.args("achieve", schema, body, scope, skip=PARTS)
     if "check" not in body.items and not checkable(loader.goal):
@@ -215,7 +229,8 @@ def load(loader, body, name, loc, scope):
     check = body.items.get("check") or val({"goal_met": {}})  # on the tree's goal, which the run's context holds
     children = [loader.node(body.items.get("look") or val({"detect": {}}), scope), loader.node(check, scope)]
     children += [loader.node(body.items.get("confirm") or val({"detect": {}}), scope),
-                 loader.node(body.items["child"], scope)]
+                 loader.node(body.items["child"], scope),
+                 loader.node(body.items.get("set_down") or val({"set_down": {}}), scope)]
     if any(c is None for c in children):
         return None
     entry = scope.key(args["target"])
@@ -225,7 +240,7 @@ def load(loader, body, name, loc, scope):
 
 @node_kind
 class AchieveKind(NodeKind):
-    """``achieve: {child, attempts, time_limit, target, look, check, confirm}``: seek the tree's goal."""
+    """``achieve: {child, attempts, time_limit, target, look, check, confirm, set_down}``: seek the tree's goal."""
 
     word = "achieve"
     params = PARAMS
@@ -240,6 +255,6 @@ class AchieveKind(NodeKind):
                        target=spec.keys.get("target", a["target"]), where=where)
 
     def body_schema(self, node, args):
-        schema = args(PARAMS, {"look": node, "check": node, "confirm": node, "child": node})
+        schema = args(PARAMS, {"look": node, "check": node, "confirm": node, "child": node, "set_down": node})
         schema["required"] = ["child"]
         return schema

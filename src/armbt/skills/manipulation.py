@@ -161,6 +161,12 @@ class Pickup(MotionSkill):
 
     def plan(self):
         self.block = layout.as_block(self.params["block"])
+        held = self.blackboard.get(self.params["into"])
+        if isinstance(held, dict) and self.arm.is_holding():
+            # the recipe opens the fingers on the way: the block in them would fall from wherever the arm is
+            block = held.get("block") or {}
+            raise ArmbtError(f"the gripper still holds the {block.get('colour', '?')} {block.get('size', '?')} "
+                             "block: it must be put down before another is picked up")
         obstacles = skill_obstacles(self, exclude=[self.block.position])
         self.scene = (obstacles + [self.block], None, _params(self))  # the block is in the way until grasped
         start, prefix = self.resting_joints(), []
@@ -229,8 +235,11 @@ class Place(MotionSkill):
 
     hands_over = True
 
+    def _at(self):
+        return self.params["at"]
+
     def plan(self):
-        self.slot = slot = _slot(self.params["at"])
+        self.slot = slot = _slot(self._at())
         held = self.blackboard.get(self.params["holding"])
         exclude = [held["block"]["position"]] if held else []
         obstacles = skill_obstacles(self, exclude=exclude)
@@ -275,6 +284,66 @@ class Place(MotionSkill):
             self.release = ReleaseCheck(self, block["colour"], block["size"], self.slot, self.params["calibration"],
                                         self.sight)
         return self.release.status()
+
+
+@skill("set_down")
+class SetDown(Place):
+    """Put the block the fingers hold down on a free spot -- the nearest to where it was picked up that a
+    place plan exists for -- release, retreat, and check it rests there (as ``place``). SUCCESS at once,
+    without moving, when the fingers hold nothing.
+
+    What ``achieve`` does after a fix that failed with a block still in the fingers (its slot gone since
+    it was picked up, its place blocked): the block goes back on the table, never falls from the air
+    when the next pickup opens the fingers, and the next look plans from every block."""
+
+    params = [p for p in Place.params if p.name not in ("at", "holding")] + [
+        # written, not only read: the key is cleared once the block is down (and a tree may hold nothing yet)
+        Param("holding", "key", default=HOLDING_KEY, holds="held", writes=True,
+              doc="blackboard key of what the gripper holds (cleared once the block is down)"),
+        Param("region", "any", default=None, check=check_region,
+              doc="where the free spot may be (default: anywhere on the board)"),
+        Param("gap", "float", unit="m", default=layout.SLOT_GAP, range=(0.0, 0.2),
+              doc="free gap kept around the spot (more: room for the gripper bar when it is picked again)"),
+        UNEXPLAINED,
+    ]
+
+    def initialise(self) -> None:
+        held = self.blackboard.get(self.params["holding"])
+        self.nothing_held = not isinstance(held, dict) or self.arm is None or not self.arm.is_holding()
+        if self.nothing_held:
+            self.blackboard.pop(self.params["holding"], None)  # a block that slipped out is not held any more
+            return
+        super().initialise()
+
+    def update(self) -> Status:
+        if self.nothing_held:
+            self.feedback_message = "nothing in the fingers"
+            return Status.SUCCESS
+        return super().update()
+
+    def plan(self):
+        held = self.blackboard.get(self.params["holding"])
+        block = layout.as_block(held["block"])
+        blocks = self.params["blocks"] or []
+        model = self.arm.model
+        exclude = [held["block"]["position"]]
+        obstacles = skill_obstacles(self, exclude=exclude)
+        try:
+            slot, _plan = recipes.first_placeable(
+                lambda reserved: layout.find_free_spot(block, blocks, model=model, near=block.xy,
+                                                       region=self.params["region"], gap=float(self.params["gap"]),
+                                                       reserved=reserved),
+                lambda spot: recipes.plan_place(model, spot, strategy=self.params["strategy"], held=held["held"],
+                                                obstacles=obstacles, start_q=self.resting_joints(),
+                                                params=_recipe_params(self)),
+                tries=12, reserved=standing_footprints(self))
+        except ArmbtError as error:
+            raise ArmbtError(f"no free spot to set the {block.colour} {block.size} block down on: {error}") from None
+        self.params_at = slot
+        return super().plan()
+
+    def _at(self):
+        return self.params_at
 
 
 @skill("unstack")

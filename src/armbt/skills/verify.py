@@ -69,6 +69,12 @@ def rests_at(found, colour: str, size: str, slot: layout.Slot, has_depth: bool) 
     if found.unexplained:
         return Verdict(None, f"the {name} is not seen at {mm}, but the view is not clear "
                              f"({len(found.unexplained)} unexplained regions): the next look decides")
+    over = [b for b in found.blocks if off(b) <= layout.PLACED_TOLERANCE and (b.colour, b.size) != (colour, size)
+            and (not has_depth or float(b.position[2]) > top + 0.5 * layout.SIZES[b.size])]
+    if over and not any(off(b) <= layout.PLACED_TOLERANCE for b in same):
+        # another block stands where the released one was put (on it, set there by someone): it hides it
+        return Verdict(None, f"the {over[0].colour} {over[0].size} block stands over the {name} at {mm}: "
+                             "the next look decides")
     if not has_depth and slot.support_height > layout.STACK_Z_TOL:
         return Verdict(None, f"a colour-only frame cannot tell the height of the {name} at {mm}: "
                              "the next look decides")

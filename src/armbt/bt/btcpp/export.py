@@ -255,12 +255,12 @@ def _achieve(node: NodeSpec, ex: _Export) -> ET.Element:
                   Sequence                                          <- else one fix
                     ScriptCondition code="armbt_achieve1_lost==false"
                     achieve_time_left
-                    Fallback: Sequence(<fix>, achieve_fixed), achieve_failed
+                    Fallback: Sequence(<fix>, achieve_fixed), Sequence(achieve_failed, ForceSuccess(<set_down>))
                 ScriptCondition code="armbt_achieve1_met==false"    <- met: the round fails, the loop stops
             ScriptCondition code="armbt_achieve1_met==true"
     """
     a = node.args
-    look, check, confirm, fix = node.children
+    look, check, confirm, fix, set_down = node.children
     if ex.controls == "custom":
         attrs = {"attempts": str(a["attempts"]), "target": braced(a["target"])}
         if a.get("time_limit") is not None:
@@ -293,9 +293,10 @@ def _achieve(node: NodeSpec, ex: _Export) -> ET.Element:
     done = ET.SubElement(tried, "Sequence")
     done.append(_element(fix, ex))
     ET.SubElement(done, "achieve_fixed", {"state": braced(state)})
-    ET.SubElement(
-        tried, "achieve_failed", {"state": braced(state), "attempts": str(a["attempts"]), "target": braced(a["target"])}
-    )
+    failed = ET.SubElement(tried, "Sequence")
+    counts = {"state": braced(state), "attempts": str(a["attempts"]), "target": braced(a["target"])}
+    ET.SubElement(failed, "achieve_failed", counts)
+    ET.SubElement(failed, "ForceSuccess").append(_element(set_down, ex))  # its failure: the next look decides
     ET.SubElement(round_, "ScriptCondition", {"code": f"{met}==false"})
     ET.SubElement(stop, "ScriptCondition", {"code": f"{met}==true"})
     return outer

@@ -179,7 +179,7 @@ def _shape(element: ET.Element) -> list:
 
 def _achieve(element: ET.Element, ctx: _Import, here: str) -> dict | None:
     """The standard-node form of ``achieve`` (see :func:`.export._achieve`), or None if ``element`` is not
-    one: ``{achieve: {attempts, time_limit, target, look, check, confirm, child}}``."""
+    one: ``{achieve: {attempts, time_limit, target, look, check, confirm, child, set_down}}``."""
     kids = list(element)
     if element.tag != "Sequence" or _shape(element) != ["Script", "achieve_start", "Fallback"]:
         return None
@@ -195,7 +195,7 @@ def _achieve(element: ET.Element, ctx: _Import, here: str) -> dict | None:
         check, confirming, _, _ = list(seen)
         confirm = confirming[0]
         _, time_left, tried = list(fixing)
-        fix, failed = tried[0][0], tried[1]
+        fix, failed, set_down = tried[0][0], tried[1][0], tried[1][1][0]
     except (IndexError, ValueError):
         return None
     if _shape(stop) != ["KeepRunningUntilFailure", "ScriptCondition"] or stop[1].get("code") != f"{key}_met==true":
@@ -208,7 +208,8 @@ def _achieve(element: ET.Element, ctx: _Import, here: str) -> dict | None:
     target = BRACED.match(failed.get("target", ""))
     if target and target.group(1) != "target":
         body["target"] = target.group(1)
-    for part, child in (("look", look), ("check", check), ("confirm", confirm), ("child", fix)):
+    for part, child in (("look", look), ("check", check), ("confirm", confirm), ("child", fix),
+                        ("set_down", set_down)):
         body[part] = _node(child, ctx, here)
     name = element.get("name")
     return {"achieve": body, "name": name} if name and name != "achieve" else {"achieve": body}
@@ -244,8 +245,9 @@ def _node(element: ET.Element, ctx: _Import, where: str) -> Any:
         target = BRACED.match(element.get("target", ""))
         if target and target.group(1) != "target":
             body["target"] = target.group(1)
-        for i, part in enumerate(("look", "check", "confirm", "child")):
-            body[part] = child(i)
+        for i, part in enumerate(("look", "check", "confirm", "child", "set_down")):
+            if i < len(kids):
+                body[part] = child(i)
         return out("achieve", body)
     if tag in _COMPOSITES:
         kind, memory = _COMPOSITES[tag]

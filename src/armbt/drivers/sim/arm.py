@@ -174,6 +174,16 @@ class SimArm(Arm):
             return None
         return self._traj.sample((self.world.steps - self._start) * self.world.time_step)
 
+    def motion_ahead(self, horizon: float | None = None, step: float = 0.05) -> np.ndarray:
+        """The joints the trajectory being followed still goes through, from now to its end (or ``horizon``
+        seconds on), every ``step`` seconds (rows; none at rest): where the arm is about to be."""
+        if self._traj is None:
+            return np.zeros((0, self.model.n))
+        now = (self.world.steps - self._start) * self.world.time_step
+        end = self._traj.duration if horizon is None else min(self._traj.duration, now + horizon)
+        times = np.append(np.arange(now, end, step), end)
+        return np.array([self._traj.sample(t) for t in times])
+
     def commanded_joints(self) -> np.ndarray:
         """What the servos are told to hold now: the trajectory's present sample, else the held pose."""
         commanded = self._commanded()

@@ -23,7 +23,8 @@ over it, at most 60 mm above its top) and ``@release`` (the fingers let go of a 
 of ``@T`` is armed at k*T, copy k of an event trigger at the first such event after copy k-1 applied.
 
 A triggered disturbance is *armed*; it applies at the first check (every 25 ms of robot time) where it has a
-block to act on and a free spot for it, both clear of the arm. ``@T`` stays armed until then; an event trigger
+block to act on and a free spot for it, both clear of the arm (a spot a block is set down on -- every kind but
+``shift`` -- also clear of the rest of the motion the arm follows). ``@T`` stays armed until then; an event trigger
 is a moment: it applies within ``EVENT_WINDOW`` (1 s) of its event -- ``shift`` at the arrival itself -- or
 waits for the next such event (``knock@grasp`` knocks a placed block while the arm goes for another; when
 nothing is in place yet, at a later grasp). One not applied when the run ends is reported ``not applied``
@@ -65,6 +66,8 @@ HAND_MARGIN = 0.005
 SAMPLES = 300
 #: an event-triggered disturbance applies within this long after its event (robot seconds), or waits for the next
 EVENT_WINDOW = 1.0
+#: robot seconds of the arm's motion ahead that a block set down keeps clear of (a person sees where it is going)
+AHEAD = 1.0
 
 _SPEC = re.compile(r"^(?P<kind>[A-Za-z_]+)(?:@(?P<trigger>[^*]+))?(?:\*(?P<count>[^*]*))?$")
 
@@ -190,10 +193,12 @@ class Disturbances:
     which blocks are in place and where a block belongs; ``region``: ((x0, x1), (y0, y1)[, inside]), where the
     unsorted blocks start (``inside``: the fraction of a footprint's radius kept inside it, as the scenes do)."""
 
-    def __init__(self, world, specs, seed: int, *, goal=None, region=None):
+    def __init__(self, world, specs, seed: int, *, goal=None, region=None, arm=None):
         from ... import events
 
         self.world = world
+        self.arm = arm  # the twin's arm (its motion ahead, which a person keeps out of), or None
+        self._ahead: tuple[int, np.ndarray, np.ndarray] | None = None  # (step, body points, radii) of the motion ahead
         self.goal = None if goal is None else events.layout_of(goal)
         self.region = region
         self.copies: list[_Copy] = []
@@ -400,7 +405,7 @@ class Disturbances:
             except (NoSlot, ArmbtError):
                 continue
             x, y, top = slot.position
-            if not self._arm_clear(x, y, b.edge, top):
+            if not (self._arm_clear(x, y, b.edge, top) and self._out_of_the_arms_way(x, y, b.edge, top)):
                 continue
             self._teleport(c, b, x, y, slot.yaw, bottom=top - b.edge)
             return True
@@ -497,7 +502,31 @@ class Disturbances:
                 return False
         if not reachable(self.world.model, x, y, edge, edge):
             return False
-        return self._arm_clear(x, y, edge, edge, whole_column=fingers)
+        # a block that slides as the fingers arrive (shift) moves with the arm there; one a person sets down
+        # is set down where the moving arm is not about to pass
+        return self._arm_clear(x, y, edge, edge, whole_column=fingers) and (
+            fingers or self._out_of_the_arms_way(x, y, edge, edge))
+
+    def _out_of_the_arms_way(self, x: float, y: float, edge: float, top: float) -> bool:
+        """No part of the arm, along the next ``AHEAD`` seconds of the motion it is following, comes within
+        ``ARM_MARGIN`` of the footprint's box up to ``top`` -- a person does not set a block down in the path of
+        a moving arm (the clearance model's body points and radii, :func:`armbt.planning.body.body_points`)."""
+        if self.arm is None or not hasattr(self.arm, "motion_ahead"):
+            return True
+        if self._ahead is None or self._ahead[0] != self.world.steps:
+            from ...planning.body import body_points
+            from ...planning.params import RecipeParams
+
+            Q = self.arm.motion_ahead(AHEAD)
+            P, r = (body_points(self.world.model, Q, RecipeParams(), None)[:2] if len(Q)
+                    else (np.zeros((0, 0, 3)), np.zeros(0)))
+            self._ahead = (self.world.steps, P.reshape(-1, 3), np.tile(r, len(P)))
+        _, P, r = self._ahead
+        if not len(P):
+            return True
+        half = 0.5 * edge * math.sqrt(2.0)  # the footprint's half-diagonal: any yaw
+        near = np.hypot(P[:, 0] - x, P[:, 1] - y) < half + r + ARM_MARGIN
+        return not np.any(near & (P[:, 2] - r < top + ARM_MARGIN))
 
     def _arm_clear(self, x: float, y: float, edge: float, top: float, whole_column: bool = False) -> bool:
         """No arm link near the footprint's box (up to ``top`` + margin; ``whole_column``: the fingers at any
@@ -542,4 +571,4 @@ def attach_disturbances(backend, specs, seed: int, *, goal=None) -> Disturbances
 
         reg = region_of(rules["region"])
         region = (tuple(reg.x), tuple(reg.y), reg.inside)
-    return Disturbances(world, specs, seed, goal=goal, region=region)
+    return Disturbances(world, specs, seed, goal=goal, region=region, arm=getattr(backend, "arm", None))
