@@ -70,6 +70,18 @@ class Flight:
 _FLIGHTS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
+#: per arm, the motions its executions sent (started, trajectory), newest last: where the arm has been, for a
+#: check that must tell a block the arm may have knocked from one someone took (bounded: the oldest go)
+_SWEPT: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+SWEPT_KEPT = 64
+
+
+def swept_since(arm, since: float) -> list[np.ndarray]:
+    """The joint samples of every motion sent to ``arm`` that was still running at or after ``since``
+    (whole trajectories: a motion taken over counts to its planned end -- more than the arm went through)."""
+    return [traj.positions for started, traj in _SWEPT.get(arm, ()) if started + traj.duration >= since - 1e-9]
+
+
 def in_flight(arm, now: float) -> Flight | None:
     """The motion an execution handed over on ``arm`` that is still running at ``now``, or None."""
     flight = _FLIGHTS.get(arm)
@@ -218,6 +230,9 @@ class PlanExecution:
         self.moving_since = self.clock.now()
         self.moving_until = self.moving_since + traj.duration
         _FLIGHTS[self.arm] = Flight(traj, self.moving_since, _holding(final))
+        swept = _SWEPT.setdefault(self.arm, [])
+        swept.append((self.moving_since, traj))
+        del swept[:-SWEPT_KEPT]
         self.closing_on = None
         if getattr(final, "gripper", None) == "close" and getattr(final, "closes_on", None) \
                 and getattr(self.arm, "finger_speed", None):

@@ -306,16 +306,53 @@ class GoalMet(Skill):
     def _taken_away(self, blocks, seen: int) -> int:
         """How many blocks someone took off the table, as far as the checks can tell: the count dropped between
         two checks while the arm held nothing and its last fix had succeeded (every block it moved was put
-        down where it was planned to go), so the block gone was not its doing. A block the arm may have lost
-        (a failed fix, a block still on the ``holding`` key) is no such drop: off the board or out of view,
-        it keeps the goal unmet. A count rising again gives a taken block back (it was hidden)."""
+        down where it was planned to go), and as many of the blocks gone from where the last check saw them
+        stood clear of everywhere the arm went since (:func:`gone_clear_of_the_arm`) -- so the blocks gone
+        were not its doing. A block the arm may have lost (a failed fix, a block still on the ``holding``
+        key) or knocked off the board on its way is no such drop: it keeps the goal unmet. A count rising
+        again gives a taken block back (it was hidden)."""
         last = getattr(self, "_last_seen", None)
         taken = getattr(self, "_taken", 0)
+        now = self.clock.now()
         if last is not None:
             arm_clear = not self.after_failed_fix and self.params["holding"] is None
-            if seen < last and arm_clear:
+            if seen < last and arm_clear and gone_clear_of_the_arm(self, self._last_blocks, blocks,
+                                                                   self._last_time) >= last - seen:
                 taken += last - seen
             elif seen > last:
                 taken = max(0, taken - (seen - last))
         self._last_seen, self._taken = seen, taken
+        self._last_blocks, self._last_time = list(blocks), now
         return taken
+
+
+#: m: a block whose footprint a part of the arm came this close to (below its top and this) may be the arm's doing
+SWEPT_MARGIN = 0.015
+#: m: a block seen within this of where the last check saw one of its colour and size has not gone from there
+SAME_PLACE = 0.03
+
+
+def gone_clear_of_the_arm(skill_, before, now, since: float) -> int:
+    """How many of the blocks seen in ``before`` are gone from where they stood in ``now`` (no block of their
+    colour and size within :data:`SAME_PLACE`) while no part of the arm, along every motion sent to it
+    since ``since``, came within :data:`SWEPT_MARGIN` of them (the clearance model's body points)."""
+    from ..planning.body import body_points
+    from ..planning.params import params_for
+    from .execute import swept_since
+
+    seen_now = [b for b in layout.as_blocks(now) if b.kind == "block"]
+    gone = [b for b in layout.as_blocks(before) if b.kind == "block" and not any(
+        (o.colour, o.size) == (b.colour, b.size) and np.hypot(*(o.xy - b.xy)) <= SAME_PLACE for o in seen_now)]
+    if not gone or skill_.arm is None:
+        return len(gone)
+    paths = swept_since(skill_.arm, since)
+    if not paths:
+        return len(gone)
+    model = skill_.arm.model
+    P, r, _ = body_points(model, np.vstack(paths), params_for("adaptive", None, model), None)
+    clear = 0
+    for b in gone:
+        reach = 0.5 * b.edge * np.sqrt(2.0) + r + SWEPT_MARGIN
+        near = (np.hypot(P[..., 0] - b.xy[0], P[..., 1] - b.xy[1]) < reach) & (P[..., 2] - r < b.top + SWEPT_MARGIN)
+        clear += not near.any()
+    return clear
