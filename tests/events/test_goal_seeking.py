@@ -239,20 +239,3 @@ def test_a_pickup_never_opens_the_fingers_on_a_held_block_and_set_down_puts_it_b
     assert np.allclose(blue["position"][:2], (-0.12, 0.22), atol=0.005)  # never touched
     assert summary["drops"] == 0 and summary["unintended_contacts"] == 0
 
-
-@pytest.mark.sim
-def test_a_block_gone_from_where_the_arm_went_is_not_taken_away():
-    # the block just placed vanishes (as one the arm knocked off the board on its way would): the arm went
-    # there, so the drop may be its doing -- the goal stays unmet and the run does not end SUCCESS
-    def the_one_just_placed(world):
-        grip = world.gripper_pose()[:3, 3]
-        i, b = min(((i, b) for i, b in enumerate(world.blocks()) if i not in world.removed),
-                   key=lambda ib: math.dist(ib[1].position[:2], grip[:2]))
-        return i, f"{b.colour} {b.size}"
-
-    take = AfterPlacesTake(1, the_one_just_placed)
-    summary = run_trial("trees/event1.yaml", scene="event1-l1", seed=0, hooks=[take], handle_sigint=False,
-                        timeout=60.0)
-    assert take.taken
-    assert summary["status"] != "SUCCESS" and not summary["success"], summary["failures"]
-    assert any("at the start" in f["reason"] for f in summary["failures"]), summary["failures"]

@@ -77,9 +77,14 @@ SWEPT_KEPT = 64
 
 
 def swept_since(arm, since: float) -> list[np.ndarray]:
-    """The joint samples of every motion sent to ``arm`` that was still running at or after ``since``
-    (whole trajectories: a motion taken over counts to its planned end -- more than the arm went through)."""
-    return [traj.positions for started, traj in _SWEPT.get(arm, ()) if started + traj.duration >= since - 1e-9]
+    """The joint samples, from backend time ``since`` on, of every motion sent to ``arm`` (each to its planned
+    end: a motion taken over counts beyond where the arm left it -- more than the arm went through)."""
+    out = []
+    for started, traj in _SWEPT.get(arm, ()):
+        later = started + traj.times >= since - 1e-9
+        if later.any():
+            out.append(traj.positions[later])
+    return out
 
 
 def in_flight(arm, now: float) -> Flight | None:

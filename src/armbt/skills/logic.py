@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from py_trees.common import Status
 
@@ -326,17 +328,33 @@ class GoalMet(Skill):
         return taken
 
 
-#: m: a block whose footprint a part of the arm came this close to (below its top and this) may be the arm's doing
-SWEPT_MARGIN = 0.015
 #: m: a block seen within this of where the last check saw one of its colour and size has not gone from there
 SAME_PLACE = 0.03
+#: m: fingers (open) over a block and this little above its top may have moved it
+FINGERS = 0.03
+
+
+def last_seen(moves, block, since: float) -> tuple:
+    """Where ``block`` (as the last check saw it) was last seen standing, and when: the slot a place since
+    ``since`` moved it to, once its release check saw it resting there (``seen_at``), else where it was."""
+    label = f"{block.colour} {block.size}"
+    for move in reversed(moves):
+        if move.get("time", -1.0) < since - 1e-9:
+            break
+        if move["block"] == label and np.hypot(*(np.asarray(move["from"][:2]) - block.xy)) <= SAME_PLACE:
+            if "seen_at" in move:
+                return layout.Block(block.colour, block.size, tuple(move["to"]), block.yaw), move["seen_at"]
+            break
+    return block, since
 
 
 def gone_clear_of_the_arm(skill_, before, now, since: float) -> int:
-    """How many of the blocks seen in ``before`` are gone from where they stood in ``now`` (no block of their
-    colour and size within :data:`SAME_PLACE`) while no part of the arm, along every motion sent to it
-    since ``since``, came within :data:`SWEPT_MARGIN` of them (the clearance model's body points)."""
-    from ..planning.body import body_points
+    """How many of the blocks seen in ``before`` (at backend time ``since``) are gone from where they stood in
+    ``now`` (no block of their colour and size within :data:`SAME_PLACE`) with no part of the arm, along
+    every motion sent to it since each was last seen (:func:`last_seen`), coming nearer to it than the plans
+    keep from a block (the clearance model: :func:`armbt.planning.clearance.path_collisions`)."""
+    from ..kinematics import joint_frames
+    from ..planning.clearance import path_collisions
     from ..planning.params import params_for
     from .execute import swept_since
 
@@ -345,14 +363,21 @@ def gone_clear_of_the_arm(skill_, before, now, since: float) -> int:
         (o.colour, o.size) == (b.colour, b.size) and np.hypot(*(o.xy - b.xy)) <= SAME_PLACE for o in seen_now)]
     if not gone or skill_.arm is None:
         return len(gone)
-    paths = swept_since(skill_.arm, since)
-    if not paths:
-        return len(gone)
     model = skill_.arm.model
-    P, r, _ = body_points(model, np.vstack(paths), params_for("adaptive", None, model), None)
+    params = params_for("adaptive", None, model)
     clear = 0
     for b in gone:
-        reach = 0.5 * b.edge * np.sqrt(2.0) + r + SWEPT_MARGIN
-        near = (np.hypot(P[..., 0] - b.xy[0], P[..., 1] - b.xy[1]) < reach) & (P[..., 2] - r < b.top + SWEPT_MARGIN)
-        clear += not near.any()
+        where, when = last_seen(skill_.context.moves, b, since)
+        paths = swept_since(skill_.arm, when)
+        if not paths:
+            clear += 1
+            continue
+        Q = np.vstack(paths)
+        # the clearance model leaves out the fingers (they straddle a block they grasp): the gripper point
+        # over the block's footprint (as wide as the open fingers) and lower than FINGERS above its top
+        grip = joint_frames(model, Q)[:, -1, :3, 3]  # the gripper frame of each sample (batched FK)
+        reach = 0.5 * where.edge * math.sqrt(2.0) + 0.5 * model.gripper_max
+        fingers = (np.hypot(grip[:, 0] - where.xy[0], grip[:, 1] - where.xy[1]) < reach) \
+            & (grip[:, 2] < where.top + FINGERS)
+        clear += not fingers.any() and not path_collisions(model, Q, [where], None, params)
     return clear

@@ -282,7 +282,7 @@ class Place(MotionSkill):
             block = held["block"]  # for the watchdog: a block put back where it was picked up is no progress
             self.context.note_move(self, f"{block['colour']} {block['size']}", block["position"], self.slot.position)
             self.release = ReleaseCheck(self, block["colour"], block["size"], self.slot, self.params["calibration"],
-                                        self.sight)
+                                        self.sight, move=self.context.moves[-1])
         return self.release.status()
 
 

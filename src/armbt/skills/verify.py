@@ -93,8 +93,10 @@ class ReleaseCheck:
     :meth:`status` is RUNNING (a wake asked for) until then, then SUCCESS -- also when there is no camera or
     no camera pose to judge with -- or the skill's FAILURE naming where the block is instead."""
 
-    def __init__(self, skill_, colour: str, size: str, slot: layout.Slot, extrinsics, blocks, prefix: str = ""):
+    def __init__(self, skill_, colour: str, size: str, slot: layout.Slot, extrinsics, blocks, prefix: str = "",
+                 move: dict | None = None):
         self.skill, self.colour, self.size, self.slot = skill_, colour, size, slot
+        self.move = move  # the run's record of this move (RunContext.note_move): gets ``seen_at`` once seen there
         self.extrinsics, self.prefix = extrinsics, prefix
         self.camera_at = camera = camera_centre(extrinsics)
         now = skill_.clock.now()
@@ -120,6 +122,8 @@ class ReleaseCheck:
         verdict = check_release(skill_, self.colour, self.size, self.slot, self.extrinsics)
         if verdict.problem is not None:
             return skill_.fail(f"{self.prefix}: {verdict.problem}" if self.prefix else verdict.problem)
+        if self.move is not None and verdict.seen.startswith(f"the {self.colour} {self.size} block rests"):
+            self.move["seen_at"] = skill_.clock.now()  # where it stood, and when, with the arm out of the way
         skill_.feedback_message = verdict.seen
         return Status.SUCCESS
 

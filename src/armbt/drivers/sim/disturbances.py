@@ -435,9 +435,13 @@ class Disturbances:
         return True
 
     def _remove(self, c: _Copy, seen: _Seen) -> bool:
-        cands = self._free_topped(seen)
+        # a person takes a block the arm is not at and not about to reach for
+        cands = [i for i in self._free_topped(seen)
+                 if self._arm_clear(*seen.blocks[i].centre[:2], seen.blocks[i].edge, seen.blocks[i].position[2])
+                 and self._out_of_the_arms_way(*seen.blocks[i].centre[:2], seen.blocks[i].edge,
+                                               seen.blocks[i].position[2])]
         if not cands:
-            c.firing.note = "no block free to take away"
+            c.firing.note = "no block free to take away clear of the arm"
             return False
         i = int(cands[int(c.rng.integers(len(cands)))])
         b = seen.blocks[i]

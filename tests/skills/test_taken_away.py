@@ -1,0 +1,62 @@
+"""Telling a block someone took from one the arm may have knocked off: where the arm went since the block
+was last seen standing."""
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+
+from armbt.core import JointTrajectory
+from armbt.kinematics import choose, ik
+from armbt.model import ArmModel
+from armbt.skills import execute
+from armbt.skills.logic import gone_clear_of_the_arm
+
+MODEL = ArmModel.named("rx200")
+RED = {"colour": "red", "size": "large", "position": [0.15, 0.20, 0.038], "yaw": 0.0, "level": 0}
+BLUE = {"colour": "blue", "size": "large", "position": [-0.15, 0.20, 0.038], "yaw": 0.0, "level": 0}
+
+
+class _Arm:
+    model = MODEL
+
+
+def _skill(moves=()):
+    return SimpleNamespace(arm=_Arm(), context=SimpleNamespace(moves=list(moves)))
+
+
+def _send(arm, started, xyz):
+    """Record a motion of ``arm`` that starts at ``started`` and brings the fingers down to ``xyz``."""
+    home = MODEL.pose("home")
+    down = choose(ik(MODEL, xyz, [-math.pi / 2]))
+    traj = JointTrajectory(np.linspace(0.0, 1.0, 20), np.linspace(home, down, 20))
+    execute._SWEPT.setdefault(arm, []).append((started, traj))
+
+
+def test_a_block_gone_from_where_no_part_of_the_arm_went_counts():
+    skill_ = _skill()
+    _send(skill_.arm, 10.0, (-0.15, 0.20, 0.05))  # the arm went to blue, far from red
+    assert gone_clear_of_the_arm(skill_, [RED, BLUE], [BLUE], since=9.0) == 1
+
+
+def test_a_block_gone_from_where_the_arm_went_does_not_count():
+    skill_ = _skill()
+    _send(skill_.arm, 10.0, (0.15, 0.20, 0.05))  # the fingers came down over red
+    assert gone_clear_of_the_arm(skill_, [RED, BLUE], [BLUE], since=9.0) == 0
+    assert gone_clear_of_the_arm(skill_, [RED, BLUE], [BLUE], since=11.5) == 1  # that motion was before
+
+
+def test_a_block_the_arm_placed_and_saw_resting_is_judged_where_it_was_put():
+    # red moved by a place to (0, -0.2), seen resting there at t=12: only the arm's motion after that counts
+    moved = {"block": "red large", "from": (0.15, 0.20, 0.038), "to": (0.0, -0.20, 0.038), "time": 11.0,
+             "seen_at": 12.0}
+    skill_ = _skill([moved])
+    _send(skill_.arm, 10.0, (0.15, 0.20, 0.05))  # the pickup at its old spot, before it was seen placed
+    assert gone_clear_of_the_arm(skill_, [RED, BLUE], [BLUE], since=9.0) == 1
+    _send(skill_.arm, 12.5, (0.0, -0.20, 0.05))  # the arm back at the slot after it was seen there
+    assert gone_clear_of_the_arm(skill_, [RED, BLUE], [BLUE], since=9.0) == 0
+    unseen = dict(moved)
+    del unseen["seen_at"]  # never seen resting at the slot: judged where it was, which the pickup reached
+    skill_ = _skill([unseen])
+    _send(skill_.arm, 10.0, (0.15, 0.20, 0.05))
+    assert gone_clear_of_the_arm(skill_, [RED, BLUE], [BLUE], since=9.0) == 0
