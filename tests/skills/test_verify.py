@@ -18,7 +18,8 @@ ON_A_STACK = Slot(position=(0.15, -0.10, 0.076), support_height=0.038, level=1)
 
 def test_a_block_at_its_slot_rests_where_it_was_put():
     found = Detection(blocks=[seen("red", "large", 0.158, -0.105, 0.039)])
-    assert rests_at(found, "red", "large", ON_BOARD, has_depth=True).problem is None
+    verdict = rests_at(found, "red", "large", ON_BOARD, has_depth=True)
+    assert verdict.problem is None and verdict.rests
 
 
 def test_a_block_pushed_off_its_slot_is_named_with_how_far():
@@ -56,6 +57,6 @@ def test_a_block_set_on_the_released_one_leaves_the_verdict_to_the_next_look():
     # someone stacked the orange block on the red one just released: the red one is under it, not gone
     covered = Detection(blocks=[seen("orange", "large", 0.151, -0.10, 0.076, level=1)])
     verdict = rests_at(covered, "red", "large", ON_BOARD, has_depth=True)
-    assert verdict.problem is None and "orange large block stands over" in verdict.seen
+    assert verdict.problem is None and "orange large block stands over" in verdict.seen and not verdict.rests
     beside = Detection(blocks=[seen("orange", "large", 0.151, -0.04, 0.076, level=1)])
     assert "none is seen" in rests_at(beside, "red", "large", ON_BOARD, has_depth=True).problem

@@ -31,6 +31,7 @@ class Verdict:
 
     problem: str | None
     seen: str
+    rests: bool = False  #: the block was seen resting at its slot (not just "the next look decides")
 
 
 def trace_frame(context, frame, extrinsics, detections=()) -> None:
@@ -65,7 +66,7 @@ def rests_at(found, colour: str, size: str, slot: layout.Slot, has_depth: bool) 
 
     same = sorted((b for b in found.blocks if b.colour == colour and b.size == size), key=off)
     if any(off(b) <= layout.PLACED_TOLERANCE and not too_low_or_high(b) for b in same):
-        return Verdict(None, f"the {name} rests at {mm}")
+        return Verdict(None, f"the {name} rests at {mm}", rests=True)
     if found.unexplained:
         return Verdict(None, f"the {name} is not seen at {mm}, but the view is not clear "
                              f"({len(found.unexplained)} unexplained regions): the next look decides")
@@ -122,7 +123,7 @@ class ReleaseCheck:
         verdict = check_release(skill_, self.colour, self.size, self.slot, self.extrinsics)
         if verdict.problem is not None:
             return skill_.fail(f"{self.prefix}: {verdict.problem}" if self.prefix else verdict.problem)
-        if self.move is not None and verdict.seen.startswith(f"the {self.colour} {self.size} block rests"):
+        if self.move is not None and verdict.rests:
             self.move["seen_at"] = skill_.clock.now()  # where it stood, and when, with the arm out of the way
         skill_.feedback_message = verdict.seen
         return Status.SUCCESS

@@ -436,10 +436,11 @@ class Disturbances:
 
     def _remove(self, c: _Copy, seen: _Seen) -> bool:
         # a person takes a block the arm is not at and not about to reach for
-        cands = [i for i in self._free_topped(seen)
-                 if self._arm_clear(*seen.blocks[i].centre[:2], seen.blocks[i].edge, seen.blocks[i].position[2])
-                 and self._out_of_the_arms_way(*seen.blocks[i].centre[:2], seen.blocks[i].edge,
-                                               seen.blocks[i].position[2])]
+        def clear(b) -> bool:
+            x, y, top = b.centre[0], b.centre[1], b.position[2]
+            return self._arm_clear(x, y, b.edge, top) and self._out_of_the_arms_way(x, y, b.edge, top)
+
+        cands = [i for i in self._free_topped(seen) if clear(seen.blocks[i])]
         if not cands:
             c.firing.note = "no block free to take away clear of the arm"
             return False
