@@ -270,3 +270,39 @@ def test_the_twins_arm_reports_the_motion_it_is_still_to_follow(sim):
     assert 0.19 < ahead[0][0] - q0[0] < 0.21  # from halfway on
     soon = arm.motion_ahead(0.25)
     assert np.allclose(soon[-1][0] - q0[0], 0.3, atol=0.01)  # a quarter second on: three quarters of the way
+
+
+class _ArmOverUntil:
+    """Stands in for the twin's arm: until robot second ``until`` its motion ahead comes down over ``xyz``;
+    then it has nothing left to do."""
+
+    def __init__(self, world, start, xyz, until):
+        self.world, self.until = world, until
+        self.path = np.linspace(start, choose(ik(world.model, xyz, [-math.pi / 2])), 20)
+
+    def motion_ahead(self, horizon=None):
+        return self.path if self.world.time < self.until else self.path[:0]
+
+
+def test_a_steal_waits_past_its_moment_while_the_arm_is_in_the_slot_it_would_fill(sim):
+    from armbt.events import plan_slot
+
+    backend = sim(_scene(("red", "large", 0.20, 0.20)), seed=0, camera=False)
+    world = backend.world
+    d = Disturbances(world, parse_disturbances(["steal@release"]), 0, goal=BY_SIZE, region=POSITIVE)
+    red = world.blocks()[0]
+    slot = plan_slot(wm.as_block(red.to_dict()), d.goal, [wm.as_block(red.to_dict())], model=world.model)
+    clear_at = world.time + 2.0
+    over = (slot.position[0], slot.position[1], slot.position[2] + 0.03)
+    d.arm = _ArmOverUntil(world, backend.arm.joint_positions(), over, clear_at)
+    d._held = {0}  # the fingers have just let go of it: a release
+    d.check()
+    assert d.report()[0]["armed_at"] is not None and not d.report()[0]["applied"]
+    world.step(int(1.5 / world.time_step))  # past the release's moment, the arm still coming down on the slot
+    (f,) = d.report()
+    assert not f["applied"] and f["note"] == "waiting for the arm to leave the slot"
+    world.step(int(1.0 / world.time_step))  # the arm has left
+    (f,) = d.report()
+    assert f["applied"] and f["applied_at"] >= clear_at - 1e-9
+    world.step(60)
+    assert in_place(world.ground_truth()["blocks"], 0, BY_SIZE)

@@ -99,8 +99,10 @@ GRASP_READING = 0.008
 #: m: a square grasp reads within this of the block's edge + GRASP_READING (a block pinched by a corner or
 #: an edge, slid half out of the hand as the fingers closed, reads narrower; one pushed ahead of a pad, wider)
 GRASP_TOLERANCE = 0.004
-#: m: fingers within this of fully closed hold nothing (a small block squeezed between the pads reads 3 mm up)
-CLOSED_MARGIN = 0.0015
+#: m: fingers within this of fully closed hold nothing. Closed on nothing they read closed to a fraction of a
+#: millimetre (the twin: to the micrometre; a real RX200: under 1 mm), while a small block squeezed between the
+#: pads reads 1.3 mm up and more (a 24.5 mm block of the typical size spread, its edges pressed into the pads)
+CLOSED_MARGIN = 0.001
 
 
 #: s: how long a pickup waits for fingers reading off the block's size to come to rest before it judges them

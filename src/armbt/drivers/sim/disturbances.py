@@ -25,10 +25,10 @@ of ``@T`` is armed at k*T, copy k of an event trigger at the first such event af
 A triggered disturbance is *armed*; it applies at the first check (every 25 ms of robot time) where it has a
 block to act on and a free spot for it, both clear of the arm (a spot a block is set down on -- every kind but
 ``shift`` -- also clear of the rest of the motion the arm follows). ``@T`` stays armed until then; an event trigger
-is a moment: it applies within ``EVENT_WINDOW`` (1 s) of its event -- ``shift`` at the arrival itself -- or
-waits for the next such event (``knock@grasp`` knocks a placed block while the arm goes for another; when
-nothing is in place yet, at a later grasp). One not applied when the run ends is reported ``not applied``
-with the reason of its last try.
+is a moment: it applies within ``EVENT_WINDOW`` (1 s) of its event -- ``shift`` at the arrival itself, ``steal``
+once the arm has left the slot it would fill -- or waits for the next such event (``knock@grasp`` knocks a
+placed block while the arm goes for another; when nothing is in place yet, at a later grasp). One not applied
+when the run ends is reported ``not applied`` with the reason of its last try.
 
 Every position and choice is drawn from the run's seed (one stream per spec and copy), and the checks run
 at fixed physics steps, so the same tree, seed and specs give the same run.
@@ -175,6 +175,7 @@ class _Copy:
     armed: bool = False
     done: bool = False
     waits_for: int = 0  # event copies: the trigger count after which this copy may arm
+    arm_in_the_way: bool = False  # its last try found a job to do but the arm where it is done (steal)
 
 
 @dataclass
@@ -237,7 +238,8 @@ class Disturbances:
                     c.armed = fired and self.events[trig] > c.waits_for
                 if c.armed:
                     c.firing.armed_at, c.firing.note = now, "armed; no chance to apply"
-            if c.armed and isinstance(trig, str) and now > c.firing.armed_at + EVENT_WINDOW + 1e-9:
+            if (c.armed and isinstance(trig, str) and now > c.firing.armed_at + EVENT_WINDOW + 1e-9
+                    and not c.arm_in_the_way):
                 c.armed, c.waits_for = False, self.events[trig]  # its moment passed: the next such event
             if c.armed and self._apply(c, seen):
                 c.done = True
@@ -378,10 +380,30 @@ class Disturbances:
             d = rng.uniform(*SHIFT_RANGE)
             x, y = b.centre[0] + d * math.cos(a), b.centre[1] + d * math.sin(a)
             if self._spot_ok(seen, i, x, y, b.edge, fingers=True):
-                self._teleport(c, b, x, y, b.yaw + rng.uniform(-0.3, 0.3))
+                yaw = b.yaw + rng.uniform(-0.3, 0.3)
+                if not self._can_pick_up(seen, i, x, y, yaw):
+                    continue
+                self._teleport(c, b, x, y, yaw)
                 return True
-        c.firing.note = "no free spot 50-70 mm from the block, clear of the fingers"
+        c.firing.note = "no free spot 50-70 mm from the block, clear of the fingers, that a pickup can lift from"
         return False
+
+    def _can_pick_up(self, seen: _Seen, i: int, x: float, y: float, yaw: float) -> bool:
+        """A pickup plan (the skills' default strategy, among the other blocks) exists for block ``i`` standing
+        at (x, y) turned to ``yaw``: a slid block stays a block the tree can still lift -- the IK reach of
+        :func:`~armbt.events._scenes.reachable` alone accepts spots by the base where a lifted block would hit
+        it."""
+        from ...errors import Unreachable
+        from ...planning import recipes
+
+        bl, index = self._as_blocks(seen, moved=i, to=(x, y, seen.blocks[i].edge))
+        target = wm.as_block({**bl[index[i]].to_dict(), "yaw": float(yaw)})
+        others = [o for k, o in enumerate(bl) if k != index[i]]
+        try:
+            recipes.plan_pickup(self.world.model, target, "adaptive", others)
+        except Unreachable:
+            return False
+        return True
 
     def _steal(self, c: _Copy, seen: _Seen) -> bool:
         from ...events import plan_slot
@@ -397,6 +419,7 @@ class Disturbances:
         cands = [i for i in self._free_topped(seen) if not self._in_place(seen, i)
                  and math.hypot(*(seen.blocks[i].centre[:2] - grip[:2])) > 0.06]
         c.rng.shuffle(cands)
+        c.arm_in_the_way = False
         for i in cands:
             b = seen.blocks[i]
             bl, index = self._as_blocks(seen)
@@ -406,10 +429,14 @@ class Disturbances:
                 continue
             x, y, top = slot.position
             if not (self._arm_clear(x, y, b.edge, top) and self._out_of_the_arms_way(x, y, b.edge, top)):
+                # a person waits for the arm to leave the slot (often the top of the stack it has just
+                # placed on, the only one free): the event's moment lasts until then
+                c.arm_in_the_way = True
                 continue
             self._teleport(c, b, x, y, slot.yaw, bottom=top - b.edge)
             return True
-        c.firing.note = "no block out of place that the goal has a free slot for"
+        c.firing.note = ("waiting for the arm to leave the slot" if c.arm_in_the_way
+                         else "no block out of place that the goal has a free slot for")
         return False
 
     def _add(self, c: _Copy, seen: _Seen) -> bool:
