@@ -61,8 +61,9 @@ GAP = 0.02
 #: margin kept between a moved block and every arm link (m)
 ARM_MARGIN = 0.02
 #: and between a shifted block and the column under the fingers (their boxes are axis-aligned: wider than
-#: the fingers when the hand is turned)
-HAND_MARGIN = 0.005
+#: the fingers when the hand is turned); wide enough for the hand's sway as it comes down, so the block that slid
+#: away is not struck by a fingertip and flung toward the base
+HAND_MARGIN = 0.015
 SAMPLES = 300
 #: an event-triggered disturbance applies within this long after its event (robot seconds), or waits for the next
 EVENT_WINDOW = 1.0
