@@ -10,7 +10,7 @@ One module a part: :mod:`.rotations` (rotations, Euler ZXY), :mod:`.forward` (§
 
 from .candidates import DEFAULT_PSIS, IKSolutions, choose
 from .forward import approach_pitch, base_box, exp_twist, fk, fk_batch, fk_poe, joint_frames, stretched_level
-from .inverse import ik, ik_batch, ik_pose, pose_targets, solve
+from .inverse import ik, ik_batch, ik_each, ik_pose, pose_targets, solve
 from .numeric import elbow_up, ik_numeric
 from .rotations import (
     CUBE_SYMMETRY,
@@ -27,7 +27,7 @@ from .rotations import (
 
 __all__ = [
     "DEFAULT_PSIS", "IKSolutions", "choose", "approach_pitch", "base_box", "exp_twist", "fk", "fk_batch", "fk_poe",
-    "joint_frames", "stretched_level", "ik", "ik_batch", "ik_pose", "pose_targets", "solve", "elbow_up",
+    "joint_frames", "stretched_level", "ik", "ik_batch", "ik_each", "ik_pose", "pose_targets", "solve", "elbow_up",
     "ik_numeric", "CUBE_SYMMETRY", "euler_zxy", "euler_zxy_batch", "fold_angle", "rot_x", "rot_y", "rot_z",
     "rotation_zxy", "rotation_zxy_batch", "wrap_angle",
 ]

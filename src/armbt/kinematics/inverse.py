@@ -81,18 +81,42 @@ def ik(model: ArmModel, position, psis: Sequence[float] | float | None = None, *
     # planning asks the same target again (a slot's clearance check, then its route; each poll of a line):
     # the damped least squares is the costly part of a tick on a real-time backend, and its answer is a
     # pure function of these inputs, so a repeated question gets the stored answer (copied: callers own it)
-    key = (P.tobytes(), psis, None if block_yaw is None else float(block_yaw), None if roll is None else float(roll),
-           float(eta), float(yaw_symmetry))
+    return _ik_numeric_each(model, P, psis, block_yaw, roll, eta, yaw_symmetry)[0]
+
+
+def ik_each(model: ArmModel, positions, psis: Sequence[float] | float | None = None, *,
+            roll: float | None = None, eta: float = 0.0) -> list[IKSolutions]:
+    """:func:`ik` for each of (N, 3) targets (the same answers, to the bit): a list of N results.
+
+    A numeric arm solves the targets it has not been asked before in one damped-least-squares batch (whose
+    rows are independent: a batch's answer for a target is the one the target alone gets); a planner that
+    tries many targets and keeps one (free spots, look poses) asks them together."""
+    P = np.asarray(positions, dtype=float).reshape(-1, 3)
+    if model.ik_solver == "geometric":
+        return [ik(model, p, psis, roll=roll, eta=eta) for p in P]
+    return _ik_numeric_each(model, P, as_psis(psis), None, roll, eta, CUBE_SYMMETRY)
+
+
+def _ik_numeric_each(model: ArmModel, P: np.ndarray, psis: tuple[float, ...], block_yaw, roll, eta: float,
+                     yaw_symmetry: float) -> list[IKSolutions]:
+    """Each row of ``P`` through the per-model store of answers, the ones not in it solved together."""
+    rest = (psis, None if block_yaw is None else float(block_yaw), None if roll is None else float(roll),
+            float(eta), float(yaw_symmetry))
+    keys = [(P[i:i + 1].tobytes(), *rest) for i in range(len(P))]
     memo = model.cached("ik_memo", lambda _: OrderedDict())
-    sols = memo.get(key)
-    if sols is None:
-        batch = ik_numeric(model, P, psis, block_yaw=block_yaw, roll=roll, eta=eta, yaw_symmetry=yaw_symmetry)
-        sols = memo[key] = IKSolutions(*(field[0].copy() for field in batch))
-        if len(memo) > IK_MEMO_SIZE:
+    out: list = [memo.get(key) for key in keys]
+    missing = [i for i, sols in enumerate(out) if sols is None]
+    for i, sols in enumerate(out):
+        if sols is not None:
+            memo.move_to_end(keys[i])
+    if missing:
+        batch = ik_numeric(model, P[missing], psis, block_yaw=block_yaw, roll=roll, eta=eta,
+                           yaw_symmetry=yaw_symmetry)
+        for row, i in enumerate(missing):
+            out[i] = memo[keys[i]] = IKSolutions(*(field[row].copy() for field in batch))
+        while len(memo) > IK_MEMO_SIZE:
             memo.popitem(last=False)
-    else:
-        memo.move_to_end(key)
-    return IKSolutions(*(field.copy() for field in sols))
+    return [IKSolutions(*(field.copy() for field in sols)) for sols in out]
 
 
 def _ik_geometric(model: ArmModel, position, psis, *, block_yaw, roll, eta, yaw_symmetry) -> IKSolutions:

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kinematics import fk, ik, joint_frames, wrap_angle
+from ..kinematics import fk, ik, ik_each, joint_frames, wrap_angle
 from .params import HALF_PI, RecipeParams
 from .plans import Held
 
@@ -120,6 +120,23 @@ def _solve_any(model, xyz, psis, roll=None) -> _Pose | None:
         if pose is not None:
             return pose
     return None
+
+
+def _solve_any_each(model, points, psis, roll=None) -> list[_Pose | None]:
+    """:func:`_solve_any` for each of ``points``: the same poses, each psi's IK asked for every point still
+    without one at once (:func:`~armbt.kinematics.ik_each`)."""
+    points = [np.asarray(p, dtype=float) for p in points]
+    out: list[_Pose | None] = [None] * len(points)
+    for psi in psis:
+        todo = [i for i, pose in enumerate(out) if pose is None]
+        if not todo:
+            break
+        r = roll if _vertical(psi) else 0.0
+        for i, sols in zip(todo, ik_each(model, [points[i] for i in todo], [psi], roll=r if r is not None else 0.0)):
+            for k in np.flatnonzero(sols.valid):
+                out[i] = _Pose(sols.q[k].copy(), points[i], psi, r, (bool(sols.flipped[k]), bool(sols.elbow_up[k])))
+                break
+    return out
 
 
 def _finger_yaw(model, q) -> float:

@@ -25,6 +25,7 @@ Slots
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Iterable, Mapping, Sequence
 
@@ -80,6 +81,19 @@ def footprint_distance(a_xy, a_edge: float, a_yaw: float, b_xy, b_edge: float, b
             rb = _half_extent_on(axis, b_edge, b_yaw)
             gap = max(gap, abs(float(d @ axis)) - ra - rb)
     return max(gap, 0.0)
+
+
+SQRT_2, SQRT_HALF = math.sqrt(2.0), math.sqrt(0.5)
+
+
+def _certainly_apart(a_xy, a_edge: float, b_xy, b_edge: float, gap: float) -> bool:
+    """True when :func:`footprint_distance` of the two squares (any yaws) is at least ``gap`` for sure, from their
+    centres' distance alone: on one of a square's own axes the centres lie at least |d| / sqrt 2 apart, that
+    square reaches half its edge along it and the other at most half its diagonal. Cheap, so a check against
+    many footprints computes the exact gap only for the near ones (with a margin over the rounding)."""
+    d = math.hypot(b_xy[0] - a_xy[0], b_xy[1] - a_xy[1]) * SQRT_HALF
+    ha, hb = 0.5 * a_edge, 0.5 * b_edge
+    return d - max(ha + SQRT_2 * hb, SQRT_2 * ha + hb) >= gap + 1e-9
 
 
 def _half_extent_on(axis, edge: float, yaw: float) -> float:
@@ -287,22 +301,38 @@ def vertical_place_ok(model, xy, support_height: float, edge: float, approach_of
     point ``approach_offset`` above) inside the joint limits? Same heights as :mod:`.recipes`. An arm whose
     file names its own ``recipe: place_psis`` (the SO-101, which reaches a stack's top only tilted or level)
     may place there at any of them, its approach point ``approach_offset`` back along that psi."""
-    from ..kinematics import ik
+    return vertical_places_ok(model, [xy], support_height, edge, approach_offset, grasp_depth_fraction,
+                              release_gap)[0]
+
+
+def vertical_places_ok(model, xys, support_height: float, edge: float, approach_offset: float = 0.03,
+                       grasp_depth_fraction: float = 0.5, release_gap: float = 0.004) -> list[bool]:
+    """:func:`vertical_place_ok` at each of ``xys``: each psi's IK asked for every spot still undecided at once
+    (:func:`~armbt.kinematics.ik_each`; the same answers as one spot at a time)."""
+    from ..kinematics import ik_each
 
     model = _model(model)
     z = support_height + release_gap + edge * (1.0 - grasp_depth_fraction)
     psis = model.recipe.get("place_psis", (-math.pi / 2,))
-    heading = math.atan2(-xy[0], xy[1])
+    ok = [False] * len(xys)
     for psi in psis:
-        if psi == -math.pi / 2:
-            points = ((xy[0], xy[1], z), (xy[0], xy[1], z + approach_offset))
-        else:
-            axis = (-math.sin(heading) * math.cos(psi), math.cos(heading) * math.cos(psi), math.sin(psi))
-            points = ((xy[0], xy[1], z), (xy[0] - approach_offset * axis[0], xy[1] - approach_offset * axis[1],
-                                          z - approach_offset * axis[2]))
-        if all(ik(model, point, [psi]).valid.any() for point in points):
-            return True
-    return False
+        todo = [i for i in range(len(xys)) if not ok[i]]
+        if not todo:
+            break
+        points = []
+        for i in todo:
+            xy = xys[i]
+            if psi == -math.pi / 2:
+                points += [(xy[0], xy[1], z), (xy[0], xy[1], z + approach_offset)]
+            else:
+                heading = math.atan2(-xy[0], xy[1])
+                axis = (-math.sin(heading) * math.cos(psi), math.cos(heading) * math.cos(psi), math.sin(psi))
+                points += [(xy[0], xy[1], z), (xy[0] - approach_offset * axis[0], xy[1] - approach_offset * axis[1],
+                                               z - approach_offset * axis[2])]
+        sols = ik_each(model, points, [psi])
+        for k, i in enumerate(todo):
+            ok[i] = bool(sols[2 * k].valid.any() and sols[2 * k + 1].valid.any())
+    return ok
 
 
 def _slot_on_board(xy, edge: float) -> bool:
@@ -315,7 +345,8 @@ def _clear_of_tags(xy, edge: float) -> bool:
     # generator's bounding circles (which keep new scenes further off)
     desk = board()
     for tx, ty in desk.tags.values():
-        if footprint_distance(xy, edge, 0.0, (tx, ty), desk.tag_size, 0.0) < TAG_MARGIN:
+        if not _certainly_apart(xy, edge, (tx, ty), desk.tag_size, TAG_MARGIN) and \
+                footprint_distance(xy, edge, 0.0, (tx, ty), desk.tag_size, 0.0) < TAG_MARGIN:
             return False
     return True
 
@@ -326,12 +357,13 @@ def spot_is_free(xy, edge: float, blocks: Sequence, *, gap: float = SLOT_GAP, ig
     square of ``edge`` at ``xy`` (a slot is placed unturned; a reserved footprint is unturned too)."""
     ign = set(ignore)
     for i, o in enumerate(as_blocks(blocks)):
-        if i in ign:
+        if i in ign or _certainly_apart(xy, edge, o.xy, o.edge, gap):
             continue
         if footprint_distance(xy, edge, 0.0, o.xy, o.edge, o.yaw) < gap:
             return False
     for r_xy, r_edge in reserved:
-        if footprint_distance(xy, edge, 0.0, r_xy, r_edge, 0.0) < gap:
+        if not _certainly_apart(xy, edge, r_xy, r_edge, gap) and footprint_distance(xy, edge, 0.0, r_xy, r_edge,
+                                                                                    0.0) < gap:
             return False
     return True
 
@@ -357,6 +389,10 @@ def index_of(blocks: Sequence, block) -> int | None:
     return None
 
 
+#: free spots whose reach find_free_spot checks together
+REACH_CHUNK = 8
+
+
 def find_free_spot(block, blocks: Sequence, *, model=None, near=None, region=None, pitch: float = 0.025,
                    gap: float = SLOT_GAP, reserved: Iterable = (), approach_offset: float = 0.03,
                    layout: str = "free") -> Slot:
@@ -369,6 +405,7 @@ def find_free_spot(block, blocks: Sequence, *, model=None, near=None, region=Non
     """
     model = _model(model)
     b = as_block(block)
+    blocks = as_blocks(blocks)  # once, not once per candidate spot
     me = index_of(blocks, b)  # a stacked block's own footprint stays taken: the column below remains
     near = b.xy if near is None else np.asarray(near, float)[:2]
     extent = (*board().x, *board().y)
@@ -379,17 +416,18 @@ def find_free_spot(block, blocks: Sequence, *, model=None, near=None, region=Non
         pts = _grid(region, pitch)
     pts.sort(key=lambda p: (round(math.hypot(p[0] - near[0], p[1] - near[1]), 9), p[0], p[1]))
     reserved = list(reserved)
-    for p in pts:
-        if not (_slot_on_board(p, b.edge) and clear_of_base(p[0], p[1], b.edge * math.sqrt(0.5), BASE_MARGIN)
-                and _clear_of_tags(p, b.edge)):
-            continue
-        if not spot_is_free(p, b.edge, blocks, gap=gap, ignore=() if me is None or b.level > 0 else (me,),
-                            reserved=reserved):
-            continue
-        if not vertical_place_ok(model, p, 0.0, b.edge, approach_offset):
-            continue
-        return Slot(position=(p[0], p[1], b.edge), support_height=0.0, level=0, layout=layout,
-                    note=f"free spot nearest ({near[0]:.3f}, {near[1]:.3f})")
+    free = (p for p in pts
+            if _slot_on_board(p, b.edge) and clear_of_base(p[0], p[1], b.edge * math.sqrt(0.5), BASE_MARGIN)
+            and _clear_of_tags(p, b.edge)
+            and spot_is_free(p, b.edge, blocks, gap=gap, ignore=() if me is None or b.level > 0 else (me,),
+                             reserved=reserved))
+    # the reach check (IK) of a few free spots at once: on a numeric-IK arm one batch costs little more than
+    # one spot, and near spots are often out of reach together
+    while chunk := list(itertools.islice(free, REACH_CHUNK)):
+        for p, ok in zip(chunk, vertical_places_ok(model, chunk, 0.0, b.edge, approach_offset)):
+            if ok:
+                return Slot(position=(p[0], p[1], b.edge), support_height=0.0, level=0, layout=layout,
+                            note=f"free spot nearest ({near[0]:.3f}, {near[1]:.3f})")
     raise NoSlot(f"no free reachable spot for the {b.size} {b.colour} block in the region {region}")
 
 

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..kinematics import fk
 from . import layout, recipes
-from .body import _body_points, _solve_any
+from .body import _body_points, _solve_any_each
 from .clearance import _boxes, _joint_move_clear
 from .trajectory import profile_times
 
@@ -52,8 +52,8 @@ def look_aside(model, q, camera, blocks):
     params = replace(recipes.SEED, **recipes.PARK_CHECK)
     boxes = _boxes(blocks)  # the slot just placed on is among them: no extra height for a stale list
     found = []
-    for dr, ds, dz in LOOK_ASIDE:
-        pose = _solve_any(model, p0 + dr * radial + ds * side + dz * up, params.hover_psis)
+    targets = [p0 + dr * radial + ds * side + dz * up for dr, ds, dz in LOOK_ASIDE]
+    for pose in _solve_any_each(model, targets, params.hover_psis):
         if pose is None:
             continue
         found.append((profile_times(pose.q - q, model.velocity_limits, model.accel_limits)[0], pose.q))
