@@ -143,6 +143,24 @@ def test_batched_numeric_ik_matches_one_target_at_a_time():
         assert np.abs(K.wrap_angle(B.q[i][s.reachable] - s.q[s.reachable])).max(initial=0.0) < 1e-9
 
 
+def test_ik_each_gives_every_target_the_answer_it_gets_alone_to_the_bit():
+    so101 = ArmModel.named("so101")
+    rng = np.random.default_rng(3)
+    P = np.column_stack([rng.uniform(-0.25, 0.25, 30), rng.uniform(-0.05, 0.35, 30), rng.uniform(-0.02, 0.15, 30)])
+    for psi, roll in ((-math.pi / 2, None), (-1.3, 0.0), (0.0, 0.0)):
+        alone = [K.ik(so101.replace(), p, [psi], roll=roll) for p in P]  # a fresh model: no stored answers
+        model = so101.replace()
+        K.ik(model, P[4], [psi], roll=roll)  # one answer stored before: the rest are solved as one batch
+        for together in (K.ik_each(model, P, [psi], roll=roll), K.ik_each(model, P, [psi], roll=roll)):
+            assert len(together) == len(P)
+            for a, b in zip(alone, together):
+                assert all(np.array_equal(x, y) for x, y in zip(a, b))
+    assert K.ik_each(so101, np.zeros((0, 3)), [0.0]) == []
+    # a geometric arm asks one target at a time, as ik
+    sols = K.ik_each(RX, P[:3], [-math.pi / 2])
+    assert all(np.array_equal(s.q, K.ik(RX, p, [-math.pi / 2]).q) for s, p in zip(sols, P[:3]))
+
+
 def test_a_model_cannot_change_so_no_cache_goes_stale():
     with pytest.raises(ValueError):
         RX.joint_limits[2, 1] = 0.0  # read-only arrays

@@ -762,3 +762,31 @@ def test_a_spot_is_free_answers_a_bool_for_a_reserved_footprint_too():
     assert spot_is_free((0.2, -0.1), 0.038, [other]) is False
     assert spot_is_free((0.2, -0.1), 0.038, [], reserved=[((0.2, -0.1), 0.038)]) is False
     assert spot_is_free((0.2, -0.1), 0.038, [], reserved=[((0.3, -0.1), 0.038)]) is True
+
+
+def test_footprints_certainly_apart_are_never_closer_than_the_gap():
+    import numpy as np
+
+    from armbt.planning.layout import _certainly_apart
+
+    rng = np.random.default_rng(5)
+    said_apart = 0
+    for _ in range(20000):
+        a, b = rng.uniform(-0.15, 0.15, 2), rng.uniform(-0.15, 0.15, 2)
+        ea, eb, yaw, gap = rng.uniform(0.01, 0.05), rng.uniform(0.01, 0.05), rng.uniform(-math.pi, math.pi), \
+            rng.uniform(0.0, 0.03)
+        if _certainly_apart(a, ea, b, eb, gap):
+            said_apart += 1
+            assert footprint_distance(a, ea, 0.0, b, eb, yaw) >= gap
+    assert said_apart > 5000  # it does skip most far pairs
+
+
+def test_reach_checks_of_many_spots_at_once_answer_as_one_spot_at_a_time():
+    from armbt.planning.layout import vertical_places_ok
+
+    so101 = ArmModel.named("so101")
+    spots = [(0.025 * i, 0.1 + 0.025 * j) for i in range(-14, 15, 2) for j in range(-6, 16, 2)]
+    for model in (so101, M):
+        together = vertical_places_ok(model, spots, 0.0, E["large"])
+        assert together == [vertical_place_ok(model.replace(), s, 0.0, E["large"]) for s in spots]
+        assert any(together) and not all(together)

@@ -155,12 +155,15 @@ def _axis(theta1: float, psi: float) -> np.ndarray:
 
 
 def _line_ok(model, a: _Pose, b: _Pose, n: int) -> list[np.ndarray] | None:
-    """IK samples of the straight line a -> b on a's branch, or None if any is invalid."""
+    """IK samples of the straight line a -> b on a's branch, or None if any is invalid (every sample's IK
+    asked at once, :func:`~armbt.kinematics.ik_each`)."""
+    points = [a.xyz + t * (b.xyz - a.xyz) for t in np.linspace(0.0, 1.0, max(n, 2))[1:-1]]
     out = []
-    for t in np.linspace(0.0, 1.0, max(n, 2))[1:-1]:
-        pose = _solve(model, a.xyz + t * (b.xyz - a.xyz), b.psi, b.roll, a.branch)
-        if pose is None:
+    for sols in ik_each(model, points, [b.psi], roll=b.roll if b.roll is not None else 0.0):
+        q = next((sols.q[k] for k in np.flatnonzero(sols.valid)
+                  if (bool(sols.flipped[k]), bool(sols.elbow_up[k])) == a.branch), None)
+        if q is None:
             return None
-        out.append(pose.q)
+        out.append(q.copy())
     return out + [b.q]
 
