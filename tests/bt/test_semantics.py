@@ -390,3 +390,24 @@ def test_a_loop_asks_for_its_next_iteration_at_once_not_a_tick_period_later(tmp_
     assert [e[2][0] for e in LOG if e[0] == "record"] == [1, 2, 3, 4]
     # four iterations, then the condition that fails: each on its own tick, one resolution apart
     assert s["robot_seconds"] == pytest.approx(4 * backend.clock.resolution)
+
+
+def test_every_node_is_set_up_once_before_the_robot_clock_starts():
+    import py_trees
+
+    ctx = RunContext(backend=fake_backend())
+    events = []
+
+    class Slow(py_trees.behaviour.Behaviour):
+        def setup(self, **kwargs):
+            events.append(("setup", self.name))
+            ctx.clock.advance(5.0)  # a setup that takes time: none of it is the run's
+
+        def update(self):
+            events.append(("tick", self.name))
+            return Status.SUCCESS
+
+    root = py_trees.composites.Sequence("seq", memory=True, children=[Slow("a"), Slow("b")])
+    summary = Runner(root, ctx, rate=10, handle_sigint=False).run()
+    assert events == [("setup", "a"), ("setup", "b"), ("tick", "a"), ("tick", "b")]
+    assert summary["robot_seconds"] == 0.0

@@ -129,6 +129,9 @@ class Runner:
         previous = None
         if self.handle_sigint and threading.current_thread() is threading.main_thread():
             previous = signal.signal(signal.SIGINT, lambda *_: self.interrupt())
+        # each node's one-time setup (py_trees' ``setup``: a look's tag detector) before the robot clock starts,
+        # not in the middle of a tick that a real arm spends standing still
+        self.root.setup_with_descendants()
         wall0 = time.perf_counter()
         robot0 = self.clock.now()
         status, reason = FAILURE, ""

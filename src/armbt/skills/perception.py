@@ -31,6 +31,13 @@ EXTRINSICS_KEY = "camera_extrinsics"
 class _Looking(MotionSkill):
     """Park (a motion), then capture and interpret one frame in :meth:`look`."""
 
+    def setup(self, **kwargs) -> None:
+        """Before the run: the tag detectors a look may need (see :class:`~armbt.bt.runner.Runner`)."""
+        if self.camera is not None:
+            from ..vision.calibration import prepare
+
+            prepare()
+
     def plan(self):
         if self.camera is None:
             raise self.error(f"{self.skill_name} needs a camera, and this backend has none")

@@ -201,6 +201,12 @@ def _forget_detectors() -> None:
     _DETECTORS.clear()
 
 
+def prepare() -> None:
+    """Build the tag detectors now: the first one costs ~0.7 s (the library's import and each family's tables)."""
+    for family in FAMILIES:
+        _detector(family)
+
+
 def _detector(family: str):
     if family not in _DETECTORS:
         import atexit
