@@ -253,6 +253,18 @@ def test_image_stats_from_level_counts_are_the_stats_of_every_pixel():
     assert (stats.channel_histogram(grey) == stats.channel_histogram(np.dstack([grey] * 3))).all()
 
 
+def test_a_frame_is_downsampled_to_every_kth_pixel_of_each_row_and_column():
+    from armbt.dataset import stats
+
+    rng = np.random.default_rng(4)
+    for h, w in ((480, 640), (720, 1280), (482, 642), (240, 424), (1080, 1920)):
+        frame = rng.integers(0, 256, (h, w, 3)).astype(np.uint8)
+        small = stats.downsample(frame)
+        k = int(w / 150) if w > h else int(h / 150)
+        assert np.array_equal(small, frame[::k, ::k]), (w, h)
+        assert np.array_equal(stats.downsample(frame[..., 0]), frame[::k, ::k, 0]), (w, h)  # a grey frame
+
+
 def test_a_grey_frame_decodes_to_its_levels_as_equal_channels(tmp_path):
     from armbt.dataset.painter import depth_levels
     from armbt.dataset.video import VideoWriter, read_frames

@@ -144,13 +144,23 @@ def test_banked_noise_has_the_noise_distribution_and_is_the_same_for_the_same_se
     assert abs(float(np.corrcoef(normalised[0].ravel(), normalised[1].ravel())[0, 1])) < 0.02
 
 
-def test_banked_noise_leaves_holes_and_gains_as_the_model_makes_them():
-    """Without depth noise the banked model draws nothing of its bank: its frames are the model's, to the bit."""
+@pytest.mark.parametrize("holes", [0.1, 0.3, 1.0])
+def test_banked_holes_fall_near_edges_at_the_drawn_rate_and_gains_are_the_models(holes):
+    """The banked model's holes: only pixels near an edge, about ``depth_holes`` of them, other ones each
+    frame, the same frames from the same seed; no return stays no return; colour gains as the model's."""
     rng = np.random.default_rng(3)
-    draw = _draw(0.0, 0.3, (1.1, 0.9, 1.0), seed=4)
-    banked, model = BankedNoiseErrors(draw), CameraErrorModel(draw)
-    for _ in range(3):
-        rgb, depth = _scene(rng, 120, 160)
-        (want_rgb, want), (got_rgb, got) = model.apply(rgb, depth), banked.apply(rgb, depth)
-        assert np.array_equal(got.view(np.uint32), want.view(np.uint32)) and np.array_equal(got_rgb, want_rgb)
-        assert (want == 0).sum() > (depth == 0).sum()  # (holes were made)
+    draw = _draw(0.0, holes, (1.1, 0.9, 1.0), seed=4)
+    runs, model = [BankedNoiseErrors(draw), BankedNoiseErrors(draw)], CameraErrorModel(draw)
+    rgb, depth = _scene(rng, 240, 320)
+    near, valid = _plain_near_edges(depth), depth > 0
+    frames = [[banked.apply(rgb, depth) for _ in range(3)] for banked in runs]
+    for (got_rgb, got), (again_rgb, again) in zip(*frames):
+        assert np.array_equal(got.view(np.uint32), again.view(np.uint32)) and np.array_equal(got_rgb, again_rgb)
+        assert np.array_equal(got_rgb, model.apply_colour(rgb))
+        hole = valid & (got == 0)
+        assert not (hole & ~near).any()  # (off the edges every return is kept, its depth unchanged)
+        assert np.array_equal(got[valid & ~hole], depth[valid & ~hole]) and not got[~valid].any()
+        rate = hole.sum() / (near & valid).sum()
+        assert abs(rate - holes) < 0.03, rate
+    first, second = (f[1] == 0 for f in frames[0][:2])
+    assert holes == 1.0 or not np.array_equal(first, second)

@@ -253,4 +253,9 @@ if __name__ == "__main__":
     import sys
     from multiprocessing.connection import Connection
 
+    import cv2
+
+    # one thread: the painter has the core the run leaves free; OpenCV's pool would spread a frame's
+    # conversions onto the run's core too
+    cv2.setNumThreads(1)
     _serve(Connection(int(sys.argv[1])))

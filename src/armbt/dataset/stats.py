@@ -46,6 +46,12 @@ def downsample(rgb: np.ndarray, target: int = 150, threshold: int = 300) -> np.n
     if max(w, h) < threshold:
         return rgb
     k = int(w / target) if w > h else int(h / target)
+    if h % k == 0 and w % k == 0:
+        import cv2
+
+        # the same pixels as rgb[::k, ::k] (nearest at a whole scale k takes pixel k * i), gathered into a
+        # contiguous frame several times faster than numpy copies the strided view
+        return cv2.resize(rgb, (w // k, h // k), interpolation=cv2.INTER_NEAREST)
     return rgb[::k, ::k]
 
 

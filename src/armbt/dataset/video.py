@@ -2,9 +2,10 @@
 
 The encoder settings are LeRobot's recording defaults where they matter to a reader -- ``yuv420p``,
 a keyframe every 2 frames (``g=2``: a random-access reader decodes at most one extra frame), constant
-quality -- with H.264 (libx264, its fastest preset) as the codec: every FFmpeg build decodes it, and one encoder thread
-with a fixed preset makes the same frames give the same bytes on every run. Frame ``i`` has the
-presentation time ``i / fps`` exactly (time base ``1/fps``), which is where LeRobot looks for it.
+quality ``crf=30`` -- with H.264 (libx264, its fastest preset) as the codec: every FFmpeg build decodes
+it, and one encoder thread with a fixed preset makes the same frames give the same bytes on every run.
+Frame ``i`` has the presentation time ``i / fps`` exactly (time base ``1/fps``), which is where LeRobot
+looks for it.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import numpy as np
 CODEC = "libx264"
 PIXEL_FORMAT = "yuv420p"
 GOP = 2
-CRF = 23
+CRF = 30
 PRESET = "ultrafast"
 #: grey level -> luma: what the grey (g, g, g) is in video-range BT.601 YUV, so a decoder gives back g
 GREY_LUMA = np.round(16 + 219 * np.arange(256) / 255).astype(np.uint8)

@@ -170,33 +170,78 @@ class CameraErrorModel:
 
 
 class BankedNoiseErrors(CameraErrorModel):
-    """The camera errors of :class:`CameraErrorModel` with the depth noise read from a bank: the dataset
-    camera's model (a recording's frames need the noise's distribution, not a fresh draw of every pixel,
-    which costs more than rendering the frame).
+    """The camera errors of :class:`CameraErrorModel` with the depth noise and the holes read from banks:
+    the dataset camera's model (a recording's frames need the errors' distribution, not a fresh draw of
+    every pixel, which costs more than rendering the frame).
 
-    The bank is :attr:`BANK_FRAMES` frames' worth of standard normal draws from the draw's noise seed,
-    drawn once; a frame's noise is the run of pixels starting at an offset its own generator draws
-    (``(noise_seed, frame number)``, as the holes after it). Each pixel's noise is N(0, sigma^2) and the
-    pixels of a frame are independent, as in :class:`CameraErrorModel`; two frames may share draws at
-    shifted pixels. The same seed gives the same frames. Holes and gains are :class:`CameraErrorModel`'s.
+    The banks are :attr:`BANK_FRAMES` frames' worth of standard normal draws and as many uniform 16-bit
+    draws, from the draw's noise seed, drawn once. A frame reads each bank as a run of pixels starting
+    at an offset its own generator draws (``(noise_seed, frame number)``): the noise as in
+    :class:`CameraErrorModel` (N(0, sigma^2) a pixel), and a pixel near an edge is a hole where its
+    uniform draw is below ``depth_holes`` x 65536. The pixels of a frame are independent; two frames may
+    share draws at shifted pixels. The same seed gives the same frames. The gains are
+    :class:`CameraErrorModel`'s.
     """
 
     BANK_FRAMES = 16
     #: the bank's seed words after the noise seed: a sequence no frame number makes
     BANK_KEY = (1, 1)
+    HOLE_LEVELS = 1 << 16
 
     def __init__(self, draw):
         super().__init__(draw)
         self._bank: np.ndarray | None = None
+        self._hole_bank: np.ndarray | None = None
 
-    def standard_noise(self, rng: np.random.Generator, shape) -> np.ndarray:
-        """A view of the bank, ``shape``'s number of draws from the offset ``rng`` draws."""
-        n = math.prod(shape)
+    def _banks(self, n: int) -> None:
         if self._bank is None or len(self._bank) < n * self.BANK_FRAMES:
             bank_rng = np.random.default_rng([int(self.draw.noise_seed), *self.BANK_KEY])
             self._bank = bank_rng.standard_normal(n * self.BANK_FRAMES, dtype=np.float32)
-        start = int(rng.integers(0, len(self._bank) - n + 1))
-        return self._bank[start:start + n].reshape(shape)
+            self._hole_bank = bank_rng.integers(0, self.HOLE_LEVELS, n * self.BANK_FRAMES, dtype=np.uint16)
+
+    @staticmethod
+    def _run(bank: np.ndarray, rng: np.random.Generator, shape) -> np.ndarray:
+        n = math.prod(shape)
+        start = int(rng.integers(0, len(bank) - n + 1))
+        return bank[start:start + n].reshape(shape)
+
+    def standard_noise(self, rng: np.random.Generator, shape) -> np.ndarray:
+        """A view of the normal bank, ``shape``'s number of draws from the offset ``rng`` draws."""
+        self._banks(math.prod(shape))
+        return self._run(self._bank, rng, shape)
+
+    def hole_draws(self, rng: np.random.Generator, shape) -> np.ndarray:
+        """A view of the uniform bank (uint16), ``shape``'s number of draws from the offset ``rng`` draws."""
+        self._banks(math.prod(shape))
+        return self._run(self._hole_bank, rng, shape)
+
+    def apply_depth(self, depth: np.ndarray) -> np.ndarray:
+        """This frame's depth errors (noise, then holes) on the renderer's float32 H x W metres; the next
+        call is the next frame. Every step is one OpenCV pass over the frame, the holes and the pixels
+        of no return cleared through one mask at the end (no list of edge pixels to draw for)."""
+        import cv2
+
+        errors = self.draw.camera
+        rng = np.random.default_rng([int(self.draw.noise_seed), self.frames])
+        self.frames += 1
+        depth = np.ascontiguousarray(depth, dtype=np.float32)
+        out = depth
+        if errors.depth_noise_mm > 0:  # (its offset drawn first: the same noise with or without holes)
+            noise = self.standard_noise(rng, depth.shape)
+            # sigma = depth_noise_mm / 1000 * (depth / 0.6) ** 2, as one product of depth with itself
+            scale = float(errors.depth_noise_mm) / 1000.0 / self.NOISE_REFERENCE ** 2
+            out = cv2.multiply(depth, depth, scale=scale)
+            cv2.multiply(out, noise, dst=out)
+            cv2.add(out, depth, dst=out)
+            cv2.max(out, 1e-4, dst=out)
+        keep = cv2.compare(depth, 0.0, cv2.CMP_GT)  # 255 where a return (NaN compares false: none)
+        if errors.depth_holes > 0:
+            threshold = int(round(float(errors.depth_holes) * self.HOLE_LEVELS))
+            holes = cv2.compare(self.hole_draws(rng, depth.shape), threshold, cv2.CMP_LT)
+            holes = cv2.bitwise_and(holes, holes, mask=self.near_edges(depth).view(np.uint8))
+            cv2.subtract(keep, holes, dst=keep)
+        # (a fresh output outside the mask is zeros: the holes and no return read 0)
+        return cv2.bitwise_and(out, out, mask=keep)
 
 
 def true_intrinsics(reported: Intrinsics, draw) -> Intrinsics:
