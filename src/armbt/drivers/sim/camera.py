@@ -183,7 +183,9 @@ class BankedNoiseErrors(CameraErrorModel):
     :class:`CameraErrorModel`'s.
     """
 
-    BANK_FRAMES = 16
+    #: small, so the banks stay in the processor's cache beside the frame's other buffers: banks of many
+    #: frames' worth are read from main memory, which slows every pass of the frame
+    BANK_FRAMES = 2
     #: the bank's seed words after the noise seed: a sequence no frame number makes
     BANK_KEY = (1, 1)
     HOLE_LEVELS = 1 << 16
