@@ -164,3 +164,25 @@ def test_banked_holes_fall_near_edges_at_the_drawn_rate_and_gains_are_the_models
         assert abs(rate - holes) < 0.03, rate
     first, second = (f[1] == 0 for f in frames[0][:2])
     assert holes == 1.0 or not np.array_equal(first, second)
+
+
+@pytest.mark.parametrize("noise_mm, holes", [(3.0, 0.1), (0.0, 0.3), (6.0, 0.0), (0.0, 0.0)])
+def test_banked_levels_are_the_grey_levels_of_the_banked_frame(noise_mm, holes):
+    """The dataset camera's depth worked out in grey levels is its frame in metres turned into levels:
+    the same holes and no return (0), every other pixel within a level's rounding, the same frames."""
+    from armbt.drivers.sim.camera import grey_levels
+
+    rng = np.random.default_rng(8)
+    draw = _draw(noise_mm, holes, (1.0, 1.0, 1.0), seed=12)
+    in_metres, in_levels = BankedNoiseErrors(draw), BankedNoiseErrors(draw)
+    for _ in range(3):
+        _, depth = _scene(rng, 240, 320)
+        depth[:20] = 0.42  # nearer than the range: its first level
+        depth[-20:] = 1.9  # beyond it: the last
+        want = grey_levels(in_metres.apply_depth(depth), (0.5, 1.3))
+        got = in_levels.depth_levels(depth, (0.5, 1.3))
+        assert got.dtype == np.uint8 and got.shape == depth.shape
+        assert np.array_equal(got == 0, want == 0)
+        assert np.abs(got.astype(int) - want).max() <= 1 and (got != want).mean() < 0.01
+        near, far = got[:20], got[-20:]
+        assert (near[near > 0] == 1).all() and (far[far > 0] == 255).all() and (near > 0).any() and (far > 0).any()

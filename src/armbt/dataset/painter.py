@@ -5,7 +5,7 @@ A run records in two halves. At each frame time the recorder *grabs* what a fram
 twin, the bodies' poses (:meth:`~armbt.drivers.sim.raster.FastRenderer.snapshot`, a few kB, packed in
 one array); on
 hardware, the camera's colour and depth -- and sends it down a pipe. The painter *develops* it
-(renders the twin's frame from the poses, or resizes the hardware's), turns depth into grey levels,
+(renders the twin's frame from the poses, or resizes the hardware's) with its depth as grey levels,
 encodes both videos and counts the pixel levels for the statistics. Rendering and encoding are most of
 a recording's cost; in a process of their own they run on another core without holding the run's
 interpreter lock, and the run steps on as it would without recording.
@@ -38,16 +38,13 @@ DEPTH_RANGE_M = (0.5, 1.3)
 
 def depth_levels(depth: np.ndarray) -> np.ndarray:
     """Metric depth -> H x W uint8 grey levels: ``DEPTH_RANGE_M`` spread over 1..255, 0 = no return."""
-    import cv2
+    from ..drivers.sim.camera import grey_levels
 
-    lo, hi = DEPTH_RANGE_M
-    scale = 254.0 / (hi - lo)
-    level = cv2.convertScaleAbs(cv2.max(depth, lo), alpha=scale, beta=1.0 - lo * scale)  # rounded, 1..255
-    return cv2.bitwise_and(level, cv2.compare(depth, 0.0, cv2.CMP_GT))  # (NaN compares false: no return)
+    return grey_levels(depth, DEPTH_RANGE_M)
 
 
 class Resize:
-    """Develops a hardware camera's frame: (rgb, depth) at the dataset's size."""
+    """Develops a hardware camera's frame: (rgb, depth as grey levels or None) at the dataset's size."""
 
     def __init__(self, size):
         self.size = tuple(size)
@@ -59,7 +56,7 @@ class Resize:
         if rgb.shape[1::-1] != self.size:
             rgb = cv2.resize(rgb, self.size, interpolation=cv2.INTER_AREA)
             depth = None if depth is None else cv2.resize(depth, self.size, interpolation=cv2.INTER_NEAREST)
-        return rgb, depth
+        return rgb, None if depth is None else depth_levels(depth)
 
 
 def packed_poses(poses: dict) -> tuple[tuple, np.ndarray]:
@@ -81,13 +78,13 @@ def unpacked_poses(packed: tuple[tuple, np.ndarray]) -> dict:
 
 class SimDeveloper:
     """Develops the twin's frame from a packed pose snapshot (:func:`packed_poses`): the dataset camera's
-    ``render(poses, painted=True)`` (its errors included)."""
+    painted frame, its errors included, with the depth as grey levels (``render_levels``)."""
 
     def __init__(self, camera):
         self.camera = camera
 
     def develop(self, packed):
-        return self.camera.render(unpacked_poses(packed), painted=True)
+        return self.camera.render_levels(unpacked_poses(packed), DEPTH_RANGE_M)
 
     def replace_renderer(self, raster) -> None:
         """The renderer again, after the scene's bodies changed (its camera is this one)."""
@@ -129,12 +126,11 @@ class _Episode:
         self.cpu = time.process_time()
 
     def develop(self, grabbed) -> None:
-        rgb, depth = self.developer.develop(grabbed)
+        rgb, level = self.developer.develop(grabbed)
         colour = self.keys[0]
         self.videos[colour].write(rgb)
         self.histograms[colour].append(feature_stats.channel_histogram(feature_stats.downsample(rgb)))
         if len(self.keys) > 1:
-            level = depth_levels(depth)
             self.videos[self.keys[1]].write_grey(level)
             self.histograms[self.keys[1]].append(feature_stats.channel_histogram(feature_stats.downsample(level)))
 

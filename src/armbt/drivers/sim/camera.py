@@ -217,33 +217,66 @@ class BankedNoiseErrors(CameraErrorModel):
         self._banks(math.prod(shape))
         return self._run(self._hole_bank, rng, shape)
 
-    def apply_depth(self, depth: np.ndarray) -> np.ndarray:
-        """This frame's depth errors (noise, then holes) on the renderer's float32 H x W metres; the next
-        call is the next frame. Every step is one OpenCV pass over the frame, the holes and the pixels
-        of no return cleared through one mask at the end (no list of edge pixels to draw for)."""
+    def _frame_errors(self, depth: np.ndarray, scale: float):
+        """This frame's draws on ``depth`` (the next call is the next frame), each step one OpenCV pass
+        over the frame: (depth as contiguous float32, ``scale`` x sigma x noise -- None without noise --,
+        and a uint8 mask, 255 where the pixel keeps its return: not a hole, not a pixel of no return)."""
         import cv2
 
         errors = self.draw.camera
         rng = np.random.default_rng([int(self.draw.noise_seed), self.frames])
         self.frames += 1
         depth = np.ascontiguousarray(depth, dtype=np.float32)
-        out = depth
+        term = None
         if errors.depth_noise_mm > 0:  # (its offset drawn first: the same noise with or without holes)
             noise = self.standard_noise(rng, depth.shape)
             # sigma = depth_noise_mm / 1000 * (depth / 0.6) ** 2, as one product of depth with itself
-            scale = float(errors.depth_noise_mm) / 1000.0 / self.NOISE_REFERENCE ** 2
-            out = cv2.multiply(depth, depth, scale=scale)
-            cv2.multiply(out, noise, dst=out)
-            cv2.add(out, depth, dst=out)
-            cv2.max(out, 1e-4, dst=out)
-        keep = cv2.compare(depth, 0.0, cv2.CMP_GT)  # 255 where a return (NaN compares false: none)
+            per_m2 = scale * float(errors.depth_noise_mm) / 1000.0 / self.NOISE_REFERENCE ** 2
+            term = cv2.multiply(depth, depth, scale=per_m2)
+            cv2.multiply(term, noise, dst=term)
+        keep = cv2.compare(depth, 0.0, cv2.CMP_GT)  # (NaN compares false: no return)
         if errors.depth_holes > 0:
             threshold = int(round(float(errors.depth_holes) * self.HOLE_LEVELS))
             holes = cv2.compare(self.hole_draws(rng, depth.shape), threshold, cv2.CMP_LT)
             holes = cv2.bitwise_and(holes, holes, mask=self.near_edges(depth).view(np.uint8))
             cv2.subtract(keep, holes, dst=keep)
-        # (a fresh output outside the mask is zeros: the holes and no return read 0)
-        return cv2.bitwise_and(out, out, mask=keep)
+        return depth, term, keep
+
+    def apply_depth(self, depth: np.ndarray) -> np.ndarray:
+        """This frame's depth errors (noise, then holes) on the renderer's float32 H x W metres; the next
+        call is the next frame."""
+        import cv2
+
+        depth, term, keep = self._frame_errors(depth, 1.0)
+        out = depth
+        if term is not None:
+            out = cv2.add(term, depth, dst=term)
+            cv2.max(out, 1e-4, dst=out)
+        return cv2.bitwise_and(out, out, mask=keep)  # (a fresh output is zeros outside the mask)
+
+    def depth_levels(self, depth: np.ndarray, depth_range) -> np.ndarray:
+        """This frame's depth errors on ``depth`` as :func:`grey_levels` gives the frame
+        :meth:`apply_depth` makes (to a level's rounding), worked out in levels: no frame in metres."""
+        import cv2
+
+        lo, hi = (float(v) for v in depth_range)
+        scale = 254.0 / (hi - lo)
+        depth, term, keep = self._frame_errors(depth, scale)
+        level = cv2.multiply(depth, scale) if term is None else cv2.scaleAdd(depth, scale, term)
+        cv2.max(level, lo * scale, dst=level)
+        grey = cv2.convertScaleAbs(level, beta=1.0 - lo * scale)  # (rounded, 255 beyond hi)
+        return cv2.bitwise_and(grey, keep)
+
+
+def grey_levels(depth: np.ndarray, depth_range) -> np.ndarray:
+    """Metric depth -> H x W uint8 grey levels: ``depth_range`` (m) spread over 1..255 (rounded; nearer
+    than its start is 1, beyond its end 255), 0 = no return (0, NaN)."""
+    import cv2
+
+    lo, hi = (float(v) for v in depth_range)
+    scale = 254.0 / (hi - lo)
+    level = cv2.convertScaleAbs(cv2.max(depth, lo), alpha=scale, beta=1.0 - lo * scale)
+    return cv2.bitwise_and(level, cv2.compare(depth, 0.0, cv2.CMP_GT))  # (NaN compares false: no return)
 
 
 def true_intrinsics(reported: Intrinsics, draw) -> Intrinsics:
@@ -327,6 +360,17 @@ class SimCamera(Camera):
         if c.rgb_noise > 0:
             rgb = np.clip(rgb + self._rng.normal(0, c.rgb_noise, rgb.shape), 0, 255).astype(np.uint8)
         return rgb, depth
+
+    def render_levels(self, poses: dict | None, depth_range) -> tuple[np.ndarray, np.ndarray]:
+        """The painted frame (``render(poses, painted=True)``) with its depth as :func:`grey_levels` over
+        ``depth_range``: with :class:`BankedNoiseErrors` the levels come from the errors' arithmetic
+        (:meth:`BankedNoiseErrors.depth_levels`), a recording's frame with fewer passes over it."""
+        errors = self._errors
+        if isinstance(errors, BankedNoiseErrors) and self.config.renderer == "opencv" and self.config.depth_noise <= 0:
+            rgb, depth = self.rasteriser().render_painted(poses, colour_table=errors.colour_table())
+            return rgb, errors.depth_levels(depth, depth_range)
+        rgb, depth = self.render(poses, painted=True)
+        return rgb, grey_levels(depth, depth_range)
 
     def _render_tiny(self) -> tuple[np.ndarray, np.ndarray]:
         c, p = self.config, self.world.p
