@@ -43,7 +43,7 @@ def test_the_painter_renders_what_the_dataset_camera_renders_also_after_a_block_
     decoded = [f for _, f in read_frames(paths[key])]
     depth = [f for _, f in read_frames(paths[key + "_depth"])]
     for (rgb, metres), colour, grey in zip(here, decoded, depth):
-        assert np.abs(colour.astype(int) - rgb).mean() < 4.0  # (H.264's losses at crf 30)
+        assert np.abs(colour.astype(int) - rgb).mean() < 4.0  # (H.264's losses at quantiser 30)
         assert np.abs(grey[..., 0].astype(int) - painting.depth_levels(metres)).mean() < 3.0
     # the block shows in the painter's last frame, where the camera renders it
     changed = np.abs(here[2][0].astype(int) - here[1][0]).max(axis=2) > 60

@@ -64,9 +64,9 @@ def packed_poses(poses: dict) -> tuple[tuple, np.ndarray]:
     per key (the position, then the rotation's rows): one array to send a frame, not two per part."""
     keys = tuple(poses)
     rows = np.empty((len(keys), 12))
-    for row, key in zip(rows, keys):
-        position, rotation = poses[key]
-        row[:3], row[3:] = position, np.asarray(rotation).reshape(9)
+    if keys:  # (two gathers, not a row at a time: this runs in the run's thread at every frame)
+        rows[:, :3] = [poses[key][0] for key in keys]
+        rows[:, 3:] = np.reshape([poses[key][1] for key in keys], (len(keys), 9))
     return keys, rows
 
 

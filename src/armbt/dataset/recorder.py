@@ -227,18 +227,24 @@ class EpisodeRecorder:
     # -- one frame -----------------------------------------------------------------------------
     def _gripper_percent(self, opening: float) -> float:
         lo, hi = self.model.gripper_min, self.model.gripper_max
-        return float(np.clip((opening - lo) / (hi - lo), 0.0, 1.0) * 100.0)
+        return min(max((float(opening) - lo) / (hi - lo), 0.0), 1.0) * 100.0
+
+    def _row(self, q, gripper: float) -> np.ndarray:
+        """One frame's joints in degrees (with the servos' signs), then the gripper percent."""
+        row = np.empty(len(self.signs) + 1)
+        np.multiply(np.degrees(np.asarray(q, dtype=float)), self.signs, out=row[:-1])
+        row[-1] = gripper
+        return row
 
     def _sample(self, k: int) -> None:
         arm = self.arm
-        q = np.asarray(arm.joint_positions(), dtype=float)
+        q = arm.joint_positions()
         commanded = getattr(arm, "commanded_joints", None)
-        q_cmd = np.asarray(commanded(), dtype=float) if commanded is not None else q
+        q_cmd = commanded() if commanded is not None else q
         target = getattr(arm, "gripper_target", None)
         opening = arm.gripper_opening()
-        self.state.append(np.append(np.degrees(q) * self.signs, self._gripper_percent(opening)))
-        self.action.append(np.append(np.degrees(q_cmd) * self.signs,
-                                     self._gripper_percent(opening if target is None else target)))
+        self.state.append(self._row(q, self._gripper_percent(opening)))
+        self.action.append(self._row(q_cmd, self._gripper_percent(opening if target is None else target)))
         if self.painter is not None:
             self.painter.frame(self.grabber.grab(self.painter))
 

@@ -1,9 +1,11 @@
 """One camera's frames of one episode as an MP4 file, encoded as they arrive (PyAV).
 
 The encoder settings are LeRobot's recording defaults where they matter to a reader -- ``yuv420p``,
-a keyframe every 2 frames (``g=2``: a random-access reader decodes at most one extra frame), constant
-quality ``crf=30`` -- with H.264 (libx264, its fastest preset) as the codec: every FFmpeg build decodes
-it, and one encoder thread with a fixed preset makes the same frames give the same bytes on every run.
+a keyframe every 2 frames (``g=2``: a random-access reader decodes at most one extra frame) -- with
+H.264 (libx264, its fastest preset) as the codec: every FFmpeg build decodes it, and one encoder thread
+with a fixed preset makes the same frames give the same bytes on every run. The quantiser is constant
+(30, the number LeRobot gives its constant quality): a fixed quantiser spares the encoder the rate
+control's look at every frame, a tenth of its time, for about the quality of LeRobot's ``crf=30``.
 Frame ``i`` has the presentation time ``i / fps`` exactly (time base ``1/fps``), which is where LeRobot
 looks for it.
 """
@@ -18,7 +20,7 @@ import numpy as np
 CODEC = "libx264"
 PIXEL_FORMAT = "yuv420p"
 GOP = 2
-CRF = 30
+QP = 30
 PRESET = "ultrafast"
 #: grey level -> luma: what the grey (g, g, g) is in video-range BT.601 YUV, so a decoder gives back g
 GREY_LUMA = np.round(16 + 219 * np.arange(256) / 255).astype(np.uint8)
@@ -55,7 +57,7 @@ class VideoWriter:
         stream.time_base = Fraction(1, self.fps)
         stream.codec_context.time_base = Fraction(1, self.fps)
         stream.thread_count = 1
-        stream.options = {"g": str(GOP), "crf": str(CRF), "preset": PRESET, "threads": "1"}
+        stream.options = {"g": str(GOP), "qp": str(QP), "preset": PRESET, "threads": "1"}
         self._stream = stream
         # one picture in OpenCV's I420 layout (Y rows, then U's, then V's) and one frame over its memory,
         # written into for every picture: the encoder copies a picture in before encode() returns (one
