@@ -112,7 +112,9 @@ class _SimGrabber:
         config = dataclasses.replace(backend.camera.config, width=size[0], height=size[1])
         self.camera = SimCamera(backend.world, config, backend.clock, error_model=BankedNoiseErrors)
         self.raster = self.camera.rasteriser()
-        self.raster.render_painted()  # the background, drawn here: the painter's copy has no world to draw it from
+        # the parts and the background's parameters, from the world (the painter's copy has none); the
+        # background itself is drawn by the painter, beside the run
+        self.raster.prepare()
         self.world_parts = (backend.world, backend.clock)
         self.bodies: frozenset | None = None
 

@@ -160,6 +160,7 @@ class FastRenderer:
         self._key = None
         self._parts: list[_Part] = []
         self._n_bodies = -1
+        self._bg = self._bg_request = None
 
     # -- set-up -----------------------------------------------------------------------------
     def _shade(self, normals_world: np.ndarray) -> np.ndarray:
@@ -226,13 +227,38 @@ class FastRenderer:
         key = (family, self.W, self.H, self.fx, self.fy, self.cx, self.cy, self.world_from_camera.tobytes(),
                fz, flo, fhi, fcol, bz, (x0, x1, y0, y1), tuple(sorted(desk.tags.items())), desk.tag_size,
                tuple(self.light))
-        cached = _BACKGROUNDS.get(key)
-        if cached is None:
-            cached = self._draw_background(fz, flo, fhi, fcol, bz, (x0, x1, y0, y1), family)
-            if len(_BACKGROUNDS) >= 4:
-                _BACKGROUNDS.pop(next(iter(_BACKGROUNDS)))
-            _BACKGROUNDS[key] = cached
-        self.bg_rgb, self.bg_depth = cached
+        # drawn where it is first used (no PyBullet call needed for it): a copy of this renderer without
+        # the world, in another process, draws it there
+        self._bg, self._bg_request = _BACKGROUNDS.get(key), (key, (fz, flo, fhi, fcol, bz, (x0, x1, y0, y1), family))
+
+    def _drawn_background(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._bg is None:
+            key, args = self._bg_request
+            cached = _BACKGROUNDS.get(key)
+            if cached is None:
+                cached = self._draw_background(*args)
+                if len(_BACKGROUNDS) >= 4:
+                    _BACKGROUNDS.pop(next(iter(_BACKGROUNDS)))
+                _BACKGROUNDS[key] = cached
+            self._bg = cached
+        return self._bg
+
+    @property
+    def bg_rgb(self) -> np.ndarray:
+        """The static background's colour (floor and textured board), read-only."""
+        return self._drawn_background()[0]
+
+    @property
+    def bg_depth(self) -> np.ndarray:
+        """The static background's depth (m; inf where nothing), read-only."""
+        return self._drawn_background()[1]
+
+    def prepare(self) -> None:
+        """Take from the world now what rendering needs of it -- the camera's set-up, the background's
+        parameters, the parts -- drawing nothing: a copy without the world (a recording's painter)
+        then renders from :meth:`snapshot` s and draws the background itself."""
+        self._setup()
+        self.snapshot()
 
     def _draw_background(self, fz, flo, fhi, fcol, bz, rect, family):
         import cv2
