@@ -76,3 +76,34 @@ def test_the_twins_webcam_serves_colour_only(twin, tmp_path):
         assert np.mean(np.any(frame.rgb != rgb, axis=2)) < 1e-3
     finally:
         camera.close()
+
+
+def test_physics_running_late_closes_the_fingers_only_from_the_moment_they_were_told():
+    """The physics thread may fall behind the wall clock (a loaded host); a gripper command given meanwhile
+    acts from its own moment on, as the joints' profiles do -- not on the late steps before it, which would
+    close the fingers while the arm is still on its way down."""
+    import time
+
+    from armbt.drivers.emulator_core import BusEmulator
+    from armbt.drivers.motors.feetech import INST_WRITE, build_packet
+
+    model = ArmModel.named("so101")
+    cal = servo_section(search=False)
+    emu = FeetechTwinEmulator(None, "event1-l1", 0, calibration=cal, model=model)  # its physics is stepped here
+    try:
+        gid, closed = cal.gripper_id, int(cal.gripper["closed_ticks"])
+        with emu.lock:
+            BusEmulator.step(emu, emu.clock())
+            open_before = emu._opening()
+        time.sleep(0.3)  # the physics falls 0.3 s behind
+        told = emu.clock()
+        with emu.lock:
+            emu._out = []
+            emu._receive(build_packet(gid, INST_WRITE, bytes([40, 1])))  # Torque_Enable
+            emu._receive(build_packet(gid, INST_WRITE, bytes([42, closed & 0xFF, closed >> 8])))  # Goal_Position
+            BusEmulator.step(emu, told - 0.02)  # the late steps, up to just before the close was given
+            assert abs(emu._opening() - open_before) < 5e-4
+            BusEmulator.step(emu, told + 0.4)
+            assert emu._opening() < open_before - 0.02  # and from then on it closes
+    finally:
+        emu.close_twin()

@@ -60,6 +60,7 @@ import socket
 import sys
 import threading
 import time
+from collections import deque
 
 import numpy as np
 
@@ -134,6 +135,11 @@ class TwinBacked(BusEmulator):
         super().__init__(link, initial_ticks=ticks, gravity=gravity, gripper_id=self.cal.gripper_id,
                          gripper_stops=(int(g["closed_ticks"]), int(g["open_ticks"])), **options)
         self._hold: dict[int, float] = {}  # torqued servo without a profile: where it holds
+        #: gripper commands (clock time given, command) the physics has not reached yet, and the one it has: a
+        #: physics thread running late must not close the fingers before the moment they were told to (the
+        #: joints follow their profiles by the same clock)
+        self._grip_queue: deque = deque()
+        self._grip_applied = None
         #: the wall clock: physics in a thread of its own; a test's clock: stepped in the bus loop (module doc)
         self._threaded = self.clock is time.monotonic
         self.t0 = self.clock() - w.time  # twin time = clock - t0
@@ -222,6 +228,19 @@ class TwinBacked(BusEmulator):
             self._stale = False
             self._read_back(self.clock())
         super()._receive(packet)
+        command = self.gripper_target(self.servos[self.gripper_id])
+        if command != (self._grip_queue[-1][1] if self._grip_queue else self._grip_applied):
+            self._grip_queue.append((self.clock(), command))
+
+    def _gripper_command_at(self, t: float):
+        """The gripper command in force at clock time ``t``: the last one given by then while later ones
+        wait for the physics to reach them, else the servo's present one."""
+        queue = self._grip_queue
+        while queue and queue[0][0] <= t:
+            self._grip_applied = queue.popleft()[1]
+        if not queue:
+            self._grip_applied = self.gripper_target(self.servos[self.gripper_id])
+        return self._grip_applied
 
     def _drive(self, t: float, dt: float) -> None:
         """Set the twin's motors for the physics step ending at monotonic time ``t``."""
@@ -268,8 +287,7 @@ class TwinBacked(BusEmulator):
             else:
                 p.setJointMotorControl2(w.arm, joint, p.VELOCITY_CONTROL, targetVelocity=0.0, force=LIMP_FORCE,
                                         physicsClientId=cid)
-        g = self.servos[self.gripper_id]
-        command = self.gripper_target(g)
+        command = self._gripper_command_at(t)
         if command is not None:
             target, effort = command
             speed = self._finger_speed * 2 / len(w.finger_ids) * effort  # one jaw moves as fast as two fingers
