@@ -8,8 +8,9 @@ Run in an environment with LeRobot 0.4 (it pulls torch; keep it out of armbt's o
 
 ``LeRobotDataset(repo_id, root=DIR)`` opens it; every frame is read through ``dataset[i]`` (which
 decodes that frame of every video at its timestamp); ``meta.stats`` is compared with statistics
-computed from the frames LeRobot returns. Prints episodes, frames, fps, the decode time per frame and
-the largest stats difference; exits non-zero if anything does not hold.
+computed from the frames LeRobot returns (the state and action exactly, each video's per-channel mean
+and standard deviation over every decoded pixel to 0.02). Prints episodes, frames, fps, the decode
+time per frame and the largest stats differences; exits non-zero if anything does not hold.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ def main() -> int:
           f"{meta.fps} fps, cameras {meta.video_keys}, robot {meta.robot_type} (opened in {opened:.2f} s)")
     problems = []
     vectors = {"observation.state": [], "action": []}
+    images: dict[str, np.ndarray] = {}  # per video, per channel: sums over frames of the mean, mean square
     decode = 0.0
     seen_tasks = set()
     for i in range(len(ds)):
@@ -49,6 +51,10 @@ def main() -> int:
             frame = item[key]
             if tuple(frame.shape) != (3, *meta.features[key]["shape"][:2]):
                 problems.append(f"frame {i} {key}: shape {tuple(frame.shape)}")
+            pixels = frame.numpy().reshape(3, -1).astype(np.float64)
+            sums = images.setdefault(key, np.zeros((3, 2)))
+            sums[:, 0] += pixels.mean(axis=1)
+            sums[:, 1] += (pixels ** 2).mean(axis=1)
         seen_tasks.add(item["task"])
         if abs(float(item["timestamp"]) - float(item["frame_index"]) / meta.fps) > 1e-4:
             problems.append(f"frame {i}: timestamp {float(item['timestamp'])} off the robot clock")
@@ -65,6 +71,18 @@ def main() -> int:
             if diff > 1e-3:
                 problems.append(f"stats {key}/{name} differ from the data by {diff:.3g}")
     print(f"meta.stats vs the data (state, action: mean, std, min, max): largest difference {worst:.2e}")
+    # the image stats are LeRobot's kind: from sampled, downsampled frames; against every decoded pixel
+    # they agree to the sampling and the codec's losses
+    for key, sums in images.items():
+        mean = sums[:, 0] / len(ds)
+        std = np.sqrt(np.maximum(sums[:, 1] / len(ds) - mean ** 2, 0.0))
+        got_mean = np.asarray(meta.stats[key]["mean"], dtype=np.float64).reshape(-1)
+        got_std = np.asarray(meta.stats[key]["std"], dtype=np.float64).reshape(-1)
+        d_mean, d_std = float(np.max(np.abs(got_mean - mean))), float(np.max(np.abs(got_std - std)))
+        print(f"meta.stats vs every decoded pixel of {key}: mean {np.round(mean, 4).tolist()} (stats "
+              f"{np.round(got_mean, 4).tolist()}), largest difference mean {d_mean:.4f}, std {d_std:.4f}")
+        if d_mean > 0.02 or d_std > 0.02:
+            problems.append(f"stats {key}: mean or std differ from the decoded frames by more than 0.02")
     episodes = meta.episodes
     extras = [c for c in episodes.column_names if c.startswith("armbt/")]
     success = episodes["armbt/success"] if "armbt/success" in extras else []
