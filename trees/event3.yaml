@@ -19,8 +19,17 @@ root:
               unstack: {where: {region: positive_half}, region: positive_half, gap: "45 mm", strategy: $strategy}
             else:
               sequence:
-                - select_block: {where: {misplaced: {rainbow_lines: {}}}, order_by: distance, pickable: true,
-                                 strategy: $strategy, into: target}
+                - selector:   # the nearest block out of line whose place is free; else the first in ROYGBV
+                    # (a block taken out of a line moves every later colour's place down one: each in turn
+                    # moves into the place the one before it left). The place is chosen before the pickup, so
+                    # nothing is held yet: `holding: target` only names a key that exists (placeable is off)
+                    - sequence:
+                        - select_block: {where: {misplaced: {rainbow_lines: {}}}, order_by: distance, pickable: true,
+                                         strategy: $strategy, into: target}
+                        - plan_slot: {for: $target, layout: {rainbow_lines: {}}, holding: target, into: slot}
+                    - sequence:
+                        - select_block: {where: {misplaced: {rainbow_lines: {}}}, order_by: rainbow, pickable: true,
+                                         strategy: $strategy, into: target}
+                        - plan_slot: {for: $target, layout: {rainbow_lines: {}}, holding: target, into: slot}
                 - pickup: {block: $target, strategy: $strategy}
-                - plan_slot: {for: $target, layout: {rainbow_lines: {}}, into: slot}
                 - place: {at: $slot, strategy: $strategy}

@@ -239,3 +239,13 @@ def test_a_pickup_never_opens_the_fingers_on_a_held_block_and_set_down_puts_it_b
     assert np.allclose(blue["position"][:2], (-0.12, 0.22), atol=0.005)  # never touched
     assert summary["drops"] == 0 and summary["unintended_contacts"] == 0
 
+
+
+@pytest.mark.sim
+def test_a_block_taken_out_of_a_rainbow_line_closes_the_line_up():
+    # orange is taken away after the first place: every later colour's place moves down one, and the nearest
+    # block out of line (violet) finds its new place taken by blue, itself one place too far now
+    summary = run_trial("trees/event3.yaml", scene="event3-l1", seed=200, disturb=["remove"], handle_sigint=False)
+    (d,) = summary["disturbances"]
+    assert d["applied"] and d["kind"] == "remove"
+    assert summary["status"] == "SUCCESS" and summary["score"] == summary["max_score"], summary["failures"]
