@@ -396,12 +396,13 @@ class Disturbances:
         it."""
         from ...errors import Unreachable
         from ...planning import recipes
+        from ...skills.base import STRATEGY
 
         bl, index = self._as_blocks(seen, moved=i, to=(x, y, seen.blocks[i].edge))
         target = wm.as_block({**bl[index[i]].to_dict(), "yaw": float(yaw)})
         others = [o for k, o in enumerate(bl) if k != index[i]]
         try:
-            recipes.plan_pickup(self.world.model, target, "adaptive", others)
+            recipes.plan_pickup(self.world.model, target, STRATEGY.default, others)
         except Unreachable:
             return False
         return True
