@@ -45,13 +45,37 @@ def test_a_block_is_in_place_only_beside_its_colour_in_the_negative_half_plane()
     assert not in_place(stacked, 1, "colour_pairs")
 
 
-def test_the_score_is_the_layouts_rule_and_counts_only_blocks_that_have_a_partner():
+def test_the_score_counts_only_blocks_beside_their_partner():
     board = [blk("red", 0.20, -0.10), blk("red", 0.26, -0.10), blk("blue", 0.35, -0.10), blk("blue", 0.20, 0.20),
              blk("green", -0.30, -0.10)]
     result = score("pairs", board)
     assert result.max_score == 20 * 4  # the lone green has no partner
-    assert result.score == 20 * sum(in_place(board, i, "colour_pairs") for i in range(len(board))) == 40
-    assert [e.points for e in result.breakdown] == [20, 20, 0, 0, 0]
+    assert result.score == 40 and [e.points for e in result.breakdown] == [20, 20, 0, 0, 0]
+    assert in_place(board, 4, "colour_pairs")  # parked, nothing to pair with: left alone, but earns nothing
+
+
+def test_a_block_with_no_partner_left_is_in_place_once_parked():
+    # a colour added alone, or the partner of a block taken away: nothing can make it a pair
+    assert in_place([blk("green", -0.30, -0.10)], 0, "colour_pairs")
+    assert not in_place([blk("green", -0.30, 0.20)], 0, "colour_pairs")  # still to be moved to y < 0
+    # its partner still waits in the positive half-plane: the parked one waits for it, out of place
+    waiting = [blk("red", 0.20, -0.10), blk("red", 0.20, 0.20)]
+    assert [in_place(waiting, i, "colour_pairs") for i in range(2)] == [False, False]
+    # both parked but apart: each still wants the other
+    apart = [blk("red", 0.20, -0.10), blk("red", -0.30, -0.10)]
+    assert not any(in_place(apart, i, "colour_pairs") for i in range(2))
+
+
+def test_the_third_block_of_a_colour_is_in_place_parked_anywhere_and_adds_no_points():
+    pair = [blk("red", 0.20, -0.10), blk("red", 0.26, -0.10)]
+    alone = [*pair, blk("red", -0.30, -0.10)]
+    assert all(in_place(alone, i, "colour_pairs") for i in range(3))
+    chained = [*pair, blk("red", 0.32, -0.10)]
+    result = score("pairs", chained)
+    assert result.max_score == 40 and result.score == 40 and result.success
+    # a third red beside the pair must not stand in for a blue pair that is not made
+    masked = [*chained, blk("blue", 0.20, -0.15), blk("blue", -0.30, -0.15)]
+    assert score("pairs", masked).score == 40 and not score("pairs", masked).success
 
 
 def test_the_second_of_a_colour_goes_beside_the_first_and_the_first_leaves_room():

@@ -49,7 +49,8 @@ def _waiting(bl, me) -> list[Block]:
 class ColourPairs(Layout):
     """``colour_pairs: {origin: [x, y], gap}`` -- beside the block of the same colour already in the negative
     half-plane (``gap`` clear of it), else the free spot nearest ``origin`` with room for its partner. A
-    block is in place resting on the board in the negative half-plane beside a block of its colour."""
+    block is in place resting on the board in the negative half-plane beside a block of its colour, or
+    there with none of its colour left to pair with."""
 
     kind = "colour_pairs"
     options = {"origin": "xy", "gap": "gap"}
@@ -89,9 +90,22 @@ class ColourPairs(Layout):
         raise NoSlot(f"colour pairs: no free spot with room for a pair for the {b.size} {b.colour} block")
 
     def holds(self, blocks, i):
+        """Parked beside a block of its colour -- or parked with no block of its colour left to pair with (a
+        colour added alone, the partner of a block taken away, the third of a colour): nothing can make it
+        a pair, so the tree leaves it. Such a block earns no points (:func:`score`)."""
         b = blocks[i]
-        return _parked(b) and any(j != i and o.kind == "block" and o.colour == b.colour and _parked(o)
-                                  and _beside(b, o) for j, o in enumerate(blocks))
+        if not _parked(b):
+            return False
+        same = [j for j, o in enumerate(blocks) if j != i and o.kind == "block" and o.colour == b.colour]
+        return any(_beside(b, blocks[j]) for j in same if _parked(blocks[j])) or all(
+            _paired(blocks, j) for j in same)
+
+
+def _paired(blocks, i) -> bool:
+    """Parked beside another parked block of its colour: the one rule that earns points."""
+    b = blocks[i]
+    return _parked(b) and any(j != i and o.kind == "block" and o.colour == b.colour and _parked(o)
+                              and _beside(b, o) for j, o in enumerate(blocks))
 
 
 def score(final, initial) -> Score:
@@ -101,15 +115,19 @@ def score(final, initial) -> Score:
     out = Score("pairs", 0, POINTS * sum(2 * (n // 2) for n in counts.values()), rules=[
         f"+{POINTS} per block resting on the board with y < 0 whose centre is within its edge + "
         f"{1000 * BESIDE:.0f} mm of a block of its colour (the colour_pairs layout's rule)",
-        "max: every block that has a partner of its colour"])
-    pairs = ColourPairs()
+        "max: every block that has a partner of its colour (a lone block, or the third of a colour, is left "
+        "where it is parked and earns nothing)"])
+    earned: dict[str, int] = {}
     for i, b in enumerate(final):
-        ok = pairs.holds(final, i)
-        why = "beside its partner" if ok else ("not resting on the board in y < 0" if not _parked(b)
-                                               else "no block of its colour beside it")
+        # a colour earns for at most its pairs' blocks: a third block beside a pair adds nothing
+        ok = _paired(final, i) and earned.get(b.colour, 0) < 2 * (counts.get(b.colour, 0) // 2)
+        earned[b.colour] = earned.get(b.colour, 0) + ok
+        why = ("beside its partner" if ok else "not resting on the board in y < 0" if not _parked(b)
+               else "no partner of its colour" if counts.get(b.colour, 0) < 2
+               else "beside a pair of its colour already scored" if _paired(final, i)
+               else "no block of its colour beside it")
         out.breakdown.append(Entry(i, "paired", POINTS if ok else 0, POINTS, why, b.colour, b.size))
         out.score += POINTS if ok else 0
-    out.score = min(out.score, out.max_score)
     return out
 
 
