@@ -21,15 +21,14 @@ root:
               sequence:
                 - selector:   # the nearest block out of line whose place is free; else the first in ROYGBV
                     # (a block taken out of a line moves every later colour's place down one: each in turn
-                    # moves into the place the one before it left). The place is chosen before the pickup, so
-                    # nothing is held yet: `holding: target` only names a key that exists (placeable is off)
+                    # moves into the place the one before it left). The place is chosen before the pickup
                     - sequence:
                         - select_block: {where: {misplaced: {rainbow_lines: {}}}, order_by: distance, pickable: true,
                                          strategy: $strategy, into: target}
-                        - plan_slot: {for: $target, layout: {rainbow_lines: {}}, holding: target, into: slot}
+                        - plan_slot: {for: $target, layout: {rainbow_lines: {}}, into: slot}
                     - sequence:
                         - select_block: {where: {misplaced: {rainbow_lines: {}}}, order_by: rainbow, pickable: true,
                                          strategy: $strategy, into: target}
-                        - plan_slot: {for: $target, layout: {rainbow_lines: {}}, holding: target, into: slot}
+                        - plan_slot: {for: $target, layout: {rainbow_lines: {}}, into: slot}
                 - pickup: {block: $target, strategy: $strategy}
                 - place: {at: $slot, strategy: $strategy}

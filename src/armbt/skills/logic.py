@@ -111,7 +111,9 @@ class PlanSlot(Skill):
         Param("placeable", "bool", default=False, doc="only slots a place plan exists for"),
         STRATEGY,  # the place's: the placeable check plans with it
         Param("tries", "int", default=12, range=(1, 100), doc="slots to try with placeable"),
-        Param("holding", "key", default="holding", holds="held", doc="blackboard key of what the gripper holds"),
+        Param("holding", "any", default=Ref("holding", optional=True), holds="held",
+              doc="what the gripper holds (default: $holding, if set): the placeable check plans the place with "
+                  "it in the fingers; a slot chosen before the pickup plans with empty fingers"),
         Param("into", "key", writes=True, default="slot", holds="slot", doc="blackboard key for the slot"),
     ]
 
@@ -140,7 +142,7 @@ class PlanSlot(Skill):
         from ..planning import recipes
         from .manipulation import skill_obstacles
 
-        held = self.blackboard.get(self.params["holding"])
+        held = self.params["holding"]
         exclude = [held["block"]["position"]] if held else []
         return recipes.plan_place(self.arm.model, slot, strategy=self.params["strategy"],
                                   held=held["held"] if held else None, obstacles=skill_obstacles(self, exclude=exclude),
