@@ -139,3 +139,17 @@ def test_a_partner_keeps_out_of_the_room_of_a_block_still_waiting_for_its_own():
     board[5] = {"colour": "blue", "size": "large", "position": list(blue_spot.position)}
     assert all(in_place(board, i, "colour_pairs") for i in range(len(board)))
     assert red_spot.position[0] < -0.25  # red's partner went to the side away from the waiting blue block
+
+
+def test_a_block_with_no_partner_keeps_out_of_the_room_the_waiting_pairs_need():
+    # two pairs' first blocks wait on the left side (the right side is taken by a blue pair); a yellow block
+    # set on the table alone must not take the room either partner needs beside its first block
+    # (as the camera saw them: the green 0.4 mm right of its slot, so a spot on its right is the nearer one)
+    board = [blk("blue", 0.2004, -0.0996), blk("blue", 0.2603, -0.0996), blk("red", -0.1251, -0.0996),
+             blk("green", -0.2496, -0.0996), blk("yellow", 0.186, 0.267), blk("green", 0.3052, 0.1696),
+             blk("red", 0.1198, 0.334)]
+    for i in (4, 5, 6):  # the yellow, then each partner, as the tree moves them
+        slot = plan_slot(board[i], "colour_pairs", board, model=M)
+        board[i] = {**board[i], "position": list(slot.position)}
+    assert all(in_place(board, i, "colour_pairs") for i in range(len(board)))
+    assert score("pairs", board).success

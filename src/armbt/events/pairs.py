@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 from ..planning import layout as geo
-from ..planning.layout import NoSlot
+from ..planning.layout import NoSlot, Slot
 from ..world import Block
 from ._base import Entry, Event, Layout, Score, layout, rests_on_board
 
@@ -40,9 +40,17 @@ def _beside(a: Block, b: Block, margin: float = 0.0) -> bool:
 
 def _waiting(bl, me) -> list[Block]:
     """The blocks parked in the negative half-plane with no block of their colour beside them (``me``, the
-    block being planned, aside): each a pair's first, waiting for its partner."""
+    block being planned, aside) and one of their colour still to come: each a pair's first, waiting for its
+    partner."""
     return [o for i, o in enumerate(bl) if i != me and o.kind == "block" and _parked(o)
-            and not any(_beside(o, q) for j, q in enumerate(bl) if j not in (i, me) and q.colour == o.colour)]
+            and not any(_beside(o, q) for j, q in enumerate(bl) if j not in (i, me) and q.colour == o.colour)
+            and _unpaired_of_colour(bl, o.colour, (i,))]
+
+
+def _unpaired_of_colour(bl, colour, aside) -> bool:
+    """Whether a block of ``colour`` (those in ``aside`` aside) is not yet beside a partner."""
+    return any(j not in aside and o.kind == "block" and o.colour == colour and not _paired(bl, j)
+               for j, o in enumerate(bl))
 
 
 @layout
@@ -81,6 +89,8 @@ class ColourPairs(Layout):
                 if _beside(p, Block(b.colour, b.size, slot.position), margin=SLOT_MARGIN):
                     return slot
             raise NoSlot(f"colour pairs: no free spot beside the {p.size} {p.colour} block")
+        if not _unpaired_of_colour(bl, b.colour, (me,)):
+            return self._lone_spot(b, bl, waiting, top, options)
         for lo, hi in SIDES:
             try:
                 return geo.find_free_spot(b, bl, near=self.opts.get("origin", ORIGIN), region=(lo, hi, -0.175, top),
@@ -88,6 +98,21 @@ class ColourPairs(Layout):
             except NoSlot:
                 continue
         raise NoSlot(f"colour pairs: no free spot with room for a pair for the {b.size} {b.colour} block")
+
+    def _lone_spot(self, b, bl, waiting, top, options) -> Slot:
+        """A spot in the negative half-plane for a block no other of its colour will join (a colour added
+        alone, the partner of a block taken away, the third of a colour): it needs no room for a partner,
+        and it keeps out of the room of the pairs' first blocks still waiting, if it can."""
+        room = [(o.position[:2], o.edge + 2 * (ROOM - GAP)) for o in waiting]
+        for keep in (room, []):
+            for lo, hi in SIDES:
+                try:
+                    return geo.find_free_spot(b, bl, near=self.opts.get("origin", ORIGIN),
+                                              region=(lo, hi, -0.175, top), gap=float(self.opts.get("gap", GAP)),
+                                              **{**options, "reserved": [*options["reserved"], *keep]})
+                except NoSlot:
+                    continue
+        raise NoSlot(f"colour pairs: no free spot for the {b.size} {b.colour} block in y < 0")
 
     def holds(self, blocks, i):
         """Parked beside a block of its colour -- or parked with no block of its colour left to pair with (a
