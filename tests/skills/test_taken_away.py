@@ -10,7 +10,7 @@ from armbt.core import JointTrajectory
 from armbt.kinematics import choose, ik
 from armbt.model import ArmModel
 from armbt.skills import execute
-from armbt.skills.logic import gone_clear_of_the_arm
+from armbt.skills.logic import GoalMet, gone_clear_of_the_arm
 
 MODEL = ArmModel.named("rx200")
 RED = {"colour": "red", "size": "large", "position": [0.15, 0.20, 0.038], "yaw": 0.0, "level": 0}
@@ -60,3 +60,36 @@ def test_a_block_the_arm_placed_and_saw_resting_is_judged_where_it_was_put():
     skill_ = _skill([unseen])
     _send(skill_.arm, 10.0, (0.15, 0.20, 0.05))
     assert gone_clear_of_the_arm(skill_, [RED, BLUE], [BLUE], since=9.0) == 0
+
+
+def test_a_block_let_go_at_its_slot_and_then_seen_nowhere_is_judged_from_that_look():
+    # the place let red go at (0, -0.2) and its look at t=12 saw it nowhere: the pickup that reached its old
+    # spot was before, and only the arm's motion after that look could have taken it
+    vanished = {"block": "red large", "from": (0.15, 0.20, 0.038), "to": (0.0, -0.20, 0.038), "time": 11.0,
+                "vanished_at": 12.0}
+    skill_ = _skill([vanished])
+    _send(skill_.arm, 10.0, (0.15, 0.20, 0.05))
+    assert gone_clear_of_the_arm(skill_, [RED, BLUE], [BLUE], since=9.0) == 1
+    _send(skill_.arm, 12.5, (0.0, -0.20, 0.05))  # the fingers back over the slot after that look
+    assert gone_clear_of_the_arm(skill_, [RED, BLUE], [BLUE], since=9.0) == 0
+
+
+def _check(moves, after_failed_fix):
+    """A goal check that saw red and blue at t=9 and now, after a fix, sees blue alone."""
+    check = SimpleNamespace(arm=_Arm(), context=SimpleNamespace(moves=list(moves)), params={"holding": None},
+                            clock=SimpleNamespace(now=lambda: 14.0), after_failed_fix=False)
+    check._lost_after_release = lambda: GoalMet._lost_after_release(check)
+    GoalMet._taken_away(check, [RED, BLUE], 2)
+    check._last_time = 9.0
+    check.after_failed_fix = after_failed_fix
+    return GoalMet._taken_away(check, [BLUE], 1)
+
+
+def test_after_a_failed_fix_a_drop_counts_only_if_the_place_let_the_block_go_and_then_saw_it_nowhere():
+    # the fix picked red up and its place let it go at (0, -0.2); the arm went nowhere near it since
+    vanished = {"block": "red large", "from": (0.15, 0.20, 0.038), "to": (0.0, -0.20, 0.038), "time": 11.0,
+                "vanished_at": 12.0}
+    assert _check([vanished], after_failed_fix=True) == 1
+    lost_on_the_way = {k: v for k, v in vanished.items() if k != "vanished_at"}  # failed before any release
+    assert _check([lost_on_the_way], after_failed_fix=True) == 0
+    assert _check([lost_on_the_way], after_failed_fix=False) == 1  # a fix that succeeded: judged by the path

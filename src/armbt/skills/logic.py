@@ -307,19 +307,27 @@ class GoalMet(Skill):
         block = holding.get("block") or {}
         return f"{block.get('colour', '?')} {block.get('size', '?')} block"
 
+    def _lost_after_release(self) -> bool:
+        """Whether the failed fix since the last check failed only because the block it let go at its slot was
+        then seen nowhere (gone from the whole view, not lost on the way): who took it is the arm's path since
+        that look to judge, as for any block gone."""
+        moves = self.context.moves
+        return bool(moves) and moves[-1].get("vanished_at", -math.inf) >= self._last_time - 1e-9
+
     def _taken_away(self, blocks, seen: int) -> int:
         """How many blocks someone took off the table, as far as the checks can tell: the count dropped between
         two checks while the arm held nothing and its last fix had succeeded (every block it moved was put
         down where it was planned to go), and as many of the blocks gone from where the last check saw them
         stood clear of everywhere the arm went since (:func:`gone_clear_of_the_arm`) -- so the blocks gone
         were not its doing. A block the arm may have lost (a failed fix, a block still on the ``holding``
-        key) or knocked off the board on its way is no such drop: it keeps the goal unmet. A count rising
+        key) or knocked off the board on its way is no such drop: it keeps the goal unmet. The one failed fix
+        that is no such loss: its place let the block go at the slot and then saw it nowhere. A count rising
         again gives a taken block back (it was hidden)."""
         last = getattr(self, "_last_seen", None)
         taken = getattr(self, "_taken", 0)
         now = self.clock.now()
         if last is not None:
-            arm_clear = not self.after_failed_fix and self.params["holding"] is None
+            arm_clear = self.params["holding"] is None and (not self.after_failed_fix or self._lost_after_release())
             if seen < last and arm_clear and gone_clear_of_the_arm(self, self._last_blocks, blocks,
                                                                    self._last_time) >= last - seen:
                 taken += last - seen
@@ -338,14 +346,17 @@ FINGERS = 0.03
 
 def last_seen(moves, block, since: float) -> tuple:
     """Where ``block`` (as the last check saw it) was last seen standing, and when: the slot a place since
-    ``since`` moved it to, once its release check saw it resting there (``seen_at``), else where it was."""
+    ``since`` moved it to, once its release check saw it resting there (``seen_at``) or saw it nowhere after
+    letting it go there (``vanished_at``: the fingers held it until the slot, and the retreat rises straight
+    off it), else where it was."""
     label = f"{block.colour} {block.size}"
     for move in reversed(moves):
         if move.get("time", -1.0) < since - 1e-9:
             break
         if move["block"] == label and np.hypot(*(np.asarray(move["from"][:2]) - block.xy)) <= SAME_PLACE:
-            if "seen_at" in move:
-                return layout.Block(block.colour, block.size, tuple(move["to"]), block.yaw), move["seen_at"]
+            for seen in ("seen_at", "vanished_at"):
+                if seen in move:
+                    return layout.Block(block.colour, block.size, tuple(move["to"]), block.yaw), move[seen]
             break
     return block, since
 

@@ -122,6 +122,10 @@ class ReleaseCheck:
             return Status.SUCCESS
         verdict = check_release(skill_, self.colour, self.size, self.slot, self.extrinsics)
         if verdict.problem is not None:
+            if self.move is not None and verdict.seen == "none seen":
+                # let go at its slot from between the fingers, and now seen nowhere: where it went since is
+                # the question (a person may have taken it), not the way here
+                self.move["vanished_at"] = skill_.clock.now()
             return skill_.fail(f"{self.prefix}: {verdict.problem}" if self.prefix else verdict.problem)
         if self.move is not None and verdict.rests:
             self.move["seen_at"] = skill_.clock.now()  # where it stood, and when, with the arm out of the way
