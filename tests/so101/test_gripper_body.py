@@ -82,3 +82,35 @@ def test_the_rx200_keeps_the_nearest_tag():
     mover = blk("red", "large", 0.0, 0.15)
     beside = blk("blue", "small", BOARD_TAGS[1][0] + 0.042, BOARD_TAGS[1][1] + 0.035)
     assert plan_slot(mover, "stack_on_tags", [mover, beside], model=RX).position[:2] == pytest.approx(BOARD_TAGS[1])
+
+
+def test_event1_puts_no_sorted_block_where_the_body_would_strike_it_over_a_block_still_to_sort(so101_desk):
+    from armbt.planning.layout import body_reach
+
+    layout = {"by_size": {"gap": 0.011}}
+    mover = blk("green", "large", 0.101, 0.102)
+    waiting = blk("green", "small", 0.100, 0.025)  # an input near the y = 0 line, to be sorted after the mover
+    alone = plan_slot(mover, layout, [mover], model=SO)
+    assert math.hypot(alone.position[0] - 0.100, alone.position[1] - 0.025) < body_reach(SO)
+    slot = plan_slot(mover, layout, [mover, waiting], model=SO)
+    assert math.hypot(slot.position[0] - 0.100, slot.position[1] - 0.025) >= body_reach(SO)
+    # why: with the large block on the nearest spot the small one cannot be taken any more; on the other it can
+    on = {**mover, "position": [*alone.position[:2], SIZES["large"]]}
+    with pytest.raises(ArmbtError, match="would hit the large green block"):
+        plan_pickup(SO, waiting, "adaptive", obstacles=[on])
+    assert plan_pickup(SO, waiting, "adaptive", obstacles=[{**mover, "position": [*slot.position[:2], SIZES["large"]]}])
+    # a block already sorted is not waited for
+    sorted_small = blk("red", "small", -0.12, -0.03)
+    assert plan_slot(mover, layout, [mover, sorted_small], model=SO).position == alone.position
+
+
+def test_the_rx200_sorts_onto_the_nearest_spot_beside_a_block_still_to_sort():
+    from armbt.planning.layout import body_reach
+
+    layout = {"by_size": {"gap": 0.011}}
+    mover = blk("green", "large", 0.15, 0.15)
+    waiting = blk("green", "small", 0.20, -0.04)  # on the wrong side: still to sort, 60 mm from the nearest spot
+    assert body_reach(RX) is None
+    slot = plan_slot(mover, layout, [mover, waiting], model=RX)
+    assert slot.position == plan_slot(mover, layout, [mover], model=RX).position
+    assert math.hypot(slot.position[0] - 0.20, slot.position[1] + 0.04) < body_reach(SO)

@@ -48,14 +48,36 @@ class BySize(Layout):
         # line was scored outside it and picked again
         xmin, xmax, ymin, ymax = spec["region"]
         region = (xmin, xmax, ymin, min(ymax, -(0.5 * b.edge + 0.01)))
-        try:
-            slot = geo.find_free_spot(b, blocks, model=model, near=spec["origin"], region=region, gap=gap,
+        def find(avoid):
+            return geo.find_free_spot(b, blocks, model=model, near=spec["origin"], region=region, gap=gap,
                                       reserved=reserved, pitch=pitch, approach_offset=approach_offset,
-                                      layout="by_size")
+                                      layout="by_size", avoid=avoid)
+
+        # on an arm whose gripper has a body beside its jaws, a spot within its reach of a block still to be
+        # sorted is taken only when no other is free: the body, coming down on that block later, would strike
+        # the one put there (an input near the y = 0 line boxed in by the sorted blocks beside it)
+        avoid = self._to_sort(blocks, b, model)
+        try:
+            try:
+                slot = find(avoid)
+            except NoSlot:
+                if not avoid:
+                    raise
+                slot = find(())
         except NoSlot:
             raise NoSlot(f"no free reachable spot for the {b.size} {b.colour} block on the {side} side of the "
                          "negative half-plane") from None
         return replace(slot, note=f"{b.size} block to the {side}, negative half-plane")
+
+    def _to_sort(self, blocks, b, model) -> list:
+        """(xy, reach) of every block but ``b`` not in place, reach the gripper body's
+        (:func:`~armbt.planning.layout.body_reach`); none on an arm without a body."""
+        reach = geo.body_reach(model)
+        if reach is None:
+            return []
+        bl = geo.as_blocks(blocks)
+        me = geo.index_of(bl, b)
+        return [(o.xy, reach) for i, o in enumerate(bl) if i != me and o.kind == "block" and not self.holds(bl, i)]
 
     def holds(self, blocks, i):
         b = blocks[i]

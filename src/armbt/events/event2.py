@@ -54,14 +54,9 @@ class StackOnTags(Layout):
 def _crowded(blocks, b, xy, tags, model) -> bool:
     """Whether a block other than ``b``, not in a column on a tag, stands within the reach of a gripper's
     body coming down on it from a stack at ``xy`` (the arm's ``recipe: gripper_body``; none without one)."""
-    from ..planning.params import params_for  # noqa: PLC0415
-
-    p = params_for("adaptive", None, model)
-    if not p.gripper_body:
+    reach = geo.body_reach(model)
+    if reach is None:
         return False
-    x0, x1, _b0, _b1, z_half = p.gripper_body
-    # the body's farthest corner from the gripper point, the margin, a large block's half-diagonal
-    reach = math.hypot(max(abs(x0), abs(x1)), z_half) + p.side_margin + geo.SIZES["large"] / math.sqrt(2)
     placed = [np.asarray(c.position) for t in tags for c in geo.column_at(blocks, t)]
     for o in geo.as_blocks(blocks):
         here = np.asarray(o.position)

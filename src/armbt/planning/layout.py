@@ -393,15 +393,30 @@ def index_of(blocks: Sequence, block) -> int | None:
 REACH_CHUNK = 8
 
 
+def body_reach(model) -> float | None:
+    """m: how near a block's centre a large block may stand before the gripper's body, coming down on that block
+    from above, strikes it: the body's farthest corner from the gripper point (the arm's ``recipe:
+    gripper_body``), the side margin and a large block's half-diagonal. None for an arm without such a body (the
+    Interbotix arms: two fingers and a bar that passes a neighbour the fingers pass)."""
+    from .params import params_for  # noqa: PLC0415
+
+    p = params_for("adaptive", None, model)
+    if not p.gripper_body:
+        return None
+    x0, x1, _b0, _b1, z_half = p.gripper_body
+    return math.hypot(max(abs(x0), abs(x1)), z_half) + p.side_margin + SIZES["large"] / math.sqrt(2)
+
+
 def find_free_spot(block, blocks: Sequence, *, model=None, near=None, region=None, pitch: float = 0.025,
                    gap: float = SLOT_GAP, reserved: Iterable = (), approach_offset: float = 0.03,
-                   layout: str = "free") -> Slot:
+                   layout: str = "free", avoid: Iterable = ()) -> Slot:
     """The free board spot nearest ``near`` (default: the block itself) for ``block``.
 
     Candidates lie on a ``pitch`` grid over ``region`` ([xmin, xmax, ymin, ymax], default the whole
     board); a candidate is free when it is on the board, clear of the base and the tags, at least ``gap``
-    from every block footprint (the moved block itself excluded) and every ``reserved`` (xy, edge), and a
-    vertical place there is reachable. Order: distance to ``near``, then x, then y.
+    from every block footprint (the moved block itself excluded) and every ``reserved`` (xy, edge), its
+    centre at least r from every ``avoid`` (xy, r), and a vertical place there is reachable. Order: distance
+    to ``near``, then x, then y.
     """
     model = _model(model)
     b = as_block(block)
@@ -416,8 +431,10 @@ def find_free_spot(block, blocks: Sequence, *, model=None, near=None, region=Non
         pts = _grid(region, pitch)
     pts.sort(key=lambda p: (round(math.hypot(p[0] - near[0], p[1] - near[1]), 9), p[0], p[1]))
     reserved = list(reserved)
+    avoid = [(np.asarray(xy, float)[:2], float(r)) for xy, r in avoid]
     free = (p for p in pts
-            if _slot_on_board(p, b.edge) and clear_of_base(p[0], p[1], b.edge * math.sqrt(0.5), BASE_MARGIN)
+            if not any(math.hypot(p[0] - xy[0], p[1] - xy[1]) < r for xy, r in avoid)
+            and _slot_on_board(p, b.edge) and clear_of_base(p[0], p[1], b.edge * math.sqrt(0.5), BASE_MARGIN)
             and _clear_of_tags(p, b.edge)
             and spot_is_free(p, b.edge, blocks, gap=gap, ignore=() if me is None or b.level > 0 else (me,),
                              reserved=reserved))
