@@ -285,3 +285,52 @@ def test_a_stack_of_one_colour_is_read_at_its_level_not_as_one_tall_or_hidden_bl
         b, d = pairs[key]
         assert b is not None and (b.colour, b.size, b.level) == key and not b.uncertain, (key, b)
         assert d < 0.004, (key, d)
+
+
+def _so101_typical_look(where: dict):
+    """The SO-101 webcam's colour-only read of event2-l2 (seed 2) under typical realism, each block of ``where``
+    ((colour, size) -> (x, y, top z, yaw)) set there, the arm parked."""
+    from armbt.drivers.sim import open_sim
+    from armbt.model import ArmModel
+    from armbt.world import use_board
+
+    so = ArmModel.named("so101")
+    backend = open_sim("event2-l2", 2, model=so, realism="typical")
+    try:
+        first = backend.camera.capture()
+        ext = calibrate(first.rgb, first.intrinsics)
+        w = backend.world
+        for body, colour, size, edge in w.blocks_meta:
+            if (colour, size) in where:
+                x, y, top, yaw = where[(colour, size)]
+                w.p.resetBasePositionAndOrientation(body, [x, y, top - edge / 2],
+                                                    w.p.getQuaternionFromEuler([0, 0, yaw]),
+                                                    physicsClientId=w.client)
+        w.set_joint_positions(np.array(so.named_poses["park"]))
+        frame = backend.camera.capture()
+        assert frame.depth is None
+        return detect(frame.rgb, None, frame.intrinsics, ext)
+    finally:
+        backend.close()
+        use_board(None)
+
+
+def test_a_two_high_stack_near_the_boards_far_edge_reads_at_its_level():
+    # on tag 3 the orange top's image (and its sides) reach the board's outline; cut there, the region fits a
+    # smaller face, which reads a level higher than the stack stands
+    det = _so101_typical_look({("green", "large"): (0.163, 0.2337, 0.0383, -0.6528),
+                               ("orange", "large"): (0.1672, 0.2376, 0.0764, -0.6514)})
+    top = [b for b in det.blocks if b.colour == "orange" and b.size == "large"]
+    assert len(top) == 1 and top[0].level == 1 and top[0].position[2] == pytest.approx(0.076)
+    fits = next(r["fit_mm"] for r in det.regions if r["colour"] == "orange" and r["z_top"] > 0.05)
+    assert max(abs(e - 38.0) for e in fits["large@1"]) < max(abs(e - 38.0) for e in fits["large@2"])
+
+
+def test_a_three_high_stack_whose_top_projects_past_the_boards_far_edge_is_read():
+    # a 114 mm top on tag 3, 6 mm and 6 deg off the cube under it: its image reaches past the board's outline
+    det = _so101_typical_look({("green", "large"): (0.163, 0.2334, 0.0383, -0.6535),
+                               ("orange", "large"): (0.1672, 0.2373, 0.0764, -0.6504),
+                               ("red", "large"): (0.1723, 0.2401, 0.1145, -0.7627)})
+    top = [b for b in det.blocks if b.colour == "red"]
+    assert len(top) == 1 and (top[0].size, top[0].level) == ("large", 2)
+    assert top[0].position[:2] == pytest.approx([0.1723, 0.2401], abs=0.004)

@@ -44,7 +44,7 @@ from ..core import Intrinsics
 from ..errors import ArmbtError
 from ..world import COLOURS, SIZES, board
 from .calibration import Extrinsics
-from .colour_only import detect_colour_only
+from .colour_only import COLOUR_ONLY_TOP, detect_colour_only
 from .colours import BLOCK_COLOURS, ColourTable, default_colours
 from .detection import Detection, Distractor, SeenBlock, Unexplained
 from .faces import (
@@ -108,7 +108,10 @@ def detect(
     rgb, depth = _check_inputs(rgb, depth, intrinsics)
     table = colours or default_colours()
     if depth is None:
-        return detect_colour_only(rgb, geometry(intrinsics, extrinsics), table, size_tol=size_tol, min_fill=min_fill)
+        # the volume up to the highest top the estimate reads: a stack's top near the board's far edge projects
+        # past it, and a top cut by the board's outline is no square
+        g = geometry(intrinsics, extrinsics, top=COLOUR_ONLY_TOP)
+        return detect_colour_only(rgb, g, table, size_tol=size_tol, min_fill=min_fill)
     g = geometry(intrinsics, extrinsics, top=max_height)  # with depth: heights are measured, see the whole volume
     y0, y1, x0, x1 = g.roi
     out = Detection()

@@ -16,6 +16,8 @@ from .roi import Geometry, class_components, regions, saturated_mask2, small_fac
 #: the stack levels a colour-only estimate weighs: a cube on the board, or on one or two cubes of its own size
 #: (event 2's stacks are three high and one size each: large ones first, then the small)
 STACK_LEVELS = 2
+#: m: the highest top face the estimate reads (a large cube on two): the volume its region of interest covers
+COLOUR_ONLY_TOP = (STACK_LEVELS + 1) * SIZES["large"]
 #: m: how much better a stacked hypothesis must fit than the cube on the board to be taken (a cube on the board
 #: read one level up misfits by ~2 mm, a stack's top read on the board by ~3 mm; sizes drawn 0.5 mm off)
 STACK_MARGIN = 0.001
