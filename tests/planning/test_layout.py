@@ -529,12 +529,31 @@ def test_slot_footprints_are_axis_aligned_when_checked_against_others():
 
 def test_a_next_layer_far_off_its_spot_is_pulled_back_by_at_most_4_mm():
     # the top block 10 mm off the stack's spot (6 mm in x, 8 mm in y): the next layer sits on it, moved
-    # 4 mm towards the spot (RECENTRE), i.e. 6 mm from the spot along the same line
+    # 4 mm towards the spot (the RX200's recentre), i.e. 6 mm from the spot along the same line
     sx, sy = 0.14, -0.11
     below = blk("green", "large", sx + 0.006, sy + 0.008)
     slot = plan_slot(blk("blue", "large", 0.1, 0.3), {"stack": {"at": [[sx, sy]]}}, [below], model=M)
     assert slot.position[:2] == pytest.approx((sx + 0.006 * 0.6, sy + 0.008 * 0.6), abs=1e-9)
     assert slot.support_height == pytest.approx(0.038) and slot.level == 1 and slot.yaw == 0.0
+
+
+def test_the_so101_draws_a_next_layer_back_by_up_to_its_own_recentre():
+    # its tilted places at a far tag land several mm out: the arm file's recipe pulls a layer back up to 10 mm
+    from armbt.model import ArmModel
+    from armbt.world import use_board
+
+    so = ArmModel.named("so101")
+    use_board(so.board)
+    try:
+        sx, sy = so.board.tags[3]
+        below = blk("green", "large", sx + 0.0072, sy + 0.0096)  # 12 mm off
+        slot = plan_slot(blk("blue", "large", 0.1, 0.1), {"stack": {"at": [[sx, sy]]}}, [below], model=so)
+        assert slot.position[:2] == pytest.approx((sx + 0.0072 / 6, sy + 0.0096 / 6), abs=1e-9)
+        near = blk("green", "large", sx + 0.0048, sy + 0.0064)  # 8 mm off: onto the spot itself
+        assert plan_slot(blk("blue", "large", 0.1, 0.1), {"stack": {"at": [[sx, sy]]}}, [near],
+                         model=so).position[:2] == pytest.approx((sx, sy), abs=1e-9)
+    finally:
+        use_board(None)
 
 
 def test_a_block_without_an_id_standing_in_its_own_column_is_lifted_off_it():

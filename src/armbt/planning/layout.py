@@ -507,23 +507,24 @@ def count_blocks(blocks: Sequence, most: bool = False, one_size: bool = False) -
     return total
 
 
-RECENTRE = 0.004  # m: how far a new layer may sit from the top block below it, towards its stack's spot
-
-
 def stack_slot(blocks, block: Block, xy, model, approach_offset, layout, note) -> Slot | None:
     """The slot on top of the column at ``xy`` (or on the board there), if reachable; placed unturned."""
+    from .params import params_for  # noqa: PLC0415
+
     col = [c for c in column_at(blocks, xy) if not (block.id is not None and c.id == block.id)
            and np.linalg.norm(np.asarray(c.position) - np.asarray(block.position)) > 0.002]
     support = col[-1].top if col else 0.0
     level = column_height(col)
     if col:
-        # on the block that is really there, drawn back towards the spot by at most RECENTRE: the next layer is
+        # on the block that is really there, drawn back towards the spot by at most the arm's ``recentre``
+        # (:class:`~armbt.planning.params.RecipeParams`; the arm file's ``recipe:`` may change it): the next layer is
         # judged (by the scorer too) against the block below it, and a real arm's last layer may sit 10+ mm
         # off the spot -- aiming at the spot would hit it; following the top alone lets a few mm of release
         # offset per layer add up until the tower falls
         top, spot = col[-1].xy, np.asarray(xy, dtype=float)
         pull = spot - top
-        xy = top + pull * min(1.0, RECENTRE / max(float(np.linalg.norm(pull)), 1e-12))
+        recentre = params_for("adaptive", None, _model(model)).recentre
+        xy = top + pull * min(1.0, recentre / max(float(np.linalg.norm(pull)), 1e-12))
 
     if not vertical_place_ok(model, xy, support, block.edge, approach_offset):
         return None

@@ -41,6 +41,9 @@ class RecipeParams:
     grasp_depth_fraction: float = 0.5  # grasp point = top - fraction * height
     min_grasp_z: float = 0.010
     release_gap: float = 0.004  # block bottom above its support at release
+    #: how far a new layer may sit from the top block below it, towards its stack's spot (layout.stack_slot): more
+    #: than one place's landing offset, or the offsets add up layer by layer
+    recentre: float = 0.004
     over_base_radius: float = 0.12
     over_base_height: float = 0.25
     settle_gripper: float = 0.30

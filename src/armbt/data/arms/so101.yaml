@@ -158,6 +158,9 @@ recipe:
   gripper_body: [-0.038, 0.027, 0.045, 0.098, 0.028]
   # no bar across the jaws (the Interbotix gripper's, 90 mm wide): its points stay within the body's x span
   gripper_half_width: 0.015
+  # a place tilted 15 or 30 deg (a far tag's stack) lands 3-9 mm out along the approach: each layer is drawn back
+  # towards its stack's spot by up to 10 mm, or the offsets add up and a 3-high top stands 15+ mm off its tag
+  recentre: 0.010
 # the usual SO-101 camera: a USB webcam (colour only) 700 mm over the board, 1280 x 720
 camera:
   depth: false
