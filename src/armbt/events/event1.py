@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
+
+import numpy as np
 
 from ..planning import layout as geo
 from ..planning.layout import NoSlot
@@ -55,18 +58,20 @@ class BySize(Layout):
 
         # on an arm whose gripper has a body beside its jaws, a spot within its reach of a block still to be
         # sorted is taken only when no other is free: the body, coming down on that block later, would strike
-        # the one put there (an input near the y = 0 line boxed in by the sorted blocks beside it)
-        avoid = self._to_sort(blocks, b, model)
-        try:
+        # the one put there (an input near the y = 0 line boxed in by the sorted blocks beside it); with a
+        # colour-only camera, a spot whose block would look joined to one of its own colour likewise
+        to_sort, same_colour = self._to_sort(blocks, b, model), self._same_colour(blocks, b, model, gap)
+        slot = None
+        tries = [to_sort + same_colour] + ([to_sort] if same_colour else []) + ([[]] if to_sort else [])
+        for avoid in tries:
             try:
                 slot = find(avoid)
+                break
             except NoSlot:
-                if not avoid:
-                    raise
-                slot = find(())
-        except NoSlot:
+                continue
+        if slot is None:
             raise NoSlot(f"no free reachable spot for the {b.size} {b.colour} block on the {side} side of the "
-                         "negative half-plane") from None
+                         "negative half-plane")
         return replace(slot, note=f"{b.size} block to the {side}, negative half-plane")
 
     def _to_sort(self, blocks, b, model) -> list:
@@ -78,6 +83,28 @@ class BySize(Layout):
         bl = geo.as_blocks(blocks)
         me = geo.index_of(bl, b)
         return [(o.xy, reach) for i, o in enumerate(bl) if i != me and o.kind == "block" and not self.holds(bl, i)]
+
+    @staticmethod
+    def _same_colour(blocks, b, model, gap) -> list:
+        """(xy, r) of every other block of ``b``'s colour when the arm's camera has no depth (its arm file's
+        ``camera: depth: false``): a colour-only camera sees a cube with the sides it shows, which reach about
+        edge x R / (h - edge) past its footprint (R: its distance from the point under the camera, h: the
+        camera's height), and two cubes of one colour whose images touch are one region it cannot split;
+        r keeps ``gap`` between those images. None with a depth camera."""
+        cam = getattr(model, "camera", None) or {}
+        if cam.get("depth", True) or not cam.get("eye"):
+            return []
+        eye = np.asarray(cam["eye"], float)
+        bl = geo.as_blocks(blocks)
+        me = geo.index_of(bl, b)
+        out = []
+        for i, o in enumerate(bl):
+            if i == me or o.kind != "block" or o.colour != b.colour:
+                continue
+            edge = max(o.edge, b.edge)
+            side = edge * (math.hypot(*(o.xy - eye[:2])) + edge) / (eye[2] - edge)
+            out.append((o.xy, 0.5 * (o.edge + b.edge) + gap + side))
+        return out
 
     def holds(self, blocks, i):
         b = blocks[i]
