@@ -93,3 +93,14 @@ def test_after_a_failed_fix_a_drop_counts_only_if_the_place_let_the_block_go_and
     lost_on_the_way = {k: v for k, v in vanished.items() if k != "vanished_at"}  # failed before any release
     assert _check([lost_on_the_way], after_failed_fix=True) == 0
     assert _check([lost_on_the_way], after_failed_fix=False) == 1  # a fix that succeeded: judged by the path
+
+
+def test_a_stack_taken_apart_is_no_block_gone_but_a_block_taken_with_it_is():
+    # the last check saw a stack whose height may hold one block more than it does (the most: 3, the fewest:
+    # 2) and red; now the stack is taken apart (2 blocks, counted exactly) and red is gone, far from the arm
+    check = SimpleNamespace(arm=_Arm(), context=SimpleNamespace(moves=[]), params={"holding": None},
+                            clock=SimpleNamespace(now=lambda: 14.0), after_failed_fix=False)
+    check._lost_after_release = lambda: False
+    GoalMet._taken_away(check, [RED, BLUE], 4, fewest=3)
+    check._last_time = 9.0
+    assert GoalMet._taken_away(check, [BLUE], 2, fewest=2) == 1  # one certain drop: red, clear of the arm

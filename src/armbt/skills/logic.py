@@ -259,7 +259,7 @@ class GoalMet(Skill):
         one_size = all(events.layout_of(lay).one_size_stacks for lay, _ in parts)
         seen = layout.count_blocks(blocks, most=True, one_size=one_size)
         at_start = layout.count_blocks(_blocks(self.params["at_start"]))
-        taken = self._taken_away(blocks, seen)
+        taken = self._taken_away(blocks, seen, layout.count_blocks(blocks, one_size=one_size))
         if seen + taken < at_start:
             return (f"goal not met: {seen} blocks seen, {at_start} at the start (a block off the board or "
                     f"out of the camera's view is not in place)")
@@ -314,7 +314,7 @@ class GoalMet(Skill):
         moves = self.context.moves
         return bool(moves) and moves[-1].get("vanished_at", -math.inf) >= self._last_time - 1e-9
 
-    def _taken_away(self, blocks, seen: int) -> int:
+    def _taken_away(self, blocks, seen: int, fewest: int | None = None) -> int:
         """How many blocks someone took off the table, as far as the checks can tell: the count dropped between
         two checks while the arm held nothing and its last fix had succeeded (every block it moved was put
         down where it was planned to go), and as many of the blocks gone from where the last check saw them
@@ -322,18 +322,23 @@ class GoalMet(Skill):
         were not its doing. A block the arm may have lost (a failed fix, a block still on the ``holding``
         key) or knocked off the board on its way is no such drop: it keeps the goal unmet. The one failed fix
         that is no such loss: its place let the block go at the slot and then saw it nowhere. A count rising
-        again gives a taken block back (it was hidden)."""
+        again gives a taken block back (it was hidden).
+
+        ``seen`` is the most the board may hold now, ``fewest`` the fewest (default ``seen``; they differ by a
+        stack ambiguous in height). The drop is the certain one: the fewest then against the most now -- a
+        stack taken apart loses the slack its height gave the count, and that is no block gone."""
         last = getattr(self, "_last_seen", None)
         taken = getattr(self, "_taken", 0)
         now = self.clock.now()
         if last is not None:
             arm_clear = self.params["holding"] is None and (not self.after_failed_fix or self._lost_after_release())
-            if seen < last and arm_clear and gone_clear_of_the_arm(self, self._last_blocks, blocks,
-                                                                   self._last_time) >= last - seen:
-                taken += last - seen
+            drop = min(last, getattr(self, "_last_fewest", last)) - seen
+            if seen < last and drop > 0 and arm_clear and gone_clear_of_the_arm(
+                    self, self._last_blocks, blocks, self._last_time) >= drop:
+                taken += drop
             elif seen > last:
                 taken = max(0, taken - (seen - last))
-        self._last_seen, self._taken = seen, taken
+        self._last_seen, self._last_fewest, self._taken = seen, seen if fewest is None else fewest, taken
         self._last_blocks, self._last_time = list(blocks), now
         return taken
 
