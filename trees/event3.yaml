@@ -19,15 +19,20 @@ root:
               unstack: {where: {region: positive_half}, region: positive_half, gap: "45 mm", strategy: $strategy}
             else:
               sequence:
-                - selector:   # the nearest block out of line whose place is free; else the first in ROYGBV
+                - selector:   # the nearest block out of line, if its place is free; else the first in ROYGBV
                     # (a block taken out of a line moves every later colour's place down one: each in turn
-                    # moves into the place the one before it left). The place is chosen before the pickup
+                    # moves into the place the one before it left); else the last. The place is chosen before
+                    # the pickup
                     - sequence:
                         - select_block: {where: {misplaced: {rainbow_lines: {}}}, order_by: distance, pickable: true,
                                          strategy: $strategy, into: target}
                         - plan_slot: {for: $target, layout: {rainbow_lines: {}}, into: slot}
                     - sequence:
                         - select_block: {where: {misplaced: {rainbow_lines: {}}}, order_by: rainbow, pickable: true,
+                                         strategy: $strategy, into: target}
+                        - plan_slot: {for: $target, layout: {rainbow_lines: {}}, into: slot}
+                    - sequence:   # a block added to a line moves every later colour's place up one: the last first
+                        - select_block: {where: {misplaced: {rainbow_lines: {}}}, order_by: -rainbow, pickable: true,
                                          strategy: $strategy, into: target}
                         - plan_slot: {for: $target, layout: {rainbow_lines: {}}, into: slot}
                 - pickup: {block: $target, strategy: $strategy}

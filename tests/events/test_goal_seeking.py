@@ -249,3 +249,13 @@ def test_a_block_taken_out_of_a_rainbow_line_closes_the_line_up():
     (d,) = summary["disturbances"]
     assert d["applied"] and d["kind"] == "remove"
     assert summary["status"] == "SUCCESS" and summary["score"] == summary["max_score"], summary["failures"]
+
+
+@pytest.mark.sim
+def test_a_block_added_to_a_rainbow_line_opens_the_line_up():
+    # a second small yellow is set on the table once the small violet is in line: every later colour's
+    # place moves up one, blue's onto violet's, and only the last colour's place is free
+    summary = run_trial("trees/event3.yaml", scene="event3-l3", seed=200, disturb=["add"], handle_sigint=False)
+    (d,) = summary["disturbances"]
+    assert d["applied"] and d["label"] == "yellow small"
+    assert summary["status"] == "SUCCESS" and summary["score"] == summary["max_score"], summary["failures"]

@@ -46,8 +46,8 @@ class SelectBlock(Skill):
 
     params = [
         FROM, WHERE,
-        Param("order_by", "choice", choices=("distance", "rainbow", "size"), default="distance",
-              doc="order: nearest first, ROYGBV, or large first"),
+        Param("order_by", "choice", choices=("distance", "rainbow", "-rainbow", "size"), default="distance",
+              doc="order: nearest first, ROYGBV (-rainbow: VBGYOR), or large first"),
         Param("pickable", "bool", default=False, doc="skip blocks the pickup planner cannot reach now"),
         STRATEGY,  # the pickup's: the pickable check plans with it
         DISTRACTORS,  # the pickable check avoids them
