@@ -259,7 +259,7 @@ class GoalMet(Skill):
         one_size = all(events.layout_of(lay).one_size_stacks for lay, _ in parts)
         seen = layout.count_blocks(blocks, most=True, one_size=one_size)
         at_start = layout.count_blocks(_blocks(self.params["at_start"]))
-        taken = self._taken_away(blocks, seen, layout.count_blocks(blocks, one_size=one_size))
+        taken = self._taken_away(blocks, seen, layout.count_blocks(blocks))
         if seen + taken < at_start:
             return (f"goal not met: {seen} blocks seen, {at_start} at the start (a block off the board or "
                     f"out of the camera's view is not in place)")
@@ -324,9 +324,10 @@ class GoalMet(Skill):
         that is no such loss: its place let the block go at the slot and then saw it nowhere. A count rising
         again gives a taken block back (it was hidden).
 
-        ``seen`` is the most the board may hold now, ``fewest`` the fewest (default ``seen``; they differ by a
-        stack ambiguous in height). The drop is the certain one: the fewest then against the most now -- a
-        stack taken apart loses the slack its height gave the count, and that is no block gone."""
+        ``seen`` is the most the board may hold now, ``fewest`` the fewest, stacks of mixed sizes allowed as at
+        the start (default ``seen``; they differ by a stack ambiguous in height). The drop is the certain one:
+        the fewest then against the most now -- a stack taken apart loses the slack its height gave the count,
+        and that is no block gone."""
         last = getattr(self, "_last_seen", None)
         taken = getattr(self, "_taken", 0)
         now = self.clock.now()
