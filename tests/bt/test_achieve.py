@@ -106,3 +106,23 @@ def test_a_goal_of_several_parts_is_the_default_check(tmp_path):
     check = tree.root.children[1]
     assert check.skill.name == "goal_met" and check.args["goal"] is None and check.args["layout"] is None
     assert tree.goal["all"][1]["where"] == {"size": "small"}  # what goal_met checks: the run's context holds it
+
+
+def test_the_look_after_a_failed_fix_sees_the_whole_board(tmp_path):
+    # a failed fix may leave the arm anywhere over the board: the next look parks (full_view); a look after a
+    # fix that succeeded, or the first, looks from where the arm is
+    LOG.clear()
+    s = run(tmp_path, """
+        root:
+          achieve:
+            attempts: 5
+            look: {toy_look: {}, name: look}
+            check: {check: {key: f, ">=": 3}}
+            confirm: success
+            child:
+              sequence:
+                - toy_counter: {key: f, limit: 100}
+                - toy_flaky: {failures: 1}
+        """)
+    assert s["status"] == "SUCCESS", s
+    assert [e[2] for e in LOG if e[0] == "look"] == [False, True, False, False]

@@ -116,6 +116,18 @@ class ToyCounter(Skill):
         return Status.SUCCESS if self.blackboard[k] <= self.params["limit"] else Status.FAILURE
 
 
+@skill("toy_look")
+class ToyLook(Skill):
+    """A look that logs whether it was asked for the whole board (``full_view``, as achieve sets on a look)."""
+
+    params = []
+    full_view = False
+
+    def update(self):
+        LOG.append(("look", self.name, self.full_view))
+        return Status.SUCCESS
+
+
 @skill("toy_turn")
 class ToyTurn(Skill):
     """Record an angle (a typed parameter for the $ref checks)."""

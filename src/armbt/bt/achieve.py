@@ -20,7 +20,8 @@ Each round (children: look, check, confirm, fix, set_down):
 3. **confirm** (a second look, by default ``detect`` again: free when the first was taken with the arm out of
    the view) and check again -- SUCCESS ends the loop with SUCCESS, else 4;
 4. **fix** -- run the body once. Whatever it returns, the next round starts with a fresh look: a failure
-   leads to a new plan from what is seen, never a blind retry of the old one;
+   leads to a new plan from what is seen, never a blind retry of the old one (and that look parks the arm
+   first, wherever the failure left it, so it hides nothing that came since);
 5. **set down** (after a failed fix; by default ``set_down``: nothing to do unless the fingers still hold a
    block) -- a block the fix picked up and could not put where it belongs goes back on the table, so the
    next look sees it and no pickup opens the fingers over the board with it.
@@ -116,6 +117,12 @@ class Achieve(py_trees.composites.Composite):
             node = {"look": look, "check": check, "confirm": confirm, "recheck": check, "fix": fix,
                     "set_down": set_down}[self.phase]
             self.current_child = node
+            if self.phase == "look" and node.status != Status.RUNNING:
+                # after a failed fix the arm may be anywhere over the board (a grasp that closed on nothing,
+                # say): the look parks, and sees what came where the arm stands
+                for looking in node.iterate():
+                    if hasattr(looking, "full_view"):
+                        looking.full_view = fix.status == Status.FAILURE
             yield from node.tick()
             if node.status == Status.RUNNING:
                 break

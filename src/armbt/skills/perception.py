@@ -29,7 +29,13 @@ EXTRINSICS_KEY = "camera_extrinsics"
 
 
 class _Looking(MotionSkill):
-    """Park (a motion), then capture and interpret one frame in :meth:`look`."""
+    """Park (a motion), then capture and interpret one frame in :meth:`look`.
+
+    A look parks only when the arm would hide a block it knows of (else it moves aside or looks from where
+    it is); with ``full_view`` (``achieve``'s look after a failed fix) it always parks: the arm hides nothing
+    that may have come since."""
+
+    full_view = False
 
     def setup(self, **kwargs) -> None:
         """Before the run: the tag detectors a look may need (see :class:`~armbt.bt.runner.Runner`)."""
@@ -48,7 +54,7 @@ class _Looking(MotionSkill):
         if not self.params["park"] or near(q, named_pose(self.arm.model, "park")):
             return []
         camera = self._camera_centre()
-        if camera is not None:
+        if camera is not None and not self.full_view:
             obstacles = self._obstacles()
             if not hides_any(self.arm.model, q, camera, obstacles):
                 flight = in_flight(self.arm, self.clock.now())
