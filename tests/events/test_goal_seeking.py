@@ -242,20 +242,16 @@ def test_a_pickup_never_opens_the_fingers_on_a_held_block_and_set_down_puts_it_b
 
 
 @pytest.mark.sim
-def test_a_block_taken_out_of_a_rainbow_line_closes_the_line_up():
+@pytest.mark.parametrize("scene, kind, moved", [
     # orange is taken away after the first place: every later colour's place moves down one, and the nearest
     # block out of line (violet) finds its new place taken by blue, itself one place too far now
-    summary = run_trial("trees/event3.yaml", scene="event3-l1", seed=200, disturb=["remove"], handle_sigint=False)
-    (d,) = summary["disturbances"]
-    assert d["applied"] and d["kind"] == "remove"
-    assert summary["status"] == "SUCCESS" and summary["score"] == summary["max_score"], summary["failures"]
-
-
-@pytest.mark.sim
-def test_a_block_added_to_a_rainbow_line_opens_the_line_up():
+    ("event3-l1", "remove", "orange large"),
     # a second small yellow is set on the table once the small violet is in line: every later colour's
     # place moves up one, blue's onto violet's, and only the last colour's place is free
-    summary = run_trial("trees/event3.yaml", scene="event3-l3", seed=200, disturb=["add"], handle_sigint=False)
+    ("event3-l3", "add", "yellow small"),
+], ids=["taken-out-closes-up", "added-opens-up"])
+def test_a_rainbow_line_a_block_left_or_joined_is_laid_out_again(scene, kind, moved):
+    summary = run_trial("trees/event3.yaml", scene=scene, seed=200, disturb=[kind], handle_sigint=False)
     (d,) = summary["disturbances"]
-    assert d["applied"] and d["label"] == "yellow small"
+    assert d["applied"] and d["kind"] == kind and d["label"] == moved
     assert summary["status"] == "SUCCESS" and summary["score"] == summary["max_score"], summary["failures"]
