@@ -1,11 +1,12 @@
 """The ``row`` layout (any colours, any count) and ``rainbow_lines`` with repeated colours: every block gets a
 free place in turn, and a block put there is in place (the rule a tree plans by is the rule it is judged by)."""
 
+import numpy as np
 import pytest
 
 from armbt.events import filter_blocks, in_place, plan_slot
 from armbt.model import ArmModel
-from armbt.planning.layout import NoSlot
+from armbt.planning.layout import NoSlot, footprint_distance
 from armbt.trials.scoring import score
 
 M = ArmModel.rx200()
@@ -63,3 +64,38 @@ def test_rainbow_lines_leave_no_gap_for_a_colour_the_board_lacks():
     board = [blk("red", "large", 0.0, 0.3, "r"), blk("green", "large", 0.1, 0.3, "g")]
     red, green = (plan_slot(b, "rainbow_lines", board, model=M) for b in filter_blocks(board, {}, "rainbow"))
     assert green.position[0] - red.position[0] == pytest.approx(0.050)
+
+
+def test_a_seventh_large_block_packs_its_rainbow_line_within_reach_and_the_event_s_length():
+    # six large blocks keep their 50 mm places; a second orange packs the line closer, from the same origin
+    six = [blk(c, "large", -0.25 + 0.08 * k, 0.25, id=f"L{k}")
+           for k, c in enumerate(["red", "orange", "yellow", "green", "blue", "violet"])]
+    board = [dict(b, position=list(b["position"])) for b in six]
+    assert [round(s.position[0], 6) for s in place_all(board, "rainbow_lines")] == [0.09, 0.14, 0.19, 0.24, 0.29, 0.34]
+    blocks = six + [blk("orange", "large", 0.1, 0.3, id="L6")]
+    board = [dict(b, position=list(b["position"])) for b in blocks]
+    slots = place_all(board, "rainbow_lines")  # each slot reachable: NoSlot otherwise
+    xs = sorted(s.position[0] for s in slots)
+    assert xs[0] == pytest.approx(0.09) and len({round(x, 4) for x in xs}) == 7
+    assert xs[-1] - xs[0] + E["large"] < 0.300  # the event's line length (outer faces of the end blocks)
+    apart = [footprint_distance(a.position[:2], E["large"], 0.0, b.position[:2], E["large"], 0.0)
+             for a, b in zip(slots, slots[1:])]
+    assert min(apart) >= 0.004  # neighbours: the held block passes with the planner's side margin
+    assert all(in_place(board, i, "rainbow_lines") for i in range(len(board)))
+    result = score("event3", board, blocks)
+    assert result.success, [e for e in result.breakdown if e.points < e.max_points]
+
+
+def test_a_block_of_a_packed_line_off_towards_its_neighbour_s_slot_is_misplaced():
+    colours = ["red", "orange", "orange", "yellow", "green", "blue", "violet"]
+    blocks = [blk(c, "large", -0.25 + 0.07 * k, 0.25, id=f"L{k}") for k, c in enumerate(colours)]
+    board = [dict(b, position=list(b["position"])) for b in blocks]
+    place_all(board, "rainbow_lines")
+    yellow, green = (next(d for d in board if d["colour"] == c) for c in ("yellow", "green"))
+    towards = np.subtract(green["position"][:2], yellow["position"][:2])
+    yellow["position"][:2] = np.add(yellow["position"][:2], 0.006 * towards / np.linalg.norm(towards)).tolist()
+    # 6 mm towards green: within 20 mm of its own slot, but green's slot is no longer free
+    assert [b.colour for b in filter_blocks(board, {"misplaced": "rainbow_lines"})] == ["yellow"]
+    green = next(b for b in filter_blocks(board, {}, "rainbow") if b.colour == "green")
+    with pytest.raises(NoSlot, match="taken by a large yellow"):
+        plan_slot(green, "rainbow_lines", board, model=M)

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..planning import layout as geo
 from ..planning.layout import NoSlot
-from ..world import BOARD_Z_TOL, COLOURS, RAINBOW, Block, Slot, as_blocks
+from ..world import BOARD_Z_TOL, COLOURS, RAINBOW, SIZES, Block, Slot, as_blocks
 from ._base import Entry, Event, Layout, Score, layout, rests_on_board
 
 POINTS = 20
@@ -27,42 +27,60 @@ DEFAULT_LINES = {
 class RainbowLines(Layout):
     """``rainbow_lines: {large: {origin, direction, pitch}, small: {...}, pitch}`` -- the blocks of a size in
     ROYGBV order at origin + i * pitch * direction, i = 0, 1, ... (a repeated colour takes consecutive places,
-    a missing one none); large and small lines apart. A block is in place resting on the board
-    within ``PLACED_TOLERANCE`` of its colour's slot (a colour outside ROYGBV has none)."""
+    a missing one none); large and small lines apart. A line that would not fit the event's 300 mm at its pitch
+    (seven large blocks) is packed (:func:`packed_line`: closer, in two rows, from the same origin). A block is in
+    place resting on the board within ``PLACED_TOLERANCE`` of its colour's slot (a colour outside ROYGBV has none)
+    -- and in a packed line leaving every other slot free (:func:`taken_within`)."""
 
     kind = "rainbow_lines"
     options = {"large": "line_spec", "small": "line_spec", "pitch": "pitch"}
 
-    def line_places(self, b: Block, blocks) -> tuple[list[np.ndarray], np.ndarray]:
-        """(centres, unit direction) of the places a rainbow-colour block may take in its size's line: one per
-        block of its size and colour on the board (``blocks``; ``b`` counted once), after the places of the
-        blocks of the colours before it in ROYGBV. The line has no gaps: six large blocks fit the event's
-        300 mm whatever their colours."""
+    def line(self, size: str, blocks) -> tuple[list[tuple[str, np.ndarray]], np.ndarray, float | None]:
+        """The places of ``size``'s line: ([(colour, centre)] in line order, unit direction, the least gap
+        between neighbouring places' footprints when the line is packed, else None). One place per block of
+        that size and a rainbow colour in ``blocks``, in ROYGBV order (a repeated colour takes consecutive places,
+        a missing one none), ``pitch`` apart along the line -- or packed (:func:`packed_line`) when the line
+        would not fit :data:`LINE_MAX_LENGTH` at its pitch (seven large blocks)."""
         opts = self.opts
-        spec = dict(DEFAULT_LINES[b.size])
-        spec.update(opts.get(b.size) or {})
-        if "pitch" in opts and "pitch" not in (opts.get(b.size) or {}):
+        spec = dict(DEFAULT_LINES[size])
+        spec.update(opts.get(size) or {})
+        if "pitch" in opts and "pitch" not in (opts.get(size) or {}):
             spec["pitch"] = float(opts["pitch"])
         d = np.asarray(spec["direction"], float)
         d = d / np.linalg.norm(d)
+        counts = Counter(o.colour for o in as_blocks(blocks)
+                         if o.kind == "block" and o.size == size and o.colour in RAINBOW)
+        colours = [c for c in COLOURS for _ in range(counts[c])]
+        origin, pitch = np.asarray(spec["origin"], float), float(spec["pitch"])
+        edge = SIZES[size]
+        if (len(colours) - 1) * pitch + edge < LINE_MAX_LENGTH - LINE_LENGTH_MARGIN:
+            return [(c, origin + k * pitch * d) for k, c in enumerate(colours)], d, None
+        places = packed_line(origin, d, edge, len(colours))
+        gap = min(geo.footprint_distance(p, edge, 0.0, q, edge, 0.0) for p, q in zip(places, places[1:]))
+        return list(zip(colours, places)), d, gap
+
+    def line_places(self, b: Block, blocks) -> tuple[list[np.ndarray], np.ndarray]:
+        """(centres, unit direction) of the places a rainbow-colour block may take in its size's line
+        (:meth:`line`; ``b`` counted once, whether or not ``blocks`` holds it)."""
         bl = as_blocks(blocks)
-        counts = Counter(o.colour for o in bl if o.kind == "block" and o.size == b.size and o.colour in RAINBOW)
         if geo.index_of(bl, b) is None:
-            counts[b.colour] += 1
-        first = sum(counts[c] for c in COLOURS[:RAINBOW[b.colour]])
-        pitch, origin = float(spec["pitch"]), np.asarray(spec["origin"], float)
-        return [origin + (first + j) * pitch * d for j in range(max(1, counts[b.colour]))], d
+            bl = [*bl, b]
+        places, d, _gap = self.line(b.size, bl)
+        mine = [xy for c, xy in places if c == b.colour]
+        return mine, d
 
     def slot(self, b, blocks, *, model, approach_offset, reserved):
         if b.colour not in RAINBOW:
             raise NoSlot(f"block colour {b.colour!r} has no place in a rainbow line")
-        places, d = self.line_places(b, blocks)
-        me = geo.index_of(blocks, b)
+        bl = as_blocks(blocks)
+        me = geo.index_of(bl, b)
+        places, d, gap = self.line(b.size, bl if me is not None else [*bl, b])
         yaw = math.atan2(d[1], d[0])
         taken = None
-        for xy in places:
-            taken = next((o for i, o in enumerate(as_blocks(blocks))
-                          if i != me and geo.footprint_distance(xy, b.edge, yaw, o.xy, o.edge, o.yaw) < 0.004), None)
+        clear = taken_within(gap)
+        for xy in [xy for c, xy in places if c == b.colour]:
+            taken = next((o for i, o in enumerate(bl)
+                          if i != me and geo.footprint_distance(xy, b.edge, yaw, o.xy, o.edge, o.yaw) < clear), None)
             if taken is None:
                 break
         if taken is not None:
@@ -77,7 +95,49 @@ class RainbowLines(Layout):
         b = blocks[i]
         if not (b.colour in RAINBOW and b.level == 0 and abs(b.bottom) <= BOARD_Z_TOL):
             return False
-        return any(float(np.linalg.norm(b.xy - xy)) <= geo.PLACED_TOLERANCE for xy in self.line_places(b, blocks)[0])
+        places, d, gap = self.line(b.size, blocks)
+        mine = [xy for c, xy in places if c == b.colour]
+        if not any(float(np.linalg.norm(b.xy - xy)) <= geo.PLACED_TOLERANCE for xy in mine):
+            return False
+        if gap is None:
+            return True
+        # a packed line: a block in place leaves every other place free (its neighbour's slot is not taken)
+        yaw = math.atan2(d[1], d[0])
+        clear = taken_within(gap)
+        near = min(mine, key=lambda xy: float(np.linalg.norm(b.xy - xy)))
+        return all(geo.footprint_distance(xy, b.edge, yaw, b.xy, b.edge, b.yaw) >= clear
+                   for _c, xy in places if xy is not near)
+
+
+#: m: a block nearer than this to a line's slot takes it (the open fingers and a landing offset need the room)
+TAKEN_GAP = 0.004
+#: m: how far under :data:`LINE_MAX_LENGTH` a packed line keeps (room for the end blocks' landing offsets: the
+#: scorer measures the blocks where they are)
+LINE_LENGTH_MARGIN = 0.003
+#: m: the gap between a packed line's two rows
+ROW_GAP = 0.006
+
+
+def packed_line(origin, d, edge: float, n: int) -> list[np.ndarray]:
+    """The places of a line of ``n`` blocks of ``edge`` too many for its pitch: from ``origin`` along ``d``, spread
+    so the outer faces of the end blocks are :data:`LINE_MAX_LENGTH` - :data:`LINE_LENGTH_MARGIN` apart, every
+    second place a row further from the arm's base (``edge`` + :data:`ROW_GAP` across the line). Neighbours then
+    stand corner to corner: seven large blocks fit the event's 300 mm with a gap the held block and the fingers
+    pass on either side (in one straight row they would be 5 mm apart), every centre within
+    :data:`LINE_TOLERANCE` of the best-fit line (the second row, three of seven places, is 25 mm off it)."""
+    pitch = (LINE_MAX_LENGTH - LINE_LENGTH_MARGIN - edge) / (n - 1)
+    across = np.array([-d[1], d[0]])
+    if float(np.asarray(origin, float) @ across) < 0.0:  # the second row away from the base (at 0, 0)
+        across = -across
+    row = edge + ROW_GAP
+    return [np.asarray(origin, float) + k * pitch * d + (k % 2) * row * across for k in range(n)]
+
+
+def taken_within(gap: float | None) -> float:
+    """m: how near another block's footprint may come to a slot before it takes it: :data:`TAKEN_GAP`, or in
+    a line packed ``gap`` apart half that gap (a neighbour that holds its place, within the other half, leaves
+    the slot free)."""
+    return TAKEN_GAP if gap is None else min(TAKEN_GAP, 0.5 * gap)
 
 
 def fit_line(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
