@@ -5,7 +5,7 @@ import math
 import pytest
 
 from armbt.errors import ArmbtError
-from armbt.events import filter_blocks, plan_slot, select_block, unstack_targets
+from armbt.events import filter_blocks, in_place, plan_slot, select_block, unstack_targets
 from armbt.model import ArmModel
 from armbt.planning.layout import (
     COLOURS,
@@ -368,7 +368,30 @@ def test_a_top_face_seen_at_level_one_is_an_unstack_target():
 def test_a_rainbow_stack_takes_no_second_block_of_the_same_colour():
     board = [blk("green", "large", 0.14, -0.11)]
     with pytest.raises(NoSlot, match="rainbow stack"):
-        plan_slot(blk("green", "large", 0.1, 0.3), "rainbow_stacks", board, model=M)
+        plan_slot(blk("green", "large", 0.1, 0.3), {"rainbow_stacks": {"large": [[0.14, -0.11]]}}, board, model=M)
+
+
+def test_a_repeated_colour_starts_the_second_rainbow_stack_as_the_scorer_counts_it():
+    # the scorer's best table: one stack of every colour, then a stack of the colours seen twice
+    spots = {"large": [[0.14, -0.11], [0.20, -0.06]]}
+    first = [blk("red", "large", 0.14, -0.11), blk("orange", "large", 0.14, -0.11, level=1, below=0.038),
+             blk("yellow", "large", 0.14, -0.11, level=2, below=0.076)]
+    second_orange = blk("orange", "large", 0.1, 0.3)
+    slot = plan_slot(second_orange, {"rainbow_stacks": spots}, first + [second_orange], model=M)
+    assert slot.position[:2] == pytest.approx((0.20, -0.06)) and slot.level == 0
+    # a colour seen once never starts the second stack, even when the first cannot take it yet
+    with pytest.raises(NoSlot):
+        plan_slot(blk("violet", "large", 0.1, 0.3), {"rainbow_stacks": spots}, first[:1] + [blk("green", "large", 0.2, 0.2)],
+                  model=M)
+    # on the second stack, the repeated colour is in place and the first stack's blocks stay in place
+    done = first + [blk("orange", "large", 0.20, -0.06)]
+    assert [in_place(done, i, {"rainbow_stacks": spots}) for i in range(4)] == [True, True, True, True]
+    # the camera sees a stack's top only: a yellow at level 3 of a rainbow stack has the orange under it
+    assert in_place([first[2], done[3]], 1, {"rainbow_stacks": spots})
+    # a lone block on the second stack whose colour is seen once is not: the first stack is where it goes
+    alone = first + [blk("green", "large", 0.20, -0.06)]
+    assert not in_place(alone, 3, {"rainbow_stacks": spots})
+    assert score("event4", done, done).success
 
 
 @pytest.mark.parametrize("region", [{"x": [0.10, 0.30], "y": [-0.10, 0.20]}, [0.10, 0.30, -0.10, 0.20]])

@@ -12,7 +12,9 @@ from ..planning.layout import NoSlot
 from ..world import COLOURS
 from ._base import Entry, Event, Layout, Score, columns, layout
 
-DEFAULT_STACKS = {"large": [(0.14, -0.11)], "small": [(-0.14, -0.11)]}
+#: the stack spots of each size: the first takes one block of every colour; the k-th, the k-th copies of
+#: the colours that have that many (the scorer's greedy stacks: a second orange is a stack of its own)
+DEFAULT_STACKS = {"large": [(0.14, -0.11), (0.20, -0.06)], "small": [(-0.14, -0.11), (-0.20, -0.06)]}
 #: m: a block this close to a stack's spot is in its column (the scorer's stacking tolerance and then some)
 COLUMN = 0.02
 #: m: a block this close to a stack's spot stands where the stack grows; a spot out of the way keeps this from it
@@ -25,7 +27,8 @@ STEP = 0.01
 class RainbowStacks(Layout):
     """``rainbow_stacks: {large: [[x, y], ...], small: [...]}`` -- on the first stack of its size whose top
     colour comes before this one in ROYGBV (or an empty stack spot). A block is in place in a column on
-    one of its size's spots."""
+    one of its size's spots. The first spot takes one block of each colour; a later one, a colour the stack
+    before it has already (a repeated colour's second block starts the second stack), as the scorer counts."""
 
     kind = "rainbow_stacks"
     options = {"large": "spots", "small": "spots"}
@@ -39,21 +42,43 @@ class RainbowStacks(Layout):
         col = [j for j, o in enumerate(bl) if o.kind == "block" and math.hypot(*(o.xy - np.asarray(xy))) <= COLUMN]
         return sorted(col, key=lambda j: bl[j].top)
 
-    def _missing(self, bl, b, col, low: int) -> bool:
-        """A block of ``b``'s size seen outside the column ``col`` that comes between ``low`` (a rainbow index)
-        and ``b`` in ROYGBV: it goes below ``b``, so ``b`` cannot be stacked (or stay) yet."""
-        return any(o.kind == "block" and o.size == b.size and j not in col and low < o.rainbow < b.rainbow
-                   and not (o.xy == b.xy).all() for j, o in enumerate(bl))
+    def _has(self, bl, xy, rank: int, but: int | None = None) -> bool:
+        """Does the column over the spot ``xy`` hold a block of the colour ``rank`` (other than block ``but``)?
+        Seen in it, or under its top when the top stands at the level of its own rank in ROYGBV (a rainbow
+        stack then holds every colour before its top: a camera sees only the top)."""
+        col = [j for j in self._column(bl, xy) if j != but]
+        if any(bl[j].rainbow == rank for j in col):
+            return True
+        return bool(col) and bl[col[-1]].level == bl[col[-1]].rainbow and rank < bl[col[-1]].rainbow
+
+    def _missing(self, bl, b, col, low: int, k: int = 0) -> bool:
+        """A block of ``b``'s size that the ``k``-th stack of that size is to take below ``b``: seen in no stack
+        of that size (nor in the column ``col``), its colour between ``low`` (a rainbow index) and ``b``'s in
+        ROYGBV, and every stack before this one holding its colour already. Until it is in, ``b`` cannot be
+        stacked (or stay) there. (A block on another stack is that stack's to keep or give up.)"""
+        spots = self.spots(b.size)
+        earlier = spots[:k]
+        stacked = set(col).union(*(self._column(bl, xy) for xy in spots))
+        return any(o.kind == "block" and o.size == b.size and j not in stacked and low < o.rainbow < b.rainbow
+                   and not (o.xy == b.xy).all() and all(self._has(bl, xy, o.rainbow) for xy in earlier)
+                   for j, o in enumerate(bl))
+
+    def _second(self, bl, b, k: int, but: int | None = None) -> bool:
+        """May ``b`` stand on the ``k``-th stack of its size? The first takes every colour; each later one a
+        colour the stack before it holds already (a repeated colour's next block)."""
+        return k == 0 or self._has(bl, self.spots(b.size)[k - 1], b.rainbow, but)
 
     def slot(self, b, blocks, *, model, approach_offset, reserved):
         spots = self.spots(b.size)
         bl = geo.as_blocks(blocks)
 
-        def fits(col):
-            if col and not (col[-1].size == b.size and col[-1].rainbow < b.rainbow):
+        me = geo.index_of(bl, b)
+
+        def fits(k, col):
+            if not self._second(bl, b, k, me) or (col and not (col[-1].size == b.size and col[-1].rainbow < b.rainbow)):
                 return False
             idx = [geo.index_of(bl, c) for c in col]
-            return not self._missing(bl, b, idx, col[-1].rainbow if col else -1)
+            return not self._missing(bl, b, idx, col[-1].rainbow if col else -1, k)
 
         for k, xy, col in geo.stack_candidates(blocks, b, spots, fits=fits):
             slot = geo.stack_slot(blocks, b, xy, model, approach_offset, "rainbow_stacks",
@@ -80,13 +105,14 @@ class RainbowStacks(Layout):
         b = bl[i]
         if not geo.stacked_on(bl, i, self.spots(b.size)):
             return False
-        xy = min(self.spots(b.size), key=lambda s: math.hypot(*(b.xy - np.asarray(s))))
-        col = self._column(bl, xy)
+        spots = self.spots(b.size)
+        k = min(range(len(spots)), key=lambda n: math.hypot(*(b.xy - np.asarray(spots[n]))))
+        col = self._column(bl, spots[k])
         below = [j for j in col if bl[j].top < b.top - STEP]
         chain = [bl[j] for j in below] + [b]
         if any(c.size != b.size for c in chain) or any(c.rainbow >= d.rainbow for c, d in zip(chain, chain[1:])):
             return False
-        return not self._missing(bl, b, col, -1)
+        return self._second(bl, b, k, i) and not self._missing(bl, b, col, -1, k)
 
     def first(self, blocks, i) -> bool:
         """Misplaced on a stack site: moved before any other block (the stack cannot grow past it)."""

@@ -562,13 +562,14 @@ def stacked_on(blocks: Sequence, i: int, at: Sequence) -> bool:
 
 def stack_candidates(blocks: Sequence, b: Block, at: Sequence, height: float = math.inf, fits=None) -> list:
     """The spots of ``at`` whose column (without ``b``) can take ``b``: under ``height`` blocks, never a large
-    block on a small one, and ``fits(column)`` when given. Each as (index in ``at``, spot, column), in order."""
+    block on a small one, and ``fits(index in at, column)`` when given. Each as (index in ``at``, spot,
+    column), in order."""
     out = []
     for k, xy in enumerate(at):
         col = [c for c in column_at(blocks, xy) if index_of([c], b) is None]
         if column_height(col) >= height or (col and col[-1].size == "small" and b.size == "large"):
             continue
-        if fits is not None and not fits(col):
+        if fits is not None and not fits(k, col):
             continue
         out.append((k, xy, col))
     return out
