@@ -388,6 +388,9 @@ def test_a_repeated_colour_starts_the_second_rainbow_stack_as_the_scorer_counts_
     assert [in_place(done, i, {"rainbow_stacks": spots}) for i in range(4)] == [True, True, True, True]
     # the camera sees a stack's top only: a yellow at level 3 of a rainbow stack has the orange under it
     assert in_place([first[2], done[3]], 1, {"rainbow_stacks": spots})
+    # ... counted from the top's height: a detector's level one too high under depth noise changes nothing
+    misread = dict(first[2], level=3, position=[0.14, -0.11, 0.116])
+    assert in_place([misread, done[3]], 1, {"rainbow_stacks": spots})
     # a lone block on the second stack whose colour is seen once is not: the first stack is where it goes
     alone = first + [blk("green", "large", 0.20, -0.06)]
     assert not in_place(alone, 3, {"rainbow_stacks": spots})

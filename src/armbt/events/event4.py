@@ -44,12 +44,18 @@ class RainbowStacks(Layout):
 
     def _has(self, bl, xy, rank: int, but: int | None = None) -> bool:
         """Does the column over the spot ``xy`` hold a block of the colour ``rank`` (other than block ``but``)?
-        Seen in it, or under its top when the top stands at the level of its own rank in ROYGBV (a rainbow
-        stack then holds every colour before its top: a camera sees only the top)."""
+        Seen in it, or under its top when as many blocks of its size fill the height under the top as colours
+        come before it in ROYGBV (a rainbow stack then holds every one of them: a camera sees only the top).
+        The count is from the top's height, not the detector's level: under depth noise a level can read one
+        off, a height of one-size cubes cannot."""
         col = [j for j in self._column(bl, xy) if j != but]
         if any(bl[j].rainbow == rank for j in col):
             return True
-        return bool(col) and bl[col[-1]].level == bl[col[-1]].rainbow and rank < bl[col[-1]].rainbow
+        if not col:
+            return False
+        top = bl[col[-1]]
+        under = geo.blocks_under(top.top, top.size, one_size=True)
+        return rank < top.rainbow == (top.level if under is None else under)
 
     def _missing(self, bl, b, col, low: int, k: int = 0) -> bool:
         """A block of ``b``'s size that the ``k``-th stack of that size is to take below ``b``: seen in no stack
