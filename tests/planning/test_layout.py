@@ -381,8 +381,8 @@ def test_a_repeated_colour_starts_the_second_rainbow_stack_as_the_scorer_counts_
     assert slot.position[:2] == pytest.approx((0.20, -0.06)) and slot.level == 0
     # a colour seen once never starts the second stack, even when the first cannot take it yet
     with pytest.raises(NoSlot):
-        plan_slot(blk("violet", "large", 0.1, 0.3), {"rainbow_stacks": spots}, first[:1] + [blk("green", "large", 0.2, 0.2)],
-                  model=M)
+        plan_slot(blk("violet", "large", 0.1, 0.3), {"rainbow_stacks": spots},
+                  first[:1] + [blk("green", "large", 0.2, 0.2)], model=M)
     # on the second stack, the repeated colour is in place and the first stack's blocks stay in place
     done = first + [blk("orange", "large", 0.20, -0.06)]
     assert [in_place(done, i, {"rainbow_stacks": spots}) for i in range(4)] == [True, True, True, True]
