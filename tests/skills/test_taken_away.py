@@ -10,7 +10,7 @@ from armbt.core import JointTrajectory
 from armbt.kinematics import choose, ik
 from armbt.model import ArmModel
 from armbt.skills import execute
-from armbt.skills.logic import GoalMet, gone_clear_of_the_arm
+from armbt.skills.logic import GoalMet, gone_clear_of_the_arm, gone_from_under
 
 MODEL = ArmModel.named("rx200")
 RED = {"colour": "red", "size": "large", "position": [0.15, 0.20, 0.038], "yaw": 0.0, "level": 0}
@@ -62,6 +62,18 @@ def test_a_block_the_arm_placed_and_saw_resting_is_judged_where_it_was_put():
     assert gone_clear_of_the_arm(skill_, [RED, BLUE], [BLUE], since=9.0) == 0
 
 
+def test_a_block_the_arm_moved_and_is_seen_where_it_was_put_is_not_gone():
+    # red placed at (0, -0.2) and seen there; blue gone where the arm's fingers came down since: nothing is
+    # gone clear of the arm (red's move does not stand in for blue)
+    moved = {"block": "red large", "from": (0.15, 0.20, 0.038), "to": (0.0, -0.20, 0.038), "time": 11.0,
+             "seen_at": 12.0}
+    skill_ = _skill([moved])
+    _send(skill_.arm, 12.5, (-0.15, 0.20, 0.05))
+    red_there = dict(RED, position=[0.0, -0.20, 0.038])
+    assert gone_clear_of_the_arm(skill_, [RED, BLUE], [red_there], since=9.0) == 0
+    assert gone_clear_of_the_arm(skill_, [RED, BLUE], [], since=9.0) == 1  # red gone from its slot too
+
+
 def test_a_block_let_go_at_its_slot_and_then_seen_nowhere_is_judged_from_that_look():
     # the place let red go at (0, -0.2) and its look at t=12 saw it nowhere: the pickup that reached its old
     # spot was before, and only the arm's motion after that look could have taken it
@@ -104,3 +116,28 @@ def test_a_stack_taken_apart_is_no_block_gone_but_a_block_taken_with_it_is():
     GoalMet._taken_away(check, [RED, BLUE], 4, fewest=3)
     check._last_time = 9.0
     assert GoalMet._taken_away(check, [BLUE], 2, fewest=2) == 1  # one certain drop: red, clear of the arm
+
+
+# a stack seen by its top: a small yellow at 101 mm has at least two blocks under it (two large: 76 mm)
+YELLOW_TOP = {"colour": "yellow", "size": "small", "position": [0.10, 0.25, 0.101], "yaw": 0.0, "level": 2}
+RED_UNDER = {"colour": "red", "size": "large", "position": [0.10, 0.25, 0.038], "yaw": 0.0, "level": 0}
+YELLOW_MOVED = dict(YELLOW_TOP, position=[0.0, 0.12, 0.025], level=0)
+UNSTACKED = {"block": "yellow small", "from": (0.10, 0.25, 0.101), "to": (0.0, 0.12, 0.025), "time": 11.0}
+
+
+def test_a_block_gone_from_under_a_top_the_arm_lifted_away_counts_once_the_arm_kept_clear_of_its_column():
+    # the arm took the yellow top off to (0, 0.12); its column now holds the red alone: one block is gone
+    # from under it, though no check ever saw it
+    skill_ = _skill([UNSTACKED])
+    _send(skill_.arm, 9.5, (0.10, 0.25, 0.09))  # the grasp of the top, before the release
+    assert gone_from_under(skill_, [YELLOW_TOP, BLUE], [RED_UNDER, YELLOW_MOVED, BLUE], since=9.0) == 1
+    # the yellow not where it was put, or a block seen where none was and no move put one: none counted
+    assert gone_from_under(skill_, [YELLOW_TOP, BLUE], [RED_UNDER, BLUE], since=9.0) == 0
+    knocked = {"colour": "green", "size": "large", "position": [0.2, 0.3, 0.038], "yaw": 0.0, "level": 0}
+    assert gone_from_under(skill_, [YELLOW_TOP, BLUE], [RED_UNDER, YELLOW_MOVED, BLUE, knocked], since=9.0) == 0
+    # the column still as high as the fewest cubes that filled it: nothing gone
+    two = dict(RED_UNDER, position=[0.10, 0.25, 0.076], level=1)
+    assert gone_from_under(skill_, [YELLOW_TOP, BLUE], [two, YELLOW_MOVED, BLUE], since=9.0) == 0
+    # the fingers back over the column after the release: the arm may have taken it
+    _send(skill_.arm, 12.0, (0.10, 0.25, 0.05))
+    assert gone_from_under(skill_, [YELLOW_TOP, BLUE], [RED_UNDER, YELLOW_MOVED, BLUE], since=9.0) == 0

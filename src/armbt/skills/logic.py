@@ -327,18 +327,23 @@ class GoalMet(Skill):
         ``seen`` is the most the board may hold now, ``fewest`` the fewest, stacks of mixed sizes allowed as at
         the start (default ``seen``; they differ by a stack ambiguous in height). The drop is the certain one:
         the fewest then against the most now -- a stack taken apart loses the slack its height gave the count,
-        and that is no block gone."""
+        and that is no block gone. A block hidden under a stack's top is never seen where it stood: once the arm
+        has lifted the top away, what is gone from its column is judged by :func:`gone_from_under`."""
         last = getattr(self, "_last_seen", None)
         taken = getattr(self, "_taken", 0)
         now = self.clock.now()
         if last is not None:
             arm_clear = self.params["holding"] is None and (not self.after_failed_fix or self._lost_after_release())
             drop = min(last, getattr(self, "_last_fewest", last)) - seen
-            if seen < last and drop > 0 and arm_clear and gone_clear_of_the_arm(
-                    self, self._last_blocks, blocks, self._last_time) >= drop:
-                taken += drop
+            hidden = gone_from_under(self, self._last_blocks, blocks, self._last_time) if arm_clear else 0
+            if seen < last and drop > 0:
+                if arm_clear and gone_clear_of_the_arm(self, self._last_blocks, blocks, self._last_time) \
+                        + hidden >= drop:
+                    taken += drop
             elif seen > last:
                 taken = max(0, taken - (seen - last))
+            elif hidden:  # gone from under a top the arm lifted away: lost in the slack the stack's height gave
+                taken += hidden
         self._last_seen, self._last_fewest, self._taken = seen, seen if fewest is None else fewest, taken
         self._last_blocks, self._last_time = list(blocks), now
         return taken
@@ -368,35 +373,89 @@ def last_seen(moves, block, since: float) -> tuple:
 
 
 def gone_clear_of_the_arm(skill_, before, now, since: float) -> int:
-    """How many of the blocks seen in ``before`` (at backend time ``since``) are gone from where they stood in
-    ``now`` (no block of their colour and size within :data:`SAME_PLACE`) with no part of the arm, along
-    every motion sent to it since each was last seen (:func:`last_seen`), coming nearer to it than the plans
-    keep from a block (the clearance model: :func:`armbt.planning.clearance.path_collisions`)."""
+    """How many of the blocks seen in ``before`` (at backend time ``since``) are gone in ``now`` -- no block of
+    their colour and size within :data:`SAME_PLACE` of where they stood, nor of where a move since put them
+    (:func:`last_seen`) -- with no part of the arm, along every motion sent to it since each was last seen,
+    coming nearer to it than the plans keep from a block (:func:`arm_kept_clear`)."""
+    seen_now = [b for b in layout.as_blocks(now) if b.kind == "block"]
+
+    def seen_at(b, xy) -> bool:
+        return any((o.colour, o.size) == (b.colour, b.size) and np.hypot(*(o.xy - xy)) <= SAME_PLACE for o in seen_now)
+
+    gone = [(b, *last_seen(skill_.context.moves, b, since)) for b in layout.as_blocks(before) if b.kind == "block"]
+    gone = [(where, when) for b, where, when in gone if not seen_at(b, b.xy) and not seen_at(b, where.xy)]
+    if not gone or skill_.arm is None:
+        return len(gone)
+    return sum(arm_kept_clear(skill_, where, when) for where, when in gone)
+
+
+def arm_kept_clear(skill_, where: layout.Block, since: float) -> bool:
+    """Did no part of the arm, along every motion sent to it since backend time ``since``, come nearer to the
+    block ``where`` than the plans keep from a block (the clearance model:
+    :func:`armbt.planning.clearance.path_collisions`), nor the fingers over it?"""
     from ..kinematics import joint_frames
     from ..planning.clearance import path_collisions
     from ..planning.params import params_for
     from .execute import swept_since
 
-    seen_now = [b for b in layout.as_blocks(now) if b.kind == "block"]
-    gone = [b for b in layout.as_blocks(before) if b.kind == "block" and not any(
-        (o.colour, o.size) == (b.colour, b.size) and np.hypot(*(o.xy - b.xy)) <= SAME_PLACE for o in seen_now)]
-    if not gone or skill_.arm is None:
-        return len(gone)
+    paths = swept_since(skill_.arm, since)
+    if not paths:
+        return True
     model = skill_.arm.model
-    params = params_for("adaptive", None, model)
-    clear = 0
-    for b in gone:
-        where, when = last_seen(skill_.context.moves, b, since)
-        paths = swept_since(skill_.arm, when)
-        if not paths:
-            clear += 1
+    Q = np.vstack(paths)
+    # the clearance model leaves out the fingers (they straddle a block they grasp): the gripper point
+    # over the block's footprint (as wide as the open fingers) and lower than FINGERS above its top
+    grip = joint_frames(model, Q)[:, -1, :3, 3]  # the gripper frame of each sample (batched FK)
+    reach = 0.5 * where.edge * math.sqrt(2.0) + 0.5 * model.gripper_max
+    fingers = (np.hypot(grip[:, 0] - where.xy[0], grip[:, 1] - where.xy[1]) < reach) \
+        & (grip[:, 2] < where.top + FINGERS)
+    return not fingers.any() and not path_collisions(model, Q, [where], None, params_for("adaptive", None, model))
+
+
+#: m: a block this close (x/y) to where a stack's top stood is in its column
+IN_COLUMN = 0.02
+
+
+def gone_from_under(skill_, before, now, since: float) -> int:
+    """How many blocks hidden under a stack's top in ``before`` (at backend time ``since``) are certainly gone
+    in ``now``, taken by someone: the arm moved that top away since (a move from where it stood, and the top
+    seen now where it was put), the fewest cubes that filled the height under it then are more than the most
+    that stand in its column now, no part of the arm came near the column after it let the top go, and every
+    block seen now was seen before where it stands, is where a move put it, or stands in such a column (a
+    block the arm knocked out from under a top lands somewhere: then none is counted)."""
+    moves = [m for m in skill_.context.moves if m.get("time", -1.0) >= since - 1e-9]
+    bl = layout.as_blocks(before)
+    seen_now = [b for b in layout.as_blocks(now) if b.kind == "block"]
+    columns = []  # (column spot, height under the lifted top, blocks gone from under it, since when to judge)
+    for i, top in enumerate(bl):
+        if top.kind != "block" or top.size not in layout.SIZES or not layout.is_top(bl, i):
             continue
-        Q = np.vstack(paths)
-        # the clearance model leaves out the fingers (they straddle a block they grasp): the gripper point
-        # over the block's footprint (as wide as the open fingers) and lower than FINGERS above its top
-        grip = joint_frames(model, Q)[:, -1, :3, 3]  # the gripper frame of each sample (batched FK)
-        reach = 0.5 * where.edge * math.sqrt(2.0) + 0.5 * model.gripper_max
-        fingers = (np.hypot(grip[:, 0] - where.xy[0], grip[:, 1] - where.xy[1]) < reach) \
-            & (grip[:, 2] < where.top + FINGERS)
-        clear += not fingers.any() and not path_collisions(model, Q, [where], None, params)
-    return clear
+        move = next((m for m in moves if m["block"] == f"{top.colour} {top.size}"
+                     and np.hypot(*(np.asarray(m["from"][:2]) - top.xy)) <= SAME_PLACE
+                     and any((o.colour, o.size) == (top.colour, top.size)
+                             and np.hypot(*(np.asarray(m["to"][:2]) - o.xy)) <= SAME_PLACE for o in seen_now)), None)
+        fewest = layout.blocks_under(top.position[2], top.size)
+        under = int(top.level or 0) if fewest is None else fewest
+        if move is None or not under:
+            continue
+        col = [o for o in seen_now if np.hypot(*(o.xy - top.xy)) <= IN_COLUMN]
+        standing = 0
+        if col:
+            rest = max(col, key=lambda o: o.top)
+            most = layout.blocks_under(rest.position[2], rest.size, most=True)
+            standing = 1 + (int(rest.level or 0) if most is None else most)
+        if under > standing:
+            columns.append((top.xy, top.bottom, under - standing, move.get("seen_at", move["time"])))
+    if not columns:
+        return 0
+
+    def accounted(o) -> bool:
+        return (any((b.colour, b.size) == (o.colour, o.size) and np.hypot(*(b.xy - o.xy)) <= SAME_PLACE for b in bl)
+                or any(m["block"] == f"{o.colour} {o.size}"
+                       and np.hypot(*(np.asarray(m["to"][:2]) - o.xy)) <= SAME_PLACE for m in moves)
+                or any(np.hypot(*(o.xy - xy)) <= IN_COLUMN for xy, *_ in columns))
+
+    if skill_.arm is None or not all(accounted(o) for o in seen_now):
+        return 0
+    return sum(gone for xy, height, gone, when in columns if arm_kept_clear(
+        skill_, layout.Block("unknown", "large", (float(xy[0]), float(xy[1]), height), 0.0), when))

@@ -450,7 +450,10 @@ class Unstack(MotionSkill):
             self.blackboard[self.params["into"]] = self.spot
             moved = layout.Block(self.block.colour, self.block.size, tuple(self.spot.position),
                                  float(self.spot.yaw or 0.0))
+            self.context.note_move(self, f"{self.block.colour} {self.block.size}", self.block.position,
+                                   self.spot.position)
             self.release = ReleaseCheck(self, self.block.colour, self.block.size, self.spot,
-                                        self.params["calibration"], self.sight + [moved], prefix="unstacking")
+                                        self.params["calibration"], self.sight + [moved], prefix="unstacking",
+                                        move=self.context.moves[-1])
         return self.release.status()
 
