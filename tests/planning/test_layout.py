@@ -223,9 +223,18 @@ def test_stack_layout_fills_its_spots_in_order_up_to_the_height():
 
 def test_stack_layout_never_puts_a_large_block_on_a_small_one():
     small = [blk("blue", "small", 0.14, -0.11)]
-    with pytest.raises(NoSlot):
+    with pytest.raises(NoSlot, match="a small block tops every stack"):
         plan_slot(blk("red", "large", 0.1, 0.3), {"stack": {"at": [[0.14, -0.11]]}}, small, model=M)
     assert plan_slot(blk("red", "small", 0.1, 0.3), {"stack": {"at": [[0.14, -0.11]]}}, small, model=M).level == 1
+
+
+def test_a_stack_too_tall_to_top_says_so():
+    # six large blocks (top 228 mm): no vertical place reaches above them, however high the layout allows
+    tower = [blk(c, "large", 0.14, -0.11, level=k, below=0.038 * k) for k, c in enumerate(COLOURS)]
+    with pytest.raises(NoSlot, match="out of the arm's reach"):
+        plan_slot(blk("red", "large", 0.1, 0.3), {"stack": {"at": [[0.14, -0.11]]}}, tower, model=M)
+    with pytest.raises(NoSlot, match="every stack is 6 high"):
+        plan_slot(blk("red", "large", 0.1, 0.3), {"stack": {"at": [[0.14, -0.11]], "height": 6}}, tower, model=M)
 
 
 def test_a_free_spot_near_the_base_keeps_its_clearance():

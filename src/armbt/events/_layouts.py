@@ -60,7 +60,21 @@ class Stack(Layout):
                                   f"stack {k + 1}, level {geo.column_height(col) + 1}")
             if slot is not None:
                 return slot
-        raise NoSlot(f"no stack (at {spots}, {height} high) can take the {b.size} {b.colour} block")
+        raise NoSlot(f"no stack (at {spots}, {height} high) can take the {b.size} {b.colour} block"
+                     f"{self._why_not(b, blocks, spots, height)}")
+
+    @staticmethod
+    def _why_not(b, blocks, spots, height: int) -> str:
+        """Why every stack refused ``b``, when one reason covers them all (else nothing)."""
+        cols = [[c for c in geo.column_at(blocks, xy) if geo.index_of([c], b) is None] for xy in spots]
+        if b.size == "large" and all(col and col[-1].size == "small" for col in cols):
+            return ": a small block tops every stack, and a large block never goes on a small one"
+        if all(geo.column_height(col) >= height for col in cols):
+            return f": every stack is {height} high"
+        if all(col and geo.column_height(col) < height and not (col[-1].size == "small" and b.size == "large")
+               for col in cols):
+            return ": a place on top of every stack is out of the arm's reach for a vertical place"
+        return ""
 
     def holds(self, blocks, i):
         return geo.stacked_on(blocks, i, self.spots)
