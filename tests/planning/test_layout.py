@@ -844,3 +844,20 @@ def test_reach_checks_of_many_spots_at_once_answer_as_one_spot_at_a_time():
         together = vertical_places_ok(model, spots, 0.0, E["large"])
         assert together == [vertical_place_ok(model.replace(), s, 0.0, E["large"]) for s in spots]
         assert any(together) and not all(together)
+
+
+def test_every_free_spot_offered_to_the_so101_can_be_placed_into():
+    """The SO-101's one jaw holds a block's centre half an edge off its gripper point and its body is too wide
+    for a level place on the board: behind the base line, where only a wedge of the pan's range reaches, the
+    block's centre alone is reachable at spots no place reaches. Each spot the search offers (each set aside
+    in turn, as a placeable plan_slot does with one it cannot plan) can be placed into."""
+    so = ArmModel.named("so101")
+    sorted_blue = blk("blue", "large", 0.116, -0.033)
+    held = blk("blue", "large", 0.07, 0.17)
+    reserved = []
+    for _ in range(3):
+        slot = find_free_spot(held, [sorted_blue, held], model=so, near=(0.12, -0.03),
+                              region=(0.02, 0.28, -0.135, -0.029), gap=0.011, pitch=0.005, reserved=reserved,
+                              avoid=[((0.116, -0.033), 0.06)])
+        plan_place(so, slot, strategy="adaptive", held="large")  # raises if no place plan exists
+        reserved.append((slot.xy, 0.001))

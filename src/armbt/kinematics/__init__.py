@@ -22,6 +22,7 @@ from .rotations import (
     rot_z,
     rotation_zxy,
     rotation_zxy_batch,
+    square_rolls,
     wrap_angle,
 )
 
@@ -29,5 +30,5 @@ __all__ = [
     "DEFAULT_PSIS", "IKSolutions", "choose", "approach_pitch", "base_box", "exp_twist", "fk", "fk_batch", "fk_poe",
     "joint_frames", "stretched_level", "ik", "ik_batch", "ik_each", "ik_pose", "pose_targets", "solve", "elbow_up",
     "ik_numeric", "CUBE_SYMMETRY", "euler_zxy", "euler_zxy_batch", "fold_angle", "rot_x", "rot_y", "rot_z",
-    "rotation_zxy", "rotation_zxy_batch", "wrap_angle",
+    "rotation_zxy", "rotation_zxy_batch", "square_rolls", "wrap_angle",
 ]

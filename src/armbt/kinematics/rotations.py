@@ -95,3 +95,12 @@ def fold_angle(a: float, period: float) -> float:
     half = 0.5 * period
     return half - math.fmod(math.fmod(half - a, period) + period, period)
 
+
+def square_rolls(theta1: float, yaw: float, zero: float = 0.0) -> list[float]:
+    """Wrist-roll candidates for a vertical grasp/place of a square thing of world yaw ``yaw`` at heading
+    ``theta1``: the fold with the smallest turn of the roll joint (whose zero is the gripper frame's roll
+    ``zero``, :attr:`~armbt.model.ArmModel.roll_zero`) first, then the other finger orientation (a quarter
+    turn away)."""
+    base = fold_angle(theta1 - yaw - zero, CUBE_SYMMETRY)
+    alt = base - math.copysign(HALF_PI, base) if abs(base) > 1e-12 else HALF_PI
+    return [zero + r for r in [base, alt] + ([-HALF_PI] if abs(base) <= 1e-12 else [])]

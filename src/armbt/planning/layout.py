@@ -335,6 +335,58 @@ def vertical_places_ok(model, xys, support_height: float, edge: float, approach_
     return ok
 
 
+def offset_place_ok(model, xy, support_height: float, edge: float, approach_offset: float = 0.03,
+                    grasp_depth_fraction: float = 0.5, release_gap: float = 0.004) -> bool:
+    """Can a place put an unturned block of ``edge`` at ``xy`` where a one-jaw gripper holds it? Its jaws hold the
+    block's centre :meth:`~armbt.model.ArmModel.grasp_offset` along the gripper's x axis, so a place's gripper
+    point stands half an edge off the spot, towards the face the fixed jaw is on, and which face that is follows
+    the wrist roll: the check asks the poses a place asks (each psi of the arm's ``place_psis``; a vertical one
+    at the rolls that leave the block unturned, :func:`~armbt.kinematics.square_rolls`) and the approach point
+    ``approach_offset`` back from each, a level one only where the gripper's body stays above the board.
+    Near the edge of an arm's reach the centre alone (what
+    :func:`vertical_places_ok` asks) is reachable where none of these is. Always True where the held centre is
+    the gripper point (two fingers)."""
+    from ..kinematics import fk, ik, square_rolls
+    from .params import params_for  # noqa: PLC0415
+
+    model = _model(model)
+    offset = model.grasp_offset(edge)
+    if not offset:
+        return True
+    target = np.array([xy[0], xy[1], support_height + release_gap + edge * (1.0 - grasp_depth_fraction)])
+    heading = math.atan2(-xy[0], xy[1])
+    body = params_for("adaptive", None, model).gripper_body
+
+    def body_below(T) -> bool:  # the gripper body's box (the arm's ``recipe: gripper_body``) dips under the board
+        if not body:
+            return False
+        x0, x1, b0, b1, zh = body
+        return min(T[2, 3] + x * T[2, 0] - back * T[2, 1] + z * T[2, 2]
+                   for x in (x0, x1) for back in (b0, b1) for z in (-zh, zh)) < 0.0
+
+    def solve(point, psi, roll, branch=None):
+        sols = ik(model, point, [psi], roll=roll)
+        for k in np.flatnonzero(sols.valid):
+            if branch is None or (bool(sols.flipped[k]), bool(sols.elbow_up[k])) == branch:
+                return sols.q[k], (bool(sols.flipped[k]), bool(sols.elbow_up[k]))
+        return None
+
+    for psi in model.recipe.get("place_psis", (-math.pi / 2,)):
+        vertical = abs(psi + math.pi / 2) < 1e-9
+        axis = np.array([-math.sin(heading) * math.cos(psi), math.cos(heading) * math.cos(psi), math.sin(psi)])
+        for roll in square_rolls(heading, 0.0, model.roll_zero) if vertical else [0.0]:
+            point, pose = target, solve(target, psi, roll)
+            for _ in range(3):  # the gripper's x turns a little with the pose: three rounds settle it
+                if pose is None:
+                    break
+                point = target - offset * fk(model, pose[0])[:3, 0]
+                pose = solve(point, psi, roll, pose[1])
+            if pose is not None and not body_below(fk(model, pose[0])) \
+                    and solve(point - approach_offset * axis, psi, roll, pose[1]) is not None:
+                return True
+    return False
+
+
 def _slot_on_board(xy, edge: float) -> bool:
     # a slot is placed unturned: its half edge, plus 5 mm so a place's release offset stays on the board
     return on_board(xy[0], xy[1], 0.5 * edge + 0.005)
@@ -415,7 +467,8 @@ def find_free_spot(block, blocks: Sequence, *, model=None, near=None, region=Non
     Candidates lie on a ``pitch`` grid over ``region`` ([xmin, xmax, ymin, ymax], default the whole
     board); a candidate is free when it is on the board, clear of the base and the tags, at least ``gap``
     from every block footprint (the moved block itself excluded) and every ``reserved`` (xy, edge), its
-    centre at least r from every ``avoid`` (xy, r), and a vertical place there is reachable. Order: distance
+    centre at least r from every ``avoid`` (xy, r), and a vertical place there is reachable (:func:`vertical_places_ok`;
+    on a one-jaw gripper also where its jaws hold the block, :func:`offset_place_ok`). Order: distance
     to ``near``, then x, then y.
     """
     model = _model(model)
@@ -442,7 +495,7 @@ def find_free_spot(block, blocks: Sequence, *, model=None, near=None, region=Non
     # one spot, and near spots are often out of reach together
     while chunk := list(itertools.islice(free, REACH_CHUNK)):
         for p, ok in zip(chunk, vertical_places_ok(model, chunk, 0.0, b.edge, approach_offset)):
-            if ok:
+            if ok and offset_place_ok(model, p, 0.0, b.edge, approach_offset):
                 return Slot(position=(p[0], p[1], b.edge), support_height=0.0, level=0, layout=layout,
                             note=f"free spot nearest ({near[0]:.3f}, {near[1]:.3f})")
     raise NoSlot(f"no free reachable spot for the {b.size} {b.colour} block in the region {region}")

@@ -29,14 +29,14 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 from ..errors import ArmbtError
-from ..kinematics import CUBE_SYMMETRY, fold_angle
+from ..kinematics import CUBE_SYMMETRY, fold_angle, square_rolls
 from . import trajectory
 from .body import _finger_yaw, _vertical, arm_points
 from .clearance import _boxes, _joint_move_clear, check_plan, check_segments, path_collisions
 from .layout import Slot, as_block, as_blocks
 from .params import ADAPTIVE, HALF_PI, SEED, STRATEGIES, VERTICAL, RecipeParams, params_for
 from .plans import Held, Plan, Step
-from .routes import _finish, _hover, _mk, _over_base, _plan_at, _rolls
+from .routes import _finish, _hover, _mk, _over_base, _plan_at
 
 __all__ = ["ADAPTIVE", "HALF_PI", "SEED", "STRATEGIES", "VERTICAL", "Held", "Plan", "RecipeParams", "Step",
            "arm_points", "check_plan", "check_segments", "first_placeable", "grasp_point", "park_route",
@@ -144,7 +144,7 @@ def plan_pickup(model, block, strategy: str = "seed", obstacles: Sequence = (), 
     held_open = Held(b.size, b.height, depth, 0.0, b.colour)
 
     def roll_for(t1, psi):
-        return _rolls(t1, b.yaw, model.roll_zero) if _vertical(psi) else [0.0]
+        return square_rolls(t1, b.yaw, model.roll_zero) if _vertical(psi) else [0.0]
 
     def near(app, tgt, a):
         return ([_mk("approach", app, settle=p.settle_waypoint),
@@ -222,7 +222,7 @@ def plan_place(model, target_xyz, yaw: float = 0.0, support_height: float | None
             f"{1000 * support:.0f} mm high")
 
     def roll_for(t1, psi):
-        return _rolls(t1, yaw - h.yaw_offset, model.roll_zero) if _vertical(psi) else [0.0]
+        return square_rolls(t1, yaw - h.yaw_offset, model.roll_zero) if _vertical(psi) else [0.0]
 
     def near(app, tgt, a):
         return ([_mk("approach", app, holding=True, settle=p.settle_waypoint),

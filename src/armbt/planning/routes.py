@@ -9,10 +9,10 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import Unreachable
-from ..kinematics import CUBE_SYMMETRY, fk, fold_angle
+from ..kinematics import fk
 from .body import _axis, _line_ok, _Pose, _solve, _solve_any, _vertical, _why_not
 from .clearance import check_segments
-from .params import HALF_PI, RecipeParams
+from .params import RecipeParams
 from .plans import Held, Plan, Step
 
 
@@ -21,15 +21,6 @@ def _start(model, start_q) -> np.ndarray:
         return np.zeros(model.n)
     q = np.asarray(start_q, dtype=float).reshape(model.n)
     return q
-
-
-def _rolls(theta1: float, yaw: float, zero: float = 0.0) -> list[float]:
-    """Wrist-roll candidates for a vertical grasp/place of a square thing of world yaw ``yaw``: the
-    fold with the smallest turn of the roll joint (whose zero is the gripper frame's roll ``zero``,
-    :attr:`~armbt.model.ArmModel.roll_zero`) first, then the other finger orientation (a quarter turn away)."""
-    base = fold_angle(theta1 - yaw - zero, CUBE_SYMMETRY)
-    alt = base - math.copysign(HALF_PI, base) if abs(base) > 1e-12 else HALF_PI
-    return [zero + r for r in [base, alt] + ([-HALF_PI] if abs(base) <= 1e-12 else [])]
 
 
 def _over_base(model, theta1: float, p: RecipeParams) -> _Pose | None:
