@@ -175,3 +175,29 @@ def test_no_block_touches_the_arm_in_its_start_pose(sim):
         backend.clock.advance(0.2)
         assert not backend.world.blocks_touching_arm(), seed
         backend.close()
+
+
+def test_a_draw_with_no_room_left_is_drawn_again_and_every_seed_gives_its_scene():
+    # on the SO-101's small board, seed 48's first draw of event2-l2 leaves no room for its last block
+    from armbt import events
+    from armbt.events import _scenes
+    from armbt.world import use_board
+
+    so101 = ArmModel.named("so101")
+    ev = events.get("event2")
+    use_board(so101.board)
+    try:
+        scene = ev.scene("event2-l2", 48, so101)
+        assert len(scene.blocks) == 6 and scene == ev.scene("event2-l2", 48, so101)
+        redraws = _scenes.REDRAWS
+        _scenes.REDRAWS = 0  # the first draw only
+        try:
+            with pytest.raises(_scenes.NoRoom):
+                ev.scene("event2-l2", 48, so101)
+            first = [ev.scene("event2-l2", seed, so101) for seed in range(5)]
+        finally:
+            _scenes.REDRAWS = redraws
+        # a seed whose first draw fits is that draw, as it always was
+        assert first == [ev.scene("event2-l2", seed, so101) for seed in range(5)]
+    finally:
+        use_board(None)

@@ -103,13 +103,35 @@ class Placer:
                 continue
             self.piles.append((x, y, radius))
             return x, y, yaw
-        raise ArmbtError("could not place every object without overlap (too many for the region?)")
+        raise NoRoom("could not place every object without overlap (too many for the region?)")
+
+
+class NoRoom(ArmbtError):
+    """A random placement left no room for the next object (the region is too small for them, or this
+    draw put the first ones in the way)."""
+
+
+#: fresh draws :func:`build` tries when a draw's placement gets stuck, before it gives up
+REDRAWS = 20
 
 
 def build(name: str, seed: int, model: ArmModel, region: Region, blocks: list[tuple[str, str]],
            max_height: int = 1, stack_fraction: float = 0.0, distractors: tuple[str, ...] = ()) -> Scene:
-    """Place ``blocks`` [(colour, size)] in piles of 1..max_height, bigger under smaller."""
-    rng = np.random.default_rng([seed, sum(map(ord, name))])
+    """Place ``blocks`` [(colour, size)] in piles of 1..max_height, bigger under smaller. A draw whose random
+    placement gets stuck (on a small arm's board a few first spots can leave no room for the rest) is drawn
+    again from the seed and the attempt, so every seed gives a scene and the same scene every time."""
+    for attempt in range(REDRAWS + 1):
+        key = [seed, sum(map(ord, name))] + ([attempt] if attempt else [])
+        try:
+            return _draw(np.random.default_rng(key), name, seed, model, region, blocks, max_height,
+                         stack_fraction, distractors)
+        except NoRoom:
+            if attempt == REDRAWS:
+                raise
+
+
+def _draw(rng, name, seed, model, region, blocks, max_height, stack_fraction, distractors) -> Scene:
+    """One draw of :func:`build`'s scene from ``rng``."""
     order = list(range(len(blocks)))
     rng.shuffle(order)
     # group into piles: each block starts a pile, or (with stack_fraction) joins an open pile
