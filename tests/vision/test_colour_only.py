@@ -334,3 +334,35 @@ def test_a_three_high_stack_whose_top_projects_past_the_boards_far_edge_is_read(
     top = [b for b in det.blocks if b.colour == "red"]
     assert len(top) == 1 and (top[0].size, top[0].level) == ("large", 2)
     assert top[0].position[:2] == pytest.approx([0.1723, 0.2401], abs=0.004)
+
+
+def test_a_two_high_stack_whose_region_turns_from_its_top_face_reads_at_its_level():
+    # a two-high small stack on tag 3 under typical realism: the bounding rectangle of its region (the top face
+    # and both cubes' sides, the top 2 mm off the cube under it) is turned ~9 deg from the top face, and at the
+    # region's own yaw no stack's outline fits; touching the tag's black the region was dropped as occluded
+    from armbt.drivers.sim import open_sim
+    from armbt.model import ArmModel
+    from armbt.world import use_board
+
+    so = ArmModel.named("so101")
+    backend = open_sim("event2-l2", 13, model=so, realism="typical")
+    try:
+        first = backend.camera.capture()
+        ext = calibrate(first.rgb, first.intrinsics)
+        w = backend.world
+        poses = iter([(0.162155, 0.232965, 0.024898, -0.623293), (0.164224, 0.233866, 0.049765, -0.627823)])
+        for body, colour, size, edge in w.blocks_meta:
+            if (colour, size) == ("yellow", "small"):
+                x, y, top, yaw = next(poses)
+                w.p.resetBasePositionAndOrientation(body, [x, y, top - edge / 2],
+                                                    w.p.getQuaternionFromEuler([0, 0, yaw]),
+                                                    physicsClientId=w.client)
+        w.set_joint_positions(np.array(so.named_poses["park"]))
+        frame = backend.camera.capture()
+        det = detect(frame.rgb, None, frame.intrinsics, ext)
+    finally:
+        backend.close()
+        use_board(None)
+    top = [b for b in det.blocks if b.colour == "yellow"]
+    assert len(top) == 1 and (top[0].size, top[0].level) == ("small", 1), top
+    assert top[0].position[:2] == pytest.approx([0.164224, 0.233866], abs=0.004)

@@ -38,6 +38,10 @@ SILHOUETTE_MARGIN = 0.4
 #: the most a stack's outline may misfit the region, as a share of its area (a one-colour stack's sides, a
 #: cube or two placed a few mm off the one under it, the region's anti-aliased rim: 20 % measured)
 SILHOUETTE_MISFIT = 0.25
+#: rad: the turns of a region's own yaw a stack's outline is also tried at where it fits none at that yaw: the
+#: region's bounding rectangle takes in the sides of the cubes under the top, each placed at its own yaw and a
+#: few mm off the one under it (measured: a two-high stack of small cubes whose region's yaw is 9 deg off its top's)
+SILHOUETTE_TURNS = tuple(math.radians(d) for d in (-3, 3, -6, 6, -9, 9, -12, 12))
 #: (size class, edge, level): the top face at (level + 1) x edge
 _FLAT_HYPOTHESES = tuple((name, size, level) for name, size in SIZES.items() for level in range(STACK_LEVELS + 1))
 
@@ -121,9 +125,9 @@ def _measure_flat(out: Detection, comp, hsv, g: Geometry, origin, colour, size_t
     if region is not None:
         read = _silhouette_level([f for f in fits if f["level"] == 0], region, g, origin)
         if read is not None:
-            name, h, level, _ambiguous = read
-            best = next((f for f in fits if f["name"] == name and f["level"] == level), None) \
-                or _fit_at(comp, ys, xs, dirs, g, name, SIZES[name], h, level)
+            name, h, level, _ambiguous, turn = read
+            best = next((f for f in fits if f["name"] == name and f["level"] == level and not turn), None) \
+                or _fit_at(comp, ys, xs, dirs, g, name, SIZES[name], h, level, turn)
     # the region is a stack's outline (cubes under the top): no disc, nothing hiding it
     outlined = region is not None and read is not None and read[2] > 0
     name, size, h, pts, pix = best["name"], best["size"], best["h"], best["pts"], best["pix"]
@@ -228,15 +232,16 @@ def _fit_flat(pts: np.ndarray, foot: np.ndarray, yaw: float, size: float, h: flo
     return dict(centre=foot + rot @ centre_local, edges=edges, err=err, fill=fill, yaw=yaw, extent=extent)
 
 
-def _fit_at(comp, ys, xs, dirs, g: Geometry, name: str, size: float, h: float, level: int) -> dict:
-    """One hypothesis: the component's top face of edge ``size`` at height ``h``, ``level`` cubes under it."""
+def _fit_at(comp, ys, xs, dirs, g: Geometry, name: str, size: float, h: float, level: int, turn: float = 0.0) -> dict:
+    """One hypothesis: the component's top face of edge ``size`` at height ``h``, ``level`` cubes under it, its yaw
+    the region's own turned by ``turn``."""
     import cv2
 
     tz = float(g.t[2])
     pts = g.t[:2] + ((h - tz) / dirs[:, 2])[:, None] * dirs[:, :2]  # world xy on the plane z = h
     pix = g.pixel_size * (tz - h) / tz  # metres per pixel at this height
     (_, _), (rw, rh), ang = cv2.minAreaRect((pts * 1000.0).astype(np.float32))
-    yaw = refine_yaw(pts, pts.mean(axis=0), math.radians(ang), comp, ys, xs)
+    yaw = refine_yaw(pts, pts.mean(axis=0), math.radians(ang), comp, ys, xs) + turn
     # sides to its own bottom (cubes of other colours below) or to the board (one colour all the way down)
     fit = min((_fit_flat(pts, g.t[:2], yaw, size, h, tz, pix, bottom) for bottom in {h - size, 0.0}),
               key=lambda f: f["err"])
@@ -268,10 +273,48 @@ def _silhouette_level(fits0: list[dict], region: np.ndarray, g: Geometry, origin
     the top face's centre). The top face's image is the same whatever the height (it is what the camera
     sees); the higher the top, the further the cubes under it reach towards the foot point (and the smaller
     a top face that image is). The region's pixels inside the widest outline are compared with each stack's,
-    of either top size: those outside it, and its own area they leave empty, are its misfit. Those that misfit
+    of either top size: those outside it, and its own area they leave empty, are its misfit. Where none fits
+    within :data:`SILHOUETTE_MISFIT` at the region's own yaw, the top face is tried turned by each of
+    :data:`SILHOUETTE_TURNS` (its far edges fitted again) and the turn that fits best is kept. Those that misfit
     less than :data:`SILHOUETTE_MARGIN` of the area where their outlines differ more than the best are not told
     apart from it: all of one size and one size each, the lowest is taken (flagged as such); else None.
-    Returns (size class, top height, cubes under it, whether another height fitted alike)."""
+    Returns (size class, top height, cubes under it, whether another height fitted alike, the turn)."""
+    def share(tried) -> float:  # the best-fitting stack's misfit, a share of its area
+        k = int(np.argmin(tried[2]))
+        return float(tried[2][k] / tried[3][k])
+
+    tz = float(g.t[2])
+    turn, fitted = 0.0, _outline_misfits(fits0, region, g, origin)
+    if share(fitted) > SILHOUETTE_MISFIT:
+        for t in SILHOUETTE_TURNS:
+            turned = [dict(f, **_fit_flat(f["pts"], g.t[:2], f["yaw"] + t, f["size"], f["h"], tz, f["pix"]))
+                      for f in fits0]
+            tried = _outline_misfits(turned, region, g, origin)
+            if share(tried) < share(fitted):
+                turn, fitted = t, tried
+    stacks, masks, misfit, areas, cell_area = fitted
+    best = int(np.argmin(misfit))
+    if misfit[best] > SILHOUETTE_MISFIT * areas[best]:
+        return None  # nothing like a stack's outline (a neighbour touching it, a hidden part)
+    # the stacks not told apart from the best: its band against each is too thin or not clearly emptier
+    close = [k for k in range(len(stacks)) if k == best or (lambda band: band < SILHOUETTE_RESOLUTION
+             * stacks[best][1][-1] or misfit[k] - misfit[best] < SILHOUETTE_MARGIN * band)(
+             np.count_nonzero(masks[best] ^ masks[k]) * cell_area)]
+    if len({stacks[k][0] for k in close}) > 1 or any(e != stacks[k][1][-1] for k in close for e in stacks[k][1]):
+        # another top size, or a stack of mixed sizes: the top face's ring on a larger cube, partly hidden and
+        # shaded, fits the outlines of more than one height as well (measured: a small cube on a large one read
+        # a level high)
+        return None
+    # of one size's stacks that fit alike, the lowest: a stack never reads higher than it stands
+    low = min(close, key=lambda k: len(stacks[k][1]))
+    name, edges = stacks[low]
+    return name, float(sum(edges)), len(edges) - 1, len(close) > 1, turn
+
+
+def _outline_misfits(fits0: list[dict], region: np.ndarray, g: Geometry, origin):
+    """Every stack of :func:`_stack_hypotheses` under each of ``fits0``'s top faces (see
+    :func:`_silhouette_level`): ((size class, edges bottom first) each, their outline masks, misfits, areas, m^2
+    per mask cell)."""
     import cv2
 
     ry0, rx0 = origin
@@ -315,22 +358,7 @@ def _silhouette_level(fits0: list[dict], region: np.ndarray, g: Geometry, origin
     areas = np.array([np.count_nonzero(m) * cell_area for m in masks])
     seen = inside.sum(axis=1) * pix_area
     misfit = (anywhere & ~inside).sum(axis=1) * pix_area + np.maximum(0.0, areas - seen)
-    best = int(np.argmin(misfit))
-    if misfit[best] > SILHOUETTE_MISFIT * areas[best]:
-        return None  # nothing like a stack's outline (a neighbour touching it, a hidden part)
-    # the stacks not told apart from the best: its band against each is too thin or not clearly emptier
-    close = [k for k in range(len(stacks)) if k == best or (lambda band: band < SILHOUETTE_RESOLUTION
-             * stacks[best][1][-1] or misfit[k] - misfit[best] < SILHOUETTE_MARGIN * band)(
-             np.count_nonzero(masks[best] ^ masks[k]) * cell_area)]
-    if len({stacks[k][0] for k in close}) > 1 or any(e != stacks[k][1][-1] for k in close for e in stacks[k][1]):
-        # another top size, or a stack of mixed sizes: the top face's ring on a larger cube, partly hidden and
-        # shaded, fits the outlines of more than one height as well (measured: a small cube on a large one read
-        # a level high)
-        return None
-    # of one size's stacks that fit alike, the lowest: a stack never reads higher than it stands
-    low = min(close, key=lambda k: len(stacks[k][1]))
-    name, edges = stacks[low]
-    return name, float(sum(edges)), len(edges) - 1, len(close) > 1
+    return stacks, masks, misfit, areas, cell_area
 
 
 def _in_convex(pts: np.ndarray, hull: np.ndarray) -> np.ndarray:
