@@ -861,3 +861,18 @@ def test_every_free_spot_offered_to_the_so101_can_be_placed_into():
                               avoid=[((0.116, -0.033), 0.06)])
         plan_place(so, slot, strategy="adaptive", held="large")  # raises if no place plan exists
         reserved.append((slot.xy, 0.001))
+
+
+def test_a_spot_only_the_over_the_top_branch_reaches_is_not_offered_to_the_so101():
+    """Behind the base line at the pan's wedge a place may reach a spot only over the top (the pan turned half a
+    turn, the arm bent back over its base): the search leaves such a spot out."""
+    from armbt.planning.layout import Slot, offset_place_ok
+
+    so = ArmModel.named("so101")
+    spot = (0.23, -0.10)
+    plan = plan_place(so, Slot(position=(*spot, 0.038), support_height=0.0, level=0, layout="by_size"),
+                      strategy="adaptive", held="large")
+    release = next(s for s in plan.steps if s.name == "release")
+    assert release.q[0] > 0.0  # facing the spot (x > 0) the pan turns negative: this is the other branch
+    assert not offset_place_ok(so, spot, 0.0, 0.038)
+    assert offset_place_ok(so, (0.24, -0.08), 0.0, 0.038)  # reached facing it

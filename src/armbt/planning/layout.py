@@ -342,7 +342,8 @@ def offset_place_ok(model, xy, support_height: float, edge: float, approach_offs
     point stands half an edge off the spot, towards the face the fixed jaw is on, and which face that is follows
     the wrist roll: the check asks the poses a place asks (each psi of the arm's ``place_psis``; a vertical one
     at the rolls that leave the block unturned, :func:`~armbt.kinematics.square_rolls`) and the approach point
-    ``approach_offset`` back from each, a level one only where the gripper's body stays above the board.
+    ``approach_offset`` back from each, a level one only where the gripper's body stays above the board, each
+    facing the spot (not over the top).
     Near the edge of an arm's reach the centre alone (what
     :func:`vertical_places_ok` asks) is reachable where none of these is. Always True where the held centre is
     the gripper point (two fingers)."""
@@ -367,7 +368,9 @@ def offset_place_ok(model, xy, support_height: float, edge: float, approach_offs
     def solve(point, psi, roll, branch=None):
         sols = ik(model, point, [psi], roll=roll)
         for k in np.flatnonzero(sols.valid):
-            if branch is None or (bool(sols.flipped[k]), bool(sols.elbow_up[k])) == branch:
+            # facing the spot: a pose over the top (the pan half a turn round, the arm bent back over its base)
+            # sweeps the row of sorted blocks beside the spot on its way down (measured: one knocked 45 mm)
+            if (branch is None and not sols.flipped[k]) or (bool(sols.flipped[k]), bool(sols.elbow_up[k])) == branch:
                 return sols.q[k], (bool(sols.flipped[k]), bool(sols.elbow_up[k]))
         return None
 
