@@ -287,22 +287,24 @@ def test_a_stack_of_one_colour_is_read_at_its_level_not_as_one_tall_or_hidden_bl
         assert d < 0.004, (key, d)
 
 
-def _so101_typical_look(where: dict):
-    """The SO-101 webcam's colour-only read of event2-l2 (seed 2) under typical realism, each block of ``where``
-    ((colour, size) -> (x, y, top z, yaw)) set there, the arm parked."""
+def _so101_typical_look(where: dict, seed: int = 2):
+    """The SO-101 webcam's colour-only read of event2-l2 (``seed``) under typical realism, each block of ``where``
+    ((colour, size) -> (x, y, top z, yaw), or a list of them for the blocks of that colour and size in the
+    scene's order) set there, the arm parked."""
     from armbt.drivers.sim import open_sim
     from armbt.model import ArmModel
     from armbt.world import use_board
 
     so = ArmModel.named("so101")
-    backend = open_sim("event2-l2", 2, model=so, realism="typical")
+    backend = open_sim("event2-l2", seed, model=so, realism="typical")
+    poses = {k: iter(v if isinstance(v, list) else [v]) for k, v in where.items()}
     try:
         first = backend.camera.capture()
         ext = calibrate(first.rgb, first.intrinsics)
         w = backend.world
         for body, colour, size, edge in w.blocks_meta:
-            if (colour, size) in where:
-                x, y, top, yaw = where[(colour, size)]
+            if (colour, size) in poses:
+                x, y, top, yaw = next(poses[(colour, size)])
                 w.p.resetBasePositionAndOrientation(body, [x, y, top - edge / 2],
                                                     w.p.getQuaternionFromEuler([0, 0, yaw]),
                                                     physicsClientId=w.client)
@@ -340,29 +342,8 @@ def test_a_two_high_stack_whose_region_turns_from_its_top_face_reads_at_its_leve
     # a two-high small stack on tag 3 under typical realism: the bounding rectangle of its region (the top face
     # and both cubes' sides, the top 2 mm off the cube under it) is turned ~9 deg from the top face, and at the
     # region's own yaw no stack's outline fits; touching the tag's black the region was dropped as occluded
-    from armbt.drivers.sim import open_sim
-    from armbt.model import ArmModel
-    from armbt.world import use_board
-
-    so = ArmModel.named("so101")
-    backend = open_sim("event2-l2", 13, model=so, realism="typical")
-    try:
-        first = backend.camera.capture()
-        ext = calibrate(first.rgb, first.intrinsics)
-        w = backend.world
-        poses = iter([(0.162155, 0.232965, 0.024898, -0.623293), (0.164224, 0.233866, 0.049765, -0.627823)])
-        for body, colour, size, edge in w.blocks_meta:
-            if (colour, size) == ("yellow", "small"):
-                x, y, top, yaw = next(poses)
-                w.p.resetBasePositionAndOrientation(body, [x, y, top - edge / 2],
-                                                    w.p.getQuaternionFromEuler([0, 0, yaw]),
-                                                    physicsClientId=w.client)
-        w.set_joint_positions(np.array(so.named_poses["park"]))
-        frame = backend.camera.capture()
-        det = detect(frame.rgb, None, frame.intrinsics, ext)
-    finally:
-        backend.close()
-        use_board(None)
+    det = _so101_typical_look({("yellow", "small"): [(0.162155, 0.232965, 0.024898, -0.623293),
+                                                     (0.164224, 0.233866, 0.049765, -0.627823)]}, seed=13)
     top = [b for b in det.blocks if b.colour == "yellow"]
     assert len(top) == 1 and (top[0].size, top[0].level) == ("small", 1), top
     assert top[0].position[:2] == pytest.approx([0.164224, 0.233866], abs=0.004)

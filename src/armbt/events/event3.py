@@ -9,7 +9,7 @@ import numpy as np
 
 from ..planning import layout as geo
 from ..planning.layout import NoSlot
-from ..world import BOARD_Z_TOL, COLOURS, RAINBOW, SIZES, Block, Slot, as_blocks
+from ..world import BOARD_Z_TOL, COLOURS, RAINBOW, SIZES, Slot, as_blocks
 from ._base import Entry, Event, Layout, Score, layout, rests_on_board
 
 POINTS = 20
@@ -58,16 +58,6 @@ class RainbowLines(Layout):
         places = packed_line(origin, d, edge, len(colours))
         gap = min(geo.footprint_distance(p, edge, 0.0, q, edge, 0.0) for p, q in zip(places, places[1:]))
         return list(zip(colours, places)), d, gap
-
-    def line_places(self, b: Block, blocks) -> tuple[list[np.ndarray], np.ndarray]:
-        """(centres, unit direction) of the places a rainbow-colour block may take in its size's line
-        (:meth:`line`; ``b`` counted once, whether or not ``blocks`` holds it)."""
-        bl = as_blocks(blocks)
-        if geo.index_of(bl, b) is None:
-            bl = [*bl, b]
-        places, d, _gap = self.line(b.size, bl)
-        mine = [xy for c, xy in places if c == b.colour]
-        return mine, d
 
     def slot(self, b, blocks, *, model, approach_offset, reserved):
         if b.colour not in RAINBOW:

@@ -69,7 +69,7 @@ class RainbowStacks(Layout):
                    and not (o.xy == b.xy).all() and all(self._has(bl, xy, o.rainbow) for xy in earlier)
                    for j, o in enumerate(bl))
 
-    def _second(self, bl, b, k: int, but: int | None = None) -> bool:
+    def _stack_takes(self, bl, b, k: int, but: int | None = None) -> bool:
         """May ``b`` stand on the ``k``-th stack of its size? The first takes every colour; each later one a
         colour the stack before it holds already (a repeated colour's next block)."""
         return k == 0 or self._has(bl, self.spots(b.size)[k - 1], b.rainbow, but)
@@ -81,7 +81,9 @@ class RainbowStacks(Layout):
         me = geo.index_of(bl, b)
 
         def fits(k, col):
-            if not self._second(bl, b, k, me) or (col and not (col[-1].size == b.size and col[-1].rainbow < b.rainbow)):
+            if not self._stack_takes(bl, b, k, me):
+                return False
+            if col and not (col[-1].size == b.size and col[-1].rainbow < b.rainbow):
                 return False
             idx = [geo.index_of(bl, c) for c in col]
             return not self._missing(bl, b, idx, col[-1].rainbow if col else -1, k)
@@ -118,7 +120,7 @@ class RainbowStacks(Layout):
         chain = [bl[j] for j in below] + [b]
         if any(c.size != b.size for c in chain) or any(c.rainbow >= d.rainbow for c, d in zip(chain, chain[1:])):
             return False
-        return self._second(bl, b, k, i) and not self._missing(bl, b, col, -1, k)
+        return self._stack_takes(bl, b, k, i) and not self._missing(bl, b, col, -1, k)
 
     def first(self, blocks, i) -> bool:
         """Misplaced on a stack site: moved before any other block (the stack cannot grow past it)."""
