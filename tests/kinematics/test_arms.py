@@ -156,6 +156,13 @@ def test_ik_each_gives_every_target_the_answer_it_gets_alone_to_the_bit():
             for a, b in zip(alone, together):
                 assert all(np.array_equal(x, y) for x, y in zip(a, b))
     assert K.ik_each(so101, np.zeros((0, 3)), [0.0]) == []
+    # one roll per target: each gets what it gets asked alone with its roll
+    rolls = rng.uniform(-1.5, 1.5, len(P))
+    alone = [K.ik(so101.replace(), p, [-1.3], roll=r) for p, r in zip(P, rolls)]
+    for a, b in zip(alone, K.ik_each(so101.replace(), P, [-1.3], roll=rolls)):
+        assert all(np.array_equal(x, y) for x, y in zip(a, b))
+    with pytest.raises(ValueError):
+        K.ik_each(so101, P, [-1.3], roll=rolls[:3])
     # a geometric arm asks one target at a time, as ik
     sols = K.ik_each(RX, P[:3], [-math.pi / 2])
     assert all(np.array_equal(s.q, K.ik(RX, p, [-math.pi / 2]).q) for s, p in zip(sols, P[:3]))

@@ -876,3 +876,48 @@ def test_a_spot_only_the_over_the_top_branch_reaches_is_not_offered_to_the_so101
     assert release.q[0] > 0.0  # facing the spot (x > 0) the pan turns negative: this is the other branch
     assert not offset_place_ok(so, spot, 0.0, 0.038)
     assert offset_place_ok(so, (0.24, -0.08), 0.0, 0.038)  # reached facing it
+
+
+def test_one_jaw_place_checks_of_many_spots_at_once_answer_as_one_spot_at_a_time():
+    """offset_places_ok solves every (spot, roll) pose of a psi in one IK batch: each spot's answer is the one
+    the spot alone gets, on a model with nothing remembered."""
+    from armbt.planning.layout import offset_place_ok, offset_places_ok
+
+    so101 = ArmModel.named("so101")
+    spots = [(0.03 * i, 0.03 * j) for i in range(-9, 10, 2) for j in range(-5, 13, 2)]
+    for edge in (E["small"], E["large"]):
+        together = offset_places_ok(so101.replace(), spots, 0.0, edge)
+        assert together == [offset_place_ok(so101.replace(), s, 0.0, edge) for s in spots]
+        assert any(together) and not all(together)
+    assert offset_places_ok(M, spots[:3], 0.0, E["large"]) == [True] * 3  # two fingers hold the centre
+
+
+def test_a_place_check_asked_again_is_answered_from_the_model_s_store_without_ik(monkeypatch):
+    from armbt.kinematics import inverse
+    from armbt.planning.layout import offset_places_ok, vertical_places_ok
+
+    so101 = ArmModel.named("so101").replace()
+    spots = [(0.15, 0.05), (0.3, 0.3), (-0.1, 0.2)]
+    first = (vertical_places_ok(so101, spots, 0.0, E["large"]), offset_places_ok(so101, spots, 0.0, E["large"]))
+    asked = []
+    solve = inverse.ik_numeric
+    monkeypatch.setattr(inverse, "ik_numeric", lambda *a, **k: asked.append(a) or solve(*a, **k))
+    assert (vertical_places_ok(so101, spots[::-1], 0.0, E["large"])[::-1],
+            offset_places_ok(so101, spots[::-1], 0.0, E["large"])[::-1]) == first
+    assert not asked
+    vertical_places_ok(so101, spots, 0.04, E["large"])  # another height is another question
+    assert asked
+
+
+def test_the_free_spot_search_in_growing_batches_finds_the_spot_one_at_a_time_does(monkeypatch):
+    """Across a stretch the SO-101 cannot place into (behind its base line) the search asks ever larger batches;
+    the spot it returns is the first in its order that passes, as with batches of one."""
+    from armbt.planning import layout
+
+    so = ArmModel.named("so101")
+    held = blk("blue", "large", 0.07, 0.17)
+    cases = [dict(near=(0.25, -0.13)), dict(near=(-0.25, -0.13)), dict(near=(0.0, 0.3), pitch=0.01)]
+    found = [tuple(find_free_spot(held, [held], model=so.replace(), **case).xy) for case in cases]
+    monkeypatch.setattr(layout, "REACH_CHUNK", 1)
+    monkeypatch.setattr(layout, "REACH_CHUNK_MAX", 1)
+    assert [tuple(find_free_spot(held, [held], model=so.replace(), **case).xy) for case in cases] == found

@@ -81,28 +81,39 @@ def ik(model: ArmModel, position, psis: Sequence[float] | float | None = None, *
     # planning asks the same target again (a slot's clearance check, then its route; each poll of a line):
     # the damped least squares is the costly part of a tick on a real-time backend, and its answer is a
     # pure function of these inputs, so a repeated question gets the stored answer (copied: callers own it)
-    return _ik_numeric_each(model, P, psis, block_yaw, roll, eta, yaw_symmetry)[0]
+    return _ik_numeric_each(model, P, psis, block_yaw, [None if roll is None else float(roll)], eta, yaw_symmetry)[0]
 
 
 def ik_each(model: ArmModel, positions, psis: Sequence[float] | float | None = None, *,
-            roll: float | None = None, eta: float = 0.0) -> list[IKSolutions]:
-    """:func:`ik` for each of (N, 3) targets (the same answers, to the bit): a list of N results.
+            roll: float | Sequence[float] | None = None, eta: float = 0.0) -> list[IKSolutions]:
+    """:func:`ik` for each of (N, 3) targets (the same answers, to the bit): a list of N results. ``roll`` is
+    one wrist roll for every target, or one per target.
 
     A numeric arm solves the targets it has not been asked before in one damped-least-squares batch (whose
     rows are independent: a batch's answer for a target is the one the target alone gets); a planner that
     tries many targets and keeps one (free spots, look poses) asks them together."""
     P = np.asarray(positions, dtype=float).reshape(-1, 3)
+    rolls = _rolls_per_row(roll, len(P))
     if model.ik_solver == "geometric":
-        return [ik(model, p, psis, roll=roll, eta=eta) for p in P]
-    return _ik_numeric_each(model, P, as_psis(psis), None, roll, eta, CUBE_SYMMETRY)
+        return [ik(model, p, psis, roll=r, eta=eta) for p, r in zip(P, rolls)]
+    return _ik_numeric_each(model, P, as_psis(psis), None, rolls, eta, CUBE_SYMMETRY)
 
 
-def _ik_numeric_each(model: ArmModel, P: np.ndarray, psis: tuple[float, ...], block_yaw, roll, eta: float,
+def _rolls_per_row(roll, n: int) -> list[float | None]:
+    if roll is None or np.ndim(roll) == 0:
+        return [None if roll is None else float(roll)] * n
+    rolls = [float(r) for r in roll]
+    if len(rolls) != n:
+        raise ValueError(f"ik_each: {len(rolls)} rolls for {n} targets")
+    return rolls
+
+
+def _ik_numeric_each(model: ArmModel, P: np.ndarray, psis: tuple[float, ...], block_yaw, rolls, eta: float,
                      yaw_symmetry: float) -> list[IKSolutions]:
-    """Each row of ``P`` through the per-model store of answers, the ones not in it solved together."""
-    rest = (psis, None if block_yaw is None else float(block_yaw), None if roll is None else float(roll),
-            float(eta), float(yaw_symmetry))
-    keys = [(P[i:i + 1].tobytes(), *rest) for i in range(len(P))]
+    """Each row of ``P`` (wrist roll ``rolls[i]``, None: from ``block_yaw`` or 0) through the per-model store of
+    answers, the ones not in it solved together."""
+    yaw = None if block_yaw is None else float(block_yaw)
+    keys = [(P[i:i + 1].tobytes(), psis, yaw, rolls[i], float(eta), float(yaw_symmetry)) for i in range(len(P))]
     memo = model.cached("ik_memo", lambda _: OrderedDict())
     out: list = [memo.get(key) for key in keys]
     missing = [i for i, sols in enumerate(out) if sols is None]
@@ -110,6 +121,9 @@ def _ik_numeric_each(model: ArmModel, P: np.ndarray, psis: tuple[float, ...], bl
         if sols is not None:
             memo.move_to_end(keys[i])
     if missing:
+        given = [rolls[i] for i in missing]
+        # one roll for the batch where they agree (None stays None: the roll then follows block_yaw)
+        roll = given[0] if all(r == given[0] for r in given) else given
         batch = ik_numeric(model, P[missing], psis, block_yaw=block_yaw, roll=roll, eta=eta,
                            yaw_symmetry=yaw_symmetry)
         for row, i in enumerate(missing):

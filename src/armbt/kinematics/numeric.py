@@ -144,14 +144,15 @@ def _dls(model: ArmModel, q: np.ndarray, p_target: np.ndarray, R_target: np.ndar
 
 
 def ik_numeric(model: ArmModel, positions, psis: Sequence[float] | float | None = None, *, block_yaw=None,
-               roll: float | None = None, eta: float = 0.0, yaw_symmetry: float = CUBE_SYMMETRY) -> IKSolutions:
+               roll=None, eta: float = 0.0, yaw_symmetry: float = CUBE_SYMMETRY) -> IKSolutions:
     """:func:`ik_batch`'s candidates for any arm of the model family, by damped least squares.
 
     Each candidate asks for the gripper pose the geometric solver's would have -- position, and the
     frame ``Rz(theta1) Rx(psi) Ry(theta5)`` (front) or ``Rz(theta1 + pi) Rx(pi - psi) Ry(theta5')``
-    (over the top) with theta5 from ``roll`` / ``block_yaw`` as in :func:`ik` -- starting from
-    :func:`_planar_guess` on the candidate's elbow branch. ``reachable``: the step converged to that pose
-    on that branch (joint limits aside, as the seed's flag); ``within_limits`` as :func:`ik`.
+    (over the top) with theta5 from ``roll`` (one for all targets, or one per target) / ``block_yaw`` as
+    in :func:`ik` -- starting from :func:`_planar_guess` on the candidate's elbow branch. ``reachable``: the
+    step converged to that pose on that branch (joint limits aside, as the seed's flag); ``within_limits`` as
+    :func:`ik`.
     """
     P = np.asarray(positions, dtype=float).reshape(-1, 3)
     N = len(P)
@@ -163,8 +164,11 @@ def ik_numeric(model: ArmModel, positions, psis: Sequence[float] | float | None 
     heading = np.where(flip_lab[None, :], flip[:, None], theta1[:, None])  # (N, K)
     pitch = np.where(flip_lab, PI - psi_lab, psi_lab)[None, :].repeat(N, axis=0)
     t5 = np.zeros((N, K))
-    if roll is not None:
+    if roll is not None and np.ndim(roll) == 0:
         t5[:] = np.where(flip_lab, wrap_angle(float(roll) - PI), wrap_angle(float(roll)))
+    elif roll is not None:  # one roll per target, each wrapped as a lone one is (the same bits as asked alone)
+        for row, r in enumerate(roll):
+            t5[row] = np.where(flip_lab, wrap_angle(float(r) - PI), wrap_angle(float(r)))
     planar = len(model.pitch_joints) + 2 == model.n  # nothing but waist, pitch joints and the roll
     lateral = _lateral(model) if planar else None
     for _ in range(3 if lateral is not None else 1):

@@ -305,13 +305,35 @@ def vertical_place_ok(model, xy, support_height: float, edge: float, approach_of
                               release_gap)[0]
 
 
+#: answers of the place checks kept per model: a run's free-spot searches ask the same grid spots again
+PLACE_MEMO_SIZE = 20000
+
+
+def _remembered(model, check, xys, *args) -> list[bool]:
+    """``check(model, xys, *args)`` through a per-model store of answers (each a pure function of the model, the
+    spot and ``args``): the spots not in it are asked together, in their order."""
+    memo = model.cached("place_memo", lambda _: {})
+    keys = [(check.__name__, float(xy[0]), float(xy[1]), *args) for xy in xys]
+    missing = [i for i, key in enumerate(keys) if key not in memo]
+    if missing:
+        for i, answer in zip(missing, check(model, [xys[i] for i in missing], *args)):
+            memo[keys[i]] = answer
+        if len(memo) > PLACE_MEMO_SIZE:
+            memo.clear()
+    return [memo[key] for key in keys]
+
+
 def vertical_places_ok(model, xys, support_height: float, edge: float, approach_offset: float = 0.03,
                        grasp_depth_fraction: float = 0.5, release_gap: float = 0.004) -> list[bool]:
     """:func:`vertical_place_ok` at each of ``xys``: each psi's IK asked for every spot still undecided at once
     (:func:`~armbt.kinematics.ik_each`; the same answers as one spot at a time)."""
+    return _remembered(_model(model), _vertical_places_ok, xys, float(support_height), float(edge),
+                       float(approach_offset), float(grasp_depth_fraction), float(release_gap))
+
+
+def _vertical_places_ok(model, xys, support_height, edge, approach_offset, grasp_depth_fraction, release_gap):
     from ..kinematics import ik_each
 
-    model = _model(model)
     z = support_height + release_gap + edge * (1.0 - grasp_depth_fraction)
     psis = model.recipe.get("place_psis", (-math.pi / 2,))
     ok = [False] * len(xys)
@@ -347,15 +369,27 @@ def offset_place_ok(model, xy, support_height: float, edge: float, approach_offs
     Near the edge of an arm's reach the centre alone (what
     :func:`vertical_places_ok` asks) is reachable where none of these is. Always True where the held centre is
     the gripper point (two fingers)."""
-    from ..kinematics import fk, ik, square_rolls
+    return offset_places_ok(model, [xy], support_height, edge, approach_offset, grasp_depth_fraction,
+                            release_gap)[0]
+
+
+def offset_places_ok(model, xys, support_height: float, edge: float, approach_offset: float = 0.03,
+                     grasp_depth_fraction: float = 0.5, release_gap: float = 0.004) -> list[bool]:
+    """:func:`offset_place_ok` at each of ``xys``, every (spot, roll) pose of a psi solved in one IK batch per
+    round (:func:`~armbt.kinematics.ik_each`: the same answers as one spot at a time). The damped least squares
+    of a numeric arm costs about as much for forty targets as for one, and a free-spot search asks several
+    spots of which many fail every pose."""
+    return _remembered(_model(model), _offset_places_ok, xys, float(support_height), float(edge),
+                       float(approach_offset), float(grasp_depth_fraction), float(release_gap))
+
+
+def _offset_places_ok(model, xys, support_height, edge, approach_offset, grasp_depth_fraction, release_gap):
+    from ..kinematics import fk_batch, ik_each, square_rolls
     from .params import params_for  # noqa: PLC0415
 
-    model = _model(model)
     offset = model.grasp_offset(edge)
     if not offset:
-        return True
-    target = np.array([xy[0], xy[1], support_height + release_gap + edge * (1.0 - grasp_depth_fraction)])
-    heading = math.atan2(-xy[0], xy[1])
+        return [True] * len(xys)
     body = params_for("adaptive", None, model).gripper_body
 
     def body_below(T) -> bool:  # the gripper body's box (the arm's ``recipe: gripper_body``) dips under the board
@@ -365,8 +399,7 @@ def offset_place_ok(model, xy, support_height: float, edge: float, approach_offs
         return min(T[2, 3] + x * T[2, 0] - back * T[2, 1] + z * T[2, 2]
                    for x in (x0, x1) for back in (b0, b1) for z in (-zh, zh)) < 0.0
 
-    def solve(point, psi, roll, branch=None):
-        sols = ik(model, point, [psi], roll=roll)
+    def facing(sols, branch=None):
         for k in np.flatnonzero(sols.valid):
             # facing the spot: a pose over the top (the pan half a turn round, the arm bent back over its base)
             # sweeps the row of sorted blocks beside the spot on its way down (measured: one knocked 45 mm)
@@ -374,20 +407,46 @@ def offset_place_ok(model, xy, support_height: float, edge: float, approach_offs
                 return sols.q[k], (bool(sols.flipped[k]), bool(sols.elbow_up[k]))
         return None
 
+    def solve(points, rolls, branches):
+        return [facing(s, b) for s, b in zip(ik_each(model, points, [psi], roll=rolls), branches)]
+
+    def grippers(live):  # the gripper frames of the live poses, in one FK batch (the same bits as one at a time)
+        return fk_batch(model, [poses[c][0] for c in live]) if live else []
+
+    z = support_height + release_gap + edge * (1.0 - grasp_depth_fraction)
+    ok = [False] * len(xys)
     for psi in model.recipe.get("place_psis", (-math.pi / 2,)):
         vertical = abs(psi + math.pi / 2) < 1e-9
-        axis = np.array([-math.sin(heading) * math.cos(psi), math.cos(heading) * math.cos(psi), math.sin(psi)])
-        for roll in square_rolls(heading, 0.0, model.roll_zero) if vertical else [0.0]:
-            point, pose = target, solve(target, psi, roll)
-            for _ in range(3):  # the gripper's x turns a little with the pose: three rounds settle it
-                if pose is None:
-                    break
-                point = target - offset * fk(model, pose[0])[:3, 0]
-                pose = solve(point, psi, roll, pose[1])
-            if pose is not None and not body_below(fk(model, pose[0])) \
-                    and solve(point - approach_offset * axis, psi, roll, pose[1]) is not None:
-                return True
-    return False
+        spot, targets, axes, rolls = [], [], [], []  # one entry per (spot, roll) pose
+        for i, xy in enumerate(xys):
+            if ok[i]:
+                continue
+            heading = math.atan2(-xy[0], xy[1])
+            axis = np.array([-math.sin(heading) * math.cos(psi), math.cos(heading) * math.cos(psi), math.sin(psi)])
+            for roll in square_rolls(heading, 0.0, model.roll_zero) if vertical else [0.0]:
+                spot.append(i)
+                targets.append(np.array([xy[0], xy[1], z]))
+                axes.append(axis)
+                rolls.append(roll)
+        if not spot:
+            break
+        points = list(targets)
+        poses = solve(points, rolls, [None] * len(spot))
+        for _ in range(3):  # the gripper's x turns a little with the pose: three rounds settle it
+            live = [c for c, pose in enumerate(poses) if pose is not None]
+            for c, T in zip(live, grippers(live)):
+                points[c] = targets[c] - offset * T[:3, 0]
+            for c, pose in zip(live, solve([points[c] for c in live], [rolls[c] for c in live],
+                                           [poses[c][1] for c in live])):
+                poses[c] = pose
+        live = [c for c, pose in enumerate(poses) if pose is not None]
+        live = [c for c, T in zip(live, grippers(live)) if not body_below(T)]
+        approach = solve([points[c] - approach_offset * axes[c] for c in live], [rolls[c] for c in live],
+                         [poses[c][1] for c in live])
+        for c, pose in zip(live, approach):
+            if pose is not None:
+                ok[spot[c]] = True
+    return ok
 
 
 def _slot_on_board(xy, edge: float) -> bool:
@@ -444,8 +503,10 @@ def index_of(blocks: Sequence, block) -> int | None:
     return None
 
 
-#: free spots whose reach find_free_spot checks together
+#: free spots whose reach find_free_spot checks together at first; each further batch is twice as large (up to
+#: REACH_CHUNK_MAX): a search that meets a stretch out of reach crosses it in a few batches
 REACH_CHUNK = 8
+REACH_CHUNK_MAX = 64
 
 
 def body_reach(model) -> float | None:
@@ -496,9 +557,12 @@ def find_free_spot(block, blocks: Sequence, *, model=None, near=None, region=Non
                              reserved=reserved))
     # the reach check (IK) of a few free spots at once: on a numeric-IK arm one batch costs little more than
     # one spot, and near spots are often out of reach together
-    while chunk := list(itertools.islice(free, REACH_CHUNK)):
-        for p, ok in zip(chunk, vertical_places_ok(model, chunk, 0.0, b.edge, approach_offset)):
-            if ok and offset_place_ok(model, p, 0.0, b.edge, approach_offset):
+    size = REACH_CHUNK
+    while chunk := list(itertools.islice(free, size)):
+        size = min(2 * size, REACH_CHUNK_MAX)
+        reached = [p for p, ok in zip(chunk, vertical_places_ok(model, chunk, 0.0, b.edge, approach_offset)) if ok]
+        for p, ok in zip(reached, offset_places_ok(model, reached, 0.0, b.edge, approach_offset)):
+            if ok:
                 return Slot(position=(p[0], p[1], b.edge), support_height=0.0, level=0, layout=layout,
                             note=f"free spot nearest ({near[0]:.3f}, {near[1]:.3f})")
     raise NoSlot(f"no free reachable spot for the {b.size} {b.colour} block in the region {region}")
