@@ -35,5 +35,9 @@ root:
                         - select_block: {where: {misplaced: {rainbow_lines: {}}}, order_by: -rainbow, pickable: true,
                                          strategy: $strategy, into: target}
                         - plan_slot: {for: $target, layout: {rainbow_lines: {}}, into: slot}
+                    - sequence:   # else the nearest whose place is free (a colour's twin may stand in its place)
+                        - select_block: {where: {misplaced: {rainbow_lines: {}}}, order_by: distance, pickable: true,
+                                         slot_in: {rainbow_lines: {}}, strategy: $strategy, into: target}
+                        - plan_slot: {for: $target, layout: {rainbow_lines: {}}, into: slot}
                 - pickup: {block: $target, strategy: $strategy}
                 - place: {at: $slot, strategy: $strategy}

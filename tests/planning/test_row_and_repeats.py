@@ -99,3 +99,29 @@ def test_a_block_of_a_packed_line_off_towards_its_neighbour_s_slot_is_misplaced(
     green = next(b for b in filter_blocks(board, {}, "rainbow") if b.colour == "green")
     with pytest.raises(NoSlot, match="taken by a large yellow"):
         plan_slot(green, "rainbow_lines", board, model=M)
+
+
+def test_a_colour_s_twin_off_its_packed_place_takes_the_slot_beside_it_until_it_has_moved():
+    """A seventh large block packs the line; the green placed at its old 50 mm place now stands 6.5 mm from the
+    second green's packed slot, faces side by side: placed there, the camera sees the two greens as one region
+    (a distractor) and neither block. The new green waits; the green in the way moves first."""
+    colours = ["red", "orange", "yellow", "green", "green", "blue", "violet"]
+    board = [blk(c, "large", -0.25 + 0.07 * k, 0.25, id=f"L{k}") for k, c in enumerate(colours)]
+    packed = {b.id: plan_slot(b, "rainbow_lines", board, model=M).position
+              for b in filter_blocks(board, {}, "rainbow") if b.colour != "green"}
+    for d in board:
+        if d["id"] in packed:
+            d["position"] = list(packed[d["id"]])
+    stale, new = board[3], board[4]
+    stale["position"] = [0.24, -0.105, E["large"]]  # the fourth of six places at 50 mm
+    new["position"] = [0.18, 0.107, E["large"]]
+    blocks = filter_blocks(board, {}, "rainbow")
+    by_id = {b.id: b for b in blocks}
+    with pytest.raises(NoSlot, match="taken by a large green"):
+        plan_slot(by_id["L4"], "rainbow_lines", board, model=M)
+    first = plan_slot(by_id["L3"], "rainbow_lines", board, model=M)
+    assert first.position[:2] == pytest.approx((0.2195, -0.149), abs=5e-4)
+    stale["position"] = list(first.position)
+    second = plan_slot(next(b for b in filter_blocks(board, {}, "rainbow") if b.id == "L4"), "rainbow_lines", board,
+                       model=M)
+    assert second.position[:2] == pytest.approx((0.2627, -0.105), abs=5e-4)

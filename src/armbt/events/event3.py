@@ -68,9 +68,12 @@ class RainbowLines(Layout):
         yaw = math.atan2(d[1], d[0])
         taken = None
         clear = taken_within(gap)
+        at_a_place = [any(float(np.linalg.norm(o.xy - xy)) <= geo.PLACED_TOLERANCE for _c, xy in places) for o in bl]
         for xy in [xy for c, xy in places if c == b.colour]:
             taken = next((o for i, o in enumerate(bl)
-                          if i != me and geo.footprint_distance(xy, b.edge, yaw, o.xy, o.edge, o.yaw) < clear), None)
+                          if i != me and (geo.footprint_distance(xy, b.edge, yaw, o.xy, o.edge, o.yaw) <
+                                          (SAME_COLOUR_APART if _alike(o, b) and not at_a_place[i] else clear))),
+                         None)
             if taken is None:
                 break
         if taken is not None:
@@ -101,6 +104,14 @@ class RainbowLines(Layout):
 
 #: m: a block nearer than this to a line's slot takes it (the open fingers and a landing offset need the room)
 TAKEN_GAP = 0.004
+#: m: a block of the held one's colour and size, off the line's places, nearer than this to a slot takes it: the
+#: camera sees two such cubes closer than about 10 mm as one region of twice a cube's size (a distractor), and then
+#: neither. A packed line's own neighbours stand corner to corner (no face beside a face) and are told apart.
+SAME_COLOUR_APART = 0.012
+
+
+def _alike(a, b) -> bool:
+    return a.kind == "block" and a.colour == b.colour and a.size == b.size
 #: m: how far under :data:`LINE_MAX_LENGTH` a packed line keeps (room for the end blocks' landing offsets: the
 #: scorer measures the blocks where they are)
 LINE_LENGTH_MARGIN = 0.003

@@ -41,7 +41,9 @@ class SelectBlock(Skill):
 
     With ``pickable: true`` a block is chosen only if a pickup plan for it exists from where the arm is
     (its neighbours leave room for the fingers and the wrist): a boxed-in block waits until the blocks
-    around it have gone, instead of failing the same way on every retry.
+    around it have gone, instead of failing the same way on every retry. With ``slot_in: LAYOUT`` a block is
+    chosen only if that layout has a free slot for it now (plan_slot's answer): where a twin of one colour stands
+    in the other's place, the one in the way is chosen, not the one that would wait for it on every round.
     """
 
     params = [
@@ -49,6 +51,8 @@ class SelectBlock(Skill):
         Param("order_by", "choice", choices=("distance", "rainbow", "-rainbow", "size"), default="distance",
               doc="order: nearest first, ROYGBV (-rainbow: VBGYOR), or large first"),
         Param("pickable", "bool", default=False, doc="skip blocks the pickup planner cannot reach now"),
+        Param("slot_in", "any", default=None, check=lambda v: None if v is None else check_layout(v),
+              doc="skip blocks with no free slot in this layout now, e.g. {rainbow_lines: {}}"),
         STRATEGY,  # the pickup's: the pickable check plans with it
         DISTRACTORS,  # the pickable check avoids them
         Param("into", "key", writes=True, default="target", holds="block", doc="blackboard key for the chosen block"),
@@ -61,19 +65,31 @@ class SelectBlock(Skill):
         if not candidates:
             return self.fail("no block matches")
         chosen, first_reason = candidates[0], None
-        if self.params["pickable"]:
+        if self.params["pickable"] or self.params["slot_in"] is not None:
             chosen = None
             for block in candidates:
-                reason = self._pickup_problem(block, blocks)
+                reason = self._slot_problem(block, blocks) or (
+                    self._pickup_problem(block, blocks) if self.params["pickable"] else None)
                 if reason is None:
                     chosen = block
                     break
                 first_reason = first_reason or reason
             if chosen is None:
-                return self.fail(f"none of the {len(candidates)} matching blocks can be picked now: {first_reason}")
+                can = "be picked" if self.params["slot_in"] is None else "move to a free slot"
+                return self.fail(f"none of the {len(candidates)} matching blocks can {can} now: {first_reason}")
         self.blackboard[self.params["into"]] = chosen.to_dict()
         self.feedback_message = f"{chosen.colour} {chosen.size}"
         return Status.SUCCESS
+
+    def _slot_problem(self, block, blocks) -> str | None:
+        if self.params["slot_in"] is None:
+            return None
+        try:
+            events.plan_slot(block, self.params["slot_in"], blocks, model=self.arm.model if self.arm else None,
+                             reserved=standing_footprints(self))
+        except ArmbtError as error:
+            return str(error)
+        return None
 
     def _pickup_problem(self, block, blocks) -> str | None:
         from ..planning import recipes
