@@ -916,8 +916,13 @@ def test_the_free_spot_search_in_growing_batches_finds_the_spot_one_at_a_time_do
 
     so = ArmModel.named("so101")
     held = blk("blue", "large", 0.07, 0.17)
-    cases = [dict(near=(0.25, -0.13)), dict(near=(-0.25, -0.13)), dict(near=(0.0, 0.3), pitch=0.01)]
+    cases = [dict(near=(0.25, -0.13)), dict(near=(0.0, -0.16)), dict(near=(0.35, 0.35))]
+    asked = []
+    reach = layout.vertical_places_ok
+    monkeypatch.setattr(layout, "vertical_places_ok", lambda m, xys, *a, **k: asked.append(len(xys)) or reach(m, xys,
+                                                                                                             *a, **k))
     found = [tuple(find_free_spot(held, [held], model=so.replace(), **case).xy) for case in cases]
+    assert layout.REACH_CHUNK_MAX in asked  # a search that crossed a long stretch out of reach, in grown batches
     monkeypatch.setattr(layout, "REACH_CHUNK", 1)
     monkeypatch.setattr(layout, "REACH_CHUNK_MAX", 1)
     assert [tuple(find_free_spot(held, [held], model=so.replace(), **case).xy) for case in cases] == found

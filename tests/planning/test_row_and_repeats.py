@@ -3,6 +3,7 @@ free place in turn, and a block put there is in place (the rule a tree plans by 
 
 import numpy as np
 import pytest
+from py_trees.common import Status
 
 from armbt.events import filter_blocks, in_place, plan_slot
 from armbt.model import ArmModel
@@ -101,10 +102,9 @@ def test_a_block_of_a_packed_line_off_towards_its_neighbour_s_slot_is_misplaced(
         plan_slot(green, "rainbow_lines", board, model=M)
 
 
-def test_a_colour_s_twin_off_its_packed_place_takes_the_slot_beside_it_until_it_has_moved():
-    """A seventh large block packs the line; the green placed at its old 50 mm place now stands 6.5 mm from the
-    second green's packed slot, faces side by side: placed there, the camera sees the two greens as one region
-    (a distractor) and neither block. The new green waits; the green in the way moves first."""
+def _twin_off_its_place():
+    """Seven large blocks, the line packed: every colour but green at its place, one green still at the fourth
+    50 mm place (off the packed ones), the other green not yet in the line."""
     colours = ["red", "orange", "yellow", "green", "green", "blue", "violet"]
     board = [blk(c, "large", -0.25 + 0.07 * k, 0.25, id=f"L{k}") for k, c in enumerate(colours)]
     packed = {b.id: plan_slot(b, "rainbow_lines", board, model=M).position
@@ -112,16 +112,40 @@ def test_a_colour_s_twin_off_its_packed_place_takes_the_slot_beside_it_until_it_
     for d in board:
         if d["id"] in packed:
             d["position"] = list(packed[d["id"]])
-    stale, new = board[3], board[4]
-    stale["position"] = [0.24, -0.105, E["large"]]  # the fourth of six places at 50 mm
-    new["position"] = [0.18, 0.107, E["large"]]
-    blocks = filter_blocks(board, {}, "rainbow")
-    by_id = {b.id: b for b in blocks}
+    board[3]["position"] = [0.24, -0.105, E["large"]]
+    board[4]["position"] = [0.18, 0.107, E["large"]]
+    return board
+
+
+def _block(board, id):
+    return next(b for b in filter_blocks(board, {}, "rainbow") if b.id == id)
+
+
+def test_a_colour_s_twin_off_its_packed_place_takes_the_slot_beside_it_until_it_has_moved():
+    """A seventh large block packs the line; the green placed at its old 50 mm place now stands 6.5 mm from the
+    second green's packed slot, faces side by side: placed there, the camera sees the two greens as one region
+    (a distractor) and neither block. The new green waits; the green in the way moves first."""
+    board = _twin_off_its_place()
     with pytest.raises(NoSlot, match="taken by a large green"):
-        plan_slot(by_id["L4"], "rainbow_lines", board, model=M)
-    first = plan_slot(by_id["L3"], "rainbow_lines", board, model=M)
+        plan_slot(_block(board, "L4"), "rainbow_lines", board, model=M)
+    first = plan_slot(_block(board, "L3"), "rainbow_lines", board, model=M)
     assert first.position[:2] == pytest.approx((0.2195, -0.149), abs=5e-4)
-    stale["position"] = list(first.position)
-    second = plan_slot(next(b for b in filter_blocks(board, {}, "rainbow") if b.id == "L4"), "rainbow_lines", board,
-                       model=M)
+    board[3]["position"] = list(first.position)
+    second = plan_slot(_block(board, "L4"), "rainbow_lines", board, model=M)
     assert second.position[:2] == pytest.approx((0.2627, -0.105), abs=5e-4)
+
+
+def test_select_block_with_slot_in_chooses_the_twin_in_the_way_not_the_one_that_waits_for_it():
+    from armbt.bt.skill import RunContext
+    from armbt.skills.logic import SelectBlock
+
+    board = _twin_off_its_place()
+    chosen = []
+    for slot_in in (None, {"rainbow_lines": {}}):
+        context = RunContext()
+        select = SelectBlock("select_block", {"from": board, "where": {"misplaced": {"rainbow_lines": {}}},
+                                              "order_by": "distance", "pickable": False, "slot_in": slot_in,
+                                              "strategy": "adaptive", "distractors": [], "into": "target"}, context)
+        assert select.update() == Status.SUCCESS
+        chosen.append(context.blackboard["target"]["id"])
+    assert chosen == ["L4", "L3"]  # the nearest misplaced block waits for its twin; slot_in picks the twin

@@ -104,14 +104,12 @@ class RainbowLines(Layout):
 
 #: m: a block nearer than this to a line's slot takes it (the open fingers and a landing offset need the room)
 TAKEN_GAP = 0.004
-#: m: a block of the held one's colour and size, off the line's places, nearer than this to a slot takes it: the
-#: camera sees two such cubes closer than about 10 mm as one region of twice a cube's size (a distractor), and then
-#: neither. A packed line's own neighbours stand corner to corner (no face beside a face) and are told apart.
+#: m: a block of the held one's colour and size, off the line's places, nearer than this to a slot takes it: two
+#: such cubes side by side 6.5 mm apart were seen as one region of twice a cube's size (a distractor), and neither
+#: block (the detector parts them at 11 mm: :func:`armbt.vision.blocks._one_top_each`). A packed line's own
+#: neighbours stand corner to corner, no face beside a face, and are told apart. Only a line's fixed places need
+#: it: a free spot keeps :data:`~armbt.planning.layout.SLOT_GAP` (20 mm) from every block already.
 SAME_COLOUR_APART = 0.012
-
-
-def _alike(a, b) -> bool:
-    return a.kind == "block" and a.colour == b.colour and a.size == b.size
 #: m: how far under :data:`LINE_MAX_LENGTH` a packed line keeps (room for the end blocks' landing offsets: the
 #: scorer measures the blocks where they are)
 LINE_LENGTH_MARGIN = 0.003
@@ -132,6 +130,10 @@ def packed_line(origin, d, edge: float, n: int) -> list[np.ndarray]:
         across = -across
     row = edge + ROW_GAP
     return [np.asarray(origin, float) + k * pitch * d + (k % 2) * row * across for k in range(n)]
+
+
+def _alike(a, b) -> bool:
+    return a.kind == "block" and a.colour == b.colour and a.size == b.size
 
 
 def taken_within(gap: float | None) -> float:

@@ -25,6 +25,7 @@ Slots
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from typing import Iterable, Mapping, Sequence
@@ -288,11 +289,16 @@ def select_block(blocks: Sequence, where: Mapping | None = None, order_by: str =
 
 
 def _model(model):
-    if model is None:
-        from ..model import ArmModel
+    return _default_model() if model is None else model
 
-        return ArmModel.rx200()
-    return model
+
+@functools.lru_cache(maxsize=None)
+def _default_model():
+    """The RX200, built once: a model never changes, and its per-model stores (IK, place checks) then serve every
+    caller that names no arm."""
+    from ..model import ArmModel
+
+    return ArmModel.rx200()
 
 
 def vertical_place_ok(model, xy, support_height: float, edge: float, approach_offset: float = 0.03,

@@ -85,8 +85,7 @@ class SelectBlock(Skill):
         if self.params["slot_in"] is None:
             return None
         try:
-            events.plan_slot(block, self.params["slot_in"], blocks, model=self.arm.model if self.arm else None,
-                             reserved=standing_footprints(self))
+            slot_for(self, block, self.params["slot_in"], blocks)
         except ArmbtError as error:
             return str(error)
         return None
@@ -102,6 +101,15 @@ class SelectBlock(Skill):
         except ArmbtError as error:
             return str(error)
         return None
+
+
+def slot_for(skill_, block, layout_spec, blocks, reserved=()):
+    """The slot ``layout_spec`` has for ``block`` among ``blocks`` now, with the arm's model, keeping clear of
+    ``reserved`` and of what else the skill knows stands on the board (:func:`standing_footprints`); raises
+    NoSlot (an ArmbtError) when it has none."""
+    model = skill_.arm.model if skill_.arm is not None else None
+    return events.plan_slot(block, layout_spec, blocks, model=model,
+                            reserved=[*reserved, *standing_footprints(skill_)])
 
 
 @skill("plan_slot")
@@ -136,12 +144,10 @@ class PlanSlot(Skill):
     def update(self) -> Status:
         from ..planning import recipes
 
-        model = self.arm.model if self.arm is not None else None
         blocks = _blocks(self.params["blocks"])
 
         def choose(reserved):
-            return events.plan_slot(self.params["for"], self.params["layout"], blocks, model=model,
-                                    reserved=[*reserved, *standing_footprints(self)])
+            return slot_for(self, self.params["for"], self.params["layout"], blocks, reserved)
 
         try:
             if self.params["placeable"]:
